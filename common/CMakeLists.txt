@@ -1,0 +1,4 @@
+add_subdirectory(core)
+if(CSTR_BUILD_DDS)
+  add_subdirectory(dds)
+endif()

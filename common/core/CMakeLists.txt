@@ -1,0 +1,25 @@
+# cstr_core: the control science. Pure C++ (Eigen, SUNDIALS); no DDS, no logging.
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(SUNDIALS 6.4 REQUIRED)
+
+add_library(cstr_core SHARED
+  src/reactor_model.cpp
+  src/linearization.cpp
+  src/imc_pid_tuning.cpp
+  src/pid_controller.cpp
+  src/sliding_surface.cpp
+  src/sliding_mode_controller.cpp
+  src/controller_factory.cpp
+  src/cvode_integrator.cpp
+  src/plant.cpp
+  src/metrics.cpp
+  src/closed_loop.cpp
+  src/scenario.cpp
+)
+target_include_directories(cstr_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<BUILD_INTERFACE:${CMAKE_BINARY_DIR}/generated>)
+target_link_libraries(cstr_core
+  PUBLIC Eigen3::Eigen
+  PRIVATE SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunmatrixdense_shared
+          SUNDIALS::sunlinsoldense_shared cstr_warnings)

@@ -1,0 +1,38 @@
+#pragma once
+// In-process sampled closed loop: at each sample k the controller reads y_k and r_k, its input
+// u_k is held over [t_k, t_k + dt] (ZOH). The DDS lock-step plant reproduces exactly this order.
+#include <vector>
+
+#include "cstr/controller.hpp"
+#include "cstr/plant.hpp"
+
+namespace cstr {
+
+/// A value that switches once, at t_switch, from `before` to `after`.
+struct StepSignal {
+  double before = 0.0;
+  double after = 0.0;
+  double t_switch = 0.0;
+  [[nodiscard]] double at(double t) const { return t >= t_switch - 1e-12 ? after : before; }
+};
+
+struct ClosedLoopSpec {
+  double dt = 0.01;     // sample period [min]
+  double t_end = 20.0;  // [min]
+  StepSignal setpoint;
+  StepSignal caf;       // feed concentration (absolute, or deviation for the linear plant)
+  double u_initial = 0.0;  // input in force before t = 0 (bumpless activation)
+};
+
+struct ClosedLoopSample {
+  double t = 0.0;
+  double r = 0.0;
+  double y = 0.0;
+  double u = 0.0;
+  double caf = 0.0;
+  double ca = 0.0;
+};
+
+std::vector<ClosedLoopSample> runClosedLoop(Plant& plant, Controller& controller, const ClosedLoopSpec& spec);
+
+}  // namespace cstr

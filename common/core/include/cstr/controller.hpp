@@ -1,0 +1,62 @@
+#pragma once
+// The one interface every control algorithm implements. The lifecycle is the one a supervisor
+// needs for hot swap: a standby instance is activated with the input in force (bumpless start),
+// tracks the applied input while it is not in charge, and is updated once per sample while it is.
+#include <limits>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+namespace cstr {
+
+/// Input limits in the controller's own units (absolute D in 1/min on the plant, deviation
+/// D - D_s in the linear study).
+struct InputLimits {
+  double u_min = 0.0;  // the dilution rate cannot be negative
+  double u_max = std::numeric_limits<double>::infinity();
+  void validate() const;
+  [[nodiscard]] double clamp(double u) const { return u < u_min ? u_min : (u > u_max ? u_max : u); }
+  static InputLimits unbounded() {
+    return {-std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
+  }
+};
+
+enum class DerivativeOn { Error, Measurement };
+enum class AntiWindup { None, Clamping, BackCalculation };
+
+class Controller {
+ public:
+  virtual ~Controller() = default;
+  Controller() = default;
+  Controller(const Controller&) = default;
+  Controller& operator=(const Controller&) = default;
+  Controller(Controller&&) = default;
+  Controller& operator=(Controller&&) = default;
+
+  [[nodiscard]] virtual std::string_view algorithm() const noexcept = 0;
+
+  /// Take charge with u_in_force applied: the next update() moves u only by the control law's
+  /// own step, never by a jump from a stale internal state.
+  virtual void activate(double u_in_force, double setpoint, double measurement) = 0;
+
+  /// One control period: returns the input to apply, already within limits. dt in minutes.
+  virtual double update(double setpoint, double measurement, double dt) = 0;
+
+  /// Standby: follow the input someone else applied so that a later take-over is bumpless.
+  virtual void track(double u_applied, double setpoint, double measurement, double dt) = 0;
+
+  /// Forget all history (integrators, filters, previous samples).
+  virtual void reset() = 0;
+
+  /// Change one parameter live (validated first; on error nothing changes). The output stays
+  /// continuous: integrator state absorbs the change of gains.
+  virtual void setParameter(std::string_view key, double value) = 0;
+
+  /// Current parameters as (name, value) pairs, for status reports and audits.
+  [[nodiscard]] virtual std::vector<std::pair<std::string, double>> parameters() const = 0;
+
+  [[nodiscard]] virtual const InputLimits& limits() const noexcept = 0;
+};
+
+}  // namespace cstr

@@ -1,0 +1,46 @@
+#pragma once
+// Maps a configured algorithm name and its parameters to a controller; unknown names and bad
+// values are refused with a message naming the key, the value and what is allowed.
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+
+#include "cstr/controller.hpp"
+#include "cstr/imc_pid_tuning.hpp"
+#include "cstr/sliding_surface.hpp"
+
+namespace cstr {
+
+enum class Algorithm { Pid, ImcPid, Smc, Hybrid };
+std::string_view toString(Algorithm a) noexcept;
+/// Throws ParameterError for an unknown name; allowed: pid, imc-pid, smc, hybrid.
+Algorithm parseAlgorithm(std::string_view name);
+
+enum class GainPreset { Paper, Derived };
+
+struct ControllerConfig {
+  Algorithm algorithm = Algorithm::Hybrid;
+  GainPreset preset = GainPreset::Derived;  // where IMC gains come from (imc-pid, hybrid)
+  double lambda = 0.5;                      // IMC filter time constant [min]
+  std::optional<PidGains> gains;            // explicit gains override the preset/algorithm default
+  double ks = 0.0;                          // SMC equivalent-control gain; 0 = 1/Kp of the model
+  SlidingModeParameters smc;
+  double derivative_filter_n = 0.0;
+  DerivativeOn derivative_on = DerivativeOn::Error;
+  AntiWindup anti_windup = AntiWindup::Clamping;
+  InputLimits limits{0.0, 5.0};
+  VanDeVusseParams model;
+
+  /// Sets one key from text (kp, ki, kd, lambda, preset, ks, c, k, phi, switching, n, surface_n,
+  /// derivative_on, anti_windup, u_min, u_max). Throws ParameterError naming key and value.
+  void set(std::string_view key, std::string_view value);
+  void validate() const;
+};
+
+/// The PID gains the config resolves to (the continuous part for smc/hybrid).
+PidGains resolveGains(const ControllerConfig& c);
+
+std::unique_ptr<Controller> makeController(const ControllerConfig& c);
+
+}  // namespace cstr

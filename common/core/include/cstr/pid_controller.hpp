@@ -1,0 +1,60 @@
+#pragma once
+// Parallel-form PID, paper eq. 30 written with gains: u = Kp e + Ki int(e) dt + Kd de/dt,
+// with saturation, anti-windup, optional first-order derivative filter Kd N s / (s + N), and the
+// derivative taken on the error (as the paper) or on the measurement (no setpoint kick).
+#include "cstr/controller.hpp"
+#include "cstr/imc_pid_tuning.hpp"
+
+namespace cstr {
+
+struct PidParameters {
+  PidGains gains;
+  double derivative_filter_n = 0.0;  // [1/min]; 0 = unfiltered backward difference
+  DerivativeOn derivative_on = DerivativeOn::Error;
+  AntiWindup anti_windup = AntiWindup::Clamping;
+  double tracking_time = 0.0;  // back-calculation time constant [min]; 0 = Kp/Ki (= tau_I)
+  InputLimits limits;
+  void validate() const;
+};
+
+class PidController final : public Controller {
+ public:
+  explicit PidController(PidParameters params, std::string algorithm = "pid");
+
+  [[nodiscard]] std::string_view algorithm() const noexcept override { return algorithm_; }
+  void activate(double u_in_force, double setpoint, double measurement) override;
+  double update(double setpoint, double measurement, double dt) override {
+    return updateWithOffset(setpoint, measurement, dt, 0.0);
+  }
+  void track(double u_applied, double setpoint, double measurement, double dt) override {
+    trackWithOffset(u_applied, setpoint, measurement, dt, 0.0);
+  }
+  void reset() override;
+  void setParameter(std::string_view key, double value) override;
+  [[nodiscard]] std::vector<std::pair<std::string, double>> parameters() const override;
+  [[nodiscard]] const InputLimits& limits() const noexcept override { return params_.limits; }
+
+  /// `offset` is added before saturation (the hybrid's switching term), so that anti-windup and
+  /// bumpless tracking see the total input, not only the PID's share.
+  double updateWithOffset(double setpoint, double measurement, double dt, double offset);
+  void trackWithOffset(double u_applied, double setpoint, double measurement, double dt, double offset);
+
+  [[nodiscard]] const PidParameters& pidParameters() const noexcept { return params_; }
+  void setPidParameters(const PidParameters& p);  // validated; bumpless
+  [[nodiscard]] double integral() const noexcept { return integral_; }
+
+ private:
+  double derivativeStep(double error, double measurement, double dt);
+
+  PidParameters params_;
+  std::string algorithm_;
+  double integral_ = 0.0;
+  double derivative_ = 0.0;        // filtered derivative term (already times Kd)
+  double previous_signal_ = 0.0;   // e or -y from the previous sample
+  double last_error_ = 0.0;
+  double last_output_ = 0.0;
+  double last_offset_ = 0.0;
+  bool has_previous_ = false;
+};
+
+}  // namespace cstr

@@ -1,0 +1,137 @@
+#include "cstr/controller_factory.hpp"
+
+#include <charconv>
+#include <string>
+
+#include "cstr/pid_controller.hpp"
+#include "cstr/sliding_mode_controller.hpp"
+#include "cstr/validation.hpp"
+
+namespace cstr {
+
+std::string_view toString(Algorithm a) noexcept {
+  switch (a) {
+    case Algorithm::Pid: return "pid";
+    case Algorithm::ImcPid: return "imc-pid";
+    case Algorithm::Smc: return "smc";
+    case Algorithm::Hybrid: return "hybrid";
+  }
+  return "?";
+}
+
+Algorithm parseAlgorithm(std::string_view name) {
+  if (name == "pid") return Algorithm::Pid;
+  if (name == "imc-pid") return Algorithm::ImcPid;
+  if (name == "smc") return Algorithm::Smc;
+  if (name == "hybrid") return Algorithm::Hybrid;
+  throw ParameterError("algorithm = '" + std::string(name) + "' is unknown; allowed: pid, imc-pid, smc, hybrid");
+}
+
+namespace {
+double parseNumber(std::string_view key, std::string_view text) {
+  double v = 0.0;
+  const auto* end = text.data() + text.size();
+  const auto r = std::from_chars(text.data(), end, v);
+  if (r.ec != std::errc() || r.ptr != end)
+    throw ParameterError(std::string(key) + " = '" + std::string(text) + "' is not a number");
+  requireFinite(key, v);
+  return v;
+}
+}  // namespace
+
+void ControllerConfig::set(std::string_view key, std::string_view value) {
+  auto num = [&] { return parseNumber(key, value); };
+  auto gain = [&]() -> PidGains& {
+    if (!gains) gains = resolveGains(*this);
+    return *gains;
+  };
+  if (key == "kp") gain().kp = num();
+  else if (key == "ki") gain().ki = num();
+  else if (key == "kd") gain().kd = num();
+  else if (key == "lambda") { lambda = num(); gains.reset(); }
+  else if (key == "ks") ks = num();
+  else if (key == "c") smc.c = num();
+  else if (key == "k") smc.k = num();
+  else if (key == "phi") smc.phi = num();
+  else if (key == "surface_n") smc.derivative_filter_n = num();
+  else if (key == "n") derivative_filter_n = num();
+  else if (key == "u_min") limits.u_min = num();
+  else if (key == "u_max") limits.u_max = num();
+  else if (key == "preset") {
+    if (value == "paper") preset = GainPreset::Paper;
+    else if (value == "derived") preset = GainPreset::Derived;
+    else throw ParameterError("preset = '" + std::string(value) + "' is unknown; allowed: paper, derived");
+  } else if (key == "switching") {
+    if (value == "sign") smc.switching = SwitchingFunction::Sign;
+    else if (value == "sat" || value == "boundary-layer") smc.switching = SwitchingFunction::BoundaryLayer;
+    else throw ParameterError("switching = '" + std::string(value) + "' is unknown; allowed: sign, sat");
+  } else if (key == "derivative_on") {
+    if (value == "error") derivative_on = DerivativeOn::Error;
+    else if (value == "measurement") derivative_on = DerivativeOn::Measurement;
+    else throw ParameterError("derivative_on = '" + std::string(value) + "' is unknown; allowed: error, measurement");
+  } else if (key == "anti_windup") {
+    if (value == "none") anti_windup = AntiWindup::None;
+    else if (value == "clamping") anti_windup = AntiWindup::Clamping;
+    else if (value == "back-calculation") anti_windup = AntiWindup::BackCalculation;
+    else
+      throw ParameterError("anti_windup = '" + std::string(value) +
+                           "' is unknown; allowed: none, clamping, back-calculation");
+  } else {
+    throw ParameterError("unknown parameter '" + std::string(key) +
+                         "'; allowed: kp, ki, kd, lambda, preset, ks, c, k, phi, switching, n, surface_n, "
+                         "derivative_on, anti_windup, u_min, u_max");
+  }
+}
+
+void ControllerConfig::validate() const {
+  requirePositive("lambda", lambda);
+  requireNonNegative("ks", ks);
+  requireNonNegative("n", derivative_filter_n);
+  smc.validate();
+  limits.validate();
+  model.validate();
+  const PidGains g = resolveGains(*this);
+  requireNonNegative("kp", g.kp);
+  requireNonNegative("ki", g.ki);
+  requireNonNegative("kd", g.kd);
+}
+
+PidGains resolveGains(const ControllerConfig& c) {
+  if (c.gains) return *c.gains;
+  switch (c.algorithm) {
+    case Algorithm::Pid: return paperZieglerNicholsGains();
+    case Algorithm::Smc: {
+      double ks = c.ks;
+      if (ks == 0.0) {
+        const auto g = transferFunction(linearize(c.model, operatingPoint(c.model, c.model.d_s, c.model.caf_s)), 0);
+        ks = 1.0 / g.dcGain();
+      }
+      return {ks, ks * c.smc.c, 0.0};
+    }
+    case Algorithm::ImcPid:
+    case Algorithm::Hybrid:
+      return c.preset == GainPreset::Paper ? ImcPidTuning::paperPrinted()
+                                           : ImcPidTuning::derivedFromModel(c.model, c.lambda);
+  }
+  return {};
+}
+
+std::unique_ptr<Controller> makeController(const ControllerConfig& c) {
+  c.validate();
+  PidParameters pid;
+  pid.gains = resolveGains(c);
+  pid.derivative_filter_n = c.derivative_filter_n;
+  pid.derivative_on = c.derivative_on;
+  pid.anti_windup = c.anti_windup;
+  pid.limits = c.limits;
+  const std::string name(toString(c.algorithm));
+  switch (c.algorithm) {
+    case Algorithm::Pid:
+    case Algorithm::ImcPid: return std::make_unique<PidController>(pid, name);
+    case Algorithm::Smc:
+    case Algorithm::Hybrid: return std::make_unique<SlidingModeController>(pid, c.smc, name);
+  }
+  return nullptr;
+}
+
+}  // namespace cstr

@@ -1,0 +1,78 @@
+#include "cstr/sliding_mode_controller.hpp"
+
+#include <string>
+
+#include "cstr/validation.hpp"
+
+namespace cstr {
+
+SlidingModeController::SlidingModeController(PidParameters continuous, SlidingModeParameters smc,
+                                             std::string algorithm)
+    : continuous_(continuous, std::move(algorithm)), smc_(smc), surface_(smc.c, smc.derivative_filter_n) {
+  smc_.validate();
+}
+
+void SlidingModeController::activate(double u_in_force, double setpoint, double measurement) {
+  const double e = setpoint - measurement;
+  surface_.reset(e);
+  continuous_.activate(u_in_force, setpoint, measurement);
+  last_switching_ = 0.0;
+}
+
+double SlidingModeController::update(double setpoint, double measurement, double dt) {
+  const double s = surface_.update(setpoint - measurement, dt);
+  last_switching_ = switchingTerm(smc_, s);
+  return continuous_.updateWithOffset(setpoint, measurement, dt, last_switching_);
+}
+
+void SlidingModeController::track(double u_applied, double setpoint, double measurement, double dt) {
+  const double s = surface_.update(setpoint - measurement, dt);
+  last_switching_ = switchingTerm(smc_, s);
+  continuous_.trackWithOffset(u_applied, setpoint, measurement, dt, last_switching_);
+}
+
+void SlidingModeController::reset() {
+  continuous_.reset();
+  surface_ = SlidingSurface(smc_.c, smc_.derivative_filter_n);
+  last_switching_ = 0.0;
+}
+
+void SlidingModeController::setParameter(std::string_view key, double value) {
+  if (key == "c" || key == "k" || key == "phi" || key == "surface_n") {
+    requireFinite(key, value);
+    SlidingModeParameters p = smc_;
+    if (key == "c") p.c = value;
+    else if (key == "k") p.k = value;
+    else if (key == "phi") p.phi = value;
+    else p.derivative_filter_n = value;
+    p.validate();
+    smc_ = p;
+    surface_.setSlope(p.c);
+    surface_.setFilter(p.derivative_filter_n);
+    return;
+  }
+  if (key == "boundary_layer") {
+    requireInRange(key, value, 0.0, 1.0);
+    smc_.switching = value != 0.0 ? SwitchingFunction::BoundaryLayer : SwitchingFunction::Sign;
+    return;
+  }
+  try {
+    continuous_.setParameter(key, value);
+  } catch (const ParameterError& e) {
+    const std::string msg = e.what();
+    if (msg.rfind("unknown parameter", 0) == 0)
+      throw ParameterError(msg + ", c, k, phi, surface_n, boundary_layer");
+    throw;
+  }
+}
+
+std::vector<std::pair<std::string, double>> SlidingModeController::parameters() const {
+  auto out = continuous_.parameters();
+  out.emplace_back("c", smc_.c);
+  out.emplace_back("k", smc_.k);
+  out.emplace_back("phi", smc_.phi);
+  out.emplace_back("boundary_layer", smc_.switching == SwitchingFunction::BoundaryLayer ? 1.0 : 0.0);
+  return out;
+}
+
+}  // namespace cstr

@@ -1,0 +1,20 @@
+find_package(spdlog REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+
+# Helpers shared by every executable: CLI conventions, logging set-up, plotting, JSON.
+add_library(cstr_tooling SHARED
+  common/cli.cpp
+  common/plot.cpp
+)
+target_include_directories(cstr_tooling PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/common/include)
+target_link_libraries(cstr_tooling PUBLIC cstr_core spdlog::spdlog CLI11::CLI11 nlohmann_json::nlohmann_json
+                      PRIVATE cstr_warnings)
+
+add_subdirectory(sim)
+if(CSTR_BUILD_DDS)
+  add_subdirectory(plant)
+  add_subdirectory(controller)
+  add_subdirectory(supervisor)
+  add_subdirectory(cstrctl)
+endif()

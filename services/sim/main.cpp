@@ -1,0 +1,118 @@
+// cstr-sim: the offline closed-loop studies of the paper and beyond, in-process, with the same
+// core the services use.
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <filesystem>
+#include <iostream>
+#include <sstream>
+
+#include "cstr/imc_pid_tuning.hpp"
+#include "cstr/scenario.hpp"
+#include "cstr/tooling/cli.hpp"
+#include "cstr/validation.hpp"
+#include "report.hpp"
+
+namespace {
+
+std::vector<std::string> split(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  for (std::string item; std::getline(ss, item, ',');)
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"cstr-sim: closed-loop studies of the isothermal Van de Vusse CSTR (paper reproduction)", "cstr-sim"};
+  std::string log_level = "warn";
+  cstr::tooling::addCommonOptions(app, log_level);
+
+  std::vector<std::string> scenarios{"paper"};
+  std::string controllers = "pid,imc-pid,smc,hybrid";
+  std::string out_dir = "out/sim";
+  std::string preset;
+  std::vector<std::string> overrides;
+  bool json = false;
+  bool no_plot = false;
+  cstr::ScenarioOptions opt;
+  double lambda = 0.5;
+
+  app.add_option("scenario", scenarios, "Scenarios to run: paper, step-up, step-down, unreachable, disturbance, all")
+      ->capture_default_str();
+  app.add_option("--controller,-c", controllers, "Comma-separated controllers: pid, imc-pid, smc, hybrid")
+      ->capture_default_str();
+  app.add_option("--lambda", lambda, "IMC filter time constant lambda [min] (> 0)")->capture_default_str();
+  app.add_option("--preset", preset,
+                 "IMC gains: 'paper' (printed) or 'derived' (from the corrected model); default: paper for the "
+                 "paper study, derived otherwise");
+  app.add_option("--set", overrides, "Controller parameter key=value (repeatable), e.g. --set switching=sat");
+  app.add_option("--setpoint", opt.setpoint, "Target C_B [mol/L] for the nonlinear step scenarios");
+  app.add_flag("--allow-unreachable", opt.allow_unreachable,
+               "Run a setpoint the plant cannot hold at steady state, to show what the controllers do");
+  app.add_flag("--physical-limits", opt.physical_limits, "Paper study: keep D = D_s + u within [0, u_max]");
+  app.add_option("--u-max", opt.u_max, "Upper limit of the dilution rate D [1/min]")->capture_default_str();
+  app.add_option("--dt", opt.dt, "Sample period [min]")->capture_default_str();
+  app.add_option("--t-end", opt.t_end, "Simulated time [min] (default: the scenario's own)");
+  app.add_option("--out-dir", out_dir, "Directory for CSV trajectories and PNG plots")->capture_default_str();
+  app.add_flag("--json", json, "Print every result as a JSON array on stdout (and nothing else)");
+  app.add_flag("--no-plot", no_plot, "Do not render PNG plots");
+
+  return cstr::tooling::runMain(app, argc, argv, [&]() -> int {
+    cstr::tooling::setupLogging("cstr-sim", log_level);
+    if (scenarios.size() == 1 && scenarios[0] == "all") scenarios = cstr::scenarioNames();
+    cstr::requirePositive("lambda", lambda);
+    const auto labels = split(controllers);
+    if (labels.empty()) throw cstr::ParameterError("controller = '' is empty; allowed: pid, imc-pid, smc, hybrid");
+    for (const auto& l : labels) (void)cstr::parseAlgorithm(l);
+    // Validate every scenario before running any, so a typo costs nothing.
+    std::vector<cstr::ScenarioDefinition> defs;
+    for (const auto& s : scenarios) defs.push_back(cstr::makeScenario(s, opt));
+    std::filesystem::create_directories(out_dir);
+
+    nlohmann::json all = nlohmann::json::array();
+    for (const auto& def : defs) {
+      std::vector<cstr::ScenarioResult> results;
+      for (const auto& label : labels) {
+        cstr::ControllerConfig cfg;
+        cfg.algorithm = cstr::parseAlgorithm(label);
+        cfg.lambda = lambda;
+        const std::string p = preset.empty() ? (def.name == "paper" ? "paper" : "derived") : preset;
+        cfg.set("preset", p);
+        for (const auto& kv : overrides) {
+          const auto eq = kv.find('=');
+          if (eq == std::string::npos)
+            throw cstr::ParameterError("--set '" + kv + "' is not key=value");
+          cfg.set(kv.substr(0, eq), kv.substr(eq + 1));
+        }
+        const auto t0 = std::chrono::steady_clock::now();
+        results.push_back(cstr::runScenario(def, opt, cfg, label));
+        const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        spdlog::info("{} / {}: {} samples in {:.3f} ms", def.name, label, results.back().trajectory.size(),
+                     wall * 1e3);
+        const std::string csv = out_dir + "/" + def.name + "_" + label + ".csv";
+        cstr::sim::writeCsv(results.back(), csv);
+        all.push_back(cstr::sim::toJson(results.back()));
+      }
+      if (!json) {
+        std::cout << def.description << "\n";
+        if (def.name == "paper") cstr::sim::printPaperTables(std::cout, results);
+        cstr::sim::printMetricsTable(std::cout, results);
+      }
+      if (!no_plot) {
+        const std::string png = out_dir + "/" + def.name + ".png";
+        try {
+          cstr::sim::plotScenario(results, png, def.plant == cstr::PlantKind::Linear);
+          spdlog::info("plot written to {}", png);
+          if (!json) std::cout << "plot: " << png << "\n\n";
+        } catch (const std::exception& e) {
+          spdlog::warn("no plot: {}", e.what());
+        }
+      }
+    }
+    if (json) std::cout << all.dump(2) << "\n";
+    return 0;
+  });
+}
