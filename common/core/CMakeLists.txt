@@ -15,6 +15,7 @@ add_library(cstr_core SHARED
   src/metrics.cpp
   src/closed_loop.cpp
   src/scenario.cpp
+  src/command_gate.cpp
 )
 target_include_directories(cstr_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

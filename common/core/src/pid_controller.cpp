@@ -113,6 +113,12 @@ void PidController::trackWithOffset(double u_applied, double setpoint, double me
   last_offset_ = offset;
 }
 
+void PidController::align(double u_applied) {
+  if (!has_previous_) return;
+  integral_ += u_applied - last_output_;
+  last_output_ = u_applied;
+}
+
 void PidController::setPidParameters(const PidParameters& p) {
   p.validate();
   // Keep the last output continuous under the new gains (bumpless retune).

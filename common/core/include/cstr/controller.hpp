@@ -46,6 +46,11 @@ class Controller {
   /// Standby: follow the input someone else applied so that a later take-over is bumpless.
   virtual void track(double u_applied, double setpoint, double measurement, double dt) = 0;
 
+  /// The input actually applied after this controller's last update() was u_applied (another
+  /// controller was in charge, the plant saturated it or held a fail-safe value): shift the
+  /// internal state so that the next update() continues from u_applied, as if it had produced it.
+  virtual void align(double u_applied) = 0;
+
   /// Forget all history (integrators, filters, previous samples).
   virtual void reset() = 0;
 

@@ -29,6 +29,7 @@ class PidController final : public Controller {
   void track(double u_applied, double setpoint, double measurement, double dt) override {
     trackWithOffset(u_applied, setpoint, measurement, dt, 0.0);
   }
+  void align(double u_applied) override;
   void reset() override;
   void setParameter(std::string_view key, double value) override;
   [[nodiscard]] std::vector<std::pair<std::string, double>> parameters() const override;

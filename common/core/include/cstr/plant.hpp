@@ -25,6 +25,7 @@ class Plant {
 };
 
 class NonlinearReactorPlant final : public Plant {
+  // Not movable: the integrator's right-hand side refers to this object.
  public:
   NonlinearReactorPlant(VanDeVusseParams params, ReactorState x0, CvodeOptions options = {});
   [[nodiscard]] double output() const override { return x_.cb; }
@@ -33,6 +34,11 @@ class NonlinearReactorPlant final : public Plant {
   [[nodiscard]] double time() const override { return t_; }
   [[nodiscard]] ReactorState state() const override { return x_; }
   [[nodiscard]] CvodeStats stats() const { return integrator_.stats(); }
+  /// Continue from state x (after a failed step): the next step() restarts the integrator.
+  void restart(ReactorState x) {
+    x_ = x;
+    u_ = -1.0;
+  }
   [[nodiscard]] const VanDeVusseParams& params() const { return params_; }
 
  private:

@@ -17,6 +17,7 @@ class SlidingModeController final : public Controller {
   void activate(double u_in_force, double setpoint, double measurement) override;
   double update(double setpoint, double measurement, double dt) override;
   void track(double u_applied, double setpoint, double measurement, double dt) override;
+  void align(double u_applied) override { continuous_.align(u_applied); }
   void reset() override;
   void setParameter(std::string_view key, double value) override;
   [[nodiscard]] std::vector<std::pair<std::string, double>> parameters() const override;

@@ -1,0 +1,181 @@
+#pragma once
+// Typed RAII DataWriter and DataReader, each with its own listener (a deadline callback routed
+// to a participant or publisher listener can crash Fast DDS 2.9.1). Listeners count statuses
+// and wake the service loop; they never touch entities.
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/DataWriterListener.hpp>
+#include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
+
+#include <atomic>
+#include <chrono>
+#include <functional>
+#include <string>
+#include <thread>
+
+#include "cstr/dds/participant.hpp"
+#include "cstr/dds/wakeup.hpp"
+
+namespace cstr::dds {
+
+using WriterQosEdit = std::function<void(eprosima::fastdds::dds::DataWriterQos&)>;
+using ReaderQosEdit = std::function<void(eprosima::fastdds::dds::DataReaderQos&)>;
+
+/// Sets a Duration_t from seconds.
+eprosima::fastrtps::Duration_t toDuration(double seconds);
+
+struct WriterStatus {
+  std::atomic<int> matched{0};
+  std::atomic<long> deadline_missed{0};
+  std::atomic<long> liveliness_lost{0};
+};
+
+struct ReaderStatus {
+  std::atomic<int> matched{0};
+  std::atomic<long> deadline_missed{0};
+  std::atomic<int> alive_writers{0};
+  std::atomic<long> liveliness_lost_events{0};
+  std::atomic<long> samples_lost{0};
+};
+
+template <class T, class PubSubType>
+class Writer {
+ public:
+  Writer(Participant& p, const std::string& topic, const std::string& profile, const WriterQosEdit& edit = {})
+      : participant_(p) {
+    eprosima::fastdds::dds::DataWriterQos qos;
+    if (p.publisher()->get_datawriter_qos_from_profile(profile, qos) != ReturnCode_t::RETCODE_OK)
+      throw DdsError("no data_writer profile '" + profile + "' in the QoS file");
+    if (edit) edit(qos);
+    writer_ = p.publisher()->create_datawriter(p.topic<PubSubType>(topic), qos, &listener_,
+                                               eprosima::fastdds::dds::StatusMask::all());
+    if (writer_ == nullptr) throw DdsError("create_datawriter failed for " + topic + " (profile " + profile + ")");
+  }
+  ~Writer() {
+    if (writer_) participant_.publisher()->delete_datawriter(writer_);
+  }
+  Writer(const Writer&) = delete;
+  Writer& operator=(const Writer&) = delete;
+
+  bool write(T& sample) { return writer_->write(&sample); }
+  /// Ownership strength is mutable QoS: the supervisor's epoch decides who is strongest.
+  bool setStrength(int32_t strength) {
+    eprosima::fastdds::dds::DataWriterQos qos = writer_->get_qos();
+    qos.ownership_strength().value = static_cast<uint32_t>(strength);
+    return writer_->set_qos(qos) == ReturnCode_t::RETCODE_OK;
+  }
+  /// Blocks until at least n readers matched or the timeout passes.
+  bool waitForMatched(int n, std::chrono::milliseconds timeout) const {
+    const auto until = std::chrono::steady_clock::now() + timeout;
+    while (listener_.status.matched.load() < n) {
+      if (std::chrono::steady_clock::now() > until) return false;
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    return true;
+  }
+  [[nodiscard]] const WriterStatus& status() const noexcept { return listener_.status; }
+  [[nodiscard]] eprosima::fastdds::dds::DataWriter* raw() const noexcept { return writer_; }
+
+ private:
+  struct Listener final : eprosima::fastdds::dds::DataWriterListener {
+    WriterStatus status;
+    void on_publication_matched(eprosima::fastdds::dds::DataWriter*,
+                                const eprosima::fastdds::dds::PublicationMatchedStatus& s) override {
+      status.matched = s.current_count;
+    }
+    void on_offered_deadline_missed(eprosima::fastdds::dds::DataWriter*,
+                                    const eprosima::fastdds::dds::OfferedDeadlineMissedStatus&) override {
+      ++status.deadline_missed;
+    }
+    void on_liveliness_lost(eprosima::fastdds::dds::DataWriter*,
+                            const eprosima::fastdds::dds::LivelinessLostStatus&) override {
+      ++status.liveliness_lost;
+    }
+  };
+  Participant& participant_;
+  Listener listener_;
+  eprosima::fastdds::dds::DataWriter* writer_ = nullptr;
+};
+
+template <class T, class PubSubType>
+class Reader {
+ public:
+  /// wake (optional) is notified on data and on every status change.
+  Reader(Participant& p, const std::string& topic, const std::string& profile, Wakeup* wake,
+         const ReaderQosEdit& edit = {})
+      : participant_(p) {
+    listener_.wake = wake;
+    eprosima::fastdds::dds::DataReaderQos qos;
+    if (p.subscriber()->get_datareader_qos_from_profile(profile, qos) != ReturnCode_t::RETCODE_OK)
+      throw DdsError("no data_reader profile '" + profile + "' in the QoS file");
+    if (edit) edit(qos);
+    reader_ = p.subscriber()->create_datareader(p.topic<PubSubType>(topic), qos, &listener_,
+                                                eprosima::fastdds::dds::StatusMask::all());
+    if (reader_ == nullptr) throw DdsError("create_datareader failed for " + topic + " (profile " + profile + ")");
+  }
+  ~Reader() {
+    if (reader_) participant_.subscriber()->delete_datareader(reader_);
+  }
+  Reader(const Reader&) = delete;
+  Reader& operator=(const Reader&) = delete;
+
+  /// Takes one valid sample; false when none is left.
+  bool take(T& sample, eprosima::fastdds::dds::SampleInfo* info_out = nullptr) {
+    eprosima::fastdds::dds::SampleInfo info;
+    while (reader_->take_next_sample(&sample, &info) == ReturnCode_t::RETCODE_OK) {
+      if (info.valid_data) {
+        if (info_out) *info_out = info;
+        return true;
+      }
+    }
+    return false;
+  }
+  bool waitForMatched(int n, std::chrono::milliseconds timeout) const {
+    const auto until = std::chrono::steady_clock::now() + timeout;
+    while (listener_.status.matched.load() < n) {
+      if (std::chrono::steady_clock::now() > until) return false;
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    return true;
+  }
+  [[nodiscard]] const ReaderStatus& status() const noexcept { return listener_.status; }
+  [[nodiscard]] eprosima::fastdds::dds::DataReader* raw() const noexcept { return reader_; }
+
+ private:
+  struct Listener final : eprosima::fastdds::dds::DataReaderListener {
+    ReaderStatus status;
+    Wakeup* wake = nullptr;
+    void poke() {
+      if (wake) wake->notify();
+    }
+    void on_data_available(eprosima::fastdds::dds::DataReader*) override { poke(); }
+    void on_subscription_matched(eprosima::fastdds::dds::DataReader*,
+                                 const eprosima::fastdds::dds::SubscriptionMatchedStatus& s) override {
+      status.matched = s.current_count;
+      poke();
+    }
+    void on_requested_deadline_missed(eprosima::fastdds::dds::DataReader*,
+                                      const eprosima::fastdds::dds::RequestedDeadlineMissedStatus&) override {
+      ++status.deadline_missed;
+      poke();
+    }
+    void on_liveliness_changed(eprosima::fastdds::dds::DataReader*,
+                               const eprosima::fastdds::dds::LivelinessChangedStatus& s) override {
+      status.alive_writers = s.alive_count;
+      if (s.not_alive_count_change > 0) status.liveliness_lost_events += s.not_alive_count_change;
+      poke();
+    }
+    void on_sample_lost(eprosima::fastdds::dds::DataReader*,
+                        const eprosima::fastdds::dds::SampleLostStatus& s) override {
+      status.samples_lost = s.total_count;
+    }
+  };
+  Participant& participant_;
+  Listener listener_;
+  eprosima::fastdds::dds::DataReader* reader_ = nullptr;
+};
+
+}  // namespace cstr::dds

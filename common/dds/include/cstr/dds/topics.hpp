@@ -1,0 +1,46 @@
+#pragma once
+// Topic names and the QoS profile of each endpoint, in one place.
+#include <chrono>
+#include <cstdint>
+
+#include "ActiveController.h"
+#include "ActiveControllerPubSubTypes.h"
+#include "Command.h"
+#include "CommandPubSubTypes.h"
+#include "ControllerStatus.h"
+#include "ControllerStatusPubSubTypes.h"
+#include "Disturbance.h"
+#include "DisturbancePubSubTypes.h"
+#include "Event.h"
+#include "EventPubSubTypes.h"
+#include "Measurement.h"
+#include "MeasurementPubSubTypes.h"
+#include "Request.h"
+#include "RequestPubSubTypes.h"
+#include "Setpoint.h"
+#include "SetpointPubSubTypes.h"
+#include "Tuning.h"
+#include "TuningPubSubTypes.h"
+
+namespace cstr::dds {
+
+namespace topic {
+inline constexpr const char* kMeasurement = "cstr/measurement";
+inline constexpr const char* kCommand = "cstr/command";
+inline constexpr const char* kSetpoint = "cstr/setpoint";
+inline constexpr const char* kActiveController = "cstr/active_controller";
+inline constexpr const char* kControllerStatus = "cstr/controller_status";
+inline constexpr const char* kTuning = "cstr/tuning";
+inline constexpr const char* kDisturbance = "cstr/disturbance";
+inline constexpr const char* kEvent = "cstr/event";
+inline constexpr const char* kRequest = "cstr/request";
+inline constexpr const char* kReply = "cstr/reply";
+}  // namespace topic
+
+/// CLOCK_REALTIME in nanoseconds, the stamp every sample carries.
+inline int64_t wallNowNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+}  // namespace cstr::dds

@@ -1,0 +1,36 @@
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <filesystem>
+#include <mutex>
+
+#include "cstr/dds/endpoint.hpp"
+#include "cstr/dds/participant.hpp"
+#include "cstr/validation.hpp"
+
+namespace cstr::dds {
+
+eprosima::fastrtps::Duration_t toDuration(double seconds) {
+  const auto sec = static_cast<int32_t>(seconds);
+  const auto nsec = static_cast<uint32_t>((seconds - sec) * 1e9);
+  return {sec, nsec};
+}
+
+std::string loadQosProfiles(const std::string& qos_file) {
+  static std::mutex mutex;
+  static std::string loaded;
+  std::lock_guard<std::mutex> lock(mutex);
+  std::string file = qos_file;
+  if (file.empty()) {
+    if (const char* env = std::getenv("FASTRTPS_DEFAULT_PROFILES_FILE"); env && *env) file = env;
+    else file = CSTR_SOURCE_QOS_FILE;
+  }
+  if (file == loaded) return loaded;
+  if (!std::filesystem::is_regular_file(file))
+    throw ParameterError("qos file = '" + file + "' does not exist or is not a file");
+  if (eprosima::fastdds::dds::DomainParticipantFactory::get_instance()->load_XML_profiles_file(file) !=
+      ReturnCode_t::RETCODE_OK)
+    throw ParameterError("qos file = '" + file + "' is not a valid Fast DDS XML profiles file");
+  loaded = file;
+  return loaded;
+}
+
+}  // namespace cstr::dds

@@ -1,0 +1,27 @@
+#pragma once
+// Options every DDS service and cstrctl share, and clean shutdown on SIGINT/SIGTERM.
+#include <CLI/CLI.hpp>
+#include <atomic>
+#include <string>
+
+namespace cstr::tooling {
+
+struct ServiceOptions {
+  int domain = 0;
+  std::string qos_file;      // "" = FASTRTPS_DEFAULT_PROFILES_FILE or deploy/qos/cstr_qos.xml
+  std::string security_dir;  // "" = DDS Security off
+  std::string log_level = "info";
+};
+
+/// --domain, --qos, --security, --log-level, --version.
+void addServiceOptions(CLI::App& app, ServiceOptions& o);
+
+/// Installs SIGINT/SIGTERM handlers that set the flag returned by stopRequested().
+void installShutdownHandlers();
+bool stopRequested() noexcept;
+void requestStop() noexcept;
+
+/// Loop ids: letters, digits, '-', '_', 1..32 characters. Throws ParameterError otherwise.
+void validateLoopId(const std::string& id);
+
+}  // namespace cstr::tooling

@@ -1,0 +1,46 @@
+#include "cstr/tooling/service.hpp"
+
+#include <csignal>
+
+#include "cstr/tooling/cli.hpp"
+#include "cstr/validation.hpp"
+
+namespace cstr::tooling {
+
+namespace {
+std::atomic<bool> g_stop{false};
+extern "C" void onSignal(int) { g_stop.store(true); }
+}  // namespace
+
+void addServiceOptions(CLI::App& app, ServiceOptions& o) {
+  addCommonOptions(app, o.log_level);
+  app.add_option("--domain", o.domain, "DDS domain id")->check(CLI::Range(0, 232))->capture_default_str();
+  app.add_option("--qos", o.qos_file, "Fast DDS XML QoS profiles file (default: $FASTRTPS_DEFAULT_PROFILES_FILE or "
+                                      "deploy/qos/cstr_qos.xml)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--security", o.security_dir,
+                 "Directory with this service's DDS Security certificates and permissions (turns security on)")
+      ->check(CLI::ExistingDirectory);
+}
+
+void installShutdownHandlers() {
+  struct sigaction sa {};
+  sa.sa_handler = onSignal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
+
+bool stopRequested() noexcept { return g_stop.load(); }
+void requestStop() noexcept { g_stop.store(true); }
+
+void validateLoopId(const std::string& id) {
+  const bool ok_len = !id.empty() && id.size() <= 32;
+  bool ok_chars = true;
+  for (char c : id)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_')) ok_chars = false;
+  if (!ok_len || !ok_chars)
+    throw ParameterError("loop = '" + id + "' is invalid; allowed: 1..32 characters of [A-Za-z0-9_-]");
+}
+
+}  // namespace cstr::tooling

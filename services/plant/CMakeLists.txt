@@ -1,0 +1,2 @@
+add_executable(cstr-plant main.cpp plant_service.cpp)
+target_link_libraries(cstr-plant PRIVATE cstr_dds cstr_tooling cstr_warnings)

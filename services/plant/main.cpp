@@ -1,0 +1,54 @@
+// cstr-plant: the simulated Van de Vusse reactor(s), integrated by CVODE, over DDS.
+#include <spdlog/spdlog.h>
+
+#include "cstr/tooling/cli.hpp"
+#include "cstr/tooling/service.hpp"
+#include "cstr/validation.hpp"
+#include "plant_service.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"cstr-plant: simulated isothermal Van de Vusse CSTR(s) publishing measurements over DDS", "cstr-plant"};
+  cstr::tooling::ServiceOptions so;
+  cstr::tooling::addServiceOptions(app, so);
+  cstr::plant::PlantConfig c;
+  std::string name = "plant";
+  std::string loop = "R1";
+  int nloops = 0;
+  std::string failsafe = "hold";
+  app.add_option("--name", name, "Participant / event source name")->capture_default_str();
+  app.add_option("--loop", loop, "Loop id (or a comma-separated list of ids)")->capture_default_str();
+  app.add_option("--loops", nloops, "Host N loops named R1..RN (overrides --loop)")->check(CLI::Range(1, 10000));
+  app.add_option("--period", c.period, "Sample period [model min]")->capture_default_str();
+  app.add_option("--time-scale", c.time_scale, "Model minutes per wall second")->capture_default_str();
+  app.add_flag("--lockstep", c.lockstep, "Integrate sample k+1 only when the command answering k has arrived");
+  app.add_option("--lockstep-timeout", c.lockstep_timeout, "Lock-step: wall seconds to wait before fail-safe")
+      ->capture_default_str();
+  app.add_option("--duration", c.duration, "Model minutes to run (0 = until SIGINT/SIGTERM)")->capture_default_str();
+  app.add_option("--deadline-periods", c.deadline_periods, "Command deadline in sample periods")->capture_default_str();
+  app.add_option("--setpoint", c.setpoint, "Initial C_B setpoint [mol/L] (default: the steady state)");
+  app.add_option("--failsafe", failsafe, "Fail-safe policy: hold the last input, or apply --safe-input")
+      ->check(CLI::IsMember({"hold", "safe"}))
+      ->capture_default_str();
+  app.add_option("--safe-input", c.safe_input, "Fail-safe dilution rate [1/min]")->capture_default_str();
+  app.add_option("--u-min", c.limits.u_min, "Lowest dilution rate accepted [1/min]")->capture_default_str();
+  app.add_option("--u-max", c.limits.u_max, "Highest dilution rate accepted [1/min]")->capture_default_str();
+  app.add_option("--rtol", c.cvode.rtol, "CVODE relative tolerance")->capture_default_str();
+  app.add_option("--atol", c.cvode.atol, "CVODE absolute tolerance")->capture_default_str();
+
+  return cstr::tooling::runMain(app, argc, argv, [&]() -> int {
+    cstr::tooling::setupLogging("cstr-plant", so.log_level);
+    cstr::tooling::installShutdownHandlers();
+    c.failsafe = failsafe == "hold" ? cstr::plant::FailSafePolicy::Hold : cstr::plant::FailSafePolicy::SafeInput;
+    c.loops.clear();
+    if (nloops > 0) {
+      for (int i = 1; i <= nloops; ++i) c.loops.push_back("R" + std::to_string(i));
+    } else {
+      std::stringstream ss(loop);
+      for (std::string id; std::getline(ss, id, ',');) c.loops.push_back(id);
+    }
+    cstr::dds::ParticipantOptions po{so.domain, name, so.qos_file, so.security_dir};
+    cstr::plant::PlantService service(po, c);
+    service.run();
+    return 0;
+  });
+}

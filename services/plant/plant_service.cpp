@@ -1,0 +1,290 @@
+#include "plant_service.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <cmath>
+#include <thread>
+
+#include "cstr/tooling/service.hpp"
+#include "cstr/validation.hpp"
+
+namespace cstr::plant {
+
+using Clock = std::chrono::steady_clock;
+using cstr::msg::Severity;
+
+void PlantConfig::validate() const {
+  if (loops.empty()) throw ParameterError("loops: at least one loop id is needed");
+  for (const auto& l : loops) tooling::validateLoopId(l);
+  requireInRange("period [min]", period, 1e-4, 10.0);
+  requireInRange("time_scale [model min per wall s]", time_scale, 1e-3, 1e4);
+  requirePositive("lockstep_timeout", lockstep_timeout);
+  requireNonNegative("duration", duration);
+  requireInRange("deadline_periods", deadline_periods, 1.0, 1000.0);
+  limits.validate();
+  requireInRange("safe_input", safe_input, limits.u_min, limits.u_max);
+  model.validate();
+  cvode.validate();
+  if (setpoint != 0.0) {
+    const auto r = reachableSet(model, model.caf_s, std::max(0.0, limits.u_min), limits.u_max);
+    if (!r.contains(setpoint))
+      throw ParameterError(formatRangeError("setpoint", setpoint,
+                                            "[" + std::to_string(r.cb_lo) + ", " + std::to_string(r.cb_hi) +
+                                                "] (the reachable steady states)"));
+  }
+}
+
+struct PlantService::Loop {
+  std::string id;
+  NonlinearReactorPlant reactor;
+  CommandGate gate;
+  double setpoint;
+  double caf;
+  double u_applied;           // held over the interval that just ended
+  std::string applied_by;     // "" in fail-safe or before the first command
+  uint64_t applied_seq = 0;
+  cstr::msg::PlantMode mode = cstr::msg::PLANT_STARTING;
+  // The newest accepted command since the last tick.
+  bool has_pending = false;
+  double pending_u = 0.0;
+  std::string pending_by;
+  uint64_t pending_seq = 0;
+  Clock::time_point last_valid_arrival{};
+  bool ever_commanded = false;
+  cstr::msg::Measurement msg;  // reused every sample: no allocation once the strings have grown
+  std::map<std::string, std::pair<Clock::time_point, uint64_t>> refusal_rate;  // code -> (last event, count)
+
+  Loop(std::string loop_id, const PlantConfig& c)
+      : id(loop_id),
+        reactor(c.model, steadyState(c.model, c.model.d_s, c.model.caf_s), c.cvode),
+        gate(loop_id, c.limits),
+        setpoint(c.setpoint != 0.0 ? c.setpoint : steadyState(c.model, c.model.d_s, c.model.caf_s).cb),
+        caf(c.model.caf_s),
+        u_applied(c.model.d_s) {
+    msg.loop_id(id);
+  }
+};
+
+PlantService::PlantService(const dds::ParticipantOptions& o, PlantConfig config) : config_(std::move(config)) {
+  config_.validate();
+  participant_ = std::make_unique<dds::Participant>(o);
+  events_ = std::make_unique<dds::EventLog>(*participant_, o.name);
+  const double wall = config_.wallPeriodSeconds();
+  const auto deadline = dds::toDuration(wall * config_.deadline_periods);
+  measurement_ = std::make_unique<dds::Writer<cstr::msg::Measurement, cstr::msg::MeasurementPubSubType>>(
+      *participant_, dds::topic::kMeasurement, "measurement_writer",
+      [&](auto& q) { q.deadline().period = deadline; });
+  commands_ = std::make_unique<dds::Reader<cstr::msg::Command, cstr::msg::CommandPubSubType>>(
+      *participant_, dds::topic::kCommand, "command_reader", &wakeup_, [&](auto& q) {
+        q.deadline().period = deadline;
+        q.liveliness().lease_duration = deadline;
+      });
+  setpoints_ = std::make_unique<dds::Reader<cstr::msg::Setpoint, cstr::msg::SetpointPubSubType>>(
+      *participant_, dds::topic::kSetpoint, "state_reader", &wakeup_);
+  disturbances_ = std::make_unique<dds::Reader<cstr::msg::Disturbance, cstr::msg::DisturbancePubSubType>>(
+      *participant_, dds::topic::kDisturbance, "state_reader", &wakeup_);
+  for (const auto& id : config_.loops) loops_.emplace(id, std::make_unique<Loop>(id, config_));
+}
+
+PlantService::~PlantService() = default;
+
+void PlantService::refuse(Loop* l, const std::string& loop_id, CommandVerdict v, double u, const std::string& who) {
+  ++counters_.refused;
+  const std::string code = "command.refused." + std::string(toString(v));
+  if (l == nullptr) {
+    // Another plant may host that loop: tell once per loop id, then only count.
+    if (foreign_loops_[loop_id]++ == 0)
+      events_->raise(loop_id, cstr::msg::SEVERITY_WARNING, code,
+                     "command from '" + who + "' for loop '" + loop_id + "', which this plant does not host", u);
+    return;
+  }
+  // Rate-limited: at most one event per code and second, carrying the count of refusals.
+  auto& [last, count] = l->refusal_rate[code];
+  ++count;
+  const auto now = Clock::now();
+  if (now - last < std::chrono::seconds(1)) return;
+  last = now;
+  std::string why;
+  switch (v) {
+    case CommandVerdict::NotFinite: why = "u is not a finite number"; break;
+    case CommandVerdict::OutOfRange:
+      why = "u = " + std::to_string(u) + " is outside [" + std::to_string(l->gate.limits().u_min) + ", " +
+            std::to_string(l->gate.limits().u_max) + "] 1/min";
+      break;
+    case CommandVerdict::Stale: why = "it answers a sample older than the command last applied"; break;
+    default: why = std::string(toString(v));
+  }
+  events_->raise(l->id, cstr::msg::SEVERITY_ALARM, code,
+                 "refused command from '" + who + "': " + why + " (" + std::to_string(count) + " since last report)",
+                 u, seq_);
+  count = 0;
+}
+
+void PlantService::handleCommand(const cstr::msg::Command& c, Clock::time_point now) {
+  auto it = loops_.find(c.loop_id());
+  Loop* l = it == loops_.end() ? nullptr : it->second.get();
+  const CommandVerdict v = l ? l->gate.check(c.loop_id(), c.u(), c.answers_seq()) : CommandVerdict::WrongLoop;
+  if (v != CommandVerdict::Accept) {
+    refuse(l, c.loop_id(), v, c.u(), c.controller_id());
+    return;
+  }
+  // Commands answering a sample we have not published yet cannot be genuine.
+  if (c.answers_seq() > seq_) {
+    refuse(l, c.loop_id(), CommandVerdict::Stale, c.u(), c.controller_id());
+    return;
+  }
+  if (l->has_pending && c.answers_seq() < l->pending_seq) return;  // keep the newest
+  l->has_pending = true;
+  l->pending_u = c.u();
+  l->pending_by = c.controller_id();
+  l->pending_seq = c.answers_seq();
+  l->last_valid_arrival = now;
+}
+
+void PlantService::collectInputs() {
+  const auto now = Clock::now();
+  cstr::msg::Command c;
+  while (commands_->take(c)) handleCommand(c, now);
+  cstr::msg::Setpoint s;
+  while (setpoints_->take(s)) {
+    auto it = loops_.find(s.loop_id());
+    if (it == loops_.end()) continue;
+    if (!std::isfinite(s.value()) || s.value() < 0.0) {
+      events_->raise(s.loop_id(), cstr::msg::SEVERITY_ALARM, "setpoint.refused",
+                     "setpoint " + std::to_string(s.value()) + " from " + s.requested_by() + " is not a valid C_B",
+                     s.value());
+      continue;
+    }
+    if (it->second->setpoint != s.value())
+      events_->raise(s.loop_id(), cstr::msg::SEVERITY_INFO, "setpoint.applied",
+                     "setpoint " + std::to_string(s.value()) + " mol/L from " + s.requested_by(), s.value(), seq_ + 1);
+    it->second->setpoint = s.value();
+  }
+  cstr::msg::Disturbance d;
+  while (disturbances_->take(d)) {
+    auto it = loops_.find(d.loop_id());
+    if (it == loops_.end()) continue;
+    if (!std::isfinite(d.c_af()) || d.c_af() < 0.0 || d.c_af() > 100.0) {
+      events_->raise(d.loop_id(), cstr::msg::SEVERITY_ALARM, "disturbance.refused",
+                     "C_Af = " + std::to_string(d.c_af()) + " is outside [0, 100] mol/L", d.c_af());
+      continue;
+    }
+    if (it->second->caf != d.c_af())
+      events_->raise(d.loop_id(), cstr::msg::SEVERITY_INFO, "disturbance.applied",
+                     "C_Af = " + std::to_string(d.c_af()) + " mol/L from " + d.requested_by(), d.c_af(), seq_ + 1);
+    it->second->caf = d.c_af();
+  }
+}
+
+bool PlantService::allAnswered() const {
+  for (const auto& [id, l] : loops_)
+    if (!l->has_pending || l->pending_seq != seq_) return false;
+  return true;
+}
+
+void PlantService::stepLoop(Loop& l, Clock::time_point now) {
+  const auto deadline = std::chrono::duration<double>(config_.wallPeriodSeconds() * config_.deadline_periods);
+  const bool fresh = l.has_pending && (config_.lockstep ? l.pending_seq == seq_ : now - l.last_valid_arrival <= deadline);
+  double u;
+  if (fresh) {
+    u = l.pending_u;
+    if (l.mode == cstr::msg::PLANT_FAILSAFE)
+      events_->raise(l.id, cstr::msg::SEVERITY_INFO, "failsafe.exit",
+                     "commands from '" + l.pending_by + "' again; control resumes", u, seq_);
+    if (!l.applied_by.empty() && l.applied_by != l.pending_by)
+      events_->raise(l.id, cstr::msg::SEVERITY_INFO, "controller.changed",
+                     "'" + l.pending_by + "' replaces '" + l.applied_by + "' at sample " + std::to_string(seq_ + 1) +
+                         ", bump " + std::to_string(u - l.u_applied) + " 1/min",
+                     u - l.u_applied, seq_ + 1);
+    l.applied_by = l.pending_by;
+    l.applied_seq = l.pending_seq;
+    l.gate.markApplied(l.pending_seq);
+    l.mode = cstr::msg::PLANT_NORMAL;
+    l.ever_commanded = true;
+  } else if (!l.ever_commanded) {
+    u = l.u_applied;  // starting: hold the steady-state input until a controller answers
+    l.mode = cstr::msg::PLANT_STARTING;
+  } else {
+    u = config_.failsafe == FailSafePolicy::Hold ? l.u_applied : config_.safe_input;
+    if (l.mode != cstr::msg::PLANT_FAILSAFE)
+      events_->raise(l.id, cstr::msg::SEVERITY_ALARM, "failsafe.enter",
+                     "no valid command within " + std::to_string(config_.deadline_periods) + " periods; holding D = " +
+                         std::to_string(u) + " 1/min",
+                     u, seq_);
+    l.mode = cstr::msg::PLANT_FAILSAFE;
+    l.applied_by.clear();
+    ++counters_.failsafe_samples;
+  }
+  l.has_pending = l.has_pending && !config_.lockstep && fresh;
+  try {
+    l.reactor.step(u, l.caf, config_.period);
+  } catch (const std::exception& e) {
+    // Never stop the plant: report, restart the integrator from the last good state.
+    events_->raise(l.id, cstr::msg::SEVERITY_CRITICAL, "plant.integration_failed", e.what(), u, seq_);
+    l.reactor.restart(l.reactor.state());
+  }
+  l.u_applied = u;
+}
+
+void PlantService::publish(Loop& l) {
+  auto& m = l.msg;
+  const auto x = l.reactor.state();
+  m.seq(seq_);
+  m.model_time(static_cast<double>(seq_) * config_.period);
+  m.wall_time_ns(dds::wallNowNs());
+  m.c_a(x.ca);
+  m.c_b(x.cb);
+  m.c_af(l.caf);
+  m.setpoint(l.setpoint);
+  m.u_applied(l.u_applied);
+  m.applied_controller(l.applied_by);
+  m.applied_command_seq(l.applied_seq);
+  m.mode(l.mode);
+  measurement_->write(m);
+}
+
+PlantCounters PlantService::run() {
+  const auto wall_period = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(config_.wallPeriodSeconds()));
+  const uint64_t last = config_.duration > 0.0 ? static_cast<uint64_t>(std::llround(config_.duration / config_.period))
+                                               : UINT64_MAX;
+  spdlog::info("plant: {} loop(s), period {} min, {} ({} ms wall per sample)", loops_.size(), config_.period,
+               config_.lockstep ? "lock-step" : "scaled real time",
+               std::chrono::duration<double, std::milli>(wall_period).count());
+  events_->raise(loops_.begin()->first, cstr::msg::SEVERITY_INFO, "plant.started",
+                 std::to_string(loops_.size()) + " loop(s), " + (config_.lockstep ? "lock-step" : "real time"));
+  collectInputs();
+  for (auto& [id, l] : loops_) publish(*l);
+  auto next_tick = Clock::now() + wall_period;
+  while (!tooling::stopRequested() && seq_ < last) {
+    if (config_.lockstep) {
+      const auto give_up = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(config_.lockstep_timeout));
+      collectInputs();
+      while (!allAnswered() && !tooling::stopRequested() && Clock::now() < give_up) {
+        wakeup_.waitUntil(std::min(give_up, Clock::now() + std::chrono::milliseconds(50)));
+        collectInputs();
+      }
+    } else {
+      while (!tooling::stopRequested() && Clock::now() < next_tick) {
+        wakeup_.waitUntil(next_tick);
+        collectInputs();
+      }
+      next_tick += wall_period;
+      // After a stall (debugger, overload) do not try to catch up in a burst.
+      if (Clock::now() > next_tick + 10 * wall_period) next_tick = Clock::now() + wall_period;
+    }
+    if (tooling::stopRequested()) break;
+    const auto now = Clock::now();
+    for (auto& [id, l] : loops_) stepLoop(*l, now);
+    ++seq_;
+    ++counters_.samples;
+    for (auto& [id, l] : loops_) publish(*l);
+  }
+  events_->raise(loops_.begin()->first, cstr::msg::SEVERITY_INFO, "plant.stopped",
+                 "after " + std::to_string(counters_.samples) + " samples");
+  spdlog::info("plant: stopped after {} samples ({} in fail-safe, {} commands refused)", counters_.samples,
+               counters_.failsafe_samples, counters_.refused);
+  return counters_;
+}
+
+}  // namespace cstr::plant

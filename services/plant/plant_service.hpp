@@ -1,0 +1,76 @@
+#pragma once
+// cstr-plant: the nonlinear reactor(s) behind DDS. One thread does everything: integrate each
+// loop over the sample, publish its measurement, then collect commands until the next tick
+// (scaled real time) or until every loop has its answer (lock-step).
+#include <chrono>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "cstr/command_gate.hpp"
+#include "cstr/dds/endpoint.hpp"
+#include "cstr/dds/event_log.hpp"
+#include "cstr/dds/topics.hpp"
+#include "cstr/plant.hpp"
+
+namespace cstr::plant {
+
+enum class FailSafePolicy { Hold, SafeInput };
+
+struct PlantConfig {
+  std::vector<std::string> loops{"R1"};
+  double period = 0.01;        // sample period [model min]
+  double time_scale = 1.0;     // model minutes per wall second
+  bool lockstep = false;
+  double lockstep_timeout = 2.0;  // [wall s] to wait for an answer before fail-safe
+  double duration = 0.0;       // [model min]; 0 = until SIGINT/SIGTERM
+  double deadline_periods = 3.0;  // commands older than this many periods -> fail-safe
+  double setpoint = 0.0;       // initial C_B setpoint; 0 = the steady state C_Bs
+  FailSafePolicy failsafe = FailSafePolicy::Hold;
+  double safe_input = 4.0 / 7.0;
+  InputLimits limits{0.0, 5.0};
+  VanDeVusseParams model;
+  CvodeOptions cvode;
+  void validate() const;
+  [[nodiscard]] double wallPeriodSeconds() const { return period / time_scale; }
+};
+
+struct PlantCounters {
+  uint64_t samples = 0;
+  uint64_t failsafe_samples = 0;
+  uint64_t refused = 0;
+};
+
+class PlantService {
+ public:
+  PlantService(const dds::ParticipantOptions& dds_options, PlantConfig config);
+  ~PlantService();
+  /// Runs until stopRequested() or the configured duration; returns counters for the summary.
+  PlantCounters run();
+
+ private:
+  struct Loop;
+  void collectInputs();
+  void handleCommand(const cstr::msg::Command& c, std::chrono::steady_clock::time_point now);
+  void stepLoop(Loop& l, std::chrono::steady_clock::time_point now);
+  void publish(Loop& l);
+  void refuse(Loop* l, const std::string& loop_id, CommandVerdict v, double u, const std::string& who);
+  [[nodiscard]] bool allAnswered() const;
+
+  PlantConfig config_;
+  dds::Wakeup wakeup_;
+  std::unique_ptr<dds::Participant> participant_;
+  std::unique_ptr<dds::EventLog> events_;
+  std::unique_ptr<dds::Writer<cstr::msg::Measurement, cstr::msg::MeasurementPubSubType>> measurement_;
+  std::unique_ptr<dds::Reader<cstr::msg::Command, cstr::msg::CommandPubSubType>> commands_;
+  std::unique_ptr<dds::Reader<cstr::msg::Setpoint, cstr::msg::SetpointPubSubType>> setpoints_;
+  std::unique_ptr<dds::Reader<cstr::msg::Disturbance, cstr::msg::DisturbancePubSubType>> disturbances_;
+  std::map<std::string, std::unique_ptr<Loop>> loops_;
+  std::map<std::string, uint64_t> foreign_loops_;  // refused commands per unknown loop id
+  uint64_t seq_ = 0;
+  PlantCounters counters_;
+};
+
+}  // namespace cstr::plant

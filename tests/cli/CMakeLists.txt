@@ -1,0 +1,13 @@
+# Smoke tests: every executable answers --help and --version, and refuses bad arguments.
+set(CSTR_EXECUTABLES cstr-sim)
+if(CSTR_BUILD_DDS)
+  list(APPEND CSTR_EXECUTABLES cstr-plant cstr-controller cstr-supervisor cstrctl)
+endif()
+foreach(exe IN LISTS CSTR_EXECUTABLES)
+  add_test(NAME cli.${exe}.help COMMAND ${exe} --help)
+  add_test(NAME cli.${exe}.version COMMAND ${exe} --version)
+  set_tests_properties(cli.${exe}.version PROPERTIES PASS_REGULAR_EXPRESSION "${exe} ${PROJECT_VERSION}")
+  add_test(NAME cli.${exe}.bad_option COMMAND ${exe} --no-such-option)
+  set_tests_properties(cli.${exe}.help cli.${exe}.version cli.${exe}.bad_option PROPERTIES LABELS cli)
+  set_tests_properties(cli.${exe}.bad_option PROPERTIES WILL_FAIL TRUE)
+endforeach()
