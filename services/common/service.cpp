@@ -34,13 +34,15 @@ void installShutdownHandlers() {
 bool stopRequested() noexcept { return g_stop.load(); }
 void requestStop() noexcept { g_stop.store(true); }
 
-void validateLoopId(const std::string& id) {
+void validateLoopId(const std::string& id) { validateIdentifier("loop", id); }
+
+void validateIdentifier(const std::string& field, const std::string& id) {
   const bool ok_len = !id.empty() && id.size() <= 32;
   bool ok_chars = true;
   for (char c : id)
     if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_')) ok_chars = false;
   if (!ok_len || !ok_chars)
-    throw ParameterError("loop = '" + id + "' is invalid; allowed: 1..32 characters of [A-Za-z0-9_-]");
+    throw ParameterError(field + " = '" + id + "' is invalid; allowed: 1..32 characters of [A-Za-z0-9_-]");
 }
 
 }  // namespace cstr::tooling

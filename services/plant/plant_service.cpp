@@ -114,7 +114,8 @@ void PlantService::refuse(Loop* l, const std::string& loop_id, CommandVerdict v,
     case CommandVerdict::Stale: why = "it answers a sample older than the command last applied"; break;
     default: why = std::string(toString(v));
   }
-  events_->raise(l->id, cstr::msg::SEVERITY_ALARM, code,
+  // Stale answers also occur legitimately while ownership moves between writers: a warning.
+  events_->raise(l->id, v == CommandVerdict::Stale ? cstr::msg::SEVERITY_WARNING : cstr::msg::SEVERITY_ALARM, code,
                  "refused command from '" + who + "': " + why + " (" + std::to_string(count) + " since last report)",
                  u, seq_);
   count = 0;
@@ -260,9 +261,16 @@ PlantCounters PlantService::run() {
     if (config_.lockstep) {
       const auto give_up = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(config_.lockstep_timeout));
       collectInputs();
+      auto republish = Clock::now() + std::chrono::milliseconds(100);
       while (!allAnswered() && !tooling::stopRequested() && Clock::now() < give_up) {
-        wakeup_.waitUntil(std::min(give_up, Clock::now() + std::chrono::milliseconds(50)));
+        wakeup_.waitUntil(std::min(give_up, republish));
         collectInputs();
+        if (Clock::now() >= republish) {
+          // A controller that joined after sample k was published never saw it: say it again.
+          for (auto& [id, l] : loops_)
+            if (!l->has_pending || l->pending_seq != seq_) publish(*l);
+          republish = Clock::now() + std::chrono::milliseconds(100);
+        }
       }
     } else {
       while (!tooling::stopRequested() && Clock::now() < next_tick) {

@@ -23,5 +23,7 @@ void requestStop() noexcept;
 
 /// Loop ids: letters, digits, '-', '_', 1..32 characters. Throws ParameterError otherwise.
 void validateLoopId(const std::string& id);
+/// Same rule for any identifier (controller ids, client ids); the message names `field`.
+void validateIdentifier(const std::string& field, const std::string& id);
 
 }  // namespace cstr::tooling

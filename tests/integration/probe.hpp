@@ -1,0 +1,83 @@
+#pragma once
+// A DDS participant inside the test process that records what the services publish, on a
+// thread of its own, so tests can wait on conditions ("a measurement under hybrid arrived").
+#include <atomic>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "cstr/dds/endpoint.hpp"
+#include "cstr/dds/topics.hpp"
+
+namespace cstr::test {
+
+class Probe {
+ public:
+  explicit Probe(int domain, const std::string& name = "probe")
+      : participant_(dds::ParticipantOptions{domain, name, "", ""}),
+        measurements_(participant_, dds::topic::kMeasurement, "measurement_reader", &wake_,
+                      [](auto& q) { q.deadline().period = eprosima::fastrtps::c_TimeInfinite; }),
+        events_(participant_, dds::topic::kEvent, "event_reader", &wake_),
+        status_(participant_, dds::topic::kControllerStatus, "status_reader", &wake_),
+        thread_([this] { loop(); }) {}
+  ~Probe() {
+    stop_ = true;
+    wake_.notify();
+    thread_.join();
+  }
+  Probe(const Probe&) = delete;
+  Probe& operator=(const Probe&) = delete;
+
+  std::vector<cstr::msg::Measurement> measurements() {
+    std::lock_guard<std::mutex> l(mutex_);
+    return m_;
+  }
+  std::vector<cstr::msg::Event> events() {
+    std::lock_guard<std::mutex> l(mutex_);
+    return e_;
+  }
+  std::vector<cstr::msg::ControllerStatus> statuses() {
+    std::lock_guard<std::mutex> l(mutex_);
+    return s_;
+  }
+  size_t countEvents(const std::string& code) {
+    std::lock_guard<std::mutex> l(mutex_);
+    size_t n = 0;
+    for (const auto& e : e_) n += e.code() == code;
+    return n;
+  }
+  bool lastMeasurement(cstr::msg::Measurement& out) {
+    std::lock_guard<std::mutex> l(mutex_);
+    if (m_.empty()) return false;
+    out = m_.back();
+    return true;
+  }
+  dds::Participant& participant() { return participant_; }
+
+ private:
+  void loop() {
+    cstr::msg::Measurement m;
+    cstr::msg::Event e;
+    cstr::msg::ControllerStatus s;
+    while (!stop_) {
+      wake_.waitFor(std::chrono::milliseconds(20));
+      std::lock_guard<std::mutex> l(mutex_);
+      while (measurements_.take(m)) m_.push_back(m);
+      while (events_.take(e)) e_.push_back(e);
+      while (status_.take(s)) s_.push_back(s);
+    }
+  }
+  dds::Wakeup wake_;
+  dds::Participant participant_;
+  dds::Reader<cstr::msg::Measurement, cstr::msg::MeasurementPubSubType> measurements_;
+  dds::Reader<cstr::msg::Event, cstr::msg::EventPubSubType> events_;
+  dds::Reader<cstr::msg::ControllerStatus, cstr::msg::ControllerStatusPubSubType> status_;
+  std::mutex mutex_;
+  std::vector<cstr::msg::Measurement> m_;
+  std::vector<cstr::msg::Event> e_;
+  std::vector<cstr::msg::ControllerStatus> s_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+}  // namespace cstr::test
