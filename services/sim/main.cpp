@@ -37,6 +37,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> overrides;
   bool json = false;
   bool no_plot = false;
+  int repeat = 1;
   cstr::ScenarioOptions opt;
   double lambda = 0.5;
 
@@ -54,14 +55,23 @@ int main(int argc, char** argv) {
                "Run a setpoint the plant cannot hold at steady state, to show what the controllers do");
   app.add_flag("--physical-limits", opt.physical_limits, "Paper study: keep D = D_s + u within [0, u_max]");
   app.add_option("--u-max", opt.u_max, "Upper limit of the dilution rate D [1/min]")->capture_default_str();
+  app.add_option("--rtol", opt.cvode.rtol, "CVODE relative tolerance")->capture_default_str();
+  app.add_option("--atol", opt.cvode.atol, "CVODE absolute tolerance")->capture_default_str();
+  bool adams = false;
+  app.add_flag("--adams", adams, "CVODE: Adams-Moulton instead of BDF (the reactor is not stiff at dt = 0.01)");
   app.add_option("--dt", opt.dt, "Sample period [min]")->capture_default_str();
   app.add_option("--t-end", opt.t_end, "Simulated time [min] (default: the scenario's own)");
   app.add_option("--out-dir", out_dir, "Directory for CSV trajectories and PNG plots")->capture_default_str();
   app.add_flag("--json", json, "Print every result as a JSON array on stdout (and nothing else)");
   app.add_flag("--no-plot", no_plot, "Do not render PNG plots");
+  app.add_option("--repeat", repeat, "Benchmark: run each closed loop N times and report simulated minutes per "
+                                     "wall second (field sim_min_per_wall_s)")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
 
   return cstr::tooling::runMain(app, argc, argv, [&]() -> int {
     cstr::tooling::setupLogging("cstr-sim", log_level);
+    opt.cvode.stiff = !adams;
     if (scenarios.size() == 1 && scenarios[0] == "all") scenarios = cstr::scenarioNames();
     cstr::requirePositive("lambda", lambda);
     const auto labels = split(controllers);
@@ -88,13 +98,17 @@ int main(int argc, char** argv) {
           cfg.set(kv.substr(0, eq), kv.substr(eq + 1));
         }
         const auto t0 = std::chrono::steady_clock::now();
+        for (int i = 1; i < repeat; ++i) (void)cstr::runScenario(def, opt, cfg, label);
         results.push_back(cstr::runScenario(def, opt, cfg, label));
         const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         spdlog::info("{} / {}: {} samples in {:.3f} ms", def.name, label, results.back().trajectory.size(),
                      wall * 1e3);
         const std::string csv = out_dir + "/" + def.name + "_" + label + ".csv";
         cstr::sim::writeCsv(results.back(), csv);
-        all.push_back(cstr::sim::toJson(results.back()));
+        auto j = cstr::sim::toJson(results.back());
+        j["sim_min_per_wall_s"] = def.spec.t_end * repeat / wall;
+        j["samples"] = results.back().trajectory.size();
+        all.push_back(std::move(j));
       }
       if (!json) {
         std::cout << def.description << "\n";

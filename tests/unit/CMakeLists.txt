@@ -1,6 +1,13 @@
 # One binary for every unit test of the core: microseconds per test, no DDS.
 add_executable(cstr_unit_tests
   test_reactor_model.cpp
+  test_linearization.cpp
+  test_imc_tuning.cpp
+  test_pid_controller.cpp
+  test_sliding_mode.cpp
+  test_cvode_integrator.cpp
+  test_metrics.cpp
+  test_scenarios.cpp
 )
 target_link_libraries(cstr_unit_tests PRIVATE cstr_core GTest::gtest_main cstr_warnings)
 gtest_discover_tests(cstr_unit_tests PROPERTIES LABELS unit)

@@ -67,7 +67,9 @@ TEST(CvodeIntegrator, LinearSystemMatchesTheMatrixExponential) {
     EXPECT_GT(s.steps, 10);
     EXPECT_GT(s.rhs_evals, s.steps);
     EXPECT_EQ(s.reinits, 1);
-    if (analytic_jacobian) EXPECT_GT(s.jac_evals, 0);
+    if (analytic_jacobian) {
+      EXPECT_GT(s.jac_evals, 0);
+    }
   }
 }
 

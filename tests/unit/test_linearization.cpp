@@ -91,13 +91,23 @@ TEST(Linearize, PaperNumbers) {
   EXPECT_NEAR(ss.B(1, 1), 0.0, 1e-15);
 }
 
+// Exact values at the operating point: A11 = -101/42, A21 = 5/6, A22 = -47/21, B11 = 7,
+// B21 = -C_Bs = -52.5/47.
+constexpr double kA11 = -101.0 / 42.0, kA21 = 5.0 / 6.0, kA22 = -47.0 / 21.0, kB21 = -52.5 / 47.0;
+
 TEST(TransferFunction, PaperEquation19) {
   const TransferFunction2 g = transferFunction(paperModel(), 0);
-  // The paper prints -1.170 for b1 (PAPER_NOTES item 6): the numbers give -1.117.
+  EXPECT_NEAR(g.b1, kB21, 1e-14);
+  EXPECT_NEAR(g.b0, kA21 * 7.0 - kA11 * kB21, 1e-14);
+  EXPECT_NEAR(g.a1, -(kA11 + kA22), 1e-14);
+  EXPECT_NEAR(g.a0, kA11 * kA22, 1e-14);  // 4747/882
+  // Against the paper's four decimals. It prints -1.170 for b1 (PAPER_NOTES item 6); its a0 =
+  // 5.3822 is the product of the rounded A entries 2.4048 * 2.2381, the exact value is 5.38209.
   EXPECT_NEAR(g.b1, -1.1170, 5e-5);
   EXPECT_NEAR(g.b0, 3.1472, 5e-5);
   EXPECT_NEAR(g.a1, 4.6429, 5e-5);
-  EXPECT_NEAR(g.a0, 5.3822, 5e-5);
+  EXPECT_NEAR(g.a0, 5.3821, 5e-5);
+  EXPECT_NEAR(g.a0, 5.3822, 2e-4);
   EXPECT_NEAR(g.dcGain(), g.b0 / g.a0, 1e-15);
 }
 
@@ -123,12 +133,20 @@ TEST(TransferFunction, EqualsStateSpaceResolventAtComplexFrequencies) {
 
 TEST(Normalise, PaperEquation24WithTheCorrectedDenominator) {
   const SecondOrderRhpZero m = normalise(transferFunction(paperModel(), 0));
-  EXPECT_NEAR(m.kp, 0.5848, 5e-5);
+  const double a0 = kA11 * kA22, b0 = kA21 * 7.0 - kA11 * kB21, a1 = -(kA11 + kA22);
+  EXPECT_NEAR(m.kp, b0 / a0, 1e-14);
+  EXPECT_NEAR(m.beta, -kB21 / b0, 1e-14);
+  EXPECT_NEAR(m.tau, std::sqrt(1.0 / a0), 1e-14);
+  EXPECT_NEAR(m.zeta, a1 / a0 / (2.0 * std::sqrt(1.0 / a0)), 1e-14);
+  // Four decimals as quoted: Kp = 0.5848 (exact 0.584748), beta = 0.3549, tau = 0.4311 (exact
+  // 0.431047; sqrt(1/5.3822) = 0.431043), zeta = 1.0006. The paper's tau = 0.4275 and
+  // zeta = 1.009 follow from its misprinted 0.1828 (item 8).
+  EXPECT_NEAR(m.kp, 0.5848, 1e-4);
   EXPECT_NEAR(m.beta, 0.3549, 5e-5);
-  EXPECT_NEAR(m.tau, std::sqrt(1.0 / 5.3822), 5e-5);
-  EXPECT_NEAR(m.tau, 0.4311, 5e-5);
-  // The paper's tau = 0.4275 and zeta = 1.009 follow from its misprinted 0.1828 (item 8).
+  EXPECT_NEAR(m.tau, std::sqrt(1.0 / 5.3822), 1e-5);
+  EXPECT_NEAR(m.tau, 0.4311, 1e-4);
   EXPECT_NEAR(m.zeta, 1.0006, 5e-5);
+  EXPECT_GT(std::abs(m.tau - 0.4275), 3e-3);  // the paper's value is not ours
 }
 
 TEST(Normalise, RoundTripsAPolynomialBuiltFromKnownParameters) {

@@ -65,7 +65,12 @@ TEST(StepMetrics, SecondOrderUnderdampedOvershoot) {
   EXPECT_NEAR(m.peak_time, std::numbers::pi / wd, 1e-3);
   // Settling: the last time |y - 1| > 0.02, found by a fine scan of the analytic response.
   double t_settle = 40.0;
-  while (std::abs(y(t_settle) - 1.0) <= 0.02) t_settle -= 1e-5;
+  while (std::abs(y(t_settle) - 1.0) <= 0.02) t_settle -= 1e-3;
+  for (double lo = t_settle, hi = t_settle + 1e-3; hi - lo > 1e-9;) {
+    const double mid = 0.5 * (lo + hi);
+    (std::abs(y(mid) - 1.0) > 0.02 ? lo : hi) = mid;
+    t_settle = lo;
+  }
   EXPECT_NEAR(m.settling_time, t_settle, 1e-3);
   // Classic estimate 4 / (zeta wn) within an envelope factor.
   EXPECT_GT(m.settling_time, 0.6 * 4.0 / (zeta * wn));

@@ -176,9 +176,37 @@ TEST(Pid, TrackFollowsTheAppliedInputWhileMeasurementMoves) {
   }
   // Next sample with a moving measurement: P, I and D of the new error around the tracked input.
   const double y = 1.0 + 0.1 * std::sin(0.02 * 500);
-  const double expected_jump = -kp * (y - y_prev) + ki * (r - y) * dt - kd * (y - y_prev) / dt;
+  const double y_prev2 = 1.0 + 0.1 * std::sin(0.02 * 498);
+  // u = u_applied + Kp (e - e_prev) + Ki e dt + (D - D_prev): the derivative term changes by its
+  // second difference only, because the tracked integrator already holds D_prev.
+  const double expected_jump =
+      -kp * (y - y_prev) + ki * (r - y) * dt - kd * ((y - y_prev) - (y_prev - y_prev2)) / dt;
   EXPECT_NEAR(pid.update(r, y, dt), 0.6 + expected_jump, 1e-9);
-  EXPECT_LT(std::abs(expected_jump), 0.05);
+  EXPECT_LT(std::abs(expected_jump), 0.01);  // small against u ~ 0.6
+}
+
+TEST(Pid, AlignContinuesFromTheAppliedInput) {
+  const double ki = 0.8, dt = 0.01, r = 1.2, y = 1.1;
+  PidController pid(params(1.3, ki, 0.2, {0.0, 5.0}));
+  pid.align(3.0);  // before any update: nothing to shift
+  EXPECT_DOUBLE_EQ(pid.integral(), 0.0);
+  for (int k = 0; k < 5; ++k) (void)pid.update(r, y, dt);
+  // The plant held 0.4 instead of our answer: continue from 0.4 by the law's own step.
+  pid.align(0.4);
+  EXPECT_NEAR(pid.update(r, y, dt), 0.4 + ki * (r - y) * dt, 1e-12);
+}
+
+TEST(Pid, AlignToItsOwnAnswerChangesNothing) {
+  PidController pid(params(1.3, 0.8, 0.2, {0.0, 5.0}));
+  PidController twin(params(1.3, 0.8, 0.2, {0.0, 5.0}));
+  for (int k = 0; k < 20; ++k) {
+    const double y = 1.0 + 0.01 * k;
+    const double u = pid.update(1.2, y, 0.01);
+    (void)twin.update(1.2, y, 0.01);
+    pid.align(u);
+  }
+  EXPECT_DOUBLE_EQ(pid.integral(), twin.integral());
+  EXPECT_DOUBLE_EQ(pid.update(1.2, 1.15, 0.01), twin.update(1.2, 1.15, 0.01));
 }
 
 TEST(Pid, SetParameterKeepsTheOutputContinuous) {
@@ -207,8 +235,8 @@ TEST(Pid, SetParameterKeepsTheOutputContinuous) {
 }
 
 TEST(Pid, SetParameterRefusesAndLeavesParametersUnchanged) {
-  PidController pid(params(1.3, 0.8, 0.2));
-  PidController twin(params(1.3, 0.8, 0.2));
+  PidController pid(params(1.3, 0.8, 0.2, {0.0, 5.0}));
+  PidController twin(params(1.3, 0.8, 0.2, {0.0, 5.0}));
   for (int k = 0; k < 10; ++k) {
     (void)pid.update(1.2, 1.0, 0.01);
     (void)twin.update(1.2, 1.0, 0.01);
@@ -225,6 +253,7 @@ TEST(Pid, SetParameterRefusesAndLeavesParametersUnchanged) {
   EXPECT_THROW(pid.setParameter("kd", -0.1), ParameterError);
   EXPECT_THROW(pid.setParameter("ki", std::nan("")), ParameterError);
   EXPECT_THROW(pid.setParameter("u_max", -10.0), ParameterError);  // below u_min
+  EXPECT_THROW(pid.setParameter("u_min", 5.0), ParameterError);     // not below u_max
   EXPECT_EQ(pid.parameters(), before);
   EXPECT_DOUBLE_EQ(pid.update(1.2, 1.05, 0.01), twin.update(1.2, 1.05, 0.01));
 }

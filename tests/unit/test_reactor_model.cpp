@@ -139,7 +139,9 @@ TEST(ReachableSet, InputRangeBelowThePeakEndsAtItsUpperInput) {
   EXPECT_NEAR(r.cb_lo, steadyState(kParams, 0.2, 10.0).cb, 1e-12);
   EXPECT_NEAR(r.cb_hi, steadyState(kParams, 1.0, 10.0).cb, 1e-12);
   EXPECT_DOUBLE_EQ(r.d_at_max, 1.0);
-  EXPECT_FALSE(r.contains(1.25));  // reachable with more flow, not within [0.2, 1.0]
+  EXPECT_NEAR(r.cb_hi, 1.25, 1e-12);  // C_B(D = 1) = 1.25 exactly
+  EXPECT_TRUE(r.contains(1.25));
+  EXPECT_FALSE(r.contains(1.255));  // reachable with more flow, not within [0.2, 1.0]
 }
 
 TEST(ReachableSet, RefusesBadRanges) {

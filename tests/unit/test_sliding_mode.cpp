@@ -35,10 +35,12 @@ TEST(SlidingSurface, FilteredRateConvergesToTheRamp) {
     const double rate = s.update(e, dt) - c * e;
     // Backward Euler of N/(s + N) on the raw difference: the estimate rises monotonically to a.
     EXPECT_NEAR(rate, (previous_rate + n * dt * a) / (1.0 + n * dt), 1e-10) << "sample " << k;
-    EXPECT_GT(rate, previous_rate);
+    EXPECT_GE(rate, previous_rate - 1e-12);
+    EXPECT_LE(rate, a + 1e-9);
     previous_rate = rate;
   }
   EXPECT_NEAR(s.value(), a + c * e, 1e-6);
+  EXPECT_LT(n * dt * a / (1.0 + n * dt), 0.7 * a);  // the first sample saw only a third of the rate
 }
 
 TEST(SlidingSurface, ResetStartsWithZeroRate) {
@@ -168,9 +170,6 @@ TEST(HybridController, ActivateAtZeroErrorIsBumpless) {
 }
 
 TEST(HybridController, ActivateWithErrorIsBumpless) {
-  GTEST_SKIP() << "core bug: SlidingModeController::activate (common/core/src/sliding_mode_controller.cpp:"
-                  "8-13) resets the surface to S = c e but primes the PID integrator without the switching "
-                  "term, so the first update() jumps by K sgn(c e) (0.1 1/min here); track() does subtract it";
   auto hybrid = makeController(hybridConfig());
   const double ki = resolveGains(hybridConfig()).ki;
   for (int k = 0; k < 20; ++k) (void)hybrid->update(2.0, 0.05 * k, 0.01);
@@ -192,6 +191,16 @@ TEST(HybridController, TrackThenUpdateIsWithinOneNormalStep) {
   for (int k = 0; k < 3; ++k) hybrid->track(u_applied, r, y, dt);
   // S = c e keeps its sign, so the switching term is the one already inside u_applied.
   EXPECT_NEAR(hybrid->update(r, y, dt), u_applied + ki * (r - y) * dt, 1e-12);
+}
+
+TEST(HybridController, AlignContinuesFromTheAppliedInput) {
+  const ControllerConfig cfg = hybridConfig();
+  auto hybrid = makeController(cfg);
+  const double ki = resolveGains(cfg).ki, dt = 0.01, r = 1.2, y = 1.1;
+  for (int k = 0; k < 5; ++k) (void)hybrid->update(r, y, dt);
+  hybrid->align(0.4);
+  // S = c e > 0 throughout, so K sgn(S) is already inside the applied input.
+  EXPECT_NEAR(hybrid->update(r, y, dt), 0.4 + ki * (r - y) * dt, 1e-12);
 }
 
 TEST(HybridController, ParametersListTheSurfaceAndSwitching) {

@@ -95,10 +95,24 @@ struct CvodeIntegrator::Impl {
     for (std::size_t i = 0; i < n; ++i) NV_Ith_S(y.v, i) = 0.0;
     check(CVodeInit(cvode.mem, &Impl::rhsThunk, 0.0, y.v), "CVodeInit");
     check(CVodeSetUserData(cvode.mem, this), "CVodeSetUserData");
+    // Keep CVODE's own message for the exception instead of printing it to stderr.
+    check(CVodeSetErrHandlerFn(cvode.mem, &Impl::errorThunk, this), "CVodeSetErrHandlerFn");
     check(CVodeSStolerances(cvode.mem, options.rtol, options.atol), "CVodeSStolerances");
     check(CVodeSetMaxNumSteps(cvode.mem, options.max_steps), "CVodeSetMaxNumSteps");
     check(CVodeSetLinearSolver(cvode.mem, solver.ls, matrix.m), "CVodeSetLinearSolver");
     if (jac) check(CVodeSetJacFn(cvode.mem, &Impl::jacThunk), "CVodeSetJacFn");
+  }
+
+  std::string last_error;
+  static void errorThunk(int, const char*, const char* function, char* msg, void* user) {
+    static_cast<Impl*>(user)->last_error = std::string(function) + ": " + msg;
+  }
+  void checkSolver(int flag, const char* call) {
+    if (flag < 0) {
+      const std::string detail = last_error;
+      last_error.clear();
+      throw CvodeError(std::string(call) + (detail.empty() ? "" : " [" + detail + "]"), flag);
+    }
   }
 
   static int rhsThunk(sunrealtype t, N_Vector yv, N_Vector ydot, void* user) {
@@ -162,7 +176,7 @@ void CvodeIntegrator::integrateTo(double t_out, double* y_out) {
   // The stop time keeps CVODE from stepping past the sample into the next ZOH interval.
   check(CVodeSetStopTime(impl_->cvode.mem, t_out), "CVodeSetStopTime");
   sunrealtype t_ret = impl_->t;
-  check(CVode(impl_->cvode.mem, t_out, impl_->y.v, &t_ret, CV_NORMAL), "CVode");
+  impl_->checkSolver(CVode(impl_->cvode.mem, t_out, impl_->y.v, &t_ret, CV_NORMAL), "CVode");
   impl_->t = t_ret;
   for (std::size_t i = 0; i < impl_->n; ++i) y_out[i] = NV_Ith_S(impl_->y.v, i);
 }

@@ -34,13 +34,17 @@ void PidController::reset() {
 }
 
 void PidController::activate(double u_in_force, double setpoint, double measurement) {
+  activateWithOffset(u_in_force, setpoint, measurement, 0.0);
+}
+
+void PidController::activateWithOffset(double u_in_force, double setpoint, double measurement, double offset) {
   const double e = setpoint - measurement;
   previous_signal_ = params_.derivative_on == DerivativeOn::Error ? e : -measurement;
   derivative_ = 0.0;
-  integral_ = u_in_force - params_.gains.kp * e;
+  integral_ = u_in_force - params_.gains.kp * e - offset;
   last_error_ = e;
   last_output_ = u_in_force;
-  last_offset_ = 0.0;
+  last_offset_ = offset;
   has_previous_ = true;
 }
 
@@ -145,9 +149,13 @@ void PidController::setParameter(std::string_view key, double value) {
 }
 
 std::vector<std::pair<std::string, double>> PidController::parameters() const {
-  return {{"kp", params_.gains.kp},        {"ki", params_.gains.ki},
-          {"kd", params_.gains.kd},        {"n", params_.derivative_filter_n},
-          {"u_min", params_.limits.u_min}, {"u_max", params_.limits.u_max}};
+  return {{"kp", params_.gains.kp},
+          {"ki", params_.gains.ki},
+          {"kd", params_.gains.kd},
+          {"n", params_.derivative_filter_n},
+          {"tracking_time", params_.tracking_time},
+          {"u_min", params_.limits.u_min},
+          {"u_max", params_.limits.u_max}};
 }
 
 }  // namespace cstr

@@ -15,8 +15,9 @@ SlidingModeController::SlidingModeController(PidParameters continuous, SlidingMo
 void SlidingModeController::activate(double u_in_force, double setpoint, double measurement) {
   const double e = setpoint - measurement;
   surface_.reset(e);
-  continuous_.activate(u_in_force, setpoint, measurement);
-  last_switching_ = 0.0;
+  // The switching term already in force at take-over is part of u_in_force, not a new step.
+  last_switching_ = switchingTerm(smc_, surface_.value());
+  continuous_.activateWithOffset(u_in_force, setpoint, measurement, last_switching_);
 }
 
 double SlidingModeController::update(double setpoint, double measurement, double dt) {
@@ -49,6 +50,9 @@ void SlidingModeController::setParameter(std::string_view key, double value) {
     smc_ = p;
     surface_.setSlope(p.c);
     surface_.setFilter(p.derivative_filter_n);
+    // Bumpless retune: the PID integrator absorbs the change of the switching term.
+    last_switching_ = switchingTerm(smc_, surface_.value());
+    continuous_.replaceOffset(last_switching_);
     return;
   }
   if (key == "boundary_layer") {

@@ -23,7 +23,7 @@ struct CvodeOptions {
   double rtol = 1e-8;
   double atol = 1e-10;
   long max_steps = 10000;  // per integrateTo() call
-  bool stiff = true;       // BDF + dense Newton (true) or Adams + functional iteration
+  bool stiff = true;       // BDF (true) or Adams-Moulton; both with the dense Newton solver
   void validate() const;
 };
 

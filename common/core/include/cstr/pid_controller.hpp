@@ -38,6 +38,13 @@ class PidController final : public Controller {
   /// `offset` is added before saturation (the hybrid's switching term), so that anti-windup and
   /// bumpless tracking see the total input, not only the PID's share.
   double updateWithOffset(double setpoint, double measurement, double dt, double offset);
+  /// The additive term changed outside update() (a retuned switching gain): the integrator
+  /// absorbs the difference so the output stays where it was.
+  void replaceOffset(double offset) noexcept {
+    integral_ -= offset - last_offset_;
+    last_offset_ = offset;
+  }
+  void activateWithOffset(double u_in_force, double setpoint, double measurement, double offset);
   void trackWithOffset(double u_applied, double setpoint, double measurement, double dt, double offset);
 
   [[nodiscard]] const PidParameters& pidParameters() const noexcept { return params_; }

@@ -1,0 +1,174 @@
+// The named closed-loop studies: the paper's Table 1 PID row, the ISE bound that a RHP zero puts
+// on every controller, reachability of setpoints and what integral action does beyond it.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "cstr/scenario.hpp"
+#include "cstr/validation.hpp"
+
+namespace cstr {
+namespace {
+
+ControllerConfig config(Algorithm a, GainPreset preset = GainPreset::Paper) {
+  ControllerConfig c;
+  c.algorithm = a;
+  c.preset = preset;
+  return c;
+}
+
+ScenarioResult run(const std::string& name, const ControllerConfig& c, const ScenarioOptions& o = {}) {
+  return runScenario(makeScenario(name, o), o, c, std::string(toString(c.algorithm)));
+}
+
+TEST(Scenario, NamesAndDefinitions) {
+  const auto names = scenarioNames();
+  ASSERT_EQ(names.size(), 5U);
+  EXPECT_EQ(names.front(), "paper");
+  const ScenarioDefinition paper = makeScenario("paper", {});
+  EXPECT_EQ(paper.plant, PlantKind::Linear);
+  EXPECT_DOUBLE_EQ(paper.spec.setpoint.before, 0.0);
+  EXPECT_DOUBLE_EQ(paper.spec.setpoint.after, 1.0);
+  EXPECT_TRUE(std::isinf(paper.limits.u_max));  // the paper's Simulink study has no saturation
+  ScenarioOptions phys;
+  phys.physical_limits = true;
+  const ScenarioDefinition limited = makeScenario("paper", phys);
+  EXPECT_NEAR(limited.limits.u_min, -4.0 / 7.0, 1e-15);  // D = D_s + u >= 0
+  EXPECT_NEAR(limited.limits.u_max, 5.0 - 4.0 / 7.0, 1e-15);
+  const ScenarioDefinition up = makeScenario("step-up", {});
+  EXPECT_EQ(up.plant, PlantKind::Nonlinear);
+  EXPECT_NEAR(up.spec.setpoint.before, 52.5 / 47.0, 1e-12);
+  EXPECT_DOUBLE_EQ(up.spec.setpoint.after, 1.2);
+  EXPECT_NEAR(up.spec.u_initial, 4.0 / 7.0, 1e-15);
+  EXPECT_TRUE(makeScenario("disturbance", {}).regulatory);
+}
+
+TEST(Scenario, PaperPidReproducesTable1) {
+  const ScenarioResult r = run("paper", config(Algorithm::Pid));
+  ASSERT_EQ(r.trajectory.size(), 2001U);  // 20 min at 0.01 min, both ends
+  const StepMetrics& m = r.metrics;
+  // Paper Table 1, PID row: rise 2.92 min, overshoot 7.43 %, ISE 1.465. Ours: 2.915, 7.424, 1.443.
+  EXPECT_NEAR(m.rise_time, 2.92, 0.02 * 2.92);
+  EXPECT_NEAR(m.overshoot_pct, 7.43, 0.02 * 7.43);
+  EXPECT_NEAR(m.ise, 1.465, 0.03 * 1.465);
+  // Tighter: pin our own values so a regression in the loop shows up.
+  EXPECT_NEAR(m.rise_time, 2.915, 2e-3);
+  EXPECT_NEAR(m.overshoot_pct, 7.424, 2e-3);
+  EXPECT_NEAR(m.ise, 1.443, 1e-3);
+  EXPECT_NEAR(r.trajectory.back().y, 1.0, 1e-3);
+  // The RHP zero: the first move of C_B is against the step.
+  EXPECT_GT(m.undershoot_pct, 1.0);
+}
+
+TEST(Scenario, NoControllerBeatsTheRhpZeroIseBound) {
+  // For a plant with one RHP zero at z = 1/beta, min ISE of a unit step over all causal stabilising
+  // controllers is 2/z = 2 beta (Morari & Zafiriou, ch. 4): beta = 0.35493, bound 0.70986.
+  const VanDeVusseParams p;
+  const double beta = normalise(transferFunction(linearize(p, operatingPoint(p, p.d_s, p.caf_s)), 0)).beta;
+  const double bound = 2.0 * beta;
+  EXPECT_NEAR(bound, 0.7098, 1e-4);
+  for (const Algorithm a : {Algorithm::Pid, Algorithm::ImcPid, Algorithm::Hybrid, Algorithm::Smc}) {
+    for (const GainPreset preset : {GainPreset::Paper, GainPreset::Derived}) {
+      const ScenarioResult r = run("paper", config(a, preset));
+      EXPECT_GE(r.metrics.ise, bound) << toString(a) << (preset == GainPreset::Paper ? " paper" : " derived");
+    }
+  }
+  // Over a sweep of the IMC filter, the best ISE (at lambda ~ 0.3) comes within 3 % of the bound:
+  // the bound is tight, and still nobody crosses it.
+  double best = 1e9;
+  for (const double lambda : {0.1, 0.2, 0.3, 0.4, 0.5, 1.0, 2.0}) {
+    ControllerConfig c = config(Algorithm::ImcPid, GainPreset::Derived);
+    c.lambda = lambda;
+    const double ise = run("paper", c).metrics.ise;
+    EXPECT_GE(ise, bound) << "lambda = " << lambda;
+    best = std::min(best, ise);
+  }
+  EXPECT_LT(best, 1.03 * bound);
+}
+
+TEST(Scenario, ImcPidTracksANonlinearSetpointStep) {
+  const ScenarioResult r = run("step-up", config(Algorithm::ImcPid, GainPreset::Derived));
+  EXPECT_NEAR(r.trajectory.back().y, 1.2, 1e-3);
+  // At the end the input holds the left-branch steady state for C_B = 1.2.
+  EXPECT_NEAR(r.trajectory.back().u, inputsForSetpoint(VanDeVusseParams{}, 10.0, 1.2).front(), 1e-3);
+  EXPECT_LT(r.metrics.overshoot_pct, 1.0);
+  EXPECT_LT(r.metrics.settling_time, 10.0);
+}
+
+TEST(Scenario, SignSwitchingChattersWhereTheBoundaryLayerDoesNot) {
+  // K sgn(S) switches every sample once S is near zero: its input total variation dwarfs the
+  // IMC-PID's on the same step. A boundary layer removes most of it.
+  const double tv_pid = run("step-up", config(Algorithm::ImcPid)).metrics.u_total_variation;
+  const double tv_sign = run("step-up", config(Algorithm::Hybrid)).metrics.u_total_variation;
+  ControllerConfig sat = config(Algorithm::Hybrid);
+  sat.smc.switching = SwitchingFunction::BoundaryLayer;
+  sat.smc.phi = 0.5;
+  const double tv_sat = run("step-up", sat).metrics.u_total_variation;
+  EXPECT_GT(tv_sign, 5.0 * tv_pid);
+  EXPECT_LT(tv_sat, 0.5 * tv_sign);
+}
+
+TEST(Scenario, DisturbanceIsRejected) {
+  const ScenarioResult r = run("disturbance", config(Algorithm::ImcPid, GainPreset::Derived));
+  EXPECT_NEAR(r.trajectory.back().y, 52.5 / 47.0, 1e-4);
+  EXPECT_TRUE(std::isnan(r.metrics.rise_time));
+  EXPECT_GT(r.metrics.overshoot_pct, 1.0);   // the feed step is felt...
+  EXPECT_LT(r.metrics.overshoot_pct, 10.0);  // ...and held within 10 % of C_B
+  // More feed needs less dilution for the same C_B: the left root at C_Af = 11.
+  EXPECT_NEAR(r.trajectory.back().u, inputsForSetpoint(VanDeVusseParams{}, 11.0, 52.5 / 47.0).front(), 1e-3);
+}
+
+TEST(Scenario, UnknownNameIsRefused) {
+  try {
+    (void)makeScenario("ramp", {});
+    FAIL() << "unknown scenario accepted";
+  } catch (const ParameterError& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("'ramp'"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("paper, step-up, step-down, unreachable, disturbance"), std::string::npos) << msg;
+  }
+}
+
+TEST(Scenario, UnreachableSetpointIsRefused) {
+  const auto expect_unreachable = [](const std::string& name, const ScenarioOptions& o) {
+    try {
+      (void)makeScenario(name, o);
+      ADD_FAILURE() << name << ": unreachable setpoint accepted";
+    } catch (const ParameterError& e) {
+      const std::string msg = e.what();
+      EXPECT_NE(msg.find("unreachable"), std::string::npos) << msg;
+      EXPECT_NE(msg.find("1.266"), std::string::npos) << msg;  // the top of the reachable set
+      EXPECT_NE(msg.find("1.3"), std::string::npos) << msg;
+    }
+  };
+  expect_unreachable("unreachable", {});
+  ScenarioOptions o;
+  o.setpoint = 1.3;
+  expect_unreachable("step-up", o);
+  o.setpoint = 1.25;
+  EXPECT_NO_THROW((void)makeScenario("step-up", o));
+}
+
+TEST(Scenario, IntegralActionBeyondThePeakDrivesDToTheLimit) {
+  // C_B = 1.3 has no steady state: the integrator keeps raising D, past the peak at D = 1.292
+  // where the gain changes sign, until the clamp at u_max; C_B never exceeds its maximum.
+  ScenarioOptions o;
+  o.allow_unreachable = true;
+  o.t_end = 60.0;
+  const ScenarioResult r = run("unreachable", config(Algorithm::Pid), o);
+  double cb_max = 0.0;
+  for (const auto& s : r.trajectory) cb_max = std::max(cb_max, s.y);
+  const double u_max = o.u_max;
+  EXPECT_GT(r.trajectory.back().u, u_max - 1e-3);
+  EXPECT_LE(r.trajectory.back().u, u_max);
+  EXPECT_LT(cb_max, 1.2661);
+  EXPECT_GT(cb_max, 1.25);  // it did get close to the peak on the way
+  // And ends at the steady state of the limit, far below the peak: the wrong branch.
+  EXPECT_NEAR(r.trajectory.back().y, steadyState(o.model, u_max, 10.0).cb, 1e-3);
+  EXPECT_LT(r.trajectory.back().y, 0.9);
+}
+
+}  // namespace
+}  // namespace cstr
