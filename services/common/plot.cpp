@@ -22,7 +22,7 @@ void renderPng(const Figure& fig, const std::string& png_path) {
   }
   std::ofstream g(gp);
   if (!g) throw std::runtime_error("cannot write " + gp);
-  g << "set terminal pngcairo size " << fig.width << "," << fig.height << " font 'sans,10'\n"
+  g << "set terminal pngcairo noenhanced size " << fig.width << "," << fig.height << " font 'sans,10'\n"
     << "set output '" << png_path << "'\n"
     << "set multiplot layout " << fig.panels.size() << ",1 title '" << fig.title << "'\n"
     << "set grid\nset key outside right\n";

@@ -11,6 +11,7 @@
 #include "cstr/scenario.hpp"
 #include "cstr/tooling/cli.hpp"
 #include "cstr/validation.hpp"
+#include "derivation.hpp"
 #include "report.hpp"
 
 namespace {
@@ -38,6 +39,7 @@ int main(int argc, char** argv) {
   bool json = false;
   bool no_plot = false;
   int repeat = 1;
+  bool derive = false;
   cstr::ScenarioOptions opt;
   double lambda = 0.5;
 
@@ -64,6 +66,8 @@ int main(int argc, char** argv) {
   app.add_option("--out-dir", out_dir, "Directory for CSV trajectories and PNG plots")->capture_default_str();
   app.add_flag("--json", json, "Print every result as a JSON array on stdout (and nothing else)");
   app.add_flag("--no-plot", no_plot, "Do not render PNG plots");
+  app.add_flag("--derivation", derive, "Print the paper's derivation (matrices, transfer function, gains, bounds) "
+                                      "from the corrected model and exit");
   app.add_option("--repeat", repeat, "Benchmark: run each closed loop N times and report simulated minutes per "
                                      "wall second (field sim_min_per_wall_s)")
       ->check(CLI::Range(1, 100000))
@@ -72,6 +76,12 @@ int main(int argc, char** argv) {
   return cstr::tooling::runMain(app, argc, argv, [&]() -> int {
     cstr::tooling::setupLogging("cstr-sim", log_level);
     opt.cvode.stiff = !adams;
+    if (derive) {
+      const auto d = cstr::sim::derivation(opt.model, lambda, opt.u_max);
+      if (json) std::cout << d.dump(2) << "\n";
+      else cstr::sim::printDerivation(std::cout, d);
+      return 0;
+    }
     if (scenarios.size() == 1 && scenarios[0] == "all") scenarios = cstr::scenarioNames();
     cstr::requirePositive("lambda", lambda);
     const auto labels = split(controllers);

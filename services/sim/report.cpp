@@ -110,9 +110,12 @@ void plotScenario(const std::vector<ScenarioResult>& rs, const std::string& png,
     sp.y.push_back(s.r);
   }
   out.series.push_back(sp);
+  int color = 1;
   for (const auto& r : rs) {
-    Series y{r.controller, {}, {}, "lines"};
-    Series u{r.controller, {}, {}, "steps"};
+    // The same colour for a controller in both panels.
+    const std::string lc = " lw 1.5 lc " + std::to_string(color++);
+    Series y{r.controller, {}, {}, "lines" + lc};
+    Series u{r.controller, {}, {}, "steps" + lc};
     for (const auto& s : r.trajectory) {
       y.x.push_back(s.t);
       y.y.push_back(s.y);

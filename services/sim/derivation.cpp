@@ -1,0 +1,82 @@
+#include "derivation.hpp"
+
+#include <iomanip>
+
+#include "cstr/imc_pid_tuning.hpp"
+#include "cstr/linearization.hpp"
+
+namespace cstr::sim {
+
+nlohmann::json derivation(const VanDeVusseParams& p, double lambda, double u_max) {
+  const auto op = operatingPoint(p, p.d_s, p.caf_s);
+  const auto ss = linearize(p, op);
+  const auto gd = transferFunction(ss, 0);
+  const auto gf = transferFunction(ss, 1);
+  const auto n = normalise(gd);
+  const auto imc = ImcPidTuning::fromModel(n, lambda);
+  const auto paper_model = SecondOrderRhpZero{0.5848, 0.3549, 0.4275, 1.009};
+  const auto imc_paper_model = ImcPidTuning::fromModel(paper_model, 0.5);
+  const auto uc = ultimateCycle(gd);
+  const auto zn = zieglerNicholsPid(uc);
+  const auto top = maximumProduct(p, p.caf_s);
+  const auto top11 = maximumProduct(p, p.caf_s + 1.0);
+  const auto reach = reachableSet(p, p.caf_s, 0.0, u_max);
+  auto m2 = [](const Eigen::Matrix2d& m) {
+    return nlohmann::json{{m(0, 0), m(0, 1)}, {m(1, 0), m(1, 1)}};
+  };
+  return {
+      {"steady_state", {{"d", op.d}, {"caf", op.caf}, {"ca", op.x.ca}, {"cb", op.x.cb}}},
+      {"A", m2(ss.A)},
+      {"B", m2(ss.B)},
+      {"G_D", {{"b1", gd.b1}, {"b0", gd.b0}, {"a1", gd.a1}, {"a0", gd.a0}}},
+      {"G_Caf", {{"b1", gf.b1}, {"b0", gf.b0}, {"a1", gf.a1}, {"a0", gf.a0}}},
+      {"normalised", {{"kp", n.kp}, {"beta", n.beta}, {"tau", n.tau}, {"zeta", n.zeta}, {"tau2", n.tau * n.tau}}},
+      {"imc", {{"lambda", lambda}, {"kp", imc.kp}, {"ki", imc.ki}, {"kd", imc.kd}}},
+      {"imc_from_paper_printed_model", {{"kp", imc_paper_model.kp}, {"ki", imc_paper_model.ki}, {"kd", imc_paper_model.kd}}},
+      {"ultimate", {{"ku", uc.ku}, {"pu", uc.pu}}},
+      {"ziegler_nichols_pid", {{"kp", zn.kp}, {"ki", zn.ki}, {"kd", zn.kd}}},
+      {"paper_zn_gains", {{"kp", 0.20}, {"ki", 0.95}, {"kd", 0.23}}},
+      {"ise_lower_bound_unit_step", 2.0 * n.beta},
+      {"max_cb", {{"d", top.d}, {"cb", top.cb}}},
+      {"max_cb_caf11", {{"d", top11.d}, {"cb", top11.cb}}},
+      {"reachable", {{"d_min", 0.0}, {"d_max", u_max}, {"cb_lo", reach.cb_lo}, {"cb_hi", reach.cb_hi}}},
+      {"feedthrough_dCb_dD", ss.B(1, 0)},
+  };
+}
+
+void printDerivation(std::ostream& os, const nlohmann::json& d) {
+  os << std::setprecision(6);
+  const auto& s = d["steady_state"];
+  os << "Steady state at D = " << s["d"].get<double>() << " 1/min, C_Af = " << s["caf"].get<double>()
+     << " mol/L: C_A = " << s["ca"].get<double>() << ", C_B = " << s["cb"].get<double>() << " mol/L\n";
+  os << "A = " << d["A"].dump() << "\nB = " << d["B"].dump() << "  (columns: D, C_Af)\n";
+  const auto& g = d["G_D"];
+  os << "G_D(s) = (" << g["b1"].get<double>() << " s + " << g["b0"].get<double>() << ") / (s^2 + "
+     << g["a1"].get<double>() << " s + " << g["a0"].get<double>() << ")\n";
+  const auto& gf = d["G_Caf"];
+  os << "G_Caf(s) = (" << gf["b1"].get<double>() << " s + " << gf["b0"].get<double>() << ") / (s^2 + "
+     << gf["a1"].get<double>() << " s + " << gf["a0"].get<double>() << ")\n";
+  const auto& n = d["normalised"];
+  os << "Normalised: Kp = " << n["kp"].get<double>() << ", beta = " << n["beta"].get<double>()
+     << " min, tau^2 = " << n["tau2"].get<double>() << ", tau = " << n["tau"].get<double>()
+     << " min, zeta = " << n["zeta"].get<double>() << "\n";
+  const auto& i = d["imc"];
+  os << "IMC-PID (lambda = " << i["lambda"].get<double>() << "): Kc = " << i["kp"].get<double>()
+     << ", Ki = " << i["ki"].get<double>() << ", Kd = " << i["kd"].get<double>() << "\n";
+  const auto& ip = d["imc_from_paper_printed_model"];
+  os << "IMC-PID from the paper's printed Kp, beta, tau, zeta: Kc = " << ip["kp"].get<double>()
+     << ", Ki = " << ip["ki"].get<double>() << ", Kd = " << ip["kd"].get<double>() << "\n";
+  const auto& u = d["ultimate"];
+  const auto& z = d["ziegler_nichols_pid"];
+  os << "Ultimate gain Ku = " << u["ku"].get<double>() << ", period Pu = " << u["pu"].get<double>()
+     << " min -> Ziegler-Nichols PID: Kc = " << z["kp"].get<double>() << ", Ki = " << z["ki"].get<double>()
+     << ", Kd = " << z["kd"].get<double>() << " (paper: 0.20, 0.95, 0.23)\n";
+  os << "ISE lower bound for a unit step (one RHP zero at 1/beta): 2 beta = "
+     << d["ise_lower_bound_unit_step"].get<double>() << " min\n";
+  const auto& mx = d["max_cb"];
+  os << "Maximum steady-state C_B = " << mx["cb"].get<double>() << " mol/L at D = " << mx["d"].get<double>()
+     << " 1/min (C_Af = 11: " << d["max_cb_caf11"]["cb"].get<double>() << ")\n";
+  os << "Direct feed-through of D into dC_B/dt: " << d["feedthrough_dCb_dD"].get<double>() << " (mol/L per 1/min) / min\n";
+}
+
+}  // namespace cstr::sim
