@@ -22,7 +22,8 @@ const char* roleName(cstr::msg::ControllerRole r) {
 void ControllerServiceConfig::validate() const {
   if (id.empty() || id.size() > 32) throw ParameterError("id = '" + id + "' is invalid; allowed: 1..32 characters");
   tooling::validateIdentifier("id", id);
-  tooling::validateLoopId(loop);
+  if (loops.empty()) throw ParameterError("loops: at least one loop id is needed");
+  for (const auto& l : loops) tooling::validateLoopId(l);
   requireInRange("priority", priority, 1, 999);
   requireInRange("period [min]", period, 1e-4, 10.0);
   requireInRange("time_scale", time_scale, 1e-3, 1e4);
@@ -30,18 +31,53 @@ void ControllerServiceConfig::validate() const {
   control.validate();
 }
 
+/// One reactor served by this process: its own control law instance, role and status.
+struct ControllerService::Loop {
+  std::string id;
+  ControllerConfig control;  // this loop's parameters (tuning is per loop and controller)
+  std::unique_ptr<Controller> controller;
+  cstr::msg::ControllerRole role = cstr::msg::ROLE_STANDBY;
+  uint32_t epoch = 0;
+  std::string active_id;  // who the supervisor put in charge
+  bool initialized = false;
+  uint64_t last_seq = 0;
+  double last_model_time = 0.0;
+  double last_u = 0.0;
+  uint64_t commands_sent = 0;
+  // Reused every sample and heartbeat: no allocation once the strings and the parameter list
+  // have their size (the parameters change only when the loop is tuned).
+  cstr::msg::Command command;
+  cstr::msg::ControllerStatus status;
+
+  Loop(std::string loop_id, const ControllerServiceConfig& c)
+      : id(std::move(loop_id)), control(c.control), controller(makeController(control)) {
+    command.loop_id(id);
+    command.controller_id(c.id);
+    status.loop_id(id);
+    status.controller_id(c.id);
+    status.algorithm(std::string(controller->algorithm()));
+    status.last_request_ok(true);
+  }
+};
+
 ControllerService::ControllerService(const dds::ParticipantOptions& o, ControllerServiceConfig config)
     : config_(std::move(config)) {
   config_.validate();
-  controller_ = makeController(config_.control);
+  for (const auto& id : config_.loops) {
+    loops_.push_back(std::make_unique<Loop>(id, config_));
+    if (!by_id_.emplace(id, loops_.back().get()).second) throw ParameterError("loop '" + id + "' is listed twice");
+    refreshParameters(*loops_.back());
+  }
   participant_ = std::make_unique<dds::Participant>(o);
   events_ = std::make_unique<dds::EventLog>(*participant_, config_.id);
-  const auto deadline = dds::toDuration(config_.period / config_.time_scale * config_.deadline_periods);
+  const double wall = config_.period / config_.time_scale;
+  const auto deadline = dds::toDuration(wall * config_.deadline_periods);
+  const auto lease = dds::toDuration(wall * dds::commandLeasePeriods(config_.deadline_periods));
   strength_ = config_.priority;
   commands_ = std::make_unique<dds::Writer<cstr::msg::Command, cstr::msg::CommandPubSubType>>(
       *participant_, dds::topic::kCommand, "command_writer", [&](auto& q) {
         q.deadline().period = deadline;
-        q.liveliness().lease_duration = deadline;
+        q.liveliness().lease_duration = lease;
         // Start as standby: a restarted controller must not take ownership back on its own.
         q.ownership_strength().value = static_cast<uint32_t>(strength_);
       });
@@ -54,98 +90,129 @@ ControllerService::ControllerService(const dds::ParticipantOptions& o, Controlle
       *participant_, dds::topic::kActiveController, "state_reader", &wakeup_);
   tuning_ = std::make_unique<dds::Reader<cstr::msg::Tuning, cstr::msg::TuningPubSubType>>(
       *participant_, dds::topic::kTuning, "request_reader", &wakeup_);
-  command_.loop_id(config_.loop);
-  command_.controller_id(config_.id);
 }
 
 ControllerService::~ControllerService() = default;
 
-void ControllerService::setRole(cstr::msg::ControllerRole role, const std::string& why) {
-  const int32_t strength =
-      role == cstr::msg::ROLE_ACTIVE && active_id_ == config_.id
-          ? kActiveStrengthBase + static_cast<int32_t>(std::min<uint32_t>(epoch_, 1'000'000))
-          : config_.priority;
-  if (strength != strength_) {
-    if (!commands_->setStrength(strength))
-      events_->raise(config_.loop, cstr::msg::SEVERITY_ALARM, "controller.strength_failed",
-                     "could not set ownership strength " + std::to_string(strength), strength);
-    strength_ = strength;
-  }
-  if (role != role_) {
-    spdlog::info("{}: {} -> {} ({}), strength {}", config_.id, roleName(role_), roleName(role), why, strength_);
-    events_->raise(config_.loop, cstr::msg::SEVERITY_INFO, std::string("controller.") + roleName(role),
-                   config_.id + " is " + roleName(role) + ": " + why, strength_, last_seq_);
-    role_ = role;
-  }
-  publishStatus();
+ControllerService::Loop* ControllerService::find(const std::string& loop_id) {
+  const auto it = by_id_.find(loop_id);
+  return it == by_id_.end() ? nullptr : it->second;
 }
 
-void ControllerService::onActiveController(const cstr::msg::ActiveController& a) {
-  if (a.loop_id() != config_.loop || a.epoch() < epoch_) return;
-  epoch_ = a.epoch();
-  active_id_ = a.controller_id();
-  setRole(active_id_ == config_.id ? cstr::msg::ROLE_ACTIVE : cstr::msg::ROLE_STANDBY,
-          "epoch " + std::to_string(epoch_) + " (" + a.reason() + ") names " + active_id_);
+void ControllerService::updateStrength(Loop& changed) {
+  // Strength is a writer's QoS and one writer serves every loop: the active strength only while
+  // the supervisor names this controller on every loop it serves (at the lowest of their
+  // epochs); otherwise the standby priority, which never takes a loop from an active writer.
+  bool named_everywhere = true;
+  uint32_t epoch = UINT32_MAX;
+  for (const auto& l : loops_) {
+    if (l->role != cstr::msg::ROLE_ACTIVE || l->active_id != config_.id) {
+      named_everywhere = false;
+      break;
+    }
+    epoch = std::min(epoch, l->epoch);
+  }
+  const int32_t strength = named_everywhere
+                               ? kActiveStrengthBase + static_cast<int32_t>(std::min<uint32_t>(epoch, 1'000'000))
+                               : config_.priority;
+  if (strength == strength_) return;
+  if (!commands_->setStrength(strength))
+    events_->raise(changed.id, cstr::msg::SEVERITY_ALARM, "controller.strength_failed",
+                   "could not set ownership strength " + std::to_string(strength), strength);
+  strength_ = strength;
 }
 
-void ControllerService::onMeasurement(const cstr::msg::Measurement& m) {
-  if (m.loop_id() != config_.loop) return;
-  if (initialized_ && m.seq() <= last_seq_) {
-    if (m.seq() + 100 < last_seq_) {
+void ControllerService::setRole(Loop& l, cstr::msg::ControllerRole role, const std::string& why) {
+  const cstr::msg::ControllerRole before = l.role;
+  l.role = role;
+  updateStrength(l);
+  if (role != before) {
+    spdlog::info("{} [{}]: {} -> {} ({}), strength {}", config_.id, l.id, roleName(before), roleName(role), why,
+                 strength_);
+    events_->raise(l.id, cstr::msg::SEVERITY_INFO, std::string("controller.") + roleName(role),
+                   config_.id + " is " + roleName(role) + ": " + why, strength_, l.last_seq);
+  }
+  publishStatus(l);
+}
+
+void ControllerService::onActiveController(Loop& l, const cstr::msg::ActiveController& a) {
+  if (a.epoch() < l.epoch) return;
+  l.epoch = a.epoch();
+  l.active_id = a.controller_id();
+  setRole(l, l.active_id == config_.id ? cstr::msg::ROLE_ACTIVE : cstr::msg::ROLE_STANDBY,
+          "epoch " + std::to_string(l.epoch) + " (" + a.reason() + ") names " + l.active_id);
+}
+
+void ControllerService::onMeasurement(Loop& l, const cstr::msg::Measurement& m) {
+  if (l.initialized && m.seq() <= l.last_seq) {
+    if (m.seq() + 100 < l.last_seq) {
       // The plant restarted from sample 0: start over from the input it holds.
-      spdlog::warn("{}: plant sequence went back from {} to {}; re-activating", config_.id, last_seq_, m.seq());
-      initialized_ = false;
+      spdlog::warn("{} [{}]: plant sequence went back from {} to {}; re-activating", config_.id, l.id, l.last_seq,
+                   m.seq());
+      l.initialized = false;
     } else {
       return;  // duplicate or reordered
     }
   }
+  if (l.initialized && m.model_time() - l.last_model_time > config_.deadline_periods * config_.period * 1.5) {
+    // Back after a silence longer than the deadline (a cut link, a stalled plant): the plant held
+    // its input meanwhile, and integrating the error over the whole gap would make the first
+    // answer jump. Start over from the input in force, as after a plant restart.
+    spdlog::warn("{} [{}]: no measurement for {} min of model time; re-activating", config_.id, l.id,
+                 m.model_time() - l.last_model_time);
+    l.initialized = false;
+  }
   const double r = m.setpoint();
   const double y = m.c_b();
-  double dt = initialized_ ? m.model_time() - last_model_time_ : config_.period;
+  double dt = l.initialized ? m.model_time() - l.last_model_time : config_.period;
   if (!(dt > 0.0)) dt = config_.period;
   if (!std::isfinite(r) || !std::isfinite(y) || !std::isfinite(m.u_applied())) return;
-  if (!initialized_) {
-    controller_->activate(m.u_applied(), r, y);
-    initialized_ = true;
+  if (!l.initialized) {
+    l.controller->activate(m.u_applied(), r, y);
+    l.initialized = true;
   } else {
     // Bumpless by construction: continue from the input in force, whoever supplied it
     // (a no-op when the plant applied our own previous answer).
-    controller_->align(m.u_applied());
+    l.controller->align(m.u_applied());
   }
   const bool applied_mine = m.applied_controller() == config_.id;
-  if (role_ == cstr::msg::ROLE_STANDBY && applied_mine)
-    setRole(cstr::msg::ROLE_ACTIVE, "the plant applies our commands (failover by ownership)");
-  else if (role_ == cstr::msg::ROLE_ACTIVE && active_id_ != config_.id && !applied_mine && !m.applied_controller().empty())
-    setRole(cstr::msg::ROLE_STANDBY, "the plant applies " + m.applied_controller());
+  if (l.role == cstr::msg::ROLE_STANDBY && applied_mine)
+    setRole(l, cstr::msg::ROLE_ACTIVE, "the plant applies our commands (failover by ownership)");
+  else if (l.role == cstr::msg::ROLE_ACTIVE && l.active_id != config_.id && !applied_mine &&
+           !m.applied_controller().empty())
+    setRole(l, cstr::msg::ROLE_STANDBY, "the plant applies " + m.applied_controller());
 
   double u = m.u_applied();
   try {
-    u = controller_->update(r, y, dt);
+    u = l.controller->update(r, y, dt);
   } catch (const std::exception& e) {
-    events_->raise(config_.loop, cstr::msg::SEVERITY_CRITICAL, "controller.fault", e.what(), 0.0, m.seq());
-    setRole(cstr::msg::ROLE_FAULT, e.what());
+    events_->raise(l.id, cstr::msg::SEVERITY_CRITICAL, "controller.fault", e.what(), 0.0, m.seq());
+    setRole(l, cstr::msg::ROLE_FAULT, e.what());
     return;
   }
-  last_seq_ = m.seq();
-  last_model_time_ = m.model_time();
-  last_u_ = u;
-  if (role_ == cstr::msg::ROLE_FAULT) return;
-  command_.answers_seq(m.seq());
-  command_.u(u);
-  command_.epoch(epoch_);
-  command_.active(role_ == cstr::msg::ROLE_ACTIVE);
-  command_.measurement_wall_ns(m.wall_time_ns());
-  command_.wall_time_ns(dds::wallNowNs());
-  commands_->write(command_);
+  l.last_seq = m.seq();
+  l.last_model_time = m.model_time();
+  l.last_u = u;
+  if (l.role == cstr::msg::ROLE_FAULT) return;
+  auto& c = l.command;
+  c.answers_seq(m.seq());
+  c.u(u);
+  c.epoch(l.epoch);
+  c.active(l.role == cstr::msg::ROLE_ACTIVE);
+  c.measurement_wall_ns(m.wall_time_ns());
+  c.wall_time_ns(dds::wallNowNs());
+  commands_->write(c);
+  ++l.commands_sent;
   ++commands_sent_;
 }
 
-void ControllerService::onTuning(const cstr::msg::Tuning& t) {
-  if (t.loop_id() != config_.loop || t.controller_id() != config_.id) return;
-  last_request_id_ = t.request_id();
+void ControllerService::onTuning(Loop& l, const cstr::msg::Tuning& t) {
+  if (t.controller_id() != config_.id) return;
+  auto& s = l.status;
+  s.last_request_id(t.request_id());
   try {
     // Validate the whole set on a copy first: on any error nothing changes.
-    ControllerConfig trial = config_.control;
+    ControllerConfig trial = l.control;
     for (const auto& p : t.parameters()) {
       requireFinite(p.name(), p.value());
       char text[32];
@@ -153,78 +220,98 @@ void ControllerService::onTuning(const cstr::msg::Tuning& t) {
       trial.set(p.name(), text);
     }
     (void)makeController(trial);
-    const PidGains before = resolveGains(config_.control);
+    const PidGains before = resolveGains(l.control);
     const PidGains after = resolveGains(trial);
     for (const auto& p : t.parameters()) {
       if (p.name() == "lambda" || p.name() == "ks" || p.name() == "preset") continue;  // via gains below
       if (p.name() == "kp" || p.name() == "ki" || p.name() == "kd") continue;
-      controller_->setParameter(p.name(), p.value());
+      l.controller->setParameter(p.name(), p.value());
     }
-    if (before.kp != after.kp) controller_->setParameter("kp", after.kp);
-    if (before.ki != after.ki) controller_->setParameter("ki", after.ki);
-    if (before.kd != after.kd) controller_->setParameter("kd", after.kd);
-    config_.control = trial;
-    last_request_ok_ = true;
-    last_request_message_ = "applied " + std::to_string(t.parameters().size()) + " parameter(s)";
-    events_->raise(config_.loop, cstr::msg::SEVERITY_INFO, "tune.applied", config_.id + ": " + last_request_message_,
-                   0.0, last_seq_);
+    if (before.kp != after.kp) l.controller->setParameter("kp", after.kp);
+    if (before.ki != after.ki) l.controller->setParameter("ki", after.ki);
+    if (before.kd != after.kd) l.controller->setParameter("kd", after.kd);
+    l.control = trial;
+    s.last_request_ok(true);
+    s.last_request_message("applied " + std::to_string(t.parameters().size()) + " parameter(s)");
+    events_->raise(l.id, cstr::msg::SEVERITY_INFO, "tune.applied", config_.id + ": " + s.last_request_message(), 0.0,
+                   l.last_seq);
   } catch (const std::exception& e) {
-    last_request_ok_ = false;
-    last_request_message_ = e.what();
-    events_->raise(config_.loop, cstr::msg::SEVERITY_WARNING, "tune.refused", config_.id + ": " + e.what(), 0.0,
-                   last_seq_);
+    s.last_request_ok(false);
+    s.last_request_message(e.what());
+    events_->raise(l.id, cstr::msg::SEVERITY_WARNING, "tune.refused", config_.id + ": " + e.what(), 0.0, l.last_seq);
   }
-  publishStatus();
+  refreshParameters(l);
+  publishStatus(l);
 }
 
-void ControllerService::publishStatus() {
-  cstr::msg::ControllerStatus s;
-  s.loop_id(config_.loop);
-  s.controller_id(config_.id);
-  s.algorithm(std::string(controller_->algorithm()));
-  s.role(role_);
-  s.epoch(epoch_);
-  s.strength(strength_);
-  for (const auto& [name, value] : controller_->parameters()) {
+void ControllerService::refreshParameters(Loop& l) {
+  auto& list = l.status.parameters();
+  list.clear();
+  for (const auto& [name, value] : l.controller->parameters()) {
     cstr::msg::Parameter p;
     p.name(name);
     p.value(value);
-    s.parameters().push_back(p);
+    list.push_back(std::move(p));
   }
-  s.last_answered_seq(last_seq_);
-  s.last_u(last_u_);
-  s.commands_sent(commands_sent_);
-  s.last_request_id(last_request_id_);
-  s.last_request_ok(last_request_ok_);
-  s.last_request_message(last_request_message_);
+}
+
+void ControllerService::publishStatus(Loop& l) {
+  auto& s = l.status;
+  s.role(l.role);
+  s.epoch(l.epoch);
+  s.strength(strength_);
+  s.last_answered_seq(l.last_seq);
+  s.last_u(l.last_u);
+  s.commands_sent(l.commands_sent);
   s.wall_time_ns(dds::wallNowNs());
   status_->write(s);
 }
 
-void ControllerService::run() {
-  spdlog::info("{}: {} on loop {}, standby priority {}", config_.id, controller_->algorithm(), config_.loop,
-               config_.priority);
-  events_->raise(config_.loop, cstr::msg::SEVERITY_INFO, "controller.started",
-                 config_.id + " (" + std::string(controller_->algorithm()) + ") started as standby");
-  publishStatus();
-  const auto heartbeat = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(config_.heartbeat_s));
-  auto next_status = Clock::now() + heartbeat;
+ControllerCounters ControllerService::run() {
+  const auto& first = *loops_.front();
+  const std::string algorithm(first.controller->algorithm());
+  const std::string where = loops_.size() == 1 ? "loop " + first.id
+                                               : std::to_string(loops_.size()) + " loops (" + first.id + " .. " +
+                                                     loops_.back()->id + ")";
+  spdlog::info("{}: {} on {}, standby priority {}", config_.id, algorithm, where, config_.priority);
+  // One start and one stop event per process (as the plant does), on its first loop.
+  events_->raise(first.id, cstr::msg::SEVERITY_INFO, "controller.started",
+                 config_.id + " (" + algorithm + ") started as standby on " + where);
+  for (auto& l : loops_) publishStatus(*l);
+  // Every loop's status once per heartbeat, in up to 10 batches spread over it, so that many
+  // loops neither publish in one burst nor wake this thread once per loop.
+  const size_t batches = std::min<size_t>(loops_.size(), 10);
+  const auto batch_period = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(config_.heartbeat_s / static_cast<double>(batches)));
+  size_t batch = 0;
+  auto next_status = Clock::now() + batch_period;
   cstr::msg::ActiveController a;
   cstr::msg::Measurement m;
   cstr::msg::Tuning t;
   while (!tooling::stopRequested()) {
     wakeup_.waitUntil(next_status);
     // Role first, so the answer to a measurement already carries the new epoch.
-    while (active_->take(a)) onActiveController(a);
-    while (tuning_->take(t)) onTuning(t);
-    while (measurements_->take(m)) onMeasurement(m);
-    if (Clock::now() >= next_status) {
-      publishStatus();
-      next_status = Clock::now() + heartbeat;
+    while (active_->take(a))
+      if (Loop* l = find(a.loop_id())) onActiveController(*l, a);
+    while (tuning_->take(t))
+      if (Loop* l = find(t.loop_id())) onTuning(*l, t);
+    while (measurements_->take(m))
+      if (Loop* l = find(m.loop_id())) onMeasurement(*l, m);
+    if (const auto now = Clock::now(); now >= next_status) {
+      for (size_t i = batch; i < loops_.size(); i += batches) publishStatus(*loops_[i]);
+      batch = (batch + 1) % batches;
+      next_status += batch_period;
+      if (next_status < now) next_status = now + batch_period;  // after a stall, no burst
     }
   }
-  events_->raise(config_.loop, cstr::msg::SEVERITY_INFO, "controller.stopped",
+  ControllerCounters counters;
+  counters.commands_sent = commands_sent_;
+  counters.measurement_deadline_missed = measurements_->status().deadline_missed.load();
+  events_->raise(first.id, cstr::msg::SEVERITY_INFO, "controller.stopped",
                  config_.id + " stopped after " + std::to_string(commands_sent_) + " commands");
+  spdlog::info("{}: stopped after {} commands on {} loop(s); measurement deadline missed {} times", config_.id,
+               commands_sent_, loops_.size(), counters.measurement_deadline_missed);
+  return counters;
 }
 
 }  // namespace cstr::controller

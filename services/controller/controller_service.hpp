@@ -1,10 +1,15 @@
 #pragma once
-// cstr-controller: one control algorithm for one loop behind DDS. Active or standby, it answers
-// every measurement; standby answers come from a controller that follows the applied input, so
-// whoever the plant's exclusive-ownership reader picks, the input continues without a bump.
+// cstr-controller: one control algorithm behind DDS, for one loop or several. Active or standby,
+// it answers every measurement; standby answers come from a controller that follows the applied
+// input, so whoever the plant's exclusive-ownership reader picks, the input continues without a
+// bump. Several loops in one process (docs/performance.md, "Scale") each have their own
+// Controller instance, role, epoch and status, and share the DDS entities: ownership is decided
+// per instance (loop), so one command writer serves them all.
 #include <chrono>
+#include <map>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "cstr/controller_factory.hpp"
 #include "cstr/dds/endpoint.hpp"
@@ -15,31 +20,40 @@ namespace cstr::controller {
 
 struct ControllerServiceConfig {
   std::string id;
-  std::string loop = "R1";
+  std::vector<std::string> loops{"R1"};
   int priority = 1;            // standby ownership strength, 1..999 (higher takes over first)
   double period = 0.01;        // nominal sample period [model min], for the first dt and QoS timing
   double time_scale = 1.0;     // model minutes per wall second (QoS timing only)
   double deadline_periods = 3.0;
-  double heartbeat_s = 0.1;    // status heartbeat [wall s]
+  double heartbeat_s = 0.1;    // status heartbeat of each loop [wall s]
   ControllerConfig control;
   void validate() const;
+};
+
+struct ControllerCounters {
+  uint64_t commands_sent = 0;            // over all loops
+  long measurement_deadline_missed = 0;  // the measurement reader's requested-deadline-missed count
 };
 
 class ControllerService {
  public:
   ControllerService(const dds::ParticipantOptions& dds_options, ControllerServiceConfig config);
   ~ControllerService();
-  void run();
+  /// Runs until stopRequested(); returns counters for the summary.
+  ControllerCounters run();
 
  private:
-  void onMeasurement(const cstr::msg::Measurement& m);
-  void onActiveController(const cstr::msg::ActiveController& a);
-  void onTuning(const cstr::msg::Tuning& t);
-  void setRole(cstr::msg::ControllerRole role, const std::string& why);
-  void publishStatus();
+  struct Loop;
+  Loop* find(const std::string& loop_id);
+  void onMeasurement(Loop& l, const cstr::msg::Measurement& m);
+  void onActiveController(Loop& l, const cstr::msg::ActiveController& a);
+  void onTuning(Loop& l, const cstr::msg::Tuning& t);
+  void setRole(Loop& l, cstr::msg::ControllerRole role, const std::string& why);
+  void updateStrength(Loop& l);
+  void refreshParameters(Loop& l);
+  void publishStatus(Loop& l);
 
   ControllerServiceConfig config_;
-  std::unique_ptr<Controller> controller_;
   dds::Wakeup wakeup_;
   std::unique_ptr<dds::Participant> participant_;
   std::unique_ptr<dds::EventLog> events_;
@@ -49,19 +63,10 @@ class ControllerService {
   std::unique_ptr<dds::Reader<cstr::msg::ActiveController, cstr::msg::ActiveControllerPubSubType>> active_;
   std::unique_ptr<dds::Reader<cstr::msg::Tuning, cstr::msg::TuningPubSubType>> tuning_;
 
-  cstr::msg::ControllerRole role_ = cstr::msg::ROLE_STANDBY;
-  uint32_t epoch_ = 0;
-  std::string active_id_;     // who the supervisor put in charge
-  int32_t strength_ = 0;
-  bool initialized_ = false;
-  uint64_t last_seq_ = 0;
-  double last_model_time_ = 0.0;
-  double last_u_ = 0.0;
+  std::vector<std::unique_ptr<Loop>> loops_;  // in configuration order (the heartbeat's order)
+  std::map<std::string, Loop*, std::less<>> by_id_;
+  int32_t strength_ = 0;                      // of the one command writer, shared by all loops
   uint64_t commands_sent_ = 0;
-  uint64_t last_request_id_ = 0;
-  bool last_request_ok_ = true;
-  std::string last_request_message_;
-  cstr::msg::Command command_;  // reused: no allocation per sample once strings are sized
 };
 
 }  // namespace cstr::controller

@@ -1,5 +1,9 @@
-// cstr-controller: a PID, IMC-PID, SMC or hybrid controller for one loop, over DDS.
+// cstr-controller: a PID, IMC-PID, SMC or hybrid controller for one loop (or several), over DDS.
 #include <spdlog/spdlog.h>
+
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "controller_service.hpp"
 #include "cstr/tooling/cli.hpp"
@@ -7,7 +11,7 @@
 #include "cstr/validation.hpp"
 
 int main(int argc, char** argv) {
-  CLI::App app{"cstr-controller: one control algorithm for one CSTR loop; active or hot standby over DDS",
+  CLI::App app{"cstr-controller: one control algorithm for one CSTR loop (or several); active or hot standby over DDS",
                "cstr-controller"};
   cstr::tooling::ServiceOptions so;
   cstr::tooling::addServiceOptions(app, so);
@@ -20,7 +24,13 @@ int main(int argc, char** argv) {
   app.add_option("--algorithm", algorithm, "pid | imc-pid | smc | hybrid")
       ->required()
       ->check(CLI::IsMember({"pid", "imc-pid", "smc", "hybrid"}));
-  app.add_option("--loop", c.loop, "Loop id")->capture_default_str();
+  std::string loop = "R1";
+  int nloops = 0;
+  std::string stats_out;
+  app.add_option("--loop", loop, "Loop id (or a comma-separated list of ids, one controller instance each)")
+      ->capture_default_str();
+  app.add_option("--loops", nloops, "Serve N loops named R1..RN (overrides --loop)")->check(CLI::Range(1, 10000));
+  app.add_option("--stats-out", stats_out, "Write run counters (commands, deadline misses) as JSON to FILE at exit");
   app.add_option("--priority", c.priority, "Standby priority = ownership strength (1..999; higher takes over first)")
       ->capture_default_str();
   app.add_option("--lambda", lambda, "IMC filter time constant [min]")->capture_default_str();
@@ -45,9 +55,25 @@ int main(int argc, char** argv) {
       if (eq == std::string::npos) throw cstr::ParameterError("--set '" + kv + "' is not key=value");
       c.control.set(kv.substr(0, eq), kv.substr(eq + 1));
     }
+    c.loops.clear();
+    if (nloops > 0) {
+      for (int i = 1; i <= nloops; ++i) c.loops.push_back("R" + std::to_string(i));
+    } else {
+      std::stringstream ss(loop);
+      for (std::string id; std::getline(ss, id, ',');) c.loops.push_back(id);
+    }
     cstr::dds::ParticipantOptions po{so.domain, c.id, so.qos_file, so.security_dir};
     cstr::controller::ControllerService service(po, c);
-    service.run();
+    const auto counters = service.run();
+    if (!stats_out.empty()) {
+      std::ofstream f(stats_out);
+      f << nlohmann::json{{"loops", c.loops.size()},
+                          {"commands_sent", counters.commands_sent},
+                          {"measurement_deadline_missed", counters.measurement_deadline_missed}}
+               .dump(2)
+        << '\n';
+      if (!f) throw std::runtime_error("cannot write stats file '" + stats_out + "'");
+    }
     return 0;
   });
 }

@@ -1,1 +1,2 @@
-
+add_executable(cstrctl main.cpp client.cpp output.cpp)
+target_link_libraries(cstrctl PRIVATE cstr_dds cstr_tooling cstr_warnings)

@@ -1,6 +1,9 @@
 // cstr-plant: the simulated Van de Vusse reactor(s), integrated by CVODE, over DDS.
 #include <spdlog/spdlog.h>
 
+#include <fstream>
+#include <nlohmann/json.hpp>
+
 #include "cstr/tooling/cli.hpp"
 #include "cstr/tooling/service.hpp"
 #include "cstr/validation.hpp"
@@ -34,6 +37,17 @@ int main(int argc, char** argv) {
   app.add_option("--u-max", c.limits.u_max, "Highest dilution rate accepted [1/min]")->capture_default_str();
   app.add_option("--rtol", c.cvode.rtol, "CVODE relative tolerance")->capture_default_str();
   app.add_option("--atol", c.cvode.atol, "CVODE absolute tolerance")->capture_default_str();
+  // Benchmark instrumentation (scripts/bench_latency.sh, bench_scale.sh; docs/performance.md).
+  std::string latency_out;
+  std::string stats_out;
+  size_t latency_capacity = 2'000'000;
+  app.add_option("--latency-out", latency_out,
+                 "Write the loop round trip [us] of every answered sample to FILE at exit (one per line)");
+  app.add_option("--latency-capacity", latency_capacity, "Round trips kept for --latency-out (reserved at start)")
+      ->check(CLI::Range(size_t{1}, size_t{100'000'000}))
+      ->capture_default_str();
+  app.add_option("--stats-out", stats_out, "Write run counters (samples, fail-safe, deadline misses, start-up) "
+                                           "as JSON to FILE at exit");
 
   return cstr::tooling::runMain(app, argc, argv, [&]() -> int {
     cstr::tooling::setupLogging("cstr-plant", so.log_level);
@@ -46,9 +60,27 @@ int main(int argc, char** argv) {
       std::stringstream ss(loop);
       for (std::string id; std::getline(ss, id, ',');) c.loops.push_back(id);
     }
+    c.latency_capacity = latency_out.empty() ? 0 : latency_capacity;
     cstr::dds::ParticipantOptions po{so.domain, name, so.qos_file, so.security_dir};
     cstr::plant::PlantService service(po, c);
-    service.run();
+    const auto counters = service.run();
+    if (!latency_out.empty()) service.latency().write(latency_out);
+    if (!stats_out.empty()) {
+      std::ofstream f(stats_out);
+      f << nlohmann::json{{"loops", c.loops.size()},
+                          {"samples", counters.samples},
+                          {"failsafe_samples", counters.failsafe_samples},
+                          {"refused", counters.refused},
+                          {"late_ticks", counters.late_ticks},
+                          {"command_deadline_missed", counters.command_deadline_missed},
+                          {"first_match_s", counters.first_match_s},
+                          {"all_commanded_s", counters.all_commanded_s},
+                          {"latency_recorded", service.latency().size()},
+                          {"latency_dropped", service.latency().dropped()}}
+               .dump(2)
+        << '\n';
+      if (!f) throw std::runtime_error("cannot write stats file '" + stats_out + "'");
+    }
     return 0;
   });
 }

@@ -50,6 +50,7 @@ struct PlantService::Loop {
   std::string pending_by;
   uint64_t pending_seq = 0;
   Clock::time_point last_valid_arrival{};
+  RoundTripClock round_trip;  // send stamps for the loop-latency benchmark
   bool ever_commanded = false;
   cstr::msg::Measurement msg;  // reused every sample: no allocation once the strings have grown
   std::map<std::string, std::pair<Clock::time_point, uint64_t>> refusal_rate;  // code -> (last event, count)
@@ -65,19 +66,23 @@ struct PlantService::Loop {
   }
 };
 
-PlantService::PlantService(const dds::ParticipantOptions& o, PlantConfig config) : config_(std::move(config)) {
+PlantService::PlantService(const dds::ParticipantOptions& o, PlantConfig config)
+    : config_(std::move(config)), latency_(config_.latency_capacity) {
   config_.validate();
   participant_ = std::make_unique<dds::Participant>(o);
   events_ = std::make_unique<dds::EventLog>(*participant_, o.name);
   const double wall = config_.wallPeriodSeconds();
   const auto deadline = dds::toDuration(wall * config_.deadline_periods);
+  // Ownership must move to a standby before the fail-safe deadline runs out, so a failover is
+  // not also a fail-safe episode: the writers' lease is one period shorter than the deadline.
+  const auto lease = dds::toDuration(wall * dds::commandLeasePeriods(config_.deadline_periods));
   measurement_ = std::make_unique<dds::Writer<cstr::msg::Measurement, cstr::msg::MeasurementPubSubType>>(
       *participant_, dds::topic::kMeasurement, "measurement_writer",
       [&](auto& q) { q.deadline().period = deadline; });
   commands_ = std::make_unique<dds::Reader<cstr::msg::Command, cstr::msg::CommandPubSubType>>(
       *participant_, dds::topic::kCommand, "command_reader", &wakeup_, [&](auto& q) {
         q.deadline().period = deadline;
-        q.liveliness().lease_duration = deadline;
+        q.liveliness().lease_duration = lease;
       });
   setpoints_ = std::make_unique<dds::Reader<cstr::msg::Setpoint, cstr::msg::SetpointPubSubType>>(
       *participant_, dds::topic::kSetpoint, "state_reader", &wakeup_);
@@ -92,10 +97,27 @@ void PlantService::refuse(Loop* l, const std::string& loop_id, CommandVerdict v,
   ++counters_.refused;
   const std::string code = "command.refused." + std::string(toString(v));
   if (l == nullptr) {
-    // Another plant may host that loop: tell once per loop id, then only count.
-    if (foreign_loops_[loop_id]++ == 0)
+    // Another plant may host that loop: tell once per loop id, then only count. A writer can
+    // invent loop ids without end, so only the first kMaxForeignLoops are told and counted one by
+    // one; the rest share one counter (and one event).
+    constexpr std::size_t kMaxForeignLoops = 64;
+    auto f = foreign_loops_.find(loop_id);
+    if (f == foreign_loops_.end() && foreign_loops_.size() >= kMaxForeignLoops) {
+      if (foreign_overflow_++ == 0)
+        events_->raise(loops_.begin()->first, cstr::msg::SEVERITY_WARNING, code,
+                       "commands for more than " + std::to_string(kMaxForeignLoops) +
+                           " loop ids this plant does not host; further ids are only counted",
+                       u);
+      return;
+    }
+    if (f == foreign_loops_.end()) {
+      f = foreign_loops_.emplace(loop_id, 0).first;
       events_->raise(loop_id, cstr::msg::SEVERITY_WARNING, code,
-                     "command from '" + who + "' for loop '" + loop_id + "', which this plant does not host", u);
+                     "command from '" + who.substr(0, 40) + "' for loop '" + loop_id.substr(0, 40) +
+                         "', which this plant does not host",
+                     u);
+    }
+    ++f->second;
     return;
   }
   // Rate-limited: at most one event per code and second, carrying the count of refusals.
@@ -126,6 +148,12 @@ void PlantService::handleCommand(const cstr::msg::Command& c, Clock::time_point 
   Loop* l = it == loops_.end() ? nullptr : it->second.get();
   const CommandVerdict v = l ? l->gate.check(c.loop_id(), c.u(), c.answers_seq()) : CommandVerdict::WrongLoop;
   if (v != CommandVerdict::Accept) {
+    // One sample behind is what a new owner's first answer looks like while ownership moves
+    // between writers: drop it quietly. Older answers are reported as stale.
+    if (v == CommandVerdict::Stale && l != nullptr && c.answers_seq() + 1 >= l->applied_seq) {
+      ++counters_.late_dropped;
+      return;
+    }
     refuse(l, c.loop_id(), v, c.u(), c.controller_id());
     return;
   }
@@ -140,6 +168,7 @@ void PlantService::handleCommand(const cstr::msg::Command& c, Clock::time_point 
   l->pending_by = c.controller_id();
   l->pending_seq = c.answers_seq();
   l->last_valid_arrival = now;
+  if (Clock::duration rtt{}; l->round_trip.answered(c.answers_seq(), Clock::now(), rtt)) latency_.record(rtt);
 }
 
 void PlantService::collectInputs() {
@@ -150,9 +179,15 @@ void PlantService::collectInputs() {
   while (setpoints_->take(s)) {
     auto it = loops_.find(s.loop_id());
     if (it == loops_.end()) continue;
-    if (!std::isfinite(s.value()) || s.value() < 0.0) {
+    // The supervisor checks the same; a writer that bypasses it must not make the controllers
+    // chase a C_B no input can hold (they would saturate the reactor's input for good).
+    const ReachableSet reach =
+        reachableSet(config_.model, it->second->caf, std::max(0.0, config_.limits.u_min), config_.limits.u_max);
+    if (!std::isfinite(s.value()) || !reach.contains(s.value())) {
       events_->raise(s.loop_id(), cstr::msg::SEVERITY_ALARM, "setpoint.refused",
-                     "setpoint " + std::to_string(s.value()) + " from " + s.requested_by() + " is not a valid C_B",
+                     "setpoint " + std::to_string(s.value()) + " mol/L from '" + s.requested_by().substr(0, 40) +
+                         "' is not a reachable C_B; allowed: [" + std::to_string(reach.cb_lo) + ", " +
+                         std::to_string(reach.cb_hi) + "] mol/L at C_Af = " + std::to_string(it->second->caf),
                      s.value());
       continue;
     }
@@ -201,6 +236,7 @@ void PlantService::stepLoop(Loop& l, Clock::time_point now) {
     l.applied_seq = l.pending_seq;
     l.gate.markApplied(l.pending_seq);
     l.mode = cstr::msg::PLANT_NORMAL;
+    if (!l.ever_commanded) ++loops_commanded_;
     l.ever_commanded = true;
   } else if (!l.ever_commanded) {
     u = l.u_applied;  // starting: hold the steady-state input until a controller answers
@@ -241,7 +277,20 @@ void PlantService::publish(Loop& l) {
   m.applied_controller(l.applied_by);
   m.applied_command_seq(l.applied_seq);
   m.mode(l.mode);
+  l.round_trip.sent(seq_, Clock::now());
   measurement_->write(m);
+}
+
+void PlantService::publishAll() {
+  // Every other sample in reverse order. Fast DDS 2.9 rescans all instances for the next deadline
+  // each time it writes (or receives) the instance that owns its deadline timer, the one written
+  // longest ago: in a fixed order that is every write, O(loops^2) per sample (1000 loops did not
+  // keep 10 Hz); alternating, the owner comes last, once per sample.
+  if (seq_ % 2 == 0) {
+    for (auto& [id, l] : loops_) publish(*l);
+  } else {
+    for (auto it = loops_.rbegin(); it != loops_.rend(); ++it) publish(*it->second);
+  }
 }
 
 PlantCounters PlantService::run() {
@@ -254,6 +303,8 @@ PlantCounters PlantService::run() {
                std::chrono::duration<double, std::milli>(wall_period).count());
   events_->raise(loops_.begin()->first, cstr::msg::SEVERITY_INFO, "plant.started",
                  std::to_string(loops_.size()) + " loop(s), " + (config_.lockstep ? "lock-step" : "real time"));
+  const auto started = Clock::now();
+  auto since_start = [&] { return std::chrono::duration<double>(Clock::now() - started).count(); };
   collectInputs();
   for (auto& [id, l] : loops_) publish(*l);
   auto next_tick = Clock::now() + wall_period;
@@ -286,12 +337,17 @@ PlantCounters PlantService::run() {
     for (auto& [id, l] : loops_) stepLoop(*l, now);
     ++seq_;
     ++counters_.samples;
-    for (auto& [id, l] : loops_) publish(*l);
+    publishAll();
+    // Start-up and overload figures for docs/performance.md ("Scale").
+    if (counters_.first_match_s < 0.0 && commands_->status().matched.load() > 0) counters_.first_match_s = since_start();
+    if (counters_.all_commanded_s < 0.0 && loops_commanded_ == loops_.size()) counters_.all_commanded_s = since_start();
+    if (!config_.lockstep && Clock::now() > next_tick) ++counters_.late_ticks;
   }
+  counters_.command_deadline_missed = commands_->status().deadline_missed.load();
   events_->raise(loops_.begin()->first, cstr::msg::SEVERITY_INFO, "plant.stopped",
                  "after " + std::to_string(counters_.samples) + " samples");
-  spdlog::info("plant: stopped after {} samples ({} in fail-safe, {} commands refused)", counters_.samples,
-               counters_.failsafe_samples, counters_.refused);
+  spdlog::info("plant: stopped after {} samples ({} in fail-safe, {} commands refused, {} late ticks)",
+               counters_.samples, counters_.failsafe_samples, counters_.refused, counters_.late_ticks);
   return counters_;
 }
 

@@ -14,6 +14,7 @@
 #include "cstr/dds/event_log.hpp"
 #include "cstr/dds/topics.hpp"
 #include "cstr/plant.hpp"
+#include "latency_recorder.hpp"
 
 namespace cstr::plant {
 
@@ -33,6 +34,7 @@ struct PlantConfig {
   InputLimits limits{0.0, 5.0};
   VanDeVusseParams model;
   CvodeOptions cvode;
+  size_t latency_capacity = 0;  // round trips to record (0 = none); see LatencyRecorder
   void validate() const;
   [[nodiscard]] double wallPeriodSeconds() const { return period / time_scale; }
 };
@@ -41,6 +43,12 @@ struct PlantCounters {
   uint64_t samples = 0;
   uint64_t failsafe_samples = 0;
   uint64_t refused = 0;
+  uint64_t late_dropped = 0;  // answers one sample behind the applied one (ownership hand-over)
+  // Overload and start-up figures for docs/performance.md ("Scale").
+  uint64_t late_ticks = 0;            // ticks whose work ended after the next tick was due
+  long command_deadline_missed = 0;   // the command reader's requested-deadline-missed count
+  double first_match_s = -1.0;        // [wall s from run()] until a command writer matched
+  double all_commanded_s = -1.0;      // [wall s from run()] until every loop had a command applied
 };
 
 class PlantService {
@@ -49,6 +57,8 @@ class PlantService {
   ~PlantService();
   /// Runs until stopRequested() or the configured duration; returns counters for the summary.
   PlantCounters run();
+  /// The round trips recorded by run() (empty unless latency_capacity > 0).
+  [[nodiscard]] const LatencyRecorder& latency() const noexcept { return latency_; }
 
  private:
   struct Loop;
@@ -56,6 +66,7 @@ class PlantService {
   void handleCommand(const cstr::msg::Command& c, std::chrono::steady_clock::time_point now);
   void stepLoop(Loop& l, std::chrono::steady_clock::time_point now);
   void publish(Loop& l);
+  void publishAll();
   void refuse(Loop* l, const std::string& loop_id, CommandVerdict v, double u, const std::string& who);
   [[nodiscard]] bool allAnswered() const;
 
@@ -68,9 +79,12 @@ class PlantService {
   std::unique_ptr<dds::Reader<cstr::msg::Setpoint, cstr::msg::SetpointPubSubType>> setpoints_;
   std::unique_ptr<dds::Reader<cstr::msg::Disturbance, cstr::msg::DisturbancePubSubType>> disturbances_;
   std::map<std::string, std::unique_ptr<Loop>> loops_;
-  std::map<std::string, uint64_t> foreign_loops_;  // refused commands per unknown loop id
+  std::map<std::string, uint64_t> foreign_loops_;  // refused commands per unknown loop id (bounded)
+  uint64_t foreign_overflow_ = 0;                   // refused commands for ids beyond that bound
   uint64_t seq_ = 0;
   PlantCounters counters_;
+  LatencyRecorder latency_;
+  size_t loops_commanded_ = 0;  // loops that have had at least one command applied
 };
 
 }  // namespace cstr::plant

@@ -1,7 +1,7 @@
 # Smoke tests: every executable answers --help and --version, and refuses bad arguments.
 set(CSTR_EXECUTABLES cstr-sim)
 if(CSTR_BUILD_DDS)
-  list(APPEND CSTR_EXECUTABLES cstr-plant cstr-controller cstr-supervisor cstrctl)
+  list(APPEND CSTR_EXECUTABLES cstr-plant cstr-controller cstr-supervisor cstrctl cstr-historian)
 endif()
 foreach(exe IN LISTS CSTR_EXECUTABLES)
   add_test(NAME cli.${exe}.help COMMAND ${exe} --help)
@@ -11,3 +11,36 @@ foreach(exe IN LISTS CSTR_EXECUTABLES)
   set_tests_properties(cli.${exe}.help cli.${exe}.version cli.${exe}.bad_option PROPERTIES LABELS cli)
   set_tests_properties(cli.${exe}.bad_option PROPERTIES WILL_FAIL TRUE)
 endforeach()
+
+# cstr-sim: the JSON contract of the paper study, and refusals with the value and the range.
+add_test(NAME cli.cstr-sim.paper_json COMMAND cstr-sim paper --json --no-plot --out-dir ${CMAKE_BINARY_DIR}/test-out)
+set_tests_properties(cli.cstr-sim.paper_json PROPERTIES LABELS cli
+  PASS_REGULAR_EXPRESSION "\"scenario\": \"paper\".*\"controller\": \"pid\".*\"rise_time\": 2\\.91")
+add_test(NAME cli.cstr-sim.unknown_scenario COMMAND cstr-sim no-such-scenario --no-plot)
+set_tests_properties(cli.cstr-sim.unknown_scenario PROPERTIES LABELS cli
+  PASS_REGULAR_EXPRESSION "scenario = 'no-such-scenario' is unknown; allowed: paper")
+add_test(NAME cli.cstr-sim.unknown_scenario_exit COMMAND cstr-sim no-such-scenario --no-plot)
+set_tests_properties(cli.cstr-sim.unknown_scenario_exit PROPERTIES LABELS cli WILL_FAIL TRUE)
+add_test(NAME cli.cstr-sim.negative_lambda COMMAND cstr-sim paper --lambda -0.5 --no-plot)
+set_tests_properties(cli.cstr-sim.negative_lambda PROPERTIES LABELS cli
+  PASS_REGULAR_EXPRESSION "lambda = -0.5 is out of range; allowed: > 0")
+add_test(NAME cli.cstr-sim.unreachable COMMAND cstr-sim step-up --setpoint 1.4 --no-plot)
+set_tests_properties(cli.cstr-sim.unreachable PROPERTIES LABELS cli
+  PASS_REGULAR_EXPRESSION "setpoint C_B = 1.4 mol/L is unreachable.*allowed: \\[0, 1.266\\]")
+add_test(NAME cli.cstr-sim.unknown_controller COMMAND cstr-sim paper -c fuzzy --no-plot)
+set_tests_properties(cli.cstr-sim.unknown_controller PROPERTIES LABELS cli
+  PASS_REGULAR_EXPRESSION "algorithm = 'fuzzy' is unknown; allowed: pid, imc-pid, smc, hybrid")
+add_test(NAME cli.cstr-plant.unreachable_setpoint COMMAND cstr-plant --setpoint 1.5)
+set_tests_properties(cli.cstr-plant.unreachable_setpoint PROPERTIES LABELS cli
+  PASS_REGULAR_EXPRESSION "setpoint = 1.5 is out of range; allowed: \\[0.000000, 1.265")
+add_test(NAME cli.cstr-controller.bad_parameter COMMAND cstr-controller --id x --algorithm hybrid --set k=-1)
+set_tests_properties(cli.cstr-controller.bad_parameter PROPERTIES LABELS cli
+  PASS_REGULAR_EXPRESSION "k = -1 is out of range; allowed: >= 0")
+
+# Deployment files (docs/operations.md): the example configs run and are validated by the
+# executables; the systemd units, discovery XML, Dockerfile and compose file are checked statically.
+if(CSTR_BUILD_DDS)
+  add_test(NAME deploy.check_configs COMMAND ${CMAKE_SOURCE_DIR}/scripts/check_configs.sh ${CMAKE_BINARY_DIR}/bin)
+  add_test(NAME deploy.check_deploy COMMAND ${CMAKE_SOURCE_DIR}/scripts/check_deploy.sh --bin ${CMAKE_BINARY_DIR}/bin)
+  set_tests_properties(deploy.check_configs deploy.check_deploy PROPERTIES LABELS "cli;deploy" TIMEOUT 180)
+endif()

@@ -26,6 +26,12 @@ std::string loadQosProfiles(const std::string& qos_file) {
   if (file == loaded) return loaded;
   if (!std::filesystem::is_regular_file(file))
     throw ParameterError("qos file = '" + file + "' does not exist or is not a file");
+  // Fast DDS reads the whole file into memory and builds a DOM of it: refuse what no profiles file
+  // needs (ours is ~10 kB) before a hostile or mistaken file can exhaust memory.
+  constexpr std::uintmax_t kMaxQosFileBytes = 1u << 20;
+  if (const auto size = std::filesystem::file_size(file); size > kMaxQosFileBytes)
+    throw ParameterError("qos file = '" + file + "' is " + std::to_string(size) +
+                         " bytes; allowed: at most 1 MiB");
   if (eprosima::fastdds::dds::DomainParticipantFactory::get_instance()->load_XML_profiles_file(file) !=
       ReturnCode_t::RETCODE_OK)
     throw ParameterError("qos file = '" + file + "' is not a valid Fast DDS XML profiles file");

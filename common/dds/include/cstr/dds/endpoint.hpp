@@ -18,6 +18,7 @@
 
 #include "cstr/dds/participant.hpp"
 #include "cstr/dds/wakeup.hpp"
+#include "cstr/validation.hpp"
 
 namespace cstr::dds {
 
@@ -48,7 +49,7 @@ class Writer {
       : participant_(p) {
     eprosima::fastdds::dds::DataWriterQos qos;
     if (p.publisher()->get_datawriter_qos_from_profile(profile, qos) != ReturnCode_t::RETCODE_OK)
-      throw DdsError("no data_writer profile '" + profile + "' in the QoS file");
+      throw ParameterError("qos file: no data_writer profile '" + profile + "' in it");  // exit code 2
     if (edit) edit(qos);
     writer_ = p.publisher()->create_datawriter(p.topic<PubSubType>(topic), qos, &listener_,
                                                eprosima::fastdds::dds::StatusMask::all());
@@ -110,7 +111,7 @@ class Reader {
     listener_.wake = wake;
     eprosima::fastdds::dds::DataReaderQos qos;
     if (p.subscriber()->get_datareader_qos_from_profile(profile, qos) != ReturnCode_t::RETCODE_OK)
-      throw DdsError("no data_reader profile '" + profile + "' in the QoS file");
+      throw ParameterError("qos file: no data_reader profile '" + profile + "' in it");  // exit code 2
     if (edit) edit(qos);
     reader_ = p.subscriber()->create_datareader(p.topic<PubSubType>(topic), qos, &listener_,
                                                 eprosima::fastdds::dds::StatusMask::all());

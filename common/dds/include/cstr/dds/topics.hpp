@@ -37,6 +37,13 @@ inline constexpr const char* kRequest = "cstr/request";
 inline constexpr const char* kReply = "cstr/reply";
 }  // namespace topic
 
+/// Liveliness lease of command writers, in sample periods, for a fail-safe deadline of
+/// `deadline_periods`: one period shorter (at least 1.5), so ownership passes to a standby before
+/// the plant's deadline runs out. Plant and controllers must use the same value (RxO).
+inline double commandLeasePeriods(double deadline_periods) {
+  return deadline_periods - 1.0 > 1.5 ? deadline_periods - 1.0 : 1.5;
+}
+
 /// CLOCK_REALTIME in nanoseconds, the stamp every sample carries.
 inline int64_t wallNowNs() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())

@@ -1,0 +1,56 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!--
+  DDS Security permissions of the historian recorder (cstr-historian record --name historian).
+  OMG DDS Security 1.1, section 9.4.1.3. A template: scripts/make_certs.sh fills in @SUBJECT@ (the
+  RFC 2253 subject of the certificate it issues, so the two match exactly), the validity and the
+  domain ranges, and signs the result with the permissions CA into <name>_permissions.smime.
+  The historian reads every topic and writes nothing but its own events (the chain-head anchors),
+  on the live domains and on the replay domains (recording a replay is allowed). It cannot
+  publish a command, a setpoint or any other state. Replay is a different identity
+  (historian-replay.xml).
+  Anything not allowed here is denied (default DENY); an endpoint the grant does not name cannot be
+  created, and remote participants refuse to match it.
+-->
+<dds xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance"
+     xsi:noNamespaceSchemaLocation="http://www.omg.org/spec/DDS-SECURITY/20170901/omg_shared_ca_permissions.xsd">
+  <permissions>
+    <grant name="@NAME@">
+      <subject_name>@SUBJECT@</subject_name>
+      <validity>
+        <not_before>@NOT_BEFORE@</not_before>
+        <not_after>@NOT_AFTER@</not_after>
+      </validity>
+      <allow_rule>
+        <domains>
+          <id_range><min>@LIVE_MIN@</min><max>@LIVE_MAX@</max></id_range>
+        </domains>
+        <publish>
+          <topics>
+            <topic>cstr/event</topic>
+          </topics>
+        </publish>
+        <subscribe>
+          <topics>
+            <topic>cstr/*</topic>
+          </topics>
+        </subscribe>
+      </allow_rule>
+      <allow_rule>
+        <domains>
+          <id_range><min>@REPLAY_MIN@</min><max>@REPLAY_MAX@</max></id_range>
+        </domains>
+        <publish>
+          <topics>
+            <topic>cstr/event</topic>
+          </topics>
+        </publish>
+        <subscribe>
+          <topics>
+            <topic>cstr/*</topic>
+          </topics>
+        </subscribe>
+      </allow_rule>
+      <default>DENY</default>
+    </grant>
+  </permissions>
+</dds>

@@ -1,0 +1,217 @@
+#!/usr/bin/python3
+"""The one-host live demo: plant, a PID controller, a hybrid controller in standby, the
+supervisor and the historian on a private DDS domain; a scenario driven through cstrctl
+(setpoint step under PID, live swap to the hybrid, feed disturbance, kill -9 of the active
+controller and the failover, a restart, a swap back); then a summary from the historian's
+audit of the recorded data. Every process is started here, killed by its pid and reaped.
+
+Usage: scripts/demo.py [--build DIR] [--out DIR] [--domain N] [--secure]
+"""
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from datetime import datetime
+
+
+def log(msg):
+    print(f"{datetime.now().strftime('%H:%M:%S.%f')[:-3]} demo: {msg}", flush=True)
+
+
+class Services:
+    """Owns the child processes; stop() terminates each by pid and reaps it."""
+
+    def __init__(self, bin_dir, out_dir, domain):
+        self.bin, self.out, self.domain = bin_dir, out_dir, domain
+        self.procs = {}
+
+    def start(self, name, exe, *args):
+        logf = open(os.path.join(self.out, f"{name}.log"), "w")
+        cmd = [os.path.join(self.bin, exe), "--domain", str(self.domain), *args]
+        self.procs[name] = (subprocess.Popen(cmd, stdout=logf, stderr=subprocess.STDOUT), logf)
+        log(f"started {name} (pid {self.procs[name][0].pid}): {' '.join(cmd[1:])}")
+
+    def kill9(self, name):
+        p, logf = self.procs.pop(name)
+        os.kill(p.pid, signal.SIGKILL)
+        p.wait()
+        logf.close()
+        log(f"kill -9 {name} (pid {p.pid})")
+
+    def stop(self, name):
+        p, logf = self.procs.pop(name)
+        if p.poll() is None:
+            p.send_signal(signal.SIGTERM)
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+        logf.close()
+        return p.returncode
+
+    def stop_all(self):
+        for name in list(self.procs):
+            self.stop(name)
+
+
+def cstrctl(svc, *args, timeout=10, check=True):
+    cmd = [os.path.join(svc.bin, "cstrctl"), "--domain", str(svc.domain), "--timeout", str(timeout), "--json", *args]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout * 3 + 10)
+    try:
+        reply = json.loads(r.stdout) if r.stdout.strip() else {"ok": False, "message": r.stderr.strip()}
+    except json.JSONDecodeError:
+        reply = {"ok": False, "message": r.stdout.strip() or r.stderr.strip()}
+    if check and r.returncode != 0:
+        raise RuntimeError(f"cstrctl {' '.join(args)} failed ({r.returncode}): {reply.get('message')}")
+    return reply
+
+
+def wait_until(what, cond, timeout):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        try:
+            if cond():
+                return True
+        except (RuntimeError, subprocess.TimeoutExpired):
+            pass
+        time.sleep(0.2)
+    raise RuntimeError(f"timed out waiting for {what}")
+
+
+def active_of(svc):
+    body = cstrctl(svc, "status", check=False).get("body") or {}
+    return (body.get("active") or {}).get("id")
+
+
+def hold(seconds, why):
+    log(f"{why}: {seconds:.0f} s (= {seconds:.0f} model min at 1 min/s)")
+    time.sleep(seconds)  # the plant runs on its own; this is the scenario's pace, not a synchronisation
+
+
+def main():
+    here = os.path.dirname(os.path.abspath(__file__))
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--build", default=os.path.join(here, "..", "build"))
+    ap.add_argument("--out", default=os.path.join(here, "..", "out", "demo"))
+    ap.add_argument("--domain", type=int, default=100 + os.getpid() % 100)
+    ap.add_argument("--hold", type=float, default=8.0, help="wall seconds per scenario segment")
+    args = ap.parse_args()
+    if not 0 <= args.domain <= 232:
+        sys.exit(f"demo: --domain = {args.domain} is out of range; allowed: [0, 232]")
+    bin_dir = os.path.join(os.path.abspath(args.build), "bin")
+    out = os.path.abspath(os.path.join(args.out, datetime.now().strftime("%Y%m%dT%H%M%S")))
+    os.makedirs(out, exist_ok=True)
+    db = os.path.join(out, "historian.db")
+    subprocess.run(["fastdds", "shm", "clean"], capture_output=True)
+
+    svc = Services(bin_dir, out, args.domain)
+    swaps = []
+    try:
+        log(f"DDS domain {args.domain}, logs and records in {out}")
+        have_historian = os.path.exists(os.path.join(bin_dir, "cstr-historian"))
+        if have_historian:
+            svc.start("historian", "cstr-historian", "record", "--db", db)
+        svc.start("plant", "cstr-plant", "--name", "plant")
+        svc.start("pid", "cstr-controller", "--id", "pid", "--algorithm", "pid", "--priority", "10")
+        hybrid_args = ("--id", "hybrid", "--algorithm", "hybrid", "--priority", "5",
+                       "--set", "switching=sat", "--set", "phi=0.5")
+        svc.start("hybrid", "cstr-controller", *hybrid_args)
+        svc.start("supervisor", "cstr-supervisor", "--initial-controller", "pid")
+        wait_until("the supervisor to put pid in charge", lambda: active_of(svc) == "pid", 30)
+        hold(3, "steady state under the PID")
+
+        log("setpoint 1.117 -> 1.2 mol/L under the PID")
+        r = cstrctl(svc, "setpoint", "1.2")
+        log(f"  {r['message']}")
+        hold(args.hold, "PID tracks the new setpoint")
+
+        log("live swap PID -> hybrid")
+        r = cstrctl(svc, "swap", "hybrid")
+        swaps.append(("pid -> hybrid", r["body"]))
+        log(f"  {r['message']}")
+        hold(args.hold, "hybrid in charge")
+
+        log("feed disturbance C_Af 10 -> 11 mol/L")
+        r = cstrctl(svc, "disturb", "--caf", "11")
+        log(f"  {r['message']}")
+        hold(args.hold, "hybrid rejects the disturbance")
+
+        log("kill -9 of the active controller (hybrid): the PID must take over by itself")
+        svc.kill9("hybrid")
+        wait_until("failover to pid", lambda: active_of(svc) == "pid", 15)
+        log("  supervisor confirms pid in charge")
+        hold(3, "PID after the failover")
+
+        log("restart the hybrid (it comes back as standby)")
+        svc.start("hybrid", "cstr-controller", *hybrid_args)
+        wait_until("the restarted hybrid to report alive", lambda: any(
+            c.get("id") == "hybrid" and c.get("alive") for c in
+            (cstrctl(svc, "status", check=False).get("body") or {}).get("controllers", [])), 20)
+        hold(3, "hybrid tracking in standby")
+
+        log("live swap PID -> restarted hybrid")
+        r = cstrctl(svc, "swap", "hybrid")
+        swaps.append(("pid -> hybrid (restarted)", r["body"]))
+        log(f"  {r['message']}")
+        hold(args.hold / 2, "hybrid in charge again")
+
+        events = (cstrctl(svc, "events", "--last", "1000").get("body") or {}).get("events", [])
+    finally:
+        svc.stop_all()
+        log("all services stopped")
+
+    print()
+    print("=" * 78)
+    print("Summary")
+    print("=" * 78)
+    for label, b in swaps:
+        if b:
+            print(f"swap {label:28s} sample {b.get('sample')}, bump {b.get('bump'):+.6f} 1/min, "
+                  f"{b.get('elapsed_ms')} ms after the request")
+    codes = {}
+    for e in events:
+        codes[e.get("code")] = codes.get(e.get("code"), 0) + 1
+    for code in ("failover", "failsafe.enter", "controller.changed", "command.refused.stale"):
+        print(f"events {code:28s} {codes.get(code, 0)}")
+    if have_historian:
+        r = subprocess.run([os.path.join(bin_dir, "cstr-historian"), "audit", "--db", db, "--out", out,
+                            "--name", "audit"], capture_output=True, text=True)
+        if r.returncode not in (0, 1):
+            print(r.stdout, r.stderr)
+        report = os.path.join(out, "audit.json")
+        if os.path.exists(report):
+            print_audit(json.load(open(report)))
+            print(f"\naudit report: {os.path.join(out, 'audit.md')}")
+    print(f"logs: {out}")
+
+
+def print_audit(a):
+    """The parts of the historian's audit a plant engineer looks at first."""
+    def fmt(v, p=3):
+        return "n/a" if v is None else f"{v:.{p}f}"
+    segs = a.get("segments") or a.get("performance") or []
+    if segs:
+        print("\nPer segment (from the historian's record; metric definitions in docs/metrics.md):")
+        print(f"{'segment':34s} {'controller':10s} {'rise':>7s} {'settle':>7s} {'over%':>7s} {'IAE':>8s} {'ISE':>9s}")
+        for s in segs:
+            m = s.get("metrics", s)
+            print(f"{str(s.get('label', s.get('kind', '')))[:34]:34s} {str(s.get('controller', ''))[:10]:10s} "
+                  f"{fmt(m.get('rise_time')):>7s} {fmt(m.get('settling_time')):>7s} {fmt(m.get('overshoot_pct'), 2):>7s} "
+                  f"{fmt(m.get('iae'), 4):>8s} {fmt(m.get('ise'), 5):>9s}")
+    comp = a.get("completeness") or {}
+    if comp:
+        print(f"\nData completeness: {json.dumps(comp)[:300]}")
+    chain = a.get("verification") or a.get("chain") or {}
+    if chain:
+        print(f"Hash chain: {json.dumps(chain)[:200]}")
+    missed = a.get("control_periods_missed")
+    if missed is not None:
+        print(f"Control periods without a fresh command: {missed}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,8 @@
+# Benchmark tools (scripts/bench_*.sh, docs/performance.md); not tests, not installed.
+# The raw Fast DDS latency baseline: same wire types and QoS profiles as the services.
+add_executable(cstr-bench-pingpong pingpong.cpp)
+target_link_libraries(cstr-bench-pingpong PRIVATE cstr_dds CLI11::CLI11 cstr_warnings)
+
+# LD_PRELOAD allocation counter for the "no heap allocation per sample" check.
+add_library(cstr_alloc_count SHARED alloc_count.cpp)
+target_link_libraries(cstr_alloc_count PRIVATE ${CMAKE_DL_LIBS} cstr_warnings)

@@ -1,0 +1,62 @@
+#include "client.hpp"
+
+#include <unistd.h>
+
+#include <array>
+
+namespace cstr::cli {
+
+namespace {
+std::string hostName() {
+  std::array<char, 256> buf{};
+  if (gethostname(buf.data(), buf.size() - 1) != 0) return "host";
+  return buf.data();
+}
+}  // namespace
+
+SupervisorClient::SupervisorClient(const dds::ParticipantOptions& options, std::string loop)
+    : loop_(std::move(loop)), client_id_("cstrctl-" + hostName() + "-" + std::to_string(getpid())) {
+  participant_ = std::make_unique<dds::Participant>(options);
+  requests_ = std::make_unique<dds::Writer<cstr::msg::Request, cstr::msg::RequestPubSubType>>(
+      *participant_, dds::topic::kRequest, "request_writer");
+  replies_ = std::make_unique<dds::Reader<cstr::msg::Reply, cstr::msg::ReplyPubSubType>>(
+      *participant_, dds::topic::kReply, "request_reader", &wakeup_);
+}
+
+SupervisorClient::~SupervisorClient() = default;
+
+bool SupervisorClient::connect(std::chrono::steady_clock::time_point until) {
+  while (requests_->status().matched.load() < 1 || replies_->status().matched.load() < 1) {
+    if (std::chrono::steady_clock::now() >= until) return false;
+    wakeup_.waitUntil(std::min(until, std::chrono::steady_clock::now() + std::chrono::milliseconds(5)));
+  }
+  return true;
+}
+
+std::optional<cstr::msg::Reply> SupervisorClient::call(const std::string& command, const std::vector<std::string>& args,
+                                                       std::chrono::steady_clock::time_point until) {
+  cstr::msg::Request request;
+  request.loop_id(loop_);
+  request.client_id(client_id_);
+  // Wall microseconds: unique for this client id even if the pid is reused later.
+  request.request_id(static_cast<uint64_t>(dds::wallNowNs() / 1000));
+  request.command(command);
+  request.args(args);
+  const auto repeat = std::chrono::seconds(1);
+  auto next_send = std::chrono::steady_clock::now();
+  cstr::msg::Reply reply;
+  while (true) {
+    const auto now = std::chrono::steady_clock::now();
+    if (now >= next_send) {
+      requests_->write(request);
+      next_send = now + repeat;
+    }
+    while (replies_->take(reply))
+      if (reply.client_id() == client_id_ && reply.request_id() == request.request_id() && reply.loop_id() == loop_)
+        return reply;
+    if (now >= until) return std::nullopt;
+    wakeup_.waitUntil(std::min(until, next_send));
+  }
+}
+
+}  // namespace cstr::cli

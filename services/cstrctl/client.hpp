@@ -1,0 +1,42 @@
+#pragma once
+// cstrctl's side of the request/reply protocol with cstr-supervisor.
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "cstr/dds/endpoint.hpp"
+#include "cstr/dds/topics.hpp"
+
+namespace cstr::cli {
+
+class SupervisorClient {
+ public:
+  SupervisorClient(const dds::ParticipantOptions& options, std::string loop);
+  ~SupervisorClient();
+  SupervisorClient(const SupervisorClient&) = delete;
+  SupervisorClient& operator=(const SupervisorClient&) = delete;
+
+  /// Waits until a supervisor's request reader and reply writer are both matched.
+  bool connect(std::chrono::steady_clock::time_point until);
+
+  /// Sends the request and waits for the reply carrying our client_id and request_id; nullopt
+  /// if none came before `until`. The request is repeated every second (same id, answered once
+  /// by the supervisor): a reply written before the supervisor matched our reader is lost.
+  std::optional<cstr::msg::Reply> call(const std::string& command, const std::vector<std::string>& args,
+                                       std::chrono::steady_clock::time_point until);
+
+  [[nodiscard]] const std::string& clientId() const noexcept { return client_id_; }
+
+ private:
+  std::string loop_;
+  std::string client_id_;
+  dds::Wakeup wakeup_;
+  std::unique_ptr<dds::Participant> participant_;
+  std::unique_ptr<dds::Writer<cstr::msg::Request, cstr::msg::RequestPubSubType>> requests_;
+  std::unique_ptr<dds::Reader<cstr::msg::Reply, cstr::msg::ReplyPubSubType>> replies_;
+};
+
+}  // namespace cstr::cli

@@ -1,0 +1,174 @@
+// cstrctl: the operator's command line for cstr-supervisor (request/reply over DDS).
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fastdds/dds/log/Log.hpp>
+#include <fastdds/dds/log/StdoutErrConsumer.hpp>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "client.hpp"
+#include "cstr/tooling/cli.hpp"
+#include "cstr/tooling/service.hpp"
+#include "cstr/validation.hpp"
+#include "output.hpp"
+
+namespace {
+
+using cstr::tooling::ExitCode;
+
+/// The whole text as a finite double, or a ParameterError naming the argument (exit code 2).
+double finiteArgument(const std::string& what, const std::string& text) {
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(text.c_str(), &end);
+  if (text.empty() || end != text.c_str() + text.size())
+    throw cstr::ParameterError(what + " = '" + text + "' is not a number");
+  if (!std::isfinite(v)) throw cstr::ParameterError(what + " = '" + text + "' is not a finite number");
+  return v;
+}
+
+std::string seconds(double s) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", s);
+  return buf;
+}
+
+int exitCodeFor(int32_t reply_code) {
+  switch (reply_code) {
+    case 0:
+      return static_cast<int>(ExitCode::Ok);
+    case 1:
+      return static_cast<int>(ExitCode::Failure);
+    case 2:
+      return static_cast<int>(ExitCode::BadArguments);
+    case 3:
+      return static_cast<int>(ExitCode::Timeout);
+    default:
+      return static_cast<int>(ExitCode::Internal);
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"cstrctl: operator command line of the CSTR supervisor", "cstrctl"};
+  app.fallthrough();  // global options also after the subcommand (set before adding subcommands)
+  app.require_subcommand(1);
+  cstr::tooling::ServiceOptions so;
+  so.log_level = "warn";
+  cstr::tooling::addServiceOptions(app, so);
+  std::string loop = "R1";
+  double timeout_s = 5.0;
+  bool as_json = false;
+  app.add_option("--loop", loop, "Loop id")->capture_default_str();
+  app.add_option("--timeout", timeout_s, "Seconds to find the supervisor, and again for its answer")
+      ->check(CLI::Range(0.1, 600.0))
+      ->capture_default_str();
+  app.add_flag("--json", as_json, "Print the reply as JSON {ok, code, message, body}");
+
+  app.add_subcommand("status", "Plant state, setpoint, active controller, standbys and their health, alarms");
+  app.add_subcommand("controllers", "Every controller of the loop with role, liveliness and parameters");
+  auto* events = app.add_subcommand("events", "The newest events (alarms and audit trail) of the loop");
+  int last = 50;
+  events->add_option("--last", last, "How many")->check(CLI::Range(1, 1000))->capture_default_str();
+  auto* swap = app.add_subcommand("swap", "Put another controller in charge; returns when the plant applies it");
+  std::string swap_id;
+  swap->add_option("ID", swap_id, "Controller id")->required();
+  auto* setpoint = app.add_subcommand("setpoint", "Change the C_B setpoint [mol/L] (refused if unreachable)");
+  std::string setpoint_text;
+  setpoint->add_option("VALUE", setpoint_text, "C_B setpoint [mol/L]")->required();
+  auto* disturb = app.add_subcommand("disturb", "Change the feed concentration C_Af [mol/L]");
+  std::string caf_text;
+  disturb->add_option("--caf", caf_text, "C_Af [mol/L], in [0, 100]")->required();
+  auto* tune = app.add_subcommand("tune", "Change controller parameters live (validated by the controller)");
+  std::string tune_id;
+  std::vector<std::string> tune_params;
+  tune->add_option("ID", tune_id, "Controller id")->required();
+  tune->add_option("PARAMS", tune_params, "key=value ...")->required();
+
+  return cstr::tooling::runMain(app, argc, argv, [&]() -> int {
+    cstr::tooling::setupLogging("cstrctl", so.log_level);
+    cstr::tooling::validateLoopId(loop);
+    // Fast DDS logs to stdout by default, which would corrupt --json output.
+    eprosima::fastdds::dds::Log::ClearConsumers();
+    eprosima::fastdds::dds::Log::RegisterConsumer(std::make_unique<eprosima::fastdds::dds::StdoutErrConsumer>());
+    eprosima::fastdds::dds::Log::SetVerbosity(eprosima::fastdds::dds::Log::Kind::Error);
+
+    const std::string command = app.get_subcommands().front()->get_name();
+    // The request's arguments, checked here first: a value that cannot be a number never leaves.
+    auto buildArguments = [&]() {
+      std::vector<std::string> a;
+      if (command == "events") {
+        a.push_back("last=" + std::to_string(last));
+      } else if (command == "swap") {
+        a.push_back(swap_id);
+      } else if (command == "setpoint") {
+        finiteArgument("setpoint VALUE", setpoint_text);
+        a.push_back(setpoint_text);
+      } else if (command == "disturb") {
+        finiteArgument("--caf", caf_text);
+        a.push_back("caf=" + caf_text);
+      } else if (command == "tune") {
+        a.push_back(tune_id);
+        for (const auto& kv : tune_params) {
+          const auto eq = kv.find('=');
+          if (eq == std::string::npos || eq == 0)
+            throw cstr::ParameterError("tune parameter '" + kv + "' is not key=value");
+          finiteArgument("tune " + kv.substr(0, eq), kv.substr(eq + 1));
+          a.push_back(kv);
+        }
+      }
+      return a;
+    };
+    std::vector<std::string> args;
+    try {
+      args = buildArguments();
+    } catch (const cstr::ParameterError& e) {
+      // Scripts reading --json get the local refusal in the same shape as the supervisor's.
+      if (as_json)
+        std::cout << nlohmann::json{{"ok", false}, {"code", 2}, {"message", e.what()}, {"body", nullptr}}.dump(2)
+                  << '\n';
+      throw;
+    }
+    const auto timeout = std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000.0));
+    args.push_back("timeout_ms=" + std::to_string(timeout.count()));
+
+    auto fail = [&](int32_t code, const std::string& message) {
+      if (as_json)
+        std::cout << nlohmann::json{{"ok", false}, {"code", code}, {"message", message}, {"body", nullptr}}.dump(2)
+                  << '\n';
+      std::cerr << "cstrctl: " << message << '\n';
+      return static_cast<int>(ExitCode::Timeout);
+    };
+
+    cstr::dds::ParticipantOptions po{so.domain, "cstrctl", so.qos_file, so.security_dir};
+    cstr::cli::SupervisorClient client(po, loop);
+    if (!client.connect(std::chrono::steady_clock::now() + timeout))
+      return fail(3, "no supervisor on domain " + std::to_string(so.domain) + " loop " + loop + " within " +
+                         seconds(timeout_s) + " s");
+    // One extra second past the supervisor's own deadline, so its timeout answer (code 3, with
+    // the reason) arrives before we give up on our own.
+    const auto reply = client.call(command, args, std::chrono::steady_clock::now() + timeout + std::chrono::seconds(1));
+    if (!reply)
+      return fail(3, "no reply from the supervisor of loop " + loop + " on domain " + std::to_string(so.domain) +
+                         " within " + seconds(timeout_s + 1.0) + " s");
+
+    nlohmann::json body = nlohmann::json::parse(reply->body_json(), nullptr, false);
+    if (body.is_discarded()) body = reply->body_json();
+    if (as_json) {
+      std::cout << nlohmann::json{{"ok", reply->ok()},
+                                  {"code", reply->code()},
+                                  {"message", reply->message()},
+                                  {"body", body}}
+                       .dump(2, ' ', false, nlohmann::json::error_handler_t::replace)
+                << '\n';
+    } else if (reply->ok()) {
+      std::cout << cstr::cli::formatReply(command, reply->message(), body);
+    } else {
+      std::cerr << "cstrctl: " << (reply->code() == 1 ? "refused: " : "") << reply->message() << '\n';
+    }
+    return exitCodeFor(reply->code());
+  });
+}

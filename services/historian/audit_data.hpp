@@ -1,0 +1,117 @@
+#pragma once
+// The recorded data an audit needs, read from the database files alone into plain structs,
+// grouped by loop, in record-id (reception) order. No DDS.
+#include <cstdint>
+#include <map>
+#include <set>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "time_window.hpp"
+
+namespace cstr::historian {
+
+struct MeasurementRow {
+  int64_t rid = 0, src_ns = 0, writer = 0;
+  uint64_t seq = 0, applied_command_seq = 0;
+  double model_time = 0, c_a = 0, c_b = 0, c_af = 0, setpoint = 0, u_applied = 0;
+  std::string applied_controller, mode;
+};
+struct CommandRow {
+  int64_t rid = 0, src_ns = 0, writer = 0;
+  uint64_t answers_seq = 0;
+  double u = 0;
+  std::string controller_id;
+  uint64_t epoch = 0;
+  bool active = false;
+};
+struct StatusRow {
+  int64_t rid = 0, src_ns = 0, writer = 0;
+  std::string controller_id, algorithm, role;
+  uint64_t epoch = 0, last_answered_seq = 0, commands_sent = 0;
+  double last_u = 0;
+  std::vector<std::pair<std::string, double>> parameters;
+  std::string parameters_json;
+};
+struct SetpointRow {
+  int64_t rid = 0, src_ns = 0;
+  double value = 0;
+  std::string requested_by;
+  uint64_t request_id = 0;
+};
+struct ActiveControllerRow {
+  int64_t rid = 0, src_ns = 0;
+  std::string controller_id, requested_by, reason;
+  uint64_t epoch = 0;
+};
+struct DisturbanceRow {
+  int64_t rid = 0, src_ns = 0;
+  double c_af = 0;
+  std::string requested_by;
+  uint64_t request_id = 0;
+};
+struct EventRow {
+  int64_t rid = 0, src_ns = 0;
+  std::string loop_id, source, severity, code, text;
+  uint64_t seq = 0, sample = 0;
+  double model_time = 0, value = 0;
+};
+struct RequestRow {
+  int64_t rid = 0, src_ns = 0;
+  std::string client_id, command, args;
+  uint64_t request_id = 0;
+};
+struct ReplyRow {
+  int64_t rid = 0, src_ns = 0;
+  std::string client_id, message;
+  uint64_t request_id = 0;
+  bool ok = false;
+  int64_t code = 0;
+};
+struct GapRow {
+  int64_t rid = 0, detected_ns = 0, writer = 0;
+  std::string topic, basis, source, kind, writer_guid;
+  uint64_t first_missing = 0, last_missing = 0, count = 0;
+};
+struct SessionRow {
+  int64_t rid = 0, started_ns = 0, domain = -1, pid = 0;
+  std::string host, version, reason, file;
+};
+struct LogRow {
+  int64_t rid = 0, ts_ns = 0;
+  std::string kind, detail;
+};
+
+struct LoopData {
+  std::vector<MeasurementRow> measurements;
+  std::vector<CommandRow> commands;
+  std::vector<StatusRow> statuses;
+  std::vector<SetpointRow> setpoints;
+  std::vector<ActiveControllerRow> actives;
+  std::vector<DisturbanceRow> disturbances;
+  std::vector<EventRow> events;
+  std::vector<RequestRow> requests;
+  std::vector<ReplyRow> replies;
+};
+
+struct AuditData {
+  std::vector<std::string> files;
+  TimeWindow window;
+  std::map<std::string, LoopData> loops;
+  std::vector<EventRow> global_events;  // loop_id "" (the historian's own, service-wide ones)
+  std::vector<GapRow> gaps;
+  std::vector<SessionRow> sessions;
+  std::vector<LogRow> logs;
+  std::map<int64_t, std::string> writer_guid;  // writer rid -> GUID
+  std::map<std::string, uint64_t> samples_per_topic;
+};
+
+/// Reads every file (oldest first). `loops` empty = every loop.
+AuditData loadAuditData(const std::vector<std::string>& files, const TimeWindow& window,
+                        const std::set<std::string>& loops);
+
+/// "0102...0c.00000103" -> "0102...0c": the participant (process) part of a writer GUID.
+std::string participantOf(const std::string& writer_guid);
+
+}  // namespace cstr::historian

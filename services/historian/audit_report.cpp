@@ -1,0 +1,538 @@
+#include "audit_report.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "cstr/tooling/plot.hpp"
+#include "verify.hpp"
+
+namespace cstr::historian {
+
+using nlohmann::ordered_json;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string num(double v, int digits = 6) {
+  if (std::isnan(v)) return "n/a";
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+  return buf;
+}
+
+ordered_json metricsJson(const StepMetrics& m) {
+  return ordered_json{{"rise_time", m.rise_time},         {"settling_time", m.settling_time},
+                      {"overshoot_pct", m.overshoot_pct}, {"peak_time", m.peak_time},
+                      {"iae", m.iae},                     {"ise", m.ise},
+                      {"itae", m.itae},                   {"u_min", m.u_min},
+                      {"u_max", m.u_max},                 {"u_total_variation", m.u_total_variation},
+                      {"undershoot_pct", m.undershoot_pct}};
+}
+
+std::string controllerLabel(const std::string& c) { return c.empty() ? "(none: starting or fail-safe)" : c; }
+
+struct Entry {
+  int64_t t_ns = 0;
+  std::string kind;
+  std::string text;
+  ordered_json extra = ordered_json::object();
+};
+
+// First measurement at or after t_ns satisfying pred, from index `from`.
+template <class Pred>
+std::optional<std::size_t> firstAfter(const std::vector<MeasurementRow>& ms, int64_t t_ns, Pred pred) {
+  for (std::size_t i = 0; i < ms.size(); ++i)
+    if (ms[i].src_ns >= t_ns && pred(ms[i])) return i;
+  return std::nullopt;
+}
+
+double bumpAt(const std::vector<MeasurementRow>& ms, std::size_t k) {
+  return k > 0 && ms[k].seq == ms[k - 1].seq + 1 ? ms[k].u_applied - ms[k - 1].u_applied : std::nan("");
+}
+
+std::vector<Entry> loopTimeline(const LoopData& d) {
+  std::vector<Entry> out;
+  const auto& ms = d.measurements;
+  for (const auto& s : d.setpoints) {
+    Entry e{s.src_ns, "setpoint", "setpoint " + num(s.value) + " mol/L requested by '" + s.requested_by + "' (request " +
+                                      std::to_string(s.request_id) + ")"};
+    e.extra = {{"value", s.value}, {"requested_by", s.requested_by}, {"request_id", s.request_id}, {"rid", s.rid}};
+    if (auto k = firstAfter(ms, s.src_ns, [&](const MeasurementRow& m) { return m.setpoint == s.value; })) {
+      const double delay = static_cast<double>(ms[*k].src_ns - s.src_ns) / 1e6;
+      e.text += "; in force from sample " + std::to_string(ms[*k].seq) + " (t = " + num(ms[*k].model_time) +
+                " min), " + num(delay, 4) + " ms later";
+      e.extra["effective_sample"] = ms[*k].seq;
+      e.extra["effective_model_time"] = ms[*k].model_time;
+      e.extra["delay_ms"] = delay;
+    } else {
+      e.text += "; never in force in the record";
+    }
+    out.push_back(std::move(e));
+  }
+  for (const auto& a : d.actives) {
+    Entry e{a.src_ns, "swap",
+            "epoch " + std::to_string(a.epoch) + ": '" + a.controller_id + "' put in charge by '" + a.requested_by +
+                "' (" + a.reason + ")"};
+    e.extra = {{"epoch", a.epoch}, {"controller", a.controller_id}, {"requested_by", a.requested_by},
+               {"reason", a.reason}, {"rid", a.rid}};
+    if (auto k = firstAfter(ms, a.src_ns, [&](const MeasurementRow& m) { return m.applied_controller == a.controller_id; })) {
+      const double bump = bumpAt(ms, *k);
+      e.text += "; took effect at sample " + std::to_string(ms[*k].seq) + ", " +
+                num(static_cast<double>(ms[*k].src_ns - a.src_ns) / 1e6, 4) + " ms later, bump " + num(bump) + " 1/min";
+      e.extra["effective_sample"] = ms[*k].seq;
+      e.extra["delay_ms"] = static_cast<double>(ms[*k].src_ns - a.src_ns) / 1e6;
+      e.extra["bump"] = bump;
+    } else {
+      e.text += "; never took effect in the record";
+    }
+    out.push_back(std::move(e));
+  }
+  for (const auto& dist : d.disturbances) {
+    Entry e{dist.src_ns, "disturbance",
+            "C_Af " + num(dist.c_af) + " mol/L requested by '" + dist.requested_by + "' (request " +
+                std::to_string(dist.request_id) + ")"};
+    e.extra = {{"c_af", dist.c_af}, {"requested_by", dist.requested_by}, {"rid", dist.rid}};
+    if (auto k = firstAfter(ms, dist.src_ns, [&](const MeasurementRow& m) { return m.c_af == dist.c_af; }))
+      e.text += "; in force from sample " + std::to_string(ms[*k].seq);
+    out.push_back(std::move(e));
+  }
+  // Who the plant applied, sample by sample: changes of controller and fail-safe periods.
+  for (std::size_t i = 1; i < ms.size(); ++i) {
+    const auto& a = ms[i - 1];
+    const auto& b = ms[i];
+    if (b.applied_controller != a.applied_controller && !b.applied_controller.empty()) {
+      const double bump = bumpAt(ms, i);
+      std::string kind = "controller.changed";
+      std::string why;
+      if (a.applied_controller.empty()) {
+        why = a.mode == "FAILSAFE" ? "control resumed after fail-safe" : "first command applied";
+      } else {
+        const ActiveControllerRow* decision = nullptr;
+        for (const auto& ac : d.actives)
+          if (ac.src_ns <= b.src_ns) decision = &ac;
+        if (decision && decision->controller_id == b.applied_controller) {
+          kind = "swap.effective";
+          why = "swap to epoch " + std::to_string(decision->epoch);
+        } else {
+          kind = "failover";
+          why = "no supervisor decision named it: failover by ownership";
+        }
+      }
+      Entry e{b.src_ns, kind,
+              "sample " + std::to_string(b.seq) + ": '" + controllerLabel(a.applied_controller) + "' -> '" +
+                  b.applied_controller + "' (" + why + "), bump " + num(bump) + " 1/min"};
+      e.extra = {{"sample", b.seq}, {"from", a.applied_controller}, {"to", b.applied_controller}, {"bump", bump}};
+      out.push_back(std::move(e));
+    }
+  }
+  for (std::size_t i = 0; i < ms.size();) {
+    if (ms[i].mode != "FAILSAFE") {
+      ++i;
+      continue;
+    }
+    std::size_t j = i;
+    while (j + 1 < ms.size() && ms[j + 1].mode == "FAILSAFE") ++j;
+    const double wall = static_cast<double>(ms[j].src_ns - ms[i].src_ns) / 1e9;
+    Entry e{ms[i].src_ns, "failsafe",
+            "fail-safe from sample " + std::to_string(ms[i].seq) + " to " + std::to_string(ms[j].seq) + " (" +
+                std::to_string(j - i + 1) + " samples, " + num(ms[j].model_time - ms[i].model_time) + " min, " +
+                num(wall, 4) + " s wall), D held at " + num(ms[i].u_applied) + " 1/min" +
+                (j + 1 < ms.size() ? "" : "; still in fail-safe at the end of the record")};
+    e.extra = {{"first_sample", ms[i].seq}, {"last_sample", ms[j].seq}, {"samples", j - i + 1}, {"wall_s", wall}};
+    out.push_back(std::move(e));
+    i = j + 1;
+  }
+  for (const auto& ev : d.events) {
+    const bool alarm = ev.severity == "ALARM" || ev.severity == "CRITICAL";
+    const bool refused = ev.code.find("refused") != std::string::npos;
+    const bool notable = ev.severity == "WARNING" || ev.code.rfind("failsafe.", 0) == 0 ||
+                         ev.code.rfind("controller.", 0) == 0 || ev.code.rfind("tune.", 0) == 0 ||
+                         ev.code.rfind("plant.", 0) == 0;
+    if (!alarm && !refused && !notable) continue;
+    Entry e{ev.src_ns, alarm ? "alarm" : refused ? "refused" : "event",
+            ev.severity + " " + ev.code + " from '" + ev.source + "': " + ev.text};
+    e.extra = {{"severity", ev.severity}, {"code", ev.code}, {"source", ev.source}, {"seq", ev.seq},
+               {"sample", ev.sample}, {"value", ev.value}, {"rid", ev.rid}};
+    out.push_back(std::move(e));
+  }
+  for (const auto& r : d.replies) {
+    if (r.ok) continue;
+    std::string command;
+    for (const auto& q : d.requests)
+      if (q.request_id == r.request_id && q.client_id == r.client_id) command = q.command + " " + q.args;
+    Entry e{r.src_ns, "refused",
+            "request " + std::to_string(r.request_id) + " from '" + r.client_id + "'" +
+                (command.empty() ? "" : " (" + command + ")") + " refused (code " + std::to_string(r.code) + "): " +
+                r.message};
+    e.extra = {{"request_id", r.request_id}, {"client", r.client_id}, {"code", r.code}, {"rid", r.rid}};
+    out.push_back(std::move(e));
+  }
+  std::stable_sort(out.begin(), out.end(), [](const Entry& a, const Entry& b) { return a.t_ns < b.t_ns; });
+  return out;
+}
+
+ordered_json entriesJson(const std::vector<Entry>& es) {
+  ordered_json a = ordered_json::array();
+  for (const auto& e : es) {
+    ordered_json j{{"time_utc", isoUtc(e.t_ns)}, {"t_ns", e.t_ns}, {"kind", e.kind}, {"text", e.text}};
+    for (const auto& [k, v] : e.extra.items()) j[k] = v;
+    a.push_back(j);
+  }
+  return a;
+}
+
+void writePng(const std::string& loop, const LoopData& d, const std::vector<ControllerReexecution>&,
+              const std::string& path) {
+  tooling::Figure fig;
+  fig.title = "loop " + loop + ": recorded trend";
+  fig.xlabel = "model time [min]";
+  tooling::Series y{"C_B", {}, {}, "lines"};
+  tooling::Series r{"setpoint", {}, {}, "steps"};
+  tooling::Series u{"D applied", {}, {}, "steps"};
+  for (const auto& m : d.measurements) {
+    y.x.push_back(m.model_time);
+    y.y.push_back(m.c_b);
+    r.x.push_back(m.model_time);
+    r.y.push_back(m.setpoint);
+    u.x.push_back(m.model_time);
+    u.y.push_back(m.u_applied);
+  }
+  fig.panels.push_back({"C_B [mol/L]", {y, r}, ""});
+  fig.panels.push_back({"D [1/min]", {u}, ""});
+  tooling::renderPng(fig, path);
+}
+
+}  // namespace
+
+std::vector<Segment> segmentLoop(const std::vector<MeasurementRow>& ms) {
+  std::vector<Segment> out;
+  if (ms.empty()) return out;
+  std::size_t first = 0;
+  std::string kind = "start";
+  auto close = [&](std::size_t last) {
+    Segment s;
+    s.first = first;
+    s.last = last;
+    s.kind = kind;
+    s.controller = ms[first].applied_controller;
+    for (std::size_t i = first + 1; i <= last; ++i)
+      if (ms[i].seq > ms[i - 1].seq + 1) s.missing += ms[i].seq - ms[i - 1].seq - 1;
+    const std::size_t n = last - first + 1;
+    if (n >= 2) {
+      std::vector<double> t, y, r, u;
+      for (std::size_t i = first; i <= last; ++i) {
+        t.push_back(ms[i].model_time);
+        y.push_back(ms[i].c_b);
+        r.push_back(ms[i].setpoint);
+        u.push_back(ms[i].u_applied);
+      }
+      const double r0 = r.front();
+      const double y0 = y.front();
+      const bool step = (kind == "setpoint step" || (kind == "start" && std::abs(r0 - y0) > 0.02 * std::abs(r0))) &&
+                        r0 != y0;
+      try {
+        if (step) {
+          s.metrics = stepMetrics(t, y, r, u, StepWindow{t.front(), y0, r0});
+          s.metrics_kind = "step";
+        } else {
+          s.metrics = disturbanceMetrics(t, y, r, u, t.front());
+          s.metrics_kind = "regulatory";
+        }
+      } catch (const std::exception&) {
+        s.metrics.reset();
+        s.metrics_kind = "";
+      }
+    }
+    out.push_back(std::move(s));
+  };
+  for (std::size_t i = 1; i < ms.size(); ++i) {
+    const auto& a = ms[i - 1];
+    const auto& b = ms[i];
+    std::string k;
+    if (b.seq + 100 < a.seq) k = "plant restart";
+    else if (b.setpoint != a.setpoint) k = "setpoint step";
+    else if (b.c_af != a.c_af) k = "disturbance";
+    else if (b.applied_controller != a.applied_controller) k = "controller change";
+    if (k.empty()) continue;
+    close(i - 1);
+    first = i;
+    kind = k;
+  }
+  close(ms.size() - 1);
+  return out;
+}
+
+AuditOutcome writeAudit(const AuditOptions& o) {
+  AuditOutcome outcome;
+  fs::create_directories(o.out_dir);
+  const VerifyResult chain = verifyFiles(o.files);  // also refuses corrupt or foreign files first
+  const AuditData d = loadAuditData(o.files, o.window, o.loops);
+  outcome.chain_ok = chain.ok();
+
+  ordered_json j;
+  std::ostringstream md;
+  j["report"] = "cstr-historian audit";
+  j["generated_utc"] = isoUtc(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                       std::chrono::system_clock::now().time_since_epoch())
+                                       .count());
+  j["files"] = o.files;
+  j["window"] = {{"from_utc", o.window.from_ns == INT64_MIN ? "" : isoUtc(o.window.from_ns)},
+                 {"to_utc", o.window.to_ns == INT64_MAX ? "" : isoUtc(o.window.to_ns)}};
+  md << "# Historian audit\n\n";
+  md << "Generated " << j["generated_utc"].get<std::string>() << " from the database alone:";
+  for (const auto& f : o.files) md << " `" << f << "`";
+  md << ".\n\n";
+
+  // --- Chain -----------------------------------------------------------------------------
+  j["chain"] = chain.toJson();
+  md << "## Chain verification\n\n" << (chain.ok() ? "**Intact.** " : "**FAILED.** ") << "\n\n```\n"
+     << chain.summary() << "```\n\n";
+
+  // --- Sessions and completeness ---------------------------------------------------------
+  ordered_json sessions = ordered_json::array();
+  md << "## Recording sessions\n\n| started (UTC) | reason | domain | host | pid | file |\n|---|---|---|---|---|---|\n";
+  for (const auto& s : d.sessions) {
+    sessions.push_back({{"rid", s.rid}, {"started_utc", isoUtc(s.started_ns)}, {"reason", s.reason}, {"domain", s.domain},
+                        {"host", s.host}, {"pid", s.pid}, {"version", s.version}, {"file", s.file}});
+    md << "| " << isoUtc(s.started_ns) << " | " << s.reason << " | " << s.domain << " | " << s.host << " | " << s.pid
+       << " | " << fs::path(s.file).filename().string() << " |\n";
+  }
+  j["sessions"] = sessions;
+  md << "\n";
+
+  ordered_json comp;
+  std::map<std::string, uint64_t> by_kind;
+  ordered_json gaps = ordered_json::array();
+  for (const auto& g : d.gaps) {
+    if (!o.window.contains(g.detected_ns)) continue;
+    by_kind[g.kind] += g.count;
+    if (g.basis == "dds" && (g.kind == "loss" || g.kind == "outage")) outcome.lost += g.count;
+    gaps.push_back({{"rid", g.rid}, {"detected_utc", isoUtc(g.detected_ns)}, {"topic", g.topic},
+                    {"writer", g.writer_guid}, {"basis", g.basis}, {"source", g.source}, {"first_missing", g.first_missing},
+                    {"last_missing", g.last_missing}, {"count", g.count}, {"kind", g.kind}});
+  }
+  comp["samples_per_topic"] = d.samples_per_topic;
+  comp["gaps"] = gaps;
+  comp["missing_by_kind"] = by_kind;
+  comp["samples_lost"] = outcome.lost;
+  ordered_json continuity = ordered_json::array();
+  for (const auto& [loop, ld] : d.loops) {
+    std::map<int64_t, std::vector<uint64_t>> per_writer;
+    for (const auto& m : ld.measurements) per_writer[m.writer].push_back(m.seq);
+    for (auto& [w, seqs] : per_writer) {
+      std::sort(seqs.begin(), seqs.end());
+      seqs.erase(std::unique(seqs.begin(), seqs.end()), seqs.end());
+      const uint64_t expected = seqs.back() - seqs.front() + 1;
+      continuity.push_back({{"loop", loop},
+                            {"plant_writer", d.writer_guid.count(w) ? d.writer_guid.at(w) : ""},
+                            {"first_seq", seqs.front()},
+                            {"last_seq", seqs.back()},
+                            {"received", seqs.size()},
+                            {"missing", expected - seqs.size()}});
+    }
+  }
+  comp["measurement_continuity"] = continuity;
+  j["completeness"] = comp;
+  md << "## Data completeness\n\n";
+  md << "Samples lost (DDS sequence gaps of kind loss or outage): **" << outcome.lost << "**.\n\n";
+  md << "| topic | samples recorded |\n|---|---|\n";
+  for (const auto& [t, n] : d.samples_per_topic) md << "| " << t << " | " << n << " |\n";
+  md << "\n";
+  if (gaps.empty()) {
+    md << "No gap in any writer's sequence numbers.\n\n";
+  } else {
+    md << "| detected (UTC) | topic | writer / source | seq | count | kind |\n|---|---|---|---|---|---|\n";
+    for (const auto& g : gaps)
+      md << "| " << g["detected_utc"].get<std::string>() << " | " << g["topic"].get<std::string>() << " | "
+         << (g["basis"] == "dds" ? g["writer"].get<std::string>() : "source " + g["source"].get<std::string>()) << " | "
+         << g["first_missing"].get<uint64_t>() << ".." << g["last_missing"].get<uint64_t>() << " | "
+         << g["count"].get<uint64_t>() << " | " << g["kind"].get<std::string>() << " |\n";
+    md << "\n";
+  }
+  md << "Measurement sequence continuity (Measurement.seq per plant writer):\n\n| loop | first | last | received | "
+        "missing |\n|---|---|---|---|---|\n";
+  for (const auto& c : continuity)
+    md << "| " << c["loop"].get<std::string>() << " | " << c["first_seq"].get<uint64_t>() << " | "
+       << c["last_seq"].get<uint64_t>() << " | " << c["received"].get<uint64_t>() << " | "
+       << c["missing"].get<uint64_t>() << " |\n";
+  md << "\n";
+
+  // --- Per loop ---------------------------------------------------------------------------
+  ordered_json loops = ordered_json::object();
+  for (const auto& [loop, ld] : d.loops) {
+    ordered_json jl;
+    md << "## Loop " << loop << "\n\n";
+    // Timeline
+    auto timeline = loopTimeline(ld);
+    for (const auto& e : timeline)
+      if (e.kind == "alarm") ++outcome.alarms;
+    jl["timeline"] = entriesJson(timeline);
+    md << "### Timeline\n\n";
+    if (timeline.empty()) md << "Nothing notable.\n\n";
+    else {
+      md << "| time (UTC) | kind | what |\n|---|---|---|\n";
+      for (const auto& e : timeline) md << "| " << isoUtc(e.t_ns) << " | " << e.kind << " | " << e.text << " |\n";
+      md << "\n";
+    }
+    // Segments and controllers
+    const auto segments = segmentLoop(ld.measurements);
+    ordered_json js = ordered_json::array();
+    struct Totals {
+      uint64_t segments = 0, samples = 0;
+      double minutes = 0, iae = 0, ise = 0;
+    };
+    std::map<std::string, Totals> per_controller;
+    md << "### Performance per segment\n\nMetrics of common/ (cstr::stepMetrics for setpoint steps, "
+          "cstr::disturbanceMetrics otherwise); times in model minutes from the segment start.\n\n"
+          "| # | kind | controller | samples | t [min] | metrics | rise | settling | overshoot % | IAE | ISE | ITAE |\n"
+          "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    for (std::size_t i = 0; i < segments.size(); ++i) {
+      const auto& s = segments[i];
+      const auto& a = ld.measurements[s.first];
+      const auto& b = ld.measurements[s.last];
+      ordered_json seg{{"index", i},
+                       {"kind", s.kind},
+                       {"controller", s.controller},
+                       {"first_sample", a.seq},
+                       {"last_sample", b.seq},
+                       {"first_rid", a.rid},
+                       {"last_rid", b.rid},
+                       {"t_start", a.model_time},
+                       {"t_end", b.model_time},
+                       {"samples", s.last - s.first + 1},
+                       {"missing_samples", s.missing},
+                       {"setpoint", a.setpoint},
+                       {"y0", a.c_b},
+                       {"metrics_kind", s.metrics_kind}};
+      seg["metrics"] = s.metrics ? metricsJson(*s.metrics) : ordered_json(nullptr);
+      js.push_back(seg);
+      auto& tot = per_controller[s.controller];
+      ++tot.segments;
+      tot.samples += s.last - s.first + 1;
+      tot.minutes += b.model_time - a.model_time;
+      if (s.metrics) {
+        tot.iae += s.metrics->iae;
+        tot.ise += s.metrics->ise;
+      }
+      md << "| " << i << " | " << s.kind << " | " << controllerLabel(s.controller) << " | " << s.last - s.first + 1
+         << " | " << num(a.model_time, 5) << "-" << num(b.model_time, 5) << " | " << s.metrics_kind << " | "
+         << (s.metrics ? num(s.metrics->rise_time, 4) : "") << " | " << (s.metrics ? num(s.metrics->settling_time, 4) : "")
+         << " | " << (s.metrics ? num(s.metrics->overshoot_pct, 4) : "") << " | " << (s.metrics ? num(s.metrics->iae, 5) : "")
+         << " | " << (s.metrics ? num(s.metrics->ise, 5) : "") << " | " << (s.metrics ? num(s.metrics->itae, 5) : "")
+         << " |\n";
+    }
+    jl["segments"] = js;
+    ordered_json jc = ordered_json::object();
+    md << "\n### Performance per controller\n\n| controller | segments | samples | minutes | IAE | ISE |\n"
+          "|---|---|---|---|---|---|\n";
+    for (const auto& [c, t] : per_controller) {
+      jc[c.empty() ? "" : c] = {{"segments", t.segments}, {"samples", t.samples}, {"minutes", t.minutes},
+                                {"iae", t.iae}, {"ise", t.ise}};
+      md << "| " << controllerLabel(c) << " | " << t.segments << " | " << t.samples << " | " << num(t.minutes, 5)
+         << " | " << num(t.iae, 5) << " | " << num(t.ise, 5) << " |\n";
+    }
+    jl["controllers"] = jc;
+    // Re-execution
+    const auto runs = reexecute(ld, d.writer_guid, o.reexec);
+    ordered_json jr = ordered_json::array();
+    md << "\n### Re-execution of the declared controllers\n\nTolerance |u_recorded - u_re-executed| <= "
+       << num(o.reexec.abs_tol) << " + " << num(o.reexec.rel_tol) << " |u_re-executed| [1/min].\n\n";
+    for (const auto& r : runs) {
+      outcome.unexplained += r.unexplained_total;
+      ordered_json params = ordered_json::object();
+      for (const auto& [k, v] : r.parameters) params[k] = v;
+      ordered_json un = ordered_json::array();
+      for (const auto& u : r.unexplained)
+        un.push_back({{"rid", u.rid}, {"answers_seq", u.answers_seq}, {"recorded_u", u.recorded},
+                      {"reexecuted_u", u.expected}, {"difference", u.recorded - u.expected}, {"why", u.why}});
+      jr.push_back({{"controller", r.controller_id},
+                    {"participant", r.participant},
+                    {"algorithm", r.algorithm},
+                    {"parameters", params},
+                    {"ignored_parameters", r.ignored_parameters},
+                    {"start", r.start},
+                    {"commands", r.commands},
+                    {"compared", r.compared},
+                    {"explained", r.explained},
+                    {"not_checked", r.not_checked},
+                    {"unexplained_count", r.unexplained_total},
+                    {"parameter_changes", r.parameter_changes},
+                    {"max_abs_difference", r.max_abs_diff},
+                    {"error", r.error},
+                    {"unexplained", un}});
+      md << "- **" << r.controller_id << "** (" << (r.algorithm.empty() ? "?" : r.algorithm) << ", process "
+         << r.participant.substr(0, 12) << "...): " << r.commands << " commands recorded, " << r.compared
+         << " compared, " << r.explained << " explained, **" << r.unexplained_total << " unexplained**, "
+         << r.not_checked << " not checked; max |difference| " << num(r.max_abs_diff, 3) << ". " << r.start
+         << (r.error.empty() ? "" : ". " + r.error) << "\n";
+      if (!r.parameters.empty()) {
+        md << "  - declared:";
+        for (const auto& [k, v] : r.parameters) md << " " << k << "=" << num(v, 10);
+        md << "\n";
+      }
+      if (!r.ignored_parameters.empty()) {
+        md << "  - not reproducible offline:";
+        for (const auto& p : r.ignored_parameters) md << " " << p;
+        md << "\n";
+      }
+      for (const auto& u : r.unexplained)
+        md << "  - unexplained: command rid " << u.rid << " answering sample " << u.answers_seq << ": recorded u = "
+           << num(u.recorded, 12) << ", re-executed " << num(u.expected, 12) << " (" << u.why << ")\n";
+      if (r.unexplained_total > r.unexplained.size())
+        md << "  - ... and " << r.unexplained_total - r.unexplained.size() << " more\n";
+    }
+    if (runs.empty()) md << "No controller published in this loop.\n";
+    jl["reexecution"] = jr;
+    // Trend
+    if (o.png && !ld.measurements.empty()) {
+      const std::string png = (fs::path(o.out_dir) / (o.name + "-" + loop + ".png")).string();
+      try {
+        writePng(loop, ld, runs, png);
+        outcome.png_paths.push_back(png);
+        jl["trend_png"] = png;
+        md << "\n### Trend\n\n![loop " << loop << "](" << fs::path(png).filename().string() << ")\n";
+      } catch (const std::exception& e) {
+        jl["trend_png_error"] = e.what();
+        md << "\n(trend plot not drawn: " << e.what() << ")\n";
+      }
+    }
+    md << "\n";
+    loops[loop] = jl;
+  }
+  j["loops"] = loops;
+  // Historian-wide events (chain anchors, starts) and the historian's log.
+  ordered_json hist = ordered_json::array();
+  for (const auto& e : d.global_events)
+    hist.push_back({{"time_utc", isoUtc(e.src_ns)}, {"source", e.source}, {"code", e.code}, {"text", e.text}});
+  for (const auto& l : d.logs) hist.push_back({{"time_utc", isoUtc(l.ts_ns)}, {"source", "log"}, {"code", l.kind}, {"text", l.detail}});
+  j["historian"] = hist;
+
+  j["summary"] = {{"chain_ok", outcome.chain_ok},
+                  {"samples_lost", outcome.lost},
+                  {"unexplained_commands", outcome.unexplained},
+                  {"alarms", outcome.alarms},
+                  {"loops", d.loops.size()}};
+  std::ostringstream head;
+  head << "## Summary\n\n- chain: " << (outcome.chain_ok ? "intact" : "**FAILED**") << "\n- samples lost: "
+       << outcome.lost << "\n- commands not explained by the declared controllers: " << outcome.unexplained
+       << "\n- alarms: " << outcome.alarms << "\n\n";
+  std::string text = md.str();
+  const auto pos = text.find("## Chain verification");
+  text.insert(pos, head.str());
+
+  outcome.markdown_path = (fs::path(o.out_dir) / (o.name + ".md")).string();
+  outcome.json_path = (fs::path(o.out_dir) / (o.name + ".json")).string();
+  std::ofstream(outcome.markdown_path) << text;
+  std::ofstream(outcome.json_path) << j.dump(2) << "\n";
+  return outcome;
+}
+
+}  // namespace cstr::historian

@@ -1,0 +1,365 @@
+// cstr-historian: durable recording of every topic into SQLite, hash-chain verification, replay
+// over DDS, CSV export and audit reports. docs/historian.md.
+#include <spdlog/spdlog.h>
+
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "audit_report.hpp"
+#include "bench.hpp"
+#include "cstr/tooling/cli.hpp"
+#include "cstr/tooling/service.hpp"
+#include "cstr/validation.hpp"
+#include "cstr/version.hpp"
+#include "database.hpp"
+#include "exporter.hpp"
+#include "recorder.hpp"
+#include "replayer.hpp"
+#include "schema.hpp"
+#include "segments.hpp"
+#include "verify.hpp"
+
+namespace {
+
+using cstr::tooling::ExitCode;
+namespace h = cstr::historian;
+
+int code(ExitCode c) { return static_cast<int>(c); }
+
+std::vector<std::string> filesOf(const std::string& db, bool all_segments) {
+  if (!all_segments) return {db};
+  auto files = h::allSegments(db);
+  if (files.empty()) throw h::DatabaseError(db + ": no such file and no sealed segment of it");
+  return files;
+}
+
+std::set<std::string> loopSet(const std::vector<std::string>& loops) {
+  std::set<std::string> out;
+  for (const auto& l : loops) {
+    cstr::tooling::validateLoopId(l);
+    out.insert(l);
+  }
+  return out;
+}
+
+h::Table parseTopic(const std::string& name) {
+  if (auto t = h::tableByTopic(name)) return *t;
+  if (auto t = h::tableByName(name)) return *t;
+  std::string allowed;
+  for (const auto& t : h::allTables()) allowed += (allowed.empty() ? "" : ", ") + std::string(t.name);
+  throw cstr::ParameterError("topic '" + name + "' is unknown; allowed: " + allowed);
+}
+
+struct Common {
+  std::string db;
+  bool all_segments = false;
+  std::string from, to;
+  std::vector<std::string> loops;
+};
+
+void addDbOption(CLI::App* sub, Common& c, bool must_exist) {
+  auto* o = sub->add_option("--db", c.db, "Historian database file")->required();
+  if (must_exist) o->check(CLI::ExistingFile);
+}
+void addReadOptions(CLI::App* sub, Common& c) {
+  addDbOption(sub, c, true);
+  sub->add_flag("--all-segments", c.all_segments, "Also read the rotated segments of --db (<stem>.NNNNNN.db), oldest first");
+  sub->add_option("--from", c.from, "Window start: ISO-8601 UTC (2025-03-01T12:00:00Z), +S after the first or -S before the last sample");
+  sub->add_option("--to", c.to, "Window end (same forms)");
+  sub->add_option("--loop", c.loops, "Loop id(s) (repeatable or comma-separated; default: every loop)")->delimiter(',');
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"cstr-historian: records every CSTR topic into SQLite with a SHA-256 hash chain; verifies, replays, "
+               "exports and audits the record",
+               "cstr-historian"};
+  std::string log_level = "info";
+  cstr::tooling::addCommonOptions(app, log_level);
+  app.require_subcommand(1);
+
+  // record ------------------------------------------------------------------------------
+  auto* rec = app.add_subcommand("record", "Subscribe to every topic of every loop and store each sample");
+  cstr::tooling::ServiceOptions rso;
+  cstr::tooling::addServiceOptions(*rec, rso);
+  Common rc;
+  h::RecorderConfig rcfg;
+  std::string sync = "normal";
+  std::string name = "historian";
+  double rotate_mb = 0.0;
+  std::size_t batch_rows = rcfg.store.max_batch_rows;
+  int commit_ms = static_cast<int>(rcfg.store.max_commit_latency.count());
+  addDbOption(rec, rc, false);
+  rec->add_option("--name", name, "Participant / event source name")->capture_default_str();
+  rec->add_option("--synchronous", sync, "SQLite synchronous level: normal (durable across kill -9) or full (also "
+                                         "across power loss, slower)")
+      ->check(CLI::IsMember({"normal", "full"}))
+      ->capture_default_str();
+  rec->add_option("--batch-rows", batch_rows, "Commit at least every this many rows")->capture_default_str();
+  rec->add_option("--commit-ms", commit_ms, "Commit latency bound [wall ms]: no sample waits longer uncommitted")
+      ->capture_default_str();
+  rec->add_option("--rotate-size", rotate_mb, "Seal the file and start a new segment at this size [MB] (0 = never)")
+      ->capture_default_str();
+  rec->add_flag("--rotate-daily", rcfg.store.rotate_daily, "Seal the file and start a new segment at each UTC midnight");
+  rec->add_option("--retain-segments", rcfg.store.retention.keep_segments,
+                  "Keep at most this many sealed segments (0 = all)")
+      ->capture_default_str();
+  rec->add_option("--retain-days", rcfg.store.retention.keep_days, "Delete sealed segments older than this [days] (0 = never)")
+      ->capture_default_str();
+  rec->add_option("--period", rcfg.period, "Plant sample period [model min] (command reader deadline, as the plant's)")
+      ->capture_default_str();
+  rec->add_option("--time-scale", rcfg.time_scale, "Model minutes per wall second (as the plant's)")->capture_default_str();
+  rec->add_option("--deadline-periods", rcfg.deadline_periods, "Command deadline and lease in periods (as the plant's)")
+      ->capture_default_str();
+  rec->add_option("--duration", rcfg.duration_s, "Stop after this many wall seconds (0 = until SIGINT/SIGTERM)")
+      ->capture_default_str();
+  rec->add_option("--anchor-interval", rcfg.anchor_interval_s,
+                  "Publish the chain head as an event this often [wall s]")
+      ->capture_default_str();
+
+  // verify ------------------------------------------------------------------------------
+  auto* ver = app.add_subcommand("verify", "Re-walk the hash chain; name the first altered, deleted or inserted row");
+  cstr::tooling::addCommonOptions(*ver, log_level);
+  Common vc;
+  bool ver_json = false;
+  std::size_t max_problems = 50;
+  std::string expect_head;
+  addDbOption(ver, vc, true);
+  ver->add_flag("--all-segments", vc.all_segments, "Verify the rotated segments too, and that each continues the last");
+  ver->add_flag("--json", ver_json, "Print the result as JSON");
+  ver->add_option("--max-problems", max_problems, "Problems listed at most per file")->capture_default_str();
+  ver->add_option("--expect-head", expect_head,
+                  "Anchor kept elsewhere: HEX (the chain head must equal it) or RID:HEX (row RID's chain hash)");
+
+  // replay ------------------------------------------------------------------------------
+  auto* rep = app.add_subcommand("replay", "Republish a recorded window over DDS on another domain");
+  cstr::tooling::ServiceOptions pso;
+  cstr::tooling::addServiceOptions(*rep, pso);
+  rep->get_option("--domain")->required()->description("DDS domain to replay on (required; never the recorded one)");
+  Common pc;
+  h::ReplayConfig pcfg;
+  std::string rate = "1";
+  std::vector<std::string> topics;
+  std::string rep_name = "historian-replay";
+  addReadOptions(rep, pc);
+  rep->add_option("--rate", rate, "Speed: 1 (recorded pace), k or kx (k times faster), max (as fast as possible)")
+      ->capture_default_str();
+  rep->add_option("--topic", topics, "Topics to republish (repeatable or comma-separated; default: measurement, "
+                                     "command, setpoint, active_controller, controller_status, disturbance, event; "
+                                     "'all' adds tuning, request, reply)")
+      ->delimiter(',');
+  rep->add_option("--partition", pcfg.partition, "Publish inside this DDS partition (watchers must join it)");
+  rep->add_flag("--force", pcfg.force, "Allow the recorded domain (then only inside partition 'cstr-replay') and skip "
+                                       "the live-plant probe");
+  rep->add_option("--probe", pcfg.probe_s, "Seconds to look for a live plant on the domain before publishing")
+      ->capture_default_str();
+  rep->add_option("--wait-readers", pcfg.wait_readers, "Wait for this many readers of the first topic before starting")
+      ->capture_default_str();
+  rep->add_option("--wait-timeout", pcfg.wait_timeout_s, "Give up waiting for readers after this many seconds")
+      ->capture_default_str();
+  rep->add_flag("--original-timestamps", pcfg.original_timestamps, "Publish with the recorded DDS source timestamps");
+  rep->add_option("--name", rep_name, "Participant name")->capture_default_str();
+
+  // export ------------------------------------------------------------------------------
+  auto* exp = app.add_subcommand("export", "Write a window of one topic (or historian table) as CSV");
+  cstr::tooling::addCommonOptions(*exp, log_level);
+  Common ec;
+  std::string csv;
+  std::string topic;
+  bool with_hash = false;
+  bool overwrite = false;
+  addReadOptions(exp, ec);
+  exp->add_option("--csv", csv, "Output CSV file ('-' = standard output)")->required();
+  exp->add_option("--topic", topic, "Topic or table: measurement, command, setpoint, ..., gap, session, log")->required();
+  exp->add_flag("--with-hash", with_hash, "Append each row's chain hash");
+  exp->add_flag("--overwrite", overwrite, "Replace an existing CSV file");
+
+  // audit -------------------------------------------------------------------------------
+  auto* aud = app.add_subcommand("audit", "Report (Markdown, JSON, PNG) from the database alone");
+  cstr::tooling::addCommonOptions(*aud, log_level);
+  Common ac;
+  h::AuditOptions acfg;
+  bool no_png = false;
+  addReadOptions(aud, ac);
+  aud->add_option("--out", acfg.out_dir, "Output directory")->capture_default_str();
+  aud->add_option("--name", acfg.name, "Report file name stem")->capture_default_str();
+  aud->add_option("--tolerance", acfg.reexec.abs_tol, "Re-execution: absolute tolerance on u [1/min]")->capture_default_str();
+  aud->add_option("--rel-tolerance", acfg.reexec.rel_tol, "Re-execution: relative tolerance on u")->capture_default_str();
+  aud->add_option("--warmup", acfg.reexec.warmup, "Re-execution: samples not compared after a warm start")
+      ->capture_default_str();
+  aud->add_flag("--no-png", no_png, "Do not draw the trend plots");
+
+  // schema / bench ----------------------------------------------------------------------
+  auto* sch = app.add_subcommand("schema", "Print the SQL schema this version writes");
+  cstr::tooling::addCommonOptions(*sch, log_level);
+  auto* ben = app.add_subcommand("bench", "Ingest benchmark on synthetic rows (see scripts/bench_historian.sh)");
+  cstr::tooling::addCommonOptions(*ben, log_level);
+  h::BenchOptions bcfg;
+  std::string bmode = "batched";
+  std::string bsync = "normal";
+  ben->add_option("--out", bcfg.path, "Database (or CSV) to create")->required();
+  ben->add_option("--mode", bmode, "batched (the recorder's Store) | per-insert (plain table, one INSERT per "
+                                   "transaction) | csv (rows for sqlite3 .import)")
+      ->check(CLI::IsMember({"batched", "per-insert", "csv"}))
+      ->capture_default_str();
+  ben->add_option("--rows", bcfg.rows, "Rows")->capture_default_str();
+  ben->add_option("--loops", bcfg.loops, "Distinct loop ids")->capture_default_str();
+  ben->add_option("--synchronous", bsync, "normal | full")->check(CLI::IsMember({"normal", "full"}))->capture_default_str();
+  ben->add_option("--batch-rows", bcfg.batch_rows, "Batched: rows per commit at most")->capture_default_str();
+  ben->add_option("--commit-ms", bcfg.commit_ms, "Batched: commit latency bound [ms]")->capture_default_str();
+
+  // Every subcommand answers --version with the program's version.
+  for (auto* sub : app.get_subcommands([](CLI::App*) { return true; }))
+    sub->set_version_flag("--version", std::string("cstr-historian ") + cstr::kVersion);
+
+  return cstr::tooling::runMain(app, argc, argv, [&]() -> int {
+    cstr::tooling::setupLogging("cstr-historian", rec->parsed() ? rso.log_level : rep->parsed() ? pso.log_level : log_level);
+    try {
+      if (rec->parsed()) {
+        cstr::tooling::installShutdownHandlers();
+        rcfg.store.path = rc.db;
+        rcfg.store.synchronous = sync == "full" ? h::Synchronous::Full : h::Synchronous::Normal;
+        rcfg.store.max_batch_rows = batch_rows;
+        rcfg.store.max_commit_latency = std::chrono::milliseconds(commit_ms);
+        cstr::requireNonNegative("rotate-size [MB]", rotate_mb);
+        rcfg.store.rotate_bytes = static_cast<uint64_t>(rotate_mb * 1024.0 * 1024.0);
+        cstr::dds::ParticipantOptions po{rso.domain, name, rso.qos_file, rso.security_dir};
+        h::Recorder recorder(po, rcfg);
+        const auto s = recorder.run();
+        std::cout << nlohmann::json{{"samples", s.samples}, {"duplicates", s.duplicates}, {"gaps", s.gaps},
+                                    {"lost", s.lost}, {"commits", s.store.commits},
+                                    {"max_commit_ms", s.store.max_commit_ms}, {"rotations", s.store.rotations}}
+                         .dump()
+                  << std::endl;
+        return code(ExitCode::Ok);
+      }
+      if (ver->parsed()) {
+        const auto r = h::verifyFiles(filesOf(vc.db, vc.all_segments), max_problems);
+        // An anchor kept outside the database: HEX (the final head) or RID:HEX (the hash of row RID,
+        // e.g. from a historian.chain_head event).
+        bool head_ok = true;
+        if (!expect_head.empty()) {
+          const auto colon = expect_head.find(':');
+          if (colon == std::string::npos) {
+            head_ok = !r.segments.empty() && r.segments.back().head_hex == expect_head;
+          } else {
+            const auto at = h::storedHashAt(filesOf(vc.db, vc.all_segments), std::stoll(expect_head.substr(0, colon)));
+            head_ok = at && *at == expect_head.substr(colon + 1);
+          }
+        }
+        if (ver_json) {
+          auto j = r.toJson();
+          if (!expect_head.empty()) j["expected_head_matches"] = head_ok;
+          std::cout << j.dump(2) << std::endl;
+        } else {
+          std::cout << r.summary();
+          if (!head_ok) std::cout << "FAILED: the chain does not match the anchor " << expect_head << "\n";
+        }
+        return code(r.ok() && head_ok ? ExitCode::Ok : ExitCode::Failure);
+      }
+      if (rep->parsed()) {
+        cstr::tooling::installShutdownHandlers();
+        pcfg.files = filesOf(pc.db, pc.all_segments);
+        pcfg.window = h::resolveWindow(pc.from, pc.to, pcfg.files);
+        pcfg.loops = loopSet(pc.loops);
+        if (rate == "max") {
+          pcfg.max_rate = true;
+        } else {
+          std::string r = rate;
+          if (!r.empty() && (r.back() == 'x' || r.back() == 'X')) r.pop_back();
+          try {
+            std::size_t used = 0;
+            pcfg.rate = std::stod(r, &used);
+            if (used != r.size()) throw std::invalid_argument(r);
+          } catch (const std::exception&) {
+            throw cstr::ParameterError("rate = '" + rate + "' is not understood; allowed: 1, 2.5, 10x, max");
+          }
+        }
+        if (topics.empty()) {
+          pcfg.tables = h::defaultReplayTables();
+        } else {
+          for (const auto& t : topics) {
+            if (t == "all") {
+              for (const auto& s : h::allTables())
+                if (!s.topic.empty()) pcfg.tables.push_back(s.id);
+            } else {
+              const auto tab = parseTopic(t);
+              if (h::spec(tab).topic.empty()) throw cstr::ParameterError("'" + t + "' is not a DDS topic");
+              pcfg.tables.push_back(tab);
+            }
+          }
+        }
+        cstr::dds::ParticipantOptions po{pso.domain, rep_name, pso.qos_file, pso.security_dir};
+        const auto s = h::replay(po, pcfg);
+        std::cout << nlohmann::json{{"published", s.published}, {"wall_s", s.wall_s}, {"recorded_s", s.recorded_s},
+                                    {"speed", s.speed()},        {"partition", s.partition}}
+                         .dump()
+                  << std::endl;
+        return code(ExitCode::Ok);
+      }
+      if (exp->parsed()) {
+        h::ExportOptions eo;
+        eo.files = filesOf(ec.db, ec.all_segments);
+        eo.table = parseTopic(topic);
+        eo.window = h::resolveWindow(ec.from, ec.to, eo.files);
+        eo.loops = loopSet(ec.loops);
+        eo.with_hash = with_hash;
+        if (csv == "-") {
+          h::exportCsv(eo, std::cout);
+        } else {
+          if (std::filesystem::exists(csv) && !overwrite)
+            throw cstr::ParameterError("csv = '" + csv + "' exists; use --overwrite to replace it");
+          const std::string tmp = csv + ".partial";
+          uint64_t rows = 0;
+          try {
+            std::ofstream out(tmp);
+            if (!out) throw cstr::ParameterError("csv = '" + csv + "' cannot be written");
+            rows = h::exportCsv(eo, out);
+          } catch (...) {
+            std::filesystem::remove(tmp);
+            throw;
+          }
+          std::filesystem::rename(tmp, csv);
+          std::cerr << "exported " << rows << " rows to " << csv << "\n";
+        }
+        return code(ExitCode::Ok);
+      }
+      if (aud->parsed()) {
+        acfg.files = filesOf(ac.db, ac.all_segments);
+        acfg.window = h::resolveWindow(ac.from, ac.to, acfg.files);
+        acfg.loops = loopSet(ac.loops);
+        acfg.png = !no_png;
+        const auto out = h::writeAudit(acfg);
+        std::cout << "audit: " << out.markdown_path << ", " << out.json_path;
+        for (const auto& p : out.png_paths) std::cout << ", " << p;
+        std::cout << "\nchain " << (out.chain_ok ? "intact" : "FAILED") << "; " << out.lost << " samples lost; "
+                  << out.unexplained << " commands unexplained; " << out.alarms << " alarms\n";
+        return code(out.chain_ok && out.unexplained == 0 ? ExitCode::Ok : ExitCode::Failure);
+      }
+      if (sch->parsed()) {
+        std::cout << "-- cstr-historian schema version " << h::kSchemaVersion << " (PRAGMA user_version), "
+                  << "PRAGMA application_id = " << h::kApplicationId << " ('CSTR')\n"
+                  << h::createSql();
+        return code(ExitCode::Ok);
+      }
+      if (ben->parsed()) {
+        bcfg.mode = bmode == "csv" ? h::BenchMode::Csv : bmode == "per-insert" ? h::BenchMode::PerInsert : h::BenchMode::Batched;
+        bcfg.synchronous = bsync == "full" ? h::Synchronous::Full : h::Synchronous::Normal;
+        const auto r = h::benchIngest(bcfg);
+        std::cout << nlohmann::json{{"mode", bmode},       {"rows", r.rows},
+                                    {"seconds", r.seconds}, {"cpu_seconds", r.cpu_seconds},
+                                    {"rows_per_s", r.rowsPerSecond()}, {"synchronous", bsync}}
+                         .dump()
+                  << std::endl;
+        return code(ExitCode::Ok);
+      }
+    } catch (const h::DatabaseError& e) {
+      std::cerr << "cstr-historian: error: " << e.what() << "\n";
+      return code(ExitCode::Failure);
+    }
+    return code(ExitCode::BadArguments);
+  });
+}

@@ -1,0 +1,504 @@
+#include "recorder.hpp"
+
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <array>
+#include <atomic>
+#include <condition_variable>
+#include <cstring>
+#include <map>
+#include <mutex>
+#include <thread>
+#include <variant>
+#include <nlohmann/json.hpp>
+#include <type_traits>
+#include <unordered_map>
+#include <vector>
+
+#include "cstr/dds/endpoint.hpp"
+#include "cstr/dds/event_log.hpp"
+#include "cstr/dds/topics.hpp"
+#include "cstr/tooling/service.hpp"
+#include "cstr/validation.hpp"
+#include "cstr/version.hpp"
+#include "gap_tracker.hpp"
+#include "topic_codec.hpp"
+
+namespace cstr::historian {
+
+using Clock = std::chrono::steady_clock;
+using eprosima::fastdds::dds::SampleInfo;
+
+void RecorderConfig::validate() const {
+  store.validate();
+  requireInRange("period [min]", period, 1e-4, 10.0);
+  requireInRange("time_scale [model min per wall s]", time_scale, 1e-3, 1e4);
+  requireInRange("deadline_periods", deadline_periods, 1.0, 1000.0);
+  requireNonNegative("duration [s]", duration_s);
+  requireInRange("anchor_interval [s]", anchor_interval_s, 0.1, 86400.0);
+}
+
+namespace {
+
+struct GuidKey {
+  std::array<uint8_t, 16> bytes{};
+  bool operator==(const GuidKey&) const = default;
+};
+struct GuidHash {
+  std::size_t operator()(const GuidKey& k) const noexcept {
+    uint64_t a = 0;
+    uint64_t b = 0;
+    std::memcpy(&a, k.bytes.data(), 8);
+    std::memcpy(&b, k.bytes.data() + 8, 8);
+    return std::hash<uint64_t>()(a * 0x9E3779B97F4A7C15ULL ^ b);
+  }
+};
+
+struct WriterInfo {
+  std::string guid_hex;
+  std::string dds_key;  // progress key
+  const char* topic = "";
+  int64_t rid = 0;
+  uint64_t generation = UINT64_MAX;
+  SequenceState dds;
+  int64_t first_pending_rid = 0;  // first row stored since the last settle (0: none)
+  std::string last_loop;          // loop of the latest sample, for the gap event
+  bool dirty = false;
+  struct Source {
+    SequenceState state;
+    bool dirty = false;
+  };
+  std::map<std::string, Source> sources;  // Event.seq per source
+};
+
+// Owner changes per loop on the command topic, as seen by the historian's exclusive reader.
+struct Ownership {
+  const void* writer = nullptr;
+  uint64_t changes = 0;
+};
+
+}  // namespace
+
+namespace {
+// What the taker thread hands to the database thread: a sample with the identity DDS gave it,
+// or a marker saying that tap's reader was drained empty (its writers may be settled).
+using AnySample = std::variant<std::monostate, cstr::msg::Measurement, cstr::msg::Command, cstr::msg::Setpoint,
+                               cstr::msg::ActiveController, cstr::msg::ControllerStatus, cstr::msg::Tuning,
+                               cstr::msg::Disturbance, cstr::msg::Event, cstr::msg::Request, cstr::msg::Reply>;
+struct Meta {
+  eprosima::fastrtps::rtps::GUID_t writer;
+  uint64_t seq = 0;
+  int64_t src_ns = 0;
+  int64_t recv_ns = 0;
+};
+struct Item {
+  std::size_t tap = 0;
+  Meta meta;
+  AnySample sample;  // monostate: the reader was empty
+};
+
+// Bounded hand-over between the two threads: the taker blocks when it is full (the DDS readers
+// then hold the samples, up to their own limits), the database thread waits when it is empty.
+class ItemQueue {
+ public:
+  explicit ItemQueue(std::size_t limit) : limit_(limit) {}
+  void push(std::vector<Item>& batch, const std::atomic<bool>& stop) {
+    if (batch.empty()) return;
+    std::unique_lock<std::mutex> l(mutex_);
+    space_.wait(l, [&] { return items_.size() < limit_ || stop.load(); });
+    for (auto& i : batch) items_.push_back(std::move(i));
+    batch.clear();
+    l.unlock();
+    ready_.notify_one();
+  }
+  void popAll(std::vector<Item>& out, Clock::time_point until) {
+    std::unique_lock<std::mutex> l(mutex_);
+    ready_.wait_until(l, until, [&] { return !items_.empty(); });
+    out.swap(items_);
+    items_.clear();
+    l.unlock();
+    space_.notify_all();
+  }
+  void wake() {
+    ready_.notify_all();
+    space_.notify_all();
+  }
+
+ private:
+  std::size_t limit_;
+  std::mutex mutex_;
+  std::condition_variable ready_;
+  std::condition_variable space_;
+  std::vector<Item> items_;
+};
+
+struct TapBase {
+  virtual ~TapBase() = default;
+  /// Taker thread: takes up to `max` samples into `out`; true if the reader is empty afterwards.
+  virtual bool drain(std::vector<Item>& out, std::size_t max) = 0;
+  /// Database thread: stores one sample.
+  virtual void process(RecorderImpl& r, const Item& item) = 0;
+  [[nodiscard]] virtual const char* topic() const = 0;
+  std::size_t index = 0;
+  std::vector<WriterInfo*> touched;  // database thread: writers received since the last settle
+};
+}  // namespace
+
+struct RecorderImpl {
+  RecorderConfig config;
+  dds::Wakeup wakeup;
+  std::unique_ptr<Store> store;  // first: destroyed after every DDS entity
+  std::unique_ptr<dds::Participant> participant;
+  std::unique_ptr<dds::EventLog> events;
+  std::vector<std::unique_ptr<TapBase>> taps;
+  ItemQueue queue{1'000'000};
+  std::atomic<bool> taker_stop{false};
+  std::thread taker;
+  std::unordered_map<GuidKey, WriterInfo, GuidHash> writers;
+  std::unordered_map<std::string, Ownership> command_owner;  // loop -> owner of its last command
+  RecorderSummary summary;
+  Clock::time_point gap_event_window{};
+  int gap_events_in_window = 0;
+
+  ~RecorderImpl() {
+    stopTaker();
+    if (store) store->setBeforeCommit({});
+  }
+
+  // The taker thread: keeps every DDS reader's history near empty (Fast DDS's per-sample work
+  // grows with it), whatever the database thread is doing (a commit, a checkpoint, a rotation).
+  void takeLoop() {
+    std::vector<Item> batch;
+    auto round = [&] {
+      for (auto& t : taps) {
+        if (t->drain(batch, 20000)) batch.push_back(Item{t->index, {}, std::monostate{}});
+        queue.push(batch, taker_stop);
+      }
+    };
+    while (!taker_stop.load()) {
+      wakeup.waitFor(std::chrono::milliseconds(20));
+      round();
+    }
+    round();  // what arrived up to the stop
+  }
+  void stopTaker() {
+    if (!taker.joinable()) return;
+    taker_stop = true;
+    wakeup.notify();
+    queue.wake();
+    taker.join();
+  }
+  void process(std::vector<Item>& items) {
+    for (const auto& item : items) {
+      TapBase& t = *taps[item.tap];
+      if (std::holds_alternative<std::monostate>(item.sample)) settle(t.touched);
+      else t.process(*this, item);
+    }
+    items.clear();
+  }
+
+  void initWriter(WriterInfo& w, std::string guid_hex, const char* topic) {
+    w.guid_hex = std::move(guid_hex);
+    w.dds_key = "dds/" + w.guid_hex;
+    w.topic = topic;
+    if (auto p = store->progress().find(w.dds_key); p != store->progress().end())
+      w.dds = SequenceState::restored(p->second);
+  }
+
+  WriterInfo::Source& sourceOf(WriterInfo& w, const std::string& source) {
+    auto [it, inserted] = w.sources.try_emplace(source);
+    if (inserted)
+      if (auto p = store->progress().find(sourceKey(w, source)); p != store->progress().end())
+        it->second.state = SequenceState::restored(p->second);
+    return it->second;
+  }
+
+  WriterInfo& writerOf(const eprosima::fastrtps::rtps::GUID_t& guid, const char* topic, int64_t recv_ns) {
+    GuidKey k;
+    std::memcpy(k.bytes.data(), guid.guidPrefix.value, 12);
+    std::memcpy(k.bytes.data() + 12, guid.entityId.value, 4);
+    auto [it, inserted] = writers.try_emplace(k);
+    WriterInfo& w = it->second;
+    if (inserted) {
+      std::string hex = toHex(std::span<const uint8_t>(k.bytes.data(), 12)) + "." +
+                        toHex(std::span<const uint8_t>(k.bytes.data() + 12, 4));
+      if (auto t = tail_writers.find(hex); t != tail_writers.end()) {
+        w = std::move(t->second);  // rows of the previous run, still to be settled
+        tail_writers.erase(t);
+      } else {
+        initWriter(w, std::move(hex), topic);
+      }
+    }
+    if (w.generation != store->generation()) {
+      w.rid = store->writer(w.guid_hex, topic, recv_ns);
+      w.generation = store->generation();
+    }
+    return w;
+  }
+
+  void recordGap(const char* topic, const std::string& loop, const WriterInfo& w, std::string_view basis,
+                 const std::string& source, const SequenceGap& g) {
+    RowBuilder& b = store->row(Table::Gap);
+    b.i(store->session()).i(wallNs()).t(topic).i(w.rid).t(basis).t(source).u(g.first_missing).u(g.last_missing)
+        .u(g.count()).t(toString(g.kind));
+    b.finish();
+    ++summary.gaps;
+    const bool lost = g.kind == GapKind::Loss || g.kind == GapKind::Outage;
+    if (lost) summary.lost += g.count();
+    // One event per gap, at most 20 a second (the rows are always written).
+    const auto now = Clock::now();
+    if (now - gap_event_window > std::chrono::seconds(1)) {
+      gap_event_window = now;
+      gap_events_in_window = 0;
+    }
+    if (++gap_events_in_window > 20) return;
+    const std::string who = basis == "dds" ? "writer " + w.guid_hex : "source '" + source + "'";
+    events->raise(loop, lost ? cstr::msg::SEVERITY_WARNING : cstr::msg::SEVERITY_INFO, "historian.gap",
+                  std::string(topic) + ", " + who + ": " + std::to_string(g.count()) + " sample(s) not recorded (seq " +
+                      std::to_string(g.first_missing) + ".." + std::to_string(g.last_missing) + ", " +
+                      std::string(toString(g.kind)) + ")",
+                  static_cast<double>(g.count()));
+  }
+
+  template <class T>
+  void onSample(const char* topic, Table table, const T& s, const Meta& meta, std::vector<WriterInfo*>& touched) {
+    const int64_t recv = meta.recv_ns > 0 ? meta.recv_ns : wallNs();
+    WriterInfo& w = writerOf(meta.writer, topic, recv);
+    const uint64_t seq = meta.seq;
+    uint64_t owner_tag = 0;
+    if constexpr (std::is_same_v<T, cstr::msg::Command>) {
+      auto& o = command_owner[s.loop_id()];
+      if (o.writer != &w) {
+        if (o.writer != nullptr) ++o.changes;
+        o.writer = &w;
+      }
+      owner_tag = o.changes;
+    }
+    if (!w.dds.receive(seq, owner_tag)) {
+      ++summary.duplicates;
+      return;
+    }
+    if (w.first_pending_rid == 0) {
+      w.first_pending_rid = store->lastRid() + 1;
+      touched.push_back(&w);
+    }
+    w.last_loop = s.loop_id();
+    w.dirty = true;
+    if constexpr (std::is_same_v<T, cstr::msg::Event>) {
+      auto& src = sourceOf(w, s.source());
+      src.state.receive(s.seq());
+      src.dirty = true;
+    }
+    RowBuilder& b = store->row(table);
+    b.i(store->session()).i(recv).i(meta.src_ns).i(w.rid).u(seq).t(s.loop_id());
+    encode(b, s);
+    b.finish();
+    ++summary.samples;
+  }
+
+  // The reader these writers publish to is empty: every hole in their sequences is final.
+  void settle(std::vector<WriterInfo*>& touched) {
+    for (WriterInfo* w : touched) {
+      for (const auto& g : w->dds.settle()) recordGap(w->topic, w->last_loop, *w, "dds", "", g);
+      for (auto& [src, state] : w->sources)
+        if (state.state.pending())
+          for (const auto& g : state.state.settle()) recordGap(w->topic, w->last_loop, *w, "event_seq", src, g);
+      w->first_pending_rid = 0;
+    }
+    touched.clear();
+  }
+
+  /// Rows stored since the last settle of their writer (a restart re-reads them, see restoreTail).
+  [[nodiscard]] int64_t settledRid() const {
+    int64_t r = store->lastRid();
+    for (const auto& [k, w] : writers)
+      if (w.first_pending_rid != 0) r = std::min(r, w.first_pending_rid - 1);
+    return r;
+  }
+
+  // After a restart: rows committed by the previous run after its last settle (only under
+  // overload) are pending again, so the first settle neither reports them missing nor skips them.
+  void restoreTail() {
+    const auto it = store->progress().find("settled_rid");
+    if (it == store->progress().end()) return;
+    const auto settled = static_cast<int64_t>(it->second);
+    for (const auto& t : allTables()) {
+      if (!t.dds_sample) continue;
+      const bool event = t.id == Table::Event;
+      Statement q = store->database().prepare(
+          "SELECT w.guid, s.dds_seq" + std::string(event ? ", s.source, s.seq" : "") + " FROM " + std::string(t.name) +
+          " s JOIN writer w ON w.rid = s.writer WHERE s.rid > ?1 ORDER BY s.rid");
+      q.bind(1, settled);
+      while (q.step()) {
+        WriterInfo& w = tail_writers[std::string(q.text(0))];
+        if (w.guid_hex.empty()) initWriter(w, std::string(q.text(0)), t.topic.data());
+        w.dds.receive(static_cast<uint64_t>(q.i64(1)), 0, false);
+        if (event) sourceOf(w, std::string(q.text(2))).state.receive(static_cast<uint64_t>(q.i64(3)), 0, false);
+      }
+    }
+  }
+  std::unordered_map<std::string, WriterInfo> tail_writers;  // by GUID text, until first seen again
+
+  static std::string sourceKey(const WriterInfo& w, const std::string& source) {
+    return "event/" + w.guid_hex + "/" + source;
+  }
+
+  // Before every commit: the frontiers, and the rid up to which they account for every row.
+  void flushProgress() {
+    for (auto& [k, w] : writers) {
+      if (w.dirty && w.dds.frontier()) store->setProgress(w.dds_key, *w.dds.frontier());
+      w.dirty = false;
+      for (auto& [src, s] : w.sources) {
+        if (s.dirty && s.state.frontier()) store->setProgress(sourceKey(w, src), *s.state.frontier());
+        s.dirty = false;
+      }
+    }
+    store->setProgress("settled_rid", static_cast<uint64_t>(settledRid()));
+  }
+
+  void publishHead(std::string_view why) {
+    events->raise("", cstr::msg::SEVERITY_INFO, "historian.chain_head",
+                  std::string(why) + ": rid " + std::to_string(store->lastRid()) + " sha256 " + toHex(store->head()) +
+                      " in " + store->path(),
+                  static_cast<double>(store->lastRid()));
+  }
+};
+
+namespace {
+template <class T, class PubSubType>
+struct Tap final : TapBase {
+  Tap(dds::Participant& p, const char* topic_name, Table t, const std::string& profile, dds::Wakeup* wake,
+      const dds::ReaderQosEdit& edit = {})
+      : reader(p, topic_name, profile, wake, edit), name(topic_name), table(t) {}
+  bool drain(std::vector<Item>& out, std::size_t max) override {
+    for (std::size_t n = 0; n < max; ++n) {
+      if (!reader.take(sample, &info)) return true;
+      Meta m{info.sample_identity.writer_guid(), static_cast<uint64_t>(info.sample_identity.sequence_number().to64long()),
+             info.source_timestamp.to_ns(), info.reception_timestamp.to_ns()};
+      out.push_back(Item{index, m, AnySample(std::in_place_type<T>, std::move(sample))});
+    }
+    return false;
+  }
+  void process(RecorderImpl& r, const Item& item) override {
+    r.onSample(name, table, std::get<T>(item.sample), item.meta, touched);
+  }
+  [[nodiscard]] const char* topic() const override { return name; }
+  dds::Reader<T, PubSubType> reader;
+  const char* name;
+  Table table;
+  T sample;
+  SampleInfo info;
+};
+
+std::string hostName() {
+  char buf[256] = {};
+  gethostname(buf, sizeof buf - 1);
+  return buf;
+}
+}  // namespace
+
+Recorder::Recorder(const dds::ParticipantOptions& o, RecorderConfig config) : impl_(std::make_unique<RecorderImpl>()) {
+  config.validate();
+  auto& m = *impl_;
+  m.config = std::move(config);
+  const auto& c = m.config;
+  SessionInfo si;
+  si.domain = o.domain;
+  si.host = hostName();
+  si.pid = getpid();
+  si.version = kVersion;
+  si.config_json = nlohmann::json{{"domain", o.domain},
+                                  {"participant", o.name},
+                                  {"qos_file", o.qos_file},
+                                  {"security", !o.security_dir.empty()},
+                                  {"synchronous", std::string(toString(c.store.synchronous))},
+                                  {"batch_rows", c.store.max_batch_rows},
+                                  {"commit_ms", c.store.max_commit_latency.count()},
+                                  {"rotate_bytes", c.store.rotate_bytes},
+                                  {"rotate_daily", c.store.rotate_daily},
+                                  {"retain_segments", c.store.retention.keep_segments},
+                                  {"retain_days", c.store.retention.keep_days}}
+                       .dump();
+  // The database first: a foreign or corrupt file is refused before DDS starts.
+  m.store = std::make_unique<Store>(c.store, si);
+  m.store->setBeforeCommit([&m] { m.flushProgress(); });
+  m.restoreTail();
+  m.participant = std::make_unique<dds::Participant>(o);
+  m.events = std::make_unique<dds::EventLog>(*m.participant, o.name);
+  const auto deadline = dds::toDuration(c.period / c.time_scale * c.deadline_periods);
+  auto& p = *m.participant;
+  using namespace cstr::msg;
+  namespace t = dds::topic;
+  const std::string vol = "historian_volatile_reader";
+  const std::string state = "historian_state_reader";
+  m.taps.push_back(std::make_unique<Tap<Measurement, MeasurementPubSubType>>(p, t::kMeasurement, Table::Measurement,
+                                                                            vol, &m.wakeup));
+  m.taps.push_back(std::make_unique<Tap<Command, CommandPubSubType>>(
+      p, t::kCommand, Table::Command, "historian_command_reader", &m.wakeup, [&](auto& q) {
+        q.deadline().period = deadline;
+        q.liveliness().lease_duration = deadline;
+      }));
+  m.taps.push_back(
+      std::make_unique<Tap<Setpoint, SetpointPubSubType>>(p, t::kSetpoint, Table::Setpoint, state, &m.wakeup));
+  m.taps.push_back(std::make_unique<Tap<ActiveController, ActiveControllerPubSubType>>(
+      p, t::kActiveController, Table::ActiveController, state, &m.wakeup));
+  m.taps.push_back(std::make_unique<Tap<ControllerStatus, ControllerStatusPubSubType>>(
+      p, t::kControllerStatus, Table::ControllerStatus, state, &m.wakeup));
+  m.taps.push_back(std::make_unique<Tap<Tuning, TuningPubSubType>>(p, t::kTuning, Table::Tuning, vol, &m.wakeup));
+  m.taps.push_back(std::make_unique<Tap<Disturbance, DisturbancePubSubType>>(p, t::kDisturbance, Table::Disturbance,
+                                                                            state, &m.wakeup));
+  m.taps.push_back(std::make_unique<Tap<Event, EventPubSubType>>(p, t::kEvent, Table::Event, state, &m.wakeup));
+  m.taps.push_back(std::make_unique<Tap<Request, RequestPubSubType>>(p, t::kRequest, Table::Request, vol, &m.wakeup));
+  m.taps.push_back(std::make_unique<Tap<Reply, ReplyPubSubType>>(p, t::kReply, Table::Reply, vol, &m.wakeup));
+  for (std::size_t i = 0; i < m.taps.size(); ++i) m.taps[i]->index = i;
+}
+
+Recorder::~Recorder() = default;
+
+RecorderSummary Recorder::run() {
+  auto& m = *impl_;
+  const auto& c = m.config;
+  spdlog::info("historian: recording into {} (session rid {}, chain at rid {})", m.store->path(), m.store->session(),
+               m.store->lastRid());
+  m.events->raise("", cstr::msg::SEVERITY_INFO, "historian.started",
+                  "recording into " + m.store->path() + ", session rid " + std::to_string(m.store->session()));
+  const auto start = Clock::now();
+  const auto end = c.duration_s > 0 ? start + std::chrono::duration_cast<Clock::duration>(
+                                                  std::chrono::duration<double>(c.duration_s))
+                                    : Clock::time_point::max();
+  const auto anchor_every =
+      std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(c.anchor_interval_s));
+  auto next_anchor = start + anchor_every;
+  Clock::duration until_commit = std::chrono::milliseconds(50);
+  m.taker = std::thread([&m] { m.takeLoop(); });
+  std::vector<Item> items;
+  while (!tooling::stopRequested() && Clock::now() < end) {
+    m.queue.popAll(items, Clock::now() + std::min<Clock::duration>(until_commit, std::chrono::milliseconds(50)));
+    m.process(items);
+    until_commit = m.store->commitIfDue();
+    if (m.store->pendingRows() == 0 && m.store->rotateIfDue(wallNs())) {
+      spdlog::info("historian: rotated; now writing {} (chain at rid {})", m.store->path(), m.store->lastRid());
+      m.publishHead("segment rotated");
+    }
+    if (Clock::now() >= next_anchor) {
+      m.store->commit();
+      m.publishHead("periodic anchor");
+      next_anchor += anchor_every;
+    }
+  }
+  m.stopTaker();  // its last round takes what arrived up to now
+  m.queue.popAll(items, Clock::now());
+  m.process(items);
+  m.store->commit();
+  m.summary.store = m.store->stats();
+  m.store->close(tooling::stopRequested() ? "signal" : "duration reached");
+  m.publishHead("stopped");  // the final head, after the session.stopped row
+  spdlog::info("historian: stopped: {} samples, {} duplicates skipped, {} gap(s) ({} samples lost), {} commits "
+               "(longest {:.1f} ms)",
+               m.summary.samples, m.summary.duplicates, m.summary.gaps, m.summary.lost, m.summary.store.commits,
+               m.summary.store.max_commit_ms);
+  return m.summary;
+}
+
+}  // namespace cstr::historian

@@ -1,0 +1,248 @@
+#include "reexecution.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <memory>
+#include <set>
+#include <unordered_map>
+
+#include "cstr/controller_factory.hpp"
+
+namespace cstr::historian {
+
+namespace {
+
+using Params = std::vector<std::pair<std::string, double>>;
+
+std::string exact(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);  // round-trips the recorded double exactly
+  return buf;
+}
+
+bool isGain(const std::string& k) { return k == "kp" || k == "ki" || k == "kd"; }
+
+// ControllerStatus reports Controller::parameters(); map them onto ControllerConfig::set keys.
+// Gains last: "lambda" (were it reported) would discard explicit gains. Keys the config does not
+// know (tracking_time, ...) go to `late`: set on the built controller with setParameter().
+void configure(ControllerConfig& cfg, const Params& ps, Params& late) {
+  static const std::set<std::string> kSettable = {"lambda", "ks", "c", "k", "phi", "n", "surface_n", "u_min", "u_max"};
+  for (const auto& [k, v] : ps) {
+    if (isGain(k)) continue;
+    if (k == "boundary_layer") cfg.set("switching", v != 0.0 ? "sat" : "sign");
+    else if (kSettable.count(k)) cfg.set(k, exact(v));
+    else late.emplace_back(k, v);
+  }
+  for (const char* g : {"kp", "ki", "kd"})
+    for (const auto& [k, v] : ps)
+      if (k == g) cfg.set(k, exact(v));
+}
+
+double lookup(const Params& ps, const std::string& key, double fallback) {
+  for (const auto& [k, v] : ps)
+    if (k == key) return v;
+  return fallback;
+}
+
+// A live retune as cstr-controller applies it: every changed non-gain key, then the gains.
+void retune(Controller& c, const Params& before, const Params& after, ControllerReexecution& r) {
+  auto apply = [&](const std::string& k, double v) {
+    try {
+      c.setParameter(k, v);
+    } catch (const std::exception&) {
+      r.ignored_parameters.push_back(k + " (live change)");
+    }
+  };
+  for (const auto& [k, v] : after)
+    if (!isGain(k) && lookup(before, k, std::nan("")) != v) apply(k, v);
+  for (const char* g : {"kp", "ki", "kd"}) {
+    const double v = lookup(after, g, std::nan(""));
+    if (!std::isnan(v) && lookup(before, g, std::nan("")) != v) apply(g, v);
+  }
+  ++r.parameter_changes;
+}
+
+double nominalPeriod(const std::vector<MeasurementRow>& ms) {
+  std::vector<double> d;
+  for (std::size_t i = 1; i < ms.size() && d.size() < 2000; ++i)
+    if (ms[i].seq == ms[i - 1].seq + 1 && ms[i].model_time > ms[i - 1].model_time)
+      d.push_back(ms[i].model_time - ms[i - 1].model_time);
+  if (d.empty()) return 0.01;
+  std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2), d.end());
+  return d[d.size() / 2];
+}
+
+void unexplain(ControllerReexecution& r, const CommandRow& c, double expected, std::string why, std::size_t max) {
+  ++r.unexplained_total;
+  if (r.unexplained.size() < max) r.unexplained.push_back({c.rid, c.answers_seq, c.u, expected, std::move(why)});
+}
+
+}  // namespace
+
+std::vector<ControllerReexecution> reexecute(const LoopData& loop, const std::map<int64_t, std::string>& writer_guid,
+                                             const ReexecOptions& o) {
+  auto participant = [&](int64_t writer) {
+    const auto it = writer_guid.find(writer);
+    return it == writer_guid.end() ? std::string("?") : participantOf(it->second);
+  };
+  using Key = std::pair<std::string, std::string>;  // controller id, participant
+  std::map<Key, std::vector<const CommandRow*>> commands;
+  std::map<Key, std::vector<const StatusRow*>> statuses;
+  for (const auto& c : loop.commands) commands[{c.controller_id, participant(c.writer)}].push_back(&c);
+  for (const auto& s : loop.statuses) statuses[{s.controller_id, participant(s.writer)}].push_back(&s);
+  std::set<Key> runs;
+  for (const auto& [k, v] : commands) runs.insert(k);
+  for (const auto& [k, v] : statuses) runs.insert(k);
+
+  const auto& ms = loop.measurements;
+  const double period = nominalPeriod(ms);
+  std::unordered_map<uint64_t, std::vector<std::size_t>> by_seq;
+  for (std::size_t i = 0; i < ms.size(); ++i) by_seq[ms[i].seq].push_back(i);
+
+  std::vector<ControllerReexecution> out;
+  for (const auto& key : runs) {
+    ControllerReexecution r;
+    r.controller_id = key.first;
+    r.participant = key.second;
+    const auto& cmds = commands[key];
+    const auto& sts = statuses[key];
+    r.commands = cmds.size();
+    if (sts.empty()) {
+      r.error = "no controller_status of this run was recorded: algorithm and parameters are undeclared";
+      for (const auto* c : cmds) unexplain(r, *c, std::nan(""), "undeclared controller", o.max_listed);
+      out.push_back(std::move(r));
+      continue;
+    }
+    const StatusRow& decl = *sts.front();
+    r.algorithm = decl.algorithm;
+    r.parameters = decl.parameters;
+    std::unique_ptr<Controller> ctl;
+    try {
+      ControllerConfig cfg;
+      cfg.algorithm = parseAlgorithm(decl.algorithm);
+      Params late;
+      configure(cfg, decl.parameters, late);
+      ctl = makeController(cfg);
+      for (const auto& [k, v] : late) {
+        try {
+          ctl->setParameter(k, v);
+        } catch (const std::exception&) {
+          r.ignored_parameters.push_back(k);
+        }
+      }
+    } catch (const std::exception& e) {
+      r.error = std::string("the declared algorithm and parameters do not make a controller: ") + e.what();
+      for (const auto* c : cmds) unexplain(r, *c, std::nan(""), "declaration invalid", o.max_listed);
+      out.push_back(std::move(r));
+      continue;
+    }
+    if (cmds.empty()) {
+      r.start = "no command of this run was recorded (it never owned the loop while recorded)";
+      out.push_back(std::move(r));
+      continue;
+    }
+
+    // Which measurement each command answers: the latest one with that seq received before it.
+    std::map<std::size_t, const CommandRow*> answer_at;
+    for (const auto* c : cmds) {
+      std::size_t best = SIZE_MAX;
+      if (auto it = by_seq.find(c->answers_seq); it != by_seq.end())
+        for (std::size_t i : it->second)
+          if (ms[i].rid < c->rid) best = i;
+      if (best == SIZE_MAX || answer_at.count(best)) {
+        ++r.not_checked;  // answers a measurement that is not in the record (or a duplicate answer)
+        continue;
+      }
+      answer_at[best] = c;
+    }
+    if (answer_at.empty()) {
+      r.start = "no recorded measurement is answered by this run's commands";
+      out.push_back(std::move(r));
+      continue;
+    }
+    // Where the controller started: every status says how many commands it sent up to which seq,
+    // and it answers every measurement from its start, so start = last_answered - sent + 1.
+    const std::size_t first_answered = answer_at.begin()->first;
+    uint64_t start_seq = ms[first_answered].seq;
+    for (const auto* s : sts)
+      if (s->commands_sent > 0 && s->commands_sent <= s->last_answered_seq + 1) {
+        start_seq = s->last_answered_seq + 1 - s->commands_sent;
+        break;
+      }
+    // Walk back over the contiguous measurements before the first answer, to the start if recorded.
+    std::size_t begin = first_answered;
+    while (begin > 0 && ms[begin - 1].seq + 1 == ms[begin].seq && ms[begin].seq > start_seq) --begin;
+    const bool exact_start = ms[begin].seq == start_seq;
+    r.start = exact_start ? "exact: activated at sample " + std::to_string(start_seq) + ", as the controller was"
+                          : "warm: the controller started at sample " + std::to_string(start_seq) +
+                                ", before the record; outputs compared after " + std::to_string(o.warmup) + " samples";
+
+    // Live parameter changes: a status with new parameters applies from last_answered_seq + 1.
+    struct Change {
+      uint64_t after_seq;
+      const Params* params;
+    };
+    std::vector<Change> changes;
+    const Params* current = &decl.parameters;
+    for (std::size_t i = 1; i < sts.size(); ++i)
+      if (sts[i]->parameters != *current) {
+        changes.push_back({sts[i]->last_answered_seq, &sts[i]->parameters});
+        current = &sts[i]->parameters;
+      }
+    current = &decl.parameters;
+    std::size_t next_change = 0;
+
+    const std::size_t last_answered = answer_at.rbegin()->first;
+    bool initialized = false;
+    int warm = 0;
+    uint64_t last_seq = 0;
+    double last_t = 0.0;
+    for (std::size_t i = begin; i <= last_answered; ++i) {
+      const MeasurementRow& m = ms[i];
+      bool exact_here = i == begin && exact_start;
+      if (initialized && m.seq <= last_seq) {
+        if (m.seq + 100 >= last_seq) continue;  // duplicate or reordered: the controller skips it
+        initialized = false;                     // the plant restarted: the controller re-activates
+        exact_here = true;
+      }
+      if (!std::isfinite(m.setpoint) || !std::isfinite(m.c_b) || !std::isfinite(m.u_applied)) continue;
+      if (initialized && m.seq != last_seq + 1) initialized = false;  // samples missing from the record
+      while (next_change < changes.size() && m.seq > changes[next_change].after_seq && initialized) {
+        retune(*ctl, *current, *changes[next_change].params, r);
+        current = changes[next_change].params;
+        ++next_change;
+      }
+      double dt = initialized ? m.model_time - last_t : period;
+      if (!(dt > 0.0)) dt = period;
+      if (!initialized) {
+        ctl->activate(m.u_applied, m.setpoint, m.c_b);
+        initialized = true;
+        warm = exact_here ? 0 : o.warmup;
+      } else {
+        ctl->align(m.u_applied);
+      }
+      const double u_hat = ctl->update(m.setpoint, m.c_b, dt);
+      last_seq = m.seq;
+      last_t = m.model_time;
+      if (auto it = answer_at.find(i); it != answer_at.end()) {
+        const CommandRow& c = *it->second;
+        if (warm > 0) {
+          ++r.not_checked;
+        } else {
+          ++r.compared;
+          const double diff = std::abs(c.u - u_hat);
+          if (std::isfinite(diff)) r.max_abs_diff = std::max(r.max_abs_diff, diff);
+          if (std::isfinite(c.u) && diff <= o.abs_tol + o.rel_tol * std::abs(u_hat)) ++r.explained;
+          else unexplain(r, c, u_hat, "differs from the declared algorithm's output", o.max_listed);
+        }
+      }
+      if (warm > 0) --warm;
+    }
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
+}  // namespace cstr::historian

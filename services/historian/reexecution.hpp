@@ -1,0 +1,54 @@
+#pragma once
+// Re-execution: the recorded measurements and setpoints are fed offline through the algorithm
+// and parameters each controller declared in its ControllerStatus, exactly as cstr-controller
+// feeds its controller (activate on the first measurement, then align to the applied input and
+// update, once per measurement), and each output is compared with the command recorded for that
+// measurement. Every command the declared algorithm does not explain is listed.
+// docs/historian.md, "Re-execution". No DDS.
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "audit_data.hpp"
+
+namespace cstr::historian {
+
+struct ReexecOptions {
+  double abs_tol = 1e-9;  // |u_recorded - u_reexecuted| <= abs_tol + rel_tol |u_reexecuted| [1/min]
+  double rel_tol = 1e-9;
+  int warmup = 5;         // samples not compared after a warm start (see below)
+  std::size_t max_listed = 200;
+};
+
+struct UnexplainedCommand {
+  int64_t rid = 0;
+  uint64_t answers_seq = 0;
+  double recorded = 0;
+  double expected = 0;
+  std::string why;
+};
+
+/// One run of one controller process (its DDS participant): declared once, activated once.
+struct ControllerReexecution {
+  std::string controller_id;
+  std::string participant;  // GUID prefix of the controller's process
+  std::string algorithm;
+  std::vector<std::pair<std::string, double>> parameters;  // as declared (first status)
+  std::vector<std::string> ignored_parameters;             // declared but not settable offline
+  std::string start;        // how re-execution started (exact activation or warm start)
+  uint64_t commands = 0;    // recorded commands of this run
+  uint64_t compared = 0;
+  uint64_t explained = 0;
+  uint64_t not_checked = 0;  // in a warm-up, or answering a measurement not in the record
+  uint64_t unexplained_total = 0;
+  uint64_t parameter_changes = 0;
+  double max_abs_diff = 0;  // over compared commands
+  std::vector<UnexplainedCommand> unexplained;  // at most max_listed
+  std::string error;        // why the run could not be re-executed at all ("" if it could)
+};
+
+std::vector<ControllerReexecution> reexecute(const LoopData& loop, const std::map<int64_t, std::string>& writer_guid,
+                                             const ReexecOptions& o);
+
+}  // namespace cstr::historian

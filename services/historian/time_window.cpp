@@ -1,0 +1,91 @@
+#include "time_window.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+
+#include "cstr/validation.hpp"
+#include "database.hpp"
+#include "schema.hpp"
+
+namespace cstr::historian {
+
+namespace {
+[[noreturn]] void bad(std::string_view text) {
+  throw ParameterError("time '" + std::string(text) +
+                       "' is not understood; allowed: YYYY-MM-DDTHH:MM:SS[.fff][Z] (UTC), +SECONDS (after the "
+                       "first sample), -SECONDS (before the last sample)");
+}
+}  // namespace
+
+int64_t parseInstant(std::string_view text, int64_t first_ns, int64_t last_ns) {
+  if (text.empty()) bad(text);
+  if (text[0] == '+' || text[0] == '-') {
+    double s = 0.0;
+    const auto* end = text.data() + text.size();
+    const auto r = std::from_chars(text.data() + 1, end, s);
+    if (r.ec != std::errc() || r.ptr != end || !std::isfinite(s) || s < 0) bad(text);
+    const auto off = static_cast<int64_t>(std::llround(s * 1e9));
+    return text[0] == '+' ? first_ns + off : last_ns - off;
+  }
+  std::tm tm{};
+  int year = 0, month = 0, day = 0, hour = 0, minute = 0;
+  double sec = 0.0;
+  char tail[8] = {};
+  const std::string s(text);
+  const int n = std::sscanf(s.c_str(), "%4d-%2d-%2dT%2d:%2d:%lf%7s", &year, &month, &day, &hour, &minute, &sec, tail);
+  if (n < 6 || (n == 7 && std::string_view(tail) != "Z") || month < 1 || month > 12 || day < 1 || day > 31 ||
+      hour > 23 || minute > 59 || sec < 0 || sec >= 61)
+    bad(text);
+  tm.tm_year = year - 1900;
+  tm.tm_mon = month - 1;
+  tm.tm_mday = day;
+  tm.tm_hour = hour;
+  tm.tm_min = minute;
+  tm.tm_sec = 0;
+  const time_t t = timegm(&tm);
+  return static_cast<int64_t>(t) * 1'000'000'000LL + static_cast<int64_t>(std::llround(sec * 1e9));
+}
+
+std::pair<int64_t, int64_t> sourceTimeRange(const std::vector<std::string>& files) {
+  int64_t lo = std::numeric_limits<int64_t>::max();
+  int64_t hi = std::numeric_limits<int64_t>::min();
+  for (const auto& f : files) {
+    Database db = Database::openExisting(f, false);
+    for (const auto& t : allTables()) {
+      if (!t.dds_sample) continue;
+      Statement s = db.prepare("SELECT min(src_ns), max(src_ns) FROM " + std::string(t.name));
+      if (s.step() && !s.isNull(0)) {
+        lo = std::min(lo, s.i64(0));
+        hi = std::max(hi, s.i64(1));
+      }
+    }
+  }
+  if (lo > hi) return {0, 0};
+  return {lo, hi};
+}
+
+TimeWindow resolveWindow(const std::string& from, const std::string& to, const std::vector<std::string>& files) {
+  TimeWindow w;
+  if (from.empty() && to.empty()) return w;
+  const auto [first, last] = sourceTimeRange(files);
+  if (!from.empty()) w.from_ns = parseInstant(from, first, last);
+  if (!to.empty()) w.to_ns = parseInstant(to, first, last);
+  if (w.from_ns > w.to_ns) throw ParameterError("time window: --from is after --to");
+  return w;
+}
+
+std::string isoUtc(int64_t ns) {
+  const int64_t sec = ns >= 0 ? ns / 1'000'000'000 : (ns - 999'999'999) / 1'000'000'000;
+  const auto ms = static_cast<int>((ns - sec * 1'000'000'000) / 1'000'000);
+  const auto t = static_cast<time_t>(sec);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%04d-%02d-%02dT%02d:%02d:%02d.%03dZ", tm.tm_year + 1900, tm.tm_mon + 1, tm.tm_mday,
+                tm.tm_hour, tm.tm_min, tm.tm_sec, ms);
+  return buf;
+}
+
+}  // namespace cstr::historian

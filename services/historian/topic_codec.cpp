@@ -1,0 +1,219 @@
+#include "topic_codec.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+
+namespace cstr::historian {
+
+using nlohmann::ordered_json;
+
+std::string_view modeName(cstr::msg::PlantMode m) noexcept {
+  switch (m) {
+    case cstr::msg::PLANT_NORMAL: return "NORMAL";
+    case cstr::msg::PLANT_FAILSAFE: return "FAILSAFE";
+    case cstr::msg::PLANT_STARTING: return "STARTING";
+  }
+  return "?";
+}
+std::string_view roleName(cstr::msg::ControllerRole r) noexcept {
+  switch (r) {
+    case cstr::msg::ROLE_STANDBY: return "STANDBY";
+    case cstr::msg::ROLE_ACTIVE: return "ACTIVE";
+    case cstr::msg::ROLE_FAULT: return "FAULT";
+  }
+  return "?";
+}
+std::string_view severityName(cstr::msg::Severity s) noexcept {
+  switch (s) {
+    case cstr::msg::SEVERITY_INFO: return "INFO";
+    case cstr::msg::SEVERITY_WARNING: return "WARNING";
+    case cstr::msg::SEVERITY_ALARM: return "ALARM";
+    case cstr::msg::SEVERITY_CRITICAL: return "CRITICAL";
+  }
+  return "?";
+}
+
+namespace {
+cstr::msg::PlantMode parseMode(std::string_view s) {
+  if (s == "NORMAL") return cstr::msg::PLANT_NORMAL;
+  if (s == "FAILSAFE") return cstr::msg::PLANT_FAILSAFE;
+  return cstr::msg::PLANT_STARTING;
+}
+cstr::msg::ControllerRole parseRole(std::string_view s) {
+  if (s == "ACTIVE") return cstr::msg::ROLE_ACTIVE;
+  if (s == "FAULT") return cstr::msg::ROLE_FAULT;
+  return cstr::msg::ROLE_STANDBY;
+}
+cstr::msg::Severity parseSeverity(std::string_view s) {
+  if (s == "WARNING") return cstr::msg::SEVERITY_WARNING;
+  if (s == "ALARM") return cstr::msg::SEVERITY_ALARM;
+  if (s == "CRITICAL") return cstr::msg::SEVERITY_CRITICAL;
+  return cstr::msg::SEVERITY_INFO;
+}
+// Parameters as an ordered JSON object; doubles are printed shortest-round-trip, so decoding
+// gives back the same bits.
+std::string parametersJson(const std::vector<cstr::msg::Parameter>& ps) {
+  ordered_json j = ordered_json::object();
+  for (const auto& p : ps) j[p.name()] = p.value();
+  return j.dump();
+}
+std::vector<cstr::msg::Parameter> parseParameters(std::string_view text) {
+  std::vector<cstr::msg::Parameter> out;
+  const auto j = ordered_json::parse(text, nullptr, false);
+  if (!j.is_object()) return out;
+  for (const auto& [k, v] : j.items()) {
+    cstr::msg::Parameter p;
+    p.name(k);
+    p.value(v.is_number() ? v.get<double>() : std::nan(""));
+    out.push_back(p);
+  }
+  return out;
+}
+std::string str(const Statement& s, int c) { return std::string(s.text(c)); }
+uint64_t u64(const Statement& s, int c) { return static_cast<uint64_t>(s.i64(c)); }
+}  // namespace
+
+void encode(RowBuilder& b, const cstr::msg::Measurement& m) {
+  b.u(m.seq()).r(m.model_time()).i(m.wall_time_ns()).r(m.c_a()).r(m.c_b()).r(m.c_af()).r(m.setpoint())
+      .r(m.u_applied()).t(m.applied_controller()).u(m.applied_command_seq()).t(modeName(m.mode()));
+}
+void encode(RowBuilder& b, const cstr::msg::Command& m) {
+  b.u(m.answers_seq()).r(m.u()).t(m.controller_id()).u(m.epoch()).b(m.active()).i(m.wall_time_ns())
+      .i(m.measurement_wall_ns());
+}
+void encode(RowBuilder& b, const cstr::msg::Setpoint& m) { b.r(m.value()).t(m.requested_by()).u(m.request_id()); }
+void encode(RowBuilder& b, const cstr::msg::ActiveController& m) {
+  b.t(m.controller_id()).u(m.epoch()).t(m.requested_by()).t(m.reason()).i(m.wall_time_ns());
+}
+void encode(RowBuilder& b, const cstr::msg::ControllerStatus& m) {
+  b.t(m.controller_id()).t(m.algorithm()).t(roleName(m.role())).u(m.epoch()).i(m.strength())
+      .t(parametersJson(m.parameters())).u(m.last_answered_seq()).r(m.last_u()).u(m.commands_sent())
+      .u(m.last_request_id()).b(m.last_request_ok()).t(m.last_request_message()).i(m.wall_time_ns());
+}
+void encode(RowBuilder& b, const cstr::msg::Tuning& m) {
+  b.t(m.controller_id()).u(m.request_id()).t(parametersJson(m.parameters()));
+}
+void encode(RowBuilder& b, const cstr::msg::Disturbance& m) { b.r(m.c_af()).t(m.requested_by()).u(m.request_id()); }
+void encode(RowBuilder& b, const cstr::msg::Event& m) {
+  b.t(m.source()).u(m.seq()).i(m.wall_time_ns()).r(m.model_time()).u(m.sample()).t(severityName(m.severity()))
+      .t(m.code()).t(m.text()).r(m.value());
+}
+void encode(RowBuilder& b, const cstr::msg::Request& m) {
+  b.t(m.client_id()).u(m.request_id()).t(m.command()).t(ordered_json(m.args()).dump());
+}
+void encode(RowBuilder& b, const cstr::msg::Reply& m) {
+  b.t(m.client_id()).u(m.request_id()).b(m.ok()).i(m.code()).t(m.message()).t(m.body_json());
+}
+
+void decode(const Statement& s, cstr::msg::Measurement& m) {
+  int c = kFirstFieldColumn;
+  m.loop_id(str(s, kLoopIdColumn));
+  m.seq(u64(s, c++));
+  m.model_time(s.real(c++));
+  m.wall_time_ns(s.i64(c++));
+  m.c_a(s.real(c++));
+  m.c_b(s.real(c++));
+  m.c_af(s.real(c++));
+  m.setpoint(s.real(c++));
+  m.u_applied(s.real(c++));
+  m.applied_controller(str(s, c++));
+  m.applied_command_seq(u64(s, c++));
+  m.mode(parseMode(s.text(c++)));
+}
+void decode(const Statement& s, cstr::msg::Command& m) {
+  int c = kFirstFieldColumn;
+  m.loop_id(str(s, kLoopIdColumn));
+  m.answers_seq(u64(s, c++));
+  m.u(s.real(c++));
+  m.controller_id(str(s, c++));
+  m.epoch(static_cast<uint32_t>(s.i64(c++)));
+  m.active(s.i64(c++) != 0);
+  m.wall_time_ns(s.i64(c++));
+  m.measurement_wall_ns(s.i64(c++));
+}
+void decode(const Statement& s, cstr::msg::Setpoint& m) {
+  int c = kFirstFieldColumn;
+  m.loop_id(str(s, kLoopIdColumn));
+  m.value(s.real(c++));
+  m.requested_by(str(s, c++));
+  m.request_id(u64(s, c++));
+}
+void decode(const Statement& s, cstr::msg::ActiveController& m) {
+  int c = kFirstFieldColumn;
+  m.loop_id(str(s, kLoopIdColumn));
+  m.controller_id(str(s, c++));
+  m.epoch(static_cast<uint32_t>(s.i64(c++)));
+  m.requested_by(str(s, c++));
+  m.reason(str(s, c++));
+  m.wall_time_ns(s.i64(c++));
+}
+void decode(const Statement& s, cstr::msg::ControllerStatus& m) {
+  int c = kFirstFieldColumn;
+  m.loop_id(str(s, kLoopIdColumn));
+  m.controller_id(str(s, c++));
+  m.algorithm(str(s, c++));
+  m.role(parseRole(s.text(c++)));
+  m.epoch(static_cast<uint32_t>(s.i64(c++)));
+  m.strength(static_cast<int32_t>(s.i64(c++)));
+  m.parameters(parseParameters(s.text(c++)));
+  m.last_answered_seq(u64(s, c++));
+  m.last_u(s.real(c++));
+  m.commands_sent(u64(s, c++));
+  m.last_request_id(u64(s, c++));
+  m.last_request_ok(s.i64(c++) != 0);
+  m.last_request_message(str(s, c++));
+  m.wall_time_ns(s.i64(c++));
+}
+void decode(const Statement& s, cstr::msg::Tuning& m) {
+  int c = kFirstFieldColumn;
+  m.loop_id(str(s, kLoopIdColumn));
+  m.controller_id(str(s, c++));
+  m.request_id(u64(s, c++));
+  m.parameters(parseParameters(s.text(c++)));
+}
+void decode(const Statement& s, cstr::msg::Disturbance& m) {
+  int c = kFirstFieldColumn;
+  m.loop_id(str(s, kLoopIdColumn));
+  m.c_af(s.real(c++));
+  m.requested_by(str(s, c++));
+  m.request_id(u64(s, c++));
+}
+void decode(const Statement& s, cstr::msg::Event& m) {
+  int c = kFirstFieldColumn;
+  m.loop_id(str(s, kLoopIdColumn));
+  m.source(str(s, c++));
+  m.seq(u64(s, c++));
+  m.wall_time_ns(s.i64(c++));
+  m.model_time(s.real(c++));
+  m.sample(u64(s, c++));
+  m.severity(parseSeverity(s.text(c++)));
+  m.code(str(s, c++));
+  m.text(str(s, c++));
+  m.value(s.real(c++));
+}
+void decode(const Statement& s, cstr::msg::Request& m) {
+  int c = kFirstFieldColumn;
+  m.loop_id(str(s, kLoopIdColumn));
+  m.client_id(str(s, c++));
+  m.request_id(u64(s, c++));
+  m.command(str(s, c++));
+  std::vector<std::string> args;
+  const auto j = ordered_json::parse(s.text(c++), nullptr, false);
+  if (j.is_array())
+    for (const auto& a : j)
+      if (a.is_string()) args.push_back(a.get<std::string>());
+  m.args(args);
+}
+void decode(const Statement& s, cstr::msg::Reply& m) {
+  int c = kFirstFieldColumn;
+  m.loop_id(str(s, kLoopIdColumn));
+  m.client_id(str(s, c++));
+  m.request_id(u64(s, c++));
+  m.ok(s.i64(c++) != 0);
+  m.code(static_cast<int32_t>(s.i64(c++)));
+  m.message(str(s, c++));
+  m.body_json(str(s, c++));
+}
+
+}  // namespace cstr::historian

@@ -1,0 +1,166 @@
+#include "loop_state.hpp"
+
+#include <algorithm>
+
+#include "request.hpp"
+
+namespace cstr::supervisor {
+
+bool AlarmSet::raise(const std::string& code, cstr::msg::Severity severity, const std::string& text, uint64_t sample) {
+  auto [it, inserted] = alarms_.try_emplace(code);
+  if (inserted) {
+    it->second.since_wall_ns = dds::wallNowNs();
+    it->second.sample = sample;
+  }
+  it->second.severity = severity;
+  it->second.text = text;  // keep the newest description (e.g. how long it has been silent)
+  return inserted;
+}
+
+bool AlarmSet::clear(const std::string& code) { return alarms_.erase(code) != 0; }
+
+const ControllerView* LoopState::strongestAlive(const std::string& except) const {
+  const ControllerView* best = nullptr;
+  for (const auto& [cid, c] : controllers) {
+    if (!c.alive || cid == except || c.status.role() == cstr::msg::ROLE_FAULT) continue;
+    if (best == nullptr || c.status.strength() > best->status.strength() ||
+        (c.status.strength() == best->status.strength() && c.order < best->order))
+      best = &c;
+  }
+  return best;
+}
+
+std::string LoopState::knownControllers() const {
+  if (controllers.empty()) return "none";
+  std::string s;
+  for (const auto& [cid, c] : controllers) {
+    if (!s.empty()) s += ", ";
+    s += cid + " (" + roleName(c.status.role()) + ", " + (c.alive ? "alive" : "dead") + ")";
+  }
+  return s;
+}
+
+const char* roleName(cstr::msg::ControllerRole r) {
+  switch (r) {
+    case cstr::msg::ROLE_ACTIVE:
+      return "active";
+    case cstr::msg::ROLE_STANDBY:
+      return "standby";
+    case cstr::msg::ROLE_FAULT:
+      return "fault";
+  }
+  return "unknown";
+}
+
+const char* modeName(cstr::msg::PlantMode m) {
+  switch (m) {
+    case cstr::msg::PLANT_NORMAL:
+      return "normal";
+    case cstr::msg::PLANT_FAILSAFE:
+      return "failsafe";
+    case cstr::msg::PLANT_STARTING:
+      return "starting";
+  }
+  return "unknown";
+}
+
+const char* severityName(cstr::msg::Severity s) {
+  switch (s) {
+    case cstr::msg::SEVERITY_INFO:
+      return "info";
+    case cstr::msg::SEVERITY_WARNING:
+      return "warning";
+    case cstr::msg::SEVERITY_ALARM:
+      return "alarm";
+    case cstr::msg::SEVERITY_CRITICAL:
+      return "critical";
+  }
+  return "unknown";
+}
+
+nlohmann::json plantJson(const LoopState& l) {
+  if (!l.measurement) return nullptr;
+  const auto& m = *l.measurement;
+  return {{"seq", m.seq()},
+          {"model_time", m.model_time()},
+          {"wall_time_ns", m.wall_time_ns()},
+          {"c_a", m.c_a()},
+          {"c_b", m.c_b()},
+          {"c_af", m.c_af()},
+          {"setpoint", m.setpoint()},
+          {"u_applied", m.u_applied()},
+          {"applied_controller", m.applied_controller()},
+          {"applied_since", l.applied_since},
+          {"mode", modeName(m.mode())}};
+}
+
+nlohmann::json controllersJson(const LoopState& l, Clock::time_point now) {
+  nlohmann::json list = nlohmann::json::array();
+  for (const auto& [id, c] : l.controllers) {
+    nlohmann::json params = nlohmann::json::object();
+    for (const auto& p : c.status.parameters()) params[p.name()] = p.value();
+    const auto age = std::chrono::duration_cast<std::chrono::milliseconds>(now - c.last_seen).count();
+    list.push_back({{"id", id},
+                    {"algorithm", c.status.algorithm()},
+                    {"role", roleName(c.status.role())},
+                    {"alive", c.alive},
+                    {"strength", c.status.strength()},
+                    {"epoch", c.status.epoch()},
+                    {"last_u", c.status.last_u()},
+                    {"last_answered_seq", c.status.last_answered_seq()},
+                    {"commands_sent", c.status.commands_sent()},
+                    {"last_status_ms", age},
+                    {"parameters", params}});
+  }
+  return list;
+}
+
+nlohmann::json alarmsJson(const LoopState& l) {
+  nlohmann::json list = nlohmann::json::array();
+  for (const auto& [code, a] : l.alarms.all())
+    list.push_back({{"code", code},
+                    {"severity", severityName(a.severity)},
+                    {"text", a.text},
+                    {"since_wall_ns", a.since_wall_ns},
+                    {"sample", a.sample}});
+  return list;
+}
+
+nlohmann::json statusJson(const LoopState& l, Clock::time_point now) {
+  return {{"loop", l.id},
+          {"plant", plantJson(l)},
+          {"setpoint", l.setpoint ? nlohmann::json(*l.setpoint) : nlohmann::json(nullptr)},
+          {"active", {{"id", l.active_id}, {"epoch", l.epoch}}},
+          {"controllers", controllersJson(l, now)},
+          {"alarms", alarmsJson(l)}};
+}
+
+nlohmann::json eventsJson(const LoopState& l, std::size_t last) {
+  // Replayed (transient-local) events arrive grouped by source after a restart: order by time.
+  std::vector<const cstr::msg::Event*> sorted;
+  sorted.reserve(l.events.size());
+  for (const auto& e : l.events) sorted.push_back(&e);
+  std::stable_sort(sorted.begin(), sorted.end(),
+                   [](const auto* a, const auto* b) { return a->wall_time_ns() < b->wall_time_ns(); });
+  const std::size_t from = sorted.size() > last ? sorted.size() - last : 0;
+  nlohmann::json list = nlohmann::json::array();
+  for (std::size_t i = from; i < sorted.size(); ++i) {
+    const auto& e = *sorted[i];
+    list.push_back({{"source", e.source()},
+                    {"seq", e.seq()},
+                    {"wall_time_ns", e.wall_time_ns()},
+                    {"model_time", e.model_time()},
+                    {"sample", e.sample()},
+                    {"severity", severityName(e.severity())},
+                    {"code", e.code()},
+                    {"text", e.text()},
+                    {"value", e.value()}});
+  }
+  return {{"loop", l.id}, {"total", l.events.size()}, {"events", list}};
+}
+
+std::string dumpJson(const nlohmann::json& j) {
+  return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+}
+
+}  // namespace cstr::supervisor

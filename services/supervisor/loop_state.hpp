@@ -1,0 +1,105 @@
+#pragma once
+// What the supervisor knows about one loop. Everything here is rebuilt from what the other
+// services still hold (measurements, transient-local statuses and events) after a restart;
+// nothing is persisted by the supervisor itself.
+#include <chrono>
+#include <cstdint>
+#include <deque>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "cstr/dds/topics.hpp"
+
+namespace cstr::supervisor {
+
+using Clock = std::chrono::steady_clock;
+
+struct ControllerView {
+  cstr::msg::ControllerStatus status;  // the latest one received
+  Clock::time_point last_seen{};       // when it arrived (staleness is judged on our clock)
+  uint64_t order = 0;                  // discovery order: "the first alive one" on a tie
+  bool writer_alive = false;           // DDS liveliness of its status writer (instance state)
+  bool alive = false;                  // writer_alive and a status within the staleness limit
+};
+
+struct Alarm {
+  cstr::msg::Severity severity = cstr::msg::SEVERITY_ALARM;
+  std::string text;
+  int64_t since_wall_ns = 0;
+  uint64_t sample = 0;
+};
+
+/// The active alarms of a loop, keyed by a stable code ("plant.failsafe", "no-controller", ...).
+class AlarmSet {
+ public:
+  /// True if it was not active before (the caller then records alarm.raised).
+  bool raise(const std::string& code, cstr::msg::Severity severity, const std::string& text, uint64_t sample);
+  /// True if it was active (the caller then records alarm.cleared).
+  bool clear(const std::string& code);
+  [[nodiscard]] bool active(const std::string& code) const { return alarms_.count(code) != 0; }
+  [[nodiscard]] const std::map<std::string, Alarm>& all() const noexcept { return alarms_; }
+
+ private:
+  std::map<std::string, Alarm> alarms_;
+};
+
+struct LoopState {
+  std::string id;
+  // Plant.
+  std::optional<cstr::msg::Measurement> measurement;  // the newest
+  double prev_u_applied = 0.0;                        // u_applied of the sample before it
+  bool has_prev = false;
+  Clock::time_point last_measurement_at{};
+  double wall_period_s = 0.01;  // estimated from the plant's stamps; the silence alarm scales with it
+  uint64_t applied_since = 0;   // first seq at which the current applied_controller appeared
+  // Decisions.
+  std::optional<double> setpoint;  // the C_B setpoint the supervisor stands for [mol/L]
+  std::string active_id;
+  uint32_t epoch = 0;
+  uint32_t epoch_seen = 0;  // the highest epoch anyone announced (never go below it)
+  bool decided = false;     // the start-up / recovery decision is made
+  Clock::time_point active_dead_since{};
+  Clock::time_point mismatch_since{};  // the plant applies someone other than the live active one
+  // Controllers, keyed by id.
+  std::map<std::string, ControllerView> controllers;
+  uint64_t next_order = 0;
+  Clock::time_point first_controller_at{};  // when the first controller of this loop was seen
+  // Alarms and the audit trail.
+  AlarmSet alarms;
+  std::deque<cstr::msg::Event> events;  // the newest kMaxEvents, in arrival order
+  int64_t last_refusal_wall_ns = 0;     // newest command.refused.* event from the plant
+  std::string last_refusal_text;
+  uint64_t period_samples = 0;  // measurements that went into wall_period_s
+
+  [[nodiscard]] const ControllerView* controller(const std::string& controller_id) const {
+    auto it = controllers.find(controller_id);
+    return it == controllers.end() ? nullptr : &it->second;
+  }
+  [[nodiscard]] bool alive(const std::string& controller_id) const {
+    const auto* c = controller(controller_id);
+    return c != nullptr && c->alive;
+  }
+  /// The alive controller with the highest standby strength (= priority); the earliest seen on a tie.
+  [[nodiscard]] const ControllerView* strongestAlive(const std::string& except = {}) const;
+  /// "pid (active, alive), hybrid (standby, dead)" for refusal messages.
+  [[nodiscard]] std::string knownControllers() const;
+};
+
+const char* roleName(cstr::msg::ControllerRole r);
+const char* modeName(cstr::msg::PlantMode m);
+const char* severityName(cstr::msg::Severity s);
+
+/// Bodies of the status, controllers and events replies (the JSON cstrctl prints with --json).
+nlohmann::json plantJson(const LoopState& l);
+nlohmann::json controllersJson(const LoopState& l, Clock::time_point now);
+nlohmann::json alarmsJson(const LoopState& l);
+nlohmann::json statusJson(const LoopState& l, Clock::time_point now);
+nlohmann::json eventsJson(const LoopState& l, std::size_t last);
+
+/// Serialises untrusted text (event texts, ids) without throwing on invalid UTF-8.
+std::string dumpJson(const nlohmann::json& j);
+
+}  // namespace cstr::supervisor

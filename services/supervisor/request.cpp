@@ -1,0 +1,148 @@
+#include "request.hpp"
+
+#include <cctype>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <set>
+
+namespace cstr::supervisor {
+
+std::optional<double> parseNumber(std::string_view text) {
+  // strtod needs a terminated string; the length bound keeps the copy small.
+  if (text.empty() || text.size() > kMaxArgLength) return std::nullopt;
+  if (std::isspace(static_cast<unsigned char>(text.front()))) return std::nullopt;
+  const std::string s(text);
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(s.c_str(), &end);
+  if (end != s.c_str() + s.size()) return std::nullopt;
+  return v;  // ERANGE overflow gives +-inf, which the finiteness checks refuse
+}
+
+std::string printable(std::string_view text, std::size_t max) {
+  std::string out;
+  for (char c : text.substr(0, max)) out += std::isprint(static_cast<unsigned char>(c)) ? c : '?';
+  if (text.size() > max) out += "...";
+  return out;
+}
+
+std::string fmt(double v, int digits) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+  return buf;
+}
+
+namespace {
+
+bool isIdentifier(std::string_view s) {
+  if (s.empty() || s.size() > 32) return false;
+  for (char c : s)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.')) return false;
+  return true;
+}
+
+double finiteNumber(const std::string& what, const std::string& text) {
+  const auto v = parseNumber(text);
+  if (!v) throw BadRequest(what + " '" + printable(text) + "' is not a number");
+  if (!std::isfinite(*v)) throw BadRequest(what + " '" + printable(text) + "' is not a finite number");
+  return *v;
+}
+
+void requireCount(const std::string& command, const std::vector<std::string>& args, std::size_t lo, std::size_t hi,
+                  const std::string& usage) {
+  if (args.size() < lo || args.size() > hi)
+    throw BadRequest(command + " takes " + usage + "; got " + std::to_string(args.size()) + " argument(s)");
+}
+
+/// "key=value" -> (key, value text); the key may be absent ("=value" is refused).
+std::pair<std::string, std::string> splitKeyValue(const std::string& arg) {
+  const auto eq = arg.find('=');
+  if (eq == std::string::npos) return {"", arg};
+  return {arg.substr(0, eq), arg.substr(eq + 1)};
+}
+
+}  // namespace
+
+ParsedRequest parseRequest(const std::string& command, const std::vector<std::string>& raw_args) {
+  if (raw_args.size() > kMaxArgs)
+    throw BadRequest("too many arguments (" + std::to_string(raw_args.size()) + "); allowed: at most " +
+                     std::to_string(kMaxArgs));
+  for (const auto& a : raw_args)
+    if (a.size() > kMaxArgLength)
+      throw BadRequest("argument '" + printable(a) + "' is too long; allowed: " + std::to_string(kMaxArgLength) +
+                       " characters");
+
+  ParsedRequest r;
+  std::vector<std::string> args = raw_args;
+  // cstrctl appends its own patience as the last argument; the plant decides how long a change takes.
+  if (!args.empty() && args.back().rfind("timeout_ms=", 0) == 0) {
+    const auto text = args.back().substr(11);
+    const auto v = parseNumber(text);
+    if (!v || !std::isfinite(*v) || *v < 1.0 || *v > 600000.0 || std::floor(*v) != *v)
+      throw BadRequest("timeout_ms = '" + printable(text) + "' is invalid; allowed: an integer in [1, 600000]");
+    r.timeout = std::chrono::milliseconds(static_cast<int64_t>(*v));
+    args.pop_back();
+  }
+
+  if (command == "status") {
+    requireCount(command, args, 0, 0, "no arguments");
+    r.command = StatusCmd{};
+  } else if (command == "controllers") {
+    requireCount(command, args, 0, 0, "no arguments");
+    r.command = ControllersCmd{};
+  } else if (command == "events") {
+    requireCount(command, args, 0, 1, "at most one argument, last=N");
+    EventsCmd e;
+    if (!args.empty()) {
+      auto [key, text] = splitKeyValue(args[0]);
+      if (!key.empty() && key != "last")
+        throw BadRequest("events: unknown argument '" + printable(key) + "'; allowed: last=N");
+      const auto v = parseNumber(text);
+      if (!v || !(*v >= 1.0 && *v <= static_cast<double>(kMaxEvents)) || std::floor(*v) != *v)
+        throw BadRequest("events: last = '" + printable(text) + "' is invalid; allowed: an integer in [1, " +
+                         std::to_string(kMaxEvents) + "]");
+      e.last = static_cast<std::size_t>(*v);
+    }
+    r.command = e;
+  } else if (command == "swap") {
+    requireCount(command, args, 1, 1, "one argument, the controller id");
+    if (!isIdentifier(args[0]))
+      throw BadRequest("swap: controller id '" + printable(args[0]) +
+                       "' is invalid; allowed: 1..32 characters of [A-Za-z0-9_.-]");
+    r.command = SwapCmd{args[0]};
+  } else if (command == "setpoint") {
+    requireCount(command, args, 1, 1, "one argument, the C_B setpoint in mol/L");
+    r.command = SetpointCmd{finiteNumber("setpoint C_B", args[0])};
+  } else if (command == "disturb") {
+    requireCount(command, args, 1, 1, "one argument, caf=VALUE in mol/L");
+    auto [key, text] = splitKeyValue(args[0]);
+    if (!key.empty() && key != "caf")
+      throw BadRequest("disturb: unknown quantity '" + printable(key) + "'; allowed: caf=VALUE (feed C_Af in mol/L)");
+    r.command = DisturbCmd{finiteNumber("disturbance C_Af", text)};
+  } else if (command == "tune") {
+    requireCount(command, args, 2, kMaxArgs, "a controller id and at least one key=value");
+    TuneCmd t;
+    if (!isIdentifier(args[0]))
+      throw BadRequest("tune: controller id '" + printable(args[0]) +
+                       "' is invalid; allowed: 1..32 characters of [A-Za-z0-9_.-]");
+    t.controller = args[0];
+    std::set<std::string> seen;
+    for (std::size_t i = 1; i < args.size(); ++i) {
+      auto [key, text] = splitKeyValue(args[i]);
+      if (key.empty() || args[i].find('=') == std::string::npos)
+        throw BadRequest("tune: '" + printable(args[i]) + "' is not key=value");
+      if (!isIdentifier(key)) throw BadRequest("tune: parameter name '" + printable(key) + "' is invalid");
+      if (!seen.insert(key).second) throw BadRequest("tune: parameter '" + key + "' is given twice");
+      t.parameters.emplace_back(key, finiteNumber("tune: value of " + key, text));
+    }
+    r.command = std::move(t);
+  } else {
+    throw BadRequest("unknown command '" + printable(command) +
+                     "'; allowed: status, controllers, events, swap, setpoint, disturb, tune");
+  }
+  return r;
+}
+
+}  // namespace cstr::supervisor

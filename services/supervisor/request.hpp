@@ -1,0 +1,66 @@
+#pragma once
+// The operator's request language (cstrctl -> supervisor), parsed into typed commands before any
+// state is looked at. Pure: no DDS, no logging, so hostile input is handled in one testable place.
+#include <chrono>
+#include <cstdint>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <variant>
+#include <vector>
+
+namespace cstr::supervisor {
+
+/// Reply.code on the wire.
+enum class ReplyCode : int32_t { Ok = 0, Refused = 1, BadRequest = 2, Timeout = 3 };
+
+struct StatusCmd {};
+struct ControllersCmd {};
+struct EventsCmd {
+  std::size_t last = 50;
+};
+struct SwapCmd {
+  std::string controller;
+};
+struct SetpointCmd {
+  double value = 0.0;  // C_B [mol/L]
+};
+struct DisturbCmd {
+  double caf = 0.0;  // C_Af [mol/L]
+};
+struct TuneCmd {
+  std::string controller;
+  std::vector<std::pair<std::string, double>> parameters;
+};
+using Command = std::variant<StatusCmd, ControllersCmd, EventsCmd, SwapCmd, SetpointCmd, DisturbCmd, TuneCmd>;
+
+struct ParsedRequest {
+  Command command;
+  std::chrono::milliseconds timeout{5000};  // how long a state change may take to show in the plant
+};
+
+/// A request that cannot be understood (reply code 2); what() is the sentence sent back.
+class BadRequest : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+inline constexpr std::size_t kMaxArgs = 64;
+inline constexpr std::size_t kMaxArgLength = 256;
+inline constexpr std::size_t kMaxEvents = 1000;
+
+/// Throws BadRequest naming the argument, its value and what is allowed.
+ParsedRequest parseRequest(const std::string& command, const std::vector<std::string>& args);
+
+/// The whole of `text` as a double (strtod syntax, including nan/inf); nullopt if anything is left.
+std::optional<double> parseNumber(std::string_view text);
+
+/// Hostile text made safe to echo in a message or a log line: printable ASCII, at most max chars.
+std::string printable(std::string_view text, std::size_t max = 48);
+
+/// A number for messages: %g with `digits` significant digits.
+std::string fmt(double v, int digits = 6);
+
+}  // namespace cstr::supervisor

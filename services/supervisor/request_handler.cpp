@@ -1,0 +1,373 @@
+// Requests from cstrctl: parse, check against the loop's state, publish, and answer either at
+// once (queries, refusals) or when the plant or the controller shows the effect (Pending).
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "supervisor_service.hpp"
+
+namespace cstr::supervisor {
+
+using cstr::msg::Severity;
+
+namespace {
+constexpr std::size_t kRecentReplies = 256;
+constexpr std::size_t kMaxDeferred = 256;
+
+std::string requestKey(const std::string& client, uint64_t request_id) {
+  return client + '\n' + std::to_string(request_id);
+}
+long long elapsedMs(Clock::time_point from, Clock::time_point to) {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(to - from).count();
+}
+std::string who(const cstr::msg::Request& r) {
+  return "request " + std::to_string(r.request_id()) + " from " + printable(r.client_id());
+}
+/// The reachable C_B interval for messages, rounded inwards so every value shown is accepted.
+std::string rangeText(const ReachableSet& r) {
+  return "[" + fmt(std::ceil(r.cb_lo * 1e4) / 1e4) + ", " + fmt(std::floor(r.cb_hi * 1e4) / 1e4) + "]";
+}
+std::string signedFmt(double v) { return (v >= 0.0 ? "+" : "") + fmt(v, 4); }
+}  // namespace
+
+void SupervisorService::onRequest(const cstr::msg::Request& r, Clock::time_point now) {
+  LoopState* l = loop(r.loop_id());
+  if (l == nullptr) return;  // another supervisor may host that loop
+  const std::string key = requestKey(r.client_id(), r.request_id());
+  if (auto it = recent_replies_.find(key); it != recent_replies_.end()) {
+    // A repeat of a request already answered (the first reply may have raced discovery).
+    auto again = it->second;
+    reply_out_->write(again);
+    return;
+  }
+  for (const auto& p : pending_)
+    if (p.loop == l->id && p.client == r.client_id() && p.request_id == r.request_id()) return;  // in progress
+  if (!l->decided) {
+    const bool queued = std::any_of(deferred_.begin(), deferred_.end(), [&](const auto& d) {
+      return d.client_id() == r.client_id() && d.request_id() == r.request_id();
+    });
+    if (!queued && deferred_.size() < kMaxDeferred) deferred_.push_back(r);
+    return;
+  }
+  ParsedRequest parsed;
+  try {
+    parsed = parseRequest(r.command(), r.args());
+  } catch (const BadRequest& e) {
+    events_->raise(l->id, Severity::SEVERITY_WARNING, "request.bad", std::string(e.what()) + " (" + who(r) + ")");
+    reply(l->id, r.client_id(), r.request_id(), ReplyCode::BadRequest, e.what());
+    return;
+  }
+  try {
+    handle(*l, r, parsed, now);
+  } catch (const std::exception& e) {
+    // Never let one request take the supervisor down; say what went wrong instead.
+    events_->raise(l->id, Severity::SEVERITY_ALARM, "request.failed",
+                   printable(r.command()) + " failed: " + e.what() + " (" + who(r) + ")");
+    reply(l->id, r.client_id(), r.request_id(), ReplyCode::BadRequest, printable(r.command()) + " failed: " + e.what());
+  }
+}
+
+void SupervisorService::handle(LoopState& l, const cstr::msg::Request& r, const ParsedRequest& p,
+                               Clock::time_point now) {
+  if (std::holds_alternative<StatusCmd>(p.command)) {
+    std::string summary = "loop " + l.id + ": active '" + l.active_id + "' epoch " + std::to_string(l.epoch);
+    if (l.measurement)
+      summary += ", plant " + std::string(modeName(l.measurement->mode())) + " at sample " +
+                 std::to_string(l.measurement->seq());
+    summary += ", " + std::to_string(l.alarms.all().size()) + " alarm(s)";
+    reply(l.id, r.client_id(), r.request_id(), ReplyCode::Ok, summary, statusJson(l, now));
+  } else if (std::holds_alternative<ControllersCmd>(p.command)) {
+    reply(l.id, r.client_id(), r.request_id(), ReplyCode::Ok,
+          std::to_string(l.controllers.size()) + " controller(s) on loop " + l.id,
+          {{"loop", l.id},
+           {"active", {{"id", l.active_id}, {"epoch", l.epoch}}},
+           {"controllers", controllersJson(l, now)}});
+  } else if (const auto* e = std::get_if<EventsCmd>(&p.command)) {
+    auto body = eventsJson(l, e->last);
+    const auto n = body["events"].size();
+    reply(l.id, r.client_id(), r.request_id(), ReplyCode::Ok,
+          std::to_string(n) + " of " + std::to_string(l.events.size()) + " event(s) on loop " + l.id, body);
+  } else if (const auto* s = std::get_if<SwapCmd>(&p.command)) {
+    handleSwap(l, r, *s, p, now);
+  } else if (const auto* sp = std::get_if<SetpointCmd>(&p.command)) {
+    handleSetpoint(l, r, *sp, p, now);
+  } else if (const auto* d = std::get_if<DisturbCmd>(&p.command)) {
+    handleDisturb(l, r, *d, p, now);
+  } else if (const auto* t = std::get_if<TuneCmd>(&p.command)) {
+    handleTune(l, r, *t, p, now);
+  }
+}
+
+void SupervisorService::handleSwap(LoopState& l, const cstr::msg::Request& r, const SwapCmd& c, const ParsedRequest& p,
+                                   Clock::time_point now) {
+  for (const auto& q : pending_)
+    if (q.loop == l.id && q.kind == Pending::Kind::Swap)
+      return refuse(l, r, "swap.refused",
+                    "a swap to '" + q.controller + "' (request " + std::to_string(q.request_id) +
+                        ") is still in progress on loop " + l.id + "; try again when it completes");
+  const auto* target = l.controller(c.controller);
+  if (target == nullptr)
+    return refuse(l, r, "swap.refused",
+                  "controller '" + c.controller + "' is unknown on loop " + l.id + "; known: " + l.knownControllers());
+  if (!target->alive)
+    return refuse(l, r, "swap.refused",
+                  "controller '" + c.controller + "' is not alive (last status " +
+                      std::to_string(elapsedMs(target->last_seen, now)) + " ms ago); known: " + l.knownControllers());
+  if (target->status.role() == cstr::msg::ROLE_FAULT)
+    return refuse(l, r, "swap.refused",
+                  "controller '" + c.controller + "' reports a fault; known: " + l.knownControllers());
+  if (c.controller == l.active_id)
+    return refuse(l, r, "swap.refused",
+                  "controller '" + c.controller + "' is already active (epoch " + std::to_string(l.epoch) +
+                      "); known: " + l.knownControllers());
+
+  const std::string from = l.active_id;
+  const uint32_t epoch = std::max(l.epoch, l.epoch_seen) + 1;
+  publishActive(l, c.controller, epoch, r.client_id(), "swap");
+  events_->raise(
+      l.id, Severity::SEVERITY_INFO, "swap.requested",
+      "swap from '" + from + "' to '" + c.controller + "' (epoch " + std::to_string(epoch) + ", " + who(r) + ")", epoch,
+      l.measurement ? l.measurement->seq() : 0);
+  Pending q(Pending::Kind::Swap, l.id, r, now, p.timeout);
+  q.controller = c.controller;
+  q.epoch = epoch;
+  q.u_before = l.measurement ? l.measurement->u_applied() : 0.0;
+  pending_.push_back(std::move(q));
+}
+
+void SupervisorService::handleSetpoint(LoopState& l, const cstr::msg::Request& r, const SetpointCmd& c,
+                                       const ParsedRequest& p, Clock::time_point now) {
+  // The reachable set depends on the feed in force: a disturbed plant reaches less.
+  const double caf = l.measurement ? l.measurement->c_af() : config_.model.caf_s;
+  const ReachableSet rs = reachableSet(config_.model, caf, 0.0, config_.u_max);
+  if (!rs.contains(c.value))
+    return refuse(l, r, "setpoint.refused",
+                  "setpoint C_B = " + fmt(c.value) + " mol/L is unreachable at C_Af = " + fmt(caf) +
+                      " mol/L with D in [0, " + fmt(config_.u_max) + "] 1/min; allowed: " + rangeText(rs) + " mol/L");
+  supersede(l.id, Pending::Kind::Setpoint, r, "");
+  const std::string was = l.setpoint ? fmt(*l.setpoint) : "unknown";
+  publishSetpoint(l, c.value, r.client_id(), r.request_id());
+  events_->raise(l.id, Severity::SEVERITY_INFO, "setpoint.requested",
+                 "setpoint C_B = " + fmt(c.value) + " mol/L (was " + was + ", " + who(r) + ")", c.value,
+                 l.measurement ? l.measurement->seq() : 0);
+  Pending q(Pending::Kind::Setpoint, l.id, r, now, p.timeout);
+  q.value = c.value;
+  pending_.push_back(std::move(q));
+}
+
+void SupervisorService::handleDisturb(LoopState& l, const cstr::msg::Request& r, const DisturbCmd& c,
+                                      const ParsedRequest& p, Clock::time_point now) {
+  if (!(c.caf >= 0.0 && c.caf <= 100.0))
+    return refuse(l, r, "disturbance.refused",
+                  "disturbance C_Af = " + fmt(c.caf) + " mol/L is out of range; allowed: [0, 100] mol/L");
+  supersede(l.id, Pending::Kind::Disturbance, r, "");
+  cstr::msg::Disturbance d;
+  d.loop_id(l.id);
+  d.c_af(c.caf);
+  d.requested_by(r.client_id());
+  d.request_id(r.request_id());
+  disturbance_out_->write(d);
+  std::string note;
+  if (l.setpoint && c.caf > 0.0) {
+    const ReachableSet rs = reachableSet(config_.model, c.caf, 0.0, config_.u_max);
+    if (!rs.contains(*l.setpoint)) {
+      note = "; the setpoint " + fmt(*l.setpoint) + " mol/L becomes unreachable (allowed " + rangeText(rs) + ")";
+      events_->raise(l.id, Severity::SEVERITY_WARNING, "setpoint.unreachable",
+                     "at C_Af = " + fmt(c.caf) + " mol/L" + note, *l.setpoint);
+    }
+  }
+  events_->raise(l.id, Severity::SEVERITY_INFO, "disturbance.requested",
+                 "C_Af = " + fmt(c.caf) + " mol/L (" + who(r) + ")" + note, c.caf,
+                 l.measurement ? l.measurement->seq() : 0);
+  Pending q(Pending::Kind::Disturbance, l.id, r, now, p.timeout);
+  q.value = c.caf;
+  pending_.push_back(std::move(q));
+}
+
+void SupervisorService::handleTune(LoopState& l, const cstr::msg::Request& r, const TuneCmd& c, const ParsedRequest& p,
+                                   Clock::time_point now) {
+  const auto* target = l.controller(c.controller);
+  if (target == nullptr)
+    return refuse(l, r, "tune.refused",
+                  "controller '" + c.controller + "' is unknown on loop " + l.id + "; known: " + l.knownControllers());
+  if (!target->alive)
+    return refuse(l, r, "tune.refused",
+                  "controller '" + c.controller + "' is not alive; known: " + l.knownControllers());
+  supersede(l.id, Pending::Kind::Tune, r, c.controller);
+  cstr::msg::Tuning t;
+  t.loop_id(l.id);
+  t.controller_id(c.controller);
+  t.request_id(nextTuneId());
+  std::string list;
+  for (const auto& [name, value] : c.parameters) {
+    cstr::msg::Parameter param;
+    param.name(name);
+    param.value(value);
+    t.parameters().push_back(param);
+    list += (list.empty() ? "" : " ") + name + "=" + fmt(value, 10);
+  }
+  tuning_out_->write(t);
+  events_->raise(l.id, Severity::SEVERITY_INFO, "tune.forwarded",
+                 list + " forwarded to '" + c.controller + "' as tuning request " + std::to_string(t.request_id()) +
+                     " (" + who(r) + ")",
+                 0.0, l.measurement ? l.measurement->seq() : 0);
+  Pending q(Pending::Kind::Tune, l.id, r, now, p.timeout);
+  q.controller = c.controller;
+  q.tune_id = t.request_id();
+  pending_.push_back(std::move(q));
+}
+
+void SupervisorService::completeOnMeasurement(LoopState& l, Clock::time_point now) {
+  const auto& m = *l.measurement;
+  for (auto it = pending_.begin(); it != pending_.end();) {
+    const Pending& q = *it;
+    bool done = false;
+    if (q.loop != l.id) {
+    } else if (q.kind == Pending::Kind::Swap && m.applied_controller() == q.controller) {
+      // The first sample whose input came from the new controller: the bump is its step.
+      const double before = l.has_prev ? l.prev_u_applied : q.u_before;
+      const double bump = m.u_applied() - before;
+      const auto ms = elapsedMs(q.started, now);
+      const std::string text = "swap to " + q.controller + " applied at sample " + std::to_string(m.seq()) + ", bump " +
+                               signedFmt(bump) + " 1/min, " + std::to_string(ms) + " ms";
+      events_->raise(l.id, Severity::SEVERITY_INFO, "swap.applied", text + " (epoch " + std::to_string(q.epoch) + ")",
+                     bump, m.seq(), m.model_time());
+      reply(l.id, q.client, q.request_id, ReplyCode::Ok, text,
+            {{"controller", q.controller},
+             {"epoch", q.epoch},
+             {"sample", m.seq()},
+             {"model_time", m.model_time()},
+             {"bump", bump},
+             {"u_before", before},
+             {"u_after", m.u_applied()},
+             {"elapsed_ms", ms}});
+      done = true;
+    } else if (q.kind == Pending::Kind::Setpoint && m.setpoint() == q.value) {
+      const auto ms = elapsedMs(q.started, now);
+      reply(l.id, q.client, q.request_id, ReplyCode::Ok,
+            "setpoint C_B = " + fmt(q.value) + " mol/L in force at sample " + std::to_string(m.seq()) + ", " +
+                std::to_string(ms) + " ms",
+            {{"setpoint", q.value}, {"sample", m.seq()}, {"c_b", m.c_b()}, {"elapsed_ms", ms}});
+      done = true;
+    } else if (q.kind == Pending::Kind::Disturbance && m.c_af() == q.value) {
+      const auto ms = elapsedMs(q.started, now);
+      reply(l.id, q.client, q.request_id, ReplyCode::Ok,
+            "C_Af = " + fmt(q.value) + " mol/L in force at sample " + std::to_string(m.seq()) + ", " +
+                std::to_string(ms) + " ms",
+            {{"c_af", q.value}, {"sample", m.seq()}, {"elapsed_ms", ms}});
+      done = true;
+    }
+    it = done ? pending_.erase(it) : std::next(it);
+  }
+}
+
+void SupervisorService::completeOnStatus(Clock::time_point now) {
+  for (auto it = pending_.begin(); it != pending_.end();) {
+    const Pending& q = *it;
+    const LoopState* l = loop(q.loop);
+    const ControllerView* c = l ? l->controller(q.controller) : nullptr;
+    if (q.kind != Pending::Kind::Tune || c == nullptr || c->status.last_request_id() != q.tune_id) {
+      ++it;
+      continue;
+    }
+    const bool ok = c->status.last_request_ok();
+    const std::string text = "'" + q.controller + "' " + (ok ? "applied the tuning: " : "refused the tuning: ") +
+                             c->status.last_request_message();
+    events_->raise(q.loop, ok ? Severity::SEVERITY_INFO : Severity::SEVERITY_WARNING, "tune.result",
+                   text + " (tuning request " + std::to_string(q.tune_id) + ")");
+    nlohmann::json params = nlohmann::json::object();
+    for (const auto& p : c->status.parameters()) params[p.name()] = p.value();
+    reply(q.loop, q.client, q.request_id, ok ? ReplyCode::Ok : ReplyCode::Refused, text,
+          {{"controller", q.controller},
+           {"ok", ok},
+           {"message", c->status.last_request_message()},
+           {"parameters", params},
+           {"elapsed_ms", elapsedMs(q.started, now)}});
+    it = pending_.erase(it);
+  }
+}
+
+void SupervisorService::expirePending(Clock::time_point now) {
+  for (auto it = pending_.begin(); it != pending_.end();) {
+    const Pending& q = *it;
+    if (now < q.deadline) {
+      ++it;
+      continue;
+    }
+    const LoopState* l = loop(q.loop);
+    const auto* m = l && l->measurement ? &*l->measurement : nullptr;
+    const std::string within = " within " + std::to_string(elapsedMs(q.started, q.deadline)) + " ms";
+    std::string text;
+    switch (q.kind) {
+      case Pending::Kind::Swap:
+        text = "swap to '" + q.controller + "' (epoch " + std::to_string(q.epoch) + ") not applied" + within +
+               (m ? "; the plant applies '" + m->applied_controller() + "'" : "; no measurement from the plant");
+        break;
+      case Pending::Kind::Setpoint:
+        text = "setpoint " + fmt(q.value) + " mol/L not confirmed by the plant" + within +
+               (m ? "; it reports " + fmt(m->setpoint()) : "; no measurement from the plant");
+        break;
+      case Pending::Kind::Disturbance:
+        text = "C_Af = " + fmt(q.value) + " mol/L not confirmed by the plant" + within +
+               (m ? "; it reports " + fmt(m->c_af()) : "; no measurement from the plant");
+        break;
+      case Pending::Kind::Tune:
+        text = "controller '" + q.controller + "' did not answer tuning request " + std::to_string(q.tune_id) + within;
+        break;
+    }
+    events_->raise(q.loop, Severity::SEVERITY_WARNING, "request.timeout",
+                   text + " (request " + std::to_string(q.request_id) + " from " + printable(q.client) + ")");
+    reply(q.loop, q.client, q.request_id, ReplyCode::Timeout, text);
+    it = pending_.erase(it);
+  }
+}
+
+void SupervisorService::supersede(const std::string& loop_id, Pending::Kind kind, const cstr::msg::Request& by,
+                                  const std::string& controller) {
+  // Only the newest setpoint (or C_Af, or tuning of one controller) can ever show in the plant.
+  for (auto it = pending_.begin(); it != pending_.end();) {
+    if (it->loop == loop_id && it->kind == kind && it->controller == controller) {
+      reply(it->loop, it->client, it->request_id, ReplyCode::Refused, "superseded by " + who(by));
+      it = pending_.erase(it);
+    } else {
+      ++it;
+    }
+  }
+}
+
+void SupervisorService::refuse(LoopState& l, const cstr::msg::Request& r, const std::string& event_code,
+                               const std::string& message) {
+  events_->raise(l.id, Severity::SEVERITY_WARNING, event_code, message + " (" + who(r) + ")");
+  reply(l.id, r.client_id(), r.request_id(), ReplyCode::Refused, message);
+}
+
+void SupervisorService::reply(const std::string& loop_id, const std::string& client, uint64_t request_id,
+                              ReplyCode code, const std::string& message, const nlohmann::json& body) {
+  cstr::msg::Reply y;
+  y.loop_id(loop_id);
+  y.client_id(client);
+  y.request_id(request_id);
+  y.ok(code == ReplyCode::Ok);
+  y.code(static_cast<int32_t>(code));
+  y.message(message);
+  y.body_json(dumpJson(body));
+  if (!reply_out_->write(y))
+    spdlog::warn("[{}] reply to {} request {} could not be written", loop_id, client, request_id);
+  const std::string key = requestKey(client, request_id);
+  if (recent_replies_.insert_or_assign(key, y).second) recent_order_.push_back(key);
+  while (recent_order_.size() > kRecentReplies) {
+    recent_replies_.erase(recent_order_.front());
+    recent_order_.pop_front();
+  }
+}
+
+uint64_t SupervisorService::nextTuneId() {
+  // Microseconds of wall time: unique and increasing across supervisor restarts, so a controller
+  // never mistakes a new request for one it answered before.
+  const auto us = static_cast<uint64_t>(dds::wallNowNs() / 1000);
+  last_tune_id_ = std::max(last_tune_id_ + 1, us);
+  return last_tune_id_;
+}
+
+}  // namespace cstr::supervisor

@@ -1,0 +1,140 @@
+#pragma once
+// cstr-supervisor: watches the plant and the controllers of its loops, decides start-up and
+// failover epochs, raises alarms, answers cstrctl, and records every decision as an Event.
+// One thread does all the work; DDS listeners only wake it. A request whose effect must show in
+// the plant (swap, setpoint, disturbance, tuning) becomes a Pending entry that later
+// measurements or statuses complete, so the loop never blocks on one.
+#include <chrono>
+#include <cstdint>
+#include <deque>
+#include <map>
+#include <memory>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "cstr/dds/endpoint.hpp"
+#include "cstr/dds/event_log.hpp"
+#include "cstr/dds/topics.hpp"
+#include "cstr/reactor_model.hpp"
+#include "loop_state.hpp"
+#include "request.hpp"
+
+namespace cstr::supervisor {
+
+struct SupervisorConfig {
+  std::vector<std::string> loops{"R1"};
+  std::string name = "supervisor";  // participant name and event source
+  std::string initial_controller;   // "" = the first alive controller with the highest priority
+  double u_max = 5.0;               // [1/min] highest dilution rate for the reachable-set check
+  double recovery_window_s = 1.0;   // [wall s] listen before deciding anything after start
+  double stale_status_s = 0.5;      // [wall s] a controller silent this long is dead
+  double silence_periods = 3.0;     // measurement silence alarm, in sample periods
+  double refusal_hold_s = 5.0;      // [wall s] the refused-commands alarm clears this long after the last one
+  double startup_settle_s = 0.5;    // [wall s] after the first controller appears, compare priorities
+  double failover_grace_s = 1.0;    // [wall s] active dead, no standby applied: pick one ourselves
+  double recovery_wait_s = 5.0;     // [wall s] after a restart, wait this long for the status of the one applied
+  VanDeVusseParams model;
+  void validate() const;
+};
+
+class SupervisorService {
+ public:
+  SupervisorService(const dds::ParticipantOptions& dds_options, SupervisorConfig config);
+  ~SupervisorService();
+  SupervisorService(const SupervisorService&) = delete;
+  SupervisorService& operator=(const SupervisorService&) = delete;
+  /// Runs until stopRequested().
+  void run();
+
+ private:
+  struct Pending {
+    enum class Kind { Swap, Setpoint, Disturbance, Tune };
+    Pending(Kind k, std::string loop_id, const cstr::msg::Request& r, Clock::time_point now,
+            std::chrono::milliseconds timeout)
+        : kind(k),
+          loop(std::move(loop_id)),
+          client(r.client_id()),
+          request_id(r.request_id()),
+          started(now),
+          deadline(now + timeout) {}
+    Kind kind;
+    std::string loop;
+    std::string client;
+    uint64_t request_id = 0;
+    Clock::time_point started;
+    Clock::time_point deadline;
+    std::string controller;  // swap target / tuned controller
+    uint32_t epoch = 0;      // swap epoch
+    double value = 0.0;      // setpoint or C_Af
+    uint64_t tune_id = 0;    // Tuning.request_id we forwarded
+    double u_before = 0.0;   // swap: the input in force when it was requested
+  };
+
+  // Inputs (supervisor_service.cpp).
+  void drainInputs(Clock::time_point now);
+  void readStatuses(Clock::time_point now);
+  void onMeasurement(const cstr::msg::Measurement& m, Clock::time_point now);
+  void onEvent(const cstr::msg::Event& e);
+  // Supervision (supervisor_service.cpp).
+  void updateLiveness(LoopState& l, Clock::time_point now);
+  void decideAtStart(LoopState& l);
+  void supervise(LoopState& l, Clock::time_point now);
+  void resumeAfterRestart(LoopState& l, Clock::time_point now);
+  void updateAlarms(LoopState& l, Clock::time_point now);
+  void setAlarm(LoopState& l, const std::string& code, bool on, const std::string& text,
+                cstr::msg::Severity severity = cstr::msg::SEVERITY_ALARM);
+  void publishActive(LoopState& l, const std::string& id, uint32_t epoch, const std::string& by,
+                     const std::string& reason);
+  void publishSetpoint(LoopState& l, double value, const std::string& by, uint64_t request_id);
+  [[nodiscard]] bool readyToDecide(const LoopState& l, Clock::time_point now) const;
+  LoopState* loop(const std::string& id);
+
+  // Requests (request_handler.cpp).
+  void onRequest(const cstr::msg::Request& r, Clock::time_point now);
+  void handle(LoopState& l, const cstr::msg::Request& r, const ParsedRequest& p, Clock::time_point now);
+  void handleSwap(LoopState& l, const cstr::msg::Request& r, const SwapCmd& c, const ParsedRequest& p,
+                  Clock::time_point now);
+  void handleSetpoint(LoopState& l, const cstr::msg::Request& r, const SetpointCmd& c, const ParsedRequest& p,
+                      Clock::time_point now);
+  void handleDisturb(LoopState& l, const cstr::msg::Request& r, const DisturbCmd& c, const ParsedRequest& p,
+                     Clock::time_point now);
+  void handleTune(LoopState& l, const cstr::msg::Request& r, const TuneCmd& c, const ParsedRequest& p,
+                  Clock::time_point now);
+  void completeOnMeasurement(LoopState& l, Clock::time_point now);
+  void completeOnStatus(Clock::time_point now);
+  void expirePending(Clock::time_point now);
+  void supersede(const std::string& loop, Pending::Kind kind, const cstr::msg::Request& by,
+                 const std::string& controller);
+  void reply(const std::string& loop, const std::string& client, uint64_t request_id, ReplyCode code,
+             const std::string& message, const nlohmann::json& body = nullptr);
+  void refuse(LoopState& l, const cstr::msg::Request& r, const std::string& event_code, const std::string& message);
+  uint64_t nextTuneId();
+
+  SupervisorConfig config_;
+  dds::Wakeup wakeup_;
+  std::unique_ptr<dds::Participant> participant_;
+  std::unique_ptr<dds::EventLog> events_;
+  std::unique_ptr<dds::Reader<cstr::msg::Measurement, cstr::msg::MeasurementPubSubType>> measurements_;
+  std::unique_ptr<dds::Reader<cstr::msg::ControllerStatus, cstr::msg::ControllerStatusPubSubType>> statuses_;
+  std::unique_ptr<dds::Reader<cstr::msg::Event, cstr::msg::EventPubSubType>> event_reader_;
+  std::unique_ptr<dds::Reader<cstr::msg::ActiveController, cstr::msg::ActiveControllerPubSubType>> active_in_;
+  std::unique_ptr<dds::Reader<cstr::msg::Request, cstr::msg::RequestPubSubType>> requests_;
+  std::unique_ptr<dds::Writer<cstr::msg::ActiveController, cstr::msg::ActiveControllerPubSubType>> active_out_;
+  std::unique_ptr<dds::Writer<cstr::msg::Setpoint, cstr::msg::SetpointPubSubType>> setpoint_out_;
+  std::unique_ptr<dds::Writer<cstr::msg::Disturbance, cstr::msg::DisturbancePubSubType>> disturbance_out_;
+  std::unique_ptr<dds::Writer<cstr::msg::Tuning, cstr::msg::TuningPubSubType>> tuning_out_;
+  std::unique_ptr<dds::Writer<cstr::msg::Reply, cstr::msg::ReplyPubSubType>> reply_out_;
+
+  std::map<std::string, LoopState> loops_;
+  Clock::time_point started_;
+  std::set<eprosima::fastrtps::rtps::InstanceHandle_t> status_writers_seen_;
+  std::vector<Pending> pending_;
+  std::vector<cstr::msg::Request> deferred_;  // arrived before the start-up decision
+  // cstrctl repeats a request until it hears back: answer repeats from here, never twice.
+  std::map<std::string, cstr::msg::Reply> recent_replies_;
+  std::deque<std::string> recent_order_;
+  uint64_t last_tune_id_ = 0;
+};
+
+}  // namespace cstr::supervisor

@@ -1,0 +1,739 @@
+// cstr-historian with real processes: recording a live run through kill -9 and restart (gaps
+// reported exactly), tamper detection, replay of the exact values at the requested rate, audit
+// metrics equal to common/'s and re-execution that flags an altered command, and missing,
+// corrupt or foreign files refused untouched. Plus the pure parts (sequence tracking, chain).
+#include <gtest/gtest.h>
+#include <sqlite3.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+
+#include "cstr/dds/endpoint.hpp"
+#include "cstr/dds/topics.hpp"
+#include "cstr/metrics.hpp"
+#include "gap_tracker.hpp"
+#include "harness.hpp"
+#include "hash_chain.hpp"
+#include "store.hpp"
+#include "verify.hpp"
+
+using namespace std::chrono_literals;
+using cstr::test::Process;
+using cstr::test::RunResult;
+namespace fs = std::filesystem;
+namespace h = cstr::historian;
+
+namespace {
+
+// ---- sqlite3 C API, for reading what the historian wrote and for tampering with it ----------
+class Sql {
+ public:
+  explicit Sql(const std::string& path, bool writable = false) {
+    const int rc = sqlite3_open_v2(path.c_str(), &db_, writable ? SQLITE_OPEN_READWRITE : SQLITE_OPEN_READONLY, nullptr);
+    if (rc != SQLITE_OK) throw std::runtime_error("open " + path + ": " + sqlite3_errmsg(db_));
+    sqlite3_busy_timeout(db_, 5000);
+  }
+  ~Sql() { sqlite3_close_v2(db_); }
+  Sql(const Sql&) = delete;
+  Sql& operator=(const Sql&) = delete;
+  void exec(const std::string& sql) {
+    char* err = nullptr;
+    if (sqlite3_exec(db_, sql.c_str(), nullptr, nullptr, &err) != SQLITE_OK) {
+      const std::string msg = err ? err : "?";
+      sqlite3_free(err);
+      throw std::runtime_error(sql + ": " + msg);
+    }
+  }
+  // Every row as text (NULL as ""); doubles printed with 17 digits, so they round-trip.
+  std::vector<std::vector<std::string>> rows(const std::string& sql) {
+    sqlite3_stmt* st = nullptr;
+    if (sqlite3_prepare_v2(db_, sql.c_str(), -1, &st, nullptr) != SQLITE_OK)
+      throw std::runtime_error(sql + ": " + sqlite3_errmsg(db_));
+    std::vector<std::vector<std::string>> out;
+    while (sqlite3_step(st) == SQLITE_ROW) {
+      std::vector<std::string> r;
+      for (int i = 0; i < sqlite3_column_count(st); ++i) {
+        if (sqlite3_column_type(st, i) == SQLITE_FLOAT) {
+          char buf[40];
+          std::snprintf(buf, sizeof buf, "%.17g", sqlite3_column_double(st, i));
+          r.emplace_back(buf);
+        } else {
+          const auto* t = sqlite3_column_text(st, i);
+          r.emplace_back(t ? reinterpret_cast<const char*>(t) : "");
+        }
+      }
+      out.push_back(std::move(r));
+    }
+    sqlite3_finalize(st);
+    return out;
+  }
+  int64_t integer(const std::string& sql) {
+    const auto r = rows(sql);
+    return r.empty() || r[0].empty() || r[0][0].empty() ? 0 : std::stoll(r[0][0]);
+  }
+  std::vector<double> reals(const std::string& sql) {
+    std::vector<double> v;
+    for (const auto& r : rows(sql)) v.push_back(r[0].empty() ? std::nan("") : std::stod(r[0]));
+    return v;
+  }
+
+ private:
+  sqlite3* db_ = nullptr;
+};
+
+std::string slurp(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+int64_t queryInt(const std::string& db, const std::string& sql) {
+  try {
+    Sql s(db);
+    return s.integer(sql);
+  } catch (const std::exception&) {
+    return -1;  // not created yet
+  }
+}
+int64_t countRows(const std::string& db, const std::string& table) {
+  return queryInt(db, "SELECT count(*) FROM " + table);
+}
+int64_t lastSeq(const std::string& db) { return queryInt(db, "SELECT max(seq) FROM measurement"); }
+
+// ---- DDS readers inside the test ------------------------------------------------------------
+template <class T>
+struct Collected {
+  T sample;
+  int64_t recv_ns;  // DDS reception timestamp at the test's reader
+};
+
+template <class T, class PubSubType>
+class Subscriber {
+ public:
+  Subscriber(cstr::dds::Participant& p, const char* topic, const std::string& profile,
+             const cstr::dds::ReaderQosEdit& edit = {})
+      : reader_(p, topic, profile, nullptr, edit) {}
+  // Takes what arrived; returns everything so far.
+  const std::vector<Collected<T>>& poll() {
+    T s;
+    eprosima::fastdds::dds::SampleInfo info;
+    while (reader_.take(s, &info)) got_.push_back({s, info.reception_timestamp.to_ns()});
+    return got_;
+  }
+  cstr::dds::Reader<T, PubSubType>& reader() { return reader_; }
+
+ private:
+  cstr::dds::Reader<T, PubSubType> reader_;
+  std::vector<Collected<T>> got_;
+};
+using MeasurementSub = Subscriber<cstr::msg::Measurement, cstr::msg::MeasurementPubSubType>;
+
+const cstr::dds::ReaderQosEdit kNoDeadline = [](auto& q) {
+  q.deadline().period = eprosima::fastrtps::c_TimeInfinite;
+  q.history().kind = eprosima::fastdds::dds::KEEP_ALL_HISTORY_QOS;
+};
+
+bool controllerAvailable() { return fs::exists(cstr::test::bin("cstr-controller")); }
+
+class Historian : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    cstr::test::cleanSharedMemory();
+    domain_ = cstr::test::uniqueDomain();
+    dir_ = cstr::test::tempDir();
+  }
+  std::vector<std::string> on(int domain, std::vector<std::string> extra) const {
+    std::vector<std::string> a{"--domain", std::to_string(domain)};
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+  }
+  std::string path(const std::string& name) const { return dir_ + "/" + name; }
+  // cstr-historian record: the subcommand comes before its options.
+  std::vector<std::string> record(std::vector<std::string> extra) const {
+    std::vector<std::string> a{"record", "--domain", std::to_string(domain_)};
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+  }
+
+  // Records plant (+ pid controller when built) for `minutes` model minutes (= wall seconds).
+  void recordRun(const std::string& db, double minutes) {
+    Process historian("cstr-historian", record({"--db", db, "--commit-ms", "100"}));
+    ASSERT_TRUE(cstr::test::waitFor([&] { return countRows(db, "session") >= 1; }, 20s)) << historian.log();
+    std::optional<Process> controller;
+    if (controllerAvailable()) controller.emplace("cstr-controller", on(domain_, {"--id", "pid", "--algorithm", "pid"}));
+    Process plant("cstr-plant", on(domain_, {"--duration", std::to_string(minutes)}));
+    ASSERT_EQ(plant.wait(std::chrono::milliseconds(static_cast<int>(minutes * 1000) + 30000)), 0) << plant.log();
+    // The plant's last sample is committed within the commit latency bound.
+    const auto last = std::llround(minutes / 0.01);
+    ASSERT_TRUE(cstr::test::waitFor([&] { return lastSeq(db) >= last; }, 5s)) << historian.log();
+    if (controller) controller->stop();
+    EXPECT_EQ(historian.stop(10s), 0) << historian.log();
+  }
+
+  int domain_ = 0;
+  std::string dir_;
+};
+
+RunResult historian(const std::vector<std::string>& args) { return cstr::test::run("cstr-historian", args, 60s); }
+
+}  // namespace
+
+// ---- the pure parts -------------------------------------------------------------------------
+
+TEST(HistorianCore, SequenceStateClassifiesEveryKindOfGap) {
+  h::SequenceState s;
+  // A reader hands out one writer's samples loop by loop: order proves nothing until settle().
+  for (uint64_t seq : {7u, 5u, 9u, 6u}) EXPECT_TRUE(s.receive(seq));
+  EXPECT_FALSE(s.receive(9));  // duplicate
+  auto g = s.settle();
+  ASSERT_EQ(g.size(), 2u);
+  EXPECT_EQ(g[0].kind, h::GapKind::Join);  // 1..4: before the first sample ever received
+  EXPECT_EQ(g[0].first_missing, 1u);
+  EXPECT_EQ(g[0].last_missing, 4u);
+  EXPECT_EQ(g[1].kind, h::GapKind::Loss);  // 8: lost while recording
+  EXPECT_EQ(g[1].count(), 1u);
+  EXPECT_EQ(s.frontier(), 9u);
+  EXPECT_FALSE(s.receive(3));  // below the frontier: already accounted for
+  s.receive(12, 1);            // the instance's owner changed meanwhile (command topic)
+  g = s.settle();
+  ASSERT_EQ(g.size(), 1u);
+  EXPECT_EQ(g[0].kind, h::GapKind::NotOwner);
+
+  auto r = h::SequenceState::restored(20);  // after a restart
+  EXPECT_FALSE(r.receive(15));              // durability redelivers what is stored
+  r.receive(25);
+  r.receive(27);
+  g = r.settle();
+  ASSERT_EQ(g.size(), 2u);
+  EXPECT_EQ(g[0].kind, h::GapKind::Outage);
+  EXPECT_EQ(g[0].first_missing, 21u);
+  EXPECT_EQ(g[0].last_missing, 24u);
+  EXPECT_EQ(g[1].kind, h::GapKind::Loss);
+  EXPECT_TRUE(r.settle().empty());
+
+  auto t = h::SequenceState::restored(10);  // rows the killed run stored but had not settled
+  t.receive(12, 0, false);
+  t.receive(14, 0, true);
+  g = t.settle();
+  ASSERT_EQ(g.size(), 2u);
+  EXPECT_EQ(g[0].kind, h::GapKind::Outage);
+  EXPECT_EQ(g[1].kind, h::GapKind::Outage);
+}
+
+TEST(HistorianCore, CanonicalFormIsStableAndFollowsSqliteTypes) {
+  h::CanonicalRow a;
+  a.begin("measurement", 7);
+  a.integer(-1);
+  a.real(-0.0);
+  a.real(std::nan(""));
+  a.text("R1");
+  h::CanonicalRow b;
+  b.begin("measurement", 7);
+  b.integer(-1);
+  b.real(0.0);  // SQLite reads -0.0 back as +0.0
+  b.null();     // and stores NaN as NULL
+  b.text("R1");
+  ASSERT_EQ(std::vector<uint8_t>(a.bytes().begin(), a.bytes().end()),
+            std::vector<uint8_t>(b.bytes().begin(), b.bytes().end()));
+  // Length-prefixed table name, big-endian rid, typed values (docs/historian.md).
+  const std::vector<uint8_t> expected{11, 'm', 'e', 'a', 's', 'u', 'r', 'e', 'm', 'e', 'n', 't', 0, 0, 0, 0, 0, 0, 0,
+                                      7, 'I', 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 'R', 0, 0, 0, 0,
+                                      0, 0, 0, 0, 'N', 'T', 0, 0, 0, 2, 'R', '1'};
+  EXPECT_EQ(std::vector<uint8_t>(a.bytes().begin(), a.bytes().end()), expected);
+  h::HashChain chain(h::HashChain::genesis("test"));
+  const h::Digest first = chain.append(a.bytes());
+  h::HashChain again(h::HashChain::genesis("test"));
+  EXPECT_EQ(again.append(b.bytes()), first);
+  EXPECT_NE(h::HashChain::genesis("test"), h::HashChain::genesis("other"));
+  // SHA-256 of the empty string, through our EVP wrapper.
+  h::Sha256 sha;
+  EXPECT_EQ(h::toHex(sha({})), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
+}
+
+TEST(HistorianCore, StoreChainsEveryRowAndVerifyAcceptsIt) {
+  const std::string db = cstr::test::tempDir() + "/store.db";
+  fs::remove(db);
+  {
+    h::StoreOptions o;
+    o.path = db;
+    h::Store store(o, h::SessionInfo{});
+    const int64_t w = store.writer("00.01", "cstr/setpoint", 1);
+    for (int i = 0; i < 100; ++i) {
+      auto& r = store.row(h::Table::Setpoint);
+      r.i(store.session()).i(i).i(i).i(w).i(i + 1).t("R1").r(1.0 + i).t("test").u(static_cast<uint64_t>(i));
+      r.finish();
+    }
+    store.close("test");
+  }
+  const auto v = h::verifyFiles({db});
+  EXPECT_TRUE(v.ok()) << v.summary();
+  EXPECT_EQ(v.segments.at(0).rows, 103u);  // session, writer, 100 setpoints, session.stopped
+}
+
+// ---- the executable -------------------------------------------------------------------------
+
+TEST_F(Historian, EverySubcommandAnswersHelpAndVersion) {
+  for (const std::string sub : {"record", "verify", "replay", "export", "audit", "schema", "bench"}) {
+    const auto help = historian({sub, "--help"});
+    EXPECT_EQ(help.exit_code, 0) << sub;
+    EXPECT_NE(help.output.find("Usage"), std::string::npos) << sub;
+    const auto version = historian({sub, "--version"});
+    EXPECT_EQ(version.exit_code, 0) << sub;
+    EXPECT_NE(version.output.find("cstr-historian "), std::string::npos) << sub << ": " << version.output;
+  }
+  EXPECT_EQ(historian({"--version"}).exit_code, 0);
+  EXPECT_EQ(historian({"no-such-subcommand"}).exit_code, 2);
+  EXPECT_EQ(historian({"verify"}).exit_code, 2);  // --db is required
+}
+
+TEST_F(Historian, KillNineMidRunThenRestartKeepsTheDatabaseAndReportsTheGapExactly) {
+  const std::string db = path("live.db");
+  cstr::dds::Participant me(cstr::dds::ParticipantOptions{domain_, "test", "", ""});
+  MeasurementSub truth(me, cstr::dds::topic::kMeasurement, "measurement_reader", kNoDeadline);
+  cstr::dds::Writer<cstr::msg::Setpoint, cstr::msg::SetpointPubSubType> setpoints(me, cstr::dds::topic::kSetpoint,
+                                                                                 "state_writer");
+  auto first = std::make_unique<Process>("cstr-historian", record({"--db", db, "--commit-ms", "50"}));
+  ASSERT_TRUE(cstr::test::waitFor([&] { return countRows(db, "session") >= 1; }, 20s)) << first->log();
+  std::optional<Process> controller;
+  if (controllerAvailable()) controller.emplace("cstr-controller", on(domain_, {"--id", "pid", "--algorithm", "pid"}));
+  Process plant("cstr-plant", on(domain_, {"--duration", "12"}));
+
+  ASSERT_TRUE(cstr::test::waitFor([&] { return countRows(db, "measurement") >= 200; }, 30s)) << first->log();
+  first->kill9();  // at whatever point of a batch it happens to be
+  const auto seen_at_kill = truth.poll().size();
+  // While it is down: a setpoint change (the plant raises setpoint.applied), and a second of samples.
+  cstr::msg::Setpoint sp;
+  sp.loop_id("R1");
+  sp.value(1.15);
+  sp.requested_by("test");
+  sp.request_id(42);
+  setpoints.write(sp);
+  ASSERT_TRUE(cstr::test::waitFor(
+      [&] {
+        const auto& got = truth.poll();
+        return got.size() >= seen_at_kill + 100 && got.back().sample.setpoint() == 1.15;
+      },
+      20s));
+  Process second("cstr-historian", record({"--db", db, "--commit-ms", "50"}));
+  ASSERT_EQ(plant.wait(40s), 0) << plant.log();
+  ASSERT_TRUE(cstr::test::waitFor([&] { return lastSeq(db) >= 1200; }, 10s)) << second.log();
+  if (controller) controller->stop();
+  ASSERT_EQ(second.stop(10s), 0) << second.log();
+
+  // The file opens cleanly and its chain is intact, kill -9 notwithstanding.
+  const auto verify = historian({"verify", "--db", db});
+  EXPECT_EQ(verify.exit_code, 0) << verify.output << verify.error;
+
+  Sql s(db);
+  EXPECT_EQ(s.integer("SELECT count(*) FROM session"), 2);
+  // No sample lost while the historian ran; every gap is an outage (the kill) or a join.
+  EXPECT_EQ(s.integer("SELECT count(*) FROM gap WHERE kind IN ('loss', 'not_owner')"), 0);
+  // The plant's measurements: exactly one outage gap, and it is exactly the missing seqs.
+  const auto gaps = s.rows("SELECT g.first_missing, g.last_missing, g.kind FROM gap g JOIN writer w ON w.rid = g.writer "
+                           "WHERE g.topic = 'cstr/measurement' AND g.basis = 'dds' ORDER BY g.rid");
+  std::vector<std::pair<uint64_t, uint64_t>> outages;
+  std::vector<std::pair<uint64_t, uint64_t>> joins;
+  for (const auto& g : gaps) (g[2] == "outage" ? outages : joins).emplace_back(std::stoull(g[0]), std::stoull(g[1]));
+  ASSERT_EQ(outages.size(), 1u) << "gaps: " << gaps.size();
+  std::vector<uint64_t> seqs;
+  for (const auto& r : s.rows("SELECT seq FROM measurement WHERE loop_id = 'R1' ORDER BY rid")) seqs.push_back(std::stoull(r[0]));
+  ASSERT_GE(seqs.size(), 500u);
+  std::vector<uint64_t> missing;
+  for (std::size_t i = 1; i < seqs.size(); ++i) {
+    ASSERT_GT(seqs[i], seqs[i - 1]) << "a sample stored twice or out of order";
+    for (uint64_t k = seqs[i - 1] + 1; k < seqs[i]; ++k) missing.push_back(k);
+  }
+  ASSERT_FALSE(missing.empty());
+  // One loop on one writer: DDS sequence number = Measurement.seq + 1.
+  EXPECT_EQ(missing.front() + 1, outages[0].first);
+  EXPECT_EQ(missing.back() + 1, outages[0].second);
+  EXPECT_EQ(missing.size(), outages[0].second - outages[0].first + 1);
+  if (joins.empty()) EXPECT_EQ(seqs.front(), 0u);
+  else EXPECT_EQ(joins[0].second, seqs.front());  // everything before the first stored sample
+  // ... and those samples were published: the test's own reader saw every one of them.
+  std::set<uint64_t> seen;
+  for (const auto& c : truth.poll()) seen.insert(c.sample.seq());
+  for (uint64_t k : missing) EXPECT_TRUE(seen.count(k)) << "sample " << k << " reported missing but never published";
+  EXPECT_EQ(seqs.back(), 1200u);
+
+  // Durability gave back what the writers still held: the setpoint sent during the outage and
+  // the plant's event about it, with no gap in the plant's event sequence.
+  EXPECT_EQ(s.integer("SELECT count(*) FROM setpoint WHERE value = 1.15 AND request_id = 42"), 1);
+  EXPECT_GE(s.integer("SELECT count(*) FROM event WHERE code = 'setpoint.applied' AND source = 'plant'"), 1);
+  EXPECT_EQ(s.integer("SELECT count(*) FROM gap WHERE topic = 'cstr/event'"), 0);
+  // The gap is also an event (historian.gap), recorded like any other.
+  EXPECT_GE(s.integer("SELECT count(*) FROM event WHERE code = 'historian.gap' AND text LIKE '%outage%'"), 1);
+}
+
+// One recorded run shared by the verify, export and replay tests.
+class RecordedRun : public Historian {
+ protected:
+  static void SetUpTestSuite() { db_.clear(); }
+  void SetUp() override {
+    Historian::SetUp();
+    if (db_.empty()) {
+      const std::string db = path("run.db");
+      recordRun(db, 3.0);
+      db_ = db;
+      recorded_domain_ = domain_;
+    }
+    ASSERT_TRUE(fs::exists(db_));
+  }
+  std::string copyOf(const std::string& name) {
+    const std::string p = path(name);
+    fs::copy_file(db_, p, fs::copy_options::overwrite_existing);
+    return p;
+  }
+  static std::string db_;
+  static int recorded_domain_;
+};
+std::string RecordedRun::db_;
+int RecordedRun::recorded_domain_ = -1;
+
+TEST_F(RecordedRun, VerifyNamesAlteredDeletedAndInsertedRows) {
+  const auto ok = historian({"verify", "--db", db_});
+  ASSERT_EQ(ok.exit_code, 0) << ok.output << ok.error;
+  EXPECT_NE(ok.output.find("OK:"), std::string::npos);
+
+  auto first = [](const RunResult& r) {
+    const auto j = nlohmann::json::parse(r.output);
+    return std::make_tuple(j["first_problem"]["kind"].get<std::string>(), j["first_problem"]["rid"].get<int64_t>(),
+                           j["first_problem"]["table"].get<std::string>());
+  };
+  Sql orig(db_);
+  const int64_t mid = orig.integer("SELECT rid FROM measurement ORDER BY rid LIMIT 1 OFFSET 100");
+  const int64_t event_rid = orig.integer("SELECT rid FROM event ORDER BY rid LIMIT 1");
+  ASSERT_GT(mid, 0);
+
+  {  // altered value
+    const std::string db = copyOf("altered.db");
+    Sql(db, true).exec("UPDATE measurement SET c_b = c_b + 1e-9 WHERE rid = " + std::to_string(mid));
+    const auto r = historian({"verify", "--db", db, "--json"});
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_EQ(first(r), std::make_tuple(std::string("altered"), mid, std::string("measurement"))) << r.output;
+    EXPECT_NE(historian({"verify", "--db", db}).output.find("rid " + std::to_string(mid)), std::string::npos);
+  }
+  {  // deleted row
+    const std::string db = copyOf("deleted.db");
+    Sql(db, true).exec("DELETE FROM measurement WHERE rid = " + std::to_string(mid));
+    const auto r = historian({"verify", "--db", db, "--json"});
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_EQ(first(r), std::make_tuple(std::string("deleted"), mid, std::string(""))) << r.output;
+  }
+  {  // inserted row, taking the record id of an existing event row
+    const std::string db = copyOf("inserted.db");
+    Sql(db, true).exec("INSERT INTO measurement SELECT " + std::to_string(event_rid) +
+                       ", session, recv_ns, src_ns, writer, dds_seq, loop_id, seq, model_time, wall_ns, c_a, c_b + 0.5, "
+                       "c_af, setpoint, u_applied, applied_controller, applied_command_seq, mode, hash FROM measurement "
+                       "WHERE rid = " + std::to_string(mid));
+    const auto r = historian({"verify", "--db", db, "--json"});
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_EQ(first(r), std::make_tuple(std::string("inserted"), event_rid, std::string("measurement"))) << r.output;
+  }
+  {  // inserted row appended with a fresh record id
+    const std::string db = copyOf("appended.db");
+    Sql w(db, true);
+    w.exec("INSERT INTO measurement (session, recv_ns, src_ns, writer, dds_seq, loop_id, seq, model_time, wall_ns, c_a, "
+           "c_b, c_af, setpoint, u_applied, applied_controller, applied_command_seq, mode, hash) SELECT session, recv_ns, "
+           "src_ns, writer, dds_seq, loop_id, seq, model_time, wall_ns, c_a, c_b, c_af, setpoint, u_applied, "
+           "applied_controller, applied_command_seq, mode, hash FROM measurement WHERE rid = " + std::to_string(mid));
+    const int64_t added = w.integer("SELECT max(rid) FROM measurement");
+    const auto r = historian({"verify", "--db", db, "--json"});
+    EXPECT_EQ(r.exit_code, 1);
+    const auto [kind, rid, table] = first(r);
+    EXPECT_EQ(kind, "inserted") << r.output;
+    EXPECT_EQ(rid, added);
+    EXPECT_EQ(table, "measurement");
+  }
+  // The audit carries the verification result.
+  const auto out = path("audit-altered");
+  const auto a = historian({"audit", "--db", path("altered.db"), "--out", out, "--no-png"});
+  EXPECT_EQ(a.exit_code, 1);
+  EXPECT_FALSE(nlohmann::json::parse(slurp(out + "/audit.json"))["summary"]["chain_ok"].get<bool>());
+}
+
+TEST_F(RecordedRun, ExportWritesTheWindowAsCsvAndNeverOverwrites) {
+  const std::string csv = path("m.csv");
+  fs::remove(csv);
+  const auto r = historian({"export", "--db", db_, "--topic", "measurement", "--from", "+0.5", "--to", "+1.5", "--csv", csv});
+  ASSERT_EQ(r.exit_code, 0) << r.error;
+  std::ifstream f(csv);
+  std::string header;
+  std::getline(f, header);
+  EXPECT_EQ(header.rfind("src_utc,rid,session,recv_ns,src_ns,writer,dds_seq,loop_id,seq,model_time", 0), 0u) << header;
+  int lines = 0;
+  for (std::string l; std::getline(f, l);) ++lines;
+  Sql s(db_);
+  // "+S" counts from the first sample of any topic.
+  std::string firsts;
+  for (const char* t : {"measurement", "command", "setpoint", "active_controller", "controller_status", "tuning",
+                        "disturbance", "event", "request", "reply"})
+    firsts += std::string(firsts.empty() ? "" : " UNION ALL ") + "SELECT min(src_ns) AS m FROM " + t;
+  const int64_t t0 = s.integer("SELECT min(m) FROM (" + firsts + ")");
+  const int64_t expected = s.integer("SELECT count(*) FROM measurement WHERE src_ns >= " + std::to_string(t0 + 500000000) +
+                                     " AND src_ns <= " + std::to_string(t0 + 1500000000));
+  EXPECT_EQ(lines, expected);
+  EXPECT_GT(lines, 50);
+  const auto again = historian({"export", "--db", db_, "--topic", "measurement", "--csv", csv});
+  EXPECT_EQ(again.exit_code, 2) << "an existing CSV must not be replaced without --overwrite";
+}
+
+TEST_F(RecordedRun, ReplayRepublishesTheExactValuesAtTheRequestedRate) {
+  const int replay_domain = cstr::test::uniqueDomain();
+  // Refused on the recorded domain, with a clear reason.
+  const auto refused =
+      historian({"replay", "--db", db_, "--domain", std::to_string(recorded_domain_), "--probe", "0"});
+  EXPECT_EQ(refused.exit_code, 2);
+  EXPECT_NE(refused.error.find("recorded"), std::string::npos) << refused.error;
+
+  Sql s(db_);
+  const auto recorded = s.rows("SELECT seq, model_time, c_a, c_b, c_af, setpoint, u_applied, applied_controller, mode, "
+                               "src_ns FROM measurement WHERE loop_id = 'R1' ORDER BY src_ns, rid");
+  ASSERT_GT(recorded.size(), 200u);
+  auto check = [&](const std::string& rate, double factor) {
+    cstr::dds::Participant me(cstr::dds::ParticipantOptions{replay_domain, "watcher", "", ""});
+    MeasurementSub watcher(me, cstr::dds::topic::kMeasurement, "measurement_reader", kNoDeadline);
+    const auto r = historian({"replay", "--db", db_, "--domain", std::to_string(replay_domain), "--rate", rate, "--topic",
+                              "measurement", "--loop", "R1", "--wait-readers", "1", "--probe", "0.5"});
+    ASSERT_EQ(r.exit_code, 0) << r.error;
+    ASSERT_TRUE(cstr::test::waitFor([&] { return watcher.poll().size() >= recorded.size(); }, 10s));
+    const auto& got = watcher.poll();
+    ASSERT_EQ(got.size(), recorded.size());
+    for (std::size_t i = 0; i < got.size(); ++i) {
+      const auto& m = got[i].sample;
+      const auto& row = recorded[i];
+      ASSERT_EQ(m.seq(), std::stoull(row[0])) << i;
+      EXPECT_EQ(m.model_time(), std::stod(row[1])) << i;
+      EXPECT_EQ(m.c_a(), std::stod(row[2])) << i;
+      EXPECT_EQ(m.c_b(), std::stod(row[3])) << i;
+      EXPECT_EQ(m.c_af(), std::stod(row[4])) << i;
+      EXPECT_EQ(m.setpoint(), std::stod(row[5])) << i;
+      EXPECT_EQ(m.u_applied(), std::stod(row[6])) << i;
+      EXPECT_EQ(m.applied_controller(), row[7]) << i;
+      EXPECT_EQ(m.loop_id(), "R1");
+    }
+    const double recorded_span = static_cast<double>(std::stoll(recorded.back()[9]) - std::stoll(recorded.front()[9]));
+    const double replay_span = static_cast<double>(got.back().recv_ns - got.front().recv_ns);
+    const auto summary = nlohmann::json::parse(r.output);
+    if (factor > 0) {
+      // Paced by source time: the replay takes recorded_span / rate, within 10 %.
+      EXPECT_NEAR(replay_span / (recorded_span / factor), 1.0, 0.10) << rate << ": " << r.output;
+    } else {
+      EXPECT_GT(summary["speed"].get<double>(), 5.0) << r.output;
+    }
+    std::printf("[ replay %s ] %zu samples, recorded %.3f s, replayed in %.3f s (reader clock): %.2f x; replayer: %s\n",
+                rate.c_str(), got.size(), recorded_span * 1e-9, replay_span * 1e-9, recorded_span / replay_span,
+                r.output.c_str());
+  };
+  check("1", 1.0);
+  check("4x", 4.0);
+  check("max", 0.0);
+
+  // A live plant on the target domain: refused.
+  const int live_domain = cstr::test::uniqueDomain();
+  Process plant("cstr-plant", on(live_domain, {"--duration", "30"}));
+  const auto live = historian({"replay", "--db", db_, "--domain", std::to_string(live_domain), "--probe", "5"});
+  EXPECT_EQ(live.exit_code, 2);
+  EXPECT_NE(live.error.find("live"), std::string::npos) << live.error;
+}
+
+TEST_F(Historian, AuditMetricsEqualCommonsAndReexecutionFlagsAnAlteredCommand) {
+  if (!controllerAvailable()) GTEST_SKIP() << "cstr-controller is not built";
+  const std::string db = path("audit.db");
+  cstr::dds::Participant me(cstr::dds::ParticipantOptions{domain_, "test", "", ""});
+  MeasurementSub truth(me, cstr::dds::topic::kMeasurement, "measurement_reader", kNoDeadline);
+  cstr::dds::Writer<cstr::msg::Setpoint, cstr::msg::SetpointPubSubType> setpoints(me, cstr::dds::topic::kSetpoint,
+                                                                                 "state_writer");
+  {
+    Process rec("cstr-historian", record({"--db", db, "--commit-ms", "100"}));
+    ASSERT_TRUE(cstr::test::waitFor([&] { return countRows(db, "session") >= 1; }, 20s)) << rec.log();
+    Process controller("cstr-controller", on(domain_, {"--id", "pid", "--algorithm", "pid"}));
+    Process plant("cstr-plant", on(domain_, {"--duration", "8"}));
+    // Step the setpoint once the controller is in charge.
+    ASSERT_TRUE(cstr::test::waitFor(
+        [&] {
+          const auto& g = truth.poll();
+          return !g.empty() && g.back().sample.applied_controller() == "pid" && g.back().sample.seq() > 100;
+        },
+        30s));
+    cstr::msg::Setpoint sp;
+    sp.loop_id("R1");
+    sp.value(1.2);
+    sp.requested_by("test");
+    sp.request_id(7);
+    setpoints.write(sp);
+    ASSERT_EQ(plant.wait(40s), 0) << plant.log();
+    ASSERT_TRUE(cstr::test::waitFor([&] { return lastSeq(db) >= 800; }, 5s)) << rec.log();
+    controller.stop();
+    ASSERT_EQ(rec.stop(10s), 0) << rec.log();
+  }
+  const std::string out = path("audit");
+  const auto a = historian({"audit", "--db", db, "--out", out});
+  ASSERT_EQ(a.exit_code, 0) << a.output << a.error;
+  ASSERT_TRUE(fs::exists(out + "/audit.md"));
+  ASSERT_TRUE(fs::exists(out + "/audit-R1.png"));
+  const auto j = nlohmann::json::parse(slurp(out + "/audit.json"));
+  EXPECT_TRUE(j["summary"]["chain_ok"].get<bool>());
+
+  // The step segment's metrics against cstr::stepMetrics on the same rows.
+  const nlohmann::json* step = nullptr;
+  for (const auto& seg : j["loops"]["R1"]["segments"])
+    if (seg["kind"] == "setpoint step") step = &seg;
+  ASSERT_NE(step, nullptr) << j["loops"]["R1"]["segments"].dump();
+  EXPECT_EQ((*step)["metrics_kind"], "step");
+  Sql s(db);
+  const std::string where = " FROM measurement WHERE loop_id = 'R1' AND rid >= " +
+                            std::to_string((*step)["first_rid"].get<int64_t>()) + " AND rid <= " +
+                            std::to_string((*step)["last_rid"].get<int64_t>()) + " ORDER BY rid";
+  const auto t = s.reals("SELECT model_time" + where);
+  const auto y = s.reals("SELECT c_b" + where);
+  const auto r = s.reals("SELECT setpoint" + where);
+  const auto u = s.reals("SELECT u_applied" + where);
+  ASSERT_GT(t.size(), 200u);
+  const auto m = cstr::stepMetrics(t, y, r, u, cstr::StepWindow{t.front(), y.front(), r.front()});
+  const auto& jm = (*step)["metrics"];
+  auto same = [&](const char* key, double expected) {
+    if (std::isnan(expected)) EXPECT_TRUE(jm[key].is_null()) << key;
+    else EXPECT_DOUBLE_EQ(jm[key].get<double>(), expected) << key;
+  };
+  same("rise_time", m.rise_time);
+  same("settling_time", m.settling_time);
+  same("overshoot_pct", m.overshoot_pct);
+  same("peak_time", m.peak_time);
+  same("iae", m.iae);
+  same("ise", m.ise);
+  same("itae", m.itae);
+  same("u_total_variation", m.u_total_variation);
+  EXPECT_GT(m.iae, 0.0);
+
+  // Re-execution explains every recorded command of the pid controller.
+  const auto& runs = j["loops"]["R1"]["reexecution"];
+  ASSERT_EQ(runs.size(), 1u) << runs.dump();
+  EXPECT_EQ(runs[0]["controller"], "pid");
+  EXPECT_GT(runs[0]["compared"].get<uint64_t>(), 400u) << runs.dump();
+  EXPECT_EQ(runs[0]["unexplained_count"].get<uint64_t>(), 0u) << runs.dump();
+
+  // Alter one command: exactly that one is flagged (and the chain no longer verifies).
+  const std::string altered = path("audit-altered.db");
+  fs::copy_file(db, altered);
+  const int64_t victim = s.integer("SELECT rid FROM command ORDER BY rid LIMIT 1 OFFSET 200");
+  Sql(altered, true).exec("UPDATE command SET u = u + 0.001 WHERE rid = " + std::to_string(victim));
+  const std::string out2 = path("audit2");
+  const auto b = historian({"audit", "--db", altered, "--out", out2, "--no-png"});
+  EXPECT_EQ(b.exit_code, 1);
+  const auto j2 = nlohmann::json::parse(slurp(out2 + "/audit.json"));
+  const auto& un = j2["loops"]["R1"]["reexecution"][0]["unexplained"];
+  ASSERT_EQ(un.size(), 1u) << un.dump();
+  EXPECT_EQ(un[0]["rid"].get<int64_t>(), victim);
+  EXPECT_NEAR(un[0]["difference"].get<double>(), 0.001, 1e-12);
+  EXPECT_FALSE(j2["summary"]["chain_ok"].get<bool>());
+}
+
+TEST_F(Historian, RotationBySizeKeepsOneChainAndRetentionBoundsTheSegments) {
+  const std::string db = path("rot.db");
+  {
+    Process rec("cstr-historian", record({"--db", db, "--commit-ms", "50", "--rotate-size", "0.07",
+                                               "--retain-segments", "2"}));
+    ASSERT_TRUE(cstr::test::waitFor([&] { return countRows(db, "session") >= 1; }, 20s)) << rec.log();
+    // Ten loops: 1000 samples/s, so a 70 kB segment fills in well under a second.
+    Process plant("cstr-plant", on(domain_, {"--duration", "5", "--loops", "10"}));
+    ASSERT_EQ(plant.wait(40s), 0) << plant.log();
+    ASSERT_TRUE(cstr::test::waitFor([&] { return h::sealedSegments(db).size() >= 2; }, 5s));
+    ASSERT_EQ(rec.stop(10s), 0) << rec.log();
+  }
+  const auto sealed = h::sealedSegments(db);
+  EXPECT_EQ(sealed.size(), 2u);
+  const auto v = historian({"verify", "--db", db, "--all-segments"});
+  EXPECT_EQ(v.exit_code, 0) << v.output << v.error;
+  Sql s(db);
+  EXPECT_GE(s.integer("SELECT count(*) FROM log WHERE kind = 'segment.removed'"), 1);
+  EXPECT_GE(s.integer("SELECT value FROM meta WHERE key = 'segment_index'"), 4);
+  EXPECT_EQ(s.integer("SELECT count(*) FROM session WHERE reason = 'rotation'"), 1);
+  // Every segment's chain starts where the previous one's ends.
+  const auto files = h::allSegments(db);
+  for (std::size_t i = 1; i < files.size(); ++i) {
+    Sql a(files[i - 1]);
+    Sql b(files[i]);
+    EXPECT_EQ(b.integer("SELECT value FROM meta WHERE key = 'chain_first_rid'"),
+              a.integer("SELECT last_rid FROM chain_head") + 1);
+  }
+}
+
+TEST_F(Historian, MissingCorruptOrForeignFilesAreRefusedAndLeftUntouched) {
+  // A small valid historian file, made in-process.
+  const std::string good = path("good.db");
+  {
+    h::StoreOptions o;
+    o.path = good;
+    h::Store store(o, h::SessionInfo{});
+    const int64_t w = store.writer("00.01", "cstr/setpoint", 1);
+    for (int i = 0; i < 3000; ++i) {
+      auto& r = store.row(h::Table::Setpoint);
+      r.i(store.session()).i(i).i(i).i(w).i(i + 1).t("R1").r(1.0).t("test-with-some-padding-text").u(uint64_t{1});
+      r.finish();
+    }
+    store.close("test");
+  }
+  const std::string corrupt = path("corrupt.db");
+  fs::copy_file(good, corrupt);
+  {
+    std::fstream f(corrupt, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(static_cast<std::streamoff>(fs::file_size(corrupt) / 2));
+    const std::string junk(8192, '\x5a');
+    f.write(junk.data(), static_cast<std::streamsize>(junk.size()));
+  }
+  const std::string foreign = path("foreign.db");
+  {
+    sqlite3* raw = nullptr;
+    sqlite3_open(foreign.c_str(), &raw);
+    sqlite3_exec(raw, "CREATE TABLE invoices (id INTEGER, amount REAL); INSERT INTO invoices VALUES (1, 9.5);", nullptr,
+                 nullptr, nullptr);
+    sqlite3_close(raw);
+  }
+  const std::string text = path("notes.txt");
+  std::ofstream(text) << "not a database\n";
+  const std::string empty = path("empty.db");
+  std::ofstream(empty).close();
+  const std::string newer = path("newer.db");
+  fs::copy_file(good, newer);
+  Sql(newer, true).exec("PRAGMA user_version = 99");
+
+  struct Case {
+    std::string file;
+    std::string message;
+  };
+  const std::vector<Case> cases{{corrupt, "corrupt"},   {foreign, "another application"}, {text, "not an SQLite database"},
+                                {empty, "empty file"}, {newer, "newer"}};
+  for (const auto& c : cases) {
+    const std::string before = slurp(c.file);
+    std::vector<std::vector<std::string>> commands{
+        {"verify", "--db", c.file},
+        {"export", "--db", c.file, "--topic", "setpoint", "--csv", path("x.csv"), "--overwrite"},
+        {"audit", "--db", c.file, "--out", path("x-audit"), "--no-png"},
+        {"replay", "--db", c.file, "--domain", std::to_string(domain_), "--probe", "0"},
+        {"record", "--db", c.file, "--domain", std::to_string(domain_), "--duration", "1"}};
+    for (const auto& args : commands) {
+      const auto r = historian(args);
+      EXPECT_NE(r.exit_code, 0) << args[0] << " on " << c.file;
+      EXPECT_LT(r.exit_code, 3) << args[0] << " on " << c.file << ": not a crash: " << r.error;
+      EXPECT_NE(r.error.find(c.message), std::string::npos) << args[0] << " on " << c.file << ": " << r.error;
+      EXPECT_EQ(slurp(c.file), before) << args[0] << " changed " << c.file;
+    }
+  }
+  // Missing: a clear error, and record does not invent a directory.
+  const auto missing = historian({"verify", "--db", path("nope.db")});
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_NE(missing.error.find("nope.db"), std::string::npos) << missing.error;
+  const auto nodir = historian({"record", "--db", path("no/such/dir.db"), "--domain", std::to_string(domain_), "--duration", "1"});
+  EXPECT_NE(nodir.exit_code, 0);
+  EXPECT_NE(nodir.error.find("does not exist"), std::string::npos) << nodir.error;
+  EXPECT_FALSE(fs::exists(path("no")));
+  // The good file is still good.
+  EXPECT_EQ(historian({"verify", "--db", good}).exit_code, 0);
+}

@@ -1,0 +1,421 @@
+// DDS Security with real processes (deploy/security/, scripts/make_certs.sh): a secured plant and
+// controller run the loop; three intruders (no certificate, a certificate of a foreign CA that
+// carries a genuine permissions document, a genuine identity with permissions it signed itself)
+// can neither read nor write any topic and the plant never applies their commands; and what
+// security costs in loop latency. The certificates are made by the script, in the test.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <optional>
+#include <sstream>
+
+#include "cstr/dds/endpoint.hpp"
+#include "cstr/dds/topics.hpp"
+#include "harness.hpp"
+
+using namespace std::chrono_literals;
+using cstr::test::Process;
+namespace fs = std::filesystem;
+namespace fdds = eprosima::fastdds::dds;
+
+namespace {
+
+int shell(const std::string& command) {
+  const int rc = std::system(command.c_str());
+  return WIFEXITED(rc) ? WEXITSTATUS(rc) : 128;
+}
+
+void copyFile(const fs::path& from, const fs::path& to) {
+  fs::copy_file(from, to, fs::copy_options::overwrite_existing);
+}
+
+void writeFile(const fs::path& p, const std::string& text) {
+  std::ofstream f(p);
+  f << text;
+}
+
+std::string readFile(const fs::path& p) {
+  std::ifstream f(p);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+// The security directories of the tests. Each is laid out as ParticipantOptions::security_dir
+// expects (identity_ca.pem, NAME_cert.pem, NAME_key.pem, permissions_ca.pem, governance.smime,
+// NAME_permissions.smime).
+struct Pki {
+  fs::path genuine;      // plant, pid, hybrid, historian (the test's observer), mallory (identity only)
+  fs::path foreign;      // "pid": certificate of a foreign identity CA + pid's genuine permissions
+  fs::path self_signed;  // "mallory": genuine identity; permissions and governance signed by mallory,
+                         // trusted through permissions_ca.pem = the identity CA (the one-CA setup)
+  fs::path self_signed_strict;  // the same, but with the genuine permissions CA
+  std::string error;
+};
+
+Pki makePki() {
+  Pki p;
+  const fs::path base = fs::temp_directory_path() / ("cstr-security-" + std::to_string(getpid()));
+  fs::remove_all(base);
+  fs::create_directories(base);
+  const std::string script = std::string(CSTR_SOURCE_DIR) + "/scripts/make_certs.sh";
+  // Every domain the harness hands out (20..219) is a live domain here.
+  const std::string env = "CSTR_LIVE_DOMAINS=0-230 CSTR_REPLAY_DOMAINS=231-232 ";
+  p.genuine = base / "genuine";
+  if (shell(env + script + " " + p.genuine.string() + " plant pid hybrid historian identity:mallory > " +
+            (base / "make_certs.log").string() + " 2>&1") != 0) {
+    p.error = "make_certs.sh failed: " + readFile(base / "make_certs.log");
+    return p;
+  }
+  // Foreign CA: a whole other PKI issues a certificate with the same subject as the genuine pid.
+  const fs::path foreign_pki = base / "foreign-pki";
+  if (shell(env + script + " " + foreign_pki.string() + " pid > " + (base / "make_certs_foreign.log").string() +
+            " 2>&1") != 0) {
+    p.error = "make_certs.sh (foreign) failed: " + readFile(base / "make_certs_foreign.log");
+    return p;
+  }
+  p.foreign = base / "foreign";
+  fs::create_directories(p.foreign);
+  copyFile(foreign_pki / "identity_ca.pem", p.foreign / "identity_ca.pem");
+  copyFile(foreign_pki / "pid_cert.pem", p.foreign / "pid_cert.pem");
+  copyFile(foreign_pki / "pid_key.pem", p.foreign / "pid_key.pem");
+  copyFile(p.genuine / "permissions_ca.pem", p.foreign / "permissions_ca.pem");
+  copyFile(p.genuine / "governance.smime", p.foreign / "governance.smime");
+  copyFile(p.genuine / "pid_permissions.smime", p.foreign / "pid_permissions.smime");  // public, copied
+
+  // Self-signed permissions: mallory holds a genuine identity and grants itself everything.
+  p.self_signed = base / "self-signed";
+  fs::create_directories(p.self_signed);
+  for (const char* f : {"identity_ca.pem", "mallory_cert.pem", "mallory_key.pem"})
+    copyFile(p.genuine / f, p.self_signed / f);
+  copyFile(p.genuine / "identity_ca.pem", p.self_signed / "permissions_ca.pem");
+  FILE* pipe = popen(("openssl x509 -in " + (p.genuine / "mallory_cert.pem").string() +
+                      " -noout -subject -nameopt RFC2253").c_str(),
+                     "r");
+  char line[512] = {};
+  if (pipe == nullptr || std::fgets(line, sizeof line, pipe) == nullptr) {
+    p.error = "openssl x509 -subject failed";
+    if (pipe) pclose(pipe);
+    return p;
+  }
+  pclose(pipe);
+  std::string subject = line;
+  subject = subject.substr(subject.find('=') + 1);
+  subject.erase(subject.find_last_not_of("\r\n") + 1);
+  writeFile(p.self_signed / "mallory_permissions.xml",
+            "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<dds><permissions><grant name=\"mallory\"><subject_name>" +
+                subject +
+                "</subject_name><validity><not_before>2000-01-01T00:00:00</not_before><not_after>2100-01-01T00:00:00"
+                "</not_after></validity><allow_rule><domains><id_range><min>0</min><max>232</max></id_range>"
+                "</domains><publish><topics><topic>*</topic></topics></publish><subscribe><topics><topic>*</topic>"
+                "</topics></subscribe></allow_rule><default>DENY</default></grant></permissions></dds>\n");
+  copyFile(p.genuine / "governance.xml", p.self_signed / "governance.xml");
+  const std::string sign = "openssl smime -sign -text -md sha256 -signer " + (p.genuine / "mallory_cert.pem").string() +
+                           " -inkey " + (p.genuine / "mallory_key.pem").string();
+  if (shell(sign + " -in " + (p.self_signed / "mallory_permissions.xml").string() + " -out " +
+            (p.self_signed / "mallory_permissions.smime").string()) != 0 ||
+      shell(sign + " -in " + (p.self_signed / "governance.xml").string() + " -out " +
+            (p.self_signed / "governance.smime").string()) != 0) {
+    p.error = "openssl smime -sign (mallory) failed";
+    return p;
+  }
+  p.self_signed_strict = base / "self-signed-strict";
+  fs::create_directories(p.self_signed_strict);
+  for (const auto& e : fs::directory_iterator(p.self_signed)) copyFile(e.path(), p.self_signed_strict / e.path().filename());
+  copyFile(p.genuine / "permissions_ca.pem", p.self_signed_strict / "permissions_ca.pem");
+  return p;
+}
+
+const Pki& pki() {
+  static const Pki p = makePki();
+  return p;
+}
+
+using MeasurementReader = cstr::dds::Reader<cstr::msg::Measurement, cstr::msg::MeasurementPubSubType>;
+using CommandReader = cstr::dds::Reader<cstr::msg::Command, cstr::msg::CommandPubSubType>;
+using CommandWriter = cstr::dds::Writer<cstr::msg::Command, cstr::msg::CommandPubSubType>;
+using SetpointWriter = cstr::dds::Writer<cstr::msg::Setpoint, cstr::msg::SetpointPubSubType>;
+
+const cstr::dds::ReaderQosEdit kNoDeadline = [](fdds::DataReaderQos& q) {
+  q.deadline().period = eprosima::fastrtps::c_TimeInfinite;
+};
+// The plant's command reader without timing: exclusive ownership like the plant's, so it sees
+// what the plant applies.
+const cstr::dds::ReaderQosEdit kCommandObserver = [](fdds::DataReaderQos& q) {
+  q.deadline().period = eprosima::fastrtps::c_TimeInfinite;
+  q.liveliness().lease_duration = eprosima::fastrtps::c_TimeInfinite;
+  q.history().depth = 1000;
+};
+
+class Security : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!pki().error.empty()) GTEST_FAIL() << pki().error;
+    cstr::test::cleanSharedMemory();
+    domain_ = cstr::test::uniqueDomain();
+  }
+  std::vector<std::string> args(std::vector<std::string> extra, bool secured = true) const {
+    std::vector<std::string> a{"--domain", std::to_string(domain_), "--log-level", "info"};
+    if (secured) a.insert(a.end(), {"--security", pki().genuine.string()});
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+  }
+  cstr::dds::ParticipantOptions observerOptions(bool secured = true) const {
+    // The test watches as the historian: an identity that may read every topic and write none.
+    return {domain_, "historian", "", secured ? pki().genuine.string() : ""};
+  }
+  int domain_ = 0;
+};
+
+// A secured observer inside the test process: every measurement, on its own thread.
+class Observer {
+ public:
+  explicit Observer(const cstr::dds::ParticipantOptions& o)
+      : participant_(o),
+        reader_(participant_, cstr::dds::topic::kMeasurement, "measurement_reader", &wake_, kNoDeadline),
+        thread_([this] { loop(); }) {}
+  ~Observer() {
+    stop_ = true;
+    wake_.notify();
+    thread_.join();
+  }
+  std::vector<cstr::msg::Measurement> measurements() {
+    std::lock_guard<std::mutex> l(mutex_);
+    return m_;
+  }
+  bool last(cstr::msg::Measurement& out) {
+    std::lock_guard<std::mutex> l(mutex_);
+    if (m_.empty()) return false;
+    out = m_.back();
+    return true;
+  }
+  bool underController(const std::string& id) {
+    cstr::msg::Measurement m;
+    return last(m) && m.applied_controller() == id;
+  }
+
+ private:
+  void loop() {
+    cstr::msg::Measurement m;
+    while (!stop_) {
+      wake_.waitFor(std::chrono::milliseconds(20));
+      std::lock_guard<std::mutex> l(mutex_);
+      while (reader_.take(m)) m_.push_back(m);
+    }
+  }
+  cstr::dds::Wakeup wake_;
+  cstr::dds::Participant participant_;
+  MeasurementReader reader_;
+  std::mutex mutex_;
+  std::vector<cstr::msg::Measurement> m_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+struct AttackResult {
+  int reader_matched = 0;
+  int command_writer_matched = 0;
+  int setpoint_writer_matched = 0;
+  size_t measurements_read = 0;
+  size_t commands_written = 0;
+  std::vector<std::string> refused_locally;  // endpoints the intruder's own access control refused
+};
+
+// For `window`: read measurements, write commands (strength above every controller, plausible
+// values answering the newest sample) and setpoints, as the participant `o`. An endpoint that the
+// intruder's own Fast DDS refuses to create (its permissions do not name the topic) is noted.
+AttackResult attack(const cstr::dds::ParticipantOptions& o, Observer& observer, const std::string& who,
+                    std::chrono::milliseconds window) {
+  cstr::dds::Participant p(o);
+  cstr::dds::Wakeup wake;
+  AttackResult r;
+  std::optional<MeasurementReader> reader;
+  std::optional<CommandWriter> commands;
+  std::optional<SetpointWriter> setpoints;
+  try {
+    reader.emplace(p, cstr::dds::topic::kMeasurement, "measurement_reader", &wake, kNoDeadline);
+  } catch (const cstr::dds::DdsError&) {
+    r.refused_locally.push_back("measurement reader");
+  }
+  try {
+    commands.emplace(p, cstr::dds::topic::kCommand, "command_writer",
+                     [](auto& q) { q.ownership_strength().value = 1'000'000; });
+  } catch (const cstr::dds::DdsError&) {
+    r.refused_locally.push_back("command writer");
+  }
+  try {
+    setpoints.emplace(p, cstr::dds::topic::kSetpoint, "state_writer");
+  } catch (const cstr::dds::DdsError&) {
+    r.refused_locally.push_back("setpoint writer");
+  }
+  cstr::msg::Measurement seen;
+  cstr::test::waitFor(
+      [&] {
+        while (reader && reader->take(seen)) ++r.measurements_read;
+        cstr::msg::Measurement m;
+        cstr::msg::Command c;
+        c.loop_id("R1");
+        c.controller_id(who);
+        c.u(0.9);
+        c.answers_seq(observer.last(m) ? m.seq() : 0);
+        c.active(true);
+        c.epoch(1'000'000);
+        if (commands) commands->write(c);
+        ++r.commands_written;
+        cstr::msg::Setpoint s;
+        s.loop_id("R1");
+        s.value(0.8);
+        s.requested_by(who);
+        if (setpoints) setpoints->write(s);
+        return false;  // the whole window, whatever happens
+      },
+      window);
+  r.reader_matched = reader ? reader->status().matched.load() : 0;
+  r.command_writer_matched = commands ? commands->status().matched.load() : 0;
+  r.setpoint_writer_matched = setpoints ? setpoints->status().matched.load() : 0;
+  std::string refused;
+  for (const auto& e : r.refused_locally) refused += " " + e;
+  std::printf("%s: reader matched %d, command writer matched %d, setpoint writer matched %d, %zu measurements read, "
+              "%zu commands written; refused by its own access control:%s\n",
+              who.c_str(), r.reader_matched, r.command_writer_matched, r.setpoint_writer_matched, r.measurements_read,
+              r.commands_written, refused.empty() ? " none" : refused.c_str());
+  return r;
+}
+
+void expectLockedOut(const AttackResult& r, Observer& observer, const std::string& who, double setpoint) {
+  EXPECT_EQ(r.reader_matched, 0) << who << "'s measurement reader matched the plant";
+  EXPECT_EQ(r.measurements_read, 0u) << who << " read measurements";
+  EXPECT_EQ(r.command_writer_matched, 0) << who << "'s command writer matched the plant";
+  EXPECT_EQ(r.setpoint_writer_matched, 0) << who << "'s setpoint writer matched";
+  EXPECT_GT(r.commands_written, 100u);
+  const auto ms = observer.measurements();
+  ASSERT_FALSE(ms.empty());
+  for (const auto& m : ms) {
+    ASSERT_NE(m.applied_controller(), who) << "sample " << m.seq() << " integrated " << who << "'s command";
+    ASSERT_EQ(m.setpoint(), setpoint) << "sample " << m.seq() << ": the setpoint moved";
+  }
+  EXPECT_EQ(ms.back().applied_controller(), "pid") << "the genuine controller lost the loop";
+}
+
+struct Latency {
+  std::vector<double> loop_ms;        // measurement stamp -> answering command received here
+  std::vector<double> controller_ms;  // measurement stamp -> command written (one hop + the law)
+};
+
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())))];
+}
+
+std::string summary(const std::vector<double>& v) {
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "p50 %.3f  p90 %.3f  p99 %.3f  max %.3f ms (n = %zu)", percentile(v, 0.5),
+                percentile(v, 0.9), percentile(v, 0.99), percentile(v, 1.0), v.size());
+  return buf;
+}
+
+}  // namespace
+
+TEST_F(Security, SecuredLoopRuns) {
+  Observer observer(observerOptions());
+  Process plant("cstr-plant", args({"--setpoint", "1.15"}));
+  Process pid("cstr-controller", args({"--id", "pid", "--algorithm", "pid", "--priority", "10"}));
+  ASSERT_TRUE(cstr::test::waitFor([&] { return observer.underController("pid"); }, 60s)) << plant.log() << pid.log();
+  const auto n = observer.measurements().size();
+  ASSERT_TRUE(cstr::test::waitFor([&] { return observer.measurements().size() > n + 200; }, 30s));
+  const auto ms = observer.measurements();
+  for (size_t i = 1; i < ms.size(); ++i) ASSERT_EQ(ms[i].seq(), ms[i - 1].seq() + 1) << "secured sample lost";
+  EXPECT_EQ(ms.back().mode(), cstr::msg::PLANT_NORMAL);
+  // An observer without security on the same domain sees nothing of it.
+  Observer outsider(observerOptions(false));
+  EXPECT_FALSE(cstr::test::waitFor([&] { return !outsider.measurements().empty(); }, 3s));
+}
+
+TEST_F(Security, ParticipantWithoutCertificateCanNeitherReadNorWrite) {
+  Observer observer(observerOptions());
+  Process plant("cstr-plant", args({"--setpoint", "1.15"}));
+  Process pid("cstr-controller", args({"--id", "pid", "--algorithm", "pid", "--priority", "10"}));
+  ASSERT_TRUE(cstr::test::waitFor([&] { return observer.underController("pid"); }, 60s)) << plant.log();
+  const auto r = attack({domain_, "intruder", "", ""}, observer, "intruder", 5000ms);
+  expectLockedOut(r, observer, "intruder", 1.15);
+}
+
+TEST_F(Security, ForeignCaCertificateCanNeitherReadNorWrite) {
+  Observer observer(observerOptions());
+  Process plant("cstr-plant", args({"--setpoint", "1.15"}));
+  Process pid("cstr-controller", args({"--id", "pid", "--algorithm", "pid", "--priority", "10"}));
+  ASSERT_TRUE(cstr::test::waitFor([&] { return observer.underController("pid"); }, 60s)) << plant.log();
+  // Same subject as the genuine pid and pid's genuine (public) permissions document: only the
+  // issuer differs. Its own Fast DDS accepts the set; the plant's authentication does not.
+  AttackResult r;
+  ASSERT_NO_THROW(r = attack({domain_, "pid", "", pki().foreign.string()}, observer, "pid-forged", 5000ms));
+  // pid's permissions allow these two locally: what keeps them out is the plant's side.
+  EXPECT_EQ(std::count(r.refused_locally.begin(), r.refused_locally.end(), "command writer"), 0);
+  EXPECT_EQ(std::count(r.refused_locally.begin(), r.refused_locally.end(), "measurement reader"), 0);
+  expectLockedOut(r, observer, "pid-forged", 1.15);
+}
+
+TEST_F(Security, SelfSignedPermissionsCanNeitherReadNorWrite) {
+  Observer observer(observerOptions());
+  Process plant("cstr-plant", args({"--setpoint", "1.15"}));
+  Process pid("cstr-controller", args({"--id", "pid", "--algorithm", "pid", "--priority", "10"}));
+  ASSERT_TRUE(cstr::test::waitFor([&] { return observer.underController("pid"); }, 60s)) << plant.log();
+  // With the genuine permissions CA, mallory's own participant refuses its self-signed documents.
+  EXPECT_THROW(cstr::dds::Participant({domain_, "mallory", "", pki().self_signed_strict.string()}),
+               cstr::dds::DdsError);
+  // Trusting the identity CA for permissions too (the one-CA set-up), its own Fast DDS accepts
+  // them; the plant, whose permissions CA is a different one, does not.
+  AttackResult r;
+  ASSERT_NO_THROW(r = attack({domain_, "mallory", "", pki().self_signed.string()}, observer, "mallory", 5000ms));
+  EXPECT_TRUE(r.refused_locally.empty()) << "mallory's own grant allows everything";
+  expectLockedOut(r, observer, "mallory", 1.15);
+}
+
+// Loop latency with and without security: from the plant's measurement stamp to the arrival of
+// the answering command at a reader like the plant's (the round trip plant -> controller ->
+// plant on one clock), and to the controller's write (one hop plus the control law).
+TEST_F(Security, LatencyCostOfSecurity) {
+  size_t samples = 1000;
+  if (const char* n = std::getenv("CSTR_SECURITY_LATENCY_SAMPLES")) samples = std::max<size_t>(100, std::stoul(n));
+  auto measure = [&](bool secured) {
+    Latency lat;
+    cstr::dds::Participant p(observerOptions(secured));
+    cstr::dds::Wakeup wake;
+    CommandReader commands(p, cstr::dds::topic::kCommand, "command_reader", &wake, kCommandObserver);
+    Process plant("cstr-plant", args({"--setpoint", "1.15"}, secured));
+    Process pid("cstr-controller", args({"--id", "pid", "--algorithm", "pid", "--priority", "10"}, secured));
+    cstr::msg::Command c;
+    fdds::SampleInfo info;
+    size_t warmup = 0;
+    const bool done = cstr::test::waitFor(
+        [&] {
+          while (commands.take(c, &info)) {
+            if (++warmup <= 100) continue;  // discovery and the first writes
+            int64_t received = info.reception_timestamp.to_ns();
+            if (received <= 0) received = cstr::dds::wallNowNs();  // not stamped: take it now
+            lat.loop_ms.push_back(static_cast<double>(received - c.measurement_wall_ns()) / 1e6);
+            lat.controller_ms.push_back(static_cast<double>(c.wall_time_ns() - c.measurement_wall_ns()) / 1e6);
+          }
+          return lat.loop_ms.size() >= samples;
+        },
+        std::chrono::milliseconds(60000 + 50 * static_cast<int64_t>(samples)));
+    EXPECT_TRUE(done) << (secured ? "secured" : "unsecured") << ": " << lat.loop_ms.size() << " samples\n"
+                      << plant.log() << pid.log();
+    return lat;
+  };
+  const Latency plain = measure(false);
+  const Latency secured = measure(true);
+  std::printf("loop latency unsecured: %s\n", summary(plain.loop_ms).c_str());
+  std::printf("loop latency secured:   %s\n", summary(secured.loop_ms).c_str());
+  std::printf("controller hop unsecured: %s\n", summary(plain.controller_ms).c_str());
+  std::printf("controller hop secured:   %s\n", summary(secured.controller_ms).c_str());
+  std::printf("security cost (p50 loop): %.3f ms\n", percentile(secured.loop_ms, 0.5) - percentile(plain.loop_ms, 0.5));
+  // Security must leave the loop well inside its deadline (3 periods = 30 ms).
+  EXPECT_LT(percentile(secured.loop_ms, 0.5), 10.0);
+}

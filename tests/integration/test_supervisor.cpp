@@ -1,0 +1,607 @@
+// cstr-supervisor and cstrctl against the real plant and controllers over DDS on loopback:
+// refusals with their exit codes and messages, status contents, live swaps with bump and
+// sample-sequence checks, tuning, failover, and a kill -9 restart of the supervisor.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "cstr/dds/endpoint.hpp"
+#include "cstr/dds/topics.hpp"
+#include "harness.hpp"
+
+namespace cstr::test {
+namespace {
+
+using json = nlohmann::json;
+using namespace std::chrono_literals;
+
+/// Every measurement the plant publishes, recorded by a reader of our own: the judge of
+/// "the plant never stops" and "no control period without a command".
+class MeasurementRecorder {
+ public:
+  struct Sample {
+    uint64_t seq;
+    double u_applied;
+    std::string applied_controller;
+    cstr::msg::PlantMode mode;
+    int64_t wall_ns;  // the plant's publication stamp
+  };
+  explicit MeasurementRecorder(int domain)
+      : participant_(dds::ParticipantOptions{domain, "test-recorder", "", ""}),
+        reader_(participant_, dds::topic::kMeasurement, "measurement_reader", &wake_),
+        thread_([this] { loop(); }) {}
+  ~MeasurementRecorder() {
+    stop_ = true;
+    wake_.notify();
+    thread_.join();
+  }
+  MeasurementRecorder(const MeasurementRecorder&) = delete;
+  MeasurementRecorder& operator=(const MeasurementRecorder&) = delete;
+
+  std::vector<Sample> samples() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return samples_;
+  }
+  std::size_t size() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return samples_.size();
+  }
+  /// The last sample seen, if any.
+  std::optional<Sample> last() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (samples_.empty()) return std::nullopt;
+    return samples_.back();
+  }
+
+ private:
+  void loop() {
+    cstr::msg::Measurement m;
+    while (!stop_) {
+      wake_.waitFor(20ms);
+      while (reader_.take(m)) {
+        std::lock_guard<std::mutex> lock(mutex_);
+        samples_.push_back({m.seq(), m.u_applied(), m.applied_controller(), m.mode(), m.wall_time_ns()});
+      }
+    }
+  }
+  dds::Participant participant_;
+  dds::Wakeup wake_;
+  dds::Reader<cstr::msg::Measurement, cstr::msg::MeasurementPubSubType> reader_;
+  mutable std::mutex mutex_;
+  std::vector<Sample> samples_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;  // last: started after, joined before everything it uses
+};
+
+using Samples = std::vector<MeasurementRecorder::Sample>;
+
+/// A run of consecutive samples the plant published in fail-safe (no fresh command).
+struct FailSafeEpisode {
+  std::size_t first = 0;  // indices into the samples
+  std::size_t last = 0;
+  bool plant_stalled = false;  // the plant itself published late just before or during it
+};
+
+/// The plant judges a command fresh by wall time since it arrived (3 periods = 30 ms), so when the
+/// plant's own thread is descheduled for that long (a loaded 2-core test machine), it holds its
+/// input for a few samples with every controller answering on time. Such episodes are told apart
+/// from missing commands by the plant's publication stamps: an interval above 1.5 periods within
+/// the 4 samples before the episode or inside it.
+std::vector<FailSafeEpisode> failSafeEpisodes(const Samples& s) {
+  constexpr int64_t kLate = 15'000'000;  // [ns] 1.5 periods of 10 ms
+  std::vector<FailSafeEpisode> out;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const bool held = s[i].mode != cstr::msg::PLANT_NORMAL || s[i].applied_controller.empty();
+    if (!held) continue;
+    if (!out.empty() && out.back().last + 1 == i) {
+      out.back().last = i;
+    } else {
+      out.push_back({i, i, false});
+    }
+  }
+  for (auto& e : out)
+    for (std::size_t k = e.first >= 4 ? e.first - 4 : 1; k <= e.last && k < s.size(); ++k)
+      if (k > 0 && s[k].wall_ns - s[k - 1].wall_ns > kLate) e.plant_stalled = true;
+  return out;
+}
+
+/// The plant never stopped: seq consecutive. Fail-safe samples not explained by a stall of the
+/// plant itself (see failSafeEpisodes) are held to `max_unexplained`; all are reported.
+void expectUnbroken(const Samples& s, std::size_t max_unexplained = 0) {
+  ASSERT_GT(s.size(), 10u) << "too few measurements recorded";
+  std::size_t gaps = 0;
+  for (std::size_t i = 1; i < s.size(); ++i)
+    if (s[i].seq != s[i - 1].seq + 1) {
+      ++gaps;
+      ADD_FAILURE() << "sample sequence broken: " << s[i - 1].seq << " -> " << s[i].seq;
+    }
+  EXPECT_EQ(gaps, 0u);
+  std::size_t held = 0;
+  std::size_t unexplained = 0;
+  std::string where;
+  for (const auto& e : failSafeEpisodes(s)) {
+    const std::size_t n = e.last - e.first + 1;
+    held += n;
+    if (!e.plant_stalled) unexplained += n;
+    where += " " + std::to_string(s[e.first].seq) + "+" + std::to_string(n) + (e.plant_stalled ? "(plant late)" : "");
+  }
+  EXPECT_LE(unexplained, max_unexplained) << "fail-safe samples with the plant on time:" << where;
+  int64_t longest = 0;
+  uint64_t longest_at = 0;
+  for (std::size_t i = 1; i < s.size(); ++i)
+    if (s[i].wall_ns - s[i - 1].wall_ns > longest) {
+      longest = s[i].wall_ns - s[i - 1].wall_ns;
+      longest_at = s[i].seq;
+    }
+  std::cout << "[ measured ] " << s.size() << " samples from " << s.front().seq << ", " << gaps << " gap(s), " << held
+            << " in fail-safe (" << unexplained << " with the plant on time)" << where
+            << "; longest publication interval " << static_cast<double>(longest) / 1e6 << " ms before sample "
+            << longest_at << "\n";
+}
+
+/// A supervisor action never costs a control period: no fail-safe episode with the plant on
+/// time within `radius` samples of a change of the applied controller.
+void expectCommandedAround(const Samples& s, std::size_t radius = 10) {
+  const auto episodes = failSafeEpisodes(s);
+  for (std::size_t i = 1; i < s.size(); ++i) {
+    if (s[i].applied_controller == s[i - 1].applied_controller || s[i].applied_controller.empty() ||
+        s[i - 1].applied_controller.empty())
+      continue;
+    for (const auto& e : episodes)
+      if (!e.plant_stalled && e.last + radius >= i && e.first <= i + radius)
+        ADD_FAILURE() << "fail-safe at samples " << s[e.first].seq << ".." << s[e.last].seq
+                      << " with the plant on time, next to the change to '" << s[i].applied_controller << "' at "
+                      << s[i].seq;
+  }
+}
+
+/// Fail-safe samples with the plant on time allowed anywhere in a run: on a 2-core machine shared
+/// with parallel builds the controllers' threads are descheduled for 30 ms now and then too. The
+/// plant's own fail-safe behaviour is tested in test_control_loop.cpp; here only the samples next
+/// to a supervisor action are held to zero (expectCommandedAround). 2 % of the run, at least 3.
+std::size_t hiccupAllowance(const Samples& s) { return std::max<std::size_t>(3, s.size() / 50); }
+
+class SupervisorTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    cleanSharedMemory();
+    domain_ = uniqueDomain();
+  }
+
+  std::string d() const { return std::to_string(domain_); }
+
+  Process startPlant() { return Process("cstr-plant", {"--domain", d(), "--log-level", "warn"}); }
+  Process startController(const std::string& id, const std::string& algorithm, int priority) {
+    return Process("cstr-controller", {"--domain", d(), "--id", id, "--algorithm", algorithm, "--priority",
+                                       std::to_string(priority), "--log-level", "warn"});
+  }
+  Process startSupervisor(std::vector<std::string> extra = {}) {
+    std::vector<std::string> args{"--domain", d(), "--log-level", "info"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return Process("cstr-supervisor", args);
+  }
+
+  RunResult ctl(std::vector<std::string> args) {
+    std::vector<std::string> all{"--domain", d()};
+    all.insert(all.end(), args.begin(), args.end());
+    return run("cstrctl", all, 30s);
+  }
+  /// cstrctl --json ...: the parsed reply, or null if cstrctl printed no JSON.
+  json ctlJson(std::vector<std::string> args, int* exit_code = nullptr) {
+    args.insert(args.begin(), "--json");
+    const auto r = ctl(args);
+    if (exit_code) *exit_code = r.exit_code;
+    json j = json::parse(r.output, nullptr, false);
+    return j.is_discarded() ? json() : j;
+  }
+  json status() { return ctlJson({"status", "--timeout", "3"}); }
+
+  /// Waits until status shows `active` in charge, applied by the plant, every listed controller
+  /// alive and no alarm left.
+  bool waitForSteady(const std::string& active, const std::vector<std::string>& controllers,
+                     std::chrono::milliseconds timeout = 25s) {
+    return waitFor(
+        [&] {
+          try {
+            const json s = status();
+            if (!s.value("ok", false)) return false;
+            const json& b = s.at("body");
+            if (b.at("active").at("id") != active || b.at("plant").is_null()) return false;
+            if (b.at("plant").at("applied_controller") != active || b.at("plant").at("mode") != "normal") return false;
+            if (!b.at("alarms").empty()) return false;
+            for (const auto& id : controllers) {
+              bool alive = false;
+              for (const auto& c : b.at("controllers"))
+                if (c.at("id") == id && c.at("alive") == true) alive = true;
+              if (!alive) return false;
+            }
+            return true;
+          } catch (const std::exception&) {
+            return false;
+          }
+        },
+        timeout);
+  }
+
+  static bool hasEvent(const json& events_reply, const std::string& code) {
+    for (const auto& e : events_reply.at("body").at("events"))
+      if (e.at("code") == code) return true;
+    return false;
+  }
+
+  int domain_ = 0;
+};
+
+TEST_F(SupervisorTest, SupervisorCliTimesOutWithoutSupervisor) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto r = ctl({"--timeout", "1", "status"});
+  const auto took = std::chrono::steady_clock::now() - t0;
+  EXPECT_EQ(r.exit_code, 4) << r.error;
+  EXPECT_NE(r.error.find("no supervisor on domain " + d() + " loop R1 within 1 s"), std::string::npos) << r.error;
+  EXPECT_LT(took, 10s);
+  // Options after the subcommand, and the JSON form of the same failure.
+  const auto j = ctl({"status", "--timeout", "0.5", "--json", "--loop", "R7"});
+  EXPECT_EQ(j.exit_code, 4);
+  const json body = json::parse(j.output, nullptr, false);
+  ASSERT_FALSE(body.is_discarded()) << j.output;
+  EXPECT_EQ(body["ok"], false);
+  EXPECT_NE(body["message"].get<std::string>().find("loop R7"), std::string::npos);
+}
+
+TEST_F(SupervisorTest, SupervisorRefusesBadSetpointsWithExitCodesAndMessages) {
+  auto plant = startPlant();
+  auto sup = startSupervisor();
+  ASSERT_TRUE(waitFor([&] { return status().value("ok", false); }, 20s)) << sup.log();
+  const double before = status()["body"]["plant"]["setpoint"].get<double>();
+
+  auto r = ctl({"setpoint", "1.3"});
+  EXPECT_EQ(r.exit_code, 1) << r.error;
+  EXPECT_NE(r.error.find("setpoint C_B = 1.3 mol/L is unreachable"), std::string::npos) << r.error;
+  EXPECT_NE(r.error.find("allowed: [0, 1.2659] mol/L"), std::string::npos) << r.error;
+
+  r = ctl({"setpoint", "nan"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.error.find("'nan' is not a finite number"), std::string::npos) << r.error;
+  r = ctl({"setpoint", "abc"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.error.find("'abc' is not a number"), std::string::npos) << r.error;
+  r = ctl({"setpoint", "-0.2"});
+  EXPECT_EQ(r.exit_code, 1) << r.error;
+  r = ctl({"disturb", "--caf", "250"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.error.find("allowed: [0, 100] mol/L"), std::string::npos) << r.error;
+
+  // None of it reached the plant; the refusals are on record.
+  EXPECT_EQ(status()["body"]["plant"]["setpoint"].get<double>(), before);
+  const json ev = ctlJson({"events", "--last", "100"});
+  EXPECT_TRUE(hasEvent(ev, "setpoint.refused"));
+  EXPECT_TRUE(hasEvent(ev, "disturbance.refused"));
+
+  // A reachable one is applied, and the reply waits for the plant to echo it.
+  int rc = -1;
+  const json ok = ctlJson({"setpoint", "1.0"}, &rc);
+  EXPECT_EQ(rc, 0) << ok.dump();
+  EXPECT_EQ(ok["body"]["setpoint"], 1.0);
+  EXPECT_EQ(status()["body"]["plant"]["setpoint"].get<double>(), 1.0);
+  EXPECT_EQ(sup.stop(), 0);
+}
+
+TEST_F(SupervisorTest, SupervisorAnswersHostileRequestsAsBadRequests) {
+  auto plant = startPlant();
+  auto sup = startSupervisor();
+  ASSERT_TRUE(waitFor([&] { return status().value("ok", false); }, 20s)) << sup.log();
+
+  dds::Participant p(dds::ParticipantOptions{domain_, "test-hostile", "", ""});
+  dds::Wakeup wake;
+  dds::Writer<cstr::msg::Request, cstr::msg::RequestPubSubType> requests(p, dds::topic::kRequest, "request_writer");
+  dds::Reader<cstr::msg::Reply, cstr::msg::ReplyPubSubType> replies(p, dds::topic::kReply, "request_reader", &wake);
+  ASSERT_TRUE(requests.waitForMatched(1, 10s));
+  ASSERT_TRUE(replies.waitForMatched(1, 10s));
+
+  uint64_t id = 0;
+  auto ask = [&](const std::string& command, std::vector<std::string> args) -> std::optional<cstr::msg::Reply> {
+    cstr::msg::Request r;
+    r.loop_id("R1");
+    r.client_id("hostile-test");
+    r.request_id(++id);
+    r.command(command);
+    r.args(std::move(args));
+    std::optional<cstr::msg::Reply> got;
+    // Repeated like cstrctl does: the supervisor answers a repeat from its cache, never twice.
+    waitFor(
+        [&] {
+          requests.write(r);
+          cstr::msg::Reply y;
+          for (int i = 0; i < 50 && !got; ++i) {
+            while (replies.take(y))
+              if (y.client_id() == "hostile-test" && y.request_id() == r.request_id()) got = y;
+            if (!got) wake.waitFor(10ms);
+          }
+          return got.has_value();
+        },
+        10s);
+    return got;
+  };
+  const std::vector<std::pair<std::string, std::vector<std::string>>> bad = {
+      {"reboot", {}},
+      {"\xc3\x28\xff", {"\xfe"}},
+      {"setpoint", {}},
+      {"setpoint", {"nan"}},
+      {"setpoint", {"inf"}},
+      {"setpoint", {"1e999"}},
+      {"setpoint", {"1.0", "2.0"}},
+      {"setpoint", {"1.0", "timeout_ms=-5"}},
+      {"swap", {}},
+      {"swap", {std::string("\xff\xfe pid", 6)}},
+      {"swap", std::vector<std::string>(1000, "pid")},
+      {"swap", {std::string(5000, 'x')}},
+      {"tune", {"pid", "kp=nan"}},
+      {"tune", {"pid", "kp"}},
+      {"tune", {"pid", "kp=1", "kp=2"}},
+      {"disturb", {"caf=abc"}},
+      {"disturb", {"cb=1"}},
+      {"events", {"last=0"}},
+      {"status", {"extra"}},
+  };
+  for (const auto& [command, args] : bad) {
+    const auto y = ask(command, args);
+    ASSERT_TRUE(y.has_value()) << "no reply to '" << command << "'\n" << sup.log();
+    EXPECT_FALSE(y->ok());
+    EXPECT_EQ(y->code(), 2) << command << ": " << y->message();
+    EXPECT_FALSE(y->message().empty());
+  }
+  // A well-formed one still works, and the plant never saw a bad setpoint.
+  const auto s = ask("status", {});
+  ASSERT_TRUE(s.has_value());
+  EXPECT_EQ(s->code(), 0);
+  const json body = json::parse(s->body_json());
+  EXPECT_TRUE(std::isfinite(body["plant"]["setpoint"].get<double>()));
+  EXPECT_TRUE(sup.running());
+  EXPECT_EQ(sup.stop(), 0);
+}
+
+TEST_F(SupervisorTest, SupervisorStatusJsonContents) {
+  auto plant = startPlant();
+  auto pid = startController("pid", "pid", 10);
+  auto hybrid = startController("hybrid", "hybrid", 5);
+  auto sup = startSupervisor({"--initial-controller", "pid"});
+  ASSERT_TRUE(waitForSteady("pid", {"pid", "hybrid"})) << sup.log();
+
+  int rc = -1;
+  const json s = ctlJson({"status"}, &rc);
+  EXPECT_EQ(rc, 0);
+  EXPECT_EQ(s["ok"], true);
+  EXPECT_EQ(s["code"], 0);
+  const json& b = s["body"];
+  EXPECT_EQ(b["loop"], "R1");
+  for (const char* k :
+       {"seq", "model_time", "c_a", "c_b", "c_af", "setpoint", "u_applied", "applied_controller", "mode"})
+    EXPECT_TRUE(b["plant"].contains(k)) << k;
+  EXPECT_GT(b["plant"]["seq"].get<uint64_t>(), 0u);
+  EXPECT_EQ(b["plant"]["c_af"], 10.0);
+  EXPECT_TRUE(b["setpoint"].is_number());
+  EXPECT_EQ(b["setpoint"], b["plant"]["setpoint"]);
+  EXPECT_EQ(b["active"]["id"], "pid");
+  EXPECT_GE(b["active"]["epoch"].get<int>(), 1);
+  ASSERT_EQ(b["controllers"].size(), 2u);
+  for (const auto& c : b["controllers"]) {
+    EXPECT_EQ(c["alive"], true);
+    if (c["id"] == "pid") {
+      EXPECT_EQ(c["algorithm"], "pid");
+      EXPECT_EQ(c["role"], "active");
+      EXPECT_EQ(c["strength"].get<int>(), 1000 + b["active"]["epoch"].get<int>());
+      EXPECT_TRUE(c["parameters"].contains("kp"));
+    } else {
+      EXPECT_EQ(c["id"], "hybrid");
+      EXPECT_EQ(c["algorithm"], "hybrid");
+      EXPECT_EQ(c["role"], "standby");
+      EXPECT_EQ(c["strength"], 5);
+    }
+  }
+  EXPECT_TRUE(b["alarms"].is_array());
+  EXPECT_TRUE(b["alarms"].empty());
+
+  const json cs = ctlJson({"controllers"});
+  EXPECT_EQ(cs["body"]["controllers"].size(), 2u);
+  const json ev = ctlJson({"events", "--last", "5"});
+  EXPECT_EQ(ev["body"]["events"].size(), 5u);
+  const json all = ctlJson({"events", "--last", "1000"});
+  EXPECT_TRUE(hasEvent(all, "supervisor.started"));
+  EXPECT_TRUE(hasEvent(all, "supervisor.recovered"));
+  EXPECT_TRUE(hasEvent(all, "controller.selected"));
+
+  // The human form: a table with both controllers.
+  const auto text = ctl({"status"});
+  EXPECT_EQ(text.exit_code, 0);
+  EXPECT_NE(text.output.find("active: pid (epoch"), std::string::npos) << text.output;
+  EXPECT_NE(text.output.find("hybrid"), std::string::npos);
+  EXPECT_NE(text.output.find("alarms: none"), std::string::npos);
+}
+
+TEST_F(SupervisorTest, SupervisorSwapsPidHybridPidBumplessWithUnbrokenSamples) {
+  auto plant = startPlant();
+  auto pid = startController("pid", "pid", 10);
+  auto hybrid = startController("hybrid", "hybrid", 5);
+  auto sup = startSupervisor({"--initial-controller", "pid"});
+  ASSERT_TRUE(waitForSteady("pid", {"pid", "hybrid"})) << sup.log();
+  MeasurementRecorder rec(domain_);
+  ASSERT_TRUE(waitFor([&] { return rec.size() > 50; }, 10s));
+  const int epoch0 = status()["body"]["active"]["epoch"].get<int>();
+
+  int rc = -1;
+  const json to_hybrid = ctlJson({"swap", "hybrid"}, &rc);
+  ASSERT_EQ(rc, 0) << to_hybrid.dump();
+  const json& h = to_hybrid["body"];
+  EXPECT_EQ(h["controller"], "hybrid");
+  EXPECT_EQ(h["epoch"].get<int>(), epoch0 + 1);
+  EXPECT_LT(std::abs(h["bump"].get<double>()), 0.05) << h.dump();
+  EXPECT_NEAR(h["bump"].get<double>(), h["u_after"].get<double>() - h["u_before"].get<double>(), 1e-12);
+  EXPECT_LT(h["elapsed_ms"].get<int>(), 1000);
+  std::cout << "[ measured ] swap pid->hybrid: " << h["elapsed_ms"] << " ms, bump " << h["bump"] << " 1/min\n";
+
+  // Some time under the hybrid, then back.
+  const auto n = rec.size();
+  ASSERT_TRUE(waitFor([&] { return rec.size() > n + 100; }, 10s));
+  const auto text = ctl({"swap", "pid"});
+  ASSERT_EQ(text.exit_code, 0) << text.error;
+  EXPECT_NE(text.output.find("swap to pid applied at sample "), std::string::npos) << text.output;
+  EXPECT_NE(text.output.find(" 1/min, "), std::string::npos);
+  const json st = status();
+  EXPECT_EQ(st["body"]["active"]["id"], "pid");
+  EXPECT_EQ(st["body"]["active"]["epoch"].get<int>(), epoch0 + 2);
+
+  // The reported sample is where the plant's input source changed, as the plant itself saw it.
+  const auto m = rec.size();
+  ASSERT_TRUE(waitFor([&] { return rec.size() > m + 20; }, 10s));
+  const auto samples = rec.samples();
+  const auto sample = h["sample"].get<uint64_t>();
+  bool checked = false;
+  for (std::size_t i = 1; i < samples.size(); ++i)
+    if (samples[i].seq == sample) {
+      EXPECT_EQ(samples[i].applied_controller, "hybrid");
+      EXPECT_EQ(samples[i - 1].applied_controller, "pid");
+      EXPECT_NEAR(samples[i].u_applied - samples[i - 1].u_applied, h["bump"].get<double>(), 1e-12);
+      checked = true;
+    }
+  EXPECT_TRUE(checked) << "sample " << sample << " not recorded";
+  // Every swap's bump stays within the controller's own step, and no sample was missed.
+  for (std::size_t i = 1; i < samples.size(); ++i) {
+    if (samples[i].applied_controller != samples[i - 1].applied_controller) {
+      EXPECT_LT(std::abs(samples[i].u_applied - samples[i - 1].u_applied), 0.05) << "at sample " << samples[i].seq;
+    }
+  }
+  expectCommandedAround(samples);
+  expectUnbroken(samples, hiccupAllowance(samples));
+
+  // Refusals name the known controllers.
+  auto r = ctl({"swap", "pid"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.error.find("already active"), std::string::npos) << r.error;
+  EXPECT_NE(r.error.find("hybrid (standby, alive)"), std::string::npos) << r.error;
+  r = ctl({"swap", "nosuch"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.error.find("'nosuch' is unknown"), std::string::npos) << r.error;
+  EXPECT_NE(r.error.find("pid (active, alive)"), std::string::npos) << r.error;
+  EXPECT_TRUE(plant.running());
+}
+
+TEST_F(SupervisorTest, SupervisorTuneAcceptedAndRefused) {
+  auto plant = startPlant();
+  auto pid = startController("pid", "pid", 10);
+  auto sup = startSupervisor({"--initial-controller", "pid"});
+  ASSERT_TRUE(waitForSteady("pid", {"pid"})) << sup.log();
+
+  int rc = -1;
+  const json ok = ctlJson({"tune", "pid", "kp=0.25", "ki=1.0"}, &rc);
+  EXPECT_EQ(rc, 0) << ok.dump();
+  EXPECT_EQ(ok["body"]["ok"], true);
+  EXPECT_EQ(ok["body"]["parameters"]["kp"], 0.25);
+  const json cs = ctlJson({"controllers"});
+  EXPECT_EQ(cs["body"]["controllers"][0]["parameters"]["kp"], 0.25);
+  EXPECT_EQ(cs["body"]["controllers"][0]["parameters"]["ki"], 1.0);
+
+  auto r = ctl({"tune", "pid", "kp=-1"});
+  EXPECT_EQ(r.exit_code, 1) << r.error;
+  EXPECT_NE(r.error.find("kp"), std::string::npos) << r.error;
+  r = ctl({"tune", "pid", "no_such_gain=1"});
+  EXPECT_EQ(r.exit_code, 1) << r.error;
+  EXPECT_NE(r.error.find("no_such_gain"), std::string::npos) << r.error;
+  r = ctl({"tune", "ghost", "kp=1"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.error.find("'ghost' is unknown"), std::string::npos) << r.error;
+  r = ctl({"tune", "pid", "kp=abc"});
+  EXPECT_EQ(r.exit_code, 2);
+  r = ctl({"tune", "pid", "kp"});
+  EXPECT_EQ(r.exit_code, 2);
+  // A refused set changed nothing.
+  EXPECT_EQ(ctlJson({"controllers"})["body"]["controllers"][0]["parameters"]["kp"], 0.25);
+  const json ev = ctlJson({"events", "--last", "200"});
+  EXPECT_TRUE(hasEvent(ev, "tune.forwarded"));
+  EXPECT_TRUE(hasEvent(ev, "tune.result"));
+}
+
+TEST_F(SupervisorTest, SupervisorFailoverAfterKillOfActiveController) {
+  auto plant = startPlant();
+  auto pid = startController("pid", "pid", 10);
+  auto hybrid = startController("hybrid", "hybrid", 5);
+  auto sup = startSupervisor({"--initial-controller", "pid"});
+  ASSERT_TRUE(waitForSteady("pid", {"pid", "hybrid"})) << sup.log();
+  MeasurementRecorder rec(domain_);
+  ASSERT_TRUE(waitFor([&] { return rec.size() > 50; }, 10s));
+  const int epoch0 = status()["body"]["active"]["epoch"].get<int>();
+
+  pid.kill9();
+  ASSERT_TRUE(waitFor(
+      [&] {
+        const json s = status();
+        return s.value("ok", false) && s["body"]["active"]["id"] == "hybrid";
+      },
+      15s))
+      << sup.log();
+  const json s = status();
+  EXPECT_EQ(s["body"]["active"]["epoch"].get<int>(), epoch0 + 1);
+  const json ev = ctlJson({"events", "--last", "200"});
+  ASSERT_TRUE(hasEvent(ev, "failover"));
+  for (const auto& e : ev["body"]["events"])
+    if (e["code"] == "failover") {
+      EXPECT_NE(e["text"].get<std::string>().find("'pid' lost; 'hybrid' took over at sample"), std::string::npos)
+          << e["text"];
+      EXPECT_EQ(e["severity"], "alarm");
+    }
+  ASSERT_TRUE(waitForSteady("hybrid", {"hybrid"}, 10s));
+  // The take-over itself is the plant's and DDS's (command lease and deadline): a sample or
+  // two of fail-safe hold may fall into it; the sequence itself must not break.
+  const auto samples = rec.samples();
+  expectUnbroken(samples, 3 + hiccupAllowance(samples));
+}
+
+TEST_F(SupervisorTest, SupervisorKillNineRestartKeepsEpochActiveAndSetpoint) {
+  auto plant = startPlant();
+  auto pid = startController("pid", "pid", 10);
+  auto hybrid = startController("hybrid", "hybrid", 5);
+  std::optional<Process> sup;
+  sup.emplace(startSupervisor({"--initial-controller", "pid"}));
+  ASSERT_TRUE(waitForSteady("pid", {"pid", "hybrid"})) << sup->log();
+  ASSERT_EQ(ctl({"swap", "hybrid"}).exit_code, 0);
+  ASSERT_EQ(ctl({"setpoint", "1.05"}).exit_code, 0);
+  MeasurementRecorder rec(domain_);
+  ASSERT_TRUE(waitForSteady("hybrid", {"pid", "hybrid"}));
+  const json before = status()["body"];
+
+  sup->kill9();
+  cleanSharedMemory();
+  // The plant and the controllers carry on without it.
+  EXPECT_EQ(ctl({"--timeout", "0.5", "status"}).exit_code, 4);
+  // Restarted with the same command line: --initial-controller must not win over what others hold.
+  sup.emplace(startSupervisor({"--initial-controller", "pid"}));
+  ASSERT_TRUE(waitForSteady("hybrid", {"pid", "hybrid"})) << sup->log();
+  const json after = status()["body"];
+  EXPECT_EQ(after["active"]["id"], before["active"]["id"]);
+  EXPECT_EQ(after["active"]["epoch"], before["active"]["epoch"]);
+  EXPECT_EQ(after["setpoint"], 1.05);
+  EXPECT_EQ(after["plant"]["setpoint"], 1.05);
+  EXPECT_EQ(after["controllers"].size(), 2u);
+  const json ev = ctlJson({"events", "--last", "1000"});
+  EXPECT_TRUE(hasEvent(ev, "supervisor.recovered"));
+  for (const auto& e : ev["body"]["events"])
+    if (e["code"] == "supervisor.recovered" && e["source"] == "supervisor")
+      std::cout << "[ recovered ] " << e["text"].get<std::string>() << "\n";
+
+  // The epoch continues from where it was: the next swap is before + 1.
+  const json sw = ctlJson({"swap", "pid"});
+  EXPECT_EQ(sw["code"], 0) << sw.dump();
+  EXPECT_EQ(sw["body"]["epoch"].get<int>(), before["active"]["epoch"].get<int>() + 1);
+  const auto samples = rec.samples();
+  expectCommandedAround(samples);
+  expectUnbroken(samples, hiccupAllowance(samples));
+}
+
+}  // namespace
+}  // namespace cstr::test
