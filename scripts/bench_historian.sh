@@ -66,22 +66,25 @@ jq -nc --argjson n "$((ROWS + 3))" --argjson w "$(cat "$TMP/time")" \
 "$HIST" bench --mode batched --rows "$E2E_ROWS" --loops 100 --out "$TMP/e2e-src.db" --log-level warn > /dev/null
 DOMAIN=$(( 150 + RANDOM % 70 ))
 fastdds shm clean > /dev/null 2>&1 || true
-/usr/bin/time -f '%e %U %S' -o "$TMP/rec.time" \
-  "$HIST" record --domain "$DOMAIN" --db "$TMP/e2e-dst.db" --log-level warn > "$TMP/rec.out" 2> "$TMP/rec.err" &
+# CPU seconds (user + system) a process has used so far, from /proc.
+cpu_of() { awk -v t="$(getconf CLK_TCK)" '{ printf "%.2f", ($14 + $15) / t }' "/proc/$1/stat"; }
+"$HIST" record --domain "$DOMAIN" --db "$TMP/e2e-dst.db" --log-level warn > "$TMP/rec.out" 2> "$TMP/rec.err" &
 REC_PID=$!
 for _ in $(seq 100); do [ -f "$TMP/e2e-dst.db" ] && break; sleep 0.1; done
+cpu_before=$(cpu_of "$REC_PID")
 /usr/bin/time -f '%e %U %S' -o "$TMP/rep.time" \
   "$HIST" replay --db "$TMP/e2e-src.db" --domain "$DOMAIN" --rate max --topic measurement --wait-readers 1 \
   --probe 0.5 --log-level warn > "$TMP/rep.out"
+sleep 1  # the last commit (the commit latency bound is 200 ms)
+cpu_after=$(cpu_of "$REC_PID")
 kill -INT "$REC_PID"
 wait "$REC_PID" || true
 REC_PID=""
 stored=$(sqlite3 "$TMP/e2e-dst.db" "SELECT count(*) FROM measurement")
 lost=$(sqlite3 "$TMP/e2e-dst.db" "SELECT coalesce(sum(count), 0) FROM gap WHERE kind IN ('loss', 'outage')")
 read -r rwall ruser rsys < "$TMP/rep.time"
-read -r _ cuser csys < "$TMP/rec.time"
 jq -nc --argjson n "$stored" --argjson lost "$lost" --argjson sent "$E2E_ROWS" --slurpfile rep "$TMP/rep.out" \
-  --argjson cpu "$(echo "$cuser + $csys" | bc)" --argjson rcpu "$(echo "$ruser + $rsys" | bc)" \
+  --argjson cpu "$(echo "$cpu_after - $cpu_before" | bc)" --argjson rcpu "$(echo "$ruser + $rsys" | bc)" \
   '{contender: "e2e", sent: $sent, rows: $n, lost: $lost, seconds: $rep[0].wall_s,
     rows_per_s: ($n / $rep[0].wall_s), recorder_cpu_s: $cpu, replayer_cpu_s: $rcpu,
     replay_speed_vs_recording: $rep[0].speed}' >> "$RESULTS"

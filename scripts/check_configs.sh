@@ -20,7 +20,8 @@ root="$(cd "$here/.." && pwd)"
 bin="${1:-$root/build/bin}"
 cfg="$root/deploy/config"
 work="$(mktemp -d "${TMPDIR:-/tmp}/cstr-check-configs.XXXXXX")"
-domain=$((200 + $$ % 30))
+# Above the integration tests' domains (harness.hpp: 20..219), so a run never joins one of theirs.
+domain=$((220 + $$ % 13))
 qos="$root/deploy/qos/cstr_qos.xml"
 failures=0
 checks=0

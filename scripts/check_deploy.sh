@@ -46,7 +46,7 @@ exec python3 - "$root" "$bin" "$sync" <<'PY'
 import configparser, ipaddress, os, re, shutil, subprocess, sys, tempfile
 import xml.etree.ElementTree as ET
 
-root, bin_dir, sync = sys.argv[1], sys.argv[2], sys.argv[3] == "1"
+root, bin_dir, sync = sys.argv[1], os.path.abspath(sys.argv[2]), sys.argv[3] == "1"
 deploy = os.path.join(root, "deploy")
 results = []  # (section, ok, text)
 

@@ -30,7 +30,7 @@ start=$(date +%s)
 CSTR_FAULT_CYCLES=$cycles CSTR_FAULT_REPORT=$(realpath "$report") \
   "$tests" --gtest_filter='Faults.KillAndRestartEveryServiceDuringALiveRun' 2>&1 | tee "$out/kill.log" || status=1
 net_repeat=$(( cycles / 10 > 0 ? cycles / 10 : 1 ))
-CSTR_FAULT_REPORT=$(realpath "$report") \
+CSTR_FAULT_REPORT=$(realpath "$report") CSTR_NET_QOS_EXPERIMENT=1 \
   "$tests" --gtest_filter='NetFaults.*' --gtest_repeat="$net_repeat" 2>&1 | tee "$out/net.log" || status=1
 end=$(date +%s)
 

@@ -7,7 +7,7 @@
 
   (deploy/systemd/cstr-discovery.service). Clients find it at 10.20.0.13:11811, through
   ROS_DISCOVERY_SERVER="10.20.0.13:11811;10.20.0.11:11812" (position in the list = server id) or
-  through deploy/discovery/cstr_qos_client.xml. The backup server (id 1, discovery-server-1.xml)
+  through deploy/discovery/cstr_qos_client.xml. The second server (id 1, discovery-server-1.xml)
   lists this one as its remote server, so the two share what they know; every client lists both,
   so discovery goes on while either is down. UDPv4 only: the servers never use shared memory.
   Change the address here, in discovery-server-1.xml, in cstr_qos_client.xml and in the hosts'

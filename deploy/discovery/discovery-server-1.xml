@@ -1,16 +1,17 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!--
-  Backup Fast DDS discovery server of the CSTR plant network (server id 1), on another host than
-  the primary: the plant host (10.20.0.11 in docs/operations.md's plan).
+  Second ("backup") Fast DDS discovery server of the CSTR plant network (server id 1), on another
+  host than the primary: the plant host (10.20.0.11 in docs/operations.md's plan).
 
-    cd /var/lib/cstr/discovery && fastdds discovery -i 1 -x /etc/cstr/discovery/discovery-server-1.xml
+    fastdds discovery -i 1 -x /etc/cstr/discovery/discovery-server-1.xml
 
-  (deploy/systemd/cstr-discovery.service with the plant host's environment file). It is a BACKUP
-  server: it also keeps its discovery database in files in its working directory
-  (server-<GUID prefix>.json and .db), so after a restart it takes back its clients at once
-  instead of waiting for them to announce themselves again. It connects to the primary
-  (id 0, 10.20.0.13:11811) as its remote server, so each server relays what the other learnt.
-  Every client lists both servers: discovery goes on with either one down.
+  (deploy/systemd/cstr-discovery.service with the plant host's environment file). Redundancy:
+  every client lists both servers, so discovery goes on with either one down; this server also
+  connects to the primary (id 0, 10.20.0.13:11811) as its remote server, so each relays what the
+  other learnt. It is a SERVER, not a BACKUP (the type that keeps its database on disk): with
+  Fast DDS 2.9.1 a BACKUP server left alone does not take back the clients that return after a
+  network partition (scripts/multihost.sh cuts the controllers' host off with the primary down:
+  control never resumed with BACKUP, it resumes within seconds with SERVER).
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
@@ -30,7 +31,7 @@
         <useBuiltinTransports>false</useBuiltinTransports>
         <builtin>
           <discovery_config>
-            <discoveryProtocol>BACKUP</discoveryProtocol>
+            <discoveryProtocol>SERVER</discoveryProtocol>
             <discoveryServersList>
               <RemoteServer prefix="44.53.00.5f.45.50.52.4f.53.49.4d.41">
                 <metatrafficUnicastLocatorList>

@@ -35,7 +35,8 @@ services:
       dockerfile: deploy/docker/Dockerfile
     restart: always
     init: true
-    command: ["fastdds", "discovery", "-i", "0", "-l", "172.28.20.10", "-p", "11811"]
+    # As cstr-discovery.service: the clients' profiles file (the image's ENV) is not the server's.
+    command: ["env", "-u", "FASTRTPS_DEFAULT_PROFILES_FILE", "fastdds", "discovery", "-i", "0", "-l", "172.28.20.10", "-p", "11811"]
     networks:
       plantnet:
         ipv4_address: 172.28.20.10
@@ -44,11 +45,9 @@ services:
     image: cstr:0.1.0
     restart: always
     init: true
-    # A BACKUP server (-b): its discovery database survives a restart in its volume.
-    command: ["fastdds", "discovery", "-i", "1", "-l", "172.28.20.11", "-p", "11811", "-b"]
-    working_dir: /var/lib/cstr
-    volumes:
-      - discovery-data:/var/lib/cstr
+    # A second SERVER, not a BACKUP (-b): with Fast DDS 2.9.1 a BACKUP server left alone does
+    # not take back clients returning after a partition (docs/operations.md).
+    command: ["env", "-u", "FASTRTPS_DEFAULT_PROFILES_FILE", "fastdds", "discovery", "-i", "1", "-l", "172.28.20.11", "-p", "11811"]
     networks:
       plantnet:
         ipv4_address: 172.28.20.11
@@ -86,4 +85,3 @@ networks:
 
 volumes:
   historian-data:
-  discovery-data:

@@ -15,8 +15,13 @@ void addCommonOptions(CLI::App& app, std::string& log_level) {
   // One config file per service (TOML; keys are the long option names, see deploy/config/).
   // CLI11 reads it with the same validators as the flags, and flags given on the command line
   // override it; unknown keys are errors, so a typo in a config file is never silently ignored.
-  app.set_config("--config", "", "TOML config file: key = value per long option; command-line flags override it");
-  app.allow_config_extras(false);
+  // CLI11 reads config files at the top level only: a subcommand's own --config would be
+  // accepted and silently ignored, so subcommands take their keys from a [subcommand] table.
+  if (app.get_parent() == nullptr) {
+    app.set_config("--config", "", "TOML config file: key = value per long option ([subcommand] tables for "
+                                   "subcommands); command-line flags override it");
+    app.allow_config_extras(false);
+  }
   app.add_option("--log-level", log_level, "Log level")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}))
       ->capture_default_str();

@@ -17,6 +17,7 @@ constexpr int32_t kActiveStrengthBase = 1000;  // above every standby priority (
 const char* roleName(cstr::msg::ControllerRole r) {
   return r == cstr::msg::ROLE_ACTIVE ? "active" : r == cstr::msg::ROLE_STANDBY ? "standby" : "fault";
 }
+constexpr int32_t kMaxBatch = 1024;  // measurements per take
 }  // namespace
 
 void ControllerServiceConfig::validate() const {
@@ -267,6 +268,28 @@ void ControllerService::publishStatus(Loop& l) {
   status_->write(s);
 }
 
+void ControllerService::takeMeasurements() {
+  // Batches, not take_next_sample: Fast DDS 2.9 starts every take_next_sample from the first
+  // instance and checks each sample it passes with a gettid system call, so one sample at a time
+  // cost O(loops) each; at 1000 loops that was 97 % of this thread. A batch is one pass. The
+  // samples are loaned (Fast DDS reuses them), not copied.
+  using eprosima::fastdds::dds::LoanableCollection;
+  while (measurements_->raw()->take(batch_, batch_infos_, kMaxBatch) == ReturnCode_t::RETCODE_OK) {
+    const LoanableCollection::size_type n = batch_.length();
+    // Answer in alternating order (by sample parity): the command writer's deadline bookkeeping
+    // is O(loops) per write of the instance written longest ago (see the plant's publishAll).
+    const bool reverse = n > 0 && batch_[0].seq() % 2 == 1;
+    { std::string dbg; for (LoanableCollection::size_type k = 0; k < n; ++k) dbg += batch_[k].loop_id() + ":" + std::to_string(batch_[k].seq()) + (batch_infos_[k].valid_data ? " " : "(inv) "); spdlog::warn("DBG take n={} {}", n, dbg); }
+    for (LoanableCollection::size_type k = 0; k < n; ++k) {
+      const LoanableCollection::size_type i = reverse ? n - 1 - k : k;
+      if (!batch_infos_[i].valid_data) continue;
+      if (Loop* l = find(batch_[i].loop_id())) onMeasurement(*l, batch_[i]);
+    }
+    measurements_->raw()->return_loan(batch_, batch_infos_);
+    if (n < kMaxBatch) break;
+  }
+}
+
 ControllerCounters ControllerService::run() {
   const auto& first = *loops_.front();
   const std::string algorithm(first.controller->algorithm());
@@ -286,7 +309,6 @@ ControllerCounters ControllerService::run() {
   size_t batch = 0;
   auto next_status = Clock::now() + batch_period;
   cstr::msg::ActiveController a;
-  cstr::msg::Measurement m;
   cstr::msg::Tuning t;
   while (!tooling::stopRequested()) {
     wakeup_.waitUntil(next_status);
@@ -295,8 +317,7 @@ ControllerCounters ControllerService::run() {
       if (Loop* l = find(a.loop_id())) onActiveController(*l, a);
     while (tuning_->take(t))
       if (Loop* l = find(t.loop_id())) onTuning(*l, t);
-    while (measurements_->take(m))
-      if (Loop* l = find(m.loop_id())) onMeasurement(*l, m);
+    takeMeasurements();
     if (const auto now = Clock::now(); now >= next_status) {
       for (size_t i = batch; i < loops_.size(); i += batches) publishStatus(*loops_[i]);
       batch = (batch + 1) % batches;
@@ -307,10 +328,12 @@ ControllerCounters ControllerService::run() {
   ControllerCounters counters;
   counters.commands_sent = commands_sent_;
   counters.measurement_deadline_missed = measurements_->status().deadline_missed.load();
+  counters.measurement_samples_lost = measurements_->status().samples_lost.load();
   events_->raise(first.id, cstr::msg::SEVERITY_INFO, "controller.stopped",
                  config_.id + " stopped after " + std::to_string(commands_sent_) + " commands");
-  spdlog::info("{}: stopped after {} commands on {} loop(s); measurement deadline missed {} times", config_.id,
-               commands_sent_, loops_.size(), counters.measurement_deadline_missed);
+  spdlog::info("{}: stopped after {} commands on {} loop(s); measurement deadline missed {} times, {} lost",
+               config_.id, commands_sent_, loops_.size(), counters.measurement_deadline_missed,
+               counters.measurement_samples_lost);
   return counters;
 }
 

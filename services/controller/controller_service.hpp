@@ -5,6 +5,9 @@
 // bump. Several loops in one process (docs/performance.md, "Scale") each have their own
 // Controller instance, role, epoch and status, and share the DDS entities: ownership is decided
 // per instance (loop), so one command writer serves them all.
+#include <fastdds/dds/core/LoanableSequence.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+
 #include <chrono>
 #include <map>
 #include <memory>
@@ -33,6 +36,7 @@ struct ControllerServiceConfig {
 struct ControllerCounters {
   uint64_t commands_sent = 0;            // over all loops
   long measurement_deadline_missed = 0;  // the measurement reader's requested-deadline-missed count
+  long measurement_samples_lost = 0;      // the measurement reader's sample-lost count
 };
 
 class ControllerService {
@@ -52,6 +56,7 @@ class ControllerService {
   void updateStrength(Loop& l);
   void refreshParameters(Loop& l);
   void publishStatus(Loop& l);
+  void takeMeasurements();
 
   ControllerServiceConfig config_;
   dds::Wakeup wakeup_;
@@ -63,6 +68,9 @@ class ControllerService {
   std::unique_ptr<dds::Reader<cstr::msg::ActiveController, cstr::msg::ActiveControllerPubSubType>> active_;
   std::unique_ptr<dds::Reader<cstr::msg::Tuning, cstr::msg::TuningPubSubType>> tuning_;
 
+  // Measurements are taken in batches, loaned by Fast DDS (see takeMeasurements).
+  eprosima::fastdds::dds::LoanableSequence<cstr::msg::Measurement> batch_;
+  eprosima::fastdds::dds::SampleInfoSeq batch_infos_;
   std::vector<std::unique_ptr<Loop>> loops_;  // in configuration order (the heartbeat's order)
   std::map<std::string, Loop*, std::less<>> by_id_;
   int32_t strength_ = 0;                      // of the one command writer, shared by all loops

@@ -69,7 +69,8 @@ int main(int argc, char** argv) {
       std::ofstream f(stats_out);
       f << nlohmann::json{{"loops", c.loops.size()},
                           {"commands_sent", counters.commands_sent},
-                          {"measurement_deadline_missed", counters.measurement_deadline_missed}}
+                          {"measurement_deadline_missed", counters.measurement_deadline_missed},
+                          {"measurement_samples_lost", counters.measurement_samples_lost}}
                .dump(2)
         << '\n';
       if (!f) throw std::runtime_error("cannot write stats file '" + stats_out + "'");

@@ -32,6 +32,7 @@ AuditData loadAuditData(const std::vector<std::string>& files, const TimeWindow&
   auto wanted = [&](const std::string& loop) { return loops.empty() || loops.count(loop) > 0; };
   for (const auto& f : files) {
     Database db = Database::openExisting(f, false);
+    db.exec("BEGIN");  // one snapshot per file, even while a recorder commits to it
     {
       Statement s = db.prepare("SELECT rid, guid FROM writer");
       while (s.step()) d.writer_guid[s.i64(0)] = str(s, 1);

@@ -195,6 +195,8 @@ int main(int argc, char** argv) {
   // schema / bench ----------------------------------------------------------------------
   auto* sch = app.add_subcommand("schema", "Print the SQL schema this version writes");
   cstr::tooling::addCommonOptions(*sch, log_level);
+  bool schema_markdown = false;
+  sch->add_flag("--markdown", schema_markdown, "Print the tables and their columns as Markdown (docs/historian.md)");
   auto* ben = app.add_subcommand("bench", "Ingest benchmark on synthetic rows (see scripts/bench_historian.sh)");
   cstr::tooling::addCommonOptions(*ben, log_level);
   h::BenchOptions bcfg;
@@ -246,7 +248,10 @@ int main(int argc, char** argv) {
           if (colon == std::string::npos) {
             head_ok = !r.segments.empty() && r.segments.back().head_hex == expect_head;
           } else {
-            const auto at = h::storedHashAt(filesOf(vc.db, vc.all_segments), std::stoll(expect_head.substr(0, colon)));
+            const std::string rid = expect_head.substr(0, colon);
+            if (rid.empty() || rid.find_first_not_of("0123456789") != std::string::npos)
+              throw cstr::ParameterError("expect-head = '" + expect_head + "': allowed HEX or RID:HEX");
+            const auto at = h::storedHashAt(filesOf(vc.db, vc.all_segments), std::stoll(rid));
             head_ok = at && *at == expect_head.substr(colon + 1);
           }
         }
@@ -338,6 +343,24 @@ int main(int argc, char** argv) {
         std::cout << "\nchain " << (out.chain_ok ? "intact" : "FAILED") << "; " << out.lost << " samples lost; "
                   << out.unexplained << " commands unexplained; " << out.alarms << " alarms\n";
         return code(out.chain_ok && out.unexplained == 0 ? ExitCode::Ok : ExitCode::Failure);
+      }
+      if (sch->parsed() && schema_markdown) {
+        for (const auto& t : h::allTables()) {
+          std::cout << "#### `" << t.name << "`" << (t.topic.empty() ? "" : " (topic `" + std::string(t.topic) + "`)")
+                    << ": " << t.doc << "\n\n| column | type | meaning |\n|---|---|---|\n| rid | INTEGER | record id: "
+                    << "global, contiguous over all tables and segments; the chain's order |\n";
+          for (const auto& c : t.columns) {
+            const char* type = c.type == h::ColumnType::Integer ? "INTEGER"
+                               : c.type == h::ColumnType::Real  ? "REAL"
+                               : c.type == h::ColumnType::Text  ? "TEXT"
+                                                                : "BLOB";
+            std::string doc(c.doc);  // a '|' would end the Markdown cell
+            for (std::size_t i = doc.find('|'); i != std::string::npos; i = doc.find('|', i + 2)) doc.insert(i, "\\");
+            std::cout << "| " << c.name << " | " << type << " | " << doc << " |\n";
+          }
+          std::cout << "| hash | BLOB | SHA-256 chain value of this row (32 bytes) |\n\n";
+        }
+        return code(ExitCode::Ok);
       }
       if (sch->parsed()) {
         std::cout << "-- cstr-historian schema version " << h::kSchemaVersion << " (PRAGMA user_version), "

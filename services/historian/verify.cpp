@@ -171,7 +171,11 @@ VerifyResult verifyFiles(const std::vector<std::string>& paths, std::size_t max_
   VerifyResult r;
   for (const auto& p : paths) {
     Database db = Database::openExisting(p, false, true);
+    // One read transaction: the head and every row from the same snapshot, even while a
+    // recorder keeps committing to the file.
+    db.exec("BEGIN");
     r.segments.push_back(verifySegment(db, max_problems));
+    db.exec("COMMIT");
   }
   for (std::size_t i = 1; i < r.segments.size(); ++i) {
     const auto& a = r.segments[i - 1];

@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <cctype>
 #include <cmath>
 #include <thread>
 
@@ -12,6 +13,15 @@ namespace cstr::plant {
 
 using Clock = std::chrono::steady_clock;
 using cstr::msg::Severity;
+
+namespace {
+// An id from a sample, fit to quote in an event: printable ASCII, at most 40 characters.
+std::string printableId(const std::string& id) {
+  std::string out;
+  for (char c : id.substr(0, 40)) out += std::isprint(static_cast<unsigned char>(c)) ? c : '?';
+  return id.size() > 40 ? out + "..." : out;
+}
+}  // namespace
 
 void PlantConfig::validate() const {
   if (loops.empty()) throw ParameterError("loops: at least one loop id is needed");
@@ -112,8 +122,15 @@ void PlantService::refuse(Loop* l, const std::string& loop_id, CommandVerdict v,
     }
     if (f == foreign_loops_.end()) {
       f = foreign_loops_.emplace(loop_id, 0).first;
-      events_->raise(loop_id, cstr::msg::SEVERITY_WARNING, code,
-                     "command from '" + who.substr(0, 40) + "' for loop '" + loop_id.substr(0, 40) +
+      // The event goes under that loop id only if it is one (it is the event's DDS key).
+      bool valid = true;
+      try {
+        tooling::validateLoopId(loop_id);
+      } catch (const ParameterError&) {
+        valid = false;
+      }
+      events_->raise(valid ? loop_id : loops_.begin()->first, cstr::msg::SEVERITY_WARNING, code,
+                     "command from '" + printableId(who) + "' for loop '" + printableId(loop_id) +
                          "', which this plant does not host",
                      u);
     }
@@ -134,11 +151,12 @@ void PlantService::refuse(Loop* l, const std::string& loop_id, CommandVerdict v,
             std::to_string(l->gate.limits().u_max) + "] 1/min";
       break;
     case CommandVerdict::Stale: why = "it answers a sample older than the command last applied"; break;
+    case CommandVerdict::BadSource: why = "controller_id is not 1..32 characters of [A-Za-z0-9_-]"; break;
     default: why = std::string(toString(v));
   }
   // Stale answers also occur legitimately while ownership moves between writers: a warning.
   events_->raise(l->id, v == CommandVerdict::Stale ? cstr::msg::SEVERITY_WARNING : cstr::msg::SEVERITY_ALARM, code,
-                 "refused command from '" + who + "': " + why + " (" + std::to_string(count) + " since last report)",
+                 "refused command from '" + printableId(who) + "': " + why + " (" + std::to_string(count) + " since last report)",
                  u, seq_);
   count = 0;
 }
@@ -146,7 +164,14 @@ void PlantService::refuse(Loop* l, const std::string& loop_id, CommandVerdict v,
 void PlantService::handleCommand(const cstr::msg::Command& c, Clock::time_point now) {
   auto it = loops_.find(c.loop_id());
   Loop* l = it == loops_.end() ? nullptr : it->second.get();
-  const CommandVerdict v = l ? l->gate.check(c.loop_id(), c.u(), c.answers_seq()) : CommandVerdict::WrongLoop;
+  CommandVerdict v = l ? l->gate.check(c.loop_id(), c.u(), c.answers_seq()) : CommandVerdict::WrongLoop;
+  if (l != nullptr && v != CommandVerdict::WrongLoop) {
+    try {
+      tooling::validateIdentifier("controller_id", c.controller_id());
+    } catch (const ParameterError&) {
+      v = CommandVerdict::BadSource;
+    }
+  }
   if (v != CommandVerdict::Accept) {
     // One sample behind is what a new owner's first answer looks like while ownership moves
     // between writers: drop it quietly. Older answers are reported as stale.

@@ -61,6 +61,7 @@ struct LoopState {
   uint32_t epoch = 0;
   uint32_t epoch_seen = 0;  // the highest epoch anyone announced (never go below it)
   bool decided = false;     // the start-up / recovery decision is made
+  Clock::time_point decided_at{};
   Clock::time_point active_dead_since{};
   Clock::time_point mismatch_since{};  // the plant applies someone other than the live active one
   // Controllers, keyed by id.

@@ -15,7 +15,7 @@ endforeach()
 # cstr-sim: the JSON contract of the paper study, and refusals with the value and the range.
 add_test(NAME cli.cstr-sim.paper_json COMMAND cstr-sim paper --json --no-plot --out-dir ${CMAKE_BINARY_DIR}/test-out)
 set_tests_properties(cli.cstr-sim.paper_json PROPERTIES LABELS cli
-  PASS_REGULAR_EXPRESSION "\"scenario\": \"paper\".*\"controller\": \"pid\".*\"rise_time\": 2\\.91")
+  PASS_REGULAR_EXPRESSION "\"controller\": \"pid\".*\"rise_time\": 2\\.91.*\"scenario\": \"paper\"")
 add_test(NAME cli.cstr-sim.unknown_scenario COMMAND cstr-sim no-such-scenario --no-plot)
 set_tests_properties(cli.cstr-sim.unknown_scenario PROPERTIES LABELS cli
   PASS_REGULAR_EXPRESSION "scenario = 'no-such-scenario' is unknown; allowed: paper")

@@ -7,4 +7,7 @@ target_compile_definitions(cstr_integration_tests PRIVATE CSTR_BIN_DIR="${CMAKE_
                            CSTR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 # Processes of different tests never share a domain (see harness.hpp), so tests may run in
 # parallel; each is still given time for discovery and a few seconds of plant time.
-gtest_discover_tests(cstr_integration_tests PROPERTIES LABELS integration TIMEOUT 240 DISCOVERY_TIMEOUT 60)
+# RUN_SERIAL: each test already runs several processes with 10 ms deadlines; two such tests at
+# once on a 2-core machine starve each other and fail for timing, not for behaviour.
+gtest_discover_tests(cstr_integration_tests PROPERTIES LABELS integration TIMEOUT 240 RUN_SERIAL TRUE
+                     DISCOVERY_TIMEOUT 60)

@@ -17,6 +17,8 @@
 #include <regex>
 #include <sstream>
 
+#include <fastrtps/utils/md5.h>
+
 #include "harness.hpp"
 #include "probe.hpp"
 
@@ -28,7 +30,29 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// The generated type support serialises the key (loop_id) into a fixed 260-byte buffer, so our
+// own Fast DDS cannot even write a loop id longer than 255 characters. Any other writer can: this
+// one hashes keys of any length as RTPS defines the key hash (MD5 of the big-endian CDR key).
+class AnyKeyCommandPubSubType : public cstr::msg::CommandPubSubType {
+ public:
+  bool getKey(void* data, eprosima::fastrtps::rtps::InstanceHandle_t* handle, bool) override {
+    auto* c = static_cast<cstr::msg::Command*>(data);
+    std::vector<char> buf(c->loop_id().size() + 64);
+    eprosima::fastcdr::FastBuffer fb(buf.data(), buf.size());
+    eprosima::fastcdr::Cdr ser(fb, eprosima::fastcdr::Cdr::BIG_ENDIANNESS);
+    c->serializeKey(ser);
+    MD5 md5;
+    md5.init();
+    md5.update(buf.data(), static_cast<unsigned int>(ser.getSerializedDataLength()));
+    md5.finalize();
+    for (int i = 0; i < 16; ++i) handle->value[i] = md5.digest[i];
+    return true;
+  }
+};
+
 using CommandWriter = cstr::dds::Writer<cstr::msg::Command, cstr::msg::CommandPubSubType>;
+using AnyKeyCommandWriter = cstr::dds::Writer<cstr::msg::Command, AnyKeyCommandPubSubType>;
 using SetpointWriter = cstr::dds::Writer<cstr::msg::Setpoint, cstr::msg::SetpointPubSubType>;
 
 class BadInput : public ::testing::Test {
@@ -73,13 +97,14 @@ TEST_F(BadInput, RogueCommandsOfEveryKindAreRefusedAndCounted) {
   ASSERT_TRUE(cstr::test::waitFor([&] { return last().seq() > 200; }, 30s));
   // Stronger than every controller: exclusive ownership hands the plant the rogue's samples
   // (a weaker rogue's samples are dropped by DDS before the plant's gate ever sees them).
-  CommandWriter rogue(probe.participant(), cstr::dds::topic::kCommand, "command_writer",
-                      [](auto& q) { q.ownership_strength().value = 5000; });
+  AnyKeyCommandWriter rogue(probe.participant(), cstr::dds::topic::kCommand, "command_writer",
+                            [](auto& q) { q.ownership_strength().value = 5000; });
   ASSERT_TRUE(rogue.waitForMatched(1, 10000ms));
+  std::string who = "rogue";
   auto send = [&](const std::string& loop, double u, uint64_t answers) {
     cstr::msg::Command c;
     c.loop_id(loop);
-    c.controller_id("rogue");
+    c.controller_id(who);
     c.u(u);
     c.answers_seq(answers);
     c.active(true);
@@ -91,7 +116,7 @@ TEST_F(BadInput, RogueCommandsOfEveryKindAreRefusedAndCounted) {
     f();
     std::this_thread::sleep_for(2ms);  // pacing below the plant's reader depth, not a synchronisation
   };
-  const std::string long_id(300, 'L');
+  const std::string long_id(5000, 'L');  // beyond the generated types' 255-character bound
   std::map<std::string, Tally> tally;  // event code -> what we sent
   const uint64_t now_seq = last().seq();
   const size_t events_before = probe.events().size();
@@ -115,6 +140,18 @@ TEST_F(BadInput, RogueCommandsOfEveryKindAreRefusedAndCounted) {
       ++tally["command.refused.wrong-loop"].sent;
     }
   }
+  // A controller id of 5000 characters (the plant quotes it in its events and would echo an
+  // applied one in every measurement) and one with control characters.
+  for (const std::string& w : {std::string(5000, 'W'), std::string("ro\ngue\x01\x7f")}) {
+    who = w;
+    for (int i = 0; i < kEach; ++i) {
+      paced([&] { send("R1", 1.0, now_seq); });  // a plausible value: only the id is wrong
+      ++tally["command.refused.bad-source"].sent;
+      paced([&] { send("R9", 1.0, now_seq); });
+      ++tally["command.refused.wrong-loop"].sent;
+    }
+  }
+  who = "rogue";
   // Many distinct foreign loop ids: each is a new DDS instance and a new entry in the plant.
   constexpr int kForeignIds = 200;
   for (int i = 0; i < kForeignIds; ++i) {
@@ -124,14 +161,18 @@ TEST_F(BadInput, RogueCommandsOfEveryKindAreRefusedAndCounted) {
   // The plant reports each kind at most once a second with the count since its last report:
   // keep sending one sample of the kind every 100 ms until the report after this point comes.
   const size_t events_mark = probe.events().size();
-  for (const auto& [code, value, answers] :
-       {std::tuple<std::string, double, uint64_t>{"command.refused.not-finite", std::nan(""), now_seq},
-        {"command.refused.out-of-range", 50.0, now_seq},
-        {"command.refused.stale", 1.0, 0}}) {
+  for (const auto& [code, value, answers, id] :
+       {std::tuple<std::string, double, uint64_t, std::string>{"command.refused.not-finite", std::nan(""), now_seq,
+                                                               "rogue"},
+        {"command.refused.out-of-range", 50.0, now_seq, "rogue"},
+        {"command.refused.stale", 1.0, 0, "rogue"},
+        {"command.refused.bad-source", 1.0, now_seq, "bad id"}}) {
     auto& t = tally[code];
     ASSERT_TRUE(cstr::test::waitFor(
         [&] {
+          who = id;
           send("R1", value, answers);
+          who = "rogue";
           ++t.flush;
           std::this_thread::sleep_for(90ms);
           const auto es = probe.events();
@@ -213,7 +254,8 @@ TEST_F(BadInput, RogueCommandsOfEveryKindAreRefusedAndCounted) {
   const auto ms = probe.measurements();
   size_t held = 0;
   for (size_t i = samples_before; i < ms.size(); ++i) {
-    ASSERT_NE(ms[i].applied_controller(), "rogue") << "sample " << ms[i].seq();
+    ASSERT_TRUE(ms[i].applied_controller() == "pid" || ms[i].applied_controller().empty())
+        << "sample " << ms[i].seq() << " applied '" << ms[i].applied_controller().substr(0, 40) << "'";
     ASSERT_TRUE(std::isfinite(ms[i].u_applied()));
     ASSERT_GE(ms[i].u_applied(), 0.0);
     ASSERT_LE(ms[i].u_applied(), 5.0);

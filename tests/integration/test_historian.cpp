@@ -655,8 +655,10 @@ TEST_F(Historian, RotationBySizeKeepsOneChainAndRetentionBoundsTheSegments) {
   EXPECT_GE(s.integer("SELECT count(*) FROM log WHERE kind = 'segment.removed'"), 1);
   EXPECT_GE(s.integer("SELECT value FROM meta WHERE key = 'segment_index'"), 4);
   EXPECT_EQ(s.integer("SELECT count(*) FROM session WHERE reason = 'rotation'"), 1);
-  // Every segment's chain starts where the previous one's ends.
+  // Every segment's chain starts where the previous one's ends, and ten loops' samples (handed
+  // out loop by loop, not in the writer's order) were all stored: no gap but the join.
   const auto files = h::allSegments(db);
+  for (const auto& f : files) EXPECT_EQ(Sql(f).integer("SELECT count(*) FROM gap WHERE kind != 'join'"), 0) << f;
   for (std::size_t i = 1; i < files.size(); ++i) {
     Sql a(files[i - 1]);
     Sql b(files[i]);

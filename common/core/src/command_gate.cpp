@@ -11,6 +11,7 @@ std::string_view toString(CommandVerdict v) noexcept {
     case CommandVerdict::OutOfRange: return "out-of-range";
     case CommandVerdict::WrongLoop: return "wrong-loop";
     case CommandVerdict::Stale: return "stale";
+    case CommandVerdict::BadSource: return "bad-source";
   }
   return "?";
 }

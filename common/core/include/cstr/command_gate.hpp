@@ -9,7 +9,9 @@
 
 namespace cstr {
 
-enum class CommandVerdict { Accept, NotFinite, OutOfRange, WrongLoop, Stale };
+// BadSource: the writer's id is not a controller id (1..32 of [A-Za-z0-9_-]); the plant would
+// quote it in its events and echo it in every measurement.
+enum class CommandVerdict { Accept, NotFinite, OutOfRange, WrongLoop, Stale, BadSource };
 
 std::string_view toString(CommandVerdict v) noexcept;  // e.g. "not-finite"
 

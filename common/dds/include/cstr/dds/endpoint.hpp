@@ -30,6 +30,7 @@ eprosima::fastrtps::Duration_t toDuration(double seconds);
 
 struct WriterStatus {
   std::atomic<int> matched{0};
+  std::atomic<long> write_failed{0};  // samples that could not be serialised (see Writer::write)
   std::atomic<long> deadline_missed{0};
   std::atomic<long> liveliness_lost{0};
 };
@@ -61,7 +62,17 @@ class Writer {
   Writer(const Writer&) = delete;
   Writer& operator=(const Writer&) = delete;
 
-  bool write(T& sample) { return writer_->write(&sample); }
+  /// False if the sample was not written. The generated type support throws when a key is longer
+  /// than its fixed bound (255 characters): a loop id taken from a hostile sample must not take
+  /// the service down with it.
+  bool write(T& sample) {
+    try {
+      return writer_->write(&sample);
+    } catch (const std::exception&) {
+      ++listener_.status.write_failed;
+      return false;
+    }
+  }
   /// Ownership strength is mutable QoS: the supervisor's epoch decides who is strongest.
   bool setStrength(int32_t strength) {
     eprosima::fastdds::dds::DataWriterQos qos = writer_->get_qos();
