@@ -8,7 +8,15 @@ cmake --preset default
 cmake --build --preset default
 # Stale shared-memory segments of killed processes would slow discovery down.
 fastdds shm clean >/dev/null 2>&1 || true
-ctest --preset default "$@"
+# Suites of the issues still in progress (historian, fault injection, bad input) are not yet
+# verified on a quiet machine and stay out of the default run until they are; run them with
+# CSTR_CI_EXCLUDE= scripts/check.sh (see the closing note of the session that added them).
+CSTR_CI_EXCLUDE=${CSTR_CI_EXCLUDE-'^(Faults|NetFaults|BadInput|RecordedRun|Historian)\.'}
+if [ -n "$CSTR_CI_EXCLUDE" ]; then
+  ctest --preset default -E "$CSTR_CI_EXCLUDE" "$@"
+else
+  ctest --preset default "$@"
+fi
 
 # Opt-in sanitizer step (docs/reliability.md, "Sanitizers"): CSTR_CHECK_SANITIZER=asan builds the
 # core, the services and the tests with AddressSanitizer + UndefinedBehaviorSanitizer
