@@ -274,16 +274,25 @@ void ControllerService::takeMeasurements() {
   // cost O(loops) each; at 1000 loops that was 97 % of this thread. A batch is one pass. The
   // samples are loaned (Fast DDS reuses them), not copied.
   using eprosima::fastdds::dds::LoanableCollection;
+  auto answer = [this](LoanableCollection::size_type i) {
+    if (!batch_infos_[i].valid_data) return;
+    if (Loop* l = find(batch_[i].loop_id())) onMeasurement(*l, batch_[i]);
+  };
   while (measurements_->raw()->take(batch_, batch_infos_, kMaxBatch) == ReturnCode_t::RETCODE_OK) {
     const LoanableCollection::size_type n = batch_.length();
-    // Answer in alternating order (by sample parity): the command writer's deadline bookkeeping
-    // is O(loops) per write of the instance written longest ago (see the plant's publishAll).
-    const bool reverse = n > 0 && batch_[0].seq() % 2 == 1;
-    { std::string dbg; for (LoanableCollection::size_type k = 0; k < n; ++k) dbg += batch_[k].loop_id() + ":" + std::to_string(batch_[k].seq()) + (batch_infos_[k].valid_data ? " " : "(inv) "); spdlog::warn("DBG take n={} {}", n, dbg); }
-    for (LoanableCollection::size_type k = 0; k < n; ++k) {
-      const LoanableCollection::size_type i = reverse ? n - 1 - k : k;
-      if (!batch_infos_[i].valid_data) continue;
-      if (Loop* l = find(batch_[i].loop_id())) onMeasurement(*l, batch_[i]);
+    // A batch comes grouped by instance (loop), oldest first within each. Every other sample
+    // period the loops are answered in reverse order, each loop's samples still oldest first:
+    // the command writer's deadline bookkeeping costs O(loops) whenever it writes the instance
+    // written longest ago (see the plant's publishAll), so a fixed order is O(loops^2).
+    if (n == 0 || batch_[0].seq() % 2 == 0) {
+      for (LoanableCollection::size_type i = 0; i < n; ++i) answer(i);
+    } else {
+      for (LoanableCollection::size_type end = n; end > 0;) {
+        LoanableCollection::size_type begin = end - 1;
+        while (begin > 0 && batch_infos_[begin - 1].instance_handle == batch_infos_[end - 1].instance_handle) --begin;
+        for (LoanableCollection::size_type i = begin; i < end; ++i) answer(i);
+        end = begin;
+      }
     }
     measurements_->raw()->return_loan(batch_, batch_infos_);
     if (n < kMaxBatch) break;

@@ -39,7 +39,8 @@ class MeasurementRecorder {
         reader_(participant_, dds::topic::kMeasurement, "measurement_reader", &wake_,
                 [](auto& q) {
                   q.history().depth = 5000;
-                  q.resource_limits().max_samples = 5000;
+                  q.resource_limits().max_instances = 4;
+                  q.resource_limits().max_samples = 20000;
                   q.resource_limits().max_samples_per_instance = 5000;
                   q.resource_limits().allocated_samples = 100;
                 }),
