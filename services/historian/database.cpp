@@ -139,6 +139,7 @@ Database Database::create(const std::string& path) {
                                  nullptr);
   Database db(raw, path);
   check(raw, rc, path + ": create");
+  sqlite3_busy_timeout(raw, 5000);  // a reader polling the new file must not fail the creation
   // Created in rollback-journal mode, in one transaction: the application_id is in the main file's
   // header from the first byte on disk, so even a crash right after creation leaves a file that
   // checkFile() recognises. configureForRecording() switches to WAL afterwards.

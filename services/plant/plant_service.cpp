@@ -198,8 +198,17 @@ void PlantService::handleCommand(const cstr::msg::Command& c, Clock::time_point 
 
 void PlantService::collectInputs() {
   const auto now = Clock::now();
-  cstr::msg::Command c;
-  while (commands_->take(c)) handleCommand(c, now);
+  // In batches, loaned: take_next_sample rescans the reader from its first instance on every
+  // call, O(loops) per command (the controller's takeMeasurements says more).
+  using eprosima::fastdds::dds::LoanableCollection;
+  constexpr int32_t kMaxBatch = 1024;
+  while (commands_->raw()->take(command_batch_, command_infos_, kMaxBatch) == ReturnCode_t::RETCODE_OK) {
+    const LoanableCollection::size_type n = command_batch_.length();
+    for (LoanableCollection::size_type i = 0; i < n; ++i)
+      if (command_infos_[i].valid_data) handleCommand(command_batch_[i], now);
+    commands_->raw()->return_loan(command_batch_, command_infos_);
+    if (n < kMaxBatch) break;
+  }
   cstr::msg::Setpoint s;
   while (setpoints_->take(s)) {
     auto it = loops_.find(s.loop_id());

@@ -17,6 +17,8 @@
 #include <regex>
 #include <sstream>
 
+#include <fastcdr/Cdr.h>
+#include <fastcdr/FastBuffer.h>
 #include <fastrtps/utils/md5.h>
 
 #include "harness.hpp"

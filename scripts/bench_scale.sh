@@ -1,0 +1,191 @@
+#!/usr/bin/env bash
+# Scale (docs/performance.md, "Scale"): one cstr-plant hosting N loops and one cstr-controller
+# serving the same N loops, at 10 Hz and 100 Hz wall. Per run: CPU per loop-sample of each
+# process (from /proc/PID/stat over a steady window), RSS, threads, fail-safe samples and the
+# deadline misses both readers count, late plant ticks, discovery (first match, every loop
+# commanded), loop round trip p50/p99. Repeats each point and reports medians.
+# Builds nothing. Usage: scripts/bench_scale.sh [build-dir]
+#   env: LOOPS="1 10 100 1000" RATES="10 100" REPEATS=3 WALL=20 WARM=6 OUT=out/bench_scale
+#        QOS=deploy/qos/cstr_qos_scale.xml DOMAIN_BASE=100
+set -euo pipefail
+ROOT=$(cd "$(dirname "$0")/.." && pwd)
+BUILD=${1:-build}
+BIN="$BUILD/bin"
+LOOPS=${LOOPS:-"1 10 100 1000"}
+RATES=${RATES:-"10 100"}
+REPEATS=${REPEATS:-3}
+WALL=${WALL:-20}   # wall seconds per run
+WARM=${WARM:-6}    # CPU window starts here (discovery and first samples excluded)
+OUT=${OUT:-out/bench_scale}
+QOS=${QOS:-$ROOT/deploy/qos/cstr_qos_scale.xml}
+DOMAIN_BASE=${DOMAIN_BASE:-100}
+PY=/usr/bin/python3
+for b in cstr-plant cstr-controller; do
+  [ -x "$BIN/$b" ] || { echo "bench_scale: $BIN/$b not built" >&2; exit 2; }
+done
+mkdir -p "$OUT"
+RESULTS="$OUT/runs.jsonl"
+: > "$RESULTS"
+
+# The scale profiles must be the project's profiles plus the documented additions only.
+"$PY" - "$ROOT/deploy/qos/cstr_qos.xml" "$QOS" <<'PY' || { echo "bench_scale: $QOS drifted from cstr_qos.xml" >&2; exit 2; }
+import sys, xml.etree.ElementTree as ET
+NS = "{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}"
+ADDED = {NS + t for t in ("resourceLimitsQos", "userTransports", "useBuiltinTransports")}
+def profiles(path):
+    return {p.get("profile_name"): p for p in ET.parse(path).getroot().find(NS + "profiles") if p.get("profile_name")}
+def canonical(e):
+    if e.tag in ADDED: return []
+    out = [(e.tag, (e.text or "").strip(), tuple(sorted(e.attrib.items())))]
+    for c in e: out += canonical(c)
+    return out
+base, derived = profiles(sys.argv[1]), profiles(sys.argv[2])
+bad = [n for n in base if n not in derived or canonical(base[n]) != canonical(derived[n])] + [n for n in derived if n not in base]
+for n in bad: print("profile differs or is extra:", n, file=sys.stderr)
+sys.exit(1 if bad else 0)
+PY
+
+PIDS=()
+cleanup() {
+  for p in "${PIDS[@]}"; do kill -9 "$p" 2>/dev/null || true; done
+  for p in "${PIDS[@]}"; do wait "$p" 2>/dev/null || true; done
+}
+trap cleanup EXIT
+
+# CPU seconds of every thread of a process, at nanosecond resolution (schedstat), where
+# /proc/PID/stat counts 10 ms ticks.
+cpu_s() { cat /proc/"$1"/task/*/schedstat 2>/dev/null | awk '{ns += $1} END {printf "%.6f", ns / 1e9}'; }
+status_kb() { awk -v k="$2:" '$1 == k {print $2}' "/proc/$1/status" 2>/dev/null || echo -1; }
+threads() { awk '$1 == "Threads:" {print $2}' "/proc/$1/status" 2>/dev/null || echo -1; }
+# SIGTERM, up to $2 s for a clean exit (stats are written before the DDS teardown), then
+# SIGKILL; reaps it and sets STOPPED to clean or killed.
+stop() {
+  kill -TERM "$1" 2>/dev/null || true
+  STOPPED=clean
+  for _ in $(seq 1 $(($2 * 10))); do
+    [ "$(awk '{print $3}' "/proc/$1/stat" 2>/dev/null || echo Z)" = Z ] && break
+    sleep 0.1
+  done
+  if [ "$(awk '{print $3}' "/proc/$1/stat" 2>/dev/null || echo Z)" != Z ]; then
+    kill -9 "$1" 2>/dev/null || true
+    STOPPED=killed
+  fi
+  wait "$1" 2>/dev/null || true
+}
+
+run=0
+for rep in $(seq 1 "$REPEATS"); do
+  for rate in $RATES; do
+    for n in $LOOPS; do
+      run=$((run + 1))
+      domain=$((DOMAIN_BASE + run % 100))
+      ts=$("$PY" -c "print($rate / 100)")  # period 0.01 model min: time scale = rate / 100
+      tag="n${n}_r${rate}_rep${rep}"
+      fastdds shm clean >/dev/null 2>&1 || true
+      load=$(cut -d' ' -f1 /proc/loadavg)
+      "$BIN/cstr-controller" --id pid --algorithm pid --loops "$n" --domain "$domain" --qos "$QOS" \
+        --time-scale "$ts" --log-level warn --stats-out "$OUT/$tag.controller.json" > "$OUT/$tag.controller.log" 2>&1 &
+      cpid=$!; PIDS+=("$cpid")
+      "$BIN/cstr-plant" --loops "$n" --domain "$domain" --qos "$QOS" --time-scale "$ts" --log-level warn \
+        --stats-out "$OUT/$tag.plant.json" --latency-out "$OUT/$tag.rtt" \
+        --latency-capacity $((n * rate * (WALL + 5) < 500000 ? n * rate * (WALL + 5) : 500000)) \
+        > "$OUT/$tag.plant.log" 2>&1 &
+      ppid=$!; PIDS+=("$ppid")
+      sleep "$WARM"
+      p0=$(cpu_s "$ppid"); c0=$(cpu_s "$cpid")
+      sleep $((WALL - WARM - 1))
+      p1=$(cpu_s "$ppid"); c1=$(cpu_s "$cpid")
+      prss=$(status_kb "$ppid" VmHWM); crss=$(status_kb "$cpid" VmHWM)
+      pthr=$(threads "$ppid"); cthr=$(threads "$cpid")
+      sleep 1
+      # Both at once, so neither counts the other's absence as a deadline miss.
+      kill -TERM "$ppid" "$cpid" 2>/dev/null || true
+      stop "$ppid" 20; pstop=$STOPPED
+      stop "$cpid" 20; cstop=$STOPPED
+      "$PY" - "$OUT" "$tag" "$n" "$rate" "$rep" "$load" "$p0" "$p1" "$c0" "$c1" "$prss" "$crss" "$pthr" "$cthr" \
+        "$pstop" "$cstop" $((WALL - WARM - 1)) >> "$RESULTS" <<'PY'
+import json, os, sys
+out, tag, n, rate, rep, load, p0, p1, c0, c1, prss, crss, pthr, cthr, pstop, cstop, window = sys.argv[1:]
+n, rate, window = int(n), int(rate), float(window)
+def load_json(path):
+    try: return json.load(open(path))
+    except (OSError, ValueError): return {}
+plant, ctl = load_json(f"{out}/{tag}.plant.json"), load_json(f"{out}/{tag}.controller.json")
+rtt = []
+if os.path.exists(f"{out}/{tag}.rtt"):
+    rtt = sorted(float(x) for x in open(f"{out}/{tag}.rtt") if x.strip())
+pct = lambda q: rtt[min(len(rtt) - 1, int(q * len(rtt)))] if rtt else None
+loop_samples = n * rate * window  # the plant's schedule; late_ticks says when it could not keep it
+print(json.dumps({
+    "n": n, "rate_hz": rate, "rep": rep, "load1": float(load),
+    "plant_cpu_us_per_loop_sample": (float(p1) - float(p0)) * 1e6 / loop_samples,
+    "controller_cpu_us_per_loop_sample": (float(c1) - float(c0)) * 1e6 / loop_samples,
+    "plant_cpu_fraction": (float(p1) - float(p0)) / window, "controller_cpu_fraction": (float(c1) - float(c0)) / window,
+    "plant_rss_mb": int(prss) / 1024, "controller_rss_mb": int(crss) / 1024,
+    "plant_threads": int(pthr), "controller_threads": int(cthr),
+    "samples": plant.get("samples"), "late_ticks": plant.get("late_ticks"),
+    "failsafe_samples": plant.get("failsafe_samples"),
+    "command_deadline_missed": plant.get("command_deadline_missed"),
+    "measurement_deadline_missed": ctl.get("measurement_deadline_missed"),
+    "measurement_samples_lost": ctl.get("measurement_samples_lost"),
+    "commands_sent": ctl.get("commands_sent"),
+    "first_match_s": plant.get("first_match_s"), "all_commanded_s": plant.get("all_commanded_s"),
+    "rtt_p50_us": pct(0.5), "rtt_p99_us": pct(0.99), "rtt_count": len(rtt),
+    "plant_stop": pstop, "controller_stop": cstop}))
+PY
+      tail -1 "$RESULTS" | "$PY" -c "import json,sys; r=json.loads(sys.stdin.read()); print('bench_scale: N=%(n)d %(rate_hz)d Hz rep %(rep)s: plant %(plant_cpu_us_per_loop_sample).1f us, controller %(controller_cpu_us_per_loop_sample).1f us per loop-sample, fail-safe %(failsafe_samples)s, late ticks %(late_ticks)s, load %(load1)s' % r)"
+      rm -f "$OUT/$tag.rtt"  # large; the percentiles are in runs.jsonl
+      PIDS=()
+    done
+  done
+done
+
+# Medians per (N, rate): the table for docs/performance.md and the scale curve.
+"$PY" - "$RESULTS" "$OUT" <<'PY'
+import json, statistics, subprocess, sys, collections
+rows = [json.loads(l) for l in open(sys.argv[1])]
+out = sys.argv[2]
+groups = collections.defaultdict(list)
+for r in rows: groups[(r["rate_hz"], r["n"])].append(r)
+def med(rs, k):
+    v = [r[k] for r in rs if r.get(k) is not None]
+    return statistics.median(v) if v else None
+def f(x, fmt="%.1f"):
+    return "-" if x is None else fmt % x
+print("| rate | N | plant CPU us/loop-sample | controller CPU us/loop-sample | plant CPU % | controller CPU % | "
+      "RSS plant/ctl MB | fail-safe loop-samples | deadline missed cmd/meas | late ticks | first match s | all commanded s | RTT p50/p99 ms | load |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+curve = collections.defaultdict(list)
+for (rate, n), rs in sorted(groups.items()):
+    p, c = med(rs, "plant_cpu_us_per_loop_sample"), med(rs, "controller_cpu_us_per_loop_sample")
+    curve[rate].append((n, p, c))
+    print(f"| {rate} Hz | {n} | {f(p)} | {f(c)} | {f(100 * med(rs, 'plant_cpu_fraction'), '%.0f')} | "
+          f"{f(100 * med(rs, 'controller_cpu_fraction'), '%.0f')} | {f(med(rs, 'plant_rss_mb'), '%.0f')}/{f(med(rs, 'controller_rss_mb'), '%.0f')} | "
+          f"{f(med(rs, 'failsafe_samples'), '%.0f')} | {f(med(rs, 'command_deadline_missed'), '%.0f')}/{f(med(rs, 'measurement_deadline_missed'), '%.0f')} | "
+          f"{f(med(rs, 'late_ticks'), '%.0f')} | {f(med(rs, 'first_match_s'), '%.2f')} | {f(med(rs, 'all_commanded_s'), '%.2f')} | "
+          f"{f(med(rs, 'rtt_p50_us') and med(rs, 'rtt_p50_us') / 1e3, '%.2f')}/{f(med(rs, 'rtt_p99_us') and med(rs, 'rtt_p99_us') / 1e3, '%.1f')} | "
+          f"{f(med(rs, 'load1'), '%.1f')} |")
+with open(f"{out}/scale.dat", "w") as d:
+    for rate, pts in sorted(curve.items()):
+        d.write(f"# {rate} Hz: N plant_us controller_us\n")
+        for n, p, c in pts: d.write(f"{n} {p if p is not None else 'NaN'} {c if c is not None else 'NaN'}\n")
+        d.write("\n\n")
+rates = sorted(curve)
+plots = []
+for i, rate in enumerate(rates):
+    plots.append(f"'{out}/scale.dat' index {i} using 1:2 with linespoints title 'plant, {rate} Hz'")
+    plots.append(f"'{out}/scale.dat' index {i} using 1:3 with linespoints title 'controller, {rate} Hz'")
+gp = f"""set terminal pngcairo noenhanced size 900,560 font 'sans,10'
+set output '{out}/scale.png'
+set title 'CPU per loop-sample against loops per process (one plant, one controller, 2 vCPU shared)'
+set logscale x
+set xlabel 'loops N'
+set ylabel 'CPU [us] per loop-sample'
+set grid
+set key top left
+plot {', '.join(plots)}
+"""
+open(f"{out}/scale.gp", "w").write(gp)
+subprocess.run(["gnuplot", f"{out}/scale.gp"], check=False)
+print(f"\nplot: {out}/scale.png; runs: {sys.argv[1]}")
+PY
