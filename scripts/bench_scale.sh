@@ -7,6 +7,8 @@
 # Builds nothing. Usage: scripts/bench_scale.sh [build-dir]
 #   env: LOOPS="1 10 100 1000" RATES="10 100" REPEATS=3 WALL=20 WARM=6 OUT=out/bench_scale
 #        QOS=deploy/qos/cstr_qos_scale.xml DOMAIN_BASE=100
+#        APPEND=1 (add to OUT/runs.jsonl, e.g. more N for the knee) AGGREGATE_ONLY=1 (tables only)
+#        FIG=docs/figures/scale.png
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 BUILD=${1:-build}
@@ -25,7 +27,8 @@ for b in cstr-plant cstr-controller; do
 done
 mkdir -p "$OUT"
 RESULTS="$OUT/runs.jsonl"
-: > "$RESULTS"
+FIG=${FIG:-$ROOT/docs/figures/scale.png}
+[ "${APPEND:-0}" = 1 ] || [ "${AGGREGATE_ONLY:-0}" = 1 ] || : > "$RESULTS"
 
 # The scale profiles must be the project's profiles plus the documented additions only.
 "$PY" - "$ROOT/deploy/qos/cstr_qos.xml" "$QOS" <<'PY' || { echo "bench_scale: $QOS drifted from cstr_qos.xml" >&2; exit 2; }
@@ -74,6 +77,7 @@ stop() {
 }
 
 run=0
+[ "${AGGREGATE_ONLY:-0}" = 1 ] && REPEATS=0
 for rep in $(seq 1 "$REPEATS"); do
   for rate in $RATES; do
     for n in $LOOPS; do
@@ -102,7 +106,7 @@ for rep in $(seq 1 "$REPEATS"); do
       kill -TERM "$ppid" "$cpid" 2>/dev/null || true
       stop "$ppid" 20; pstop=$STOPPED
       stop "$cpid" 20; cstop=$STOPPED
-      "$PY" - "$OUT" "$tag" "$n" "$rate" "$rep" "$load" "$p0" "$p1" "$c0" "$c1" "$prss" "$crss" "$pthr" "$cthr" \
+      WALL=$WALL "$PY" - "$OUT" "$tag" "$n" "$rate" "$rep" "$load" "$p0" "$p1" "$c0" "$c1" "$prss" "$crss" "$pthr" "$cthr" \
         "$pstop" "$cstop" $((WALL - WARM - 1)) >> "$RESULTS" <<'PY'
 import json, os, sys
 out, tag, n, rate, rep, load, p0, p1, c0, c1, prss, crss, pthr, cthr, pstop, cstop, window = sys.argv[1:]
@@ -115,9 +119,13 @@ rtt = []
 if os.path.exists(f"{out}/{tag}.rtt"):
     rtt = sorted(float(x) for x in open(f"{out}/{tag}.rtt") if x.strip())
 pct = lambda q: rtt[min(len(rtt) - 1, int(q * len(rtt)))] if rtt else None
-loop_samples = n * rate * window  # the plant's schedule; late_ticks says when it could not keep it
+# Loop-samples in the CPU window: the plant's achieved rate (samples over the whole run, WALL s
+# from its start to SIGTERM), which is the schedule unless the plant fell behind (late_ticks).
+wall = float(os.environ.get("WALL", "20"))
+achieved = (plant.get("samples") or 0) / wall
+loop_samples = max(1.0, n * achieved * window)
 print(json.dumps({
-    "n": n, "rate_hz": rate, "rep": rep, "load1": float(load),
+    "n": n, "rate_hz": rate, "rep": rep, "load1": float(load), "achieved_hz": achieved,
     "plant_cpu_us_per_loop_sample": (float(p1) - float(p0)) * 1e6 / loop_samples,
     "controller_cpu_us_per_loop_sample": (float(c1) - float(c0)) * 1e6 / loop_samples,
     "plant_cpu_fraction": (float(p1) - float(p0)) / window, "controller_cpu_fraction": (float(c1) - float(c0)) / window,
@@ -141,10 +149,10 @@ PY
 done
 
 # Medians per (N, rate): the table for docs/performance.md and the scale curve.
-"$PY" - "$RESULTS" "$OUT" <<'PY'
+"$PY" - "$RESULTS" "$OUT" "$FIG" <<'PY'
 import json, statistics, subprocess, sys, collections
 rows = [json.loads(l) for l in open(sys.argv[1])]
-out = sys.argv[2]
+out, fig = sys.argv[2], sys.argv[3]
 groups = collections.defaultdict(list)
 for r in rows: groups[(r["rate_hz"], r["n"])].append(r)
 def med(rs, k):
@@ -152,16 +160,17 @@ def med(rs, k):
     return statistics.median(v) if v else None
 def f(x, fmt="%.1f"):
     return "-" if x is None else fmt % x
-print("| rate | N | plant CPU us/loop-sample | controller CPU us/loop-sample | plant CPU % | controller CPU % | "
-      "RSS plant/ctl MB | fail-safe loop-samples | deadline missed cmd/meas | late ticks | first match s | all commanded s | RTT p50/p99 ms | load |")
-print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+print("| rate | N | achieved Hz | plant CPU us/loop-sample | controller CPU us/loop-sample | plant CPU % | controller CPU % | "
+      "RSS plant/ctl MB | fail-safe loop-samples | deadline missed cmd/meas | samples lost | late ticks | first match s | all commanded s | RTT p50/p99 ms | load |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 curve = collections.defaultdict(list)
 for (rate, n), rs in sorted(groups.items()):
     p, c = med(rs, "plant_cpu_us_per_loop_sample"), med(rs, "controller_cpu_us_per_loop_sample")
     curve[rate].append((n, p, c))
-    print(f"| {rate} Hz | {n} | {f(p)} | {f(c)} | {f(100 * med(rs, 'plant_cpu_fraction'), '%.0f')} | "
+    print(f"| {rate} Hz | {n} | {f(med(rs, 'achieved_hz'))} | {f(p)} | {f(c)} | {f(100 * med(rs, 'plant_cpu_fraction'), '%.0f')} | "
           f"{f(100 * med(rs, 'controller_cpu_fraction'), '%.0f')} | {f(med(rs, 'plant_rss_mb'), '%.0f')}/{f(med(rs, 'controller_rss_mb'), '%.0f')} | "
           f"{f(med(rs, 'failsafe_samples'), '%.0f')} | {f(med(rs, 'command_deadline_missed'), '%.0f')}/{f(med(rs, 'measurement_deadline_missed'), '%.0f')} | "
+          f"{f(med(rs, 'measurement_samples_lost'), '%.0f')} | "
           f"{f(med(rs, 'late_ticks'), '%.0f')} | {f(med(rs, 'first_match_s'), '%.2f')} | {f(med(rs, 'all_commanded_s'), '%.2f')} | "
           f"{f(med(rs, 'rtt_p50_us') and med(rs, 'rtt_p50_us') / 1e3, '%.2f')}/{f(med(rs, 'rtt_p99_us') and med(rs, 'rtt_p99_us') / 1e3, '%.1f')} | "
           f"{f(med(rs, 'load1'), '%.1f')} |")
@@ -176,7 +185,7 @@ for i, rate in enumerate(rates):
     plots.append(f"'{out}/scale.dat' index {i} using 1:2 with linespoints title 'plant, {rate} Hz'")
     plots.append(f"'{out}/scale.dat' index {i} using 1:3 with linespoints title 'controller, {rate} Hz'")
 gp = f"""set terminal pngcairo noenhanced size 900,560 font 'sans,10'
-set output '{out}/scale.png'
+set output '{fig}'
 set title 'CPU per loop-sample against loops per process (one plant, one controller, 2 vCPU shared)'
 set logscale x
 set xlabel 'loops N'
@@ -187,5 +196,5 @@ plot {', '.join(plots)}
 """
 open(f"{out}/scale.gp", "w").write(gp)
 subprocess.run(["gnuplot", f"{out}/scale.gp"], check=False)
-print(f"\nplot: {out}/scale.png; runs: {sys.argv[1]}")
+print(f"\nplot: {fig}; runs: {sys.argv[1]}")
 PY

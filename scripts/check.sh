@@ -8,11 +8,8 @@ cmake --preset default
 cmake --build --preset default
 # Stale shared-memory segments of killed processes would slow discovery down.
 fastdds shm clean >/dev/null 2>&1 || true
-# Suites of the issues still in progress (historian, fault injection, bad input) are not yet
-# verified on a quiet machine and stay out of the default run until they are; run them with
-# CSTR_CI_EXCLUDE= scripts/check.sh (see the closing note of the session that added them).
-CSTR_CI_EXCLUDE=${CSTR_CI_EXCLUDE-'^(Faults|NetFaults|BadInput|RecordedRun|Historian)\.'}
-if [ -n "$CSTR_CI_EXCLUDE" ]; then
+# CSTR_CI_EXCLUDE=REGEX leaves matching tests out (e.g. '^NetFaults\.' where no netns can be made).
+if [ -n "${CSTR_CI_EXCLUDE:-}" ]; then
   ctest --preset default -E "$CSTR_CI_EXCLUDE" "$@"
 else
   ctest --preset default "$@"

@@ -9,7 +9,7 @@ PACKAGES=(
   libeigen3-dev libsundials-dev libspdlog-dev libgtest-dev libgmock-dev
   libsqlite3-dev sqlite3 libssl-dev openssl
   libcli11-dev nlohmann-json3-dev libyaml-cpp-dev
-  gnuplot-nox python3-scipy iproute2
+  gnuplot-nox python3-scipy python3-yaml iproute2
 )
 
 missing=()

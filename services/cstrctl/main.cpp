@@ -88,6 +88,22 @@ int main(int argc, char** argv) {
   tune->add_option("ID", tune_id, "Controller id")->required();
   tune->add_option("PARAMS", tune_params, "key=value ...")->required();
 
+  // CLI11 reports a mistyped command as "A subcommand is required"; name it instead, since the
+  // command is what operators type first.
+  if (argc > 1 && argv[1][0] != '-') {
+    std::string known;
+    bool found = false;
+    for (const auto* sub : app.get_subcommands({})) {
+      known += (known.empty() ? "" : ", ") + sub->get_name();
+      found = found || sub->get_name() == argv[1];
+    }
+    if (!found) {
+      std::cerr << "cstrctl: unknown command '" << argv[1] << "'; the commands are " << known
+                << " (cstrctl --help)\n";
+      return static_cast<int>(cstr::tooling::ExitCode::BadArguments);
+    }
+  }
+
   return cstr::tooling::runMain(app, argc, argv, [&]() -> int {
     cstr::tooling::setupLogging("cstrctl", so.log_level);
     cstr::tooling::validateLoopId(loop);

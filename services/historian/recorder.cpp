@@ -420,7 +420,10 @@ Recorder::Recorder(const dds::ParticipantOptions& o, RecorderConfig config) : im
                                   {"retain_segments", c.store.retention.keep_segments},
                                   {"retain_days", c.store.retention.keep_days}}
                        .dump();
-  // The database first: a foreign or corrupt file is refused before DDS starts.
+  // A bad QoS file or security directory is refused before the database is created; then the
+  // database, so that a foreign or corrupt file is refused before DDS starts.
+  o.validate();
+  dds::loadQosProfiles(o.qos_file);
   m.store = std::make_unique<Store>(c.store, si);
   m.store->setBeforeCommit([&m] { m.flushProgress(); });
   m.restoreTail();

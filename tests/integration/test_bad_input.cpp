@@ -183,7 +183,7 @@ TEST_F(BadInput, RogueCommandsOfEveryKindAreRefusedAndCounted) {
           return false;
         },
         10s))
-        << code;
+        << code << "\n" << plant.log().substr(0, 6000);
   }
   // Events still on their way: wait until the counts stop changing for one probe cycle.
   auto reported = [&] {

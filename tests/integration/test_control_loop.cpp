@@ -105,12 +105,15 @@ TEST_F(ControlLoop, ActiveControllerKilledStandbyTakesOverByOwnership) {
   uint64_t gap = 0;
   EXPECT_TRUE(sequenceUnbroken(ms, gap)) << "plant sample sequence broke after " << gap;
   // Find the hand-over: last sample under pid, first under hybrid.
+  // The hybrid may also have driven the first samples, before the plant had matched the pid's
+  // writer (the only live writer owns the instance), so look only after the pid's last sample.
   size_t last_pid = 0, first_hybrid = 0;
-  for (size_t i = 0; i < ms.size(); ++i) {
+  for (size_t i = 0; i < ms.size(); ++i)
     if (ms[i].applied_controller() == "pid") last_pid = i;
-    if (ms[i].applied_controller() == "hybrid" && first_hybrid == 0 && i > last_pid) first_hybrid = i;
-  }
+  for (size_t i = last_pid + 1; i < ms.size() && first_hybrid == 0; ++i)
+    if (ms[i].applied_controller() == "hybrid") first_hybrid = i;
   ASSERT_GT(first_hybrid, last_pid);
+  ASSERT_GT(ms[last_pid].wall_time_ns(), killed_ns - 1'000'000'000) << "pid's last sample long before the kill";
   // From kill -9 to the first sample integrated under the standby's command.
   const double takeover_ms = (ms[first_hybrid].wall_time_ns() - killed_ns) / 1e6;
   const double bump = ms[first_hybrid].u_applied() - ms[first_hybrid - 1].u_applied();

@@ -237,7 +237,9 @@ TEST_F(Faults, KillAndRestartEveryServiceDuringALiveRun) {
       // Brief holds happen on a loaded machine whatever is killed (the deadline is 30 ms of
       // wall time); the supervisor or the historian must not add a long one.
       EXPECT_LT(failsafe, (ms.size() - from) / 5) << kind << " disturbed the loop";
-      if (!is_sup) historian_down.push_back({t_kill, cstr::dds::wallNowNs()});
+      // kill -9 also loses the batch not yet committed: up to --commit-ms (200 ms) of samples
+      // received before the kill (docs/historian.md, gap kind "outage").
+      if (!is_sup) historian_down.push_back({t_kill - 300'000'000, cstr::dds::wallNowNs()});
       const double back_ms = static_cast<double>(cstr::dds::wallNowNs() - t_restart) / 1e6;
       report(kind, cycle, back_ms, 0.0, failsafe, 0, -1);
       continue;

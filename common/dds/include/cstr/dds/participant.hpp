@@ -6,17 +6,52 @@
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
+#include <fastcdr/Cdr.h>
+#include <fastcdr/FastBuffer.h>
+#include <fastcdr/exceptions/Exception.h>
+#include <fastrtps/utils/md5.h>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace cstr::dds {
 
 class DdsError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
+};
+
+/// The generated type support (fastddsgen 2.x) serialises a sample's key into a fixed buffer sized
+/// for 255-character strings and throws when a key is longer. Fast DDS computes the key of a
+/// received sample on its receive thread, where the exception is std::terminate, and a key it
+/// cannot compute trips an assertion in DataReaderHistory: one sample with a long loop_id from
+/// anyone on the domain would kill the service. Here a long key is hashed as RTPS defines the
+/// key hash (MD5 of the big-endian CDR key) in a buffer of the sample's own size, so the sample
+/// arrives as an instance of its own and the services' gates refuse it by name.
+template <class PubSubType>
+class KeyGuard final : public PubSubType {
+ public:
+  bool getKey(void* data, eprosima::fastrtps::rtps::InstanceHandle_t* handle, bool force_md5 = false) override {
+    try {
+      return PubSubType::getKey(data, handle, force_md5);
+    } catch (const eprosima::fastcdr::exception::Exception&) {
+      using Sample = typename PubSubType::type;
+      const auto* sample = static_cast<const Sample*>(data);
+      std::vector<char> buffer(Sample::getCdrSerializedSize(*sample) + 64);
+      eprosima::fastcdr::FastBuffer fast_buffer(buffer.data(), buffer.size());
+      eprosima::fastcdr::Cdr ser(fast_buffer, eprosima::fastcdr::Cdr::BIG_ENDIANNESS);
+      sample->serializeKey(ser);
+      MD5 md5;
+      md5.init();
+      md5.update(buffer.data(), static_cast<unsigned int>(ser.getSerializedDataLength()));
+      md5.finalize();
+      for (int i = 0; i < 16; ++i) handle->value[i] = md5.digest[i];
+      return true;
+    }
+  }
 };
 
 struct ParticipantOptions {
@@ -42,7 +77,7 @@ class Participant {
   eprosima::fastdds::dds::Topic* topic(const std::string& name) {
     std::lock_guard<std::mutex> lock(mutex_);
     if (auto it = topics_.find(name); it != topics_.end()) return it->second;
-    eprosima::fastdds::dds::TypeSupport type(new PubSubType());  // TypeSupport owns it
+    eprosima::fastdds::dds::TypeSupport type(new KeyGuard<PubSubType>());  // TypeSupport owns it
     type.register_type(participant_);
     auto* t = participant_->create_topic(name, type.get_type_name(), eprosima::fastdds::dds::TOPIC_QOS_DEFAULT);
     if (t == nullptr) throw DdsError("create_topic failed for " + name);

@@ -1,0 +1,193 @@
+#!/usr/bin/env bash
+# Loop latency (docs/performance.md, "Loop latency"): the control-loop round trip
+# plant publishes measurement k -> controller computes and publishes its command -> plant takes
+# it, measured by cstr-plant --latency-out (steady clock, write() to take()), against a raw
+# Fast DDS ping-pong with the same wire types, topics and QoS profiles (cstr-bench-pingpong), in
+# two dispatch modes: work on an application thread woken by a WaitSet (as our services do) and
+# work inside the listener callback (the least Fast DDS allows). Shared memory
+# (deploy/qos/cstr_qos.xml: builtin transports, same-host data goes over SHM) and UDPv4 only
+# (deploy/qos/cstr_qos_udp.xml). The runs of one repeat are interleaved so that they share the
+# machine's load; ratios are taken per repeat, then the median. Then allocations per sample of
+# the plant and controller loop threads (LD_PRELOAD counter, N and 2N lock-step samples).
+# Builds nothing. Usage: scripts/bench_latency.sh [build-dir]
+#   env: SAMPLES=10000 REPEATS=3 TIME_SCALE=2 (model min per wall s: 5 ms period) WARMUP=200
+#        OUT=out/bench_latency DOMAIN_BASE=60 FIG=docs/figures/latency_cdf.png
+set -euo pipefail
+ROOT=$(cd "$(dirname "$0")/.." && pwd)
+BUILD=${1:-build}
+BIN="$BUILD/bin"
+LIB="$BUILD/lib"
+SAMPLES=${SAMPLES:-10000}
+REPEATS=${REPEATS:-3}
+TIME_SCALE=${TIME_SCALE:-2}
+WARMUP=${WARMUP:-200}
+OUT=${OUT:-out/bench_latency}
+DOMAIN_BASE=${DOMAIN_BASE:-60}
+FIG=${FIG:-$ROOT/docs/figures/latency_cdf.png}
+PY=/usr/bin/python3
+for b in cstr-plant cstr-controller cstr-bench-pingpong; do
+  [ -x "$BIN/$b" ] || { echo "bench_latency: $BIN/$b not built" >&2; exit 2; }
+done
+[ -f "$LIB/libcstr_alloc_count.so" ] || { echo "bench_latency: $LIB/libcstr_alloc_count.so not built" >&2; exit 2; }
+mkdir -p "$OUT"
+PERIOD_MS=$("$PY" -c "print(0.01 / $TIME_SCALE * 1e3)")  # 0.01 model min per sample
+TOTAL=$((SAMPLES + WARMUP))
+# The plant starts publishing before the controller has matched: a few hundred spare samples.
+DURATION=$("$PY" -c "print(($TOTAL + 300) * 0.01)")
+
+PIDS=()
+cleanup() {
+  for p in "${PIDS[@]}"; do kill -9 "$p" 2>/dev/null || true; done
+  for p in "${PIDS[@]}"; do wait "$p" 2>/dev/null || true; done
+}
+trap cleanup EXIT
+# SIGTERM, then SIGKILL after 15 s; reaps.
+stop() {
+  kill -TERM "$1" 2>/dev/null || true
+  for _ in $(seq 1 150); do
+    [ "$(awk '{print $3}' "/proc/$1/stat" 2>/dev/null || echo Z)" = Z ] && break
+    sleep 0.1
+  done
+  kill -9 "$1" 2>/dev/null || true
+  wait "$1" 2>/dev/null || true
+}
+
+domain=$DOMAIN_BASE
+next_domain() { domain=$((DOMAIN_BASE + (domain - DOMAIN_BASE + 1) % 100)); }
+
+ours() {  # transport qos out
+  next_domain; fastdds shm clean >/dev/null 2>&1 || true
+  "$BIN/cstr-controller" --id pid --algorithm pid --domain "$domain" --qos "$2" --time-scale "$TIME_SCALE" \
+    --log-level warn > "$3.controller.log" 2>&1 &
+  local c=$!; PIDS+=("$c")
+  "$BIN/cstr-plant" --domain "$domain" --qos "$2" --time-scale "$TIME_SCALE" --duration "$DURATION" \
+    --latency-out "$3" --stats-out "$3.json" --log-level warn > "$3.plant.log" 2>&1
+  stop "$c"
+}
+raw() {  # dispatch qos out
+  next_domain; fastdds shm clean >/dev/null 2>&1 || true
+  "$BIN/cstr-bench-pingpong" --role pong --dispatch "$1" --domain "$domain" --qos "$2" --period-ms "$PERIOD_MS" \
+    > "$3.pong.log" 2>&1 &
+  local p=$!; PIDS+=("$p")
+  "$BIN/cstr-bench-pingpong" --role ping --dispatch "$1" --domain "$domain" --qos "$2" --period-ms "$PERIOD_MS" \
+    --samples "$TOTAL" --out "$3" > "$3.ping.log" 2>&1
+  stop "$p"
+}
+
+echo "bench_latency: $SAMPLES samples (+$WARMUP warm-up) per run, period $PERIOD_MS ms, $REPEATS repeats"
+for rep in $(seq 1 "$REPEATS"); do
+  for transport in shm udp; do
+    qos="$ROOT/deploy/qos/cstr_qos.xml"
+    [ "$transport" = udp ] && qos="$ROOT/deploy/qos/cstr_qos_udp.xml"
+    echo "bench_latency: repeat $rep, $transport (load $(cut -d' ' -f1 /proc/loadavg))"
+    ours "$transport" "$qos" "$OUT/ours_${transport}_$rep.rtt"
+    raw waitset "$qos" "$OUT/raw-waitset_${transport}_$rep.rtt"
+    raw listener "$qos" "$OUT/raw-listener_${transport}_$rep.rtt"
+    PIDS=()
+  done
+done
+
+# Heap allocations per sample on the loop threads: lock-step, N and 2N samples, the difference.
+alloc_run() {  # samples -> "plant_main plant_all controller_main controller_all"
+  next_domain; fastdds shm clean >/dev/null 2>&1 || true
+  LD_PRELOAD="$LIB/libcstr_alloc_count.so" "$BIN/cstr-controller" --id pid --algorithm pid --domain "$domain" \
+    --log-level warn > "$OUT/alloc_controller_$1.log" 2>&1 &
+  local c=$!; PIDS+=("$c")
+  LD_PRELOAD="$LIB/libcstr_alloc_count.so" "$BIN/cstr-plant" --domain "$domain" --lockstep --lockstep-timeout 60 \
+    --duration "$("$PY" -c "print($1 * 0.01)")" --log-level warn > "$OUT/alloc_plant_$1.log" 2>&1
+  stop "$c"
+  PIDS=()
+  echo "$(awk '/alloc-count/ {print $3, $5}' "$OUT/alloc_plant_$1.log") $(awk '/alloc-count/ {print $3, $5}' "$OUT/alloc_controller_$1.log")"
+}
+alloc_raw() {  # samples -> "ping_main ping_all pong_main pong_all" (waitset mode: the work is on main)
+  next_domain; fastdds shm clean >/dev/null 2>&1 || true
+  LD_PRELOAD="$LIB/libcstr_alloc_count.so" "$BIN/cstr-bench-pingpong" --role pong --domain "$domain" \
+    --qos "$ROOT/deploy/qos/cstr_qos.xml" > "$OUT/alloc_pong_$1.log" 2>&1 &
+  local p=$!; PIDS+=("$p")
+  LD_PRELOAD="$LIB/libcstr_alloc_count.so" "$BIN/cstr-bench-pingpong" --role ping --domain "$domain" \
+    --qos "$ROOT/deploy/qos/cstr_qos.xml" --samples "$1" --period-ms 1 > "$OUT/alloc_ping_$1.log" 2>&1
+  stop "$p"
+  PIDS=()
+  echo "$(awk '/alloc-count/ {print $3, $5}' "$OUT/alloc_ping_$1.log") $(awk '/alloc-count/ {print $3, $5}' "$OUT/alloc_pong_$1.log")"
+}
+echo "bench_latency: allocation counts (lock-step 1000 and 2000 samples)"
+a1=$(alloc_run 1000); a2=$(alloc_run 2000)
+r1=$(alloc_raw 1000); r2=$(alloc_raw 2000)
+echo "$a1 | $a2 | $r1 | $r2" > "$OUT/alloc.txt"
+
+"$PY" - "$OUT" "$REPEATS" "$WARMUP" "$SAMPLES" "$PERIOD_MS" "$FIG" <<'PY'
+import statistics, subprocess, sys
+out, repeats, warmup, samples, period_ms, fig = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4]), sys.argv[5], sys.argv[6]
+kinds = ["ours", "raw-waitset", "raw-listener"]
+def load(kind, tr, rep):
+    try: v = [float(x) for x in open(f"{out}/{kind}_{tr}_{rep}.rtt") if x.strip()]
+    except OSError: return []
+    return v[warmup:warmup + samples]
+def pct(v, q): s = sorted(v); return s[min(len(s) - 1, int(q * len(s)))]
+stats, pooled = {}, {}
+for tr in ["shm", "udp"]:
+    for k in kinds:
+        for rep in range(1, repeats + 1):
+            v = load(k, tr, rep)
+            pooled.setdefault((k, tr), []).extend(v)
+            if v: stats[(k, tr, rep)] = {"n": len(v), "p50": pct(v, .5), "p90": pct(v, .9), "p99": pct(v, .99), "max": max(v)}
+print(f"\nround trip [us], {samples} samples per run after {warmup} warm-up, period {period_ms} ms; median of {repeats} repeats (min..max)")
+print("| transport | | samples | p50 | p90 | p99 | max | ours / this at p50 | ours / this at p99 |")
+print("|---|---|---|---|---|---|---|---|---|")
+for tr in ["shm", "udp"]:
+    for k in kinds:
+        runs = [stats[(k, tr, r)] for r in range(1, repeats + 1) if (k, tr, r) in stats]
+        if not runs: continue
+        m = lambda key: statistics.median(x[key] for x in runs)
+        rng = lambda key: f"{min(x[key] for x in runs):.0f}..{max(x[key] for x in runs):.0f}"
+        ratio = ""
+        if k != "ours":
+            r50 = [stats[("ours", tr, r)]["p50"] / stats[(k, tr, r)]["p50"] for r in range(1, repeats + 1)
+                   if ("ours", tr, r) in stats and (k, tr, r) in stats]
+            r99 = [stats[("ours", tr, r)]["p99"] / stats[(k, tr, r)]["p99"] for r in range(1, repeats + 1)
+                   if ("ours", tr, r) in stats and (k, tr, r) in stats]
+            ratio = f" {statistics.median(r50):.2f} ({min(r50):.2f}..{max(r50):.2f}) | {statistics.median(r99):.2f} ({min(r99):.2f}..{max(r99):.2f})"
+        else:
+            ratio = " | "
+        print(f"| {tr} | {k} | {min(x['n'] for x in runs)} | {m('p50'):.0f} ({rng('p50')}) | {m('p90'):.0f} | "
+              f"{m('p99'):.0f} ({rng('p99')}) | {m('max'):.0f} |{ratio} |")
+# CDF against the baseline, all repeats pooled.
+with open(f"{out}/cdf.dat", "w") as d:
+    for tr in ["shm", "udp"]:
+        for k in kinds:
+            v = sorted(pooled[(k, tr)])
+            d.write(f"# {k} {tr}\n")
+            step = max(1, len(v) // 2000)
+            for i in range(0, len(v), step): d.write(f"{v[i]} {(i + 1) / len(v)}\n")
+            if v: d.write(f"{v[-1]} 1.0\n")
+            d.write("\n\n")
+plots = []
+idx = 0
+for tr, dash in [("shm", 1), ("udp", 2)]:
+    for k, color in zip(kinds, ["#d62728", "#1f77b4", "#2ca02c"]):
+        plots.append(f"'{out}/cdf.dat' index {idx} using 1:2 with lines dt {dash} lw 2 lc rgb '{color}' title '{k}, {tr}'")
+        idx += 1
+open(f"{out}/cdf.gp", "w").write(f"""set terminal pngcairo noenhanced size 900,560 font 'sans,10'
+set output '{fig}'
+set title 'Loop round trip, {repeats} x {samples} samples per curve (period {period_ms} ms): ours against raw Fast DDS'
+set logscale x
+set xlabel 'round trip [us]'
+set ylabel 'fraction of samples'
+set yrange [0:1]
+set grid
+set key bottom right
+plot {', '.join(plots)}
+""")
+subprocess.run(["gnuplot", f"{out}/cdf.gp"], check=False)
+print(f"\nCDF: {fig}")
+a = open(f"{out}/alloc.txt").read().split("|")
+ours1, ours2 = [list(map(int, x.split())) for x in a[0:2]]
+raw1, raw2 = [list(map(int, x.split())) for x in a[2:4]]
+per = lambda x1, x2, i: (x2[i] - x1[i]) / 1000
+print("\nheap allocations per sample (2000-sample run minus 1000-sample run, / 1000):")
+print(f"| process | loop (main) thread | all threads |\n|---|---|---|")
+print(f"| cstr-plant (lock-step) | {per(ours1, ours2, 0):.2f} | {per(ours1, ours2, 1):.2f} |")
+print(f"| cstr-controller | {per(ours1, ours2, 2):.2f} | {per(ours1, ours2, 3):.2f} |")
+print(f"| raw ping (waitset) | {per(raw1, raw2, 0):.2f} | {per(raw1, raw2, 1):.2f} |")
+print(f"| raw pong (waitset) | {per(raw1, raw2, 2):.2f} | {per(raw1, raw2, 3):.2f} |")
+PY
