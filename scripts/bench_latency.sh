@@ -5,8 +5,8 @@
 # Fast DDS ping-pong with the same wire types, topics and QoS profiles (cstr-bench-pingpong), in
 # two dispatch modes: work on an application thread woken by a WaitSet (as our services do) and
 # work inside the listener callback (the least Fast DDS allows). Shared memory
-# (deploy/qos/cstr_qos.xml: builtin transports, same-host data goes over SHM) and UDPv4 only
-# (deploy/qos/cstr_qos_udp.xml). The runs of one repeat are interleaved so that they share the
+# (deploy/qos/cstr_qos_shm.xml: builtin transports, same-host data goes over SHM) and UDPv4 only
+# (deploy/qos/cstr_qos.xml, the deployed profiles). The runs of one repeat are interleaved so that they share the
 # machine's load; ratios are taken per repeat, then the median. Then allocations per sample of
 # the plant and controller loop threads (LD_PRELOAD counter, N and 2N lock-step samples).
 # Builds nothing. Usage: scripts/bench_latency.sh [build-dir]
@@ -77,8 +77,8 @@ raw() {  # dispatch qos out
 echo "bench_latency: $SAMPLES samples (+$WARMUP warm-up) per run, period $PERIOD_MS ms, $REPEATS repeats"
 for rep in $(seq 1 "$REPEATS"); do
   for transport in shm udp; do
-    qos="$ROOT/deploy/qos/cstr_qos.xml"
-    [ "$transport" = udp ] && qos="$ROOT/deploy/qos/cstr_qos_udp.xml"
+    qos="$ROOT/deploy/qos/cstr_qos_shm.xml"
+    [ "$transport" = udp ] && qos="$ROOT/deploy/qos/cstr_qos.xml"
     echo "bench_latency: repeat $rep, $transport (load $(cut -d' ' -f1 /proc/loadavg))"
     ours "$transport" "$qos" "$OUT/ours_${transport}_$rep.rtt"
     raw waitset "$qos" "$OUT/raw-waitset_${transport}_$rep.rtt"

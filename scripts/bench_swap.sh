@@ -12,12 +12,15 @@
 # Prints p50/p90/max tables and draws histograms. Builds nothing.
 # Usage: scripts/bench_swap.sh [build-dir]
 #   env: TRIALS=100 OUT=out/bench_swap DOMAIN_BASE=40 FIG=docs/figures/swap_failover.png
+#        SWAPS=TRIALS FAILOVERS=TRIALS (0: skip that phase and summarise the results already in OUT)
 #        WITHOUT_SUPERVISOR=0 (1: failover by ownership alone, priorities counting down; no swaps)
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 BUILD=${1:-build}
 BIN="$BUILD/bin"
 TRIALS=${TRIALS:-100}
+SWAPS=${SWAPS:-$TRIALS}
+FAILOVERS=${FAILOVERS:-$TRIALS}
 OUT=${OUT:-out/bench_swap}
 DOMAIN_BASE=${DOMAIN_BASE:-40}
 FIG=${FIG:-$ROOT/docs/figures/swap_failover.png}
@@ -78,13 +81,13 @@ start_loop() {  # domain tag: plant, both controllers, supervisor
 }
 
 # ---- swaps ------------------------------------------------------------------------------------
-: > "$OUT/swap.jsonl"
-if [ "$WITHOUT_SUPERVISOR" != 1 ]; then
+if [ "$WITHOUT_SUPERVISOR" != 1 ] && [ "$SWAPS" -gt 0 ]; then
+  : > "$OUT/swap.jsonl"
   domain=$DOMAIN_BASE
   start_loop "$domain" swap
   sleep 2
-  echo "bench_swap: $TRIALS swaps (load $(cut -d' ' -f1 /proc/loadavg))"
-  for i in $(seq 1 "$TRIALS"); do
+  echo "bench_swap: $SWAPS swaps (load $(cut -d' ' -f1 /proc/loadavg))"
+  for i in $(seq 1 "$SWAPS"); do
     target=hybrid; [ $((i % 2)) = 0 ] && target=pid
     t0=$(date +%s%N)
     reply=$("$BIN/cstrctl" --domain "$domain" --json --timeout 10 swap "$target" 2>/dev/null || true)
@@ -103,29 +106,30 @@ print(json.dumps({'trial': $i, 'to': '$target', 'ok': r.get('ok'), 'elapsed_ms':
 fi
 
 # ---- failovers --------------------------------------------------------------------------------
-: > "$OUT/failover.jsonl"
-domain=$((DOMAIN_BASE + 1))
-# Without a supervisor there is no epoch: a restarted controller must come back weaker than the
-# one now in charge, so priorities count down from 999.
-[ "$WITHOUT_SUPERVISOR" = 1 ] && { PRIO[pid]=999; PRIO[hybrid]=998; }
-start_loop "$domain" failover
-sleep 2
-active=pid
-echo "bench_swap: $TRIALS failovers (load $(cut -d' ' -f1 /proc/loadavg))"
-for i in $(seq 1 "$TRIALS"); do
-  standby=hybrid; [ "$active" = hybrid ] && standby=pid
-  before=$(grep -c "controller.changed" "$OUT/failover.plant.log" || true)
-  killed_at=$(now_local)
-  kill -9 "${CTRL_PID[$active]}"
-  wait "${CTRL_PID[$active]}" 2>/dev/null || true
-  line=""
-  for _ in $(seq 1 100); do
-    n=$(grep -c "controller.changed" "$OUT/failover.plant.log" || true)
-    if [ "$n" -gt "$before" ]; then line=$(grep "controller.changed" "$OUT/failover.plant.log" | sed -n "$((before + 1))p"); break; fi
-    sleep 0.05
-  done
-  failsafe=$(grep -c "failsafe.enter" "$OUT/failover.plant.log" || true)
-  "$PY" - "$i" "$active" "$standby" "$killed_at" "$line" "$failsafe" >> "$OUT/failover.jsonl" <<'PY'
+if [ "$FAILOVERS" -gt 0 ]; then
+  : > "$OUT/failover.jsonl"
+  domain=$((DOMAIN_BASE + 1))
+  # Without a supervisor there is no epoch: a restarted controller must come back weaker than the
+  # one now in charge, so priorities count down from 999.
+  [ "$WITHOUT_SUPERVISOR" = 1 ] && { PRIO[pid]=999; PRIO[hybrid]=998; }
+  start_loop "$domain" failover
+  sleep 2
+  active=pid
+  echo "bench_swap: $FAILOVERS failovers (load $(cut -d' ' -f1 /proc/loadavg))"
+  for i in $(seq 1 "$FAILOVERS"); do
+    standby=hybrid; [ "$active" = hybrid ] && standby=pid
+    before=$(grep -c "controller.changed" "$OUT/failover.plant.log" || true)
+    killed_at=$(now_local)
+    kill -9 "${CTRL_PID[$active]}"
+    wait "${CTRL_PID[$active]}" 2>/dev/null || true
+    line=""
+    for _ in $(seq 1 100); do
+      n=$(grep -c "controller.changed" "$OUT/failover.plant.log" || true)
+      if [ "$n" -gt "$before" ]; then line=$(grep "controller.changed" "$OUT/failover.plant.log" | sed -n "$((before + 1))p"); break; fi
+      sleep 0.05
+    done
+    failsafe=$(grep -c "failsafe.enter" "$OUT/failover.plant.log" || true)
+    "$PY" - "$i" "$active" "$standby" "$killed_at" "$line" "$failsafe" >> "$OUT/failover.jsonl" <<'PY'
 import datetime, json, re, sys
 i, killed, standby, killed_at, line, failsafe = sys.argv[1:]
 t_kill = datetime.datetime.fromisoformat(killed_at)
@@ -136,13 +140,15 @@ if m:
               "takeover_ms": (datetime.datetime.fromisoformat(m.group(1)) - t_kill).total_seconds() * 1e3})
 print(json.dumps(r))
 PY
-  # The killed controller comes back: as standby (the supervisor's epoch, or a lower priority).
-  [ "$WITHOUT_SUPERVISOR" = 1 ] && PRIO[$active]=$((PRIO[$standby] - 1))
-  start_controller "$active" "$domain" "$OUT/failover.$active.log"
-  active=$standby
-  sleep 3
-done
-PIDS=()
+    # The killed controller comes back: as standby (the supervisor's epoch, or a lower priority).
+    [ "$WITHOUT_SUPERVISOR" = 1 ] && PRIO[$active]=$((PRIO[$standby] - 1))
+    start_controller "$active" "$domain" "$OUT/failover.$active.log"
+    active=$standby
+    sleep 3
+  done
+  for p in "${PIDS[@]}"; do stop "$p"; done  # the plant, the supervisor and every restart
+  PIDS=()
+fi
 
 "$PY" - "$OUT" "$FIG" "$WITHOUT_SUPERVISOR" <<'PY'
 import json, subprocess, sys

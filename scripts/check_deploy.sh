@@ -11,8 +11,8 @@
 #  env      deploy/systemd/env/*.env: KEY=VALUE lines; CSTR_DOMAIN in 0..232, the same on every
 #           host; FASTRTPS_DEFAULT_PROFILES_FILE names a UDP-only profiles file of the repository;
 #           ROS_DISCOVERY_SERVER lists the discovery servers of deploy/discovery/ by id.
-#  xml      every deploy/**/*.xml is well-formed (python3 xml; deploy/security/'s templates only
-#           warned about); the discovery servers' GUID
+#  xml      every deploy/**/*.xml is well-formed (python3 xml, the security templates too); the
+#           discovery servers' GUID
 #           prefixes follow their ids; the client profile (deploy/discovery/cstr_qos_client.xml)
 #           lists the same servers and has the endpoint profiles of deploy/qos/cstr_qos.xml.
 #  docker   deploy/docker/Dockerfile: hadolint when installed, and always a rule checker of the
@@ -108,13 +108,7 @@ for path in xml_files:
         parsed[path] = ET.parse(path)
         check("xml", True, f"{os.path.relpath(path, root)} is well-formed")
     except ET.ParseError as e:
-        rel = os.path.relpath(path, root)
-        if rel.startswith("deploy/security/"):
-            # Templates of scripts/make_certs.sh (owned by the security work), parsed by Fast DDS's
-            # tolerant tinyxml2 after signing: reported, not failed here.
-            print(f"warn     xml      {rel} is not well-formed XML: {e}")
-        else:
-            check("xml", False, f"{rel} is not well-formed: {e}")
+        check("xml", False, f"{os.path.relpath(path, root)} is not well-formed: {e}")
 
 
 def ds_prefix(i):
@@ -456,6 +450,7 @@ if os.path.isfile(dockerfile):
             else:
                 unknown.append(lib)
         essential = {"libc6", "libgcc-s1", "libstdc++6", "zlib1g"}  # in debian:12-slim already
+        essential |= {"libasan8", "libubsan1", "libtsan2"}  # sanitizer builds only, never shipped
         runtime = set(apt_packages)
         lacking = sorted(pkgs - runtime - essential)
         check("docker", not lacking and not unknown,

@@ -25,7 +25,7 @@
 # namespaces) and reaped; the namespaces are removed; also on failure or interruption (trap EXIT).
 #
 # Usage: scripts/multihost.sh [--bin DIR] [--out DIR] [--client mixed|env|xml] [--cut S]
-#   --client env:   every host uses ROS_DISCOVERY_SERVER with deploy/qos/cstr_qos_udp.xml (the
+#   --client env:   every host uses ROS_DISCOVERY_SERVER with deploy/qos/cstr_qos.xml (the
 #                   environment files as they are);
 #   --client xml:   every host uses deploy/discovery/cstr_qos_client.xml (discovery client profile);
 #   --client mixed: the ops host xml, the plant and controllers hosts env (default: both
@@ -318,7 +318,7 @@ log "loop closed across the hosts: pid in charge, plant normal ($(elapsed) s aft
 
 # --- no multicast: without the discovery servers, nothing is found ----------------------------
 ip netns exec "$P-plant" env -u ROS_DISCOVERY_SERVER -u FASTRTPS_DEFAULT_PROFILES_FILE \
-  "CSTR_DOMAIN=$domain" "$bin/cstrctl" --domain "$domain" --qos "$root/deploy/qos/cstr_qos_udp.xml" --timeout 2 status \
+  "CSTR_DOMAIN=$domain" "$bin/cstrctl" --domain "$domain" --qos "$root/deploy/qos/cstr_qos.xml" --timeout 2 status \
   >"$out/nodiscovery.log" 2>&1
 rc=$?
 [ $rc -eq 4 ] || die "a cstrctl with SIMPLE (multicast) discovery on the plant host answered $rc, expected 4 (no supervisor found): is multicast really off? $(cat "$out/nodiscovery.log")"

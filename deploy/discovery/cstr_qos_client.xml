@@ -5,7 +5,7 @@
   10.20.0.13:11811; discovery-server-1.xml, backup, 10.20.0.11:11812) and uses UDPv4 only (no
   shared memory, no multicast). For networks without multicast, as an alternative to the
   ROS_DISCOVERY_SERVER variable of the hosts' environment files (deploy/systemd/env/), which does
-  the same for the SIMPLE participant of cstr_qos_udp.xml:
+  the same for the SIMPLE participant of cstr_qos.xml:
 
     FASTRTPS_DEFAULT_PROFILES_FILE=/etc/cstr/discovery/cstr_qos_client.xml   (and no ROS_DISCOVERY_SERVER)
 

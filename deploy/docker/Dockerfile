@@ -8,7 +8,7 @@
 #
 # One image for every service; the command picks the executable (cstr-plant, cstr-controller,
 # cstr-supervisor, cstr-historian, cstrctl, fastdds discovery). Participants use UDPv4 only
-# (FASTRTPS_DEFAULT_PROFILES_FILE=cstr_qos_udp.xml): no shared memory between containers, so no
+# (FASTRTPS_DEFAULT_PROFILES_FILE=cstr_qos.xml): no shared memory between containers, so no
 # --ipc=host is needed. Docker does not run on the project's machines: this file is checked
 # statically by scripts/check_deploy.sh (docs/operations.md, "Containers").
 
@@ -36,7 +36,8 @@ SHELL ["/bin/bash", "-o", "pipefail", "-c"]
 RUN apt-get update \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
       libfastrtps2.9 libfastcdr1 libfoonathan-memory0.7.2 libtinyxml2-9 libssl3 \
-      libsundials-cvode6 libspdlog1.10 libfmt9 libsqlite3-0 \
+      libsundials-cvode6 libsundials-nvecserial6 libsundials-sunlinsol3 libsundials-sunmatrix4 \
+      libspdlog1.10 libfmt9 libsqlite3-0 \
       fastdds-tools python3 gnuplot-nox \
  && rm -rf /var/lib/apt/lists/*
 RUN groupadd --system cstr \
@@ -46,7 +47,7 @@ COPY --from=build /opt/cstr/build/lib /opt/cstr/build/lib
 COPY --from=build /opt/cstr/deploy /opt/cstr/deploy
 COPY --from=build /opt/cstr/docs /opt/cstr/docs
 ENV PATH=/opt/cstr/build/bin:$PATH \
-    FASTRTPS_DEFAULT_PROFILES_FILE=/opt/cstr/deploy/qos/cstr_qos_udp.xml
+    FASTRTPS_DEFAULT_PROFILES_FILE=/opt/cstr/deploy/qos/cstr_qos.xml
 USER cstr
 WORKDIR /var/lib/cstr
 VOLUME ["/var/lib/cstr"]

@@ -4,7 +4,7 @@
 #   docker compose -f deploy/docker/compose.yaml up -d
 #   docker compose -f deploy/docker/compose.yaml exec supervisor cstrctl --domain 42 status
 #
-# Transport: UDPv4 only (FASTRTPS_DEFAULT_PROFILES_FILE=cstr_qos_udp.xml), chosen over shared
+# Transport: UDPv4 only (FASTRTPS_DEFAULT_PROFILES_FILE=cstr_qos.xml), chosen over shared
 # memory with ipc: host, so the containers stay isolated and the setup is the same as across
 # real hosts. Discovery: two discovery servers (primary and backup) at fixed addresses of the
 # private network, every participant a client of both through ROS_DISCOVERY_SERVER; no multicast
@@ -19,7 +19,7 @@ x-cstr-service: &cstr-service
   stop_signal: SIGTERM
   stop_grace_period: 15s
   environment: &cstr-env
-    FASTRTPS_DEFAULT_PROFILES_FILE: /opt/cstr/deploy/qos/cstr_qos_udp.xml
+    FASTRTPS_DEFAULT_PROFILES_FILE: /opt/cstr/deploy/qos/cstr_qos.xml
     ROS_DISCOVERY_SERVER: "172.28.20.10:11811;172.28.20.11:11811"
   depends_on:
     - discovery-0

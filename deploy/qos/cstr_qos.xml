@@ -7,8 +7,18 @@
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
+    <transport_descriptors>
+      <transport_descriptor>
+        <transport_id>cstr_udpv4</transport_id>
+        <type>UDPv4</type>
+      </transport_descriptor>
+    </transport_descriptors>
     <participant profile_name="cstr_participant" is_default_profile="true">
       <rtps>
+        <!-- UDPv4 only, also between processes of one host: Fast DDS 2.9.1's shared-memory
+             transport loses a process restarted after kill -9 (cstr_qos_shm.xml says how). -->
+        <userTransports><transport_id>cstr_udpv4</transport_id></userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
         <builtin>
           <discovery_config>
             <!-- A dead process is forgotten after 3 s, not the default 20 s. -->

@@ -48,7 +48,7 @@
         </topic_rule>
       </topic_access_rules>
     </domain_rule>
-    <!-- Replay domains (cstr-historian replay --domain D, D in this range). -->
+    <!-- Replay domains (cstr-historian replay option domain D, D in this range). -->
     <domain_rule>
       <domains>
         <id_range><min>@REPLAY_MIN@</min><max>@REPLAY_MAX@</max></id_range>

@@ -91,6 +91,12 @@ ControllerService::ControllerService(const dds::ParticipantOptions& o, Controlle
       *participant_, dds::topic::kActiveController, "state_reader", &wakeup_);
   tuning_ = std::make_unique<dds::Reader<cstr::msg::Tuning, cstr::msg::TuningPubSubType>>(
       *participant_, dds::topic::kTuning, "request_reader", &wakeup_);
+  const size_t n = loops_.size();
+  dds::requireInstances(*commands_, "command_writer", n);
+  dds::requireInstances(*status_, "status_writer", n);
+  dds::requireInstances(*measurements_, "measurement_reader", n);
+  dds::requireInstances(*active_, "state_reader", n);
+  dds::requireInstances(*tuning_, "request_reader", n);
 }
 
 ControllerService::~ControllerService() = default;
@@ -102,18 +108,21 @@ ControllerService::Loop* ControllerService::find(const std::string& loop_id) {
 
 void ControllerService::updateStrength(Loop& changed) {
   // Strength is a writer's QoS and one writer serves every loop: the active strength only while
-  // the supervisor names this controller on every loop it serves (at the lowest of their
-  // epochs); otherwise the standby priority, which never takes a loop from an active writer.
-  bool named_everywhere = true;
+  // this controller is in charge of every loop it serves (at the lowest of their epochs);
+  // otherwise the standby priority, which never takes a loop from an active writer. In charge
+  // by ownership (a failover the supervisor has not confirmed yet) counts as the epoch to come:
+  // stronger than the writer that failed, so that writer, restarted and still named by the
+  // stale epoch, cannot take the loop back before the supervisor names the new owner.
+  bool in_charge_everywhere = true;
   uint32_t epoch = UINT32_MAX;
   for (const auto& l : loops_) {
-    if (l->role != cstr::msg::ROLE_ACTIVE || l->active_id != config_.id) {
-      named_everywhere = false;
+    if (l->role != cstr::msg::ROLE_ACTIVE) {
+      in_charge_everywhere = false;
       break;
     }
-    epoch = std::min(epoch, l->epoch);
+    epoch = std::min(epoch, l->active_id == config_.id ? l->epoch : l->epoch + 1);
   }
-  const int32_t strength = named_everywhere
+  const int32_t strength = in_charge_everywhere
                                ? kActiveStrengthBase + static_cast<int32_t>(std::min<uint32_t>(epoch, 1'000'000))
                                : config_.priority;
   if (strength == strength_) return;

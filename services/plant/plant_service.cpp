@@ -98,6 +98,11 @@ PlantService::PlantService(const dds::ParticipantOptions& o, PlantConfig config)
       *participant_, dds::topic::kSetpoint, "state_reader", &wakeup_);
   disturbances_ = std::make_unique<dds::Reader<cstr::msg::Disturbance, cstr::msg::DisturbancePubSubType>>(
       *participant_, dds::topic::kDisturbance, "state_reader", &wakeup_);
+  const size_t n = config_.loops.size();
+  dds::requireInstances(*measurement_, "measurement_writer", n);
+  dds::requireInstances(*commands_, "command_reader", n);
+  dds::requireInstances(*setpoints_, "state_reader", n);
+  dds::requireInstances(*disturbances_, "state_reader", n);
   for (const auto& id : config_.loops) loops_.emplace(id, std::make_unique<Loop>(id, config_));
 }
 

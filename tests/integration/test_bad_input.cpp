@@ -422,6 +422,8 @@ TEST_F(BadInput, MalformedCommandLinesOfEveryExecutable) {
       {"cstr-plant", {"--loop", "R1,,R2"}, "loop"},
       {"cstr-plant", {"--loop", std::string(100, 'R')}, "loop"},
       {"cstr-plant", {"--loops", "0"}, "--loops"},
+      // more loops than the default profiles' 10 instances: refused, not served in part
+      {"cstr-plant", {"--loops", "20", "--domain", d}, "max_instances"},
       {"cstr-plant", {"--deadline-periods", "0.5"}, "deadline_periods"},
       {"cstr-plant", {"--setpoint", "5"}, "setpoint"},
       {"cstr-plant", {"--failsafe", "explode"}, "--failsafe"},
@@ -432,6 +434,7 @@ TEST_F(BadInput, MalformedCommandLinesOfEveryExecutable) {
       {"cstr-plant", {"--no-such-option"}, "no-such-option"},
       // cstr-controller
       {"cstr-controller", {"--algorithm", "pid"}, "--id"},
+      {"cstr-controller", {"--id", "pid", "--algorithm", "pid", "--loops", "20", "--domain", d}, "max_instances"},
       {"cstr-controller", {"--id", "pid"}, "--algorithm"},
       {"cstr-controller", {"--id", "pid", "--algorithm", "fuzzy"}, "--algorithm"},
       {"cstr-controller", {"--id", "", "--algorithm", "pid"}, "id"},

@@ -115,7 +115,7 @@ TEST_F(ControlLoop, ActiveControllerKilledStandbyTakesOverByOwnership) {
   ASSERT_GT(first_hybrid, last_pid);
   ASSERT_GT(ms[last_pid].wall_time_ns(), killed_ns - 1'000'000'000) << "pid's last sample long before the kill";
   // From kill -9 to the first sample integrated under the standby's command.
-  const double takeover_ms = (ms[first_hybrid].wall_time_ns() - killed_ns) / 1e6;
+  const double takeover_ms = static_cast<double>(ms[first_hybrid].wall_time_ns() - killed_ns) / 1e6;
   const double bump = ms[first_hybrid].u_applied() - ms[first_hybrid - 1].u_applied();
   std::printf("failover: %.1f ms from kill -9 to the first sample under hybrid, bump %.6f 1/min\n", takeover_ms,
               bump);

@@ -620,7 +620,7 @@ class NetFaults : public Faults {
   }
   std::vector<std::string> udp(std::vector<std::string> extra) const {
     auto a = common(std::move(extra));
-    a.insert(a.end(), {"--qos", std::string(CSTR_SOURCE_DIR) + "/deploy/qos/cstr_qos_udp.xml"});
+    a.insert(a.end(), {"--qos", std::string(CSTR_SOURCE_DIR) + "/deploy/qos/cstr_qos.xml"});
     return a;
   }
 };
@@ -785,7 +785,7 @@ std::vector<ImpairmentOutcome> runImpaired(NetnsPair& net, LinkImpairment& link,
 // measurement reader) BEST_EFFORT; the writers stay RELIABLE, so the historian still gets every
 // sample reliably.
 std::string bestEffortControlQos() {
-  std::string x = readFile(std::string(CSTR_SOURCE_DIR) + "/deploy/qos/cstr_qos_udp.xml");
+  std::string x = readFile(std::string(CSTR_SOURCE_DIR) + "/deploy/qos/cstr_qos.xml");
   for (const char* profile : {"<data_reader profile_name=\"command_reader\">", "<data_reader profile_name=\"measurement_reader\">"}) {
     const auto at = x.find(profile);
     if (at == std::string::npos) return "";
@@ -794,7 +794,7 @@ std::string bestEffortControlQos() {
     x.replace(rel, std::string("<reliability><kind>RELIABLE</kind></reliability>").size(),
               "<reliability><kind>BEST_EFFORT</kind></reliability>");
   }
-  const std::string path = cstr::test::tempDir() + "/cstr_qos_udp_best_effort_control.xml";
+  const std::string path = cstr::test::tempDir() + "/cstr_qos_best_effort_control.xml";
   std::ofstream(path) << x;
   return path;
 }
@@ -835,7 +835,7 @@ TEST_F(NetFaults, LossWithBestEffortControlReaders) {
   LinkImpairment link(net);
   ASSERT_TRUE(link.error().empty()) << link.error();
   const std::string qos = bestEffortControlQos();
-  ASSERT_FALSE(qos.empty()) << "cstr_qos_udp.xml has no RELIABLE command_reader / measurement_reader to change";
+  ASSERT_FALSE(qos.empty()) << "cstr_qos.xml has no RELIABLE command_reader / measurement_reader to change";
   const std::vector<Impairment> cases = {{"loss 5 % plant->controller", 0ms, 0.05, 0.0},
                                          {"loss 5 % controller->plant", 0ms, 0.0, 0.05},
                                          {"delay 5 ms + loss 2 % each way", 5ms, 0.02, 0.02}};
@@ -851,19 +851,22 @@ TEST_F(NetFaults, LossWithBestEffortControlReaders) {
   }
 }
 
-// deploy/qos/cstr_qos_udp.xml differs from cstr_qos.xml only in its participant profile.
-TEST(QosFiles, UdpQosFileHasTheDefaultEndpointProfiles) {
+// The deployed profiles (cstr_qos.xml) use UDPv4 only; the benchmark variant with shared memory
+// (cstr_qos_shm.xml) differs only in its participant profile.
+TEST(QosFiles, VariantsHaveTheDefaultEndpointProfiles) {
   const std::string dir = std::string(CSTR_SOURCE_DIR) + "/deploy/qos/";
   auto endpoints = [](const std::string& text) {
     const auto at = text.find("</participant>");
     return at == std::string::npos ? std::string() : text.substr(at);
   };
   const std::string base = endpoints(readFile(dir + "cstr_qos.xml"));
-  const std::string udp = endpoints(readFile(dir + "cstr_qos_udp.xml"));
+  const std::string shm = endpoints(readFile(dir + "cstr_qos_shm.xml"));
   ASSERT_FALSE(base.empty());
-  EXPECT_EQ(udp, base) << "cstr_qos_udp.xml's endpoint profiles differ from cstr_qos.xml's: copy everything after "
+  EXPECT_EQ(shm, base) << "cstr_qos_shm.xml's endpoint profiles differ from cstr_qos.xml's: copy everything after "
                           "</participant> from cstr_qos.xml";
-  EXPECT_NE(readFile(dir + "cstr_qos_udp.xml").find("<useBuiltinTransports>false</useBuiltinTransports>"),
+  EXPECT_NE(readFile(dir + "cstr_qos.xml").find("<useBuiltinTransports>false</useBuiltinTransports>"),
+            std::string::npos);
+  EXPECT_EQ(readFile(dir + "cstr_qos_shm.xml").find("<useBuiltinTransports>false</useBuiltinTransports>"),
             std::string::npos);
 }
 

@@ -7,14 +7,24 @@
 #include <sunmatrix/sunmatrix_dense.h>
 
 #include <cmath>
+#include <cstdlib>
+#include <memory>
 
 #include "cstr/validation.hpp"
 
 namespace cstr {
 
+namespace {
+// CVodeGetReturnFlagName returns a malloc'd string that the caller must free.
+std::string returnFlagName(int flag) {
+  if (flag >= 0) return "no solver flag";
+  const std::unique_ptr<char, decltype(&std::free)> name(CVodeGetReturnFlagName(flag), &std::free);
+  return name ? std::string(name.get()) : "unknown flag";
+}
+}  // namespace
+
 CvodeError::CvodeError(const std::string& call, int flag)
-    : std::runtime_error(call + " failed with flag " + std::to_string(flag) + " (" +
-                         (flag < 0 ? CVodeGetReturnFlagName(flag) : "no solver flag") + ")"),
+    : std::runtime_error(call + " failed with flag " + std::to_string(flag) + " (" + returnFlagName(flag) + ")"),
       flag_(flag) {}
 
 void CvodeOptions::validate() const {

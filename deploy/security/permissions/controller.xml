@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!--
-  DDS Security permissions of the controllers (cstr-controller --id ID; one certificate per id).
+  DDS Security permissions of the controllers (cstr-controller option id ID; one certificate per id).
   OMG DDS Security 1.1, section 9.4.1.3. A template: scripts/make_certs.sh fills in @SUBJECT@ (the
   RFC 2253 subject of the certificate it issues, so the two match exactly), the validity and the
   domain ranges, and signs the result with the permissions CA into <name>_permissions.smime.

@@ -190,4 +190,16 @@ class Reader {
   eprosima::fastdds::dds::DataReader* reader_ = nullptr;
 };
 
+/// Fast DDS keeps at most resource_limits.max_instances keyed instances (loops) per endpoint, 10
+/// unless the profile says otherwise, and quietly drops the samples of any further loop. A
+/// service told to serve more loops than its profile holds refuses to start instead.
+template <class Endpoint>
+void requireInstances(const Endpoint& endpoint, const std::string& profile, size_t loops) {
+  const int32_t max = endpoint.raw()->get_qos().resource_limits().max_instances;
+  if (max > 0 && loops > static_cast<size_t>(max))
+    throw ParameterError("qos profile '" + profile + "' holds resourceLimitsQos max_instances = " +
+                         std::to_string(max) + " loops, fewer than the " + std::to_string(loops) +
+                         " to serve; raise it (deploy/qos/cstr_qos_scale.xml does, to 1024) or serve fewer loops");
+}
+
 }  // namespace cstr::dds

@@ -1,30 +1,19 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!--
-  The profiles of cstr_qos.xml with one difference: the participant uses UDPv4 only, no shared
-  memory. For processes that must talk over the network even on one host: in network namespaces
-  (tests/integration/test_faults.cpp cuts, delays and drops the link between the plant and the
-  controllers; shared memory would bypass the namespaces, and the test would prove nothing), or
-  where /dev/shm is not shared. Discovery stays multicast (239.255.0.1), so each host or namespace
-  needs a multicast route (ip route add 224.0.0.0/4 dev IFACE); add an initialPeersList to the
-  participant for unicast-only networks.
-  Everything after the participant profile is a copy of cstr_qos.xml, checked by the test
-  Faults.UdpQosFileHasTheDefaultEndpointProfiles: edit cstr_qos.xml, then copy its endpoint
-  profiles here.
+  The profiles of cstr_qos.xml with one difference: the participant uses Fast DDS's builtin
+  transports, i.e. shared memory between processes of one host (UDPv4 for the rest). For
+  benchmarks only (scripts/bench_latency.sh compares it with cstr_qos.xml), not for deployment:
+  Fast DDS 2.9.1 reuses a killed process's shared-memory port for the next process that takes
+  the same participant id, while the processes that stayed up keep writing into the deleted
+  segment (eProsima/Fast-DDS#4728, fixed after 2.9). A controller restarted after kill -9 then
+  hears nothing and is heard by nobody, and the next failover to it fails: seen in 25 of 30
+  kill/restart cycles (docs/reliability.md). Everything after the participant profile is a
+  copy of cstr_qos.xml, checked by the test QosFiles.VariantsHaveTheDefaultEndpointProfiles.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
-    <transport_descriptors>
-      <transport_descriptor>
-        <transport_id>cstr_udpv4</transport_id>
-        <type>UDPv4</type>
-      </transport_descriptor>
-    </transport_descriptors>
-
     <participant profile_name="cstr_participant" is_default_profile="true">
       <rtps>
-        <userTransports><transport_id>cstr_udpv4</transport_id></userTransports>
-        <!-- No builtin SHM (nor the builtin UDPv4: ours replaces it). -->
-        <useBuiltinTransports>false</useBuiltinTransports>
         <builtin>
           <discovery_config>
             <!-- A dead process is forgotten after 3 s, not the default 20 s. -->
