@@ -15,22 +15,24 @@ else
   ctest --preset default "$@"
 fi
 
-# Opt-in sanitizer step (docs/reliability.md, "Sanitizers"): CSTR_CHECK_SANITIZER=asan builds the
-# core, the services and the tests with AddressSanitizer + UndefinedBehaviorSanitizer
-# (preset asan, build-asan) and runs the unit tests, the fuzz corpus replays and the integration
-# tests that exercise hostile input and the control loop.
-if [ "${CSTR_CHECK_SANITIZER:-}" = asan ]; then
+# Sanitizer step (docs/reliability.md, "Sanitizers"), on by default (CI runs it):
+# CSTR_CHECK_SANITIZER=asan builds the core, the services and the tests with AddressSanitizer +
+# UndefinedBehaviorSanitizer (preset asan, build-asan) and runs the unit tests, the fuzz corpus
+# replays, the CLI tests and the integration tests of the control loop and of hostile input.
+# CSTR_CHECK_SANITIZER=none skips it. The whole suite under ASan and TSan: docs/reliability.md.
+sanitizer=${CSTR_CHECK_SANITIZER:-asan}
+if [ "$sanitizer" = asan ]; then
   cmake --preset asan
-  cmake --build --preset asan --target cstr_unit_tests cstr-plant cstr-controller cstr_integration_tests \
-    fuzz_replay_controller_config fuzz_replay_qos_xml fuzz_replay_supervisor_request fuzz_replay_historian_row \
-    fuzz_replay_historian_file fuzz_replay_historian_time_window
+  cmake --build --preset asan
   fastdds shm clean >/dev/null 2>&1 || true
-  export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=1
+  # new_delete_type_mismatch: Fast DDS 2.9.1 itself deletes a StatisticsReaderImpl through the
+  # wrong type (seen in every service at shutdown); everything else aborts the test.
+  export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=1:new_delete_type_mismatch=0
   export LSAN_OPTIONS=suppressions=$PWD/tests/lsan.supp:print_suppressions=0
   export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
-  ctest --test-dir build-asan --output-on-failure -j2 --timeout 600 -L 'unit|fuzz'
-  ctest --test-dir build-asan --output-on-failure -j2 --timeout 600 -L integration -R 'ControlLoop\.|BadInput\.Rogue'
-elif [ -n "${CSTR_CHECK_SANITIZER:-}" ]; then
-  echo "check.sh: CSTR_CHECK_SANITIZER = '${CSTR_CHECK_SANITIZER}' is unknown; allowed: asan" >&2
+  ctest --preset asan -L 'unit|fuzz|cli'
+  ctest --preset asan -L integration -R 'ControlLoop\.|BadInput\.Rogue'
+elif [ "$sanitizer" != none ]; then
+  echo "check.sh: CSTR_CHECK_SANITIZER = '${sanitizer}' is unknown; allowed: asan, none" >&2
   exit 2
 fi

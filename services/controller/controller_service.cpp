@@ -42,6 +42,12 @@ struct ControllerService::Loop {
   std::string active_id;  // who the supervisor put in charge
   bool initialized = false;
   uint64_t last_seq = 0;
+  // Last sample answered while active: after a demotion the plant still applies our answers for
+  // a few samples, until the new owner's first command arrives; that is not a failover.
+  uint64_t demoted_at_seq = 0;
+  bool demoted = false;
+  std::string last_other_owner;  // the last other controller the plant applied (a failover's origin)
+  bool took_over = false;        // active by ownership after another controller had the loop
   double last_model_time = 0.0;
   double last_u = 0.0;
   uint64_t commands_sent = 0;
@@ -107,23 +113,26 @@ ControllerService::Loop* ControllerService::find(const std::string& loop_id) {
 }
 
 void ControllerService::updateStrength(Loop& changed) {
-  // Strength is a writer's QoS and one writer serves every loop: the active strength only while
-  // this controller is in charge of every loop it serves (at the lowest of their epochs);
-  // otherwise the standby priority, which never takes a loop from an active writer. In charge
-  // by ownership (a failover the supervisor has not confirmed yet) counts as the epoch to come:
-  // stronger than the writer that failed, so that writer, restarted and still named by the
-  // stale epoch, cannot take the loop back before the supervisor names the new owner.
+  // Strength is a writer's QoS and one writer serves every loop. Named by the supervisor's epoch
+  // E on every loop it serves (the lowest E counts): 1000 + 2E, so each new epoch's controller is
+  // strictly stronger than the last (no tie: Fast DDS would break it by GUID, and a reader keeps
+  // an owner it cannot rank). In charge after a failover the supervisor has not confirmed yet:
+  // 1000 + 2E + 1, between the failed owner and the next epoch, so the failed one, restarted and
+  // still named by the stale epoch, cannot take the loop back. Otherwise, and when the loop was
+  // only ever ours (start-up without a supervisor), the standby priority, so priorities decide.
   bool in_charge_everywhere = true;
-  uint32_t epoch = UINT32_MAX;
+  uint64_t strength_offset = UINT64_MAX;
   for (const auto& l : loops_) {
-    if (l->role != cstr::msg::ROLE_ACTIVE) {
+    const bool named = l->role == cstr::msg::ROLE_ACTIVE && l->active_id == config_.id;
+    const bool took_over = l->role == cstr::msg::ROLE_ACTIVE && !named && l->took_over;
+    if (!named && !took_over) {
       in_charge_everywhere = false;
       break;
     }
-    epoch = std::min(epoch, l->active_id == config_.id ? l->epoch : l->epoch + 1);
+    strength_offset = std::min<uint64_t>(strength_offset, 2ULL * l->epoch + (named ? 0 : 1));
   }
   const int32_t strength = in_charge_everywhere
-                               ? kActiveStrengthBase + static_cast<int32_t>(std::min<uint32_t>(epoch, 1'000'000))
+                               ? kActiveStrengthBase + static_cast<int32_t>(std::min<uint64_t>(strength_offset, 2'000'000))
                                : config_.priority;
   if (strength == strength_) return;
   if (!commands_->setStrength(strength))
@@ -134,6 +143,10 @@ void ControllerService::updateStrength(Loop& changed) {
 
 void ControllerService::setRole(Loop& l, cstr::msg::ControllerRole role, const std::string& why) {
   const cstr::msg::ControllerRole before = l.role;
+  if (before == cstr::msg::ROLE_ACTIVE && role == cstr::msg::ROLE_STANDBY) {
+    l.demoted = true;
+    l.demoted_at_seq = l.last_seq;
+  }
   l.role = role;
   updateStrength(l);
   if (role != before) {
@@ -186,8 +199,15 @@ void ControllerService::onMeasurement(Loop& l, const cstr::msg::Measurement& m) 
     l.controller->align(m.u_applied());
   }
   const bool applied_mine = m.applied_controller() == config_.id;
-  if (l.role == cstr::msg::ROLE_STANDBY && applied_mine)
+  // The new owner takes over within the deadline (3 periods): our answers applied up to then
+  // are the hand-over, not a failover to us.
+  const uint64_t hand_over = static_cast<uint64_t>(std::ceil(config_.deadline_periods)) + 1;
+  const bool after_hand_over = !l.demoted || m.applied_command_seq() > l.demoted_at_seq + hand_over;
+  if (!applied_mine && !m.applied_controller().empty()) l.last_other_owner = m.applied_controller();
+  if (l.role == cstr::msg::ROLE_STANDBY && applied_mine && after_hand_over) {
+    l.took_over = !l.last_other_owner.empty();
     setRole(l, cstr::msg::ROLE_ACTIVE, "the plant applies our commands (failover by ownership)");
+  }
   else if (l.role == cstr::msg::ROLE_ACTIVE && l.active_id != config_.id && !applied_mine &&
            !m.applied_controller().empty())
     setRole(l, cstr::msg::ROLE_STANDBY, "the plant applies " + m.applied_controller());

@@ -26,6 +26,11 @@ int main(int argc, char** argv) {
   app.add_flag("--lockstep", c.lockstep, "Integrate sample k+1 only when the command answering k has arrived");
   app.add_option("--lockstep-timeout", c.lockstep_timeout, "Lock-step: wall seconds to wait before fail-safe")
       ->capture_default_str();
+  app.add_option("--lockstep-readers", c.lockstep_readers,
+                 "Lock-step: wait until this many measurement readers (controllers, historian, ...) have matched "
+                 "before publishing sample 0, so that every one of them sees the run from its start")
+      ->check(CLI::Range(0, 1000))
+      ->capture_default_str();
   app.add_option("--duration", c.duration, "Model minutes to run (0 = until SIGINT/SIGTERM)")->capture_default_str();
   app.add_option("--deadline-periods", c.deadline_periods, "Command deadline in sample periods")->capture_default_str();
   app.add_option("--setpoint", c.setpoint, "Initial C_B setpoint [mol/L] (default: the steady state)");

@@ -52,6 +52,7 @@ struct PlantService::Loop {
   double caf;
   double u_applied;           // held over the interval that just ended
   std::string applied_by;     // "" in fail-safe or before the first command
+  std::string last_commander;  // who supplied the last applied command, kept through fail-safe
   uint64_t applied_seq = 0;
   cstr::msg::PlantMode mode = cstr::msg::PLANT_STARTING;
   // The newest accepted command since the last tick.
@@ -266,12 +267,14 @@ void PlantService::stepLoop(Loop& l, Clock::time_point now) {
     if (l.mode == cstr::msg::PLANT_FAILSAFE)
       events_->raise(l.id, cstr::msg::SEVERITY_INFO, "failsafe.exit",
                      "commands from '" + l.pending_by + "' again; control resumes", u, seq_);
-    if (!l.applied_by.empty() && l.applied_by != l.pending_by)
+    // Also when a fail-safe hold lay between the two: the audit trail names every hand-over.
+    if (!l.last_commander.empty() && l.last_commander != l.pending_by)
       events_->raise(l.id, cstr::msg::SEVERITY_INFO, "controller.changed",
-                     "'" + l.pending_by + "' replaces '" + l.applied_by + "' at sample " + std::to_string(seq_ + 1) +
+                     "'" + l.pending_by + "' replaces '" + l.last_commander + "' at sample " + std::to_string(seq_ + 1) +
                          ", bump " + std::to_string(u - l.u_applied) + " 1/min",
                      u - l.u_applied, seq_ + 1);
     l.applied_by = l.pending_by;
+    l.last_commander = l.pending_by;
     l.applied_seq = l.pending_seq;
     l.gate.markApplied(l.pending_seq);
     l.mode = cstr::msg::PLANT_NORMAL;
@@ -344,6 +347,17 @@ PlantCounters PlantService::run() {
                  std::to_string(loops_.size()) + " loop(s), " + (config_.lockstep ? "lock-step" : "real time"));
   const auto started = Clock::now();
   auto since_start = [&] { return std::chrono::duration<double>(Clock::now() - started).count(); };
+  if (config_.lockstep && config_.lockstep_readers > 0) {
+    // A lock-step run is over in a fraction of a second: a reader that matches late misses it.
+    const auto give_up = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                            std::chrono::duration<double>(config_.lockstep_timeout));
+    while (measurement_->status().matched.load() < config_.lockstep_readers && !tooling::stopRequested() &&
+           Clock::now() < give_up)
+      wakeup_.waitFor(std::chrono::milliseconds(10));
+    if (measurement_->status().matched.load() < config_.lockstep_readers)
+      spdlog::warn("plant: {} of {} measurement readers matched after {} s; starting anyway",
+                   measurement_->status().matched.load(), config_.lockstep_readers, config_.lockstep_timeout);
+  }
   collectInputs();
   for (auto& [id, l] : loops_) publish(*l);
   auto next_tick = Clock::now() + wall_period;

@@ -29,6 +29,7 @@ struct PlantConfig {
   double time_scale = 1.0;     // model minutes per wall second
   bool lockstep = false;
   double lockstep_timeout = 2.0;  // [wall s] to wait for an answer before fail-safe
+  int lockstep_readers = 0;       // lock-step: measurement readers to wait for before sample 0
   double duration = 0.0;       // [model min]; 0 = until SIGINT/SIGTERM
   double deadline_periods = 3.0;  // commands older than this many periods -> fail-safe
   double setpoint = 0.0;       // initial C_B setpoint; 0 = the steady state C_Bs

@@ -44,8 +44,9 @@ bool sequenceUnbroken(const std::vector<cstr::msg::Measurement>& ms, uint64_t& f
 TEST_F(ControlLoop, LockStepReproducesInProcessSimulation) {
   Probe probe(domain_);
   Process controller("cstr-controller", common({"--id", "pid", "--algorithm", "pid", "--priority", "10"}));
-  Process plant("cstr-plant", common({"--lockstep", "--lockstep-timeout", "60", "--setpoint", "1.2", "--duration",
-                                      "3"}));
+  // Two measurement readers: the controller and this test's probe (the whole run takes ~0.1 s).
+  Process plant("cstr-plant", common({"--lockstep", "--lockstep-timeout", "60", "--lockstep-readers", "2",
+                                      "--setpoint", "1.2", "--duration", "3"}));
   ASSERT_TRUE(cstr::test::waitFor([&] { return probe.measurements().size() >= 301; }, 90s)) << plant.log();
   EXPECT_EQ(plant.wait(20s), 0) << plant.log();
 

@@ -321,8 +321,10 @@ TEST_F(Faults, KillAndRestartEveryServiceDuringALiveRun) {
           ++missing_per_down[i];
           explained = true;
         }
-      for (const auto& w : controller_faults)
-        if (m.wall_time_ns() >= w.from_ns && m.wall_time_ns() <= w.to_ns) ++during_controller_faults;
+      // Missing around a controller fault, and not because the historian was down then.
+      if (!explained)
+        for (const auto& w : controller_faults)
+          if (m.wall_time_ns() >= w.from_ns && m.wall_time_ns() <= w.to_ns) ++during_controller_faults;
       if (explained) ++while_down;
       else ++unexplained;
     }

@@ -409,7 +409,7 @@ TEST_F(SupervisorTest, SupervisorStatusJsonContents) {
     if (c["id"] == "pid") {
       EXPECT_EQ(c["algorithm"], "pid");
       EXPECT_EQ(c["role"], "active");
-      EXPECT_EQ(c["strength"].get<int>(), 1000 + b["active"]["epoch"].get<int>());
+      EXPECT_EQ(c["strength"].get<int>(), 1000 + 2 * b["active"]["epoch"].get<int>());
       EXPECT_TRUE(c["parameters"].contains("kp"));
     } else {
       EXPECT_EQ(c["id"], "hybrid");
