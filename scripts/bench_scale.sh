@@ -6,7 +6,7 @@
 # commanded), loop round trip p50/p99. Repeats each point and reports medians.
 # Builds nothing. Usage: scripts/bench_scale.sh [build-dir]
 #   env: LOOPS="1 10 100 1000" RATES="10 100" REPEATS=3 WALL=20 WARM=6 OUT=out/bench_scale
-#        QOS=deploy/qos/cstr_qos_scale.xml DOMAIN_BASE=100
+#        QOS=deploy/qos/cstr_qos_scale.xml TRANSPORT=udp|shm DOMAIN_BASE=100
 #        APPEND=1 (add to OUT/runs.jsonl, e.g. more N for the knee) AGGREGATE_ONLY=1 (tables only)
 #        FIG=docs/figures/scale.png
 set -euo pipefail
@@ -20,12 +20,20 @@ WALL=${WALL:-20}   # wall seconds per run
 WARM=${WARM:-6}    # CPU window starts here (discovery and first samples excluded)
 OUT=${OUT:-out/bench_scale}
 QOS=${QOS:-$ROOT/deploy/qos/cstr_qos_scale.xml}
+TRANSPORT=${TRANSPORT:-udp}
 DOMAIN_BASE=${DOMAIN_BASE:-100}
 PY=/usr/bin/python3
 for b in cstr-plant cstr-controller; do
   [ -x "$BIN/$b" ] || { echo "bench_scale: $BIN/$b not built" >&2; exit 2; }
 done
 mkdir -p "$OUT"
+# udp (default): the deployed transport, UDPv4 only; shm: the scale file's shared memory as well.
+case "$TRANSPORT" in
+  udp) sed 's|<userTransports><transport_id>cstr_shm_scale</transport_id>|<userTransports>|' "$QOS" > "$OUT/qos_udp.xml"
+       QOS="$OUT/qos_udp.xml" ;;
+  shm) ;;
+  *) echo "bench_scale: TRANSPORT = '$TRANSPORT' is unknown; allowed: udp, shm" >&2; exit 2 ;;
+esac
 RESULTS="$OUT/runs.jsonl"
 FIG=${FIG:-$ROOT/docs/figures/scale.png}
 [ "${APPEND:-0}" = 1 ] || [ "${AGGREGATE_ONLY:-0}" = 1 ] || : > "$RESULTS"
