@@ -207,10 +207,10 @@ void ControllerService::onMeasurement(Loop& l, const cstr::msg::Measurement& m) 
   if (l.role == cstr::msg::ROLE_STANDBY && applied_mine && after_hand_over) {
     l.took_over = !l.last_other_owner.empty();
     setRole(l, cstr::msg::ROLE_ACTIVE, "the plant applies our commands (failover by ownership)");
-  }
-  else if (l.role == cstr::msg::ROLE_ACTIVE && l.active_id != config_.id && !applied_mine &&
-           !m.applied_controller().empty())
+  } else if (l.role == cstr::msg::ROLE_ACTIVE && l.active_id != config_.id && !applied_mine &&
+             !m.applied_controller().empty()) {
     setRole(l, cstr::msg::ROLE_STANDBY, "the plant applies " + m.applied_controller());
+  }
 
   double u = m.u_applied();
   try {

@@ -14,8 +14,8 @@ namespace cstr::historian {
 namespace {
 [[noreturn]] void bad(std::string_view text) {
   throw ParameterError("time '" + std::string(text) +
-                       "' is not understood; allowed: YYYY-MM-DDTHH:MM:SS[.fff][Z] (UTC), +SECONDS (after the "
-                       "first sample), -SECONDS (before the last sample)");
+                       "' is not understood; allowed: YYYY-MM-DDTHH:MM:SS[.fff][Z] (UTC, years 1970..2261), +SECONDS "
+                       "(after the first sample), -SECONDS (before the last sample), SECONDS <= 1e10");
 }
 }  // namespace
 
@@ -25,9 +25,13 @@ int64_t parseInstant(std::string_view text, int64_t first_ns, int64_t last_ns) {
     double s = 0.0;
     const auto* end = text.data() + text.size();
     const auto r = std::from_chars(text.data() + 1, end, s);
-    if (r.ec != std::errc() || r.ptr != end || !std::isfinite(s) || s < 0) bad(text);
+    // At most ~317 years: the offset and the instant both stay inside int64 nanoseconds.
+    if (r.ec != std::errc() || r.ptr != end || !std::isfinite(s) || s < 0 || s > 1e10) bad(text);
     const auto off = static_cast<int64_t>(std::llround(s * 1e9));
-    return text[0] == '+' ? first_ns + off : last_ns - off;
+    int64_t at = 0;
+    if (text[0] == '+' ? __builtin_add_overflow(first_ns, off, &at) : __builtin_sub_overflow(last_ns, off, &at))
+      bad(text);
+    return at;
   }
   std::tm tm{};
   int year = 0, month = 0, day = 0, hour = 0, minute = 0;
@@ -35,8 +39,10 @@ int64_t parseInstant(std::string_view text, int64_t first_ns, int64_t last_ns) {
   char tail[8] = {};
   const std::string s(text);
   const int n = std::sscanf(s.c_str(), "%4d-%2d-%2dT%2d:%2d:%lf%7s", &year, &month, &day, &hour, &minute, &sec, tail);
-  if (n < 6 || (n == 7 && std::string_view(tail) != "Z") || month < 1 || month > 12 || day < 1 || day > 31 ||
-      hour > 23 || minute > 59 || sec < 0 || sec >= 61)
+  // Nanoseconds since 1970 in an int64 reach to 2262; found by fuzz_historian_time_window.
+  if (n < 6 || (n == 7 && std::string_view(tail) != "Z") || year < 1970 || year > 2261 || month < 1 ||
+      month > 12 || day < 1 || day > 31 || hour < 0 || hour > 23 || minute < 0 || minute > 59 || !(sec >= 0) ||
+      sec >= 61)
     bad(text);
   tm.tm_year = year - 1900;
   tm.tm_mon = month - 1;

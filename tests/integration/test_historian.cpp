@@ -35,7 +35,13 @@ class Sql {
  public:
   explicit Sql(const std::string& path, bool writable = false) {
     const int rc = sqlite3_open_v2(path.c_str(), &db_, writable ? SQLITE_OPEN_READWRITE : SQLITE_OPEN_READONLY, nullptr);
-    if (rc != SQLITE_OK) throw std::runtime_error("open " + path + ": " + sqlite3_errmsg(db_));
+    if (rc != SQLITE_OK) {
+      // sqlite3_open_v2 allocates the handle even when it fails (the tests poll until the
+      // historian has created the file): close it, or every failed poll leaks one.
+      const std::string msg = "open " + path + ": " + sqlite3_errmsg(db_);
+      sqlite3_close_v2(db_);
+      throw std::runtime_error(msg);
+    }
     sqlite3_busy_timeout(db_, 5000);
   }
   ~Sql() { sqlite3_close_v2(db_); }
