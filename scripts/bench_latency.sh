@@ -41,16 +41,9 @@ cleanup() {
   for p in "${PIDS[@]}"; do wait "$p" 2>/dev/null || true; done
 }
 trap cleanup EXIT
-# SIGTERM, then SIGKILL after 15 s; reaps.
-stop() {
-  kill -TERM "$1" 2>/dev/null || true
-  for _ in $(seq 1 150); do
-    [ "$(awk '{print $3}' "/proc/$1/stat" 2>/dev/null || echo Z)" = Z ] && break
-    sleep 0.1
-  done
-  kill -9 "$1" 2>/dev/null || true
-  wait "$1" 2>/dev/null || true
-}
+# shellcheck source=lib/process.sh
+. "$ROOT/scripts/lib/process.sh"
+stop() { stop_process "$1" 15; }
 
 domain=$DOMAIN_BASE
 next_domain() { domain=$((DOMAIN_BASE + (domain - DOMAIN_BASE + 1) % 100)); }

@@ -68,21 +68,10 @@ trap cleanup EXIT
 cpu_s() { cat /proc/"$1"/task/*/schedstat 2>/dev/null | awk '{ns += $1} END {printf "%.6f", ns / 1e9}'; }
 status_kb() { awk -v k="$2:" '$1 == k {print $2}' "/proc/$1/status" 2>/dev/null || echo -1; }
 threads() { awk '$1 == "Threads:" {print $2}' "/proc/$1/status" 2>/dev/null || echo -1; }
-# SIGTERM, up to $2 s for a clean exit (stats are written before the DDS teardown), then
-# SIGKILL; reaps it and sets STOPPED to clean or killed.
-stop() {
-  kill -TERM "$1" 2>/dev/null || true
-  STOPPED=clean
-  for _ in $(seq 1 $(($2 * 10))); do
-    [ "$(awk '{print $3}' "/proc/$1/stat" 2>/dev/null || echo Z)" = Z ] && break
-    sleep 0.1
-  done
-  if [ "$(awk '{print $3}' "/proc/$1/stat" 2>/dev/null || echo Z)" != Z ]; then
-    kill -9 "$1" 2>/dev/null || true
-    STOPPED=killed
-  fi
-  wait "$1" 2>/dev/null || true
-}
+# stop_process PID SECONDS: the services write their stats before the DDS teardown, so each
+# gets SECONDS for a clean exit; STOPPED says whether it had to be killed.
+# shellcheck source=lib/process.sh
+. "$ROOT/scripts/lib/process.sh"
 
 run=0
 [ "${AGGREGATE_ONLY:-0}" = 1 ] && REPEATS=0
@@ -112,8 +101,8 @@ for rep in $(seq 1 "$REPEATS"); do
       sleep 1
       # Both at once, so neither counts the other's absence as a deadline miss.
       kill -TERM "$ppid" "$cpid" 2>/dev/null || true
-      stop "$ppid" 20; pstop=$STOPPED
-      stop "$cpid" 20; cstop=$STOPPED
+      stop_process "$ppid" 20; pstop=$STOPPED
+      stop_process "$cpid" 20; cstop=$STOPPED
       WALL=$WALL "$PY" - "$OUT" "$tag" "$n" "$rate" "$rep" "$load" "$p0" "$p1" "$c0" "$c1" "$prss" "$crss" "$pthr" "$cthr" \
         "$pstop" "$cstop" $((WALL - WARM - 1)) >> "$RESULTS" <<'PY'
 import json, os, sys

@@ -39,15 +39,9 @@ cleanup() {
   for p in "${PIDS[@]}"; do wait "$p" 2>/dev/null || true; done
 }
 trap cleanup EXIT
-stop() {  # SIGTERM, SIGKILL after 10 s, reap
-  kill -TERM "$1" 2>/dev/null || true
-  for _ in $(seq 1 100); do
-    [ "$(awk '{print $3}' "/proc/$1/stat" 2>/dev/null || echo Z)" = Z ] && break
-    sleep 0.1
-  done
-  kill -9 "$1" 2>/dev/null || true
-  wait "$1" 2>/dev/null || true
-}
+# shellcheck source=lib/process.sh
+. "$ROOT/scripts/lib/process.sh"
+stop() { stop_process "$1" 10; }
 now_local() { date +%Y-%m-%dT%H:%M:%S.%6N; }  # the services' log stamps are local time too
 
 declare -A CTRL_PID ALG PRIO

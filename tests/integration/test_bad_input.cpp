@@ -17,10 +17,6 @@
 #include <regex>
 #include <sstream>
 
-#include <fastcdr/Cdr.h>
-#include <fastcdr/FastBuffer.h>
-#include <fastrtps/utils/md5.h>
-
 #include "harness.hpp"
 #include "probe.hpp"
 
@@ -33,28 +29,7 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-// The generated type support serialises the key (loop_id) into a fixed 260-byte buffer, so our
-// own Fast DDS cannot even write a loop id longer than 255 characters. Any other writer can: this
-// one hashes keys of any length as RTPS defines the key hash (MD5 of the big-endian CDR key).
-class AnyKeyCommandPubSubType : public cstr::msg::CommandPubSubType {
- public:
-  bool getKey(void* data, eprosima::fastrtps::rtps::InstanceHandle_t* handle, bool) override {
-    auto* c = static_cast<cstr::msg::Command*>(data);
-    std::vector<char> buf(c->loop_id().size() + 64);
-    eprosima::fastcdr::FastBuffer fb(buf.data(), buf.size());
-    eprosima::fastcdr::Cdr ser(fb, eprosima::fastcdr::Cdr::BIG_ENDIANNESS);
-    c->serializeKey(ser);
-    MD5 md5;
-    md5.init();
-    md5.update(buf.data(), static_cast<unsigned int>(ser.getSerializedDataLength()));
-    md5.finalize();
-    for (int i = 0; i < 16; ++i) handle->value[i] = md5.digest[i];
-    return true;
-  }
-};
-
 using CommandWriter = cstr::dds::Writer<cstr::msg::Command, cstr::msg::CommandPubSubType>;
-using AnyKeyCommandWriter = cstr::dds::Writer<cstr::msg::Command, AnyKeyCommandPubSubType>;
 using SetpointWriter = cstr::dds::Writer<cstr::msg::Setpoint, cstr::msg::SetpointPubSubType>;
 
 class BadInput : public ::testing::Test {
@@ -99,7 +74,9 @@ TEST_F(BadInput, RogueCommandsOfEveryKindAreRefusedAndCounted) {
   ASSERT_TRUE(cstr::test::waitFor([&] { return last().seq() > 200; }, 30s));
   // Stronger than every controller: exclusive ownership hands the plant the rogue's samples
   // (a weaker rogue's samples are dropped by DDS before the plant's gate ever sees them).
-  AnyKeyCommandWriter rogue(probe.participant(), cstr::dds::topic::kCommand, "command_writer",
+  // cstr::dds::Participant's type support (KeyGuard) writes loop ids of any length, as any other
+  // DDS implementation could.
+  CommandWriter rogue(probe.participant(), cstr::dds::topic::kCommand, "command_writer",
                             [](auto& q) { q.ownership_strength().value = 5000; });
   ASSERT_TRUE(rogue.waitForMatched(1, 10000ms));
   std::string who = "rogue";
