@@ -42,7 +42,10 @@ FIG=${FIG:-$ROOT/docs/figures/scale.png}
 "$PY" - "$ROOT/deploy/qos/cstr_qos.xml" "$QOS" <<'PY' || { echo "bench_scale: $QOS drifted from cstr_qos.xml" >&2; exit 2; }
 import sys, xml.etree.ElementTree as ET
 NS = "{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}"
-ADDED = {NS + t for t in ("resourceLimitsQos", "userTransports", "useBuiltinTransports")}
+# The documented additions (the file's header says why): resource limits, transports, and for
+# hundreds of loops the history depth, publish mode and piggyback heartbeats.
+ADDED = {NS + t for t in ("resourceLimitsQos", "userTransports", "useBuiltinTransports", "historyQos",
+                          "publishMode", "disable_heartbeat_piggyback")}
 def profiles(path):
     return {p.get("profile_name"): p for p in ET.parse(path).getroot().find(NS + "profiles") if p.get("profile_name")}
 def canonical(e):
@@ -130,6 +133,7 @@ print(json.dumps({
     "plant_threads": int(pthr), "controller_threads": int(cthr),
     "samples": plant.get("samples"), "late_ticks": plant.get("late_ticks"),
     "failsafe_samples": plant.get("failsafe_samples"),
+    "starting_samples": plant.get("starting_samples"),
     "command_deadline_missed": plant.get("command_deadline_missed"),
     "measurement_deadline_missed": ctl.get("measurement_deadline_missed"),
     "measurement_samples_lost": ctl.get("measurement_samples_lost"),
@@ -158,38 +162,50 @@ def med(rs, k):
 def f(x, fmt="%.1f"):
     return "-" if x is None else fmt % x
 print("| rate | N | achieved Hz | plant CPU us/loop-sample | controller CPU us/loop-sample | plant CPU % | controller CPU % | "
-      "RSS plant/ctl MB | fail-safe loop-samples | deadline missed cmd/meas | samples lost | late ticks | first match s | all commanded s | RTT p50/p99 ms | load |")
-print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+      "RSS plant/ctl MB | fail-safe loop-samples | not under control % | deadline missed cmd/meas | samples lost | late ticks | first match s | all commanded s | RTT p50/p99 ms | load |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 curve = collections.defaultdict(list)
 for (rate, n), rs in sorted(groups.items()):
     p, c = med(rs, "plant_cpu_us_per_loop_sample"), med(rs, "controller_cpu_us_per_loop_sample")
-    curve[rate].append((n, p, c))
+    # Not under control: held by the fail-safe, or never commanded yet (starting).
+    held = [(r["failsafe_samples"] + (r.get("starting_samples") or 0)) / max(1, n * r["samples"])
+            for r in rs if r.get("failsafe_samples") is not None and r.get("samples")]
+    curve[rate].append((n, p, c, 100 * statistics.median(held) if held else None))
     print(f"| {rate} Hz | {n} | {f(med(rs, 'achieved_hz'))} | {f(p)} | {f(c)} | {f(100 * med(rs, 'plant_cpu_fraction'), '%.0f')} | "
           f"{f(100 * med(rs, 'controller_cpu_fraction'), '%.0f')} | {f(med(rs, 'plant_rss_mb'), '%.0f')}/{f(med(rs, 'controller_rss_mb'), '%.0f')} | "
-          f"{f(med(rs, 'failsafe_samples'), '%.0f')} | {f(med(rs, 'command_deadline_missed'), '%.0f')}/{f(med(rs, 'measurement_deadline_missed'), '%.0f')} | "
+          f"{f(med(rs, 'failsafe_samples'), '%.0f')} | {f(curve[rate][-1][3], '%.1f')} | {f(med(rs, 'command_deadline_missed'), '%.0f')}/{f(med(rs, 'measurement_deadline_missed'), '%.0f')} | "
           f"{f(med(rs, 'measurement_samples_lost'), '%.0f')} | "
           f"{f(med(rs, 'late_ticks'), '%.0f')} | {f(med(rs, 'first_match_s'), '%.2f')} | {f(med(rs, 'all_commanded_s'), '%.2f')} | "
           f"{f(med(rs, 'rtt_p50_us') and med(rs, 'rtt_p50_us') / 1e3, '%.2f')}/{f(med(rs, 'rtt_p99_us') and med(rs, 'rtt_p99_us') / 1e3, '%.1f')} | "
           f"{f(med(rs, 'load1'), '%.1f')} |")
 with open(f"{out}/scale.dat", "w") as d:
     for rate, pts in sorted(curve.items()):
-        d.write(f"# {rate} Hz: N plant_us controller_us\n")
-        for n, p, c in pts: d.write(f"{n} {p if p is not None else 'NaN'} {c if c is not None else 'NaN'}\n")
+        d.write(f"# {rate} Hz: N plant_us controller_us not_under_control_percent\n")
+        nan = lambda x: x if x is not None else "NaN"
+        for n, p, c, h in pts: d.write(f"{n} {nan(p)} {nan(c)} {nan(h)}\n")
         d.write("\n\n")
 rates = sorted(curve)
-plots = []
+cpu, held = [], []
 for i, rate in enumerate(rates):
-    plots.append(f"'{out}/scale.dat' index {i} using 1:2 with linespoints title 'plant, {rate} Hz'")
-    plots.append(f"'{out}/scale.dat' index {i} using 1:3 with linespoints title 'controller, {rate} Hz'")
-gp = f"""set terminal pngcairo noenhanced size 900,560 font 'sans,10'
+    cpu.append(f"'{out}/scale.dat' index {i} using 1:2 with linespoints title 'plant, {rate} Hz'")
+    cpu.append(f"'{out}/scale.dat' index {i} using 1:3 with linespoints title 'controller, {rate} Hz'")
+    held.append(f"'{out}/scale.dat' index {i} using 1:4 with linespoints title '{rate} Hz'")
+# Two panels: what a loop-sample costs, and whether the loops are still controlled.
+gp = f"""set terminal pngcairo noenhanced size 900,820 font 'sans,10'
 set output '{fig}'
-set title 'CPU per loop-sample against loops per process (one plant, one controller, 2 vCPU shared)'
-set logscale x
+set multiplot layout 2,1 title 'One plant and one controller with N loops each, 2 vCPU shared'
+set logscale xy
 set xlabel 'loops N'
 set ylabel 'CPU [us] per loop-sample'
 set grid
+set key top right
+plot {', '.join(cpu)}
+unset logscale y
+set yrange [0:100]
+set ylabel 'loop-samples not under control [%]'
 set key top left
-plot {', '.join(plots)}
+plot {', '.join(held)}
+unset multiplot
 """
 open(f"{out}/scale.gp", "w").write(gp)
 subprocess.run(["gnuplot", f"{out}/scale.gp"], check=False)

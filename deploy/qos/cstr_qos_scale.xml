@@ -1,7 +1,7 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!--
   Scale profiles (scripts/bench_scale.sh, docs/performance.md "Scale"): the profiles of
-  cstr_qos.xml with two kinds of additions and no other change (the script checks that).
+  cstr_qos.xml with three kinds of changes and no other (the script checks that).
   1. Resource limits on every endpoint that has none: room for 1024 instances (loops), each
      bounded by its KEEP_LAST depth (KEEP_ALL: 400, Fast DDS's default). Fast DDS's defaults are
      max_instances 10 and max_samples 5000 per writer and reader, so with cstr_qos.xml a plant or
@@ -13,7 +13,18 @@
   2. A shared-memory transport whose port queue holds 8192 messages (default 512) in an 8 MB
      segment (default 512 kB): the plant publishes one measurement per loop in a burst each tick,
      and a burst longer than the queue is discarded by the transport (push_discard) and repaired
-     only by the next heartbeat (3 s by default). UDPv4 as well, as the builtin transports.
+     only by the next heartbeat. UDPv4 as well, as the builtin transports.
+  3. For hundreds of loops per process (measured with scripts/bench_scale.sh, docs/performance.md):
+     - measurement depth 4, not 32. Fast DDS 2.9 erases each replaced change from a vector that
+       holds every unacknowledged change of the writer (loops x depth): at 1000 loops and depth
+       32, 40 % of the plant's time was that memmove. The services send a heartbeat every sample
+       period (dds::controlHeartbeatSeconds), so 4 periods still cover a repair.
+     - ASYNCHRONOUS publishing on the measurement and command writers: the samples written in
+       one tick leave in few datagrams instead of one system call each.
+     - no piggyback heartbeats on the measurement writer: with them, the controller's receive
+       thread spent half its time answering heartbeats; the periodic one is enough.
+     - 4 MB UDP socket buffers (the kernel caps them at net.core.rmem_max / wmem_max): a tick of
+       1000 measurements is 0.3 MB, and the default 208 kB buffer dropped whole datagrams.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
@@ -27,6 +38,8 @@
       <transport_descriptor>
         <transport_id>cstr_udpv4</transport_id>
         <type>UDPv4</type>
+        <sendBufferSize>4194304</sendBufferSize>
+        <receiveBufferSize>4194304</receiveBufferSize>
       </transport_descriptor>
     </transport_descriptors>
 
@@ -47,21 +60,22 @@
     <!-- measurement: plant -> everyone, every sample. -->
     <data_writer profile_name="measurement_writer">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>32</depth></historyQos>
-        <resourceLimitsQos><max_samples>32768</max_samples><max_instances>1024</max_instances><max_samples_per_instance>32</max_samples_per_instance><allocated_samples>32768</allocated_samples></resourceLimitsQos>
+        <historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos>
+        <resourceLimitsQos><max_samples>4096</max_samples><max_instances>1024</max_instances><max_samples_per_instance>4</max_samples_per_instance><allocated_samples>4096</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind>
           <max_blocking_time><sec>0</sec><nanosec>1000000</nanosec></max_blocking_time></reliability>
         <durability><kind>VOLATILE</kind></durability>
         <deadline><period><sec>0</sec><nanosec>30000000</nanosec></period></deadline>
-        <publishMode><kind>SYNCHRONOUS</kind></publishMode>
+        <publishMode><kind>ASYNCHRONOUS</kind></publishMode>
+        <disable_heartbeat_piggyback>true</disable_heartbeat_piggyback>
       </qos>
     </data_writer>
     <data_reader profile_name="measurement_reader">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>32</depth></historyQos>
-        <resourceLimitsQos><max_samples>32768</max_samples><max_instances>1024</max_instances><max_samples_per_instance>32</max_samples_per_instance><allocated_samples>32768</allocated_samples></resourceLimitsQos>
+        <historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos>
+        <resourceLimitsQos><max_samples>4096</max_samples><max_instances>1024</max_instances><max_samples_per_instance>4</max_samples_per_instance><allocated_samples>4096</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
@@ -89,7 +103,7 @@
         </liveliness>
         <ownership><kind>EXCLUSIVE</kind></ownership>
         <ownershipStrength><value>1</value></ownershipStrength>
-        <publishMode><kind>SYNCHRONOUS</kind></publishMode>
+        <publishMode><kind>ASYNCHRONOUS</kind></publishMode>
       </qos>
     </data_writer>
     <data_reader profile_name="command_reader">

@@ -4,7 +4,7 @@
 //   ping: writes a Measurement every --period-ms, waits for the Command answering it and records
 //         the round trip [us] (steady clock, write() to take());
 //   pong: answers every Measurement with a Command.
-// Same wire types, same topics, same XML profiles and the same deadline / lease scaling
+// Same wire types, same topics, same XML profiles and the same deadline / lease / heartbeat scaling
 // (--deadline-periods sample periods, dds::commandLeasePeriods) as cstr-plant and cstr-controller. --dispatch chooses where
 // the work runs: in the Fast DDS listener callback (the fastest Fast DDS allows) or on an
 // application thread woken by a WaitSet (what our services do: listeners only wake the loop).
@@ -35,7 +35,7 @@
 #include "CommandPubSubTypes.h"
 #include "Measurement.h"
 #include "MeasurementPubSubTypes.h"
-#include "cstr/dds/topics.hpp"  // commandLeasePeriods only: the services' lease scaling
+#include "cstr/dds/topics.hpp"  // the services' lease and heartbeat scaling
 
 namespace {
 
@@ -100,6 +100,7 @@ class Endpoints {
     subscriber_->get_datareader_qos_from_profile(ping ? "command_reader" : "measurement_reader", rq);
     wq.deadline().period = deadline;
     rq.deadline().period = deadline;
+    wq.reliable_writer_qos().times.heartbeatPeriod = seconds(cstr::dds::controlHeartbeatSeconds(o.period_ms / 1e3));
     if (!ping) {
       wq.liveliness().lease_duration = lease;
       wq.ownership_strength().value = 10;

@@ -85,6 +85,7 @@ ControllerService::ControllerService(const dds::ParticipantOptions& o, Controlle
       *participant_, dds::topic::kCommand, "command_writer", [&](auto& q) {
         q.deadline().period = deadline;
         q.liveliness().lease_duration = lease;
+        q.reliable_writer_qos().times.heartbeatPeriod = dds::toDuration(dds::controlHeartbeatSeconds(wall));
         // Start as standby: a restarted controller must not take ownership back on its own.
         q.ownership_strength().value = static_cast<uint32_t>(strength_);
       });

@@ -75,6 +75,7 @@ int main(int argc, char** argv) {
       f << nlohmann::json{{"loops", c.loops.size()},
                           {"samples", counters.samples},
                           {"failsafe_samples", counters.failsafe_samples},
+                          {"starting_samples", counters.starting_samples},
                           {"refused", counters.refused},
                           {"late_ticks", counters.late_ticks},
                           {"command_deadline_missed", counters.command_deadline_missed},

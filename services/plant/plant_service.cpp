@@ -89,7 +89,10 @@ PlantService::PlantService(const dds::ParticipantOptions& o, PlantConfig config)
   const auto lease = dds::toDuration(wall * dds::commandLeasePeriods(config_.deadline_periods));
   measurement_ = std::make_unique<dds::Writer<cstr::msg::Measurement, cstr::msg::MeasurementPubSubType>>(
       *participant_, dds::topic::kMeasurement, "measurement_writer",
-      [&](auto& q) { q.deadline().period = deadline; });
+      [&](auto& q) {
+        q.deadline().period = deadline;
+        q.reliable_writer_qos().times.heartbeatPeriod = dds::toDuration(dds::controlHeartbeatSeconds(wall));
+      });
   commands_ = std::make_unique<dds::Reader<cstr::msg::Command, cstr::msg::CommandPubSubType>>(
       *participant_, dds::topic::kCommand, "command_reader", &wakeup_, [&](auto& q) {
         q.deadline().period = deadline;
@@ -283,6 +286,7 @@ void PlantService::stepLoop(Loop& l, Clock::time_point now) {
   } else if (!l.ever_commanded) {
     u = l.u_applied;  // starting: hold the steady-state input until a controller answers
     l.mode = cstr::msg::PLANT_STARTING;
+    ++counters_.starting_samples;
   } else {
     u = config_.failsafe == FailSafePolicy::Hold ? l.u_applied : config_.safe_input;
     if (l.mode != cstr::msg::PLANT_FAILSAFE)

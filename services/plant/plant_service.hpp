@@ -46,6 +46,7 @@ struct PlantConfig {
 struct PlantCounters {
   uint64_t samples = 0;
   uint64_t failsafe_samples = 0;
+  uint64_t starting_samples = 0;  // loop-samples before the loop's first command (held input)
   uint64_t refused = 0;
   uint64_t late_dropped = 0;  // answers one sample behind the applied one (ownership hand-over)
   // Overload and start-up figures for docs/performance.md ("Scale").

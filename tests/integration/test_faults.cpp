@@ -819,6 +819,11 @@ TEST_F(NetFaults, DelayAndLossWithTheDeployedQos) {
   ASSERT_EQ(o.size(), cases.size());
   EXPECT_LE(o[0].failsafe, 15u) << "a constant delay must not make the plant hold";
   EXPECT_GE(o[0].min_age, 2u) << "10 ms each way: every applied answer is at least two samples old";
+  // The control path's writers send a heartbeat every period (dds::controlHeartbeatSeconds), so
+  // a lost sample is repaired within the deadline. With Fast DDS's 3 s default, 5 % loss
+  // plant->controller held the plant 317 of 750 samples; with it, 1 (docs/reliability.md).
+  for (size_t i = 1; i < cases.size(); ++i)
+    EXPECT_LE(o[i].failsafe, 38u) << cases[i].name << ": more than 5 % of the samples in fail-safe";
 }
 
 // With RELIABLE readers on the control path, one lost packet stalls the in-order delivery of

@@ -44,6 +44,16 @@ inline double commandLeasePeriods(double deadline_periods) {
   return deadline_periods - 1.0 > 1.5 ? deadline_periods - 1.0 : 1.5;
 }
 
+/// Heartbeat period of the control path's reliable writers (measurement, command), in seconds,
+/// for a wall sample period `wall_period_s`: one period, within [1 ms, 3 s]. A reader asks for a
+/// lost sample only when a heartbeat announces it, and RELIABLE in-order delivery holds every
+/// later sample back until the repair: with Fast DDS's default (3 s), 5 % loss kept the plant in
+/// fail-safe 42 % of the time. It also bounds the writer's unacknowledged changes, which Fast DDS
+/// 2.9 scans on every write (docs/performance.md, "Scale").
+inline double controlHeartbeatSeconds(double wall_period_s) {
+  return wall_period_s < 1e-3 ? 1e-3 : (wall_period_s > 3.0 ? 3.0 : wall_period_s);
+}
+
 /// CLOCK_REALTIME in nanoseconds, the stamp every sample carries.
 inline int64_t wallNowNs() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
