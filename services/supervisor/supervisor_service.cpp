@@ -209,7 +209,14 @@ void SupervisorService::updateLiveness(LoopState& l, Clock::time_point now) {
 }
 
 bool SupervisorService::readyToDecide(const LoopState& l, Clock::time_point now) const {
-  if (seconds(now - started_) >= config_.recovery_window_s) return true;
+  const double listened = seconds(now - started_);
+  // After a supervisor restart (a controller or a peer holds an epoch), the controller the plant
+  // applies is the ground truth: decide nothing before a measurement has shown it, or a slow
+  // start (seen under ASan) names a controller from statuses alone and the loop changes hands.
+  bool decided_before = l.epoch_seen > 0;
+  for (const auto& [id, c] : l.controllers) decided_before = decided_before || c.status.epoch() > 0;
+  if (decided_before && !l.measurement && listened < config_.recovery_wait_s) return false;
+  if (listened >= config_.recovery_window_s) return true;
   // Early when everything others hold has visibly arrived: the plant's measurement, a status from
   // every matched status writer, and an active controller that the plant is applying.
   if (!l.measurement) return false;
@@ -381,7 +388,11 @@ void SupervisorService::resumeAfterRestart(LoopState& l, Clock::time_point now) 
     return;
   }
   const double waited = seconds(now - l.decided_at);
-  if (!(applied.empty() && waited > config_.failover_grace_s) && waited <= config_.recovery_wait_s) return;
+  // A measurement applying nobody: the plant holds its fail-safe input, so pick one after the
+  // grace period. No measurement yet: whom the plant applies is unknown, so wait for it (up to
+  // recovery_wait_s) instead of naming the strongest, which would take the loop from its owner.
+  const bool plant_holds = l.measurement && applied.empty();
+  if (!(plant_holds && waited > config_.failover_grace_s) && waited <= config_.recovery_wait_s) return;
   const ControllerView* pick = l.strongestAlive();
   if (pick == nullptr) return;  // no-controller alarm; the plant holds its fail-safe input
   const std::string id = pick->status.controller_id();

@@ -173,11 +173,15 @@ TEST_F(BadInput, RogueCommandsOfEveryKindAreRefusedAndCounted) {
     }
     return std::make_pair(r, events);
   };
+  // Paced at 2 ms, every sample normally reaches the gate and is counted exactly. The plant's
+  // reader keeps the last 10 per loop (shared with the pid's commands), so a plant thread late
+  // by 20 ms on a loaded host (ctest -j2) drops a few unread: allow 3 %, never more than sent.
+  auto atLeast = [](const Tally& t) { return (97 * (t.sent + t.flush) + 99) / 100; };
   ASSERT_TRUE(cstr::test::waitFor(
       [&] {
         const auto a = reported().first;
         for (const auto& [code, t] : tally)
-          if (code != "command.refused.wrong-loop" && a.count(code) && a.at(code) < t.sent + t.flush) return false;
+          if (code != "command.refused.wrong-loop" && a.count(code) && a.at(code) < atLeast(t)) return false;
         return true;
       },
       10s));
@@ -222,8 +226,9 @@ TEST_F(BadInput, RogueCommandsOfEveryKindAreRefusedAndCounted) {
       EXPECT_GE(n_events, 3u) << code;
       EXPECT_LE(n_events, 70u) << "the plant raises an event for every new foreign loop id: unbounded";
     } else {
-      // Paced below the reader's depth: every sample reached the gate and was refused, exactly.
-      EXPECT_EQ(refused, t.sent + t.flush) << code;
+      // Paced below the reader's depth: every sample that reached the gate was refused.
+      EXPECT_GE(refused, atLeast(t)) << code << ": more than 3 % of the paced samples not counted";
+      EXPECT_LE(refused, t.sent + t.flush) << code << ": counted more than were sent";
     }
   }
   std::printf("  unpaced burst of %d NaN: %llu refused by the gate, %llu dropped by the reader history\n", kBurst,

@@ -204,10 +204,28 @@ TEST_F(ControlLoop, RogueCommandsNeverReachTheReactor) {
     rogue.write(foreign);
     std::this_thread::sleep_for(5ms);  // pacing of the burst, not a synchronisation
   }
-  ASSERT_TRUE(cstr::test::waitFor([&] { return probe.countEvents("command.refused.not-finite") >= 1; }, 10s));
-  ASSERT_TRUE(cstr::test::waitFor([&] { return probe.countEvents("command.refused.out-of-range") >= 1; }, 10s));
-  ASSERT_TRUE(cstr::test::waitFor([&] { return probe.countEvents("command.refused.stale") >= 1; }, 10s));
-  ASSERT_TRUE(cstr::test::waitFor([&] { return probe.countEvents("command.refused.wrong-loop") >= 1; }, 10s));
+  // The plant reports each kind at most once a second, with the count since its last report, so
+  // a kind it had already reported just before the burst (a stale answer during start-up) is
+  // reported only when one more arrives: send one of the kind every 100 ms until it is.
+  auto reportedAfterMore = [&](const std::string& code, double u, uint64_t answers, const std::string& loop) {
+    return cstr::test::waitFor(
+        [&] {
+          cstr::msg::Command c;
+          c.loop_id(loop);
+          c.controller_id("rogue");
+          c.u(u);
+          c.answers_seq(answers);
+          rogue.write(c);
+          std::this_thread::sleep_for(100ms);
+          return probe.countEvents(code) >= 1;
+        },
+        10s);
+  };
+  ASSERT_TRUE(probe.lastMeasurement(m));
+  ASSERT_TRUE(reportedAfterMore("command.refused.not-finite", std::nan(""), m.seq(), "R1"));
+  ASSERT_TRUE(reportedAfterMore("command.refused.out-of-range", 50.0, m.seq(), "R1"));
+  ASSERT_TRUE(reportedAfterMore("command.refused.stale", 1.0, 0, "R1"));
+  ASSERT_TRUE(reportedAfterMore("command.refused.wrong-loop", 1.0, m.seq(), "R9"));
   for (const auto& x : probe.measurements()) {
     ASSERT_NE(x.applied_controller(), "rogue") << "sample " << x.seq();
     ASSERT_TRUE(std::isfinite(x.u_applied()));
