@@ -210,12 +210,11 @@ void SupervisorService::updateLiveness(LoopState& l, Clock::time_point now) {
 
 bool SupervisorService::readyToDecide(const LoopState& l, Clock::time_point now) const {
   const double listened = seconds(now - started_);
-  // After a supervisor restart (a controller or a peer holds an epoch), the controller the plant
-  // applies is the ground truth: decide nothing before a measurement has shown it, or a slow
-  // start (seen under ASan) names a controller from statuses alone and the loop changes hands.
-  bool decided_before = l.epoch_seen > 0;
-  for (const auto& [id, c] : l.controllers) decided_before = decided_before || c.status.epoch() > 0;
-  if (decided_before && !l.measurement && listened < config_.recovery_wait_s) return false;
+  // After a supervisor restart (a controller or a peer holds an epoch: epoch_seen covers every
+  // status and announcement), the controller the plant applies is the ground truth: decide
+  // nothing before a measurement has shown it, or a slow start (seen under ASan) names a
+  // controller from statuses alone and the loop changes hands.
+  if (l.epoch_seen > 0 && !l.measurement && listened < config_.recovery_wait_s) return false;
   if (listened >= config_.recovery_window_s) return true;
   // Early when everything others hold has visibly arrived: the plant's measurement, a status from
   // every matched status writer, and an active controller that the plant is applying.
