@@ -373,6 +373,7 @@ ControllerCounters ControllerService::run() {
   spdlog::info("{}: stopped after {} commands on {} loop(s); measurement deadline missed {} times, {} lost",
                config_.id, commands_sent_, loops_.size(), counters.measurement_deadline_missed,
                counters.measurement_samples_lost);
+  events_->flush(dds::kShutdownFlush);
   return counters;
 }
 

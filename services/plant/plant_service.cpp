@@ -405,6 +405,8 @@ PlantCounters PlantService::run() {
                  "after " + std::to_string(counters_.samples) + " samples");
   spdlog::info("plant: stopped after {} samples ({} in fail-safe, {} commands refused, {} late ticks)",
                counters_.samples, counters_.failsafe_samples, counters_.refused, counters_.late_ticks);
+  if (!measurement_->flush(dds::kShutdownFlush) || !events_->flush(dds::kShutdownFlush))
+    spdlog::warn("plant: a reader did not acknowledge the last samples within {} ms", dds::kShutdownFlush.count());
   return counters_;
 }
 

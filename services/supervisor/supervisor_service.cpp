@@ -518,6 +518,8 @@ void SupervisorService::run() {
   for (const auto& [id, l] : loops_)
     events_->raise(id, Severity::SEVERITY_INFO, "supervisor.stopped",
                    config_.name + " stopped; active '" + l.active_id + "' epoch " + std::to_string(l.epoch));
+  reply_out_->flush(dds::kShutdownFlush);  // the shutdown replies above
+  events_->flush(dds::kShutdownFlush);
 }
 
 }  // namespace cstr::supervisor

@@ -38,6 +38,7 @@ class EventLog {
     spdlog::log(level, "[{}] {}: {}", loop_id, code, text);
   }
   [[nodiscard]] uint64_t count() const noexcept { return seq_; }
+  bool flush(std::chrono::milliseconds timeout) const { return writer_.flush(timeout); }
 
  private:
   std::string source_;

@@ -54,6 +54,11 @@ inline double controlHeartbeatSeconds(double wall_period_s) {
   return wall_period_s < 1e-3 ? 1e-3 : (wall_period_s > 3.0 ? 3.0 : wall_period_s);
 }
 
+/// How long a service that stops waits for its readers to acknowledge its last samples (the
+/// plant's final measurements, every service's "stopped" event). Bounded, because a reader killed
+/// with -9 stays matched until its lease ends and would never acknowledge.
+inline constexpr std::chrono::milliseconds kShutdownFlush{2000};
+
 /// CLOCK_REALTIME in nanoseconds, the stamp every sample carries.
 inline int64_t wallNowNs() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
