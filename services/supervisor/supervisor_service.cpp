@@ -215,6 +215,10 @@ bool SupervisorService::readyToDecide(const LoopState& l, Clock::time_point now)
   // nothing before a measurement has shown it, or a slow start (seen under ASan) names a
   // controller from statuses alone and the loop changes hands.
   if (l.epoch_seen > 0 && !l.measurement && listened < config_.recovery_wait_s) return false;
+  // Likewise while the plant applies a controller whose status has not arrived yet.
+  if (l.measurement && !l.measurement->applied_controller().empty() &&
+      l.controller(l.measurement->applied_controller()) == nullptr && listened < config_.recovery_wait_s)
+    return false;
   if (listened >= config_.recovery_window_s) return true;
   // Early when everything others hold has visibly arrived: the plant's measurement, a status from
   // every matched status writer, and an active controller that the plant is applying.
@@ -225,10 +229,16 @@ bool SupervisorService::readyToDecide(const LoopState& l, Clock::time_point now)
   return applied != nullptr && applied->alive && applied->status.role() == cstr::msg::ROLE_ACTIVE;
 }
 
+bool SupervisorService::plantApplies(const LoopState& l, const std::string& controller_id, Clock::time_point now) const {
+  return l.measurement && !controller_id.empty() && l.measurement->mode() == cstr::msg::PLANT_NORMAL &&
+         l.measurement->applied_controller() == controller_id &&
+         seconds(now - l.last_measurement_at) <= config_.stale_status_s;
+}
+
 void SupervisorService::decideAtStart(LoopState& l) {
-  // Epochs only grow: start from the highest anyone still holds (statuses, a peer supervisor).
-  uint32_t epoch = std::max(l.epoch, l.epoch_seen);
-  for (const auto& [id, c] : l.controllers) epoch = std::max(epoch, c.status.epoch());
+  // Epochs only grow: start from the highest anyone still holds (epoch_seen folds in every
+  // status and every peer supervisor's announcement as they arrive).
+  const uint32_t epoch = std::max(l.epoch, l.epoch_seen);
   const std::string applied = l.measurement ? l.measurement->applied_controller() : "";
 
   std::string active;
@@ -326,7 +336,9 @@ void SupervisorService::supervise(LoopState& l, Clock::time_point now) {
                    epoch);
     return;
   }
-  if (l.alive(l.active_id)) {
+  // Status late on a starved host (seen under ASan), but the plant still applies the active one:
+  // the data path is the ground truth, and a failover now would take the loop from a working owner.
+  if (l.alive(l.active_id) || plantApplies(l, l.active_id, now)) {
     l.active_dead_since = {};
     return;
   }
@@ -392,13 +404,23 @@ void SupervisorService::resumeAfterRestart(LoopState& l, Clock::time_point now) 
   // recovery_wait_s) instead of naming the strongest, which would take the loop from its owner.
   const bool plant_holds = l.measurement && applied.empty();
   if (!(plant_holds && waited > config_.failover_grace_s) && waited <= config_.recovery_wait_s) return;
-  const ControllerView* pick = l.strongestAlive();
-  if (pick == nullptr) return;  // no-controller alarm; the plant holds its fail-safe input
-  const std::string id = pick->status.controller_id();
+  std::string id;
+  std::string why;
+  if (plantApplies(l, applied, now)) {
+    // Its status never came (a starved host), but the plant applies it: confirm the owner
+    // rather than move the loop.
+    id = applied;
+    why = "confirmed, as the plant applies it";
+  } else if (const ControllerView* pick = l.strongestAlive()) {
+    id = pick->status.controller_id();
+    why = "chosen as the strongest alive";
+  } else {
+    return;  // no-controller alarm; the plant holds its fail-safe input
+  }
   publishActive(l, id, epoch + 1, config_.name, "failover");
   events_->raise(l.id, Severity::SEVERITY_ALARM, "failover",
                  "no live active controller found after the supervisor started (plant applies '" + applied + "'); '" +
-                     id + "' chosen as the strongest alive; epoch " + std::to_string(epoch + 1),
+                     id + "' " + why + "; epoch " + std::to_string(epoch + 1),
                  epoch + 1, l.measurement ? l.measurement->seq() : 0);
 }
 

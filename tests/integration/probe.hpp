@@ -2,12 +2,15 @@
 // A DDS participant inside the test process that records what the services publish, on a
 // thread of its own, so tests can wait on conditions ("a measurement under hybrid arrived").
 #include <atomic>
+#include <chrono>
+#include <functional>
 #include <mutex>
 #include <thread>
 #include <vector>
 
 #include "cstr/dds/endpoint.hpp"
 #include "cstr/dds/topics.hpp"
+#include "harness.hpp"
 
 namespace cstr::test {
 
@@ -45,6 +48,33 @@ class Probe {
     size_t n = 0;
     for (const auto& e : e_) n += e.code() == code;
     return n;
+  }
+  size_t eventCount() {
+    std::lock_guard<std::mutex> l(mutex_);
+    return e_.size();
+  }
+  bool hasEventSince(const std::string& code, size_t from) {
+    std::lock_guard<std::mutex> l(mutex_);
+    for (size_t i = from; i < e_.size(); ++i)
+      if (e_[i].code() == code) return true;
+    return false;
+  }
+  /// The plant reports each refusal kind at most once a second, with the count since its last
+  /// report, so a kind it reported just before is reported again only when one more arrives:
+  /// calls `send` every 100 ms until an event `code` arrives at or after event index `from`.
+  /// Returns how many times it sent (to subtract from the reported counts), 0 on timeout.
+  uint64_t sendUntilReported(const std::string& code, size_t from, const std::function<void()>& send,
+                             std::chrono::milliseconds timeout = std::chrono::seconds(10)) {
+    uint64_t sent = 0;
+    const bool reported = waitFor(
+        [&] {
+          send();
+          ++sent;
+          std::this_thread::sleep_for(std::chrono::milliseconds(100));
+          return hasEventSince(code, from);
+        },
+        timeout);
+    return reported ? sent : 0;
   }
   bool lastMeasurement(cstr::msg::Measurement& out) {
     std::lock_guard<std::mutex> l(mutex_);

@@ -137,9 +137,8 @@ TEST_F(BadInput, RogueCommandsOfEveryKindAreRefusedAndCounted) {
     paced([&] { send("Z" + std::to_string(i), 1.0, now_seq); });
     ++tally["command.refused.wrong-loop"].sent;
   }
-  // The plant reports each kind at most once a second with the count since its last report:
-  // keep sending one sample of the kind every 100 ms until the report after this point comes.
-  const size_t events_mark = probe.events().size();
+  // The plant reports each kind at most once a second with the count since its last report.
+  const size_t events_mark = probe.eventCount();
   for (const auto& [code, value, answers, id] :
        {std::tuple<std::string, double, uint64_t, std::string>{"command.refused.not-finite", std::nan(""), now_seq,
                                                                "rogue"},
@@ -147,20 +146,12 @@ TEST_F(BadInput, RogueCommandsOfEveryKindAreRefusedAndCounted) {
         {"command.refused.stale", 1.0, 0, "rogue"},
         {"command.refused.bad-source", 1.0, now_seq, "bad id"}}) {
     auto& t = tally[code];
-    ASSERT_TRUE(cstr::test::waitFor(
-        [&] {
-          who = id;
-          send("R1", value, answers);
-          who = "rogue";
-          ++t.flush;
-          std::this_thread::sleep_for(90ms);
-          const auto es = probe.events();
-          for (size_t i = events_mark; i < es.size(); ++i)
-            if (es[i].code() == code) return true;
-          return false;
-        },
-        10s))
-        << code << "\n" << plant.log().substr(0, 6000);
+    t.flush = probe.sendUntilReported(code, events_mark, [&] {
+      who = id;
+      send("R1", value, answers);
+      who = "rogue";
+    });
+    ASSERT_GT(t.flush, 0u) << code << "\n" << plant.log().substr(0, 6000);
   }
   // Events still on their way: wait until the counts stop changing for one probe cycle.
   auto reported = [&] {
@@ -192,19 +183,9 @@ TEST_F(BadInput, RogueCommandsOfEveryKindAreRefusedAndCounted) {
   const uint64_t before_burst = counts.count("command.refused.not-finite") ? counts.at("command.refused.not-finite") : 0;
   constexpr int kBurst = 2000;
   for (int i = 0; i < kBurst; ++i) send("R1", std::nan(""), now_seq);
-  const size_t burst_mark = probe.events().size();
-  uint64_t burst_flush = 0;
-  ASSERT_TRUE(cstr::test::waitFor(
-      [&] {
-        send("R1", std::nan(""), now_seq);
-        ++burst_flush;
-        std::this_thread::sleep_for(90ms);
-        const auto es = probe.events();
-        for (size_t i = burst_mark; i < es.size(); ++i)
-          if (es[i].code() == "command.refused.not-finite") return true;
-        return false;
-      },
-      10s));
+  const uint64_t burst_flush =
+      probe.sendUntilReported("command.refused.not-finite", probe.eventCount(), [&] { send("R1", std::nan(""), now_seq); });
+  ASSERT_GT(burst_flush, 0u);
   const uint64_t burst_refused = reported().first["command.refused.not-finite"] - before_burst - burst_flush;
 
   // The rogue stops; its liveliness lapses and the genuine controller owns the loop again.

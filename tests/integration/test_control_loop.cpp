@@ -204,28 +204,24 @@ TEST_F(ControlLoop, RogueCommandsNeverReachTheReactor) {
     rogue.write(foreign);
     std::this_thread::sleep_for(5ms);  // pacing of the burst, not a synchronisation
   }
-  // The plant reports each kind at most once a second, with the count since its last report, so
-  // a kind it had already reported just before the burst (a stale answer during start-up) is
-  // reported only when one more arrives: send one of the kind every 100 ms until it is.
-  auto reportedAfterMore = [&](const std::string& code, double u, uint64_t answers, const std::string& loop) {
-    return cstr::test::waitFor(
-        [&] {
-          cstr::msg::Command c;
-          c.loop_id(loop);
-          c.controller_id("rogue");
-          c.u(u);
-          c.answers_seq(answers);
-          rogue.write(c);
-          std::this_thread::sleep_for(100ms);
-          return probe.countEvents(code) >= 1;
-        },
-        10s);
+  // A kind the plant reported just before the burst is reported again only when one more comes.
+  auto reportedAfterMore = [&](const std::string& code, double u, uint64_t answers, const std::string& loop,
+                               size_t from) {
+    return probe.sendUntilReported(code, from, [&] {
+      cstr::msg::Command c;
+      c.loop_id(loop);
+      c.controller_id("rogue");
+      c.u(u);
+      c.answers_seq(answers);
+      rogue.write(c);
+    }) > 0;
   };
   ASSERT_TRUE(probe.lastMeasurement(m));
-  ASSERT_TRUE(reportedAfterMore("command.refused.not-finite", std::nan(""), m.seq(), "R1"));
-  ASSERT_TRUE(reportedAfterMore("command.refused.out-of-range", 50.0, m.seq(), "R1"));
-  ASSERT_TRUE(reportedAfterMore("command.refused.stale", 1.0, 0, "R1"));
-  ASSERT_TRUE(reportedAfterMore("command.refused.wrong-loop", 1.0, m.seq(), "R9"));
+  ASSERT_TRUE(reportedAfterMore("command.refused.not-finite", std::nan(""), m.seq(), "R1", probe.eventCount()));
+  ASSERT_TRUE(reportedAfterMore("command.refused.out-of-range", 50.0, m.seq(), "R1", probe.eventCount()));
+  ASSERT_TRUE(reportedAfterMore("command.refused.stale", 1.0, 0, "R1", probe.eventCount()));
+  // A foreign loop id is told once, not rate-limited: its report may have come with the burst.
+  ASSERT_TRUE(reportedAfterMore("command.refused.wrong-loop", 1.0, m.seq(), "R9", 0));
   for (const auto& x : probe.measurements()) {
     ASSERT_NE(x.applied_controller(), "rogue") << "sample " << x.seq();
     ASSERT_TRUE(std::isfinite(x.u_applied()));
