@@ -185,7 +185,8 @@ with open(f"{out}/hist.dat", "w") as d:
 rows = (len(panels) + 1) // 2
 gp = [f"set terminal pngcairo noenhanced size 1000,{380 * rows} font 'sans,10'", f"set output '{fig}'",
       f"set multiplot layout {rows},2 title 'Swap and failover, {len(ok)} swaps and {len(fo)} failovers, 10 ms sample period'",
-      "set style fill solid 0.6", "set grid", "unset key", "set ylabel 'trials'"]
+      "set style fill solid 0.6", "set grid", "unset key", "set ylabel 'trials'",
+      "set yrange [0:*]"]  # autoscale would start at the smallest count and hide its bins
 for i, (title, _) in enumerate(panels):
     gp += [f"set xlabel '{title}'", f"plot '{out}/hist.dat' index {i} using 1:2:3 with boxes lc rgb '#1f77b4'"]
 gp.append("unset multiplot")
