@@ -48,6 +48,7 @@ struct ControllerService::Loop {
   bool demoted = false;
   std::string last_other_owner;  // the last other controller the plant applied (a failover's origin)
   bool took_over = false;        // active by ownership after another controller had the loop
+  uint64_t applied_streak = 0;   // consecutive measurements that applied our command
   double last_model_time = 0.0;
   double last_u = 0.0;
   uint64_t commands_sent = 0;
@@ -205,7 +206,12 @@ void ControllerService::onMeasurement(Loop& l, const cstr::msg::Measurement& m) 
   const uint64_t hand_over = static_cast<uint64_t>(std::ceil(config_.deadline_periods)) + 1;
   const bool after_hand_over = !l.demoted || m.applied_command_seq() > l.demoted_at_seq + hand_over;
   if (!applied_mine && !m.applied_controller().empty()) l.last_other_owner = m.applied_controller();
-  if (l.role == cstr::msg::ROLE_STANDBY && applied_mine && after_hand_over) {
+  l.applied_streak = applied_mine ? l.applied_streak + 1 : 0;
+  // A lapse of the owner's liveliness lease on a starved host (seen under ASan) hands us a few
+  // samples, then the stronger owner is back: take the loop from another controller, and the
+  // strength that keeps it, only once the plant has applied us for twice the hand-over.
+  const bool sustained = l.last_other_owner.empty() || l.applied_streak >= 2 * hand_over;
+  if (l.role == cstr::msg::ROLE_STANDBY && applied_mine && after_hand_over && sustained) {
     l.took_over = !l.last_other_owner.empty();
     setRole(l, cstr::msg::ROLE_ACTIVE, "the plant applies our commands (failover by ownership)");
   } else if (l.role == cstr::msg::ROLE_ACTIVE && l.active_id != config_.id && !applied_mine &&
