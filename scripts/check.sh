@@ -18,9 +18,8 @@ fi
 # Sanitizer step (docs/reliability.md, "Sanitizers"), on by default (CI runs it):
 # CSTR_CHECK_SANITIZER=asan builds the core, the services and the tests with AddressSanitizer +
 # UndefinedBehaviorSanitizer (preset asan, build-asan) and runs the unit tests, the fuzz corpus
-# replays, the CLI tests and the integration tests of the control loop, hostile input and the
-# supervisor. Not the kill -9 fault run: under ASan it still fails about 1 run in 5
-# (docs/reliability.md, "Sanitizers").
+# replays, the CLI tests and the integration tests of the control loop, hostile input, the
+# supervisor and the kill -9 fault run (docs/reliability.md, "Sanitizers").
 # CSTR_CHECK_SANITIZER=none skips it. The whole suite under ASan and TSan: docs/reliability.md.
 sanitizer=${CSTR_CHECK_SANITIZER:-asan}
 if [ "$sanitizer" = asan ]; then
@@ -33,7 +32,7 @@ if [ "$sanitizer" = asan ]; then
   export LSAN_OPTIONS=suppressions=$PWD/tests/lsan.supp:print_suppressions=0
   export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
   ctest --preset asan -L 'unit|fuzz|cli'
-  ctest --preset asan -L integration -R 'ControlLoop\.|BadInput\.Rogue|SupervisorTest\.'
+  ctest --preset asan -L integration -R 'ControlLoop\.|BadInput\.Rogue|SupervisorTest\.|Faults\.Kill'
 elif [ "$sanitizer" != none ]; then
   echo "check.sh: CSTR_CHECK_SANITIZER = '${sanitizer}' is unknown; allowed: asan, none" >&2
   exit 2
