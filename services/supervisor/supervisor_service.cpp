@@ -232,7 +232,7 @@ bool SupervisorService::readyToDecide(const LoopState& l, Clock::time_point now)
 bool SupervisorService::plantApplies(const LoopState& l, const std::string& controller_id, Clock::time_point now) const {
   return l.measurement && !controller_id.empty() && l.measurement->mode() == cstr::msg::PLANT_NORMAL &&
          l.measurement->applied_controller() == controller_id &&
-         seconds(now - l.last_measurement_at) <= config_.stale_status_s;
+         seconds(now - l.last_measurement_at) <= std::max(config_.stale_status_s, 3.0 * l.wall_period_s);
 }
 
 void SupervisorService::decideAtStart(LoopState& l) {

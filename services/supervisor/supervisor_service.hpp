@@ -88,8 +88,8 @@ class SupervisorService {
                      const std::string& reason);
   void publishSetpoint(LoopState& l, double value, const std::string& by, uint64_t request_id);
   [[nodiscard]] bool readyToDecide(const LoopState& l, Clock::time_point now) const;
-  /// The newest measurement is fresh (within the status staleness limit) and shows the plant in
-  /// normal mode applying this controller.
+  /// The newest measurement is fresh (within the status staleness limit, or 3 sample periods if
+  /// longer) and shows the plant in normal mode applying this controller.
   [[nodiscard]] bool plantApplies(const LoopState& l, const std::string& controller_id, Clock::time_point now) const;
   LoopState* loop(const std::string& id);
 

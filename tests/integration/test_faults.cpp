@@ -102,36 +102,68 @@ const std::map<std::string, std::vector<std::string>> kControllers{
     {"hybrid", {"--id", "hybrid", "--algorithm", "hybrid", "--priority", "5", "--set", "switching=sat"}},
 };
 
-// Seqs of the historian's measurement table, through its own export (the CSV header names the
-// columns).
-std::set<uint64_t> historianSeqs(const std::string& db, std::string& error) {
-  const auto r = cstr::test::run("cstr-historian", {"export", "--db", db, "--topic", "measurement", "--csv", "-"});
-  std::set<uint64_t> seqs;
+// Columns of a historian table, through its own export (the CSV header names the columns).
+// Fields are plain numbers and names here: no quoting to undo.
+std::vector<std::vector<std::string>> historianColumns(const std::string& db, const std::string& table,
+                                                       const std::vector<std::string>& names, std::string& error) {
+  const auto r = cstr::test::run("cstr-historian", {"export", "--db", db, "--topic", table, "--csv", "-"});
+  std::vector<std::vector<std::string>> rows;
   if (r.exit_code != 0) {
-    error = "cstr-historian export failed (" + std::to_string(r.exit_code) + "): " + r.error;
-    return seqs;
+    error = "cstr-historian export --topic " + table + " failed (" + std::to_string(r.exit_code) + "): " + r.error;
+    return rows;
   }
   std::istringstream in(r.output);
   std::string line;
-  if (!std::getline(in, line)) return seqs;
-  int col = -1;
+  if (!std::getline(in, line)) return rows;
+  std::vector<int> cols(names.size(), -1);
   {
     std::istringstream h(line);
     std::string name;
     for (int i = 0; std::getline(h, name, ','); ++i)
-      if (name == "seq") col = i;
+      for (size_t k = 0; k < names.size(); ++k)
+        if (name == names[k]) cols[k] = i;
   }
-  if (col < 0) {
-    error = "no seq column in: " + line;
-    return seqs;
-  }
+  for (size_t k = 0; k < names.size(); ++k)
+    if (cols[k] < 0) {
+      error = "no " + names[k] + " column in: " + line;
+      return rows;
+    }
   while (std::getline(in, line)) {
+    std::vector<std::string> cells;
     std::istringstream l(line);
-    std::string cell;
-    for (int i = 0; std::getline(l, cell, ','); ++i)
-      if (i == col) seqs.insert(std::stoull(cell));
+    for (std::string cell; std::getline(l, cell, ',');) cells.push_back(cell);
+    std::vector<std::string> row;
+    for (int c : cols) row.push_back(c < static_cast<int>(cells.size()) ? cells[c] : "");
+    rows.push_back(std::move(row));
   }
+  return rows;
+}
+
+// The plant's sample indices the historian stored, and the one offset from a sample index to
+// its DDS sequence number (the numbering of the historian's gaps; the plant counts from 0, DDS
+// from 1), or -1 if the rows disagree.
+std::set<uint64_t> historianSeqs(const std::string& db, int64_t& dds_offset, std::string& error) {
+  std::set<uint64_t> seqs;
+  std::set<int64_t> offsets;
+  for (const auto& row : historianColumns(db, "measurement", {"seq", "dds_seq"}, error)) {
+    seqs.insert(std::stoull(row[0]));
+    offsets.insert(std::stoll(row[1]) - std::stoll(row[0]));
+  }
+  dds_offset = offsets.size() == 1 ? *offsets.begin() : -1;
   return seqs;
+}
+
+// The measurement gaps the historian recorded itself: DDS sequence numbers [first, last], kind.
+struct Gap {
+  uint64_t first = 0;
+  uint64_t last = 0;
+  std::string kind;
+};
+std::vector<Gap> historianMeasurementGaps(const std::string& db, std::string& error) {
+  std::vector<Gap> gaps;
+  for (const auto& row : historianColumns(db, "gap", {"topic", "first_missing", "last_missing", "kind"}, error))
+    if (row[0] == cstr::dds::topic::kMeasurement) gaps.push_back({std::stoull(row[1]), std::stoull(row[2]), row[3]});
+  return gaps;
 }
 
 struct Window {
@@ -192,7 +224,6 @@ TEST_F(Faults, KillAndRestartEveryServiceDuringALiveRun) {
   ASSERT_TRUE(cstr::test::waitFor([&] { return settled(owner); }, 60s)) << plant.log();
   ASSERT_TRUE(samplesAfter(100));
 
-  std::vector<Window> historian_down;  // when the historian could not have recorded
   std::vector<Window> controller_faults;
   int cycle_c = 0, cycle_s = 0, cycle_h = 0;
   // Interleave: controller, (supervisor), controller, (historian), ...
@@ -206,7 +237,6 @@ TEST_F(Faults, KillAndRestartEveryServiceDuringALiveRun) {
       const int cycle = is_sup ? ++cycle_s : ++cycle_h;
       const std::string owner_before = last().applied_controller();
       const auto from = probe.measurements().size();
-      const int64_t t_kill = cstr::dds::wallNowNs();
       (is_sup ? supervisor : historian)->kill9();
       ASSERT_TRUE(samplesAfter(100));
       const int64_t t_restart = cstr::dds::wallNowNs();
@@ -250,8 +280,8 @@ TEST_F(Faults, KillAndRestartEveryServiceDuringALiveRun) {
       // wall time); the supervisor or the historian must not add a long one.
       EXPECT_LT(failsafe, (ms.size() - from) / 5) << kind << " disturbed the loop";
       // kill -9 also loses the batch not yet committed: up to --commit-ms (200 ms) of samples
-      // received before the kill (docs/historian.md, gap kind "outage").
-      if (!is_sup) historian_down.push_back({t_kill - 300'000'000, cstr::dds::wallNowNs()});
+      // received before the kill; the restarted historian records it all as an "outage" gap
+      // (docs/historian.md), which the check at the end reads back.
       const double back_ms = static_cast<double>(cstr::dds::wallNowNs() - t_restart) / 1e6;
       report(kind, cycle, back_ms, 0.0, failsafe, 0, -1);
       continue;
@@ -317,36 +347,49 @@ TEST_F(Faults, KillAndRestartEveryServiceDuringALiveRun) {
   if (with_historian) {
     EXPECT_EQ(historian->stop(), 0) << historian->log();
     std::string error;
-    const auto seqs = historianSeqs(db, error);
+    int64_t dds_offset = -1;
+    const auto seqs = historianSeqs(db, dds_offset, error);
     ASSERT_TRUE(error.empty()) << error;
+    ASSERT_GE(dds_offset, 0) << "one plant writer: sample index and DDS sequence number differ by a constant";
     ASSERT_FALSE(seqs.empty());
+    const auto gaps = historianMeasurementGaps(db, error);
+    ASSERT_TRUE(error.empty()) << error;
     // Every sample the probe saw from the historian's first to its last one is either in the
-    // database or was published while the historian was down.
-    long unexplained = 0, while_down = 0;
-    std::vector<long> missing_per_down(historian_down.size(), 0);
-    long during_controller_faults = 0;
+    // database or inside an outage the historian itself recorded after a restart: from the batch
+    // the kill lost to the first sample the restarted one received (its discovery of the plant
+    // included, which can outlast our wait for its start). A missing sample in a "loss" gap was
+    // lost while it ran; one in no gap at all was lost silently. Neither may happen.
+    long in_outage = 0, lost_while_running = 0, silent = 0, during_controller_faults = 0;
     for (const auto& m : all) {
       if (m.seq() < *seqs.begin() || m.seq() > *seqs.rbegin() || seqs.count(m.seq())) continue;
-      bool explained = false;
-      for (size_t i = 0; i < historian_down.size(); ++i)
-        if (m.wall_time_ns() >= historian_down[i].from_ns && m.wall_time_ns() <= historian_down[i].to_ns) {
-          ++missing_per_down[i];
-          explained = true;
-        }
-      // Missing around a controller fault, and not because the historian was down then.
-      if (!explained)
+      const Gap* recorded = nullptr;
+      const uint64_t dds_seq = m.seq() + static_cast<uint64_t>(dds_offset);
+      for (const auto& g : gaps)
+        if (dds_seq >= g.first && dds_seq <= g.last) recorded = &g;
+      const bool outage = recorded != nullptr && recorded->kind == "outage";
+      in_outage += outage;
+      lost_while_running += recorded != nullptr && !outage;
+      silent += recorded == nullptr;
+      if (recorded == nullptr && silent <= 10)
+        std::printf("  missing with no gap recorded: sample %lu\n", static_cast<unsigned long>(m.seq()));
+      if (!outage)
         for (const auto& w : controller_faults)
           if (m.wall_time_ns() >= w.from_ns && m.wall_time_ns() <= w.to_ns) ++during_controller_faults;
-      if (explained) ++while_down;
-      else ++unexplained;
     }
-    for (size_t i = 0; i < missing_per_down.size(); ++i)
-      report("historian.missing", static_cast<int>(i + 1), 0.0, 0.0, 0, 0, missing_per_down[i]);
-    std::printf("historian: %zu samples recorded, %ld missing while it was down, %ld missing otherwise, %ld around "
-                "controller faults\n",
-                seqs.size(), while_down, unexplained, during_controller_faults);
-    EXPECT_EQ(unexplained, 0) << "samples missing in the historian while it was running";
-    EXPECT_EQ(during_controller_faults, 0);
+    if (silent > 0)
+      for (const auto& g : gaps)
+        std::printf("  gap %s, DDS seq %lu..%lu\n", g.kind.c_str(), static_cast<unsigned long>(g.first),
+                    static_cast<unsigned long>(g.last));
+    size_t outages = 0;
+    for (const auto& g : gaps)
+      if (g.kind == "outage")
+        report("historian.missing", static_cast<int>(++outages), 0.0, 0.0, 0, 0, static_cast<long>(g.last - g.first + 1));
+    std::printf("historian: %zu samples recorded, %ld missing in its %zu recorded outages (%d kills), %ld lost while "
+                "it ran, %ld lost silently, %ld of those around controller faults\n",
+                seqs.size(), in_outage, outages, cycle_h, lost_while_running, silent, during_controller_faults);
+    EXPECT_EQ(lost_while_running, 0) << "samples lost in the historian while it was running";
+    EXPECT_EQ(silent, 0) << "samples missing in the historian with no gap recorded";
+    EXPECT_LE(outages, static_cast<size_t>(cycle_h)) << "an outage the kills do not explain";
   }
 }
 
