@@ -31,11 +31,16 @@ class DdsError : public std::runtime_error {
 /// anyone on the domain would kill the service. Here a long key is hashed as RTPS defines the
 /// key hash (MD5 of the big-endian CDR key) in a buffer of the sample's own size, so the sample
 /// arrives as an instance of its own and the services' gates refuse it by name.
+/// The generated getKey also serialises into a buffer and an MD5 state that are members of the
+/// one type support a topic shares: a writer on an application thread and a reader on the receive
+/// thread of the same topic (the historian's and the supervisor's event topic) raced on them,
+/// which TSan reported and which can hash a sample into another instance. Hence the mutex.
 template <class PubSubType>
 class KeyGuard final : public PubSubType {
  public:
   bool getKey(void* data, eprosima::fastrtps::rtps::InstanceHandle_t* handle, bool force_md5 = false) override {
     try {
+      std::lock_guard<std::mutex> lock(key_mutex_);
       return PubSubType::getKey(data, handle, force_md5);
     } catch (const eprosima::fastcdr::exception::Exception&) {
       using Sample = typename PubSubType::type;
@@ -52,6 +57,9 @@ class KeyGuard final : public PubSubType {
       return true;
     }
   }
+
+ private:
+  std::mutex key_mutex_;
 };
 
 struct ParticipantOptions {
