@@ -144,7 +144,7 @@ def merged(kind):
     m = {}
     for p in parts:
         for k, v in p.items():
-            if not isinstance(v, (int, float)) or v is None: continue
+            if not isinstance(v, (int, float)): continue
             if k.endswith("_s"): m[k] = -1.0 if v < 0 or m.get(k, 0) < 0 else max(m.get(k, v), v)
             elif k == "samples": m[k] = min(m.get(k, v), v)
             else: m[k] = m.get(k, 0) + v

@@ -18,8 +18,13 @@ class Probe {
  public:
   explicit Probe(int domain, const std::string& name = "probe")
       : participant_(dds::ParticipantOptions{domain, name, "", ""}),
+        // KEEP_ALL: a recorder drops nothing while its thread is late (under TSan, a lock-step
+        // plant outran the profile's 32 samples).
         measurements_(participant_, dds::topic::kMeasurement, "measurement_reader", &wake_,
-                      [](auto& q) { q.deadline().period = eprosima::fastrtps::c_TimeInfinite; }),
+                      [](auto& q) {
+                        q.deadline().period = eprosima::fastrtps::c_TimeInfinite;
+                        q.history().kind = eprosima::fastdds::dds::KEEP_ALL_HISTORY_QOS;
+                      }),
         events_(participant_, dds::topic::kEvent, "event_reader", &wake_),
         status_(participant_, dds::topic::kControllerStatus, "status_reader", &wake_),
         thread_([this] { loop(); }) {}
