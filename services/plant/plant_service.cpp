@@ -405,7 +405,10 @@ PlantCounters PlantService::run() {
                  "after " + std::to_string(counters_.samples) + " samples");
   spdlog::info("plant: stopped after {} samples ({} in fail-safe, {} commands refused, {} late ticks)",
                counters_.samples, counters_.failsafe_samples, counters_.refused, counters_.late_ticks);
-  if (!measurement_->flush(dds::kShutdownFlush) || !events_->flush(dds::kShutdownFlush))
+  // Both, whatever the first returns: || would skip the events when the measurements time out.
+  const bool measurements_acked = measurement_->flush(dds::kShutdownFlush);
+  const bool events_acked = events_->flush(dds::kShutdownFlush);
+  if (!measurements_acked || !events_acked)
     spdlog::warn("plant: a reader did not acknowledge the last samples within {} ms", dds::kShutdownFlush.count());
   return counters_;
 }

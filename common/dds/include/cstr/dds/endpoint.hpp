@@ -92,9 +92,8 @@ class Writer {
   /// service that ends calls this first: deleting a writer drops what it has not yet delivered,
   /// and the historian would lose the run's last samples.
   bool flush(std::chrono::milliseconds timeout) const {
-    const auto ms = timeout.count();
-    const eprosima::fastrtps::Duration_t t(static_cast<int32_t>(ms / 1000), static_cast<uint32_t>((ms % 1000) * 1000000));
-    return writer_->wait_for_acknowledgments(t) == ReturnCode_t::RETCODE_OK;
+    return writer_->wait_for_acknowledgments(toDuration(std::chrono::duration<double>(timeout).count())) ==
+           ReturnCode_t::RETCODE_OK;
   }
   [[nodiscard]] const WriterStatus& status() const noexcept { return listener_.status; }
   [[nodiscard]] eprosima::fastdds::dds::DataWriter* raw() const noexcept { return writer_; }
