@@ -784,7 +784,7 @@ struct ImpairmentOutcome {
   size_t owner_lost = 0;
   double worst_bump = 0.0;    // the largest |u(k) - u(k-1)| at a resume
   double worst_excess = 0.0;  // the same, less the largest step of the 10 samples before the hold
-  uint64_t min_age = 0;
+  double old_share = 0.0;     // the share of applied answers at least two samples old
 };
 
 // Runs the loop across the namespaces through the TUN detour with `qos`, applies each impairment
@@ -833,7 +833,12 @@ std::vector<ImpairmentOutcome> runImpaired(NetnsPair& net, LinkImpairment& link,
       o.owner_lost += !held && ms[i].applied_controller() != "pid";
       if (!held) ++age[ms[i].seq() - ms[i].applied_command_seq()];
     }
-    o.min_age = age.empty() ? 0 : age.begin()->first;
+    size_t applied = 0, old = 0;
+    for (const auto& [k, v] : age) {
+      applied += v;
+      if (k >= 2) old += v;
+    }
+    o.old_share = applied ? static_cast<double>(old) / static_cast<double>(applied) : 0.0;
     const long packets = after.packets - before.packets;
     const long dropped = after.dropped - before.dropped;
     std::string ages;
@@ -890,7 +895,10 @@ TEST_F(NetFaults, DelayAndLossWithTheDeployedQos) {
                              "reliable");
   ASSERT_EQ(o.size(), cases.size());
   EXPECT_LE(o[0].failsafe, 15u) << "a constant delay must not make the plant hold";
-  EXPECT_GE(o[0].min_age, 2u) << "10 ms each way: every applied answer is at least two samples old";
+  // Proof that the delay was in force: 20 ms of round trip make the answers two samples old or
+  // more. Not every one: a plant tick the loaded machine runs late lets an answer in one sample
+  // early (CI saw 1 of 750), and answers already in flight when the delay starts are not delayed.
+  EXPECT_GE(o[0].old_share, 0.95) << "10 ms each way: the applied answers are two samples old or more";
   // The control path's writers send a heartbeat every period (dds::controlHeartbeatSeconds), so
   // a lost sample is repaired within the deadline. With Fast DDS's 3 s default, 5 % loss
   // plant->controller held the plant 317 of 750 samples; with it, 1 (docs/reliability.md).
