@@ -192,15 +192,14 @@ void ControllerService::onMeasurement(Loop& l, const cstr::msg::Measurement& m) 
   double dt = l.initialized ? m.model_time() - l.last_model_time : config_.period;
   if (!(dt > 0.0)) dt = config_.period;
   if (!std::isfinite(r) || !std::isfinite(y) || !std::isfinite(m.u_applied())) return;
+  const bool applied_mine = m.applied_controller() == config_.id;
   if (!l.initialized) {
     l.controller->activate(m.u_applied(), r, y);
     l.initialized = true;
-  } else {
-    // Bumpless by construction: continue from the input in force, whoever supplied it
-    // (a no-op when the plant applied our own previous answer).
+  } else if (tracksAppliedInput(applied_mine, m.mode() == cstr::msg::PLANT_NORMAL)) {
+    // Bumpless by construction: continue from the input in force when someone else supplied it.
     l.controller->align(m.u_applied());
   }
-  const bool applied_mine = m.applied_controller() == config_.id;
   // The new owner takes over within the deadline (3 periods): our answers applied up to then
   // are the hand-over, not a failover to us.
   const uint64_t hand_over = static_cast<uint64_t>(std::ceil(config_.deadline_periods)) + 1;

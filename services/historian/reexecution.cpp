@@ -220,8 +220,8 @@ std::vector<ControllerReexecution> reexecute(const LoopData& loop, const std::ma
         ctl->activate(m.u_applied, m.setpoint, m.c_b);
         initialized = true;
         warm = exact_here ? 0 : o.warmup;
-      } else {
-        ctl->align(m.u_applied);
+      } else if (tracksAppliedInput(m.applied_controller == r.controller_id, m.mode == "NORMAL")) {
+        ctl->align(m.u_applied);  // as cstr-controller does
       }
       const double u_hat = ctl->update(m.setpoint, m.c_b, dt);
       last_seq = m.seq;

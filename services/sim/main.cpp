@@ -62,6 +62,11 @@ int main(int argc, char** argv) {
   bool adams = false;
   app.add_flag("--adams", adams, "CVODE: Adams-Moulton instead of BDF (the reactor is not stiff at dt = 0.01)");
   app.add_option("--dt", opt.dt, "Sample period [min]")->capture_default_str();
+  app.add_option("--delay-samples", opt.delay_samples,
+                 "Command transport delay in samples: what the controller computes at k, the plant applies at "
+                 "k + N (the network's dead time; docs/reliability.md)")
+      ->check(CLI::Range(0, 1000))
+      ->capture_default_str();
   app.add_option("--t-end", opt.t_end, "Simulated time [min] (default: the scenario's own)");
   app.add_option("--out-dir", out_dir, "Directory for CSV trajectories and PNG plots")->capture_default_str();
   app.add_flag("--json", json, "Print every result as a JSON array on stdout (and nothing else)");

@@ -27,6 +27,9 @@ set_tests_properties(cli.cstr-sim.negative_lambda PROPERTIES LABELS cli
 add_test(NAME cli.cstr-sim.unreachable COMMAND cstr-sim step-up --setpoint 1.4 --no-plot)
 set_tests_properties(cli.cstr-sim.unreachable PROPERTIES LABELS cli
   PASS_REGULAR_EXPRESSION "setpoint C_B = 1.4 mol/L is unreachable.*allowed: \\[0, 1.266\\]")
+add_test(NAME cli.cstr-sim.delay_out_of_range COMMAND cstr-sim step-up --delay-samples 5000 --no-plot)
+set_tests_properties(cli.cstr-sim.delay_out_of_range PROPERTIES LABELS cli
+  PASS_REGULAR_EXPRESSION "--delay-samples: Value 5000 not in range 0 to 1000")
 add_test(NAME cli.cstr-sim.unknown_controller COMMAND cstr-sim paper -c fuzzy --no-plot)
 set_tests_properties(cli.cstr-sim.unknown_controller PROPERTIES LABELS cli
   PASS_REGULAR_EXPRESSION "algorithm = 'fuzzy' is unknown; allowed: pid, imc-pid, smc, hybrid")

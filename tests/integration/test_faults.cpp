@@ -175,6 +175,41 @@ struct Window {
   int64_t to_ns = 0;
 };
 
+// Where each sample the probe saw, from the historian's first stored one to its last, went
+// missing in the historian. Inside an outage the historian recorded itself after a restart
+// (from the batch the kill lost to the first sample the restarted one received, its discovery of
+// the plant included) is expected; a missing sample in a "loss" gap was lost while it ran, one in
+// no gap at all was lost silently.
+struct HistorianAccount {
+  long in_outage = 0;
+  long lost_while_running = 0;
+  long silent = 0;
+  long around_controller_faults = 0;  // of the last two: within a controller fault's window
+  std::vector<uint64_t> silent_samples;  // the first 10
+};
+HistorianAccount accountForMissingSamples(const std::vector<cstr::msg::Measurement>& seen,
+                                          const std::set<uint64_t>& stored, int64_t dds_offset,
+                                          const std::vector<Gap>& gaps, const std::vector<Window>& controller_faults) {
+  HistorianAccount a;
+  if (stored.empty()) return a;
+  for (const auto& m : seen) {
+    if (m.seq() < *stored.begin() || m.seq() > *stored.rbegin() || stored.count(m.seq())) continue;
+    const Gap* recorded = nullptr;
+    const uint64_t dds_seq = m.seq() + static_cast<uint64_t>(dds_offset);
+    for (const auto& g : gaps)
+      if (dds_seq >= g.first && dds_seq <= g.last) recorded = &g;
+    const bool outage = recorded != nullptr && recorded->kind == "outage";
+    a.in_outage += outage;
+    a.lost_while_running += recorded != nullptr && !outage;
+    a.silent += recorded == nullptr;
+    if (recorded == nullptr && a.silent_samples.size() < 10) a.silent_samples.push_back(m.seq());
+    if (!outage)
+      for (const auto& w : controller_faults)
+        if (m.wall_time_ns() >= w.from_ns && m.wall_time_ns() <= w.to_ns) ++a.around_controller_faults;
+  }
+  return a;
+}
+
 TEST_F(Faults, KillAndRestartEveryServiceDuringALiveRun) {
   const int controller_cycles = envInt("CSTR_FAULT_CYCLES", 4);
   const int supervisor_cycles = std::max(1, controller_cycles / 2);
@@ -358,29 +393,10 @@ TEST_F(Faults, KillAndRestartEveryServiceDuringALiveRun) {
     ASSERT_FALSE(seqs.empty());
     const auto gaps = historianMeasurementGaps(db, error);
     ASSERT_TRUE(error.empty()) << error;
-    // Every sample the probe saw from the historian's first to its last one is either in the
-    // database or inside an outage the historian itself recorded after a restart: from the batch
-    // the kill lost to the first sample the restarted one received (its discovery of the plant
-    // included, which can outlast our wait for its start). A missing sample in a "loss" gap was
-    // lost while it ran; one in no gap at all was lost silently. Neither may happen.
-    long in_outage = 0, lost_while_running = 0, silent = 0, during_controller_faults = 0;
-    for (const auto& m : all) {
-      if (m.seq() < *seqs.begin() || m.seq() > *seqs.rbegin() || seqs.count(m.seq())) continue;
-      const Gap* recorded = nullptr;
-      const uint64_t dds_seq = m.seq() + static_cast<uint64_t>(dds_offset);
-      for (const auto& g : gaps)
-        if (dds_seq >= g.first && dds_seq <= g.last) recorded = &g;
-      const bool outage = recorded != nullptr && recorded->kind == "outage";
-      in_outage += outage;
-      lost_while_running += recorded != nullptr && !outage;
-      silent += recorded == nullptr;
-      if (recorded == nullptr && silent <= 10)
-        std::printf("  missing with no gap recorded: sample %lu\n", static_cast<unsigned long>(m.seq()));
-      if (!outage)
-        for (const auto& w : controller_faults)
-          if (m.wall_time_ns() >= w.from_ns && m.wall_time_ns() <= w.to_ns) ++during_controller_faults;
-    }
-    if (silent > 0)
+    const auto a = accountForMissingSamples(all, seqs, dds_offset, gaps, controller_faults);
+    for (const uint64_t seq : a.silent_samples)
+      std::printf("  missing with no gap recorded: sample %lu\n", static_cast<unsigned long>(seq));
+    if (a.silent > 0)
       for (const auto& g : gaps)
         std::printf("  gap %s, DDS seq %lu..%lu\n", g.kind.c_str(), static_cast<unsigned long>(g.first),
                     static_cast<unsigned long>(g.last));
@@ -390,9 +406,10 @@ TEST_F(Faults, KillAndRestartEveryServiceDuringALiveRun) {
         report("historian.missing", static_cast<int>(++outages), 0.0, 0.0, 0, 0, static_cast<long>(g.last - g.first + 1));
     std::printf("historian: %zu samples recorded, %ld missing in its %zu recorded outages (%d kills), %ld lost while "
                 "it ran, %ld lost silently, %ld of those around controller faults\n",
-                seqs.size(), in_outage, outages, cycle_h, lost_while_running, silent, during_controller_faults);
-    EXPECT_EQ(lost_while_running, 0) << "samples lost in the historian while it was running";
-    EXPECT_EQ(silent, 0) << "samples missing in the historian with no gap recorded";
+                seqs.size(), a.in_outage, outages, cycle_h, a.lost_while_running, a.silent,
+                a.around_controller_faults);
+    EXPECT_EQ(a.lost_while_running, 0) << "samples lost in the historian while it was running";
+    EXPECT_EQ(a.silent, 0) << "samples missing in the historian with no gap recorded";
     EXPECT_LE(outages, static_cast<size_t>(cycle_h)) << "an outage the kills do not explain";
   }
 }
@@ -785,6 +802,8 @@ struct ImpairmentOutcome {
   double worst_bump = 0.0;    // the largest |u(k) - u(k-1)| at a resume
   double worst_excess = 0.0;  // the same, less the largest step of the 10 samples before the hold
   double old_share = 0.0;     // the share of applied answers at least two samples old
+  double u_min = 0.0, u_max = 0.0;  // the applied input's range [1/min]
+  double u_variation = 0.0;         // sum of |u(k) - u(k-1)| [1/min]: how much the input moved
 };
 
 // Runs the loop across the namespaces through the TUN detour with `qos`, applies each impairment
@@ -813,8 +832,16 @@ std::vector<ImpairmentOutcome> runImpaired(NetnsPair& net, LinkImpairment& link,
     const auto ms = loop.probe->measurements();
     ImpairmentOutcome o;
     std::map<uint64_t, size_t> age;  // seq - applied_command_seq
+    if (ms.size() <= from + 50) {
+      ADD_FAILURE() << c.name << ": only " << ms.size() - from << " samples";
+      continue;
+    }
+    o.u_min = o.u_max = ms[from + 50].u_applied();
     for (size_t i = from + 50; i < from + 800 && i < ms.size(); ++i) {  // 50 samples to settle
       const bool held = ms[i].mode() == cstr::msg::PLANT_FAILSAFE;
+      o.u_min = std::min(o.u_min, ms[i].u_applied());
+      o.u_max = std::max(o.u_max, ms[i].u_applied());
+      o.u_variation += std::abs(ms[i].u_applied() - ms[i - 1].u_applied());
       o.failsafe += held;
       if (held && ms[i - 1].mode() != cstr::msg::PLANT_FAILSAFE) ++o.episodes;
       if (!held && ms[i - 1].mode() == cstr::msg::PLANT_FAILSAFE) {
@@ -844,11 +871,11 @@ std::vector<ImpairmentOutcome> runImpaired(NetnsPair& net, LinkImpairment& link,
     std::string ages;
     for (const auto& [k, v] : age) ages += " " + std::to_string(k) + ":" + std::to_string(v);
     std::printf("[%s] %s: %ld packets, %ld dropped (%.1f %%); fail-safe %zu of 750 samples in %zu episode(s), worst "
-                "resume bump %.6f (%.6f beyond the loop's own motion); age of the applied command in samples "
-                "(age:count)%s\n",
+                "resume bump %.6f (%.6f beyond the loop's own motion); D in [%.3f, %.3f] moving %.3f 1/min in all; "
+                "age of the applied command in samples (age:count)%s\n",
                 label.c_str(), c.name, packets, dropped,
                 packets ? 100.0 * static_cast<double>(dropped) / static_cast<double>(packets) : 0.0, o.failsafe,
-                o.episodes, o.worst_bump, o.worst_excess, ages.c_str());
+                o.episodes, o.worst_bump, o.worst_excess, o.u_min, o.u_max, o.u_variation, ages.c_str());
     report("net." + label + "(" + c.name + ")", cycle, 0.0, o.worst_bump, o.failsafe, 0, -1);
     EXPECT_EQ(o.owner_lost, 0u) << c.name << ": another writer or none was applied outside fail-safe";
     EXPECT_LT(o.worst_excess, 0.05) << c.name << ": resume step " << o.worst_bump;
@@ -904,6 +931,12 @@ TEST_F(NetFaults, DelayAndLossWithTheDeployedQos) {
   // plant->controller held the plant 317 of 750 samples; with it, 1 (docs/reliability.md).
   for (size_t i = 1; i < cases.size(); ++i)
     EXPECT_LE(o[i].failsafe, 38u) << cases[i].name << ": more than 5 % of the samples in fail-safe";
+  // A controller that re-based on the applied input while the plant applied its own delayed
+  // answers made D chatter over its whole range, 0 to 5 1/min (it moved 540 1/min in all under
+  // 10 ms each way). Undelayed, the whole setpoint transient moves it about 2 (cstr-sim).
+  for (size_t i = 0; i < cases.size(); ++i)
+    EXPECT_LT(o[i].u_variation, 5.0) << cases[i].name << ": the input chatters, D in [" << o[i].u_min << ", "
+                                     << o[i].u_max << "]";
 }
 
 // With RELIABLE readers on the control path, one lost packet stalls the in-order delivery of

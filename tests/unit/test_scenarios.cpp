@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <deque>
 #include <string>
 
 #include "cstr/scenario.hpp"
@@ -108,6 +109,58 @@ TEST(Scenario, SignSwitchingChattersWhereTheBoundaryLayerDoesNot) {
   const double tv_sat = run("step-up", sat).metrics.u_total_variation;
   EXPECT_GT(tv_sign, 5.0 * tv_pid);
   EXPECT_LT(tv_sat, 0.5 * tv_sign);
+}
+
+TEST(Scenario, CommandDelayShiftsTheInputAndThePidStillSettles) {
+  // The network's dead time between controller and plant (cstr-sim --delay-samples): each
+  // answer reaches the plant d samples late, u_initial in force until the first one arrives.
+  ScenarioOptions o;
+  o.setpoint = 1.15;
+  const ScenarioResult direct = run("step-up", config(Algorithm::Pid, GainPreset::Derived), o);
+  o.delay_samples = 3;
+  const ScenarioResult late = run("step-up", config(Algorithm::Pid, GainPreset::Derived), o);
+  ASSERT_EQ(late.trajectory.size(), direct.trajectory.size());
+  // The setpoint steps at t = 1 min (k = 100): the direct loop answers at once, the late loop's
+  // first answer to it, computed from the same C_B, is applied three samples later.
+  ASSERT_GT(std::abs(direct.trajectory[100].u - 4.0 / 7.0), 1e-3);
+  for (std::size_t k = 100; k < 103; ++k) EXPECT_DOUBLE_EQ(late.trajectory[k].u, 4.0 / 7.0) << k;
+  EXPECT_NEAR(late.trajectory[103].u, direct.trajectory[100].u, 1e-12);
+  // 0.03 min of dead time against a 3 min rise: the same settled loop, no chatter.
+  EXPECT_NEAR(late.trajectory.back().y, 1.15, 1e-3);
+  EXPECT_LT(late.metrics.u_total_variation, 3.0 * direct.metrics.u_total_variation);
+  EXPECT_NEAR(late.metrics.ise, direct.metrics.ise, 0.05 * direct.metrics.ise);
+}
+
+TEST(Scenario, ReAligningOnItsOwnDelayedAnswerMakesThePidChatter) {
+  // Why the controller service tracks the applied input only when it is not its own: with the
+  // answers 2 samples late, re-basing the integrator every sample on the input the plant applies
+  // (our answer of 2 samples ago) feeds the delay back into the integral.
+  ScenarioOptions o;
+  o.setpoint = 1.15;
+  const ScenarioDefinition s = makeScenario("step-up", o);
+  auto total_variation = [&](bool realign) {
+    ControllerConfig c = config(Algorithm::Pid, GainPreset::Derived);
+    c.model = o.model;
+    c.limits = s.limits;
+    auto controller = makeController(c);
+    auto plant = makePlant(s, o);
+    controller->activate(s.spec.u_initial, s.spec.setpoint.before, plant->output());
+    std::deque<double> in_flight(2, s.spec.u_initial);
+    double u = s.spec.u_initial, tv = 0.0;
+    for (int k = 0; k < 1500; ++k) {
+      if (realign) controller->align(u);
+      in_flight.push_back(controller->update(s.spec.setpoint.at(k * s.spec.dt), plant->output(), s.spec.dt));
+      tv += std::abs(in_flight.front() - u);
+      u = in_flight.front();
+      in_flight.pop_front();
+      plant->step(u, o.model.caf_s, s.spec.dt);
+    }
+    return tv;
+  };
+  const double own = total_variation(false);
+  const double realigned = total_variation(true);
+  EXPECT_LT(own, 3.0);            // the setpoint transient: about 2 1/min
+  EXPECT_GT(realigned, 100.0 * own);  // measured: 1,934 against 2.1 1/min
 }
 
 TEST(Scenario, DisturbanceIsRejected) {

@@ -1,6 +1,7 @@
 #include "cstr/closed_loop.hpp"
 
 #include <cmath>
+#include <deque>
 
 #include "cstr/validation.hpp"
 
@@ -14,12 +15,17 @@ std::vector<ClosedLoopSample> runClosedLoop(Plant& plant, Controller& controller
   out.reserve(n + 1);
   controller.activate(spec.u_initial, spec.setpoint.at(-1e9), plant.output());
   double u = spec.u_initial;
+  std::deque<double> in_flight(spec.delay_samples, spec.u_initial);
   for (std::size_t k = 0; k <= n; ++k) {
     const double t = static_cast<double>(k) * spec.dt;
     const double y = plant.output();
     const double r = spec.setpoint.at(t);
     const double caf = spec.caf.at(t);
-    if (k < n) u = controller.update(r, y, spec.dt);
+    if (k < n) {
+      in_flight.push_back(controller.update(r, y, spec.dt));
+      u = in_flight.front();
+      in_flight.pop_front();
+    }
     out.push_back({t, r, y, u, caf, plant.state().ca});
     if (k < n) plant.step(u, caf, spec.dt);
   }

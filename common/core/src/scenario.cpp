@@ -30,6 +30,7 @@ ScenarioDefinition makeScenario(std::string_view name, const ScenarioOptions& o)
   ScenarioDefinition s;
   s.name = std::string(name);
   s.spec.dt = o.dt;
+  s.spec.delay_samples = o.delay_samples;
   s.x0 = xs;
   s.limits = {0.0, o.u_max};
   if (name == "paper") {

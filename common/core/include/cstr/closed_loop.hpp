@@ -1,6 +1,7 @@
 #pragma once
 // In-process sampled closed loop: at each sample k the controller reads y_k and r_k, its input
 // u_k is held over [t_k, t_k + dt] (ZOH). The DDS lock-step plant reproduces exactly this order.
+#include <cstddef>
 #include <vector>
 
 #include "cstr/controller.hpp"
@@ -22,13 +23,16 @@ struct ClosedLoopSpec {
   StepSignal setpoint;
   StepSignal caf;       // feed concentration (absolute, or deviation for the linear plant)
   double u_initial = 0.0;  // input in force before t = 0 (bumpless activation)
+  // Transport delay of the command path, in whole samples: u computed at k reaches the plant at
+  // k + delay_samples (u_initial until then). Models the network between controller and plant.
+  std::size_t delay_samples = 0;
 };
 
 struct ClosedLoopSample {
   double t = 0.0;
   double r = 0.0;
   double y = 0.0;
-  double u = 0.0;
+  double u = 0.0;  // the input the plant applies over [t, t + dt]
   double caf = 0.0;
   double ca = 0.0;
 };

@@ -64,4 +64,13 @@ class Controller {
   [[nodiscard]] virtual const InputLimits& limits() const noexcept = 0;
 };
 
+/// Whether a controller in a sampled loop should align() on the input the plant reports: yes
+/// when another controller supplied it or the plant holds it (fail-safe), so that taking over
+/// and resuming continue from it. No when the plant applies our own answers: that input is our
+/// answer of 1 + d samples ago (d the network's delay), and re-basing on it every sample feeds
+/// the delay back into the integral; the input then chatters (docs/reliability.md, "Delay").
+[[nodiscard]] constexpr bool tracksAppliedInput(bool applied_is_ours, bool plant_applies_commands) noexcept {
+  return !applied_is_ours || !plant_applies_commands;
+}
+
 }  // namespace cstr

@@ -21,6 +21,7 @@ struct ScenarioOptions {
   bool allow_unreachable = false;  // run a setpoint the plant cannot hold, to show the failure
   bool physical_limits = false;    // paper study: clamp D to [0, u_max] instead of unbounded
   double u_max = 5.0;              // [1/min]
+  std::size_t delay_samples = 0;   // command transport delay (ClosedLoopSpec::delay_samples)
   CvodeOptions cvode;
 };
 
