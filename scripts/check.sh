@@ -26,11 +26,9 @@ if [ "$sanitizer" = asan ]; then
   cmake --preset asan
   cmake --build --preset asan
   fastdds shm clean >/dev/null 2>&1 || true
-  # new_delete_type_mismatch: Fast DDS 2.9.1 itself deletes a StatisticsReaderImpl through the
-  # wrong type (seen in every service at shutdown); everything else aborts the test.
-  export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=1:new_delete_type_mismatch=0
-  export LSAN_OPTIONS=suppressions=$PWD/tests/lsan.supp:print_suppressions=0
-  export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+  # The test preset sets ASAN_OPTIONS, LSAN_OPTIONS and UBSAN_OPTIONS (CMakePresets.json).
+  # new_delete_type_mismatch=0 there: Fast DDS 2.9.1 itself deletes a StatisticsReaderImpl
+  # through the wrong type (seen in every service at shutdown); everything else aborts the test.
   ctest --preset asan -L 'unit|fuzz|cli'
   ctest --preset asan -L integration -R 'ControlLoop\.|BadInput\.Rogue|SupervisorTest\.|Faults\.Kill'
 elif [ "$sanitizer" != none ]; then

@@ -149,7 +149,8 @@ TEST(Scenario, ReAligningOnItsOwnDelayedAnswerMakesThePidChatter) {
     double u = s.spec.u_initial, tv = 0.0;
     for (int k = 0; k < 1500; ++k) {
       if (realign) controller->align(u);
-      in_flight.push_back(controller->update(s.spec.setpoint.at(k * s.spec.dt), plant->output(), s.spec.dt));
+      const double t = static_cast<double>(k) * s.spec.dt;
+      in_flight.push_back(controller->update(s.spec.setpoint.at(t), plant->output(), s.spec.dt));
       tv += std::abs(in_flight.front() - u);
       u = in_flight.front();
       in_flight.pop_front();
@@ -159,7 +160,7 @@ TEST(Scenario, ReAligningOnItsOwnDelayedAnswerMakesThePidChatter) {
   };
   const double own = total_variation(false);
   const double realigned = total_variation(true);
-  EXPECT_LT(own, 3.0);            // the setpoint transient: about 2 1/min
+  EXPECT_LT(own, 3.0);                // the setpoint transient: about 2 1/min
   EXPECT_GT(realigned, 100.0 * own);  // measured: 1,934 against 2.1 1/min
 }
 
