@@ -924,7 +924,7 @@ TEST_F(NetFaults, DelayAndLossWithTheDeployedQos) {
   EXPECT_LE(o[0].failsafe, 15u) << "a constant delay must not make the plant hold";
   // Proof that the delay was in force: 20 ms of round trip make the answers two samples old or
   // more. Not every one: a plant tick the loaded machine runs late lets an answer in one sample
-  // early (CI saw 1 of 750), and answers already in flight when the delay starts are not delayed.
+  // early (CI saw 1 of 750).
   EXPECT_GE(o[0].old_share, 0.95) << "10 ms each way: the applied answers are two samples old or more";
   // The control path's writers send a heartbeat every period (dds::controlHeartbeatSeconds), so
   // a lost sample is repaired within the deadline. With Fast DDS's 3 s default, 5 % loss

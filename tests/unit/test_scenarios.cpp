@@ -125,9 +125,11 @@ TEST(Scenario, CommandDelayShiftsTheInputAndThePidStillSettles) {
   ASSERT_GT(std::abs(direct.trajectory[100].u - 4.0 / 7.0), 1e-3);
   for (std::size_t k = 100; k < 103; ++k) EXPECT_DOUBLE_EQ(late.trajectory[k].u, 4.0 / 7.0) << k;
   EXPECT_NEAR(late.trajectory[103].u, direct.trajectory[100].u, 1e-12);
-  // 0.03 min of dead time against a 3 min rise: the same settled loop, no chatter.
+  // 0.03 min of dead time against a 3 min rise: the same settled loop, no chatter. The input
+  // moves about 2.1 1/min in all (the kick at the step included, which the delay moves into the
+  // metrics' window: docs/metrics.md); chattering moves it by hundreds.
   EXPECT_NEAR(late.trajectory.back().y, 1.15, 1e-3);
-  EXPECT_LT(late.metrics.u_total_variation, 3.0 * direct.metrics.u_total_variation);
+  EXPECT_LT(late.metrics.u_total_variation, 3.0);
   EXPECT_NEAR(late.metrics.ise, direct.metrics.ise, 0.05 * direct.metrics.ise);
 }
 
