@@ -1,8 +1,9 @@
 #pragma once
 // Re-execution: the recorded measurements and setpoints are fed offline through the algorithm
 // and parameters each controller declared in its ControllerStatus, exactly as cstr-controller
-// feeds its controller (activate on the first measurement, then align to the applied input and
-// update, once per measurement), and each output is compared with the command recorded for that
+// feeds its controller (activate on the first measurement, then align to the applied input when
+// it is not the controller's own, cstr::tracksAppliedInput, and update, once per measurement),
+// and each output is compared with the command recorded for that
 // measurement. Every command the declared algorithm does not explain is listed.
 // docs/historian.md, "Re-execution". No DDS.
 #include <cstdint>

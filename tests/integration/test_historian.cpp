@@ -6,19 +6,23 @@
 #include <sqlite3.h>
 
 #include <cmath>
+#include <deque>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
+#include <tuple>
 
 #include "cstr/dds/endpoint.hpp"
 #include "cstr/dds/topics.hpp"
 #include "cstr/metrics.hpp"
+#include "cstr/scenario.hpp"
 #include "gap_tracker.hpp"
 #include "harness.hpp"
 #include "hash_chain.hpp"
+#include "reexecution.hpp"
 #include "store.hpp"
 #include "verify.hpp"
 
@@ -260,6 +264,87 @@ TEST(HistorianCore, CanonicalFormIsStableAndFollowsSqliteTypes) {
   // SHA-256 of the empty string, through our EVP wrapper.
   h::Sha256 sha;
   EXPECT_EQ(h::toHex(sha({})), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
+}
+
+// A record of a PID whose answers reach the plant two samples late, made as cstr-controller
+// makes it (align only when the applied input is not its own: cstr::tracksAppliedInput), then
+// re-executed: every command is explained exactly. Re-execution that re-aligned on every
+// applied input, as both once did, explains none of those after the setpoint step.
+TEST(HistorianCore, ReexecutionExplainsADelayedLoopExactly) {
+  cstr::ScenarioOptions o;
+  o.setpoint = 1.15;
+  const cstr::ScenarioDefinition s = cstr::makeScenario("step-up", o);
+  cstr::ControllerConfig cfg;
+  cfg.algorithm = cstr::Algorithm::Pid;
+  cfg.set("preset", "derived");
+  cfg.model = o.model;
+  cfg.limits = s.limits;
+  auto controller = cstr::makeController(cfg);
+  auto plant = cstr::makePlant(s, o);
+  h::LoopData loop;
+  const int64_t plant_writer = 1, command_writer = 2, status_writer = 3;
+  const std::map<int64_t, std::string> guids{
+      {plant_writer, "01.0.0.0.1"}, {command_writer, "02.0.0.0.3"}, {status_writer, "02.0.0.0.4"}};
+  std::deque<std::pair<uint64_t, double>> in_flight;  // (answers_seq, u), two samples of delay
+  double u = s.spec.u_initial;
+  uint64_t applied_seq = 0;
+  std::string applied_by;  // nobody commanded yet: the plant starts in STARTING
+  int64_t rid = 0;
+  for (uint64_t k = 0; k < 400; ++k) {
+    const double t = static_cast<double>(k) * s.spec.dt;
+    h::MeasurementRow m;
+    m.rid = ++rid;
+    m.writer = plant_writer;
+    m.seq = k;
+    m.model_time = t;
+    m.c_b = plant->output();
+    m.setpoint = s.spec.setpoint.at(t);
+    m.u_applied = u;
+    m.applied_command_seq = applied_seq;
+    m.applied_controller = applied_by;
+    m.mode = applied_by.empty() ? "STARTING" : "NORMAL";
+    loop.measurements.push_back(m);
+    if (k == 0) controller->activate(m.u_applied, m.setpoint, m.c_b);
+    else if (cstr::tracksAppliedInput(m.applied_controller == "pid", m.mode == "NORMAL"))
+      controller->align(m.u_applied);
+    h::CommandRow c;
+    c.rid = ++rid;
+    c.writer = command_writer;
+    c.answers_seq = k;
+    // dt from the recorded model times, as cstr-controller computes it.
+    c.u = controller->update(m.setpoint, m.c_b, k == 0 ? s.spec.dt : t - loop.measurements[k - 1].model_time);
+    c.controller_id = "pid";
+    c.active = true;
+    loop.commands.push_back(c);
+    in_flight.emplace_back(k, c.u);
+    if (in_flight.size() > 2) {  // the answer to k - 2 arrives: the plant applies it from now on
+      std::tie(applied_seq, u) = in_flight.front();
+      in_flight.pop_front();
+      applied_by = "pid";
+    }
+    plant->step(u, o.model.caf_s, s.spec.dt);
+  }
+  h::StatusRow st;
+  st.rid = ++rid;
+  st.writer = status_writer;
+  st.controller_id = "pid";
+  st.algorithm = "pid";
+  st.role = "ACTIVE";
+  st.last_answered_seq = 399;
+  st.commands_sent = 400;
+  st.parameters = controller->parameters();
+  loop.statuses.push_back(st);
+
+  const auto runs = h::reexecute(loop, guids, h::ReexecOptions{});
+  ASSERT_EQ(runs.size(), 1u);
+  const auto& r = runs.front();
+  EXPECT_TRUE(r.error.empty()) << r.error;
+  EXPECT_EQ(r.start.rfind("exact", 0), 0u) << r.start;
+  EXPECT_EQ(r.commands, 400u);
+  EXPECT_EQ(r.compared, 400u);
+  EXPECT_EQ(r.explained, 400u) << "first unexplained answers sample "
+                               << (r.unexplained.empty() ? 0 : r.unexplained.front().answers_seq);
+  EXPECT_EQ(r.max_abs_diff, 0.0);
 }
 
 TEST(HistorianCore, StoreChainsEveryRowAndVerifyAcceptsIt) {
