@@ -800,7 +800,6 @@ struct ImpairmentOutcome {
   size_t episodes = 0;
   size_t owner_lost = 0;
   double worst_bump = 0.0;    // the largest |u(k) - u(k-1)| at a resume
-  double worst_excess = 0.0;  // the same, less the largest step of the 10 samples before the hold
   double old_share = 0.0;     // the share of applied answers at least two samples old
   double u_min = 0.0, u_max = 0.0;  // the applied input's range [1/min]
   double u_variation = 0.0;         // sum of |u(k) - u(k-1)| [1/min]: how much the input moved
@@ -841,22 +840,11 @@ std::vector<ImpairmentOutcome> runImpaired(NetnsPair& net, LinkImpairment& link,
       const bool held = ms[i].mode() == cstr::msg::PLANT_FAILSAFE;
       o.u_min = std::min(o.u_min, ms[i].u_applied());
       o.u_max = std::max(o.u_max, ms[i].u_applied());
-      o.u_variation += std::abs(ms[i].u_applied() - ms[i - 1].u_applied());
+      const double step = std::abs(ms[i].u_applied() - ms[i - 1].u_applied());
+      o.u_variation += step;
       o.failsafe += held;
       if (held && ms[i - 1].mode() != cstr::msg::PLANT_FAILSAFE) ++o.episodes;
-      if (!held && ms[i - 1].mode() == cstr::msg::PLANT_FAILSAFE) {
-        // The resume step, against the loop's own motion just before the hold: while the PID
-        // still moves the input by itself (the setpoint transient), a step that size is no bump.
-        const double step = std::abs(ms[i].u_applied() - ms[i - 1].u_applied());
-        size_t k = i - 1;
-        while (k > from && ms[k].mode() == cstr::msg::PLANT_FAILSAFE) --k;
-        double own = 0.0;
-        for (size_t j = k; j > from && j + 10 > k; --j)
-          if (ms[j - 1].mode() != cstr::msg::PLANT_FAILSAFE)
-            own = std::max(own, std::abs(ms[j].u_applied() - ms[j - 1].u_applied()));
-        o.worst_bump = std::max(o.worst_bump, step);
-        o.worst_excess = std::max(o.worst_excess, step - own);
-      }
+      if (!held && ms[i - 1].mode() == cstr::msg::PLANT_FAILSAFE) o.worst_bump = std::max(o.worst_bump, step);
       o.owner_lost += !held && ms[i].applied_controller() != "pid";
       if (!held) ++age[ms[i].seq() - ms[i].applied_command_seq()];
     }
@@ -871,14 +859,14 @@ std::vector<ImpairmentOutcome> runImpaired(NetnsPair& net, LinkImpairment& link,
     std::string ages;
     for (const auto& [k, v] : age) ages += " " + std::to_string(k) + ":" + std::to_string(v);
     std::printf("[%s] %s: %ld packets, %ld dropped (%.1f %%); fail-safe %zu of 750 samples in %zu episode(s), worst "
-                "resume bump %.6f (%.6f beyond the loop's own motion); D in [%.3f, %.3f] moving %.3f 1/min in all; "
+                "resume bump %.6f; D in [%.3f, %.3f] moving %.3f 1/min in all; "
                 "age of the applied command in samples (age:count)%s\n",
                 label.c_str(), c.name, packets, dropped,
                 packets ? 100.0 * static_cast<double>(dropped) / static_cast<double>(packets) : 0.0, o.failsafe,
-                o.episodes, o.worst_bump, o.worst_excess, o.u_min, o.u_max, o.u_variation, ages.c_str());
+                o.episodes, o.worst_bump, o.u_min, o.u_max, o.u_variation, ages.c_str());
     report("net." + label + "(" + c.name + ")", cycle, 0.0, o.worst_bump, o.failsafe, 0, -1);
     EXPECT_EQ(o.owner_lost, 0u) << c.name << ": another writer or none was applied outside fail-safe";
-    EXPECT_LT(o.worst_excess, 0.05) << c.name << ": resume step " << o.worst_bump;
+    EXPECT_LT(o.worst_bump, 0.05) << c.name << ": resume step";
     out.push_back(o);
   }
   uint64_t gap = 0;
