@@ -10,6 +10,7 @@ PACKAGES=(
   libsqlite3-dev sqlite3 libssl-dev openssl
   libcli11-dev nlohmann-json3-dev libyaml-cpp-dev
   gnuplot-nox python3-scipy python3-yaml iproute2
+  stress-ng linux-perf
 )
 
 missing=()

@@ -6,6 +6,7 @@ find_package(nlohmann_json 3 REQUIRED)
 add_library(cstr_tooling SHARED
   common/cli.cpp
   common/plot.cpp
+  common/scheduling.cpp
   common/service.cpp
 )
 target_include_directories(cstr_tooling PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/common/include)

@@ -6,3 +6,7 @@ target_link_libraries(cstr-bench-pingpong PRIVATE cstr_dds CLI11::CLI11 cstr_war
 # LD_PRELOAD allocation counter for the "no heap allocation per sample" check.
 add_library(cstr_alloc_count SHARED alloc_count.cpp)
 target_link_libraries(cstr_alloc_count PRIVATE ${CMAKE_DL_LIBS} cstr_warnings)
+
+# Wake-up latency of a periodic thread under load, with the services' scheduling options.
+add_executable(cstr-wakeup-probe wakeup_probe.cpp)
+target_link_libraries(cstr-wakeup-probe PRIVATE cstr_tooling cstr_warnings)

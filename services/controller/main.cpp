@@ -7,6 +7,7 @@
 
 #include "controller_service.hpp"
 #include "cstr/tooling/cli.hpp"
+#include "cstr/tooling/scheduling.hpp"
 #include "cstr/tooling/service.hpp"
 #include "cstr/validation.hpp"
 
@@ -15,6 +16,9 @@ int main(int argc, char** argv) {
                "cstr-controller"};
   cstr::tooling::ServiceOptions so;
   cstr::tooling::addServiceOptions(app, so);
+  cstr::tooling::SchedulingOptions sched;
+  sched.rt_priority = cstr::tooling::kLoopRtPriority;
+  cstr::tooling::addSchedulingOptions(app, sched);
   cstr::controller::ControllerServiceConfig c;
   std::string algorithm;
   std::vector<std::string> params;
@@ -62,6 +66,8 @@ int main(int argc, char** argv) {
       std::stringstream ss(loop);
       for (std::string id; std::getline(ss, id, ',');) c.loops.push_back(id);
     }
+    // Before the participant: Fast DDS's threads inherit this thread's policy.
+    cstr::tooling::applyScheduling(sched, "cstr-controller");
     cstr::dds::ParticipantOptions po{so.domain, c.id, so.qos_file, so.security_dir};
     cstr::controller::ControllerService service(po, c);
     const auto counters = service.run();

@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cstr/tooling/cli.hpp"
+#include "cstr/tooling/scheduling.hpp"
 #include "cstr/tooling/service.hpp"
 #include "cstr/validation.hpp"
 #include "plant_service.hpp"
@@ -13,6 +14,9 @@ int main(int argc, char** argv) {
   CLI::App app{"cstr-plant: simulated isothermal Van de Vusse CSTR(s) publishing measurements over DDS", "cstr-plant"};
   cstr::tooling::ServiceOptions so;
   cstr::tooling::addServiceOptions(app, so);
+  cstr::tooling::SchedulingOptions sched;
+  sched.rt_priority = cstr::tooling::kLoopRtPriority;
+  cstr::tooling::addSchedulingOptions(app, sched);
   cstr::plant::PlantConfig c;
   std::string name = "plant";
   std::string loop = "R1";
@@ -32,7 +36,13 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 1000))
       ->capture_default_str();
   app.add_option("--duration", c.duration, "Model minutes to run (0 = until SIGINT/SIGTERM)")->capture_default_str();
-  app.add_option("--deadline-periods", c.deadline_periods, "Command deadline in sample periods")->capture_default_str();
+  app.add_option("--deadline-periods", c.deadline_periods,
+                 "Fail-safe after this many samples without a new command (the DDS deadline, in periods)")
+      ->capture_default_str();
+  app.add_option("--handover-samples", c.handover_samples,
+                 "A standby takes over after the controller in charge left this many samples unanswered "
+                 "(counted in samples, so a stall of the whole host is nobody's fault)")
+      ->capture_default_str();
   app.add_option("--setpoint", c.setpoint, "Initial C_B setpoint [mol/L] (default: the steady state)");
   app.add_option("--failsafe", failsafe, "Fail-safe policy: hold the last input, or apply --safe-input")
       ->check(CLI::IsMember({"hold", "safe"}))
@@ -66,6 +76,8 @@ int main(int argc, char** argv) {
       for (std::string id; std::getline(ss, id, ',');) c.loops.push_back(id);
     }
     c.latency_capacity = latency_out.empty() ? 0 : latency_capacity;
+    // Before the participant: Fast DDS's threads inherit this thread's policy.
+    cstr::tooling::applyScheduling(sched, "cstr-plant");
     cstr::dds::ParticipantOptions po{so.domain, name, so.qos_file, so.security_dir};
     cstr::plant::PlantService service(po, c);
     const auto counters = service.run();
@@ -75,6 +87,8 @@ int main(int argc, char** argv) {
       f << nlohmann::json{{"loops", c.loops.size()},
                           {"samples", counters.samples},
                           {"failsafe_samples", counters.failsafe_samples},
+                          {"held_samples", counters.held_samples},
+                          {"handovers", counters.handovers},
                           {"starting_samples", counters.starting_samples},
                           {"refused", counters.refused},
                           {"late_ticks", counters.late_ticks},

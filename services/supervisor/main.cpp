@@ -2,6 +2,7 @@
 #include <sstream>
 
 #include "cstr/tooling/cli.hpp"
+#include "cstr/tooling/scheduling.hpp"
 #include "cstr/tooling/service.hpp"
 #include "cstr/validation.hpp"
 #include "supervisor_service.hpp"
@@ -11,6 +12,9 @@ int main(int argc, char** argv) {
                "cstr-supervisor"};
   cstr::tooling::ServiceOptions so;
   cstr::tooling::addServiceOptions(app, so);
+  cstr::tooling::SchedulingOptions sched;
+  sched.rt_priority = cstr::tooling::kSupervisorRtPriority;
+  cstr::tooling::addSchedulingOptions(app, sched);
   cstr::supervisor::SupervisorConfig c;
   std::string loops = "R1";
   app.add_option("--loop", loops, "Loop id (or a comma-separated list of ids)")->capture_default_str();
@@ -33,6 +37,8 @@ int main(int argc, char** argv) {
     c.loops.clear();
     std::stringstream ss(loops);
     for (std::string id; std::getline(ss, id, ',');) c.loops.push_back(id);
+    // Before the participant: Fast DDS's threads inherit this thread's policy.
+    cstr::tooling::applyScheduling(sched, "cstr-supervisor");
     cstr::dds::ParticipantOptions po{so.domain, c.name, so.qos_file, so.security_dir};
     cstr::supervisor::SupervisorService service(po, c);
     service.run();
