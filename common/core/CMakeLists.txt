@@ -16,6 +16,8 @@ add_library(cstr_core SHARED
   src/closed_loop.cpp
   src/scenario.cpp
   src/command_gate.cpp
+  src/plant_arbiter.cpp
+  src/alarm_book.cpp
 )
 target_include_directories(cstr_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

@@ -31,6 +31,7 @@ void PlantConfig::validate() const {
   requirePositive("lockstep_timeout", lockstep_timeout);
   requireNonNegative("duration", duration);
   requireInRange("deadline_periods", deadline_periods, 1.0, 1000.0);
+  requireInRange("handover_samples", handover_samples, 1, 1000);
   limits.validate();
   requireInRange("safe_input", safe_input, limits.u_min, limits.u_max);
   model.validate();
@@ -48,6 +49,7 @@ struct PlantService::Loop {
   std::string id;
   NonlinearReactorPlant reactor;
   CommandGate gate;
+  PlantArbiter arbiter;  // who commands, when to hold, when fail-safe: counted in samples
   double setpoint;
   double caf;
   double u_applied;           // held over the interval that just ended
@@ -55,12 +57,6 @@ struct PlantService::Loop {
   std::string last_commander;  // who supplied the last applied command, kept through fail-safe
   uint64_t applied_seq = 0;
   cstr::msg::PlantMode mode = cstr::msg::PLANT_STARTING;
-  // The newest accepted command since the last tick.
-  bool has_pending = false;
-  double pending_u = 0.0;
-  std::string pending_by;
-  uint64_t pending_seq = 0;
-  Clock::time_point last_valid_arrival{};
   RoundTripClock round_trip;  // send stamps for the loop-latency benchmark
   bool ever_commanded = false;
   cstr::msg::Measurement msg;  // reused every sample: no allocation once the strings have grown
@@ -70,6 +66,8 @@ struct PlantService::Loop {
       : id(loop_id),
         reactor(c.model, steadyState(c.model, c.model.d_s, c.model.caf_s), c.cvode),
         gate(loop_id, c.limits),
+        arbiter(ArbiterRules{static_cast<uint32_t>(c.handover_samples),
+                             static_cast<uint32_t>(std::ceil(c.deadline_periods - 1e-9)), c.lockstep}),
         setpoint(c.setpoint != 0.0 ? c.setpoint : steadyState(c.model, c.model.d_s, c.model.caf_s).cb),
         caf(c.model.caf_s),
         u_applied(c.model.d_s) {
@@ -170,7 +168,7 @@ void PlantService::refuse(Loop* l, const std::string& loop_id, CommandVerdict v,
   count = 0;
 }
 
-void PlantService::handleCommand(const cstr::msg::Command& c, Clock::time_point now) {
+void PlantService::handleCommand(const cstr::msg::Command& c) {
   auto it = loops_.find(c.loop_id());
   Loop* l = it == loops_.end() ? nullptr : it->second.get();
   CommandVerdict v = l ? l->gate.check(c.loop_id(), c.u(), c.answers_seq()) : CommandVerdict::WrongLoop;
@@ -196,17 +194,11 @@ void PlantService::handleCommand(const cstr::msg::Command& c, Clock::time_point 
     refuse(l, c.loop_id(), CommandVerdict::Stale, c.u(), c.controller_id());
     return;
   }
-  if (l->has_pending && c.answers_seq() < l->pending_seq) return;  // keep the newest
-  l->has_pending = true;
-  l->pending_u = c.u();
-  l->pending_by = c.controller_id();
-  l->pending_seq = c.answers_seq();
-  l->last_valid_arrival = now;
+  l->arbiter.offer(c.controller_id(), c.answers_seq(), c.u(), c.epoch(), c.active());
   if (Clock::duration rtt{}; l->round_trip.answered(c.answers_seq(), Clock::now(), rtt)) latency_.record(rtt);
 }
 
 void PlantService::collectInputs() {
-  const auto now = Clock::now();
   // In batches, loaned: take_next_sample rescans the reader from its first instance on every
   // call, O(loops) per command (the controller's takeMeasurements says more).
   using eprosima::fastdds::dds::LoanableCollection;
@@ -214,7 +206,7 @@ void PlantService::collectInputs() {
   while (commands_->raw()->take(command_batch_, command_infos_, kMaxBatch) == ReturnCode_t::RETCODE_OK) {
     const LoanableCollection::size_type n = command_batch_.length();
     for (LoanableCollection::size_type i = 0; i < n; ++i)
-      if (command_infos_[i].valid_data) handleCommand(command_batch_[i], now);
+      if (command_infos_[i].valid_data) handleCommand(command_batch_[i]);
     commands_->raw()->return_loan(command_batch_, command_infos_);
     if (n < kMaxBatch) break;
   }
@@ -257,48 +249,57 @@ void PlantService::collectInputs() {
 
 bool PlantService::allAnswered() const {
   for (const auto& [id, l] : loops_)
-    if (!l->has_pending || l->pending_seq != seq_) return false;
+    if (!l->arbiter.answered(seq_)) return false;
   return true;
 }
 
-void PlantService::stepLoop(Loop& l, Clock::time_point now) {
-  const auto deadline = std::chrono::duration<double>(config_.wallPeriodSeconds() * config_.deadline_periods);
-  const bool fresh = l.has_pending && (config_.lockstep ? l.pending_seq == seq_ : now - l.last_valid_arrival <= deadline);
-  double u;
-  if (fresh) {
-    u = l.pending_u;
-    if (l.mode == cstr::msg::PLANT_FAILSAFE)
-      events_->raise(l.id, cstr::msg::SEVERITY_INFO, "failsafe.exit",
-                     "commands from '" + l.pending_by + "' again; control resumes", u, seq_);
-    // Also when a fail-safe hold lay between the two: the audit trail names every hand-over.
-    if (!l.last_commander.empty() && l.last_commander != l.pending_by)
-      events_->raise(l.id, cstr::msg::SEVERITY_INFO, "controller.changed",
-                     "'" + l.pending_by + "' replaces '" + l.last_commander + "' at sample " + std::to_string(seq_ + 1) +
-                         ", bump " + std::to_string(u - l.u_applied) + " 1/min",
-                     u - l.u_applied, seq_ + 1);
-    l.applied_by = l.pending_by;
-    l.last_commander = l.pending_by;
-    l.applied_seq = l.pending_seq;
-    l.gate.markApplied(l.pending_seq);
-    l.mode = cstr::msg::PLANT_NORMAL;
-    if (!l.ever_commanded) ++loops_commanded_;
-    l.ever_commanded = true;
-  } else if (!l.ever_commanded) {
-    u = l.u_applied;  // starting: hold the steady-state input until a controller answers
-    l.mode = cstr::msg::PLANT_STARTING;
-    ++counters_.starting_samples;
-  } else {
-    u = config_.failsafe == FailSafePolicy::Hold ? l.u_applied : config_.safe_input;
-    if (l.mode != cstr::msg::PLANT_FAILSAFE)
-      events_->raise(l.id, cstr::msg::SEVERITY_ALARM, "failsafe.enter",
-                     "no valid command within " + std::to_string(config_.deadline_periods) + " periods; holding D = " +
-                         std::to_string(u) + " 1/min",
-                     u, seq_);
-    l.mode = cstr::msg::PLANT_FAILSAFE;
-    l.applied_by.clear();
-    ++counters_.failsafe_samples;
+void PlantService::stepLoop(Loop& l) {
+  using Kind = ArbiterDecision::Kind;
+  const ArbiterDecision d = l.arbiter.decide(seq_);
+  double u = l.u_applied;
+  switch (d.kind) {
+    case Kind::Apply:
+    case Kind::Hold:
+      u = d.u;
+      if (d.left_failsafe)
+        events_->raise(l.id, cstr::msg::SEVERITY_INFO, "failsafe.exit",
+                       "commands from '" + d.by + "' again; control resumes", u, seq_);
+      // Also when a fail-safe hold lay between the two: the audit trail names every hand-over.
+      if (!l.last_commander.empty() && l.last_commander != d.by) {
+        ++counters_.handovers;
+        events_->raise(l.id, cstr::msg::SEVERITY_INFO, "controller.changed",
+                       "'" + d.by + "' replaces '" + l.last_commander + "' at sample " + std::to_string(seq_ + 1) +
+                           ", bump " + std::to_string(u - l.u_applied) + " 1/min" +
+                           (d.sanctioned ? " (newer epoch)" : " (owner silent for " +
+                                                                  std::to_string(l.arbiter.rules().handover_samples) +
+                                                                  " samples)"),
+                       u - l.u_applied, seq_ + 1);
+      }
+      if (d.kind == Kind::Hold) ++counters_.held_samples;
+      l.applied_by = d.by;
+      l.last_commander = d.by;
+      l.applied_seq = d.answers_seq;
+      l.gate.markApplied(d.answers_seq);
+      l.mode = cstr::msg::PLANT_NORMAL;
+      if (!l.ever_commanded) ++loops_commanded_;
+      l.ever_commanded = true;
+      break;
+    case Kind::Starting:
+      l.mode = cstr::msg::PLANT_STARTING;  // hold the steady-state input until a controller answers
+      ++counters_.starting_samples;
+      break;
+    case Kind::FailSafe:
+      u = config_.failsafe == FailSafePolicy::Hold ? l.u_applied : config_.safe_input;
+      if (d.entered_failsafe)
+        events_->raise(l.id, cstr::msg::SEVERITY_ALARM, "failsafe.enter",
+                       "no new command for " + std::to_string(l.arbiter.rules().failsafe_samples) +
+                           " samples; holding D = " + std::to_string(u) + " 1/min",
+                       u, seq_);
+      l.mode = cstr::msg::PLANT_FAILSAFE;
+      l.applied_by.clear();
+      ++counters_.failsafe_samples;
+      break;
   }
-  l.has_pending = l.has_pending && !config_.lockstep && fresh;
   try {
     l.reactor.step(u, l.caf, config_.period);
   } catch (const std::exception& e) {
@@ -376,7 +377,7 @@ PlantCounters PlantService::run() {
         if (Clock::now() >= republish) {
           // A controller that joined after sample k was published never saw it: say it again.
           for (auto& [id, l] : loops_)
-            if (!l->has_pending || l->pending_seq != seq_) publish(*l);
+            if (!l->arbiter.answered(seq_)) publish(*l);
           republish = Clock::now() + std::chrono::milliseconds(100);
         }
       }
@@ -386,12 +387,15 @@ PlantCounters PlantService::run() {
         collectInputs();
       }
       next_tick += wall_period;
-      // After a stall (debugger, overload) do not try to catch up in a burst.
-      if (Clock::now() > next_tick + 10 * wall_period) next_tick = Clock::now() + wall_period;
+      // Late by more than a period (the host stalled): start a new grid instead of catching up
+      // in a burst. A burst would publish samples faster than anyone can answer them, and the
+      // arbiter, counting samples, would take that for silent controllers. Model time pauses
+      // with the host, as a simulated reactor should.
+      if (Clock::now() > next_tick) next_tick = Clock::now() + wall_period;
+      collectInputs();  // what arrived while this thread was late
     }
     if (tooling::stopRequested()) break;
-    const auto now = Clock::now();
-    for (auto& [id, l] : loops_) stepLoop(*l, now);
+    for (auto& [id, l] : loops_) stepLoop(*l);
     ++seq_;
     ++counters_.samples;
     publishAll();
@@ -403,8 +407,10 @@ PlantCounters PlantService::run() {
   counters_.command_deadline_missed = commands_->status().deadline_missed.load();
   events_->raise(loops_.begin()->first, cstr::msg::SEVERITY_INFO, "plant.stopped",
                  "after " + std::to_string(counters_.samples) + " samples");
-  spdlog::info("plant: stopped after {} samples ({} in fail-safe, {} commands refused, {} late ticks)",
-               counters_.samples, counters_.failsafe_samples, counters_.refused, counters_.late_ticks);
+  spdlog::info("plant: stopped after {} samples ({} in fail-safe, {} held, {} hand-overs, {} commands refused, {} "
+               "late ticks)",
+               counters_.samples, counters_.failsafe_samples, counters_.held_samples, counters_.handovers,
+               counters_.refused, counters_.late_ticks);
   // Both, whatever the first returns: || would skip the events when the measurements time out.
   const bool measurements_acked = measurement_->flush(dds::kShutdownFlush);
   const bool events_acked = events_->flush(dds::kShutdownFlush);

@@ -17,6 +17,7 @@
 #include "cstr/dds/event_log.hpp"
 #include "cstr/dds/topics.hpp"
 #include "cstr/plant.hpp"
+#include "cstr/plant_arbiter.hpp"
 #include "latency_recorder.hpp"
 
 namespace cstr::plant {
@@ -31,7 +32,8 @@ struct PlantConfig {
   double lockstep_timeout = 2.0;  // [wall s] to wait for an answer before fail-safe
   int lockstep_readers = 0;       // lock-step: measurement readers to wait for before sample 0
   double duration = 0.0;       // [model min]; 0 = until SIGINT/SIGTERM
-  double deadline_periods = 3.0;  // commands older than this many periods -> fail-safe
+  double deadline_periods = 3.0;  // samples without a new command -> fail-safe (PlantArbiter)
+  int handover_samples = 3;       // samples without a new command from the owner -> a standby takes over
   double setpoint = 0.0;       // initial C_B setpoint; 0 = the steady state C_Bs
   FailSafePolicy failsafe = FailSafePolicy::Hold;
   double safe_input = 4.0 / 7.0;
@@ -46,6 +48,8 @@ struct PlantConfig {
 struct PlantCounters {
   uint64_t samples = 0;
   uint64_t failsafe_samples = 0;
+  uint64_t held_samples = 0;      // loop-samples that held the owner's last command (it answered late)
+  uint64_t handovers = 0;         // controller.changed
   uint64_t starting_samples = 0;  // loop-samples before the loop's first command (held input)
   uint64_t refused = 0;
   uint64_t late_dropped = 0;  // answers one sample behind the applied one (ownership hand-over)
@@ -68,8 +72,8 @@ class PlantService {
  private:
   struct Loop;
   void collectInputs();
-  void handleCommand(const cstr::msg::Command& c, std::chrono::steady_clock::time_point now);
-  void stepLoop(Loop& l, std::chrono::steady_clock::time_point now);
+  void handleCommand(const cstr::msg::Command& c);
+  void stepLoop(Loop& l);
   void publish(Loop& l);
   void publishAll();
   void refuse(Loop* l, const std::string& loop_id, CommandVerdict v, double u, const std::string& who);

@@ -8,6 +8,8 @@ add_executable(cstr_unit_tests
   test_cvode_integrator.cpp
   test_metrics.cpp
   test_scenarios.cpp
+  test_plant_arbiter.cpp
+  test_alarm_book.cpp
 )
 target_link_libraries(cstr_unit_tests PRIVATE cstr_core GTest::gtest_main cstr_warnings)
 gtest_discover_tests(cstr_unit_tests PROPERTIES LABELS unit)
