@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <array>
+#include <cstdlib>
 
 namespace cstr::cli {
 
@@ -12,10 +13,17 @@ std::string hostName() {
   if (gethostname(buf.data(), buf.size() - 1) != 0) return "host";
   return buf.data();
 }
+// The operator's login, so that an acknowledgement in the audit trail names a person.
+std::string userName() {
+  std::array<char, 256> buf{};
+  if (getlogin_r(buf.data(), buf.size() - 1) == 0 && buf[0] != 0) return buf.data();
+  const char* u = std::getenv("USER");
+  return u != nullptr && *u != 0 ? std::string(u).substr(0, 32) : "unknown";
+}
 }  // namespace
 
 SupervisorClient::SupervisorClient(const dds::ParticipantOptions& options, std::string loop)
-    : loop_(std::move(loop)), client_id_("cstrctl-" + hostName() + "-" + std::to_string(getpid())) {
+    : loop_(std::move(loop)), client_id_(userName() + "@" + hostName() + "/cstrctl-" + std::to_string(getpid())) {
   participant_ = std::make_unique<dds::Participant>(options);
   requests_ = std::make_unique<dds::Writer<cstr::msg::Request, cstr::msg::RequestPubSubType>>(
       *participant_, dds::topic::kRequest, "request_writer");

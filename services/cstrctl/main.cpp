@@ -7,6 +7,8 @@
 #include <fastdds/dds/log/StdoutErrConsumer.hpp>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <set>
+#include <thread>
 
 #include "client.hpp"
 #include "cstr/tooling/cli.hpp"
@@ -50,6 +52,47 @@ int exitCodeFor(int32_t reply_code) {
   }
 }
 
+/// A key that tells events apart across polls (the supervisor keeps the newest 1000).
+std::string eventKey(const nlohmann::json& e) {
+  return e.value("source", "") + '\n' + std::to_string(e.value("seq", uint64_t{0})) + '\n' +
+         std::to_string(e.value("wall_time_ns", int64_t{0}));
+}
+
+/// cstrctl events --follow: the newest `last` events, then every new one as it arrives.
+int followEvents(cstr::cli::SupervisorClient& client, const std::vector<std::string>& args, nlohmann::json body,
+                 bool as_json, int last, std::chrono::milliseconds timeout) {
+  cstr::tooling::installShutdownHandlers();
+  std::set<std::string> seen;
+  bool first = true;
+  while (!cstr::tooling::stopRequested()) {
+    nlohmann::json fresh = nlohmann::json::array();
+    const auto& list = body.contains("events") ? body["events"] : nlohmann::json::array();
+    const std::size_t from = first && list.size() > static_cast<std::size_t>(last) ? list.size() - last : 0;
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      if (!seen.insert(eventKey(list[i])).second || i < from) continue;
+      fresh.push_back(list[i]);
+    }
+    first = false;
+    if (as_json) {
+      for (const auto& e : fresh) std::cout << e.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << '\n';
+    } else if (!fresh.empty()) {
+      std::cout << cstr::cli::formatReply("events", "", nlohmann::json{{"events", fresh}});
+    }
+    std::cout.flush();
+    for (int i = 0; i < 5 && !cstr::tooling::stopRequested(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    if (cstr::tooling::stopRequested()) break;
+    const auto reply = client.call("events", args, std::chrono::steady_clock::now() + timeout);
+    if (!reply || !reply->ok()) {
+      std::cerr << "cstrctl: events --follow: " << (reply ? reply->message() : std::string("no reply from the supervisor"))
+                << '\n';
+      return static_cast<int>(reply ? ExitCode::Failure : ExitCode::Timeout);
+    }
+    body = nlohmann::json::parse(reply->body_json(), nullptr, false);
+    if (body.is_discarded()) body = nlohmann::json::object();
+  }
+  return static_cast<int>(ExitCode::Ok);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -72,7 +115,19 @@ int main(int argc, char** argv) {
   app.add_subcommand("controllers", "Every controller of the loop with role, liveliness and parameters");
   auto* events = app.add_subcommand("events", "The newest events (alarms and audit trail) of the loop");
   int last = 50;
+  std::string severity;
+  std::string code_prefix;
+  bool follow = false;
   events->add_option("--last", last, "How many")->check(CLI::Range(1, 1000))->capture_default_str();
+  events->add_option("--severity", severity, "Only events at or above this severity")
+      ->check(CLI::IsMember({"info", "warning", "alarm", "critical"}));
+  events->add_option("--code", code_prefix, "Only events whose code starts with this (e.g. alarm. or failsafe.enter)");
+  events->add_flag("--follow", follow,
+                   "Keep printing new events until Ctrl-C (with --json: one JSON object per line)");
+  app.add_subcommand("alarms", "Standing alarms: active or cleared, acknowledged or not (ISA-18.2 states)");
+  auto* ack = app.add_subcommand("ack", "Acknowledge a standing alarm; the event names you");
+  std::string ack_id;
+  ack->add_option("ID", ack_id, "The alarm's id (cstrctl alarms) or its code")->required();
   auto* swap = app.add_subcommand("swap", "Put another controller in charge; returns when the plant applies it");
   std::string swap_id;
   swap->add_option("ID", swap_id, "Controller id")->required();
@@ -117,7 +172,11 @@ int main(int argc, char** argv) {
     auto buildArguments = [&]() {
       std::vector<std::string> a;
       if (command == "events") {
-        a.push_back("last=" + std::to_string(last));
+        a.push_back("last=" + std::to_string(follow ? 1000 : last));
+        if (!severity.empty()) a.push_back("severity=" + severity);
+        if (!code_prefix.empty()) a.push_back("code=" + code_prefix);
+      } else if (command == "ack") {
+        a.push_back(ack_id);
       } else if (command == "swap") {
         a.push_back(swap_id);
       } else if (command == "setpoint") {
@@ -173,6 +232,8 @@ int main(int argc, char** argv) {
 
     nlohmann::json body = nlohmann::json::parse(reply->body_json(), nullptr, false);
     if (body.is_discarded()) body = reply->body_json();
+    if (command == "events" && follow && reply->ok())
+      return followEvents(client, args, body, as_json, last, timeout);
     if (as_json) {
       std::cout << nlohmann::json{{"ok", reply->ok()},
                                   {"code", reply->code()},

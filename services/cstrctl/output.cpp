@@ -99,14 +99,29 @@ std::string formatStatus(const json& b) {
   if (at(b, "setpoint").is_number()) os << ", supervisor setpoint " << num(at(b, "setpoint")) << " mol/L";
   os << '\n' << controllersTable(at(b, "controllers"));
   const json alarms = at(b, "alarms");
+  const std::string waiting = at(b, "unacknowledged").is_number() && at(b, "unacknowledged").get<int64_t>() > 0
+                                  ? " (" + str(at(b, "unacknowledged")) + " unacknowledged: cstrctl alarms)"
+                                  : "";
   if (!alarms.is_array() || alarms.empty()) {
-    os << "alarms: none\n";
+    os << "alarms: none active" << waiting << "\n";
   } else {
-    os << "alarms:\n";
+    os << "alarms:" << waiting << "\n";
     for (const auto& a : alarms)
       os << "  " << str(at(a, "severity")) << "  " << str(at(a, "code")) << ": " << str(at(a, "text")) << '\n';
   }
   return os.str();
+}
+
+std::string formatAlarms(const json& b) {
+  const json list = at(b, "alarms");
+  if (!list.is_array() || list.empty()) return "no standing alarms\n";
+  std::vector<std::vector<std::string>> rows{{"id", "state", "severity", "code", "count", "since", "text"}};
+  for (const auto& a : list)
+    rows.push_back({str(at(a, "id")), str(at(a, "state")), str(at(a, "severity")), str(at(a, "code")),
+                    str(at(a, "count")),
+                    clockTime(at(a, "since_wall_ns").is_number_integer() ? at(a, "since_wall_ns").get<int64_t>() : 0),
+                    str(at(a, "text"))});
+  return table(rows);
 }
 
 std::string formatEvents(const json& b) {
@@ -125,6 +140,7 @@ std::string formatReply(const std::string& command, const std::string& message, 
   if (command == "status" && body.is_object()) return formatStatus(body);
   if (command == "controllers" && body.is_object()) return controllersTable(at(body, "controllers"));
   if (command == "events" && body.is_object()) return formatEvents(body);
+  if (command == "alarms" && body.is_object()) return formatAlarms(body);
   return message + '\n';
 }
 

@@ -6,19 +6,6 @@
 
 namespace cstr::supervisor {
 
-bool AlarmSet::raise(const std::string& code, cstr::msg::Severity severity, const std::string& text, uint64_t sample) {
-  auto [it, inserted] = alarms_.try_emplace(code);
-  if (inserted) {
-    it->second.since_wall_ns = dds::wallNowNs();
-    it->second.sample = sample;
-  }
-  it->second.severity = severity;
-  it->second.text = text;  // keep the newest description (e.g. how long it has been silent)
-  return inserted;
-}
-
-bool AlarmSet::clear(const std::string& code) { return alarms_.erase(code) != 0; }
-
 const ControllerView* LoopState::strongestAlive(const std::string& except) const {
   const ControllerView* best = nullptr;
   for (const auto& [cid, c] : controllers) {
@@ -102,7 +89,9 @@ nlohmann::json controllersJson(const LoopState& l, Clock::time_point now) {
     const auto age = std::chrono::duration_cast<std::chrono::milliseconds>(now - c.last_seen).count();
     list.push_back({{"id", id},
                     {"algorithm", c.status.algorithm()},
-                    {"role", roleName(c.status.role())},
+                    // A dead controller's last status still says what it was; the row must not.
+                    {"role", c.alive ? roleName(c.status.role()) : "lost"},
+                    {"last_role", roleName(c.status.role())},
                     {"alive", c.alive},
                     {"strength", c.status.strength()},
                     {"epoch", c.status.epoch()},
@@ -115,14 +104,25 @@ nlohmann::json controllersJson(const LoopState& l, Clock::time_point now) {
   return list;
 }
 
-nlohmann::json alarmsJson(const LoopState& l) {
+nlohmann::json alarmJson(const Alarm& a, Clock::time_point now) {
+  const double now_s = std::chrono::duration<double>(now.time_since_epoch()).count();
+  const auto wall = [&](double t) { return dds::wallNowNs() - static_cast<int64_t>((now_s - t) * 1e9); };
+  return {{"id", a.id},
+          {"code", a.code},
+          {"severity", severityName(static_cast<cstr::msg::Severity>(a.severity))},
+          {"state", a.state()},
+          {"count", a.count},
+          {"text", a.text},
+          {"since_wall_ns", wall(a.raised_s)},
+          {"changed_wall_ns", wall(a.last_change_s)},
+          {"sample", a.sample},
+          {"acknowledged_by", a.acknowledged ? nlohmann::json(a.acknowledged_by) : nlohmann::json(nullptr)}};
+}
+
+nlohmann::json alarmsJson(const LoopState& l, bool active_only, Clock::time_point now) {
   nlohmann::json list = nlohmann::json::array();
-  for (const auto& [code, a] : l.alarms.all())
-    list.push_back({{"code", code},
-                    {"severity", severityName(a.severity)},
-                    {"text", a.text},
-                    {"since_wall_ns", a.since_wall_ns},
-                    {"sample", a.sample}});
+  for (const auto& a : l.alarms.standing())
+    if (!active_only || a.active) list.push_back(alarmJson(a, now));
   return list;
 }
 
@@ -132,14 +132,17 @@ nlohmann::json statusJson(const LoopState& l, Clock::time_point now) {
           {"setpoint", l.setpoint ? nlohmann::json(*l.setpoint) : nlohmann::json(nullptr)},
           {"active", {{"id", l.active_id}, {"epoch", l.epoch}}},
           {"controllers", controllersJson(l, now)},
-          {"alarms", alarmsJson(l)}};
+          {"alarms", alarmsJson(l, true, now)},
+          {"unacknowledged", std::count_if(l.alarms.standing().begin(), l.alarms.standing().end(),
+                                           [](const Alarm& a) { return !a.acknowledged; })}};
 }
 
-nlohmann::json eventsJson(const LoopState& l, std::size_t last) {
+nlohmann::json eventsJson(const LoopState& l, std::size_t last, int min_severity, const std::string& code_prefix) {
   // Replayed (transient-local) events arrive grouped by source after a restart: order by time.
   std::vector<const cstr::msg::Event*> sorted;
   sorted.reserve(l.events.size());
-  for (const auto& e : l.events) sorted.push_back(&e);
+  for (const auto& e : l.events)
+    if (static_cast<int>(e.severity()) >= min_severity && e.code().rfind(code_prefix, 0) == 0) sorted.push_back(&e);
   std::stable_sort(sorted.begin(), sorted.end(),
                    [](const auto* a, const auto* b) { return a->wall_time_ns() < b->wall_time_ns(); });
   const std::size_t from = sorted.size() > last ? sorted.size() - last : 0;
@@ -156,7 +159,7 @@ nlohmann::json eventsJson(const LoopState& l, std::size_t last) {
                     {"text", e.text()},
                     {"value", e.value()}});
   }
-  return {{"loop", l.id}, {"total", l.events.size()}, {"events", list}};
+  return {{"loop", l.id}, {"total", l.events.size()}, {"matching", sorted.size()}, {"events", list}};
 }
 
 std::string dumpJson(const nlohmann::json& j) {

@@ -11,11 +11,14 @@
 #include <string>
 #include <vector>
 
+#include "cstr/alarm_book.hpp"
 #include "cstr/dds/topics.hpp"
 
 namespace cstr::supervisor {
 
 using Clock = std::chrono::steady_clock;
+/// The AlarmBook's clock: seconds of the steady clock.
+inline double steadySeconds(Clock::time_point t) { return std::chrono::duration<double>(t.time_since_epoch()).count(); }
 
 struct ControllerView {
   cstr::msg::ControllerStatus status;  // the latest one received
@@ -23,27 +26,6 @@ struct ControllerView {
   uint64_t order = 0;                  // discovery order: "the first alive one" on a tie
   bool writer_alive = false;           // DDS liveliness of its status writer (instance state)
   bool alive = false;                  // writer_alive and a status within the staleness limit
-};
-
-struct Alarm {
-  cstr::msg::Severity severity = cstr::msg::SEVERITY_ALARM;
-  std::string text;
-  int64_t since_wall_ns = 0;
-  uint64_t sample = 0;
-};
-
-/// The active alarms of a loop, keyed by a stable code ("plant.failsafe", "no-controller", ...).
-class AlarmSet {
- public:
-  /// True if it was not active before (the caller then records alarm.raised).
-  bool raise(const std::string& code, cstr::msg::Severity severity, const std::string& text, uint64_t sample);
-  /// True if it was active (the caller then records alarm.cleared).
-  bool clear(const std::string& code);
-  [[nodiscard]] bool active(const std::string& code) const { return alarms_.count(code) != 0; }
-  [[nodiscard]] const std::map<std::string, Alarm>& all() const noexcept { return alarms_; }
-
- private:
-  std::map<std::string, Alarm> alarms_;
 };
 
 struct LoopState {
@@ -68,8 +50,14 @@ struct LoopState {
   std::map<std::string, ControllerView> controllers;
   uint64_t next_order = 0;
   Clock::time_point first_controller_at{};  // when the first controller of this loop was seen
-  // Alarms and the audit trail.
-  AlarmSet alarms;
+  // Alarms (ISA-18.2 states: cstr/alarm_book.hpp) and the audit trail.
+  AlarmBook alarms;
+  // Measurement silence as this supervisor lived it: a pass after a stall of our own (the host
+  // descheduled us) adds at most kSilenceCredit, so our lateness is not the plant's silence.
+  double silence_s = 0.0;
+  uint64_t measurements_received = 0;
+  uint64_t measurements_at_last_pass = 0;
+  Clock::time_point last_pass{};
   std::deque<cstr::msg::Event> events;  // the newest kMaxEvents, in arrival order
   int64_t last_refusal_wall_ns = 0;     // newest command.refused.* event from the plant
   std::string last_refusal_text;
@@ -96,9 +84,12 @@ const char* severityName(cstr::msg::Severity s);
 /// Bodies of the status, controllers and events replies (the JSON cstrctl prints with --json).
 nlohmann::json plantJson(const LoopState& l);
 nlohmann::json controllersJson(const LoopState& l, Clock::time_point now);
-nlohmann::json alarmsJson(const LoopState& l);
+/// The standing alarms; `active_only` leaves out the cleared ones that await acknowledgement.
+nlohmann::json alarmsJson(const LoopState& l, bool active_only, Clock::time_point now);
+nlohmann::json alarmJson(const Alarm& a, Clock::time_point now);
 nlohmann::json statusJson(const LoopState& l, Clock::time_point now);
-nlohmann::json eventsJson(const LoopState& l, std::size_t last);
+/// The newest `last` events at or above `min_severity` whose code starts with `code_prefix`.
+nlohmann::json eventsJson(const LoopState& l, std::size_t last, int min_severity = 0, const std::string& code_prefix = {});
 
 /// Serialises untrusted text (event texts, ids) without throwing on invalid UTF-8.
 std::string dumpJson(const nlohmann::json& j);

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <algorithm>
 #include <set>
 
 namespace cstr::supervisor {
@@ -32,6 +33,13 @@ std::string fmt(double v, int digits) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.*g", digits, v);
   return buf;
+}
+
+std::optional<int> severityLevel(std::string_view name) {
+  static constexpr std::string_view kNames[] = {"info", "warning", "alarm", "critical"};
+  for (int i = 0; i < 4; ++i)
+    if (name == kNames[i]) return i;
+  return std::nullopt;
 }
 
 namespace {
@@ -93,19 +101,48 @@ ParsedRequest parseRequest(const std::string& command, const std::vector<std::st
     requireCount(command, args, 0, 0, "no arguments");
     r.command = ControllersCmd{};
   } else if (command == "events") {
-    requireCount(command, args, 0, 1, "at most one argument, last=N");
+    requireCount(command, args, 0, 3, "at most last=N, severity=LEVEL and code=PREFIX");
     EventsCmd e;
-    if (!args.empty()) {
-      auto [key, text] = splitKeyValue(args[0]);
-      if (!key.empty() && key != "last")
-        throw BadRequest("events: unknown argument '" + printable(key) + "'; allowed: last=N");
-      const auto v = parseNumber(text);
-      if (!v || !(*v >= 1.0 && *v <= static_cast<double>(kMaxEvents)) || std::floor(*v) != *v)
-        throw BadRequest("events: last = '" + printable(text) + "' is invalid; allowed: an integer in [1, " +
-                         std::to_string(kMaxEvents) + "]");
-      e.last = static_cast<std::size_t>(*v);
+    std::set<std::string> seen;
+    for (const auto& arg : args) {
+      auto [key, text] = splitKeyValue(arg);
+      if (key.empty()) key = "last";  // the old form: a bare N
+      if (!seen.insert(key).second) throw BadRequest("events: '" + printable(key) + "' is given twice");
+      if (key == "last") {
+        const auto v = parseNumber(text);
+        if (!v || !(*v >= 1.0 && *v <= static_cast<double>(kMaxEvents)) || std::floor(*v) != *v)
+          throw BadRequest("events: last = '" + printable(text) + "' is invalid; allowed: an integer in [1, " +
+                           std::to_string(kMaxEvents) + "]");
+        e.last = static_cast<std::size_t>(*v);
+      } else if (key == "severity") {
+        const auto level = severityLevel(text);
+        if (!level)
+          throw BadRequest("events: severity = '" + printable(text) +
+                           "' is invalid; allowed: info, warning, alarm, critical");
+        e.min_severity = *level;
+      } else if (key == "code") {
+        if (text.size() > 64 || !std::all_of(text.begin(), text.end(), [](char c) {
+              return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.';
+            }))
+          throw BadRequest("events: code = '" + printable(text) +
+                           "' is invalid; allowed: up to 64 characters of [A-Za-z0-9_.-] (a code or its prefix)");
+        e.code_prefix = text;
+      } else {
+        throw BadRequest("events: unknown argument '" + printable(key) + "'; allowed: last=N, severity=LEVEL, code=PREFIX");
+      }
     }
     r.command = e;
+  } else if (command == "alarms") {
+    requireCount(command, args, 0, 0, "no arguments");
+    r.command = AlarmsCmd{};
+  } else if (command == "ack") {
+    requireCount(command, args, 1, 1, "one argument, the alarm's id or code");
+    const auto& a = args[0];
+    if (a.empty() || a.size() > 64 || !std::all_of(a.begin(), a.end(), [](char c) {
+          return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.';
+        }))
+      throw BadRequest("ack: alarm '" + printable(a) + "' is invalid; allowed: its id (a number) or its code");
+    r.command = AckCmd{a};
   } else if (command == "swap") {
     requireCount(command, args, 1, 1, "one argument, the controller id");
     if (!isIdentifier(args[0]))
@@ -140,7 +177,7 @@ ParsedRequest parseRequest(const std::string& command, const std::vector<std::st
     r.command = std::move(t);
   } else {
     throw BadRequest("unknown command '" + printable(command) +
-                     "'; allowed: status, controllers, events, swap, setpoint, disturb, tune");
+                     "'; allowed: status, controllers, events, alarms, ack, swap, setpoint, disturb, tune");
   }
   return r;
 }

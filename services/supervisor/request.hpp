@@ -20,6 +20,12 @@ struct StatusCmd {};
 struct ControllersCmd {};
 struct EventsCmd {
   std::size_t last = 50;
+  int min_severity = 0;     // the wire Severity's value: 0 info .. 3 critical
+  std::string code_prefix;  // "" = every code
+};
+struct AlarmsCmd {};
+struct AckCmd {
+  std::string alarm;  // the alarm's id, or its code
 };
 struct SwapCmd {
   std::string controller;
@@ -34,7 +40,8 @@ struct TuneCmd {
   std::string controller;
   std::vector<std::pair<std::string, double>> parameters;
 };
-using Command = std::variant<StatusCmd, ControllersCmd, EventsCmd, SwapCmd, SetpointCmd, DisturbCmd, TuneCmd>;
+using Command =
+    std::variant<StatusCmd, ControllersCmd, EventsCmd, AlarmsCmd, AckCmd, SwapCmd, SetpointCmd, DisturbCmd, TuneCmd>;
 
 struct ParsedRequest {
   Command command;
@@ -56,6 +63,9 @@ ParsedRequest parseRequest(const std::string& command, const std::vector<std::st
 
 /// The whole of `text` as a double (strtod syntax, including nan/inf); nullopt if anything is left.
 std::optional<double> parseNumber(std::string_view text);
+
+/// "info" 0, "warning" 1, "alarm" 2, "critical" 3 (the wire Severity); nullopt otherwise.
+std::optional<int> severityLevel(std::string_view name);
 
 /// Hostile text made safe to echo in a message or a log line: printable ASCII, at most max chars.
 std::string printable(std::string_view text, std::size_t max = 48);

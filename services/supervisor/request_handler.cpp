@@ -75,7 +75,11 @@ void SupervisorService::handle(LoopState& l, const cstr::msg::Request& r, const 
     if (l.measurement)
       summary += ", plant " + std::string(modeName(l.measurement->mode())) + " at sample " +
                  std::to_string(l.measurement->seq());
-    summary += ", " + std::to_string(l.alarms.all().size()) + " alarm(s)";
+    const auto active = std::count_if(l.alarms.standing().begin(), l.alarms.standing().end(),
+                                      [](const Alarm& a) { return a.active; });
+    summary += ", " + std::to_string(active) + " active alarm(s), " +
+               std::to_string(l.alarms.standing().size() - static_cast<std::size_t>(active)) +
+               " cleared awaiting acknowledgement";
     reply(l.id, r.client_id(), r.request_id(), ReplyCode::Ok, summary, statusJson(l, now));
   } else if (std::holds_alternative<ControllersCmd>(p.command)) {
     reply(l.id, r.client_id(), r.request_id(), ReplyCode::Ok,
@@ -83,8 +87,28 @@ void SupervisorService::handle(LoopState& l, const cstr::msg::Request& r, const 
           {{"loop", l.id},
            {"active", {{"id", l.active_id}, {"epoch", l.epoch}}},
            {"controllers", controllersJson(l, now)}});
+  } else if (std::holds_alternative<AlarmsCmd>(p.command)) {
+    reply(l.id, r.client_id(), r.request_id(), ReplyCode::Ok,
+          std::to_string(l.alarms.standing().size()) + " standing alarm(s) on loop " + l.id,
+          {{"loop", l.id}, {"alarms", alarmsJson(l, false, now)}});
+  } else if (const auto* a = std::get_if<AckCmd>(&p.command)) {
+    const std::string by = printable(r.client_id(), 64);
+    const auto change = l.alarms.acknowledge(a->alarm, by, steadySeconds(now));
+    if (!change) {
+      std::string standing;
+      for (const auto& s : l.alarms.standing())
+        standing += (standing.empty() ? "" : ", ") + std::to_string(s.id) + " " + s.code + " (" + s.state() + ")";
+      return refuse(l, r, "ack.refused",
+                    "no standing alarm '" + a->alarm + "' on loop " + l.id +
+                        "; standing: " + (standing.empty() ? "none" : standing));
+    }
+    announce(l, *change, by);
+    reply(l.id, r.client_id(), r.request_id(), ReplyCode::Ok,
+          "alarm " + std::to_string(change->alarm.id) + " " + change->alarm.code + " acknowledged by " + by +
+              (change->alarm.active ? "; the condition still holds" : "; cleared, removed"),
+          {{"loop", l.id}, {"alarm", alarmJson(change->alarm, now)}});
   } else if (const auto* e = std::get_if<EventsCmd>(&p.command)) {
-    auto body = eventsJson(l, e->last);
+    auto body = eventsJson(l, e->last, e->min_severity, e->code_prefix);
     const auto n = body["events"].size();
     reply(l.id, r.client_id(), r.request_id(), ReplyCode::Ok,
           std::to_string(n) + " of " + std::to_string(l.events.size()) + " event(s) on loop " + l.id, body);

@@ -133,6 +133,7 @@ void SupervisorService::onMeasurement(const cstr::msg::Measurement& m, Clock::ti
   }
   l->measurement = m;
   l->last_measurement_at = now;
+  ++l->measurements_received;
   // Per sample, not per loop pass: a fail-safe episode shorter than one pass is still an alarm.
   if (l->decided)
     setAlarm(
@@ -370,6 +371,10 @@ void SupervisorService::supervise(LoopState& l, Clock::time_point now) {
   events_->raise(l.id, Severity::SEVERITY_ALARM, "failover",
                  "active controller '" + from + "' lost; '" + to + "' " + why + "; epoch " + std::to_string(epoch),
                  epoch, sample);
+  // Over as soon as it is seen (the standby is in charge), but an operator must know: it stands
+  // until acknowledged.
+  latchAlarm(l, "active.dead",
+             "active controller '" + from + "' was lost; '" + to + "' " + why + " (epoch " + std::to_string(epoch) + ")");
   // A swap to the controller that just died can no longer complete.
   for (auto it = pending_.begin(); it != pending_.end();) {
     if (it->loop == l.id && it->kind == Pending::Kind::Swap && it->controller == from) {
@@ -424,27 +429,68 @@ void SupervisorService::resumeAfterRestart(LoopState& l, Clock::time_point now) 
                  epoch + 1, l.measurement ? l.measurement->seq() : 0);
 }
 
-void SupervisorService::setAlarm(LoopState& l, const std::string& code, bool on, const std::string& text,
-                                 Severity severity) {
-  const uint64_t sample = l.measurement ? l.measurement->seq() : 0;
-  if (on) {
-    if (l.alarms.raise(code, severity, text, sample))
-      events_->raise(l.id, severity, "alarm.raised", code + ": " + text, 0.0, sample);
-  } else if (l.alarms.clear(code)) {
-    events_->raise(l.id, Severity::SEVERITY_INFO, "alarm.cleared", code, 0.0, sample);
+void SupervisorService::announce(LoopState& l, const AlarmChange& c, const std::string& by) {
+  const auto& a = c.alarm;
+  const auto severity = static_cast<Severity>(a.severity);
+  const std::string count = a.count > 1 ? " (" + std::to_string(a.count) + " times since it was raised)" : "";
+  switch (c.kind) {
+    case AlarmChange::Kind::Raised:
+      events_->raise(l.id, severity, "alarm.raised", a.code + ": " + a.text, static_cast<double>(a.id), a.sample);
+      break;
+    case AlarmChange::Kind::Repeated:
+      events_->raise(l.id, severity, "alarm.repeated", a.code + ": " + a.text + count, static_cast<double>(a.id), a.sample);
+      break;
+    case AlarmChange::Kind::Cleared:
+      events_->raise(l.id, Severity::SEVERITY_INFO, "alarm.cleared", a.code + count + "; awaits acknowledgement",
+                     static_cast<double>(a.id), a.sample);
+      break;
+    case AlarmChange::Kind::Acknowledged:
+    case AlarmChange::Kind::Removed:
+      if (!by.empty())
+        events_->raise(l.id, Severity::SEVERITY_INFO, "alarm.acknowledged",
+                       a.code + " (alarm " + std::to_string(a.id) + ") acknowledged by " + by +
+                           (a.active ? "; the condition still holds" : "; cleared"),
+                       static_cast<double>(a.id), a.sample);
+      else
+        events_->raise(l.id, Severity::SEVERITY_INFO, "alarm.cleared", a.code + count, static_cast<double>(a.id), a.sample);
+      break;
   }
+}
+
+void SupervisorService::setAlarm(LoopState& l, const std::string& code, bool on, const std::string& text,
+                                 Severity severity, const AlarmRules& rules) {
+  const uint64_t sample = l.measurement ? l.measurement->seq() : 0;
+  if (auto c = l.alarms.update(code, on, static_cast<int>(severity), text, steadySeconds(Clock::now()), sample, rules))
+    announce(l, *c);
+}
+
+void SupervisorService::latchAlarm(LoopState& l, const std::string& code, const std::string& text, Severity severity) {
+  const uint64_t sample = l.measurement ? l.measurement->seq() : 0;
+  if (auto c = l.alarms.latch(code, static_cast<int>(severity), text, steadySeconds(Clock::now()), sample))
+    announce(l, *c);
 }
 
 void SupervisorService::updateAlarms(LoopState& l, Clock::time_point now) {
   const auto* m = l.measurement ? &*l.measurement : nullptr;
-  if (m != nullptr) {
-    const double silent = seconds(now - l.last_measurement_at);
-    setAlarm(l, "measurement.silent", silent > config_.silence_periods * l.wall_period_s,
+  // Silence as we lived it: a long gap since our last pass is our own stall, credited at most
+  // kSilenceCredit, so that a host that descheduled us does not make the plant look silent.
+  constexpr double kSilenceCredit = 0.05;
+  const double pass = l.last_pass == Clock::time_point{} ? 0.0 : seconds(now - l.last_pass);
+  l.last_pass = now;
+  if (l.measurements_received != l.measurements_at_last_pass)
+    l.silence_s = 0.0;
+  else
+    l.silence_s += std::min(pass, kSilenceCredit);
+  l.measurements_at_last_pass = l.measurements_received;
+  const double silence_limit = config_.silence_periods * l.wall_period_s;
+  if (m != nullptr)
+    setAlarm(l, "measurement.silent", l.silence_s > silence_limit,
              "no measurement for " + std::to_string(millis(now - l.last_measurement_at)) + " ms (period " +
                  fmt(l.wall_period_s * 1e3, 3) + " ms); last sample " + std::to_string(m->seq()));
-  } else {
-    setAlarm(l, "measurement.silent", true, "no measurement from the plant since the supervisor started");
-  }
+  else
+    setAlarm(l, "measurement.silent", l.silence_s > silence_limit,
+             "no measurement from the plant since the supervisor started");
+  for (const auto& c : l.alarms.flush(steadySeconds(now))) announce(l, c);
   const auto* active = l.controller(l.active_id);
   setAlarm(l, "active.dead", !l.active_id.empty() && (active == nullptr || !active->alive),
            "active controller '" + l.active_id + "' is dead");
@@ -464,6 +510,13 @@ void SupervisorService::updateAlarms(LoopState& l, Clock::time_point now) {
   const bool any_alive =
       std::any_of(l.controllers.begin(), l.controllers.end(), [](const auto& kv) { return kv.second.alive; });
   setAlarm(l, "no-controller", !any_alive, "no controller alive for loop " + l.id, Severity::SEVERITY_CRITICAL);
+  // Redundancy lost: the active one works, but nobody could take over if it failed.
+  const bool standby_left = std::any_of(l.controllers.begin(), l.controllers.end(), [&](const auto& kv) {
+    return kv.first != l.active_id && kv.second.alive && kv.second.status.role() != cstr::msg::ROLE_FAULT;
+  });
+  setAlarm(l, "redundancy.lost", active != nullptr && active->alive && !standby_left,
+           "no standby left for loop " + l.id + ": if '" + l.active_id + "' fails, the plant holds fail-safe",
+           Severity::SEVERITY_WARNING, AlarmRules{config_.redundancy_delay_s});
   const bool refusing = l.last_refusal_wall_ns > 0 &&
                         static_cast<double>(dds::wallNowNs() - l.last_refusal_wall_ns) * 1e-9 < config_.refusal_hold_s;
   setAlarm(l, "command.refused", refusing, "the plant refuses commands: " + printable(l.last_refusal_text, 160));

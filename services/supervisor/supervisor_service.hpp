@@ -29,7 +29,10 @@ struct SupervisorConfig {
   double u_max = 5.0;               // [1/min] highest dilution rate for the reachable-set check
   double recovery_window_s = 1.0;   // [wall s] listen before deciding anything after start
   double stale_status_s = 0.5;      // [wall s] a controller silent this long is dead
-  double silence_periods = 3.0;     // measurement silence alarm, in sample periods
+  // Measurement silence alarm, in sample periods: 0.5 s at 10 ms. The plant's fail-safe reacts in
+  // 3 periods on its own; this alarm is for an operator, and must not fire on a scheduling hiccup.
+  double silence_periods = 50.0;
+  double redundancy_delay_s = 1.0;  // [wall s] no standby for this long: redundancy.lost
   double refusal_hold_s = 5.0;      // [wall s] the refused-commands alarm clears this long after the last one
   double startup_settle_s = 0.5;    // [wall s] after the first controller appears, compare priorities
   double failover_grace_s = 1.0;    // [wall s] active dead, no standby applied: pick one ourselves
@@ -83,7 +86,11 @@ class SupervisorService {
   void resumeAfterRestart(LoopState& l, Clock::time_point now);
   void updateAlarms(LoopState& l, Clock::time_point now);
   void setAlarm(LoopState& l, const std::string& code, bool on, const std::string& text,
-                cstr::msg::Severity severity = cstr::msg::SEVERITY_ALARM);
+                cstr::msg::Severity severity = cstr::msg::SEVERITY_ALARM, const AlarmRules& rules = {});
+  void latchAlarm(LoopState& l, const std::string& code, const std::string& text,
+                  cstr::msg::Severity severity = cstr::msg::SEVERITY_ALARM);
+  /// Records an alarm's change as an event (the audit trail and every operator tool see it).
+  void announce(LoopState& l, const AlarmChange& c, const std::string& by = {});
   void publishActive(LoopState& l, const std::string& id, uint32_t epoch, const std::string& by,
                      const std::string& reason);
   void publishSetpoint(LoopState& l, double value, const std::string& by, uint64_t request_id);
