@@ -88,6 +88,7 @@ class Loop:
         self.procs, self.args, self.domain, self.tag = procs, args, domain, tag
         self.bin = Path(args.build) / "bin"
         self.extra = shlex.split(args.service_args)
+        self.plant_extra = shlex.split(args.plant_args)
         self.log = {n: args.out / f"{tag}.{n}.log" for n in ("plant", "pid", "hybrid", "supervisor")}
         for f in self.log.values():
             f.unlink(missing_ok=True)
@@ -105,7 +106,8 @@ class Loop:
 
     def start(self):
         subprocess.run(["fastdds", "shm", "clean"], capture_output=True)
-        self.plant = self.procs.start([str(self.bin / "cstr-plant"), *self.common(), "--stats-out", str(self.stats)],
+        self.plant = self.procs.start([str(self.bin / "cstr-plant"), *self.common(), *self.plant_extra,
+                                       "--stats-out", str(self.stats)],
                                       self.log["plant"])
         self.start_controller("pid")
         self.start_controller("hybrid")
@@ -135,6 +137,18 @@ class Loop:
         return [l for l in found if before is None or (stamp(l) is not None and stamp(l) < before)]
 
 
+def schedstat(pid):
+    """Per process: (on-CPU ns, run-queue wait ns) summed over its threads (/proc/PID/task/*/schedstat)."""
+    cpu = wait = 0
+    for f in Path(f"/proc/{pid}/task").glob("*/schedstat"):
+        try:
+            a, b, _ = (int(x) for x in f.read_text().split())
+        except (OSError, ValueError):
+            continue
+        cpu, wait = cpu + a, wait + b
+    return cpu, wait
+
+
 def stamp(line):
     m = STAMP.match(line)
     return datetime.datetime.fromisoformat(m.group(1)) if m else None
@@ -145,12 +159,21 @@ def hold_phase(procs, args):
     loop.start()
     load = start_load(procs, args.load, args.hogs, args.out)
     print(f"load_soak: hold phase, {args.minutes} min under '{args.load}'", flush=True)
+    services = {"plant": loop.plant, "supervisor": loop.supervisor, **loop.ctrl}
+    sched0 = {n: schedstat(p.pid) for n, p in services.items()}
+    t0 = time.monotonic()
     t_end = time.monotonic() + args.minutes * 60
     loads = []
     while time.monotonic() < t_end:
         time.sleep(min(10.0, max(0.0, t_end - time.monotonic())))
         loads.append(float(open("/proc/loadavg").read().split()[0]))
     t_stop = datetime.datetime.now()
+    elapsed = time.monotonic() - t0
+    sched = {}
+    for n, p in services.items():
+        cpu, wait = schedstat(p.pid)
+        sched[n] = {"cpu_ms_per_s": round((cpu - sched0[n][0]) / 1e6 / elapsed, 2),
+                    "runqueue_wait_ms_per_s": round((wait - sched0[n][1]) / 1e6 / elapsed, 3)}
     for p in load:
         procs.stop(p)
     loop.stop()
@@ -176,6 +199,7 @@ def hold_phase(procs, args):
         "alarms_raised": len(alarms),
         "alarms_by_code": codes,
         "role_changes": roles,
+        "schedstat": sched,
     }
 
 
@@ -241,6 +265,7 @@ def main():
     ap.add_argument("--kills", type=int, default=20, help="kill -9 trials (0: skip the kill phase)")
     ap.add_argument("--domain", type=int, default=70 + os.getpid() % 100)
     ap.add_argument("--service-args", default="", help="extra options for every service (e.g. '--rt-priority 0')")
+    ap.add_argument("--plant-args", default="", help="extra options for the plant only (e.g. '--handover-samples 2')")
     ap.add_argument("--out", type=Path, default=ROOT / "out" / "load_soak")
     ap.add_argument("--json", type=Path, help="append the result as one JSON line to FILE")
     ap.add_argument("--label", default="", help="name of this configuration in the result")
@@ -255,7 +280,7 @@ def main():
     args.out.mkdir(parents=True, exist_ok=True)
     procs = Processes()
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(1))
-    result = {"label": args.label, "service_args": args.service_args, "load": args.load,
+    result = {"label": args.label, "service_args": args.service_args, "plant_args": args.plant_args, "load": args.load,
               "when": datetime.datetime.utcnow().isoformat(timespec="seconds") + "Z"}
     try:
         if args.minutes > 0:

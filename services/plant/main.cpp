@@ -76,6 +76,9 @@ int main(int argc, char** argv) {
       for (std::string id; std::getline(ss, id, ',');) c.loops.push_back(id);
     }
     c.latency_capacity = latency_out.empty() ? 0 : latency_capacity;
+    // Lock-step runs as fast as its controllers answer: at a real-time priority that is a busy
+    // loop nobody else could preempt, so it keeps the normal scheduler unless asked.
+    if (c.lockstep && app.count("--rt-priority") == 0) sched.rt_priority = 0;
     // Before the participant: Fast DDS's threads inherit this thread's policy.
     cstr::tooling::applyScheduling(sched, "cstr-plant");
     cstr::dds::ParticipantOptions po{so.domain, name, so.qos_file, so.security_dir};

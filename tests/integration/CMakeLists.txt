@@ -9,5 +9,16 @@ target_compile_definitions(cstr_integration_tests PRIVATE CSTR_BIN_DIR="${CMAKE_
 # parallel; each is still given time for discovery and a few seconds of plant time.
 # RUN_SERIAL: each test already runs several processes with 10 ms deadlines; two such tests at
 # once on a 2-core machine starve each other and fail for timing, not for behaviour.
-gtest_discover_tests(cstr_integration_tests PROPERTIES LABELS integration TIMEOUT 240 RUN_SERIAL TRUE
-                     DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(cstr_integration_tests TEST_FILTER "-Load.*"
+                     PROPERTIES LABELS integration TIMEOUT 240 RUN_SERIAL TRUE DISCOVERY_TIMEOUT 60)
+
+# Label load (docs/reliability.md, "Load"): the loop on a busy host. Load.* keep the cores busy
+# themselves; load.scenarios_under_hogs runs the failover and supervisor scenarios with
+# CSTR_TEST_HOGS busy loops kept running by the test binary (tests/integration/harness.cpp).
+gtest_discover_tests(cstr_integration_tests TEST_FILTER "Load.*"
+                     PROPERTIES LABELS load TIMEOUT 240 RUN_SERIAL TRUE DISCOVERY_TIMEOUT 60)
+add_test(NAME load.scenarios_under_hogs
+         COMMAND cstr_integration_tests
+                 --gtest_filter=ControlLoop.ActiveControllerKilledStandbyTakesOverByOwnership:SupervisorTest.SupervisorFailoverAfterKillOfActiveController:SupervisorTest.SupervisorSwapsPidHybridPidBumplessWithUnbrokenSamples:SupervisorTest.SupervisorStatusJsonContents)
+set_tests_properties(load.scenarios_under_hogs PROPERTIES LABELS load ENVIRONMENT CSTR_TEST_HOGS=8 RUN_SERIAL TRUE
+                     TIMEOUT 600)

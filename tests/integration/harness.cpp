@@ -9,6 +9,7 @@
 #include <atomic>
 #include <cstdlib>
 #include <filesystem>
+#include <memory>
 #include <fstream>
 #include <sstream>
 #include <thread>
@@ -152,5 +153,36 @@ bool waitFor(const std::function<bool()>& cond, std::chrono::milliseconds timeou
   }
   return true;
 }
+
+HostLoad::HostLoad(int hogs) {
+  for (int i = 0; i < hogs; ++i) {
+    const int null_fd = open("/dev/null", O_WRONLY);
+    const pid_t pid = spawn("/bin/sh", {"-c", "while :; do :; done"}, null_fd, null_fd);
+    close(null_fd);
+    if (pid > 0) pids_.push_back(pid);
+  }
+}
+
+HostLoad::~HostLoad() {
+  for (pid_t p : pids_) ::kill(p, SIGKILL);
+  for (pid_t p : pids_) waitpid(p, nullptr, 0);
+}
+
+namespace {
+// CSTR_TEST_HOGS=N keeps N busy loops running for the whole test binary: ctest's load.* entry
+// runs the failover and supervisor scenarios that way (tests/integration/CMakeLists.txt).
+class HogsFromEnvironment : public ::testing::Environment {
+ public:
+  void SetUp() override {
+    const char* n = std::getenv("CSTR_TEST_HOGS");
+    if (n != nullptr && std::atoi(n) > 0) load_ = std::make_unique<HostLoad>(std::atoi(n));
+  }
+  void TearDown() override { load_.reset(); }
+
+ private:
+  std::unique_ptr<HostLoad> load_;
+};
+[[maybe_unused]] auto* const g_hogs = ::testing::AddGlobalTestEnvironment(new HogsFromEnvironment);
+}  // namespace
 
 }  // namespace cstr::test

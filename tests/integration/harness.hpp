@@ -56,6 +56,20 @@ struct RunResult {
 RunResult run(const std::string& name, const std::vector<std::string>& args,
               std::chrono::milliseconds timeout = std::chrono::milliseconds(30000));
 
+/// Busy-loop hogs (`sh -c 'while :; do :; done'`, normal scheduling), killed by pid and reaped in
+/// the destructor: a busy host, as a test's own condition (docs/reliability.md, "Load").
+class HostLoad {
+ public:
+  explicit HostLoad(int hogs);
+  ~HostLoad();
+  HostLoad(const HostLoad&) = delete;
+  HostLoad& operator=(const HostLoad&) = delete;
+  [[nodiscard]] int hogs() const noexcept { return static_cast<int>(pids_.size()); }
+
+ private:
+  std::vector<pid_t> pids_;
+};
+
 /// Polls cond every 10 ms until true or timeout; returns the final value.
 bool waitFor(const std::function<bool()>& cond, std::chrono::milliseconds timeout);
 

@@ -217,9 +217,9 @@ class SupervisorTest : public ::testing::Test {
   json status() { return ctlJson({"status", "--timeout", "3"}); }
 
   /// Waits until status shows `active` in charge, applied by the plant, every listed controller
-  /// alive and no alarm left.
+  /// alive and no alarm active but those listed in `expected_alarms`.
   bool waitForSteady(const std::string& active, const std::vector<std::string>& controllers,
-                     std::chrono::milliseconds timeout = 25s) {
+                     std::chrono::milliseconds timeout = 25s, const std::vector<std::string>& expected_alarms = {}) {
     return waitFor(
         [&] {
           try {
@@ -228,7 +228,7 @@ class SupervisorTest : public ::testing::Test {
             const json& b = s.at("body");
             if (b.at("active").at("id") != active || b.at("plant").is_null()) return false;
             if (b.at("plant").at("applied_controller") != active || b.at("plant").at("mode") != "normal") return false;
-            if (!b.at("alarms").empty()) return false;
+            if (alarmCodes(b.at("alarms")) != expected_alarms) return false;
             for (const auto& id : controllers) {
               bool alive = false;
               for (const auto& c : b.at("controllers"))
@@ -242,6 +242,14 @@ class SupervisorTest : public ::testing::Test {
         },
         timeout);
   }
+
+  // Out of line: GCC 12 warns of a null dereference inside nlohmann::json when this is inlined.
+  [[gnu::noinline]] static std::vector<std::string> alarmCodes(const json& alarms) {
+    std::vector<std::string> codes;
+    for (const auto& a : alarms) codes.push_back(a.at("code").get<std::string>());
+    return codes;
+  }
+  [[gnu::noinline]] static std::string field(const json& j, const char* key) { return j.at(key).get<std::string>(); }
 
   static bool hasEvent(const json& events_reply, const std::string& code) {
     for (const auto& e : events_reply.at("body").at("events"))
@@ -578,7 +586,22 @@ TEST_F(SupervisorTest, SupervisorFailoverAfterKillOfActiveController) {
           << e["text"];
       EXPECT_EQ(e["severity"], "alarm");
     }
-  ASSERT_TRUE(waitForSteady("hybrid", {"hybrid"}, 10s));
+  // With pid dead nobody could take over from the hybrid: redundancy.lost holds, and the
+  // failover stands as a latched active.dead until an operator acknowledges it.
+  ASSERT_TRUE(waitForSteady("hybrid", {"hybrid"}, 10s, {"redundancy.lost"})) << sup.log();
+  const json alarms = ctlJson({"alarms"});
+  bool dead_latched = false;
+  for (const auto& a : alarms.at("body").at("alarms")) {
+    const auto code = field(a, "code");
+    const auto state = field(a, "state");
+    const auto text = field(a, "text");
+    if (code != "active.dead") continue;
+    dead_latched = state == "cleared-unacked" && text.find("'pid' was lost") != std::string::npos;
+    EXPECT_EQ(ctl({"ack", std::to_string(a.at("id").get<uint64_t>())}).exit_code, 0);
+  }
+  EXPECT_TRUE(dead_latched) << alarms.dump(2);
+  EXPECT_NE(ctl({"ack", "active.dead"}).exit_code, 0) << "acknowledged twice";
+  EXPECT_TRUE(hasEvent(ctlJson({"events", "--code", "alarm.acknowledged"}), "alarm.acknowledged"));
   // The take-over itself is the plant's and DDS's (command lease and deadline): a sample or
   // two of fail-safe hold may fall into it; the sequence itself must not break.
   const auto samples = rec.samples();
