@@ -5,7 +5,9 @@ supervisor and the historian on a private DDS domain; a scenario driven through 
 controller and the failover, a restart, a swap back); then a summary from the historian's
 audit of the recorded data. Every process is started here, killed by its pid and reaped.
 
-Usage: scripts/demo.py [--build DIR] [--out DIR] [--domain N] [--secure]
+Usage: scripts/demo.py [--build DIR] [--out DIR] [--domain N] [--hold SECONDS]
+Exits 0 only if every step did what it must, the record verifies and the audit is written;
+otherwise 1, naming the step that failed.
 """
 import argparse
 import json
@@ -15,6 +17,10 @@ import subprocess
 import sys
 import time
 from datetime import datetime
+
+
+class DemoFailure(RuntimeError):
+    """A step of the demo that did not do what it must; the demo stops and exits 1."""
 
 
 def log(msg):
@@ -28,11 +34,21 @@ class Services:
         self.bin, self.out, self.domain = bin_dir, out_dir, domain
         self.procs = {}
 
-    def start(self, name, exe, *args):
-        logf = open(os.path.join(self.out, f"{name}.log"), "w")
-        cmd = [os.path.join(self.bin, exe), "--domain", str(self.domain), *args]
+    def start(self, name, exe, *args, subcommand=None):
+        logf = open(os.path.join(self.out, f"{name}.log"), "a")
+        # cstr-historian takes its options after the subcommand (cstr-historian record --domain N).
+        head = [os.path.join(self.bin, exe)] + ([subcommand] if subcommand else [])
+        cmd = head + ["--domain", str(self.domain), *args]
         self.procs[name] = (subprocess.Popen(cmd, stdout=logf, stderr=subprocess.STDOUT), logf)
         log(f"started {name} (pid {self.procs[name][0].pid}): {' '.join(cmd[1:])}")
+
+    def check_alive(self):
+        """Every service started is still running; a DemoFailure naming the first that is not."""
+        for name, (p, _) in self.procs.items():
+            if p.poll() is not None:
+                tail = open(os.path.join(self.out, f"{name}.log"), errors="replace").read().splitlines()[-5:]
+                raise DemoFailure(f"{name} exited with code {p.returncode}; the end of its log "
+                                  f"({os.path.join(self.out, name + '.log')}):\n    " + "\n    ".join(tail))
 
     def kill9(self, name):
         p, logf = self.procs.pop(name)
@@ -87,12 +103,22 @@ def active_of(svc):
     return (body.get("active") or {}).get("id")
 
 
-def hold(seconds, why):
+def hold(svc, seconds, why):
     log(f"{why}: {seconds:.0f} s (= {seconds:.0f} model min at 1 min/s)")
     time.sleep(seconds)  # the plant runs on its own; this is the scenario's pace, not a synchronisation
+    svc.check_alive()
 
 
 def main():
+    step = ["start-up"]
+    try:
+        return run(step)
+    except (DemoFailure, RuntimeError, subprocess.TimeoutExpired, OSError) as e:
+        print(f"\ndemo: FAILED at step '{step[0]}': {e}", file=sys.stderr, flush=True)
+        return 1
+
+
+def run(step):
     here = os.path.dirname(os.path.abspath(__file__))
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--build", default=os.path.join(here, "..", "build"))
@@ -114,52 +140,62 @@ def main():
         log(f"DDS domain {args.domain}, logs and records in {out}")
         have_historian = os.path.exists(os.path.join(bin_dir, "cstr-historian"))
         if have_historian:
-            svc.start("historian", "cstr-historian", "record", "--db", db)
+            svc.start("historian", "cstr-historian", "--db", db, subcommand="record")
         svc.start("plant", "cstr-plant", "--name", "plant")
         svc.start("pid", "cstr-controller", "--id", "pid", "--algorithm", "pid", "--priority", "10")
         hybrid_args = ("--id", "hybrid", "--algorithm", "hybrid", "--priority", "5",
                        "--set", "switching=sat", "--set", "phi=0.5")
         svc.start("hybrid", "cstr-controller", *hybrid_args)
         svc.start("supervisor", "cstr-supervisor", "--initial-controller", "pid")
+        time.sleep(1.0)
+        svc.check_alive()
         wait_until("the supervisor to put pid in charge", lambda: active_of(svc) == "pid", 30)
-        hold(3, "steady state under the PID")
+        hold(svc, 3, "steady state under the PID")
 
+        step[0] = "setpoint step"
         log("setpoint 1.117 -> 1.2 mol/L under the PID")
         r = cstrctl(svc, "setpoint", "1.2")
         log(f"  {r['message']}")
-        hold(args.hold, "PID tracks the new setpoint")
+        hold(svc, args.hold, "PID tracks the new setpoint")
 
+        step[0] = "swap to the hybrid"
         log("live swap PID -> hybrid")
         r = cstrctl(svc, "swap", "hybrid")
         swaps.append(("pid -> hybrid", r["body"]))
         log(f"  {r['message']}")
-        hold(args.hold, "hybrid in charge")
+        hold(svc, args.hold, "hybrid in charge")
 
+        step[0] = "feed disturbance"
         log("feed disturbance C_Af 10 -> 11 mol/L")
         r = cstrctl(svc, "disturb", "--caf", "11")
         log(f"  {r['message']}")
-        hold(args.hold, "hybrid rejects the disturbance")
+        hold(svc, args.hold, "hybrid rejects the disturbance")
 
+        step[0] = "failover"
         log("kill -9 of the active controller (hybrid): the PID must take over by itself")
         svc.kill9("hybrid")
         wait_until("failover to pid", lambda: active_of(svc) == "pid", 15)
         log("  supervisor confirms pid in charge")
-        hold(3, "PID after the failover")
+        hold(svc, 3, "PID after the failover")
 
+        step[0] = "restart of the hybrid"
         log("restart the hybrid (it comes back as standby)")
         svc.start("hybrid", "cstr-controller", *hybrid_args)
         wait_until("the restarted hybrid to report alive", lambda: any(
             c.get("id") == "hybrid" and c.get("alive") for c in
             (cstrctl(svc, "status", check=False).get("body") or {}).get("controllers", [])), 20)
-        hold(3, "hybrid tracking in standby")
+        hold(svc, 3, "hybrid tracking in standby")
 
+        step[0] = "swap to the restarted hybrid"
         log("live swap PID -> restarted hybrid")
         r = cstrctl(svc, "swap", "hybrid")
         swaps.append(("pid -> hybrid (restarted)", r["body"]))
         log(f"  {r['message']}")
-        hold(args.hold / 2, "hybrid in charge again")
+        hold(svc, args.hold / 2, "hybrid in charge again")
 
+        step[0] = "summary"
         events = (cstrctl(svc, "events", "--last", "1000").get("body") or {}).get("events", [])
+        svc.check_alive()
     finally:
         svc.stop_all()
         log("all services stopped")
@@ -177,16 +213,29 @@ def main():
         codes[e.get("code")] = codes.get(e.get("code"), 0) + 1
     for code in ("failover", "failsafe.enter", "controller.changed", "command.refused.stale"):
         print(f"events {code:28s} {codes.get(code, 0)}")
-    if have_historian:
-        r = subprocess.run([os.path.join(bin_dir, "cstr-historian"), "audit", "--db", db, "--out", out,
-                            "--name", "audit"], capture_output=True, text=True)
-        if r.returncode not in (0, 1):
-            print(r.stdout, r.stderr)
-        report = os.path.join(out, "audit.json")
-        if os.path.exists(report):
-            print_audit(json.load(open(report)))
-            print(f"\naudit report: {os.path.join(out, 'audit.md')}")
-    print(f"logs: {out}")
+    if not have_historian:
+        raise DemoFailure(f"{bin_dir}/cstr-historian is not built: nothing was recorded")
+    step[0] = "verify the record"
+    historian = os.path.join(bin_dir, "cstr-historian")
+    r = subprocess.run([historian, "verify", "--db", db], capture_output=True, text=True)
+    if r.returncode != 0:
+        raise DemoFailure(f"cstr-historian verify --db {db} exited {r.returncode}: {(r.stderr or r.stdout).strip()}")
+    print(f"\nrecord verified: {r.stdout.strip().splitlines()[-1] if r.stdout.strip() else db}")
+    step[0] = "audit"
+    r = subprocess.run([historian, "audit", "--db", db, "--out", out, "--name", "audit"], capture_output=True, text=True)
+    report = os.path.join(out, "audit.json")
+    if r.returncode != 0 or not os.path.exists(report):
+        raise DemoFailure(f"cstr-historian audit --db {db} exited {r.returncode}: {(r.stderr or r.stdout).strip()}")
+    audit = json.load(open(report))
+    print_audit(audit)
+    pngs = [os.path.join(out, f) for f in sorted(os.listdir(out)) if f.startswith("audit") and f.endswith(".png")]
+    if not pngs:
+        raise DemoFailure(f"the audit drew no trend plot in {out}")
+    print(f"\naudit report: {os.path.join(out, 'audit.md')}")
+    for png in pngs:
+        print(f"trend plot:   {png}")
+    print(f"logs:         {out}")
+    return 0
 
 
 def print_audit(a):
@@ -214,4 +263,4 @@ def print_audit(a):
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

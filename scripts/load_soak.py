@@ -14,7 +14,8 @@ Loads: none; stress (stress-ng --cpu 4 --io 2 --vm 2 --vm-bytes 512M); hogs (N b
 --hogs); build (a parallel C++ build of this repository, -j3, over and over).
 
 Usage: scripts/load_soak.py [--build build] [--minutes 10] [--load stress] [--kills 20]
-       [--service-args "--deadline-periods 4"] [--json FILE]
+       [--service-args "--deadline-periods 4"] [--plant-args "--handover-samples 2"] [--json FILE]
+       scripts/load_soak.py --report FILE     (the results in FILE as Markdown tables)
 Builds nothing. Every process it starts is killed by pid and reaped, also on failure.
 """
 import argparse
@@ -89,6 +90,7 @@ class Loop:
         self.bin = Path(args.build) / "bin"
         self.extra = shlex.split(args.service_args)
         self.plant_extra = shlex.split(args.plant_args)
+        self.controller_extra = shlex.split(args.controller_args)
         self.log = {n: args.out / f"{tag}.{n}.log" for n in ("plant", "pid", "hybrid", "supervisor")}
         for f in self.log.values():
             f.unlink(missing_ok=True)
@@ -101,7 +103,8 @@ class Loop:
     def start_controller(self, cid):
         alg = ["--algorithm", "pid", "--priority", "10"] if cid == "pid" else \
               ["--algorithm", "hybrid", "--priority", "5", "--set", "switching=sat", "--set", "phi=0.5"]
-        self.ctrl[cid] = self.procs.start([str(self.bin / "cstr-controller"), *self.common(), "--id", cid, *alg],
+        self.ctrl[cid] = self.procs.start([str(self.bin / "cstr-controller"), *self.common(), *self.controller_extra,
+                                           "--id", cid, *alg],
                                           self.log[cid])
 
     def start(self):
@@ -130,11 +133,13 @@ class Loop:
         for p in [self.supervisor, self.plant, *self.ctrl.values()]:
             self.procs.stop(p)
 
-    def lines(self, name, pattern, before=None):
-        """Log lines with `pattern`, stamped before `before` (the soak's own shutdown is no fault)."""
+    def lines(self, name, pattern, before=None, after=None):
+        """Log lines with `pattern` stamped in [after, before): neither the start-up (controllers
+        matching in any order before the supervisor decides) nor the soak's own shutdown is a fault."""
         text = self.log[name].read_text(errors="replace") if self.log[name].exists() else ""
         found = [l for l in text.splitlines() if pattern in l]
-        return [l for l in found if before is None or (stamp(l) is not None and stamp(l) < before)]
+        return [l for l in found if (before is None or (stamp(l) is not None and stamp(l) < before))
+                and (after is None or (stamp(l) is not None and stamp(l) >= after))]
 
 
 def schedstat(pid):
@@ -157,6 +162,7 @@ def stamp(line):
 def hold_phase(procs, args):
     loop = Loop(procs, args, args.domain, "hold")
     loop.start()
+    t_start = datetime.datetime.now()  # the supervisor has put pid in charge: from here, nobody fails
     load = start_load(procs, args.load, args.hogs, args.out)
     print(f"load_soak: hold phase, {args.minutes} min under '{args.load}'", flush=True)
     services = {"plant": loop.plant, "supervisor": loop.supervisor, **loop.ctrl}
@@ -178,20 +184,20 @@ def hold_phase(procs, args):
         procs.stop(p)
     loop.stop()
     stats = json.loads(loop.stats.read_text()) if loop.stats.exists() else {}
-    alarms = loop.lines("supervisor", "alarm.raised", t_stop)
+    alarms = loop.lines("supervisor", "alarm.raised", t_stop, t_start)
     codes = {}
     for a in alarms:
         m = re.search(r"alarm\.raised: (\S+):", a)
         codes[m.group(1) if m else "?"] = codes.get(m.group(1) if m else "?", 0) + 1
-    roles = sum(len(loop.lines(c, "controller.active", t_stop)) + len(loop.lines(c, "controller.standby", t_stop))
-                for c in ("pid", "hybrid"))
+    roles = sum(len(loop.lines(c, "controller.active", t_stop, t_start)) +
+                len(loop.lines(c, "controller.standby", t_stop, t_start)) for c in ("pid", "hybrid"))
     return {
         "minutes": args.minutes,
         "load": args.load,
         "loadavg_mean": round(sum(loads) / len(loads), 2) if loads else None,
         "samples": stats.get("samples"),
-        "spurious_handovers": len(loop.lines("plant", "controller.changed", t_stop)),
-        "failsafe_entries": len(loop.lines("plant", "failsafe.enter", t_stop)),
+        "spurious_handovers": len(loop.lines("plant", "controller.changed", t_stop, t_start)),
+        "failsafe_entries": len(loop.lines("plant", "failsafe.enter", t_stop, t_start)),
         "failsafe_samples": stats.get("failsafe_samples"),
         "held_samples": stats.get("held_samples"),
         "late_ticks": stats.get("late_ticks"),
@@ -256,8 +262,44 @@ def kill_phase(procs, args):
     }
 
 
+def report(path):
+    """Markdown tables of every result in a --json file (docs/reliability.md, "Load")."""
+    rows = [json.loads(l) for l in open(path) if l.strip()]
+    print("| configuration | load | minutes | samples | spurious hand-overs | fail-safe entries | fail-safe samples "
+          "| held samples | late ticks | alarms raised | mean load average |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        h = r.get("hold")
+        if not h:
+            continue
+        codes = ", ".join(f"{k} {v}" for k, v in sorted(h["alarms_by_code"].items()))
+        print(f"| {r['label']} | {r['load']} | {h['minutes']:g} | {h['samples']} | {h['spurious_handovers']} | "
+              f"{h['failsafe_entries']} | {h['failsafe_samples']} | {h['held_samples'] if h.get('held_samples') is not None else 'n/a'} | {h['late_ticks']} | "
+              f"{h['alarms_raised']}{' (' + codes + ')' if codes else ''} | {h['loadavg_mean']} |")
+    print("\n| configuration | load | kills | taken over | p50 | p90 | max | max in periods | fail-safe entries | largest bump |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        k = r.get("kill")
+        if not k:
+            continue
+        t = k["takeover_ms"]
+        print(f"| {r['label']} | {r['load']} | {k['kills']} | {k['taken_over']} | {t['p50']} ms | {t['p90']} ms | "
+              f"{t['max']} ms | {k['takeover_periods']['max']} | {k['failsafe_entries']} | {k['max_abs_bump']} |")
+    print("\n| configuration | load | plant: on-CPU / run-queue wait | pid | hybrid | supervisor |")
+    print("|---|---|---|---|---|---|")
+    for r in rows:
+        st = (r.get("hold") or {}).get("schedstat")
+        if not st:
+            continue
+        cell = lambda n: f"{st[n]['cpu_ms_per_s']} / {st[n]['runqueue_wait_ms_per_s']} ms/s" if n in st else "n/a"
+        print(f"| {r['label']} | {r['load']} | {cell('plant')} | {cell('pid')} | {cell('hybrid')} | {cell('supervisor')} |")
+
+
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    if len(sys.argv) == 3 and sys.argv[1] == "--report":
+        return report(sys.argv[2])
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                 epilog="scripts/load_soak.py --report FILE prints the results in FILE as tables")
     ap.add_argument("--build", default="build")
     ap.add_argument("--minutes", type=float, default=10.0, help="length of the hold phase [wall min]")
     ap.add_argument("--load", default="stress", help="none | stress | hogs | build")
@@ -266,6 +308,7 @@ def main():
     ap.add_argument("--domain", type=int, default=70 + os.getpid() % 100)
     ap.add_argument("--service-args", default="", help="extra options for every service (e.g. '--rt-priority 0')")
     ap.add_argument("--plant-args", default="", help="extra options for the plant only (e.g. '--handover-samples 2')")
+    ap.add_argument("--controller-args", default="", help="extra options for both controllers only (e.g. '--deadline-periods 5')")
     ap.add_argument("--out", type=Path, default=ROOT / "out" / "load_soak")
     ap.add_argument("--json", type=Path, help="append the result as one JSON line to FILE")
     ap.add_argument("--label", default="", help="name of this configuration in the result")
@@ -280,7 +323,7 @@ def main():
     args.out.mkdir(parents=True, exist_ok=True)
     procs = Processes()
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(1))
-    result = {"label": args.label, "service_args": args.service_args, "plant_args": args.plant_args, "load": args.load,
+    result = {"label": args.label, "service_args": args.service_args, "plant_args": args.plant_args, "controller_args": args.controller_args, "load": args.load,
               "when": datetime.datetime.utcnow().isoformat(timespec="seconds") + "Z"}
     try:
         if args.minutes > 0:

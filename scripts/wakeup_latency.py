@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Wake-up latency of a 10 ms periodic thread (cstr-wakeup-probe, cyclictest-style) on a busy host,
 on the normal scheduler and at the services' real-time priority, per load (docs/reliability.md,
-"Load"). Also reads the probe's run-queue wait from /proc/PID/schedstat: time it was runnable but
-not running, i.e. what the guest's scheduler cost it; lateness beyond that was spent outside it.
+"Load"). The probe also reports its run-queue wait (/proc/thread-self/schedstat): time it was runnable
+but not running, i.e. what the guest's scheduler cost it; lateness beyond that was spent outside it.
 
 Usage: scripts/wakeup_latency.py [--build build] [--seconds 30] [--loads none,stress,hogs,build]
 Prints a Markdown table; builds nothing.
@@ -24,23 +24,11 @@ def steal_jiffies():
 
 
 def probe(binary, seconds, rt):
-    p = subprocess.Popen([str(binary), "--seconds", str(seconds), "--rt-priority", str(rt), "--json",
-                          "--log-level", "warn"], stdout=subprocess.PIPE, text=True)
-    time.sleep(min(1.0, seconds / 2))
-    try:
-        before = [int(x) for x in open(f"/proc/{p.pid}/schedstat").read().split()]
-    except OSError:
-        before = [0, 0, 0]
-    out, _ = p.communicate()
-    result = json.loads(out)
+    # The probe reports its own run-queue wait (/proc/thread-self/schedstat) beside its lateness.
+    r = subprocess.run([str(binary), "--seconds", str(seconds), "--rt-priority", str(rt), "--json",
+                        "--log-level", "warn"], capture_output=True, text=True, check=True)
+    result = json.loads(r.stdout)
     result["rt"] = rt
-    # schedstat: on-CPU ns, run-queue wait ns, timeslices; the last read is at exit (approximate).
-    result["runqueue_wait_ms_per_s"] = None
-    try:
-        after = [int(x) for x in open(f"/proc/{p.pid}/schedstat").read().split()]
-        result["runqueue_wait_ms_per_s"] = round((after[1] - before[1]) / 1e6 / seconds, 3)
-    except OSError:
-        pass
     return result
 
 
@@ -80,7 +68,7 @@ def main():
         sched = f"SCHED_FIFO {r['rt']}" if r["realtime"] else "normal"
         print(f"| {r['load']} | {sched} | {r['p50_us'] / 1e3:.2f} ms | {r['p99_us'] / 1e3:.2f} ms | "
               f"{r['p999_us'] / 1e3:.2f} ms | {r['max_us'] / 1e3:.1f} ms | {r['over_1_period']} | {r['over_2_periods']} | "
-              f"{r['runqueue_wait_ms_per_s']} ms/s |")
+              f"{r.get('runqueue_wait_ms_per_s', 'n/a')} ms/s |")
 
 
 if __name__ == "__main__":

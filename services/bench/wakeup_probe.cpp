@@ -6,10 +6,22 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <fstream>
 #include <vector>
 
 #include "cstr/tooling/cli.hpp"
 #include "cstr/tooling/scheduling.hpp"
+
+namespace {
+// Nanoseconds this thread has waited on a run queue (the second field of /proc/self/schedstat):
+// what the guest's scheduler cost it. Lateness beyond that was spent outside it.
+double runQueueWaitNs() {
+  std::ifstream f("/proc/thread-self/schedstat");
+  double on_cpu = 0.0, waited = 0.0;
+  f >> on_cpu >> waited;
+  return waited;
+}
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"cstr-wakeup-probe: wake-up latency of a periodic thread (cyclictest-style)", "cstr-wakeup-probe"};
@@ -30,6 +42,7 @@ int main(int argc, char** argv) {
     const auto n = static_cast<size_t>(seconds * 1e3 / period_ms);
     std::vector<double> late_us;
     late_us.reserve(n);
+    const double waited_before = runQueueWaitNs();
     timespec next{};
     clock_gettime(CLOCK_MONOTONIC, &next);
     for (size_t i = 0; i < n; ++i) {
@@ -44,6 +57,7 @@ int main(int argc, char** argv) {
       late_us.push_back(static_cast<double>(now.tv_sec - next.tv_sec) * 1e6 +
                         static_cast<double>(now.tv_nsec - next.tv_nsec) * 1e-3);
     }
+    const double waited_ms = (runQueueWaitNs() - waited_before) * 1e-6;
     std::vector<double> s = late_us;
     std::sort(s.begin(), s.end());
     auto q = [&](double f) { return s[std::min(s.size() - 1, static_cast<size_t>(f * static_cast<double>(s.size())))]; };
@@ -53,14 +67,14 @@ int main(int argc, char** argv) {
     if (json)
       std::printf(
           "{\"realtime\": %s, \"wakeups\": %zu, \"p50_us\": %.1f, \"p99_us\": %.1f, \"p999_us\": %.1f, \"max_us\": %.1f, "
-          "\"over_1_period\": %ld, \"over_2_periods\": %ld}\n",
+          "\"over_1_period\": %ld, \"over_2_periods\": %ld, \"runqueue_wait_ms_per_s\": %.3f}\n",
           outcome.realtime ? "true" : "false", s.size(), q(0.5), q(0.99), q(0.999), s.back(), over(period_ms * 1e3),
-          over(2 * period_ms * 1e3));
+          over(2 * period_ms * 1e3), waited_ms / seconds);
     else
       std::printf("%zu wake-ups every %.1f ms (%s): late p50 %.1f us, p99 %.1f, p99.9 %.1f, max %.1f; "
-                  "%ld later than one period, %ld later than two\n",
+                  "%ld later than one period, %ld later than two; run-queue wait %.3f ms/s\n",
                   s.size(), period_ms, outcome.summary().c_str(), q(0.5), q(0.99), q(0.999), s.back(),
-                  over(period_ms * 1e3), over(2 * period_ms * 1e3));
+                  over(period_ms * 1e3), over(2 * period_ms * 1e3), waited_ms / seconds);
     return 0;
   });
 }

@@ -35,6 +35,8 @@ std::string limitText(int resource) {
 }
 }  // namespace
 
+int defaultRtPriority(int wanted) { return kSanitized ? 0 : wanted; }
+
 std::string SchedulingOutcome::summary() const {
   std::string s = realtime ? "real-time" : "normal scheduling";
   s += memory_locked ? ", memory locked" : ", memory not locked";
@@ -112,11 +114,10 @@ SchedulingOutcome applyScheduling(const SchedulingOptions& o, const std::string&
     if (kSanitized) {
       spdlog::info("{}: memory not locked (sanitizer build)", who);
     } else {
-      int flags = MCL_CURRENT | MCL_FUTURE;
-#ifdef MCL_ONFAULT
-      flags |= MCL_ONFAULT;  // pin what we touch, do not pre-fault every thread stack
-#endif
-      if (mlockall(flags) == 0) {
+      // Without MCL_ONFAULT: every page mapped now, all of Fast DDS's code included, is faulted
+      // in and pinned at start, so that no code path first taken under load (a lapsed lease, an
+      // ownership change) waits for a page from a busy disk. About 70 MB resident per service.
+      if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
         out.memory_locked = true;
       } else {
         const int err = errno;

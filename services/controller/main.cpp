@@ -1,6 +1,7 @@
 // cstr-controller: a PID, IMC-PID, SMC or hybrid controller for one loop (or several), over DDS.
 #include <spdlog/spdlog.h>
 
+#include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -17,7 +18,7 @@ int main(int argc, char** argv) {
   cstr::tooling::ServiceOptions so;
   cstr::tooling::addServiceOptions(app, so);
   cstr::tooling::SchedulingOptions sched;
-  sched.rt_priority = cstr::tooling::kLoopRtPriority;
+  sched.rt_priority = cstr::tooling::defaultRtPriority(cstr::tooling::kLoopRtPriority);
   cstr::tooling::addSchedulingOptions(app, sched);
   cstr::controller::ControllerServiceConfig c;
   std::string algorithm;
@@ -52,7 +53,10 @@ int main(int argc, char** argv) {
     cstr::tooling::setupLogging("cstr-controller", so.log_level);
     cstr::tooling::installShutdownHandlers();
     c.control.algorithm = cstr::parseAlgorithm(algorithm);
-    c.control.set("lambda", std::to_string(lambda));
+    // %.17g: std::to_string keeps 6 decimals, which made a lambda of 1e-7 "0.000000".
+    char lambda_text[32];
+    std::snprintf(lambda_text, sizeof lambda_text, "%.17g", lambda);
+    c.control.set("lambda", lambda_text);
     c.control.set("preset", preset);
     for (const auto& kv : params) {
       const auto eq = kv.find('=');

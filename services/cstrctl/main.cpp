@@ -180,10 +180,16 @@ int main(int argc, char** argv) {
       } else if (command == "swap") {
         a.push_back(swap_id);
       } else if (command == "setpoint") {
-        finiteArgument("setpoint VALUE", setpoint_text);
+        // A concentration below zero is not a setpoint at all (exit 2); whether a C_B >= 0 is
+        // reachable depends on the plant's state, which only the supervisor knows (exit 1).
+        if (finiteArgument("setpoint VALUE", setpoint_text) < 0.0)
+          throw cstr::ParameterError("setpoint VALUE = " + setpoint_text +
+                                     " mol/L is out of range; allowed: >= 0 (and reachable, which the supervisor checks)");
         a.push_back(setpoint_text);
       } else if (command == "disturb") {
-        finiteArgument("--caf", caf_text);
+        const double caf = finiteArgument("--caf", caf_text);
+        if (caf < 0.0 || caf > 100.0)
+          throw cstr::ParameterError("--caf = " + caf_text + " mol/L is out of range; allowed: [0, 100]");
         a.push_back("caf=" + caf_text);
       } else if (command == "tune") {
         a.push_back(tune_id);

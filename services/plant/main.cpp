@@ -15,7 +15,7 @@ int main(int argc, char** argv) {
   cstr::tooling::ServiceOptions so;
   cstr::tooling::addServiceOptions(app, so);
   cstr::tooling::SchedulingOptions sched;
-  sched.rt_priority = cstr::tooling::kLoopRtPriority;
+  sched.rt_priority = cstr::tooling::defaultRtPriority(cstr::tooling::kLoopRtPriority);
   cstr::tooling::addSchedulingOptions(app, sched);
   cstr::plant::PlantConfig c;
   std::string name = "plant";

@@ -87,14 +87,21 @@ int main(int argc, char** argv) {
       else cstr::sim::printDerivation(std::cout, d);
       return 0;
     }
-    if (scenarios.size() == 1 && scenarios[0] == "all") scenarios = cstr::scenarioNames();
+    // "all" means every scenario, the unreachable-setpoint demonstration included: asking for it
+    // by name in a list is asking for it.
+    const bool every = scenarios.size() == 1 && scenarios[0] == "all";
+    if (every) scenarios = cstr::scenarioNames();
     cstr::requirePositive("lambda", lambda);
     const auto labels = split(controllers);
     if (labels.empty()) throw cstr::ParameterError("controller = '' is empty; allowed: pid, imc-pid, smc, hybrid");
     for (const auto& l : labels) (void)cstr::parseAlgorithm(l);
     // Validate every scenario before running any, so a typo costs nothing.
     std::vector<cstr::ScenarioDefinition> defs;
-    for (const auto& s : scenarios) defs.push_back(cstr::makeScenario(s, opt));
+    for (const auto& s : scenarios) {
+      cstr::ScenarioOptions o = opt;
+      if (every && s == "unreachable") o.allow_unreachable = true;
+      defs.push_back(cstr::makeScenario(s, o));
+    }
     std::filesystem::create_directories(out_dir);
 
     nlohmann::json all = nlohmann::json::array();

@@ -54,26 +54,26 @@ void printPaperTables(std::ostream& os, const std::vector<ScenarioResult>& rs) {
   const PaperRow rows[] = {{"PID", "pid", 2.92, 7.42, 7.43, 1.07, 2.141, 1.465, 3.179},
                            {"HYBRID", "hybrid", 1.08, 2.0, 0.0, 0.997, 0.9549, 0.5198, 2.325}};
   os << "Table 1: Transient response (time in min; paper | ours)\n";
-  os << std::left << std::setw(10) << "controller" << std::setw(20) << "rise time" << std::setw(20)
+  os << std::left << std::setw(12) << "controller" << std::setw(20) << "rise time" << std::setw(20)
      << "settling time" << std::setw(20) << "overshoot %" << std::setw(20) << "peak time" << "\n";
   for (const auto& p : rows) {
     const auto* r = find(rs, p.ours);
     if (!r) continue;
     const auto& m = r->metrics;
     auto pair = [](double a, double b) { return cell(a, 3) + " | " + cell(b, 3); };
-    os << std::setw(10) << p.label << std::setw(20) << pair(p.rise, m.rise_time) << std::setw(20)
+    os << std::setw(12) << p.label << std::setw(20) << pair(p.rise, m.rise_time) << std::setw(20)
        << pair(p.settle, m.settling_time) << std::setw(20) << pair(p.over, m.overshoot_pct) << std::setw(20)
        << pair(p.peak, m.peak_time) << "\n";
   }
   os << "\nTable 2: Performance criteria (paper | ours)\n";
-  os << std::setw(10) << "controller" << std::setw(22) << "IAE" << std::setw(22) << "ISE" << std::setw(22) << "ITAE"
+  os << std::setw(12) << "controller" << std::setw(22) << "IAE" << std::setw(22) << "ISE" << std::setw(22) << "ITAE"
      << "\n";
   for (const auto& p : rows) {
     const auto* r = find(rs, p.ours);
     if (!r) continue;
     const auto& m = r->metrics;
     auto pair = [](double a, double b) { return cell(a, 4) + " | " + cell(b, 4); };
-    os << std::setw(10) << p.label << std::setw(22) << pair(p.iae, m.iae) << std::setw(22) << pair(p.ise, m.ise)
+    os << std::setw(12) << p.label << std::setw(22) << pair(p.iae, m.iae) << std::setw(22) << pair(p.ise, m.ise)
        << std::setw(22) << pair(p.itae, m.itae) << "\n";
   }
   os << std::right << "\n";

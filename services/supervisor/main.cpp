@@ -13,7 +13,7 @@ int main(int argc, char** argv) {
   cstr::tooling::ServiceOptions so;
   cstr::tooling::addServiceOptions(app, so);
   cstr::tooling::SchedulingOptions sched;
-  sched.rt_priority = cstr::tooling::kSupervisorRtPriority;
+  sched.rt_priority = cstr::tooling::defaultRtPriority(cstr::tooling::kSupervisorRtPriority);
   cstr::tooling::addSchedulingOptions(app, sched);
   cstr::supervisor::SupervisorConfig c;
   std::string loops = "R1";

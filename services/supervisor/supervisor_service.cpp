@@ -487,8 +487,8 @@ void SupervisorService::updateAlarms(LoopState& l, Clock::time_point now) {
     setAlarm(l, "measurement.silent", l.silence_s > silence_limit,
              "no measurement for " + std::to_string(millis(now - l.last_measurement_at)) + " ms (period " +
                  fmt(l.wall_period_s * 1e3, 3) + " ms); last sample " + std::to_string(m->seq()));
-  else
-    setAlarm(l, "measurement.silent", l.silence_s > silence_limit,
+  else  // never heard: discovery on a loaded host takes seconds, so allow recovery_wait_s first
+    setAlarm(l, "measurement.silent", l.silence_s > std::max(silence_limit, config_.recovery_wait_s),
              "no measurement from the plant since the supervisor started");
   for (const auto& c : l.alarms.flush(steadySeconds(now))) announce(l, c);
   const auto* active = l.controller(l.active_id);

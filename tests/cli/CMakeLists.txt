@@ -47,3 +47,21 @@ if(CSTR_BUILD_DDS)
   add_test(NAME deploy.check_deploy COMMAND ${CMAKE_SOURCE_DIR}/scripts/check_deploy.sh --bin ${CMAKE_BINARY_DIR}/bin)
   set_tests_properties(deploy.check_configs deploy.check_deploy PROPERTIES LABELS "cli;deploy" TIMEOUT 180)
 endif()
+
+# The main job (scripts/demo.sh runs it after building): the whole scenario in a short mode, over
+# DDS with every service; it must exit 0, with a verified record, an audit report and its plot.
+if(CSTR_BUILD_DDS)
+  add_test(NAME demo.short
+           COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/scripts/demo.py --build ${CMAKE_BINARY_DIR} --hold 1
+                   --out ${CMAKE_BINARY_DIR}/test-out/demo)
+  set_tests_properties(demo.short PROPERTIES LABELS "demo;integration" RUN_SERIAL TRUE TIMEOUT 300
+                       PASS_REGULAR_EXPRESSION "record verified.*audit report: .*audit.md.*trend plot: .*\\.png")
+endif()
+
+# Doc test: every shell block of README.md runs as written (tests/cli/readme_commands.py).
+if(CSTR_BUILD_DDS)
+  add_test(NAME doc.readme_commands
+           COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/cli/readme_commands.py ${CMAKE_SOURCE_DIR}/README.md
+                   ${CMAKE_BINARY_DIR}/test-out/readme)
+  set_tests_properties(doc.readme_commands PROPERTIES LABELS "doc;integration" RUN_SERIAL TRUE TIMEOUT 900)
+endif()

@@ -26,7 +26,12 @@ void cleanSharedMemory() {
   [[maybe_unused]] int rc = std::system("fastdds shm clean >/dev/null 2>&1");
 }
 
-std::string bin(const std::string& name) { return std::string(CSTR_BIN_DIR) + "/" + name; }
+std::string bin(const std::string& name) {
+  // CSTR_TEST_BIN_DIR runs the same tests against other executables (e.g. the last release's),
+  // to show that a test fails on the defect it is there for.
+  const char* dir = std::getenv("CSTR_TEST_BIN_DIR");
+  return std::string(dir != nullptr && *dir != 0 ? dir : CSTR_BIN_DIR) + "/" + name;
+}
 
 std::string tempDir() {
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();

@@ -293,17 +293,18 @@ TEST_F(SupervisorTest, SupervisorRefusesBadSetpointsWithExitCodesAndMessages) {
   r = ctl({"setpoint", "abc"});
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.error.find("'abc' is not a number"), std::string::npos) << r.error;
+  // Values no plant state could make valid are the client's to refuse: exit 2, naming the range.
   r = ctl({"setpoint", "-0.2"});
-  EXPECT_EQ(r.exit_code, 1) << r.error;
+  EXPECT_EQ(r.exit_code, 2) << r.error;
+  EXPECT_NE(r.error.find("setpoint VALUE = -0.2 mol/L is out of range; allowed: >= 0"), std::string::npos) << r.error;
   r = ctl({"disturb", "--caf", "250"});
-  EXPECT_EQ(r.exit_code, 1);
-  EXPECT_NE(r.error.find("allowed: [0, 100] mol/L"), std::string::npos) << r.error;
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.error.find("--caf = 250 mol/L is out of range; allowed: [0, 100]"), std::string::npos) << r.error;
 
   // None of it reached the plant; the refusals are on record.
   EXPECT_EQ(status()["body"]["plant"]["setpoint"].get<double>(), before);
   const json ev = ctlJson({"events", "--last", "100"});
   EXPECT_TRUE(hasEvent(ev, "setpoint.refused"));
-  EXPECT_TRUE(hasEvent(ev, "disturbance.refused"));
 
   // A reachable one is applied, and the reply waits for the plant to echo it.
   int rc = -1;
@@ -378,6 +379,12 @@ TEST_F(SupervisorTest, SupervisorAnswersHostileRequestsAsBadRequests) {
     EXPECT_EQ(y->code(), 2) << command << ": " << y->message();
     EXPECT_FALSE(y->message().empty());
   }
+  // Well-formed but out of range: the supervisor refuses it itself (code 1), naming the range, for
+  // clients that do not check first.
+  const auto far = ask("disturb", {"caf=250"});
+  ASSERT_TRUE(far.has_value());
+  EXPECT_EQ(far->code(), 1) << far->message();
+  EXPECT_NE(far->message().find("allowed: [0, 100] mol/L"), std::string::npos) << far->message();
   // A well-formed one still works, and the plant never saw a bad setpoint.
   const auto s = ask("status", {});
   ASSERT_TRUE(s.has_value());

@@ -42,4 +42,8 @@ SchedulingOutcome applyScheduling(const SchedulingOptions& o, const std::string&
 constexpr int kLoopRtPriority = 40;
 constexpr int kSupervisorRtPriority = 20;
 
+/// `wanted`, or 0 in a sanitizer build: instrumented code runs several times slower, and at a
+/// real-time priority it would take the cores from everything else on the host, tests included.
+int defaultRtPriority(int wanted);
+
 }  // namespace cstr::tooling
