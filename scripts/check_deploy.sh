@@ -282,7 +282,7 @@ SECTIONS = {
                 "ExecStartPre", "ExecStop", "Restart", "RestartSec", "RestartPreventExitStatus", "KillSignal",
                 "KillMode", "TimeoutStopSec", "TimeoutStartSec", "WorkingDirectory", "StateDirectory",
                 "NoNewPrivileges", "ProtectSystem", "ProtectHome", "PrivateTmp", "ReadWritePaths",
-                "LimitNOFILE", "Nice", "CPUSchedulingPolicy", "CPUSchedulingPriority"},
+                "LimitNOFILE", "LimitRTPRIO", "LimitMEMLOCK", "Nice", "CPUSchedulingPolicy", "CPUSchedulingPriority"},
     "Install": {"WantedBy", "RequiredBy", "Alias"},
 }
 for u in units:
