@@ -68,10 +68,16 @@ int followEvents(cstr::cli::SupervisorClient& client, const std::vector<std::str
     nlohmann::json fresh = nlohmann::json::array();
     const auto& list = body.contains("events") ? body["events"] : nlohmann::json::array();
     const std::size_t from = first && list.size() > static_cast<std::size_t>(last) ? list.size() - last : 0;
+    // Only the keys of this reply are kept: the supervisor answers with its newest events, so an
+    // event that has dropped out of a reply never comes back, and `seen` stays bounded.
+    std::set<std::string> now_seen;
     for (std::size_t i = 0; i < list.size(); ++i) {
-      if (!seen.insert(eventKey(list[i])).second || i < from) continue;
+      const std::string key = eventKey(list[i]);
+      now_seen.insert(key);
+      if (seen.count(key) != 0 || i < from) continue;
       fresh.push_back(list[i]);
     }
+    seen = std::move(now_seen);
     first = false;
     if (as_json) {
       for (const auto& e : fresh) std::cout << e.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << '\n';
