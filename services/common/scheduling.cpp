@@ -82,7 +82,15 @@ void addSchedulingOptions(CLI::App& app, SchedulingOptions& o) {
   app.add_flag("!--no-mlock", o.lock_memory,
                "Do not lock the process's memory (mlockall; needs CAP_IPC_LOCK or a large RLIMIT_MEMLOCK)");
   app.add_option_function<std::string>(
-      "--cpus", [&o](const std::string& s) { o.cpus = parseCpuList(s, static_cast<int>(sysconf(_SC_NPROCESSORS_ONLN))); },
+      "--cpus",
+      [&o](const std::string& s) {
+        // Inside CLI11's parse only its own errors become "error: ..." and exit code 2.
+        try {
+          o.cpus = parseCpuList(s, static_cast<int>(sysconf(_SC_NPROCESSORS_ONLN)));
+        } catch (const ParameterError& e) {
+          throw CLI::ValidationError(e.what());
+        }
+      },
       "Pin every thread of this process to these CPUs (e.g. 1 or 0,2-3; default: any)");
 }
 

@@ -1,7 +1,7 @@
 # Smoke tests: every executable answers --help and --version, and refuses bad arguments.
 set(CSTR_EXECUTABLES cstr-sim)
 if(CSTR_BUILD_DDS)
-  list(APPEND CSTR_EXECUTABLES cstr-plant cstr-controller cstr-supervisor cstrctl cstr-historian)
+  list(APPEND CSTR_EXECUTABLES cstr-plant cstr-controller cstr-supervisor cstrctl cstr-historian cstr-wakeup-probe)
 endif()
 foreach(exe IN LISTS CSTR_EXECUTABLES)
   add_test(NAME cli.${exe}.help COMMAND ${exe} --help)
@@ -64,4 +64,20 @@ if(CSTR_BUILD_DDS)
            COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/cli/readme_commands.py ${CMAKE_SOURCE_DIR}/README.md
                    ${CMAKE_BINARY_DIR}/test-out/readme)
   set_tests_properties(doc.readme_commands PROPERTIES LABELS "doc;integration" RUN_SERIAL TRUE TIMEOUT 900)
+endif()
+
+# Scheduling options (docs/operations.md, "Real-time scheduling"): bad values are refused naming
+# the option, and a missing privilege is one warning that names it (run as nobody; needs root).
+if(CSTR_BUILD_DDS)
+  add_test(NAME cli.cstr-plant.bad_cpus COMMAND cstr-plant --cpus 99)
+  set_tests_properties(cli.cstr-plant.bad_cpus PROPERTIES LABELS cli
+    PASS_REGULAR_EXPRESSION "--cpus = '99' is invalid \\('99' is out of range\\); allowed: a list such as 0,2-3 of CPUs in \\[0, ")
+  add_test(NAME cli.cstr-controller.bad_rt_priority COMMAND cstr-controller --id x --rt-priority 100)
+  set_tests_properties(cli.cstr-controller.bad_rt_priority PROPERTIES LABELS cli
+    PASS_REGULAR_EXPRESSION "--rt-priority: Value 100 not in range 0 to 99")
+  add_test(NAME cli.scheduling.privilege_warning
+           COMMAND sh -c "[ \"$(id -u)\" = 0 ] || exit 77; exec runuser -u nobody -- \"$0\" --rt-priority 40 --seconds 0.1"
+                   $<TARGET_FILE:cstr-wakeup-probe>)
+  set_tests_properties(cli.scheduling.privilege_warning PROPERTIES LABELS cli SKIP_RETURN_CODE 77
+    PASS_REGULAR_EXPRESSION "real-time priority 40 \\(SCHED_FIFO\\) refused: Operation not permitted; it needs CAP_SYS_NICE or RLIMIT_RTPRIO >= 40")
 endif()
