@@ -48,9 +48,8 @@ std::string list(const std::vector<cstr::msg::Event>& events, size_t from) {
 
 TEST_F(Load, DefaultDeploymentHoldsTheLoopOnABusyHostAndStillFailsOverFast) {
   const int hogs = 4 * static_cast<int>(sysconf(_SC_NPROCESSORS_ONLN));
-  const std::string stats = cstr::test::tempDir() + "/plant.json";
   Probe probe(domain_);
-  Process plant("cstr-plant", common({"--setpoint", "1.15", "--stats-out", stats}));
+  Process plant("cstr-plant", common({"--setpoint", "1.15"}));
   Process pid("cstr-controller", common({"--id", "pid", "--algorithm", "pid", "--priority", "10"}));
   Process hybrid("cstr-controller", common({"--id", "hybrid", "--algorithm", "hybrid", "--priority", "5", "--set",
                                             "switching=sat", "--set", "phi=0.5"}));
