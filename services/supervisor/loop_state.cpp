@@ -105,7 +105,7 @@ nlohmann::json controllersJson(const LoopState& l, Clock::time_point now) {
 }
 
 nlohmann::json alarmJson(const Alarm& a, Clock::time_point now) {
-  const double now_s = std::chrono::duration<double>(now.time_since_epoch()).count();
+  const double now_s = steadySeconds(now);
   const auto wall = [&](double t) { return dds::wallNowNs() - static_cast<int64_t>((now_s - t) * 1e9); };
   return {{"id", a.id},
           {"code", a.code},

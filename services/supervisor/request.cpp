@@ -5,7 +5,6 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <algorithm>
 #include <set>
 
 namespace cstr::supervisor {
@@ -44,8 +43,8 @@ std::optional<int> severityLevel(std::string_view name) {
 
 namespace {
 
-bool isIdentifier(std::string_view s) {
-  if (s.empty() || s.size() > 32) return false;
+bool isIdentifier(std::string_view s, std::size_t max_length = 32) {
+  if (s.empty() || s.size() > max_length) return false;
   for (char c : s)
     if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.')) return false;
   return true;
@@ -121,9 +120,7 @@ ParsedRequest parseRequest(const std::string& command, const std::vector<std::st
                            "' is invalid; allowed: info, warning, alarm, critical");
         e.min_severity = *level;
       } else if (key == "code") {
-        if (text.size() > 64 || !std::all_of(text.begin(), text.end(), [](char c) {
-              return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.';
-            }))
+        if (!text.empty() && !isIdentifier(text, 64))
           throw BadRequest("events: code = '" + printable(text) +
                            "' is invalid; allowed: up to 64 characters of [A-Za-z0-9_.-] (a code or its prefix)");
         e.code_prefix = text;
@@ -138,9 +135,7 @@ ParsedRequest parseRequest(const std::string& command, const std::vector<std::st
   } else if (command == "ack") {
     requireCount(command, args, 1, 1, "one argument, the alarm's id or code");
     const auto& a = args[0];
-    if (a.empty() || a.size() > 64 || !std::all_of(a.begin(), a.end(), [](char c) {
-          return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.';
-        }))
+    if (!isIdentifier(a, 64))
       throw BadRequest("ack: alarm '" + printable(a) + "' is invalid; allowed: its id (a number) or its code");
     r.command = AckCmd{a};
   } else if (command == "swap") {
