@@ -534,7 +534,8 @@ TEST_F(SupervisorTest, SupervisorTuneAcceptedAndRefused) {
   auto plant = startPlant();
   auto pid = startController("pid", "pid", 10);
   auto sup = startSupervisor({"--initial-controller", "pid"});
-  ASSERT_TRUE(waitForSteady("pid", {"pid"})) << sup.log();
+  // One controller and no standby: redundancy.lost is raised a second after start-up and holds.
+  ASSERT_TRUE(waitForSteady("pid", {"pid"}, 25s, {"redundancy.lost"})) << sup.log();
 
   int rc = -1;
   const json ok = ctlJson({"tune", "pid", "kp=0.25", "ki=1.0"}, &rc);
