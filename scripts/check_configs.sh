@@ -3,7 +3,7 @@
 #
 # No service has a "validate the config and exit" flag, so each example is proven by running it:
 #  - good:      the executable starts with `--config FILE` on a private DDS domain and runs
-#               cleanly (the plant and the historian for a bounded --duration; the controllers and
+#               cleanly (the plant for a bounded --duration, the historian for bounded --seconds; the controllers and
 #               the supervisor for 2 s, then SIGTERM) and exits 0;
 #  - bad value: the same file with one value out of range (period = -1, silence-periods = 0) or
 #               domain = 999 exits with code 2 and a message naming the key;
@@ -71,7 +71,7 @@ scratch_flags() {
 bounded_flags() {
   case "$1" in
     plant) echo "--duration 1" ;;   # model minutes = 1 s at time-scale 1
-    historian) echo "--duration 2" ;;
+    historian) echo "--seconds 2" ;;   # wall seconds
     *) echo "" ;;
   esac
 }

@@ -5,7 +5,9 @@ supervisor and the historian on a private DDS domain; a scenario driven through 
 controller and the failover, a restart, a swap back); then a summary from the historian's
 audit of the recorded data. Every process is started here, killed by its pid and reaped.
 
-Usage: scripts/demo.py [--build DIR] [--out DIR] [--domain N] [--hold SECONDS]
+Usage: scripts/demo.py [--build DIR] [--out DIR] [--domain N] [--hold SECONDS] [--secure]
+With --secure, every service and cstrctl run with DDS Security on (authentication, access
+control, encryption), with certificates made for this run by scripts/make_certs.sh.
 Exits 0 only if every step did what it must, the record verifies and the audit is written;
 otherwise 1, naming the step that failed.
 """
@@ -30,15 +32,15 @@ def log(msg):
 class Services:
     """Owns the child processes; stop() terminates each by pid and reaps it."""
 
-    def __init__(self, bin_dir, out_dir, domain):
+    def __init__(self, bin_dir, out_dir, domain, security=None):
         self.bin, self.out, self.domain = bin_dir, out_dir, domain
+        self.security = ["--security", security] if security else []
         self.procs = {}
 
     def start(self, name, exe, *args, subcommand=None):
         logf = open(os.path.join(self.out, f"{name}.log"), "a")
-        # cstr-historian takes its options after the subcommand (cstr-historian record --domain N).
         head = [os.path.join(self.bin, exe)] + ([subcommand] if subcommand else [])
-        cmd = head + ["--domain", str(self.domain), *args]
+        cmd = head + ["--domain", str(self.domain), *self.security, *args]
         self.procs[name] = (subprocess.Popen(cmd, stdout=logf, stderr=subprocess.STDOUT), logf)
         log(f"started {name} (pid {self.procs[name][0].pid}): {' '.join(cmd[1:])}")
 
@@ -75,7 +77,8 @@ class Services:
 
 
 def cstrctl(svc, *args, timeout=10, check=True):
-    cmd = [os.path.join(svc.bin, "cstrctl"), "--domain", str(svc.domain), "--timeout", str(timeout), "--json", *args]
+    cmd = [os.path.join(svc.bin, "cstrctl"), "--domain", str(svc.domain), *svc.security, "--timeout", str(timeout),
+           "--json", *args]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout * 3 + 10)
     try:
         reply = json.loads(r.stdout) if r.stdout.strip() else {"ok": False, "message": r.stderr.strip()}
@@ -125,6 +128,8 @@ def run(step):
     ap.add_argument("--out", default=os.path.join(here, "..", "out", "demo"))
     ap.add_argument("--domain", type=int, default=100 + os.getpid() % 100)
     ap.add_argument("--hold", type=float, default=8.0, help="wall seconds per scenario segment")
+    ap.add_argument("--secure", action="store_true",
+                    help="DDS Security on for every participant, certificates from scripts/make_certs.sh")
     args = ap.parse_args()
     if not 0 <= args.domain <= 232:
         sys.exit(f"demo: --domain = {args.domain} is out of range; allowed: [0, 232]")
@@ -133,8 +138,18 @@ def run(step):
     os.makedirs(out, exist_ok=True)
     db = os.path.join(out, "historian.db")
     subprocess.run(["fastdds", "shm", "clean"], capture_output=True)
+    security = None
+    if args.secure:
+        step[0] = "make certificates"
+        security = os.path.join(out, "pki")
+        r = subprocess.run([os.path.join(here, "make_certs.sh"), security, "plant", "pid", "hybrid", "supervisor",
+                            "historian", "cstrctl"], capture_output=True, text=True)
+        if r.returncode != 0:
+            raise DemoFailure(f"scripts/make_certs.sh exited {r.returncode}: {(r.stderr or r.stdout).strip()}")
+        log(f"DDS Security on: certificates and signed permissions in {security}")
+        step[0] = "start-up"
 
-    svc = Services(bin_dir, out, args.domain)
+    svc = Services(bin_dir, out, args.domain, security)
     swaps = []
     try:
         log(f"DDS domain {args.domain}, logs and records in {out}")

@@ -34,7 +34,95 @@ void setupLogging(const std::string& program, const std::string& level) {
   spdlog::set_default_logger(logger);
 }
 
-int runMain(CLI::App& app, int argc, char** argv, const std::function<int()>& body) {
+namespace {
+
+/// Whether `token` is an option of `app` that takes a value in the next token (not --x=v).
+bool takesValue(const CLI::App& app, const std::string& token) {
+  if (token.size() < 2 || token[0] != '-' || token.find('=') != std::string::npos) return false;
+  const CLI::Option* o = app.get_option_no_throw(token);
+  return o != nullptr && o->get_type_size() != 0;
+}
+
+std::string optionName(const std::string& token) { return token.substr(0, token.find('=')); }
+
+/// The keys a config file may hold for `app`: its long option names, without --config itself.
+std::string configKeys(const CLI::App& app) {
+  std::string keys;
+  for (const CLI::Option* o : app.get_options()) {
+    if (o == app.get_config_ptr() || o->get_lnames().empty() || !o->get_configurable()) continue;
+    const std::string& k = o->get_lnames().front();
+    if (k == "help" || k == "version" || k == "config") continue;
+    keys += (keys.empty() ? "" : ", ") + k;
+  }
+  return keys;
+}
+
+/// CLI11 says "INI was not able to parse KEY" of a TOML file's unknown key: name the file, the
+/// key and the keys it may hold instead.
+std::string configErrorMessage(const CLI::App& app, const CLI::ConfigError& e) {
+  static const std::string prefix = "INI was not able to parse ";
+  const std::string what = e.what();
+  if (what.rfind(prefix, 0) != 0) return what;
+  const std::string key = what.substr(prefix.size());
+  const CLI::Option* config = app.get_config_ptr();
+  const std::string file = config != nullptr && !config->results().empty() ? config->results().front() : "";
+  const CLI::App* section = &app;
+  std::string where = "at the top level";
+  if (const auto dot = key.find('.'); dot != std::string::npos) {
+    for (const CLI::App* s : app.get_subcommands([](const CLI::App*) { return true; }))
+      if (s->get_name() == key.substr(0, dot)) {
+        section = s;
+        where = "in [" + s->get_name() + "]";
+      }
+  }
+  std::string subs;
+  for (const CLI::App* s : app.get_subcommands([](const CLI::App*) { return true; }))
+    subs += (subs.empty() ? "" : ", ") + ("[" + s->get_name() + "]");
+  return "config file '" + file + "': key '" + key + "' is unknown; allowed " + where + ": " + configKeys(*section) +
+         (subs.empty() || section != &app ? "" : "; tables: " + subs);
+}
+
+}  // namespace
+
+std::vector<std::string> subcommandOptionsAnywhere(const CLI::App& app, int argc, const char* const* argv) {
+  std::vector<std::string> in(argv, argv + argc);
+  const CLI::App* sub = nullptr;
+  std::size_t at = 0;
+  for (std::size_t i = 1; i < in.size() && sub == nullptr; ++i) {
+    for (const CLI::App* s : app.get_subcommands([](const CLI::App*) { return true; }))
+      if (s->get_name() == in[i]) {
+        sub = s;
+        at = i;
+      }
+    if (sub != nullptr) break;
+    bool value_follows = takesValue(app, in[i]);
+    for (const CLI::App* s : app.get_subcommands([](const CLI::App*) { return true; }))
+      value_follows = value_follows || takesValue(*s, in[i]);
+    if (value_follows) ++i;
+  }
+  if (sub == nullptr) return in;
+  std::vector<std::string> top{in[0]}, rest{in[at]};
+  for (std::size_t i = 1; i < in.size(); ++i) {
+    if (i == at) continue;
+    const std::string name = optionName(in[i]);
+    const bool top_only = name.size() > 1 && name[0] == '-' && app.get_option_no_throw(name) != nullptr &&
+                          sub->get_option_no_throw(name) == nullptr;
+    auto& to = top_only ? top : rest;
+    to.push_back(in[i]);
+    if ((top_only ? takesValue(app, in[i]) : takesValue(*sub, in[i])) && i + 1 < in.size() && i + 1 != at)
+      to.push_back(in[++i]);
+  }
+  top.insert(top.end(), rest.begin(), rest.end());
+  return top;
+}
+
+int runMain(CLI::App& app, int argc, char** argv, const std::function<int()>& body,
+            const ErrorReporter& also_report) {
+  auto report = [&](ExitCode code, const std::string& prefix, const std::string& message, const char* hint) {
+    std::cerr << app.get_name() << ": " << prefix << message << hint;
+    if (also_report) also_report(code, message);
+    return static_cast<int>(code);
+  };
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -43,18 +131,17 @@ int runMain(CLI::App& app, int argc, char** argv, const std::function<int()>& bo
     return app.exit(e);
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
+  } catch (const CLI::ConfigError& e) {
+    return report(ExitCode::BadArguments, "error: ", configErrorMessage(app, e), "\n");
   } catch (const CLI::ParseError& e) {
-    std::cerr << app.get_name() << ": error: " << e.what() << "\n(run with --help for usage)\n";
-    return static_cast<int>(ExitCode::BadArguments);
+    return report(ExitCode::BadArguments, "error: ", e.what(), "\n(run with --help for usage)\n");
   }
   try {
     return body();
   } catch (const ParameterError& e) {
-    std::cerr << app.get_name() << ": error: " << e.what() << "\n";
-    return static_cast<int>(ExitCode::BadArguments);
+    return report(ExitCode::BadArguments, "error: ", e.what(), "\n");
   } catch (const std::exception& e) {
-    std::cerr << app.get_name() << ": fatal: " << e.what() << "\n";
-    return static_cast<int>(ExitCode::Internal);
+    return report(ExitCode::Internal, "fatal: ", e.what(), "\n");
   }
 }
 

@@ -242,6 +242,23 @@ void ControllerService::onMeasurement(Loop& l, const cstr::msg::Measurement& m) 
   ++commands_sent_;
 }
 
+namespace {
+
+/// The named choices a running controller can take: the others change its structure, and are
+/// set at start (--set key=value).
+void requireLiveChoice(Algorithm algorithm, const std::string& key, const std::string& value) {
+  const bool sliding = algorithm == Algorithm::Smc || algorithm == Algorithm::Hybrid;
+  const bool imc = algorithm == Algorithm::ImcPid || algorithm == Algorithm::Hybrid;
+  if ((key == "switching" && sliding) || (key == "preset" && imc)) return;
+  if (key == "switching" || key == "preset")
+    throw ParameterError(key + " does not apply to " + std::string(toString(algorithm)) +
+                         "; switching applies to smc and hybrid, preset to imc-pid and hybrid");
+  throw ParameterError(key + " = '" + value + "' cannot be changed while the controller runs; the live choices " +
+                       "are switching (sign, sat) and preset (paper, derived); restart with --set " + key + "=" + value);
+}
+
+}  // namespace
+
 void ControllerService::onTuning(Loop& l, const cstr::msg::Tuning& t) {
   if (t.controller_id() != config_.id) return;
   auto& s = l.status;
@@ -250,6 +267,11 @@ void ControllerService::onTuning(Loop& l, const cstr::msg::Tuning& t) {
     // Validate the whole set on a copy first: on any error nothing changes.
     ControllerConfig trial = l.control;
     for (const auto& p : t.parameters()) {
+      if (!p.text().empty()) {
+        requireLiveChoice(trial.algorithm, p.name(), p.text());
+        trial.set(p.name(), p.text());
+        continue;
+      }
       requireFinite(p.name(), p.value());
       char text[32];
       std::snprintf(text, sizeof text, "%.17g", p.value());
@@ -261,6 +283,11 @@ void ControllerService::onTuning(Loop& l, const cstr::msg::Tuning& t) {
     for (const auto& p : t.parameters()) {
       if (p.name() == "lambda" || p.name() == "ks" || p.name() == "preset") continue;  // via gains below
       if (p.name() == "kp" || p.name() == "ki" || p.name() == "kd") continue;
+      if (p.name() == "switching") {
+        // The controller's own name for it, the one its status reports and the audit re-applies.
+        l.controller->setParameter("boundary_layer", trial.smc.switching == SwitchingFunction::BoundaryLayer ? 1.0 : 0.0);
+        continue;
+      }
       l.controller->setParameter(p.name(), p.value());
     }
     if (before.kp != after.kp) l.controller->setParameter("kp", after.kp);

@@ -29,6 +29,9 @@ class SupervisorClient {
                                        std::chrono::steady_clock::time_point until);
 
   [[nodiscard]] const std::string& clientId() const noexcept { return client_id_; }
+  [[nodiscard]] const std::string& loop() const noexcept { return loop_; }
+  /// For readers of our own (cstrctl watch takes the plant's measurements directly).
+  [[nodiscard]] dds::Participant& participant() noexcept { return *participant_; }
 
  private:
   std::string loop_;

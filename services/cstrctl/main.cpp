@@ -1,4 +1,5 @@
 // cstrctl: the operator's command line for cstr-supervisor (request/reply over DDS).
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -8,13 +9,16 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <set>
+#include <string_view>
 #include <thread>
 
 #include "client.hpp"
+#include "cstr/controller_factory.hpp"
 #include "cstr/tooling/cli.hpp"
 #include "cstr/tooling/service.hpp"
 #include "cstr/validation.hpp"
 #include "output.hpp"
+#include "watch.hpp"
 
 namespace {
 
@@ -50,6 +54,20 @@ int exitCodeFor(int32_t reply_code) {
     default:
       return static_cast<int>(ExitCode::Internal);
   }
+}
+
+/// With --json, stdout holds exactly one document, whatever happens: {ok, code, message, body},
+/// where code is the exit code cstrctl returns.
+void printJsonError(ExitCode code, const std::string& message) {
+  std::cout << nlohmann::json{{"ok", false}, {"code", static_cast<int>(code)}, {"message", message}, {"body", nullptr}}
+                   .dump(2, ' ', false, nlohmann::json::error_handler_t::replace)
+            << '\n';
+}
+
+bool wantsJson(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i)
+    if (std::string_view(argv[i]) == "--json") return true;
+  return false;
 }
 
 /// A key that tells events apart across polls (the supervisor keeps the newest 1000).
@@ -147,7 +165,23 @@ int main(int argc, char** argv) {
   std::string tune_id;
   std::vector<std::string> tune_params;
   tune->add_option("ID", tune_id, "Controller id")->required();
-  tune->add_option("PARAMS", tune_params, "key=value ...")->required();
+  tune->add_option("PARAMS", tune_params, "key=value ... (a number, or a word for a choice)")->required();
+  tune->footer(
+      "Keys, by algorithm (the controller checks each value and refuses the whole set if one is wrong):\n"
+      "  every algorithm   kp, ki, kd, n (derivative filter), u_min, u_max [1/min, inside the plant's range]\n"
+      "  imc-pid, hybrid   lambda [min] (re-derives kp, ki, kd), preset=paper|derived\n"
+      "  smc, hybrid       c [1/min], k, phi (boundary layer), ks, surface_n, switching=sign|sat\n"
+      "The reply shows each changed parameter's old and new value. Example: cstrctl tune hybrid switching=sat phi=0.3");
+
+  auto* watch = app.add_subcommand("watch", "Live view of the loop until Ctrl-C: C_B and setpoint, D, C_Af, mode, "
+                                           "controllers, alarms, and their trend");
+  cstr::cli::WatchOptions watch_options;
+  watch->add_option("--window", watch_options.window_s, "Trend span [wall s]")
+      ->check(CLI::Range(10.0, 3600.0))
+      ->capture_default_str();
+  watch->add_option("--rate", watch_options.rate_hz, "Screen refreshes per second")
+      ->check(CLI::Range(2.0, 30.0))
+      ->capture_default_str();
 
   // CLI11 reports a mistyped command as "A subcommand is required"; name it instead, since the
   // command is what operators type first.
@@ -159,8 +193,10 @@ int main(int argc, char** argv) {
       found = found || sub->get_name() == argv[1];
     }
     if (!found) {
-      std::cerr << "cstrctl: unknown command '" << argv[1] << "'; the commands are " << known
-                << " (cstrctl --help)\n";
+      const std::string message =
+          "unknown command '" + std::string(argv[1]) + "'; the commands are " + known + " (cstrctl --help)";
+      std::cerr << "cstrctl: " << message << '\n';
+      if (wantsJson(argc, argv)) printJsonError(ExitCode::BadArguments, message);
       return static_cast<int>(cstr::tooling::ExitCode::BadArguments);
     }
   }
@@ -203,43 +239,40 @@ int main(int argc, char** argv) {
           const auto eq = kv.find('=');
           if (eq == std::string::npos || eq == 0)
             throw cstr::ParameterError("tune parameter '" + kv + "' is not key=value");
-          finiteArgument("tune " + kv.substr(0, eq), kv.substr(eq + 1));
+          // A choice (switching=sign) is a word the controller checks; every other value a number.
+          if (!cstr::takesChoice(kv.substr(0, eq))) finiteArgument("tune " + kv.substr(0, eq), kv.substr(eq + 1));
           a.push_back(kv);
         }
       }
       return a;
     };
-    std::vector<std::string> args;
-    try {
-      args = buildArguments();
-    } catch (const cstr::ParameterError& e) {
-      // Scripts reading --json get the local refusal in the same shape as the supervisor's.
-      if (as_json)
-        std::cout << nlohmann::json{{"ok", false}, {"code", 2}, {"message", e.what()}, {"body", nullptr}}.dump(2)
-                  << '\n';
-      throw;
-    }
+    std::vector<std::string> args = buildArguments();
     const auto timeout = std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000.0));
     args.push_back("timeout_ms=" + std::to_string(timeout.count()));
 
-    auto fail = [&](int32_t code, const std::string& message) {
-      if (as_json)
-        std::cout << nlohmann::json{{"ok", false}, {"code", code}, {"message", message}, {"body", nullptr}}.dump(2)
-                  << '\n';
+    auto fail = [&](const std::string& message) {
+      if (as_json) printJsonError(ExitCode::Timeout, message);
       std::cerr << "cstrctl: " << message << '\n';
       return static_cast<int>(ExitCode::Timeout);
     };
 
     cstr::dds::ParticipantOptions po{so.domain, "cstrctl", so.qos_file, so.security_dir};
     cstr::cli::SupervisorClient client(po, loop);
+    if (command == "watch") {
+      // No supervisor needed to start: the trend comes from the plant, and the view says when
+      // the supervisor does not answer.
+      if (as_json) throw cstr::ParameterError("watch draws a screen; it has no --json form");
+      watch_options.domain = so.domain;
+      return cstr::cli::watchLoop(client, watch_options);
+    }
     if (!client.connect(std::chrono::steady_clock::now() + timeout))
-      return fail(3, "no supervisor on domain " + std::to_string(so.domain) + " loop " + loop + " within " +
+      return fail("no supervisor on domain " + std::to_string(so.domain) + " loop " + loop + " within " +
                          seconds(timeout_s) + " s");
     // One extra second past the supervisor's own deadline, so its timeout answer (code 3, with
     // the reason) arrives before we give up on our own.
     const auto reply = client.call(command, args, std::chrono::steady_clock::now() + timeout + std::chrono::seconds(1));
     if (!reply)
-      return fail(3, "no reply from the supervisor of loop " + loop + " on domain " + std::to_string(so.domain) +
+      return fail("no reply from the supervisor of loop " + loop + " on domain " + std::to_string(so.domain) +
                          " within " + seconds(timeout_s + 1.0) + " s");
 
     nlohmann::json body = nlohmann::json::parse(reply->body_json(), nullptr, false);
@@ -248,7 +281,7 @@ int main(int argc, char** argv) {
       return followEvents(client, args, body, as_json, last, timeout);
     if (as_json) {
       std::cout << nlohmann::json{{"ok", reply->ok()},
-                                  {"code", reply->code()},
+                                  {"code", exitCodeFor(reply->code())},
                                   {"message", reply->message()},
                                   {"body", body}}
                        .dump(2, ' ', false, nlohmann::json::error_handler_t::replace)
@@ -259,5 +292,9 @@ int main(int argc, char** argv) {
       std::cerr << "cstrctl: " << (reply->code() == 1 ? "refused: " : "") << reply->message() << '\n';
     }
     return exitCodeFor(reply->code());
+  }, [&](ExitCode code, const std::string& message) {
+    // A refusal before any request (a bad argument, a bad command line) is still one JSON
+    // document on stdout: the flag may not have been parsed yet, so look for it in argv.
+    if (wantsJson(argc, argv)) printJsonError(code, message);
   });
 }

@@ -114,7 +114,8 @@ int main(int argc, char** argv) {
   rec->add_option("--time-scale", rcfg.time_scale, "Model minutes per wall second (as the plant's)")->capture_default_str();
   rec->add_option("--deadline-periods", rcfg.deadline_periods, "Command deadline and lease in periods (as the plant's)")
       ->capture_default_str();
-  rec->add_option("--duration", rcfg.duration_s, "Stop after this many wall seconds (0 = until SIGINT/SIGTERM)")
+  // Wall seconds, named so: --duration is model minutes in the plant.
+  rec->add_option("--seconds", rcfg.duration_s, "Stop after this many wall seconds (0 = until SIGINT/SIGTERM)")
       ->capture_default_str();
   rec->add_option("--anchor-interval", rcfg.anchor_interval_s,
                   "Publish the chain head as an event this often [wall s]")
@@ -138,7 +139,10 @@ int main(int argc, char** argv) {
   auto* rep = app.add_subcommand("replay", "Republish a recorded window over DDS on another domain");
   cstr::tooling::ServiceOptions pso;
   cstr::tooling::addServiceOptions(*rep, pso);
-  rep->get_option("--domain")->required()->description("DDS domain to replay on (required; never the recorded one)");
+  rep->get_option("--domain")
+      ->required()
+      ->default_str("")  // no default to show: it must be given
+      ->description("DDS domain to replay on (required; never the recorded one)");
   Common pc;
   h::ReplayConfig pcfg;
   std::string rate = "1";
@@ -184,7 +188,8 @@ int main(int argc, char** argv) {
   h::AuditOptions acfg;
   bool no_png = false;
   addReadOptions(aud, ac);
-  aud->add_option("--out", acfg.out_dir, "Output directory")->capture_default_str();
+  // --out-dir as in cstr-sim; --out, its first name, still works.
+  aud->add_option("--out-dir,--out", acfg.out_dir, "Output directory")->capture_default_str();
   aud->add_option("--name", acfg.name, "Report file name stem")->capture_default_str();
   aud->add_option("--tolerance", acfg.reexec.abs_tol, "Re-execution: absolute tolerance on u [1/min]")->capture_default_str();
   aud->add_option("--rel-tolerance", acfg.reexec.rel_tol, "Re-execution: relative tolerance on u")->capture_default_str();
@@ -217,7 +222,11 @@ int main(int argc, char** argv) {
   for (auto* sub : app.get_subcommands([](CLI::App*) { return true; }))
     sub->set_version_flag("--version", std::string("cstr-historian ") + cstr::kVersion);
 
-  return cstr::tooling::runMain(app, argc, argv, [&]() -> int {
+  // `cstr-historian --db x verify` and `cstr-historian verify --db x` mean the same, as in cstrctl.
+  std::vector<std::string> args = cstr::tooling::subcommandOptionsAnywhere(app, argc, argv);
+  std::vector<char*> arg_ptrs;
+  for (auto& a : args) arg_ptrs.push_back(a.data());
+  return cstr::tooling::runMain(app, static_cast<int>(arg_ptrs.size()), arg_ptrs.data(), [&]() -> int {
     cstr::tooling::setupLogging("cstr-historian", rec->parsed() ? rso.log_level : rep->parsed() ? pso.log_level : log_level);
     try {
       if (rec->parsed()) {

@@ -55,7 +55,10 @@ cstr::msg::Severity parseSeverity(std::string_view s) {
 // gives back the same bits.
 std::string parametersJson(const std::vector<cstr::msg::Parameter>& ps) {
   ordered_json j = ordered_json::object();
-  for (const auto& p : ps) j[p.name()] = p.value();
+  for (const auto& p : ps) {
+    if (p.text().empty()) j[p.name()] = p.value();
+    else j[p.name()] = p.text();  // a named choice: recorded as the word the operator sent
+  }
   return j.dump();
 }
 std::vector<cstr::msg::Parameter> parseParameters(std::string_view text) {
@@ -65,6 +68,7 @@ std::vector<cstr::msg::Parameter> parseParameters(std::string_view text) {
   for (const auto& [k, v] : j.items()) {
     cstr::msg::Parameter p;
     p.name(k);
+    if (v.is_string()) p.text(v.get<std::string>());
     p.value(v.is_number() ? v.get<double>() : std::nan(""));
     out.push_back(p);
   }

@@ -152,8 +152,9 @@ nlohmann::json eventsJson(const LoopState& l, std::size_t last, int min_severity
     list.push_back({{"source", e.source()},
                     {"seq", e.seq()},
                     {"wall_time_ns", e.wall_time_ns()},
-                    {"model_time", e.model_time()},
-                    {"sample", e.sample()},
+                    // Not tied to a sample (-1 and 0 on the wire): absent, so null in JSON.
+                    {"model_time", e.model_time() < 0.0 ? nlohmann::json() : nlohmann::json(e.model_time())},
+                    {"sample", e.sample() == 0 ? nlohmann::json() : nlohmann::json(e.sample())},
                     {"severity", severityName(e.severity())},
                     {"code", e.code()},
                     {"text", e.text()},

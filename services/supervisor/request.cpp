@@ -1,5 +1,7 @@
 #include "request.hpp"
 
+#include "cstr/controller_factory.hpp"
+
 #include <cctype>
 #include <cerrno>
 #include <cmath>
@@ -167,7 +169,14 @@ ParsedRequest parseRequest(const std::string& command, const std::vector<std::st
         throw BadRequest("tune: '" + printable(args[i]) + "' is not key=value");
       if (!isIdentifier(key)) throw BadRequest("tune: parameter name '" + printable(key) + "' is invalid");
       if (!seen.insert(key).second) throw BadRequest("tune: parameter '" + key + "' is given twice");
-      t.parameters.emplace_back(key, finiteNumber("tune: value of " + key, text));
+      // A choice key takes a word, which the controller checks; every other key a finite number.
+      if (!cstr::takesChoice(key)) {
+        t.parameters.push_back({key, finiteNumber("tune: value of " + key, text), ""});
+      } else if (isIdentifier(text)) {
+        t.parameters.push_back({key, 0.0, text});
+      } else {
+        throw BadRequest("tune: value of " + key + " '" + printable(text) + "' is not a word");
+      }
     }
     r.command = std::move(t);
   } else {

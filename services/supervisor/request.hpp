@@ -36,9 +36,15 @@ struct SetpointCmd {
 struct DisturbCmd {
   double caf = 0.0;  // C_Af [mol/L]
 };
+/// One parameter of a tuning request: a number, or a named choice (switching=sign).
+struct TuneValue {
+  std::string name;
+  double value = 0.0;
+  std::string text;  // the choice; empty for a number
+};
 struct TuneCmd {
   std::string controller;
-  std::vector<std::pair<std::string, double>> parameters;
+  std::vector<TuneValue> parameters;
 };
 using Command =
     std::variant<StatusCmd, ControllersCmd, EventsCmd, AlarmsCmd, AckCmd, SwapCmd, SetpointCmd, DisturbCmd, TuneCmd>;

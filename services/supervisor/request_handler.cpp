@@ -218,18 +218,32 @@ void SupervisorService::handleTune(LoopState& l, const cstr::msg::Request& r, co
   if (!target->alive)
     return refuse(l, r, "tune.refused",
                   "controller '" + c.controller + "' is not alive; known: " + l.knownControllers());
+  // The controller checks its own ranges; the loop's actuator range is the supervisor's to know:
+  // a controller limit outside it would be clipped by the plant (or refused) without a word.
+  for (const auto& p : c.parameters) {
+    if (!p.text.empty()) continue;
+    if (p.name == "u_max" && !(p.value > 0.0 && p.value <= config_.u_max))
+      return refuse(l, r, "tune.refused",
+                    "u_max = " + fmt(p.value) + " 1/min is outside the loop's input range; allowed: (0, " +
+                        fmt(config_.u_max) + "] 1/min (the plant's limit, supervisor --u-max)");
+    if (p.name == "u_min" && !(p.value >= 0.0 && p.value < config_.u_max))
+      return refuse(l, r, "tune.refused",
+                    "u_min = " + fmt(p.value) + " 1/min is outside the loop's input range; allowed: [0, " +
+                        fmt(config_.u_max) + ") 1/min");
+  }
   supersede(l.id, Pending::Kind::Tune, r, c.controller);
   cstr::msg::Tuning t;
   t.loop_id(l.id);
   t.controller_id(c.controller);
   t.request_id(nextTuneId());
   std::string list;
-  for (const auto& [name, value] : c.parameters) {
+  for (const auto& p : c.parameters) {
     cstr::msg::Parameter param;
-    param.name(name);
-    param.value(value);
+    param.name(p.name);
+    param.value(p.value);
+    param.text(p.text);
     t.parameters().push_back(param);
-    list += (list.empty() ? "" : " ") + name + "=" + fmt(value, 10);
+    list += (list.empty() ? "" : " ") + p.name + "=" + (p.text.empty() ? fmt(p.value, 10) : p.text);
   }
   tuning_out_->write(t);
   events_->raise(l.id, Severity::SEVERITY_INFO, "tune.forwarded",
@@ -239,6 +253,7 @@ void SupervisorService::handleTune(LoopState& l, const cstr::msg::Request& r, co
   Pending q(Pending::Kind::Tune, l.id, r, now, p.timeout);
   q.controller = c.controller;
   q.tune_id = t.request_id();
+  for (const auto& p : target->status.parameters()) q.parameters_before.emplace_back(p.name(), p.value());
   pending_.push_back(std::move(q));
 }
 
@@ -296,17 +311,29 @@ void SupervisorService::completeOnStatus(Clock::time_point now) {
       continue;
     }
     const bool ok = c->status.last_request_ok();
-    const std::string text = "'" + q.controller + "' " + (ok ? "applied the tuning: " : "refused the tuning: ") +
-                             c->status.last_request_message();
+    std::string text = "'" + q.controller + "' " + (ok ? "applied the tuning: " : "refused the tuning: ") +
+                       c->status.last_request_message();
+    // Old and new value of every parameter the tuning changed, as the controller reports them.
+    nlohmann::json params = nlohmann::json::object();
+    nlohmann::json changed = nlohmann::json::object();
+    std::string changes;
+    for (const auto& p : c->status.parameters()) {
+      params[p.name()] = p.value();
+      for (const auto& [name, old] : q.parameters_before)
+        if (name == p.name() && old != p.value()) {
+          changed[name] = {{"old", old}, {"new", p.value()}};
+          changes += (changes.empty() ? "" : ", ") + name + " " + fmt(old, 10) + " -> " + fmt(p.value(), 10);
+        }
+    }
+    if (ok && !changes.empty()) text += " (" + changes + ")";
     events_->raise(q.loop, ok ? Severity::SEVERITY_INFO : Severity::SEVERITY_WARNING, "tune.result",
                    text + " (tuning request " + std::to_string(q.tune_id) + ")");
-    nlohmann::json params = nlohmann::json::object();
-    for (const auto& p : c->status.parameters()) params[p.name()] = p.value();
     reply(q.loop, q.client, q.request_id, ok ? ReplyCode::Ok : ReplyCode::Refused, text,
           {{"controller", q.controller},
            {"ok", ok},
            {"message", c->status.last_request_message()},
            {"parameters", params},
+           {"changed", changed},
            {"elapsed_ms", elapsedMs(q.started, now)}});
     it = pending_.erase(it);
   }

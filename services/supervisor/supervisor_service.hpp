@@ -72,6 +72,7 @@ class SupervisorService {
     double value = 0.0;      // setpoint or C_Af
     uint64_t tune_id = 0;    // Tuning.request_id we forwarded
     double u_before = 0.0;   // swap: the input in force when it was requested
+    std::vector<std::pair<std::string, double>> parameters_before;  // tune: as the controller reported them
   };
 
   // Inputs (supervisor_service.cpp).

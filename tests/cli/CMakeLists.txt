@@ -56,6 +56,25 @@ if(CSTR_BUILD_DDS)
                    --out ${CMAKE_BINARY_DIR}/test-out/demo)
   set_tests_properties(demo.short PROPERTIES LABELS "demo;integration" RUN_SERIAL TRUE TIMEOUT 300
                        PASS_REGULAR_EXPRESSION "record verified.*audit report: .*audit.md.*trend plot: .*\\.png")
+  # The same with DDS Security on everywhere (docs/reliability.md, "Security").
+  add_test(NAME demo.secure
+           COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/scripts/demo.py --build ${CMAKE_BINARY_DIR} --hold 1 --secure
+                   --out ${CMAKE_BINARY_DIR}/test-out/demo-secure)
+  set_tests_properties(demo.secure PROPERTIES LABELS "demo;integration" RUN_SERIAL TRUE TIMEOUT 300
+                       PASS_REGULAR_EXPRESSION "DDS Security on.*record verified.*audit report: .*audit.md")
+endif()
+
+# The shared command-line grammar: options in any position, config-file errors, --json's one
+# document and its exit code, tune's keys (tests/cli/cli_contract.py).
+if(CSTR_BUILD_DDS)
+  add_test(NAME cli.contract COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/cli/cli_contract.py ${CMAKE_BINARY_DIR}/bin)
+  set_tests_properties(cli.contract PROPERTIES LABELS cli TIMEOUT 180)
+endif()
+
+# cstrctl watch in a pseudo-terminal against real services: it draws, refreshes, quits on Ctrl-C.
+if(CSTR_BUILD_DDS)
+  add_test(NAME cli.watch_pty COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/cli/watch_pty.py ${CMAKE_BINARY_DIR}/bin)
+  set_tests_properties(cli.watch_pty PROPERTIES LABELS "cli;integration" TIMEOUT 120)
 endif()
 
 # Doc test: every shell block of README.md runs as written (tests/cli/readme_commands.py).

@@ -30,7 +30,7 @@ if(CSTR_BUILD_DDS)
   # The supervisor's request language (cstrctl -> cstr/request): pure, compiled in directly.
   set(request_src ${CMAKE_SOURCE_DIR}/services/supervisor/request.cpp)
   if(EXISTS ${request_src})
-    cstr_fuzz_target(supervisor_request SOURCES ${request_src})
+    cstr_fuzz_target(supervisor_request SOURCES ${request_src} LIBS cstr_core)
     target_include_directories(fuzz_replay_supervisor_request PRIVATE ${CMAKE_SOURCE_DIR}/services/supervisor)
     if(CSTR_FUZZ)
       target_include_directories(fuzz_supervisor_request PRIVATE ${CMAKE_SOURCE_DIR}/services/supervisor)

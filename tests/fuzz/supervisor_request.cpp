@@ -37,8 +37,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       std::abort();
     if (const auto* t = std::get_if<sup::TuneCmd>(&r.command)) {
       if (t->parameters.empty()) std::abort();
-      for (const auto& [k, v] : t->parameters)
-        if (k.empty() || !std::isfinite(v)) std::abort();
+      // Every value is a finite number or a word (a named choice), never both, never neither.
+      for (const auto& p : t->parameters)
+        if (p.name.empty() || !std::isfinite(p.value) || (!p.text.empty() && p.value != 0.0)) std::abort();
     }
   } catch (const sup::BadRequest& e) {
     if (std::string(e.what()).empty()) std::abort();  // every refusal says why

@@ -810,7 +810,7 @@ TEST_F(Historian, MissingCorruptOrForeignFilesAreRefusedAndLeftUntouched) {
         {"export", "--db", c.file, "--topic", "setpoint", "--csv", path("x.csv"), "--overwrite"},
         {"audit", "--db", c.file, "--out", path("x-audit"), "--no-png"},
         {"replay", "--db", c.file, "--domain", std::to_string(domain_), "--probe", "0"},
-        {"record", "--db", c.file, "--domain", std::to_string(domain_), "--duration", "1"}};
+        {"record", "--db", c.file, "--domain", std::to_string(domain_), "--seconds", "1"}};
     for (const auto& args : commands) {
       const auto r = historian(args);
       EXPECT_NE(r.exit_code, 0) << args[0] << " on " << c.file;
@@ -823,7 +823,7 @@ TEST_F(Historian, MissingCorruptOrForeignFilesAreRefusedAndLeftUntouched) {
   const auto missing = historian({"verify", "--db", path("nope.db")});
   EXPECT_EQ(missing.exit_code, 2);
   EXPECT_NE(missing.error.find("nope.db"), std::string::npos) << missing.error;
-  const auto nodir = historian({"record", "--db", path("no/such/dir.db"), "--domain", std::to_string(domain_), "--duration", "1"});
+  const auto nodir = historian({"record", "--db", path("no/such/dir.db"), "--domain", std::to_string(domain_), "--seconds", "1"});
   EXPECT_NE(nodir.exit_code, 0);
   EXPECT_NE(nodir.error.find("does not exist"), std::string::npos) << nodir.error;
   EXPECT_FALSE(fs::exists(path("no")));

@@ -533,20 +533,55 @@ TEST_F(SupervisorTest, SupervisorSwapsPidHybridPidBumplessWithUnbrokenSamples) {
 TEST_F(SupervisorTest, SupervisorTuneAcceptedAndRefused) {
   auto plant = startPlant();
   auto pid = startController("pid", "pid", 10);
+  auto hybrid = startController("hybrid", "hybrid", 5);
   auto sup = startSupervisor({"--initial-controller", "pid"});
-  // One controller and no standby: redundancy.lost is raised a second after start-up and holds.
-  ASSERT_TRUE(waitForSteady("pid", {"pid"}, 25s, {"redundancy.lost"})) << sup.log();
+  ASSERT_TRUE(waitForSteady("pid", {"pid", "hybrid"})) << sup.log();
+  auto parametersOf = [&](const std::string& id) {
+    const json reply = ctlJson({"controllers"});
+    for (const auto& c : reply["body"]["controllers"])
+      if (c["id"] == id) return c["parameters"];
+    return json();
+  };
+  const double kp_before = parametersOf("pid")["kp"].get<double>();
 
   int rc = -1;
   const json ok = ctlJson({"tune", "pid", "kp=0.25", "ki=1.0"}, &rc);
   EXPECT_EQ(rc, 0) << ok.dump();
   EXPECT_EQ(ok["body"]["ok"], true);
   EXPECT_EQ(ok["body"]["parameters"]["kp"], 0.25);
-  const json cs = ctlJson({"controllers"});
-  EXPECT_EQ(cs["body"]["controllers"][0]["parameters"]["kp"], 0.25);
-  EXPECT_EQ(cs["body"]["controllers"][0]["parameters"]["ki"], 1.0);
+  // The reply shows what changed, old and new.
+  EXPECT_DOUBLE_EQ(ok["body"]["changed"]["kp"]["old"].get<double>(), kp_before) << ok.dump();
+  EXPECT_EQ(ok["body"]["changed"]["kp"]["new"], 0.25);
+  EXPECT_NE(ok["message"].get<std::string>().find("kp "), std::string::npos) << ok["message"];
+  EXPECT_EQ(parametersOf("pid")["kp"], 0.25);
+  EXPECT_EQ(parametersOf("pid")["ki"], 1.0);
 
-  auto r = ctl({"tune", "pid", "kp=-1"});
+  // A named choice travels as a word, and the controller applies it live.
+  ASSERT_EQ(parametersOf("hybrid")["boundary_layer"], 0.0);  // the paper's sgn by default
+  const json choice = ctlJson({"tune", "hybrid", "switching=sat", "phi=0.3"}, &rc);
+  EXPECT_EQ(rc, 0) << choice.dump();
+  EXPECT_EQ(choice["body"]["changed"]["boundary_layer"]["old"], 0.0) << choice.dump();
+  EXPECT_EQ(choice["body"]["changed"]["boundary_layer"]["new"], 1.0) << choice.dump();
+  EXPECT_EQ(parametersOf("hybrid")["boundary_layer"], 1.0);
+  EXPECT_EQ(parametersOf("hybrid")["phi"], 0.3);
+  auto r = ctl({"tune", "hybrid", "switching=bangbang"});
+  EXPECT_EQ(r.exit_code, 1) << r.error;
+  EXPECT_NE(r.error.find("allowed: sign, sat"), std::string::npos) << r.error;
+  r = ctl({"tune", "pid", "switching=sat"});
+  EXPECT_EQ(r.exit_code, 1) << r.error;
+  EXPECT_NE(r.error.find("switching does not apply to pid"), std::string::npos) << r.error;
+  r = ctl({"tune", "pid", "anti_windup=none"});
+  EXPECT_EQ(r.exit_code, 1) << r.error;
+  EXPECT_NE(r.error.find("cannot be changed while the controller runs"), std::string::npos) << r.error;
+
+  // The controller's limits must lie inside the plant's (supervisor --u-max, 5 by default).
+  r = ctl({"tune", "pid", "u_max=100"});
+  EXPECT_EQ(r.exit_code, 1) << r.error;
+  EXPECT_NE(r.error.find("u_max = 100 1/min is outside the loop's input range; allowed: (0, 5]"), std::string::npos)
+      << r.error;
+  EXPECT_EQ(parametersOf("pid")["u_max"], 5.0);
+
+  r = ctl({"tune", "pid", "kp=-1"});
   EXPECT_EQ(r.exit_code, 1) << r.error;
   EXPECT_NE(r.error.find("kp"), std::string::npos) << r.error;
   r = ctl({"tune", "pid", "no_such_gain=1"});
@@ -560,7 +595,7 @@ TEST_F(SupervisorTest, SupervisorTuneAcceptedAndRefused) {
   r = ctl({"tune", "pid", "kp"});
   EXPECT_EQ(r.exit_code, 2);
   // A refused set changed nothing.
-  EXPECT_EQ(ctlJson({"controllers"})["body"]["controllers"][0]["parameters"]["kp"], 0.25);
+  EXPECT_EQ(parametersOf("pid")["kp"], 0.25);
   const json ev = ctlJson({"events", "--last", "200"});
   EXPECT_TRUE(hasEvent(ev, "tune.forwarded"));
   EXPECT_TRUE(hasEvent(ev, "tune.result"));

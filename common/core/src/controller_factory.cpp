@@ -83,6 +83,10 @@ void ControllerConfig::set(std::string_view key, std::string_view value) {
   }
 }
 
+bool takesChoice(std::string_view key) noexcept {
+  return key == "preset" || key == "switching" || key == "derivative_on" || key == "anti_windup";
+}
+
 void ControllerConfig::validate() const {
   requirePositive("lambda", lambda);
   requireNonNegative("ks", ks);

@@ -38,6 +38,10 @@ struct ControllerConfig {
   void validate() const;
 };
 
+/// Whether `key` takes a word (preset, switching, derivative_on, anti_windup) rather than a
+/// number: clients check a value's form with it before anything is sent.
+[[nodiscard]] bool takesChoice(std::string_view key) noexcept;
+
 /// The PID gains the config resolves to (the continuous part for smc/hybrid).
 PidGains resolveGains(const ControllerConfig& c);
 

@@ -4,6 +4,7 @@
 #include <CLI/CLI.hpp>
 #include <functional>
 #include <string>
+#include <vector>
 
 namespace cstr::tooling {
 
@@ -21,7 +22,18 @@ void addCommonOptions(CLI::App& app, std::string& log_level);
 /// Sets spdlog's level and a pattern with timestamp and process name; logs go to stderr.
 void setupLogging(const std::string& program, const std::string& level);
 
+/// Options in any position, as cstrctl takes them: CLI11 binds an option to the command it
+/// follows, so `tool --db x verify` would be refused. Returns argv with the tokens that precede
+/// the subcommand's name moved after it, and the top-level-only options (--config FILE) moved
+/// before it, wherever they were given. Without a subcommand, argv is returned unchanged.
+std::vector<std::string> subcommandOptionsAnywhere(const CLI::App& app, int argc, const char* const* argv);
+
+/// Called with the exit code and the message of an error runMain maps, before it returns, so a
+/// tool can also report it in its own format (cstrctl --json).
+using ErrorReporter = std::function<void(ExitCode, const std::string& message)>;
+
 /// Runs body() with CLI and parameter errors mapped to exit codes and printed as one line.
-int runMain(CLI::App& app, int argc, char** argv, const std::function<int()>& body);
+int runMain(CLI::App& app, int argc, char** argv, const std::function<int()>& body,
+            const ErrorReporter& also_report = {});
 
 }  // namespace cstr::tooling

@@ -1,0 +1,117 @@
+#!/usr/bin/env python3
+"""The command-line grammar every executable shares (docs/operations.md), checked case by case.
+
+Each case runs one command and asserts its exit code and what it printed. Run by ctest as
+cli.contract with the build's bin/ directory; no supervisor runs, so cstrctl's requests time out.
+"""
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+BIN = Path(sys.argv[1])
+failures = []
+
+
+def run(exe, *args, cwd=None):
+    r = subprocess.run([str(BIN / exe), *args], capture_output=True, text=True, timeout=60, cwd=cwd)
+    return r.returncode, r.stdout, r.stderr
+
+
+def check(name, ok, detail=""):
+    print(("ok    " if ok else "FAIL  ") + name)
+    if not ok:
+        failures.append(name)
+        print("      " + detail.replace("\n", "\n      ")[:2000])
+
+
+def expect(name, exe, args, code, stdout=None, stderr=None, one_json=False):
+    """Runs exe args; checks the exit code, regexes on stdout/stderr, and that stdout is one JSON
+    document whose "code" is the exit code. Returns the parsed document (or None)."""
+    rc, out, err = run(exe, *args)
+    detail = f"$ {exe} {' '.join(args)}\nexit {rc}\nstdout: {out}\nstderr: {err}"
+    good = rc == code
+    good = good and (stdout is None or re.search(stdout, out, re.S) is not None)
+    good = good and (stderr is None or re.search(stderr, err, re.S) is not None)
+    doc = None
+    if one_json:
+        try:
+            doc = json.loads(out)  # raises on no document, and on two documents
+            good = good and doc.get("code") == rc and doc.get("ok") is (rc == 0)
+        except (json.JSONDecodeError, AttributeError):
+            good = False
+    check(name, good, detail)
+    return doc
+
+
+with tempfile.TemporaryDirectory() as tmp:
+    tmp = Path(tmp)
+    domain = str(100 + os.getpid() % 100)  # nobody answers on it: cstrctl times out
+
+    # cstr-historian: options in any position, as in cstrctl.
+    db = str(tmp / "h.db")
+    expect("historian bench makes a chained file", "cstr-historian", ["bench", "--out", db, "--rows", "200"], 0)
+    before = expect("historian verify --db X", "cstr-historian", ["verify", "--db", db, "--json"], 0, stdout='"ok": true')
+    expect("historian --db X verify (option before the subcommand)", "cstr-historian", ["--db", db, "verify", "--json"],
+           0, stdout='"ok": true')
+    expect("historian --log-level warn --db X verify", "cstr-historian", ["--log-level", "warn", "--db", db, "verify"], 0)
+    expect("historian --domain before record is accepted", "cstr-historian",
+           ["--domain", domain, "record", "--db", str(tmp / "r.db"), "--seconds", "0.5"], 0, stdout=r'"samples":\s*\d+')
+
+    # Config files: read wherever --config stands; a bad key names the file, the key and the keys.
+    bad_value = tmp / "bad-value.toml"
+    bad_value.write_text("[record]\ncommit-ms = -5\n")
+    for where, args in (("before", ["--config", str(bad_value), "record", "--db", db]),
+                        ("after", ["record", "--db", db, "--config", str(bad_value)])):
+        expect(f"historian --config {where} record is read (a bad value is refused)", "cstr-historian", args, 2,
+               stderr=r"commit_ms = -5 is out of range")
+    unknown = tmp / "unknown.toml"
+    unknown.write_text("[record]\nno-such-key = 1\n")
+    expect("historian config: unknown key named with the allowed keys", "cstr-historian",
+           ["record", "--config", str(unknown), "--db", db], 2,
+           stderr=r"config file '.*unknown\.toml': key 'record\.no-such-key' is unknown; allowed in \[record\]: .*"
+                  r"commit-ms.*seconds")
+    top = tmp / "top.toml"
+    top.write_text("no-such-key = 1\n")
+    expect("plant config: unknown key at the top level", "cstr-plant", ["--config", str(top)], 2,
+           stderr=r"key 'no-such-key' is unknown; allowed at the top level: .*period")
+
+    # Help texts: what is required has no default to show; the audit names its directory --out-dir.
+    expect("historian replay --help shows no default for the required --domain", "cstr-historian",
+           ["replay", "--help"], 0, stdout=r"--domain INT:INT in \[0 - 232\] REQUIRED")
+    rc, out, _ = run("cstr-historian", "replay", "--help")
+    check("historian replay --help: no '=0' on --domain", "=0 REQUIRED" not in out, out)
+    expect("historian audit --out-dir", "cstr-historian", ["audit", "--help"], 0, stdout=r"--out-dir,--out")
+    expect("historian record --seconds is wall seconds", "cstr-historian", ["record", "--help"], 0,
+           stdout=r"--seconds FLOAT.*wall seconds")
+
+    # cstrctl --json: exactly one JSON document on stdout, its code the exit code.
+    ctl = ["--domain", domain]
+    expect("cstrctl no supervisor: exit 4, JSON code 4", "cstrctl", ctl + ["--timeout", "1", "status", "--json"], 4,
+           stderr="no supervisor", one_json=True)
+    expect("cstrctl parse error (missing --caf) is JSON", "cstrctl", ctl + ["disturb", "--json"], 2, one_json=True)
+    expect("cstrctl bad --timeout is JSON", "cstrctl", ctl + ["--timeout", "0.01", "status", "--json"], 2,
+           one_json=True)
+    doc = expect("cstrctl --caf 200 is a bad argument (exit 2), one JSON document", "cstrctl",
+                 ctl + ["disturb", "--caf", "200", "--json"], 2, stderr=r"allowed: \[0, 100\]", one_json=True)
+    check("cstrctl JSON error has the message", doc is not None and "allowed: [0, 100]" in doc.get("message", ""),
+          str(doc))
+    expect("cstrctl unknown command is JSON", "cstrctl", ["frobnicate", "--json"], 2, one_json=True)
+    expect("cstrctl setpoint -1 is invalid, not unreachable", "cstrctl", ctl + ["setpoint", "-1"], 2,
+           stderr=r"out of range; allowed: >= 0")
+
+    # cstrctl tune: words for choices, numbers for the rest, the keys in --help.
+    expect("cstrctl tune switching=sign passes the client's checks", "cstrctl",
+           ctl + ["--timeout", "1", "tune", "hybrid", "switching=sign"], 4, stderr="no supervisor")
+    expect("cstrctl tune kp=abc is a bad argument", "cstrctl", ctl + ["tune", "pid", "kp=abc"], 2,
+           stderr=r"tune kp = 'abc' is not a number")
+    expect("cstrctl tune --help lists the keys", "cstrctl", ["tune", "--help"], 0,
+           stdout=r"kp, ki, kd.*lambda.*preset=paper\|derived.*switching=sign\|sat")
+
+if failures:
+    print(f"{len(failures)} case(s) failed: " + "; ".join(failures))
+    sys.exit(1)
+print("all cases passed")
