@@ -77,7 +77,16 @@ class Writer {
   bool setStrength(int32_t strength) {
     eprosima::fastdds::dds::DataWriterQos qos = writer_->get_qos();
     qos.ownership_strength().value = static_cast<uint32_t>(strength);
-    return writer_->set_qos(qos) == ReturnCode_t::RETCODE_OK;
+    if (participant_.options().security_dir.empty()) return writer_->set_qos(qos) == ReturnCode_t::RETCODE_OK;
+    // With DDS Security on, Fast DDS 2.9.1 does not pass a writer's changed strength to readers
+    // already matched, so a swap would never reach the plant (docs/reliability.md, "Security").
+    // A new writer with the new strength is matched afresh; the old one goes once it exists.
+    auto* fresh = participant_.publisher()->create_datawriter(writer_->get_topic(), qos, &listener_,
+                                                              eprosima::fastdds::dds::StatusMask::all());
+    if (fresh == nullptr) return false;
+    participant_.publisher()->delete_datawriter(writer_);
+    writer_ = fresh;
+    return true;
   }
   /// Blocks until at least n readers matched or the timeout passes.
   bool waitForMatched(int n, std::chrono::milliseconds timeout) const {
