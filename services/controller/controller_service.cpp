@@ -194,7 +194,7 @@ void ControllerService::onMeasurement(Loop& l, const cstr::msg::Measurement& m) 
   if (!std::isfinite(r) || !std::isfinite(y) || !std::isfinite(m.u_applied())) return;
   const bool applied_mine = m.applied_controller() == config_.id;
   if (!l.initialized) {
-    l.controller->activate(m.u_applied(), r, y);
+    l.controller->activate(m.u_applied(), r, {y, m.c_a()});
     l.initialized = true;
   } else if (tracksAppliedInput(applied_mine, m.mode() == cstr::msg::PLANT_NORMAL)) {
     // Bumpless by construction: continue from the input in force when someone else supplied it.
@@ -220,7 +220,7 @@ void ControllerService::onMeasurement(Loop& l, const cstr::msg::Measurement& m) 
 
   double u = m.u_applied();
   try {
-    u = l.controller->update(r, y, dt);
+    u = l.controller->update(r, {y, m.c_a()}, dt);
   } catch (const std::exception& e) {
     events_->raise(l.id, cstr::msg::SEVERITY_CRITICAL, "controller.fault", e.what(), 0.0, m.seq());
     setRole(l, cstr::msg::ROLE_FAULT, e.what());

@@ -297,6 +297,7 @@ TEST(HistorianCore, ReexecutionExplainsADelayedLoopExactly) {
     m.writer = plant_writer;
     m.seq = k;
     m.model_time = t;
+    m.c_a = plant->state().ca;
     m.c_b = plant->output();
     m.setpoint = s.spec.setpoint.at(t);
     m.u_applied = u;
@@ -304,7 +305,7 @@ TEST(HistorianCore, ReexecutionExplainsADelayedLoopExactly) {
     m.applied_controller = applied_by;
     m.mode = applied_by.empty() ? "STARTING" : "NORMAL";
     loop.measurements.push_back(m);
-    if (k == 0) controller->activate(m.u_applied, m.setpoint, m.c_b);
+    if (k == 0) controller->activate(m.u_applied, m.setpoint, {m.c_b, m.c_a});
     else if (cstr::tracksAppliedInput(m.applied_controller == "pid", m.mode == "NORMAL"))
       controller->align(m.u_applied);
     h::CommandRow c;
@@ -312,7 +313,7 @@ TEST(HistorianCore, ReexecutionExplainsADelayedLoopExactly) {
     c.writer = command_writer;
     c.answers_seq = k;
     // dt from the recorded model times, as cstr-controller computes it.
-    c.u = controller->update(m.setpoint, m.c_b, k == 0 ? s.spec.dt : t - loop.measurements[k - 1].model_time);
+    c.u = controller->update(m.setpoint, {m.c_b, m.c_a}, k == 0 ? s.spec.dt : t - loop.measurements[k - 1].model_time);
     c.controller_id = "pid";
     c.active = true;
     loop.commands.push_back(c);

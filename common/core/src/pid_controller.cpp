@@ -33,10 +33,6 @@ void PidController::reset() {
   has_previous_ = false;
 }
 
-void PidController::activate(double u_in_force, double setpoint, double measurement) {
-  activateWithOffset(u_in_force, setpoint, measurement, 0.0);
-}
-
 void PidController::activateWithOffset(double u_in_force, double setpoint, double measurement, double offset) {
   const double e = setpoint - measurement;
   previous_signal_ = params_.derivative_on == DerivativeOn::Error ? e : -measurement;

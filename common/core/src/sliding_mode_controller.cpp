@@ -12,7 +12,8 @@ SlidingModeController::SlidingModeController(PidParameters continuous, SlidingMo
   smc_.validate();
 }
 
-void SlidingModeController::activate(double u_in_force, double setpoint, double measurement) {
+void SlidingModeController::activate(double u_in_force, double setpoint, const ProcessMeasurement& y) {
+  const double measurement = y.c_b;
   const double e = setpoint - measurement;
   surface_.reset(e);
   // The switching term already in force at take-over is part of u_in_force, not a new step.
@@ -20,13 +21,15 @@ void SlidingModeController::activate(double u_in_force, double setpoint, double 
   continuous_.activateWithOffset(u_in_force, setpoint, measurement, last_switching_);
 }
 
-double SlidingModeController::update(double setpoint, double measurement, double dt) {
+double SlidingModeController::update(double setpoint, const ProcessMeasurement& y, double dt) {
+  const double measurement = y.c_b;
   const double s = surface_.update(setpoint - measurement, dt);
   last_switching_ = switchingTerm(smc_, s);
   return continuous_.updateWithOffset(setpoint, measurement, dt, last_switching_);
 }
 
-void SlidingModeController::track(double u_applied, double setpoint, double measurement, double dt) {
+void SlidingModeController::track(double u_applied, double setpoint, const ProcessMeasurement& y, double dt) {
+  const double measurement = y.c_b;
   const double s = surface_.update(setpoint - measurement, dt);
   last_switching_ = switchingTerm(smc_, s);
   continuous_.trackWithOffset(u_applied, setpoint, measurement, dt, last_switching_);

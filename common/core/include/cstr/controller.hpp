@@ -22,6 +22,18 @@ struct InputLimits {
   }
 };
 
+/// What a controller reads from one measurement sample [mol/L]. C_B is the controlled output and
+/// all that the output-feedback laws (pid, imc-pid, smc, hybrid) use; C_A is the plant's second
+/// measurement, which a state-based surface needs (cascade-smc, docs/sliding-mode-design.md).
+/// NaN = not measured: a law that needs it refuses the sample.
+struct ProcessMeasurement {
+  double c_b = 0.0;
+  double c_a = std::numeric_limits<double>::quiet_NaN();
+  // Implicit on purpose: a C_B value alone is a complete sample for the output-feedback laws.
+  ProcessMeasurement(double cb) : c_b(cb) {}  // NOLINT(google-explicit-constructor)
+  ProcessMeasurement(double cb, double ca) : c_b(cb), c_a(ca) {}
+};
+
 enum class DerivativeOn { Error, Measurement };
 enum class AntiWindup { None, Clamping, BackCalculation };
 
@@ -38,13 +50,13 @@ class Controller {
 
   /// Take charge with u_in_force applied: the next update() moves u only by the control law's
   /// own step, never by a jump from a stale internal state.
-  virtual void activate(double u_in_force, double setpoint, double measurement) = 0;
+  virtual void activate(double u_in_force, double setpoint, const ProcessMeasurement& y) = 0;
 
   /// One control period: returns the input to apply, already within limits. dt in minutes.
-  virtual double update(double setpoint, double measurement, double dt) = 0;
+  virtual double update(double setpoint, const ProcessMeasurement& y, double dt) = 0;
 
   /// Standby: follow the input someone else applied so that a later take-over is bumpless.
-  virtual void track(double u_applied, double setpoint, double measurement, double dt) = 0;
+  virtual void track(double u_applied, double setpoint, const ProcessMeasurement& y, double dt) = 0;
 
   /// The input actually applied after this controller's last update() was u_applied (another
   /// controller was in charge, the plant saturated it or held a fail-safe value): shift the

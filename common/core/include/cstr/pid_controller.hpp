@@ -22,12 +22,14 @@ class PidController final : public Controller {
   explicit PidController(PidParameters params, std::string algorithm = "pid");
 
   [[nodiscard]] std::string_view algorithm() const noexcept override { return algorithm_; }
-  void activate(double u_in_force, double setpoint, double measurement) override;
-  double update(double setpoint, double measurement, double dt) override {
-    return updateWithOffset(setpoint, measurement, dt, 0.0);
+  void activate(double u_in_force, double setpoint, const ProcessMeasurement& y) override {
+    activateWithOffset(u_in_force, setpoint, y.c_b, 0.0);
   }
-  void track(double u_applied, double setpoint, double measurement, double dt) override {
-    trackWithOffset(u_applied, setpoint, measurement, dt, 0.0);
+  double update(double setpoint, const ProcessMeasurement& y, double dt) override {
+    return updateWithOffset(setpoint, y.c_b, dt, 0.0);
+  }
+  void track(double u_applied, double setpoint, const ProcessMeasurement& y, double dt) override {
+    trackWithOffset(u_applied, setpoint, y.c_b, dt, 0.0);
   }
   void align(double u_applied) override;
   void reset() override;

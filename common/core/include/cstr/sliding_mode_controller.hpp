@@ -14,9 +14,9 @@ class SlidingModeController final : public Controller {
   SlidingModeController(PidParameters continuous, SlidingModeParameters smc, std::string algorithm);
 
   [[nodiscard]] std::string_view algorithm() const noexcept override { return continuous_.algorithm(); }
-  void activate(double u_in_force, double setpoint, double measurement) override;
-  double update(double setpoint, double measurement, double dt) override;
-  void track(double u_applied, double setpoint, double measurement, double dt) override;
+  void activate(double u_in_force, double setpoint, const ProcessMeasurement& y) override;
+  double update(double setpoint, const ProcessMeasurement& y, double dt) override;
+  void track(double u_applied, double setpoint, const ProcessMeasurement& y, double dt) override;
   void align(double u_applied) override { continuous_.align(u_applied); }
   void reset() override;
   void setParameter(std::string_view key, double value) override;
