@@ -26,6 +26,11 @@ struct ClosedLoopSpec {
   // Transport delay of the command path, in whole samples: u computed at k reaches the plant at
   // k + delay_samples (u_initial until then). Models the network between controller and plant.
   std::size_t delay_samples = 0;
+  // White Gaussian measurement noise the controller sees (the recorded y and ca stay the true
+  // plant values, so metrics measure the process, not the sensor). 0 = noise-free [mol/L].
+  double noise_sd_cb = 0.0;
+  double noise_sd_ca = 0.0;
+  unsigned noise_seed = 1;  // fixed: a benchmark run is reproducible to the bit
 };
 
 struct ClosedLoopSample {
