@@ -9,6 +9,8 @@ add_library(cstr_core SHARED
   src/pid_controller.cpp
   src/sliding_surface.cpp
   src/sliding_mode_controller.cpp
+  src/cascade_sliding_mode_controller.cpp
+  src/sliding_mode_analysis.cpp
   src/controller_factory.cpp
   src/cvode_integrator.cpp
   src/plant.cpp

@@ -26,8 +26,12 @@ ScenarioResult run(const std::string& name, const ControllerConfig& c, const Sce
 
 TEST(Scenario, NamesAndDefinitions) {
   const auto names = scenarioNames();
-  ASSERT_EQ(names.size(), 5U);
+  ASSERT_EQ(names.size(), 6U);
   EXPECT_EQ(names.front(), "paper");
+  const ScenarioDefinition down = makeScenario("disturbance-down", {});
+  EXPECT_DOUBLE_EQ(down.spec.caf.before, 10.0);
+  EXPECT_DOUBLE_EQ(down.spec.caf.after, 9.0);
+  EXPECT_TRUE(down.regulatory);
   const ScenarioDefinition paper = makeScenario("paper", {});
   EXPECT_EQ(paper.plant, PlantKind::Linear);
   EXPECT_DOUBLE_EQ(paper.spec.setpoint.before, 0.0);

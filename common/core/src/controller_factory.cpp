@@ -3,6 +3,7 @@
 #include <charconv>
 #include <string>
 
+#include "cstr/cascade_sliding_mode_controller.hpp"
 #include "cstr/pid_controller.hpp"
 #include "cstr/sliding_mode_controller.hpp"
 #include "cstr/validation.hpp"
@@ -15,6 +16,7 @@ std::string_view toString(Algorithm a) noexcept {
     case Algorithm::ImcPid: return "imc-pid";
     case Algorithm::Smc: return "smc";
     case Algorithm::Hybrid: return "hybrid";
+    case Algorithm::CascadeSmc: return "cascade-smc";
   }
   return "?";
 }
@@ -24,7 +26,9 @@ Algorithm parseAlgorithm(std::string_view name) {
   if (name == "imc-pid") return Algorithm::ImcPid;
   if (name == "smc") return Algorithm::Smc;
   if (name == "hybrid") return Algorithm::Hybrid;
-  throw ParameterError("algorithm = '" + std::string(name) + "' is unknown; allowed: pid, imc-pid, smc, hybrid");
+  if (name == "cascade-smc") return Algorithm::CascadeSmc;
+  throw ParameterError("algorithm = '" + std::string(name) +
+                       "' is unknown; allowed: pid, imc-pid, smc, hybrid, cascade-smc");
 }
 
 namespace {
@@ -57,6 +61,8 @@ void ControllerConfig::set(std::string_view key, std::string_view value) {
   else if (key == "n") derivative_filter_n = num();
   else if (key == "u_min") limits.u_min = num();
   else if (key == "u_max") limits.u_max = num();
+  else if (key == "eta") eta = num();
+  else if (key == "phi_ca") phi_ca = num();
   else if (key == "preset") {
     if (value == "paper") preset = GainPreset::Paper;
     else if (value == "derived") preset = GainPreset::Derived;
@@ -79,7 +85,7 @@ void ControllerConfig::set(std::string_view key, std::string_view value) {
   } else {
     throw ParameterError("unknown parameter '" + std::string(key) +
                          "'; allowed: kp, ki, kd, lambda, preset, ks, c, k, phi, switching, n, surface_n, "
-                         "derivative_on, anti_windup, u_min, u_max");
+                         "derivative_on, anti_windup, u_min, u_max, eta, phi_ca");
   }
 }
 
@@ -88,12 +94,16 @@ void ControllerConfig::validate() const {
   requireNonNegative("ks", ks);
   requireNonNegative("n", derivative_filter_n);
   smc.validate();
+  requirePositive("eta", eta);
+  requirePositive("phi_ca", phi_ca);
   limits.validate();
   model.validate();
   const PidGains g = resolveGains(*this);
   requireNonNegative("kp", g.kp);
   requireNonNegative("ki", g.ki);
   requireNonNegative("kd", g.kd);
+  if (algorithm == Algorithm::CascadeSmc && g.kd != 0.0)
+    throw ParameterError(formatRangeError("kd", g.kd, "0 (cascade-smc has no derivative term)"));
 }
 
 PidGains resolveGains(const ControllerConfig& c) {
@@ -108,6 +118,7 @@ PidGains resolveGains(const ControllerConfig& c) {
       }
       return {ks, ks * c.smc.c, 0.0};
     }
+    case Algorithm::CascadeSmc: return cascadeOuterGains(c.model, c.lambda);
     case Algorithm::ImcPid:
     case Algorithm::Hybrid:
       return c.preset == GainPreset::Paper ? ImcPidTuning::paperPrinted()
@@ -125,11 +136,21 @@ std::unique_ptr<Controller> makeController(const ControllerConfig& c) {
   pid.anti_windup = c.anti_windup;
   pid.limits = c.limits;
   const std::string name(toString(c.algorithm));
+  if (c.algorithm == Algorithm::CascadeSmc) {
+    CascadeSmcParameters p;
+    p.outer = pid.gains;
+    p.eta = c.eta;
+    p.phi = c.phi_ca;
+    p.model = c.model;
+    p.limits = c.limits;
+    return std::make_unique<CascadeSlidingModeController>(p, name);
+  }
   switch (c.algorithm) {
     case Algorithm::Pid:
     case Algorithm::ImcPid: return std::make_unique<PidController>(pid, name);
     case Algorithm::Smc:
     case Algorithm::Hybrid: return std::make_unique<SlidingModeController>(pid, c.smc, name);
+    case Algorithm::CascadeSmc: break;  // above
   }
   return nullptr;
 }

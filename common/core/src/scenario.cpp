@@ -7,7 +7,9 @@
 
 namespace cstr {
 
-std::vector<std::string> scenarioNames() { return {"paper", "step-up", "step-down", "unreachable", "disturbance"}; }
+std::vector<std::string> scenarioNames() {
+  return {"paper", "step-up", "step-down", "unreachable", "disturbance", "disturbance-down"};
+}
 
 namespace {
 void requireReachable(const VanDeVusseParams& p, double caf, double cb, const InputLimits& lim) {
@@ -31,6 +33,8 @@ ScenarioDefinition makeScenario(std::string_view name, const ScenarioOptions& o)
   s.name = std::string(name);
   s.spec.dt = o.dt;
   s.spec.delay_samples = o.delay_samples;
+  s.spec.noise_sd_cb = o.noise_sd_cb;
+  s.spec.noise_sd_ca = o.noise_sd_ca;
   s.x0 = xs;
   s.limits = {0.0, o.u_max};
   if (name == "paper") {
@@ -54,26 +58,41 @@ ScenarioDefinition makeScenario(std::string_view name, const ScenarioOptions& o)
     s.spec.caf = {o.model.caf_s, o.model.caf_s, 0.0};
     s.spec.u_initial = o.model.d_s;
     if (!o.allow_unreachable) requireReachable(o.model, o.model.caf_s, target, s.limits);
-  } else if (name == "disturbance") {
-    s.description = "nonlinear plant, feed step C_Af 10 -> 11 mol/L at constant setpoint";
+  } else if (name == "disturbance" || name == "disturbance-down") {
+    const double caf_after = o.model.caf_s + (name == "disturbance" ? 1.0 : -1.0);
+    std::ostringstream d;
+    d << "nonlinear plant, feed step C_Af " << o.model.caf_s << " -> " << caf_after << " mol/L at constant setpoint";
+    s.description = d.str();
     s.plant = PlantKind::Nonlinear;
     s.spec.t_end = 15.0;
     s.spec.setpoint = {xs.cb, xs.cb, 0.0};
-    s.spec.caf = {o.model.caf_s, o.model.caf_s + 1.0, 1.0};
+    s.spec.caf = {o.model.caf_s, caf_after, 1.0};
     s.spec.u_initial = o.model.d_s;
     s.regulatory = true;
   } else {
     throw ParameterError("scenario = '" + std::string(name) +
-                         "' is unknown; allowed: paper, step-up, step-down, unreachable, disturbance");
+                         "' is unknown; allowed: paper, step-up, step-down, unreachable, disturbance, disturbance-down");
   }
   if (o.t_end > 0.0) s.spec.t_end = o.t_end;
+  if (o.plant_model && s.plant == PlantKind::Nonlinear) {
+    // Start where the mismatched plant holds the nominal C_B (the low-D branch, left of the peak).
+    o.plant_model->validate();
+    const auto d0 = inputsForSetpoint(*o.plant_model, o.model.caf_s, xs.cb);
+    if (d0.empty()) {
+      std::ostringstream os;
+      os << "plant model mismatch: the plant cannot hold C_B = " << xs.cb << " mol/L at C_Af = " << o.model.caf_s;
+      throw ParameterError(os.str());
+    }
+    s.spec.u_initial = d0.front();
+    s.x0 = steadyState(*o.plant_model, d0.front(), o.model.caf_s);
+  }
   return s;
 }
 
 std::unique_ptr<Plant> makePlant(const ScenarioDefinition& s, const ScenarioOptions& o) {
   if (s.plant == PlantKind::Linear)
     return std::make_unique<LinearPlant>(linearize(o.model, operatingPoint(o.model, o.model.d_s, o.model.caf_s)));
-  return std::make_unique<NonlinearReactorPlant>(o.model, s.x0, o.cvode);
+  return std::make_unique<NonlinearReactorPlant>(o.plant_model.value_or(o.model), s.x0, o.cvode);
 }
 
 StepMetrics computeMetrics(const ScenarioDefinition& s, const std::vector<ClosedLoopSample>& tr) {
@@ -96,6 +115,9 @@ ScenarioResult runScenario(const ScenarioDefinition& s, const ScenarioOptions& o
                            std::string label) {
   config.model = o.model;
   config.limits = s.limits;
+  if (config.algorithm == Algorithm::CascadeSmc && s.plant == PlantKind::Linear)
+    throw ParameterError("cascade-smc needs absolute C_A and C_B (its equivalent control is the nonlinear model, "
+                         "eq. SM-3); scenario '" + s.name + "' is the linear plant in deviation variables");
   auto controller = makeController(config);
   auto plant = makePlant(s, o);
   ScenarioResult res{s.name, std::move(label), runClosedLoop(*plant, *controller, s.spec), {}};

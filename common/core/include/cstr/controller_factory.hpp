@@ -7,14 +7,15 @@
 #include <string_view>
 
 #include "cstr/controller.hpp"
+#include "cstr/reactor_model.hpp"
 #include "cstr/imc_pid_tuning.hpp"
 #include "cstr/sliding_surface.hpp"
 
 namespace cstr {
 
-enum class Algorithm { Pid, ImcPid, Smc, Hybrid };
+enum class Algorithm { Pid, ImcPid, Smc, Hybrid, CascadeSmc };
 std::string_view toString(Algorithm a) noexcept;
-/// Throws ParameterError for an unknown name; allowed: pid, imc-pid, smc, hybrid.
+/// Throws ParameterError for an unknown name; allowed: pid, imc-pid, smc, hybrid, cascade-smc.
 Algorithm parseAlgorithm(std::string_view name);
 
 enum class GainPreset { Paper, Derived };
@@ -26,6 +27,10 @@ struct ControllerConfig {
   std::optional<PidGains> gains;            // explicit gains override the preset/algorithm default
   double ks = 0.0;                          // SMC equivalent-control gain; 0 = 1/Kp of the model
   SlidingModeParameters smc;
+  // cascade-smc (docs/sliding-mode-design.md): reaching gain [mol/(L min)] and boundary layer on
+  // sigma = C_A - C_A* [mol/L]; phi_ca / eta = 0.05 min is the inner loop's time constant.
+  double eta = 5.0;
+  double phi_ca = 0.25;
   double derivative_filter_n = 0.0;
   DerivativeOn derivative_on = DerivativeOn::Error;
   AntiWindup anti_windup = AntiWindup::Clamping;
@@ -33,12 +38,13 @@ struct ControllerConfig {
   VanDeVusseParams model;
 
   /// Sets one key from text (kp, ki, kd, lambda, preset, ks, c, k, phi, switching, n, surface_n,
-  /// derivative_on, anti_windup, u_min, u_max). Throws ParameterError naming key and value.
+  /// derivative_on, anti_windup, u_min, u_max, eta, phi_ca). Throws ParameterError naming key and value.
   void set(std::string_view key, std::string_view value);
   void validate() const;
 };
 
-/// The PID gains the config resolves to (the continuous part for smc/hybrid).
+/// The PID gains the config resolves to (the continuous part for smc/hybrid, the outer loop's
+/// IMC-PI on C_B for cascade-smc).
 PidGains resolveGains(const ControllerConfig& c);
 
 std::unique_ptr<Controller> makeController(const ControllerConfig& c);

@@ -1,6 +1,7 @@
 #pragma once
 // The named closed-loop studies of cstr-sim, shared with the tests and the DDS lock-step check.
 #include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -22,6 +23,12 @@ struct ScenarioOptions {
   bool physical_limits = false;    // paper study: clamp D to [0, u_max] instead of unbounded
   double u_max = 5.0;              // [1/min]
   std::size_t delay_samples = 0;   // command transport delay (ClosedLoopSpec::delay_samples)
+  // Model mismatch: the plant's true kinetics when they differ from `model` (what every
+  // controller is designed on). The plant then starts at its own steady state at the nominal
+  // C_B, with the input that holds it.
+  std::optional<VanDeVusseParams> plant_model;
+  double noise_sd_cb = 0.0;  // measurement noise the controllers see [mol/L] (ClosedLoopSpec)
+  double noise_sd_ca = 0.0;
   CvodeOptions cvode;
 };
 
@@ -42,7 +49,7 @@ struct ScenarioResult {
   StepMetrics metrics;
 };
 
-/// paper, step-up, step-down, unreachable, disturbance.
+/// paper, step-up, step-down, unreachable, disturbance, disturbance-down.
 std::vector<std::string> scenarioNames();
 
 /// Throws ParameterError for an unknown name, or an unreachable setpoint unless allowed.
