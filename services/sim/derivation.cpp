@@ -2,7 +2,10 @@
 
 #include <iomanip>
 
+#include "cstr/cascade_sliding_mode_controller.hpp"
+#include "cstr/controller_factory.hpp"
 #include "cstr/imc_pid_tuning.hpp"
+#include "cstr/sliding_mode_analysis.hpp"
 #include "cstr/linearization.hpp"
 
 namespace cstr::sim {
@@ -21,6 +24,14 @@ nlohmann::json derivation(const VanDeVusseParams& p, double lambda, double u_max
   const auto top = maximumProduct(p, p.caf_s);
   const auto top11 = maximumProduct(p, p.caf_s + 1.0);
   const auto reach = reachableSet(p, p.caf_s, 0.0, u_max);
+  // Section 5 of paper-reproduction.md: the hybrid's boundary layer, printed gains, K = c = 0.1.
+  const SlidingModeParameters paper_smc;
+  const PidGains printed = ImcPidTuning::paperPrinted();
+  const double dt = 0.01;
+  // docs/sliding-mode-design.md: cascade-smc at its defaults.
+  const CascadeOuterModel outer = cascadeOuterModel(p, p.d_s, p.caf_s);
+  const PidGains outer_gains = cascadeOuterGains(p, lambda);
+  const ControllerConfig defaults;
   auto m2 = [](const Eigen::Matrix2d& m) {
     return nlohmann::json{{m(0, 0), m(0, 1)}, {m(1, 0), m(1, 1)}};
   };
@@ -41,6 +52,26 @@ nlohmann::json derivation(const VanDeVusseParams& p, double lambda, double u_max
       {"max_cb_caf11", {{"d", top11.d}, {"cb", top11.cb}}},
       {"reachable", {{"d_min", 0.0}, {"d_max", u_max}, {"cb_lo", reach.cb_lo}, {"cb_hi", reach.cb_hi}}},
       {"feedthrough_dCb_dD", ss.B(1, 0)},
+      {"hybrid_boundary_layer",
+       {{"k", paper_smc.k},
+        {"kd", printed.kd},
+        {"phi_min_continuous", hybridBoundaryLayerBound(p, printed, paper_smc)},
+        {"phi_min_sampled", hybridSampledBoundaryLayerBound(p, printed, paper_smc, dt)},
+        {"phi_min_switching_path_only", -ss.B(1, 0) * paper_smc.k},
+        {"dt", dt}}},
+      {"cascade_smc",
+       {{"dsigma_dot_dD", op.caf - op.x.ca},
+        {"zero_dynamics_eigenvalue", -(op.d + p.k2)},
+        {"outer_ko", outer.ko},
+        {"outer_beta", outer.beta},
+        {"outer_tau", outer.tau},
+        {"lambda", lambda},
+        {"kp", outer_gains.kp},
+        {"ki", outer_gains.ki},
+        {"eta", defaults.eta},
+        {"phi_ca", defaults.phi_ca},
+        {"inner_time_constant", defaults.phi_ca / defaults.eta},
+        {"inner_sample_factor", 1.0 - defaults.eta * dt / defaults.phi_ca}}},
   };
 }
 
@@ -77,6 +108,22 @@ void printDerivation(std::ostream& os, const nlohmann::json& d) {
   os << "Maximum steady-state C_B = " << mx["cb"].get<double>() << " mol/L at D = " << mx["d"].get<double>()
      << " 1/min (C_Af = 11: " << d["max_cb_caf11"]["cb"].get<double>() << ")\n";
   os << "Direct feed-through of D into dC_B/dt: " << d["feedthrough_dCb_dD"].get<double>() << " (mol/L per 1/min) / min\n";
+  const auto& h = d["hybrid_boundary_layer"];
+  os << "Hybrid boundary layer (K = " << h["k"].get<double>() << ", Kd = " << h["kd"].get<double>()
+     << "): phi > C_Bs K / (1 - C_Bs Kd) = " << h["phi_min_continuous"].get<double>()
+     << " (eq. SM-11; switching path alone: " << h["phi_min_switching_path_only"].get<double>()
+     << "); sampled loop at dt = " << h["dt"].get<double>() << " min stable for phi > "
+     << h["phi_min_sampled"].get<double>() << "\n";
+  const auto& c = d["cascade_smc"];
+  os << "cascade-smc: dsigma_dot/dD = C_Af - C_A = " << c["dsigma_dot_dD"].get<double>()
+     << " (relative degree one); zero dynamics eigenvalue -(D + k2) = " << c["zero_dynamics_eigenvalue"].get<double>()
+     << " 1/min\n";
+  os << "  outer model C_B/C_A* = " << c["outer_ko"].get<double>() << " (-" << c["outer_beta"].get<double>()
+     << " s + 1) / (" << c["outer_tau"].get<double>() << " s + 1); IMC-PI (lambda = " << c["lambda"].get<double>()
+     << "): Kc = " << c["kp"].get<double>() << ", Ki = " << c["ki"].get<double>() << " 1/min\n";
+  os << "  eta = " << c["eta"].get<double>() << " mol/(L min), phi_ca = " << c["phi_ca"].get<double>()
+     << " mol/L: inner time constant " << c["inner_time_constant"].get<double>()
+     << " min, sigma_(k+1) = " << c["inner_sample_factor"].get<double>() << " sigma_k inside the layer\n";
 }
 
 }  // namespace cstr::sim

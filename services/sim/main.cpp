@@ -11,6 +11,7 @@
 #include "cstr/scenario.hpp"
 #include "cstr/tooling/cli.hpp"
 #include "cstr/validation.hpp"
+#include "benchmark.hpp"
 #include "derivation.hpp"
 #include "report.hpp"
 
@@ -32,7 +33,8 @@ int main(int argc, char** argv) {
   cstr::tooling::addCommonOptions(app, log_level);
 
   std::vector<std::string> scenarios{"paper"};
-  std::string controllers = "pid,imc-pid,smc,hybrid";
+  // Empty: every controller the scenario can run (cascade-smc needs the nonlinear plant's C_A).
+  std::string controllers;
   std::string out_dir = "out/sim";
   std::string preset;
   std::vector<std::string> overrides;
@@ -43,10 +45,14 @@ int main(int argc, char** argv) {
   cstr::ScenarioOptions opt;
   double lambda = 0.5;
 
-  app.add_option("scenario", scenarios, "Scenarios to run: paper, step-up, step-down, unreachable, disturbance, all")
+  app.add_option("scenario", scenarios,
+                 "Scenarios to run: paper, step-up, step-down, unreachable, disturbance, disturbance-down, all; or "
+                 "benchmark (every controller on feed steps, setpoint steps, a +-20 % k1/k2/k3 mismatch grid, "
+                 "measurement noise and --delay-samples; docs/sliding-mode-design.md)")
       ->capture_default_str();
-  app.add_option("--controller,-c", controllers, "Comma-separated controllers: pid, imc-pid, smc, hybrid")
-      ->capture_default_str();
+  app.add_option("--controller,-c", controllers,
+                 "Comma-separated controllers: pid, imc-pid, smc, hybrid, cascade-smc (default: all five; the "
+                 "paper study on the linear plant without cascade-smc, which needs absolute C_A)");
   app.add_option("--lambda", lambda, "IMC filter time constant lambda [min] (> 0)")->capture_default_str();
   app.add_option("--preset", preset,
                  "IMC gains: 'paper' (printed) or 'derived' (from the corrected model); default: paper for the "
@@ -66,6 +72,10 @@ int main(int argc, char** argv) {
                  "Command transport delay in samples: what the controller computes at k, the plant applies at "
                  "k + N (the network's dead time; docs/reliability.md)")
       ->check(CLI::Range(0, 1000))
+      ->capture_default_str();
+  double noise_sd = 0.0;
+  app.add_option("--noise", noise_sd, "Measurement noise sigma [mol/L] on C_B and C_A as the controllers see them")
+      ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
   app.add_option("--t-end", opt.t_end, "Simulated time [min] (default: the scenario's own)");
   app.add_option("--out-dir", out_dir, "Directory for CSV trajectories and PNG plots")->capture_default_str();
@@ -92,9 +102,46 @@ int main(int argc, char** argv) {
     const bool every = scenarios.size() == 1 && scenarios[0] == "all";
     if (every) scenarios = cstr::scenarioNames();
     cstr::requirePositive("lambda", lambda);
-    const auto labels = split(controllers);
-    if (labels.empty()) throw cstr::ParameterError("controller = '' is empty; allowed: pid, imc-pid, smc, hybrid");
-    for (const auto& l : labels) (void)cstr::parseAlgorithm(l);
+    opt.noise_sd_cb = opt.noise_sd_ca = noise_sd;
+    const auto given = split(controllers);
+    if (!controllers.empty() && given.empty())
+      throw cstr::ParameterError("controller = '" + controllers + "' is empty; allowed: pid, imc-pid, smc, hybrid, "
+                                 "cascade-smc");
+    for (const auto& l : given) (void)cstr::parseAlgorithm(l);
+    auto labelsFor = [&](const std::string& scenario) -> std::vector<std::string> {
+      if (!given.empty()) return given;
+      if (scenario == "paper") return {"pid", "imc-pid", "smc", "hybrid"};
+      return {"pid", "imc-pid", "smc", "hybrid", "cascade-smc"};
+    };
+    auto configFor = [&](const std::string& label, const std::string& scenario) {
+      cstr::ControllerConfig cfg;
+      cfg.algorithm = cstr::parseAlgorithm(label);
+      cfg.lambda = lambda;
+      const std::string p = preset.empty() ? (scenario == "paper" ? "paper" : "derived") : preset;
+      cfg.set("preset", p);
+      for (const auto& kv : overrides) {
+        const auto eq = kv.find('=');
+        if (eq == std::string::npos) throw cstr::ParameterError("--set '" + kv + "' is not key=value");
+        cfg.set(kv.substr(0, eq), kv.substr(eq + 1));
+      }
+      return cfg;
+    };
+    if (scenarios.size() == 1 && scenarios[0] == "benchmark") {
+      std::filesystem::create_directories(out_dir);
+      cstr::sim::BenchmarkOptions b;
+      b.base = opt;
+      b.base.noise_sd_cb = b.base.noise_sd_ca = 0.0;  // noise is the benchmark's own case
+      b.base.delay_samples = 0;
+      if (opt.delay_samples > 0) b.delay_samples = opt.delay_samples;
+      if (noise_sd > 0.0) b.noise_sd = noise_sd;
+      b.out_dir = out_dir;
+      b.plot = !no_plot;
+      std::ostringstream table;
+      const auto rows = cstr::sim::runBenchmark(b, labelsFor("benchmark"), configFor, table);
+      if (json) std::cout << rows.dump(2) << "\n";
+      else std::cout << table.str() << "CSV: " << out_dir << "/benchmark.csv\n";
+      return 0;
+    }
     // Validate every scenario before running any, so a typo costs nothing.
     std::vector<cstr::ScenarioDefinition> defs;
     for (const auto& s : scenarios) {
@@ -107,18 +154,8 @@ int main(int argc, char** argv) {
     nlohmann::json all = nlohmann::json::array();
     for (const auto& def : defs) {
       std::vector<cstr::ScenarioResult> results;
-      for (const auto& label : labels) {
-        cstr::ControllerConfig cfg;
-        cfg.algorithm = cstr::parseAlgorithm(label);
-        cfg.lambda = lambda;
-        const std::string p = preset.empty() ? (def.name == "paper" ? "paper" : "derived") : preset;
-        cfg.set("preset", p);
-        for (const auto& kv : overrides) {
-          const auto eq = kv.find('=');
-          if (eq == std::string::npos)
-            throw cstr::ParameterError("--set '" + kv + "' is not key=value");
-          cfg.set(kv.substr(0, eq), kv.substr(eq + 1));
-        }
+      for (const auto& label : labelsFor(def.name)) {
+        const cstr::ControllerConfig cfg = configFor(label, def.name);
         const auto t0 = std::chrono::steady_clock::now();
         for (int i = 1; i < repeat; ++i) (void)cstr::runScenario(def, opt, cfg, label);
         results.push_back(cstr::runScenario(def, opt, cfg, label));
