@@ -2,7 +2,8 @@
 """The one-host live demo: plant, a PID controller, a hybrid controller in standby, the
 supervisor and the historian on a private DDS domain; a scenario driven through cstrctl
 (setpoint step under PID, live swap to the hybrid, feed disturbance, kill -9 of the active
-controller and the failover, a restart, a swap back); then a summary from the historian's
+controller and the failover, a restart, a swap back, a swap to cascade-smc and the feed back to
+10 mol/L under it); then a summary from the historian's
 audit of the recorded data. Every process is started here, killed by its pid and reaped.
 
 Usage: scripts/demo.py [--build DIR] [--out DIR] [--domain N] [--hold SECONDS]
@@ -146,6 +147,9 @@ def run(step):
         hybrid_args = ("--id", "hybrid", "--algorithm", "hybrid", "--priority", "5",
                        "--set", "switching=sat", "--set", "phi=0.5")
         svc.start("hybrid", "cstr-controller", *hybrid_args)
+        # The sliding-mode design that is well posed on this plant (docs/sliding-mode-design.md):
+        # it reads C_A as well as C_B.
+        svc.start("cascade", "cstr-controller", "--id", "cascade", "--algorithm", "cascade-smc", "--priority", "3")
         svc.start("supervisor", "cstr-supervisor", "--initial-controller", "pid")
         time.sleep(1.0)
         svc.check_alive()
@@ -193,6 +197,19 @@ def run(step):
         log(f"  {r['message']}")
         hold(svc, args.hold / 2, "hybrid in charge again")
 
+        step[0] = "swap to cascade-smc"
+        log("live swap hybrid -> cascade-smc")
+        r = cstrctl(svc, "swap", "cascade")
+        swaps.append(("hybrid -> cascade-smc", r["body"]))
+        log(f"  {r['message']}")
+        hold(svc, args.hold / 2, "cascade-smc in charge")
+
+        step[0] = "feed disturbance under cascade-smc"
+        log("feed disturbance C_Af 11 -> 10 mol/L under cascade-smc")
+        r = cstrctl(svc, "disturb", "--caf", "10")
+        log(f"  {r['message']}")
+        hold(svc, args.hold, "cascade-smc rejects the disturbance")
+
         step[0] = "summary"
         events = (cstrctl(svc, "events", "--last", "1000").get("body") or {}).get("events", [])
         svc.check_alive()
@@ -228,6 +245,15 @@ def run(step):
         raise DemoFailure(f"cstr-historian audit --db {db} exited {r.returncode}: {(r.stderr or r.stdout).strip()}")
     audit = json.load(open(report))
     print_audit(audit)
+    # The historian re-runs every controller on the recorded measurements (C_A included): each
+    # command cascade-smc sent must be its law's answer.
+    runs = [r for loop in loops_of(audit) for r in loop.get("reexecution", []) if r.get("algorithm") == "cascade-smc"]
+    if not runs or not any(r.get("compared", 0) > 0 for r in runs):
+        raise DemoFailure("the audit re-executed no cascade-smc command")
+    for r in runs:
+        if r.get("unexplained_count", 0) != 0 or r.get("error"):
+            raise DemoFailure(f"cascade-smc re-execution: {r.get('unexplained_count')} unexplained commands "
+                              f"of {r.get('compared')}; {r.get('error') or ''}")
     pngs = [os.path.join(out, f) for f in sorted(os.listdir(out)) if f.startswith("audit") and f.endswith(".png")]
     if not pngs:
         raise DemoFailure(f"the audit drew no trend plot in {out}")
@@ -236,6 +262,12 @@ def run(step):
         print(f"trend plot:   {png}")
     print(f"logs:         {out}")
     return 0
+
+
+def loops_of(audit):
+    """The audit's per-loop reports (an object keyed by loop id)."""
+    loops = audit.get("loops") or {}
+    return list(loops.values()) if isinstance(loops, dict) else list(loops)
 
 
 def print_audit(a):
@@ -257,6 +289,11 @@ def print_audit(a):
     chain = a.get("verification") or a.get("chain") or {}
     if chain:
         print(f"Hash chain: {json.dumps(chain)[:200]}")
+    for loop in loops_of(a):
+        for r in loop.get("reexecution", []):
+            print(f"re-execution {str(r.get('controller'))[:10]:10s} {str(r.get('algorithm'))[:12]:12s} "
+                  f"{r.get('compared', 0)} compared, {r.get('explained', 0)} explained, "
+                  f"{r.get('unexplained_count', 0)} unexplained")
     missed = a.get("control_periods_missed")
     if missed is not None:
         print(f"Control periods without a fresh command: {missed}")

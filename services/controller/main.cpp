@@ -26,9 +26,10 @@ int main(int argc, char** argv) {
   double lambda = 0.5;
   std::string preset = "derived";
   app.add_option("--id", c.id, "Controller instance id (unique per loop)")->required();
-  app.add_option("--algorithm", algorithm, "pid | imc-pid | smc | hybrid")
+  app.add_option("--algorithm", algorithm,
+                 "pid | imc-pid | smc | hybrid | cascade-smc (cascade-smc reads C_A too; docs/sliding-mode-design.md)")
       ->required()
-      ->check(CLI::IsMember({"pid", "imc-pid", "smc", "hybrid"}));
+      ->check(CLI::IsMember({"pid", "imc-pid", "smc", "hybrid", "cascade-smc"}));
   std::string loop = "R1";
   int nloops = 0;
   std::string stats_out;
@@ -42,7 +43,7 @@ int main(int argc, char** argv) {
   app.add_option("--preset", preset, "IMC gains: paper | derived")->check(CLI::IsMember({"paper", "derived"}))
       ->capture_default_str();
   app.add_option("--set", params, "Parameter key=value (repeatable): kp, ki, kd, c, k, phi, switching, n, "
-                                  "derivative_on, anti_windup, u_min, u_max, ks");
+                                  "derivative_on, anti_windup, u_min, u_max, ks; cascade-smc: eta, phi_ca");
   app.add_option("--period", c.period, "Nominal sample period [model min]")->capture_default_str();
   app.add_option("--time-scale", c.time_scale, "Model minutes per wall second (for QoS deadlines)")
       ->capture_default_str();

@@ -33,6 +33,22 @@ set_tests_properties(cli.cstr-sim.delay_out_of_range PROPERTIES LABELS cli
 add_test(NAME cli.cstr-sim.unknown_controller COMMAND cstr-sim paper -c fuzzy --no-plot)
 set_tests_properties(cli.cstr-sim.unknown_controller PROPERTIES LABELS cli
   PASS_REGULAR_EXPRESSION "algorithm = 'fuzzy' is unknown; allowed: pid, imc-pid, smc, hybrid")
+# cascade-smc (docs/sliding-mode-design.md): listed, in the default set of the nonlinear studies,
+# refused on the linear paper study (no absolute C_A), and the benchmark's JSON contract.
+add_test(NAME cli.cstr-sim.help_lists_cascade COMMAND cstr-sim --help)
+set_tests_properties(cli.cstr-sim.help_lists_cascade PROPERTIES LABELS cli PASS_REGULAR_EXPRESSION "cascade-smc")
+add_test(NAME cli.cstr-sim.disturbance_default_has_cascade
+         COMMAND cstr-sim disturbance --json --no-plot --out-dir ${CMAKE_BINARY_DIR}/test-out)
+set_tests_properties(cli.cstr-sim.disturbance_default_has_cascade PROPERTIES LABELS cli
+  PASS_REGULAR_EXPRESSION "\"controller\": \"imc-pid\".*\"controller\": \"cascade-smc\"")
+add_test(NAME cli.cstr-sim.cascade_refuses_linear_plant COMMAND cstr-sim paper -c cascade-smc --no-plot
+         --out-dir ${CMAKE_BINARY_DIR}/test-out)
+set_tests_properties(cli.cstr-sim.cascade_refuses_linear_plant PROPERTIES LABELS cli
+  PASS_REGULAR_EXPRESSION "cascade-smc needs absolute C_A and C_B")
+add_test(NAME cli.cstr-sim.benchmark_json COMMAND cstr-sim benchmark -c imc-pid,cascade-smc --json --no-plot
+         --out-dir ${CMAKE_BINARY_DIR}/test-out/benchmark)
+set_tests_properties(cli.cstr-sim.benchmark_json PROPERTIES LABELS cli
+  PASS_REGULAR_EXPRESSION "\"case\": \"feed-up\".*\"iae_ratio_imc_pid\".*\"worst_plant\".*\"case\": \"delay-feed-up\"")
 add_test(NAME cli.cstr-plant.unreachable_setpoint COMMAND cstr-plant --setpoint 1.5)
 set_tests_properties(cli.cstr-plant.unreachable_setpoint PROPERTIES LABELS cli
   PASS_REGULAR_EXPRESSION "setpoint = 1.5 is out of range; allowed: \\[0.000000, 1.265")
