@@ -270,12 +270,13 @@ TEST(HistorianCore, CanonicalFormIsStableAndFollowsSqliteTypes) {
 // makes it (align only when the applied input is not its own: cstr::tracksAppliedInput), then
 // re-executed: every command is explained exactly. Re-execution that re-aligned on every
 // applied input, as both once did, explains none of those after the setpoint step.
-TEST(HistorianCore, ReexecutionExplainsADelayedLoopExactly) {
+static void reexecuteADelayedLoop(cstr::Algorithm algorithm) {
+  const std::string id(cstr::toString(algorithm));
   cstr::ScenarioOptions o;
   o.setpoint = 1.15;
   const cstr::ScenarioDefinition s = cstr::makeScenario("step-up", o);
   cstr::ControllerConfig cfg;
-  cfg.algorithm = cstr::Algorithm::Pid;
+  cfg.algorithm = algorithm;
   cfg.set("preset", "derived");
   cfg.model = o.model;
   cfg.limits = s.limits;
@@ -306,7 +307,7 @@ TEST(HistorianCore, ReexecutionExplainsADelayedLoopExactly) {
     m.mode = applied_by.empty() ? "STARTING" : "NORMAL";
     loop.measurements.push_back(m);
     if (k == 0) controller->activate(m.u_applied, m.setpoint, {m.c_b, m.c_a});
-    else if (cstr::tracksAppliedInput(m.applied_controller == "pid", m.mode == "NORMAL"))
+    else if (cstr::tracksAppliedInput(m.applied_controller == id, m.mode == "NORMAL"))
       controller->align(m.u_applied);
     h::CommandRow c;
     c.rid = ++rid;
@@ -314,22 +315,22 @@ TEST(HistorianCore, ReexecutionExplainsADelayedLoopExactly) {
     c.answers_seq = k;
     // dt from the recorded model times, as cstr-controller computes it.
     c.u = controller->update(m.setpoint, {m.c_b, m.c_a}, k == 0 ? s.spec.dt : t - loop.measurements[k - 1].model_time);
-    c.controller_id = "pid";
+    c.controller_id = id;
     c.active = true;
     loop.commands.push_back(c);
     in_flight.emplace_back(k, c.u);
     if (in_flight.size() > 2) {  // the answer to k - 2 arrives: the plant applies it from now on
       std::tie(applied_seq, u) = in_flight.front();
       in_flight.pop_front();
-      applied_by = "pid";
+      applied_by = id;
     }
     plant->step(u, o.model.caf_s, s.spec.dt);
   }
   h::StatusRow st;
   st.rid = ++rid;
   st.writer = status_writer;
-  st.controller_id = "pid";
-  st.algorithm = "pid";
+  st.controller_id = id;
+  st.algorithm = id;
   st.role = "ACTIVE";
   st.last_answered_seq = 399;
   st.commands_sent = 400;
@@ -346,6 +347,14 @@ TEST(HistorianCore, ReexecutionExplainsADelayedLoopExactly) {
   EXPECT_EQ(r.explained, 400u) << "first unexplained answers sample "
                                << (r.unexplained.empty() ? 0 : r.unexplained.front().answers_seq);
   EXPECT_EQ(r.max_abs_diff, 0.0);
+}
+
+TEST(HistorianCore, ReexecutionExplainsADelayedLoopExactly) { reexecuteADelayedLoop(cstr::Algorithm::Pid); }
+
+// cascade-smc answers C_A as well as C_B: re-execution feeds the recorded C_A, so its commands
+// are explained exactly too (docs/sliding-mode-design.md, section 0).
+TEST(HistorianCore, ReexecutionExplainsACascadeSmcLoopExactly) {
+  reexecuteADelayedLoop(cstr::Algorithm::CascadeSmc);
 }
 
 TEST(HistorianCore, StoreChainsEveryRowAndVerifyAcceptsIt) {
