@@ -239,6 +239,19 @@ TEST(CascadeSmc, MeasurementNoiseMovesTheInputLessThanTwiceTheImcPid) {
   EXPECT_LT(ours.metrics.iae, ref.metrics.iae);
 }
 
+TEST(CascadeSmc, ThreeSamplesOfCommandDeadTimeKeepItSettled) {
+  // The benchmark's dead-time case: with eta dt / phi = 0.2 the delayed layer loop of eq. SM-12
+  // keeps its roots inside the unit circle; phi_ca = 0.05 (eta dt / phi = 1) does not.
+  ScenarioOptions o;
+  o.delay_samples = 3;
+  const ScenarioResult ref = run("disturbance", imcPid(), o), ours = run("disturbance", cascade(), o);
+  EXPECT_LT(ours.metrics.iae, 0.75 * ref.metrics.iae);
+  EXPECT_LT(ours.metrics.u_total_variation, 2.0 * ref.metrics.u_total_variation);
+  ControllerConfig thin = cascade();
+  thin.phi_ca = 0.05;
+  EXPECT_GT(run("disturbance", thin, o).metrics.u_total_variation, 100.0 * ours.metrics.u_total_variation);
+}
+
 TEST(HybridBoundaryLayer, BoundHasTwoPathsAndMatchesTheMeasuredThreshold) {
   // Eq. SM-11: phi > C_Bs K / (1 - C_Bs Kd) = 0.1887 with the printed gains, not C_Bs K = 0.112
   // (which forgets the PID's derivative path). The sampled loop's exact bound is 0.1909.
