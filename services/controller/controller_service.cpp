@@ -194,7 +194,14 @@ void ControllerService::onMeasurement(Loop& l, const cstr::msg::Measurement& m) 
   if (!std::isfinite(r) || !std::isfinite(y) || !std::isfinite(m.u_applied())) return;
   const bool applied_mine = m.applied_controller() == config_.id;
   if (!l.initialized) {
-    l.controller->activate(m.u_applied(), r, {y, m.c_a()});
+    try {
+      l.controller->activate(m.u_applied(), r, {y, m.c_a()});
+    } catch (const std::exception& e) {
+      // A sample the law cannot start from (cascade-smc without a finite C_A): a fault, as in update().
+      events_->raise(l.id, cstr::msg::SEVERITY_CRITICAL, "controller.fault", e.what(), 0.0, m.seq());
+      setRole(l, cstr::msg::ROLE_FAULT, e.what());
+      return;
+    }
     l.initialized = true;
   } else if (tracksAppliedInput(applied_mine, m.mode() == cstr::msg::PLANT_NORMAL)) {
     // Bumpless by construction: continue from the input in force when someone else supplied it.

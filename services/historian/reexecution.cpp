@@ -216,15 +216,22 @@ std::vector<ControllerReexecution> reexecute(const LoopData& loop, const std::ma
       }
       double dt = initialized ? m.model_time - last_t : period;
       if (!(dt > 0.0)) dt = period;
-      if (!initialized) {
-        ctl->activate(m.u_applied, m.setpoint, {m.c_b, m.c_a});
-        initialized = true;
-        warm = exact_here ? 0 : o.warmup;
-      } else if (tracksAppliedInput(m.applied_controller == r.controller_id, m.mode == "NORMAL")) {
-        ctl->align(m.u_applied);  // as cstr-controller does
+      double u_hat = 0.0;
+      try {
+        // C_A too: a state-based law (cascade-smc) answers both measurements, as cstr-controller feeds them.
+        if (!initialized) {
+          ctl->activate(m.u_applied, m.setpoint, {m.c_b, m.c_a});
+          initialized = true;
+          warm = exact_here ? 0 : o.warmup;
+        } else if (tracksAppliedInput(m.applied_controller == r.controller_id, m.mode == "NORMAL")) {
+          ctl->align(m.u_applied);  // as cstr-controller does
+        }
+        u_hat = ctl->update(m.setpoint, {m.c_b, m.c_a}, dt);
+      } catch (const std::exception& e) {
+        // cstr-controller faults on such a sample and stops commanding: so does the re-execution.
+        r.error = "the controller faulted at sample " + std::to_string(m.seq) + ": " + e.what();
+        break;
       }
-      // C_A too: a state-based law (cascade-smc) answers both measurements, as cstr-controller feeds them.
-      const double u_hat = ctl->update(m.setpoint, {m.c_b, m.c_a}, dt);
       last_seq = m.seq;
       last_t = m.model_time;
       if (auto it = answer_at.find(i); it != answer_at.end()) {
