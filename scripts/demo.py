@@ -143,8 +143,8 @@ def run(step):
     if args.secure:
         step[0] = "make certificates"
         security = os.path.join(out, "pki")
-        r = subprocess.run([os.path.join(here, "make_certs.sh"), security, "plant", "pid", "hybrid", "controller:cascade", "supervisor",
-                            "historian", "cstrctl"], capture_output=True, text=True)
+        names = ["plant", "pid", "hybrid", "controller:cascade", "supervisor", "historian", "cstrctl"]
+        r = subprocess.run([os.path.join(here, "make_certs.sh"), security, *names], capture_output=True, text=True)
         if r.returncode != 0:
             raise DemoFailure(f"scripts/make_certs.sh exited {r.returncode}: {(r.stderr or r.stdout).strip()}")
         log(f"DDS Security on: certificates and signed permissions in {security}")
