@@ -51,12 +51,11 @@ for exe in cstr-plant cstr-controller cstr-supervisor cstr-historian; do
 done
 
 # The command that runs example $1 with config file $2, as its systemd unit does: the executable
-# and --config FILE (for the historian before its subcommand `record`: CLI11 reads config files
-# at the top level only, the file's keys are in its [record] table).
+# and --config FILE (the historian's file keeps its keys in a [record] table).
 command_of() {
   case "$1" in
     plant) echo "$bin/cstr-plant --config $2" ;;
-    controller-pid | controller-hybrid) echo "$bin/cstr-controller --config $2" ;;
+    controller-pid | controller-hybrid | controller-cascade) echo "$bin/cstr-controller --config $2" ;;
     supervisor) echo "$bin/cstr-supervisor --config $2" ;;
     historian) echo "$bin/cstr-historian --config $2 record" ;;
   esac
@@ -135,7 +134,7 @@ with_value() {
 
 fastdds shm clean >/dev/null 2>&1 || true
 echo "check_configs: examples in $cfg, executables in $bin, DDS domain $domain"
-for name in plant controller-pid controller-hybrid supervisor historian; do
+for name in plant controller-pid controller-hybrid controller-cascade supervisor historian; do
   file="$cfg/$name.toml"
   if [ ! -f "$file" ]; then fail "$name: $file is missing"; continue; fi
   read -r -a scratch <<<"$(scratch_flags "$name")"

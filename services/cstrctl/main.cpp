@@ -171,6 +171,7 @@ int main(int argc, char** argv) {
       "  every algorithm   kp, ki, kd, n (derivative filter), u_min, u_max [1/min, inside the plant's range]\n"
       "  imc-pid, hybrid   lambda [min] (re-derives kp, ki, kd), preset=paper|derived\n"
       "  smc, hybrid       c [1/min], k, phi (boundary layer), ks, surface_n, switching=sign|sat\n"
+      "  cascade-smc       lambda [min] (re-derives the outer kp, ki), eta [1/min], phi_ca [mol/L]\n"
       "The reply shows each changed parameter's old and new value. Example: cstrctl tune hybrid switching=sat phi=0.3");
 
   auto* watch = app.add_subcommand("watch", "Live view of the loop until Ctrl-C: C_B and setpoint, D, C_Af, mode, "
