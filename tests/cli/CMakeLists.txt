@@ -16,6 +16,10 @@ endforeach()
 add_test(NAME cli.cstr-sim.paper_json COMMAND cstr-sim paper --json --no-plot --out-dir ${CMAKE_BINARY_DIR}/test-out)
 set_tests_properties(cli.cstr-sim.paper_json PROPERTIES LABELS cli
   PASS_REGULAR_EXPRESSION "\"controller\": \"pid\".*\"rise_time\": 2\\.91.*\"scenario\": \"paper\"")
+# The hybrid has no overshoot, so no peak: Table 1 says n/a, not the end of the window (20.000).
+add_test(NAME cli.cstr-sim.paper_peak_time_na COMMAND cstr-sim paper --no-plot --out-dir ${CMAKE_BINARY_DIR}/test-out)
+set_tests_properties(cli.cstr-sim.paper_peak_time_na PROPERTIES LABELS cli
+  PASS_REGULAR_EXPRESSION "HYBRID[^\n]*0\\.997 \\| n/a" FAIL_REGULAR_EXPRESSION "\\| 20\\.000")
 add_test(NAME cli.cstr-sim.unknown_scenario COMMAND cstr-sim no-such-scenario --no-plot)
 set_tests_properties(cli.cstr-sim.unknown_scenario PROPERTIES LABELS cli
   PASS_REGULAR_EXPRESSION "scenario = 'no-such-scenario' is unknown; allowed: paper")

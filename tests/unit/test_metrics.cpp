@@ -42,6 +42,8 @@ TEST(StepMetrics, FirstOrderResponse) {
   EXPECT_NEAR(m.iae, tau, 1e-6);                 // int exp(-t/tau)
   EXPECT_NEAR(m.ise, tau / 2.0, 1e-6);           // int exp(-2t/tau)
   EXPECT_NEAR(m.itae, tau * tau, 1e-6);          // int t exp(-t/tau)
+  // No overshoot, so no peak: not the end of the window, nor the first sample at 1.0 in doubles.
+  EXPECT_TRUE(std::isnan(m.peak_time)) << m.peak_time;
 }
 
 TEST(StepMetrics, CoarseSamplingStillInterpolatesCrossings) {
@@ -126,6 +128,11 @@ TEST(StepMetrics, NeverSettlingOrRisingIsNaN) {
   const StepMetrics m = metricsOf(slow);
   EXPECT_TRUE(std::isnan(m.rise_time));
   EXPECT_TRUE(std::isnan(m.settling_time));
+  EXPECT_TRUE(std::isnan(m.peak_time));
+  // Beyond the setpoint and still rising at the last sample: no peak within the window either.
+  const Sampled past = sample([](double t) { return 0.2 * t; }, 10.0, 1e-2);
+  EXPECT_GT(metricsOf(past).overshoot_pct, 0.0);
+  EXPECT_TRUE(std::isnan(metricsOf(past).peak_time));
   // Already at the setpoint and staying in the band: settled at once.
   const Sampled at = sample([](double) { return 0.995; }, 5.0, 0.1);
   EXPECT_DOUBLE_EQ(metricsOf(at, {0.0, 0.0, 1.0}).settling_time, 0.0);

@@ -68,7 +68,10 @@ StepMetrics stepMetrics(std::span<const double> t, std::span<const double> y, st
   }
   m.overshoot_pct = std::max(0.0, zmax - 1.0) * 100.0;
   m.undershoot_pct = std::max(0.0, -zmin) * 100.0;
-  m.peak_time = t[kmax] - w.t0;
+  // A peak is a maximum beyond the setpoint that the response comes back from: without overshoot,
+  // or with the maximum at the last sample, the window holds no peak (the end of the window is
+  // not one).
+  m.peak_time = zmax > 1.0 && kmax + 1 < n ? t[kmax] - w.t0 : nan;
 
   m.u_min = m.u_max = u[first];
   for (std::size_t k = first; k < n; ++k) {
