@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "cstr/tooling/plot.hpp"
+#include "cstr/version.hpp"
 #include "verify.hpp"
 
 namespace cstr::historian {
@@ -44,7 +45,63 @@ struct Entry {
   std::string kind;
   std::string text;
   ordered_json extra = ordered_json::object();
+  // Entries with the same non-empty group that repeat are printed as one line in the Markdown
+  // (e.g. fail-safe flapping); "" = always on a line of its own (requests, decisions).
+  std::string group{};
 };
+
+// A change of the controller the plant applied, at measurement `index`, classified once for the
+// timeline, the in-charge table and the trend plot.
+struct ControllerChange {
+  std::size_t index = 0;
+  std::string kind;  // controller.changed | swap.effective | failover
+  std::string why;
+  const ActiveControllerRow* decision = nullptr;  // swap.effective: the decision that named it
+};
+
+std::vector<ControllerChange> controllerChanges(const LoopData& d) {
+  std::vector<ControllerChange> out;
+  const auto& ms = d.measurements;
+  for (std::size_t i = 1; i < ms.size(); ++i) {
+    const auto& a = ms[i - 1];
+    const auto& b = ms[i];
+    if (b.applied_controller == a.applied_controller || b.applied_controller.empty()) continue;
+    ControllerChange c{i, "controller.changed", "", nullptr};
+    if (a.applied_controller.empty()) {
+      c.why = a.mode == "FAILSAFE" ? "control resumed after fail-safe" : "first command applied";
+    } else {
+      const ActiveControllerRow* decision = nullptr;
+      for (const auto& ac : d.actives)
+        if (ac.src_ns <= b.src_ns) decision = &ac;
+      if (decision && decision->controller_id == b.applied_controller) {
+        c.kind = "swap.effective";
+        c.why = "swap to epoch " + std::to_string(decision->epoch);
+        c.decision = decision;
+      } else {
+        c.kind = "failover";
+        c.why = "no supervisor decision named it: failover by ownership";
+      }
+    }
+    out.push_back(std::move(c));
+  }
+  return out;
+}
+
+// Maximal runs of FAILSAFE samples, as [first, last] indices into the measurements.
+std::vector<std::pair<std::size_t, std::size_t>> failsafeRuns(const std::vector<MeasurementRow>& ms) {
+  std::vector<std::pair<std::size_t, std::size_t>> out;
+  for (std::size_t i = 0; i < ms.size();) {
+    if (ms[i].mode != "FAILSAFE") {
+      ++i;
+      continue;
+    }
+    std::size_t j = i;
+    while (j + 1 < ms.size() && ms[j + 1].mode == "FAILSAFE") ++j;
+    out.emplace_back(i, j);
+    i = j + 1;
+  }
+  return out;
+}
 
 // First measurement at or after t_ns satisfying pred, from index `from`.
 template <class Pred>
@@ -105,41 +162,20 @@ std::vector<Entry> loopTimeline(const LoopData& d) {
     out.push_back(std::move(e));
   }
   // Who the plant applied, sample by sample: changes of controller and fail-safe periods.
-  for (std::size_t i = 1; i < ms.size(); ++i) {
-    const auto& a = ms[i - 1];
-    const auto& b = ms[i];
-    if (b.applied_controller != a.applied_controller && !b.applied_controller.empty()) {
-      const double bump = bumpAt(ms, i);
-      std::string kind = "controller.changed";
-      std::string why;
-      if (a.applied_controller.empty()) {
-        why = a.mode == "FAILSAFE" ? "control resumed after fail-safe" : "first command applied";
-      } else {
-        const ActiveControllerRow* decision = nullptr;
-        for (const auto& ac : d.actives)
-          if (ac.src_ns <= b.src_ns) decision = &ac;
-        if (decision && decision->controller_id == b.applied_controller) {
-          kind = "swap.effective";
-          why = "swap to epoch " + std::to_string(decision->epoch);
-        } else {
-          kind = "failover";
-          why = "no supervisor decision named it: failover by ownership";
-        }
-      }
-      Entry e{b.src_ns, kind,
-              "sample " + std::to_string(b.seq) + ": '" + controllerLabel(a.applied_controller) + "' -> '" +
-                  b.applied_controller + "' (" + why + "), bump " + num(bump) + " 1/min"};
-      e.extra = {{"sample", b.seq}, {"from", a.applied_controller}, {"to", b.applied_controller}, {"bump", bump}};
-      out.push_back(std::move(e));
-    }
+  for (const auto& c : controllerChanges(d)) {
+    const auto& a = ms[c.index - 1];
+    const auto& b = ms[c.index];
+    const double bump = bumpAt(ms, c.index);
+    Entry e{b.src_ns, c.kind,
+            "sample " + std::to_string(b.seq) + ": '" + controllerLabel(a.applied_controller) + "' -> '" +
+                b.applied_controller + "' (" + c.why + "), bump " + num(bump) + " 1/min"};
+    e.extra = {{"sample", b.seq}, {"from", a.applied_controller}, {"to", b.applied_controller}, {"bump", bump}};
+    // A resumption after fail-safe repeats with every fail-safe episode; swaps and failovers are
+    // decisions and always stand alone.
+    if (c.kind == "controller.changed") e.group = "'" + b.applied_controller + "' applied again (" + c.why + ")";
+    out.push_back(std::move(e));
   }
-  for (std::size_t i = 0; i < ms.size();) {
-    if (ms[i].mode != "FAILSAFE") {
-      ++i;
-      continue;
-    }
-    std::size_t j = i;
-    while (j + 1 < ms.size() && ms[j + 1].mode == "FAILSAFE") ++j;
+  for (const auto& [i, j] : failsafeRuns(ms)) {
     const double wall = static_cast<double>(ms[j].src_ns - ms[i].src_ns) / 1e9;
     Entry e{ms[i].src_ns, "failsafe",
             "fail-safe from sample " + std::to_string(ms[i].seq) + " to " + std::to_string(ms[j].seq) + " (" +
@@ -147,8 +183,8 @@ std::vector<Entry> loopTimeline(const LoopData& d) {
                 num(wall, 4) + " s wall), D held at " + num(ms[i].u_applied) + " 1/min" +
                 (j + 1 < ms.size() ? "" : "; still in fail-safe at the end of the record")};
     e.extra = {{"first_sample", ms[i].seq}, {"last_sample", ms[j].seq}, {"samples", j - i + 1}, {"wall_s", wall}};
+    e.group = "fail-safe period";
     out.push_back(std::move(e));
-    i = j + 1;
   }
   for (const auto& ev : d.events) {
     const bool alarm = ev.severity == "ALARM" || ev.severity == "CRITICAL";
@@ -161,6 +197,7 @@ std::vector<Entry> loopTimeline(const LoopData& d) {
             ev.severity + " " + ev.code + " from '" + ev.source + "': " + ev.text};
     e.extra = {{"severity", ev.severity}, {"code", ev.code}, {"source", ev.source}, {"seq", ev.seq},
                {"sample", ev.sample}, {"value", ev.value}, {"rid", ev.rid}};
+    e.group = ev.severity + " " + ev.code + " from '" + ev.source + "'";
     out.push_back(std::move(e));
   }
   for (const auto& r : d.replies) {
@@ -189,24 +226,118 @@ ordered_json entriesJson(const std::vector<Entry>& es) {
   return a;
 }
 
-void writePng(const std::string& loop, const LoopData& d, const std::vector<ControllerReexecution>&,
-              const std::string& path) {
+// One Markdown row of the timeline: a single entry, or a group of repeated ones.
+struct TimelineRow {
+  int64_t t0 = 0, t1 = 0;
+  std::string kind;
+  std::string text;
+  std::size_t count = 1;
+};
+
+// An entry stands alone unless at least kGroupMin entries of its group occur with no ungrouped
+// entry (a request, a decision) between them: those become one row, so a stretch of flapping
+// reads as one line between the decisions that frame it.
+std::vector<TimelineRow> groupTimeline(const std::vector<Entry>& es) {
+  constexpr std::size_t kGroupMin = 3;
+  std::vector<TimelineRow> rows;
+  auto single = [](const Entry& e) { return TimelineRow{e.t_ns, e.t_ns, e.kind, e.text, 1}; };
+  for (std::size_t i = 0; i < es.size();) {
+    if (es[i].group.empty()) {
+      rows.push_back(single(es[i++]));
+      continue;
+    }
+    std::size_t j = i;
+    while (j < es.size() && !es[j].group.empty()) ++j;
+    std::map<std::string, std::vector<std::size_t>> members;
+    for (std::size_t k = i; k < j; ++k) members[es[k].group].push_back(k);
+    for (std::size_t k = i; k < j; ++k) {
+      const auto& m = members[es[k].group];
+      if (m.size() < kGroupMin) {
+        rows.push_back(single(es[k]));
+        continue;
+      }
+      if (m.front() != k) continue;
+      const Entry& first = es[m.front()];
+      const Entry& last = es[m.back()];
+      uint64_t samples = 0;
+      double wall = 0;
+      for (std::size_t x : m) {
+        if (es[x].extra.contains("samples")) samples += es[x].extra["samples"].get<uint64_t>();
+        if (es[x].extra.contains("wall_s")) wall += es[x].extra["wall_s"].get<double>();
+      }
+      TimelineRow r{first.t_ns, last.t_ns, first.kind, "", m.size()};
+      r.text = first.group + " \u00d7" + std::to_string(m.size()) + " between " + isoUtc(first.t_ns) + " and " +
+               isoUtc(last.t_ns);
+      if (samples > 0) r.text += ", " + std::to_string(samples) + " samples and " + num(wall, 4) + " s wall in all";
+      r.text += "; first: " + first.text;
+      rows.push_back(std::move(r));
+    }
+    i = j;
+  }
+  return rows;
+}
+
+// "HH:MM:SS" (UTC) of a source timestamp: the wall-clock tics of the trend.
+std::string clockUtc(int64_t ns) {
+  const std::string iso = isoUtc(ns);  // 2025-03-01T12:00:00.250Z
+  const auto t = iso.find('T');
+  return t == std::string::npos ? iso : iso.substr(t + 1, 8);
+}
+
+void writePng(const std::string& loop, const LoopData& d, const std::string& path) {
+  const auto& ms = d.measurements;
   tooling::Figure fig;
   fig.title = "loop " + loop + ": recorded trend";
+  fig.subtitle = "UTC " + isoUtc(ms.front().src_ns) + " to " + isoUtc(ms.back().src_ns) + "; model time " +
+                 num(ms.front().model_time, 6) + " to " + num(ms.back().model_time, 6) + " min";
   fig.xlabel = "model time [min]";
-  tooling::Series y{"C_B", {}, {}, "lines"};
-  tooling::Series r{"setpoint", {}, {}, "steps"};
-  tooling::Series u{"D applied", {}, {}, "steps"};
-  for (const auto& m : d.measurements) {
+  fig.x2label = "UTC (source time of the sample)";
+  fig.height = 900;
+  tooling::Series y{"C_B", {}, {}, "lines lw 1.5 lc rgb '#1f77b4'"};
+  tooling::Series r{"setpoint", {}, {}, "steps lw 1.2 dt 2 lc rgb 'black'"};
+  tooling::Series caf{"C_Af", {}, {}, "steps lw 1.5 lc rgb '#8c564b'"};
+  tooling::Series u{"D applied", {}, {}, "steps lw 1.2 lc rgb '#2ca02c'"};
+  for (const auto& m : ms) {
     y.x.push_back(m.model_time);
     y.y.push_back(m.c_b);
     r.x.push_back(m.model_time);
     r.y.push_back(m.setpoint);
+    caf.x.push_back(m.model_time);
+    caf.y.push_back(m.c_af);
     u.x.push_back(m.model_time);
     u.y.push_back(m.u_applied);
   }
   fig.panels.push_back({"C_B [mol/L]", {y, r}, ""});
+  fig.panels.push_back({"C_Af [mol/L]", {caf}, ""});
   fig.panels.push_back({"D [1/min]", {u}, ""});
+  // Six wall-clock tics at evenly spaced samples: model time and wall time need not be
+  // proportional (a plant restart, a different time scale), so each tic is a real sample's.
+  constexpr std::size_t kTics = 6;
+  for (std::size_t k = 0; k < kTics && ms.size() > 1; ++k) {
+    const auto& m = ms[k * (ms.size() - 1) / (kTics - 1)];
+    fig.x2tics.emplace_back(m.model_time, clockUtc(m.src_ns));
+  }
+  // What explains a jump in C_B: each change the plant reports, at the first sample showing it.
+  for (std::size_t i = 1; i < ms.size(); ++i) {
+    if (ms[i].setpoint != ms[i - 1].setpoint)
+      fig.markers.push_back({ms[i].model_time, "setpoint step", "#d62728", "r = " + num(ms[i].setpoint, 4)});
+    if (ms[i].c_af != ms[i - 1].c_af)
+      fig.markers.push_back({ms[i].model_time, "disturbance", "#8c564b", "C_Af = " + num(ms[i].c_af, 4)});
+  }
+  for (const auto& c : controllerChanges(d)) {
+    if (c.kind == "swap.effective")
+      fig.markers.push_back({ms[c.index].model_time, "swap", "#9467bd", "-> " + ms[c.index].applied_controller});
+    else if (c.kind == "failover")
+      fig.markers.push_back({ms[c.index].model_time, "failover", "#ff7f0e", "failover -> " + ms[c.index].applied_controller});
+  }
+  // Too many labels overlap into noise; the colours and the legend still tell the kinds apart.
+  if (fig.markers.size() > 24)
+    for (auto& m : fig.markers) m.label.clear();
+  for (const auto& [i, j] : failsafeRuns(ms)) {
+    // A one-sample period still gets a visible width: up to the next sample.
+    const double x1 = j + 1 < ms.size() ? ms[j + 1].model_time : ms[j].model_time;
+    fig.spans.push_back({ms[i].model_time, x1, "fail-safe", "#ff9896"});
+  }
   tooling::renderPng(fig, path);
 }
 
@@ -270,6 +401,89 @@ std::vector<Segment> segmentLoop(const std::vector<MeasurementRow>& ms) {
   return out;
 }
 
+std::string shellCommand(const std::vector<std::string>& args) {
+  std::string out;
+  for (const auto& a : args) {
+    const bool plain = !a.empty() && a.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
+                                                         "0123456789-_./=:,+@%") == std::string::npos;
+    std::string q = a;
+    if (!plain) {
+      q = "'";
+      for (char c : a) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+      q += "'";
+    }
+    out += (out.empty() ? "" : " ") + q;
+  }
+  return out;
+}
+
+namespace {
+
+// Who the plant applied, as stretches an auditor can read: a fail-safe interruption between two
+// stretches of the same controller is counted inside that controller's stretch, not a new one.
+struct Stint {
+  std::size_t first = 0, last = 0;  // measurement indices, inclusive
+  std::string controller;           // "" = nobody (starting, fail-safe)
+  std::string how;
+  std::size_t failsafe_periods = 0;
+  std::size_t failsafe_samples = 0;
+};
+
+std::vector<Stint> inCharge(const LoopData& d) {
+  const auto& ms = d.measurements;
+  std::map<std::size_t, ControllerChange> change;
+  for (auto& c : controllerChanges(d)) change[c.index] = c;
+  struct Run {
+    std::size_t first, last;
+  };
+  std::vector<Run> runs;
+  for (std::size_t i = 0; i < ms.size();) {
+    std::size_t j = i;
+    while (j + 1 < ms.size() && ms[j + 1].applied_controller == ms[i].applied_controller) ++j;
+    runs.push_back({i, j});
+    i = j + 1;
+  }
+  std::vector<Stint> out;
+  for (std::size_t k = 0; k < runs.size(); ++k) {
+    const auto& r = runs[k];
+    const std::string& who = ms[r.first].applied_controller;
+    if (!out.empty() && !out.back().controller.empty()) {
+      const bool gap_then_same = who.empty() && k + 1 < runs.size() &&
+                                 ms[runs[k + 1].first].applied_controller == out.back().controller;
+      if (gap_then_same || who == out.back().controller) {
+        if (who.empty()) {
+          ++out.back().failsafe_periods;
+          for (std::size_t i = r.first; i <= r.last; ++i) out.back().failsafe_samples += ms[i].mode == "FAILSAFE";
+        }
+        out.back().last = r.last;
+        continue;
+      }
+    }
+    Stint s{r.first, r.last, who, "", 0, 0};
+    if (who.empty()) {
+      s.how = ms[r.first].mode == "FAILSAFE" ? "fail-safe: no valid command, input held" : "plant starting";
+    } else if (r.first == 0) {
+      s.how = "in charge at the start of the record";
+    } else if (auto it = change.find(r.first); it != change.end()) {
+      const auto& c = it->second;
+      s.how = c.decision ? "swap, epoch " + std::to_string(c.decision->epoch) + ", requested by '" +
+                               c.decision->requested_by + "' (" + c.decision->reason + ")"
+                         : c.why;
+    }
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+struct LoopReport {
+  std::vector<Entry> timeline;
+  std::vector<Segment> segments;
+  std::vector<ControllerReexecution> runs;
+  std::vector<Stint> stints;
+};
+
+}  // namespace
+
 AuditOutcome writeAudit(const AuditOptions& o) {
   AuditOutcome outcome;
   fs::create_directories(o.out_dir);
@@ -278,18 +492,16 @@ AuditOutcome writeAudit(const AuditOptions& o) {
   outcome.chain_ok = chain.ok();
 
   ordered_json j;
-  std::ostringstream md;
+  std::ostringstream md;  // the details, after the first page
   j["report"] = "cstr-historian audit";
+  j["tool"] = std::string("cstr-historian ") + kVersion;
+  j["command"] = o.command_line;
   j["generated_utc"] = isoUtc(std::chrono::duration_cast<std::chrono::nanoseconds>(
                                        std::chrono::system_clock::now().time_since_epoch())
                                        .count());
   j["files"] = o.files;
   j["window"] = {{"from_utc", o.window.from_ns == INT64_MIN ? "" : isoUtc(o.window.from_ns)},
                  {"to_utc", o.window.to_ns == INT64_MAX ? "" : isoUtc(o.window.to_ns)}};
-  md << "# Historian audit\n\n";
-  md << "Generated " << j["generated_utc"].get<std::string>() << " from the database alone:";
-  for (const auto& f : o.files) md << " `" << f << "`";
-  md << ".\n\n";
 
   // --- Chain -----------------------------------------------------------------------------
   j["chain"] = chain.toJson();
@@ -324,6 +536,7 @@ AuditOutcome writeAudit(const AuditOptions& o) {
   comp["missing_by_kind"] = by_kind;
   comp["samples_lost"] = outcome.lost;
   ordered_json continuity = ordered_json::array();
+  uint64_t seq_missing = 0;
   for (const auto& [loop, ld] : d.loops) {
     std::map<int64_t, std::vector<uint64_t>> per_writer;
     for (const auto& m : ld.measurements) per_writer[m.writer].push_back(m.seq);
@@ -331,6 +544,7 @@ AuditOutcome writeAudit(const AuditOptions& o) {
       std::sort(seqs.begin(), seqs.end());
       seqs.erase(std::unique(seqs.begin(), seqs.end()), seqs.end());
       const uint64_t expected = seqs.back() - seqs.front() + 1;
+      seq_missing += expected - seqs.size();
       continuity.push_back({{"loop", loop},
                             {"plant_writer", d.writer_guid.count(w) ? d.writer_guid.at(w) : ""},
                             {"first_seq", seqs.front()},
@@ -366,24 +580,43 @@ AuditOutcome writeAudit(const AuditOptions& o) {
   md << "\n";
 
   // --- Per loop ---------------------------------------------------------------------------
+  std::map<std::string, LoopReport> reports;
   ordered_json loops = ordered_json::object();
   for (const auto& [loop, ld] : d.loops) {
+    auto& rep = reports[loop];
     ordered_json jl;
     md << "## Loop " << loop << "\n\n";
     // Timeline
-    auto timeline = loopTimeline(ld);
+    rep.timeline = loopTimeline(ld);
+    const auto& timeline = rep.timeline;
     for (const auto& e : timeline)
       if (e.kind == "alarm") ++outcome.alarms;
     jl["timeline"] = entriesJson(timeline);
-    md << "### Timeline\n\n";
+    rep.stints = inCharge(ld);
+    ordered_json js_in = ordered_json::array();
+    for (const auto& st : rep.stints)
+      js_in.push_back({{"controller", st.controller},
+                       {"from_utc", isoUtc(ld.measurements[st.first].src_ns)},
+                       {"to_utc", isoUtc(ld.measurements[st.last].src_ns)},
+                       {"first_sample", ld.measurements[st.first].seq},
+                       {"last_sample", ld.measurements[st.last].seq},
+                       {"how", st.how},
+                       {"failsafe_periods", st.failsafe_periods},
+                       {"failsafe_samples", st.failsafe_samples}});
+    jl["in_charge"] = js_in;
+    md << "### Timeline\n\nEvery entry in time order; an entry repeated at least 3 times with no request or decision "
+          "between its repetitions is one line (\u00d7N, first and last time; each is in audit.json).\n\n";
     if (timeline.empty()) md << "Nothing notable.\n\n";
     else {
       md << "| time (UTC) | kind | what |\n|---|---|---|\n";
-      for (const auto& e : timeline) md << "| " << isoUtc(e.t_ns) << " | " << e.kind << " | " << e.text << " |\n";
+      for (const auto& r : groupTimeline(timeline))
+        md << "| " << isoUtc(r.t0) << (r.count > 1 ? " .. " + isoUtc(r.t1) : "") << " | " << r.kind
+           << (r.count > 1 ? " \u00d7" + std::to_string(r.count) : "") << " | " << r.text << " |\n";
       md << "\n";
     }
     // Segments and controllers
-    const auto segments = segmentLoop(ld.measurements);
+    rep.segments = segmentLoop(ld.measurements);
+    const auto& segments = rep.segments;
     ordered_json js = ordered_json::array();
     struct Totals {
       uint64_t segments = 0, samples = 0;
@@ -394,6 +627,18 @@ AuditOutcome writeAudit(const AuditOptions& o) {
           "cstr::disturbanceMetrics otherwise); times in model minutes from the segment start.\n\n"
           "| # | kind | controller | samples | t [min] | metrics | rise | settling | overshoot % | IAE | ISE | ITAE |\n"
           "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    // flap_end[i]: for the first of >= 3 consecutive controller-change segments, one past the
+    // last of them; for the others of such a run, 1 (printed within the first's row); else 0.
+    std::vector<std::size_t> flap_end(segments.size(), 0);
+    for (std::size_t i = 0; i < segments.size();) {
+      std::size_t k = i;
+      while (k < segments.size() && segments[k].kind == "controller change") ++k;
+      if (k - i >= 3) {
+        flap_end[i] = k;
+        for (std::size_t x = i + 1; x < k; ++x) flap_end[x] = 1;
+      }
+      i = k > i ? k : i + 1;
+    }
     for (std::size_t i = 0; i < segments.size(); ++i) {
       const auto& s = segments[i];
       const auto& a = ld.measurements[s.first];
@@ -422,6 +667,21 @@ AuditOutcome writeAudit(const AuditOptions& o) {
         tot.iae += s.metrics->iae;
         tot.ise += s.metrics->ise;
       }
+      // A stretch of hand-overs (fail-safe flapping) is one row; each segment is in audit.json.
+      if (flap_end[i] > i + 1) {
+        std::set<std::string> who;
+        std::size_t samples = 0;
+        for (std::size_t k = i; k < flap_end[i]; ++k) {
+          who.insert(controllerLabel(segments[k].controller));
+          samples += segments[k].last - segments[k].first + 1;
+        }
+        std::string names;
+        for (const auto& w : who) names += (names.empty() ? "" : ", ") + w;
+        md << "| " << i << "-" << flap_end[i] - 1 << " | controller change \u00d7" << flap_end[i] - i << " | " << names
+           << " | " << samples << " | " << num(a.model_time, 5) << "-"
+           << num(ld.measurements[segments[flap_end[i] - 1].last].model_time, 5) << " | | | | | | | |\n";
+      }
+      if (flap_end[i] != 0) continue;
       md << "| " << i << " | " << s.kind << " | " << controllerLabel(s.controller) << " | " << s.last - s.first + 1
          << " | " << num(a.model_time, 5) << "-" << num(b.model_time, 5) << " | " << s.metrics_kind << " | "
          << (s.metrics ? num(s.metrics->rise_time, 4) : "") << " | " << (s.metrics ? num(s.metrics->settling_time, 4) : "")
@@ -441,7 +701,8 @@ AuditOutcome writeAudit(const AuditOptions& o) {
     }
     jl["controllers"] = jc;
     // Re-execution
-    const auto runs = reexecute(ld, d.writer_guid, o.reexec);
+    rep.runs = reexecute(ld, d.writer_guid, o.reexec);
+    const auto& runs = rep.runs;
     ordered_json jr = ordered_json::array();
     md << "\n### Re-execution of the declared controllers\n\nTolerance |u_recorded - u_re-executed| <= "
        << num(o.reexec.abs_tol) << " + " << num(o.reexec.rel_tol) << " |u_re-executed| [1/min].\n\n";
@@ -495,13 +756,15 @@ AuditOutcome writeAudit(const AuditOptions& o) {
     if (o.png && !ld.measurements.empty()) {
       const std::string png = (fs::path(o.out_dir) / (o.name + "-" + loop + ".png")).string();
       try {
-        writePng(loop, ld, runs, png);
+        writePng(loop, ld, png);
         outcome.png_paths.push_back(png);
         jl["trend_png"] = png;
         md << "\n### Trend\n\n![loop " << loop << "](" << fs::path(png).filename().string() << ")\n";
       } catch (const std::exception& e) {
         jl["trend_png_error"] = e.what();
-        md << "\n(trend plot not drawn: " << e.what() << ")\n";
+        std::string why = e.what();  // gnuplot's message spans lines; a Markdown line must not
+        std::replace(why.begin(), why.end(), '\n', ' ');
+        md << "\n(trend plot not drawn: " << why << ")\n";
       }
     }
     md << "\n";
@@ -515,22 +778,101 @@ AuditOutcome writeAudit(const AuditOptions& o) {
   for (const auto& l : d.logs) hist.push_back({{"time_utc", isoUtc(l.ts_ns)}, {"source", "log"}, {"code", l.kind}, {"text", l.detail}});
   j["historian"] = hist;
 
-  j["summary"] = {{"chain_ok", outcome.chain_ok},
+  // --- The first page: what an auditor reads before anything else ------------------------
+  // The verdict is the exit code's rule (chain intact, every command explained); losses are
+  // stated beside it, since a gap is reported, not hidden.
+  const bool pass = outcome.chain_ok && outcome.unexplained == 0;
+  j["summary"] = {{"verdict", pass ? "PASS" : "FAIL"},
+                  {"chain_ok", outcome.chain_ok},
                   {"samples_lost", outcome.lost},
                   {"unexplained_commands", outcome.unexplained},
                   {"alarms", outcome.alarms},
                   {"loops", d.loops.size()}};
   std::ostringstream head;
-  head << "## Summary\n\n- chain: " << (outcome.chain_ok ? "intact" : "**FAILED**") << "\n- samples lost: "
-       << outcome.lost << "\n- commands not explained by the declared controllers: " << outcome.unexplained
-       << "\n- alarms: " << outcome.alarms << "\n\n";
-  std::string text = md.str();
-  const auto pos = text.find("## Chain verification");
-  text.insert(pos, head.str());
+  head << "# Historian audit: " << (pass ? "PASS" : "FAIL") << "\n\n";
+  head << "Made by cstr-historian " << kVersion << " on " << j["generated_utc"].get<std::string>()
+       << " from the database alone:";
+  for (const auto& f : o.files) head << " `" << f << "`";
+  head << ".  \nCommand: `" << (o.command_line.empty() ? "(not given)" : o.command_line) << "`  \n";
+  const auto [first_ns, last_ns] = sourceTimeRange(o.files);
+  head << "Record: " << (first_ns ? isoUtc(first_ns) : "empty") << " to " << (last_ns ? isoUtc(last_ns) : "empty")
+       << " (UTC, source time); window: "
+       << (o.window.from_ns == INT64_MIN && o.window.to_ns == INT64_MAX
+               ? std::string("the whole record")
+               : (o.window.from_ns == INT64_MIN ? std::string("start") : isoUtc(o.window.from_ns)) + " to " +
+                     (o.window.to_ns == INT64_MAX ? std::string("end") : isoUtc(o.window.to_ns)))
+       << ".\n\n";
+  head << "## Verdict\n\n**" << (pass ? "PASS" : "FAIL") << "**: ";
+  if (pass) head << "the record is unaltered and the declared controllers explain every recorded command";
+  else {
+    std::string why;
+    if (!outcome.chain_ok) why += "the hash chain does not verify (the record was altered)";
+    if (outcome.unexplained)
+      why += (why.empty() ? "" : "; ") + std::to_string(outcome.unexplained) +
+             " recorded command(s) are not explained by the declared controllers";
+    head << why;
+  }
+  head << (outcome.lost ? "; " + std::to_string(outcome.lost) + " sample(s) were lost (see completeness)" : "") << ".\n\n";
+  uint64_t rows = 0;
+  for (const auto& s : chain.segments) rows += s.rows;
+  const ChainProblem* problem = chain.firstProblem();
+  std::string gap_text;
+  for (const auto& [k, n] : by_kind) gap_text += (gap_text.empty() ? "" : ", ") + std::to_string(n) + " " + k;
+  uint64_t failsafe_periods = 0, failsafe_samples = 0;
+  for (const auto& [loop, ld] : d.loops)
+    for (const auto& [a, b] : failsafeRuns(ld.measurements)) {
+      ++failsafe_periods;
+      failsafe_samples += b - a + 1;
+    }
+  head << "| check | result |\n|---|---|\n"
+       << "| hash chain | " << (outcome.chain_ok ? "intact" : "**FAILED**") << ": " << rows << " rows in "
+       << chain.segments.size() << " file(s)"
+       << (chain.segments.empty() ? std::string() : ", head sha256 `" + chain.segments.back().head_hex.substr(0, 16) + "...`")
+       << (problem ? "; first problem: " + problem->kind + " at rid " + std::to_string(problem->rid) : "") << " |\n"
+       << "| completeness | " << outcome.lost << " sample(s) lost; sequence gaps: "
+       << (gap_text.empty() ? "none" : gap_text + " (join and not_owner are not losses)")
+       << "; Measurement.seq missing: " << seq_missing << " |\n"
+       << "| re-execution | ";
+  {
+    std::string re;
+    for (const auto& [loop, rep] : reports)
+      for (const auto& r : rep.runs)
+        re += (re.empty() ? "" : "; ") + loop + " '" + r.controller_id + "' " + std::to_string(r.explained) + "/" +
+              std::to_string(r.compared) + " explained" +
+              (r.unexplained_total ? ", **" + std::to_string(r.unexplained_total) + " unexplained**" : "") +
+              (r.error.empty() ? "" : " (not re-executed: " + r.error + ")");
+    head << (re.empty() ? "no controller published" : re) << " |\n";
+  }
+  head << "| fail-safe | " << failsafe_periods << " period(s), " << failsafe_samples << " sample(s) |\n"
+       << "| alarms | " << outcome.alarms << " |\n\n";
+  head << "## Who was in charge\n\nThe controller whose commands the plant applied (Measurement.applied_controller), "
+          "from the first to the last sample of each stretch; a fail-safe interruption between two stretches of the "
+          "same controller is counted inside it.\n\n";
+  constexpr std::size_t kMaxStints = 12;
+  for (const auto& [loop, rep] : reports) {
+    const auto& ms = d.loops.at(loop).measurements;
+    head << "| loop | from (UTC) | to (UTC) | t [min] | in charge | how | fail-safe inside |\n|---|---|---|---|---|---|---|\n";
+    for (std::size_t i = 0; i < rep.stints.size() && i < kMaxStints; ++i) {
+      const auto& st = rep.stints[i];
+      head << "| " << loop << " | " << isoUtc(ms[st.first].src_ns) << " | " << isoUtc(ms[st.last].src_ns) << " | "
+           << num(ms[st.first].model_time, 5) << "-" << num(ms[st.last].model_time, 5) << " | "
+           << (st.controller.empty() ? "nobody" : "**" + st.controller + "**") << " | " << st.how << " | "
+           << (st.failsafe_periods ? std::to_string(st.failsafe_periods) + " period(s), " +
+                                         std::to_string(st.failsafe_samples) + " sample(s)"
+                                   : "") << " |\n";
+    }
+    if (rep.stints.size() > kMaxStints)
+      head << "| " << loop << " | ... | | | " << rep.stints.size() - kMaxStints
+           << " more stretch(es) | see the loop's timeline below | |\n";
+    head << "\n";
+  }
+  if (reports.empty()) head << "No measurement in the window.\n\n";
+  head << "The details follow: chain verification, recording sessions, completeness, then per loop the timeline, "
+          "performance, re-execution and the trend.\n\n";
 
   outcome.markdown_path = (fs::path(o.out_dir) / (o.name + ".md")).string();
   outcome.json_path = (fs::path(o.out_dir) / (o.name + ".json")).string();
-  std::ofstream(outcome.markdown_path) << text;
+  std::ofstream(outcome.markdown_path) << head.str() << md.str();
   std::ofstream(outcome.json_path) << j.dump(2) << "\n";
   return outcome;
 }

@@ -42,6 +42,7 @@ struct AuditOptions {
   std::string name = "audit";      // <out_dir>/<name>.md, .json, <name>-<loop>.png
   ReexecOptions reexec;
   bool png = true;
+  std::string command_line;        // the command that made the report, printed in it ("" = unknown)
 };
 
 struct AuditOutcome {
@@ -55,5 +56,8 @@ struct AuditOutcome {
 };
 
 AuditOutcome writeAudit(const AuditOptions& o);
+
+/// argv as one line a POSIX shell reads back as the same arguments (quoted where needed).
+std::string shellCommand(const std::vector<std::string>& args);
 
 }  // namespace cstr::historian

@@ -337,6 +337,7 @@ int main(int argc, char** argv) {
         acfg.window = h::resolveWindow(ac.from, ac.to, acfg.files);
         acfg.loops = loopSet(ac.loops);
         acfg.png = !no_png;
+        acfg.command_line = h::shellCommand({argv, argv + argc});
         const auto out = h::writeAudit(acfg);
         std::cout << "audit: " << out.markdown_path << ", " << out.json_path;
         for (const auto& p : out.png_paths) std::cout << ", " << p;
