@@ -629,10 +629,16 @@ AuditOutcome writeAudit(const AuditOptions& o) {
           "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     // flap_end[i]: for the first of >= 3 consecutive controller-change segments, one past the
     // last of them; for the others of such a run, 1 (printed within the first's row); else 0.
+    // Only hand-overs between nobody and one controller: a swap to another one ends the run.
     std::vector<std::size_t> flap_end(segments.size(), 0);
     for (std::size_t i = 0; i < segments.size();) {
       std::size_t k = i;
-      while (k < segments.size() && segments[k].kind == "controller change") ++k;
+      std::string who;
+      while (k < segments.size() && segments[k].kind == "controller change" &&
+             (segments[k].controller.empty() || who.empty() || segments[k].controller == who)) {
+        if (who.empty()) who = segments[k].controller;
+        ++k;
+      }
       if (k - i >= 3) {
         flap_end[i] = k;
         for (std::size_t x = i + 1; x < k; ++x) flap_end[x] = 1;
