@@ -50,6 +50,8 @@ SupervisorService::SupervisorService(const dds::ParticipantOptions& o, Superviso
   active_in_ =
       std::make_unique<decltype(active_in_)::element_type>(p, dds::topic::kActiveController, "state_reader", &wakeup_);
   requests_ = std::make_unique<decltype(requests_)::element_type>(p, dds::topic::kRequest, "request_reader", &wakeup_);
+  setpoint_in_ =
+      std::make_unique<decltype(setpoint_in_)::element_type>(p, dds::topic::kSetpoint, "state_reader", &wakeup_);
   events_ = std::make_unique<dds::EventLog>(p, config_.name);
   active_out_ = std::make_unique<decltype(active_out_)::element_type>(p, dds::topic::kActiveController, "state_writer");
   setpoint_out_ = std::make_unique<decltype(setpoint_out_)::element_type>(p, dds::topic::kSetpoint, "state_writer");
@@ -181,6 +183,24 @@ void SupervisorService::drainInputs(Clock::time_point now) {
       l->epoch = a.epoch();
       l->active_id = a.controller_id();
     }
+  }
+  cstr::msg::Setpoint sp;
+  fdds::SampleInfo info;
+  while (setpoint_in_->take(sp, &info)) {
+    LoopState* l = loop(sp.loop_id());
+    // Our own writes come back here too; they are in l->setpoint already.
+    if (l == nullptr || info.sample_identity.writer_guid() == setpoint_out_->raw()->guid()) continue;
+    // Only what the plant would apply (it checks the same, and alarms on the rest).
+    const double caf = l->measurement ? l->measurement->c_af() : config_.model.caf_s;
+    if (!std::isfinite(sp.value()) || !reachableSet(config_.model, caf, 0.0, config_.u_max).contains(sp.value()))
+      continue;
+    if (l->setpoint && *l->setpoint == sp.value()) continue;
+    events_->raise(l->id, Severity::SEVERITY_INFO, "setpoint.adopted",
+                   "setpoint C_B = " + fmt(sp.value()) + " mol/L written by '" + sp.requested_by() + "' (was " +
+                       (l->setpoint ? fmt(*l->setpoint) : std::string("unknown")) +
+                       "): another writer (a peer supervisor, a replay) set it, and the plant applies it",
+                   sp.value(), l->measurement ? l->measurement->seq() : 0);
+    l->setpoint = sp.value();
   }
   completeOnStatus(now);
   cstr::msg::Request r;

@@ -130,6 +130,9 @@ class SupervisorService {
   std::unique_ptr<dds::Reader<cstr::msg::Event, cstr::msg::EventPubSubType>> event_reader_;
   std::unique_ptr<dds::Reader<cstr::msg::ActiveController, cstr::msg::ActiveControllerPubSubType>> active_in_;
   std::unique_ptr<dds::Reader<cstr::msg::Request, cstr::msg::RequestPubSubType>> requests_;
+  // Setpoints written by others (a peer supervisor, a replay): the plant applies any writer's,
+  // so the supervisor stands for the latest one too (docs/historian.md, "Replay safety").
+  std::unique_ptr<dds::Reader<cstr::msg::Setpoint, cstr::msg::SetpointPubSubType>> setpoint_in_;
   std::unique_ptr<dds::Writer<cstr::msg::ActiveController, cstr::msg::ActiveControllerPubSubType>> active_out_;
   std::unique_ptr<dds::Writer<cstr::msg::Setpoint, cstr::msg::SetpointPubSubType>> setpoint_out_;
   std::unique_ptr<dds::Writer<cstr::msg::Disturbance, cstr::msg::DisturbancePubSubType>> disturbance_out_;

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
+#include <thread>
 #include <tuple>
 
 #include "cstr/dds/endpoint.hpp"
@@ -669,6 +670,8 @@ TEST_F(Historian, AuditMetricsEqualCommonsAndReexecutionFlagsAnAlteredCommand) {
   ASSERT_EQ(a.exit_code, 0) << a.output << a.error;
   ASSERT_TRUE(fs::exists(out + "/audit.md"));
   ASSERT_TRUE(fs::exists(out + "/audit-R1.png"));
+  EXPECT_FALSE(fs::exists(out + "/audit-R1.png.dat"));
+  EXPECT_FALSE(fs::exists(out + "/audit-R1.png.gp"));
   const auto j = nlohmann::json::parse(slurp(out + "/audit.json"));
   EXPECT_TRUE(j["summary"]["chain_ok"].get<bool>());
 
@@ -724,6 +727,133 @@ TEST_F(Historian, AuditMetricsEqualCommonsAndReexecutionFlagsAnAlteredCommand) {
   EXPECT_EQ(un[0]["rid"].get<int64_t>(), victim);
   EXPECT_NEAR(un[0]["difference"].get<double>(), 0.001, 1e-12);
   EXPECT_FALSE(j2["summary"]["chain_ok"].get<bool>());
+
+  // Replayed to a supervisor that decided before the step is replayed: it must stand for the
+  // replayed 1.2, as the replayed plant shows, not the 1.117 it took from the first measurement.
+  const int replay_domain = cstr::test::uniqueDomain();
+  const std::string rd = std::to_string(replay_domain);
+  Process supervisor("cstr-supervisor", {"--domain", rd, "--log-level", "info"});
+  std::this_thread::sleep_for(2s);  // past its recovery window: it decides on the first measurement
+  const auto rep = historian({"replay", "--db", db, "--domain", rd, "--rate", "1", "--probe", "0.5"});
+  ASSERT_EQ(rep.exit_code, 0) << rep.error;
+  nlohmann::json body;
+  ASSERT_TRUE(cstr::test::waitFor(
+      [&] {
+        const auto st = cstr::test::run("cstrctl", {"--domain", rd, "--json", "status", "--timeout", "3"}, 30s);
+        const auto js = nlohmann::json::parse(st.output, nullptr, false);
+        if (js.is_discarded() || !js.contains("body") || !js["body"]["plant"].is_object()) return false;
+        body = js["body"];
+        return body["plant"]["setpoint"] == 1.2;
+      },
+      20s))
+      << supervisor.log();
+  EXPECT_EQ(body["setpoint"], 1.2) << body.dump() << "\n" << supervisor.log();
+  EXPECT_NE(supervisor.log().find("setpoint.adopted"), std::string::npos) << supervisor.log();
+}
+
+// A record made row by row (no DDS) of what the auditor got: a setpoint step, then 40
+// short fail-safe episodes, each with its plant and supervisor events, then a swap and a feed
+// disturbance. The report's first page must answer the audit questions, the flapping must be a
+// few grouped lines, and the output directory must hold the report files and nothing else.
+TEST_F(Historian, AuditOfAFlappingRecordPutsTheVerdictFirstGroupsRepeatsAndLeavesOnlyItsFiles) {
+  const std::string db = path("flapping.db");
+  constexpr uint64_t kSamples = 1000;
+  constexpr int kEpisodes = 40;
+  {
+    h::StoreOptions so;
+    so.path = db;
+    h::Store store(so, h::SessionInfo{});
+    const int64_t t0 = h::wallNs();
+    const int64_t plant = store.writer("01.02.03.04.05.06.07.08.09.0a.0b.0c.00000102", "cstr/measurement", t0);
+    const int64_t sup = store.writer("0a.02.03.04.05.06.07.08.09.0a.0b.0c.00000302", "cstr/setpoint", t0);
+    const int64_t ev = store.writer("01.02.03.04.05.06.07.08.09.0a.0b.0c.00000502", "cstr/event", t0);
+    uint64_t sup_dds = 0, ev_dds = 0, ev_seq = 0;
+    auto ns = [&](uint64_t k) { return t0 + static_cast<int64_t>(k) * 10'000'000; };  // 10 ms a sample
+    auto event = [&](uint64_t k, const char* sev, const char* code, const char* source) {
+      store.row(h::Table::Event).i(store.session()).i(ns(k)).i(ns(k)).i(ev).u(++ev_dds).t("R1").t(source).u(++ev_seq)
+          .i(ns(k)).r(0.01 * static_cast<double>(k)).u(k).t(sev).t(code).t("test").r(0.0).finish();
+    };
+    for (uint64_t k = 0; k < kSamples; ++k) {
+      const bool failsafe = k >= 300 && k < 300 + 10 * kEpisodes && k % 10 < 3;
+      const std::string who = failsafe ? "" : k >= 800 ? "hybrid" : "pid";
+      if (k == 100)
+        store.row(h::Table::Setpoint).i(store.session()).i(ns(k)).i(ns(k)).i(sup).u(++sup_dds).t("R1").r(1.2)
+            .t("operator").u(7).finish();
+      if (k == 799)
+        store.row(h::Table::ActiveController).i(store.session()).i(ns(k)).i(ns(k)).i(sup).u(++sup_dds).t("R1")
+            .t("hybrid").u(2).t("operator").t("swap").i(ns(k)).finish();
+      if (k == 900)
+        store.row(h::Table::Disturbance).i(store.session()).i(ns(k)).i(ns(k)).i(sup).u(++sup_dds).t("R1").r(11.0)
+            .t("operator").u(8).finish();
+      if (failsafe && k % 10 == 0) {
+        event(k, "WARNING", "failsafe.enter", "plant");
+        event(k, "ALARM", "plant.failsafe", "supervisor");
+      }
+      const double t = 0.01 * static_cast<double>(k);
+      store.row(h::Table::Measurement).i(store.session()).i(ns(k)).i(ns(k)).i(plant).u(k + 1).t("R1").u(k).r(t)
+          .i(ns(k)).r(2.0).r(k > 100 ? 1.117 + 0.083 * (1.0 - std::exp(-(t - 1.0))) : 1.117)
+          .r(k > 900 ? 11.0 : 10.0).r(k > 100 ? 1.2 : 1.117).r(0.714).t(who).u(k).t(failsafe ? "FAILSAFE" : "NORMAL")
+          .finish();
+    }
+    store.close("test");
+  }
+  const std::string out = path("flapping-audit");
+  fs::remove_all(out);
+  const auto a = historian({"audit", "--db", db, "--out", out});
+  ASSERT_EQ(a.exit_code, 0) << a.output << a.error;
+
+  // The report and nothing else: no gnuplot data or script beside the PNG.
+  std::set<std::string> files;
+  for (const auto& e : fs::directory_iterator(out)) files.insert(e.path().filename().string());
+  EXPECT_EQ(files, (std::set<std::string>{"audit.md", "audit.json", "audit-R1.png"}));
+  // A PNG (signature, IHDR first) of the size drawn: three panels, 1000 x 900.
+  const std::string png = slurp(out + "/audit-R1.png");
+  ASSERT_GT(png.size(), 10000u);
+  EXPECT_EQ(png.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
+  EXPECT_EQ(png.substr(12, 4), "IHDR");
+  auto be32 = [&](std::size_t at) {
+    return (static_cast<uint32_t>(static_cast<uint8_t>(png[at])) << 24) |
+           (static_cast<uint32_t>(static_cast<uint8_t>(png[at + 1])) << 16) |
+           (static_cast<uint32_t>(static_cast<uint8_t>(png[at + 2])) << 8) | static_cast<uint8_t>(png[at + 3]);
+  };
+  EXPECT_EQ(be32(16), 1000u);
+  EXPECT_EQ(be32(20), 900u);
+
+  std::vector<std::string> lines;
+  {
+    std::istringstream md(slurp(out + "/audit.md"));
+    for (std::string l; std::getline(md, l);) lines.push_back(l);
+  }
+  std::string first_page;
+  for (std::size_t i = 0; i < lines.size() && i < 60; ++i) first_page += lines[i] + "\n";
+  EXPECT_EQ(lines.at(0), "# Historian audit: PASS");
+  for (const char* must : {"cstr-historian ", "Command: `", " audit --db ", "## Verdict", "**PASS**", "| hash chain | intact",
+                           "| completeness | 0 sample(s) lost", "| re-execution |", "## Who was in charge",
+                           "| fail-safe | 40 period(s), 120 sample(s)"})
+    EXPECT_NE(first_page.find(must), std::string::npos) << "not on the first page: " << must << "\n" << first_page;
+  // Who was in charge: pid (with the 40 interruptions inside), then hybrid by the swap.
+  EXPECT_NE(first_page.find("**pid** | in charge at the start of the record | 40 period(s), 120 sample(s)"),
+            std::string::npos) << first_page;
+  EXPECT_NE(first_page.find("**hybrid** | swap, epoch 2, requested by 'operator' (swap)"), std::string::npos)
+      << first_page;
+  // The flapping, grouped: one line per kind of repeated entry, the requests still one each.
+  const std::string md = slurp(out + "/audit.md");
+  for (const std::string must : {"ALARM plant.failsafe from 'supervisor' \u00d740 between",
+                                 "WARNING failsafe.enter from 'plant' \u00d740 between", "fail-safe period \u00d740 between",
+                                 "'pid' applied again (control resumed after fail-safe) \u00d740 between"})
+    EXPECT_NE(md.find(must), std::string::npos) << must << "\n" << md;
+  EXPECT_NE(md.find("setpoint 1.2 mol/L requested by 'operator'"), std::string::npos);
+  // The segments of the flapping are one row too; the swap to the hybrid keeps its own.
+  EXPECT_NE(md.find("| controller change \u00d780 | (none: starting or fail-safe), pid |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| controller change | hybrid |"), std::string::npos) << md;
+  EXPECT_LT(lines.size(), 150u) << "the 160 repeated timeline entries are not grouped";
+  // audit.json keeps every entry.
+  const auto j = nlohmann::json::parse(slurp(out + "/audit.json"));
+  EXPECT_EQ(j["summary"]["verdict"], "PASS");
+  std::size_t failsafe_entries = 0;
+  for (const auto& e : j["loops"]["R1"]["timeline"]) failsafe_entries += e["kind"] == "failsafe";
+  EXPECT_EQ(failsafe_entries, static_cast<std::size_t>(kEpisodes));
+  EXPECT_EQ(j["loops"]["R1"]["in_charge"].size(), 2u) << j["loops"]["R1"]["in_charge"].dump();
 }
 
 TEST_F(Historian, RotationBySizeKeepsOneChainAndRetentionBoundsTheSegments) {
