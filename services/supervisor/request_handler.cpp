@@ -220,15 +220,15 @@ void SupervisorService::handleTune(LoopState& l, const cstr::msg::Request& r, co
                   "controller '" + c.controller + "' is not alive; known: " + l.knownControllers());
   // The controller checks its own ranges; the loop's actuator range is the supervisor's to know:
   // a controller limit outside it would be clipped by the plant (or refused) without a word.
-  for (const auto& p : c.parameters) {
-    if (!p.text.empty()) continue;
-    if (p.name == "u_max" && !(p.value > 0.0 && p.value <= config_.u_max))
+  for (const auto& v : c.parameters) {
+    if (!v.text.empty()) continue;
+    if (v.name == "u_max" && !(v.value > 0.0 && v.value <= config_.u_max))
       return refuse(l, r, "tune.refused",
-                    "u_max = " + fmt(p.value) + " 1/min is outside the loop's input range; allowed: (0, " +
+                    "u_max = " + fmt(v.value) + " 1/min is outside the loop's input range; allowed: (0, " +
                         fmt(config_.u_max) + "] 1/min (the plant's limit, supervisor --u-max)");
-    if (p.name == "u_min" && !(p.value >= 0.0 && p.value < config_.u_max))
+    if (v.name == "u_min" && !(v.value >= 0.0 && v.value < config_.u_max))
       return refuse(l, r, "tune.refused",
-                    "u_min = " + fmt(p.value) + " 1/min is outside the loop's input range; allowed: [0, " +
+                    "u_min = " + fmt(v.value) + " 1/min is outside the loop's input range; allowed: [0, " +
                         fmt(config_.u_max) + ") 1/min");
   }
   supersede(l.id, Pending::Kind::Tune, r, c.controller);
@@ -237,13 +237,13 @@ void SupervisorService::handleTune(LoopState& l, const cstr::msg::Request& r, co
   t.controller_id(c.controller);
   t.request_id(nextTuneId());
   std::string list;
-  for (const auto& p : c.parameters) {
+  for (const auto& v : c.parameters) {
     cstr::msg::Parameter param;
-    param.name(p.name);
-    param.value(p.value);
-    param.text(p.text);
+    param.name(v.name);
+    param.value(v.value);
+    param.text(v.text);
     t.parameters().push_back(param);
-    list += (list.empty() ? "" : " ") + p.name + "=" + (p.text.empty() ? fmt(p.value, 10) : p.text);
+    list += (list.empty() ? "" : " ") + v.name + "=" + (v.text.empty() ? fmt(v.value, 10) : v.text);
   }
   tuning_out_->write(t);
   events_->raise(l.id, Severity::SEVERITY_INFO, "tune.forwarded",
@@ -253,7 +253,7 @@ void SupervisorService::handleTune(LoopState& l, const cstr::msg::Request& r, co
   Pending q(Pending::Kind::Tune, l.id, r, now, p.timeout);
   q.controller = c.controller;
   q.tune_id = t.request_id();
-  for (const auto& p : target->status.parameters()) q.parameters_before.emplace_back(p.name(), p.value());
+  for (const auto& param : target->status.parameters()) q.parameters_before.emplace_back(param.name(), param.value());
   pending_.push_back(std::move(q));
 }
 
