@@ -40,6 +40,8 @@
             <topic>cstr/event</topic>
             <topic>cstr/active_controller</topic>
             <topic>cstr/request</topic>
+            <!-- setpoints written by others (a peer supervisor): it stands for the newest -->
+            <topic>cstr/setpoint</topic>
           </topics>
         </subscribe>
       </allow_rule>
