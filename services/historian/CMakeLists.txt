@@ -14,6 +14,8 @@ add_library(cstr_historian_core STATIC
   verify.cpp
   time_window.cpp
   exporter.cpp
+  mcap_writer.cpp
+  mcap_export.cpp
   audit_data.cpp
   reexecution.cpp
   audit_report.cpp
@@ -23,6 +25,20 @@ target_include_directories(cstr_historian_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR
 target_link_libraries(cstr_historian_core
   PUBLIC cstr_core cstr_tooling SQLite::SQLite3 OpenSSL::Crypto nlohmann_json::nlohmann_json
   PRIVATE cstr_warnings)
+
+# MCAP chunks are zstd-compressed when libzstd-dev is installed, uncompressed otherwise (the
+# format allows both; every MCAP reader handles either).
+find_package(PkgConfig QUIET)
+if(PkgConfig_FOUND)
+  pkg_check_modules(ZSTD QUIET IMPORTED_TARGET libzstd)
+endif()
+if(ZSTD_FOUND)
+  target_link_libraries(cstr_historian_core PRIVATE PkgConfig::ZSTD)
+  target_compile_definitions(cstr_historian_core PRIVATE CSTR_HAVE_ZSTD)
+  message(STATUS "cstr-historian: MCAP chunks zstd-compressed (libzstd ${ZSTD_VERSION})")
+else()
+  message(STATUS "cstr-historian: libzstd-dev not found, MCAP chunks uncompressed")
+endif()
 
 add_executable(cstr-historian main.cpp topic_codec.cpp recorder.cpp replayer.cpp)
 target_link_libraries(cstr-historian PRIVATE cstr_historian_core cstr_dds cstr_tooling cstr_warnings

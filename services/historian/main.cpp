@@ -1,9 +1,10 @@
 // cstr-historian: durable recording of every topic into SQLite, hash-chain verification, replay
-// over DDS, CSV export and audit reports. docs/historian.md.
+// over DDS, CSV and MCAP export and audit reports. docs/historian.md.
 #include <spdlog/spdlog.h>
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <nlohmann/json.hpp>
 
@@ -15,6 +16,7 @@
 #include "cstr/version.hpp"
 #include "database.hpp"
 #include "exporter.hpp"
+#include "mcap_export.hpp"
 #include "recorder.hpp"
 #include "replayer.hpp"
 #include "schema.hpp"
@@ -168,18 +170,26 @@ int main(int argc, char** argv) {
   rep->add_option("--name", rep_name, "Participant name")->capture_default_str();
 
   // export ------------------------------------------------------------------------------
-  auto* exp = app.add_subcommand("export", "Write a window of one topic (or historian table) as CSV");
+  auto* exp = app.add_subcommand("export", "Write a window of one topic (or historian table) as CSV, or of every "
+                                           "topic as MCAP");
   cstr::tooling::addCommonOptions(*exp, log_level);
   Common ec;
   std::string csv;
-  std::string topic;
+  std::string mcap;
+  std::vector<std::string> export_topics;
   bool with_hash = false;
   bool overwrite = false;
+  bool unverified = false;
   addReadOptions(exp, ec);
-  exp->add_option("--csv", csv, "Output CSV file ('-' = standard output)")->required();
-  exp->add_option("--topic", topic, "Topic or table: measurement, command, setpoint, ..., gap, session, log")->required();
-  exp->add_flag("--with-hash", with_hash, "Append each row's chain hash");
-  exp->add_flag("--overwrite", overwrite, "Replace an existing CSV file");
+  auto* csv_opt = exp->add_option("--csv", csv, "Output CSV file ('-' = standard output)");
+  auto* mcap_opt = exp->add_option("--mcap", mcap, "Output MCAP file: every topic (or --topic ones) as a channel");
+  csv_opt->excludes(mcap_opt);
+  exp->add_option("--topic", export_topics, "CSV: the topic or table (measurement, command, ..., gap, session, log); "
+                                            "MCAP: topics (repeatable or comma-separated; default: every topic)")
+      ->delimiter(',');
+  exp->add_flag("--with-hash", with_hash, "CSV: append each row's chain hash");
+  exp->add_flag("--overwrite", overwrite, "Replace an existing output file");
+  exp->add_flag("--unverified", unverified, "MCAP: export without verifying the hash chain first");
 
   // audit -------------------------------------------------------------------------------
   auto* aud = app.add_subcommand("audit", "Report (Markdown, JSON, PNG) from the database alone");
@@ -315,28 +325,69 @@ int main(int argc, char** argv) {
         return code(ExitCode::Ok);
       }
       if (exp->parsed()) {
+        if (csv.empty() == mcap.empty()) throw cstr::ParameterError("export: give --csv FILE or --mcap FILE");
+        const auto files = filesOf(ec.db, ec.all_segments);
+        const auto window = h::resolveWindow(ec.from, ec.to, files);
+        // Written next to the target and renamed at the end: a failed export leaves no half file.
+        auto writeFile = [&](const std::string& option, const std::string& target, std::ios::openmode mode,
+                             const std::function<void(std::ostream&)>& body) {
+          if (std::filesystem::exists(target) && !overwrite)
+            throw cstr::ParameterError(option + " = '" + target + "' exists; use --overwrite to replace it");
+          const std::string tmp = target + ".partial";
+          try {
+            std::ofstream out(tmp, mode);
+            if (!out) throw cstr::ParameterError(option + " = '" + target + "' cannot be written");
+            body(out);
+          } catch (...) {
+            std::filesystem::remove(tmp);
+            throw;
+          }
+          std::filesystem::rename(tmp, target);
+        };
+        if (!mcap.empty()) {
+          if (with_hash) throw cstr::ParameterError("with-hash: CSV only; an MCAP message carries its rid");
+          // A file that fails verification is not handed on as if it were the record.
+          if (!unverified) {
+            const auto v = h::verifyFiles(files, 1);
+            if (const auto* p = v.firstProblem()) {
+              std::cerr << "cstr-historian: error: " << ec.db << " fails verification (" << p->kind << " at rid "
+                        << p->rid << (p->table.empty() ? "" : " in " + p->table) << ": " << p->detail
+                        << "); nothing exported (--unverified exports it anyway)\n";
+              return code(ExitCode::Failure);
+            }
+          }
+          h::McapExportOptions mo;
+          mo.files = files;
+          mo.window = window;
+          mo.loops = loopSet(ec.loops);
+          for (const auto& t : export_topics) {
+            const auto tab = parseTopic(t);
+            if (h::spec(tab).topic.empty()) throw cstr::ParameterError("topic '" + t + "' is not a DDS topic; MCAP "
+                                                                       "exports the cstr/* topics");
+            mo.tables.push_back(tab);
+          }
+          h::McapExportResult r;
+          writeFile("mcap", mcap, std::ios::binary, [&](std::ostream& out) { r = h::exportMcap(mo, out); });
+          std::cout << nlohmann::json{{"messages", r.messages}, {"chunks", r.chunks}, {"per_topic", r.per_topic},
+                                      {"verified", !unverified}}
+                           .dump()
+                    << std::endl;
+          return code(ExitCode::Ok);
+        }
+        if (export_topics.size() != 1)
+          throw cstr::ParameterError("topic: CSV export takes exactly one topic or table, got " +
+                                     std::to_string(export_topics.size()));
         h::ExportOptions eo;
-        eo.files = filesOf(ec.db, ec.all_segments);
-        eo.table = parseTopic(topic);
-        eo.window = h::resolveWindow(ec.from, ec.to, eo.files);
+        eo.files = files;
+        eo.table = parseTopic(export_topics.front());
+        eo.window = window;
         eo.loops = loopSet(ec.loops);
         eo.with_hash = with_hash;
         if (csv == "-") {
           h::exportCsv(eo, std::cout);
         } else {
-          if (std::filesystem::exists(csv) && !overwrite)
-            throw cstr::ParameterError("csv = '" + csv + "' exists; use --overwrite to replace it");
-          const std::string tmp = csv + ".partial";
           uint64_t rows = 0;
-          try {
-            std::ofstream out(tmp);
-            if (!out) throw cstr::ParameterError("csv = '" + csv + "' cannot be written");
-            rows = h::exportCsv(eo, out);
-          } catch (...) {
-            std::filesystem::remove(tmp);
-            throw;
-          }
-          std::filesystem::rename(tmp, csv);
+          writeFile("csv", csv, std::ios::out, [&](std::ostream& out) { rows = h::exportCsv(eo, out); });
           std::cerr << "exported " << rows << " rows to " << csv << "\n";
         }
         return code(ExitCode::Ok);
