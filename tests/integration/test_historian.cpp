@@ -13,6 +13,10 @@
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
+#include <sys/wait.h>
+
+#include <climits>
+#include <cstdlib>
 #include <tuple>
 
 #include "cstr/dds/endpoint.hpp"
@@ -583,6 +587,85 @@ TEST_F(RecordedRun, ExportWritesTheWindowAsCsvAndNeverOverwrites) {
   EXPECT_GT(lines, 50);
   const auto again = historian({"export", "--db", db_, "--topic", "measurement", "--csv", csv});
   EXPECT_EQ(again.exit_code, 2) << "an existing CSV must not be replaced without --overwrite";
+}
+
+// Every topic's count in the window [from, to] of src_ns, and in [a, b] of recv_ns (a seek).
+nlohmann::json mcapExpectation(const std::string& db, int64_t from, int64_t to, int64_t a, int64_t b) {
+  Sql s(db);
+  nlohmann::json counts = nlohmann::json::object(), seek = nlohmann::json::object();
+  for (const auto& t : h::allTables()) {
+    if (!t.dds_sample) continue;
+    const std::string in = " FROM " + std::string(t.name) + " WHERE src_ns >= " + std::to_string(from) +
+                           " AND src_ns <= " + std::to_string(to);
+    if (const auto n = s.integer("SELECT count(*)" + in)) counts[std::string(t.topic)] = n;
+    if (const auto n = s.integer("SELECT count(*)" + in + " AND recv_ns >= " + std::to_string(a) +
+                                 " AND recv_ns <= " + std::to_string(b)))
+      seek[std::string(t.topic)] = n;
+  }
+  return {{"counts", counts}, {"seek", {{"start_ns", std::to_string(a)}, {"end_ns", std::to_string(b)}, {"counts", seek}}}};
+}
+
+TEST_F(RecordedRun, ExportMcapIsReadByAnIndependentReaderWithEveryTopicCountAndSeek) {
+  // @mcap/core under node, installed by scripts/setup.sh into tests/mcap/node_modules.
+  const std::string checker = std::string(CSTR_SOURCE_DIR) + "/tests/mcap";
+  if (!fs::exists(checker + "/node_modules/@mcap/core") || std::system("node --version >/dev/null 2>&1") != 0)
+    GTEST_SKIP() << "SKIPPED: no independent MCAP reader: " << checker
+                 << "/node_modules/@mcap/core or node is missing; run scripts/setup.sh";
+  Sql s(db_);
+  const int64_t lo = s.integer("SELECT min(recv_ns) FROM measurement");
+  const int64_t hi = s.integer("SELECT max(recv_ns) FROM measurement");
+  const auto check = [&](const std::vector<std::string>& window, const nlohmann::json& expected) {
+    const std::string mcap = path("run.mcap"), exp = path("run.expected.json");
+    std::ofstream(exp) << expected.dump();
+    std::vector<std::string> args{"export", "--db", db_, "--mcap", mcap, "--overwrite"};
+    args.insert(args.end(), window.begin(), window.end());
+    const auto r = historian(args);
+    ASSERT_EQ(r.exit_code, 0) << r.output << r.error;
+    const auto out = nlohmann::json::parse(r.output);
+    EXPECT_TRUE(out["verified"].get<bool>());
+    EXPECT_EQ(out["per_topic"], expected["counts"]) << r.output;
+    // node from PATH (the harness runs only our own executables); paths without quotes inside.
+    const std::string log = path("node.log");
+    const int rc = std::system(("timeout 120 node '" + checker + "/check_mcap.mjs' '" + mcap + "' '" + exp + "' > '" +
+                                log + "' 2>&1").c_str());
+    EXPECT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 0) << slurp(log);
+    EXPECT_NE(slurp(log).find("mcap ok"), std::string::npos) << slurp(log);
+  };
+  // The whole record: every topic a channel (at least measurement, event, controller status).
+  const auto all = mcapExpectation(db_, INT64_MIN, INT64_MAX, lo + (hi - lo) / 3, lo + 2 * (hi - lo) / 3);
+  EXPECT_GE(all["counts"].size(), 3u) << all.dump();
+  check({}, all);
+  // A window of source time: the same counts as the database has there.
+  const int64_t t0 = s.integer("SELECT min(src_ns) FROM measurement");
+  const auto part = mcapExpectation(db_, t0 + 500'000'000, t0 + 1'500'000'000, lo, lo + (hi - lo) / 2);
+  check({"--from", h::isoUtc(t0 + 500'000'000), "--to", h::isoUtc(t0 + 1'500'000'000)}, part);
+}
+
+TEST_F(RecordedRun, ExportMcapRefusesAnAlteredDatabaseUnlessUnverified) {
+  const std::string db = copyOf("altered-mcap.db");
+  Sql orig(db_);
+  const int64_t mid = orig.integer("SELECT rid FROM measurement ORDER BY rid LIMIT 1 OFFSET 50");
+  Sql(db, true).exec("UPDATE measurement SET c_b = c_b + 1e-9 WHERE rid = " + std::to_string(mid));
+  const std::string mcap = path("altered.mcap");
+  fs::remove(mcap);
+  const auto r = historian({"export", "--db", db, "--mcap", mcap});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.error.find("fails verification (altered at rid " + std::to_string(mid)), std::string::npos) << r.error;
+  EXPECT_FALSE(fs::exists(mcap)) << "nothing written for a file that fails verification";
+  EXPECT_FALSE(fs::exists(mcap + ".partial"));
+
+  const auto u = historian({"export", "--db", db, "--mcap", mcap, "--unverified"});
+  ASSERT_EQ(u.exit_code, 0) << u.error;
+  EXPECT_FALSE(nlohmann::json::parse(u.output)["verified"].get<bool>());
+  EXPECT_EQ(nlohmann::json::parse(u.output)["per_topic"]["cstr/measurement"].get<int64_t>(),
+            orig.integer("SELECT count(*) FROM measurement"));
+  // The intact original exports; an existing file is not replaced without --overwrite.
+  EXPECT_EQ(historian({"export", "--db", db_, "--mcap", mcap}).exit_code, 2);
+  EXPECT_EQ(historian({"export", "--db", db_, "--mcap", mcap, "--overwrite"}).exit_code, 0);
+  // --csv and --mcap together, or CSV without a topic: refused as bad arguments.
+  EXPECT_EQ(historian({"export", "--db", db_, "--mcap", mcap, "--csv", path("x.csv")}).exit_code, 2);
+  EXPECT_EQ(historian({"export", "--db", db_, "--csv", path("x.csv")}).exit_code, 2);
+  EXPECT_EQ(historian({"export", "--db", db_, "--mcap", mcap, "--overwrite", "--topic", "gap"}).exit_code, 2);
 }
 
 TEST_F(RecordedRun, ReplayRepublishesTheExactValuesAtTheRequestedRate) {
