@@ -636,7 +636,8 @@ TEST_F(RecordedRun, ExportMcapIsReadByAnIndependentReaderWithEveryTopicCountAndS
   EXPECT_GE(all["counts"].size(), 3u) << all.dump();
   check({}, all);
   // A window of source time: the same counts as the database has there.
-  const int64_t t0 = s.integer("SELECT min(src_ns) FROM measurement");
+  // Whole milliseconds: the ISO-8601 instants of --from/--to (isoUtc) carry no finer digits.
+  const int64_t t0 = s.integer("SELECT min(src_ns) FROM measurement") / 1'000'000 * 1'000'000;
   const auto part = mcapExpectation(db_, t0 + 500'000'000, t0 + 1'500'000'000, lo, lo + (hi - lo) / 2);
   check({"--from", h::isoUtc(t0 + 500'000'000), "--to", h::isoUtc(t0 + 1'500'000'000)}, part);
 }
