@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Installs every Debian package the project needs; does nothing when all are present.
+# Installs every Debian package the project needs, and the one npm package its tests use (the
+# independent MCAP reader of tests/mcap); does nothing when all are present.
 # Idempotent: `apt-get update` runs at most once, and only if something is missing.
 set -euo pipefail
 
@@ -12,6 +13,9 @@ PACKAGES=(
   gnuplot-nox python3-scipy python3-yaml iproute2
   stress-ng linux-perf
 )
+# node and npm run the MCAP export's independent reader (@mcap/core, tests/mcap); a node that
+# did not come from Debian (nvm, NodeSource) is used as it is.
+if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then PACKAGES+=(nodejs npm); fi
 
 missing=()
 for p in "${PACKAGES[@]}"; do
@@ -22,11 +26,17 @@ done
 
 if [ ${#missing[@]} -eq 0 ]; then
   echo "setup: all ${#PACKAGES[@]} packages present"
-  exit 0
+else
+  SUDO=""
+  if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+  echo "setup: installing ${missing[*]}"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
 
-SUDO=""
-if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
-echo "setup: installing ${missing[*]}"
-$SUDO apt-get update -qq
-DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+# The versions pinned in tests/mcap/package-lock.json; skipped when they are already there.
+MCAP_DIR="$(cd "$(dirname "$0")/.." && pwd)/tests/mcap"
+if [ ! -d "$MCAP_DIR/node_modules/@mcap/core" ]; then
+  echo "setup: npm ci in $MCAP_DIR"
+  npm ci --prefix "$MCAP_DIR" --no-audit --no-fund --loglevel=error
+fi
