@@ -122,6 +122,8 @@ BenchResult benchIngest(const BenchOptions& o) {
   si.version = "bench";
   Store store(so, si);
   const int64_t writer = store.writer("00000000000000000000bench.00000102", "cstr/measurement", t0);
+  const int64_t command_writer =
+      o.commands ? store.writer("00000000000000000000bench.00000202", "cstr/command", t0) : 0;
   const auto start = Clock::now();
   const std::clock_t cpu0 = std::clock();
   for (uint64_t i = 0; i < o.rows; ++i) {
@@ -131,9 +133,17 @@ BenchResult benchIngest(const BenchOptions& o) {
     b.i(s.seq).r(s.model_time).i(s.wall_ns).r(s.c_a).r(s.c_b).r(s.c_af).r(s.setpoint).r(s.u_applied).t(kController)
         .i(s.applied_command_seq).t(kMode);
     b.finish();
+    if (o.commands) {
+      // The controller's answer to sample k, 2 ms after it (its own writer and sequence numbers).
+      RowBuilder& c = store.row(Table::Command);
+      c.i(store.session()).i(s.recv_ns + 2'000'000).i(s.src_ns + 2'000'000).i(command_writer).i(s.dds_seq).t(s.loop);
+      c.i(s.seq).r(s.u_applied).t(kController).i(1).i(1).i(s.src_ns + 2'000'000).i(s.wall_ns);
+      c.finish();
+    }
     if ((i & 1023) == 0) store.commitIfDue();
   }
   store.setProgress("dds/00000000000000000000bench.00000102", o.rows);
+  if (o.commands) store.setProgress("dds/00000000000000000000bench.00000202", o.rows);
   store.commit();
   r.seconds = std::chrono::duration<double>(Clock::now() - start).count();
   r.cpu_seconds = static_cast<double>(std::clock() - cpu0) / CLOCKS_PER_SEC;

@@ -19,6 +19,8 @@ struct BenchOptions {
   Synchronous synchronous = Synchronous::Normal;
   std::size_t batch_rows = 20000;
   int commit_ms = 200;
+  bool commands = false;     // batched: also the command answering each sample, 2 ms later (a
+                             // loop's full record, for scripts/bench_mcap.sh)
 };
 
 struct BenchResult {

@@ -227,6 +227,7 @@ int main(int argc, char** argv) {
   ben->add_option("--synchronous", bsync, "normal | full")->check(CLI::IsMember({"normal", "full"}))->capture_default_str();
   ben->add_option("--batch-rows", bcfg.batch_rows, "Batched: rows per commit at most")->capture_default_str();
   ben->add_option("--commit-ms", bcfg.commit_ms, "Batched: commit latency bound [ms]")->capture_default_str();
+  ben->add_flag("--commands", bcfg.commands, "Batched: also a command answering each sample (cstr/command)");
 
   // Every subcommand answers --version with the program's version.
   for (auto* sub : app.get_subcommands([](CLI::App*) { return true; }))
