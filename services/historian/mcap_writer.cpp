@@ -49,8 +49,7 @@ std::string record(uint8_t op, const std::string& content) {
   return r;
 }
 
-std::string compress(const std::string& raw, McapCompression c) {
-  if (c == McapCompression::None) return raw;
+std::string zstd([[maybe_unused]] const std::string& raw) {
 #ifdef CSTR_HAVE_ZSTD
   std::string out(ZSTD_compressBound(raw.size()), '\0');
   // Level 3 is zstd's default: most of the size gain at a fraction of the time of higher levels.
@@ -169,7 +168,10 @@ void McapWriter::write(uint16_t channel_id, uint32_t sequence, uint64_t log_time
 
 void McapWriter::flushChunk() {
   if (chunk_.empty()) return;
-  const std::string packed = compress(chunk_, opts_.compression);
+  // Uncompressed chunks are written from chunk_ itself: no copy of the records.
+  std::string zipped;
+  std::string_view packed = chunk_;
+  if (opts_.compression != McapCompression::None) packed = zipped = zstd(chunk_);
   ChunkIndex ci{};
   ci.start_ns = chunk_start_;
   ci.end_ns = chunk_end_;
@@ -184,10 +186,13 @@ void McapWriter::flushChunk() {
   le<uint32_t>(c, crc32(chunk_));
   str(c, ci.compression);
   le<uint64_t>(c, packed.size());
-  c += packed;
-  const std::string chunk_record = record(kChunk, c);
-  ci.length = chunk_record.size();
-  emit(chunk_record);
+  std::string head;
+  u8(head, kChunk);
+  le<uint64_t>(head, c.size() + packed.size());
+  head += c;
+  ci.length = head.size() + packed.size();
+  emit(head);
+  emit(packed);
   // Message indexes follow their chunk, one per channel, so a reader can seek inside the chunk
   // without scanning it.
   const uint64_t index_start = pos_;
