@@ -5,6 +5,7 @@
 // (ns as decimal strings: they exceed JavaScript's exact integers). Exit 0 if all holds, 1 and
 // every failed check on stderr otherwise.
 import { McapIndexedReader, McapStreamReader } from "@mcap/core";
+import { decompress } from "fzstd";
 import { open, readFile } from "node:fs/promises";
 
 const [file, expectedFile] = process.argv.slice(2);
@@ -14,6 +15,8 @@ if (!file || !expectedFile) {
 }
 const expected = JSON.parse(await readFile(expectedFile, "utf8"));
 const failures = [];
+// Chunks are zstd-compressed when the historian was built with libzstd-dev (fzstd: pure JS).
+const decompressHandlers = { zstd: (data, size) => decompress(data, new Uint8Array(Number(size))) };
 const check = (ok, what) => { if (!ok) failures.push(what); };
 const countsEqual = (got, want, what) => {
   for (const topic of new Set([...Object.keys(got), ...Object.keys(want)]))
@@ -22,7 +25,7 @@ const countsEqual = (got, want, what) => {
 
 // A stream read first: every record of the file in order, and each chunk's CRC checked.
 {
-  const stream = new McapStreamReader({ validateCrcs: true });
+  const stream = new McapStreamReader({ validateCrcs: true, decompressHandlers });
   stream.append(new Uint8Array(await readFile(file)));
   const channels = new Map();
   const counts = {};
@@ -46,7 +49,7 @@ const readable = {
     return buf;
   },
 };
-const reader = await McapIndexedReader.Initialize({ readable });
+const reader = await McapIndexedReader.Initialize({ readable, decompressHandlers });
 
 const topicOf = new Map([...reader.channelsById].map(([id, c]) => [id, c.topic]));
 const required = new Map();
@@ -112,5 +115,6 @@ if (failures.length) {
   for (const f of failures) console.error("FAIL " + f);
   process.exit(1);
 }
-console.log(`mcap ok: ${total} messages on ${reader.channelsById.size} channels in ${reader.chunkIndexes.length} chunks; ` +
+console.log(`mcap ok: ${total} messages on ${reader.channelsById.size} channels in ${reader.chunkIndexes.length} chunks ` +
+            `(compression "${reader.chunkIndexes[0]?.compression ?? ""}"); ` +
             `seek [${start}, ${end}] gave ${Object.values(seek).reduce((a, b) => a + b, 0)}`);
