@@ -590,11 +590,13 @@ TEST_F(RecordedRun, ExportWritesTheWindowAsCsvAndNeverOverwrites) {
 }
 
 // Every topic's count in the window [from, to] of src_ns, and in [a, b] of recv_ns (a seek).
-nlohmann::json mcapExpectation(const std::string& db, int64_t from, int64_t to, int64_t a, int64_t b) {
+// `only`: those tables (empty = every topic).
+nlohmann::json mcapExpectation(const std::string& db, int64_t from, int64_t to, int64_t a, int64_t b,
+                               const std::set<std::string>& only = {}) {
   Sql s(db);
   nlohmann::json counts = nlohmann::json::object(), seek = nlohmann::json::object();
   for (const auto& t : h::allTables()) {
-    if (!t.dds_sample) continue;
+    if (!t.dds_sample || (!only.empty() && !only.count(std::string(t.name)))) continue;
     const std::string in = " FROM " + std::string(t.name) + " WHERE src_ns >= " + std::to_string(from) +
                            " AND src_ns <= " + std::to_string(to);
     if (const auto n = s.integer("SELECT count(*)" + in)) counts[std::string(t.topic)] = n;
@@ -640,6 +642,10 @@ TEST_F(RecordedRun, ExportMcapIsReadByAnIndependentReaderWithEveryTopicCountAndS
   const int64_t t0 = s.integer("SELECT min(src_ns) FROM measurement") / 1'000'000 * 1'000'000;
   const auto part = mcapExpectation(db_, t0 + 500'000'000, t0 + 1'500'000'000, lo, lo + (hi - lo) / 2);
   check({"--from", h::isoUtc(t0 + 500'000'000), "--to", h::isoUtc(t0 + 1'500'000'000)}, part);
+  // --topic narrows the channels to those topics.
+  const auto two = mcapExpectation(db_, INT64_MIN, INT64_MAX, lo, hi, {"measurement", "event"});
+  ASSERT_EQ(two["counts"].size(), 2u) << two.dump();
+  check({"--topic", "measurement,cstr/event"}, two);
 }
 
 TEST_F(RecordedRun, ExportMcapRefusesAnAlteredDatabaseUnlessUnverified) {
