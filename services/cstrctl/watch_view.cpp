@@ -149,7 +149,7 @@ std::string renderFrame(const FrameInput& in) {
     for (const auto& c : at(in.status, "controllers")) {
       if (at(c, "id") == at(active, "id")) continue;
       const bool alive = at(c, "alive") == true;
-      ctl += std::string(" ") + text(at(c, "id")) + " " + (alive ? "" : red) + text(at(c, "role")) +
+      ctl += std::string(any ? "; " : " ") + text(at(c, "id")) + " " + (alive ? "" : red) + text(at(c, "role")) +
              (alive ? ", alive" : ", NOT alive") + off;
       any = true;
     }
