@@ -107,6 +107,14 @@ def active_of(svc):
     return (body.get("active") or {}).get("id")
 
 
+def swap(svc, target, label, swaps):
+    """A live swap through cstrctl; its reply (sample, bump, time) goes into the summary."""
+    log(f"live swap {label}")
+    r = cstrctl(svc, "swap", target)
+    swaps.append((label, r["body"]))
+    log(f"  {r['message']}")
+
+
 def hold(svc, seconds, why):
     log(f"{why}: {seconds:.0f} s (= {seconds:.0f} model min at 1 min/s)")
     time.sleep(seconds)  # the plant runs on its own; this is the scenario's pace, not a synchronisation
@@ -178,10 +186,7 @@ def run(step):
         hold(svc, args.hold, "PID tracks the new setpoint")
 
         step[0] = "swap to the hybrid"
-        log("live swap PID -> hybrid")
-        r = cstrctl(svc, "swap", "hybrid")
-        swaps.append(("pid -> hybrid", r["body"]))
-        log(f"  {r['message']}")
+        swap(svc, "hybrid", "pid -> hybrid", swaps)
         hold(svc, args.hold, "hybrid in charge")
 
         step[0] = "feed disturbance"
@@ -206,17 +211,11 @@ def run(step):
         hold(svc, 3, "hybrid tracking in standby")
 
         step[0] = "swap to the restarted hybrid"
-        log("live swap PID -> restarted hybrid")
-        r = cstrctl(svc, "swap", "hybrid")
-        swaps.append(("pid -> hybrid (restarted)", r["body"]))
-        log(f"  {r['message']}")
+        swap(svc, "hybrid", "pid -> hybrid (restarted)", swaps)
         hold(svc, args.hold / 2, "hybrid in charge again")
 
         step[0] = "swap to cascade-smc"
-        log("live swap hybrid -> cascade-smc")
-        r = cstrctl(svc, "swap", "cascade")
-        swaps.append(("hybrid -> cascade-smc", r["body"]))
-        log(f"  {r['message']}")
+        swap(svc, "cascade", "hybrid -> cascade-smc", swaps)
         hold(svc, args.hold / 2, "cascade-smc in charge")
 
         step[0] = "feed disturbance under cascade-smc"

@@ -18,18 +18,6 @@ std::string num(const json& v, int digits = 5) {
   std::snprintf(buf, sizeof buf, "%.*g", digits, v.get<double>());
   return buf;
 }
-/// Member `k` of an object, or null: bodies come from another process and may lack fields.
-const json& at(const json& j, const char* k) {
-  static const json null_value;
-  if (!j.is_object()) return null_value;
-  auto it = j.find(k);
-  return it == j.end() ? null_value : *it;
-}
-std::string str(const json& v) {
-  if (v.is_string()) return v.get<std::string>();
-  if (v.is_null()) return "-";
-  return v.dump();
-}
 
 /// Columns padded to their widest cell: a small table without a library.
 std::string table(const std::vector<std::vector<std::string>>& rows) {
@@ -135,6 +123,19 @@ std::string formatEvents(const json& b) {
 }
 
 }  // namespace
+
+const json& at(const json& j, const char* k) {
+  static const json null_value;
+  if (!j.is_object()) return null_value;
+  auto it = j.find(k);
+  return it == j.end() ? null_value : *it;
+}
+
+std::string str(const json& v) {
+  if (v.is_string()) return v.get<std::string>();
+  if (v.is_null()) return "-";
+  return v.dump();
+}
 
 std::string formatReply(const std::string& command, const std::string& message, const nlohmann::json& body) {
   if (command == "status" && body.is_object()) return formatStatus(body);

@@ -6,6 +6,8 @@
 #include <limits>
 #include <vector>
 
+#include "output.hpp"
+
 namespace cstr::cli {
 
 using json = nlohmann::json;
@@ -29,15 +31,6 @@ std::string fmt(const char* f, double v) {
   std::snprintf(buf, sizeof buf, f, v);
   return buf;
 }
-
-const json& at(const json& j, const char* k) {
-  static const json null_value;
-  if (!j.is_object()) return null_value;
-  const auto it = j.find(k);
-  return it == j.end() ? null_value : *it;
-}
-
-std::string text(const json& v) { return v.is_string() ? v.get<std::string>() : v.is_null() ? "-" : v.dump(); }
 
 /// UTF-8 of a braille cell with the given dot bits (U+2800 + bits).
 void appendBraille(std::string& out, unsigned bits) {
@@ -127,7 +120,7 @@ std::string renderFrame(const FrameInput& in) {
   const TrendPoint* last = in.trend != nullptr && !in.trend->points().empty() ? &in.trend->points().back() : nullptr;
   const json& plant = at(in.status, "plant");
   // Sample and time from the newest measurement (every frame); the mode from the status.
-  const std::string mode = text(at(plant, "mode"));
+  const std::string mode = str(at(plant, "mode"));
   lines.push_back("plant      " + std::string(mode == "normal" || mode == "-" ? "" : red) + mode + off +
                   (last != nullptr ? " at sample " + std::to_string(last->seq) + ", t = " + fmt("%.2f", last->model_time) +
                                          " min"
@@ -142,14 +135,14 @@ std::string renderFrame(const FrameInput& in) {
     lines.push_back("D          -");
   }
   const json& active = at(in.status, "active");
-  std::string ctl = "in charge  " + text(at(active, "id")) + " (epoch " + text(at(active, "epoch")) + ")";
+  std::string ctl = "in charge  " + str(at(active, "id")) + " (epoch " + str(at(active, "epoch")) + ")";
   if (at(in.status, "controllers").is_array()) {
     ctl += "   standbys:";
     bool any = false;
     for (const auto& c : at(in.status, "controllers")) {
       if (at(c, "id") == at(active, "id")) continue;
       const bool alive = at(c, "alive") == true;
-      ctl += std::string(any ? "; " : " ") + text(at(c, "id")) + " " + (alive ? "" : red) + text(at(c, "role")) +
+      ctl += std::string(any ? "; " : " ") + str(at(c, "id")) + " " + (alive ? "" : red) + str(at(c, "role")) +
              (alive ? ", alive" : ", NOT alive") + off;
       any = true;
     }
@@ -161,11 +154,11 @@ std::string renderFrame(const FrameInput& in) {
     alarms += "none active";
   } else {
     alarms += red;
-    for (const auto& a : at(in.status, "alarms")) alarms += text(at(a, "code")) + " ";
+    for (const auto& a : at(in.status, "alarms")) alarms += str(at(a, "code")) + " ";
     alarms += off;
   }
   if (at(in.status, "unacknowledged").is_number() && at(in.status, "unacknowledged").get<int64_t>() > 0)
-    alarms += "  (" + text(at(in.status, "unacknowledged")) + " unacknowledged)";
+    alarms += "  (" + str(at(in.status, "unacknowledged")) + " unacknowledged)";
   lines.push_back(alarms);
   lines.push_back(in.status_problem.empty() ? "" : std::string(red) + "supervisor " + in.status_problem + off);
 
