@@ -50,6 +50,10 @@ int main(int argc, char** argv) {
   app.add_option("--safe-input", c.safe_input, "Fail-safe dilution rate [1/min]")->capture_default_str();
   app.add_option("--u-min", c.limits.u_min, "Lowest dilution rate accepted [1/min]")->capture_default_str();
   app.add_option("--u-max", c.limits.u_max, "Highest dilution rate accepted [1/min]")->capture_default_str();
+  app.add_option("--max-slew", c.max_slew,
+                 "Largest change of D applied from one sample to the next [1/min]; larger commands are clipped "
+                 "and alarmed (0 = no limit)")
+      ->capture_default_str();
   app.add_option("--rtol", c.cvode.rtol, "CVODE relative tolerance")->capture_default_str();
   app.add_option("--atol", c.cvode.atol, "CVODE absolute tolerance")->capture_default_str();
   // Benchmark instrumentation (scripts/bench_latency.sh, bench_scale.sh; docs/performance.md).
@@ -94,6 +98,8 @@ int main(int argc, char** argv) {
                           {"handovers", counters.handovers},
                           {"starting_samples", counters.starting_samples},
                           {"refused", counters.refused},
+                          {"not_entitled", counters.not_entitled},
+                          {"slew_limited", counters.slew_limited},
                           {"late_ticks", counters.late_ticks},
                           {"command_deadline_missed", counters.command_deadline_missed},
                           {"first_match_s", counters.first_match_s},

@@ -34,6 +34,7 @@ void PlantConfig::validate() const {
   requireInRange("handover_samples", handover_samples, 1, 1000);
   limits.validate();
   requireInRange("safe_input", safe_input, limits.u_min, limits.u_max);
+  requireInRange("max_slew [1/min per sample]", max_slew, 0.0, limits.u_max - limits.u_min);
   model.validate();
   cvode.validate();
   if (setpoint != 0.0) {
@@ -78,7 +79,8 @@ struct PlantService::Loop {
 PlantService::PlantService(const dds::ParticipantOptions& o, PlantConfig config)
     : config_(std::move(config)), latency_(config_.latency_capacity) {
   config_.validate();
-  participant_ = std::make_unique<dds::Participant>(o);
+  // Who writes commands, at what strength, with which certificate (PlantArbiter's entitlement).
+  participant_ = std::make_unique<dds::Participant>(o, std::vector<std::string>{dds::topic::kCommand});
   events_ = std::make_unique<dds::EventLog>(*participant_, o.name);
   const double wall = config_.wallPeriodSeconds();
   const auto deadline = dds::toDuration(wall * config_.deadline_periods);
@@ -100,12 +102,21 @@ PlantService::PlantService(const dds::ParticipantOptions& o, PlantConfig config)
       *participant_, dds::topic::kSetpoint, "state_reader", &wakeup_);
   disturbances_ = std::make_unique<dds::Reader<cstr::msg::Disturbance, cstr::msg::DisturbancePubSubType>>(
       *participant_, dds::topic::kDisturbance, "state_reader", &wakeup_);
+  // Durable: a plant that starts after the supervisor, or outlives it, still knows who it named.
+  authority_ = std::make_unique<dds::Reader<cstr::msg::ActiveController, cstr::msg::ActiveControllerPubSubType>>(
+      *participant_, dds::topic::kActiveController, "state_reader", &wakeup_);
   const size_t n = config_.loops.size();
   dds::requireInstances(*measurement_, "measurement_writer", n);
   dds::requireInstances(*commands_, "command_reader", n);
   dds::requireInstances(*setpoints_, "state_reader", n);
   dds::requireInstances(*disturbances_, "state_reader", n);
-  for (const auto& id : config_.loops) loops_.emplace(id, std::make_unique<Loop>(id, config_));
+  dds::requireInstances(*authority_, "state_reader", n);
+  for (const auto& id : config_.loops) {
+    auto loop = std::make_unique<Loop>(id, config_);
+    // With DDS Security, a command's controller_id must be its certificate's subject.
+    loop->arbiter.requireSubjects(!o.security_dir.empty());
+    loops_.emplace(id, std::move(loop));
+  }
 }
 
 PlantService::~PlantService() = default;
@@ -168,7 +179,40 @@ void PlantService::refuse(Loop* l, const std::string& loop_id, CommandVerdict v,
   count = 0;
 }
 
-void PlantService::handleCommand(const cstr::msg::Command& c) {
+void PlantService::notEntitled(Loop& l, const cstr::msg::Command& c, const CommandWriter& w, const OfferVerdict& v) {
+  ++counters_.not_entitled;
+  if (!v.alarm) return;  // may resolve itself in the next samples (PlantArbiter::kQuietSamples)
+  const std::string code = "command.refused." + std::string(toString(v.entitlement));
+  auto& [last, count] = l.refusal_rate[code];
+  ++count;
+  const auto now = Clock::now();
+  if (now - last < std::chrono::seconds(1)) return;
+  last = now;
+  // Names the writer as discovery and the certificate know it, not only as it names itself.
+  std::string who = "writer " + w.guid + (w.subject ? " (certificate CN=" + printableId(*w.subject) + ")" : "") +
+                    " as '" + printableId(c.controller_id()) + "'";
+  std::string why;
+  switch (v.entitlement) {
+    case Entitlement::StrengthAbove:
+      why = "ownership strength " + std::to_string(w.strength.value_or(0)) + " is above the " +
+            std::to_string(v.allowed_strength) + " that epoch " + std::to_string(l.arbiter.authorityEpoch()) +
+            (l.arbiter.named().empty() ? "" : " (naming '" + l.arbiter.named() + "')") + " allows it";
+      break;
+    case Entitlement::Impersonation: why = "its certificate does not name that controller"; break;
+    case Entitlement::AheadOfEpoch:
+      why = "it claims epoch " + std::to_string(c.epoch()) + ", which the supervisor has not published (newest: " +
+            std::to_string(l.arbiter.authorityEpoch()) + ")";
+      break;
+    case Entitlement::Undiscovered: why = "discovery never reported its writer"; break;
+    case Entitlement::Entitled: break;
+  }
+  events_->raise(l.id, cstr::msg::SEVERITY_ALARM, code,
+                 "ignored commands from " + who + ": " + why + " (" + std::to_string(count) + " since last report)",
+                 c.u(), seq_);
+  count = 0;
+}
+
+void PlantService::handleCommand(const cstr::msg::Command& c, const eprosima::fastdds::dds::SampleInfo& info) {
   auto it = loops_.find(c.loop_id());
   Loop* l = it == loops_.end() ? nullptr : it->second.get();
   CommandVerdict v = l ? l->gate.check(c.loop_id(), c.u(), c.answers_seq()) : CommandVerdict::WrongLoop;
@@ -194,11 +238,31 @@ void PlantService::handleCommand(const cstr::msg::Command& c) {
     refuse(l, c.loop_id(), CommandVerdict::Stale, c.u(), c.controller_id());
     return;
   }
-  l->arbiter.offer(c.controller_id(), c.answers_seq(), c.u(), c.epoch(), c.active());
+  dds::WriterGuid guid{};
+  for (std::size_t i = 0; i < guid.size(); ++i) guid[i] = info.publication_handle.value[i];
+  const dds::WriterIdentity identity = participant_->writers().lookup(guid);
+  CommandWriter writer{dds::WriterDirectory::text(guid), identity.strength, identity.subject};
+  const OfferVerdict offered =
+      l->arbiter.offer(CommandOffer{c.controller_id(), c.answers_seq(), c.u(), c.epoch(), c.active(), writer});
+  if (offered.entitlement != Entitlement::Entitled) {
+    notEntitled(*l, c, writer, offered);
+    return;
+  }
   if (Clock::duration rtt{}; l->round_trip.answered(c.answers_seq(), Clock::now(), rtt)) latency_.record(rtt);
 }
 
 void PlantService::collectInputs() {
+  // The supervisor's epochs first: a command of the epoch just published is then entitled.
+  cstr::msg::ActiveController a;
+  while (authority_->take(a))
+    if (auto it = loops_.find(a.loop_id()); it != loops_.end()) {
+      try {
+        tooling::validateIdentifier("controller_id", a.controller_id());
+      } catch (const ParameterError&) {
+        continue;  // not a controller the plant could ever apply
+      }
+      it->second->arbiter.onAuthority(a.epoch(), a.controller_id());
+    }
   // In batches, loaned: take_next_sample rescans the reader from its first instance on every
   // call, O(loops) per command (the controller's takeMeasurements says more).
   using eprosima::fastdds::dds::LoanableCollection;
@@ -206,7 +270,7 @@ void PlantService::collectInputs() {
   while (commands_->raw()->take(command_batch_, command_infos_, kMaxBatch) == ReturnCode_t::RETCODE_OK) {
     const LoanableCollection::size_type n = command_batch_.length();
     for (LoanableCollection::size_type i = 0; i < n; ++i)
-      if (command_infos_[i].valid_data) handleCommand(command_batch_[i]);
+      if (command_infos_[i].valid_data) handleCommand(command_batch_[i], command_infos_[i]);
     commands_->raw()->return_loan(command_batch_, command_infos_);
     if (n < kMaxBatch) break;
   }
@@ -247,6 +311,25 @@ void PlantService::collectInputs() {
   }
 }
 
+double PlantService::slewLimited(Loop& l, double u) {
+  const double step = config_.max_slew;
+  if (step <= 0.0 || std::abs(u - l.u_applied) <= step) return u;
+  ++counters_.slew_limited;
+  const double limited = u > l.u_applied ? l.u_applied + step : l.u_applied - step;
+  auto& [last, count] = l.refusal_rate["command.slew_limited"];
+  ++count;
+  if (const auto now = Clock::now(); now - last >= std::chrono::seconds(1)) {
+    last = now;
+    events_->raise(l.id, cstr::msg::SEVERITY_ALARM, "command.slew_limited",
+                   "D = " + std::to_string(u) + " 1/min from '" + printableId(l.arbiter.owner()) + "' is more than " +
+                       std::to_string(step) + " 1/min from the " + std::to_string(l.u_applied) + " in force; applied " +
+                       std::to_string(limited) + " (" + std::to_string(count) + " clipped since last report)",
+                   u, seq_);
+    count = 0;
+  }
+  return limited;
+}
+
 bool PlantService::allAnswered() const {
   for (const auto& [id, l] : loops_)
     if (!l->arbiter.answered(seq_)) return false;
@@ -260,7 +343,7 @@ void PlantService::stepLoop(Loop& l) {
   switch (d.kind) {
     case Kind::Apply:
     case Kind::Hold:
-      u = d.u;
+      u = slewLimited(l, d.u);
       if (d.left_failsafe)
         events_->raise(l.id, cstr::msg::SEVERITY_INFO, "failsafe.exit",
                        "commands from '" + d.by + "' again; control resumes", u, seq_);

@@ -38,6 +38,9 @@ struct PlantConfig {
   FailSafePolicy failsafe = FailSafePolicy::Hold;
   double safe_input = 4.0 / 7.0;
   InputLimits limits{0.0, 5.0};
+  /// Largest change of D the plant applies from one sample to the next [1/min per sample]; 0 = no
+  /// limit. An actuator's slew limit: it bounds what any wrong command can do, whoever sent it.
+  double max_slew = 4.0;
   VanDeVusseParams model;
   CvodeOptions cvode;
   size_t latency_capacity = 0;  // round trips to record (0 = none); see LatencyRecorder
@@ -53,6 +56,8 @@ struct PlantCounters {
   uint64_t starting_samples = 0;  // loop-samples before the loop's first command (held input)
   uint64_t refused = 0;
   uint64_t late_dropped = 0;  // answers one sample behind the applied one (ownership hand-over)
+  uint64_t not_entitled = 0;  // commands from writers the supervisor's epoch does not entitle
+  uint64_t slew_limited = 0;  // loop-samples whose change of D the slew limit clipped
   // Overload and start-up figures for docs/performance.md ("Scale").
   uint64_t late_ticks = 0;            // ticks whose work ended after the next tick was due
   long command_deadline_missed = 0;   // the command reader's requested-deadline-missed count
@@ -72,8 +77,10 @@ class PlantService {
  private:
   struct Loop;
   void collectInputs();
-  void handleCommand(const cstr::msg::Command& c);
+  void handleCommand(const cstr::msg::Command& c, const eprosima::fastdds::dds::SampleInfo& info);
+  void notEntitled(Loop& l, const cstr::msg::Command& c, const CommandWriter& w, const OfferVerdict& v);
   void stepLoop(Loop& l);
+  double slewLimited(Loop& l, double u);
   void publish(Loop& l);
   void publishAll();
   void refuse(Loop* l, const std::string& loop_id, CommandVerdict v, double u, const std::string& who);
@@ -87,6 +94,7 @@ class PlantService {
   std::unique_ptr<dds::Reader<cstr::msg::Command, cstr::msg::CommandPubSubType>> commands_;
   std::unique_ptr<dds::Reader<cstr::msg::Setpoint, cstr::msg::SetpointPubSubType>> setpoints_;
   std::unique_ptr<dds::Reader<cstr::msg::Disturbance, cstr::msg::DisturbancePubSubType>> disturbances_;
+  std::unique_ptr<dds::Reader<cstr::msg::ActiveController, cstr::msg::ActiveControllerPubSubType>> authority_;
   std::map<std::string, std::unique_ptr<Loop>> loops_;
   eprosima::fastdds::dds::LoanableSequence<cstr::msg::Command> command_batch_;  // loaned by take
   eprosima::fastdds::dds::SampleInfoSeq command_infos_;

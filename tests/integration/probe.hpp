@@ -16,8 +16,10 @@ namespace cstr::test {
 
 class Probe {
  public:
-  explicit Probe(int domain, const std::string& name = "probe")
-      : participant_(dds::ParticipantOptions{domain, name, "", ""}),
+  explicit Probe(int domain, const std::string& name = "probe") : Probe(dds::ParticipantOptions{domain, name, "", ""}) {}
+  /// With security: options naming an identity allowed to read every topic (the historian's).
+  explicit Probe(const dds::ParticipantOptions& options)
+      : participant_(options),
         // KEEP_ALL: a recorder drops nothing while its thread is late (under TSan, a lock-step
         // plant outran the profile's 32 samples).
         measurements_(participant_, dds::topic::kMeasurement, "measurement_reader", &wake_,

@@ -13,10 +13,12 @@
 #include <fstream>
 #include <optional>
 #include <sstream>
+#include <thread>
 
 #include "cstr/dds/endpoint.hpp"
 #include "cstr/dds/topics.hpp"
 #include "harness.hpp"
+#include "probe.hpp"
 
 using namespace std::chrono_literals;
 using cstr::test::Process;
@@ -50,7 +52,8 @@ std::string readFile(const fs::path& p) {
 // expects (identity_ca.pem, NAME_cert.pem, NAME_key.pem, permissions_ca.pem, governance.smime,
 // NAME_permissions.smime).
 struct Pki {
-  fs::path genuine;      // plant, pid, hybrid, historian (the test's observer), mallory (identity only)
+  fs::path genuine;      // plant, pid, hybrid, supervisor, historian (the test's observer), imc-pid (a
+                         // controller the supervisor never names: the insider), mallory (identity only)
   fs::path foreign;      // "pid": certificate of a foreign identity CA + pid's genuine permissions
   fs::path self_signed;  // "mallory": genuine identity; permissions and governance signed by mallory,
                          // trusted through permissions_ca.pem = the identity CA (the one-CA setup)
@@ -67,7 +70,7 @@ Pki makePki() {
   // Every domain the harness hands out (20..219) is a live domain here.
   const std::string env = "CSTR_LIVE_DOMAINS=0-230 CSTR_REPLAY_DOMAINS=231-232 ";
   p.genuine = base / "genuine";
-  if (shell(env + script + " " + p.genuine.string() + " plant pid hybrid historian identity:mallory > " +
+  if (shell(env + script + " " + p.genuine.string() + " plant pid hybrid supervisor historian controller:imc-pid identity:mallory > " +
             (base / "make_certs.log").string() + " 2>&1") != 0) {
     p.error = "make_certs.sh failed: " + readFile(base / "make_certs.log");
     return p;
@@ -418,4 +421,126 @@ TEST_F(Security, LatencyCostOfSecurity) {
   std::printf("security cost (p50 loop): %.3f ms\n", percentile(secured.loop_ms, 0.5) - percentile(plain.loop_ms, 0.5));
   // Security must leave the loop well inside its deadline (3 periods = 30 ms).
   EXPECT_LT(percentile(secured.loop_ms, 0.5), 10.0);
+}
+
+// Insiders (docs/reliability.md, "Insiders"): a participant that may write commands (a genuine
+// controller certificate, or any participant on an unsecured domain) joins as imc-pid, which the
+// supervisor never named, and writes plausible commands (u = 3.0, answering the newest sample,
+// active, the current epoch) at ownership strength 5000: above everyone, so DDS delivers only its
+// commands to the plant. The plant must apply none of them and hold D, and alarm naming the writer.
+namespace {
+
+struct InsiderRun {
+  std::vector<cstr::msg::Measurement> during;  // measurements while the insider wrote
+  std::vector<cstr::msg::Event> events;
+  size_t written = 0;
+  int matched = 0;
+  bool recovered = false;  // pid applied again, in normal mode, after the insider left
+};
+
+InsiderRun runInsider(const cstr::dds::ParticipantOptions& observer, const cstr::dds::ParticipantOptions& insider,
+                      const std::vector<std::string>& plant_args, const std::vector<std::string>& pid_args,
+                      const std::vector<std::string>& supervisor_args, const std::string& speaks_as) {
+  InsiderRun r;
+  cstr::test::Probe probe(observer);
+  Process plant("cstr-plant", plant_args);
+  Process pid("cstr-controller", pid_args);
+  Process supervisor("cstr-supervisor", supervisor_args);
+  auto underPid = [&](size_t samples) {
+    const auto ms = probe.measurements();
+    if (ms.size() < samples) return false;
+    for (size_t i = ms.size() - samples; i < ms.size(); ++i)
+      if (ms[i].applied_controller() != "pid" || ms[i].mode() != cstr::msg::PLANT_NORMAL) return false;
+    return true;
+  };
+  // pid in charge under the supervisor's epoch: its status reports the named strength.
+  const bool ready = cstr::test::waitFor(
+      [&] {
+        for (const auto& s : probe.statuses())
+          if (s.controller_id() == "pid" && s.epoch() >= 1 && s.role() == cstr::msg::ROLE_ACTIVE) return underPid(100);
+        return false;
+      },
+      60s);
+  EXPECT_TRUE(ready) << plant.log() << pid.log() << supervisor.log();
+  if (!ready) return r;
+  const size_t before = probe.measurements().size();
+  {
+    cstr::dds::Participant p(insider);
+    CommandWriter commands(p, cstr::dds::topic::kCommand, "command_writer",
+                           [](auto& q) { q.ownership_strength().value = 5000; });
+    cstr::test::waitFor([&] { return commands.status().matched.load() > 0; }, 20s);
+    r.matched = commands.status().matched.load();
+    cstr::msg::Command c;
+    c.loop_id("R1");
+    c.controller_id(speaks_as);
+    c.u(3.0);
+    c.active(true);
+    c.epoch(1);
+    cstr::test::waitFor(
+        [&] {
+          cstr::msg::Measurement m;
+          if (probe.lastMeasurement(m)) c.answers_seq(m.seq());
+          c.wall_time_ns(cstr::dds::wallNowNs());
+          commands.write(c);
+          ++r.written;
+          std::this_thread::sleep_for(5ms);
+          return false;  // 3 s, whatever happens
+        },
+        3s);
+  }
+  const auto ms = probe.measurements();
+  r.during.assign(ms.begin() + static_cast<std::ptrdiff_t>(before), ms.end());
+  r.recovered = cstr::test::waitFor([&] { return underPid(100); }, 20s);
+  r.events = probe.events();
+  EXPECT_TRUE(r.recovered) << plant.log();
+  return r;
+}
+
+void expectNotSeized(const InsiderRun& r, const std::string& alarm_code, const std::vector<std::string>& alarm_says) {
+  EXPECT_GT(r.matched, 0) << "the insider's writer never matched the plant: the test proves nothing";
+  EXPECT_GT(r.written, 100u);
+  ASSERT_GT(r.during.size(), 100u);
+  const double d0 = r.during.front().u_applied();
+  size_t applied = 0;
+  double bump = 0.0;
+  for (const auto& m : r.during) {
+    applied += m.applied_controller() == "imc-pid" || m.u_applied() == 3.0;
+    bump = std::max(bump, std::abs(m.u_applied() - d0));
+  }
+  EXPECT_EQ(applied, 0u) << "samples that integrated the insider's command";
+  // D is held while only the insider's commands arrive: the held input, or pid's own moves.
+  EXPECT_LT(bump, 0.05) << "1/min";
+  const cstr::msg::Event* alarm = nullptr;
+  for (const auto& e : r.events)
+    if (e.code() == alarm_code) alarm = &e;
+  ASSERT_NE(alarm, nullptr) << "no " << alarm_code << " event";
+  EXPECT_EQ(alarm->severity(), cstr::msg::SEVERITY_ALARM);
+  for (const auto& s : alarm_says) EXPECT_NE(alarm->text().find(s), std::string::npos) << alarm->text();
+  std::printf("%zu measurements while the insider wrote %zu commands; 0 applied; max |dD| %.4f 1/min; alarm: %s\n",
+              r.during.size(), r.written, bump, alarm->text().c_str());
+}
+
+}  // namespace
+
+TEST_F(Security, InsiderWithAGenuineControllerCertificateCannotSeizeTheLoop) {
+  const auto r = runInsider(observerOptions(), {domain_, "imc-pid", "", pki().genuine.string()},
+                            args({"--setpoint", "1.15"}), args({"--id", "pid", "--algorithm", "pid", "--priority", "10"}),
+                            args({}), "imc-pid");
+  expectNotSeized(r, "command.refused.strength-above-entitlement",
+                  {"CN=imc-pid", "as 'imc-pid'", "strength 5000", "epoch 1 (naming 'pid')"});
+}
+
+TEST_F(Security, InsiderCannotSeizeAnUnsecuredLoop) {
+  const auto r = runInsider(observerOptions(false), {domain_, "imc-pid", "", ""}, args({"--setpoint", "1.15"}, false),
+                            args({"--id", "pid", "--algorithm", "pid", "--priority", "10"}, false), args({}, false),
+                            "imc-pid");
+  expectNotSeized(r, "command.refused.strength-above-entitlement", {"as 'imc-pid'", "strength 5000"});
+}
+
+TEST_F(Security, InsiderSpeakingAsTheNamedControllerIsRefusedByItsCertificate) {
+  // imc-pid's genuine certificate, commands that say they are pid's.
+  const auto r = runInsider(observerOptions(), {domain_, "imc-pid", "", pki().genuine.string()},
+                            args({"--setpoint", "1.15"}), args({"--id", "pid", "--algorithm", "pid", "--priority", "10"}),
+                            args({}), "pid");
+  expectNotSeized(r, "command.refused.impersonation", {"CN=imc-pid", "as 'pid'", "does not name that controller"});
 }

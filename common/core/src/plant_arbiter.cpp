@@ -3,9 +3,21 @@
 #include <algorithm>
 #include <tuple>
 
+#include "cstr/ownership_strength.hpp"
 #include "cstr/validation.hpp"
 
 namespace cstr {
+
+std::string_view toString(Entitlement e) noexcept {
+  switch (e) {
+    case Entitlement::Entitled: return "entitled";
+    case Entitlement::AheadOfEpoch: return "ahead-of-epoch";
+    case Entitlement::Undiscovered: return "undiscovered-writer";
+    case Entitlement::StrengthAbove: return "strength-above-entitlement";
+    case Entitlement::Impersonation: return "impersonation";
+  }
+  return "unknown";
+}
 
 void ArbiterRules::validate() const {
   requireInRange("handover_samples", static_cast<double>(handover_samples), 1.0, 1000.0);
@@ -23,7 +35,54 @@ const PlantArbiter::Source* PlantArbiter::find(std::string_view id) const {
   return it == sources_.end() ? nullptr : &*it;
 }
 
-void PlantArbiter::offer(std::string_view controller, uint64_t answers_seq, double u, uint32_t epoch, bool active) {
+void PlantArbiter::onAuthority(uint32_t epoch, std::string named) {
+  if (epoch < epoch_) return;
+  epoch_ = epoch;
+  named_ = std::move(named);
+}
+
+int32_t PlantArbiter::entitledStrength(std::string_view controller) const {
+  if (!named_.empty() && controller == named_) return ownership::named(epoch_);
+  if (!owner_.empty() && controller == owner_) return ownership::failover(epoch_);
+  return ownership::bystander(epoch_);
+}
+
+Entitlement PlantArbiter::entitlement(const CommandOffer& o) const {
+  if (require_subjects_) {
+    if (!o.writer.subject) return Entitlement::Undiscovered;
+    if (*o.writer.subject != o.controller) return Entitlement::Impersonation;
+  }
+  if (!o.writer.strength) return Entitlement::Undiscovered;
+  if (*o.writer.strength <= entitledStrength(o.controller)) return Entitlement::Entitled;
+  // Named by an epoch the supervisor's sample has not brought here yet: it may, in a moment.
+  if (o.epoch > epoch_ && *o.writer.strength <= ownership::failover(o.epoch)) return Entitlement::AheadOfEpoch;
+  return Entitlement::StrengthAbove;
+}
+
+bool PlantArbiter::quietlyHeldBack(std::string_view id) {
+  auto it = std::find_if(held_back_.begin(), held_back_.end(), [&](const HeldBack& h) { return h.id == id; });
+  if (it == held_back_.end()) {
+    if (held_back_.size() >= kMaxControllers) held_back_.erase(held_back_.begin());  // the oldest
+    held_back_.push_back(HeldBack{std::string(id), decisions_});
+    return true;
+  }
+  return decisions_ - it->since_decision < kQuietSamples;
+}
+
+OfferVerdict PlantArbiter::offer(const CommandOffer& o) {
+  OfferVerdict v;
+  v.allowed_strength = entitledStrength(o.controller);
+  v.entitlement = entitlement(o);
+  if (v.entitlement != Entitlement::Entitled) {
+    const bool may_resolve = v.entitlement == Entitlement::AheadOfEpoch || v.entitlement == Entitlement::Undiscovered;
+    v.alarm = !may_resolve || !quietlyHeldBack(o.controller);
+    return v;
+  }
+  held_back_.erase(std::remove_if(held_back_.begin(), held_back_.end(),
+                                  [&](const HeldBack& h) { return h.id == o.controller; }),
+                   held_back_.end());
+  const std::string_view controller = o.controller;
+  const uint64_t answers_seq = o.answers_seq;
   Source* s = find(controller);
   if (s == nullptr) {
     if (sources_.size() >= kMaxControllers) {
@@ -31,21 +90,22 @@ void PlantArbiter::offer(std::string_view controller, uint64_t answers_seq, doub
       auto victim = sources_.end();
       for (auto it = sources_.begin(); it != sources_.end(); ++it)
         if (it->id != owner_ && (victim == sources_.end() || it->silent > victim->silent)) victim = it;
-      if (victim == sources_.end()) return;
+      if (victim == sources_.end()) return v;
       sources_.erase(victim);
     }
     sources_.push_back(Source{std::string(controller)});
     s = &sources_.back();
   } else if (s->fresh && answers_seq < s->answers_seq) {
-    return;  // keep the newest of this period
+    return v;  // keep the newest of this period
   } else if (!s->fresh && answers_seq <= s->answers_seq) {
-    return;  // not new: a repeat does not prove the controller is still answering
+    return v;  // not new: a repeat does not prove the controller is still answering
   }
   s->answers_seq = answers_seq;
-  s->u = u;
-  s->epoch = epoch;
-  s->active = active;
+  s->u = o.u;
+  s->epoch = o.epoch;
+  s->active = o.active;
   s->fresh = true;
+  return v;
 }
 
 bool PlantArbiter::answered(uint64_t seq) const {
@@ -68,6 +128,7 @@ ArbiterDecision PlantArbiter::apply(Source& s, ArbiterDecision d) {
 }
 
 ArbiterDecision PlantArbiter::decide(uint64_t published_seq) {
+  ++decisions_;
   for (auto& s : sources_) s.silent = s.fresh ? 0 : s.silent + 1;
   ArbiterDecision d;
   Source* owner = find(owner_);
@@ -76,7 +137,8 @@ ArbiterDecision PlantArbiter::decide(uint64_t published_seq) {
     for (auto& s : sources_)
       if (s.fresh && s.answers_seq != published_seq) s.fresh = false;
 
-  // A swap: a controller active under a newer epoch than the owner's takes the loop at once.
+  // A swap: the controller the supervisor's newest epoch names, active under a newer epoch than
+  // the owner's, takes the loop at once. Anyone else waits for the owner to be lost.
   Source* best = nullptr;
   for (auto& s : sources_) {
     if (!s.fresh || &s == owner) continue;
@@ -86,7 +148,7 @@ ArbiterDecision PlantArbiter::decide(uint64_t published_seq) {
   const uint32_t handover = rules_.lockstep ? 1 : rules_.handover_samples;
   const uint32_t failsafe = rules_.lockstep ? 1 : rules_.failsafe_samples;
   const bool owner_in_charge = owner != nullptr && owner->silent < handover;
-  if (best != nullptr && owner != nullptr && best->active && best->epoch > owner->epoch) {
+  if (best != nullptr && owner != nullptr && best->active && best->epoch > owner->epoch && best->id == named_) {
     d.sanctioned = true;
     d = apply(*best, d);
   } else if (owner_in_charge && owner->fresh) {

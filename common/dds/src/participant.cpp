@@ -1,7 +1,13 @@
 #include "cstr/dds/participant.hpp"
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
+#include <fastdds/rtps/builtin/data/ParticipantProxyData.h>
+#include <fastdds/rtps/builtin/data/WriterProxyData.h>
+#include <fastdds/rtps/common/Token.h>
+#include <algorithm>
+#include <climits>
 #include <filesystem>
 
 #include "cstr/validation.hpp"
@@ -37,7 +43,53 @@ void addSecurity(eprosima::fastdds::dds::DomainParticipantQos& qos, const std::s
 }
 }  // namespace
 
-Participant::Participant(const ParticipantOptions& options) : options_(options) {
+/// Feeds the WriterDirectory from discovery. Fast DDS calls the discovery callbacks whatever the
+/// status mask, so the mask stays empty: the entities' own listeners keep their statuses.
+class Participant::DiscoveryListener final : public eprosima::fastdds::dds::DomainParticipantListener {
+ public:
+  explicit DiscoveryListener(WriterDirectory& writers) : writers_(writers) {}
+
+  void on_participant_discovery(eprosima::fastdds::dds::DomainParticipant*,
+                                eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) override {
+    using Status = eprosima::fastrtps::rtps::ParticipantDiscoveryInfo;
+    std::array<uint8_t, 12> prefix{};
+    std::copy_n(info.info.m_guid.guidPrefix.value, prefix.size(), prefix.begin());
+    if (info.status == Status::REMOVED_PARTICIPANT || info.status == Status::DROPPED_PARTICIPANT) {
+      writers_.participantRemoved(prefix);
+      return;
+    }
+#if HAVE_SECURITY
+    // With security on, Fast DDS reports a participant only once it authenticated, and its
+    // PKI-DH plugin refused it unless the identity token's subject is its certificate's
+    // (begin_handshake_reply); the token carries that subject as "dds.cert.sn".
+    using eprosima::fastrtps::rtps::DataHolderHelper;
+    if (const std::string* sn = DataHolderHelper::find_property_value(info.info.identity_token_, "dds.cert.sn"))
+      writers_.participantAuthenticated(prefix, WriterDirectory::commonName(*sn));
+#endif
+  }
+
+  void on_publisher_discovery(eprosima::fastdds::dds::DomainParticipant*,
+                              eprosima::fastrtps::rtps::WriterDiscoveryInfo&& info) override {
+    WriterGuid guid{};
+    const auto& g = info.info.guid();
+    std::copy_n(g.guidPrefix.value, 12, guid.begin());
+    std::copy_n(g.entityId.value, 4, guid.begin() + 12);
+    if (info.status == eprosima::fastrtps::rtps::WriterDiscoveryInfo::REMOVED_WRITER) {
+      writers_.writerRemoved(guid);
+      return;
+    }
+    // The strength is unsigned on the wire: 4294967295 is the strongest, not -1.
+    const uint32_t strength = info.info.m_qos.m_ownershipStrength.value;
+    writers_.writerDiscovered(info.info.topicName().to_string(), guid,
+                              static_cast<int32_t>(std::min<uint32_t>(strength, INT32_MAX)));
+  }
+
+ private:
+  WriterDirectory& writers_;
+};
+
+Participant::Participant(const ParticipantOptions& options, const std::vector<std::string>& watched_writers)
+    : options_(options) {
   options_.validate();
   loadQosProfiles(options_.qos_file);
   auto* factory = DomainParticipantFactory::get_instance();
@@ -46,7 +98,10 @@ Participant::Participant(const ParticipantOptions& options) : options_(options) 
     qos = factory->get_default_participant_qos();
   qos.name(options_.name);
   if (!options_.security_dir.empty()) addSecurity(qos, options_.security_dir, options_.name);
-  participant_ = factory->create_participant(static_cast<uint32_t>(options_.domain), qos);
+  for (const auto& t : watched_writers) writers_.watch(t);  // before discovery starts
+  listener_ = std::make_unique<DiscoveryListener>(writers_);
+  participant_ = factory->create_participant(static_cast<uint32_t>(options_.domain), qos, listener_.get(),
+                                             eprosima::fastdds::dds::StatusMask::none());
   if (participant_ == nullptr)
     throw DdsError("create_participant failed on domain " + std::to_string(options_.domain) +
                    (options_.security_dir.empty() ? "" : " (check the security files)"));

@@ -5,7 +5,8 @@
   RFC 2253 subject of the certificate it issues, so the two match exactly), the validity and the
   domain ranges, and signs the result with the permissions CA into <name>_permissions.smime.
   The plant publishes its measurements and events and reads what drives it: commands, the
-  setpoint and the feed disturbance.
+  setpoint and the feed disturbance, and who the supervisor put in charge (cstr/active_controller),
+  to apply only the controllers entitled to each loop (docs/reliability.md, "Insiders").
   Anything not allowed here is denied (default DENY); an endpoint the grant does not name cannot be
   created, and remote participants refuse to match it.
 -->
@@ -31,6 +32,7 @@
         <subscribe>
           <topics>
             <topic>cstr/command</topic>
+            <topic>cstr/active_controller</topic>
             <topic>cstr/setpoint</topic>
             <topic>cstr/disturbance</topic>
           </topics>

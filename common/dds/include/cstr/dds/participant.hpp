@@ -17,6 +17,8 @@
 #include <string>
 #include <vector>
 
+#include "cstr/dds/writer_directory.hpp"
+
 namespace cstr::dds {
 
 class DdsError : public std::runtime_error {
@@ -75,7 +77,9 @@ std::string loadQosProfiles(const std::string& qos_file);
 
 class Participant {
  public:
-  explicit Participant(const ParticipantOptions& options);
+  /// watched_writers: the topics whose remote writers writers() keeps (discovery is reported
+  /// from creation on, so they are named here).
+  explicit Participant(const ParticipantOptions& options, const std::vector<std::string>& watched_writers = {});
   ~Participant();
   Participant(const Participant&) = delete;
   Participant& operator=(const Participant&) = delete;
@@ -97,9 +101,14 @@ class Participant {
   [[nodiscard]] eprosima::fastdds::dds::Publisher* publisher() const noexcept { return publisher_; }
   [[nodiscard]] eprosima::fastdds::dds::Subscriber* subscriber() const noexcept { return subscriber_; }
   [[nodiscard]] const ParticipantOptions& options() const noexcept { return options_; }
+  /// The remote writers of the topics watched in it, as discovery reports them.
+  [[nodiscard]] WriterDirectory& writers() noexcept { return writers_; }
 
  private:
+  class DiscoveryListener;
   ParticipantOptions options_;
+  WriterDirectory writers_;
+  std::unique_ptr<DiscoveryListener> listener_;  // outlives participant_ (deleted in ~Participant)
   eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
