@@ -312,18 +312,18 @@ void PlantService::collectInputs() {
 }
 
 double PlantService::slewLimited(Loop& l, double u) {
-  const double step = config_.max_slew;
-  if (step <= 0.0 || std::abs(u - l.u_applied) <= step) return u;
+  const double limited = SlewLimit{config_.max_slew}.apply(u, l.u_applied);
+  if (limited == u) return u;
   ++counters_.slew_limited;
-  const double limited = u > l.u_applied ? l.u_applied + step : l.u_applied - step;
   auto& [last, count] = l.refusal_rate["command.slew_limited"];
   ++count;
   if (const auto now = Clock::now(); now - last >= std::chrono::seconds(1)) {
     last = now;
     events_->raise(l.id, cstr::msg::SEVERITY_ALARM, "command.slew_limited",
                    "D = " + std::to_string(u) + " 1/min from '" + printableId(l.arbiter.owner()) + "' is more than " +
-                       std::to_string(step) + " 1/min from the " + std::to_string(l.u_applied) + " in force; applied " +
-                       std::to_string(limited) + " (" + std::to_string(count) + " clipped since last report)",
+                       std::to_string(config_.max_slew) + " 1/min from the " + std::to_string(l.u_applied) +
+                       " in force; applied " + std::to_string(limited) + " (" + std::to_string(count) +
+                       " clipped since last report)",
                    u, seq_);
     count = 0;
   }

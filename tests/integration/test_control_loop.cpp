@@ -83,6 +83,52 @@ TEST_F(ControlLoop, LockStepReproducesInProcessSimulation) {
   EXPECT_GT(unique[300].c_b(), 1.15);
 }
 
+// The plant's actuator slew limit (--max-slew): the PID's answer to a setpoint step 1.117 -> 1.2
+// asks for jumps of up to 1.9 1/min a sample; the plant moves D by at most 0.05 per sample, and
+// says so.
+TEST_F(ControlLoop, SlewLimitBoundsEveryChangeOfTheInputAndIsAlarmed) {
+  Probe probe(domain_);
+  Process plant("cstr-plant", common({"--max-slew", "0.05"}));
+  Process pid("cstr-controller", common({"--id", "pid", "--algorithm", "pid", "--priority", "10"}));
+  auto samplesUnderPid = [&] {
+    size_t n = 0;
+    for (const auto& m : probe.measurements()) n += m.applied_controller() == "pid";
+    return n;
+  };
+  ASSERT_TRUE(cstr::test::waitFor([&] { return samplesUnderPid() >= 50; }, 30s)) << plant.log();
+  cstr::dds::Writer<cstr::msg::Setpoint, cstr::msg::SetpointPubSubType> setpoint(
+      probe.participant(), cstr::dds::topic::kSetpoint, "state_writer");
+  ASSERT_TRUE(setpoint.waitForMatched(1, 10s));
+  cstr::msg::Setpoint sp;
+  sp.loop_id("R1");
+  sp.value(1.2);
+  sp.requested_by("test");
+  setpoint.write(sp);
+  const size_t before = probe.measurements().size();
+  ASSERT_TRUE(cstr::test::waitFor(
+      [&] { return probe.countEvents("command.slew_limited") >= 1 && probe.measurements().size() > before + 200; },
+      20s))
+      << plant.log();
+  double largest = 0.0;
+  size_t at_limit = 0;
+  const auto ms = probe.measurements();
+  for (size_t i = 1; i < ms.size(); ++i) {
+    const double step = std::abs(ms[i].u_applied() - ms[i - 1].u_applied());
+    largest = std::max(largest, step);
+    at_limit += step > 0.05 - 1e-12;
+  }
+  EXPECT_LE(largest, 0.05 + 1e-12);
+  EXPECT_GE(at_limit, 1u) << "the limit never bit: the test proves nothing";
+  for (const auto& e : probe.events())
+    if (e.code() == "command.slew_limited") {
+      EXPECT_EQ(e.severity(), cstr::msg::SEVERITY_ALARM);
+      EXPECT_NE(e.text().find("is more than 0.05"), std::string::npos) << e.text();
+      // What the PID asked for (the event's value): its derivative kick, far beyond the limit.
+      EXPECT_GT(e.value(), 0.5714 + 0.5) << e.text();
+    }
+  std::printf("slew limit 0.05: %zu samples at the limit, largest |dD| %.6f 1/min\n", at_limit, largest);
+}
+
 TEST_F(ControlLoop, ActiveControllerKilledStandbyTakesOverByOwnership) {
   Probe probe(domain_);
   Process plant("cstr-plant", common({"--setpoint", "1.15"}));

@@ -3,6 +3,7 @@
 
 #include <string>
 
+#include "cstr/command_gate.hpp"
 #include "cstr/ownership_strength.hpp"
 #include "cstr/plant_arbiter.hpp"
 #include "cstr/validation.hpp"
@@ -256,7 +257,9 @@ TEST(PlantArbiter, AnEpochThatNeverComesBecomesAnAlarmAfterTheQuietSamples) {
   for (uint32_t i = 0; i <= PlantArbiter::kQuietSamples; ++i) {
     ++l.seq;
     v = l.arbiter.offer(command("hybrid", l.seq, 1.1, 2, true, ownership::named(2)));
-    if (i + 1 < PlantArbiter::kQuietSamples) EXPECT_FALSE(v.alarm) << i;
+    if (i + 1 < PlantArbiter::kQuietSamples) {
+      EXPECT_FALSE(v.alarm) << i;
+    }
     l.arbiter.decide(l.seq);
   }
   EXPECT_EQ(v.entitlement, Entitlement::AheadOfEpoch);
@@ -286,6 +289,15 @@ TEST(PlantArbiter, AWriterWithoutDiscoveryDataIsHeldBackNotApplied) {
   o.writer.strength.reset();
   EXPECT_EQ(a.offer(o).entitlement, Entitlement::Undiscovered);
   EXPECT_EQ(a.decide(1).kind, Kind::Starting);
+}
+
+TEST(SlewLimit, ClipsAChangeLargerThanTheLimitInEitherDirectionAndPassesTheRest) {
+  const SlewLimit slew{0.5};
+  EXPECT_DOUBLE_EQ(slew.apply(3.0, 0.571), 1.071);  // the insider's step, one sample's worth of it
+  EXPECT_DOUBLE_EQ(slew.apply(0.0, 0.571), 0.071);
+  EXPECT_DOUBLE_EQ(slew.apply(0.9, 0.571), 0.9);
+  EXPECT_DOUBLE_EQ(slew.apply(1.071, 0.571), 1.071);  // exactly the limit passes
+  EXPECT_DOUBLE_EQ(SlewLimit{0.0}.apply(5.0, 0.0), 5.0);  // 0 = no limit
 }
 
 TEST(PlantArbiter, RulesOutOfRangeAreRefusedNamingTheField) {

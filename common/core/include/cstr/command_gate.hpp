@@ -1,6 +1,7 @@
 #pragma once
 // The plant's last line of defence: a command reaches the reactor only if it is finite, within
 // the input limits, for this loop and not older than the command last applied.
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <string_view>
@@ -14,6 +15,17 @@ namespace cstr {
 enum class CommandVerdict { Accept, NotFinite, OutOfRange, WrongLoop, Stale, BadSource };
 
 std::string_view toString(CommandVerdict v) noexcept;  // e.g. "not-finite"
+
+/// An actuator's slew limit: the largest change of the input from one sample to the next. It
+/// bounds what any wrong command can do to the reactor in one sample, whoever sent it.
+struct SlewLimit {
+  double max_step = 0.0;  // [1/min per sample]; 0 = no limit
+  /// The input to apply instead of `u` when `previous` is in force (u itself if within the limit).
+  [[nodiscard]] double apply(double u, double previous) const noexcept {
+    if (max_step <= 0.0 || std::abs(u - previous) <= max_step) return u;
+    return u > previous ? previous + max_step : previous - max_step;
+  }
+};
 
 class CommandGate {
  public:
