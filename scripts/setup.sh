@@ -12,6 +12,7 @@ PACKAGES=(
   libcli11-dev nlohmann-json3-dev libyaml-cpp-dev
   gnuplot-nox python3-scipy python3-yaml iproute2
   stress-ng linux-perf
+  libcivetweb-dev chromium
 )
 # node and npm run the MCAP export's independent reader (@mcap/core, tests/mcap); a node that
 # did not come from Debian (nvm, NodeSource) is used as it is.
@@ -43,3 +44,15 @@ if [ ! -d "$MCAP_DIR/node_modules/@mcap/core" ]; then
   npm ci --prefix "$MCAP_DIR" --no-audit --no-fund --loglevel=error ||
     echo "setup: warning: npm ci in $MCAP_DIR failed; the MCAP reader test will be skipped" >&2
 fi
+
+# cstr-hmi's page serves uPlot from services/hmi/web/node_modules, and its browser test drives
+# chromium with puppeteer-core (tests/hmi); both pinned by their package-lock.json.
+ROOT_DIR="$(cd "$(dirname "$0")/.." && pwd)"
+for dir_pkg in "services/hmi/web:uplot" "tests/hmi:puppeteer-core"; do
+  dir="$ROOT_DIR/${dir_pkg%%:*}"
+  if [ ! -d "$dir/node_modules/${dir_pkg#*:}" ]; then
+    echo "setup: npm ci in $dir"
+    npm ci --prefix "$dir" --no-audit --no-fund --loglevel=error ||
+      echo "setup: warning: npm ci in $dir failed; cstr-hmi's page or its browser test will not work" >&2
+  fi
+done

@@ -23,7 +23,10 @@ std::string userName() {
 }  // namespace
 
 SupervisorClient::SupervisorClient(const dds::ParticipantOptions& options, std::string loop)
-    : loop_(std::move(loop)), client_id_(userName() + "@" + hostName() + "/cstrctl-" + std::to_string(getpid())) {
+    : SupervisorClient(options, std::move(loop), "cstrctl") {}
+
+SupervisorClient::SupervisorClient(const dds::ParticipantOptions& options, std::string loop, const std::string& program)
+    : loop_(std::move(loop)), client_id_(userName() + "@" + hostName() + "/" + program + "-" + std::to_string(getpid())) {
   participant_ = std::make_unique<dds::Participant>(options);
   requests_ = std::make_unique<dds::Writer<cstr::msg::Request, cstr::msg::RequestPubSubType>>(
       *participant_, dds::topic::kRequest, "request_writer");
@@ -43,9 +46,15 @@ bool SupervisorClient::connect(std::chrono::steady_clock::time_point until) {
 
 std::optional<cstr::msg::Reply> SupervisorClient::call(const std::string& command, const std::vector<std::string>& args,
                                                        std::chrono::steady_clock::time_point until) {
+  return call(loop_, client_id_, command, args, until);
+}
+
+std::optional<cstr::msg::Reply> SupervisorClient::call(const std::string& loop, const std::string& client_id,
+                                                       const std::string& command, const std::vector<std::string>& args,
+                                                       std::chrono::steady_clock::time_point until) {
   cstr::msg::Request request;
-  request.loop_id(loop_);
-  request.client_id(client_id_);
+  request.loop_id(loop);
+  request.client_id(client_id);
   // Wall microseconds: unique for this client id even if the pid is reused later.
   request.request_id(static_cast<uint64_t>(dds::wallNowNs() / 1000));
   request.command(command);
@@ -60,7 +69,7 @@ std::optional<cstr::msg::Reply> SupervisorClient::call(const std::string& comman
       next_send = now + repeat;
     }
     while (replies_->take(reply))
-      if (reply.client_id() == client_id_ && reply.request_id() == request.request_id() && reply.loop_id() == loop_)
+      if (reply.client_id() == client_id && reply.request_id() == request.request_id() && reply.loop_id() == loop)
         return reply;
     if (now >= until) return std::nullopt;
     wakeup_.waitUntil(std::min(until, next_send));

@@ -1,5 +1,5 @@
 #pragma once
-// cstrctl's side of the request/reply protocol with cstr-supervisor.
+// The client side of the request/reply protocol with cstr-supervisor (cstrctl and cstr-hmi).
 #include <chrono>
 #include <cstdint>
 #include <memory>
@@ -15,6 +15,8 @@ namespace cstr::cli {
 class SupervisorClient {
  public:
   SupervisorClient(const dds::ParticipantOptions& options, std::string loop);
+  /// `program` is the last part of the client id (user@host/program-pid).
+  SupervisorClient(const dds::ParticipantOptions& options, std::string loop, const std::string& program);
   ~SupervisorClient();
   SupervisorClient(const SupervisorClient&) = delete;
   SupervisorClient& operator=(const SupervisorClient&) = delete;
@@ -27,9 +29,16 @@ class SupervisorClient {
   /// by the supervisor): a reply written before the supervisor matched our reader is lost.
   std::optional<cstr::msg::Reply> call(const std::string& command, const std::vector<std::string>& args,
                                        std::chrono::steady_clock::time_point until);
+  /// The same for another loop, on behalf of `client_id` (cstr-hmi names the operator there, so
+  /// the supervisor's events say who asked). Not for concurrent use: callers serialise calls.
+  std::optional<cstr::msg::Reply> call(const std::string& loop, const std::string& client_id, const std::string& command,
+                                       const std::vector<std::string>& args,
+                                       std::chrono::steady_clock::time_point until);
 
   [[nodiscard]] const std::string& clientId() const noexcept { return client_id_; }
   [[nodiscard]] const std::string& loop() const noexcept { return loop_; }
+  /// "host/program-pid": what follows the user's name in a client id.
+  [[nodiscard]] std::string origin() const { return client_id_.substr(client_id_.find('@') + 1); }
   /// For readers of our own (cstrctl watch takes the plant's measurements directly).
   [[nodiscard]] dds::Participant& participant() noexcept { return *participant_; }
 

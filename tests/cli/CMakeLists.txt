@@ -1,7 +1,8 @@
 # Smoke tests: every executable answers --help and --version, and refuses bad arguments.
 set(CSTR_EXECUTABLES cstr-sim)
 if(CSTR_BUILD_DDS)
-  list(APPEND CSTR_EXECUTABLES cstr-plant cstr-controller cstr-supervisor cstrctl cstr-historian cstr-wakeup-probe)
+  list(APPEND CSTR_EXECUTABLES cstr-plant cstr-controller cstr-supervisor cstrctl cstr-historian cstr-wakeup-probe
+       cstr-hmi)
 endif()
 foreach(exe IN LISTS CSTR_EXECUTABLES)
   add_test(NAME cli.${exe}.help COMMAND ${exe} --help)

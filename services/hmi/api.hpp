@@ -1,0 +1,113 @@
+#pragma once
+// The HTTP decisions of cstr-hmi, pure (no civetweb, no DDS): which route a request names, who
+// may use it, what a POST body means as a supervisor request, and which status a reply becomes.
+// The civetweb adapter (http_server.cpp) only copies a request in and an Answer out.
+#include <cstdint>
+#include <optional>
+#include <variant>
+#include <string>
+#include <vector>
+
+#include "users.hpp"
+
+namespace cstr::hmi {
+
+/// What the adapter copies out of a civetweb request (headers absent = empty).
+struct HttpRequest {
+  std::string method;
+  std::string path;   // URL-decoded, without the query
+  std::string query;  // after '?', still encoded
+  std::string host;
+  std::string origin;
+  std::string sec_fetch_site;
+  std::string content_type;
+  std::string authorization;
+  long long content_length = -1;  // -1: not given
+  bool tls = false;
+};
+
+/// A complete response: status, JSON (or file) body.
+struct Answer {
+  int status = 200;
+  std::string body;
+  std::string content_type = "application/json";
+  bool www_authenticate = false;  // 401: tell the client the scheme (Bearer)
+};
+
+/// An error answer: {"ok": false, "status": N, "error": message}.
+Answer errorAnswer(int status, const std::string& message);
+
+enum class RouteKind { File, Loops, Status, Alarms, Events, Trend, Live, Swap, Setpoint, Disturbance, Ack };
+
+struct Route {
+  RouteKind kind = RouteKind::File;
+  std::string loop;
+  std::string alarm;
+  std::string file;          // RouteKind::File: path under the web root
+  std::string content_type;  // RouteKind::File
+};
+
+/// A request admitted: its route and, for the API, the user.
+struct Admitted {
+  Route route;
+  std::optional<User> user;
+};
+
+struct Policy {
+  std::size_t max_body = 4096;            // bytes of a POST body
+  std::vector<std::string> allowed_hosts;  // host names (without :port) accepted in Host; empty = any
+};
+
+/// What a POST asks of the supervisor.
+struct SupervisorRequest {
+  std::string command;  // swap | setpoint | disturb | ack
+  std::vector<std::string> args;
+  std::string summary;  // for the operator event: "swap to hybrid"
+};
+
+inline constexpr double kMinTrendSeconds = 1.0;
+inline constexpr double kMaxTrendSeconds = 1800.0;
+inline constexpr double kMaxFeedConcentration = 100.0;  // the supervisor's C_Af range [mol/L]
+
+/// --listen ADDR:PORT: an IPv4 address (or [IPv6]) and a port in [0, 65535] (0 = any free one).
+/// Throws cstr::ParameterError naming the value and what is allowed.
+struct ListenAddress {
+  std::string address;
+  int port = 0;
+  /// The Host names a browser uses for it: 127.0.0.1 and localhost for loopback, none (any)
+  /// for a wildcard address (a plant network: put it behind TLS, docs/operations.md).
+  [[nodiscard]] std::vector<std::string> hostNames() const;
+};
+ListenAddress parseListen(const std::string& text);
+
+class Api {
+ public:
+  Api(UserTable users, std::vector<std::string> loops, Policy policy = {});
+
+  /// The decision on the request line and headers, before any body is read: the route and user,
+  /// or the error to send (400 bad path, 403 cross origin / viewer's POST, 401, 404, 405, 411,
+  /// 413, 415).
+  [[nodiscard]] std::variant<Admitted, Answer> admit(const HttpRequest& r) const;
+
+  /// The body of an admitted POST as a supervisor request, or a 400 naming the field and range.
+  [[nodiscard]] static std::variant<SupervisorRequest, Answer> parseAction(const Route& route, const std::string& body);
+
+  /// `seconds=S` of /trend: S in [1, 1800], 60 when absent; or a 400 naming the parameter.
+  [[nodiscard]] static std::variant<double, Answer> parseTrendQuery(const std::string& query);
+
+  /// `after=SEQ` of /live: only samples after SEQ (0 when absent: from the next sample on).
+  [[nodiscard]] static std::variant<uint64_t, Answer> parseLiveQuery(const std::string& query);
+
+  /// The HTTP status of a supervisor reply code (0 ok, 1 refused, 2 bad request, 3 timeout):
+  /// a refused setpoint is 422 (unreachable), other refusals 409.
+  [[nodiscard]] static int statusFor(RouteKind kind, int32_t reply_code);
+
+  [[nodiscard]] const std::vector<std::string>& loops() const noexcept { return loops_; }
+
+ private:
+  UserTable users_;
+  std::vector<std::string> loops_;
+  Policy policy_;
+};
+
+}  // namespace cstr::hmi

@@ -1,0 +1,39 @@
+#pragma once
+// Who may use cstr-hmi: the --users file (`name role sha256-of-token` per line). Pure: no HTTP.
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace cstr::hmi {
+
+enum class Role { Viewer, Operator };
+
+struct User {
+  std::string name;
+  Role role = Role::Viewer;
+};
+
+/// Lower-case hex SHA-256 of `text` (OpenSSL).
+std::string sha256Hex(const std::string& text);
+
+class UserTable {
+ public:
+  /// Parses the file's text; throws cstr::ParameterError naming the line, the field and what is
+  /// allowed. Blank lines and lines starting with '#' are skipped. `source` names the file.
+  static UserTable parse(const std::string& text, const std::string& source);
+  static UserTable load(const std::string& path);
+
+  /// The user whose token hashes to a listed digest; every entry is compared in constant time,
+  /// so the time taken does not tell how much of a digest matched.
+  [[nodiscard]] std::optional<User> authenticate(const std::string& token) const;
+  [[nodiscard]] std::size_t size() const noexcept { return entries_.size(); }
+
+ private:
+  struct Entry {
+    User user;
+    std::string digest;  // 64 lower-case hex digits
+  };
+  std::vector<Entry> entries_;
+};
+
+}  // namespace cstr::hmi

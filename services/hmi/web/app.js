@@ -1,0 +1,391 @@
+// The cstr-hmi page: everything comes from the API of the server that served it (docs/hmi.md).
+'use strict';
+
+const MARK_CODES = ['swap.applied', 'failover', 'setpoint.requested', 'disturbance.requested'];
+const SEVERITY = { info: 0, warning: 1, alarm: 2, critical: 3 };
+
+// What the page shows, also read by the browser test (tests/hmi/browser_test.mjs).
+const hmi = {
+  loop: null,
+  token: sessionStorage.getItem('cstr-hmi-token'),
+  data: { t: [], seq: [], c_b: [], setpoint: [], d: [], c_af: [], mode: [] },
+  windowS: 300,
+  events: [],
+  marks: [],
+  lastAction: null,
+  live: null,
+  dirty: false,
+};
+window.hmi = hmi;
+
+const $ = (id) => document.getElementById(id);
+
+function text(el, s) { el.textContent = s === undefined || s === null ? '-' : String(s); }
+
+function cell(row, value, cls) {
+  const td = document.createElement('td');
+  text(td, value);
+  if (cls) td.className = cls;
+  row.appendChild(td);
+  return td;
+}
+
+class Unauthorized extends Error {}
+
+async function api(path, options = {}) {
+  const headers = { Authorization: 'Bearer ' + hmi.token };
+  if (options.body !== undefined) headers['Content-Type'] = 'application/json';
+  const r = await fetch('/api/v1' + path, {
+    method: options.method || 'GET',
+    headers,
+    body: options.body === undefined ? undefined : JSON.stringify(options.body),
+    cache: 'no-store',
+    signal: options.signal,
+  });
+  if (r.status === 401) throw new Unauthorized((await r.json()).error);
+  return { status: r.status, body: await r.json() };
+}
+
+function askToken(message) {
+  $('login-error').textContent = message || '';
+  if (!$('login').open) $('login').showModal();
+}
+
+$('login-form').addEventListener('submit', (ev) => {
+  ev.preventDefault();
+  hmi.token = $('token').value.trim();
+  sessionStorage.setItem('cstr-hmi-token', hmi.token);
+  $('login').close();
+  start();
+});
+
+$('logout').addEventListener('click', () => {
+  sessionStorage.removeItem('cstr-hmi-token');
+  hmi.token = null;
+  if (hmi.live) hmi.live.abort();
+  askToken('');
+});
+
+// --- trends -----------------------------------------------------------------------------------
+
+function shadeFailsafe(u) {
+  // Fail-safe periods as bands behind the curves, and operator/supervisor changes as marks.
+  const { ctx } = u;
+  const d = hmi.data;
+  const top = u.bbox.top;
+  const height = u.bbox.height;
+  ctx.save();
+  ctx.fillStyle = 'rgba(192, 57, 43, 0.18)';
+  let start = null;
+  for (let i = 0; i <= d.t.length; i++) {
+    const fs = i < d.t.length && d.mode[i] === 'failsafe';
+    if (fs && start === null) start = d.t[i];
+    if (!fs && start !== null) {
+      const x0 = u.valToPos(start, 'x', true);
+      const x1 = u.valToPos(i < d.t.length ? d.t[i] : d.t[d.t.length - 1], 'x', true);
+      ctx.fillRect(x0, top, Math.max(1, x1 - x0), height);
+      start = null;
+    }
+  }
+  ctx.strokeStyle = 'rgba(60, 60, 160, 0.7)';
+  ctx.fillStyle = 'rgba(60, 60, 160, 0.9)';
+  ctx.font = '10px sans-serif';
+  ctx.setLineDash([4, 3]);
+  for (const m of hmi.marks) {
+    if (d.t.length === 0 || m.t < d.t[0]) continue;
+    const x = u.valToPos(m.t, 'x', true);
+    ctx.beginPath();
+    ctx.moveTo(x, top);
+    ctx.lineTo(x, top + height);
+    ctx.stroke();
+    if (u === plots.cb) ctx.fillText(m.label, x + 2, top + 10);
+  }
+  ctx.restore();
+}
+
+const plots = {};
+
+function makePlot(el, label, series) {
+  const width = Math.max(500, el.parentElement.clientWidth - 20);
+  return new uPlot({
+    width,
+    height: el.id === 'trend-cb' ? 240 : 140,
+    title: label,
+    scales: { x: { time: true } },
+    series: [{}, ...series],
+    axes: [{}, { size: 60 }],
+    legend: { live: false },
+    hooks: { drawClear: [shadeFailsafe] },
+  }, [[], ...series.map(() => [])], el);
+}
+
+function buildPlots() {
+  plots.cb = makePlot($('trend-cb'), 'C_B and setpoint [mol/L]', [
+    { label: 'C_B', stroke: '#1565c0', width: 2 },
+    { label: 'setpoint', stroke: '#ef6c00', dash: [6, 4] },
+  ]);
+  plots.d = makePlot($('trend-d'), 'D, dilution rate [1/min]', [{ label: 'D', stroke: '#2e7d32' }]);
+  plots.caf = makePlot($('trend-caf'), 'C_Af, feed [mol/L]', [{ label: 'C_Af', stroke: '#6a1b9a' }]);
+}
+
+function trimWindow() {
+  const d = hmi.data;
+  if (d.t.length === 0) return;
+  const from = d.t[d.t.length - 1] - hmi.windowS;
+  let k = 0;
+  while (k < d.t.length && d.t[k] < from) k++;
+  if (k > 0) for (const key of Object.keys(d)) d[key].splice(0, k);
+}
+
+function append(batch) {
+  // At most ~4000 points per window: a newer sample closer than that to the one before replaces
+  // the newest point instead of adding one, so the head still moves with every sample.
+  const d = hmi.data;
+  if (batch.restart) for (const key of Object.keys(d)) d[key] = [];
+  const spacing = hmi.windowS / 4000;
+  const keys = Object.keys(d);
+  for (let i = 0; i < (batch.t || []).length; i++) {
+    const n = d.t.length;
+    const replace = n >= 2 && batch.t[i] - d.t[n - 2] < spacing && batch.mode[i] === d.mode[n - 1];
+    for (const key of keys) {
+      if (replace) d[key][n - 1] = batch[key][i];
+      else d[key].push(batch[key][i]);
+    }
+  }
+  trimWindow();
+  hmi.dirty = true;
+}
+
+function redraw() {
+  // At most once per frame, however fast samples come (>= 10 updates per second at 10 Hz and up).
+  if (hmi.dirty && plots.cb) {
+    hmi.dirty = false;
+    const d = hmi.data;
+    plots.cb.setData([d.t, d.c_b, d.setpoint]);
+    plots.d.setData([d.t, d.d]);
+    plots.caf.setData([d.t, d.c_af]);
+    const n = d.t.length;
+    if (n > 0) {
+      text($('newest'), 'sample ' + d.seq[n - 1] + ', C_B ' + d.c_b[n - 1].toFixed(4));
+      const mode = d.mode[n - 1];
+      text($('plant-state'), mode);
+      $('plant-state').className = 'badge ' + mode;
+    }
+  }
+  requestAnimationFrame(redraw);
+}
+
+async function loadTrend() {
+  const { status, body } = await api(`/loops/${hmi.loop}/trend?seconds=${hmi.windowS}`);
+  if (status !== 200) return 0;
+  for (const key of Object.keys(hmi.data)) hmi.data[key] = body[key] || [];
+  hmi.dirty = true;
+  return body.seq.length ? body.seq[body.seq.length - 1] : 0;
+}
+
+async function followLive(after) {
+  // Server-sent events read through fetch, so the token goes in a header, never in a URL.
+  if (hmi.live) hmi.live.abort();
+  const ctrl = new AbortController();
+  hmi.live = ctrl;
+  const loop = hmi.loop;
+  while (!ctrl.signal.aborted && loop === hmi.loop) {
+    try {
+      const r = await fetch(`/api/v1/loops/${loop}/live?after=${after}`, {
+        headers: { Authorization: 'Bearer ' + hmi.token }, signal: ctrl.signal, cache: 'no-store',
+      });
+      if (r.status === 401) { askToken('the token was refused'); return; }
+      const reader = r.body.getReader();
+      const decoder = new TextDecoder();
+      let buffer = '';
+      for (;;) {
+        const { value, done } = await reader.read();
+        if (done) break;
+        buffer += decoder.decode(value, { stream: true });
+        let end;
+        while ((end = buffer.indexOf('\n\n')) >= 0) {
+          const chunk = buffer.slice(0, end);
+          buffer = buffer.slice(end + 2);
+          for (const line of chunk.split('\n')) {
+            if (!line.startsWith('data: ')) continue;
+            const batch = JSON.parse(line.slice(6));
+            append(batch);
+            if (batch.seq.length) after = batch.seq[batch.seq.length - 1];
+          }
+        }
+      }
+    } catch (e) {
+      if (ctrl.signal.aborted) return;
+    }
+    await new Promise((res) => setTimeout(res, 1000));  // the server went away: try again
+  }
+}
+
+// --- status, controllers, alarms, events ------------------------------------------------------
+
+function paramsText(p) {
+  return Object.entries(p || {}).map(([k, v]) => `${k}=${Number(v).toPrecision(4)}`).join(' ');
+}
+
+function showControllers(status) {
+  const tbody = $('controllers').tBodies[0];
+  tbody.replaceChildren();
+  for (const c of status.controllers || []) {
+    const row = tbody.insertRow();
+    row.dataset.controller = c.id;
+    cell(row, c.id);
+    cell(row, c.algorithm);
+    cell(row, c.role, c.role === 'active' ? 'ok' : c.role === 'standby' ? '' : 'error');
+    cell(row, c.alive ? `alive (${c.last_status_ms} ms)` : 'LOST', c.alive ? '' : 'error');
+    cell(row, c.strength);
+    cell(row, paramsText(c.parameters));
+    const td = cell(row, '');
+    if (c.role === 'standby' && c.alive) {
+      const b = document.createElement('button');
+      b.textContent = 'Swap';
+      b.className = 'swap';
+      b.dataset.controller = c.id;
+      b.addEventListener('click', () => act(`/loops/${hmi.loop}/swap`, { controller: c.id }, `swap to ${c.id}`));
+      td.appendChild(b);
+    }
+  }
+}
+
+function showAlarms(body) {
+  const tbody = $('alarms').tBodies[0];
+  tbody.replaceChildren();
+  for (const a of body.alarms || []) {
+    const row = tbody.insertRow();
+    cell(row, a.id);
+    cell(row, a.state);
+    cell(row, a.severity, 'sev-' + a.severity);
+    cell(row, a.code);
+    cell(row, a.text);
+    const td = cell(row, a.acknowledged_by ? 'ack by ' + a.acknowledged_by : '');
+    if (!a.acknowledged_by) {
+      const b = document.createElement('button');
+      b.textContent = 'Acknowledge';
+      b.className = 'ack';
+      b.addEventListener('click', () => act(`/loops/${hmi.loop}/alarms/${a.id}/ack`, {}, `acknowledge alarm ${a.id}`));
+      td.appendChild(b);
+    }
+  }
+}
+
+function clock(ns) {
+  const d = new Date(ns / 1e6);
+  return d.toLocaleTimeString([], { hour12: false }) + '.' + String(d.getMilliseconds()).padStart(3, '0');
+}
+
+function showEvents() {
+  const filter = $('event-filter').value.trim().toLowerCase();
+  const min = Number($('event-severity').value);
+  const tbody = $('events').tBodies[0];
+  tbody.replaceChildren();
+  const list = hmi.events.filter((e) => (SEVERITY[e.severity] ?? 0) >= min &&
+    (!filter || `${e.code} ${e.source} ${e.text}`.toLowerCase().includes(filter)));
+  for (const e of list.slice().reverse()) {
+    const row = tbody.insertRow();
+    cell(row, clock(e.wall_time_ns));
+    cell(row, e.severity, 'sev-' + e.severity);
+    cell(row, e.source);
+    cell(row, e.code);
+    cell(row, e.text);
+  }
+}
+$('event-filter').addEventListener('input', showEvents);
+$('event-severity').addEventListener('change', showEvents);
+
+function updateMarks() {
+  hmi.marks = hmi.events
+    .filter((e) => MARK_CODES.some((c) => e.code.startsWith(c)))
+    .map((e) => ({ t: e.wall_time_ns / 1e9, label: e.code.replace('.requested', '').replace('.applied', '') }));
+  hmi.dirty = true;
+}
+
+async function refresh() {
+  if (!hmi.loop || !hmi.token) return;
+  try {
+    const [status, alarms, events] = await Promise.all([
+      api(`/loops/${hmi.loop}`), api(`/loops/${hmi.loop}/alarms`), api(`/loops/${hmi.loop}/events`)]);
+    if (status.status === 200) {
+      showControllers(status.body);
+      $('controllers').classList.toggle('stale', !!status.body.hmi.problem);
+    }
+    if (alarms.status === 200) showAlarms(alarms.body);
+    if (events.status === 200) {
+      hmi.events = events.body.events || [];
+      showEvents();
+      updateMarks();
+    }
+  } catch (e) {
+    if (e instanceof Unauthorized) askToken(e.message);
+  }
+}
+
+// --- actions ----------------------------------------------------------------------------------
+
+async function act(path, body, what) {
+  const out = $('action-result');
+  out.className = '';
+  text(out, what + ': sent, waiting for the plant...');
+  try {
+    const r = await api(path, { method: 'POST', body });
+    // A refusal shows the supervisor's reason verbatim.
+    hmi.lastAction = { what, status: r.status, body: r.body };
+    out.className = r.status === 200 ? 'ok' : 'error';
+    text(out, r.status === 200 ? `${what}: ${r.body.message}` : `${what} refused (${r.status}): ${r.body.error}`);
+  } catch (e) {
+    if (e instanceof Unauthorized) askToken(e.message);
+    else text(out, `${what}: ${e}`);
+  }
+  refresh();
+}
+
+$('setpoint-form').addEventListener('submit', (ev) => {
+  ev.preventDefault();
+  const v = Number($('setpoint').value);
+  act(`/loops/${hmi.loop}/setpoint`, { c_b: v }, `setpoint C_B = ${v}`);
+});
+$('caf-form').addEventListener('submit', (ev) => {
+  ev.preventDefault();
+  const v = Number($('caf').value);
+  act(`/loops/${hmi.loop}/disturbance`, { c_af: v }, `C_Af = ${v}`);
+});
+
+// --- start ------------------------------------------------------------------------------------
+
+async function selectLoop(loop) {
+  hmi.loop = loop;
+  const after = await loadTrend();
+  followLive(after);
+  refresh();
+}
+
+$('loop').addEventListener('change', () => selectLoop($('loop').value));
+$('window').addEventListener('change', async () => {
+  hmi.windowS = Number($('window').value);
+  await loadTrend();
+});
+
+let refreshTimer = null;
+
+async function start() {
+  if (!hmi.token) { askToken(''); return; }
+  let loops;
+  try {
+    loops = (await api('/loops')).body.loops;
+  } catch (e) {
+    askToken(e instanceof Unauthorized ? e.message : String(e));
+    return;
+  }
+  const select = $('loop');
+  select.replaceChildren();
+  for (const l of loops) select.add(new Option(l.id, l.id));
+  if (!plots.cb) { buildPlots(); requestAnimationFrame(redraw); }
+  hmi.windowS = Number($('window').value);
+  await selectLoop(loops[0].id);
+  if (refreshTimer === null) refreshTimer = setInterval(refresh, 1000);
+}
+
+start();

@@ -1,0 +1,117 @@
+// The cstr-hmi page in headless chromium: loads without console errors, the trend's newest point
+// advances, Swap puts the hybrid in charge (checked with cstrctl over DDS, not through the page),
+// an unreachable setpoint shows the supervisor's refusal, a viewer's Swap is refused and changes
+// nothing, and the operator's action is in the page's event log with the user's name.
+import { execFileSync } from 'node:child_process';
+import puppeteer from 'puppeteer-core';
+
+const { HMI_URL, OPERATOR_TOKEN, VIEWER_TOKEN, CSTRCTL, DOMAIN, CHROMIUM, SCREENSHOT } = process.env;
+const failures = [];
+function check(name, ok, detail = '') {
+  console.log((ok ? 'ok    ' : 'FAIL  ') + name + (ok ? '' : '\n      ' + String(detail).slice(0, 1500)));
+  if (!ok) failures.push(name);
+}
+
+// The loop as the supervisor reports it over DDS: the test's own view, not the page's.
+function status() {
+  const out = execFileSync(CSTRCTL, ['--domain', DOMAIN, 'status', '--json'], { encoding: 'utf8', timeout: 30000 });
+  return JSON.parse(out).body;
+}
+
+async function signIn(page, token, errors) {
+  page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+  page.on('pageerror', (e) => errors.push(String(e)));
+  await page.setViewport({ width: 1400, height: 1000 });
+  await page.goto(HMI_URL, { waitUntil: 'load' });
+  await page.waitForSelector('#login[open]', { timeout: 10000 });
+  await page.type('#token', token);
+  await page.click('#login-form button[type=submit]');
+  // Signed in when the controllers' table shows both controllers.
+  await page.waitForFunction(() => document.querySelectorAll('#controllers tbody tr').length >= 2, { timeout: 20000 });
+}
+
+const newest = (page) => page.evaluate(() => {
+  const s = window.hmi.data.seq;
+  return s.length ? s[s.length - 1] : 0;
+});
+const resultText = (page) => page.$eval('#action-result', (e) => e.textContent);
+
+const browser = await puppeteer.launch({
+  executablePath: CHROMIUM, headless: true,
+  args: ['--no-sandbox', '--disable-gpu', '--disable-dev-shm-usage'],
+});
+try {
+  const page = await browser.newPage();
+  const errors = [];
+  await signIn(page, OPERATOR_TOKEN, errors);
+
+  // The trend advances: two reads 1 s apart, and the page redraws the newest sample.
+  await page.waitForFunction(() => window.hmi.data.seq.length > 10, { timeout: 10000 });
+  const first = await newest(page);
+  await new Promise((r) => setTimeout(r, 1000));
+  const second = await newest(page);
+  check('the trend\'s newest point advances (>= 50 samples in 1 s at 100 Hz)', second - first >= 50, `${first} -> ${second}`);
+  const shown = await page.$eval('#newest', (e) => e.textContent);
+  check('the page shows the newest sample', /sample \d+/.test(shown) && Number(shown.match(/\d+/)[0]) >= first, shown);
+  check('the page loads with no console error', errors.length === 0, errors.join('\n'));
+  check('the standby (hybrid) has a Swap button, the active pid none',
+    (await page.$('button.swap[data-controller=hybrid]')) !== null && (await page.$('button.swap[data-controller=pid]')) === null);
+
+  // Swap: the hybrid in charge, as the supervisor and the plant report over DDS.
+  await page.click('button.swap[data-controller=hybrid]');
+  await page.waitForFunction(() => /swap to hybrid: swap to hybrid applied/.test(document.getElementById('action-result').textContent),
+    { timeout: 15000 }).catch(() => {});
+  const afterSwap = status();
+  check('Swap puts the hybrid in charge (cstrctl status over DDS)',
+    afterSwap.active.id === 'hybrid' && afterSwap.plant.applied_controller === 'hybrid',
+    JSON.stringify({ active: afterSwap.active, applied: afterSwap.plant.applied_controller, page: await resultText(page) }));
+
+  // An unreachable setpoint: the supervisor's reason, verbatim.
+  await page.$eval('#setpoint', (e) => { e.value = ''; });
+  await page.type('#setpoint', '1.5');
+  await page.click('#setpoint-form button');
+  await page.waitForFunction(() => /refused/.test(document.getElementById('action-result').textContent), { timeout: 15000 })
+    .catch(() => {});
+  const refusal = await resultText(page);
+  const reply = await page.evaluate(() => window.hmi.lastAction);
+  check('an unreachable setpoint shows the refusal verbatim (422)',
+    reply && reply.status === 422 && refusal.includes(reply.body.error) &&
+    /setpoint C_B = 1.5 mol\/L is unreachable at C_Af = .* allowed: \[/.test(refusal), refusal);
+
+  // The event log names the operator.
+  const logged = await page.waitForFunction(
+    () => [...document.querySelectorAll('#events tbody tr')].some((r) => /operator 'alice' \(cstr-hmi\): swap to hybrid: done/.test(r.textContent)),
+    { timeout: 10000 }).then(() => true, () => false);
+  check('the operator\'s swap is in the page\'s event log with the user\'s name', logged);
+  await page.type('#event-filter', 'operator.');
+  const filtered = await page.$$eval('#events tbody tr', (rows) => rows.map((r) => r.textContent));
+  check('the event log filters', filtered.length >= 1 && filtered.every((t) => t.includes('operator.')), filtered.join('\n'));
+  await page.$eval('#event-filter', (e) => { e.value = ''; e.dispatchEvent(new Event('input')); });
+
+  if (SCREENSHOT) {
+    await page.$eval('#window', (e) => { e.value = '60'; e.dispatchEvent(new Event('change')); });
+    await new Promise((r) => setTimeout(r, 1500));
+    await page.screenshot({ path: SCREENSHOT, fullPage: true });
+    console.log('screenshot: ' + SCREENSHOT);
+  }
+
+  // A viewer, in a separate browser context (its own session storage): Swap is refused.
+  const viewerContext = await browser.createBrowserContext();
+  const vpage = await viewerContext.newPage();
+  await signIn(vpage, VIEWER_TOKEN, []);
+  await vpage.waitForSelector('button.swap[data-controller=pid]', { timeout: 10000 });
+  await vpage.click('button.swap[data-controller=pid]');
+  await vpage.waitForFunction(() => /refused/.test(document.getElementById('action-result').textContent), { timeout: 10000 })
+    .catch(() => {});
+  const vtext = await resultText(vpage);
+  check('a viewer\'s Swap is refused (403)', /refused \(403\): user 'bob' is a viewer/.test(vtext), vtext);
+  await new Promise((r) => setTimeout(r, 1000));
+  const afterViewer = status();
+  check('a viewer\'s Swap changes nothing (cstrctl status over DDS)',
+    afterViewer.active.id === 'hybrid' && afterViewer.plant.applied_controller === 'hybrid', JSON.stringify(afterViewer.active));
+  await viewerContext.close();
+} finally {
+  await browser.close();
+}
+console.log(`${failures.length} failure(s)`);
+process.exit(failures.length ? 1 : 0);

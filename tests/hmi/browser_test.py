@@ -1,0 +1,38 @@
+#!/usr/bin/env python3
+"""The cstr-hmi page in Debian's chromium (headless, driven by puppeteer-core), against real
+services on a private domain (ctest hmi.browser). The steps and their checks are in
+browser_test.mjs; this starts and stops the loop. Exit 77 (skipped) when chromium or
+puppeteer-core (scripts/setup.sh runs npm ci in tests/hmi) is missing.
+Usage: browser_test.py BIN_DIR [SCREENSHOT.png]"""
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+from hmi_loop import Loop  # noqa: E402
+
+CHROMIUM = "/usr/bin/chromium"
+
+
+def main():
+    if not os.access(CHROMIUM, os.X_OK):
+        print(f"skipped: {CHROMIUM} is missing (apt-get install chromium; scripts/setup.sh does)")
+        return 77
+    if not (HERE / "node_modules" / "puppeteer-core").is_dir() or not shutil.which("node"):
+        print("skipped: puppeteer-core is not installed in tests/hmi (scripts/setup.sh runs npm ci there)")
+        return 77
+    shot = sys.argv[2] if len(sys.argv) > 2 else ""
+    if shot:
+        Path(shot).parent.mkdir(parents=True, exist_ok=True)
+    with Loop(sys.argv[1]) as loop:
+        env = dict(os.environ, HMI_URL=loop.url, OPERATOR_TOKEN=loop.operator_token, VIEWER_TOKEN=loop.viewer_token,
+                   CSTRCTL=str(loop.bin / "cstrctl"), DOMAIN=loop.domain, CHROMIUM=CHROMIUM, SCREENSHOT=shot)
+        r = subprocess.run(["node", str(HERE / "browser_test.mjs")], env=env, timeout=240)
+        return r.returncode
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,125 @@
+"""A loop for the cstr-hmi tests: plant, pid and hybrid controllers, supervisor and cstr-hmi on a
+private DDS domain, with an operator (alice) and a viewer (bob). Every process is killed by its
+pid and reaped on exit, also when a test fails."""
+import hashlib
+import http.client
+import json
+import os
+import re
+import secrets
+import shutil
+import signal
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+
+class Loop:
+    def __init__(self, bin_dir, domain=None, plant_args=()):
+        self.bin = Path(bin_dir)
+        self.domain = str(domain if domain is not None else 20 + (os.getpid() * 7) % 200)
+        self.tmp = Path(tempfile.mkdtemp(prefix="cstr-hmi-test-"))
+        self.procs = []
+        self.operator_token = secrets.token_urlsafe(24)
+        self.viewer_token = secrets.token_urlsafe(24)
+        self.users = self.tmp / "users"
+        self.users.write_text(
+            f"alice operator {hashlib.sha256(self.operator_token.encode()).hexdigest()}\n"
+            f"bob viewer {hashlib.sha256(self.viewer_token.encode()).hexdigest()}\n")
+        self.plant_args = list(plant_args)
+        self.port = None
+        self.hmi = None
+
+    def _start(self, exe, *args):
+        log = open(self.tmp / f"{exe}-{len(self.procs)}.log", "w")
+        p = subprocess.Popen([str(self.bin / exe), "--domain", self.domain, *args], stdout=log,
+                             stderr=subprocess.STDOUT)
+        self.procs.append((p, log))
+        return p
+
+    def __enter__(self):
+        if shutil.which("fastdds"):
+            subprocess.run(["fastdds", "shm", "clean"], capture_output=True)
+        self._start("cstr-plant", "--log-level", "warn", *self.plant_args)
+        self._start("cstr-controller", "--id", "pid", "--algorithm", "pid", "--priority", "10", "--log-level", "warn")
+        self._start("cstr-controller", "--id", "hybrid", "--algorithm", "hybrid", "--priority", "5",
+                    "--set", "switching=sat", "--set", "phi=0.5", "--log-level", "warn")
+        self._start("cstr-supervisor", "--initial-controller", "pid", "--log-level", "warn")
+        self.hmi = self._start("cstr-hmi", "--listen", "127.0.0.1:0", "--users", str(self.users))
+        log = self.tmp / f"cstr-hmi-{len(self.procs) - 1}.log"
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and self.port is None:
+            m = re.search(r"serving http://127\.0\.0\.1:(\d+)/", log.read_text())
+            if m:
+                self.port = int(m.group(1))
+            elif self.hmi.poll() is not None:
+                raise RuntimeError("cstr-hmi exited: " + log.read_text())
+            time.sleep(0.05)
+        if self.port is None:
+            raise RuntimeError("cstr-hmi did not say where it serves: " + log.read_text())
+        # Ready when the supervisor's status shows the pid applied by the plant.
+        deadline = time.monotonic() + 45
+        while time.monotonic() < deadline:
+            s, body = self.request("GET", "/api/v1/loops/R1")
+            if s == 200 and (body.get("plant") or {}).get("applied_controller") == "pid" and \
+                    any(c["id"] == "hybrid" and c["alive"] for c in body.get("controllers", [])):
+                return self
+            time.sleep(0.2)
+        raise RuntimeError(f"the loop did not come up through cstr-hmi: {s} {body}")
+
+    def __exit__(self, *exc):
+        for p, log in reversed(self.procs):
+            if p.poll() is None:
+                p.send_signal(signal.SIGTERM)
+        for p, log in reversed(self.procs):
+            try:
+                p.wait(timeout=8)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+            log.close()
+        if exc[0] is None:
+            shutil.rmtree(self.tmp, ignore_errors=True)
+        else:
+            print(f"logs kept in {self.tmp}")
+        return False
+
+    @property
+    def url(self):
+        return f"http://127.0.0.1:{self.port}/"
+
+    def request(self, method, path, body=None, token="operator", headers=None, raw_body=None, timeout=20):
+        """One request; returns (status, parsed JSON or text)."""
+        c = http.client.HTTPConnection("127.0.0.1", self.port, timeout=timeout)
+        h = {"Host": f"127.0.0.1:{self.port}"}
+        if token == "operator":
+            h["Authorization"] = "Bearer " + self.operator_token
+        elif token == "viewer":
+            h["Authorization"] = "Bearer " + self.viewer_token
+        elif token:
+            h["Authorization"] = "Bearer " + token
+        data = raw_body
+        if body is not None:
+            data = json.dumps(body).encode()
+            h["Content-Type"] = "application/json"
+        h.update(headers or {})
+        try:
+            c.request(method, path, body=data, headers=h)
+            r = c.getresponse()
+            text = r.read().decode("utf-8", "replace")
+            try:
+                return r.status, json.loads(text)
+            except json.JSONDecodeError:
+                return r.status, text
+        finally:
+            c.close()
+
+    def cstrctl_status(self):
+        """The loop's status as cstrctl sees it over DDS, not through cstr-hmi."""
+        r = subprocess.run([str(self.bin / "cstrctl"), "--domain", self.domain, "status", "--json"],
+                           capture_output=True, text=True, timeout=30)
+        return json.loads(r.stdout)["body"]
+
+    def alive(self):
+        return self.hmi.poll() is None
