@@ -7,13 +7,20 @@ controller and the failover, a restart, a swap back, a swap to cascade-smc and t
 audit of the recorded data. Every process is started here, killed by its pid and reaped.
 
 Usage: scripts/demo.py [--build DIR] [--out DIR] [--domain N] [--hold SECONDS] [--secure]
+                       [--hmi-listen ADDR:PORT] [--keep-running]
+The operator's web page (cstr-hmi, docs/hmi.md) runs beside the services: its URL and the
+operator token made for this run are printed at the start. With --keep-running, everything
+keeps running after the scenario until Ctrl-C, so the page can be used (press Swap).
 With --secure, every service and cstrctl run with DDS Security on (authentication, access
 control, encryption), with certificates made for this run by scripts/make_certs.sh.
 Exits 0 only if every step did what it must, the record verifies and the audit is written;
 otherwise 1, naming the step that failed.
 """
 import argparse
+import hashlib
 import json
+import re
+import secrets
 import os
 import signal
 import subprocess
@@ -121,6 +128,46 @@ def hold(svc, seconds, why):
     svc.check_alive()
 
 
+def start_hmi(svc, args, out, bin_dir):
+    """cstr-hmi with one operator whose token is made for this run (only its SHA-256 is on disk)."""
+    if not os.path.exists(os.path.join(bin_dir, "cstr-hmi")):
+        log("cstr-hmi is not built: no web page in this run")
+        return
+    if svc.security:
+        log("cstr-hmi is not started under --secure: it has no DDS permissions document yet")
+        return
+    token = secrets.token_urlsafe(18)
+    users = os.path.join(out, "hmi-users")
+    with open(users, "w") as f:
+        f.write(f"operator operator {hashlib.sha256(token.encode()).hexdigest()}\n")
+    svc.start("hmi", "cstr-hmi", "--listen", args.hmi_listen, "--users", users)
+    url = None
+    end = time.monotonic() + 20
+    while url is None and time.monotonic() < end:
+        m = re.search(r"serving (https?://\S+)", open(os.path.join(out, "hmi.log"), errors="replace").read())
+        url = m.group(1) if m else None
+        if url is None:
+            svc.check_alive()
+            time.sleep(0.1)
+    if url is None:
+        raise DemoFailure("cstr-hmi did not say where it serves within 20 s (hmi.log)")
+    log(f"HMI: {url}  user 'operator', token {token}")
+
+
+def keep_running(svc):
+    """Everything stays up for the operator until Ctrl-C (then the summary, as without it)."""
+    hmi = [line for line in open(os.path.join(svc.out, "hmi.log"), errors="replace")
+           if "serving" in line] if "hmi" in svc.procs else []
+    log("scenario done; every service keeps running" + (f" ({hmi[0].strip()})" if hmi else "") +
+        ". Ctrl-C stops them all.")
+    try:
+        while True:
+            time.sleep(1.0)
+            svc.check_alive()
+    except KeyboardInterrupt:
+        log("Ctrl-C: stopping")
+
+
 def main():
     step = ["start-up"]
     try:
@@ -139,6 +186,10 @@ def run(step):
     ap.add_argument("--hold", type=float, default=8.0, help="wall seconds per scenario segment")
     ap.add_argument("--secure", action="store_true",
                     help="DDS Security on for every participant, certificates from scripts/make_certs.sh")
+    ap.add_argument("--hmi-listen", default="127.0.0.1:0",
+                    help="where cstr-hmi serves the page (port 0: any free one, printed)")
+    ap.add_argument("--keep-running", action="store_true",
+                    help="after the scenario, keep every service and the HMI running until Ctrl-C")
     args = ap.parse_args()
     if not 0 <= args.domain <= 232:
         sys.exit(f"demo: --domain = {args.domain} is out of range; allowed: [0, 232]")
@@ -177,6 +228,7 @@ def run(step):
         time.sleep(1.0)
         svc.check_alive()
         wait_until("the supervisor to put pid in charge", lambda: active_of(svc) == "pid", 30)
+        start_hmi(svc, args, out, bin_dir)
         hold(svc, 3, "steady state under the PID")
 
         step[0] = "setpoint step"
@@ -227,6 +279,8 @@ def run(step):
         step[0] = "summary"
         events = (cstrctl(svc, "events", "--last", "1000").get("body") or {}).get("events", [])
         svc.check_alive()
+        if args.keep_running:
+            keep_running(svc)
     finally:
         svc.stop_all()
         log("all services stopped")

@@ -258,6 +258,8 @@ std::variant<SupervisorRequest, Answer> Api::parseAction(const Route& route, con
       body = json::parse(text);
     } catch (const json::parse_error& e) {
       return errorAnswer(400, "body is not JSON (byte " + std::to_string(e.byte) + "); allowed: a JSON object");
+    } catch (const json::out_of_range&) {
+      return errorAnswer(400, "body has a number beyond the range of a double; allowed: finite numbers");
     }
     if (!body.is_object()) return errorAnswer(400, "body is a JSON " + std::string(body.type_name()) + "; allowed: a JSON object");
   }

@@ -75,6 +75,8 @@ def main():
                raw_body=b'{"c_b": 1.', headers={"Content-Type": "application/json"})
         expect(loop, "NaN: 400", "POST", url + "/setpoint", 400, "body is not JSON",
                raw_body=b'{"c_b": NaN}', headers={"Content-Type": "application/json"})
+        expect(loop, "1e999: 400", "POST", url + "/setpoint", 400, "beyond the range of a double",
+               raw_body=b'{"c_b": 1e999}', headers={"Content-Type": "application/json"})
         expect(loop, "string for a number: 400", "POST", url + "/setpoint", 400,
                "field 'c_b' = \"1.2\" is not a number; allowed: a number in [0, reachable] mol/L", body={"c_b": "1.2"})
         expect(loop, "negative setpoint: 400", "POST", url + "/setpoint", 400,

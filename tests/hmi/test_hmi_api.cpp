@@ -217,7 +217,8 @@ TEST(HmiApi, BadBodiesNameTheFieldAndTheRange) {
   EXPECT_EQ(actionError(RouteKind::Setpoint, R"({"c_b": true})"),
             "field 'c_b' = true is not a number; allowed: a number in [0, reachable] mol/L");
   EXPECT_EQ(actionError(RouteKind::Setpoint, R"({"c_b": NaN})"), "body is not JSON (byte 9); allowed: a JSON object");
-  EXPECT_EQ(actionError(RouteKind::Setpoint, R"({"c_b": 1e999})"), "body is not JSON (byte 14); allowed: a JSON object");
+  EXPECT_EQ(actionError(RouteKind::Setpoint, R"({"c_b": 1e999})"),
+            "body has a number beyond the range of a double; allowed: finite numbers");
   EXPECT_EQ(actionError(RouteKind::Setpoint, R"({"c_b": -1})"),
             "field 'c_b' = -1 is out of range; allowed: >= 0 mol/L (and reachable)");
   EXPECT_EQ(actionError(RouteKind::Setpoint, R"({})"), "field 'c_b' is missing; allowed: a number in [0, reachable] mol/L");
@@ -265,7 +266,7 @@ TEST(HmiApi, ListenAddress) {
 
 TEST(HmiTrend, WindowAfterAndRestart) {
   Trend t(10.0, 1000);
-  for (uint64_t k = 1; k <= 30; ++k) t.add({k, static_cast<int64_t>(k) * 1000000000, 0.0, 0, 1.0 + k, 10, 1, 0.5, 0, "pid"});
+  for (uint64_t k = 1; k <= 30; ++k) t.add({k, static_cast<int64_t>(k) * 1000000000, 0.0, 0, 1.0 + static_cast<double>(k), 10, 1, 0.5, 0, "pid"});
   EXPECT_EQ(t.size(), 11U);  // 20 s .. 30 s: the span is 10 s
   EXPECT_EQ(t.window(5.0)["seq"].size(), 6U);
   EXPECT_DOUBLE_EQ(t.window(5.0)["c_b"].back().get<double>(), 31.0);
