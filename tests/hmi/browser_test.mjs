@@ -66,6 +66,15 @@ try {
     afterSwap.active.id === 'hybrid' && afterSwap.plant.applied_controller === 'hybrid',
     JSON.stringify({ active: afterSwap.active, applied: afterSwap.plant.applied_controller, page: await resultText(page) }));
 
+  // A setpoint step through the page: in force in the plant (per cstrctl), and on the trend.
+  await page.type('#setpoint', '1.2');
+  await page.click('#setpoint-form button');
+  await page.waitForFunction(() => /setpoint C_B = 1.2: setpoint C_B = 1.2 mol\/L in force/.test(document.getElementById('action-result').textContent),
+    { timeout: 15000 }).catch(() => {});
+  check('a setpoint step from the page is in force in the plant (cstrctl status over DDS)',
+    Math.abs(status().plant.setpoint - 1.2) < 1e-9, await resultText(page));
+  await new Promise((r) => setTimeout(r, 4000));  // for the screenshot: C_B on its way to 1.2
+
   // An unreachable setpoint: the supervisor's reason, verbatim.
   await page.$eval('#setpoint', (e) => { e.value = ''; });
   await page.type('#setpoint', '1.5');

@@ -111,7 +111,11 @@ function makePlot(el, label, series) {
     width,
     height: el.id === 'trend-cb' ? 240 : 140,
     title: label,
-    scales: { x: { time: true } },
+    // Tight around the data (not from 0): a step of a few percent must be visible.
+    scales: {
+      x: { time: true },
+      y: { range: (u, min, max) => { const pad = Math.max((max - min) * 0.1, 0.01 * Math.abs(max) || 0.01); return [min - pad, max + pad]; } },
+    },
     series: [{}, ...series],
     axes: [{}, { size: 60 }],
     legend: { live: false },
@@ -227,10 +231,24 @@ function paramsText(p) {
   return Object.entries(p || {}).map(([k, v]) => `${k}=${Number(v).toPrecision(4)}`).join(' ');
 }
 
+// Tables with buttons are rebuilt only when what they show changes, so a button is never swapped
+// under the operator's pointer by a refresh.
+const shown = { controllers: '', alarms: '' };
+
 function showControllers(status) {
+  const list = status.controllers || [];
+  const key = JSON.stringify(list.map((c) => [c.id, c.algorithm, c.role, c.alive, c.strength, c.parameters]));
   const tbody = $('controllers').tBodies[0];
+  if (key === shown.controllers) {
+    for (const c of list) {
+      const row = tbody.querySelector(`tr[data-controller="${CSS.escape(c.id)}"]`);
+      if (row) text(row.cells[3], c.alive ? `alive (${c.last_status_ms} ms)` : 'LOST');
+    }
+    return;
+  }
+  shown.controllers = key;
   tbody.replaceChildren();
-  for (const c of status.controllers || []) {
+  for (const c of list) {
     const row = tbody.insertRow();
     row.dataset.controller = c.id;
     cell(row, c.id);
@@ -252,6 +270,9 @@ function showControllers(status) {
 }
 
 function showAlarms(body) {
+  const key = JSON.stringify((body.alarms || []).map((a) => [a.id, a.state, a.count, a.acknowledged_by]));
+  if (key === shown.alarms) return;
+  shown.alarms = key;
   const tbody = $('alarms').tBodies[0];
   tbody.replaceChildren();
   for (const a of body.alarms || []) {
