@@ -75,7 +75,7 @@ struct ListenAddress {
   std::string address;
   int port = 0;
   /// The Host names a browser uses for it: 127.0.0.1 and localhost for loopback, none (any)
-  /// for a wildcard address (a plant network: put it behind TLS, docs/operations.md).
+  /// for a wildcard address (docs/hmi.md, "Security").
   [[nodiscard]] std::vector<std::string> hostNames() const;
 };
 ListenAddress parseListen(const std::string& text);

@@ -75,22 +75,16 @@ std::string readFile(const std::string& path) {
 
 HttpServer::HttpServer(const Api& api, HmiService& service, HttpOptions options)
     : api_(api), service_(service), options_(std::move(options)) {
-  if (!options_.tls_pem.empty() && mg_check_feature(MG_FEATURES_TLS) == 0)
-    throw ParameterError("--tls-cert: this civetweb was built without TLS");
-  mg_init_library(options_.tls_pem.empty() ? 0 : MG_FEATURES_TLS);
-  const std::string ports = options_.address + ":" + std::to_string(options_.port) + (options_.tls_pem.empty() ? "" : "s");
+  // Plain HTTP only: Debian 12's civetweb 1.15 crashed (a worker calling a null function) on
+  // the first HTTPS request when we tried its OpenSSL support (docs/hmi.md, "TLS").
+  mg_init_library(0);
+  const std::string ports = options_.address + ":" + std::to_string(options_.port);
   const std::string threads = std::to_string(options_.threads);
   std::vector<const char*> config{"listening_ports", ports.c_str(), "num_threads", threads.c_str(),
                                   // A client that sends its request slowly, or reads a reply
                                   // slowly, loses its connection after 10 s instead of a thread.
                                   "request_timeout_ms", "10000", "enable_keep_alive", "yes",
                                   "keep_alive_timeout_ms", "5000"};
-  if (!options_.tls_pem.empty()) {
-    config.push_back("ssl_certificate");
-    config.push_back(options_.tls_pem.c_str());
-    config.push_back("ssl_protocol_version");
-    config.push_back("4");  // TLS 1.2 and later
-  }
   config.push_back(nullptr);
   mg_callbacks callbacks{};
   std::array<char, 256> error_text{};
@@ -115,7 +109,7 @@ HttpServer::~HttpServer() {
 }
 
 std::string HttpServer::url() const {
-  return std::string(options_.tls_pem.empty() ? "http" : "https") + "://" + options_.address + ":" + std::to_string(port_) + "/";
+  return "http://" + options_.address + ":" + std::to_string(port_) + "/";
 }
 
 int HttpServer::onRequest(mg_connection* conn, void* self) {

@@ -16,7 +16,6 @@ struct HttpOptions {
   std::string address = "127.0.0.1";
   int port = 8080;            // 0: any free port (the one chosen is port())
   std::string web_root;       // services/hmi/web
-  std::string tls_pem;        // "" = plain HTTP; else a PEM file with the key and the certificate
   int threads = 64;           // each live client holds one
 };
 

@@ -1,11 +1,7 @@
 // cstr-hmi: the operator's web page and JSON API for the loops, over HTTP (civetweb); one more
 // DDS participant that reads the loop and acts only through the supervisor's request/reply.
 #include <sys/stat.h>
-#include <unistd.h>
 
-#include <cstdio>
-#include <cstdlib>
-#include <fstream>
 #include <iostream>
 #include <sstream>
 #include <thread>
@@ -18,41 +14,6 @@
 #include "http_server.hpp"
 #include "users.hpp"
 
-namespace {
-
-std::string readAll(const std::string& option, const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw cstr::ParameterError(option + " = '" + path + "' cannot be read");
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-/// civetweb takes the key and the certificate from one PEM file: a private copy of both, removed
-/// once the server has read it.
-class CombinedPem {
- public:
-  CombinedPem(const std::string& cert, const std::string& key) {
-    const std::string text = readAll("--tls-key", key) + "\n" + readAll("--tls-cert", cert);
-    const char* dir = std::getenv("XDG_RUNTIME_DIR");
-    path_ = std::string(dir != nullptr && *dir != 0 ? dir : "/tmp") + "/cstr-hmi-tls-XXXXXX";
-    const int fd = mkstemp(path_.data());  // mode 0600
-    if (fd < 0) throw std::runtime_error("cannot create " + path_);
-    const bool ok = write(fd, text.data(), text.size()) == static_cast<ssize_t>(text.size());
-    close(fd);
-    if (!ok) throw std::runtime_error("cannot write " + path_);
-  }
-  ~CombinedPem() { std::remove(path_.c_str()); }
-  CombinedPem(const CombinedPem&) = delete;
-  CombinedPem& operator=(const CombinedPem&) = delete;
-  [[nodiscard]] const std::string& path() const noexcept { return path_; }
-
- private:
-  std::string path_;
-};
-
-}  // namespace
-
 int main(int argc, char** argv) {
   CLI::App app{"cstr-hmi: the operator's web page and JSON API (docs/hmi.md); acts through the supervisor",
                "cstr-hmi"};
@@ -62,7 +23,6 @@ int main(int argc, char** argv) {
   std::string users_file;
   std::string loops = "R1";
   std::string web_root = CSTR_HMI_WEB_ROOT;
-  std::string tls_cert, tls_key;
   double request_timeout_s = 5.0;
   int threads = 64;
   app.add_option("--listen", listen, "ADDR:PORT to serve on (port 0: any free one, printed at start)")
@@ -71,8 +31,6 @@ int main(int argc, char** argv) {
       ->required();
   app.add_option("--loop", loops, "Loop id (or a comma-separated list of ids)")->capture_default_str();
   app.add_option("--web-root", web_root, "Directory of the page's files (services/hmi/web)")->capture_default_str();
-  app.add_option("--tls-cert", tls_cert, "PEM certificate: serve HTTPS (with --tls-key)");
-  app.add_option("--tls-key", tls_key, "PEM private key of --tls-cert");
   app.add_option("--request-timeout", request_timeout_s, "Seconds an operator action may take to show in the plant")
       ->check(CLI::Range(0.5, 60.0))
       ->capture_default_str();
@@ -92,8 +50,6 @@ int main(int argc, char** argv) {
       config.loops.push_back(id);
     }
     config.request_timeout = std::chrono::milliseconds(static_cast<int64_t>(request_timeout_s * 1000.0));
-    if (tls_cert.empty() != tls_key.empty())
-      throw cstr::ParameterError("--tls-cert and --tls-key go together; only one was given");
     struct stat st{};
     if (stat((web_root + "/index.html").c_str(), &st) != 0)
       throw cstr::ParameterError("--web-root = '" + web_root + "' has no index.html");
@@ -113,13 +69,7 @@ int main(int argc, char** argv) {
     http.port = address.port;
     http.web_root = web_root;
     http.threads = threads;
-    std::unique_ptr<CombinedPem> pem;
-    if (!tls_cert.empty()) {
-      pem = std::make_unique<CombinedPem>(tls_cert, tls_key);
-      http.tls_pem = pem->path();
-    }
     cstr::hmi::HttpServer server(api, service, http);
-    pem.reset();  // civetweb has read it
     // On stdout, one line, so scripts (demo, tests) can find the port chosen for --listen ...:0.
     std::cout << "cstr-hmi: serving " << server.url() << " for loop(s) " << loops << std::endl;
     while (!cstr::tooling::stopRequested()) std::this_thread::sleep_for(std::chrono::milliseconds(100));
