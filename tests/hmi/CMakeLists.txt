@@ -2,7 +2,7 @@
 # services on a private domain.
 add_executable(cstr_hmi_tests test_hmi_api.cpp)
 target_link_libraries(cstr_hmi_tests PRIVATE cstr_hmi_core GTest::gtest_main cstr_warnings)
-gtest_discover_tests(cstr_hmi_tests PROPERTIES LABELS "unit;hmi")
+gtest_discover_tests(cstr_hmi_tests PROPERTIES LABELS unit)
 
 # The API with real processes on a private domain: 401/403/422 and bad input (api_test.py).
 add_test(NAME hmi.api COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/api_test.py ${CMAKE_BINARY_DIR}/bin)

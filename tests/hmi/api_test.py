@@ -90,6 +90,8 @@ def main():
         expect(loop, "unknown loop: 404", "GET", "/api/v1/loops/R9", 404, "loop 'R9' is unknown; known: R1")
         expect(loop, "unknown controller: refused with the supervisor's reason", "POST", url + "/swap", 409,
                "controller 'fuzzy' is unknown on loop R1; known:", body={"controller": "fuzzy"})
+        expect(loop, "ack of no such alarm: refused with the supervisor's reason", "POST", url + "/alarms/999/ack", 409,
+               "no standing alarm '999' on loop R1; standing:", raw_body=b"", headers={"Content-Type": "application/json"})
         expect(loop, "trend seconds out of range: 400", "GET", url + "/trend?seconds=99999", 400,
                "seconds = 99999 is out of range; allowed: [1, 1800]")
         for trick in (b"/../../etc/passwd", b"/%2e%2e/%2e%2e/etc/passwd", b"/api/v1/loops/R1/..%2f..%2fx",
