@@ -21,7 +21,7 @@ function status() {
 async function signIn(page, token, errors) {
   page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
   page.on('pageerror', (e) => errors.push(String(e)));
-  await page.setViewport({ width: 1400, height: 1000 });
+  await page.setViewport({ width: 1600, height: 1000 });
   await page.goto(HMI_URL, { waitUntil: 'load' });
   await page.waitForSelector('#login[open]', { timeout: 10000 });
   await page.type('#token', token);

@@ -256,7 +256,7 @@ function showControllers(status) {
     cell(row, c.role, c.role === 'active' ? 'ok' : c.role === 'standby' ? '' : 'error');
     cell(row, c.alive ? `alive (${c.last_status_ms} ms)` : 'LOST', c.alive ? '' : 'error');
     cell(row, c.strength);
-    cell(row, paramsText(c.parameters));
+    cell(row, paramsText(c.parameters), 'params');
     const td = cell(row, '');
     if (c.role === 'standby' && c.alive) {
       const b = document.createElement('button');
