@@ -124,7 +124,7 @@ def main():
     results = []
     try:
         db = tmp / "baseline.db"
-        total = args.seconds * len(counts) + 15
+        total = args.seconds * len(counts) + 30
         start(procs, bin_dir, domain, tmp, "cstr-plant", "--log-level", "warn")
         start(procs, bin_dir, domain, tmp, "cstr-controller", "--id", "pid", "--algorithm", "pid", "--log-level", "warn")
         start(procs, bin_dir, domain, tmp, "cstr-supervisor", "--initial-controller", "pid", "--log-level", "warn")
@@ -140,7 +140,9 @@ def main():
             time.sleep(0.1)
         if port is None:
             sys.exit("bench_hmi: cstr-hmi did not start: " + hmi_log.read_text())
-        time.sleep(5.0)  # discovery and start-up of the loop, before anything is measured
+        # Discovery and start-up, before anything is measured: cstr-hmi's CPU stays high for its
+        # first ~20 s (idle rows of 10 s in a row measured 18.9 %, then 4.3 % and 4.4 %).
+        time.sleep(20.0)
         for n in counts:
             arrivals, cpu, peak = watch(port, token, n, args.seconds, hmi.pid)
             results.append({"clients": n, "arrivals": arrivals, "cpu": cpu, "rss_mb": peak})
