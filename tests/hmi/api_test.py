@@ -101,6 +101,18 @@ def main():
         line = raw(loop, b"GET /node_modules/uplot/package.json HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n").split("\r\n")[0]
         check("files outside the page's list: 404", line.startswith("HTTP/1.1 404"), line)
 
+        tok = loop.operator_token.encode()
+        chunked = raw(loop, b"POST /api/v1/loops/R1/setpoint HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Bearer " + tok +
+                      b"\r\nContent-Type: application/json\r\nTransfer-Encoding: chunked\r\n\r\n5\r\n{\"c_b\r\n0\r\n\r\n")
+        check("chunked body (no Content-Length): 411", chunked.startswith("HTTP/1.1 411"), chunked.split("\r\n")[0])
+        for garbage in (b"\x00\xff\xfe GARBAGE\r\n\r\n", b"GET\r\n\r\n", b"GET / HTTP/9.9\r\n" + b"X: y\r\n" * 200 + b"\r\n",
+                        b"GET /" + b"a" * 20000 + b" HTTP/1.1\r\n\r\n"):
+            try:
+                raw(loop, garbage)
+            except OSError:
+                pass
+        check("malformed requests leave cstr-hmi running", loop.alive() and loop.request("GET", url)[0] == 200)
+
         # A slow client holds only its own connection: others are served meanwhile.
         slow = raw(loop, b"GET /api/v1/loops HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthor", read=False)
         t0 = time.monotonic()
