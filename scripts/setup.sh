@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Installs every Debian package the project needs, and the one npm package its tests use (the
-# independent MCAP reader of tests/mcap); does nothing when all are present.
+# Installs every Debian package the project needs, and the pinned npm packages (the
+# independent MCAP reader of tests/mcap, uPlot for cstr-hmi's page, puppeteer-core for its browser
+# test); does nothing when all are present.
 # Idempotent: `apt-get update` runs at most once, and only if something is missing.
 set -euo pipefail
 
