@@ -48,8 +48,11 @@ try {
   // The trend advances: two reads 1 s apart, and the page redraws the newest sample.
   await page.waitForFunction(() => window.hmi.data.seq.length > 10, { timeout: 10000 });
   const first = await newest(page);
+  const redraws0 = await page.evaluate(() => window.hmi.redraws);
   await new Promise((r) => setTimeout(r, 1000));
   const second = await newest(page);
+  const redraws = (await page.evaluate(() => window.hmi.redraws)) - redraws0;
+  check('the trend is redrawn at least 10 times a second', redraws >= 10, `${redraws} redraws in 1 s`);
   check('the trend\'s newest point advances (>= 50 samples in 1 s at 100 Hz)', second - first >= 50, `${first} -> ${second}`);
   const shown = await page.$eval('#newest', (e) => e.textContent);
   check('the page shows the newest sample', /sample \d+/.test(shown) && Number(shown.match(/\d+/)[0]) >= first, shown);

@@ -15,6 +15,7 @@ const hmi = {
   lastAction: null,
   live: null,
   dirty: false,
+  redraws: 0,  // trend redraws so far (the browser test counts them per second)
 };
 window.hmi = hmi;
 
@@ -164,6 +165,7 @@ function redraw() {
   // At most once per frame, however fast samples come (>= 10 updates per second at 10 Hz and up).
   if (hmi.dirty && plots.cb) {
     hmi.dirty = false;
+    hmi.redraws++;
     const d = hmi.data;
     plots.cb.setData([d.t, d.c_b, d.setpoint]);
     plots.d.setData([d.t, d.d]);
