@@ -58,11 +58,14 @@ void HmiService::poll() {
   const std::string self = "cstr-hmi@" + client_.origin();
   const std::vector<std::pair<std::string, std::vector<std::string>>> queries{
       {"status", {}}, {"alarms", {}}, {"events", {"last=300"}}};
-  while (!stop_.load()) {
+  // The event list is the supervisor's largest answer: asked for every other round only, so the
+  // supervisor (at a real-time priority) builds it once a second.
+  for (uint64_t round = 0; !stop_.load(); ++round) {
     const auto started = Clock::now();
     for (const auto& loop : config_.loops)
       for (const auto& [what, args] : queries) {
         if (stop_.load()) return;
+        if (what == "events" && round % 2 == 1) continue;
         const auto reply = call(loop, self, what, args, std::chrono::milliseconds(1000));
         const std::lock_guard<std::mutex> lock(mutex_);
         auto& c = cache_[loop][what];
