@@ -121,10 +121,18 @@ def main():
         slow.close()
 
         # What an operator sees and does.
-        s, trend = loop.request("GET", url + "/trend?seconds=5")
-        n = len(trend.get("seq", [])) if s == 200 else 0
-        check("trend of 5 s at 100 Hz has ~500 samples, in order", s == 200 and 300 <= n <= 520 and
-              trend["seq"] == sorted(trend["seq"]) and trend["t"][-1] - trend["t"][0] <= 5.05, f"{s} n={n}")
+        # Once cstr-hmi has heard 5 s of the plant: the window holds every sample of the last 5 s.
+        deadline = time.monotonic() + 15
+        while True:
+            s, trend = loop.request("GET", url + "/trend?seconds=5")
+            span = trend["t"][-1] - trend["t"][0] if s == 200 and trend.get("t") else 0.0
+            if span >= 4.9 or time.monotonic() > deadline:
+                break
+            time.sleep(0.5)
+        seq = trend.get("seq", []) if s == 200 else []
+        check("trend of 5 s: every sample of the window, in order, 5 s wide",
+              len(seq) > 100 and seq == list(range(seq[0], seq[0] + len(seq))) and 4.9 <= span <= 5.0,
+              f"{s} n={len(seq)} span={span:.3f} s first={seq[:1]} last={seq[-1:]}")
         c = http.client.HTTPConnection("127.0.0.1", loop.port, timeout=10)
         c.request("GET", url + "/live", headers={"Authorization": "Bearer " + loop.operator_token,
                                                    "Host": f"127.0.0.1:{loop.port}"})
