@@ -7,7 +7,8 @@
 #           @pid and @hybrid, ExecStart pointed at the built executables) when systemd-analyze
 #           exists, else a parser of sections, keys and values; and the project's policy: restart
 #           policy, ordering after network-online.target and the discovery server, the host's
-#           EnvironmentFile, --config of an existing example, --domain ${CSTR_DOMAIN}.
+#           EnvironmentFile, --config of an existing example, --domain ${CSTR_DOMAIN}, Type=notify
+#           with a WatchdogSec (the services ping it from their loop thread).
 #  env      deploy/systemd/env/*.env: KEY=VALUE lines; CSTR_DOMAIN in 0..232, the same on every
 #           host; FASTRTPS_DEFAULT_PROFILES_FILE names a UDP-only profiles file of the repository;
 #           ROS_DISCOVERY_SERVER lists the discovery servers of deploy/discovery/ by id.
@@ -22,7 +23,8 @@
 #           every shared library the built executables load (ldd + dpkg -S, when they are built).
 #  compose  deploy/docker/compose.yaml parses (python3-yaml) and runs the four services and two
 #           discovery servers with a restart policy, UDP-only profiles (or ipc: host), existing
-#           configs, and ROS_DISCOVERY_SERVER matching the servers' addresses and ports.
+#           configs, ROS_DISCOVERY_SERVER matching the servers' addresses and ports, and a
+#           healthcheck testing the age of each service's --health-file.
 #  shell    shellcheck of the deployment scripts, when shellcheck is installed.
 #
 # Usage: scripts/check_deploy.sh [--bin DIR] [--sync]
@@ -282,7 +284,8 @@ SECTIONS = {
                 "ExecStartPre", "ExecStop", "Restart", "RestartSec", "RestartPreventExitStatus", "KillSignal",
                 "KillMode", "TimeoutStopSec", "TimeoutStartSec", "WorkingDirectory", "StateDirectory",
                 "NoNewPrivileges", "ProtectSystem", "ProtectHome", "PrivateTmp", "ReadWritePaths",
-                "LimitNOFILE", "LimitRTPRIO", "LimitMEMLOCK", "Nice", "CPUSchedulingPolicy", "CPUSchedulingPriority"},
+                "LimitNOFILE", "LimitRTPRIO", "LimitMEMLOCK", "Nice", "CPUSchedulingPolicy", "CPUSchedulingPriority",
+                "NotifyAccess", "WatchdogSec"},
     "Install": {"WantedBy", "RequiredBy", "Alias"},
 }
 for u in units:
@@ -321,6 +324,12 @@ for u in units:
         check("systemd", "${CSTR_DISCOVERY_ID}" in " ".join(exe) and ok,
               f"{u}: runs discovery-server-<CSTR_DISCOVERY_ID>.xml, one per server id {sorted(servers)}")
         continue
+    # Health (docs/operations.md): the services tell READY=1 and ping the watchdog from their loop.
+    check("systemd", g("Service", "Type") == "notify" and g("Service", "NotifyAccess") in ("", "main"),
+          f"{u}: Type=notify (READY=1 from the loop thread), NotifyAccess=main")
+    wd = re.fullmatch(r"(\d+)(s|min)?", g("Service", "WatchdogSec"))
+    check("systemd", wd is not None and 1 <= int(wd.group(1)) * (60 if wd.group(2) == "min" else 1) <= 60,
+          f"{u}: WatchdogSec={g('Service', 'WatchdogSec')} (1..60 s: a stuck loop thread is restarted)")
     name = os.path.basename(exe[0])
     check("systemd", name in EXES and exe[0].startswith("/opt/cstr/build/bin/"),
           f"{u}: runs {exe[0]} (a project executable at its built path)")
@@ -541,6 +550,13 @@ if yaml and os.path.isfile(compose):
             if "--config" in cmd:
                 cfg = cmd[cmd.index("--config") + 1]
                 check("compose", os.path.isfile(repo_path(cfg)), f"{name}: --config {cfg} exists in deploy/config/")
+            # Health (docs/operations.md): the loop thread rewrites --health-file; the check tests its age.
+            hf = cmd[cmd.index("--health-file") + 1] if "--health-file" in cmd else ""
+            hc = s.get("healthcheck") or {}
+            test = hc.get("test") or []
+            test = " ".join(test) if isinstance(test, list) else str(test)
+            check("compose", hf and hf in test and "stat" in test,
+                  f"{name}: --health-file FILE, and a healthcheck that tests that file's age", f"{hf!r} / {test!r}")
             deps = s.get("depends_on") or []
             check("compose", ds_names <= set(deps), f"{name}: depends_on the discovery servers {sorted(ds_names)}")
 elif yaml:

@@ -4,6 +4,8 @@
 # Idempotent: `apt-get update` runs at most once, and only if something is missing.
 set -euo pipefail
 
+# prometheus-cpp-dev: --metrics; libsystemd-dev: sd_notify (READY, watchdog); prometheus: promtool,
+# which lints /metrics in ctest; libzstd-dev: zstd-compressed MCAP chunks (used when present).
 PACKAGES=(
   build-essential cmake pkg-config
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools
@@ -12,6 +14,7 @@ PACKAGES=(
   libcli11-dev nlohmann-json3-dev libyaml-cpp-dev
   gnuplot-nox python3-scipy python3-yaml iproute2
   stress-ng linux-perf
+  prometheus-cpp-dev libsystemd-dev prometheus libzstd-dev
 )
 # node and npm run the MCAP export's independent reader (@mcap/core, tests/mcap); a node that
 # did not come from Debian (nvm, NodeSource) is used as it is.

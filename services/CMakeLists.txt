@@ -1,6 +1,9 @@
 find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+find_package(prometheus-cpp REQUIRED)  # prometheus-cpp-dev (Debian ships no version file): the --metrics endpoint
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)  # libsystemd-dev: sd_notify
 
 # Helpers shared by every executable: CLI conventions, logging set-up, plotting, JSON.
 add_library(cstr_tooling SHARED
@@ -8,10 +11,13 @@ add_library(cstr_tooling SHARED
   common/plot.cpp
   common/scheduling.cpp
   common/service.cpp
+  common/telemetry.cpp
 )
 target_include_directories(cstr_tooling PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/common/include)
 target_link_libraries(cstr_tooling PUBLIC cstr_core spdlog::spdlog CLI11::CLI11 nlohmann_json::nlohmann_json
-                      PRIVATE cstr_warnings)
+                      prometheus-cpp::pull PRIVATE PkgConfig::SYSTEMD cstr_warnings)
+# endpoint_totals.hpp only (plain atomics): the metrics read a participant's totals without Fast DDS.
+target_include_directories(cstr_tooling PRIVATE ${CMAKE_SOURCE_DIR}/common/dds/include)
 
 add_subdirectory(sim)
 if(CSTR_BUILD_DDS)

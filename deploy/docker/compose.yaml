@@ -9,7 +9,11 @@
 # real hosts. Discovery: two discovery servers (primary and backup) at fixed addresses of the
 # private network, every participant a client of both through ROS_DISCOVERY_SERVER; no multicast
 # is needed. Configs: deploy/config/*.toml baked into the image (mount your own over
-# /opt/cstr/deploy/config to change them). Checked statically by scripts/check_deploy.sh.
+# /opt/cstr/deploy/config to change them). Health: every service's loop thread rewrites
+# /tmp/cstr.health each second (--health-file); the healthcheck fails when the file is older
+# than 10 s (a stuck loop), and `docker ps` shows the container unhealthy. Docker itself does not
+# restart an unhealthy container (docs/operations.md, "Health"). Checked statically by
+# scripts/check_deploy.sh.
 name: cstr
 
 x-cstr-service: &cstr-service
@@ -26,6 +30,13 @@ x-cstr-service: &cstr-service
     - discovery-1
   networks:
     - plantnet
+  healthcheck:
+    # $$: compose's escape of $. Age of the health file in seconds, below 10.
+    test: ["CMD-SHELL", "test $$(( $$(date +%s) - $$(stat -c %Y /tmp/cstr.health) )) -lt 10"]
+    interval: 5s
+    timeout: 3s
+    retries: 3
+    start_period: 30s
 
 services:
   discovery-0:
@@ -54,25 +65,25 @@ services:
 
   plant:
     <<: *cstr-service
-    command: ["cstr-plant", "--config", "/opt/cstr/deploy/config/plant.toml", "--domain", "42"]
+    command: ["cstr-plant", "--config", "/opt/cstr/deploy/config/plant.toml", "--domain", "42", "--health-file", "/tmp/cstr.health"]
 
   controller-pid:
     <<: *cstr-service
-    command: ["cstr-controller", "--config", "/opt/cstr/deploy/config/controller-pid.toml", "--domain", "42"]
+    command: ["cstr-controller", "--config", "/opt/cstr/deploy/config/controller-pid.toml", "--domain", "42", "--health-file", "/tmp/cstr.health"]
 
   controller-hybrid:
     <<: *cstr-service
-    command: ["cstr-controller", "--config", "/opt/cstr/deploy/config/controller-hybrid.toml", "--domain", "42"]
+    command: ["cstr-controller", "--config", "/opt/cstr/deploy/config/controller-hybrid.toml", "--domain", "42", "--health-file", "/tmp/cstr.health"]
 
   supervisor:
     <<: *cstr-service
-    command: ["cstr-supervisor", "--config", "/opt/cstr/deploy/config/supervisor.toml", "--domain", "42"]
+    command: ["cstr-supervisor", "--config", "/opt/cstr/deploy/config/supervisor.toml", "--domain", "42", "--health-file", "/tmp/cstr.health"]
 
   historian:
     <<: *cstr-service
     restart: on-failure
     # --config before the subcommand: the file has a [record] table.
-    command: ["cstr-historian", "--config", "/opt/cstr/deploy/config/historian.toml", "record", "--domain", "42"]
+    command: ["cstr-historian", "--config", "/opt/cstr/deploy/config/historian.toml", "record", "--domain", "42", "--health-file", "/tmp/cstr.health"]
     volumes:
       - historian-data:/var/lib/cstr
 

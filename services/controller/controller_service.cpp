@@ -6,6 +6,7 @@
 #include <cstdio>
 
 #include "cstr/tooling/service.hpp"
+#include "cstr/tooling/telemetry.hpp"
 #include "cstr/validation.hpp"
 
 namespace cstr::controller {
@@ -56,9 +57,22 @@ struct ControllerService::Loop {
   // have their size (the parameters change only when the loop is tuned).
   cstr::msg::Command command;
   cstr::msg::ControllerStatus status;
+  // Metrics (docs/operations.md): series looked up once, no lookup or allocation per sample.
+  prometheus::Counter& commands_total;
+  prometheus::Histogram& compute_seconds;
+  tooling::StateGauge role_gauge;  // states in ControllerRole order: standby, active, fault
 
   Loop(std::string loop_id, const ControllerServiceConfig& c)
-      : id(std::move(loop_id)), control(c.control), controller(makeController(control)) {
+      : id(std::move(loop_id)),
+        control(c.control),
+        controller(makeController(control)),
+        commands_total(tooling::telemetry().counter("cstr_controller_commands_total", "Commands written",
+                                                    {{"loop", id}})),
+        compute_seconds(tooling::telemetry().histogram(
+            "cstr_controller_compute_duration_seconds", "Time the control law took to compute one command",
+            {1e-6, 2.5e-6, 5e-6, 1e-5, 2.5e-5, 5e-5, 1e-4, 2.5e-4, 5e-4, 1e-3, 1e-2}, {{"loop", id}})),
+        role_gauge(tooling::telemetry().gaugeFamily("cstr_controller_role", "This controller's role (1 = current)"),
+                   {{"loop", id}}, {"standby", "active", "fault"}, "role", cstr::msg::ROLE_STANDBY) {
     command.loop_id(id);
     command.controller_id(c.id);
     status.loop_id(id);
@@ -105,6 +119,7 @@ ControllerService::ControllerService(const dds::ParticipantOptions& o, Controlle
   dds::requireInstances(*measurements_, "measurement_reader", n);
   dds::requireInstances(*active_, "state_reader", n);
   dds::requireInstances(*tuning_, "request_reader", n);
+  tooling::telemetry().watchEndpoints(participant_->endpointTotals());
 }
 
 ControllerService::~ControllerService() = default;
@@ -150,6 +165,7 @@ void ControllerService::setRole(Loop& l, cstr::msg::ControllerRole role, const s
     l.demoted_at_seq = l.last_seq;
   }
   l.role = role;
+  l.role_gauge.set(static_cast<std::size_t>(role));
   updateStrength(l);
   if (role != before) {
     spdlog::info("{} [{}]: {} -> {} ({}), strength {}", config_.id, l.id, roleName(before), roleName(role), why,
@@ -227,7 +243,9 @@ void ControllerService::onMeasurement(Loop& l, const cstr::msg::Measurement& m) 
 
   double u = m.u_applied();
   try {
+    const auto computing = Clock::now();
     u = l.controller->update(r, {y, m.c_a()}, dt);
+    l.compute_seconds.Observe(std::chrono::duration<double>(Clock::now() - computing).count());
   } catch (const std::exception& e) {
     events_->raise(l.id, cstr::msg::SEVERITY_CRITICAL, "controller.fault", e.what(), 0.0, m.seq());
     setRole(l, cstr::msg::ROLE_FAULT, e.what());
@@ -247,6 +265,7 @@ void ControllerService::onMeasurement(Loop& l, const cstr::msg::Measurement& m) 
   commands_->write(c);
   ++l.commands_sent;
   ++commands_sent_;
+  l.commands_total.Increment();
 }
 
 namespace {
@@ -389,6 +408,7 @@ ControllerCounters ControllerService::run() {
   cstr::msg::ActiveController a;
   cstr::msg::Tuning t;
   while (!tooling::stopRequested()) {
+    tooling::telemetry().alive();  // READY=1, watchdog, health file: a stuck loop stops them
     wakeup_.waitUntil(next_status);
     // Role first, so the answer to a measurement already carries the new epoch.
     while (active_->take(a))

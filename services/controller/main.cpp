@@ -10,6 +10,7 @@
 #include "cstr/tooling/cli.hpp"
 #include "cstr/tooling/scheduling.hpp"
 #include "cstr/tooling/service.hpp"
+#include "cstr/tooling/telemetry.hpp"
 #include "cstr/validation.hpp"
 
 int main(int argc, char** argv) {
@@ -20,6 +21,8 @@ int main(int argc, char** argv) {
   cstr::tooling::SchedulingOptions sched;
   sched.rt_priority = cstr::tooling::defaultRtPriority(cstr::tooling::kLoopRtPriority);
   cstr::tooling::addSchedulingOptions(app, sched);
+  cstr::tooling::TelemetryOptions to;
+  cstr::tooling::addTelemetryOptions(app, to);
   cstr::controller::ControllerServiceConfig c;
   std::string algorithm;
   std::vector<std::string> params;
@@ -53,6 +56,7 @@ int main(int argc, char** argv) {
   return cstr::tooling::runMain(app, argc, argv, [&]() -> int {
     cstr::tooling::setupLogging("cstr-controller", so.log_level);
     cstr::tooling::installShutdownHandlers();
+    cstr::tooling::Telemetry telemetry(to, "cstr-controller");
     c.control.algorithm = cstr::parseAlgorithm(algorithm);
     // %.17g: std::to_string keeps 6 decimals, which made a lambda of 1e-7 "0.000000".
     char lambda_text[32];

@@ -12,6 +12,7 @@
 #include "bench.hpp"
 #include "cstr/tooling/cli.hpp"
 #include "cstr/tooling/service.hpp"
+#include "cstr/tooling/telemetry.hpp"
 #include "cstr/validation.hpp"
 #include "cstr/version.hpp"
 #include "database.hpp"
@@ -87,6 +88,8 @@ int main(int argc, char** argv) {
   auto* rec = app.add_subcommand("record", "Subscribe to every topic of every loop and store each sample");
   cstr::tooling::ServiceOptions rso;
   cstr::tooling::addServiceOptions(*rec, rso);
+  cstr::tooling::TelemetryOptions rto;
+  cstr::tooling::addTelemetryOptions(*rec, rto);
   Common rc;
   h::RecorderConfig rcfg;
   std::string sync = "normal";
@@ -242,6 +245,7 @@ int main(int argc, char** argv) {
     try {
       if (rec->parsed()) {
         cstr::tooling::installShutdownHandlers();
+        cstr::tooling::Telemetry telemetry(rto, "cstr-historian");
         rcfg.store.path = rc.db;
         rcfg.store.synchronous = sync == "full" ? h::Synchronous::Full : h::Synchronous::Normal;
         rcfg.store.max_batch_rows = batch_rows;

@@ -20,6 +20,7 @@
 #include "cstr/dds/event_log.hpp"
 #include "cstr/dds/topics.hpp"
 #include "cstr/tooling/service.hpp"
+#include "cstr/tooling/telemetry.hpp"
 #include "cstr/validation.hpp"
 #include "cstr/version.hpp"
 #include "gap_tracker.hpp"
@@ -160,10 +161,43 @@ struct RecorderImpl {
   RecorderSummary summary;
   Clock::time_point gap_event_window{};
   int gap_events_in_window = 0;
+  // Metrics (docs/operations.md): series looked up once; rows and gaps are added once per pass.
+  prometheus::Counter* rows_total = nullptr;
+  prometheus::Counter* gaps_total = nullptr;
+  prometheus::Histogram* commit_seconds = nullptr;
+  prometheus::Gauge* database_bytes = nullptr;
+  uint64_t rows_counted = 0;
+  uint64_t gaps_counted = 0;
 
   ~RecorderImpl() {
     stopTaker();
     if (store) store->setBeforeCommit({});
+    if (store) store->setAfterCommit({});
+  }
+  void setUpMetrics() {
+    auto& t = tooling::telemetry();
+    rows_total = &t.counter("cstr_historian_rows_total", "Rows appended to the record (every table)");
+    gaps_total = &t.counter("cstr_historian_gaps_total", "Sequence gaps detected (rows of table gap)");
+    commit_seconds = &t.histogram("cstr_historian_commit_duration_seconds", "Time one SQLite commit took",
+                                  {0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5});
+    database_bytes = &t.gauge("cstr_historian_database_size_bytes",
+                              "Size of the segment being written (its pages, committed rows not yet "
+                              "checkpointed included)");
+    store->setAfterCommit([this](double seconds) {
+      commit_seconds->Observe(seconds);
+      // Pages, not the file: the file lags the write-ahead log until a checkpoint, and the log's
+      // file keeps its size after one.
+      const auto& db = store->database();
+      database_bytes->Set(static_cast<double>(db.queryInt("PRAGMA page_count") * db.queryInt("PRAGMA page_size")));
+    });
+    t.watchEndpoints(participant->endpointTotals());
+  }
+  void countMetrics() {
+    const uint64_t rows = store->stats().rows;
+    rows_total->Increment(static_cast<double>(rows - rows_counted));
+    gaps_total->Increment(static_cast<double>(summary.gaps - gaps_counted));
+    rows_counted = rows;
+    gaps_counted = summary.gaps;
   }
 
   // The taker thread: keeps every DDS reader's history near empty (Fast DDS's per-sample work
@@ -455,6 +489,7 @@ Recorder::Recorder(const dds::ParticipantOptions& o, RecorderConfig config) : im
   m.taps.push_back(std::make_unique<Tap<Request, RequestPubSubType>>(p, t::kRequest, Table::Request, vol, &m.wakeup));
   m.taps.push_back(std::make_unique<Tap<Reply, ReplyPubSubType>>(p, t::kReply, Table::Reply, vol, &m.wakeup));
   for (std::size_t i = 0; i < m.taps.size(); ++i) m.taps[i]->index = i;
+  m.setUpMetrics();
 }
 
 Recorder::~Recorder() = default;
@@ -477,9 +512,11 @@ RecorderSummary Recorder::run() {
   m.taker = std::thread([&m] { m.takeLoop(); });
   std::vector<Item> items;
   while (!tooling::stopRequested() && Clock::now() < end) {
+    tooling::telemetry().alive();  // READY=1, watchdog, health file: a stuck loop stops them
     m.queue.popAll(items, Clock::now() + std::min<Clock::duration>(until_commit, std::chrono::milliseconds(50)));
     m.process(items);
     until_commit = m.store->commitIfDue();
+    m.countMetrics();
     if (m.store->pendingRows() == 0 && m.store->rotateIfDue(wallNs())) {
       spdlog::info("historian: rotated; now writing {} (chain at rid {})", m.store->path(), m.store->lastRid());
       m.publishHead("segment rotated");

@@ -222,8 +222,9 @@ void Store::commit() {
   in_txn_ = false;
   rows_in_txn_ = 0;
   ++stats_.commits;
-  stats_.max_commit_ms =
-      std::max(stats_.max_commit_ms, std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+  const double took_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  stats_.max_commit_ms = std::max(stats_.max_commit_ms, took_s * 1e3);
+  if (after_commit_) after_commit_(took_s);
 }
 
 std::chrono::steady_clock::duration Store::commitIfDue() {

@@ -106,6 +106,8 @@ class Store {
   /// Called at every commit before the bookkeeping is written (the recorder hands over its
   /// sequence-number progress there).
   void setBeforeCommit(std::function<void()> f) { before_commit_ = std::move(f); }
+  /// Called after every commit with how long it took [s] (the recorder's metrics).
+  void setAfterCommit(std::function<void(double seconds)> f) { after_commit_ = std::move(f); }
 
   /// Rotates if the size or day limit is reached; true if it did (call after commit()).
   bool rotateIfDue(int64_t now_wall_ns);
@@ -142,6 +144,7 @@ class Store {
   uint64_t generation_ = 0;
   StoreStats stats_;
   std::function<void()> before_commit_;
+  std::function<void(double)> after_commit_;
 };
 
 /// Wall clock (CLOCK_REALTIME) in ns.

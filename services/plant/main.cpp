@@ -7,6 +7,7 @@
 #include "cstr/tooling/cli.hpp"
 #include "cstr/tooling/scheduling.hpp"
 #include "cstr/tooling/service.hpp"
+#include "cstr/tooling/telemetry.hpp"
 #include "cstr/validation.hpp"
 #include "plant_service.hpp"
 
@@ -17,6 +18,8 @@ int main(int argc, char** argv) {
   cstr::tooling::SchedulingOptions sched;
   sched.rt_priority = cstr::tooling::defaultRtPriority(cstr::tooling::kLoopRtPriority);
   cstr::tooling::addSchedulingOptions(app, sched);
+  cstr::tooling::TelemetryOptions to;
+  cstr::tooling::addTelemetryOptions(app, to);
   cstr::plant::PlantConfig c;
   std::string name = "plant";
   std::string loop = "R1";
@@ -67,6 +70,7 @@ int main(int argc, char** argv) {
   return cstr::tooling::runMain(app, argc, argv, [&]() -> int {
     cstr::tooling::setupLogging("cstr-plant", so.log_level);
     cstr::tooling::installShutdownHandlers();
+    cstr::tooling::Telemetry telemetry(to, "cstr-plant");
     c.failsafe = failsafe == "hold" ? cstr::plant::FailSafePolicy::Hold : cstr::plant::FailSafePolicy::SafeInput;
     c.loops.clear();
     if (nloops > 0) {

@@ -7,6 +7,7 @@
 #include <thread>
 
 #include "cstr/tooling/service.hpp"
+#include "cstr/tooling/telemetry.hpp"
 #include "cstr/validation.hpp"
 
 namespace cstr::plant {
@@ -61,6 +62,10 @@ struct PlantService::Loop {
   bool ever_commanded = false;
   cstr::msg::Measurement msg;  // reused every sample: no allocation once the strings have grown
   std::map<std::string, std::pair<Clock::time_point, uint64_t>> refusal_rate;  // code -> (last event, count)
+  // Metrics (docs/operations.md): series looked up once, one atomic add per sample.
+  prometheus::Counter& samples_total;
+  prometheus::Counter& failsafe_total;
+  tooling::StateGauge mode_gauge;  // states in PlantMode order: normal, failsafe, starting
 
   Loop(std::string loop_id, const PlantConfig& c)
       : id(loop_id),
@@ -70,7 +75,13 @@ struct PlantService::Loop {
                              static_cast<uint32_t>(std::ceil(c.deadline_periods - 1e-9)), c.lockstep}),
         setpoint(c.setpoint != 0.0 ? c.setpoint : steadyState(c.model, c.model.d_s, c.model.caf_s).cb),
         caf(c.model.caf_s),
-        u_applied(c.model.d_s) {
+        u_applied(c.model.d_s),
+        samples_total(tooling::telemetry().counter("cstr_plant_samples_total", "Samples integrated and published",
+                                                   {{"loop", id}})),
+        failsafe_total(tooling::telemetry().counter("cstr_plant_failsafe_samples_total",
+                                                    "Samples the plant held its fail-safe input", {{"loop", id}})),
+        mode_gauge(tooling::telemetry().gaugeFamily("cstr_plant_mode", "The plant's mode of the loop (1 = current)"),
+                   {{"loop", id}}, {"normal", "failsafe", "starting"}, "mode", cstr::msg::PLANT_STARTING) {
     msg.loop_id(id);
   }
 };
@@ -106,6 +117,7 @@ PlantService::PlantService(const dds::ParticipantOptions& o, PlantConfig config)
   dds::requireInstances(*setpoints_, "state_reader", n);
   dds::requireInstances(*disturbances_, "state_reader", n);
   for (const auto& id : config_.loops) loops_.emplace(id, std::make_unique<Loop>(id, config_));
+  tooling::telemetry().watchEndpoints(participant_->endpointTotals());
 }
 
 PlantService::~PlantService() = default;
@@ -308,6 +320,9 @@ void PlantService::stepLoop(Loop& l) {
     l.reactor.restart(l.reactor.state());
   }
   l.u_applied = u;
+  l.samples_total.Increment();
+  if (l.mode == cstr::msg::PLANT_FAILSAFE) l.failsafe_total.Increment();
+  l.mode_gauge.set(static_cast<std::size_t>(l.mode));
 }
 
 void PlantService::publish(Loop& l) {
@@ -366,7 +381,10 @@ PlantCounters PlantService::run() {
   collectInputs();
   for (auto& [id, l] : loops_) publish(*l);
   auto next_tick = Clock::now() + wall_period;
+  auto& late_ticks = tooling::telemetry().counter("cstr_plant_late_ticks_total",
+                                                  "Ticks whose work ended after the next tick was due (all loops)");
   while (!tooling::stopRequested() && seq_ < last) {
+    tooling::telemetry().alive();  // READY=1, watchdog, health file: a stuck loop stops them
     if (config_.lockstep) {
       const auto give_up = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(config_.lockstep_timeout));
       collectInputs();
@@ -402,7 +420,10 @@ PlantCounters PlantService::run() {
     // Start-up and overload figures for docs/performance.md ("Scale").
     if (counters_.first_match_s < 0.0 && commands_->status().matched.load() > 0) counters_.first_match_s = since_start();
     if (counters_.all_commanded_s < 0.0 && loops_commanded_ == loops_.size()) counters_.all_commanded_s = since_start();
-    if (!config_.lockstep && Clock::now() > next_tick) ++counters_.late_ticks;
+    if (!config_.lockstep && Clock::now() > next_tick) {
+      ++counters_.late_ticks;
+      late_ticks.Increment();
+    }
   }
   counters_.command_deadline_missed = commands_->status().deadline_missed.load();
   events_->raise(loops_.begin()->first, cstr::msg::SEVERITY_INFO, "plant.stopped",

@@ -12,6 +12,11 @@
 #include <vector>
 
 #include "cstr/alarm_book.hpp"
+
+namespace prometheus {
+class Counter;
+class Gauge;
+}  // namespace prometheus
 #include "cstr/dds/topics.hpp"
 
 namespace cstr::supervisor {
@@ -59,6 +64,10 @@ struct LoopState {
   uint64_t measurements_at_last_pass = 0;
   Clock::time_point last_pass{};
   std::deque<cstr::msg::Event> events;  // the newest kMaxEvents, in arrival order
+  // Metrics series of this loop (docs/operations.md), set once by the supervisor's constructor.
+  prometheus::Counter* swaps_total = nullptr;
+  prometheus::Counter* failovers_total = nullptr;
+  prometheus::Gauge* standing_alarms = nullptr;
   int64_t last_refusal_wall_ns = 0;     // newest command.refused.* event from the plant
   std::string last_refusal_text;
   uint64_t period_samples = 0;  // measurements that went into wall_period_s

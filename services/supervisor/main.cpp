@@ -4,6 +4,7 @@
 #include "cstr/tooling/cli.hpp"
 #include "cstr/tooling/scheduling.hpp"
 #include "cstr/tooling/service.hpp"
+#include "cstr/tooling/telemetry.hpp"
 #include "cstr/validation.hpp"
 #include "supervisor_service.hpp"
 
@@ -15,6 +16,8 @@ int main(int argc, char** argv) {
   cstr::tooling::SchedulingOptions sched;
   sched.rt_priority = cstr::tooling::defaultRtPriority(cstr::tooling::kSupervisorRtPriority);
   cstr::tooling::addSchedulingOptions(app, sched);
+  cstr::tooling::TelemetryOptions to;
+  cstr::tooling::addTelemetryOptions(app, to);
   cstr::supervisor::SupervisorConfig c;
   std::string loops = "R1";
   app.add_option("--loop", loops, "Loop id (or a comma-separated list of ids)")->capture_default_str();
@@ -34,6 +37,7 @@ int main(int argc, char** argv) {
   return cstr::tooling::runMain(app, argc, argv, [&]() -> int {
     cstr::tooling::setupLogging("cstr-supervisor", so.log_level);
     cstr::tooling::installShutdownHandlers();
+    cstr::tooling::Telemetry telemetry(to, "cstr-supervisor");
     c.loops.clear();
     std::stringstream ss(loops);
     for (std::string id; std::getline(ss, id, ',');) c.loops.push_back(id);

@@ -7,6 +7,7 @@
 #include <fastdds/dds/core/LoanableSequence.hpp>
 
 #include "cstr/tooling/service.hpp"
+#include "cstr/tooling/telemetry.hpp"
 #include "cstr/validation.hpp"
 
 namespace cstr::supervisor {
@@ -59,7 +60,18 @@ SupervisorService::SupervisorService(const dds::ParticipantOptions& o, Superviso
       std::make_unique<decltype(disturbance_out_)::element_type>(p, dds::topic::kDisturbance, "state_writer");
   tuning_out_ = std::make_unique<decltype(tuning_out_)::element_type>(p, dds::topic::kTuning, "request_writer");
   reply_out_ = std::make_unique<decltype(reply_out_)::element_type>(p, dds::topic::kReply, "request_writer");
-  for (const auto& id : config_.loops) loops_[id].id = id;
+  auto& t = tooling::telemetry();
+  for (const auto& id : config_.loops) {
+    LoopState& l = loops_[id];
+    l.id = id;
+    l.swaps_total = &t.counter("cstr_supervisor_swaps_total", "Swaps requested by an operator and published",
+                               {{"loop", id}});
+    l.failovers_total = &t.counter("cstr_supervisor_failovers_total",
+                                   "Failovers the supervisor decided (active controller lost)", {{"loop", id}});
+    l.standing_alarms = &t.gauge("cstr_supervisor_standing_alarms",
+                                 "Alarms standing (active, or cleared and not yet acknowledged)", {{"loop", id}});
+  }
+  t.watchEndpoints(participant_->endpointTotals());
 }
 
 SupervisorService::~SupervisorService() = default;
@@ -551,6 +563,8 @@ void SupervisorService::publishActive(LoopState& l, const std::string& id, uint3
   a.requested_by(by);
   a.reason(reason);
   a.wall_time_ns(dds::wallNowNs());
+  if (reason == "swap") l.swaps_total->Increment();
+  if (reason == "failover") l.failovers_total->Increment();
   if (!active_out_->write(a))
     events_->raise(l.id, Severity::SEVERITY_ALARM, "active.write_failed",
                    "could not publish active controller '" + id + "' epoch " + std::to_string(epoch), epoch);
@@ -581,6 +595,7 @@ void SupervisorService::run() {
   spdlog::info("supervisor: {} loop(s), u_max {} 1/min, initial controller '{}'", loops_.size(), config_.u_max,
                config_.initial_controller);
   while (!tooling::stopRequested()) {
+    tooling::telemetry().alive();  // READY=1, watchdog, health file: a stuck loop stops them
     // Measurements wake us every sample; the bound keeps silence and staleness checks running
     // when nothing arrives at all.
     wakeup_.waitFor(std::chrono::milliseconds(10));
@@ -604,6 +619,7 @@ void SupervisorService::run() {
       }
       supervise(l, now);
       updateAlarms(l, now);
+      l.standing_alarms->Set(static_cast<double>(l.alarms.standing().size()));
     }
     expirePending(now);
   }

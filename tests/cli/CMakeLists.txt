@@ -120,3 +120,19 @@ if(CSTR_BUILD_DDS)
   set_tests_properties(cli.scheduling.privilege_warning PROPERTIES LABELS cli SKIP_RETURN_CODE 77
     PASS_REGULAR_EXPRESSION "real-time priority 40 \\(SCHED_FIFO\\) refused: Operation not permitted; it needs CAP_SYS_NICE or RLIMIT_RTPRIO >= 40")
 endif()
+
+# --metrics (docs/operations.md, "Metrics"): a bad address is refused naming the value and the
+# allowed forms, before anything binds.
+if(CSTR_BUILD_DDS)
+  add_test(NAME cli.cstr-plant.bad_metrics_port COMMAND cstr-plant --metrics 70000)
+  set_tests_properties(cli.cstr-plant.bad_metrics_port PROPERTIES LABELS cli
+    PASS_REGULAR_EXPRESSION "metrics = '70000' is invalid \\(port 70000 is out of range\\); allowed: PORT, :PORT, IPV4:PORT or \\[IPV6\\]:PORT")
+  add_test(NAME cli.cstr-controller.bad_metrics_host COMMAND cstr-controller --id x --algorithm pid --metrics nohost:9464)
+  set_tests_properties(cli.cstr-controller.bad_metrics_host PROPERTIES LABELS cli
+    PASS_REGULAR_EXPRESSION "metrics = 'nohost:9464' is invalid \\('nohost' is not an IPv4 address\\)")
+  add_test(NAME cli.cstr-supervisor.bad_metrics_exit COMMAND cstr-supervisor --metrics x)
+  set_tests_properties(cli.cstr-supervisor.bad_metrics_exit PROPERTIES LABELS cli WILL_FAIL TRUE)
+  add_test(NAME cli.cstr-historian.bad_metrics COMMAND cstr-historian record --db /nonexistent/x.db --metrics "[::1:9464")
+  set_tests_properties(cli.cstr-historian.bad_metrics PROPERTIES LABELS cli
+    PASS_REGULAR_EXPRESSION "metrics = '\\[::1:9464' is invalid \\(an IPv6 address is written \\[ADDR\\]:PORT\\)")
+endif()

@@ -22,3 +22,13 @@ add_test(NAME load.scenarios_under_hogs
                  --gtest_filter=ControlLoop.ActiveControllerKilledStandbyTakesOverByOwnership:SupervisorTest.SupervisorFailoverAfterKillOfActiveController:SupervisorTest.SupervisorSwapsPidHybridPidBumplessWithUnbrokenSamples:SupervisorTest.SupervisorStatusJsonContents)
 set_tests_properties(load.scenarios_under_hogs PROPERTIES LABELS load ENVIRONMENT CSTR_TEST_HOGS=8 RUN_SERIAL TRUE
                      TIMEOUT 600)
+
+# Metrics and health (docs/operations.md, "Metrics", "Health"): every service's /metrics linted by
+# promtool with its key series checked against what the processes did; a controller under a fake
+# systemd notify socket whose pings and health file stop under kill -STOP.
+add_test(NAME integration.metrics_scrape
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/metrics_scrape.py ${CMAKE_BINARY_DIR}/bin)
+add_test(NAME integration.health_watchdog
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/health_watchdog.py ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(integration.metrics_scrape integration.health_watchdog PROPERTIES LABELS integration
+                     RUN_SERIAL TRUE TIMEOUT 180)

@@ -48,6 +48,7 @@ class Writer {
  public:
   Writer(Participant& p, const std::string& topic, const std::string& profile, const WriterQosEdit& edit = {})
       : participant_(p) {
+    listener_.totals = &p.totals();
     eprosima::fastdds::dds::DataWriterQos qos;
     if (p.publisher()->get_datawriter_qos_from_profile(profile, qos) != ReturnCode_t::RETCODE_OK)
       throw ParameterError("qos file: no data_writer profile '" + profile + "' in it");  // exit code 2
@@ -58,6 +59,7 @@ class Writer {
   }
   ~Writer() {
     if (writer_) participant_.publisher()->delete_datawriter(writer_);
+    listener_.totals->writers_matched -= listener_.status.matched.load();
   }
   Writer(const Writer&) = delete;
   Writer& operator=(const Writer&) = delete;
@@ -110,13 +112,17 @@ class Writer {
  private:
   struct Listener final : eprosima::fastdds::dds::DataWriterListener {
     WriterStatus status;
+    EndpointTotals* totals = nullptr;  // the participant's, which outlives this writer
     void on_publication_matched(eprosima::fastdds::dds::DataWriter*,
                                 const eprosima::fastdds::dds::PublicationMatchedStatus& s) override {
-      status.matched = s.current_count;
+      // By difference: the totals stay the sum of the writers' own counts, also when setStrength
+      // replaced the writer and the callbacks of two writers reach this listener.
+      totals->writers_matched += s.current_count - status.matched.exchange(s.current_count);
     }
     void on_offered_deadline_missed(eprosima::fastdds::dds::DataWriter*,
                                     const eprosima::fastdds::dds::OfferedDeadlineMissedStatus&) override {
       ++status.deadline_missed;
+      ++totals->offered_deadline_missed;
     }
     void on_liveliness_lost(eprosima::fastdds::dds::DataWriter*,
                             const eprosima::fastdds::dds::LivelinessLostStatus&) override {
@@ -136,6 +142,7 @@ class Reader {
          const ReaderQosEdit& edit = {})
       : participant_(p) {
     listener_.wake = wake;
+    listener_.totals = &p.totals();
     eprosima::fastdds::dds::DataReaderQos qos;
     if (p.subscriber()->get_datareader_qos_from_profile(profile, qos) != ReturnCode_t::RETCODE_OK)
       throw ParameterError("qos file: no data_reader profile '" + profile + "' in it");  // exit code 2
@@ -146,6 +153,7 @@ class Reader {
   }
   ~Reader() {
     if (reader_) participant_.subscriber()->delete_datareader(reader_);
+    listener_.totals->readers_matched -= listener_.status.matched.load();
   }
   Reader(const Reader&) = delete;
   Reader& operator=(const Reader&) = delete;
@@ -176,18 +184,20 @@ class Reader {
   struct Listener final : eprosima::fastdds::dds::DataReaderListener {
     ReaderStatus status;
     Wakeup* wake = nullptr;
+    EndpointTotals* totals = nullptr;  // the participant's, which outlives this reader
     void poke() {
       if (wake) wake->notify();
     }
     void on_data_available(eprosima::fastdds::dds::DataReader*) override { poke(); }
     void on_subscription_matched(eprosima::fastdds::dds::DataReader*,
                                  const eprosima::fastdds::dds::SubscriptionMatchedStatus& s) override {
-      status.matched = s.current_count;
+      totals->readers_matched += s.current_count - status.matched.exchange(s.current_count);
       poke();
     }
     void on_requested_deadline_missed(eprosima::fastdds::dds::DataReader*,
                                       const eprosima::fastdds::dds::RequestedDeadlineMissedStatus&) override {
       ++status.deadline_missed;
+      ++totals->requested_deadline_missed;
       poke();
     }
     void on_liveliness_changed(eprosima::fastdds::dds::DataReader*,

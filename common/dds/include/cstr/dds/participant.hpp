@@ -17,6 +17,8 @@
 #include <string>
 #include <vector>
 
+#include "cstr/dds/endpoint_totals.hpp"
+
 namespace cstr::dds {
 
 class DdsError : public std::runtime_error {
@@ -97,6 +99,10 @@ class Participant {
   [[nodiscard]] eprosima::fastdds::dds::Publisher* publisher() const noexcept { return publisher_; }
   [[nodiscard]] eprosima::fastdds::dds::Subscriber* subscriber() const noexcept { return subscriber_; }
   [[nodiscard]] const ParticipantOptions& options() const noexcept { return options_; }
+  /// Matched endpoints and deadline misses over all of this participant's writers and readers;
+  /// shared, so a metrics scrape may outlive the participant.
+  [[nodiscard]] std::shared_ptr<const EndpointTotals> endpointTotals() const noexcept { return totals_; }
+  [[nodiscard]] EndpointTotals& totals() noexcept { return *totals_; }
 
  private:
   ParticipantOptions options_;
@@ -105,6 +111,7 @@ class Participant {
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
   std::mutex mutex_;
   std::map<std::string, eprosima::fastdds::dds::Topic*> topics_;
+  std::shared_ptr<EndpointTotals> totals_ = std::make_shared<EndpointTotals>();
 };
 
 }  // namespace cstr::dds
