@@ -19,17 +19,12 @@ import tempfile
 import time
 from pathlib import Path
 
+from checks import check, finish, stop
+
 BIN = Path(sys.argv[1])
 DOMAIN = str(20 + (os.getpid() * 11) % 200)
 WATCHDOG_S = 1.0          # WATCHDOG_USEC given to the controller
 HEALTH_MAX_AGE_S = 3.0    # the compose file's health check: older than this is unhealthy
-failures = []
-
-
-def check(name, ok, detail=""):
-    print(("ok    " if ok else "FAIL  ") + name + ("" if ok else "\n      " + str(detail)[:2000]), flush=True)
-    if not ok:
-        failures.append(name)
 
 
 def receive(sock, until):
@@ -124,14 +119,10 @@ def main():
             check("exit 0 after SIGTERM", rc == 0, f"exit {rc}: {(Path(tmp) / 'controller.log').read_text()}")
             check("STOPPING=1 at shutdown", any("STOPPING=1" in t for t in tail), tail)
         finally:
-            if p.poll() is None:
-                os.kill(p.pid, signal.SIGCONT)
-                p.kill()
-            p.wait()
+            stop([p])
             sock.close()
             log.close()
-    print(f"{len(failures)} failure(s)" if failures else "all checks passed")
-    return 1 if failures else 0
+    return finish()
 
 
 if __name__ == "__main__":

@@ -14,7 +14,6 @@ import contextlib
 import os
 import re
 import shutil
-import signal
 import socket
 import sqlite3
 import subprocess
@@ -24,16 +23,11 @@ import time
 import urllib.request
 from pathlib import Path
 
+from checks import check, failures, finish, stop
+
 BIN = Path(sys.argv[1])
 DOMAIN = str(20 + (os.getpid() * 7) % 200)  # our own domain: parallel tests never meet
-failures = []
 SAMPLE = re.compile(r'^([a-zA-Z_:][a-zA-Z0-9_:]*)(\{[^}]*\})?\s+(\S+)$')
-
-
-def check(name, ok, detail=""):
-    print(("ok    " if ok else "FAIL  ") + name + ("" if ok else "\n      " + str(detail)[:3000]), flush=True)
-    if not ok:
-        failures.append(name)
 
 
 def free_port():
@@ -206,17 +200,8 @@ def main():
             for n, p in procs.items():
                 check(f"{n} still running", p.poll() is None, (Path(tmp) / f"{n}.log").read_text())
         finally:
-            for p in procs.values():
-                if p.poll() is None:
-                    p.send_signal(signal.SIGTERM)
-            for n, p in procs.items():
-                try:
-                    p.wait(timeout=15)
-                except subprocess.TimeoutExpired:
-                    p.kill()
-                    p.wait()
-    print(f"{len(failures)} failure(s)" if failures else "all checks passed")
-    return 1 if failures else 0
+            stop(procs.values())
+    return finish()
 
 
 if __name__ == "__main__":
