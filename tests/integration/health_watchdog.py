@@ -88,6 +88,7 @@ def main():
             # Running: WATCHDOG=1 every half period or so, and a fresh health file.
             pings = [t for t, text in receive(sock, time.monotonic() + 3.0) if "WATCHDOG=1" in text.split("\n")]
             gaps = [b - a for a, b in zip(pings, pings[1:])]
+            print(f"      {len(pings)} pings in 3 s, gaps {min(gaps, default=0):.3f}..{max(gaps, default=0):.3f} s")
             check("WATCHDOG=1 about twice per watchdog period", len(pings) >= 4 and max(gaps) < WATCHDOG_S,
                   f"{len(pings)} pings in 3 s, gaps {gaps}")
             check("health file fresh while running", health.exists() and health_age(health) < 1.5,
@@ -105,6 +106,7 @@ def main():
             check("no WATCHDOG=1 for 1.5 watchdog periods after kill -STOP", not late, late)
             time.sleep(max(0.0, HEALTH_MAX_AGE_S + 0.5 - (time.monotonic() - stopped_at)))
             age = health_age(health)
+            print(f"      health file {age:.2f} s old, {time.monotonic() - stopped_at:.2f} s after kill -STOP")
             check(f"health file stale (older than {HEALTH_MAX_AGE_S} s) after kill -STOP", age > HEALTH_MAX_AGE_S,
                   f"age {age:.2f} s")
 

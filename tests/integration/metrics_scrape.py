@@ -147,6 +147,7 @@ def main():
             p0, p1 = first["plant"], second["plant"]
             d = value(p1, "cstr_plant_samples_total", loop="R1") - value(p0, "cstr_plant_samples_total", loop="R1")
             rate = d / dt
+            print(f"      plant: {d:.0f} samples in {dt:.2f} s between two scrapes")
             # 100 Hz nominal; a busy shared host loses some ticks, never half of them.
             check("plant: cstr_plant_samples_total grows at ~100/s", 50 <= rate <= 110, f"{rate:.1f}/s")
             check("plant: mode normal, not failsafe or starting",
