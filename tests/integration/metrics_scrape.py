@@ -13,12 +13,14 @@ and reaped, also when a check fails.
 import contextlib
 import os
 import re
+import select
 import shutil
 import socket
 import sqlite3
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import urllib.request
 from pathlib import Path
@@ -94,6 +96,18 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         db = Path(tmp) / "record.db"
         ports = {n: free_port() for n in ("plant", "pid", "hybrid", "supervisor", "historian")}
+        notify = {}  # service -> its fake systemd notify socket
+        said = {n: [] for n in ports}  # service -> what it told that socket, line by line
+        done = threading.Event()
+
+        def drain():
+            # Read as systemd does, all the time: sd_notify blocks a sender whose datagrams nobody
+            # takes (net.unix.max_dgram_qlen is 10), which would stall the service's loop.
+            while not done.is_set():
+                by_socket = {sock: n for n, sock in notify.items()}
+                for sock in select.select(list(by_socket), [], [], 0.1)[0]:
+                    said[by_socket[sock]] += sock.recv(4096).decode().split("\n")
+        reader = threading.Thread(target=drain)
         common = ["--domain", DOMAIN, "--log-level", "warn"]
         cmds = {
             "historian": ["cstr-historian", "record", "--db", str(db), *common],
@@ -106,9 +120,17 @@ def main():
             for n, (exe, *args) in cmds.items():
                 # A bare port: the service binds 127.0.0.1 (the scrapes below go there).
                 # stderr to a file: a pipe nobody reads would block a service that logs much.
+                # Each with its own fake systemd notify socket and health file: every service
+                # says READY=1 and pings from its loop (health_watchdog.py stops one and watches).
+                notify[n] = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+                notify[n].bind(str(Path(tmp) / f"{n}.notify"))
+                env = dict(os.environ, NOTIFY_SOCKET=str(Path(tmp) / f"{n}.notify"), WATCHDOG_USEC="1000000")
+                env.pop("WATCHDOG_PID", None)
                 with open(Path(tmp) / f"{n}.log", "w") as log:
-                    procs[n] = subprocess.Popen([str(BIN / exe), *args, "--metrics", str(ports[n])],
-                                                stdout=subprocess.DEVNULL, stderr=log)
+                    procs[n] = subprocess.Popen([str(BIN / exe), *args, "--metrics", str(ports[n]),
+                                                 "--health-file", str(Path(tmp) / f"{n}.health")],
+                                                stdout=subprocess.DEVNULL, stderr=log, env=env)
+            reader.start()
             # The endpoint answers from the start; the DDS series once the service is set up.
             for n in cmds:
                 wait_for(f"{n} to answer /metrics", lambda n=n: "cstr_dds_matched_endpoints" in scrape(ports[n]))
@@ -200,8 +222,20 @@ def main():
                      and value(parse(scrape(ports["pid"])), "cstr_controller_role", loop="R1", role="standby") == 1)
             for n, p in procs.items():
                 check(f"{n} still running", p.poll() is None, (Path(tmp) / f"{n}.log").read_text())
+            for n in notify:
+                # READY=1 first, then pings every 0.5 s: the run above lasted several seconds.
+                told = said[n]
+                check(f"{n}: READY=1, then WATCHDOG=1 pings", told[:1] == ["READY=1"] and told.count("WATCHDOG=1") >= 3,
+                      told[:20])
+                age = time.time() - (Path(tmp) / f"{n}.health").stat().st_mtime
+                check(f"{n}: health file fresh", age < 2.0, f"{age:.2f} s old")
         finally:
             stop(procs.values())
+            done.set()
+            if reader.is_alive():
+                reader.join()
+            for sock in notify.values():
+                sock.close()
     return finish()
 
 
