@@ -57,7 +57,7 @@ class EndpointCollectable final : public prometheus::Collectable {
 
 [[noreturn]] void badMetrics(const std::string& value, const std::string& why) {
   throw ParameterError("metrics = '" + value + "' is invalid" + (why.empty() ? "" : " (" + why + ")") +
-                       "; allowed: PORT, :PORT, IPV4:PORT or [IPV6]:PORT, PORT in 1..65535 (no host = 127.0.0.1)");
+                       "; allowed: PORT, :PORT or IPV4:PORT, PORT in 1..65535 (no host = 127.0.0.1)");
 }
 
 }  // namespace
@@ -72,25 +72,14 @@ void addTelemetryOptions(CLI::App& app, TelemetryOptions& o) {
 }
 
 std::string metricsListenAddress(const std::string& value) {
-  std::string host;
-  std::string port;
-  if (!value.empty() && value.front() == '[') {
-    const auto close = value.find(']');
-    if (close == std::string::npos || close + 1 >= value.size() || value[close + 1] != ':')
-      badMetrics(value, "an IPv6 address is written [ADDR]:PORT");
-    host = value.substr(1, close - 1);
-    port = value.substr(close + 2);
-    in6_addr a6{};
-    if (inet_pton(AF_INET6, host.c_str(), &a6) != 1) badMetrics(value, "'" + host + "' is not an IPv6 address");
-    host = "[" + host + "]";
-  } else {
-    const auto colon = value.rfind(':');
-    host = colon == std::string::npos ? "" : value.substr(0, colon);
-    port = colon == std::string::npos ? value : value.substr(colon + 1);
-    if (host.empty()) host = "127.0.0.1";
-    in_addr a4{};
-    if (inet_pton(AF_INET, host.c_str(), &a4) != 1) badMetrics(value, "'" + host + "' is not an IPv4 address");
-  }
+  // IPv4 only: Debian's civetweb (under prometheus-cpp) is built without IPv6 and refuses [::1]:P.
+  if (!value.empty() && value.front() == '[') badMetrics(value, "IPv6 addresses are not supported by civetweb here");
+  const auto colon = value.rfind(':');
+  std::string host = colon == std::string::npos ? "" : value.substr(0, colon);
+  const std::string port = colon == std::string::npos ? value : value.substr(colon + 1);
+  if (host.empty()) host = "127.0.0.1";
+  in_addr a4{};
+  if (inet_pton(AF_INET, host.c_str(), &a4) != 1) badMetrics(value, "'" + host + "' is not an IPv4 address");
   if (port.empty() || port.size() > 5 || port.find_first_not_of("0123456789") != std::string::npos)
     badMetrics(value, "'" + port + "' is not a port number");
   const int p = std::stoi(port);

@@ -183,12 +183,16 @@ struct RecorderImpl {
     database_bytes = &t.gauge("cstr_historian_database_size_bytes",
                               "Size of the segment being written (its pages, committed rows not yet "
                               "checkpointed included)");
-    store->setAfterCommit([this](double seconds) {
-      commit_seconds->Observe(seconds);
-      // Pages, not the file: the file lags the write-ahead log until a checkpoint, and the log's
-      // file keeps its size after one.
+    // Pages, not the file: the file lags the write-ahead log until a checkpoint, and the log's
+    // file keeps its size after one. Set now and after every commit.
+    auto measure = [this] {
       const auto& db = store->database();
       database_bytes->Set(static_cast<double>(db.queryInt("PRAGMA page_count") * db.queryInt("PRAGMA page_size")));
+    };
+    measure();
+    store->setAfterCommit([this, measure](double seconds) {
+      commit_seconds->Observe(seconds);
+      measure();
     });
     t.watchEndpoints(participant->endpointTotals());
   }

@@ -126,13 +126,13 @@ endif()
 if(CSTR_BUILD_DDS)
   add_test(NAME cli.cstr-plant.bad_metrics_port COMMAND cstr-plant --metrics 70000)
   set_tests_properties(cli.cstr-plant.bad_metrics_port PROPERTIES LABELS cli
-    PASS_REGULAR_EXPRESSION "metrics = '70000' is invalid \\(port 70000 is out of range\\); allowed: PORT, :PORT, IPV4:PORT or \\[IPV6\\]:PORT")
+    PASS_REGULAR_EXPRESSION "metrics = '70000' is invalid \\(port 70000 is out of range\\); allowed: PORT, :PORT or IPV4:PORT, PORT in 1..65535")
   add_test(NAME cli.cstr-controller.bad_metrics_host COMMAND cstr-controller --id x --algorithm pid --metrics nohost:9464)
   set_tests_properties(cli.cstr-controller.bad_metrics_host PROPERTIES LABELS cli
     PASS_REGULAR_EXPRESSION "metrics = 'nohost:9464' is invalid \\('nohost' is not an IPv4 address\\)")
   add_test(NAME cli.cstr-supervisor.bad_metrics_exit COMMAND cstr-supervisor --metrics x)
   set_tests_properties(cli.cstr-supervisor.bad_metrics_exit PROPERTIES LABELS cli WILL_FAIL TRUE)
-  add_test(NAME cli.cstr-historian.bad_metrics COMMAND cstr-historian record --db /nonexistent/x.db --metrics "[::1:9464")
+  add_test(NAME cli.cstr-historian.bad_metrics COMMAND cstr-historian record --db /nonexistent/x.db --metrics "[::1]:9464")
   set_tests_properties(cli.cstr-historian.bad_metrics PROPERTIES LABELS cli
-    PASS_REGULAR_EXPRESSION "metrics = '\\[::1:9464' is invalid \\(an IPv6 address is written \\[ADDR\\]:PORT\\)")
+    PASS_REGULAR_EXPRESSION "metrics = '\\[::1\\]:9464' is invalid \\(IPv6 addresses are not supported by civetweb here\\)")
 endif()

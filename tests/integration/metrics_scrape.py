@@ -202,9 +202,13 @@ def main():
             size = value(h1, "cstr_historian_database_size_bytes")
             with contextlib.closing(sqlite3.connect(f"file:{db}?mode=ro", uri=True)) as con:
                 pages = con.execute("PRAGMA page_count").fetchone()[0] * con.execute("PRAGMA page_size").fetchone()[0]
-            # Read a moment after the scrape: the record has grown by at most a few commits since.
-            check("historian: database size gauge near the record's size", size and 0.8 * pages <= size <= pages,
+            # The gauge is set at each commit (every 200 ms) and read here a moment after the
+            # scrape: the record may have grown since by what about a second adds (~100 kB).
+            check("historian: database size gauge near the record's size",
+                  size and 0 < size <= pages and pages - size <= max(0.2 * pages, 256 * 1024),
                   f"gauge {size}, record {pages} bytes")
+            size0 = value(h0, "cstr_historian_database_size_bytes")
+            check("historian: database size grows between the scrapes", size0 and size > size0, f"{size0} -> {size}")
             check("historian: gaps counter present", value(h1, "cstr_historian_gaps_total") is not None)
 
             s1 = second["supervisor"]

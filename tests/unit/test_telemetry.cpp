@@ -22,18 +22,18 @@ TEST(MetricsAddress, HostDefaultsToLoopback) {
   EXPECT_EQ(metricsListenAddress("9464"), "127.0.0.1:9464");
   EXPECT_EQ(metricsListenAddress(":9464"), "127.0.0.1:9464");
   EXPECT_EQ(metricsListenAddress("0.0.0.0:1"), "0.0.0.0:1");
-  EXPECT_EQ(metricsListenAddress("[::1]:65535"), "[::1]:65535");
+  EXPECT_EQ(metricsListenAddress("192.168.1.20:65535"), "192.168.1.20:65535");
 }
 
 TEST(MetricsAddress, BadValuesNameTheFieldValueAndForms) {
-  for (const char* bad : {"", "0", "65536", "x", "host:80", "1.2.3:80", "[::1]80", "[zz]:80", "127.0.0.1:", "-5"}) {
+  for (const char* bad : {"", "0", "65536", "x", "host:80", "1.2.3:80", "[::1]:80", "::1:80", "127.0.0.1:", "-5"}) {
     try {
       metricsListenAddress(bad);
       ADD_FAILURE() << "accepted '" << bad << "'";
     } catch (const cstr::ParameterError& e) {
       const std::string what = e.what();
       EXPECT_NE(what.find("metrics = '" + std::string(bad) + "' is invalid"), std::string::npos) << what;
-      EXPECT_NE(what.find("allowed: PORT, :PORT, IPV4:PORT or [IPV6]:PORT"), std::string::npos) << what;
+      EXPECT_NE(what.find("allowed: PORT, :PORT or IPV4:PORT"), std::string::npos) << what;
     }
   }
 }

@@ -33,7 +33,7 @@ struct TelemetryOptions {
 void addTelemetryOptions(CLI::App& app, TelemetryOptions& o);
 
 /// The address civetweb listens on for a --metrics value: "9464" and ":9464" are
-/// 127.0.0.1:9464; "0.0.0.0:9464", "[::1]:9464" as given. Throws ParameterError naming the
+/// 127.0.0.1:9464; "0.0.0.0:9464" as given (IPv4 only). Throws ParameterError naming the
 /// field, the value and the allowed forms.
 std::string metricsListenAddress(const std::string& value);
 
