@@ -5,6 +5,8 @@
 # Idempotent: `apt-get update` runs at most once, and only if something is missing.
 set -euo pipefail
 
+# prometheus-cpp-dev: --metrics; libsystemd-dev: sd_notify (READY, watchdog); prometheus: promtool,
+# which lints /metrics in ctest; libzstd-dev: zstd-compressed MCAP chunks (used when present).
 PACKAGES=(
   build-essential cmake pkg-config
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools
@@ -14,6 +16,7 @@ PACKAGES=(
   gnuplot-nox python3-scipy python3-yaml iproute2
   stress-ng linux-perf
   libcivetweb-dev chromium
+  prometheus-cpp-dev libsystemd-dev prometheus libzstd-dev
 )
 # node and npm run the MCAP export's independent reader (@mcap/core, tests/mcap); a node that
 # did not come from Debian (nvm, NodeSource) is used as it is.

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "cstr/dds/writer_directory.hpp"
+#include "cstr/dds/endpoint_totals.hpp"
 
 namespace cstr::dds {
 
@@ -103,6 +104,10 @@ class Participant {
   [[nodiscard]] const ParticipantOptions& options() const noexcept { return options_; }
   /// The remote writers of the topics watched in it, as discovery reports them.
   [[nodiscard]] WriterDirectory& writers() noexcept { return writers_; }
+  /// Matched endpoints and deadline misses over all of this participant's writers and readers;
+  /// shared, so a metrics scrape may outlive the participant.
+  [[nodiscard]] std::shared_ptr<const EndpointTotals> endpointTotals() const noexcept { return totals_; }
+  [[nodiscard]] EndpointTotals& totals() noexcept { return *totals_; }
 
  private:
   class DiscoveryListener;
@@ -114,6 +119,7 @@ class Participant {
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
   std::mutex mutex_;
   std::map<std::string, eprosima::fastdds::dds::Topic*> topics_;
+  std::shared_ptr<EndpointTotals> totals_ = std::make_shared<EndpointTotals>();
 };
 
 }  // namespace cstr::dds
