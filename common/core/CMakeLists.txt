@@ -19,6 +19,7 @@ add_library(cstr_core SHARED
   src/scenario.cpp
   src/command_gate.cpp
   src/plant_arbiter.cpp
+  src/control_session.cpp
   src/alarm_book.cpp
 )
 target_include_directories(cstr_core PUBLIC

@@ -2,7 +2,6 @@
 
 #include <spdlog/spdlog.h>
 
-#include <cmath>
 #include <cstdio>
 
 #include "cstr/tooling/service.hpp"
@@ -13,11 +12,11 @@ namespace cstr::controller {
 using Clock = std::chrono::steady_clock;
 
 namespace {
-constexpr int32_t kActiveStrengthBase = 1000;  // above every standby priority (1..999)
-const char* roleName(cstr::msg::ControllerRole r) {
-  return r == cstr::msg::ROLE_ACTIVE ? "active" : r == cstr::msg::ROLE_STANDBY ? "standby" : "fault";
-}
 constexpr int32_t kMaxBatch = 1024;  // measurements per take
+cstr::msg::ControllerRole wireRole(ControlRole r) {
+  return r == ControlRole::Active ? cstr::msg::ROLE_ACTIVE : r == ControlRole::Standby ? cstr::msg::ROLE_STANDBY
+                                                                                        : cstr::msg::ROLE_FAULT;
+}
 }  // namespace
 
 void ControllerServiceConfig::validate() const {
@@ -32,25 +31,11 @@ void ControllerServiceConfig::validate() const {
   control.validate();
 }
 
-/// One reactor served by this process: its own control law instance, role and status.
+/// One reactor served by this process: its own control session (law, role), and status.
 struct ControllerService::Loop {
   std::string id;
   ControllerConfig control;  // this loop's parameters (tuning is per loop and controller)
-  std::unique_ptr<Controller> controller;
-  cstr::msg::ControllerRole role = cstr::msg::ROLE_STANDBY;
-  uint32_t epoch = 0;
-  std::string active_id;  // who the supervisor put in charge
-  bool initialized = false;
-  uint64_t last_seq = 0;
-  // Last sample answered while active: after a demotion the plant still applies our answers for
-  // a few samples, until the new owner's first command arrives; that is not a failover.
-  uint64_t demoted_at_seq = 0;
-  bool demoted = false;
-  std::string last_other_owner;  // the last other controller the plant applied (a failover's origin)
-  bool took_over = false;        // active by ownership after another controller had the loop
-  uint64_t applied_streak = 0;   // consecutive measurements that applied our command
-  double last_model_time = 0.0;
-  double last_u = 0.0;
+  ControlSession session;    // decides every sample (cstr/control_session.hpp); this file carries out
   uint64_t commands_sent = 0;
   // Reused every sample and heartbeat: no allocation once the strings and the parameter list
   // have their size (the parameters change only when the loop is tuned).
@@ -58,12 +43,14 @@ struct ControllerService::Loop {
   cstr::msg::ControllerStatus status;
 
   Loop(std::string loop_id, const ControllerServiceConfig& c)
-      : id(std::move(loop_id)), control(c.control), controller(makeController(control)) {
+      : id(std::move(loop_id)),
+        control(c.control),
+        session(SessionConfig{c.id, c.period, c.deadline_periods}, makeController(control)) {
     command.loop_id(id);
     command.controller_id(c.id);
     status.loop_id(id);
     status.controller_id(c.id);
-    status.algorithm(std::string(controller->algorithm()));
+    status.algorithm(std::string(session.controller().algorithm()));
     status.last_request_ok(true);
   }
 };
@@ -115,27 +102,10 @@ ControllerService::Loop* ControllerService::find(const std::string& loop_id) {
 }
 
 void ControllerService::updateStrength(Loop& changed) {
-  // Strength is a writer's QoS and one writer serves every loop. Named by the supervisor's epoch
-  // E on every loop it serves (the lowest E counts): 1000 + 2E, so each new epoch's controller is
-  // strictly stronger than the last (no tie: Fast DDS would break it by GUID, and a reader keeps
-  // an owner it cannot rank). In charge after a failover the supervisor has not confirmed yet:
-  // 1000 + 2E + 1, between the failed owner and the next epoch, so the failed one, restarted and
-  // still named by the stale epoch, cannot take the loop back. Otherwise, and when the loop was
-  // only ever ours (start-up without a supervisor), the standby priority, so priorities decide.
-  bool in_charge_everywhere = true;
-  uint64_t strength_offset = UINT64_MAX;
-  for (const auto& l : loops_) {
-    const bool named = l->role == cstr::msg::ROLE_ACTIVE && l->active_id == config_.id;
-    const bool took_over = l->role == cstr::msg::ROLE_ACTIVE && !named && l->took_over;
-    if (!named && !took_over) {
-      in_charge_everywhere = false;
-      break;
-    }
-    strength_offset = std::min<uint64_t>(strength_offset, 2ULL * l->epoch + (named ? 0 : 1));
-  }
-  const int32_t strength = in_charge_everywhere
-                               ? kActiveStrengthBase + static_cast<int32_t>(std::min<uint64_t>(strength_offset, 2'000'000))
-                               : config_.priority;
+  // Strength is a writer's QoS and one writer serves every loop (cstr::WriterStrength).
+  WriterStrength rule(config_.priority);
+  for (const auto& l : loops_) rule.add(l->session.ownership());
+  const int32_t strength = rule.value();
   if (strength == strength_) return;
   if (!commands_->setStrength(strength))
     events_->raise(changed.id, cstr::msg::SEVERITY_ALARM, "controller.strength_failed",
@@ -143,105 +113,41 @@ void ControllerService::updateStrength(Loop& changed) {
   strength_ = strength;
 }
 
-void ControllerService::setRole(Loop& l, cstr::msg::ControllerRole role, const std::string& why) {
-  const cstr::msg::ControllerRole before = l.role;
-  if (before == cstr::msg::ROLE_ACTIVE && role == cstr::msg::ROLE_STANDBY) {
-    l.demoted = true;
-    l.demoted_at_seq = l.last_seq;
-  }
-  l.role = role;
+void ControllerService::setRole(Loop& l, const RoleChange& change) {
   updateStrength(l);
-  if (role != before) {
-    spdlog::info("{} [{}]: {} -> {} ({}), strength {}", config_.id, l.id, roleName(before), roleName(role), why,
-                 strength_);
-    events_->raise(l.id, cstr::msg::SEVERITY_INFO, std::string("controller.") + roleName(role),
-                   config_.id + " is " + roleName(role) + ": " + why, strength_, l.last_seq);
+  if (change.changed()) {
+    const std::string_view before = toString(change.before), after = toString(change.after);
+    spdlog::info("{} [{}]: {} -> {} ({}), strength {}", config_.id, l.id, before, after, change.why, strength_);
+    events_->raise(l.id, cstr::msg::SEVERITY_INFO, "controller." + std::string(after),
+                   config_.id + " is " + std::string(after) + ": " + change.why, strength_, change.last_seq);
   }
   publishStatus(l);
 }
 
 void ControllerService::onActiveController(Loop& l, const cstr::msg::ActiveController& a) {
-  if (a.epoch() < l.epoch) return;
-  l.epoch = a.epoch();
-  l.active_id = a.controller_id();
-  setRole(l, l.active_id == config_.id ? cstr::msg::ROLE_ACTIVE : cstr::msg::ROLE_STANDBY,
-          "epoch " + std::to_string(l.epoch) + " (" + a.reason() + ") names " + l.active_id);
+  if (auto change = l.session.onEpoch(a.epoch(), a.controller_id(), a.reason())) setRole(l, *change);
 }
 
 void ControllerService::onMeasurement(Loop& l, const cstr::msg::Measurement& m) {
-  if (l.initialized && m.seq() <= l.last_seq) {
-    if (m.seq() + 100 < l.last_seq) {
-      // The plant restarted from sample 0: start over from the input it holds.
-      spdlog::warn("{} [{}]: plant sequence went back from {} to {}; re-activating", config_.id, l.id, l.last_seq,
-                   m.seq());
-      l.initialized = false;
-    } else {
-      return;  // duplicate or reordered
-    }
+  const Answer a = l.session.onSample(Sample{m.seq(), m.model_time(), m.setpoint(), m.c_b(), m.c_a(), m.u_applied(),
+                                             m.applied_command_seq(), m.applied_controller(),
+                                             m.mode() == cstr::msg::PLANT_NORMAL});
+  if (a.reactivating == Activation::PlantRestart)
+    spdlog::warn("{} [{}]: plant sequence went back from {} to {}; re-activating", config_.id, l.id, a.previous_seq,
+                 m.seq());
+  else if (a.reactivating == Activation::Silence)
+    spdlog::warn("{} [{}]: no measurement for {} min of model time; re-activating", config_.id, l.id, a.silence);
+  for (const auto& change : a.roles) {
+    if (change.after == ControlRole::Fault)
+      events_->raise(l.id, cstr::msg::SEVERITY_CRITICAL, "controller.fault", change.why, 0.0, m.seq());
+    setRole(l, change);
   }
-  if (l.initialized && m.model_time() - l.last_model_time > config_.deadline_periods * config_.period * 1.5) {
-    // Back after a silence longer than the deadline (a cut link, a stalled plant): the plant held
-    // its input meanwhile, and integrating the error over the whole gap would make the first
-    // answer jump. Start over from the input in force, as after a plant restart.
-    spdlog::warn("{} [{}]: no measurement for {} min of model time; re-activating", config_.id, l.id,
-                 m.model_time() - l.last_model_time);
-    l.initialized = false;
-  }
-  const double r = m.setpoint();
-  const double y = m.c_b();
-  double dt = l.initialized ? m.model_time() - l.last_model_time : config_.period;
-  if (!(dt > 0.0)) dt = config_.period;
-  if (!std::isfinite(r) || !std::isfinite(y) || !std::isfinite(m.u_applied())) return;
-  const bool applied_mine = m.applied_controller() == config_.id;
-  if (!l.initialized) {
-    try {
-      l.controller->activate(m.u_applied(), r, {y, m.c_a()});
-    } catch (const std::exception& e) {
-      // A sample the law cannot start from (cascade-smc without a finite C_A): a fault, as in update().
-      events_->raise(l.id, cstr::msg::SEVERITY_CRITICAL, "controller.fault", e.what(), 0.0, m.seq());
-      setRole(l, cstr::msg::ROLE_FAULT, e.what());
-      return;
-    }
-    l.initialized = true;
-  } else if (tracksAppliedInput(applied_mine, m.mode() == cstr::msg::PLANT_NORMAL)) {
-    // Bumpless by construction: continue from the input in force when someone else supplied it.
-    l.controller->align(m.u_applied());
-  }
-  // The new owner takes over within the deadline (3 periods): our answers applied up to then
-  // are the hand-over, not a failover to us.
-  const uint64_t hand_over = static_cast<uint64_t>(std::ceil(config_.deadline_periods)) + 1;
-  const bool after_hand_over = !l.demoted || m.applied_command_seq() > l.demoted_at_seq + hand_over;
-  if (!applied_mine && !m.applied_controller().empty()) l.last_other_owner = m.applied_controller();
-  l.applied_streak = applied_mine ? l.applied_streak + 1 : 0;
-  // A lapse of the owner's liveliness lease on a starved host (seen under ASan) hands us a few
-  // samples, then the stronger owner is back: take the loop from another controller, and the
-  // strength that keeps it, only once the plant has applied us for twice the hand-over.
-  const bool sustained = l.last_other_owner.empty() || l.applied_streak >= 2 * hand_over;
-  if (l.role == cstr::msg::ROLE_STANDBY && applied_mine && after_hand_over && sustained) {
-    l.took_over = !l.last_other_owner.empty();
-    setRole(l, cstr::msg::ROLE_ACTIVE, "the plant applies our commands (failover by ownership)");
-  } else if (l.role == cstr::msg::ROLE_ACTIVE && l.active_id != config_.id && !applied_mine &&
-             !m.applied_controller().empty()) {
-    setRole(l, cstr::msg::ROLE_STANDBY, "the plant applies " + m.applied_controller());
-  }
-
-  double u = m.u_applied();
-  try {
-    u = l.controller->update(r, {y, m.c_a()}, dt);
-  } catch (const std::exception& e) {
-    events_->raise(l.id, cstr::msg::SEVERITY_CRITICAL, "controller.fault", e.what(), 0.0, m.seq());
-    setRole(l, cstr::msg::ROLE_FAULT, e.what());
-    return;
-  }
-  l.last_seq = m.seq();
-  l.last_model_time = m.model_time();
-  l.last_u = u;
-  if (l.role == cstr::msg::ROLE_FAULT) return;
+  if (!a.command) return;
   auto& c = l.command;
   c.answers_seq(m.seq());
-  c.u(u);
-  c.epoch(l.epoch);
-  c.active(l.role == cstr::msg::ROLE_ACTIVE);
+  c.u(a.u);
+  c.epoch(l.session.ownership().epoch());
+  c.active(l.session.role() == ControlRole::Active);
   c.measurement_wall_ns(m.wall_time_ns());
   c.wall_time_ns(dds::wallNowNs());
   commands_->write(c);
@@ -287,28 +193,30 @@ void ControllerService::onTuning(Loop& l, const cstr::msg::Tuning& t) {
     (void)makeController(trial);
     const PidGains before = resolveGains(l.control);
     const PidGains after = resolveGains(trial);
+    std::vector<std::pair<std::string, double>> changes;
     for (const auto& p : t.parameters()) {
       if (p.name() == "lambda" || p.name() == "ks" || p.name() == "preset") continue;  // via gains below
       if (p.name() == "kp" || p.name() == "ki" || p.name() == "kd") continue;
       if (p.name() == "switching") {
         // The controller's own name for it, the one its status reports and the audit re-applies.
-        l.controller->setParameter("boundary_layer", trial.smc.switching == SwitchingFunction::BoundaryLayer ? 1.0 : 0.0);
+        changes.emplace_back("boundary_layer", trial.smc.switching == SwitchingFunction::BoundaryLayer ? 1.0 : 0.0);
         continue;
       }
-      l.controller->setParameter(p.name(), p.value());
+      changes.emplace_back(p.name(), p.value());
     }
-    if (before.kp != after.kp) l.controller->setParameter("kp", after.kp);
-    if (before.ki != after.ki) l.controller->setParameter("ki", after.ki);
-    if (before.kd != after.kd) l.controller->setParameter("kd", after.kd);
+    if (before.kp != after.kp) changes.emplace_back("kp", after.kp);
+    if (before.ki != after.ki) changes.emplace_back("ki", after.ki);
+    if (before.kd != after.kd) changes.emplace_back("kd", after.kd);
+    if (const auto refused = l.session.retune(changes); !refused.empty()) throw ParameterError(refused.front().second);
     l.control = trial;
     s.last_request_ok(true);
     s.last_request_message("applied " + std::to_string(t.parameters().size()) + " parameter(s)");
     events_->raise(l.id, cstr::msg::SEVERITY_INFO, "tune.applied", config_.id + ": " + s.last_request_message(), 0.0,
-                   l.last_seq);
+                   l.session.lastSeq());
   } catch (const std::exception& e) {
     s.last_request_ok(false);
     s.last_request_message(e.what());
-    events_->raise(l.id, cstr::msg::SEVERITY_WARNING, "tune.refused", config_.id + ": " + e.what(), 0.0, l.last_seq);
+    events_->raise(l.id, cstr::msg::SEVERITY_WARNING, "tune.refused", config_.id + ": " + e.what(), 0.0, l.session.lastSeq());
   }
   refreshParameters(l);
   publishStatus(l);
@@ -317,7 +225,7 @@ void ControllerService::onTuning(Loop& l, const cstr::msg::Tuning& t) {
 void ControllerService::refreshParameters(Loop& l) {
   auto& list = l.status.parameters();
   list.clear();
-  for (const auto& [name, value] : l.controller->parameters()) {
+  for (const auto& [name, value] : l.session.controller().parameters()) {
     cstr::msg::Parameter p;
     p.name(name);
     p.value(value);
@@ -327,11 +235,11 @@ void ControllerService::refreshParameters(Loop& l) {
 
 void ControllerService::publishStatus(Loop& l) {
   auto& s = l.status;
-  s.role(l.role);
-  s.epoch(l.epoch);
+  s.role(wireRole(l.session.role()));
+  s.epoch(l.session.ownership().epoch());
   s.strength(strength_);
-  s.last_answered_seq(l.last_seq);
-  s.last_u(l.last_u);
+  s.last_answered_seq(l.session.lastSeq());
+  s.last_u(l.session.lastU());
   s.commands_sent(l.commands_sent);
   s.wall_time_ns(dds::wallNowNs());
   status_->write(s);
@@ -370,7 +278,7 @@ void ControllerService::takeMeasurements() {
 
 ControllerCounters ControllerService::run() {
   const auto& first = *loops_.front();
-  const std::string algorithm(first.controller->algorithm());
+  const std::string algorithm(first.session.controller().algorithm());
   const std::string where = loops_.size() == 1 ? "loop " + first.id
                                                : std::to_string(loops_.size()) + " loops (" + first.id + " .. " +
                                                      loops_.back()->id + ")";

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "cstr/control_session.hpp"
 #include "cstr/controller_factory.hpp"
 #include "cstr/dds/endpoint.hpp"
 #include "cstr/dds/event_log.hpp"
@@ -52,7 +53,7 @@ class ControllerService {
   void onMeasurement(Loop& l, const cstr::msg::Measurement& m);
   void onActiveController(Loop& l, const cstr::msg::ActiveController& a);
   void onTuning(Loop& l, const cstr::msg::Tuning& t);
-  void setRole(Loop& l, cstr::msg::ControllerRole role, const std::string& why);
+  void setRole(Loop& l, const RoleChange& change);  // carries out a change the session decided
   void updateStrength(Loop& l);
   void refreshParameters(Loop& l);
   void publishStatus(Loop& l);

@@ -5,9 +5,11 @@
 #include <cstdio>
 #include <map>
 #include <memory>
+#include <optional>
 #include <set>
 #include <unordered_map>
 
+#include "cstr/control_session.hpp"
 #include "cstr/controller_factory.hpp"
 
 namespace cstr::historian {
@@ -46,22 +48,18 @@ double lookup(const Params& ps, const std::string& key, double fallback) {
   return fallback;
 }
 
-// A live retune as cstr-controller applies it: every changed non-gain key, then the gains.
-void retune(Controller& c, const Params& before, const Params& after, ControllerReexecution& r) {
-  auto apply = [&](const std::string& k, double v) {
-    try {
-      c.setParameter(k, v);
-    } catch (const std::exception&) {
-      r.ignored_parameters.push_back(k + " (live change)");
-    }
-  };
+// A live retune as cstr-controller applies it (ControlSession::retune): every changed key.
+void retune(ControlSession& session, const Params& before, const Params& after, ControllerReexecution& r) {
+  Params changed;
   for (const auto& [k, v] : after)
-    if (!isGain(k) && lookup(before, k, std::nan("")) != v) apply(k, v);
-  for (const char* g : {"kp", "ki", "kd"}) {
-    const double v = lookup(after, g, std::nan(""));
-    if (!std::isnan(v) && lookup(before, g, std::nan("")) != v) apply(g, v);
-  }
+    if (lookup(before, k, std::nan("")) != v) changed.emplace_back(k, v);
+  for (const auto& [key, why] : session.retune(changed)) r.ignored_parameters.push_back(key + " (live change)");
   ++r.parameter_changes;
+}
+
+Sample toSample(const MeasurementRow& m) {
+  return Sample{m.seq,        m.model_time,         m.setpoint, m.c_b, m.c_a, m.u_applied, m.applied_command_seq,
+                m.applied_controller, m.mode == "NORMAL"};
 }
 
 double nominalPeriod(const std::vector<MeasurementRow>& ms) {
@@ -118,13 +116,13 @@ std::vector<ControllerReexecution> reexecute(const LoopData& loop, const std::ma
     const StatusRow& decl = *sts.front();
     r.algorithm = decl.algorithm;
     r.parameters = decl.parameters;
-    std::unique_ptr<Controller> ctl;
+    std::optional<ControlSession> session;
     try {
       ControllerConfig cfg;
       cfg.algorithm = parseAlgorithm(decl.algorithm);
       Params late;
       configure(cfg, decl.parameters, late);
-      ctl = makeController(cfg);
+      auto ctl = makeController(cfg);
       for (const auto& [k, v] : late) {
         try {
           ctl->setParameter(k, v);
@@ -132,6 +130,9 @@ std::vector<ControllerReexecution> reexecute(const LoopData& loop, const std::ma
           r.ignored_parameters.push_back(k);
         }
       }
+      // The controller's silence rule needs its period and deadline, which it does not declare:
+      // the plant's measured period and the controller's default deadline (o.deadline_periods).
+      session.emplace(SessionConfig{r.controller_id, period, o.deadline_periods}, std::move(ctl));
     } catch (const std::exception& e) {
       r.error = std::string("the declared algorithm and parameters do not make a controller: ") + e.what();
       for (const auto* c : cmds) unexplain(r, *c, std::nan(""), "declaration invalid", o.max_listed);
@@ -195,45 +196,35 @@ std::vector<ControllerReexecution> reexecute(const LoopData& loop, const std::ma
     std::size_t next_change = 0;
 
     const std::size_t last_answered = answer_at.rbegin()->first;
-    bool initialized = false;
     int warm = 0;
-    uint64_t last_seq = 0;
-    double last_t = 0.0;
+    bool fed = false;
+    uint64_t prev_seq = 0;  // of the last recorded sample fed (answered or skipped)
     for (std::size_t i = begin; i <= last_answered; ++i) {
       const MeasurementRow& m = ms[i];
-      bool exact_here = i == begin && exact_start;
-      if (initialized && m.seq <= last_seq) {
-        if (m.seq + 100 >= last_seq) continue;  // duplicate or reordered: the controller skips it
-        initialized = false;                     // the plant restarted: the controller re-activates
-        exact_here = true;
-      }
-      if (!std::isfinite(m.setpoint) || !std::isfinite(m.c_b) || !std::isfinite(m.u_applied)) continue;
-      if (initialized && m.seq != last_seq + 1) initialized = false;  // samples missing from the record
-      while (next_change < changes.size() && m.seq > changes[next_change].after_seq && initialized) {
-        retune(*ctl, *current, *changes[next_change].params, r);
+      // Samples missing from the record: the controller may have seen them, the re-execution
+      // cannot replay what they did, so it re-activates and does not compare the warm-up. (A
+      // silence the controller saw too is the session's own rule, and re-activates exactly.)
+      if (fed && m.seq > prev_seq + 1) session->reactivate();
+      if (!fed || m.seq > prev_seq || m.seq + 100 < prev_seq) prev_seq = m.seq;
+      fed = true;
+      while (next_change < changes.size() && m.seq > changes[next_change].after_seq && session->activated()) {
+        retune(*session, *current, *changes[next_change].params, r);
         current = changes[next_change].params;
         ++next_change;
       }
-      double dt = initialized ? m.model_time - last_t : period;
-      if (!(dt > 0.0)) dt = period;
-      double u_hat = 0.0;
-      try {
-        // C_A too: a state-based law (cascade-smc) answers both measurements, as cstr-controller feeds them.
-        if (!initialized) {
-          ctl->activate(m.u_applied, m.setpoint, {m.c_b, m.c_a});
-          initialized = true;
-          warm = exact_here ? 0 : o.warmup;
-        } else if (tracksAppliedInput(m.applied_controller == r.controller_id, m.mode == "NORMAL")) {
-          ctl->align(m.u_applied);  // as cstr-controller does
-        }
-        u_hat = ctl->update(m.setpoint, {m.c_b, m.c_a}, dt);
-      } catch (const std::exception& e) {
+      const Answer a = session->onSample(toSample(m));
+      if (a.kind == Answer::Kind::Faulted) {
         // cstr-controller faults on such a sample and stops commanding: so does the re-execution.
-        r.error = "the controller faulted at sample " + std::to_string(m.seq) + ": " + e.what();
+        r.error = "the controller faulted at sample " + std::to_string(m.seq) + ": " + a.fault;
         break;
       }
-      last_seq = m.seq;
-      last_t = m.model_time;
+      if (a.kind == Answer::Kind::Skipped) continue;  // the controller skips it too
+      if (a.activation != Activation::None) {
+        const bool exact_here = a.activation == Activation::First ? i == begin && exact_start
+                                                                   : a.activation != Activation::Requested;
+        warm = exact_here ? 0 : o.warmup;
+      }
+      const double u_hat = a.u;
       if (auto it = answer_at.find(i); it != answer_at.end()) {
         const CommandRow& c = *it->second;
         if (warm > 0) {

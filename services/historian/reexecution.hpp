@@ -1,10 +1,9 @@
 #pragma once
 // Re-execution: the recorded measurements and setpoints are fed offline through the algorithm
-// and parameters each controller declared in its ControllerStatus, exactly as cstr-controller
-// feeds its controller (activate on the first measurement, then align to the applied input when
-// it is not the controller's own, cstr::tracksAppliedInput, and update, once per measurement),
-// and each output is compared with the command recorded for that
-// measurement. Every command the declared algorithm does not explain is listed.
+// and parameters each controller declared in its ControllerStatus, through the same
+// cstr::ControlSession that cstr-controller feeds (activation, alignment, re-activation, retune),
+// and each output is compared with the command recorded for that measurement. Every command the
+// declared algorithm does not explain is listed.
 // docs/historian.md, "Re-execution". No DDS.
 #include <cstdint>
 #include <string>
@@ -19,6 +18,7 @@ struct ReexecOptions {
   double abs_tol = 1e-9;  // |u_recorded - u_reexecuted| <= abs_tol + rel_tol |u_reexecuted| [1/min]
   double rel_tol = 1e-9;
   int warmup = 5;         // samples not compared after a warm start (see below)
+  double deadline_periods = 3.0;  // the controller's --deadline-periods (its default): the silence rule
   std::size_t max_listed = 200;
 };
 

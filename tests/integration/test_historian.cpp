@@ -19,6 +19,7 @@
 #include <thread>
 #include <tuple>
 
+#include "cstr/control_session.hpp"
 #include "cstr/dds/endpoint.hpp"
 #include "cstr/dds/topics.hpp"
 #include "cstr/metrics.hpp"
@@ -270,8 +271,8 @@ TEST(HistorianCore, CanonicalFormIsStableAndFollowsSqliteTypes) {
   EXPECT_EQ(h::toHex(sha({})), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
 }
 
-// A record of a PID whose answers reach the plant two samples late, made as cstr-controller
-// makes it (align only when the applied input is not its own: cstr::tracksAppliedInput), then
+// A record of a PID whose answers reach the plant two samples late, made by the ControlSession
+// that cstr-controller runs (align only when the applied input is not its own), then
 // re-executed: every command is explained exactly. Re-execution that re-aligned on every
 // applied input, as both once did, explains none of those after the setpoint step.
 static void reexecuteADelayedLoop(cstr::Algorithm algorithm) {
@@ -284,7 +285,7 @@ static void reexecuteADelayedLoop(cstr::Algorithm algorithm) {
   cfg.set("preset", "derived");
   cfg.model = o.model;
   cfg.limits = s.limits;
-  auto controller = cstr::makeController(cfg);
+  cstr::ControlSession session(cstr::SessionConfig{id, s.spec.dt, 3.0}, cstr::makeController(cfg));
   auto plant = cstr::makePlant(s, o);
   h::LoopData loop;
   const int64_t plant_writer = 1, command_writer = 2, status_writer = 3;
@@ -310,15 +311,14 @@ static void reexecuteADelayedLoop(cstr::Algorithm algorithm) {
     m.applied_controller = applied_by;
     m.mode = applied_by.empty() ? "STARTING" : "NORMAL";
     loop.measurements.push_back(m);
-    if (k == 0) controller->activate(m.u_applied, m.setpoint, {m.c_b, m.c_a});
-    else if (cstr::tracksAppliedInput(m.applied_controller == id, m.mode == "NORMAL"))
-      controller->align(m.u_applied);
+    const cstr::Answer a = session.onSample(cstr::Sample{m.seq, t, m.setpoint, m.c_b, m.c_a, m.u_applied,
+                                                         applied_seq, applied_by, m.mode == "NORMAL"});
+    ASSERT_TRUE(a.command) << "sample " << k;
     h::CommandRow c;
     c.rid = ++rid;
     c.writer = command_writer;
     c.answers_seq = k;
-    // dt from the recorded model times, as cstr-controller computes it.
-    c.u = controller->update(m.setpoint, {m.c_b, m.c_a}, k == 0 ? s.spec.dt : t - loop.measurements[k - 1].model_time);
+    c.u = a.u;
     c.controller_id = id;
     c.active = true;
     loop.commands.push_back(c);
@@ -338,7 +338,7 @@ static void reexecuteADelayedLoop(cstr::Algorithm algorithm) {
   st.role = "ACTIVE";
   st.last_answered_seq = 399;
   st.commands_sent = 400;
-  st.parameters = controller->parameters();
+  st.parameters = session.controller().parameters();
   loop.statuses.push_back(st);
 
   const auto runs = h::reexecute(loop, guids, h::ReexecOptions{});

@@ -10,6 +10,7 @@ add_executable(cstr_unit_tests
   test_metrics.cpp
   test_scenarios.cpp
   test_plant_arbiter.cpp
+  test_control_session.cpp
   test_alarm_book.cpp
 )
 target_link_libraries(cstr_unit_tests PRIVATE cstr_core GTest::gtest_main cstr_warnings)

@@ -1,0 +1,209 @@
+#pragma once
+// ControlSession: one loop's controller over the plant's sample stream. The one place that
+// decides, per sample, whether to (re-)activate the law, align it on the applied input, update
+// it, command, and which role the controller holds (OwnershipPolicy). cstr-controller feeds it
+// the live measurements and publishes what it answers; the historian's re-execution feeds it the
+// recorded ones and compares what it answers with the recorded commands, so the audit's claim
+// "explained by the declared algorithm" is a claim about this code. No DDS.
+//
+// It unifies three copies that had drifted (ControllerService::onMeasurement, the historian's
+// reexecution.cpp and a test's hand-made record in test_historian.cpp):
+// - Re-activation. The controller re-activated after a model-time silence longer than 1.5
+//   deadlines and after the plant's sequence went back by more than 100 (plant restart); the
+//   re-execution instead re-activated on every missing sequence number, and never after a
+//   silence; the test copy never re-activated. Kept: the controller's rules, because the
+//   re-execution must reproduce what the live controller did from what was recorded. A sample
+//   missing from the record is not something the controller saw, so the session does not react
+//   to it; the re-execution, which alone knows its record has a hole, calls reactivate() and
+//   does not compare the warm-up that follows (it cannot know what the missed sample did).
+// - Order of the checks. The controller tested duplicates, then silence, then non-finite
+//   inputs; the re-execution tested non-finite before its gap rule, so a skipped non-finite
+//   sample made its next sample a "gap" and a warm restart. Kept: the controller's order; a
+//   skipped sample is skipped, the next one continues with dt over both periods.
+// - Faults. Both treated a law that throws (activate or update) as a fault: the controller goes
+//   to ROLE_FAULT and stops commanding, the re-execution stops. Added: a non-finite output is a
+//   fault too (before, it was sent and the plant refused it as not-finite, silently for the
+//   controller). No shipped law returns one for finite inputs.
+// - Ownership (role, strength, hand-over, sustained claim) lived only in the controller; the
+//   re-execution had none, since the role does not change u. It runs in both now; the
+//   re-execution's role is informational.
+// - Retune. The controller applied the changed keys in the request's order, then kp, ki, kd;
+//   the re-execution, from the declared parameters, non-gain keys then the gains. Kept: both, as
+//   retune(): the caller gives the changes, the gains are applied last.
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "cstr/controller.hpp"
+
+namespace cstr {
+
+/// One plant measurement, as the session needs it (a DDS Measurement or a recorded row).
+struct Sample {
+  uint64_t seq = 0;
+  double model_time = 0.0;  // [min]
+  double setpoint = 0.0;    // C_B setpoint [mol/L]
+  double c_b = 0.0;
+  double c_a = 0.0;
+  double u_applied = 0.0;               // the input the plant applied over the last period [1/min]
+  uint64_t applied_command_seq = 0;     // the sample the applied command answered
+  std::string_view applied_controller;  // who supplied u_applied ("" = nobody yet)
+  bool plant_applies_commands = false;  // the plant is in NORMAL mode (not starting, not fail-safe)
+};
+
+enum class ControlRole { Standby, Active, Fault };
+std::string_view toString(ControlRole r) noexcept;  // "standby", "active", "fault"
+
+/// The role was set (also to the same role: the caller publishes its status either way).
+struct RoleChange {
+  ControlRole before = ControlRole::Standby;
+  ControlRole after = ControlRole::Standby;
+  std::string why;
+  uint64_t last_seq = 0;  // the last sample answered when it was set (events name it)
+  [[nodiscard]] bool changed() const noexcept { return before != after; }
+};
+
+/// Who owns the loop as far as this controller knows, and the claim it makes on the plant's
+/// exclusive-ownership reader. Roles come from the supervisor's epochs (onEpoch) and from what
+/// the plant applies (onApplied): a standby that the plant applies, past the hand-over of its
+/// own demotion and for long enough, has the loop by failover; an active controller not named by
+/// the supervisor that sees another owner applied yields.
+class OwnershipPolicy {
+ public:
+  static constexpr int32_t kActiveStrengthBase = 1000;  // above every standby priority (1..999)
+
+  OwnershipPolicy(std::string controller_id, double deadline_periods);
+
+  /// The supervisor names `named` in charge at `epoch`. A stale epoch is ignored (nullopt).
+  /// `last_seq` is the last sample answered (where a demotion starts its hand-over).
+  std::optional<RoleChange> onEpoch(uint32_t epoch, std::string_view named, std::string_view reason,
+                                    uint64_t last_seq);
+  /// One sample the law answers (before its update): who the plant applied decides failover.
+  std::optional<RoleChange> onApplied(const Sample& m, uint64_t last_seq);
+  /// The law failed: FAULT, no more commands until an epoch names a role again.
+  RoleChange fault(std::string why, uint64_t last_seq);
+
+  /// Samples within which a new owner's first command reaches the plant after a change of owner:
+  /// the command deadline (ceil) plus one.
+  [[nodiscard]] uint64_t handOver() const noexcept { return hand_over_; }
+  /// The strength offset this loop claims (2 E named by epoch E; 2 E + 1 in charge by failover
+  /// the supervisor has not confirmed yet), or nullopt when not in charge.
+  [[nodiscard]] std::optional<uint64_t> claim() const noexcept;
+
+  [[nodiscard]] ControlRole role() const noexcept { return role_; }
+  [[nodiscard]] uint32_t epoch() const noexcept { return epoch_; }
+  [[nodiscard]] const std::string& named() const noexcept { return named_; }  // "" before any epoch
+  [[nodiscard]] uint64_t appliedStreak() const noexcept { return applied_streak_; }
+
+ private:
+  RoleChange set(ControlRole role, std::string why, uint64_t last_seq);
+
+  std::string id_;
+  uint64_t hand_over_;
+  ControlRole role_ = ControlRole::Standby;  // a (re)started controller never claims on its own
+  uint32_t epoch_ = 0;
+  std::string named_;  // who the supervisor put in charge
+  // Our answers still applied after a demotion, until the new owner's first command arrives,
+  // are the hand-over, not a failover back to us.
+  bool demoted_ = false;
+  uint64_t demoted_at_seq_ = 0;
+  std::string last_other_owner_;  // the last other controller the plant applied (a failover's origin)
+  bool took_over_ = false;        // active by ownership after another controller had the loop
+  uint64_t applied_streak_ = 0;   // consecutive answered samples that applied our command
+};
+
+/// The ownership strength of one command writer serving several loops: 1000 + the lowest claim
+/// when it is in charge of every loop, else the standby priority. Each new epoch's controller is
+/// then strictly stronger than the last (no tie: Fast DDS would break it by GUID), and one in
+/// charge by an unconfirmed failover sits between the failed owner and the next epoch.
+class WriterStrength {
+ public:
+  explicit WriterStrength(int32_t standby_priority) : priority_(standby_priority) {}
+  void add(const OwnershipPolicy& loop) noexcept;
+  [[nodiscard]] int32_t value() const noexcept;
+
+ private:
+  int32_t priority_;
+  bool in_charge_everywhere_ = true;
+  uint64_t lowest_claim_ = UINT64_MAX;
+};
+
+struct SessionConfig {
+  std::string controller_id;     // compared with Sample::applied_controller
+  double period = 0.01;          // nominal sample period [model min]: the first dt
+  double deadline_periods = 3.0;  // command deadline [periods]: the hand-over and the silence limit
+  void validate() const;          // throws ParameterError naming the field and its range
+};
+
+/// Why the law was (re-)activated on a sample.
+enum class Activation {
+  None,          // not activated on this sample
+  First,         // the first sample the session answers
+  PlantRestart,  // the plant's sequence went back by more than 100 samples
+  Silence,       // no sample for longer than silenceLimit() of model time
+  Requested,     // reactivate() was called (a caller that lost track of the stream)
+};
+std::string_view toString(Activation a) noexcept;
+
+struct Answer {
+  enum class Kind {
+    Skipped,   // a duplicate, reordered or non-finite sample: nothing changed, nothing to send
+    Answered,  // the law ran: u is its output
+    Faulted,   // the law threw or returned a non-finite output: FAULT (the last role change)
+  };
+  Kind kind = Kind::Skipped;
+  double u = 0.0;
+  bool command = false;  // send u: answered, and not in FAULT
+  Activation activation = Activation::None;    // the law was (re-)activated on this sample, and why
+  Activation reactivating = Activation::None;  // PlantRestart or Silence found on this sample (log it)
+  double silence = 0.0;       // [model min] since the last answered sample, when Silence
+  uint64_t previous_seq = 0;  // the last answered sample before a PlantRestart
+  std::string fault;          // what the law said, when Faulted
+  std::vector<RoleChange> roles;  // in order; empty on most samples (no allocation then)
+};
+
+class ControlSession {
+ public:
+  ControlSession(SessionConfig config, std::unique_ptr<Controller> controller);
+
+  /// One sample: the only entry point of the control law's lifecycle.
+  Answer onSample(const Sample& m);
+  /// The supervisor's ActiveController for this loop (nullopt: stale epoch, ignored).
+  std::optional<RoleChange> onEpoch(uint32_t epoch, std::string_view named, std::string_view reason) {
+    return ownership_.onEpoch(epoch, named, reason, last_seq_);
+  }
+  /// Live parameter change: the non-gain keys in the given order, then kp, ki, kd (the output
+  /// stays continuous: Controller::setParameter). Returns (key, why) for each key the law
+  /// refused; the others are applied.
+  std::vector<std::pair<std::string, std::string>> retune(const std::vector<std::pair<std::string, double>>& changes);
+  /// The next sample activates the law afresh (Activation::Requested).
+  void reactivate() noexcept;
+
+  [[nodiscard]] bool activated() const noexcept { return activated_; }
+  [[nodiscard]] uint64_t lastSeq() const noexcept { return last_seq_; }  // last sample the law answered
+  [[nodiscard]] double lastU() const noexcept { return last_u_; }
+  /// Model time without samples after which the law re-activates: 1.5 command deadlines.
+  [[nodiscard]] double silenceLimit() const noexcept { return config_.deadline_periods * config_.period * 1.5; }
+  [[nodiscard]] ControlRole role() const noexcept { return ownership_.role(); }
+  [[nodiscard]] const OwnershipPolicy& ownership() const noexcept { return ownership_; }
+  [[nodiscard]] const Controller& controller() const noexcept { return *controller_; }
+  [[nodiscard]] const SessionConfig& config() const noexcept { return config_; }
+
+ private:
+  Answer faulted(Answer a, std::string why);
+
+  SessionConfig config_;
+  std::unique_ptr<Controller> controller_;
+  OwnershipPolicy ownership_;
+  bool activated_ = false;
+  Activation pending_ = Activation::First;  // why the next activation happens
+  uint64_t last_seq_ = 0;
+  double last_model_time_ = 0.0;
+  double last_u_ = 0.0;
+};
+
+}  // namespace cstr
