@@ -58,7 +58,7 @@ void retune(ControlSession& session, const Params& before, const Params& after, 
 }
 
 Sample toSample(const MeasurementRow& m) {
-  return Sample{m.seq,        m.model_time,         m.setpoint, m.c_b, m.c_a, m.u_applied, m.applied_command_seq,
+  return Sample{m.seq, m.model_time, m.setpoint, m.c_b, m.c_a, m.u_applied, m.applied_command_seq,
                 m.applied_controller, m.mode == "NORMAL"};
 }
 
