@@ -121,7 +121,7 @@ void ControllerService::setRole(Loop& l, const RoleChange& change) {
     events_->raise(l.id, cstr::msg::SEVERITY_INFO, "controller." + std::string(after),
                    config_.id + " is " + std::string(after) + ": " + change.why, strength_, change.last_seq);
   }
-  publishStatus(l);
+  publishStatus(l, change.last_seq, change.last_u);  // as the loop stood when the change was made
 }
 
 void ControllerService::onActiveController(Loop& l, const cstr::msg::ActiveController& a) {
@@ -233,13 +233,15 @@ void ControllerService::refreshParameters(Loop& l) {
   }
 }
 
-void ControllerService::publishStatus(Loop& l) {
+void ControllerService::publishStatus(Loop& l) { publishStatus(l, l.session.lastSeq(), l.session.lastU()); }
+
+void ControllerService::publishStatus(Loop& l, uint64_t last_seq, double last_u) {
   auto& s = l.status;
   s.role(wireRole(l.session.role()));
   s.epoch(l.session.ownership().epoch());
   s.strength(strength_);
-  s.last_answered_seq(l.session.lastSeq());
-  s.last_u(l.session.lastU());
+  s.last_answered_seq(last_seq);
+  s.last_u(last_u);
   s.commands_sent(l.commands_sent);
   s.wall_time_ns(dds::wallNowNs());
   status_->write(s);

@@ -57,6 +57,7 @@ class ControllerService {
   void updateStrength(Loop& l);
   void refreshParameters(Loop& l);
   void publishStatus(Loop& l);
+  void publishStatus(Loop& l, uint64_t last_seq, double last_u);
   void takeMeasurements();
 
   ControllerServiceConfig config_;

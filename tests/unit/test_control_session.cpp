@@ -285,12 +285,18 @@ TEST(OwnershipPolicy, TheSupervisorsEpochNamesTheRoleAndAStaleEpochIsIgnored) {
 TEST(OwnershipPolicy, AloneAtStartUpTheFirstAppliedAnswerMakesUsActive) {
   Fixture f;
   Stream s;
-  EXPECT_TRUE(f.session->onSample(s.next()).roles.empty());  // STARTING: nobody applied yet
+  const Answer first = f.session->onSample(s.next());
+  EXPECT_TRUE(first.roles.empty());  // STARTING: nobody applied yet
   s.appliedBy("pid", 0);
   const Answer a = f.session->onSample(s.next());
   ASSERT_EQ(a.roles.size(), 1u);
   EXPECT_EQ(a.roles[0].after, ControlRole::Active);
   EXPECT_EQ(a.roles[0].why, "the plant applies our commands (failover by ownership)");
+  // Decided before this sample's answer: the status published with it reports the one before
+  // (its commands_sent counts up to there).
+  EXPECT_EQ(a.roles[0].last_seq, 0u);
+  EXPECT_DOUBLE_EQ(a.roles[0].last_u, first.u);
+  EXPECT_EQ(f.session->lastSeq(), 1u);
   // Not named by any epoch and no one else ever had the loop: no claim, the priority decides.
   EXPECT_FALSE(f.session->ownership().claim().has_value());
 }

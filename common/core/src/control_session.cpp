@@ -111,6 +111,12 @@ ControlSession::ControlSession(SessionConfig config, std::unique_ptr<Controller>
   if (!controller_) throw ParameterError("ControlSession: no controller");
 }
 
+std::optional<RoleChange> ControlSession::onEpoch(uint32_t epoch, std::string_view named, std::string_view reason) {
+  auto c = ownership_.onEpoch(epoch, named, reason, last_seq_);
+  if (c) c->last_u = last_u_;
+  return c;
+}
+
 void ControlSession::reactivate() noexcept {
   if (!activated_) return;  // already due: keep the reason it is due for
   activated_ = false;
@@ -122,6 +128,7 @@ Answer ControlSession::faulted(Answer a, std::string why) {
   a.command = false;
   a.fault = why;
   a.roles.push_back(ownership_.fault(std::move(why), last_seq_));
+  a.roles.back().last_u = last_u_;
   return a;
 }
 
@@ -162,7 +169,10 @@ Answer ControlSession::onSample(const Sample& m) {
     // Bumpless by construction: continue from the input in force when someone else supplied it.
     controller_->align(m.u_applied);
   }
-  if (auto c = ownership_.onApplied(m, last_seq_)) a.roles.push_back(std::move(*c));
+  if (auto c = ownership_.onApplied(m, last_seq_)) {
+    c->last_u = last_u_;
+    a.roles.push_back(std::move(*c));
+  }
 
   double u = m.u_applied;
   try {

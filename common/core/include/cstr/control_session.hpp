@@ -63,7 +63,10 @@ struct RoleChange {
   ControlRole before = ControlRole::Standby;
   ControlRole after = ControlRole::Standby;
   std::string why;
-  uint64_t last_seq = 0;  // the last sample answered when it was set (events name it)
+  // The last sample answered, and its u, when it was set: the event and the status published
+  // with the change report these (a status's commands_sent counts commands up to last_seq).
+  uint64_t last_seq = 0;
+  double last_u = 0.0;
   [[nodiscard]] bool changed() const noexcept { return before != after; }
 };
 
@@ -173,9 +176,7 @@ class ControlSession {
   /// One sample: the only entry point of the control law's lifecycle.
   Answer onSample(const Sample& m);
   /// The supervisor's ActiveController for this loop (nullopt: stale epoch, ignored).
-  std::optional<RoleChange> onEpoch(uint32_t epoch, std::string_view named, std::string_view reason) {
-    return ownership_.onEpoch(epoch, named, reason, last_seq_);
-  }
+  std::optional<RoleChange> onEpoch(uint32_t epoch, std::string_view named, std::string_view reason);
   /// Live parameter change: the non-gain keys in the given order, then kp, ki, kd (the output
   /// stays continuous: Controller::setParameter). Returns (key, why) for each key the law
   /// refused; the others are applied.
