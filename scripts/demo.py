@@ -97,6 +97,13 @@ def cstrctl(svc, *args, timeout=10, check=True):
     return reply
 
 
+def all_alive(svc, *ids):
+    """True once the supervisor's status lists every one of `ids` as alive."""
+    body = cstrctl(svc, "status", check=False).get("body") or {}
+    alive = {c.get("id") for c in body.get("controllers", []) if c.get("alive")}
+    return set(ids) <= alive
+
+
 def wait_until(what, cond, timeout):
     end = time.monotonic() + timeout
     while time.monotonic() < end:
@@ -228,6 +235,10 @@ def run(step):
         time.sleep(1.0)
         svc.check_alive()
         wait_until("the supervisor to put pid in charge", lambda: active_of(svc) == "pid", 30)
+        # Every controller known to the supervisor before the scenario: with DDS Security each
+        # pair of participants authenticates first, which takes seconds on a busy host.
+        wait_until("the supervisor to know pid, hybrid and cascade", lambda: all_alive(svc, "pid", "hybrid", "cascade"),
+                   60)
         start_hmi(svc, args, out, bin_dir)
         hold(svc, 3, "steady state under the PID")
 
@@ -257,9 +268,7 @@ def run(step):
         step[0] = "restart of the hybrid"
         log("restart the hybrid (it comes back as standby)")
         svc.start("hybrid", "cstr-controller", *hybrid_args)
-        wait_until("the restarted hybrid to report alive", lambda: any(
-            c.get("id") == "hybrid" and c.get("alive") for c in
-            (cstrctl(svc, "status", check=False).get("body") or {}).get("controllers", [])), 20)
+        wait_until("the restarted hybrid to report alive", lambda: all_alive(svc, "hybrid"), 20)
         hold(svc, 3, "hybrid tracking in standby")
 
         step[0] = "swap to the restarted hybrid"

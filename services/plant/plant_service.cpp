@@ -66,6 +66,8 @@ struct PlantService::Loop {
   // Metrics (docs/operations.md): series looked up once, one atomic add per sample.
   prometheus::Counter& samples_total;
   prometheus::Counter& failsafe_total;
+  prometheus::Counter& not_entitled_total;  // commands from writers the epoch does not entitle
+  prometheus::Counter& slew_limited_total;
   tooling::StateGauge mode_gauge;  // states in PlantMode order: normal, failsafe, starting
 
   Loop(std::string loop_id, const PlantConfig& c)
@@ -81,6 +83,13 @@ struct PlantService::Loop {
                                                    {{"loop", id}})),
         failsafe_total(tooling::telemetry().counter("cstr_plant_failsafe_samples_total",
                                                     "Samples the plant held its fail-safe input", {{"loop", id}})),
+        not_entitled_total(tooling::telemetry().counter(
+            "cstr_plant_commands_not_entitled_total",
+            "Commands ignored: their writer's strength or certificate is not what the supervisor's epoch entitles",
+            {{"loop", id}})),
+        slew_limited_total(tooling::telemetry().counter("cstr_plant_slew_limited_samples_total",
+                                                        "Samples whose change of D the slew limit clipped",
+                                                        {{"loop", id}})),
         mode_gauge(tooling::telemetry().gaugeFamily("cstr_plant_mode", "The plant's mode of the loop (1 = current)"),
                    {{"loop", id}}, {"normal", "failsafe", "starting"}, "mode", cstr::msg::PLANT_STARTING) {
     msg.loop_id(id);
@@ -193,6 +202,7 @@ void PlantService::refuse(Loop* l, const std::string& loop_id, CommandVerdict v,
 
 void PlantService::notEntitled(Loop& l, const cstr::msg::Command& c, const CommandWriter& w, const OfferVerdict& v) {
   ++counters_.not_entitled;
+  l.not_entitled_total.Increment();
   if (!v.alarm) return;  // may resolve itself in the next samples (PlantArbiter::kQuietSamples)
   const std::string code = "command.refused." + std::string(toString(v.entitlement));
   auto& [last, count] = l.refusal_rate[code];
@@ -327,6 +337,7 @@ double PlantService::slewLimited(Loop& l, double u) {
   const double limited = SlewLimit{config_.max_slew}.apply(u, l.u_applied);
   if (limited == u) return u;
   ++counters_.slew_limited;
+  l.slew_limited_total.Increment();
   auto& [last, count] = l.refusal_rate["command.slew_limited"];
   ++count;
   if (const auto now = Clock::now(); now - last >= std::chrono::seconds(1)) {
