@@ -32,18 +32,10 @@ void csvText(std::ostream& out, std::string_view v) {
 }
 }  // namespace
 
-uint64_t exportCsv(const ExportOptions& o, std::ostream& out) {
+void readRows(const ExportOptions& o, const std::function<void(const Statement&)>& row) {
   const auto& s = spec(o.table);
   const std::string tcol(timeColumn(o.table));
-  const int ncols = static_cast<int>(s.columns.size());
-  const int tindex = columnIndex(o.table, tcol) + 1;  // in selectSql(): rid first
-  out << (s.dds_sample ? "src_utc" : "time_utc") << ",rid";
-  for (const auto& c : s.columns) out << ',' << c.name;
-  if (o.with_hash) out << ",hash";
-  out << '\n';
-  uint64_t rows = 0;
-  char num[40];
-  for (const auto& f : o.files) (void)Database::openExisting(f, false, true);  // all intact, before a line is written
+  for (const auto& f : o.files) (void)Database::openExisting(f, false, o.check_integrity);  // all intact, before a row is read
   for (const auto& f : o.files) {
     Database db = Database::openExisting(f, false);
     std::string sql = selectSql(o.table) + " WHERE " + tcol + " >= ?1 AND " + tcol + " <= ?2";
@@ -58,26 +50,40 @@ uint64_t exportCsv(const ExportOptions& o, std::ostream& out) {
     st.bind(2, o.window.to_ns);
     int i = 3;
     for (const auto& l : o.loops) st.bind(i++, std::string_view(l));
-    while (st.step()) {
-      out << isoUtc(st.i64(tindex));
-      for (int c = 0; c <= ncols; ++c) {
-        out << ',';
-        switch (st.columnType(c)) {
-          case SQLITE_INTEGER: out << st.i64(c); break;
-          case SQLITE_FLOAT:
-            std::snprintf(num, sizeof num, "%.17g", st.real(c));
-            out << num;
-            break;
-          case SQLITE_TEXT: csvText(out, st.text(c)); break;
-          case SQLITE_BLOB: out << toHex(st.blob(c)); break;
-          default: break;  // NULL: empty field
-        }
-      }
-      if (o.with_hash) out << ',' << toHex(st.blob(ncols + 1));
-      out << '\n';
-      ++rows;
-    }
+    while (st.step()) row(st);
   }
+}
+
+uint64_t exportCsv(const ExportOptions& o, std::ostream& out) {
+  const auto& s = spec(o.table);
+  const std::string tcol(timeColumn(o.table));
+  const int ncols = static_cast<int>(s.columns.size());
+  const int tindex = columnIndex(o.table, tcol) + 1;  // in selectSql(): rid first
+  out << (s.dds_sample ? "src_utc" : "time_utc") << ",rid";
+  for (const auto& c : s.columns) out << ',' << c.name;
+  if (o.with_hash) out << ",hash";
+  out << '\n';
+  uint64_t rows = 0;
+  char num[40];
+  readRows(o, [&](const Statement& st) {
+    out << isoUtc(st.i64(tindex));
+    for (int c = 0; c <= ncols; ++c) {
+      out << ',';
+      switch (st.columnType(c)) {
+        case SQLITE_INTEGER: out << st.i64(c); break;
+        case SQLITE_FLOAT:
+          std::snprintf(num, sizeof num, "%.17g", st.real(c));
+          out << num;
+          break;
+        case SQLITE_TEXT: csvText(out, st.text(c)); break;
+        case SQLITE_BLOB: out << toHex(st.blob(c)); break;
+        default: break;  // NULL: empty field
+      }
+    }
+    if (o.with_hash) out << ',' << toHex(st.blob(ncols + 1));
+    out << '\n';
+    ++rows;
+  });
   return rows;
 }
 

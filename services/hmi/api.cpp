@@ -13,12 +13,7 @@
 
 namespace cstr::hmi {
 
-namespace {
-
-using json = nlohmann::json;
-
-/// Text from a client, made safe to echo: printable ASCII, at most `max` characters.
-std::string printable(const std::string& text, std::size_t max = 64) {
+std::string printable(const std::string& text, std::size_t max) {
   std::string out;
   for (const char c : text) {
     if (out.size() >= max) return out + "...";
@@ -26,6 +21,10 @@ std::string printable(const std::string& text, std::size_t max = 64) {
   }
   return out;
 }
+
+namespace {
+
+using json = nlohmann::json;
 
 std::string number(double v) {
   char buf[32];
@@ -206,6 +205,8 @@ std::variant<Admitted, Answer> Api::admit(const HttpRequest& r) const {
       a.route.kind = RouteKind::Status;
     } else if (n == 5 && parts[4] == "trend") {
       a.route.kind = RouteKind::Trend;
+    } else if (n == 5 && parts[4] == "history") {
+      a.route.kind = RouteKind::History;
     } else if (n == 5 && parts[4] == "alarms") {
       a.route.kind = RouteKind::Alarms;
     } else if (n == 5 && parts[4] == "events") {
@@ -226,7 +227,7 @@ std::variant<Admitted, Answer> Api::admit(const HttpRequest& r) const {
       a.route.alarm = parts[5];
     } else {
       return errorAnswer(404, "no such resource '" + printable(p) +
-                                  "'; under a loop: alarms, events, trend, live, swap, setpoint, disturbance, alarms/{alarm}/ack");
+                                  "'; under a loop: alarms, events, trend, history, live, swap, setpoint, disturbance, alarms/{alarm}/ack");
     }
   }
 

@@ -34,10 +34,13 @@ struct Answer {
   bool www_authenticate = false;  // 401: tell the client the scheme (Bearer)
 };
 
+/// Text from a client, made safe to echo: printable ASCII, at most `max` characters.
+std::string printable(const std::string& text, std::size_t max = 64);
+
 /// An error answer: {"ok": false, "status": N, "error": message}.
 Answer errorAnswer(int status, const std::string& message);
 
-enum class RouteKind { File, Loops, Status, Alarms, Events, Trend, Live, Swap, Setpoint, Disturbance, Ack };
+enum class RouteKind { File, Loops, Status, Alarms, Events, Trend, History, Live, Swap, Setpoint, Disturbance, Ack };
 
 struct Route {
   RouteKind kind = RouteKind::File;

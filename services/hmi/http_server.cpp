@@ -168,6 +168,20 @@ int HttpServer::handle(mg_connection* conn) {
                                               : jsonAnswer(200, service_.trend(route.loop, std::get<double>(q)));
       break;
     }
+    case RouteKind::History: {
+      if (options_.history == nullptr) {
+        out = errorAnswer(404, "no historian database: start cstr-hmi with --historian-db FILE for the review view");
+        break;
+      }
+      const auto q = parseHistoryQuery(r.query);
+      if (const auto* a = std::get_if<Answer>(&q)) {
+        out = *a;
+        break;
+      }
+      auto res = options_.history->read(route.loop, std::get<HistoryQuery>(q));
+      out = std::holds_alternative<Answer>(res) ? std::get<Answer>(res) : jsonAnswer(200, std::get<nlohmann::json>(res));
+      break;
+    }
     case RouteKind::Live: {
       const auto q = Api::parseLiveQuery(r.query);
       if (std::holds_alternative<Answer>(q)) {

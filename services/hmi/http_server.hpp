@@ -6,6 +6,7 @@
 
 #include "api.hpp"
 #include "hmi_service.hpp"
+#include "history.hpp"
 
 struct mg_context;
 struct mg_connection;
@@ -17,6 +18,7 @@ struct HttpOptions {
   int port = 8080;            // 0: any free port (the one chosen is port())
   std::string web_root;       // services/hmi/web
   int threads = 64;           // each live client holds one
+  const History* history = nullptr;  // --historian-db; none: /history answers 404
 };
 
 class HttpServer {

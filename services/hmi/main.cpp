@@ -3,6 +3,7 @@
 #include <sys/stat.h>
 
 #include <iostream>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -11,6 +12,7 @@
 #include "cstr/tooling/service.hpp"
 #include "cstr/validation.hpp"
 #include "hmi_service.hpp"
+#include "history.hpp"
 #include "http_server.hpp"
 #include "users.hpp"
 
@@ -25,6 +27,7 @@ int main(int argc, char** argv) {
   std::string web_root = CSTR_HMI_WEB_ROOT;
   double request_timeout_s = 5.0;
   int threads = 64;
+  std::string historian_db;
   app.add_option("--listen", listen, "ADDR:PORT to serve on (port 0: any free one, printed at start)")
       ->capture_default_str();
   app.add_option("--users", users_file, "File of users, one per line: name role sha256-of-token (role viewer|operator)")
@@ -37,6 +40,8 @@ int main(int argc, char** argv) {
   app.add_option("--threads", threads, "HTTP worker threads (each live view holds one)")
       ->check(CLI::Range(4, 1024))
       ->capture_default_str();
+  app.add_option("--historian-db", historian_db,
+                 "cstr-historian database FILE (opened read-only) for the review view, /api/v1/loops/{id}/history");
 
   return cstr::tooling::runMain(app, argc, argv, [&]() -> int {
     cstr::tooling::setupLogging("cstr-hmi", so.log_level);
@@ -59,6 +64,10 @@ int main(int argc, char** argv) {
     auto users = cstr::hmi::UserTable::load(users_file);
     if (users.size() == 0) throw cstr::ParameterError("--users = '" + users_file + "' lists no user");
 
+    // Checked before any participant starts, so a wrong path fails fast with exit 2.
+    std::optional<cstr::hmi::History> history;
+    if (!historian_db.empty()) history.emplace(historian_db);
+
     cstr::hmi::Policy policy;
     policy.allowed_hosts = address.hostNames();
     const cstr::hmi::Api api(std::move(users), config.loops, policy);
@@ -69,6 +78,7 @@ int main(int argc, char** argv) {
     http.port = address.port;
     http.web_root = web_root;
     http.threads = threads;
+    http.history = history ? &*history : nullptr;
     cstr::hmi::HttpServer server(api, service, http);
     // On stdout, one line, so scripts (demo, tests) can find the port chosen for --listen ...:0.
     std::cout << "cstr-hmi: serving " << server.url() << " for loop(s) " << loops << std::endl;

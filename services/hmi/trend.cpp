@@ -49,6 +49,11 @@ nlohmann::json Trend::window(double seconds, std::size_t max) const {
   return columns(from, points_.end(), max == 0 || n <= max ? 1 : (n + max - 1) / max);
 }
 
+nlohmann::json Trend::thinned(const std::deque<TrendPoint>& points, std::size_t max) {
+  const auto n = points.size();
+  return columns(points.begin(), points.end(), max == 0 || n <= max ? 1 : (n + max - 1) / max);
+}
+
 nlohmann::json Trend::after(uint64_t after, uint64_t* last, std::size_t max) const {
   auto from = std::upper_bound(points_.begin(), points_.end(), after,
                                [](uint64_t s, const TrendPoint& p) { return s < p.seq; });

@@ -33,6 +33,9 @@ class Trend {
   /// Bumped on every restart of the trend, so a live client knows to start over.
   [[nodiscard]] uint64_t generation() const noexcept { return generation_; }
   [[nodiscard]] std::size_t size() const noexcept { return points_.size(); }
+  /// All of `points` as columns, every k-th so that at most `max` (+ the newest) are sent; the
+  /// historian review (history.hpp) draws through the same shape.
+  [[nodiscard]] static nlohmann::json thinned(const std::deque<TrendPoint>& points, std::size_t max);
 
  private:
   /// Column-wise JSON ({"t": [...], "c_b": [...], ...}): what uPlot draws from, and compact.

@@ -1,13 +1,15 @@
 # cstr-hmi (docs/hmi.md): its HTTP decisions as unit tests, its API and its page against real
 # services on a private domain.
 add_executable(cstr_hmi_tests test_hmi_api.cpp)
-target_link_libraries(cstr_hmi_tests PRIVATE cstr_hmi_core GTest::gtest_main cstr_warnings)
+target_link_libraries(cstr_hmi_tests PRIVATE cstr_hmi_core cstr_historian_core GTest::gtest_main cstr_warnings)
 gtest_discover_tests(cstr_hmi_tests PROPERTIES LABELS unit)
 
 # The API with real processes on a private domain: 401/403/422 and bad input (api_test.py).
 add_test(NAME hmi.api COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/api_test.py ${CMAKE_BINARY_DIR}/bin)
+# The review view: a live run recorded by cstr-historian, read back through --historian-db.
+add_test(NAME hmi.history COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/history_test.py ${CMAKE_BINARY_DIR}/bin)
 # The page in Debian's chromium (puppeteer-core from tests/hmi/package-lock.json); the screenshot
 # of docs/hmi.md (docs/figures/hmi.png) is a copy of test-out/hmi/hmi.png from this run. Skipped (77) without chromium or puppeteer-core.
 add_test(NAME hmi.browser COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/browser_test.py ${CMAKE_BINARY_DIR}/bin
                                   ${CMAKE_BINARY_DIR}/test-out/hmi/hmi.png)
-set_tests_properties(hmi.api hmi.browser PROPERTIES LABELS "hmi;integration" TIMEOUT 300 SKIP_RETURN_CODE 77)
+set_tests_properties(hmi.api hmi.history hmi.browser PROPERTIES LABELS "hmi;integration" TIMEOUT 300 SKIP_RETURN_CODE 77)

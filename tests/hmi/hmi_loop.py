@@ -46,18 +46,7 @@ class Loop:
         self._start("cstr-controller", "--id", "hybrid", "--algorithm", "hybrid", "--priority", "5",
                     "--set", "switching=sat", "--set", "phi=0.5", "--log-level", "warn")
         self._start("cstr-supervisor", "--initial-controller", "pid", "--log-level", "warn")
-        self.hmi = self._start("cstr-hmi", "--listen", "127.0.0.1:0", "--users", str(self.users))
-        log = self.tmp / f"cstr-hmi-{len(self.procs) - 1}.log"
-        deadline = time.monotonic() + 30
-        while time.monotonic() < deadline and self.port is None:
-            m = re.search(r"serving http://127\.0\.0\.1:(\d+)/", log.read_text())
-            if m:
-                self.port = int(m.group(1))
-            elif self.hmi.poll() is not None:
-                raise RuntimeError("cstr-hmi exited: " + log.read_text())
-            time.sleep(0.05)
-        if self.port is None:
-            raise RuntimeError("cstr-hmi did not say where it serves: " + log.read_text())
+        self.hmi, self.port = self.start_hmi()
         # Ready when the supervisor's status shows the pid applied by the plant.
         deadline = time.monotonic() + 45
         while time.monotonic() < deadline:
@@ -67,6 +56,20 @@ class Loop:
                 return self
             time.sleep(0.2)
         raise RuntimeError(f"the loop did not come up through cstr-hmi: {s} {body}")
+
+    def start_hmi(self, *args):
+        """One more cstr-hmi on the loop's domain (extra args, e.g. --historian-db); (process, port)."""
+        p = self._start("cstr-hmi", "--listen", "127.0.0.1:0", "--users", str(self.users), *args)
+        log = self.tmp / f"cstr-hmi-{len(self.procs) - 1}.log"
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            m = re.search(r"serving http://127\.0\.0\.1:(\d+)/", log.read_text())
+            if m:
+                return p, int(m.group(1))
+            if p.poll() is not None:
+                raise RuntimeError("cstr-hmi exited: " + log.read_text())
+            time.sleep(0.05)
+        raise RuntimeError("cstr-hmi did not say where it serves: " + log.read_text())
 
     def __exit__(self, *exc):
         for p, log in reversed(self.procs):
@@ -89,10 +92,11 @@ class Loop:
     def url(self):
         return f"http://127.0.0.1:{self.port}/"
 
-    def request(self, method, path, body=None, token="operator", headers=None, raw_body=None, timeout=20):
-        """One request; returns (status, parsed JSON or text)."""
-        c = http.client.HTTPConnection("127.0.0.1", self.port, timeout=timeout)
-        h = {"Host": f"127.0.0.1:{self.port}"}
+    def request(self, method, path, body=None, token="operator", headers=None, raw_body=None, timeout=20, port=None):
+        """One request (to the loop's cstr-hmi, or the one on `port`); returns (status, parsed JSON or text)."""
+        port = port or self.port
+        c = http.client.HTTPConnection("127.0.0.1", port, timeout=timeout)
+        h = {"Host": f"127.0.0.1:{port}"}
         if token == "operator":
             h["Authorization"] = "Bearer " + self.operator_token
         elif token == "viewer":

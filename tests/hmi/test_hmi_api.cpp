@@ -1,10 +1,16 @@
-// The HTTP decisions of cstr-hmi (services/hmi/api.*, users.*, trend.*), without civetweb or DDS.
+// The HTTP decisions of cstr-hmi (services/hmi/api.*, users.*, trend.*, history.*), without civetweb or DDS.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <filesystem>
 #include <nlohmann/json.hpp>
 
 #include "api.hpp"
 #include "cstr/validation.hpp"
+#include "history.hpp"
+#include "store.hpp"
+#include "time_window.hpp"
 #include "trend.hpp"
 #include "users.hpp"
 
@@ -126,6 +132,7 @@ TEST(HmiApi, RoutesOfALoop) {
   EXPECT_EQ(kind(get("/api/v1/loops/R2")), RouteKind::Status);
   EXPECT_EQ(kind(get("/api/v1/loops/R1/trend")), RouteKind::Trend);
   EXPECT_EQ(kind(get("/api/v1/loops/R1/live")), RouteKind::Live);
+  EXPECT_EQ(kind(get("/api/v1/loops/R1/history")), RouteKind::History);
   EXPECT_EQ(kind(get("/api/v1/loops/R1/alarms")), RouteKind::Alarms);
   EXPECT_EQ(kind(get("/api/v1/loops/R1/events")), RouteKind::Events);
   EXPECT_EQ(kind(post("/api/v1/loops/R1/swap")), RouteKind::Swap);
@@ -291,6 +298,116 @@ TEST(HmiTrend, LongWindowsAreThinnedKeepingTheNewestAndModeChanges) {
   const auto& seq = w["seq"];
   EXPECT_NE(std::find(seq.begin(), seq.end(), 5001), seq.end());
   EXPECT_NE(std::find(seq.begin(), seq.end(), 5002), seq.end());
+}
+
+
+TEST(HmiHistory, DecimatorKeepsEvenlySpacedSamplesInBoundedMemory) {
+  EvenDecimator d(10);
+  for (uint64_t k = 1; k <= 1000; ++k) {
+    TrendPoint p;
+    p.seq = k;
+    d.add(p);
+  }
+  const auto pts = d.points();
+  EXPECT_EQ(d.seen(), 1000u);
+  ASSERT_LE(pts.size(), 21u);
+  ASSERT_GE(pts.size(), 10u);
+  EXPECT_EQ(pts.front().seq, 1u);
+  EXPECT_EQ(pts.back().seq, 1000u);  // the newest, always
+  for (std::size_t i = 1; i + 1 < pts.size(); ++i) EXPECT_EQ(pts[i].seq - pts[i - 1].seq, d.stride());
+  EvenDecimator few(10);
+  for (uint64_t k = 1; k <= 5; ++k) {
+    TrendPoint p;
+    p.seq = k;
+    few.add(p);
+  }
+  EXPECT_EQ(few.points().size(), 5u);
+  EXPECT_EQ(few.stride(), 1u);
+}
+
+TEST(HmiHistory, QueryIsDecodedAndUnknownParametersAre400) {
+  const auto q = std::get<HistoryQuery>(parseHistoryQuery("from=%2B1.5&to=2026-12-14T06%3A19%3A00Z"));
+  EXPECT_EQ(q.from, "+1.5");
+  EXPECT_EQ(q.to, "2026-12-14T06:19:00Z");
+  EXPECT_TRUE(std::get<HistoryQuery>(parseHistoryQuery("")).from.empty());
+  const auto bad = std::get<Answer>(parseHistoryQuery("from=1&seconds=3"));
+  EXPECT_EQ(bad.status, 400);
+  EXPECT_NE(bad.body.find("allowed: from, to"), std::string::npos);
+}
+
+namespace hist = cstr::historian;
+
+/// A historian file with `n` measurements of loop R1 (1 per 10 ms from t0) and 3 of loop R2.
+std::string recordFile(int n, int64_t t0) {
+  const auto path = (std::filesystem::temp_directory_path() / ("cstr-hmi-history-" + std::to_string(getpid()) + ".db")).string();
+  std::filesystem::remove(path);
+  hist::StoreOptions o;
+  o.path = path;
+  hist::Store store(o, hist::SessionInfo{});
+  const int64_t writer = store.writer("01.0f.00.00", "cstr/measurement", t0);
+  auto add = [&](const std::string& loop, int k) {
+    const int64_t t = t0 + int64_t{k} * 10'000'000;
+    store.row(hist::Table::Measurement)
+        .i(store.session()).i(t).i(t).i(writer).i(k).t(loop)
+        .i(k).r(0.01 * k / 60.0).i(t).r(2.0 + k * 1e-4).r(1.0 + k * 1e-3).r(10.0).r(1.1)
+        .r(0.5 + k * 1e-5).t(k < 100 ? "" : "pid").i(k).t(k < 100 ? "STARTING" : "NORMAL")
+        .finish();
+  };
+  for (int k = 1; k <= n; ++k) add("R1", k);
+  for (int k = 1; k <= 3; ++k) add("R2", k);
+  store.close("test");
+  return path;
+}
+
+TEST(HmiHistory, ReadsTheLoopsRowsOverAWindowAndThinsThem) {
+  const int64_t t0 = 1'765'000'000'000'000'000;  // 2025-12-06
+  const auto path = recordFile(2000, t0);
+  const History h(path);
+  // The whole recording, under the cap: every row, values as stored.
+  auto all = std::get<nlohmann::json>(h.read("R1", {}, 5000));
+  EXPECT_EQ(all["samples"], 2000);
+  ASSERT_EQ(all["t"].size(), 2000u);
+  EXPECT_FALSE(all["decimated"].get<bool>());
+  EXPECT_EQ(all["seq"][0], 1);
+  EXPECT_DOUBLE_EQ(all["c_b"][1499].get<double>(), 1.0 + 1500 * 1e-3);
+  EXPECT_DOUBLE_EQ(all["d"][1499].get<double>(), 0.5 + 1500 * 1e-5);
+  EXPECT_EQ(all["mode"][0], "starting");
+  EXPECT_EQ(all["mode"][1999], "normal");
+  EXPECT_EQ(all["applied"][1999], "pid");
+  EXPECT_NEAR(all["t"][0].get<double>(), static_cast<double>(t0 + 10'000'000) / 1e9, 1e-6);
+  // A window of offsets: +5 s .. -5 s of the 20 s recorded leaves samples 500..1500.
+  auto mid = std::get<nlohmann::json>(h.read("R1", {"+4.99", "-5"}, 5000));
+  EXPECT_EQ(mid["samples"], 1001);
+  EXPECT_EQ(mid["seq"][0], 500);
+  EXPECT_EQ(mid["seq"].back(), 1500);
+  // ISO instants, the other loop's rows never mixed in.
+  EXPECT_EQ(std::get<nlohmann::json>(h.read("R2", {hist::isoUtc(t0), ""}, 5000))["samples"], 3);
+  // Over the cap: at most max (+ the newest), evenly spaced, said so.
+  auto thin = std::get<nlohmann::json>(h.read("R1", {}, 100));
+  EXPECT_EQ(thin["samples"], 2000);
+  EXPECT_LE(thin["t"].size(), 101u);
+  EXPECT_GE(thin["t"].size(), 50u);
+  EXPECT_TRUE(thin["decimated"].get<bool>());
+  EXPECT_EQ(thin["seq"].back(), 2000);
+  // Bad windows name the field and what is allowed.
+  const auto bad_from = std::get<Answer>(h.read("R1", {"yesterday", ""}));
+  EXPECT_EQ(bad_from.status, 400);
+  EXPECT_NE(bad_from.body.find("from: time 'yesterday' is not understood; allowed:"), std::string::npos);
+  const auto bad_to = std::get<Answer>(h.read("R1", {"", "+1e12"}));
+  EXPECT_NE(bad_to.body.find("to: time '+1e12'"), std::string::npos);
+  const auto reversed = std::get<Answer>(h.read("R1", {"-1", "+1"}));
+  EXPECT_EQ(reversed.status, 400);
+  EXPECT_NE(reversed.body.find("is after to"), std::string::npos);
+  std::filesystem::remove(path);
+}
+
+TEST(HmiHistory, ABadPathNamesTheOption) {
+  try {
+    const History h("/nonexistent/cstr.db");
+    FAIL() << "no error";
+  } catch (const ParameterError& e) {
+    EXPECT_NE(std::string(e.what()).find("--historian-db = '/nonexistent/cstr.db'"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

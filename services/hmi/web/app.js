@@ -16,6 +16,7 @@ const hmi = {
   live: null,
   dirty: false,
   redraws: 0,  // trend redraws so far (the browser test counts them per second)
+  review: { t: [], seq: [], c_b: [], setpoint: [], d: [], c_af: [], mode: [] },  // from /history
 };
 window.hmi = hmi;
 
@@ -69,10 +70,9 @@ $('logout').addEventListener('click', () => {
 
 // --- trends -----------------------------------------------------------------------------------
 
-function shadeFailsafe(u) {
+function shadeFailsafe(u, d = hmi.data, marks = hmi.marks) {
   // Fail-safe periods as bands behind the curves, and operator/supervisor changes as marks.
   const { ctx } = u;
-  const d = hmi.data;
   const top = u.bbox.top;
   const height = u.bbox.height;
   ctx.save();
@@ -92,7 +92,7 @@ function shadeFailsafe(u) {
   ctx.fillStyle = 'rgba(60, 60, 160, 0.9)';
   ctx.font = '10px sans-serif';
   ctx.setLineDash([4, 3]);
-  for (const m of hmi.marks) {
+  for (const m of marks) {
     if (d.t.length === 0 || m.t < d.t[0]) continue;
     const x = u.valToPos(m.t, 'x', true);
     ctx.beginPath();
@@ -106,11 +106,12 @@ function shadeFailsafe(u) {
 
 const plots = {};
 
-function makePlot(el, label, series) {
+// The review charts draw the same way from hmi.review (without the live marks).
+function makePlot(el, label, series, shade = (u) => shadeFailsafe(u)) {
   const width = Math.max(500, el.parentElement.clientWidth - 20);
   return new uPlot({
     width,
-    height: el.id === 'trend-cb' ? 240 : 140,
+    height: el.id === 'trend-cb' || el.id === 'review-cb' ? 240 : 140,
     title: label,
     // Tight around the data (not from 0): a step of a few percent must be visible.
     scales: {
@@ -120,7 +121,7 @@ function makePlot(el, label, series) {
     series: [{}, ...series],
     axes: [{}, { size: 60 }],
     legend: { live: false },
-    hooks: { drawClear: [shadeFailsafe] },
+    hooks: { drawClear: [shade] },
   }, [[], ...series.map(() => [])], el);
 }
 
@@ -131,7 +132,37 @@ function buildPlots() {
   ]);
   plots.d = makePlot($('trend-d'), 'D, dilution rate [1/min]', [{ label: 'D', stroke: '#2e7d32' }]);
   plots.caf = makePlot($('trend-caf'), 'C_Af, feed [mol/L]', [{ label: 'C_Af', stroke: '#6a1b9a' }]);
+  const shadeReview = (u) => shadeFailsafe(u, hmi.review, []);
+  plots.reviewCb = makePlot($('review-cb'), 'Review: C_B and setpoint [mol/L]', [
+    { label: 'C_B', stroke: '#1565c0', width: 2 },
+    { label: 'setpoint', stroke: '#ef6c00', dash: [6, 4] },
+  ], shadeReview);
+  plots.reviewD = makePlot($('review-d'), 'Review: D, dilution rate [1/min]', [{ label: 'D', stroke: '#2e7d32' }], shadeReview);
 }
+
+async function loadReview() {
+  const q = new URLSearchParams();
+  if ($('review-from').value.trim()) q.set('from', $('review-from').value.trim());
+  if ($('review-to').value.trim()) q.set('to', $('review-to').value.trim());
+  const { status, body } = await api(`/loops/${hmi.loop}/history?${q}`);
+  const out = $('review-result');
+  if (status !== 200) {
+    out.className = 'error';
+    text(out, body.error || `HTTP ${status}`);
+    return;
+  }
+  for (const key of Object.keys(hmi.review)) hmi.review[key] = body[key] || [];
+  plots.reviewCb.setData([body.t, body.c_b, body.setpoint]);
+  plots.reviewD.setData([body.t, body.d]);
+  out.className = 'ok';
+  text(out, `${body.from} .. ${body.to}: ${body.samples} samples` +
+    (body.decimated ? `, ${body.points} drawn (evenly thinned to at most ${body.max_points})` : ''));
+}
+
+$('review-form').addEventListener('submit', (ev) => {
+  ev.preventDefault();
+  loadReview().catch((e) => { if (e instanceof Unauthorized) askToken(e.message); else text($('review-result'), e.message); });
+});
 
 function trimWindow() {
   const d = hmi.data;
