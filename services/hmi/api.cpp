@@ -317,9 +317,8 @@ std::variant<SupervisorRequest, Answer> Api::parseAction(const Route& route, con
   return s;
 }
 
-std::variant<double, Answer> Api::parseTrendQuery(const std::string& query) {
-  const std::string range = "[" + shortNumber(kMinTrendSeconds) + ", " + shortNumber(kMaxTrendSeconds) + "]";
-  double seconds = 60.0;
+std::vector<std::pair<std::string, std::string>> queryPairs(const std::string& query) {
+  std::vector<std::pair<std::string, std::string>> out;
   std::size_t i = 0;
   while (i < query.size()) {
     auto j = query.find('&', i);
@@ -328,9 +327,16 @@ std::variant<double, Answer> Api::parseTrendQuery(const std::string& query) {
     i = j + 1;
     if (kv.empty()) continue;
     const auto eq = kv.find('=');
-    const std::string key = kv.substr(0, eq);
+    out.emplace_back(kv.substr(0, eq), eq == std::string::npos ? "" : kv.substr(eq + 1));
+  }
+  return out;
+}
+
+std::variant<double, Answer> Api::parseTrendQuery(const std::string& query) {
+  const std::string range = "[" + shortNumber(kMinTrendSeconds) + ", " + shortNumber(kMaxTrendSeconds) + "]";
+  double seconds = 60.0;
+  for (const auto& [key, value] : queryPairs(query)) {
     if (key != "seconds") return errorAnswer(400, "query parameter '" + printable(key) + "' is unknown; allowed: seconds");
-    const std::string value = eq == std::string::npos ? "" : kv.substr(eq + 1);
     char* end = nullptr;
     const double v = std::strtod(value.c_str(), &end);
     if (value.empty() || end != value.c_str() + value.size() || !std::isfinite(v))

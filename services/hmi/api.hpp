@@ -6,6 +6,7 @@
 #include <optional>
 #include <variant>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "users.hpp"
@@ -36,6 +37,9 @@ struct Answer {
 
 /// Text from a client, made safe to echo: printable ASCII, at most `max` characters.
 std::string printable(const std::string& text, std::size_t max = 64);
+
+/// The `key=value` pairs of a query in order, empty pairs skipped, values still URL-encoded.
+std::vector<std::pair<std::string, std::string>> queryPairs(const std::string& query);
 
 /// An error answer: {"ok": false, "status": N, "error": message}.
 Answer errorAnswer(int status, const std::string& message);

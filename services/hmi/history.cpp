@@ -64,20 +64,11 @@ int modeOf(std::string_view text) { return text == "FAILSAFE" ? 1 : text == "STA
 
 std::variant<HistoryQuery, Answer> parseHistoryQuery(const std::string& query) {
   HistoryQuery q;
-  std::size_t i = 0;
-  while (i < query.size()) {
-    auto j = query.find('&', i);
-    if (j == std::string::npos) j = query.size();
-    const std::string kv = query.substr(i, j - i);
-    i = j + 1;
-    if (kv.empty()) continue;
-    const auto eq = kv.find('=');
-    const std::string key = kv.substr(0, eq);
-    const std::string value = eq == std::string::npos ? "" : urlDecode(kv.substr(eq + 1));
+  for (const auto& [key, raw] : queryPairs(query)) {
     if (key == "from") {
-      q.from = value;
+      q.from = urlDecode(raw);
     } else if (key == "to") {
-      q.to = value;
+      q.to = urlDecode(raw);
     } else {
       return errorAnswer(400, "query parameter '" + printable(key) + "' is unknown; allowed: from, to");
     }

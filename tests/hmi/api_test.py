@@ -13,16 +13,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
-from hmi_loop import Loop  # noqa: E402
-
-failures = []
-
-
-def check(name, ok, detail=""):
-    print(("ok    " if ok else "FAIL  ") + name)
-    if not ok:
-        failures.append(name)
-        print("      " + str(detail)[:1500])
+from hmi_loop import Loop, check, failures  # noqa: E402
 
 
 def expect(loop, name, method, path, status, error=None, **kw):

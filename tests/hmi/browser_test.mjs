@@ -1,11 +1,12 @@
 // The cstr-hmi page in headless chromium: loads without console errors, the trend's newest point
 // advances, Swap puts the hybrid in charge (checked with cstrctl over DDS, not through the page),
 // an unreachable setpoint shows the supervisor's refusal, a viewer's Swap is refused and changes
-// nothing, and the operator's action is in the page's event log with the user's name.
+// nothing, and the operator's action is in the page's event log with the user's name. The review
+// panel of a cstr-hmi started with --historian-db draws the recorded samples.
 import { execFileSync } from 'node:child_process';
 import puppeteer from 'puppeteer-core';
 
-const { HMI_URL, OPERATOR_TOKEN, VIEWER_TOKEN, CSTRCTL, DOMAIN, CHROMIUM, SCREENSHOT } = process.env;
+const { HMI_URL, REVIEW_URL, OPERATOR_TOKEN, VIEWER_TOKEN, CSTRCTL, DOMAIN, CHROMIUM, SCREENSHOT } = process.env;
 const failures = [];
 function check(name, ok, detail = '') {
   console.log((ok ? 'ok    ' : 'FAIL  ') + name + (ok ? '' : '\n      ' + String(detail).slice(0, 1500)));
@@ -18,11 +19,11 @@ function status() {
   return JSON.parse(out).body;
 }
 
-async function signIn(page, token, errors) {
+async function signIn(page, token, errors, url = HMI_URL) {
   page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
   page.on('pageerror', (e) => errors.push(String(e)));
   await page.setViewport({ width: 1600, height: 1000 });
-  await page.goto(HMI_URL, { waitUntil: 'load' });
+  await page.goto(url, { waitUntil: 'load' });
   await page.waitForSelector('#login[open]', { timeout: 10000 });
   await page.type('#token', token);
   await page.click('#login-form button[type=submit]');
@@ -122,6 +123,27 @@ try {
   check('a viewer\'s Swap changes nothing (cstrctl status over DDS)',
     afterViewer.active.id === 'hybrid' && afterViewer.plant.applied_controller === 'hybrid', JSON.stringify(afterViewer.active));
   await viewerContext.close();
+
+  // The review panel: Load draws the recorded samples (the reply's count) into its chart.
+  const rpage = await browser.newPage();
+  const rerrors = [];
+  await signIn(rpage, OPERATOR_TOKEN, rerrors, REVIEW_URL);
+  await rpage.type('#review-from', '+0.5');
+  await rpage.click('#review-form button');
+  await rpage.waitForFunction(() => /samples/.test(document.getElementById('review-result').textContent), { timeout: 10000 })
+    .catch(() => {});
+  const review = await rpage.evaluate(() => ({ n: window.hmi.review.t.length, c_b: window.hmi.review.c_b.slice(-1)[0],
+    text: document.getElementById('review-result').textContent }));
+  const m = review.text.match(/: (\d+) samples/);
+  check('the review panel draws the recorded samples from --historian-db',
+    m && Number(m[1]) === review.n && review.n >= 50 && review.c_b > 0 && rerrors.length === 0,
+    JSON.stringify({ review, rerrors }));
+  await rpage.$eval('#review-from', (e) => { e.value = 'yesterday'; });
+  await rpage.click('#review-form button');
+  await rpage.waitForFunction(() => /not understood/.test(document.getElementById('review-result').textContent), { timeout: 10000 })
+    .catch(() => {});
+  const bad = await rpage.$eval('#review-result', (e) => e.textContent);
+  check('a bad review window shows the 400 naming the field', /^from: time 'yesterday' is not understood/.test(bad), bad);
 } finally {
   await browser.close();
 }

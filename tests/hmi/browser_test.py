@@ -28,7 +28,12 @@ def main():
     if shot:
         Path(shot).parent.mkdir(parents=True, exist_ok=True)
     with Loop(sys.argv[1]) as loop:
-        env = dict(os.environ, HMI_URL=loop.url, OPERATOR_TOKEN=loop.operator_token, VIEWER_TOKEN=loop.viewer_token,
+        # A short recording, and a second cstr-hmi reading it, for the review panel's step.
+        db = loop.tmp / "review.db"
+        subprocess.run([str(loop.bin / "cstr-historian"), "record", "--domain", loop.domain, "--db", str(db),
+                        "--seconds", "3", "--log-level", "warn"], check=True, timeout=90)
+        _, review_port = loop.start_hmi("--historian-db", str(db))
+        env = dict(os.environ, HMI_URL=loop.url, REVIEW_URL=f"http://127.0.0.1:{review_port}/", OPERATOR_TOKEN=loop.operator_token, VIEWER_TOKEN=loop.viewer_token,
                    CSTRCTL=str(loop.bin / "cstrctl"), DOMAIN=loop.domain, CHROMIUM=CHROMIUM, SCREENSHOT=shot)
         r = subprocess.run(["node", str(HERE / "browser_test.mjs")], env=env, timeout=240)
         return r.returncode

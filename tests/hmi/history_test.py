@@ -11,16 +11,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
-from hmi_loop import Loop  # noqa: E402
-
-failures = []
-
-
-def check(name, ok, detail=""):
-    print(("ok    " if ok else "FAIL  ") + name)
-    if not ok:
-        failures.append(name)
-        print("      " + str(detail)[:1500])
+from hmi_loop import Loop, check, failures  # noqa: E402
 
 
 def main():
@@ -36,6 +27,12 @@ def main():
         with sqlite3.connect(f"file:{db}?mode=ro", uri=True) as c:
             rows = c.execute("SELECT seq, c_b, setpoint, u_applied, model_time FROM measurement "
                              "WHERE loop_id = 'R1' ORDER BY rid").fetchall()
+            # "+S" counts from the first sample of any topic (docs/historian.md), as the historian does.
+            sample_tables = [t for (t,) in c.execute("SELECT name FROM sqlite_master WHERE type = 'table'")
+                             if any(col[1] == "src_ns" for col in c.execute(f"PRAGMA table_info({t})"))]
+            first = min(v for t in sample_tables for (v,) in c.execute(f"SELECT min(src_ns) FROM {t}") if v is not None)
+            window_rows = c.execute("SELECT count(*) FROM measurement WHERE loop_id = 'R1' AND src_ns BETWEEN ? AND ?",
+                                    (first + 1_000_000_000, first + 3_000_000_000)).fetchone()[0]
         check("the recording holds a few seconds of measurements", len(rows) >= 100, len(rows))
 
         _, port = loop.start_hmi("--historian-db", str(db))
@@ -57,11 +54,12 @@ def main():
         # A window 1 s .. 3 s after the first sample: about 2 s of the plant's samples.
         s, w = loop.request("GET", url + "?from=%2B1&to=%2B3", port=port)
         if s == 200:
-            in_window = [r for r in rows if w["seq"][0] <= r[0] <= w["seq"][-1]]
-            per_s = len(rows) / 6.0
-            check("window +1..+3 s: the rows between its ends, ~2 s of samples",
-                  w["samples"] == len(in_window) and abs(w["samples"] - 2 * per_s) <= 0.25 * 2 * per_s,
-                  (w["samples"], len(in_window), per_s))
+            lo, hi = first / 1e9 + 1.0, first / 1e9 + 3.0
+            # t is the plant's publication stamp, a few ms before its DDS source stamp.
+            inside = all(lo - 0.05 <= t <= hi + 0.05 for t in w["t"])
+            check("window +1..+3 s: exactly the database's rows of that window, all inside it",
+                  w["samples"] == window_rows and window_rows > 0 and len(w["t"]) == window_rows and inside,
+                  (w["samples"], window_rows, w["t"][:1], w["t"][-1:], lo, hi))
         else:
             check("window +1..+3 s: 200", False, (s, w))
 

@@ -15,6 +15,17 @@ import time
 from pathlib import Path
 
 
+failures = []
+
+
+def check(name, ok, detail=""):
+    """One named check of a test script; the failures are collected in `failures`."""
+    print(("ok    " if ok else "FAIL  ") + name)
+    if not ok:
+        failures.append(name)
+        print("      " + str(detail)[:1500])
+
+
 class Loop:
     def __init__(self, bin_dir, domain=None, plant_args=()):
         self.bin = Path(bin_dir)
