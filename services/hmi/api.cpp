@@ -13,12 +13,7 @@
 
 namespace cstr::hmi {
 
-namespace {
-
-using json = nlohmann::json;
-
-/// Text from a client, made safe to echo: printable ASCII, at most `max` characters.
-std::string printable(const std::string& text, std::size_t max = 64) {
+std::string printable(const std::string& text, std::size_t max) {
   std::string out;
   for (const char c : text) {
     if (out.size() >= max) return out + "...";
@@ -26,6 +21,10 @@ std::string printable(const std::string& text, std::size_t max = 64) {
   }
   return out;
 }
+
+namespace {
+
+using json = nlohmann::json;
 
 std::string number(double v) {
   char buf[32];
@@ -206,6 +205,8 @@ std::variant<Admitted, Answer> Api::admit(const HttpRequest& r) const {
       a.route.kind = RouteKind::Status;
     } else if (n == 5 && parts[4] == "trend") {
       a.route.kind = RouteKind::Trend;
+    } else if (n == 5 && parts[4] == "history") {
+      a.route.kind = RouteKind::History;
     } else if (n == 5 && parts[4] == "alarms") {
       a.route.kind = RouteKind::Alarms;
     } else if (n == 5 && parts[4] == "events") {
@@ -226,7 +227,7 @@ std::variant<Admitted, Answer> Api::admit(const HttpRequest& r) const {
       a.route.alarm = parts[5];
     } else {
       return errorAnswer(404, "no such resource '" + printable(p) +
-                                  "'; under a loop: alarms, events, trend, live, swap, setpoint, disturbance, alarms/{alarm}/ack");
+                                  "'; under a loop: alarms, events, trend, history, live, swap, setpoint, disturbance, alarms/{alarm}/ack");
     }
   }
 
@@ -316,9 +317,8 @@ std::variant<SupervisorRequest, Answer> Api::parseAction(const Route& route, con
   return s;
 }
 
-std::variant<double, Answer> Api::parseTrendQuery(const std::string& query) {
-  const std::string range = "[" + shortNumber(kMinTrendSeconds) + ", " + shortNumber(kMaxTrendSeconds) + "]";
-  double seconds = 60.0;
+std::vector<std::pair<std::string, std::string>> queryPairs(const std::string& query) {
+  std::vector<std::pair<std::string, std::string>> out;
   std::size_t i = 0;
   while (i < query.size()) {
     auto j = query.find('&', i);
@@ -327,9 +327,16 @@ std::variant<double, Answer> Api::parseTrendQuery(const std::string& query) {
     i = j + 1;
     if (kv.empty()) continue;
     const auto eq = kv.find('=');
-    const std::string key = kv.substr(0, eq);
+    out.emplace_back(kv.substr(0, eq), eq == std::string::npos ? "" : kv.substr(eq + 1));
+  }
+  return out;
+}
+
+std::variant<double, Answer> Api::parseTrendQuery(const std::string& query) {
+  const std::string range = "[" + shortNumber(kMinTrendSeconds) + ", " + shortNumber(kMaxTrendSeconds) + "]";
+  double seconds = 60.0;
+  for (const auto& [key, value] : queryPairs(query)) {
     if (key != "seconds") return errorAnswer(400, "query parameter '" + printable(key) + "' is unknown; allowed: seconds");
-    const std::string value = eq == std::string::npos ? "" : kv.substr(eq + 1);
     char* end = nullptr;
     const double v = std::strtod(value.c_str(), &end);
     if (value.empty() || end != value.c_str() + value.size() || !std::isfinite(v))
