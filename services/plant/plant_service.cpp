@@ -200,7 +200,8 @@ void PlantService::refuse(Loop* l, const std::string& loop_id, CommandVerdict v,
   count = 0;
 }
 
-void PlantService::notEntitled(Loop& l, const cstr::msg::Command& c, const CommandWriter& w, const OfferVerdict& v) {
+void PlantService::notEntitled(Loop& l, const cstr::msg::Command& c, const dds::WriterGuid& guid, const CommandWriter& w,
+                               const OfferVerdict& v) {
   ++counters_.not_entitled;
   l.not_entitled_total.Increment();
   if (!v.alarm) return;  // may resolve itself in the next samples (PlantArbiter::kQuietSamples)
@@ -211,7 +212,7 @@ void PlantService::notEntitled(Loop& l, const cstr::msg::Command& c, const Comma
   if (now - last < std::chrono::seconds(1)) return;
   last = now;
   // Names the writer as discovery and the certificate know it, not only as it names itself.
-  std::string who = "writer " + w.guid + (w.subject ? " (certificate CN=" + printableId(*w.subject) + ")" : "") +
+  std::string who = "writer " + dds::WriterDirectory::text(guid) + (w.subject ? " (certificate CN=" + printableId(*w.subject) + ")" : "") +
                     " as '" + printableId(c.controller_id()) + "'";
   std::string why;
   switch (v.entitlement) {
@@ -263,11 +264,11 @@ void PlantService::handleCommand(const cstr::msg::Command& c, const eprosima::fa
   dds::WriterGuid guid{};
   for (std::size_t i = 0; i < guid.size(); ++i) guid[i] = info.publication_handle.value[i];
   const dds::WriterIdentity identity = participant_->writers().lookup(guid);
-  CommandWriter writer{dds::WriterDirectory::text(guid), identity.strength, identity.subject};
+  const CommandWriter writer{identity.strength, identity.subject};  // no allocation: the CN is short
   const OfferVerdict offered =
       l->arbiter.offer(CommandOffer{c.controller_id(), c.answers_seq(), c.u(), c.epoch(), c.active(), writer});
   if (offered.entitlement != Entitlement::Entitled) {
-    notEntitled(*l, c, writer, offered);
+    notEntitled(*l, c, guid, writer, offered);
     return;
   }
   if (Clock::duration rtt{}; l->round_trip.answered(c.answers_seq(), Clock::now(), rtt)) latency_.record(rtt);

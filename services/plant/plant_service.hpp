@@ -78,7 +78,8 @@ class PlantService {
   struct Loop;
   void collectInputs();
   void handleCommand(const cstr::msg::Command& c, const eprosima::fastdds::dds::SampleInfo& info);
-  void notEntitled(Loop& l, const cstr::msg::Command& c, const CommandWriter& w, const OfferVerdict& v);
+  void notEntitled(Loop& l, const cstr::msg::Command& c, const dds::WriterGuid& guid, const CommandWriter& w,
+                   const OfferVerdict& v);
   void stepLoop(Loop& l);
   double slewLimited(Loop& l, double u);
   void publish(Loop& l);

@@ -16,7 +16,7 @@ using Kind = ArbiterDecision::Kind;
 // A command from a writer DDS discovered with `strength` (a standby's priority unless told).
 CommandOffer command(std::string_view id, uint64_t seq, double u, uint32_t epoch, bool active, int32_t strength = 1,
                      std::optional<std::string> subject = std::nullopt) {
-  return CommandOffer{id, seq, u, epoch, active, CommandWriter{"guid-of-" + std::string(id), strength, subject}};
+  return CommandOffer{id, seq, u, epoch, active, CommandWriter{strength, subject}};
 }
 
 // One plant sample: publish `seq`, let the listed controllers answer it, decide. The supervisor's

@@ -32,7 +32,6 @@ struct ArbiterRules {
 
 /// The writer of a command as DDS discovery reports it, not as the command says.
 struct CommandWriter {
-  std::string guid;                 // for the alarm: which writer, whatever it claims
   std::optional<int32_t> strength;  // its ownership strength; empty: not discovered (yet)
   /// Security on: the CN of the certificate its participant authenticated with (empty: none).
   std::optional<std::string> subject;
