@@ -250,6 +250,24 @@ TEST(PlantArbiter, ACommandAheadOfTheEpochWaitsQuietlyForTheSupervisorsSample) {
   EXPECT_TRUE(d.sanctioned);
 }
 
+TEST(PlantArbiter, TheOwnerConfirmedByAnEpochNotHeardYetKeepsTheLoop) {
+  Loop l;
+  l.step({"pid"});
+  for (int i = 0; i < 3; ++i) l.step({"hybrid"});  // failover to hybrid under epoch 1
+  ASSERT_EQ(l.arbiter.owner(), "hybrid");
+  // The supervisor confirms hybrid with epoch 2; hybrid heard it first and writes at 1004.
+  ++l.seq;
+  const auto v = l.arbiter.offer(command("hybrid", l.seq, 1.3, 2, true, ownership::named(2)));
+  EXPECT_EQ(v.entitlement, Entitlement::Entitled);
+  const auto d = l.arbiter.decide(l.seq);
+  EXPECT_EQ(d.kind, Kind::Apply);
+  EXPECT_EQ(d.by, "hybrid");
+  // Anyone else claiming that epoch still waits for it (ACommandAheadOfTheEpoch... above).
+  ++l.seq;
+  EXPECT_EQ(l.arbiter.offer(command("smc", l.seq, 2.0, 2, true, ownership::named(2))).entitlement,
+            Entitlement::AheadOfEpoch);
+}
+
 TEST(PlantArbiter, AnEpochThatNeverComesBecomesAnAlarmAfterTheQuietSamples) {
   Loop l;
   l.step({"pid"});

@@ -55,7 +55,13 @@ Entitlement PlantArbiter::entitlement(const CommandOffer& o) const {
   if (!o.writer.strength) return Entitlement::Undiscovered;
   if (*o.writer.strength <= entitledStrength(o.controller)) return Entitlement::Entitled;
   // Named by an epoch the supervisor's sample has not brought here yet: it may, in a moment.
-  if (o.epoch > epoch_ && *o.writer.strength <= ownership::failover(o.epoch)) return Entitlement::AheadOfEpoch;
+  if (o.epoch > epoch_ && *o.writer.strength <= ownership::failover(o.epoch)) {
+    // The owner itself, confirmed by that epoch (a failover, or start-up under the supervisor):
+    // it commands already, and holding it back would leave the loop to nobody until the
+    // supervisor's sample arrives (seen for 80 ms under stress-ng: a fail-safe entry).
+    if (!owner_.empty() && o.controller == owner_) return Entitlement::Entitled;
+    return Entitlement::AheadOfEpoch;
+  }
   return Entitlement::StrengthAbove;
 }
 
