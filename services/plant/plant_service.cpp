@@ -6,6 +6,7 @@
 #include <cmath>
 #include <thread>
 
+#include "cstr/event_throttle.hpp"
 #include "cstr/tooling/service.hpp"
 #include "cstr/tooling/telemetry.hpp"
 #include "cstr/validation.hpp"
@@ -62,7 +63,7 @@ struct PlantService::Loop {
   RoundTripClock round_trip;  // send stamps for the loop-latency benchmark
   bool ever_commanded = false;
   cstr::msg::Measurement msg;  // reused every sample: no allocation once the strings have grown
-  std::map<std::string, std::pair<Clock::time_point, uint64_t>> refusal_rate;  // code -> (last event, count)
+  EventThrottle refusals;  // refused, not entitled, slew-limited: one event per code and second
   // Metrics (docs/operations.md): series looked up once, one atomic add per sample.
   prometheus::Counter& samples_total;
   prometheus::Counter& failsafe_total;
@@ -176,12 +177,8 @@ void PlantService::refuse(Loop* l, const std::string& loop_id, CommandVerdict v,
     ++f->second;
     return;
   }
-  // Rate-limited: at most one event per code and second, carrying the count of refusals.
-  auto& [last, count] = l->refusal_rate[code];
-  ++count;
-  const auto now = Clock::now();
-  if (now - last < std::chrono::seconds(1)) return;
-  last = now;
+  const auto count = l->refusals.occur(code, Clock::now());
+  if (!count) return;
   std::string why;
   switch (v) {
     case CommandVerdict::NotFinite: why = "u is not a finite number"; break;
@@ -195,9 +192,8 @@ void PlantService::refuse(Loop* l, const std::string& loop_id, CommandVerdict v,
   }
   // Stale answers also occur legitimately while ownership moves between writers: a warning.
   events_->raise(l->id, v == CommandVerdict::Stale ? cstr::msg::SEVERITY_WARNING : cstr::msg::SEVERITY_ALARM, code,
-                 "refused command from '" + printableId(who) + "': " + why + " (" + std::to_string(count) + " since last report)",
+                 "refused command from '" + printableId(who) + "': " + why + " (" + std::to_string(*count) + " since last report)",
                  u, seq_);
-  count = 0;
 }
 
 void PlantService::notEntitled(Loop& l, const cstr::msg::Command& c, const dds::WriterGuid& guid, const CommandWriter& w,
@@ -206,11 +202,8 @@ void PlantService::notEntitled(Loop& l, const cstr::msg::Command& c, const dds::
   l.not_entitled_total.Increment();
   if (!v.alarm) return;  // may resolve itself in the next samples (PlantArbiter::kQuietSamples)
   const std::string code = "command.refused." + std::string(toString(v.entitlement));
-  auto& [last, count] = l.refusal_rate[code];
-  ++count;
-  const auto now = Clock::now();
-  if (now - last < std::chrono::seconds(1)) return;
-  last = now;
+  const auto count = l.refusals.occur(code, Clock::now());
+  if (!count) return;
   // Names the writer as discovery and the certificate know it, not only as it names itself.
   std::string who = "writer " + dds::WriterDirectory::text(guid) + (w.subject ? " (certificate CN=" + printableId(*w.subject) + ")" : "") +
                     " as '" + printableId(c.controller_id()) + "'";
@@ -230,9 +223,8 @@ void PlantService::notEntitled(Loop& l, const cstr::msg::Command& c, const dds::
     case Entitlement::Entitled: break;
   }
   events_->raise(l.id, cstr::msg::SEVERITY_ALARM, code,
-                 "ignored commands from " + who + ": " + why + " (" + std::to_string(count) + " since last report)",
+                 "ignored commands from " + who + ": " + why + " (" + std::to_string(*count) + " since last report)",
                  c.u(), seq_);
-  count = 0;
 }
 
 void PlantService::handleCommand(const cstr::msg::Command& c, const eprosima::fastdds::dds::SampleInfo& info) {
@@ -339,17 +331,13 @@ double PlantService::slewLimited(Loop& l, double u) {
   if (limited == u) return u;
   ++counters_.slew_limited;
   l.slew_limited_total.Increment();
-  auto& [last, count] = l.refusal_rate["command.slew_limited"];
-  ++count;
-  if (const auto now = Clock::now(); now - last >= std::chrono::seconds(1)) {
-    last = now;
+  if (const auto count = l.refusals.occur("command.slew_limited", Clock::now())) {
     events_->raise(l.id, cstr::msg::SEVERITY_ALARM, "command.slew_limited",
                    "D = " + std::to_string(u) + " 1/min from '" + printableId(l.arbiter.owner()) + "' is more than " +
                        std::to_string(config_.max_slew) + " 1/min from the " + std::to_string(l.u_applied) +
-                       " in force; applied " + std::to_string(limited) + " (" + std::to_string(count) +
+                       " in force; applied " + std::to_string(limited) + " (" + std::to_string(*count) +
                        " clipped since last report)",
                    u, seq_);
-    count = 0;
   }
   return limited;
 }
