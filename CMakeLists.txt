@@ -11,6 +11,11 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 set(CMAKE_BUILD_RPATH ${CMAKE_BINARY_DIR}/lib)
+# Data files (QoS profiles, the HMI's page) beside bin/ as share/cstr, in the build tree as
+# installed: the executables find them from their own path (common/dds/include/cstr/dds/data_dir.hpp).
+include(GNUInstallDirs)
+set(CSTR_SHARE_DIR ${CMAKE_BINARY_DIR}/share/cstr)
+set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_SOURCE_DIR}/cmake)
 include(Warnings)

@@ -29,3 +29,12 @@ if(CSTR_BUILD_DDS)
   add_subdirectory(hmi)
   add_subdirectory(bench)
 endif()
+
+# `cmake --install build --prefix P`: P/bin, P/lib (RUNPATH $ORIGIN/../lib), P/share/cstr/{qos,web}.
+install(TARGETS cstr_core cstr_tooling LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(TARGETS cstr-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+if(CSTR_BUILD_DDS)
+  install(TARGETS cstr_msgs cstr_dds LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(TARGETS cstr-plant cstr-controller cstr-supervisor cstrctl cstr-historian cstr-hmi
+          RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()

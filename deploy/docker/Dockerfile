@@ -46,6 +46,7 @@ RUN groupadd --system cstr \
  && useradd --system --gid cstr --home-dir /var/lib/cstr --create-home --shell /usr/sbin/nologin cstr
 COPY --from=build /opt/cstr/build/bin /opt/cstr/build/bin
 COPY --from=build /opt/cstr/build/lib /opt/cstr/build/lib
+COPY --from=build /opt/cstr/build/share /opt/cstr/build/share
 COPY --from=build /opt/cstr/deploy /opt/cstr/deploy
 COPY --from=build /opt/cstr/docs /opt/cstr/docs
 ENV PATH=/opt/cstr/build/bin:$PATH \

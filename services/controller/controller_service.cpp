@@ -13,7 +13,6 @@ namespace cstr::controller {
 using Clock = std::chrono::steady_clock;
 
 namespace {
-constexpr int32_t kMaxBatch = 1024;  // measurements per take
 cstr::msg::ControllerRole wireRole(ControlRole r) {
   return r == ControlRole::Active ? cstr::msg::ROLE_ACTIVE : r == ControlRole::Standby ? cstr::msg::ROLE_STANDBY
                                                                                         : cstr::msg::ROLE_FAULT;
@@ -269,30 +268,27 @@ void ControllerService::takeMeasurements() {
   // instance and checks each sample it passes with a gettid system call, so one sample at a time
   // cost O(loops) each; at 1000 loops that was 97 % of this thread. A batch is one pass. The
   // samples are loaned (Fast DDS reuses them), not copied.
-  using eprosima::fastdds::dds::LoanableCollection;
-  auto answer = [this](LoanableCollection::size_type i) {
-    if (!batch_infos_[i].valid_data) return;
-    if (Loop* l = find(batch_[i].loop_id())) onMeasurement(*l, batch_[i]);
-  };
-  while (measurements_->raw()->take(batch_, batch_infos_, kMaxBatch) == ReturnCode_t::RETCODE_OK) {
-    const LoanableCollection::size_type n = batch_.length();
+  measurements_->takeBatches([this](const auto& batch) {
+    auto answer = [&](std::size_t i) {
+      if (!batch.valid(i)) return;
+      if (Loop* l = find(batch[i].loop_id())) onMeasurement(*l, batch[i]);
+    };
+    const std::size_t n = batch.size();
     // A batch comes grouped by instance (loop), oldest first within each. Every other sample
     // period the loops are answered in reverse order, each loop's samples still oldest first:
     // the command writer's deadline bookkeeping costs O(loops) whenever it writes the instance
     // written longest ago (see the plant's publishAll), so a fixed order is O(loops^2).
-    if (n == 0 || batch_[0].seq() % 2 == 0) {
-      for (LoanableCollection::size_type i = 0; i < n; ++i) answer(i);
+    if (n == 0 || batch[0].seq() % 2 == 0) {
+      for (std::size_t i = 0; i < n; ++i) answer(i);
     } else {
-      for (LoanableCollection::size_type end = n; end > 0;) {
-        LoanableCollection::size_type begin = end - 1;
-        while (begin > 0 && batch_infos_[begin - 1].instance_handle == batch_infos_[end - 1].instance_handle) --begin;
-        for (LoanableCollection::size_type i = begin; i < end; ++i) answer(i);
+      for (std::size_t end = n; end > 0;) {
+        std::size_t begin = end - 1;
+        while (begin > 0 && batch.sameInstance(begin - 1, end - 1)) --begin;
+        for (std::size_t i = begin; i < end; ++i) answer(i);
         end = begin;
       }
     }
-    measurements_->raw()->return_loan(batch_, batch_infos_);
-    if (n < kMaxBatch) break;
-  }
+  });
 }
 
 ControllerCounters ControllerService::run() {

@@ -5,8 +5,6 @@
 // bump. Several loops in one process (docs/performance.md, "Scale") each have their own
 // Controller instance, role, epoch and status, and share the DDS entities: ownership is decided
 // per instance (loop), so one command writer serves them all.
-#include <fastdds/dds/core/LoanableSequence.hpp>
-#include <fastdds/dds/subscriber/SampleInfo.hpp>
 
 #include <chrono>
 #include <map>
@@ -71,8 +69,6 @@ class ControllerService {
   std::unique_ptr<dds::Reader<cstr::msg::Tuning, cstr::msg::TuningPubSubType>> tuning_;
 
   // Measurements are taken in batches, loaned by Fast DDS (see takeMeasurements).
-  eprosima::fastdds::dds::LoanableSequence<cstr::msg::Measurement> batch_;
-  eprosima::fastdds::dds::SampleInfoSeq batch_infos_;
   std::vector<std::unique_ptr<Loop>> loops_;  // in configuration order (the heartbeat's order)
   std::map<std::string, Loop*, std::less<>> by_id_;
   int32_t strength_ = 0;                      // of the one command writer, shared by all loops

@@ -29,7 +29,6 @@
 namespace cstr::historian {
 
 using Clock = std::chrono::steady_clock;
-using eprosima::fastdds::dds::SampleInfo;
 
 void RecorderConfig::validate() const {
   store.validate();
@@ -88,7 +87,7 @@ using AnySample = std::variant<std::monostate, cstr::msg::Measurement, cstr::msg
                                cstr::msg::ActiveController, cstr::msg::ControllerStatus, cstr::msg::Tuning,
                                cstr::msg::Disturbance, cstr::msg::Event, cstr::msg::Request, cstr::msg::Reply>;
 struct Meta {
-  eprosima::fastrtps::rtps::GUID_t writer;
+  dds::WriterGuid writer{};
   uint64_t seq = 0;
   int64_t src_ns = 0;
   int64_t recv_ns = 0;
@@ -252,10 +251,9 @@ struct RecorderImpl {
     return it->second;
   }
 
-  WriterInfo& writerOf(const eprosima::fastrtps::rtps::GUID_t& guid, const char* topic, int64_t recv_ns) {
+  WriterInfo& writerOf(const dds::WriterGuid& guid, const char* topic, int64_t recv_ns) {
     GuidKey k;
-    std::memcpy(k.bytes.data(), guid.guidPrefix.value, 12);
-    std::memcpy(k.bytes.data() + 12, guid.entityId.value, 4);
+    std::memcpy(k.bytes.data(), guid.data(), guid.size());
     auto [it, inserted] = writers.try_emplace(k);
     WriterInfo& w = it->second;
     if (inserted) {
@@ -412,8 +410,7 @@ struct Tap final : TapBase {
   bool drain(std::vector<Item>& out, std::size_t max) override {
     for (std::size_t n = 0; n < max; ++n) {
       if (!reader.take(sample, &info)) return true;
-      Meta m{info.sample_identity.writer_guid(), static_cast<uint64_t>(info.sample_identity.sequence_number().to64long()),
-             info.source_timestamp.to_ns(), info.reception_timestamp.to_ns()};
+      Meta m{info.writer, info.writer_seq, info.source_ns, info.reception_ns};
       out.push_back(Item{index, m, AnySample(std::in_place_type<T>, std::move(sample))});
     }
     return false;
@@ -426,7 +423,7 @@ struct Tap final : TapBase {
   const char* name;
   Table table;
   T sample;
-  SampleInfo info;
+  dds::SampleMeta info;
 };
 
 std::string hostName() {

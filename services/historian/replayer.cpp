@@ -110,10 +110,7 @@ struct Out final : OutBase {
     while (!tooling::stopRequested()) {
       bool ok = false;
       if (original_timestamp) {
-        const int64_t ns = stmt->i64(3);
-        const eprosima::fastrtps::Time_t ts(static_cast<int32_t>(ns / 1'000'000'000),
-                                            static_cast<uint32_t>(ns % 1'000'000'000));
-        ok = writer.raw()->write_w_timestamp(&sample, fdds::HANDLE_NIL, ts) == ReturnCode_t::RETCODE_OK;
+        ok = writer.writeAt(sample, stmt->i64(3));
       } else {
         ok = writer.write(sample);
       }
@@ -128,7 +125,7 @@ struct Out final : OutBase {
   int matched() const override { return writer.status().matched.load(); }
   void waitForAcks(std::chrono::seconds t) override {
     // A reader that vanished does not hold the replay up: matching ends, and so does the wait.
-    writer.raw()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(static_cast<int32_t>(t.count()), 0));
+    writer.flush(t);
     unacked = 0;
   }
   [[nodiscard]] bool valid() const override { return has_row; }

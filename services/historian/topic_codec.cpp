@@ -4,52 +4,22 @@
 
 #include <cmath>
 
+#include "cstr/dds/wire_names.hpp"
+
 namespace cstr::historian {
 
 using nlohmann::ordered_json;
 
-std::string_view modeName(cstr::msg::PlantMode m) noexcept {
-  switch (m) {
-    case cstr::msg::PLANT_NORMAL: return "NORMAL";
-    case cstr::msg::PLANT_FAILSAFE: return "FAILSAFE";
-    case cstr::msg::PLANT_STARTING: return "STARTING";
-  }
-  return "?";
-}
-std::string_view roleName(cstr::msg::ControllerRole r) noexcept {
-  switch (r) {
-    case cstr::msg::ROLE_STANDBY: return "STANDBY";
-    case cstr::msg::ROLE_ACTIVE: return "ACTIVE";
-    case cstr::msg::ROLE_FAULT: return "FAULT";
-  }
-  return "?";
-}
-std::string_view severityName(cstr::msg::Severity s) noexcept {
-  switch (s) {
-    case cstr::msg::SEVERITY_INFO: return "INFO";
-    case cstr::msg::SEVERITY_WARNING: return "WARNING";
-    case cstr::msg::SEVERITY_ALARM: return "ALARM";
-    case cstr::msg::SEVERITY_CRITICAL: return "CRITICAL";
-  }
-  return "?";
-}
-
 namespace {
+// What the record does not name is read as the state a row of that kind starts in.
 cstr::msg::PlantMode parseMode(std::string_view s) {
-  if (s == "NORMAL") return cstr::msg::PLANT_NORMAL;
-  if (s == "FAILSAFE") return cstr::msg::PLANT_FAILSAFE;
-  return cstr::msg::PLANT_STARTING;
+  return dds::wire::parseMode(s).value_or(cstr::msg::PLANT_STARTING);
 }
 cstr::msg::ControllerRole parseRole(std::string_view s) {
-  if (s == "ACTIVE") return cstr::msg::ROLE_ACTIVE;
-  if (s == "FAULT") return cstr::msg::ROLE_FAULT;
-  return cstr::msg::ROLE_STANDBY;
+  return dds::wire::parseRole(s).value_or(cstr::msg::ROLE_STANDBY);
 }
 cstr::msg::Severity parseSeverity(std::string_view s) {
-  if (s == "WARNING") return cstr::msg::SEVERITY_WARNING;
-  if (s == "ALARM") return cstr::msg::SEVERITY_ALARM;
-  if (s == "CRITICAL") return cstr::msg::SEVERITY_CRITICAL;
-  return cstr::msg::SEVERITY_INFO;
+  return dds::wire::parseSeverity(s).value_or(cstr::msg::SEVERITY_INFO);
 }
 // Parameters as an ordered JSON object; doubles are printed shortest-round-trip, so decoding
 // gives back the same bits.
@@ -80,7 +50,7 @@ uint64_t u64(const Statement& s, int c) { return static_cast<uint64_t>(s.i64(c))
 
 void encode(RowBuilder& b, const cstr::msg::Measurement& m) {
   b.u(m.seq()).r(m.model_time()).i(m.wall_time_ns()).r(m.c_a()).r(m.c_b()).r(m.c_af()).r(m.setpoint())
-      .r(m.u_applied()).t(m.applied_controller()).u(m.applied_command_seq()).t(modeName(m.mode()));
+      .r(m.u_applied()).t(m.applied_controller()).u(m.applied_command_seq()).t(dds::wire::recordName(m.mode()));
 }
 void encode(RowBuilder& b, const cstr::msg::Command& m) {
   b.u(m.answers_seq()).r(m.u()).t(m.controller_id()).u(m.epoch()).b(m.active()).i(m.wall_time_ns())
@@ -91,7 +61,7 @@ void encode(RowBuilder& b, const cstr::msg::ActiveController& m) {
   b.t(m.controller_id()).u(m.epoch()).t(m.requested_by()).t(m.reason()).i(m.wall_time_ns());
 }
 void encode(RowBuilder& b, const cstr::msg::ControllerStatus& m) {
-  b.t(m.controller_id()).t(m.algorithm()).t(roleName(m.role())).u(m.epoch()).i(m.strength())
+  b.t(m.controller_id()).t(m.algorithm()).t(dds::wire::recordName(m.role())).u(m.epoch()).i(m.strength())
       .t(parametersJson(m.parameters())).u(m.last_answered_seq()).r(m.last_u()).u(m.commands_sent())
       .u(m.last_request_id()).b(m.last_request_ok()).t(m.last_request_message()).i(m.wall_time_ns());
 }
@@ -100,7 +70,7 @@ void encode(RowBuilder& b, const cstr::msg::Tuning& m) {
 }
 void encode(RowBuilder& b, const cstr::msg::Disturbance& m) { b.r(m.c_af()).t(m.requested_by()).u(m.request_id()); }
 void encode(RowBuilder& b, const cstr::msg::Event& m) {
-  b.t(m.source()).u(m.seq()).i(m.wall_time_ns()).r(m.model_time()).u(m.sample()).t(severityName(m.severity()))
+  b.t(m.source()).u(m.seq()).i(m.wall_time_ns()).r(m.model_time()).u(m.sample()).t(dds::wire::recordName(m.severity()))
       .t(m.code()).t(m.text()).r(m.value());
 }
 void encode(RowBuilder& b, const cstr::msg::Request& m) {

@@ -34,8 +34,5 @@ void decode(const Statement& s, cstr::msg::Event& m);
 void decode(const Statement& s, cstr::msg::Request& m);
 void decode(const Statement& s, cstr::msg::Reply& m);
 
-std::string_view modeName(cstr::msg::PlantMode m) noexcept;
-std::string_view roleName(cstr::msg::ControllerRole r) noexcept;
-std::string_view severityName(cstr::msg::Severity s) noexcept;
 
 }  // namespace cstr::historian

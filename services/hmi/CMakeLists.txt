@@ -10,5 +10,12 @@ target_link_libraries(cstr_hmi_core PUBLIC cstr_core nlohmann_json::nlohmann_jso
 add_executable(cstr-hmi main.cpp hmi_service.cpp http_server.cpp)
 target_link_libraries(cstr-hmi PRIVATE cstr_hmi_core cstr_supervisor_client cstr_dds cstr_tooling civetweb::civetweb
                       cstr_warnings)
-# Where the page's files are, unless --web-root says otherwise.
-target_compile_definitions(cstr-hmi PRIVATE CSTR_HMI_WEB_ROOT="${CMAKE_CURRENT_SOURCE_DIR}/web")
+# The page's files at run time: share/cstr/web beside bin/ (cstr/dds/data_dir.hpp), unless
+# --web-root says otherwise. Copied on every build (what changed), with uPlot once npm ci ran.
+add_custom_target(cstr_share_web ALL
+  COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_CURRENT_SOURCE_DIR}/web -DDST=${CSTR_SHARE_DIR}/web
+          -P ${CMAKE_SOURCE_DIR}/cmake/CopyWebRoot.cmake
+  COMMENT "HMI page -> ${CSTR_SHARE_DIR}/web")
+add_dependencies(cstr-hmi cstr_share_web)
+install(FILES web/app.js web/favicon.svg web/index.html web/style.css DESTINATION ${CMAKE_INSTALL_DATADIR}/cstr/web)
+install(DIRECTORY web/node_modules/uplot/dist DESTINATION ${CMAKE_INSTALL_DATADIR}/cstr/web/node_modules/uplot OPTIONAL)

@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "api.hpp"
+#include "cstr/dds/data_dir.hpp"
 #include "cstr/tooling/cli.hpp"
 #include "cstr/tooling/service.hpp"
 #include "cstr/validation.hpp"
@@ -24,7 +25,7 @@ int main(int argc, char** argv) {
   std::string listen = "127.0.0.1:8080";
   std::string users_file;
   std::string loops = "R1";
-  std::string web_root = CSTR_HMI_WEB_ROOT;
+  std::string web_root = (cstr::dds::dataDir() / "web").string();
   double request_timeout_s = 5.0;
   int threads = 64;
   std::string historian_db;
@@ -33,7 +34,7 @@ int main(int argc, char** argv) {
   app.add_option("--users", users_file, "File of users, one per line: name role sha256-of-token (role viewer|operator)")
       ->required();
   app.add_option("--loop", loops, "Loop id (or a comma-separated list of ids)")->capture_default_str();
-  app.add_option("--web-root", web_root, "Directory of the page's files (services/hmi/web)")->capture_default_str();
+  app.add_option("--web-root", web_root, "Directory of the page's files (share/cstr/web beside the executable's bin/)")->capture_default_str();
   app.add_option("--request-timeout", request_timeout_s, "Seconds an operator action may take to show in the plant")
       ->check(CLI::Range(0.5, 60.0))
       ->capture_default_str();

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <thread>
 
+#include "cstr/dds/wire_names.hpp"
 #include "cstr/tooling/service.hpp"
 #include "cstr/tooling/telemetry.hpp"
 #include "cstr/validation.hpp"
@@ -91,7 +92,10 @@ struct PlantService::Loop {
                                                         "Samples whose change of D the slew limit clipped",
                                                         {{"loop", id}})),
         mode_gauge(tooling::telemetry().gaugeFamily("cstr_plant_mode", "The plant's mode of the loop (1 = current)"),
-                   {{"loop", id}}, {"normal", "failsafe", "starting"}, "mode", cstr::msg::PLANT_STARTING) {
+                   {{"loop", id}},
+                   {dds::wire::name(cstr::msg::PLANT_NORMAL), dds::wire::name(cstr::msg::PLANT_FAILSAFE),
+                    dds::wire::name(cstr::msg::PLANT_STARTING)},
+                   "mode", cstr::msg::PLANT_STARTING) {
     msg.loop_id(id);
   }
 };
@@ -235,7 +239,7 @@ void PlantService::notEntitled(Loop& l, const cstr::msg::Command& c, const dds::
   count = 0;
 }
 
-void PlantService::handleCommand(const cstr::msg::Command& c, const eprosima::fastdds::dds::SampleInfo& info) {
+void PlantService::handleCommand(const cstr::msg::Command& c, const dds::SampleMeta& meta) {
   auto it = loops_.find(c.loop_id());
   Loop* l = it == loops_.end() ? nullptr : it->second.get();
   CommandVerdict v = l ? l->gate.check(c.loop_id(), c.u(), c.answers_seq()) : CommandVerdict::WrongLoop;
@@ -261,8 +265,7 @@ void PlantService::handleCommand(const cstr::msg::Command& c, const eprosima::fa
     refuse(l, c.loop_id(), CommandVerdict::Stale, c.u(), c.controller_id());
     return;
   }
-  dds::WriterGuid guid{};
-  for (std::size_t i = 0; i < guid.size(); ++i) guid[i] = info.publication_handle.value[i];
+  const dds::WriterGuid& guid = meta.writer;
   const dds::WriterIdentity identity = participant_->writers().lookup(guid);
   const CommandWriter writer{identity.strength, identity.subject};  // no allocation: the CN is short
   const OfferVerdict offered =
@@ -286,17 +289,9 @@ void PlantService::collectInputs() {
       }
       it->second->arbiter.onAuthority(a.epoch(), a.controller_id());
     }
-  // In batches, loaned: take_next_sample rescans the reader from its first instance on every
-  // call, O(loops) per command (the controller's takeMeasurements says more).
-  using eprosima::fastdds::dds::LoanableCollection;
-  constexpr int32_t kMaxBatch = 1024;
-  while (commands_->raw()->take(command_batch_, command_infos_, kMaxBatch) == ReturnCode_t::RETCODE_OK) {
-    const LoanableCollection::size_type n = command_batch_.length();
-    for (LoanableCollection::size_type i = 0; i < n; ++i)
-      if (command_infos_[i].valid_data) handleCommand(command_batch_[i], command_infos_[i]);
-    commands_->raw()->return_loan(command_batch_, command_infos_);
-    if (n < kMaxBatch) break;
-  }
+  // In loaned batches: take_next_sample rescans the reader from its first instance on every
+  // call, O(loops) per command.
+  commands_->takeBatch([this](const cstr::msg::Command& c, const dds::SampleMeta& meta) { handleCommand(c, meta); });
   cstr::msg::Setpoint s;
   while (setpoints_->take(s)) {
     auto it = loops_.find(s.loop_id());

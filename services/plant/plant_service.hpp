@@ -2,9 +2,6 @@
 // cstr-plant: the nonlinear reactor(s) behind DDS. One thread does everything: integrate each
 // loop over the sample, publish its measurement, then collect commands until the next tick
 // (scaled real time) or until every loop has its answer (lock-step).
-#include <fastdds/dds/core/LoanableSequence.hpp>
-#include <fastdds/dds/subscriber/SampleInfo.hpp>
-
 #include <chrono>
 #include <map>
 #include <memory>
@@ -77,7 +74,7 @@ class PlantService {
  private:
   struct Loop;
   void collectInputs();
-  void handleCommand(const cstr::msg::Command& c, const eprosima::fastdds::dds::SampleInfo& info);
+  void handleCommand(const cstr::msg::Command& c, const dds::SampleMeta& meta);
   void notEntitled(Loop& l, const cstr::msg::Command& c, const dds::WriterGuid& guid, const CommandWriter& w,
                    const OfferVerdict& v);
   void stepLoop(Loop& l);
@@ -97,8 +94,6 @@ class PlantService {
   std::unique_ptr<dds::Reader<cstr::msg::Disturbance, cstr::msg::DisturbancePubSubType>> disturbances_;
   std::unique_ptr<dds::Reader<cstr::msg::ActiveController, cstr::msg::ActiveControllerPubSubType>> authority_;
   std::map<std::string, std::unique_ptr<Loop>> loops_;
-  eprosima::fastdds::dds::LoanableSequence<cstr::msg::Command> command_batch_;  // loaned by take
-  eprosima::fastdds::dds::SampleInfoSeq command_infos_;
   std::map<std::string, uint64_t> foreign_loops_;  // refused commands per unknown loop id (bounded)
   uint64_t foreign_overflow_ = 0;                   // refused commands for ids beyond that bound
   uint64_t seq_ = 0;

@@ -22,47 +22,9 @@ std::string LoopState::knownControllers() const {
   std::string s;
   for (const auto& [cid, c] : controllers) {
     if (!s.empty()) s += ", ";
-    s += cid + " (" + roleName(c.status.role()) + ", " + (c.alive ? "alive" : "dead") + ")";
+    s += cid + " (" + dds::wire::name(c.status.role()) + ", " + (c.alive ? "alive" : "dead") + ")";
   }
   return s;
-}
-
-const char* roleName(cstr::msg::ControllerRole r) {
-  switch (r) {
-    case cstr::msg::ROLE_ACTIVE:
-      return "active";
-    case cstr::msg::ROLE_STANDBY:
-      return "standby";
-    case cstr::msg::ROLE_FAULT:
-      return "fault";
-  }
-  return "unknown";
-}
-
-const char* modeName(cstr::msg::PlantMode m) {
-  switch (m) {
-    case cstr::msg::PLANT_NORMAL:
-      return "normal";
-    case cstr::msg::PLANT_FAILSAFE:
-      return "failsafe";
-    case cstr::msg::PLANT_STARTING:
-      return "starting";
-  }
-  return "unknown";
-}
-
-const char* severityName(cstr::msg::Severity s) {
-  switch (s) {
-    case cstr::msg::SEVERITY_INFO:
-      return "info";
-    case cstr::msg::SEVERITY_WARNING:
-      return "warning";
-    case cstr::msg::SEVERITY_ALARM:
-      return "alarm";
-    case cstr::msg::SEVERITY_CRITICAL:
-      return "critical";
-  }
-  return "unknown";
 }
 
 nlohmann::json plantJson(const LoopState& l) {
@@ -78,7 +40,7 @@ nlohmann::json plantJson(const LoopState& l) {
           {"u_applied", m.u_applied()},
           {"applied_controller", m.applied_controller()},
           {"applied_since", l.applied_since},
-          {"mode", modeName(m.mode())}};
+          {"mode", dds::wire::name(m.mode())}};
 }
 
 nlohmann::json controllersJson(const LoopState& l, Clock::time_point now) {
@@ -90,8 +52,8 @@ nlohmann::json controllersJson(const LoopState& l, Clock::time_point now) {
     list.push_back({{"id", id},
                     {"algorithm", c.status.algorithm()},
                     // A dead controller's last status still says what it was; the row must not.
-                    {"role", c.alive ? roleName(c.status.role()) : "lost"},
-                    {"last_role", roleName(c.status.role())},
+                    {"role", c.alive ? dds::wire::name(c.status.role()) : "lost"},
+                    {"last_role", dds::wire::name(c.status.role())},
                     {"alive", c.alive},
                     {"strength", c.status.strength()},
                     {"epoch", c.status.epoch()},
@@ -109,7 +71,7 @@ nlohmann::json alarmJson(const Alarm& a, Clock::time_point now) {
   const auto wall = [&](double t) { return dds::wallNowNs() - static_cast<int64_t>((now_s - t) * 1e9); };
   return {{"id", a.id},
           {"code", a.code},
-          {"severity", severityName(static_cast<cstr::msg::Severity>(a.severity))},
+          {"severity", dds::wire::name(static_cast<cstr::msg::Severity>(a.severity))},
           {"state", a.state()},
           {"count", a.count},
           {"text", a.text},
@@ -155,7 +117,7 @@ nlohmann::json eventsJson(const LoopState& l, std::size_t last, int min_severity
                     // Not tied to a sample (-1 and 0 on the wire): absent, so null in JSON.
                     {"model_time", e.model_time() < 0.0 ? nlohmann::json() : nlohmann::json(e.model_time())},
                     {"sample", e.sample() == 0 ? nlohmann::json() : nlohmann::json(e.sample())},
-                    {"severity", severityName(e.severity())},
+                    {"severity", dds::wire::name(e.severity())},
                     {"code", e.code()},
                     {"text", e.text()},
                     {"value", e.value()}});

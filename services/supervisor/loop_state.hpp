@@ -18,6 +18,7 @@ class Counter;
 class Gauge;
 }  // namespace prometheus
 #include "cstr/dds/topics.hpp"
+#include "cstr/dds/wire_names.hpp"
 
 namespace cstr::supervisor {
 
@@ -86,9 +87,6 @@ struct LoopState {
   [[nodiscard]] std::string knownControllers() const;
 };
 
-const char* roleName(cstr::msg::ControllerRole r);
-const char* modeName(cstr::msg::PlantMode m);
-const char* severityName(cstr::msg::Severity s);
 
 /// Bodies of the status, controllers and events replies (the JSON cstrctl prints with --json).
 nlohmann::json plantJson(const LoopState& l);

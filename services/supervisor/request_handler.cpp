@@ -73,7 +73,7 @@ void SupervisorService::handle(LoopState& l, const cstr::msg::Request& r, const 
   if (std::holds_alternative<StatusCmd>(p.command)) {
     std::string summary = "loop " + l.id + ": active '" + l.active_id + "' epoch " + std::to_string(l.epoch);
     if (l.measurement)
-      summary += ", plant " + std::string(modeName(l.measurement->mode())) + " at sample " +
+      summary += ", plant " + std::string(dds::wire::name(l.measurement->mode())) + " at sample " +
                  std::to_string(l.measurement->seq());
     const auto active = std::count_if(l.alarms.standing().begin(), l.alarms.standing().end(),
                                       [](const Alarm& a) { return a.active; });

@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fastdds/dds/core/LoanableSequence.hpp>
 
 #include "cstr/tooling/service.hpp"
 #include "cstr/tooling/telemetry.hpp"
@@ -13,7 +12,6 @@
 namespace cstr::supervisor {
 
 using cstr::msg::Severity;
-namespace fdds = eprosima::fastdds::dds;
 
 namespace {
 double seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
@@ -87,34 +85,27 @@ LoopState* SupervisorService::loop(const std::string& id) {
 void SupervisorService::readStatuses(Clock::time_point now) {
   // read, not take: with KEEP_LAST(1) per instance the reader's cache holds each controller's
   // newest status, and its instance state tells whether the status writer is still alive.
-  fdds::LoanableSequence<cstr::msg::ControllerStatus> data;
-  fdds::SampleInfoSeq infos;
-  if (statuses_->raw()->read(data, infos) != ReturnCode_t::RETCODE_OK) return;
-  for (fdds::LoanableCollection::size_type i = 0; i < infos.length(); ++i) {
-    const auto& info = infos[i];
-    if (!info.valid_data) continue;
-    const auto& s = data[i];
+  statuses_->readBatch([&](const cstr::msg::ControllerStatus& s, const dds::SampleMeta& info) {
     LoopState* l = loop(s.loop_id());
-    if (l == nullptr) continue;
+    if (l == nullptr) return;
     auto [it, discovered] = l->controllers.try_emplace(s.controller_id());
     auto& c = it->second;
-    c.writer_alive = info.instance_state == fdds::ALIVE_INSTANCE_STATE;
-    if (info.sample_state != fdds::NOT_READ_SAMPLE_STATE) continue;
+    c.writer_alive = info.instance_state == dds::InstanceState::Alive;
+    if (!info.first_read) return;
     c.status = s;
     c.last_seen = now;
-    status_writers_seen_.insert(info.publication_handle);
+    status_writers_seen_.insert(info.writer);
     l->epoch_seen = std::max(l->epoch_seen, s.epoch());
     if (discovered) {
       if (l->next_order == 0) l->first_controller_at = now;
       c.order = l->next_order++;
       c.alive = c.writer_alive;
       events_->raise(l->id, Severity::SEVERITY_INFO, "controller.discovered",
-                     "controller '" + s.controller_id() + "' (" + s.algorithm() + ", " + roleName(s.role()) +
+                     "controller '" + s.controller_id() + "' (" + s.algorithm() + ", " + dds::wire::name(s.role()) +
                          ", epoch " + std::to_string(s.epoch()) + ", strength " + std::to_string(s.strength()) + ")",
                      s.strength());
     }
-  }
-  statuses_->raw()->return_loan(data, infos);
+  });
 }
 
 void SupervisorService::onMeasurement(const cstr::msg::Measurement& m, Clock::time_point now) {
@@ -197,11 +188,11 @@ void SupervisorService::drainInputs(Clock::time_point now) {
     }
   }
   cstr::msg::Setpoint sp;
-  fdds::SampleInfo info;
+  dds::SampleMeta info;
   while (setpoint_in_->take(sp, &info)) {
     LoopState* l = loop(sp.loop_id());
     // Our own writes come back here too; they are in l->setpoint already.
-    if (l == nullptr || info.sample_identity.writer_guid() == setpoint_out_->raw()->guid()) continue;
+    if (l == nullptr || info.writer == setpoint_out_->guid()) continue;
     // Only what the plant would apply (it checks the same, and alarms on the rest).
     const double caf = l->measurement ? l->measurement->c_af() : config_.model.caf_s;
     if (!std::isfinite(sp.value()) || !reachableSet(config_.model, caf, 0.0, config_.u_max).contains(sp.value()))
@@ -237,7 +228,7 @@ void SupervisorService::updateLiveness(LoopState& l, Clock::time_point now) {
                      seconds(silent));
     else if (!was && c.alive)
       events_->raise(l.id, Severity::SEVERITY_INFO, "controller.alive",
-                     "controller '" + id + "' is alive again (" + roleName(c.status.role()) + ")");
+                     "controller '" + id + "' is alive again (" + dds::wire::name(c.status.role()) + ")");
   }
 }
 
@@ -315,7 +306,7 @@ void SupervisorService::decideAtStart(LoopState& l) {
     const auto& m = *l.measurement;
     publishSetpoint(l, m.setpoint(), config_.name + " (recovered)", 0);
     found += "; setpoint " + fmt(m.setpoint()) + " mol/L and C_Af " + fmt(m.c_af()) +
-             " mol/L from the plant at sample " + std::to_string(m.seq()) + " (" + modeName(m.mode()) + ", applying '" +
+             " mol/L from the plant at sample " + std::to_string(m.seq()) + " (" + dds::wire::name(m.mode()) + ", applying '" +
              m.applied_controller() + "')";
   } else {
     found += "; no measurement yet";

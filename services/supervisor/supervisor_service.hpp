@@ -142,7 +142,7 @@ class SupervisorService {
 
   std::map<std::string, LoopState> loops_;
   Clock::time_point started_;
-  std::set<eprosima::fastrtps::rtps::InstanceHandle_t> status_writers_seen_;
+  std::set<dds::WriterGuid> status_writers_seen_;
   std::vector<Pending> pending_;
   std::vector<cstr::msg::Request> deferred_;  // arrived before the start-up decision
   // cstrctl repeats a request until it hears back: answer repeats from here, never twice.

@@ -137,8 +137,8 @@ class Subscriber {
   // Takes what arrived; returns everything so far.
   const std::vector<Collected<T>>& poll() {
     T s;
-    eprosima::fastdds::dds::SampleInfo info;
-    while (reader_.take(s, &info)) got_.push_back({s, info.reception_timestamp.to_ns()});
+    cstr::dds::SampleMeta info;
+    while (reader_.take(s, &info)) got_.push_back({s, info.reception_ns});
     return got_;
   }
   cstr::dds::Reader<T, PubSubType>& reader() { return reader_; }

@@ -394,13 +394,13 @@ TEST_F(Security, LatencyCostOfSecurity) {
     Process plant("cstr-plant", args({"--setpoint", "1.15"}, secured));
     Process pid("cstr-controller", args({"--id", "pid", "--algorithm", "pid", "--priority", "10"}, secured));
     cstr::msg::Command c;
-    fdds::SampleInfo info;
+    cstr::dds::SampleMeta info;
     size_t warmup = 0;
     const bool done = cstr::test::waitFor(
         [&] {
           while (commands.take(c, &info)) {
             if (++warmup <= 100) continue;  // discovery and the first writes
-            int64_t received = info.reception_timestamp.to_ns();
+            int64_t received = info.reception_ns;
             if (received <= 0) received = cstr::dds::wallNowNs();  // not stamped: take it now
             lat.loop_ms.push_back(static_cast<double>(received - c.measurement_wall_ns()) / 1e6);
             lat.controller_ms.push_back(static_cast<double>(c.wall_time_ns() - c.measurement_wall_ns()) / 1e6);

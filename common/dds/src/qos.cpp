@@ -2,6 +2,7 @@
 #include <filesystem>
 #include <mutex>
 
+#include "cstr/dds/data_dir.hpp"
 #include "cstr/dds/endpoint.hpp"
 #include "cstr/dds/participant.hpp"
 #include "cstr/validation.hpp"
@@ -14,6 +15,13 @@ eprosima::fastrtps::Duration_t toDuration(double seconds) {
   return {sec, nsec};
 }
 
+std::filesystem::path dataDir() {
+  std::error_code ec;
+  const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (ec || exe.empty()) return {};
+  return (exe.parent_path() / ".." / "share" / "cstr").lexically_normal();
+}
+
 std::string loadQosProfiles(const std::string& qos_file) {
   static std::mutex mutex;
   static std::string loaded;
@@ -21,7 +29,7 @@ std::string loadQosProfiles(const std::string& qos_file) {
   std::string file = qos_file;
   if (file.empty()) {
     if (const char* env = std::getenv("FASTRTPS_DEFAULT_PROFILES_FILE"); env && *env) file = env;
-    else file = CSTR_SOURCE_QOS_FILE;
+    else file = (dataDir() / "qos" / "cstr_qos.xml").string();
   }
   if (file == loaded) return loaded;
   if (!std::filesystem::is_regular_file(file))

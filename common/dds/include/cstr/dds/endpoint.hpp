@@ -2,6 +2,7 @@
 // Typed RAII DataWriter and DataReader, each with its own listener (a deadline callback routed
 // to a participant or publisher listener can crash Fast DDS 2.9.1). Listeners count statuses
 // and wake the service loop; they never touch entities.
+#include <fastdds/dds/core/LoanableSequence.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/DataWriterListener.hpp>
 #include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
@@ -10,14 +11,18 @@
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
 
+#include <array>
 #include <atomic>
 #include <chrono>
+#include <cstdint>
+#include <cstring>
 #include <functional>
 #include <string>
 #include <thread>
 
 #include "cstr/dds/participant.hpp"
 #include "cstr/dds/wakeup.hpp"
+#include "cstr/dds/writer_directory.hpp"
 #include "cstr/validation.hpp"
 
 namespace cstr::dds {
@@ -27,6 +32,26 @@ using ReaderQosEdit = std::function<void(eprosima::fastdds::dds::DataReaderQos&)
 
 /// Sets a Duration_t from seconds.
 eprosima::fastrtps::Duration_t toDuration(double seconds);
+
+/// What DDS says about a sample, as plain values: services see this, never a Fast DDS
+/// SampleInfo (the layer's boundary, docs/architecture.md "Layers").
+enum class InstanceState : uint8_t { Alive, Disposed, NoWriters };
+using InstanceKey = std::array<uint8_t, 16>;  // the keyed instance (one loop id, or loop + controller)
+
+struct SampleMeta {
+  WriterGuid writer{};        // the writing DataWriter's RTPS GUID (also what WriterDirectory keys on)
+  uint64_t writer_seq = 0;    // the writer's own sequence number of this sample
+  int64_t source_ns = 0;      // source timestamp [ns since the epoch, the writer's clock]
+  int64_t reception_ns = 0;   // reception timestamp [ns, this host's clock]; 0 if not stamped
+  InstanceKey instance{};
+  InstanceState instance_state = InstanceState::Alive;
+  bool first_read = true;     // false once an earlier read() already returned this sample
+};
+
+/// Fills meta from a SampleInfo: fixed-size copies only (the plant takes each command with it).
+void toSampleMeta(const eprosima::fastdds::dds::SampleInfo& info, SampleMeta& meta) noexcept;
+/// A GUID as the 16 bytes WriterGuid holds.
+WriterGuid toWriterGuid(const eprosima::fastrtps::rtps::GUID_t& guid) noexcept;
 
 struct WriterStatus {
   std::atomic<int> matched{0};
@@ -106,6 +131,19 @@ class Writer {
     return writer_->wait_for_acknowledgments(toDuration(std::chrono::duration<double>(timeout).count())) ==
            ReturnCode_t::RETCODE_OK;
   }
+  /// Writes with the given source timestamp (the replayer keeps the recorded one).
+  bool writeAt(T& sample, int64_t source_ns) {
+    const eprosima::fastrtps::Time_t ts(static_cast<int32_t>(source_ns / 1'000'000'000),
+                                        static_cast<uint32_t>(source_ns % 1'000'000'000));
+    try {
+      return writer_->write_w_timestamp(&sample, eprosima::fastdds::dds::HANDLE_NIL, ts) == ReturnCode_t::RETCODE_OK;
+    } catch (const std::exception&) {
+      ++listener_.status.write_failed;
+      return false;
+    }
+  }
+  /// This writer's GUID, as SampleMeta::writer shows it to readers of the same participant.
+  [[nodiscard]] WriterGuid guid() const noexcept { return toWriterGuid(writer_->guid()); }
   [[nodiscard]] const WriterStatus& status() const noexcept { return listener_.status; }
   [[nodiscard]] eprosima::fastdds::dds::DataWriter* raw() const noexcept { return writer_; }
 
@@ -159,16 +197,60 @@ class Reader {
   Reader& operator=(const Reader&) = delete;
 
   /// Takes one valid sample; false when none is left.
-  bool take(T& sample, eprosima::fastdds::dds::SampleInfo* info_out = nullptr) {
+  bool take(T& sample, SampleMeta* meta = nullptr) {
     eprosima::fastdds::dds::SampleInfo info;
     while (reader_->take_next_sample(&sample, &info) == ReturnCode_t::RETCODE_OK) {
       if (info.valid_data) {
-        if (info_out) *info_out = info;
+        if (meta) toSampleMeta(info, *meta);
         return true;
       }
     }
     return false;
   }
+
+  /// One loaned batch: the samples stay Fast DDS's (no copy) until the callback returns.
+  class Batch {
+   public:
+    [[nodiscard]] std::size_t size() const noexcept { return static_cast<std::size_t>(data_.length()); }
+    [[nodiscard]] bool valid(std::size_t i) const noexcept { return infos_[idx(i)].valid_data; }
+    [[nodiscard]] const T& operator[](std::size_t i) const noexcept { return data_[idx(i)]; }
+    [[nodiscard]] bool sameInstance(std::size_t i, std::size_t j) const noexcept {
+      return infos_[idx(i)].instance_handle == infos_[idx(j)].instance_handle;
+    }
+    void meta(std::size_t i, SampleMeta& out) const noexcept { toSampleMeta(infos_[idx(i)], out); }
+
+   private:
+    friend class Reader;
+    using Index = eprosima::fastdds::dds::LoanableCollection::size_type;
+    static Index idx(std::size_t i) noexcept { return static_cast<Index>(i); }
+    eprosima::fastdds::dds::LoanableSequence<T> data_;
+    eprosima::fastdds::dds::SampleInfoSeq infos_;
+  };
+
+  /// Takes everything in loaned batches of at most kMaxBatch and calls fn(const Batch&) for each;
+  /// the loan is returned after fn, also when fn throws. Batches, not take_next_sample: Fast DDS
+  /// 2.9 starts every take_next_sample from the first instance, O(instances) per sample.
+  template <class Fn>
+  void takeBatches(Fn&& fn) {
+    loanBatches(/*take=*/true, std::forward<Fn>(fn));
+  }
+  /// read instead of take: the samples stay in the reader's cache (SampleMeta::first_read tells
+  /// which ones are new), and their instance state tells whether the writer is still alive.
+  template <class Fn>
+  void readBatches(Fn&& fn) {
+    loanBatches(/*take=*/false, std::forward<Fn>(fn));
+  }
+  /// takeBatches for one sample at a time: fn(const T&, const SampleMeta&) for each valid one.
+  template <class Fn>
+  void takeBatch(Fn&& fn) {
+    takeBatches([&fn](const Batch& b) { forEachValid(b, fn); });
+  }
+  template <class Fn>
+  void readBatch(Fn&& fn) {
+    readBatches([&fn](const Batch& b) { forEachValid(b, fn); });
+  }
+  static constexpr int32_t kMaxBatch = 1024;
+
   bool waitForMatched(int n, std::chrono::milliseconds timeout) const {
     const auto until = std::chrono::steady_clock::now() + timeout;
     while (listener_.status.matched.load() < n) {
@@ -181,6 +263,40 @@ class Reader {
   [[nodiscard]] eprosima::fastdds::dds::DataReader* raw() const noexcept { return reader_; }
 
  private:
+  template <class Fn>
+  static void forEachValid(const Batch& b, Fn& fn) {
+    SampleMeta meta;
+    for (std::size_t i = 0; i < b.size(); ++i)
+      if (b.valid(i)) {
+        b.meta(i, meta);
+        fn(b[i], meta);
+      }
+  }
+  /// The batch's sequences are members: reused, they never allocate (the plant's zero
+  /// allocations per sample, scripts/bench_latency.sh). Not reentrant, like the loop thread.
+  template <class Fn>
+  void loanBatches(bool take, Fn&& fn) {
+    struct Loan {  // RAII: the loan goes back whatever fn does
+      eprosima::fastdds::dds::DataReader* reader;
+      Batch& b;
+      ~Loan() { reader->return_loan(b.data_, b.infos_); }
+    };
+    for (;;) {
+      const ReturnCode_t rc = take ? reader_->take(batch_.data_, batch_.infos_, kMaxBatch)
+                                   : reader_->read(batch_.data_, batch_.infos_, eprosima::fastdds::dds::LENGTH_UNLIMITED);
+      if (rc != ReturnCode_t::RETCODE_OK) return;
+      std::size_t n = 0;
+      {
+        Loan loan{reader_, batch_};
+        n = batch_.size();
+        fn(static_cast<const Batch&>(batch_));
+      }
+      // read returns the same samples again: one pass. take goes on while batches are full.
+      if (!take || n < static_cast<std::size_t>(kMaxBatch)) return;
+    }
+  }
+  Batch batch_;
+
   struct Listener final : eprosima::fastdds::dds::DataReaderListener {
     ReaderStatus status;
     Wakeup* wake = nullptr;
