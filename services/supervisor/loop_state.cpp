@@ -6,25 +6,28 @@
 
 namespace cstr::supervisor {
 
-const ControllerView* LoopState::strongestAlive(const std::string& except) const {
-  const ControllerView* best = nullptr;
-  for (const auto& [cid, c] : controllers) {
-    if (!c.alive || cid == except || c.status.role() == cstr::msg::ROLE_FAULT) continue;
-    if (best == nullptr || c.status.strength() > best->status.strength() ||
-        (c.status.strength() == best->status.strength() && c.order < best->order))
-      best = &c;
+ControlRole toCore(cstr::msg::ControllerRole r) {
+  switch (r) {
+    case cstr::msg::ROLE_ACTIVE:
+      return ControlRole::Active;
+    case cstr::msg::ROLE_FAULT:
+      return ControlRole::Fault;
+    case cstr::msg::ROLE_STANDBY:
+      break;
   }
-  return best;
+  return ControlRole::Standby;  // as before: a value we do not know is neither active nor a fault
 }
 
-std::string LoopState::knownControllers() const {
-  if (controllers.empty()) return "none";
-  std::string s;
-  for (const auto& [cid, c] : controllers) {
-    if (!s.empty()) s += ", ";
-    s += cid + " (" + roleName(c.status.role()) + ", " + (c.alive ? "alive" : "dead") + ")";
+PlantMode toCore(cstr::msg::PlantMode m) {
+  switch (m) {
+    case cstr::msg::PLANT_NORMAL:
+      return PlantMode::Normal;
+    case cstr::msg::PLANT_FAILSAFE:
+      return PlantMode::FailSafe;
+    case cstr::msg::PLANT_STARTING:
+      break;
   }
-  return s;
+  return PlantMode::Starting;
 }
 
 const char* roleName(cstr::msg::ControllerRole r) {
@@ -50,7 +53,6 @@ const char* modeName(cstr::msg::PlantMode m) {
   }
   return "unknown";
 }
-
 const char* severityName(cstr::msg::Severity s) {
   switch (s) {
     case cstr::msg::SEVERITY_INFO:
@@ -77,7 +79,7 @@ nlohmann::json plantJson(const LoopState& l) {
           {"setpoint", m.setpoint()},
           {"u_applied", m.u_applied()},
           {"applied_controller", m.applied_controller()},
-          {"applied_since", l.applied_since},
+          {"applied_since", l.sup.appliedSince()},
           {"mode", modeName(m.mode())}};
 }
 
@@ -90,9 +92,9 @@ nlohmann::json controllersJson(const LoopState& l, Clock::time_point now) {
     list.push_back({{"id", id},
                     {"algorithm", c.status.algorithm()},
                     // A dead controller's last status still says what it was; the row must not.
-                    {"role", c.alive ? roleName(c.status.role()) : "lost"},
+                    {"role", l.alive(id) ? roleName(c.status.role()) : "lost"},
                     {"last_role", roleName(c.status.role())},
-                    {"alive", c.alive},
+                    {"alive", l.alive(id)},
                     {"strength", c.status.strength()},
                     {"epoch", c.status.epoch()},
                     {"last_u", c.status.last_u()},
@@ -121,7 +123,7 @@ nlohmann::json alarmJson(const Alarm& a, Clock::time_point now) {
 
 nlohmann::json alarmsJson(const LoopState& l, bool active_only, Clock::time_point now) {
   nlohmann::json list = nlohmann::json::array();
-  for (const auto& a : l.alarms.standing())
+  for (const auto& a : l.sup.alarms().standing())
     if (!active_only || a.active) list.push_back(alarmJson(a, now));
   return list;
 }
@@ -130,10 +132,10 @@ nlohmann::json statusJson(const LoopState& l, Clock::time_point now) {
   return {{"loop", l.id},
           {"plant", plantJson(l)},
           {"setpoint", l.setpoint ? nlohmann::json(*l.setpoint) : nlohmann::json(nullptr)},
-          {"active", {{"id", l.active_id}, {"epoch", l.epoch}}},
+          {"active", {{"id", l.sup.active()}, {"epoch", l.sup.epoch()}}},
           {"controllers", controllersJson(l, now)},
           {"alarms", alarmsJson(l, true, now)},
-          {"unacknowledged", std::count_if(l.alarms.standing().begin(), l.alarms.standing().end(),
+          {"unacknowledged", std::count_if(l.sup.alarms().standing().begin(), l.sup.alarms().standing().end(),
                                            [](const Alarm& a) { return !a.acknowledged; })}};
 }
 

@@ -43,7 +43,7 @@ void SupervisorService::onRequest(const cstr::msg::Request& r, Clock::time_point
   }
   for (const auto& p : pending_)
     if (p.loop == l->id && p.client == r.client_id() && p.request_id == r.request_id()) return;  // in progress
-  if (!l->decided) {
+  if (!l->sup.decided()) {
     const bool queued = std::any_of(deferred_.begin(), deferred_.end(), [&](const auto& d) {
       return d.client_id() == r.client_id() && d.request_id() == r.request_id();
     });
@@ -71,32 +71,32 @@ void SupervisorService::onRequest(const cstr::msg::Request& r, Clock::time_point
 void SupervisorService::handle(LoopState& l, const cstr::msg::Request& r, const ParsedRequest& p,
                                Clock::time_point now) {
   if (std::holds_alternative<StatusCmd>(p.command)) {
-    std::string summary = "loop " + l.id + ": active '" + l.active_id + "' epoch " + std::to_string(l.epoch);
+    std::string summary = "loop " + l.id + ": active '" + l.sup.active() + "' epoch " + std::to_string(l.sup.epoch());
     if (l.measurement)
       summary += ", plant " + std::string(modeName(l.measurement->mode())) + " at sample " +
                  std::to_string(l.measurement->seq());
-    const auto active = std::count_if(l.alarms.standing().begin(), l.alarms.standing().end(),
+    const auto active = std::count_if(l.sup.alarms().standing().begin(), l.sup.alarms().standing().end(),
                                       [](const Alarm& a) { return a.active; });
     summary += ", " + std::to_string(active) + " active alarm(s), " +
-               std::to_string(l.alarms.standing().size() - static_cast<std::size_t>(active)) +
+               std::to_string(l.sup.alarms().standing().size() - static_cast<std::size_t>(active)) +
                " cleared awaiting acknowledgement";
     reply(l.id, r.client_id(), r.request_id(), ReplyCode::Ok, summary, statusJson(l, now));
   } else if (std::holds_alternative<ControllersCmd>(p.command)) {
     reply(l.id, r.client_id(), r.request_id(), ReplyCode::Ok,
           std::to_string(l.controllers.size()) + " controller(s) on loop " + l.id,
           {{"loop", l.id},
-           {"active", {{"id", l.active_id}, {"epoch", l.epoch}}},
+           {"active", {{"id", l.sup.active()}, {"epoch", l.sup.epoch()}}},
            {"controllers", controllersJson(l, now)}});
   } else if (std::holds_alternative<AlarmsCmd>(p.command)) {
     reply(l.id, r.client_id(), r.request_id(), ReplyCode::Ok,
-          std::to_string(l.alarms.standing().size()) + " standing alarm(s) on loop " + l.id,
+          std::to_string(l.sup.alarms().standing().size()) + " standing alarm(s) on loop " + l.id,
           {{"loop", l.id}, {"alarms", alarmsJson(l, false, now)}});
   } else if (const auto* a = std::get_if<AckCmd>(&p.command)) {
     const std::string by = printable(r.client_id(), 64);
-    const auto change = l.alarms.acknowledge(a->alarm, by, steadySeconds(now));
+    const auto change = l.sup.acknowledge(a->alarm, by, steadySeconds(now));
     if (!change) {
       std::string standing;
-      for (const auto& s : l.alarms.standing())
+      for (const auto& s : l.sup.alarms().standing())
         standing += (standing.empty() ? "" : ", ") + std::to_string(s.id) + " " + s.code + " (" + s.state() + ")";
       return refuse(l, r, "ack.refused",
                     "no standing alarm '" + a->alarm + "' on loop " + l.id +
@@ -134,21 +134,22 @@ void SupervisorService::handleSwap(LoopState& l, const cstr::msg::Request& r, co
   if (target == nullptr)
     return refuse(l, r, "swap.refused",
                   "controller '" + c.controller + "' is unknown on loop " + l.id + "; known: " + l.knownControllers());
-  if (!target->alive)
+  if (!l.alive(c.controller))
     return refuse(l, r, "swap.refused",
                   "controller '" + c.controller + "' is not alive (last status " +
                       std::to_string(elapsedMs(target->last_seen, now)) + " ms ago); known: " + l.knownControllers());
   if (target->status.role() == cstr::msg::ROLE_FAULT)
     return refuse(l, r, "swap.refused",
                   "controller '" + c.controller + "' reports a fault; known: " + l.knownControllers());
-  if (c.controller == l.active_id)
+  if (c.controller == l.sup.active())
     return refuse(l, r, "swap.refused",
-                  "controller '" + c.controller + "' is already active (epoch " + std::to_string(l.epoch) +
+                  "controller '" + c.controller + "' is already active (epoch " + std::to_string(l.sup.epoch()) +
                       "); known: " + l.knownControllers());
 
-  const std::string from = l.active_id;
-  const uint32_t epoch = std::max(l.epoch, l.epoch_seen) + 1;
-  publishActive(l, c.controller, epoch, r.client_id(), "swap");
+  const std::string from = l.sup.active();
+  const auto decision = l.sup.swapTo(c.controller, r.client_id());
+  const uint32_t epoch = decision.epoch;
+  publishActive(l, decision);
   events_->raise(
       l.id, Severity::SEVERITY_INFO, "swap.requested",
       "swap from '" + from + "' to '" + c.controller + "' (epoch " + std::to_string(epoch) + ", " + who(r) + ")", epoch,
@@ -215,7 +216,7 @@ void SupervisorService::handleTune(LoopState& l, const cstr::msg::Request& r, co
   if (target == nullptr)
     return refuse(l, r, "tune.refused",
                   "controller '" + c.controller + "' is unknown on loop " + l.id + "; known: " + l.knownControllers());
-  if (!target->alive)
+  if (!l.alive(c.controller))
     return refuse(l, r, "tune.refused",
                   "controller '" + c.controller + "' is not alive; known: " + l.knownControllers());
   // The controller checks its own ranges; the loop's actuator range is the supervisor's to know:

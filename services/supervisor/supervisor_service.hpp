@@ -16,27 +16,18 @@
 #include "cstr/dds/endpoint.hpp"
 #include "cstr/dds/event_log.hpp"
 #include "cstr/dds/topics.hpp"
+#include "cstr/loop_supervisor.hpp"
 #include "cstr/reactor_model.hpp"
 #include "loop_state.hpp"
 #include "request.hpp"
 
 namespace cstr::supervisor {
 
-struct SupervisorConfig {
+/// The decision rules (name, initial controller, timings: cstr/loop_supervisor.hpp) and what only
+/// the service needs.
+struct SupervisorConfig : SupervisorRules {
   std::vector<std::string> loops{"R1"};
-  std::string name = "supervisor";  // participant name and event source
-  std::string initial_controller;   // "" = the first alive controller with the highest priority
-  double u_max = 5.0;               // [1/min] highest dilution rate for the reachable-set check
-  double recovery_window_s = 1.0;   // [wall s] listen before deciding anything after start
-  double stale_status_s = 0.5;      // [wall s] a controller silent this long is dead
-  // Measurement silence alarm, in sample periods: 0.5 s at 10 ms. The plant's fail-safe reacts in
-  // 3 periods on its own; this alarm is for an operator, and must not fire on a scheduling hiccup.
-  double silence_periods = 50.0;
-  double redundancy_delay_s = 1.0;  // [wall s] no standby for this long: redundancy.lost
-  double refusal_hold_s = 5.0;      // [wall s] the refused-commands alarm clears this long after the last one
-  double startup_settle_s = 0.5;    // [wall s] after the first controller appears, compare priorities
-  double failover_grace_s = 1.0;    // [wall s] active dead, no standby applied: pick one ourselves
-  double recovery_wait_s = 5.0;     // [wall s] after a restart, wait this long for the status of the one applied
+  double u_max = 5.0;  // [1/min] highest dilution rate for the reachable-set check
   VanDeVusseParams model;
   void validate() const;
 };
@@ -80,25 +71,15 @@ class SupervisorService {
   void readStatuses(Clock::time_point now);
   void onMeasurement(const cstr::msg::Measurement& m, Clock::time_point now);
   void onEvent(const cstr::msg::Event& e);
-  // Supervision (supervisor_service.cpp).
-  void updateLiveness(LoopState& l, Clock::time_point now);
-  void decideAtStart(LoopState& l);
-  void supervise(LoopState& l, Clock::time_point now);
-  void resumeAfterRestart(LoopState& l, Clock::time_point now);
-  void updateAlarms(LoopState& l, Clock::time_point now);
-  void setAlarm(LoopState& l, const std::string& code, bool on, const std::string& text,
-                cstr::msg::Severity severity = cstr::msg::SEVERITY_ALARM, const AlarmRules& rules = {});
-  void latchAlarm(LoopState& l, const std::string& code, const std::string& text,
-                  cstr::msg::Severity severity = cstr::msg::SEVERITY_ALARM);
+  // Supervision: LoopSupervisor decides, these carry it out (supervisor_service.cpp).
+  /// What the decisions of one pass read beyond the loop's own samples.
+  [[nodiscard]] PassFacts passFacts(const LoopState& l) const;
+  /// Publishes the epochs, records the events and announces the alarm changes, in order.
+  void carryOut(LoopState& l, const SupervisorActions& actions);
   /// Records an alarm's change as an event (the audit trail and every operator tool see it).
   void announce(LoopState& l, const AlarmChange& c, const std::string& by = {});
-  void publishActive(LoopState& l, const std::string& id, uint32_t epoch, const std::string& by,
-                     const std::string& reason);
+  void publishActive(LoopState& l, const EpochDecision& d);
   void publishSetpoint(LoopState& l, double value, const std::string& by, uint64_t request_id);
-  [[nodiscard]] bool readyToDecide(const LoopState& l, Clock::time_point now) const;
-  /// The newest measurement is fresh (within the status staleness limit, or 3 sample periods if
-  /// longer) and shows the plant in normal mode applying this controller.
-  [[nodiscard]] bool plantApplies(const LoopState& l, const std::string& controller_id, Clock::time_point now) const;
   LoopState* loop(const std::string& id);
 
   // Requests (request_handler.cpp).
@@ -141,7 +122,6 @@ class SupervisorService {
   std::unique_ptr<dds::Writer<cstr::msg::Reply, cstr::msg::ReplyPubSubType>> reply_out_;
 
   std::map<std::string, LoopState> loops_;
-  Clock::time_point started_;
   std::set<eprosima::fastrtps::rtps::InstanceHandle_t> status_writers_seen_;
   std::vector<Pending> pending_;
   std::vector<cstr::msg::Request> deferred_;  // arrived before the start-up decision
