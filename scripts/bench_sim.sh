@@ -17,16 +17,4 @@ for _ in $(seq "$PAIRS"); do
   echo "$ours" | /usr/bin/python3 -c 'import json,sys; print(json.dumps(json.load(sys.stdin)[0]))' >> "$out"
   echo "$base" >> "$out"
 done
-/usr/bin/python3 - "$out" <<'PY'
-import json, statistics, sys
-rows = [json.loads(l) for l in open(sys.argv[1])]
-ours, base = rows[0::2], rows[1::2]
-ratios = [o["sim_min_per_wall_s"] / b["sim_min_per_wall_s"] for o, b in zip(ours, base)]
-med = lambda xs: statistics.median(xs)
-print(f"pairs                  : {len(ratios)}")
-print(f"cstr-sim (CVODE BDF)   : {med([o['sim_min_per_wall_s'] for o in ours]):10.1f} simulated min / wall s (median)")
-print(f"baseline (scipy BDF)   : {med([b['sim_min_per_wall_s'] for b in base]):10.1f} simulated min / wall s (median)")
-print(f"speed-up               : {med(ratios):10.1f} x median (min {min(ratios):.1f}, max {max(ratios):.1f})")
-d = abs(ours[-1]["final_output"] - base[-1]["final_output"])
-print(f"final C_B ours / scipy : {ours[-1]['final_output']:.10f} / {base[-1]['final_output']:.10f} (|diff| = {d:.2e})")
-PY
+/usr/bin/python3 "$(dirname "$0")/lib/bench_sim_summary.py" "$out"

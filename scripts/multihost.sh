@@ -232,15 +232,7 @@ ctl() {
 }
 # field EXPR: a value of the last reply (python expression on `r`, the parsed JSON); "" if absent.
 field() {
-  python3 - "$1" "$out/ctl.json" <<'EOF'
-import json, sys
-try:
-    r = json.load(open(sys.argv[2]))
-    v = eval(sys.argv[1], {}, {"r": r})
-    print("" if v is None else v)
-except Exception:
-    print("")
-EOF
+  python3 "$here/lib/multihost_field.py" "$1" "$out/ctl.json"
 }
 status_field() { ctl status >/dev/null 2>&1; field "$1"; }
 # wait_until DESC TIMEOUT_S COMMAND...: polls COMMAND (every 0.2 s) until it succeeds.
@@ -407,16 +399,7 @@ log "historian: $(tail -n 1 "$out/historian.log")"
 for code in failsafe.enter failsafe.exit failover; do
   grep -q ",$code," "$out/events.csv" || grep -q "$code" "$out/events.csv" || die "no $code event in the historian's record"
 done
-summary=$(python3 - "$out/measurement.csv" <<'EOF'
-import csv, sys
-rows = list(csv.DictReader(open(sys.argv[1])))
-modes = [r.get("mode", "") for r in rows]
-fs = sum(1 for m in modes if "FAILSAFE" in m.upper() or m == "1")
-seqs = sorted(int(r["seq"]) for r in rows)
-print(f"{len(rows)} measurements recorded, {fs} in fail-safe, seq {seqs[0]}..{seqs[-1]}, "
-      f"{seqs[-1] - seqs[0] + 1 - len(set(seqs))} missing")
-EOF
-)
+summary=$(python3 "$here/lib/multihost_record_summary.py" "$out/measurement.csv")
 log "historian record verified (hash chain intact); $summary; events failsafe.enter, failsafe.exit, failover present"
 
 # --- done --------------------------------------------------------------------------------------
