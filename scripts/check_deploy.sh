@@ -3,12 +3,13 @@
 # and systemd is not the init of a build sandbox, so nothing here is started; each file is parsed
 # and checked against the rules below and against the rest of the repository.
 #
-#  systemd  deploy/systemd/*.service: `systemd-analyze verify` (the template instantiated as
-#           @pid and @hybrid, ExecStart pointed at the built executables) when systemd-analyze
-#           exists, else a parser of sections, keys and values; and the project's policy: restart
-#           policy, ordering after network-online.target and the discovery server, the host's
-#           EnvironmentFile, --config of an existing example, --domain ${CSTR_DOMAIN}, Type=notify
-#           with a WatchdogSec (the services ping it from their loop thread).
+#  systemd  deploy/systemd/*.service: `systemd-analyze verify` judges the syntax (sections, keys,
+#           values, ExecStart executable; the template instantiated as @pid and @hybrid, ExecStart
+#           pointed at the built executables or at stubs); then the project's policy, which no
+#           tool knows: restart policy, ordering after network-online.target and the discovery
+#           server, the host's EnvironmentFile, --config of an existing example, --domain
+#           ${CSTR_DOMAIN}, Type=notify with a WatchdogSec of 1..60 s (the services ping it from
+#           their loop thread).
 #  env      deploy/systemd/env/*.env: KEY=VALUE lines; CSTR_DOMAIN in 0..232, the same on every
 #           host; FASTRTPS_DEFAULT_PROFILES_FILE names a UDP-only profiles file of the repository;
 #           ROS_DISCOVERY_SERVER lists the discovery servers of deploy/discovery/ by id.
@@ -28,7 +29,7 @@
 #  shell    shellcheck of the deployment scripts, when shellcheck is installed.
 #
 # Usage: scripts/check_deploy.sh [--bin DIR] [--sync]
-#   --bin DIR  built executables (default build/bin): systemd-analyze runs them, ldd reads them
+#   --bin DIR  built executables (default build/bin): systemd-analyze resolves them, ldd reads them
 #   --sync     first copy deploy/qos/cstr_qos.xml's endpoint profiles into cstr_qos_client.xml
 # Exit code 0 when every check passes, 1 otherwise.
 set -uo pipefail

@@ -6,7 +6,8 @@
 set -euo pipefail
 
 # prometheus-cpp-dev: --metrics; libsystemd-dev: sd_notify (READY, watchdog); prometheus: promtool,
-# which lints /metrics in ctest; libzstd-dev: zstd-compressed MCAP chunks (used when present).
+# which lints /metrics in ctest; libzstd-dev: zstd-compressed MCAP chunks (used when present);
+# systemd: systemd-analyze verify of deploy/systemd in scripts/check_deploy.sh.
 PACKAGES=(
   build-essential cmake pkg-config
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools
@@ -14,7 +15,7 @@ PACKAGES=(
   libsqlite3-dev sqlite3 libssl-dev openssl
   libcli11-dev nlohmann-json3-dev libyaml-cpp-dev
   gnuplot-nox python3-scipy python3-yaml iproute2
-  stress-ng linux-perf
+  stress-ng linux-perf systemd
   libcivetweb-dev chromium
   prometheus-cpp-dev libsystemd-dev prometheus libzstd-dev
 )

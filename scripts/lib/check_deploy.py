@@ -191,7 +191,9 @@ else:
     check("env", False, "deploy/systemd/env/*.env: none found")
 
 # ------------------------------------------------------------------------------------------------
-# systemd units
+# systemd units. `systemd-analyze verify` covers the syntax: sections and keys, every value's
+# format (Type, Restart, RestartSec, WatchdogSec...), and ExecStart being an absolute path to an
+# executable. What follows it is the project's policy, which no tool knows.
 # ------------------------------------------------------------------------------------------------
 sd_dir = os.path.join(deploy, "systemd")
 units = sorted(f for f in os.listdir(sd_dir) if f.endswith(".service")) if os.path.isdir(sd_dir) else []
@@ -202,7 +204,10 @@ for u in expected_units:
 
 have_bins = all(os.access(os.path.join(bin_dir, e), os.X_OK) for e in EXES)
 analyze = shutil.which("systemd-analyze")
-if analyze:
+if check("systemd", analyze, "systemd-analyze is installed (Debian package systemd)"):
+    # It resolves every ExecStart: the units are copied to a temporary directory with the deployed
+    # path (/opt/cstr/build/bin) pointed at --bin, or at stubs when nothing is built (it only
+    # checks that the file is executable, it never runs it). The template is instantiated twice.
     with tempfile.TemporaryDirectory() as tmp:
         stubs = os.path.join(tmp, "bin")
         os.makedirs(stubs)
@@ -223,28 +228,17 @@ if analyze:
                 with open(os.path.join(tmp, n), "w") as f:
                     f.write(text)
                 names.append(os.path.join(tmp, n))
+        # Warnings ("Unknown key", "Failed to parse") leave the exit code 0: any output fails.
         r = subprocess.run([analyze, "verify", "--man=no", "--generators=no", *names],
                            capture_output=True, text=True, cwd=tmp)
         outp = (r.stdout + r.stderr).replace(tmp + "/", "")
         how = "against the built executables" if have_bins else "(executables stubbed: none built in " + bin_dir + ")"
         check("systemd", r.returncode == 0 and not outp.strip(),
               f"systemd-analyze verify of {len(names)} units {how}", outp)
-else:
-    print("note     systemd-analyze not found: using the unit parser only")
 
-SECTIONS = {
-    "Unit": {"Description", "Documentation", "Wants", "Requires", "After", "Before", "BindsTo", "PartOf",
-             "StartLimitIntervalSec", "StartLimitBurst", "ConditionPathExists"},
-    "Service": {"Type", "User", "Group", "EnvironmentFile", "Environment", "UnsetEnvironment", "ExecStart",
-                "ExecStartPre", "ExecStop", "Restart", "RestartSec", "RestartPreventExitStatus", "KillSignal",
-                "KillMode", "TimeoutStopSec", "TimeoutStartSec", "WorkingDirectory", "StateDirectory",
-                "NoNewPrivileges", "ProtectSystem", "ProtectHome", "PrivateTmp", "ReadWritePaths",
-                "LimitNOFILE", "LimitRTPRIO", "LimitMEMLOCK", "Nice", "CPUSchedulingPolicy", "CPUSchedulingPriority",
-                "NotifyAccess", "WatchdogSec"},
-    "Install": {"WantedBy", "RequiredBy", "Alias"},
-}
 for u in units:
     path = os.path.join(sd_dir, u)
+    # Only to read the values the policy below is about; systemd-analyze judged the syntax.
     cp = configparser.ConfigParser(strict=False, interpolation=None, delimiters=("=",), comment_prefixes=("#", ";"),
                                    empty_lines_in_values=False)
     cp.optionxform = str
@@ -253,8 +247,6 @@ for u in units:
     except configparser.Error as e:
         check("systemd", False, f"{u}: parses", e)
         continue
-    unknown = [f"[{s}] {k}" for s in cp.sections() for k in cp[s] if s not in SECTIONS or k not in SECTIONS[s]]
-    check("systemd", not unknown, f"{u}: known sections and keys", "\n".join(unknown))
     g = lambda s, k: cp.get(s, k, fallback="")
     after, wants = g("Unit", "After").split(), g("Unit", "Wants").split()
     check("systemd", "network-online.target" in after and "network-online.target" in wants,
@@ -263,8 +255,7 @@ for u in units:
         check("systemd", "cstr-discovery.service" in after, f"{u}: After=cstr-discovery.service (discovery server first)")
     restart = g("Service", "Restart")
     check("systemd", restart in ("always", "on-failure"), f"{u}: Restart={restart}")
-    check("systemd", re.fullmatch(r"\d+(\.\d+)?(ms|s|min)?", g("Service", "RestartSec") or "x") is not None,
-          f"{u}: RestartSec={g('Service', 'RestartSec')}")
+    check("systemd", g("Service", "RestartSec") != "", f"{u}: RestartSec={g('Service', 'RestartSec')} (not the 100 ms default)")
     check("systemd", g("Service", "EnvironmentFile") == "/etc/cstr/cstr.env", f"{u}: EnvironmentFile=/etc/cstr/cstr.env")
     check("systemd", g("Service", "User") not in ("", "root"), f"{u}: runs as User={g('Service', 'User')}, not root")
     check("systemd", "multi-user.target" in g("Install", "WantedBy").split(), f"{u}: WantedBy=multi-user.target")
@@ -272,7 +263,6 @@ for u in units:
     if not exe:
         check("systemd", False, f"{u}: ExecStart")
         continue
-    check("systemd", exe[0].startswith("/"), f"{u}: ExecStart is an absolute path ({exe[0]})")
     if u == "cstr-discovery.service":
         xml = next((a for a in exe if a.endswith(".xml")), "")
         ok = all(os.path.isfile(repo_path(xml.replace("${CSTR_DISCOVERY_ID}", str(i)))) for i in servers)
