@@ -11,9 +11,9 @@ set -euo pipefail
 PACKAGES=(
   build-essential cmake pkg-config
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools
-  libeigen3-dev libsundials-dev libspdlog-dev libgtest-dev libgmock-dev
+  libeigen3-dev libsundials-dev libspdlog-dev libgtest-dev
   libsqlite3-dev sqlite3 libssl-dev openssl
-  libcli11-dev nlohmann-json3-dev libyaml-cpp-dev
+  libcli11-dev nlohmann-json3-dev
   gnuplot-nox python3-scipy python3-yaml iproute2
   stress-ng linux-perf systemd
   libcivetweb-dev chromium
