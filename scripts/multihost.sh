@@ -38,6 +38,8 @@
 set -uo pipefail
 
 here="$(cd "$(dirname "$0")" && pwd)"
+# shellcheck source=/dev/null
+. "$here/lib/netns.sh"  # netns_probe, netns_add, netns_veth, netns_del, netns_list
 root="$(cd "$here/.." && pwd)"
 bin="$root/build/bin"
 out=""
@@ -108,12 +110,9 @@ cleanup() {
   done
   for name in "${!PID[@]}"; do wait "${PID[$name]}" 2>/dev/null; done
   # Anything else still inside our namespaces (started by a process of ours) goes too.
-  for ns in "${made_ns[@]}"; do
-    for p in $(ip netns pids "$ns" 2>/dev/null); do kill -KILL "$p" 2>/dev/null; done
-  done
-  for ns in "${made_ns[@]}"; do ip netns del "$ns" 2>/dev/null; done
+  [ ${#made_ns[@]} -eq 0 ] || netns_del "${made_ns[@]}"
   local left
-  left=$(ip netns list 2>/dev/null | grep -c "^$P-" || true)
+  left=$(netns_list "$P-" | wc -l)
   [ "$left" = 0 ] || echo "multihost: warning: $left namespace(s) $P-* could not be removed" >&2
   log "cleaned up (processes killed and reaped, namespaces removed); logs in $out"
   exit "$rc"
@@ -123,32 +122,25 @@ trap 'exit 130' INT
 trap 'exit 143' TERM
 
 # Can we make namespaces at all (root / CAP_SYS_ADMIN + CAP_NET_ADMIN)?
-if ! ip netns add "$P-probe" 2>"$out/netns-probe.err"; then
-  skip "ip netns add failed (needs root or CAP_SYS_ADMIN + CAP_NET_ADMIN): $(cat "$out/netns-probe.err")"
-fi
-ip netns del "$P-probe"
+why=$(netns_probe "$P-probe") || skip "$why"
+netns_clean_stale cstr  # namespaces cstr<pid>-* of runs killed before their cleanup
 
 # --- the network ---------------------------------------------------------------------------
 log "building hosts ${HOSTS[*]} as namespaces $P-* joined by a bridge without multicast"
-ip netns add "$SW" || die "ip netns add $SW"
+netns_add "$SW" || die "ip netns add $SW"
 made_ns+=("$SW")
-ip -n "$SW" link set lo up
 ip -n "$SW" link add br0 type bridge mcast_snooping 0 || die "cannot create the bridge"
 ip -n "$SW" link set br0 up
 for h in "${HOSTS[@]}"; do
   ns="$P-$h"
-  ip netns add "$ns" || die "ip netns add $ns"
+  netns_add "$ns" || die "ip netns add $ns"
   made_ns+=("$ns")
-  ip -n "$ns" link set lo up
-  ip link add eth0 netns "$ns" type veth peer name "p-$h" netns "$SW" || die "cannot create the veth of $h"
+  netns_veth "$ns" eth0 "${ADDR[$h]}/24" "$SW" "p-$h" || die "cannot create the veth of $h"
   ip -n "$SW" link set "p-$h" master br0
   # The switch floods no multicast to this port (with snooping off, multicast is flooded or not
-  # at all): multicast SPDP announcements go nowhere.
+  # at all): multicast SPDP announcements go nowhere. No process runs yet, so none saw it on.
   ip -n "$SW" link set dev "p-$h" type bridge_slave mcast_flood off || die "bridge port mcast_flood off not supported"
-  ip -n "$SW" link set "p-$h" up
-  ip -n "$ns" addr add "${ADDR[$h]}/24" dev eth0
   ip -n "$ns" link set eth0 multicast off
-  ip -n "$ns" link set eth0 up
 done
 
 # --- environment of each host: its environment file, with /opt/cstr mapped to this checkout ---

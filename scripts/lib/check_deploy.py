@@ -511,7 +511,7 @@ elif yaml:
 # shell scripts
 # ------------------------------------------------------------------------------------------------
 sc = shutil.which("shellcheck")
-scripts = [os.path.join(root, p) for p in ("scripts/multihost.sh", "scripts/check_configs.sh", "scripts/check_deploy.sh",
+scripts = [os.path.join(root, p) for p in ("scripts/multihost.sh", "scripts/lib/netns.sh", "scripts/check_configs.sh", "scripts/check_deploy.sh",
                                            "tests/multihost/run_multihost.sh") if os.path.isfile(os.path.join(root, p))]
 if sc:
     r = subprocess.run([sc, "-e", "SC2317", *scripts], capture_output=True, text=True)

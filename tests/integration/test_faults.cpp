@@ -423,34 +423,26 @@ int sh(const std::string& command) {
   return WIFEXITED(rc) ? WEXITSTATUS(rc) : 128;
 }
 
+// scripts/lib/netns.sh, the namespace helper scripts/multihost.sh uses too.
+std::string netnsScript(const std::string& args) {
+  return "bash " + std::string(CSTR_SOURCE_DIR) + "/scripts/lib/netns.sh " + args;
+}
+
 // Why network-namespace tests cannot run here, or "" if they can.
 std::string netnsUnavailable() {
   static const std::string why = [] {
     const std::string probe = "cstr-cap-" + std::to_string(getpid());
-    std::string out;
-    const int rc = std::system(("ip netns add " + probe + " 2>/tmp/" + probe + ".err").c_str());
-    out = readFile("/tmp/" + probe + ".err");
-    fs::remove("/tmp/" + probe + ".err");
-    if (rc != 0) return "`ip netns add` failed (needs CAP_NET_ADMIN and CAP_SYS_ADMIN): " + out;
-    sh("ip netns del " + probe);
-    return std::string();
+    const std::string err = "/tmp/" + probe + ".err";
+    const int rc = std::system((netnsScript("probe " + probe) + " >" + err + " 2>&1").c_str());
+    const std::string out = readFile(err);
+    fs::remove(err);
+    return rc == 0 ? std::string() : out;
   }();
   return why;
 }
 
-// Namespaces of earlier runs whose test process died before its destructors ran.
-void removeStaleNamespaces() {
-  if (!fs::exists("/var/run/netns")) return;
-  for (const auto& e : fs::directory_iterator("/var/run/netns")) {
-    const std::string n = e.path().filename().string();
-    if (n.rfind("cstr-", 0) != 0) continue;
-    const auto dash = n.find('-', 5);
-    if (dash == std::string::npos) continue;
-    const std::string pid = n.substr(5, dash - 5);
-    if (pid.empty() || !std::all_of(pid.begin(), pid.end(), [](unsigned char ch) { return std::isdigit(ch) != 0; })) continue;
-    if (!fs::exists("/proc/" + pid)) sh("ip netns del " + n);
-  }
-}
+// Namespaces of earlier runs (cstr-<pid>-...) whose test process died before its destructors ran.
+void removeStaleNamespaces() { sh(netnsScript("clean-stale cstr-")); }
 
 // Two namespaces joined by a veth pair on a private /30: `plant` (10.203.0.1, iface "vp") and
 // `ctrl` (10.203.0.2, iface "vc"), multicast routed over the veth (discovery). Removed in the
@@ -463,15 +455,10 @@ class NetnsPair {
     const std::string tag = std::to_string(getpid()) + "-" + std::to_string(n++);
     plant = "cstr-" + tag + "-p";
     ctrl = "cstr-" + tag + "-c";
-    ok_ = ip("netns add " + plant) && ip("netns add " + ctrl) &&
-          ip("link add vp netns " + plant + " type veth peer name vc netns " + ctrl) &&
-          ns(plant, "ip addr add 10.203.0.1/30 dev vp") && ns(ctrl, "ip addr add 10.203.0.2/30 dev vc") &&
-          ns(plant, "ip link set lo up") && ns(ctrl, "ip link set lo up") && up();
+    ok_ = sh(netnsScript("add " + plant)) == 0 && sh(netnsScript("add " + ctrl)) == 0 &&
+          sh(netnsScript("veth " + plant + " vp 10.203.0.1/30 " + ctrl + " vc 10.203.0.2/30")) == 0 && up();
   }
-  ~NetnsPair() {
-    sh("ip netns del " + plant);
-    sh("ip netns del " + ctrl);
-  }
+  ~NetnsPair() { sh(netnsScript("del " + plant + " " + ctrl)); }
   NetnsPair(const NetnsPair&) = delete;
   NetnsPair& operator=(const NetnsPair&) = delete;
 
@@ -492,7 +479,6 @@ class NetnsPair {
   std::string plant, ctrl;
 
  private:
-  static bool ip(const std::string& args) { return sh("ip " + args) == 0; }
   bool ok_ = false;
   std::function<bool()> routes_;
 };

@@ -27,7 +27,7 @@ echo "run_multihost: scripts/multihost.sh exited with $rc"
 [ $rc -eq 77 ] && exit 77
 
 fail=0
-left=$(ip netns list 2>/dev/null | grep -c "^cstr$pid-" || true)
+left=$("$root/scripts/lib/netns.sh" list "cstr$pid-" | wc -l)
 if [ "$left" != 0 ]; then echo "run_multihost: FAIL: $left namespace(s) cstr$pid-* left behind"; fail=1; fi
 if [ -f "$out/pids.txt" ]; then
   while read -r name p; do
