@@ -100,7 +100,7 @@ struct CvodeIntegrator::Impl {
   long reinits = 0;
 
   Impl(std::size_t n_, Rhs r, Jacobian j, CvodeOptions o)
-      : n(n_), rhs(std::move(r)), jac(std::move(j)), options(o), context(), y(n, context.ctx),
+      : n(n_), rhs(std::move(r)), jac(std::move(j)), options(o), y(n, context.ctx),
         matrix(n, context.ctx), solver(y.v, matrix.m, context.ctx), cvode(options.stiff, context.ctx) {
     for (std::size_t i = 0; i < n; ++i) NV_Ith_S(y.v, i) = 0.0;
     check(CVodeInit(cvode.mem, &Impl::rhsThunk, 0.0, y.v), "CVodeInit");

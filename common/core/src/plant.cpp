@@ -43,7 +43,7 @@ void NonlinearReactorPlant::step(double u, double caf, double dt) {
   x_ = {y[0], y[1]};
 }
 
-LinearPlant::LinearPlant(StateSpace ss, Eigen::Vector2d x0) : ss_(std::move(ss)), x_(x0) {}
+LinearPlant::LinearPlant(StateSpace ss, Eigen::Vector2d x0) : ss_(std::move(ss)), x_(std::move(x0)) {}
 
 void LinearPlant::discretise(double dt) {
   Eigen::Matrix4d m = Eigen::Matrix4d::Zero();
