@@ -6,15 +6,16 @@
 set -euo pipefail
 
 # prometheus-cpp-dev: --metrics; libsystemd-dev: sd_notify (READY, watchdog); prometheus: promtool,
-# which lints /metrics in ctest; libzstd-dev: zstd-compressed MCAP chunks (used when present).
+# which lints /metrics in ctest; libzstd-dev: zstd-compressed MCAP chunks (used when present);
+# systemd: systemd-analyze verify of deploy/systemd in scripts/check_deploy.sh.
 PACKAGES=(
   build-essential cmake pkg-config
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools
-  libeigen3-dev libsundials-dev libspdlog-dev libgtest-dev libgmock-dev
+  libeigen3-dev libsundials-dev libspdlog-dev libgtest-dev
   libsqlite3-dev sqlite3 libssl-dev openssl
-  libcli11-dev nlohmann-json3-dev libyaml-cpp-dev
+  libcli11-dev nlohmann-json3-dev
   gnuplot-nox python3-scipy python3-yaml iproute2
-  stress-ng linux-perf
+  stress-ng linux-perf systemd
   libcivetweb-dev chromium
   prometheus-cpp-dev libsystemd-dev prometheus libzstd-dev
 )
