@@ -3,6 +3,8 @@
 #include <spdlog/spdlog.h>
 
 #include <cstdio>
+#include <fstream>
+#include <nlohmann/json.hpp>
 
 #include "cstr/tooling/service.hpp"
 #include "cstr/tooling/telemetry.hpp"
@@ -338,6 +340,17 @@ ControllerCounters ControllerService::run() {
                counters.measurement_samples_lost);
   events_->flush(dds::kShutdownFlush);
   return counters;
+}
+
+void ControllerService::writeStats(const std::string& file, const ControllerCounters& counters) const {
+  std::ofstream f(file);
+  f << nlohmann::json{{"loops", config_.loops.size()},
+                      {"commands_sent", counters.commands_sent},
+                      {"measurement_deadline_missed", counters.measurement_deadline_missed},
+                      {"measurement_samples_lost", counters.measurement_samples_lost}}
+           .dump(2)
+    << '\n';
+  if (!f) throw std::runtime_error("cannot write stats file '" + file + "'");
 }
 
 }  // namespace cstr::controller

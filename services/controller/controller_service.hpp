@@ -43,6 +43,8 @@ class ControllerService {
   ControllerService(const dds::ParticipantOptions& dds_options, ControllerServiceConfig config);
   ~ControllerService();
   /// Runs until stopRequested(); returns counters for the summary.
+  /// The run's counters as JSON (--stats-out); throws if FILE cannot be written.
+  void writeStats(const std::string& file, const ControllerCounters& counters) const;
   ControllerCounters run();
 
  private:

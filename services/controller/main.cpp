@@ -80,16 +80,7 @@ int main(int argc, char** argv) {
     cstr::dds::ParticipantOptions po{so.domain, c.id, so.qos_file, so.security_dir};
     cstr::controller::ControllerService service(po, c);
     const auto counters = service.run();
-    if (!stats_out.empty()) {
-      std::ofstream f(stats_out);
-      f << nlohmann::json{{"loops", c.loops.size()},
-                          {"commands_sent", counters.commands_sent},
-                          {"measurement_deadline_missed", counters.measurement_deadline_missed},
-                          {"measurement_samples_lost", counters.measurement_samples_lost}}
-               .dump(2)
-        << '\n';
-      if (!f) throw std::runtime_error("cannot write stats file '" + stats_out + "'");
-    }
+    if (!stats_out.empty()) service.writeStats(stats_out, counters);
     return 0;
   });
 }

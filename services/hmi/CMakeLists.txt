@@ -5,11 +5,16 @@ find_package(OpenSSL REQUIRED)
 # The HTTP decisions, the user table, the trend and the historian review: pure, unit-tested (tests/hmi).
 add_library(cstr_hmi_core STATIC api.cpp users.cpp trend.cpp history.cpp)
 target_include_directories(cstr_hmi_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(cstr_hmi_core PUBLIC cstr_core nlohmann_json::nlohmann_json PRIVATE cstr_historian_core OpenSSL::Crypto cstr_warnings)
+target_link_libraries(cstr_hmi_core PUBLIC cstr_core nlohmann_json::nlohmann_json PRIVATE cstr_historian OpenSSL::Crypto cstr_warnings)
 
-add_executable(cstr-hmi main.cpp hmi_service.cpp http_server.cpp)
-target_link_libraries(cstr-hmi PRIVATE cstr_hmi_core cstr_supervisor_client cstr_dds cstr_tooling civetweb::civetweb
-                      cstr_warnings)
+# cstr_hmi: the service (DDS side and HTTP server), linked once (by cstr-hmi); main.cpp only
+# parses and maps errors.
+add_library(cstr_hmi STATIC hmi_service.cpp http_server.cpp)
+target_include_directories(cstr_hmi PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(cstr_hmi PUBLIC cstr_hmi_core cstr_supervisor_client cstr_dds cstr_tooling civetweb::civetweb
+                      PRIVATE cstr_warnings)
+add_executable(cstr-hmi main.cpp)
+target_link_libraries(cstr-hmi PRIVATE cstr_hmi cstr_warnings)
 # The page's files at run time: share/cstr/web beside bin/ (cstr/dds/data_dir.hpp), unless
 # --web-root says otherwise. Copied on every build (what changed), with uPlot once npm ci ran.
 add_custom_target(cstr_share_web ALL

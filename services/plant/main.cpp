@@ -1,8 +1,7 @@
 // cstr-plant: the simulated Van de Vusse reactor(s), integrated by CVODE, over DDS.
 #include <spdlog/spdlog.h>
 
-#include <fstream>
-#include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "cstr/tooling/cli.hpp"
 #include "cstr/tooling/scheduling.hpp"
@@ -93,27 +92,7 @@ int main(int argc, char** argv) {
     cstr::plant::PlantService service(po, c);
     const auto counters = service.run();
     if (!latency_out.empty()) service.latency().write(latency_out);
-    if (!stats_out.empty()) {
-      std::ofstream f(stats_out);
-      f << nlohmann::json{{"loops", c.loops.size()},
-                          {"samples", counters.samples},
-                          {"failsafe_samples", counters.failsafe_samples},
-                          {"held_samples", counters.held_samples},
-                          {"handovers", counters.handovers},
-                          {"starting_samples", counters.starting_samples},
-                          {"refused", counters.refused},
-                          {"not_entitled", counters.not_entitled},
-                          {"slew_limited", counters.slew_limited},
-                          {"late_ticks", counters.late_ticks},
-                          {"command_deadline_missed", counters.command_deadline_missed},
-                          {"first_match_s", counters.first_match_s},
-                          {"all_commanded_s", counters.all_commanded_s},
-                          {"latency_recorded", service.latency().size()},
-                          {"latency_dropped", service.latency().dropped()}}
-               .dump(2)
-        << '\n';
-      if (!f) throw std::runtime_error("cannot write stats file '" + stats_out + "'");
-    }
+    if (!stats_out.empty()) service.writeStats(stats_out, counters);
     return 0;
   });
 }

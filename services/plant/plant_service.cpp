@@ -4,6 +4,8 @@
 
 #include <cctype>
 #include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
 #include <thread>
 
 #include "cstr/dds/wire_names.hpp"
@@ -528,6 +530,28 @@ PlantCounters PlantService::run() {
   if (!measurements_acked || !events_acked)
     spdlog::warn("plant: a reader did not acknowledge the last samples within {} ms", dds::kShutdownFlush.count());
   return counters_;
+}
+
+void PlantService::writeStats(const std::string& file, const PlantCounters& counters) const {
+  std::ofstream f(file);
+  f << nlohmann::json{{"loops", config_.loops.size()},
+                      {"samples", counters.samples},
+                      {"failsafe_samples", counters.failsafe_samples},
+                      {"held_samples", counters.held_samples},
+                      {"handovers", counters.handovers},
+                      {"starting_samples", counters.starting_samples},
+                      {"refused", counters.refused},
+                      {"not_entitled", counters.not_entitled},
+                      {"slew_limited", counters.slew_limited},
+                      {"late_ticks", counters.late_ticks},
+                      {"command_deadline_missed", counters.command_deadline_missed},
+                      {"first_match_s", counters.first_match_s},
+                      {"all_commanded_s", counters.all_commanded_s},
+                      {"latency_recorded", latency_.size()},
+                      {"latency_dropped", latency_.dropped()}}
+           .dump(2)
+    << '\n';
+  if (!f) throw std::runtime_error("cannot write stats file '" + file + "'");
 }
 
 }  // namespace cstr::plant

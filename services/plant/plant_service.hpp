@@ -68,6 +68,8 @@ class PlantService {
   ~PlantService();
   /// Runs until stopRequested() or the configured duration; returns counters for the summary.
   PlantCounters run();
+  /// The run's counters as JSON (--stats-out); throws if FILE cannot be written.
+  void writeStats(const std::string& file, const PlantCounters& counters) const;
   /// The round trips recorded by run() (empty unless latency_capacity > 0).
   [[nodiscard]] const LatencyRecorder& latency() const noexcept { return latency_; }
 

@@ -27,21 +27,11 @@ cstr_fuzz_target(controller_config LIBS cstr_core)
 if(CSTR_BUILD_DDS)
   # Fast DDS XML profiles through loadQosProfiles (--qos, FASTRTPS_DEFAULT_PROFILES_FILE).
   cstr_fuzz_target(qos_xml LIBS cstr_dds)
-  # The supervisor's request language (cstrctl -> cstr/request): pure, compiled in directly.
-  set(request_src ${CMAKE_SOURCE_DIR}/services/supervisor/request.cpp)
-  if(EXISTS ${request_src})
-    cstr_fuzz_target(supervisor_request SOURCES ${request_src} LIBS cstr_core)
-    target_include_directories(fuzz_replay_supervisor_request PRIVATE ${CMAKE_SOURCE_DIR}/services/supervisor)
-    if(CSTR_FUZZ)
-      target_include_directories(fuzz_supervisor_request PRIVATE ${CMAKE_SOURCE_DIR}/services/supervisor)
-    endif()
-  endif()
+  # The supervisor's request language (cstrctl -> cstr/request).
+  cstr_fuzz_target(supervisor_request LIBS cstr_supervisor)
   # The historian: rows of a (possibly tampered) database decoded into samples, whole database
   # files as replay/export/verify read them, and the --from/--to time windows.
-  if(TARGET cstr_historian_core)
-    set(codec_src ${CMAKE_SOURCE_DIR}/services/historian/topic_codec.cpp)
-    cstr_fuzz_target(historian_row SOURCES ${codec_src} LIBS cstr_historian_core cstr_dds)
-    cstr_fuzz_target(historian_file SOURCES ${codec_src} LIBS cstr_historian_core cstr_dds)
-    cstr_fuzz_target(historian_time_window LIBS cstr_historian_core)
-  endif()
+  cstr_fuzz_target(historian_row LIBS cstr_historian)
+  cstr_fuzz_target(historian_file LIBS cstr_historian)
+  cstr_fuzz_target(historian_time_window LIBS cstr_historian)
 endif()
