@@ -190,4 +190,17 @@ class HogsFromEnvironment : public ::testing::Environment {
 [[maybe_unused]] auto* const g_hogs = ::testing::AddGlobalTestEnvironment(new HogsFromEnvironment);
 }  // namespace
 
+std::vector<std::string> ServiceFixture::args(std::vector<std::string> extra, const std::string& log_level) const {
+  std::vector<std::string> a{"--domain", d()};
+  if (!log_level.empty()) a.insert(a.end(), {"--log-level", log_level});
+  a.insert(a.end(), extra.begin(), extra.end());
+  return a;
+}
+
+std::vector<std::string> ServiceFixture::on(int domain, std::vector<std::string> extra) {
+  std::vector<std::string> a{"--domain", std::to_string(domain)};
+  a.insert(a.end(), extra.begin(), extra.end());
+  return a;
+}
+
 }  // namespace cstr::test

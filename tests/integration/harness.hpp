@@ -2,6 +2,7 @@
 // Test harness for tests that run the real services: child processes owned by RAII (killed by
 // pid and reaped even when the test fails), a private DDS domain per test, and waiting on
 // conditions with a deadline instead of bare sleeps.
+#include <gtest/gtest.h>
 #include <sys/types.h>
 
 #include <chrono>
@@ -75,5 +76,23 @@ bool waitFor(const std::function<bool()>& cond, std::chrono::milliseconds timeou
 
 /// A fresh temporary directory for this test (removed by the OS tmp policy, not by us).
 std::string tempDir();
+
+/// The fixture of every test that runs services: stale shared memory cleaned, a domain of its
+/// own, and the services' arguments on that domain. Processes are Process members of the test
+/// (killed by pid and reaped whatever happens).
+class ServiceFixture : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    cleanSharedMemory();
+    domain_ = uniqueDomain();
+  }
+  /// --domain <this test's> --log-level <level> (none if empty), then extra.
+  [[nodiscard]] std::vector<std::string> args(std::vector<std::string> extra, const std::string& log_level = "info") const;
+  /// --domain <domain>, then extra (another domain: a replay target, a second plant).
+  [[nodiscard]] static std::vector<std::string> on(int domain, std::vector<std::string> extra);
+  [[nodiscard]] std::string d() const { return std::to_string(domain_); }
+
+  int domain_ = 0;
+};
 
 }  // namespace cstr::test

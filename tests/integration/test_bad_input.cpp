@@ -32,19 +32,7 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 using CommandWriter = cstr::dds::Writer<cstr::msg::Command, cstr::msg::CommandPubSubType>;
 using SetpointWriter = cstr::dds::Writer<cstr::msg::Setpoint, cstr::msg::SetpointPubSubType>;
 
-class BadInput : public ::testing::Test {
- protected:
-  void SetUp() override {
-    cstr::test::cleanSharedMemory();
-    domain_ = cstr::test::uniqueDomain();
-  }
-  std::vector<std::string> common(std::vector<std::string> extra) const {
-    std::vector<std::string> a{"--domain", std::to_string(domain_), "--log-level", "info"};
-    a.insert(a.end(), extra.begin(), extra.end());
-    return a;
-  }
-  int domain_ = 0;
-};
+class BadInput : public cstr::test::ServiceFixture {};
 
 // The refusal count the plant reports in an event text: "... (N since last report)".
 uint64_t reportedCount(const cstr::msg::Event& e) {
@@ -63,8 +51,8 @@ struct Tally {
 
 TEST_F(BadInput, RogueCommandsOfEveryKindAreRefusedAndCounted) {
   Probe probe(domain_);
-  Process plant("cstr-plant", common({"--setpoint", "1.15"}));
-  Process pid("cstr-controller", common({"--id", "pid", "--algorithm", "pid", "--priority", "10"}));
+  Process plant("cstr-plant", args({"--setpoint", "1.15"}));
+  Process pid("cstr-controller", args({"--id", "pid", "--algorithm", "pid", "--priority", "10"}));
   auto last = [&] {
     cstr::msg::Measurement m;
     probe.lastMeasurement(m);
@@ -234,8 +222,8 @@ TEST_F(BadInput, RogueCommandsOfEveryKindAreRefusedAndCounted) {
 
 TEST_F(BadInput, RogueSetpointsAreRefused) {
   Probe probe(domain_);
-  Process plant("cstr-plant", common({"--setpoint", "1.15"}));
-  Process pid("cstr-controller", common({"--id", "pid", "--algorithm", "pid", "--priority", "10"}));
+  Process plant("cstr-plant", args({"--setpoint", "1.15"}));
+  Process pid("cstr-controller", args({"--id", "pid", "--algorithm", "pid", "--priority", "10"}));
   auto last = [&] {
     cstr::msg::Measurement m;
     probe.lastMeasurement(m);

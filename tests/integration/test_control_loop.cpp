@@ -15,19 +15,7 @@ using cstr::test::Process;
 
 namespace {
 
-class ControlLoop : public ::testing::Test {
- protected:
-  void SetUp() override {
-    cstr::test::cleanSharedMemory();
-    domain_ = cstr::test::uniqueDomain();
-  }
-  std::vector<std::string> common(std::vector<std::string> extra) const {
-    std::vector<std::string> a{"--domain", std::to_string(domain_), "--log-level", "info"};
-    a.insert(a.end(), extra.begin(), extra.end());
-    return a;
-  }
-  int domain_ = 0;
-};
+class ControlLoop : public cstr::test::ServiceFixture {};
 
 // Samples of the probe with consecutive sequence numbers from the first one seen.
 bool sequenceUnbroken(const std::vector<cstr::msg::Measurement>& ms, uint64_t& first_gap) {
@@ -43,9 +31,9 @@ bool sequenceUnbroken(const std::vector<cstr::msg::Measurement>& ms, uint64_t& f
 
 TEST_F(ControlLoop, LockStepReproducesInProcessSimulation) {
   Probe probe(domain_);
-  Process controller("cstr-controller", common({"--id", "pid", "--algorithm", "pid", "--priority", "10"}));
+  Process controller("cstr-controller", args({"--id", "pid", "--algorithm", "pid", "--priority", "10"}));
   // Two measurement readers: the controller and this test's probe (the whole run takes ~0.1 s).
-  Process plant("cstr-plant", common({"--lockstep", "--lockstep-timeout", "60", "--lockstep-readers", "2",
+  Process plant("cstr-plant", args({"--lockstep", "--lockstep-timeout", "60", "--lockstep-readers", "2",
                                       "--setpoint", "1.2", "--duration", "3"}));
   ASSERT_TRUE(cstr::test::waitFor([&] { return probe.measurements().size() >= 301; }, 90s)) << plant.log();
   EXPECT_EQ(plant.wait(20s), 0) << plant.log();
@@ -88,8 +76,8 @@ TEST_F(ControlLoop, LockStepReproducesInProcessSimulation) {
 // says so.
 TEST_F(ControlLoop, SlewLimitBoundsEveryChangeOfTheInputAndIsAlarmed) {
   Probe probe(domain_);
-  Process plant("cstr-plant", common({"--max-slew", "0.05"}));
-  Process pid("cstr-controller", common({"--id", "pid", "--algorithm", "pid", "--priority", "10"}));
+  Process plant("cstr-plant", args({"--max-slew", "0.05"}));
+  Process pid("cstr-controller", args({"--id", "pid", "--algorithm", "pid", "--priority", "10"}));
   auto samplesUnderPid = [&] {
     size_t n = 0;
     for (const auto& m : probe.measurements()) n += m.applied_controller() == "pid";
@@ -131,10 +119,10 @@ TEST_F(ControlLoop, SlewLimitBoundsEveryChangeOfTheInputAndIsAlarmed) {
 
 TEST_F(ControlLoop, ActiveControllerKilledStandbyTakesOverByOwnership) {
   Probe probe(domain_);
-  Process plant("cstr-plant", common({"--setpoint", "1.15"}));
-  Process pid("cstr-controller", common({"--id", "pid", "--algorithm", "pid", "--priority", "10"}));
+  Process plant("cstr-plant", args({"--setpoint", "1.15"}));
+  Process pid("cstr-controller", args({"--id", "pid", "--algorithm", "pid", "--priority", "10"}));
   Process hybrid("cstr-controller",
-                 common({"--id", "hybrid", "--algorithm", "hybrid", "--priority", "5", "--set", "switching=sat"}));
+                 args({"--id", "hybrid", "--algorithm", "hybrid", "--priority", "5", "--set", "switching=sat"}));
   auto applied = [&](const std::string& who) {
     cstr::msg::Measurement m;
     return probe.lastMeasurement(m) && m.applied_controller() == who;
@@ -175,13 +163,13 @@ TEST_F(ControlLoop, ActiveControllerKilledStandbyTakesOverByOwnership) {
 
 TEST_F(ControlLoop, NoControllerFailSafeThenRecovery) {
   Probe probe(domain_);
-  Process plant("cstr-plant", common({"--setpoint", "1.15"}));
+  Process plant("cstr-plant", args({"--setpoint", "1.15"}));
   auto mode = [&](cstr::msg::PlantMode want) {
     cstr::msg::Measurement m;
     return probe.lastMeasurement(m) && m.mode() == want;
   };
   {
-    Process pid("cstr-controller", common({"--id", "pid", "--algorithm", "pid"}));
+    Process pid("cstr-controller", args({"--id", "pid", "--algorithm", "pid"}));
     ASSERT_TRUE(cstr::test::waitFor([&] { return mode(cstr::msg::PLANT_NORMAL); }, 30s)) << plant.log();
     const auto n = probe.measurements().size();
     ASSERT_TRUE(cstr::test::waitFor([&] { return probe.measurements().size() > n + 100; }, 20s));
@@ -196,7 +184,7 @@ TEST_F(ControlLoop, NoControllerFailSafeThenRecovery) {
   const double held = ms.back().u_applied();
   for (size_t i = ms.size() - 40; i < ms.size(); ++i) EXPECT_EQ(ms[i].u_applied(), held);
 
-  Process hybrid("cstr-controller", common({"--id", "hybrid", "--algorithm", "hybrid", "--set", "switching=sat"}));
+  Process hybrid("cstr-controller", args({"--id", "hybrid", "--algorithm", "hybrid", "--set", "switching=sat"}));
   ASSERT_TRUE(cstr::test::waitFor([&] { return mode(cstr::msg::PLANT_NORMAL); }, 30s)) << plant.log();
   EXPECT_TRUE(cstr::test::waitFor([&] { return probe.countEvents("failsafe.exit") >= 1; }, 5s));
   ms = probe.measurements();
@@ -212,8 +200,8 @@ TEST_F(ControlLoop, NoControllerFailSafeThenRecovery) {
 
 TEST_F(ControlLoop, RogueCommandsNeverReachTheReactor) {
   Probe probe(domain_);
-  Process plant("cstr-plant", common({"--setpoint", "1.15"}));
-  Process pid("cstr-controller", common({"--id", "pid", "--algorithm", "pid", "--priority", "10"}));
+  Process plant("cstr-plant", args({"--setpoint", "1.15"}));
+  Process pid("cstr-controller", args({"--id", "pid", "--algorithm", "pid", "--priority", "10"}));
   ASSERT_TRUE(cstr::test::waitFor(
       [&] {
         cstr::msg::Measurement m;

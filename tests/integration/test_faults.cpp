@@ -87,19 +87,7 @@ bool sequenceUnbroken(const std::vector<cstr::msg::Measurement>& ms, uint64_t& g
 // kill -9 / restart of every service
 // ---------------------------------------------------------------------------------------------
 
-class Faults : public ::testing::Test {
- protected:
-  void SetUp() override {
-    cstr::test::cleanSharedMemory();
-    domain_ = cstr::test::uniqueDomain();
-  }
-  std::vector<std::string> common(std::vector<std::string> extra) const {
-    std::vector<std::string> a{"--domain", std::to_string(domain_), "--log-level", "info"};
-    a.insert(a.end(), extra.begin(), extra.end());
-    return a;
-  }
-  int domain_ = 0;
-};
+class Faults : public cstr::test::ServiceFixture {};
 
 const std::map<std::string, std::vector<std::string>> kControllers{
     {"pid", {"--id", "pid", "--algorithm", "pid", "--priority", "10"}},
@@ -220,11 +208,11 @@ TEST_F(Faults, KillAndRestartEveryServiceDuringALiveRun) {
   fs::remove(db);
 
   Probe probe(domain_);
-  Process plant("cstr-plant", common({"--setpoint", "1.15"}));
+  Process plant("cstr-plant", args({"--setpoint", "1.15"}));
   std::map<std::string, std::optional<Process>> controllers;
-  for (const auto& [id, args] : kControllers) controllers[id].emplace("cstr-controller", common(args));
+  for (const auto& [id, extra] : kControllers) controllers[id].emplace("cstr-controller", args(extra));
   std::optional<Process> supervisor;
-  if (with_supervisor) supervisor.emplace("cstr-supervisor", common({}));
+  if (with_supervisor) supervisor.emplace("cstr-supervisor", args({}));
   std::optional<Process> historian;
   auto startHistorian = [&] {
     historian.emplace("cstr-historian", std::vector<std::string>{"record", "--db", db, "--domain",
@@ -280,7 +268,7 @@ TEST_F(Faults, KillAndRestartEveryServiceDuringALiveRun) {
       ASSERT_TRUE(samplesAfter(100));
       const int64_t t_restart = cstr::dds::wallNowNs();
       const size_t events_before = probe.events().size();
-      if (is_sup) supervisor.emplace("cstr-supervisor", common({}));
+      if (is_sup) supervisor.emplace("cstr-supervisor", args({}));
       else startHistorian();
       const std::string code = is_sup ? "supervisor.recovered" : "historian.started";
       ASSERT_TRUE(cstr::test::waitFor(
@@ -355,7 +343,7 @@ TEST_F(Faults, KillAndRestartEveryServiceDuringALiveRun) {
     EXPECT_LT(std::abs(bump), 0.05) << "cycle " << cycle;
     // Restart the victim: it comes back as a standby and does not take the loop back.
     const int64_t t_restart = cstr::dds::wallNowNs();
-    controllers[victim].emplace("cstr-controller", common(kControllers.at(victim)));
+    controllers[victim].emplace("cstr-controller", args(kControllers.at(victim)));
     ASSERT_TRUE(cstr::test::waitFor(
         [&] {
           cstr::msg::ControllerStatus s;
@@ -697,7 +685,7 @@ class NetFaults : public Faults {
     Faults::SetUp();
   }
   std::vector<std::string> udp(std::vector<std::string> extra) const {
-    auto a = common(std::move(extra));
+    auto a = args(std::move(extra));
     a.insert(a.end(), {"--qos", std::string(CSTR_SOURCE_DIR) + "/deploy/qos/cstr_qos.xml"});
     return a;
   }
@@ -949,7 +937,7 @@ TEST_F(NetFaults, LossWithBestEffortControlReaders) {
                                          {"delay 5 ms + loss 2 % each way", 5ms, 0.02, 0.02}};
   for (const char* periods : {"3", "4"}) {
     auto with = [&](std::vector<std::string> a) {
-      a = common(std::move(a));
+      a = args(std::move(a));
       a.insert(a.end(), {"--qos", qos, "--deadline-periods", periods});
       return a;
     };

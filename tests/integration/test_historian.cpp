@@ -156,23 +156,17 @@ const cstr::dds::ReaderQosEdit kNoDeadline = [](auto& q) {
 
 bool controllerAvailable() { return fs::exists(cstr::test::bin("cstr-controller")); }
 
-class Historian : public ::testing::Test {
+class Historian : public cstr::test::ServiceFixture {
  protected:
   void SetUp() override {
-    cstr::test::cleanSharedMemory();
-    domain_ = cstr::test::uniqueDomain();
+    ServiceFixture::SetUp();
     dir_ = cstr::test::tempDir();
-  }
-  std::vector<std::string> on(int domain, std::vector<std::string> extra) const {
-    std::vector<std::string> a{"--domain", std::to_string(domain)};
-    a.insert(a.end(), extra.begin(), extra.end());
-    return a;
   }
   std::string path(const std::string& name) const { return dir_ + "/" + name; }
   // cstr-historian record: the subcommand comes before its options.
   std::vector<std::string> record(std::vector<std::string> extra) const {
-    std::vector<std::string> a{"record", "--domain", std::to_string(domain_)};
-    a.insert(a.end(), extra.begin(), extra.end());
+    auto a = on(domain_, std::move(extra));
+    a.insert(a.begin(), "record");
     return a;
   }
 
@@ -191,7 +185,6 @@ class Historian : public ::testing::Test {
     EXPECT_EQ(historian.stop(10s), 0) << historian.log();
   }
 
-  int domain_ = 0;
   std::string dir_;
 };
 

@@ -16,19 +16,10 @@ using cstr::test::Process;
 
 namespace {
 
-class Load : public ::testing::Test {
+class Load : public cstr::test::ServiceFixture {
  protected:
-  void SetUp() override {
-    cstr::test::cleanSharedMemory();
-    domain_ = cstr::test::uniqueDomain();
-  }
   // The services exactly as the README starts them: default options only.
-  std::vector<std::string> common(std::vector<std::string> extra) const {
-    std::vector<std::string> a{"--domain", std::to_string(domain_)};
-    a.insert(a.end(), extra.begin(), extra.end());
-    return a;
-  }
-  int domain_ = 0;
+  std::vector<std::string> common(std::vector<std::string> extra) const { return on(domain_, std::move(extra)); }
 };
 
 size_t count(const std::vector<cstr::msg::Event>& events, size_t from, const std::string& prefix) {

@@ -155,24 +155,20 @@ const cstr::dds::ReaderQosEdit kCommandObserver = [](fdds::DataReaderQos& q) {
   q.history().depth = 1000;
 };
 
-class Security : public ::testing::Test {
+class Security : public cstr::test::ServiceFixture {
  protected:
   void SetUp() override {
     if (!pki().error.empty()) GTEST_FAIL() << pki().error;
-    cstr::test::cleanSharedMemory();
-    domain_ = cstr::test::uniqueDomain();
+    ServiceFixture::SetUp();
   }
   std::vector<std::string> args(std::vector<std::string> extra, bool secured = true) const {
-    std::vector<std::string> a{"--domain", std::to_string(domain_), "--log-level", "info"};
-    if (secured) a.insert(a.end(), {"--security", pki().genuine.string()});
-    a.insert(a.end(), extra.begin(), extra.end());
-    return a;
+    if (secured) extra.insert(extra.begin(), {"--security", pki().genuine.string()});
+    return ServiceFixture::args(std::move(extra));
   }
   cstr::dds::ParticipantOptions observerOptions(bool secured = true) const {
     // The test watches as the historian: an identity that may read every topic and write none.
     return {domain_, "historian", "", secured ? pki().genuine.string() : ""};
   }
-  int domain_ = 0;
 };
 
 // A secured observer inside the test process: every measurement, on its own thread.

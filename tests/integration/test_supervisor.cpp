@@ -181,31 +181,16 @@ uint64_t sampleOf(const std::string& text) {
 /// to a supervisor action are held to zero (expectCommandedAround). 2 % of the run, at least 3.
 std::size_t hiccupAllowance(const Samples& s) { return std::max<std::size_t>(3, s.size() / 50); }
 
-class SupervisorTest : public ::testing::Test {
+class SupervisorTest : public ServiceFixture {
  protected:
-  void SetUp() override {
-    cleanSharedMemory();
-    domain_ = uniqueDomain();
-  }
-
-  std::string d() const { return std::to_string(domain_); }
-
-  Process startPlant() { return Process("cstr-plant", {"--domain", d(), "--log-level", "warn"}); }
+  Process startPlant() { return Process("cstr-plant", args({}, "warn")); }
   Process startController(const std::string& id, const std::string& algorithm, int priority) {
-    return Process("cstr-controller", {"--domain", d(), "--id", id, "--algorithm", algorithm, "--priority",
-                                       std::to_string(priority), "--log-level", "warn"});
+    return Process("cstr-controller",
+                   args({"--id", id, "--algorithm", algorithm, "--priority", std::to_string(priority)}, "warn"));
   }
-  Process startSupervisor(std::vector<std::string> extra = {}) {
-    std::vector<std::string> args{"--domain", d(), "--log-level", "info"};
-    args.insert(args.end(), extra.begin(), extra.end());
-    return Process("cstr-supervisor", args);
-  }
+  Process startSupervisor(std::vector<std::string> extra = {}) { return Process("cstr-supervisor", args(std::move(extra))); }
 
-  RunResult ctl(std::vector<std::string> args) {
-    std::vector<std::string> all{"--domain", d()};
-    all.insert(all.end(), args.begin(), args.end());
-    return run("cstrctl", all, 30s);
-  }
+  RunResult ctl(std::vector<std::string> a) { return run("cstrctl", on(domain_, std::move(a)), 30s); }
   /// cstrctl --json ...: the parsed reply, or null if cstrctl printed no JSON.
   json ctlJson(std::vector<std::string> args, int* exit_code = nullptr) {
     args.insert(args.begin(), "--json");
@@ -256,8 +241,6 @@ class SupervisorTest : public ::testing::Test {
       if (e.at("code") == code) return true;
     return false;
   }
-
-  int domain_ = 0;
 };
 
 TEST_F(SupervisorTest, SupervisorCliTimesOutWithoutSupervisor) {
