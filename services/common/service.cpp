@@ -3,7 +3,7 @@
 #include <csignal>
 
 #include "cstr/tooling/cli.hpp"
-#include "cstr/validation.hpp"
+#include "cstr/identifiers.hpp"
 
 namespace cstr::tooling {
 
@@ -36,13 +36,6 @@ void requestStop() noexcept { g_stop.store(true); }
 
 void validateLoopId(const std::string& id) { validateIdentifier("loop", id); }
 
-void validateIdentifier(const std::string& field, const std::string& id) {
-  const bool ok_len = !id.empty() && id.size() <= 32;
-  bool ok_chars = true;
-  for (char c : id)
-    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_')) ok_chars = false;
-  if (!ok_len || !ok_chars)
-    throw ParameterError(field + " = '" + id + "' is invalid; allowed: 1..32 characters of [A-Za-z0-9_-]");
-}
+void validateIdentifier(const std::string& field, const std::string& id) { requireIdentifier(field, id); }
 
 }  // namespace cstr::tooling

@@ -1,7 +1,6 @@
 // cstrctl: the operator's command line for cstr-supervisor (request/reply over DDS).
 #include <cctype>
-#include <cerrno>
-#include <cmath>
+#include <limits>
 #include <cstdio>
 #include <cstdlib>
 #include <fastdds/dds/log/Log.hpp>
@@ -16,7 +15,7 @@
 #include "cstr/controller_factory.hpp"
 #include "cstr/tooling/cli.hpp"
 #include "cstr/tooling/service.hpp"
-#include "cstr/validation.hpp"
+#include "cstr/identifiers.hpp"
 #include "output.hpp"
 #include "watch.hpp"
 
@@ -24,36 +23,24 @@ namespace {
 
 using cstr::tooling::ExitCode;
 
-/// The whole text as a finite double, or a ParameterError naming the argument (exit code 2).
-double finiteArgument(const std::string& what, const std::string& text) {
-  char* end = nullptr;
-  errno = 0;
-  const double v = std::strtod(text.c_str(), &end);
-  if (text.empty() || end != text.c_str() + text.size())
-    throw cstr::ParameterError(what + " = '" + text + "' is not a number");
-  if (!std::isfinite(v)) throw cstr::ParameterError(what + " = '" + text + "' is not a finite number");
-  return v;
-}
-
 std::string seconds(double s) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%g", s);
   return buf;
 }
 
-int exitCodeFor(int32_t reply_code) {
+int exitCodeFor(cstr::msg::ReplyCode reply_code) {
   switch (reply_code) {
-    case 0:
+    case cstr::msg::REPLY_OK:
       return static_cast<int>(ExitCode::Ok);
-    case 1:
+    case cstr::msg::REPLY_REFUSED:
       return static_cast<int>(ExitCode::Failure);
-    case 2:
+    case cstr::msg::REPLY_BAD_REQUEST:
       return static_cast<int>(ExitCode::BadArguments);
-    case 3:
+    case cstr::msg::REPLY_TIMEOUT:
       return static_cast<int>(ExitCode::Timeout);
-    default:
-      return static_cast<int>(ExitCode::Internal);
   }
+  return static_cast<int>(ExitCode::Internal);  // a code from a newer supervisor
 }
 
 /// With --json, stdout holds exactly one document, whatever happens: {ok, code, message, body},
@@ -225,14 +212,12 @@ int main(int argc, char** argv) {
       } else if (command == "setpoint") {
         // A concentration below zero is not a setpoint at all (exit 2); whether a C_B >= 0 is
         // reachable depends on the plant's state, which only the supervisor knows (exit 1).
-        if (finiteArgument("setpoint VALUE", setpoint_text) < 0.0)
-          throw cstr::ParameterError("setpoint VALUE = " + setpoint_text +
-                                     " mol/L is out of range; allowed: >= 0 (and reachable, which the supervisor checks)");
+        cstr::parseFiniteNumber("setpoint VALUE", setpoint_text,
+                                {0.0, std::numeric_limits<double>::infinity(), "mol/L",
+                                 "(and reachable, which the supervisor checks)"});
         a.push_back(setpoint_text);
       } else if (command == "disturb") {
-        const double caf = finiteArgument("--caf", caf_text);
-        if (caf < 0.0 || caf > 100.0)
-          throw cstr::ParameterError("--caf = " + caf_text + " mol/L is out of range; allowed: [0, 100]");
+        cstr::parseFiniteNumber("--caf", caf_text, {0.0, 100.0, "mol/L", ""});
         a.push_back("caf=" + caf_text);
       } else if (command == "tune") {
         a.push_back(tune_id);
@@ -241,7 +226,7 @@ int main(int argc, char** argv) {
           if (eq == std::string::npos || eq == 0)
             throw cstr::ParameterError("tune parameter '" + kv + "' is not key=value");
           // A choice (switching=sign) is a word the controller checks; every other value a number.
-          if (!cstr::takesChoice(kv.substr(0, eq))) finiteArgument("tune " + kv.substr(0, eq), kv.substr(eq + 1));
+          if (!cstr::takesChoice(kv.substr(0, eq))) cstr::parseFiniteNumber("tune " + kv.substr(0, eq), kv.substr(eq + 1));
           a.push_back(kv);
         }
       }
@@ -290,7 +275,7 @@ int main(int argc, char** argv) {
     } else if (reply->ok()) {
       std::cout << cstr::cli::formatReply(command, reply->message(), body);
     } else {
-      std::cerr << "cstrctl: " << (reply->code() == 1 ? "refused: " : "") << reply->message() << '\n';
+      std::cerr << "cstrctl: " << (reply->code() == cstr::msg::REPLY_REFUSED ? "refused: " : "") << reply->message() << '\n';
     }
     return exitCodeFor(reply->code());
   }, [&](ExitCode code, const std::string& message) {

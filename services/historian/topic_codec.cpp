@@ -107,7 +107,7 @@ void encode(RowBuilder& b, const cstr::msg::Request& m) {
   b.t(m.client_id()).u(m.request_id()).t(m.command()).t(ordered_json(m.args()).dump());
 }
 void encode(RowBuilder& b, const cstr::msg::Reply& m) {
-  b.t(m.client_id()).u(m.request_id()).b(m.ok()).i(m.code()).t(m.message()).t(m.body_json());
+  b.t(m.client_id()).u(m.request_id()).b(m.ok()).i(static_cast<int64_t>(m.code())).t(m.message()).t(m.body_json());
 }
 
 void decode(const Statement& s, cstr::msg::Measurement& m) {
@@ -215,7 +215,9 @@ void decode(const Statement& s, cstr::msg::Reply& m) {
   m.client_id(str(s, c++));
   m.request_id(u64(s, c++));
   m.ok(s.i64(c++) != 0);
-  m.code(static_cast<int32_t>(s.i64(c++)));
+  // The column holds the ReplyCode's value (the same numbers as the old `long code`); the enum's
+  // underlying type is fixed, so an out-of-range number from a damaged row is not undefined.
+  m.code(static_cast<cstr::msg::ReplyCode>(static_cast<uint32_t>(s.i64(c++))));
   m.message(str(s, c++));
   m.body_json(str(s, c++));
 }

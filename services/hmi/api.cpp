@@ -9,18 +9,12 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cstr/identifiers.hpp"
 #include "cstr/validation.hpp"
 
 namespace cstr::hmi {
 
-std::string printable(const std::string& text, std::size_t max) {
-  std::string out;
-  for (const char c : text) {
-    if (out.size() >= max) return out + "...";
-    out += (c >= 0x20 && c < 0x7f) ? c : '?';
-  }
-  return out;
-}
+std::string printable(const std::string& text, std::size_t max) { return cstr::printable(text, max); }
 
 namespace {
 
@@ -36,13 +30,6 @@ std::string shortNumber(double v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%g", v);
   return buf;
-}
-
-bool isIdentifier(const std::string& s, std::size_t max) {
-  if (s.empty() || s.size() > max) return false;
-  return std::all_of(s.begin(), s.end(), [](char c) {
-    return std::isalnum(static_cast<unsigned char>(c)) != 0 || c == '-' || c == '_' || c == '.';
-  });
 }
 
 std::vector<std::string> split(const std::string& path) {
@@ -220,7 +207,7 @@ std::variant<Admitted, Answer> Api::admit(const HttpRequest& r) const {
     } else if (n == 5 && parts[4] == "disturbance") {
       a.route.kind = RouteKind::Disturbance;
     } else if (n == 7 && parts[4] == "alarms" && parts[6] == "ack") {
-      if (!isIdentifier(parts[5], 64))
+      if (!cstr::validCode(parts[5]))
         return errorAnswer(400, "alarm '" + printable(parts[5]) +
                                     "' is invalid; allowed: an alarm id or code of 1..64 letters, digits, '-', '_', '.'");
       a.route.kind = RouteKind::Ack;
@@ -270,9 +257,9 @@ std::variant<SupervisorRequest, Answer> Api::parseAction(const Route& route, con
       if (auto e = onlyFields(body, {"controller"})) return *e;
       const auto it = body.find("controller");
       if (it == body.end()) return errorAnswer(400, "field 'controller' is missing; allowed: a controller id");
-      if (!it->is_string() || !isIdentifier(it->get<std::string>(), 32))
+      if (!it->is_string() || !cstr::validIdentifier(it->get<std::string>()))
         return errorAnswer(400, "field 'controller' = " + printable(it->dump()) +
-                                    " is invalid; allowed: a controller id of 1..32 letters, digits, '-', '_', '.'");
+                                    " is invalid; allowed: a controller id of 1..32 letters, digits, '-', '_'");
       s.command = "swap";
       s.args = {it->get<std::string>()};
       s.summary = "swap to " + it->get<std::string>();
@@ -359,19 +346,18 @@ std::variant<uint64_t, Answer> Api::parseLiveQuery(const std::string& query) {
   return static_cast<uint64_t>(std::stoull(value));
 }
 
-int Api::statusFor(RouteKind kind, int32_t reply_code) {
+int Api::statusFor(RouteKind kind, cstr::msg::ReplyCode reply_code) {
   switch (reply_code) {
-    case 0:
+    case cstr::msg::REPLY_OK:
       return 200;
-    case 1:
+    case cstr::msg::REPLY_REFUSED:
       return kind == RouteKind::Setpoint ? 422 : 409;
-    case 2:
+    case cstr::msg::REPLY_BAD_REQUEST:
       return 400;
-    case 3:
+    case cstr::msg::REPLY_TIMEOUT:
       return 504;
-    default:
-      return 502;
   }
+  return 502;  // a code from a newer supervisor
 }
 
 }  // namespace cstr::hmi

@@ -9,6 +9,7 @@
 #include <utility>
 #include <vector>
 
+#include "Request.h"  // cstr::msg::ReplyCode, the wire outcome of a request
 #include "users.hpp"
 
 namespace cstr::hmi {
@@ -35,7 +36,7 @@ struct Answer {
   bool www_authenticate = false;  // 401: tell the client the scheme (Bearer)
 };
 
-/// Text from a client, made safe to echo: printable ASCII, at most `max` characters.
+/// Text from a client, made safe to echo: cstr::printable with the HMI's longer default.
 std::string printable(const std::string& text, std::size_t max = 64);
 
 /// The `key=value` pairs of a query in order, empty pairs skipped, values still URL-encoded.
@@ -105,9 +106,9 @@ class Api {
   /// `after=SEQ` of /live: only samples after SEQ (0 when absent: from the next sample on).
   [[nodiscard]] static std::variant<uint64_t, Answer> parseLiveQuery(const std::string& query);
 
-  /// The HTTP status of a supervisor reply code (0 ok, 1 refused, 2 bad request, 3 timeout):
-  /// a refused setpoint is 422 (unreachable), other refusals 409.
-  [[nodiscard]] static int statusFor(RouteKind kind, int32_t reply_code);
+  /// The HTTP status of a supervisor reply code: a refused setpoint is 422 (unreachable), other
+  /// refusals 409.
+  [[nodiscard]] static int statusFor(RouteKind kind, cstr::msg::ReplyCode reply_code);
 
   [[nodiscard]] const std::vector<std::string>& loops() const noexcept { return loops_; }
 

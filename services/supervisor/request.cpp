@@ -11,25 +11,6 @@
 
 namespace cstr::supervisor {
 
-std::optional<double> parseNumber(std::string_view text) {
-  // strtod needs a terminated string; the length bound keeps the copy small.
-  if (text.empty() || text.size() > kMaxArgLength) return std::nullopt;
-  if (std::isspace(static_cast<unsigned char>(text.front()))) return std::nullopt;
-  const std::string s(text);
-  char* end = nullptr;
-  errno = 0;
-  const double v = std::strtod(s.c_str(), &end);
-  if (end != s.c_str() + s.size()) return std::nullopt;
-  return v;  // ERANGE overflow gives +-inf, which the finiteness checks refuse
-}
-
-std::string printable(std::string_view text, std::size_t max) {
-  std::string out;
-  for (char c : text.substr(0, max)) out += std::isprint(static_cast<unsigned char>(c)) ? c : '?';
-  if (text.size() > max) out += "...";
-  return out;
-}
-
 std::string fmt(double v, int digits) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.*g", digits, v);
@@ -45,18 +26,13 @@ std::optional<int> severityLevel(std::string_view name) {
 
 namespace {
 
-bool isIdentifier(std::string_view s, std::size_t max_length = 32) {
-  if (s.empty() || s.size() > max_length) return false;
-  for (char c : s)
-    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.')) return false;
-  return true;
-}
-
+/// cstr::parseFiniteNumber, its refusal as a BadRequest (reply REPLY_BAD_REQUEST).
 double finiteNumber(const std::string& what, const std::string& text) {
-  const auto v = parseNumber(text);
-  if (!v) throw BadRequest(what + " '" + printable(text) + "' is not a number");
-  if (!std::isfinite(*v)) throw BadRequest(what + " '" + printable(text) + "' is not a finite number");
-  return *v;
+  try {
+    return cstr::parseFiniteNumber(what, text);
+  } catch (const ParameterError& e) {
+    throw BadRequest(e.what());
+  }
 }
 
 void requireCount(const std::string& command, const std::vector<std::string>& args, std::size_t lo, std::size_t hi,
@@ -122,7 +98,7 @@ ParsedRequest parseRequest(const std::string& command, const std::vector<std::st
                            "' is invalid; allowed: info, warning, alarm, critical");
         e.min_severity = *level;
       } else if (key == "code") {
-        if (!text.empty() && !isIdentifier(text, 64))
+        if (!text.empty() && !validCode(text))
           throw BadRequest("events: code = '" + printable(text) +
                            "' is invalid; allowed: up to 64 characters of [A-Za-z0-9_.-] (a code or its prefix)");
         e.code_prefix = text;
@@ -137,14 +113,14 @@ ParsedRequest parseRequest(const std::string& command, const std::vector<std::st
   } else if (command == "ack") {
     requireCount(command, args, 1, 1, "one argument, the alarm's id or code");
     const auto& a = args[0];
-    if (!isIdentifier(a, 64))
+    if (!validCode(a))
       throw BadRequest("ack: alarm '" + printable(a) + "' is invalid; allowed: its id (a number) or its code");
     r.command = AckCmd{a};
   } else if (command == "swap") {
     requireCount(command, args, 1, 1, "one argument, the controller id");
-    if (!isIdentifier(args[0]))
+    if (!validIdentifier(args[0]))
       throw BadRequest("swap: controller id '" + printable(args[0]) +
-                       "' is invalid; allowed: 1..32 characters of [A-Za-z0-9_.-]");
+                       "' is invalid; allowed: 1..32 characters of [A-Za-z0-9_-]");
     r.command = SwapCmd{args[0]};
   } else if (command == "setpoint") {
     requireCount(command, args, 1, 1, "one argument, the C_B setpoint in mol/L");
@@ -158,21 +134,21 @@ ParsedRequest parseRequest(const std::string& command, const std::vector<std::st
   } else if (command == "tune") {
     requireCount(command, args, 2, kMaxArgs, "a controller id and at least one key=value");
     TuneCmd t;
-    if (!isIdentifier(args[0]))
+    if (!validIdentifier(args[0]))
       throw BadRequest("tune: controller id '" + printable(args[0]) +
-                       "' is invalid; allowed: 1..32 characters of [A-Za-z0-9_.-]");
+                       "' is invalid; allowed: 1..32 characters of [A-Za-z0-9_-]");
     t.controller = args[0];
     std::set<std::string> seen;
     for (std::size_t i = 1; i < args.size(); ++i) {
       auto [key, text] = splitKeyValue(args[i]);
       if (key.empty() || args[i].find('=') == std::string::npos)
         throw BadRequest("tune: '" + printable(args[i]) + "' is not key=value");
-      if (!isIdentifier(key)) throw BadRequest("tune: parameter name '" + printable(key) + "' is invalid");
+      if (!validIdentifier(key)) throw BadRequest("tune: parameter name '" + printable(key) + "' is invalid");
       if (!seen.insert(key).second) throw BadRequest("tune: parameter '" + key + "' is given twice");
       // A choice key takes a word, which the controller checks; every other key a finite number.
       if (!cstr::takesChoice(key)) {
         t.parameters.push_back({key, finiteNumber("tune: value of " + key, text), ""});
-      } else if (isIdentifier(text)) {
+      } else if (validIdentifier(text)) {
         t.parameters.push_back({key, 0.0, text});
       } else {
         throw BadRequest("tune: value of " + key + " '" + printable(text) + "' is not a word");

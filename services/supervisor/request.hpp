@@ -11,10 +11,9 @@
 #include <variant>
 #include <vector>
 
-namespace cstr::supervisor {
+#include "cstr/identifiers.hpp"
 
-/// Reply.code on the wire.
-enum class ReplyCode : int32_t { Ok = 0, Refused = 1, BadRequest = 2, Timeout = 3 };
+namespace cstr::supervisor {
 
 struct StatusCmd {};
 struct ControllersCmd {};
@@ -54,7 +53,7 @@ struct ParsedRequest {
   std::chrono::milliseconds timeout{5000};  // how long a state change may take to show in the plant
 };
 
-/// A request that cannot be understood (reply code 2); what() is the sentence sent back.
+/// A request that cannot be understood (cstr::msg::REPLY_BAD_REQUEST); what() is the sentence sent back.
 class BadRequest : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
@@ -67,14 +66,12 @@ inline constexpr std::size_t kMaxEvents = 1000;
 /// Throws BadRequest naming the argument, its value and what is allowed.
 ParsedRequest parseRequest(const std::string& command, const std::vector<std::string>& args);
 
-/// The whole of `text` as a double (strtod syntax, including nan/inf); nullopt if anything is left.
-std::optional<double> parseNumber(std::string_view text);
+// The shared validator (common/core cstr/identifiers.hpp): the same rules as cstrctl and the services.
+using cstr::parseNumber;
+using cstr::printable;
 
 /// "info" 0, "warning" 1, "alarm" 2, "critical" 3 (the wire Severity); nullopt otherwise.
 std::optional<int> severityLevel(std::string_view name);
-
-/// Hostile text made safe to echo in a message or a log line: printable ASCII, at most max chars.
-std::string printable(std::string_view text, std::size_t max = 48);
 
 /// A number for messages: %g with `digits` significant digits.
 std::string fmt(double v, int digits = 6);

@@ -55,7 +55,7 @@ void SupervisorService::onRequest(const cstr::msg::Request& r, Clock::time_point
     parsed = parseRequest(r.command(), r.args());
   } catch (const BadRequest& e) {
     events_->raise(l->id, Severity::SEVERITY_WARNING, "request.bad", std::string(e.what()) + " (" + who(r) + ")");
-    reply(l->id, r.client_id(), r.request_id(), ReplyCode::BadRequest, e.what());
+    reply(l->id, r.client_id(), r.request_id(), msg::REPLY_BAD_REQUEST, e.what());
     return;
   }
   try {
@@ -64,7 +64,7 @@ void SupervisorService::onRequest(const cstr::msg::Request& r, Clock::time_point
     // Never let one request take the supervisor down; say what went wrong instead.
     events_->raise(l->id, Severity::SEVERITY_ALARM, "request.failed",
                    printable(r.command()) + " failed: " + e.what() + " (" + who(r) + ")");
-    reply(l->id, r.client_id(), r.request_id(), ReplyCode::BadRequest, printable(r.command()) + " failed: " + e.what());
+    reply(l->id, r.client_id(), r.request_id(), msg::REPLY_BAD_REQUEST, printable(r.command()) + " failed: " + e.what());
   }
 }
 
@@ -80,15 +80,15 @@ void SupervisorService::handle(LoopState& l, const cstr::msg::Request& r, const 
     summary += ", " + std::to_string(active) + " active alarm(s), " +
                std::to_string(l.alarms.standing().size() - static_cast<std::size_t>(active)) +
                " cleared awaiting acknowledgement";
-    reply(l.id, r.client_id(), r.request_id(), ReplyCode::Ok, summary, statusJson(l, now));
+    reply(l.id, r.client_id(), r.request_id(), msg::REPLY_OK, summary, statusJson(l, now));
   } else if (std::holds_alternative<ControllersCmd>(p.command)) {
-    reply(l.id, r.client_id(), r.request_id(), ReplyCode::Ok,
+    reply(l.id, r.client_id(), r.request_id(), msg::REPLY_OK,
           std::to_string(l.controllers.size()) + " controller(s) on loop " + l.id,
           {{"loop", l.id},
            {"active", {{"id", l.active_id}, {"epoch", l.epoch}}},
            {"controllers", controllersJson(l, now)}});
   } else if (std::holds_alternative<AlarmsCmd>(p.command)) {
-    reply(l.id, r.client_id(), r.request_id(), ReplyCode::Ok,
+    reply(l.id, r.client_id(), r.request_id(), msg::REPLY_OK,
           std::to_string(l.alarms.standing().size()) + " standing alarm(s) on loop " + l.id,
           {{"loop", l.id}, {"alarms", alarmsJson(l, false, now)}});
   } else if (const auto* a = std::get_if<AckCmd>(&p.command)) {
@@ -103,14 +103,14 @@ void SupervisorService::handle(LoopState& l, const cstr::msg::Request& r, const 
                         "; standing: " + (standing.empty() ? "none" : standing));
     }
     announce(l, *change, by);
-    reply(l.id, r.client_id(), r.request_id(), ReplyCode::Ok,
+    reply(l.id, r.client_id(), r.request_id(), msg::REPLY_OK,
           "alarm " + std::to_string(change->alarm.id) + " " + change->alarm.code + " acknowledged by " + by +
               (change->alarm.active ? "; the condition still holds" : "; cleared, removed"),
           {{"loop", l.id}, {"alarm", alarmJson(change->alarm, now)}});
   } else if (const auto* e = std::get_if<EventsCmd>(&p.command)) {
     auto body = eventsJson(l, e->last, e->min_severity, e->code_prefix);
     const auto n = body["events"].size();
-    reply(l.id, r.client_id(), r.request_id(), ReplyCode::Ok,
+    reply(l.id, r.client_id(), r.request_id(), msg::REPLY_OK,
           std::to_string(n) + " of " + std::to_string(l.events.size()) + " event(s) on loop " + l.id, body);
   } else if (const auto* s = std::get_if<SwapCmd>(&p.command)) {
     handleSwap(l, r, *s, p, now);
@@ -272,7 +272,7 @@ void SupervisorService::completeOnMeasurement(LoopState& l, Clock::time_point no
                                signedFmt(bump) + " 1/min, " + std::to_string(ms) + " ms";
       events_->raise(l.id, Severity::SEVERITY_INFO, "swap.applied", text + " (epoch " + std::to_string(q.epoch) + ")",
                      bump, m.seq(), m.model_time());
-      reply(l.id, q.client, q.request_id, ReplyCode::Ok, text,
+      reply(l.id, q.client, q.request_id, msg::REPLY_OK, text,
             {{"controller", q.controller},
              {"epoch", q.epoch},
              {"sample", m.seq()},
@@ -284,14 +284,14 @@ void SupervisorService::completeOnMeasurement(LoopState& l, Clock::time_point no
       done = true;
     } else if (q.kind == Pending::Kind::Setpoint && m.setpoint() == q.value) {
       const auto ms = elapsedMs(q.started, now);
-      reply(l.id, q.client, q.request_id, ReplyCode::Ok,
+      reply(l.id, q.client, q.request_id, msg::REPLY_OK,
             "setpoint C_B = " + fmt(q.value) + " mol/L in force at sample " + std::to_string(m.seq()) + ", " +
                 std::to_string(ms) + " ms",
             {{"setpoint", q.value}, {"sample", m.seq()}, {"c_b", m.c_b()}, {"elapsed_ms", ms}});
       done = true;
     } else if (q.kind == Pending::Kind::Disturbance && m.c_af() == q.value) {
       const auto ms = elapsedMs(q.started, now);
-      reply(l.id, q.client, q.request_id, ReplyCode::Ok,
+      reply(l.id, q.client, q.request_id, msg::REPLY_OK,
             "C_Af = " + fmt(q.value) + " mol/L in force at sample " + std::to_string(m.seq()) + ", " +
                 std::to_string(ms) + " ms",
             {{"c_af", q.value}, {"sample", m.seq()}, {"elapsed_ms", ms}});
@@ -328,7 +328,7 @@ void SupervisorService::completeOnStatus(Clock::time_point now) {
     if (ok && !changes.empty()) text += " (" + changes + ")";
     events_->raise(q.loop, ok ? Severity::SEVERITY_INFO : Severity::SEVERITY_WARNING, "tune.result",
                    text + " (tuning request " + std::to_string(q.tune_id) + ")");
-    reply(q.loop, q.client, q.request_id, ok ? ReplyCode::Ok : ReplyCode::Refused, text,
+    reply(q.loop, q.client, q.request_id, ok ? msg::REPLY_OK : msg::REPLY_REFUSED, text,
           {{"controller", q.controller},
            {"ok", ok},
            {"message", c->status.last_request_message()},
@@ -369,7 +369,7 @@ void SupervisorService::expirePending(Clock::time_point now) {
     }
     events_->raise(q.loop, Severity::SEVERITY_WARNING, "request.timeout",
                    text + " (request " + std::to_string(q.request_id) + " from " + printable(q.client) + ")");
-    reply(q.loop, q.client, q.request_id, ReplyCode::Timeout, text);
+    reply(q.loop, q.client, q.request_id, msg::REPLY_TIMEOUT, text);
     it = pending_.erase(it);
   }
 }
@@ -379,7 +379,7 @@ void SupervisorService::supersede(const std::string& loop_id, Pending::Kind kind
   // Only the newest setpoint (or C_Af, or tuning of one controller) can ever show in the plant.
   for (auto it = pending_.begin(); it != pending_.end();) {
     if (it->loop == loop_id && it->kind == kind && it->controller == controller) {
-      reply(it->loop, it->client, it->request_id, ReplyCode::Refused, "superseded by " + who(by));
+      reply(it->loop, it->client, it->request_id, msg::REPLY_REFUSED, "superseded by " + who(by));
       it = pending_.erase(it);
     } else {
       ++it;
@@ -390,17 +390,17 @@ void SupervisorService::supersede(const std::string& loop_id, Pending::Kind kind
 void SupervisorService::refuse(LoopState& l, const cstr::msg::Request& r, const std::string& event_code,
                                const std::string& message) {
   events_->raise(l.id, Severity::SEVERITY_WARNING, event_code, message + " (" + who(r) + ")");
-  reply(l.id, r.client_id(), r.request_id(), ReplyCode::Refused, message);
+  reply(l.id, r.client_id(), r.request_id(), msg::REPLY_REFUSED, message);
 }
 
 void SupervisorService::reply(const std::string& loop_id, const std::string& client, uint64_t request_id,
-                              ReplyCode code, const std::string& message, const nlohmann::json& body) {
+                              msg::ReplyCode code, const std::string& message, const nlohmann::json& body) {
   cstr::msg::Reply y;
   y.loop_id(loop_id);
   y.client_id(client);
   y.request_id(request_id);
-  y.ok(code == ReplyCode::Ok);
-  y.code(static_cast<int32_t>(code));
+  y.ok(code == msg::REPLY_OK);
+  y.code(code);
   y.message(message);
   y.body_json(dumpJson(body));
   if (!reply_out_->write(y))

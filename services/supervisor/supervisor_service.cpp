@@ -410,7 +410,7 @@ void SupervisorService::supervise(LoopState& l, Clock::time_point now) {
   // A swap to the controller that just died can no longer complete.
   for (auto it = pending_.begin(); it != pending_.end();) {
     if (it->loop == l.id && it->kind == Pending::Kind::Swap && it->controller == from) {
-      reply(it->loop, it->client, it->request_id, ReplyCode::Refused,
+      reply(it->loop, it->client, it->request_id, msg::REPLY_REFUSED,
             "swap to '" + from + "' abandoned: it was lost before the plant applied it; failover to '" + to + "'");
       it = pending_.erase(it);
     } else {
@@ -624,7 +624,7 @@ void SupervisorService::run() {
     expirePending(now);
   }
   for (const auto& p : pending_)
-    reply(p.loop, p.client, p.request_id, ReplyCode::Timeout, "the supervisor is shutting down; outcome unknown");
+    reply(p.loop, p.client, p.request_id, msg::REPLY_TIMEOUT, "the supervisor is shutting down; outcome unknown");
   pending_.clear();
   for (const auto& [id, l] : loops_)
     events_->raise(id, Severity::SEVERITY_INFO, "supervisor.stopped",

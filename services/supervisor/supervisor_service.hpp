@@ -117,7 +117,7 @@ class SupervisorService {
   void expirePending(Clock::time_point now);
   void supersede(const std::string& loop, Pending::Kind kind, const cstr::msg::Request& by,
                  const std::string& controller);
-  void reply(const std::string& loop, const std::string& client, uint64_t request_id, ReplyCode code,
+  void reply(const std::string& loop, const std::string& client, uint64_t request_id, msg::ReplyCode code,
              const std::string& message, const nlohmann::json& body = nullptr);
   void refuse(LoopState& l, const cstr::msg::Request& r, const std::string& event_code, const std::string& message);
   uint64_t nextTuneId();

@@ -233,9 +233,9 @@ TEST(HmiApi, BadBodiesNameTheFieldAndTheRange) {
   EXPECT_EQ(actionError(RouteKind::Disturbance, R"({"c_af": 101})"),
             "field 'c_af' = 101 is out of range; allowed: [0, 100] mol/L");
   EXPECT_EQ(actionError(RouteKind::Swap, R"({"controller": 5})"),
-            "field 'controller' = 5 is invalid; allowed: a controller id of 1..32 letters, digits, '-', '_', '.'");
+            "field 'controller' = 5 is invalid; allowed: a controller id of 1..32 letters, digits, '-', '_'");
   EXPECT_EQ(actionError(RouteKind::Swap, R"({"controller": "../x"})"),
-            "field 'controller' = \"../x\" is invalid; allowed: a controller id of 1..32 letters, digits, '-', '_', '.'");
+            "field 'controller' = \"../x\" is invalid; allowed: a controller id of 1..32 letters, digits, '-', '_'");
   EXPECT_EQ(actionError(RouteKind::Ack, R"({"why": 1})"), "field 'why' is unknown; allowed: none");
 }
 
@@ -252,11 +252,12 @@ TEST(HmiApi, QueriesAreChecked) {
 }
 
 TEST(HmiApi, ReplyCodesBecomeStatuses) {
-  EXPECT_EQ(Api::statusFor(RouteKind::Swap, 0), 200);
-  EXPECT_EQ(Api::statusFor(RouteKind::Setpoint, 1), 422);  // unreachable
-  EXPECT_EQ(Api::statusFor(RouteKind::Swap, 1), 409);
-  EXPECT_EQ(Api::statusFor(RouteKind::Swap, 2), 400);
-  EXPECT_EQ(Api::statusFor(RouteKind::Swap, 3), 504);
+  EXPECT_EQ(Api::statusFor(RouteKind::Swap, cstr::msg::REPLY_OK), 200);
+  EXPECT_EQ(Api::statusFor(RouteKind::Setpoint, cstr::msg::REPLY_REFUSED), 422);  // unreachable
+  EXPECT_EQ(Api::statusFor(RouteKind::Swap, cstr::msg::REPLY_REFUSED), 409);
+  EXPECT_EQ(Api::statusFor(RouteKind::Swap, cstr::msg::REPLY_BAD_REQUEST), 400);
+  EXPECT_EQ(Api::statusFor(RouteKind::Swap, cstr::msg::REPLY_TIMEOUT), 504);
+  EXPECT_EQ(Api::statusFor(RouteKind::Swap, static_cast<cstr::msg::ReplyCode>(7)), 502);  // a newer supervisor
 }
 
 TEST(HmiApi, ListenAddress) {

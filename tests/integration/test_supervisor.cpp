@@ -376,19 +376,19 @@ TEST_F(SupervisorTest, SupervisorAnswersHostileRequestsAsBadRequests) {
     const auto y = ask(command, args);
     ASSERT_TRUE(y.has_value()) << "no reply to '" << command << "'\n" << sup.log();
     EXPECT_FALSE(y->ok());
-    EXPECT_EQ(y->code(), 2) << command << ": " << y->message();
+    EXPECT_EQ(y->code(), cstr::msg::REPLY_BAD_REQUEST) << command << ": " << y->message();
     EXPECT_FALSE(y->message().empty());
   }
   // Well-formed but out of range: the supervisor refuses it itself (code 1), naming the range, for
   // clients that do not check first.
   const auto far = ask("disturb", {"caf=250"});
   ASSERT_TRUE(far.has_value());
-  EXPECT_EQ(far->code(), 1) << far->message();
+  EXPECT_EQ(far->code(), cstr::msg::REPLY_REFUSED) << far->message();
   EXPECT_NE(far->message().find("allowed: [0, 100] mol/L"), std::string::npos) << far->message();
   // A well-formed one still works, and the plant never saw a bad setpoint.
   const auto s = ask("status", {});
   ASSERT_TRUE(s.has_value());
-  EXPECT_EQ(s->code(), 0);
+  EXPECT_EQ(s->code(), cstr::msg::REPLY_OK);
   const json body = json::parse(s->body_json());
   EXPECT_TRUE(std::isfinite(body["plant"]["setpoint"].get<double>()));
   EXPECT_TRUE(sup.running());

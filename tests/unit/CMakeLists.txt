@@ -12,6 +12,7 @@ add_executable(cstr_unit_tests
   test_plant_arbiter.cpp
   test_control_session.cpp
   test_alarm_book.cpp
+  test_identifiers.cpp
 )
 target_link_libraries(cstr_unit_tests PRIVATE cstr_core GTest::gtest_main cstr_warnings)
 gtest_discover_tests(cstr_unit_tests PROPERTIES LABELS unit)

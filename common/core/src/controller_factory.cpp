@@ -1,11 +1,11 @@
 #include "cstr/controller_factory.hpp"
 
-#include <charconv>
 #include <string>
 
 #include "cstr/cascade_sliding_mode_controller.hpp"
 #include "cstr/pid_controller.hpp"
 #include "cstr/sliding_mode_controller.hpp"
+#include "cstr/identifiers.hpp"
 #include "cstr/validation.hpp"
 
 namespace cstr {
@@ -31,20 +31,8 @@ Algorithm parseAlgorithm(std::string_view name) {
                        "' is unknown; allowed: pid, imc-pid, smc, hybrid, cascade-smc");
 }
 
-namespace {
-double parseNumber(std::string_view key, std::string_view text) {
-  double v = 0.0;
-  const auto* end = text.data() + text.size();
-  const auto r = std::from_chars(text.data(), end, v);
-  if (r.ec != std::errc() || r.ptr != end)
-    throw ParameterError(std::string(key) + " = '" + std::string(text) + "' is not a number");
-  requireFinite(key, v);
-  return v;
-}
-}  // namespace
-
 void ControllerConfig::set(std::string_view key, std::string_view value) {
-  auto num = [&] { return parseNumber(key, value); };
+  auto num = [&] { return parseFiniteNumber(key, value); };
   auto gain = [&]() -> PidGains& {
     if (!gains) gains = resolveGains(*this);
     return *gains;

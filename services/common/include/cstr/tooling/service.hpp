@@ -21,9 +21,9 @@ void installShutdownHandlers();
 bool stopRequested() noexcept;
 void requestStop() noexcept;
 
-/// Loop ids: letters, digits, '-', '_', 1..32 characters. Throws ParameterError otherwise.
+/// Loop ids: cstr::requireIdentifier (cstr/identifiers.hpp), the rule every executable shares.
 void validateLoopId(const std::string& id);
-/// Same rule for any identifier (controller ids, client ids); the message names `field`.
+/// The same for any identifier (controller ids); the message names `field`.
 void validateIdentifier(const std::string& field, const std::string& id);
 
 }  // namespace cstr::tooling
