@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdlib>
 
@@ -44,20 +45,22 @@ bool SupervisorClient::connect(std::chrono::steady_clock::time_point until) {
   return true;
 }
 
-std::optional<cstr::msg::Reply> SupervisorClient::call(const std::string& command, const std::vector<std::string>& args,
+std::optional<cstr::msg::Reply> SupervisorClient::call(const cstr::msg::RequestArgs& args,
+                                                       std::chrono::milliseconds timeout,
                                                        std::chrono::steady_clock::time_point until) {
-  return call(loop_, client_id_, command, args, until);
+  return call(loop_, client_id_, args, timeout, until);
 }
 
 std::optional<cstr::msg::Reply> SupervisorClient::call(const std::string& loop, const std::string& client_id,
-                                                       const std::string& command, const std::vector<std::string>& args,
+                                                       const cstr::msg::RequestArgs& args,
+                                                       std::chrono::milliseconds timeout,
                                                        std::chrono::steady_clock::time_point until) {
   cstr::msg::Request request;
   request.loop_id(loop);
   request.client_id(client_id);
   // Wall microseconds: unique for this client id even if the pid is reused later.
   request.request_id(static_cast<uint64_t>(dds::wallNowNs() / 1000));
-  request.command(command);
+  request.timeout_ms(static_cast<uint32_t>(std::clamp<int64_t>(timeout.count(), 0, requests::kMaxTimeoutMs)));
   request.args(args);
   const auto repeat = std::chrono::seconds(1);
   auto next_send = std::chrono::steady_clock::now();

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "cstr/dds/endpoint.hpp"
+#include "cstr/dds/requests.hpp"
 #include "cstr/dds/topics.hpp"
 
 namespace cstr::cli {
@@ -24,15 +25,17 @@ class SupervisorClient {
   /// Waits until a supervisor's request reader and reply writer are both matched.
   bool connect(std::chrono::steady_clock::time_point until);
 
-  /// Sends the request and waits for the reply carrying our client_id and request_id; nullopt
-  /// if none came before `until`. The request is repeated every second (same id, answered once
-  /// by the supervisor): a reply written before the supervisor matched our reader is lost.
-  std::optional<cstr::msg::Reply> call(const std::string& command, const std::vector<std::string>& args,
+  /// Sends the request (its arguments built with cstr/dds/requests.hpp; `timeout` is how long the
+  /// supervisor may wait for the plant, 0 for its default) and waits for the reply carrying our
+  /// client_id and request_id; nullopt if none came before `until`. The request is repeated every
+  /// second (same id, answered once by the supervisor): a reply written before the supervisor
+  /// matched our reader is lost.
+  std::optional<cstr::msg::Reply> call(const cstr::msg::RequestArgs& args, std::chrono::milliseconds timeout,
                                        std::chrono::steady_clock::time_point until);
   /// The same for another loop, on behalf of `client_id` (cstr-hmi names the operator there, so
   /// the supervisor's events say who asked). Not for concurrent use: callers serialise calls.
-  std::optional<cstr::msg::Reply> call(const std::string& loop, const std::string& client_id, const std::string& command,
-                                       const std::vector<std::string>& args,
+  std::optional<cstr::msg::Reply> call(const std::string& loop, const std::string& client_id,
+                                       const cstr::msg::RequestArgs& args, std::chrono::milliseconds timeout,
                                        std::chrono::steady_clock::time_point until);
 
   [[nodiscard]] const std::string& clientId() const noexcept { return client_id_; }

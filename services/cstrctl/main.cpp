@@ -64,7 +64,7 @@ std::string eventKey(const nlohmann::json& e) {
 }
 
 /// cstrctl events --follow: the newest `last` events, then every new one as it arrives.
-int followEvents(cstr::cli::SupervisorClient& client, const std::vector<std::string>& args, nlohmann::json body,
+int followEvents(cstr::cli::SupervisorClient& client, const cstr::msg::RequestArgs& args, nlohmann::json body,
                  bool as_json, int last, std::chrono::milliseconds timeout) {
   cstr::tooling::installShutdownHandlers();
   std::set<std::string> seen;
@@ -92,7 +92,7 @@ int followEvents(cstr::cli::SupervisorClient& client, const std::vector<std::str
     std::cout.flush();
     for (int i = 0; i < 5 && !cstr::tooling::stopRequested(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
     if (cstr::tooling::stopRequested()) break;
-    const auto reply = client.call("events", args, std::chrono::steady_clock::now() + timeout);
+    const auto reply = client.call(args, timeout, std::chrono::steady_clock::now() + timeout);
     if (!reply || !reply->ok()) {
       std::cerr << "cstrctl: events --follow: " << (reply ? reply->message() : std::string("no reply from the supervisor"))
                 << '\n';
@@ -198,43 +198,47 @@ int main(int argc, char** argv) {
     eprosima::fastdds::dds::Log::SetVerbosity(eprosima::fastdds::dds::Log::Kind::Error);
 
     const std::string command = app.get_subcommands().front()->get_name();
-    // The request's arguments, checked here first: a value that cannot be a number never leaves.
-    auto buildArguments = [&]() {
-      std::vector<std::string> a;
-      if (command == "events") {
-        a.push_back("last=" + std::to_string(follow ? 1000 : last));
-        if (!severity.empty()) a.push_back("severity=" + severity);
-        if (!code_prefix.empty()) a.push_back("code=" + code_prefix);
-      } else if (command == "ack") {
-        a.push_back(ack_id);
-      } else if (command == "swap") {
-        a.push_back(swap_id);
-      } else if (command == "setpoint") {
+    // The typed request, checked here first: a value that cannot be a number never leaves.
+    namespace rq = cstr::requests;
+    auto buildArguments = [&]() -> cstr::msg::RequestArgs {
+      if (command == "status") return rq::status();
+      if (command == "controllers") return rq::controllers();
+      if (command == "alarms") return rq::alarms();
+      if (command == "events")
+        return rq::events(static_cast<uint32_t>(follow ? 1000 : last),
+                          severity.empty() ? cstr::msg::SEVERITY_INFO : *rq::severityFromName(severity), code_prefix);
+      if (command == "ack") return rq::ack(ack_id);
+      if (command == "swap") {
+        cstr::requireIdentifier("swap ID", swap_id);
+        return rq::swap(swap_id);
+      }
+      if (command == "setpoint") {
         // A concentration below zero is not a setpoint at all (exit 2); whether a C_B >= 0 is
         // reachable depends on the plant's state, which only the supervisor knows (exit 1).
-        cstr::parseFiniteNumber("setpoint VALUE", setpoint_text,
-                                {0.0, std::numeric_limits<double>::infinity(), "mol/L",
-                                 "(and reachable, which the supervisor checks)"});
-        a.push_back(setpoint_text);
-      } else if (command == "disturb") {
-        cstr::parseFiniteNumber("--caf", caf_text, {0.0, 100.0, "mol/L", ""});
-        a.push_back("caf=" + caf_text);
-      } else if (command == "tune") {
-        a.push_back(tune_id);
+        return rq::setpoint(cstr::parseFiniteNumber("setpoint VALUE", setpoint_text,
+                                                    {0.0, std::numeric_limits<double>::infinity(), "mol/L",
+                                                     "(and reachable, which the supervisor checks)"}));
+      }
+      if (command == "disturb") return rq::disturb(cstr::parseFiniteNumber("--caf", caf_text, {0.0, 100.0, "mol/L", ""}));
+      if (command == "tune") {
+        cstr::requireIdentifier("tune ID", tune_id);
+        std::vector<cstr::msg::Parameter> parameters;
         for (const auto& kv : tune_params) {
           const auto eq = kv.find('=');
           if (eq == std::string::npos || eq == 0)
             throw cstr::ParameterError("tune parameter '" + kv + "' is not key=value");
           // A choice (switching=sign) is a word the controller checks; every other value a number.
-          if (!cstr::takesChoice(kv.substr(0, eq))) cstr::parseFiniteNumber("tune " + kv.substr(0, eq), kv.substr(eq + 1));
-          a.push_back(kv);
+          const std::string key = kv.substr(0, eq);
+          const std::string value = kv.substr(eq + 1);
+          parameters.push_back(cstr::takesChoice(key) ? rq::parameter(key, 0.0, value)
+                                                      : rq::parameter(key, cstr::parseFiniteNumber("tune " + key, value)));
         }
+        return rq::tune(tune_id, std::move(parameters));
       }
-      return a;
+      return rq::status();  // watch: polls the status itself
     };
-    std::vector<std::string> args = buildArguments();
+    const cstr::msg::RequestArgs args = buildArguments();
     const auto timeout = std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000.0));
-    args.push_back("timeout_ms=" + std::to_string(timeout.count()));
 
     auto fail = [&](const std::string& message) {
       if (as_json) printJsonError(ExitCode::Timeout, message);
@@ -256,7 +260,7 @@ int main(int argc, char** argv) {
                          seconds(timeout_s) + " s");
     // One extra second past the supervisor's own deadline, so its timeout answer (code 3, with
     // the reason) arrives before we give up on our own.
-    const auto reply = client.call(command, args, std::chrono::steady_clock::now() + timeout + std::chrono::seconds(1));
+    const auto reply = client.call(args, timeout, std::chrono::steady_clock::now() + timeout + std::chrono::seconds(1));
     if (!reply)
       return fail("no reply from the supervisor of loop " + loop + " on domain " + std::to_string(so.domain) +
                          " within " + seconds(timeout_s + 1.0) + " s");

@@ -28,10 +28,9 @@ struct StatusBox {
 };
 
 void pollStatus(SupervisorClient& client, const WatchOptions& o, StatusBox& box) {
-  const std::vector<std::string> args{"timeout_ms=" + std::to_string(o.status_timeout.count())};
   while (!tooling::stopRequested()) {
     const auto started = Clock::now();
-    const auto reply = client.call("status", args, started + o.status_timeout);
+    const auto reply = client.call(requests::status(), o.status_timeout, started + o.status_timeout);
     {
       const std::lock_guard<std::mutex> lock(box.mutex);
       if (reply && reply->ok()) {

@@ -2,6 +2,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cstr/dds/requests.hpp"
+
 #include <cmath>
 
 namespace cstr::historian {
@@ -104,7 +106,9 @@ void encode(RowBuilder& b, const cstr::msg::Event& m) {
       .t(m.code()).t(m.text()).r(m.value());
 }
 void encode(RowBuilder& b, const cstr::msg::Request& m) {
-  b.t(m.client_id()).u(m.request_id()).t(m.command()).t(ordered_json(m.args()).dump());
+  // The text form (cstrctl's words): the table's columns did not change with the typed wire.
+  const auto text = requests::toText(m);
+  b.t(m.client_id()).u(m.request_id()).t(text.command).t(ordered_json(text.args).dump());
 }
 void encode(RowBuilder& b, const cstr::msg::Reply& m) {
   b.t(m.client_id()).u(m.request_id()).b(m.ok()).i(static_cast<int64_t>(m.code())).t(m.message()).t(m.body_json());
@@ -201,13 +205,22 @@ void decode(const Statement& s, cstr::msg::Request& m) {
   m.loop_id(str(s, kLoopIdColumn));
   m.client_id(str(s, c++));
   m.request_id(u64(s, c++));
-  m.command(str(s, c++));
+  const std::string command = str(s, c++);
   std::vector<std::string> args;
   const auto j = ordered_json::parse(s.text(c++), nullptr, false);
   if (j.is_array())
     for (const auto& a : j)
       if (a.is_string()) args.push_back(a.get<std::string>());
-  m.args(args);
+  uint32_t timeout_ms = 0;
+  try {
+    m.args(requests::fromText(command, args, &timeout_ms));
+    m.timeout_ms(timeout_ms);
+  } catch (const ParameterError&) {
+    // A request the supervisor refused as not understood (an unknown command, a bad argument):
+    // replayed as a kind no supervisor knows, so it is refused again, as bad request.
+    m.args(msg::RequestArgs{});
+    m.args()._d() = static_cast<msg::RequestKind>(requests::kUnknownKind);
+  }
 }
 void decode(const Statement& s, cstr::msg::Reply& m) {
   int c = kFirstFieldColumn;

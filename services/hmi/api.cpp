@@ -20,11 +20,6 @@ namespace {
 
 using json = nlohmann::json;
 
-std::string number(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
 
 std::string shortNumber(double v) {
   char buf[32];
@@ -260,8 +255,7 @@ std::variant<SupervisorRequest, Answer> Api::parseAction(const Route& route, con
       if (!it->is_string() || !cstr::validIdentifier(it->get<std::string>()))
         return errorAnswer(400, "field 'controller' = " + printable(it->dump()) +
                                     " is invalid; allowed: a controller id of 1..32 letters, digits, '-', '_'");
-      s.command = "swap";
-      s.args = {it->get<std::string>()};
+      s.args = requests::swap(it->get<std::string>());
       s.summary = "swap to " + it->get<std::string>();
       break;
     }
@@ -273,8 +267,7 @@ std::variant<SupervisorRequest, Answer> Api::parseAction(const Route& route, con
       const double cb = std::get<double>(v);
       if (cb < 0.0)
         return errorAnswer(400, "field 'c_b' = " + shortNumber(cb) + " is out of range; allowed: >= 0 mol/L (and reachable)");
-      s.command = "setpoint";
-      s.args = {number(cb)};
+      s.args = requests::setpoint(cb);
       s.summary = "setpoint C_B = " + shortNumber(cb) + " mol/L";
       break;
     }
@@ -286,15 +279,13 @@ std::variant<SupervisorRequest, Answer> Api::parseAction(const Route& route, con
       const double caf = std::get<double>(v);
       if (caf < 0.0 || caf > kMaxFeedConcentration)
         return errorAnswer(400, "field 'c_af' = " + shortNumber(caf) + " is out of range; allowed: " + range);
-      s.command = "disturb";
-      s.args = {"caf=" + number(caf)};
+      s.args = requests::disturb(caf);
       s.summary = "disturbance C_Af = " + shortNumber(caf) + " mol/L";
       break;
     }
     case RouteKind::Ack: {
       if (auto e = onlyFields(body, {})) return *e;
-      s.command = "ack";
-      s.args = {route.alarm};
+      s.args = requests::ack(route.alarm);
       s.summary = "acknowledge alarm " + route.alarm;
       break;
     }

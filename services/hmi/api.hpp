@@ -9,7 +9,7 @@
 #include <utility>
 #include <vector>
 
-#include "Request.h"  // cstr::msg::ReplyCode, the wire outcome of a request
+#include "cstr/dds/requests.hpp"  // the typed request and its ReplyCode
 #include "users.hpp"
 
 namespace cstr::hmi {
@@ -68,8 +68,7 @@ struct Policy {
 
 /// What a POST asks of the supervisor.
 struct SupervisorRequest {
-  std::string command;  // swap | setpoint | disturb | ack
-  std::vector<std::string> args;
+  cstr::msg::RequestArgs args;  // swap | setpoint | disturb | ack (cstr/dds/requests.hpp)
   std::string summary;  // for the operator event: "swap to hybrid"
 };
 

@@ -46,18 +46,17 @@ void HmiService::ingest() {
 }
 
 std::optional<cstr::msg::Reply> HmiService::call(const std::string& loop, const std::string& client_id,
-                                                 const std::string& command, std::vector<std::string> args,
+                                                 const cstr::msg::RequestArgs& args,
                                                  std::chrono::milliseconds timeout) {
-  args.push_back("timeout_ms=" + std::to_string(timeout.count()));
   const std::lock_guard<std::mutex> lock(client_mutex_);
   // One second past the supervisor's own deadline, so its timeout answer arrives first (as cstrctl).
-  return client_.call(loop, client_id, command, args, Clock::now() + timeout + std::chrono::seconds(1));
+  return client_.call(loop, client_id, args, timeout, Clock::now() + timeout + std::chrono::seconds(1));
 }
 
 void HmiService::poll() {
   const std::string self = "cstr-hmi@" + client_.origin();
-  const std::vector<std::pair<std::string, std::vector<std::string>>> queries{
-      {"status", {}}, {"alarms", {}}, {"events", {"last=300"}}};
+  const std::vector<std::pair<std::string, cstr::msg::RequestArgs>> queries{
+      {"status", requests::status()}, {"alarms", requests::alarms()}, {"events", requests::events(300)}};
   // The event list is the supervisor's largest answer: asked for every other round only, so the
   // supervisor (at a real-time priority) builds it once a second.
   for (uint64_t round = 0; !stop_.load(); ++round) {
@@ -66,7 +65,7 @@ void HmiService::poll() {
       for (const auto& [what, args] : queries) {
         if (stop_.load()) return;
         if (what == "events" && round % 2 == 1) continue;
-        const auto reply = call(loop, self, what, args, std::chrono::milliseconds(1000));
+        const auto reply = call(loop, self, args, std::chrono::milliseconds(1000));
         const std::lock_guard<std::mutex> lock(mutex_);
         auto& c = cache_[loop][what];
         if (reply && reply->ok()) {
@@ -143,7 +142,7 @@ std::optional<json> HmiService::live(const std::string& loop, uint64_t& after, u
 Result HmiService::act(const std::string& loop, const User& user, RouteKind kind, const SupervisorRequest& request) {
   // The request carries the operator's name, so the supervisor's own events say who asked.
   const std::string client_id = user.name + "@" + client_.origin();
-  const auto reply = call(loop, client_id, request.command, request.args, config_.request_timeout);
+  const auto reply = call(loop, client_id, request.args, config_.request_timeout);
   int status = 504;
   json body;
   std::string outcome;

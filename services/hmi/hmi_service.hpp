@@ -59,8 +59,8 @@ class HmiService {
  private:
   void ingest();
   void poll();
-  std::optional<cstr::msg::Reply> call(const std::string& loop, const std::string& client_id, const std::string& command,
-                                       std::vector<std::string> args, std::chrono::milliseconds timeout);
+  std::optional<cstr::msg::Reply> call(const std::string& loop, const std::string& client_id,
+                                       const cstr::msg::RequestArgs& args, std::chrono::milliseconds timeout);
 
   ServiceConfig config_;
   cli::SupervisorClient client_;

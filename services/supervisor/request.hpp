@@ -1,6 +1,7 @@
 #pragma once
-// The operator's request language (cstrctl -> supervisor), parsed into typed commands before any
-// state is looked at. Pure: no DDS, no logging, so hostile input is handled in one testable place.
+// The operator's typed request (cstr/request, idl/Request.idl), validated into commands before any
+// state is looked at. Pure: no DDS endpoints, no logging, so hostile input is handled in one
+// testable place.
 #include <chrono>
 #include <cstdint>
 #include <optional>
@@ -11,6 +12,7 @@
 #include <variant>
 #include <vector>
 
+#include "Request.h"
 #include "cstr/identifiers.hpp"
 
 namespace cstr::supervisor {
@@ -59,19 +61,17 @@ class BadRequest : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-inline constexpr std::size_t kMaxArgs = 64;
-inline constexpr std::size_t kMaxArgLength = 256;
+inline constexpr std::size_t kMaxParameters = 63;  // of one tuning request
+inline constexpr std::size_t kMaxTextLength = 256;  // of any text field
 inline constexpr std::size_t kMaxEvents = 1000;
 
-/// Throws BadRequest naming the argument, its value and what is allowed.
-ParsedRequest parseRequest(const std::string& command, const std::vector<std::string>& args);
+/// The request's typed fields checked (identifiers, finite numbers, counts, the timeout); throws
+/// BadRequest naming the field, its value and what is allowed.
+ParsedRequest validateRequest(const cstr::msg::Request& request);
 
 // The shared validator (common/core cstr/identifiers.hpp): the same rules as cstrctl and the services.
 using cstr::parseNumber;
 using cstr::printable;
-
-/// "info" 0, "warning" 1, "alarm" 2, "critical" 3 (the wire Severity); nullopt otherwise.
-std::optional<int> severityLevel(std::string_view name);
 
 /// A number for messages: %g with `digits` significant digits.
 std::string fmt(double v, int digits = 6);

@@ -1,10 +1,11 @@
-// Requests from cstrctl: parse, check against the loop's state, publish, and answer either at
+// Requests from cstrctl and cstr-hmi: validate, check against the loop's state, publish, and answer either at
 // once (queries, refusals) or when the plant or the controller shows the effect (Pending).
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <cmath>
 
+#include "cstr/dds/requests.hpp"
 #include "supervisor_service.hpp"
 
 namespace cstr::supervisor {
@@ -52,7 +53,7 @@ void SupervisorService::onRequest(const cstr::msg::Request& r, Clock::time_point
   }
   ParsedRequest parsed;
   try {
-    parsed = parseRequest(r.command(), r.args());
+    parsed = validateRequest(r);
   } catch (const BadRequest& e) {
     events_->raise(l->id, Severity::SEVERITY_WARNING, "request.bad", std::string(e.what()) + " (" + who(r) + ")");
     reply(l->id, r.client_id(), r.request_id(), msg::REPLY_BAD_REQUEST, e.what());
@@ -63,8 +64,9 @@ void SupervisorService::onRequest(const cstr::msg::Request& r, Clock::time_point
   } catch (const std::exception& e) {
     // Never let one request take the supervisor down; say what went wrong instead.
     events_->raise(l->id, Severity::SEVERITY_ALARM, "request.failed",
-                   printable(r.command()) + " failed: " + e.what() + " (" + who(r) + ")");
-    reply(l->id, r.client_id(), r.request_id(), msg::REPLY_BAD_REQUEST, printable(r.command()) + " failed: " + e.what());
+                   requests::kindText(r.args()._d()) + " failed: " + e.what() + " (" + who(r) + ")");
+    reply(l->id, r.client_id(), r.request_id(), msg::REPLY_BAD_REQUEST,
+          requests::kindText(r.args()._d()) + " failed: " + e.what());
   }
 }
 

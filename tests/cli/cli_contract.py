@@ -102,6 +102,9 @@ with tempfile.TemporaryDirectory() as tmp:
     expect("cstrctl unknown command is JSON", "cstrctl", ["frobnicate", "--json"], 2, one_json=True)
     expect("cstrctl setpoint -1 is invalid, not unreachable", "cstrctl", ctl + ["setpoint", "-1"], 2,
            stderr=r"out of range; allowed: >= 0")
+    # Ids: one rule in every executable (cstr/identifiers.hpp), so a dotted id never leaves cstrctl.
+    expect("cstrctl swap pid.2 is a bad argument naming the rule", "cstrctl", ctl + ["swap", "pid.2"], 2,
+           stderr=r"swap ID = 'pid\.2' is invalid; allowed: 1\.\.32 characters of \[A-Za-z0-9_-\]")
 
     # cstrctl tune: words for choices, numbers for the rest, the keys in --help.
     expect("cstrctl tune switching=sign passes the client's checks", "cstrctl",

@@ -27,10 +27,10 @@ cstr_fuzz_target(controller_config LIBS cstr_core)
 if(CSTR_BUILD_DDS)
   # Fast DDS XML profiles through loadQosProfiles (--qos, FASTRTPS_DEFAULT_PROFILES_FILE).
   cstr_fuzz_target(qos_xml LIBS cstr_dds)
-  # The supervisor's request language (cstrctl -> cstr/request): pure, compiled in directly.
+  # The supervisor's request validation (typed cstr/request, from its text form or raw CDR): pure, compiled in directly.
   set(request_src ${CMAKE_SOURCE_DIR}/services/supervisor/request.cpp)
   if(EXISTS ${request_src})
-    cstr_fuzz_target(supervisor_request SOURCES ${request_src} LIBS cstr_core)
+    cstr_fuzz_target(supervisor_request SOURCES ${request_src} LIBS cstr_core cstr_dds)
     target_include_directories(fuzz_replay_supervisor_request PRIVATE ${CMAKE_SOURCE_DIR}/services/supervisor)
     if(CSTR_FUZZ)
       target_include_directories(fuzz_supervisor_request PRIVATE ${CMAKE_SOURCE_DIR}/services/supervisor)

@@ -203,17 +203,17 @@ std::string actionError(RouteKind k, const std::string& body) {
 
 TEST(HmiApi, ActionBodiesBecomeSupervisorRequests) {
   auto s = std::get<SupervisorRequest>(Api::parseAction(route(RouteKind::Swap), R"({"controller": "hybrid"})"));
-  EXPECT_EQ(s.command, "swap");
-  EXPECT_EQ(s.args, std::vector<std::string>{"hybrid"});
+  ASSERT_EQ(s.args._d(), cstr::msg::REQUEST_SWAP);
+  EXPECT_EQ(s.args.swap().controller(), "hybrid");
   s = std::get<SupervisorRequest>(Api::parseAction(route(RouteKind::Setpoint), R"({"c_b": 1.2})"));
-  EXPECT_EQ(s.command, "setpoint");
-  EXPECT_DOUBLE_EQ(std::stod(s.args.at(0)), 1.2);
+  ASSERT_EQ(s.args._d(), cstr::msg::REQUEST_SETPOINT);
+  EXPECT_DOUBLE_EQ(s.args.setpoint().value(), 1.2);
   s = std::get<SupervisorRequest>(Api::parseAction(route(RouteKind::Disturbance), R"({"c_af": 11})"));
-  EXPECT_EQ(s.command, "disturb");
-  EXPECT_EQ(s.args, std::vector<std::string>{"caf=11"});
+  ASSERT_EQ(s.args._d(), cstr::msg::REQUEST_DISTURB);
+  EXPECT_DOUBLE_EQ(s.args.disturb().c_af(), 11.0);
   s = std::get<SupervisorRequest>(Api::parseAction(route(RouteKind::Ack), ""));
-  EXPECT_EQ(s.command, "ack");
-  EXPECT_EQ(s.args, std::vector<std::string>{"3"});
+  ASSERT_EQ(s.args._d(), cstr::msg::REQUEST_ACK);
+  EXPECT_EQ(s.args.ack().alarm(), "3");
 }
 
 TEST(HmiApi, BadBodiesNameTheFieldAndTheRange) {

@@ -5,6 +5,7 @@
 
 #include <atomic>
 #include <cmath>
+#include <limits>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -13,6 +14,7 @@
 #include <vector>
 
 #include "cstr/dds/endpoint.hpp"
+#include "cstr/dds/requests.hpp"
 #include "cstr/dds/topics.hpp"
 #include "harness.hpp"
 
@@ -328,13 +330,14 @@ TEST_F(SupervisorTest, SupervisorAnswersHostileRequestsAsBadRequests) {
   ASSERT_TRUE(replies.waitForMatched(1, 10s));
 
   uint64_t id = 0;
-  auto ask = [&](const std::string& command, std::vector<std::string> args) -> std::optional<cstr::msg::Reply> {
+  namespace rq = cstr::requests;
+  auto ask = [&](const cstr::msg::RequestArgs& args, uint32_t timeout_ms = 0) -> std::optional<cstr::msg::Reply> {
     cstr::msg::Request r;
     r.loop_id("R1");
     r.client_id("hostile-test");
     r.request_id(++id);
-    r.command(command);
-    r.args(std::move(args));
+    r.timeout_ms(timeout_ms);
+    r.args(args);
     std::optional<cstr::msg::Reply> got;
     // Repeated like cstrctl does: the supervisor answers a repeat from its cache, never twice.
     waitFor(
@@ -351,42 +354,51 @@ TEST_F(SupervisorTest, SupervisorAnswersHostileRequestsAsBadRequests) {
         10s);
     return got;
   };
-  const std::vector<std::pair<std::string, std::vector<std::string>>> bad = {
-      {"reboot", {}},
-      {"\xc3\x28\xff", {"\xfe"}},
-      {"setpoint", {}},
-      {"setpoint", {"nan"}},
-      {"setpoint", {"inf"}},
-      {"setpoint", {"1e999"}},
-      {"setpoint", {"1.0", "2.0"}},
-      {"setpoint", {"1.0", "timeout_ms=-5"}},
-      {"swap", {}},
-      {"swap", {std::string("\xff\xfe pid", 6)}},
-      {"swap", std::vector<std::string>(1000, "pid")},
-      {"swap", {std::string(5000, 'x')}},
-      {"tune", {"pid", "kp=nan"}},
-      {"tune", {"pid", "kp"}},
-      {"tune", {"pid", "kp=1", "kp=2"}},
-      {"disturb", {"caf=abc"}},
-      {"disturb", {"cb=1"}},
-      {"events", {"last=0"}},
-      {"status", {"extra"}},
+  cstr::msg::RequestArgs unknown_kind = rq::status();
+  unknown_kind._d() = static_cast<cstr::msg::RequestKind>(42);  // a kind no supervisor knows
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  const std::vector<std::pair<std::string, cstr::msg::RequestArgs>> bad = {
+      {"unknown kind", unknown_kind},
+      {"setpoint nan", rq::setpoint(nan)},
+      {"setpoint inf", rq::setpoint(inf)},
+      {"setpoint -inf", rq::setpoint(-inf)},
+      {"swap ''", rq::swap("")},
+      {"swap bytes", rq::swap(std::string("\xff\xfe pid", 6))},
+      {"swap long", rq::swap(std::string(5000, 'x'))},
+      {"swap dotted", rq::swap("pid.2")},
+      {"tune nan", rq::tune("pid", {rq::parameter("kp", nan)})},
+      {"tune none", rq::tune("pid", {})},
+      {"tune twice", rq::tune("pid", {rq::parameter("kp", 1.0), rq::parameter("kp", 2.0)})},
+      {"tune word for a number", rq::tune("pid", {rq::parameter("kp", 0.0, "abc")})},
+      {"tune number for a word", rq::tune("smc", {rq::parameter("switching", 1.0)})},
+      {"tune many", rq::tune("pid", std::vector<cstr::msg::Parameter>(1000, rq::parameter("kp", 1.0)))},
+      {"disturb nan", rq::disturb(nan)},
+      {"events last 0", rq::events(0)},
+      {"events last 5000", rq::events(5000)},
+      {"events severity 9", rq::events(10, static_cast<cstr::msg::Severity>(9))},
+      {"events code", rq::events(10, cstr::msg::SEVERITY_INFO, "a b")},
+      {"ack ''", rq::ack("")},
   };
-  for (const auto& [command, args] : bad) {
-    const auto y = ask(command, args);
-    ASSERT_TRUE(y.has_value()) << "no reply to '" << command << "'\n" << sup.log();
+  for (const auto& [what, args] : bad) {
+    const auto y = ask(args);
+    ASSERT_TRUE(y.has_value()) << "no reply to '" << what << "'\n" << sup.log();
     EXPECT_FALSE(y->ok());
-    EXPECT_EQ(y->code(), cstr::msg::REPLY_BAD_REQUEST) << command << ": " << y->message();
+    EXPECT_EQ(y->code(), cstr::msg::REPLY_BAD_REQUEST) << what << ": " << y->message();
     EXPECT_FALSE(y->message().empty());
   }
+  const auto long_wait = ask(rq::setpoint(1.0), 700000);
+  ASSERT_TRUE(long_wait.has_value());
+  EXPECT_EQ(long_wait->code(), cstr::msg::REPLY_BAD_REQUEST) << long_wait->message();
+  EXPECT_NE(long_wait->message().find("timeout_ms = 700000 is out of range"), std::string::npos) << long_wait->message();
   // Well-formed but out of range: the supervisor refuses it itself (code 1), naming the range, for
   // clients that do not check first.
-  const auto far = ask("disturb", {"caf=250"});
+  const auto far = ask(rq::disturb(250.0));
   ASSERT_TRUE(far.has_value());
   EXPECT_EQ(far->code(), cstr::msg::REPLY_REFUSED) << far->message();
   EXPECT_NE(far->message().find("allowed: [0, 100] mol/L"), std::string::npos) << far->message();
   // A well-formed one still works, and the plant never saw a bad setpoint.
-  const auto s = ask("status", {});
+  const auto s = ask(rq::status());
   ASSERT_TRUE(s.has_value());
   EXPECT_EQ(s->code(), cstr::msg::REPLY_OK);
   const json body = json::parse(s->body_json());
