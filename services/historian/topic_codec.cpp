@@ -2,6 +2,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cstr/dds/requests.hpp"
+
 #include <cmath>
 
 #include "cstr/dds/wire_names.hpp"
@@ -74,10 +76,12 @@ void encode(RowBuilder& b, const cstr::msg::Event& m) {
       .t(m.code()).t(m.text()).r(m.value());
 }
 void encode(RowBuilder& b, const cstr::msg::Request& m) {
-  b.t(m.client_id()).u(m.request_id()).t(m.command()).t(ordered_json(m.args()).dump());
+  // The text form (cstrctl's words): the table's columns did not change with the typed wire.
+  const auto text = requests::toText(m);
+  b.t(m.client_id()).u(m.request_id()).t(text.command).t(ordered_json(text.args).dump());
 }
 void encode(RowBuilder& b, const cstr::msg::Reply& m) {
-  b.t(m.client_id()).u(m.request_id()).b(m.ok()).i(m.code()).t(m.message()).t(m.body_json());
+  b.t(m.client_id()).u(m.request_id()).b(m.ok()).i(static_cast<int64_t>(m.code())).t(m.message()).t(m.body_json());
 }
 
 void decode(const Statement& s, cstr::msg::Measurement& m) {
@@ -171,13 +175,22 @@ void decode(const Statement& s, cstr::msg::Request& m) {
   m.loop_id(str(s, kLoopIdColumn));
   m.client_id(str(s, c++));
   m.request_id(u64(s, c++));
-  m.command(str(s, c++));
+  const std::string command = str(s, c++);
   std::vector<std::string> args;
   const auto j = ordered_json::parse(s.text(c++), nullptr, false);
   if (j.is_array())
     for (const auto& a : j)
       if (a.is_string()) args.push_back(a.get<std::string>());
-  m.args(args);
+  uint32_t timeout_ms = 0;
+  try {
+    m.args(requests::fromText(command, args, &timeout_ms));
+    m.timeout_ms(timeout_ms);
+  } catch (const ParameterError&) {
+    // A request the supervisor refused as not understood (an unknown command, a bad argument):
+    // replayed as a kind no supervisor knows, so it is refused again, as bad request.
+    m.args(msg::RequestArgs{});
+    m.args()._d() = static_cast<msg::RequestKind>(requests::kUnknownKind);
+  }
 }
 void decode(const Statement& s, cstr::msg::Reply& m) {
   int c = kFirstFieldColumn;
@@ -185,7 +198,9 @@ void decode(const Statement& s, cstr::msg::Reply& m) {
   m.client_id(str(s, c++));
   m.request_id(u64(s, c++));
   m.ok(s.i64(c++) != 0);
-  m.code(static_cast<int32_t>(s.i64(c++)));
+  // The column holds the ReplyCode's value (the same numbers as the old `long code`); the enum's
+  // underlying type is fixed, so an out-of-range number from a damaged row is not undefined.
+  m.code(static_cast<cstr::msg::ReplyCode>(static_cast<uint32_t>(s.i64(c++))));
   m.message(str(s, c++));
   m.body_json(str(s, c++));
 }

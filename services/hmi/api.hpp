@@ -9,6 +9,7 @@
 #include <utility>
 #include <vector>
 
+#include "cstr/dds/requests.hpp"  // the typed request and its ReplyCode
 #include "users.hpp"
 
 namespace cstr::hmi {
@@ -35,7 +36,7 @@ struct Answer {
   bool www_authenticate = false;  // 401: tell the client the scheme (Bearer)
 };
 
-/// Text from a client, made safe to echo: printable ASCII, at most `max` characters.
+/// Text from a client, made safe to echo: cstr::printable with the HMI's longer default.
 std::string printable(const std::string& text, std::size_t max = 64);
 
 /// The `key=value` pairs of a query in order, empty pairs skipped, values still URL-encoded.
@@ -67,8 +68,7 @@ struct Policy {
 
 /// What a POST asks of the supervisor.
 struct SupervisorRequest {
-  std::string command;  // swap | setpoint | disturb | ack
-  std::vector<std::string> args;
+  cstr::msg::RequestArgs args;  // swap | setpoint | disturb | ack (cstr/dds/requests.hpp)
   std::string summary;  // for the operator event: "swap to hybrid"
 };
 
@@ -105,9 +105,9 @@ class Api {
   /// `after=SEQ` of /live: only samples after SEQ (0 when absent: from the next sample on).
   [[nodiscard]] static std::variant<uint64_t, Answer> parseLiveQuery(const std::string& query);
 
-  /// The HTTP status of a supervisor reply code (0 ok, 1 refused, 2 bad request, 3 timeout):
-  /// a refused setpoint is 422 (unreachable), other refusals 409.
-  [[nodiscard]] static int statusFor(RouteKind kind, int32_t reply_code);
+  /// The HTTP status of a supervisor reply code: a refused setpoint is 422 (unreachable), other
+  /// refusals 409.
+  [[nodiscard]] static int statusFor(RouteKind kind, cstr::msg::ReplyCode reply_code);
 
   [[nodiscard]] const std::vector<std::string>& loops() const noexcept { return loops_; }
 

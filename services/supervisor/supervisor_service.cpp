@@ -187,7 +187,7 @@ void SupervisorService::carryOut(LoopState& l, const SupervisorActions& actions)
   if (lost.empty()) return;
   for (auto it = pending_.begin(); it != pending_.end();) {
     if (it->loop == l.id && it->kind == Pending::Kind::Swap && it->controller == lost) {
-      reply(it->loop, it->client, it->request_id, ReplyCode::Refused,
+      reply(it->loop, it->client, it->request_id, msg::REPLY_REFUSED,
             "swap to '" + lost + "' abandoned: it was lost before the plant applied it; failover to '" + successor +
                 "'");
       it = pending_.erase(it);
@@ -293,7 +293,7 @@ void SupervisorService::run() {
     expirePending(now);
   }
   for (const auto& p : pending_)
-    reply(p.loop, p.client, p.request_id, ReplyCode::Timeout, "the supervisor is shutting down; outcome unknown");
+    reply(p.loop, p.client, p.request_id, msg::REPLY_TIMEOUT, "the supervisor is shutting down; outcome unknown");
   pending_.clear();
   for (const auto& [id, l] : loops_)
     events_->raise(id, Severity::SEVERITY_INFO, "supervisor.stopped",

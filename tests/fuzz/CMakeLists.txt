@@ -27,7 +27,7 @@ cstr_fuzz_target(controller_config LIBS cstr_core)
 if(CSTR_BUILD_DDS)
   # Fast DDS XML profiles through loadQosProfiles (--qos, FASTRTPS_DEFAULT_PROFILES_FILE).
   cstr_fuzz_target(qos_xml LIBS cstr_dds)
-  # The supervisor's request language (cstrctl -> cstr/request).
+  # The supervisor's request validation (typed cstr/request, from its text form or raw CDR).
   cstr_fuzz_target(supervisor_request LIBS cstr_supervisor)
   # The historian: rows of a (possibly tampered) database decoded into samples, whole database
   # files as replay/export/verify read them, and the --from/--to time windows.

@@ -203,17 +203,17 @@ std::string actionError(RouteKind k, const std::string& body) {
 
 TEST(HmiApi, ActionBodiesBecomeSupervisorRequests) {
   auto s = std::get<SupervisorRequest>(Api::parseAction(route(RouteKind::Swap), R"({"controller": "hybrid"})"));
-  EXPECT_EQ(s.command, "swap");
-  EXPECT_EQ(s.args, std::vector<std::string>{"hybrid"});
+  ASSERT_EQ(s.args._d(), cstr::msg::REQUEST_SWAP);
+  EXPECT_EQ(s.args.swap().controller(), "hybrid");
   s = std::get<SupervisorRequest>(Api::parseAction(route(RouteKind::Setpoint), R"({"c_b": 1.2})"));
-  EXPECT_EQ(s.command, "setpoint");
-  EXPECT_DOUBLE_EQ(std::stod(s.args.at(0)), 1.2);
+  ASSERT_EQ(s.args._d(), cstr::msg::REQUEST_SETPOINT);
+  EXPECT_DOUBLE_EQ(s.args.setpoint().value(), 1.2);
   s = std::get<SupervisorRequest>(Api::parseAction(route(RouteKind::Disturbance), R"({"c_af": 11})"));
-  EXPECT_EQ(s.command, "disturb");
-  EXPECT_EQ(s.args, std::vector<std::string>{"caf=11"});
+  ASSERT_EQ(s.args._d(), cstr::msg::REQUEST_DISTURB);
+  EXPECT_DOUBLE_EQ(s.args.disturb().c_af(), 11.0);
   s = std::get<SupervisorRequest>(Api::parseAction(route(RouteKind::Ack), ""));
-  EXPECT_EQ(s.command, "ack");
-  EXPECT_EQ(s.args, std::vector<std::string>{"3"});
+  ASSERT_EQ(s.args._d(), cstr::msg::REQUEST_ACK);
+  EXPECT_EQ(s.args.ack().alarm(), "3");
 }
 
 TEST(HmiApi, BadBodiesNameTheFieldAndTheRange) {
@@ -233,9 +233,9 @@ TEST(HmiApi, BadBodiesNameTheFieldAndTheRange) {
   EXPECT_EQ(actionError(RouteKind::Disturbance, R"({"c_af": 101})"),
             "field 'c_af' = 101 is out of range; allowed: [0, 100] mol/L");
   EXPECT_EQ(actionError(RouteKind::Swap, R"({"controller": 5})"),
-            "field 'controller' = 5 is invalid; allowed: a controller id of 1..32 letters, digits, '-', '_', '.'");
+            "field 'controller' = 5 is invalid; allowed: a controller id of 1..32 letters, digits, '-', '_'");
   EXPECT_EQ(actionError(RouteKind::Swap, R"({"controller": "../x"})"),
-            "field 'controller' = \"../x\" is invalid; allowed: a controller id of 1..32 letters, digits, '-', '_', '.'");
+            "field 'controller' = \"../x\" is invalid; allowed: a controller id of 1..32 letters, digits, '-', '_'");
   EXPECT_EQ(actionError(RouteKind::Ack, R"({"why": 1})"), "field 'why' is unknown; allowed: none");
 }
 
@@ -252,11 +252,12 @@ TEST(HmiApi, QueriesAreChecked) {
 }
 
 TEST(HmiApi, ReplyCodesBecomeStatuses) {
-  EXPECT_EQ(Api::statusFor(RouteKind::Swap, 0), 200);
-  EXPECT_EQ(Api::statusFor(RouteKind::Setpoint, 1), 422);  // unreachable
-  EXPECT_EQ(Api::statusFor(RouteKind::Swap, 1), 409);
-  EXPECT_EQ(Api::statusFor(RouteKind::Swap, 2), 400);
-  EXPECT_EQ(Api::statusFor(RouteKind::Swap, 3), 504);
+  EXPECT_EQ(Api::statusFor(RouteKind::Swap, cstr::msg::REPLY_OK), 200);
+  EXPECT_EQ(Api::statusFor(RouteKind::Setpoint, cstr::msg::REPLY_REFUSED), 422);  // unreachable
+  EXPECT_EQ(Api::statusFor(RouteKind::Swap, cstr::msg::REPLY_REFUSED), 409);
+  EXPECT_EQ(Api::statusFor(RouteKind::Swap, cstr::msg::REPLY_BAD_REQUEST), 400);
+  EXPECT_EQ(Api::statusFor(RouteKind::Swap, cstr::msg::REPLY_TIMEOUT), 504);
+  EXPECT_EQ(Api::statusFor(RouteKind::Swap, static_cast<cstr::msg::ReplyCode>(7)), 502);  // a newer supervisor
 }
 
 TEST(HmiApi, ListenAddress) {
