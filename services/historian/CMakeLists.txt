@@ -7,24 +7,24 @@ find_package(OpenSSL 3 REQUIRED COMPONENTS Crypto)
 # chain, gap tracking, batched store, verification, export, audit and re-execution) need no
 # participant to be tested.
 add_library(cstr_historian SHARED
-  schema.cpp
-  database.cpp
-  hash_chain.cpp
-  gap_tracker.cpp
-  segments.cpp
-  store.cpp
-  verify.cpp
-  time_window.cpp
-  exporter.cpp
-  mcap_writer.cpp
-  mcap_export.cpp
-  audit_data.cpp
-  reexecution.cpp
-  audit_report.cpp
+  store/schema.cpp
+  store/database.cpp
+  store/hash_chain.cpp
+  store/gap_tracker.cpp
+  store/segments.cpp
+  store/store.cpp
+  store/verify.cpp
+  store/time_window.cpp
+  audit/exporter.cpp
+  audit/mcap_writer.cpp
+  audit/mcap_export.cpp
+  audit/audit_data.cpp
+  audit/reexecution.cpp
+  audit/audit_report.cpp
   bench.cpp
-  topic_codec.cpp
-  recorder.cpp
-  replayer.cpp
+  dds/topic_codec.cpp
+  dds/recorder.cpp
+  dds/replayer.cpp
 )
 target_include_directories(cstr_historian PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cstr_historian

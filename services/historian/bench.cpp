@@ -9,7 +9,7 @@
 #include <string>
 
 #include "cstr/validation.hpp"
-#include "store.hpp"
+#include "store/store.hpp"
 
 namespace cstr::historian {
 

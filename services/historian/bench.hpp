@@ -5,7 +5,7 @@
 #include <cstdint>
 #include <string>
 
-#include "database.hpp"
+#include "store/database.hpp"
 
 namespace cstr::historian {
 

@@ -8,21 +8,21 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
-#include "audit_report.hpp"
+#include "audit/audit_report.hpp"
 #include "bench.hpp"
 #include "cstr/tooling/cli.hpp"
 #include "cstr/tooling/service.hpp"
 #include "cstr/tooling/telemetry.hpp"
 #include "cstr/validation.hpp"
 #include "cstr/version.hpp"
-#include "database.hpp"
-#include "exporter.hpp"
-#include "mcap_export.hpp"
-#include "recorder.hpp"
-#include "replayer.hpp"
-#include "schema.hpp"
-#include "segments.hpp"
-#include "verify.hpp"
+#include "store/database.hpp"
+#include "audit/exporter.hpp"
+#include "audit/mcap_export.hpp"
+#include "dds/recorder.hpp"
+#include "dds/replayer.hpp"
+#include "store/schema.hpp"
+#include "store/segments.hpp"
+#include "store/verify.hpp"
 
 namespace {
 

@@ -5,10 +5,10 @@
 #include <utility>
 
 #include "cstr/validation.hpp"
-#include "database.hpp"
-#include "exporter.hpp"
-#include "schema.hpp"
-#include "time_window.hpp"
+#include "store/database.hpp"
+#include "audit/exporter.hpp"
+#include "store/schema.hpp"
+#include "store/time_window.hpp"
 
 namespace cstr::hmi {
 

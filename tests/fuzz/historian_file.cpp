@@ -11,11 +11,11 @@
 #include <string>
 
 #include "cstr/validation.hpp"
-#include "database.hpp"
-#include "schema.hpp"
-#include "time_window.hpp"
-#include "topic_codec.hpp"
-#include "verify.hpp"
+#include "store/database.hpp"
+#include "store/schema.hpp"
+#include "store/time_window.hpp"
+#include "dds/topic_codec.hpp"
+#include "store/verify.hpp"
 
 namespace h = cstr::historian;
 

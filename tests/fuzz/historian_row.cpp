@@ -10,10 +10,10 @@
 #include <string>
 #include <vector>
 
-#include "database.hpp"
+#include "store/database.hpp"
 #include "input_bytes.hpp"
-#include "schema.hpp"
-#include "topic_codec.hpp"
+#include "store/schema.hpp"
+#include "dds/topic_codec.hpp"
 
 namespace h = cstr::historian;
 

@@ -7,7 +7,7 @@
 
 #include "cstr/validation.hpp"
 #include "input_bytes.hpp"
-#include "time_window.hpp"
+#include "store/time_window.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   cstr::fuzz::InputBytes in(data, size);

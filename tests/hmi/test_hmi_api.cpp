@@ -9,8 +9,8 @@
 #include "api.hpp"
 #include "cstr/validation.hpp"
 #include "history.hpp"
-#include "store.hpp"
-#include "time_window.hpp"
+#include "store/store.hpp"
+#include "store/time_window.hpp"
 #include "trend.hpp"
 #include "users.hpp"
 

@@ -24,12 +24,12 @@
 #include "cstr/dds/topics.hpp"
 #include "cstr/metrics.hpp"
 #include "cstr/scenario.hpp"
-#include "gap_tracker.hpp"
+#include "store/gap_tracker.hpp"
 #include "harness.hpp"
-#include "hash_chain.hpp"
-#include "reexecution.hpp"
-#include "store.hpp"
-#include "verify.hpp"
+#include "store/hash_chain.hpp"
+#include "audit/reexecution.hpp"
+#include "store/store.hpp"
+#include "store/verify.hpp"
 
 using namespace std::chrono_literals;
 using cstr::test::Process;

@@ -1,4 +1,4 @@
-// The MCAP writer of `cstr-historian export --mcap` (services/historian/mcap_writer.cpp), pure: a
+// The MCAP writer of `cstr-historian export --mcap` (services/historian/audit/mcap_writer.cpp), pure: a
 // minimal reader here walks the bytes as the spec lays them out (https://mcap.dev/spec) and
 // checks every offset, index, count and CRC the writer put in. Node's @mcap/core reads real
 // exports in test_historian.cpp (RecordedRun.ExportMcap...).
@@ -8,7 +8,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "mcap_writer.hpp"
+#include "audit/mcap_writer.hpp"
 
 namespace h = cstr::historian;
 

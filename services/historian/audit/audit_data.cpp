@@ -1,11 +1,11 @@
-#include "audit_data.hpp"
+#include "audit/audit_data.hpp"
 
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
 
-#include "database.hpp"
-#include "schema.hpp"
+#include "store/database.hpp"
+#include "store/schema.hpp"
 
 namespace cstr::historian {
 

@@ -1,4 +1,4 @@
-#include "topic_codec.hpp"
+#include "dds/topic_codec.hpp"
 
 #include <nlohmann/json.hpp>
 

@@ -8,7 +8,7 @@
 
 #include <nlohmann/json_fwd.hpp>
 
-#include "database.hpp"
+#include "store/database.hpp"
 
 namespace cstr::historian {
 

@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "schema.hpp"
-#include "time_window.hpp"
+#include "store/schema.hpp"
+#include "store/time_window.hpp"
 
 namespace cstr::historian {
 

@@ -1,9 +1,9 @@
-#include "exporter.hpp"
+#include "audit/exporter.hpp"
 
 #include <cstdio>
 
-#include "database.hpp"
-#include "hash_chain.hpp"
+#include "store/database.hpp"
+#include "store/hash_chain.hpp"
 
 namespace cstr::historian {
 

@@ -7,7 +7,7 @@
 #include <string>
 
 #include "cstr/dds/participant.hpp"
-#include "store.hpp"
+#include "store/store.hpp"
 
 namespace cstr::historian {
 

@@ -1,4 +1,4 @@
-#include "reexecution.hpp"
+#include "audit/reexecution.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "database.hpp"
+#include "store/database.hpp"
 
 #include <array>
 #include <cmath>
@@ -6,7 +6,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "schema.hpp"
+#include "store/schema.hpp"
 
 namespace cstr::historian {
 

@@ -10,7 +10,7 @@
 #include <utility>
 #include <vector>
 
-#include "audit_data.hpp"
+#include "audit/audit_data.hpp"
 
 namespace cstr::historian {
 

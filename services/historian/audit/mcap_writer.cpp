@@ -1,4 +1,4 @@
-#include "mcap_writer.hpp"
+#include "audit/mcap_writer.hpp"
 
 #include <array>
 #include <limits>

@@ -1,4 +1,4 @@
-#include "hash_chain.hpp"
+#include "store/hash_chain.hpp"
 
 #include <openssl/evp.h>
 #include <openssl/rand.h>

@@ -1,4 +1,4 @@
-#include "gap_tracker.hpp"
+#include "store/gap_tracker.hpp"
 
 namespace cstr::historian {
 

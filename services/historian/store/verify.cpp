@@ -1,12 +1,12 @@
-#include "verify.hpp"
+#include "store/verify.hpp"
 
 #include <nlohmann/json.hpp>
 
 #include <memory>
 #include <sstream>
 
-#include "hash_chain.hpp"
-#include "schema.hpp"
+#include "store/hash_chain.hpp"
+#include "store/schema.hpp"
 
 namespace cstr::historian {
 

@@ -9,10 +9,10 @@
 #include <string>
 #include <vector>
 
-#include "audit_data.hpp"
+#include "audit/audit_data.hpp"
 #include "cstr/metrics.hpp"
-#include "reexecution.hpp"
-#include "time_window.hpp"
+#include "audit/reexecution.hpp"
+#include "store/time_window.hpp"
 
 namespace cstr::historian {
 

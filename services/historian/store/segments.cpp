@@ -1,4 +1,4 @@
-#include "segments.hpp"
+#include "store/segments.hpp"
 
 #include <algorithm>
 #include <cctype>

@@ -1,4 +1,4 @@
-#include "replayer.hpp"
+#include "dds/replayer.hpp"
 
 #include <spdlog/spdlog.h>
 
@@ -9,8 +9,8 @@
 #include "cstr/dds/topics.hpp"
 #include "cstr/tooling/service.hpp"
 #include "cstr/validation.hpp"
-#include "database.hpp"
-#include "topic_codec.hpp"
+#include "store/database.hpp"
+#include "dds/topic_codec.hpp"
 
 namespace cstr::historian {
 

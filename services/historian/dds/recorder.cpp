@@ -1,4 +1,4 @@
-#include "recorder.hpp"
+#include "dds/recorder.hpp"
 
 #include <spdlog/spdlog.h>
 #include <unistd.h>
@@ -23,8 +23,8 @@
 #include "cstr/tooling/telemetry.hpp"
 #include "cstr/validation.hpp"
 #include "cstr/version.hpp"
-#include "gap_tracker.hpp"
-#include "topic_codec.hpp"
+#include "store/gap_tracker.hpp"
+#include "dds/topic_codec.hpp"
 
 namespace cstr::historian {
 

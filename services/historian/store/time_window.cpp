@@ -1,4 +1,4 @@
-#include "time_window.hpp"
+#include "store/time_window.hpp"
 
 #include <charconv>
 #include <cmath>
@@ -6,8 +6,8 @@
 #include <ctime>
 
 #include "cstr/validation.hpp"
-#include "database.hpp"
-#include "schema.hpp"
+#include "store/database.hpp"
+#include "store/schema.hpp"
 
 namespace cstr::historian {
 

@@ -16,10 +16,10 @@
 #include <unordered_map>
 #include <vector>
 
-#include "database.hpp"
-#include "hash_chain.hpp"
-#include "schema.hpp"
-#include "segments.hpp"
+#include "store/database.hpp"
+#include "store/hash_chain.hpp"
+#include "store/schema.hpp"
+#include "store/segments.hpp"
 
 namespace cstr::historian {
 

@@ -1,4 +1,4 @@
-#include "audit_report.hpp"
+#include "audit/audit_report.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -13,7 +13,7 @@
 
 #include "cstr/tooling/plot.hpp"
 #include "cstr/version.hpp"
-#include "verify.hpp"
+#include "store/verify.hpp"
 
 namespace cstr::historian {
 

@@ -2,8 +2,8 @@
 // Wire type <-> table row, both directions in one place (the recorder writes with `encode`, the
 // replayer reads back with `decode`), in the column order of schema.cpp.
 #include "cstr/dds/topics.hpp"
-#include "database.hpp"
-#include "store.hpp"
+#include "store/database.hpp"
+#include "store/store.hpp"
 
 namespace cstr::historian {
 

@@ -1,4 +1,4 @@
-#include "mcap_export.hpp"
+#include "audit/mcap_export.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -7,7 +7,7 @@
 #include <memory>
 #include <stdexcept>
 
-#include "database.hpp"
+#include "store/database.hpp"
 
 namespace cstr::historian {
 

@@ -10,9 +10,9 @@
 #include <string>
 #include <vector>
 
-#include "mcap_writer.hpp"
-#include "schema.hpp"
-#include "time_window.hpp"
+#include "audit/mcap_writer.hpp"
+#include "store/schema.hpp"
+#include "store/time_window.hpp"
 
 namespace cstr::historian {
 

@@ -9,8 +9,8 @@
 #include <vector>
 
 #include "cstr/dds/participant.hpp"
-#include "schema.hpp"
-#include "time_window.hpp"
+#include "store/schema.hpp"
+#include "store/time_window.hpp"
 
 namespace cstr::historian {
 

@@ -8,7 +8,7 @@
 #include <utility>
 #include <vector>
 
-#include "time_window.hpp"
+#include "store/time_window.hpp"
 
 namespace cstr::historian {
 
