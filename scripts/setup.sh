@@ -18,6 +18,7 @@ PACKAGES=(
   stress-ng linux-perf systemd
   libcivetweb-dev chromium
   prometheus-cpp-dev libsystemd-dev prometheus libzstd-dev
+  clang-format clang-tidy
 )
 # node and npm run the MCAP export's independent reader (@mcap/core, tests/mcap); a node that
 # did not come from Debian (nvm, NodeSource) is used as it is.

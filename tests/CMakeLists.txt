@@ -10,3 +10,8 @@ if(CSTR_BUILD_DDS)
   add_subdirectory(multihost)
   add_subdirectory(hmi)
 endif()
+
+# Every C++ source against .clang-format (scripts/check_style.sh --all, seconds). clang-tidy
+# (--tidy) is not here: about a minute per file on 2 cores; developers run it on what they change.
+add_test(NAME style.format COMMAND ${CMAKE_SOURCE_DIR}/scripts/check_style.sh --all)
+set_tests_properties(style.format PROPERTIES LABELS style TIMEOUT 120)

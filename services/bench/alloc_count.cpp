@@ -68,9 +68,10 @@ void count() {
 
 __attribute__((destructor)) void report() {
   char line[160];
-  const int n = std::snprintf(line, sizeof line, "alloc-count: main-thread %lu all-threads %lu\n",
-                              g_main.load(), g_all.load());
-  if (n > 0) [[maybe_unused]] auto w = write(2, line, static_cast<size_t>(n));
+  const int n =
+      std::snprintf(line, sizeof line, "alloc-count: main-thread %lu all-threads %lu\n", g_main.load(), g_all.load());
+  if (n > 0) [[maybe_unused]]
+    auto w = write(2, line, static_cast<size_t>(n));
 }
 
 }  // namespace

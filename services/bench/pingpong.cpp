@@ -52,10 +52,10 @@ struct Options {
   int domain = 0;
   std::string qos_file;
   int samples = 10000;
-  double period_ms = 1.0;        // wall time between pings, as the plant's sample period
+  double period_ms = 1.0;         // wall time between pings, as the plant's sample period
   double deadline_periods = 3.0;  // as cstr-plant / cstr-controller --deadline-periods
-  std::string out;               // ping: round trips [us], one per line
-  std::string loop_id = "R1";    // the payload's strings, sized as in the service benchmark
+  std::string out;                // ping: round trips [us], one per line
+  std::string loop_id = "R1";     // the payload's strings, sized as in the service benchmark
   std::string controller_id = "pid";
 };
 
@@ -248,7 +248,8 @@ int runPing(const Options& o) {
   e.reader()->get_statuscondition().set_enabled_statuses(dds::StatusMask::data_available());
   ws.attach_condition(e.reader()->get_statuscondition());
   dds::ConditionSeq active;
-  const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(o.period_ms));
+  const auto period =
+      std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(o.period_ms));
   auto next = Clock::now();
   for (int k = 0; k < o.samples && !g_stop; ++k) {
     ping.send(e.writer(), static_cast<uint64_t>(k));
@@ -288,9 +289,11 @@ int main(int argc, char** argv) {
   app.add_option("--qos", o.qos_file, "Fast DDS XML profiles (deploy/qos/cstr_qos.xml or a transport variant)")
       ->required()
       ->check(CLI::ExistingFile);
-  app.add_option("--samples", o.samples, "ping: round trips to measure")->check(CLI::Range(1, 100'000'000))
+  app.add_option("--samples", o.samples, "ping: round trips to measure")
+      ->check(CLI::Range(1, 100'000'000))
       ->capture_default_str();
-  app.add_option("--period-ms", o.period_ms, "Wall time between pings [ms]")->check(CLI::Range(0.01, 10000.0))
+  app.add_option("--period-ms", o.period_ms, "Wall time between pings [ms]")
+      ->check(CLI::Range(0.01, 10000.0))
       ->capture_default_str();
   app.add_option("--deadline-periods", o.deadline_periods, "Deadline and lease in periods")
       ->check(CLI::Range(1.0, 1000.0))

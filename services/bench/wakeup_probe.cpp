@@ -32,7 +32,9 @@ int main(int argc, char** argv) {
   double period_ms = 10.0;
   double seconds = 30.0;
   bool json = false;
-  app.add_option("--period-ms", period_ms, "Wake-up period [ms]")->check(CLI::Range(0.1, 1000.0))->capture_default_str();
+  app.add_option("--period-ms", period_ms, "Wake-up period [ms]")
+      ->check(CLI::Range(0.1, 1000.0))
+      ->capture_default_str();
   app.add_option("--seconds", seconds, "How long to probe [s]")->check(CLI::Range(0.1, 86400.0))->capture_default_str();
   app.add_flag("--json", json, "Print the figures as one JSON object");
   return cstr::tooling::runMain(app, argc, argv, [&]() -> int {
@@ -60,7 +62,9 @@ int main(int argc, char** argv) {
     const double waited_ms = (runQueueWaitNs() - waited_before) * 1e-6;
     std::vector<double> s = late_us;
     std::sort(s.begin(), s.end());
-    auto q = [&](double f) { return s[std::min(s.size() - 1, static_cast<size_t>(f * static_cast<double>(s.size())))]; };
+    auto q = [&](double f) {
+      return s[std::min(s.size() - 1, static_cast<size_t>(f * static_cast<double>(s.size())))];
+    };
     const auto over = [&](double limit_us) {
       return std::count_if(s.begin(), s.end(), [&](double v) { return v > limit_us; });
     };
@@ -71,10 +75,11 @@ int main(int argc, char** argv) {
           outcome.realtime ? "true" : "false", s.size(), q(0.5), q(0.99), q(0.999), s.back(), over(period_ms * 1e3),
           over(2 * period_ms * 1e3), waited_ms / seconds);
     else
-      std::printf("%zu wake-ups every %.1f ms (%s): late p50 %.1f us, p99 %.1f, p99.9 %.1f, max %.1f; "
-                  "%ld later than one period, %ld later than two; run-queue wait %.3f ms/s\n",
-                  s.size(), period_ms, outcome.summary().c_str(), q(0.5), q(0.99), q(0.999), s.back(),
-                  over(period_ms * 1e3), over(2 * period_ms * 1e3), waited_ms / seconds);
+      std::printf(
+          "%zu wake-ups every %.1f ms (%s): late p50 %.1f us, p99 %.1f, p99.9 %.1f, max %.1f; "
+          "%ld later than one period, %ld later than two; run-queue wait %.3f ms/s\n",
+          s.size(), period_ms, outcome.summary().c_str(), q(0.5), q(0.99), q(0.999), s.back(), over(period_ms * 1e3),
+          over(2 * period_ms * 1e3), waited_ms / seconds);
     return 0;
   });
 }

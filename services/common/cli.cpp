@@ -18,8 +18,9 @@ void addCommonOptions(CLI::App& app, std::string& log_level) {
   // CLI11 reads config files at the top level only: a subcommand's own --config would be
   // accepted and silently ignored, so subcommands take their keys from a [subcommand] table.
   if (app.get_parent() == nullptr) {
-    app.set_config("--config", "", "TOML config file: key = value per long option ([subcommand] tables for "
-                                   "subcommands); command-line flags override it");
+    app.set_config("--config", "",
+                   "TOML config file: key = value per long option ([subcommand] tables for "
+                   "subcommands); command-line flags override it");
     app.allow_config_extras(false);
   }
   app.add_option("--log-level", log_level, "Log level")
@@ -116,8 +117,7 @@ std::vector<std::string> subcommandOptionsAnywhere(const CLI::App& app, int argc
   return top;
 }
 
-int runMain(CLI::App& app, int argc, char** argv, const std::function<int()>& body,
-            const ErrorReporter& also_report) {
+int runMain(CLI::App& app, int argc, char** argv, const std::function<int()>& body, const ErrorReporter& also_report) {
   auto report = [&](ExitCode code, const std::string& prefix, const std::string& message, const char* hint) {
     std::cerr << app.get_name() << ": " << prefix << message << hint;
     if (also_report) also_report(code, message);

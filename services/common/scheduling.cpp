@@ -48,8 +48,8 @@ std::vector<int> parseCpuList(const std::string& text, int cpu_count) {
   std::vector<int> cpus;
   std::stringstream ss(text);
   const auto bad = [&](const std::string& why) {
-    return ParameterError("--cpus = '" + text + "' is invalid (" + why + "); allowed: a list such as 0,2-3 of CPUs in [0, " +
-                          std::to_string(cpu_count - 1) + "]");
+    return ParameterError("--cpus = '" + text + "' is invalid (" + why +
+                          "); allowed: a list such as 0,2-3 of CPUs in [0, " + std::to_string(cpu_count - 1) + "]");
   };
   for (std::string item; std::getline(ss, item, ',');) {
     int lo = 0;
@@ -77,7 +77,8 @@ void addSchedulingOptions(CLI::App& app, SchedulingOptions& o) {
       ->check(CLI::Range(0, 99))
       ->capture_default_str();
   app.add_option("--rt-policy", o.policy, "Real-time policy: fifo or rr")
-      ->transform(CLI::CheckedTransformer(std::map<std::string, RtPolicy>{{"fifo", RtPolicy::Fifo}, {"rr", RtPolicy::RoundRobin}}))
+      ->transform(CLI::CheckedTransformer(
+          std::map<std::string, RtPolicy>{{"fifo", RtPolicy::Fifo}, {"rr", RtPolicy::RoundRobin}}))
       ->default_str("fifo");
   app.add_flag("!--no-mlock", o.lock_memory,
                "Do not lock the process's memory (mlockall; needs CAP_IPC_LOCK or a large RLIMIT_MEMLOCK)");
@@ -111,8 +112,8 @@ SchedulingOutcome applyScheduling(const SchedulingOptions& o, const std::string&
       const int err = errno;
       warn(std::string("real-time priority ") + std::to_string(o.rt_priority) + " (" +
            (policy == SCHED_FIFO ? "SCHED_FIFO" : "SCHED_RR") + ") refused: " + std::strerror(err) +
-           (err == EPERM ? "; it needs CAP_SYS_NICE or RLIMIT_RTPRIO >= " + std::to_string(o.rt_priority) +
-                               " (now " + limitText(RLIMIT_RTPRIO) +
+           (err == EPERM ? "; it needs CAP_SYS_NICE or RLIMIT_RTPRIO >= " + std::to_string(o.rt_priority) + " (now " +
+                               limitText(RLIMIT_RTPRIO) +
                                "; systemd: LimitRTPRIO=, shell: ulimit -r). Running on the normal scheduler: on a "
                                "busy host the loop may hand over without a fault (docs/reliability.md, \"Load\")"
                          : std::string()));
@@ -139,10 +140,8 @@ SchedulingOutcome applyScheduling(const SchedulingOptions& o, const std::string&
     cpu_set_t set;
     CPU_ZERO(&set);
     for (int c : o.cpus) CPU_SET(c, &set);
-    if (sched_setaffinity(0, sizeof set, &set) == 0)
-      out.pinned = true;
-    else
-      warn(std::string("--cpus refused: ") + std::strerror(errno));
+    if (sched_setaffinity(0, sizeof set, &set) == 0) out.pinned = true;
+    else warn(std::string("--cpus refused: ") + std::strerror(errno));
   }
   spdlog::info("{}: {}{}", who, out.summary(),
                out.realtime ? " (priority " + std::to_string(o.rt_priority) + ")" : std::string());

@@ -15,8 +15,9 @@ extern "C" void onSignal(int) { g_stop.store(true); }
 void addServiceOptions(CLI::App& app, ServiceOptions& o) {
   addCommonOptions(app, o.log_level);
   app.add_option("--domain", o.domain, "DDS domain id")->check(CLI::Range(0, 232))->capture_default_str();
-  app.add_option("--qos", o.qos_file, "Fast DDS XML QoS profiles file (default: $FASTRTPS_DEFAULT_PROFILES_FILE or "
-                                      "deploy/qos/cstr_qos.xml)")
+  app.add_option("--qos", o.qos_file,
+                 "Fast DDS XML QoS profiles file (default: $FASTRTPS_DEFAULT_PROFILES_FILE or "
+                 "deploy/qos/cstr_qos.xml)")
       ->check(CLI::ExistingFile);
   app.add_option("--security", o.security_dir,
                  "Directory with this service's DDS Security certificates and permissions (turns security on)")

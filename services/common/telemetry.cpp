@@ -114,7 +114,8 @@ Telemetry::Telemetry(const TelemetryOptions& o, std::string service)
   uint64_t usec = 0;
   // Not unset: a service restarted in-process (tests) finds it again. WATCHDOG_PID, when set,
   // must be ours (sd_watchdog_enabled checks it).
-  if (notify_ && sd_watchdog_enabled(0, &usec) > 0 && usec > 0) watchdog_interval_ = std::chrono::microseconds(usec / 2);
+  if (notify_ && sd_watchdog_enabled(0, &usec) > 0 && usec > 0)
+    watchdog_interval_ = std::chrono::microseconds(usec / 2);
   beat_every_ = std::chrono::steady_clock::duration::max();
   if (watchdog_interval_.count() > 0) beat_every_ = watchdog_interval_;
   if (!health_file_.empty() && beat_every_ > kHealthFileEvery) beat_every_ = kHealthFileEvery;
@@ -179,7 +180,7 @@ void Telemetry::beat(std::chrono::steady_clock::time_point now) noexcept {
   if (watchdog_interval_.count() > 0) sd_notify(0, "WATCHDOG=1");
   if (!health_file_.empty()) writeHealthFile();
   next_beat_ = beat_every_ == std::chrono::steady_clock::duration::max() ? std::chrono::steady_clock::time_point::max()
-                                                                           : now + beat_every_;
+                                                                         : now + beat_every_;
 }
 
 void Telemetry::writeHealthFile() noexcept {

@@ -16,8 +16,9 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 cstr::msg::ControllerRole wireRole(ControlRole r) {
-  return r == ControlRole::Active ? cstr::msg::ROLE_ACTIVE : r == ControlRole::Standby ? cstr::msg::ROLE_STANDBY
-                                                                                        : cstr::msg::ROLE_FAULT;
+  return r == ControlRole::Active    ? cstr::msg::ROLE_ACTIVE
+         : r == ControlRole::Standby ? cstr::msg::ROLE_STANDBY
+                                     : cstr::msg::ROLE_FAULT;
 }
 }  // namespace
 
@@ -52,13 +53,14 @@ struct ControllerService::Loop {
       : id(std::move(loop_id)),
         control(c.control),
         session(SessionConfig{c.id, c.period, c.deadline_periods}, makeController(control)),
-        commands_total(tooling::telemetry().counter("cstr_controller_commands_total", "Commands written",
-                                                    {{"loop", id}})),
+        commands_total(
+            tooling::telemetry().counter("cstr_controller_commands_total", "Commands written", {{"loop", id}})),
         compute_seconds(tooling::telemetry().histogram(
             "cstr_controller_compute_duration_seconds", "Time the control session took to answer one sample",
             {1e-6, 2.5e-6, 5e-6, 1e-5, 2.5e-5, 5e-5, 1e-4, 2.5e-4, 5e-4, 1e-3, 1e-2}, {{"loop", id}})),
         role_gauge(tooling::telemetry().gaugeFamily("cstr_controller_role", "This controller's role (1 = current)"),
-                   {{"loop", id}}, {"standby", "active", "fault"}, "role", static_cast<std::size_t>(ControlRole::Standby)) {
+                   {{"loop", id}}, {"standby", "active", "fault"}, "role",
+                   static_cast<std::size_t>(ControlRole::Standby)) {
     command.loop_id(id);
     command.controller_id(c.id);
     status.loop_id(id);
@@ -145,9 +147,9 @@ void ControllerService::onActiveController(Loop& l, const cstr::msg::ActiveContr
 
 void ControllerService::onMeasurement(Loop& l, const cstr::msg::Measurement& m) {
   const auto computing = Clock::now();
-  const Answer a = l.session.onSample(Sample{m.seq(), m.model_time(), m.setpoint(), m.c_b(), m.c_a(), m.u_applied(),
-                                             m.applied_command_seq(), m.applied_controller(),
-                                             m.mode() == cstr::msg::PLANT_NORMAL});
+  const Answer a =
+      l.session.onSample(Sample{m.seq(), m.model_time(), m.setpoint(), m.c_b(), m.c_a(), m.u_applied(),
+                                m.applied_command_seq(), m.applied_controller(), m.mode() == cstr::msg::PLANT_NORMAL});
   l.compute_seconds.Observe(std::chrono::duration<double>(Clock::now() - computing).count());
   if (a.reactivating == Activation::PlantRestart)
     spdlog::warn("{} [{}]: plant sequence went back from {} to {}; re-activating", config_.id, l.id, a.previous_seq,
@@ -185,7 +187,8 @@ void requireLiveChoice(Algorithm algorithm, const std::string& key, const std::s
     throw ParameterError(key + " does not apply to " + std::string(toString(algorithm)) +
                          "; switching applies to smc and hybrid, preset to imc-pid and hybrid");
   throw ParameterError(key + " = '" + value + "' cannot be changed while the controller runs; the live choices " +
-                       "are switching (sign, sat) and preset (paper, derived); restart with --set " + key + "=" + value);
+                       "are switching (sign, sat) and preset (paper, derived); restart with --set " + key + "=" +
+                       value);
 }
 
 }  // namespace
@@ -234,7 +237,8 @@ void ControllerService::onTuning(Loop& l, const cstr::msg::Tuning& t) {
   } catch (const std::exception& e) {
     s.last_request_ok(false);
     s.last_request_message(e.what());
-    events_->raise(l.id, cstr::msg::SEVERITY_WARNING, "tune.refused", config_.id + ": " + e.what(), 0.0, l.session.lastSeq());
+    events_->raise(l.id, cstr::msg::SEVERITY_WARNING, "tune.refused", config_.id + ": " + e.what(), 0.0,
+                   l.session.lastSeq());
   }
   refreshParameters(l);
   publishStatus(l);
@@ -296,9 +300,9 @@ void ControllerService::takeMeasurements() {
 ControllerCounters ControllerService::run() {
   const auto& first = *loops_.front();
   const std::string algorithm(first.session.controller().algorithm());
-  const std::string where = loops_.size() == 1 ? "loop " + first.id
-                                               : std::to_string(loops_.size()) + " loops (" + first.id + " .. " +
-                                                     loops_.back()->id + ")";
+  const std::string where =
+      loops_.size() == 1 ? "loop " + first.id
+                         : std::to_string(loops_.size()) + " loops (" + first.id + " .. " + loops_.back()->id + ")";
   spdlog::info("{}: {} on {}, standby priority {}", config_.id, algorithm, where, config_.priority);
   // One start and one stop event per process (as the plant does), on its first loop.
   events_->raise(first.id, cstr::msg::SEVERITY_INFO, "controller.started",
@@ -335,9 +339,8 @@ ControllerCounters ControllerService::run() {
   counters.measurement_samples_lost = measurements_->status().samples_lost.load();
   events_->raise(first.id, cstr::msg::SEVERITY_INFO, "controller.stopped",
                  config_.id + " stopped after " + std::to_string(commands_sent_) + " commands");
-  spdlog::info("{}: stopped after {} commands on {} loop(s); measurement deadline missed {} times, {} lost",
-               config_.id, commands_sent_, loops_.size(), counters.measurement_deadline_missed,
-               counters.measurement_samples_lost);
+  spdlog::info("{}: stopped after {} commands on {} loop(s); measurement deadline missed {} times, {} lost", config_.id,
+               commands_sent_, loops_.size(), counters.measurement_deadline_missed, counters.measurement_samples_lost);
   events_->flush(dds::kShutdownFlush);
   return counters;
 }

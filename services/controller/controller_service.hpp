@@ -23,11 +23,11 @@ namespace cstr::controller {
 struct ControllerServiceConfig {
   std::string id;
   std::vector<std::string> loops{"R1"};
-  int priority = 1;            // standby ownership strength, 1..999 (higher takes over first)
-  double period = 0.01;        // nominal sample period [model min], for the first dt and QoS timing
-  double time_scale = 1.0;     // model minutes per wall second (QoS timing only)
+  int priority = 1;         // standby ownership strength, 1..999 (higher takes over first)
+  double period = 0.01;     // nominal sample period [model min], for the first dt and QoS timing
+  double time_scale = 1.0;  // model minutes per wall second (QoS timing only)
   double deadline_periods = 3.0;
-  double heartbeat_s = 0.1;    // status heartbeat of each loop [wall s]
+  double heartbeat_s = 0.1;  // status heartbeat of each loop [wall s]
   ControllerConfig control;
   void validate() const;
 };
@@ -35,7 +35,7 @@ struct ControllerServiceConfig {
 struct ControllerCounters {
   uint64_t commands_sent = 0;            // over all loops
   long measurement_deadline_missed = 0;  // the measurement reader's requested-deadline-missed count
-  long measurement_samples_lost = 0;      // the measurement reader's sample-lost count
+  long measurement_samples_lost = 0;     // the measurement reader's sample-lost count
 };
 
 class ControllerService {
@@ -73,7 +73,7 @@ class ControllerService {
   // Measurements are taken in batches, loaned by Fast DDS (see takeMeasurements).
   std::vector<std::unique_ptr<Loop>> loops_;  // in configuration order (the heartbeat's order)
   std::map<std::string, Loop*, std::less<>> by_id_;
-  int32_t strength_ = 0;                      // of the one command writer, shared by all loops
+  int32_t strength_ = 0;  // of the one command writer, shared by all loops
   uint64_t commands_sent_ = 0;
 };
 

@@ -43,10 +43,12 @@ int main(int argc, char** argv) {
   app.add_option("--priority", c.priority, "Standby priority = ownership strength (1..999; higher takes over first)")
       ->capture_default_str();
   app.add_option("--lambda", lambda, "IMC filter time constant [min]")->capture_default_str();
-  app.add_option("--preset", preset, "IMC gains: paper | derived")->check(CLI::IsMember({"paper", "derived"}))
+  app.add_option("--preset", preset, "IMC gains: paper | derived")
+      ->check(CLI::IsMember({"paper", "derived"}))
       ->capture_default_str();
-  app.add_option("--set", params, "Parameter key=value (repeatable): kp, ki, kd, c, k, phi, switching, n, "
-                                  "derivative_on, anti_windup, u_min, u_max, ks; cascade-smc: eta, phi_ca");
+  app.add_option("--set", params,
+                 "Parameter key=value (repeatable): kp, ki, kd, c, k, phi, switching, n, "
+                 "derivative_on, anti_windup, u_min, u_max, ks; cascade-smc: eta, phi_ca");
   app.add_option("--period", c.period, "Nominal sample period [model min]")->capture_default_str();
   app.add_option("--time-scale", c.time_scale, "Model minutes per wall second (for QoS deadlines)")
       ->capture_default_str();

@@ -27,7 +27,8 @@ SupervisorClient::SupervisorClient(const dds::ParticipantOptions& options, std::
     : SupervisorClient(options, std::move(loop), "cstrctl") {}
 
 SupervisorClient::SupervisorClient(const dds::ParticipantOptions& options, std::string loop, const std::string& program)
-    : loop_(std::move(loop)), client_id_(userName() + "@" + hostName() + "/" + program + "-" + std::to_string(getpid())) {
+    : loop_(std::move(loop)),
+      client_id_(userName() + "@" + hostName() + "/" + program + "-" + std::to_string(getpid())) {
   participant_ = std::make_unique<dds::Participant>(options);
   requests_ = std::make_unique<dds::Writer<cstr::msg::Request, cstr::msg::RequestPubSubType>>(
       *participant_, dds::topic::kRequest, "request_writer");

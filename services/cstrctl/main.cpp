@@ -31,14 +31,10 @@ std::string seconds(double s) {
 
 int exitCodeFor(cstr::msg::ReplyCode reply_code) {
   switch (reply_code) {
-    case cstr::msg::REPLY_OK:
-      return static_cast<int>(ExitCode::Ok);
-    case cstr::msg::REPLY_REFUSED:
-      return static_cast<int>(ExitCode::Failure);
-    case cstr::msg::REPLY_BAD_REQUEST:
-      return static_cast<int>(ExitCode::BadArguments);
-    case cstr::msg::REPLY_TIMEOUT:
-      return static_cast<int>(ExitCode::Timeout);
+    case cstr::msg::REPLY_OK: return static_cast<int>(ExitCode::Ok);
+    case cstr::msg::REPLY_REFUSED: return static_cast<int>(ExitCode::Failure);
+    case cstr::msg::REPLY_BAD_REQUEST: return static_cast<int>(ExitCode::BadArguments);
+    case cstr::msg::REPLY_TIMEOUT: return static_cast<int>(ExitCode::Timeout);
   }
   return static_cast<int>(ExitCode::Internal);  // a code from a newer supervisor
 }
@@ -90,12 +86,13 @@ int followEvents(cstr::cli::SupervisorClient& client, const cstr::msg::RequestAr
       std::cout << cstr::cli::formatReply("events", "", nlohmann::json{{"events", fresh}});
     }
     std::cout.flush();
-    for (int i = 0; i < 5 && !cstr::tooling::stopRequested(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    for (int i = 0; i < 5 && !cstr::tooling::stopRequested(); ++i)
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
     if (cstr::tooling::stopRequested()) break;
     const auto reply = client.call(args, timeout, std::chrono::steady_clock::now() + timeout);
     if (!reply || !reply->ok()) {
-      std::cerr << "cstrctl: events --follow: " << (reply ? reply->message() : std::string("no reply from the supervisor"))
-                << '\n';
+      std::cerr << "cstrctl: events --follow: "
+                << (reply ? reply->message() : std::string("no reply from the supervisor")) << '\n';
       return static_cast<int>(reply ? ExitCode::Failure : ExitCode::Timeout);
     }
     body = nlohmann::json::parse(reply->body_json(), nullptr, false);
@@ -133,8 +130,7 @@ int main(int argc, char** argv) {
   events->add_option("--severity", severity, "Only events at or above this severity")
       ->check(CLI::IsMember({"info", "warning", "alarm", "critical"}));
   events->add_option("--code", code_prefix, "Only events whose code starts with this (e.g. alarm. or failsafe.enter)");
-  events->add_flag("--follow", follow,
-                   "Keep printing new events until Ctrl-C (with --json: one JSON object per line)");
+  events->add_flag("--follow", follow, "Keep printing new events until Ctrl-C (with --json: one JSON object per line)");
   app.add_subcommand("alarms", "Standing alarms: active or cleared, acknowledged or not (ISA-18.2 states)");
   auto* ack = app.add_subcommand("ack", "Acknowledge a standing alarm; the event names you");
   std::string ack_id;
@@ -161,8 +157,9 @@ int main(int argc, char** argv) {
       "  cascade-smc       lambda [min] (re-derives the outer kp, ki), eta [1/min], phi_ca [mol/L]\n"
       "The reply shows each changed parameter's old and new value. Example: cstrctl tune hybrid switching=sat phi=0.3");
 
-  auto* watch = app.add_subcommand("watch", "Live view of the loop until Ctrl-C: C_B and setpoint, D, C_Af, mode, "
-                                           "controllers, alarms, and their trend");
+  auto* watch = app.add_subcommand("watch",
+                                   "Live view of the loop until Ctrl-C: C_B and setpoint, D, C_Af, mode, "
+                                   "controllers, alarms, and their trend");
   cstr::cli::WatchOptions watch_options;
   watch->add_option("--window", watch_options.window_s, "Trend span [wall s]")
       ->check(CLI::Range(10.0, 3600.0))
@@ -189,102 +186,110 @@ int main(int argc, char** argv) {
     }
   }
 
-  return cstr::tooling::runMain(app, argc, argv, [&]() -> int {
-    cstr::tooling::setupLogging("cstrctl", so.log_level);
-    cstr::tooling::validateLoopId(loop);
-    // Fast DDS logs to stdout by default, which would corrupt --json output.
-    eprosima::fastdds::dds::Log::ClearConsumers();
-    eprosima::fastdds::dds::Log::RegisterConsumer(std::make_unique<eprosima::fastdds::dds::StdoutErrConsumer>());
-    eprosima::fastdds::dds::Log::SetVerbosity(eprosima::fastdds::dds::Log::Kind::Error);
+  return cstr::tooling::runMain(
+      app, argc, argv,
+      [&]() -> int {
+        cstr::tooling::setupLogging("cstrctl", so.log_level);
+        cstr::tooling::validateLoopId(loop);
+        // Fast DDS logs to stdout by default, which would corrupt --json output.
+        eprosima::fastdds::dds::Log::ClearConsumers();
+        eprosima::fastdds::dds::Log::RegisterConsumer(std::make_unique<eprosima::fastdds::dds::StdoutErrConsumer>());
+        eprosima::fastdds::dds::Log::SetVerbosity(eprosima::fastdds::dds::Log::Kind::Error);
 
-    const std::string command = app.get_subcommands().front()->get_name();
-    // The typed request, checked here first: a value that cannot be a number never leaves.
-    namespace rq = cstr::requests;
-    auto buildArguments = [&]() -> cstr::msg::RequestArgs {
-      if (command == "status") return rq::status();
-      if (command == "controllers") return rq::controllers();
-      if (command == "alarms") return rq::alarms();
-      if (command == "events")
-        return rq::events(static_cast<uint32_t>(follow ? 1000 : last),
-                          severity.empty() ? cstr::msg::SEVERITY_INFO : *rq::severityFromName(severity), code_prefix);
-      if (command == "ack") return rq::ack(ack_id);
-      if (command == "swap") {
-        cstr::requireIdentifier("swap ID", swap_id);
-        return rq::swap(swap_id);
-      }
-      if (command == "setpoint") {
-        // A concentration below zero is not a setpoint at all (exit 2); whether a C_B >= 0 is
-        // reachable depends on the plant's state, which only the supervisor knows (exit 1).
-        return rq::setpoint(cstr::parseFiniteNumber("setpoint VALUE", setpoint_text,
-                                                    {0.0, std::numeric_limits<double>::infinity(), "mol/L",
-                                                     "(and reachable, which the supervisor checks)"}));
-      }
-      if (command == "disturb") return rq::disturb(cstr::parseFiniteNumber("--caf", caf_text, {0.0, 100.0, "mol/L", ""}));
-      if (command == "tune") {
-        cstr::requireIdentifier("tune ID", tune_id);
-        std::vector<cstr::msg::Parameter> parameters;
-        for (const auto& kv : tune_params) {
-          const auto eq = kv.find('=');
-          if (eq == std::string::npos || eq == 0)
-            throw cstr::ParameterError("tune parameter '" + kv + "' is not key=value");
-          // A choice (switching=sign) is a word the controller checks; every other value a number.
-          const std::string key = kv.substr(0, eq);
-          const std::string value = kv.substr(eq + 1);
-          parameters.push_back(cstr::takesChoice(key) ? rq::parameter(key, 0.0, value)
-                                                      : rq::parameter(key, cstr::parseFiniteNumber("tune " + key, value)));
+        const std::string command = app.get_subcommands().front()->get_name();
+        // The typed request, checked here first: a value that cannot be a number never leaves.
+        namespace rq = cstr::requests;
+        auto buildArguments = [&]() -> cstr::msg::RequestArgs {
+          if (command == "status") return rq::status();
+          if (command == "controllers") return rq::controllers();
+          if (command == "alarms") return rq::alarms();
+          if (command == "events")
+            return rq::events(static_cast<uint32_t>(follow ? 1000 : last),
+                              severity.empty() ? cstr::msg::SEVERITY_INFO : *rq::severityFromName(severity),
+                              code_prefix);
+          if (command == "ack") return rq::ack(ack_id);
+          if (command == "swap") {
+            cstr::requireIdentifier("swap ID", swap_id);
+            return rq::swap(swap_id);
+          }
+          if (command == "setpoint") {
+            // A concentration below zero is not a setpoint at all (exit 2); whether a C_B >= 0 is
+            // reachable depends on the plant's state, which only the supervisor knows (exit 1).
+            return rq::setpoint(cstr::parseFiniteNumber("setpoint VALUE", setpoint_text,
+                                                        {0.0, std::numeric_limits<double>::infinity(), "mol/L",
+                                                         "(and reachable, which the supervisor checks)"}));
+          }
+          if (command == "disturb")
+            return rq::disturb(cstr::parseFiniteNumber("--caf", caf_text, {0.0, 100.0, "mol/L", ""}));
+          if (command == "tune") {
+            cstr::requireIdentifier("tune ID", tune_id);
+            std::vector<cstr::msg::Parameter> parameters;
+            for (const auto& kv : tune_params) {
+              const auto eq = kv.find('=');
+              if (eq == std::string::npos || eq == 0)
+                throw cstr::ParameterError("tune parameter '" + kv + "' is not key=value");
+              // A choice (switching=sign) is a word the controller checks; every other value a number.
+              const std::string key = kv.substr(0, eq);
+              const std::string value = kv.substr(eq + 1);
+              parameters.push_back(cstr::takesChoice(key)
+                                       ? rq::parameter(key, 0.0, value)
+                                       : rq::parameter(key, cstr::parseFiniteNumber("tune " + key, value)));
+            }
+            return rq::tune(tune_id, std::move(parameters));
+          }
+          return rq::status();  // watch: polls the status itself
+        };
+        const cstr::msg::RequestArgs args = buildArguments();
+        const auto timeout = std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000.0));
+
+        auto fail = [&](const std::string& message) {
+          if (as_json) printJsonError(ExitCode::Timeout, message);
+          std::cerr << "cstrctl: " << message << '\n';
+          return static_cast<int>(ExitCode::Timeout);
+        };
+
+        cstr::dds::ParticipantOptions po{so.domain, "cstrctl", so.qos_file, so.security_dir};
+        cstr::cli::SupervisorClient client(po, loop);
+        if (command == "watch") {
+          // No supervisor needed to start: the trend comes from the plant, and the view says when
+          // the supervisor does not answer.
+          if (as_json) throw cstr::ParameterError("watch draws a screen; it has no --json form");
+          watch_options.domain = so.domain;
+          return cstr::cli::watchLoop(client, watch_options);
         }
-        return rq::tune(tune_id, std::move(parameters));
-      }
-      return rq::status();  // watch: polls the status itself
-    };
-    const cstr::msg::RequestArgs args = buildArguments();
-    const auto timeout = std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000.0));
+        if (!client.connect(std::chrono::steady_clock::now() + timeout))
+          return fail("no supervisor on domain " + std::to_string(so.domain) + " loop " + loop + " within " +
+                      seconds(timeout_s) + " s");
+        // One extra second past the supervisor's own deadline, so its timeout answer (code 3, with
+        // the reason) arrives before we give up on our own.
+        const auto reply =
+            client.call(args, timeout, std::chrono::steady_clock::now() + timeout + std::chrono::seconds(1));
+        if (!reply)
+          return fail("no reply from the supervisor of loop " + loop + " on domain " + std::to_string(so.domain) +
+                      " within " + seconds(timeout_s + 1.0) + " s");
 
-    auto fail = [&](const std::string& message) {
-      if (as_json) printJsonError(ExitCode::Timeout, message);
-      std::cerr << "cstrctl: " << message << '\n';
-      return static_cast<int>(ExitCode::Timeout);
-    };
-
-    cstr::dds::ParticipantOptions po{so.domain, "cstrctl", so.qos_file, so.security_dir};
-    cstr::cli::SupervisorClient client(po, loop);
-    if (command == "watch") {
-      // No supervisor needed to start: the trend comes from the plant, and the view says when
-      // the supervisor does not answer.
-      if (as_json) throw cstr::ParameterError("watch draws a screen; it has no --json form");
-      watch_options.domain = so.domain;
-      return cstr::cli::watchLoop(client, watch_options);
-    }
-    if (!client.connect(std::chrono::steady_clock::now() + timeout))
-      return fail("no supervisor on domain " + std::to_string(so.domain) + " loop " + loop + " within " +
-                         seconds(timeout_s) + " s");
-    // One extra second past the supervisor's own deadline, so its timeout answer (code 3, with
-    // the reason) arrives before we give up on our own.
-    const auto reply = client.call(args, timeout, std::chrono::steady_clock::now() + timeout + std::chrono::seconds(1));
-    if (!reply)
-      return fail("no reply from the supervisor of loop " + loop + " on domain " + std::to_string(so.domain) +
-                         " within " + seconds(timeout_s + 1.0) + " s");
-
-    nlohmann::json body = nlohmann::json::parse(reply->body_json(), nullptr, false);
-    if (body.is_discarded()) body = reply->body_json();
-    if (command == "events" && follow && reply->ok())
-      return followEvents(client, args, body, as_json, last, timeout);
-    if (as_json) {
-      std::cout << nlohmann::json{{"ok", reply->ok()},
-                                  {"code", exitCodeFor(reply->code())},
-                                  {"message", reply->message()},
-                                  {"body", body}}
-                       .dump(2, ' ', false, nlohmann::json::error_handler_t::replace)
-                << '\n';
-    } else if (reply->ok()) {
-      std::cout << cstr::cli::formatReply(command, reply->message(), body);
-    } else {
-      std::cerr << "cstrctl: " << (reply->code() == cstr::msg::REPLY_REFUSED ? "refused: " : "") << reply->message() << '\n';
-    }
-    return exitCodeFor(reply->code());
-  }, [&](ExitCode code, const std::string& message) {
-    // A refusal before any request (a bad argument, a bad command line) is still one JSON
-    // document on stdout: the flag may not have been parsed yet, so look for it in argv.
-    if (wantsJson(argc, argv)) printJsonError(code, message);
-  });
+        nlohmann::json body = nlohmann::json::parse(reply->body_json(), nullptr, false);
+        if (body.is_discarded()) body = reply->body_json();
+        if (command == "events" && follow && reply->ok())
+          return followEvents(client, args, body, as_json, last, timeout);
+        if (as_json) {
+          std::cout << nlohmann::json{{"ok", reply->ok()},
+                                      {"code", exitCodeFor(reply->code())},
+                                      {"message", reply->message()},
+                                      {"body", body}}
+                           .dump(2, ' ', false, nlohmann::json::error_handler_t::replace)
+                    << '\n';
+        } else if (reply->ok()) {
+          std::cout << cstr::cli::formatReply(command, reply->message(), body);
+        } else {
+          std::cerr << "cstrctl: " << (reply->code() == cstr::msg::REPLY_REFUSED ? "refused: " : "") << reply->message()
+                    << '\n';
+        }
+        return exitCodeFor(reply->code());
+      },
+      [&](ExitCode code, const std::string& message) {
+        // A refusal before any request (a bad argument, a bad command line) is still one JSON
+        // document on stdout: the flag may not have been parsed yet, so look for it in argv.
+        if (wantsJson(argc, argv)) printJsonError(code, message);
+      });
 }

@@ -39,8 +39,8 @@ void pollStatus(SupervisorClient& client, const WatchOptions& o, StatusBox& box)
         box.problem.clear();
       } else {
         // Keep the last status on screen, marked stale: an operator still wants to see it.
-        box.problem = reply ? "refused: " + reply->message() : "did not answer within " +
-                                                                   std::to_string(o.status_timeout.count()) + " ms";
+        box.problem = reply ? "refused: " + reply->message()
+                            : "did not answer within " + std::to_string(o.status_timeout.count()) + " ms";
       }
     }
     const auto next = started + std::chrono::milliseconds(500);

@@ -17,10 +17,8 @@ Trend::Trend(double window_s, std::size_t max_points)
 
 void Trend::add(const TrendPoint& p) {
   // Keep the newest sample of every spacing interval: the chart stays exact at its resolution.
-  if (points_.size() >= 2 && p.wall_s - points_[points_.size() - 2].wall_s < min_spacing_s_)
-    points_.back() = p;
-  else
-    points_.push_back(p);
+  if (points_.size() >= 2 && p.wall_s - points_[points_.size() - 2].wall_s < min_spacing_s_) points_.back() = p;
+  else points_.push_back(p);
   while (!points_.empty() && points_.front().wall_s < p.wall_s - window_s_) points_.pop_front();
 }
 
@@ -84,8 +82,8 @@ double dil(const TrendPoint& p) { return p.d; }
 }  // namespace
 
 std::string brailleChart(const std::deque<TrendPoint>& pts, double (*y1)(const TrendPoint&),
-                         double (*y2)(const TrendPoint&), double lo, double hi, double now_s, double window_s,
-                         int cols, int rows) {
+                         double (*y2)(const TrendPoint&), double lo, double hi, double now_s, double window_s, int cols,
+                         int rows) {
   const int dots_x = cols * 2, dots_y = rows * 4;
   std::vector<unsigned> cells(static_cast<std::size_t>(cols * rows), 0);
   static constexpr unsigned kBit[2][4] = {{0x01, 0x02, 0x04, 0x40}, {0x08, 0x10, 0x20, 0x80}};
@@ -122,14 +120,14 @@ std::string renderFrame(const FrameInput& in) {
   // Sample and time from the newest measurement (every frame); the mode from the status.
   const std::string mode = str(at(plant, "mode"));
   lines.push_back("plant      " + std::string(mode == "normal" || mode == "-" ? "" : red) + mode + off +
-                  (last != nullptr ? " at sample " + std::to_string(last->seq) + ", t = " + fmt("%.2f", last->model_time) +
-                                         " min"
-                                   : ""));
+                  (last != nullptr
+                       ? " at sample " + std::to_string(last->seq) + ", t = " + fmt("%.2f", last->model_time) + " min"
+                       : ""));
   if (last != nullptr) {
     lines.push_back("C_B        " + fmt("%.4f", last->c_b) + " mol/L   setpoint " + fmt("%.4f", last->setpoint) +
                     "   error " + fmt("%+.4f", last->setpoint - last->c_b));
-    lines.push_back("D          " + fmt("%.4f", last->d) + " 1/min from '" + in.applied +
-                    "'   C_Af " + fmt("%.3f", last->c_af) + " mol/L");
+    lines.push_back("D          " + fmt("%.4f", last->d) + " 1/min from '" + in.applied + "'   C_Af " +
+                    fmt("%.3f", last->c_af) + " mol/L");
   } else {
     lines.push_back("C_B        no measurement yet");
     lines.push_back("D          -");

@@ -53,7 +53,7 @@ std::string renderFrame(const FrameInput& in);
 /// A chart of two series in braille cells (2 x 4 dots a cell), `rows` lines of `cols` cells;
 /// y from lo (bottom) to hi (top), x from now - window (left) to now (right).
 std::string brailleChart(const std::deque<TrendPoint>& pts, double (*y1)(const TrendPoint&),
-                         double (*y2)(const TrendPoint&), double lo, double hi, double now_s, double window_s,
-                         int cols, int rows);
+                         double (*y2)(const TrendPoint&), double lo, double hi, double now_s, double window_s, int cols,
+                         int rows);
 
 }  // namespace cstr::cli

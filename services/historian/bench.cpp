@@ -64,11 +64,11 @@ BenchResult benchIngest(const BenchOptions& o) {
     const std::clock_t cpu0 = std::clock();
     for (uint64_t i = 0; i < o.rows; ++i) {
       synthesize(i, o.loops, t0, s);
-      std::snprintf(line, sizeof line, "1,%lld,%lld,1,%lld,%s,%lld,%.17g,%lld,%.17g,%.17g,%.17g,%.17g,%.17g,%s,%lld,%s\n",
-                    static_cast<long long>(s.recv_ns), static_cast<long long>(s.src_ns),
-                    static_cast<long long>(s.dds_seq), s.loop.c_str(), static_cast<long long>(s.seq), s.model_time,
-                    static_cast<long long>(s.wall_ns), s.c_a, s.c_b, s.c_af, s.setpoint, s.u_applied, kController,
-                    static_cast<long long>(s.applied_command_seq), kMode);
+      std::snprintf(
+          line, sizeof line, "1,%lld,%lld,1,%lld,%s,%lld,%.17g,%lld,%.17g,%.17g,%.17g,%.17g,%.17g,%s,%lld,%s\n",
+          static_cast<long long>(s.recv_ns), static_cast<long long>(s.src_ns), static_cast<long long>(s.dds_seq),
+          s.loop.c_str(), static_cast<long long>(s.seq), s.model_time, static_cast<long long>(s.wall_ns), s.c_a, s.c_b,
+          s.c_af, s.setpoint, s.u_applied, kController, static_cast<long long>(s.applied_command_seq), kMode);
       f << line;
     }
     r.seconds = std::chrono::duration<double>(Clock::now() - start).count();
@@ -81,8 +81,9 @@ BenchResult benchIngest(const BenchOptions& o) {
     Database db = Database::create(o.path);
     db.configureForRecording(o.synchronous);
     db.exec(plainMeasurementTableSql());
-    Statement ins = db.prepare("INSERT INTO measurement_plain VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, "
-                               "?13, ?14, ?15, ?16, ?17)");
+    Statement ins = db.prepare(
+        "INSERT INTO measurement_plain VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, "
+        "?13, ?14, ?15, ?16, ?17)");
     const auto start = Clock::now();
     const std::clock_t cpu0 = std::clock();
     for (uint64_t i = 0; i < o.rows; ++i) {
@@ -130,8 +131,17 @@ BenchResult benchIngest(const BenchOptions& o) {
     synthesize(i, o.loops, t0, s);
     RowBuilder& b = store.row(Table::Measurement);
     b.i(store.session()).i(s.recv_ns).i(s.src_ns).i(writer).i(s.dds_seq).t(s.loop);
-    b.i(s.seq).r(s.model_time).i(s.wall_ns).r(s.c_a).r(s.c_b).r(s.c_af).r(s.setpoint).r(s.u_applied).t(kController)
-        .i(s.applied_command_seq).t(kMode);
+    b.i(s.seq)
+        .r(s.model_time)
+        .i(s.wall_ns)
+        .r(s.c_a)
+        .r(s.c_b)
+        .r(s.c_af)
+        .r(s.setpoint)
+        .r(s.u_applied)
+        .t(kController)
+        .i(s.applied_command_seq)
+        .t(kMode);
     b.finish();
     if (o.commands) {
       // The controller's answer to sample k, 2 ms after it (its own writer and sequence numbers).

@@ -12,15 +12,15 @@ namespace cstr::historian {
 enum class BenchMode { Batched, PerInsert, Csv };
 
 struct BenchOptions {
-  std::string path;          // database (or CSV file for Csv) to create; must not exist
+  std::string path;  // database (or CSV file for Csv) to create; must not exist
   BenchMode mode = BenchMode::Batched;
   uint64_t rows = 1'000'000;
-  int loops = 100;           // rows cycle over this many loop ids, as a many-loop plant's would
+  int loops = 100;  // rows cycle over this many loop ids, as a many-loop plant's would
   Synchronous synchronous = Synchronous::Normal;
   std::size_t batch_rows = 20000;
   int commit_ms = 200;
-  bool commands = false;     // batched: also the command answering each sample, 2 ms later (a
-                             // loop's full record, for scripts/bench_mcap.sh)
+  bool commands = false;  // batched: also the command answering each sample, 2 ms later (a
+                          // loop's full record, for scripts/bench_mcap.sh)
 };
 
 struct BenchResult {

@@ -68,8 +68,10 @@ void addDbOption(CLI::App* sub, Common& c, bool must_exist) {
 }
 void addReadOptions(CLI::App* sub, Common& c) {
   addDbOption(sub, c, true);
-  sub->add_flag("--all-segments", c.all_segments, "Also read the rotated segments of --db (<stem>.NNNNNN.db), oldest first");
-  sub->add_option("--from", c.from, "Window start: ISO-8601 UTC (2025-03-01T12:00:00Z), +S after the first or -S before the last sample");
+  sub->add_flag("--all-segments", c.all_segments,
+                "Also read the rotated segments of --db (<stem>.NNNNNN.db), oldest first");
+  sub->add_option("--from", c.from,
+                  "Window start: ISO-8601 UTC (2025-03-01T12:00:00Z), +S after the first or -S before the last sample");
   sub->add_option("--to", c.to, "Window end (same forms)");
   sub->add_option("--loop", c.loops, "Loop id(s) (repeatable or comma-separated; default: every loop)")->delimiter(',');
 }
@@ -77,9 +79,10 @@ void addReadOptions(CLI::App* sub, Common& c) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"cstr-historian: records every CSTR topic into SQLite with a SHA-256 hash chain; verifies, replays, "
-               "exports and audits the record",
-               "cstr-historian"};
+  CLI::App app{
+      "cstr-historian: records every CSTR topic into SQLite with a SHA-256 hash chain; verifies, replays, "
+      "exports and audits the record",
+      "cstr-historian"};
   std::string log_level = "info";
   cstr::tooling::addCommonOptions(app, log_level);
   app.require_subcommand(1);
@@ -99,8 +102,9 @@ int main(int argc, char** argv) {
   int commit_ms = static_cast<int>(rcfg.store.max_commit_latency.count());
   addDbOption(rec, rc, false);
   rec->add_option("--name", name, "Participant / event source name")->capture_default_str();
-  rec->add_option("--synchronous", sync, "SQLite synchronous level: normal (durable across kill -9) or full (also "
-                                         "across power loss, slower)")
+  rec->add_option("--synchronous", sync,
+                  "SQLite synchronous level: normal (durable across kill -9) or full (also "
+                  "across power loss, slower)")
       ->check(CLI::IsMember({"normal", "full"}))
       ->capture_default_str();
   rec->add_option("--batch-rows", batch_rows, "Commit at least every this many rows")->capture_default_str();
@@ -108,22 +112,24 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   rec->add_option("--rotate-size", rotate_mb, "Seal the file and start a new segment at this size [MB] (0 = never)")
       ->capture_default_str();
-  rec->add_flag("--rotate-daily", rcfg.store.rotate_daily, "Seal the file and start a new segment at each UTC midnight");
+  rec->add_flag("--rotate-daily", rcfg.store.rotate_daily,
+                "Seal the file and start a new segment at each UTC midnight");
   rec->add_option("--retain-segments", rcfg.store.retention.keep_segments,
                   "Keep at most this many sealed segments (0 = all)")
       ->capture_default_str();
-  rec->add_option("--retain-days", rcfg.store.retention.keep_days, "Delete sealed segments older than this [days] (0 = never)")
+  rec->add_option("--retain-days", rcfg.store.retention.keep_days,
+                  "Delete sealed segments older than this [days] (0 = never)")
       ->capture_default_str();
   rec->add_option("--period", rcfg.period, "Plant sample period [model min] (command reader deadline, as the plant's)")
       ->capture_default_str();
-  rec->add_option("--time-scale", rcfg.time_scale, "Model minutes per wall second (as the plant's)")->capture_default_str();
+  rec->add_option("--time-scale", rcfg.time_scale, "Model minutes per wall second (as the plant's)")
+      ->capture_default_str();
   rec->add_option("--deadline-periods", rcfg.deadline_periods, "Command deadline and lease in periods (as the plant's)")
       ->capture_default_str();
   // Wall seconds, named so: --duration is model minutes in the plant.
   rec->add_option("--seconds", rcfg.duration_s, "Stop after this many wall seconds (0 = until SIGINT/SIGTERM)")
       ->capture_default_str();
-  rec->add_option("--anchor-interval", rcfg.anchor_interval_s,
-                  "Publish the chain head as an event this often [wall s]")
+  rec->add_option("--anchor-interval", rcfg.anchor_interval_s, "Publish the chain head as an event this often [wall s]")
       ->capture_default_str();
 
   // verify ------------------------------------------------------------------------------
@@ -156,13 +162,15 @@ int main(int argc, char** argv) {
   addReadOptions(rep, pc);
   rep->add_option("--rate", rate, "Speed: 1 (recorded pace), k or kx (k times faster), max (as fast as possible)")
       ->capture_default_str();
-  rep->add_option("--topic", topics, "Topics to republish (repeatable or comma-separated; default: measurement, "
-                                     "command, setpoint, active_controller, controller_status, disturbance, event; "
-                                     "'all' adds tuning, request, reply)")
+  rep->add_option("--topic", topics,
+                  "Topics to republish (repeatable or comma-separated; default: measurement, "
+                  "command, setpoint, active_controller, controller_status, disturbance, event; "
+                  "'all' adds tuning, request, reply)")
       ->delimiter(',');
   rep->add_option("--partition", pcfg.partition, "Publish inside this DDS partition (watchers must join it)");
-  rep->add_flag("--force", pcfg.force, "Allow the recorded domain (then only inside partition 'cstr-replay') and skip "
-                                       "the live-plant probe");
+  rep->add_flag("--force", pcfg.force,
+                "Allow the recorded domain (then only inside partition 'cstr-replay') and skip "
+                "the live-plant probe");
   rep->add_option("--probe", pcfg.probe_s, "Seconds to look for a live plant on the domain before publishing")
       ->capture_default_str();
   rep->add_option("--wait-readers", pcfg.wait_readers, "Wait for this many readers of the first topic before starting")
@@ -173,8 +181,9 @@ int main(int argc, char** argv) {
   rep->add_option("--name", rep_name, "Participant name")->capture_default_str();
 
   // export ------------------------------------------------------------------------------
-  auto* exp = app.add_subcommand("export", "Write a window of one topic (or historian table) as CSV, or of every "
-                                           "topic as MCAP");
+  auto* exp = app.add_subcommand("export",
+                                 "Write a window of one topic (or historian table) as CSV, or of every "
+                                 "topic as MCAP");
   cstr::tooling::addCommonOptions(*exp, log_level);
   Common ec;
   std::string csv;
@@ -187,8 +196,9 @@ int main(int argc, char** argv) {
   auto* csv_opt = exp->add_option("--csv", csv, "Output CSV file ('-' = standard output)");
   auto* mcap_opt = exp->add_option("--mcap", mcap, "Output MCAP file: every topic (or --topic ones) as a channel");
   csv_opt->excludes(mcap_opt);
-  exp->add_option("--topic", export_topics, "CSV: the topic or table (measurement, command, ..., gap, session, log); "
-                                            "MCAP: topics (repeatable or comma-separated; default: every topic)")
+  exp->add_option("--topic", export_topics,
+                  "CSV: the topic or table (measurement, command, ..., gap, session, log); "
+                  "MCAP: topics (repeatable or comma-separated; default: every topic)")
       ->delimiter(',');
   exp->add_flag("--with-hash", with_hash, "CSV: append each row's chain hash");
   exp->add_flag("--overwrite", overwrite, "Replace an existing output file");
@@ -204,8 +214,10 @@ int main(int argc, char** argv) {
   // --out-dir as in cstr-sim; --out, its first name, still works.
   aud->add_option("--out-dir,--out", acfg.out_dir, "Output directory")->capture_default_str();
   aud->add_option("--name", acfg.name, "Report file name stem")->capture_default_str();
-  aud->add_option("--tolerance", acfg.reexec.abs_tol, "Re-execution: absolute tolerance on u [1/min]")->capture_default_str();
-  aud->add_option("--rel-tolerance", acfg.reexec.rel_tol, "Re-execution: relative tolerance on u")->capture_default_str();
+  aud->add_option("--tolerance", acfg.reexec.abs_tol, "Re-execution: absolute tolerance on u [1/min]")
+      ->capture_default_str();
+  aud->add_option("--rel-tolerance", acfg.reexec.rel_tol, "Re-execution: relative tolerance on u")
+      ->capture_default_str();
   aud->add_option("--warmup", acfg.reexec.warmup, "Re-execution: samples not compared after a warm start")
       ->capture_default_str();
   aud->add_flag("--no-png", no_png, "Do not draw the trend plots");
@@ -221,13 +233,16 @@ int main(int argc, char** argv) {
   std::string bmode = "batched";
   std::string bsync = "normal";
   ben->add_option("--out", bcfg.path, "Database (or CSV) to create")->required();
-  ben->add_option("--mode", bmode, "batched (the recorder's Store) | per-insert (plain table, one INSERT per "
-                                   "transaction) | csv (rows for sqlite3 .import)")
+  ben->add_option("--mode", bmode,
+                  "batched (the recorder's Store) | per-insert (plain table, one INSERT per "
+                  "transaction) | csv (rows for sqlite3 .import)")
       ->check(CLI::IsMember({"batched", "per-insert", "csv"}))
       ->capture_default_str();
   ben->add_option("--rows", bcfg.rows, "Rows")->capture_default_str();
   ben->add_option("--loops", bcfg.loops, "Distinct loop ids")->capture_default_str();
-  ben->add_option("--synchronous", bsync, "normal | full")->check(CLI::IsMember({"normal", "full"}))->capture_default_str();
+  ben->add_option("--synchronous", bsync, "normal | full")
+      ->check(CLI::IsMember({"normal", "full"}))
+      ->capture_default_str();
   ben->add_option("--batch-rows", bcfg.batch_rows, "Batched: rows per commit at most")->capture_default_str();
   ben->add_option("--commit-ms", bcfg.commit_ms, "Batched: commit latency bound [ms]")->capture_default_str();
   ben->add_flag("--commands", bcfg.commands, "Batched: also a command answering each sample (cstr/command)");
@@ -241,7 +256,9 @@ int main(int argc, char** argv) {
   std::vector<char*> arg_ptrs;
   for (auto& a : args) arg_ptrs.push_back(a.data());
   return cstr::tooling::runMain(app, static_cast<int>(arg_ptrs.size()), arg_ptrs.data(), [&]() -> int {
-    cstr::tooling::setupLogging("cstr-historian", rec->parsed() ? rso.log_level : rep->parsed() ? pso.log_level : log_level);
+    cstr::tooling::setupLogging("cstr-historian", rec->parsed()   ? rso.log_level
+                                                  : rep->parsed() ? pso.log_level
+                                                                  : log_level);
     try {
       if (rec->parsed()) {
         cstr::tooling::installShutdownHandlers();
@@ -255,9 +272,13 @@ int main(int argc, char** argv) {
         cstr::dds::ParticipantOptions po{rso.domain, name, rso.qos_file, rso.security_dir};
         h::Recorder recorder(po, rcfg);
         const auto s = recorder.run();
-        std::cout << nlohmann::json{{"samples", s.samples}, {"duplicates", s.duplicates}, {"gaps", s.gaps},
-                                    {"lost", s.lost}, {"commits", s.store.commits},
-                                    {"max_commit_ms", s.store.max_commit_ms}, {"rotations", s.store.rotations}}
+        std::cout << nlohmann::json{{"samples", s.samples},
+                                    {"duplicates", s.duplicates},
+                                    {"gaps", s.gaps},
+                                    {"lost", s.lost},
+                                    {"commits", s.store.commits},
+                                    {"max_commit_ms", s.store.max_commit_ms},
+                                    {"rotations", s.store.rotations}}
                          .dump()
                   << std::endl;
         return code(ExitCode::Ok);
@@ -323,8 +344,11 @@ int main(int argc, char** argv) {
         }
         cstr::dds::ParticipantOptions po{pso.domain, rep_name, pso.qos_file, pso.security_dir};
         const auto s = h::replay(po, pcfg);
-        std::cout << nlohmann::json{{"published", s.published}, {"wall_s", s.wall_s}, {"recorded_s", s.recorded_s},
-                                    {"speed", s.speed()},        {"partition", s.partition}}
+        std::cout << nlohmann::json{{"published", s.published},
+                                    {"wall_s", s.wall_s},
+                                    {"recorded_s", s.recorded_s},
+                                    {"speed", s.speed()},
+                                    {"partition", s.partition}}
                          .dump()
                   << std::endl;
         return code(ExitCode::Ok);
@@ -367,13 +391,17 @@ int main(int argc, char** argv) {
           mo.loops = loopSet(ec.loops);
           for (const auto& t : export_topics) {
             const auto tab = parseTopic(t);
-            if (h::spec(tab).topic.empty()) throw cstr::ParameterError("topic '" + t + "' is not a DDS topic; MCAP "
-                                                                       "exports the cstr/* topics");
+            if (h::spec(tab).topic.empty())
+              throw cstr::ParameterError("topic '" + t +
+                                         "' is not a DDS topic; MCAP "
+                                         "exports the cstr/* topics");
             mo.tables.push_back(tab);
           }
           h::McapExportResult r;
           writeFile("mcap", mcap, std::ios::binary, [&](std::ostream& out) { r = h::exportMcap(mo, out); });
-          std::cout << nlohmann::json{{"messages", r.messages}, {"chunks", r.chunks}, {"per_topic", r.per_topic},
+          std::cout << nlohmann::json{{"messages", r.messages},
+                                      {"chunks", r.chunks},
+                                      {"per_topic", r.per_topic},
                                       {"verified", !unverified}}
                            .dump()
                     << std::endl;
@@ -435,12 +463,17 @@ int main(int argc, char** argv) {
         return code(ExitCode::Ok);
       }
       if (ben->parsed()) {
-        bcfg.mode = bmode == "csv" ? h::BenchMode::Csv : bmode == "per-insert" ? h::BenchMode::PerInsert : h::BenchMode::Batched;
+        bcfg.mode = bmode == "csv"          ? h::BenchMode::Csv
+                    : bmode == "per-insert" ? h::BenchMode::PerInsert
+                                            : h::BenchMode::Batched;
         bcfg.synchronous = bsync == "full" ? h::Synchronous::Full : h::Synchronous::Normal;
         const auto r = h::benchIngest(bcfg);
-        std::cout << nlohmann::json{{"mode", bmode},       {"rows", r.rows},
-                                    {"seconds", r.seconds}, {"cpu_seconds", r.cpu_seconds},
-                                    {"rows_per_s", r.rowsPerSecond()}, {"synchronous", bsync}}
+        std::cout << nlohmann::json{{"mode", bmode},
+                                    {"rows", r.rows},
+                                    {"seconds", r.seconds},
+                                    {"cpu_seconds", r.cpu_seconds},
+                                    {"rows_per_s", r.rowsPerSecond()},
+                                    {"synchronous", bsync}}
                          .dump()
                   << std::endl;
         return code(ExitCode::Ok);

@@ -20,7 +20,6 @@ namespace {
 
 using json = nlohmann::json;
 
-
 std::string shortNumber(double v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%g", v);
@@ -65,7 +64,8 @@ std::string lower(std::string s) {
 /// One member of a JSON object, checked to be a finite number (not a bool, not a string).
 std::variant<double, Answer> numberField(const json& body, const char* name, const std::string& range) {
   const auto it = body.find(name);
-  if (it == body.end()) return errorAnswer(400, std::string("field '") + name + "' is missing; allowed: a number in " + range);
+  if (it == body.end())
+    return errorAnswer(400, std::string("field '") + name + "' is missing; allowed: a number in " + range);
   if (!it->is_number() || it->is_boolean())
     return errorAnswer(400, std::string("field '") + name + "' = " + printable(it->dump()) +
                                 " is not a number; allowed: a number in " + range);
@@ -92,19 +92,22 @@ std::optional<Answer> onlyFields(const json& body, const std::vector<std::string
 ListenAddress parseListen(const std::string& text) {
   const std::string allowed = "; allowed: ADDR:PORT, ADDR an IPv4 address or [IPv6], PORT in [0, 65535]";
   const auto colon = text.rfind(':');
-  if (colon == std::string::npos || colon == 0) throw ParameterError("--listen = '" + printable(text) + "' is invalid" + allowed);
+  if (colon == std::string::npos || colon == 0)
+    throw ParameterError("--listen = '" + printable(text) + "' is invalid" + allowed);
   ListenAddress l;
   l.address = text.substr(0, colon);
   const std::string port = text.substr(colon + 1);
-  if (port.empty() || port.size() > 5 || !std::all_of(port.begin(), port.end(), [](char c) { return c >= '0' && c <= '9'; }) ||
-      std::stoi(port) > 65535)
+  if (port.empty() || port.size() > 5 ||
+      !std::all_of(port.begin(), port.end(), [](char c) { return c >= '0' && c <= '9'; }) || std::stoi(port) > 65535)
     throw ParameterError("--listen = '" + printable(text) + "': port '" + printable(port) + "' is invalid" + allowed);
   l.port = std::stoi(port);
   unsigned char buf[16];
   const bool v6 = l.address.size() > 2 && l.address.front() == '[' && l.address.back() == ']';
   const bool ok = v6 ? inet_pton(AF_INET6, l.address.substr(1, l.address.size() - 2).c_str(), buf) == 1
                      : inet_pton(AF_INET, l.address.c_str(), buf) == 1;
-  if (!ok) throw ParameterError("--listen = '" + printable(text) + "': address '" + printable(l.address) + "' is invalid" + allowed);
+  if (!ok)
+    throw ParameterError("--listen = '" + printable(text) + "': address '" + printable(l.address) + "' is invalid" +
+                         allowed);
   return l;
 }
 
@@ -115,8 +118,10 @@ std::vector<std::string> ListenAddress::hostNames() const {
 }
 
 Answer errorAnswer(int status, const std::string& message) {
-  return {status, json{{"ok", false}, {"status", status}, {"error", message}}.dump(-1, ' ', false, json::error_handler_t::replace),
-          "application/json", status == 401};
+  return {
+      status,
+      json{{"ok", false}, {"status", status}, {"error", message}}.dump(-1, ' ', false, json::error_handler_t::replace),
+      "application/json", status == 401};
 }
 
 Api::Api(UserTable users, std::vector<std::string> loops, Policy policy)
@@ -127,7 +132,8 @@ std::variant<Admitted, Answer> Api::admit(const HttpRequest& r) const {
   // characters, whatever the route (a file name never comes from it anyway).
   const std::string& p = r.path;
   if (p.empty() || p[0] != '/' || p.size() > 256)
-    return errorAnswer(400, "path '" + printable(p) + "' is invalid; allowed: an absolute path of at most 256 characters");
+    return errorAnswer(400,
+                       "path '" + printable(p) + "' is invalid; allowed: an absolute path of at most 256 characters");
   for (const char c : p)
     if (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) >= 0x7f || c == '\\')
       return errorAnswer(400, "path '" + printable(p) + "' has a character outside printable ASCII or a backslash");
@@ -137,9 +143,8 @@ std::variant<Admitted, Answer> Api::admit(const HttpRequest& r) const {
       return errorAnswer(400, "path '" + printable(p) + "' has an empty, '.' or '..' segment");
 
   // DNS rebinding: a page of another name resolved to us must not reach the API.
-  const std::string host_name = lower(r.host.substr(0, r.host.rfind(':') == std::string::npos || r.host.back() == ']'
-                                                          ? std::string::npos
-                                                          : r.host.rfind(':')));
+  const std::string host_name = lower(r.host.substr(
+      0, r.host.rfind(':') == std::string::npos || r.host.back() == ']' ? std::string::npos : r.host.rfind(':')));
   if (!policy_.allowed_hosts.empty() &&
       std::find(policy_.allowed_hosts.begin(), policy_.allowed_hosts.end(), host_name) == policy_.allowed_hosts.end()) {
     std::string list;
@@ -151,8 +156,8 @@ std::variant<Admitted, Answer> Api::admit(const HttpRequest& r) const {
   if (!r.origin.empty() && lower(r.origin) != self)
     return errorAnswer(403, "cross-origin request from '" + printable(r.origin) + "' refused; allowed: " + self);
   if (!r.sec_fetch_site.empty() && r.sec_fetch_site != "same-origin" && r.sec_fetch_site != "none")
-    return errorAnswer(403, "cross-site request (Sec-Fetch-Site: " + printable(r.sec_fetch_site) +
-                                ") refused; allowed: same-origin");
+    return errorAnswer(
+        403, "cross-site request (Sec-Fetch-Site: " + printable(r.sec_fetch_site) + ") refused; allowed: same-origin");
 
   Admitted a;
   if (auto f = files().find(p); f != files().end()) {
@@ -203,13 +208,16 @@ std::variant<Admitted, Answer> Api::admit(const HttpRequest& r) const {
       a.route.kind = RouteKind::Disturbance;
     } else if (n == 7 && parts[4] == "alarms" && parts[6] == "ack") {
       if (!cstr::validCode(parts[5]))
-        return errorAnswer(400, "alarm '" + printable(parts[5]) +
-                                    "' is invalid; allowed: an alarm id or code of 1..64 letters, digits, '-', '_', '.'");
+        return errorAnswer(400,
+                           "alarm '" + printable(parts[5]) +
+                               "' is invalid; allowed: an alarm id or code of 1..64 letters, digits, '-', '_', '.'");
       a.route.kind = RouteKind::Ack;
       a.route.alarm = parts[5];
     } else {
-      return errorAnswer(404, "no such resource '" + printable(p) +
-                                  "'; under a loop: alarms, events, trend, history, live, swap, setpoint, disturbance, alarms/{alarm}/ack");
+      return errorAnswer(
+          404,
+          "no such resource '" + printable(p) +
+              "'; under a loop: alarms, events, trend, history, live, swap, setpoint, disturbance, alarms/{alarm}/ack");
     }
   }
 
@@ -226,7 +234,8 @@ std::variant<Admitted, Answer> Api::admit(const HttpRequest& r) const {
   const std::string type = lower(r.content_type.substr(0, r.content_type.find(';')));
   if (type != "application/json")
     return errorAnswer(415, "Content-Type '" + printable(r.content_type) + "' is refused; allowed: application/json");
-  if (r.content_length < 0) return errorAnswer(411, "Content-Length is missing; allowed: 0.." + std::to_string(policy_.max_body) + " bytes");
+  if (r.content_length < 0)
+    return errorAnswer(411, "Content-Length is missing; allowed: 0.." + std::to_string(policy_.max_body) + " bytes");
   if (static_cast<unsigned long long>(r.content_length) > policy_.max_body)
     return errorAnswer(413, "body of " + std::to_string(r.content_length) + " bytes is too large; allowed: 0.." +
                                 std::to_string(policy_.max_body) + " bytes");
@@ -235,7 +244,8 @@ std::variant<Admitted, Answer> Api::admit(const HttpRequest& r) const {
 
 std::variant<SupervisorRequest, Answer> Api::parseAction(const Route& route, const std::string& text) {
   json body = json::object();
-  const bool blank = std::all_of(text.begin(), text.end(), [](char c) { return std::isspace(static_cast<unsigned char>(c)) != 0; });
+  const bool blank =
+      std::all_of(text.begin(), text.end(), [](char c) { return std::isspace(static_cast<unsigned char>(c)) != 0; });
   if (!blank || route.kind != RouteKind::Ack) {
     try {
       body = json::parse(text);
@@ -244,7 +254,8 @@ std::variant<SupervisorRequest, Answer> Api::parseAction(const Route& route, con
     } catch (const json::out_of_range&) {
       return errorAnswer(400, "body has a number beyond the range of a double; allowed: finite numbers");
     }
-    if (!body.is_object()) return errorAnswer(400, "body is a JSON " + std::string(body.type_name()) + "; allowed: a JSON object");
+    if (!body.is_object())
+      return errorAnswer(400, "body is a JSON " + std::string(body.type_name()) + "; allowed: a JSON object");
   }
   SupervisorRequest s;
   switch (route.kind) {
@@ -266,7 +277,8 @@ std::variant<SupervisorRequest, Answer> Api::parseAction(const Route& route, con
       if (auto* e = std::get_if<Answer>(&v)) return *e;
       const double cb = std::get<double>(v);
       if (cb < 0.0)
-        return errorAnswer(400, "field 'c_b' = " + shortNumber(cb) + " is out of range; allowed: >= 0 mol/L (and reachable)");
+        return errorAnswer(
+            400, "field 'c_b' = " + shortNumber(cb) + " is out of range; allowed: >= 0 mol/L (and reachable)");
       s.args = requests::setpoint(cb);
       s.summary = "setpoint C_B = " + shortNumber(cb) + " mol/L";
       break;
@@ -289,8 +301,7 @@ std::variant<SupervisorRequest, Answer> Api::parseAction(const Route& route, con
       s.summary = "acknowledge alarm " + route.alarm;
       break;
     }
-    default:
-      return errorAnswer(405, "this resource takes no POST");
+    default: return errorAnswer(405, "this resource takes no POST");
   }
   return s;
 }
@@ -314,7 +325,8 @@ std::variant<double, Answer> Api::parseTrendQuery(const std::string& query) {
   const std::string range = "[" + shortNumber(kMinTrendSeconds) + ", " + shortNumber(kMaxTrendSeconds) + "]";
   double seconds = 60.0;
   for (const auto& [key, value] : queryPairs(query)) {
-    if (key != "seconds") return errorAnswer(400, "query parameter '" + printable(key) + "' is unknown; allowed: seconds");
+    if (key != "seconds")
+      return errorAnswer(400, "query parameter '" + printable(key) + "' is unknown; allowed: seconds");
     char* end = nullptr;
     const double v = std::strtod(value.c_str(), &end);
     if (value.empty() || end != value.c_str() + value.size() || !std::isfinite(v))
@@ -339,14 +351,10 @@ std::variant<uint64_t, Answer> Api::parseLiveQuery(const std::string& query) {
 
 int Api::statusFor(RouteKind kind, cstr::msg::ReplyCode reply_code) {
   switch (reply_code) {
-    case cstr::msg::REPLY_OK:
-      return 200;
-    case cstr::msg::REPLY_REFUSED:
-      return kind == RouteKind::Setpoint ? 422 : 409;
-    case cstr::msg::REPLY_BAD_REQUEST:
-      return 400;
-    case cstr::msg::REPLY_TIMEOUT:
-      return 504;
+    case cstr::msg::REPLY_OK: return 200;
+    case cstr::msg::REPLY_REFUSED: return kind == RouteKind::Setpoint ? 422 : 409;
+    case cstr::msg::REPLY_BAD_REQUEST: return 400;
+    case cstr::msg::REPLY_TIMEOUT: return 504;
   }
   return 502;  // a code from a newer supervisor
 }

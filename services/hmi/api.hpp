@@ -62,14 +62,14 @@ struct Admitted {
 };
 
 struct Policy {
-  std::size_t max_body = 4096;            // bytes of a POST body
+  std::size_t max_body = 4096;             // bytes of a POST body
   std::vector<std::string> allowed_hosts;  // host names (without :port) accepted in Host; empty = any
 };
 
 /// What a POST asks of the supervisor.
 struct SupervisorRequest {
   cstr::msg::RequestArgs args;  // swap | setpoint | disturb | ack (cstr/dds/requests.hpp)
-  std::string summary;  // for the operator event: "swap to hybrid"
+  std::string summary;          // for the operator event: "swap to hybrid"
 };
 
 inline constexpr double kMinTrendSeconds = 1.0;

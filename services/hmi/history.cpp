@@ -108,9 +108,9 @@ std::variant<nlohmann::json, Answer> History::read(const std::string& loop, cons
   o.window.from_ns = std::get<int64_t>(from);
   o.window.to_ns = std::get<int64_t>(to);
   if (o.window.from_ns > o.window.to_ns)
-    return errorAnswer(400, "from = " + hist::isoUtc(o.window.from_ns) + " is after to = " + hist::isoUtc(o.window.to_ns) +
-                                "; allowed: from <= to, within the recording " + hist::isoUtc(first) + " .. " +
-                                hist::isoUtc(last));
+    return errorAnswer(
+        400, "from = " + hist::isoUtc(o.window.from_ns) + " is after to = " + hist::isoUtc(o.window.to_ns) +
+                 "; allowed: from <= to, within the recording " + hist::isoUtc(first) + " .. " + hist::isoUtc(last));
 
   const auto m = hist::Table::Measurement;
   const auto col = [m](std::string_view name) { return hist::columnIndex(m, name) + 1; };  // rid first

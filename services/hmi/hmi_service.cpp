@@ -99,7 +99,9 @@ Result HmiService::cached(const std::string& loop, const std::string& what) cons
   const auto l = cache_.find(loop);
   const auto c = l == cache_.end() ? nullptr : &l->second;
   if (c == nullptr || c->count(what) == 0 || c->at(what).body.is_null())
-    return {503, {{"ok", false}, {"status", 503}, {"error", "no " + what + " from the supervisor of loop " + loop + " yet"}}};
+    return {
+        503,
+        {{"ok", false}, {"status", 503}, {"error", "no " + what + " from the supervisor of loop " + loop + " yet"}}};
   const auto& e = c->at(what);
   json body = e.body;
   // The supervisor's body as it is, plus how fresh it is (the page greys out a stale view).
@@ -122,9 +124,8 @@ std::optional<json> HmiService::live(const std::string& loop, uint64_t& after, u
   std::unique_lock<std::mutex> lock(mutex_);
   const auto& t = trends_.at(loop);
   if (after == 0) after = t.newestSeq();
-  const bool ready = fresh_.wait_for(lock, timeout, [&] {
-    return stop_.load() || t.generation() != generation || t.newestSeq() > after;
-  });
+  const bool ready = fresh_.wait_for(
+      lock, timeout, [&] { return stop_.load() || t.generation() != generation || t.newestSeq() > after; });
   if (!ready || stop_.load()) return std::nullopt;
   json body;
   if (t.generation() != generation) {
@@ -153,15 +154,17 @@ Result HmiService::act(const std::string& loop, const User& user, RouteKind kind
     status = Api::statusFor(kind, reply->code());
     outcome = reply->message();
     auto detail = json::parse(reply->body_json(), nullptr, false);
-    body = {{"ok", reply->ok()}, {"status", status}, {"message", reply->message()},
+    body = {{"ok", reply->ok()},
+            {"status", status},
+            {"message", reply->message()},
             {"body", detail.is_discarded() ? json() : detail}};
     // The supervisor's reason verbatim: that is what the operator must read.
     if (!reply->ok()) body["error"] = reply->message();
   }
   const bool ok = reply && reply->ok();
-  events_.raise(loop, ok ? cstr::msg::SEVERITY_INFO : cstr::msg::SEVERITY_WARNING,
-                ok ? "operator.action" : "operator.refused",
-                "operator '" + user.name + "' (cstr-hmi): " + request.summary + (ok ? ": done: " : ": refused: ") + outcome);
+  events_.raise(
+      loop, ok ? cstr::msg::SEVERITY_INFO : cstr::msg::SEVERITY_WARNING, ok ? "operator.action" : "operator.refused",
+      "operator '" + user.name + "' (cstr-hmi): " + request.summary + (ok ? ": done: " : ": refused: ") + outcome);
   return {status, body};
 }
 

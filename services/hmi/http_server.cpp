@@ -83,8 +83,8 @@ HttpServer::HttpServer(const Api& api, HmiService& service, HttpOptions options)
   std::vector<const char*> config{"listening_ports", ports.c_str(), "num_threads", threads.c_str(),
                                   // A client that sends its request slowly, or reads a reply
                                   // slowly, loses its connection after 10 s instead of a thread.
-                                  "request_timeout_ms", "10000", "enable_keep_alive", "yes",
-                                  "keep_alive_timeout_ms", "5000"};
+                                  "request_timeout_ms", "10000", "enable_keep_alive", "yes", "keep_alive_timeout_ms",
+                                  "5000"};
   config.push_back(nullptr);
   mg_callbacks callbacks{};
   std::array<char, 256> error_text{};
@@ -108,9 +108,7 @@ HttpServer::~HttpServer() {
   mg_exit_library();
 }
 
-std::string HttpServer::url() const {
-  return "http://" + options_.address + ":" + std::to_string(port_) + "/";
-}
+std::string HttpServer::url() const { return "http://" + options_.address + ":" + std::to_string(port_) + "/"; }
 
 int HttpServer::onRequest(mg_connection* conn, void* self) {
   try {
@@ -147,12 +145,8 @@ int HttpServer::handle(mg_connection* conn) {
   const bool head = r.method == "HEAD";
   Answer out;
   switch (route.kind) {
-    case RouteKind::File:
-      out = {200, readFile(options_.web_root + "/" + route.file), route.content_type, false};
-      break;
-    case RouteKind::Loops:
-      out = jsonAnswer(200, service_.loops());
-      break;
+    case RouteKind::File: out = {200, readFile(options_.web_root + "/" + route.file), route.content_type, false}; break;
+    case RouteKind::Loops: out = jsonAnswer(200, service_.loops()); break;
     case RouteKind::Status:
     case RouteKind::Alarms:
     case RouteKind::Events: {
@@ -179,7 +173,8 @@ int HttpServer::handle(mg_connection* conn) {
         break;
       }
       auto res = options_.history->read(route.loop, std::get<HistoryQuery>(q));
-      out = std::holds_alternative<Answer>(res) ? std::get<Answer>(res) : jsonAnswer(200, std::get<nlohmann::json>(res));
+      out =
+          std::holds_alternative<Answer>(res) ? std::get<Answer>(res) : jsonAnswer(200, std::get<nlohmann::json>(res));
       break;
     }
     case RouteKind::Live: {
@@ -201,7 +196,8 @@ int HttpServer::handle(mg_connection* conn) {
         got += static_cast<std::size_t>(n);
       }
       if (got < body.size()) {
-        out = errorAnswer(400, "body ended after " + std::to_string(got) + " of " + std::to_string(body.size()) + " bytes");
+        out = errorAnswer(400,
+                          "body ended after " + std::to_string(got) + " of " + std::to_string(body.size()) + " bytes");
         break;
       }
       const auto action = Api::parseAction(route, body);

@@ -15,9 +15,9 @@ namespace cstr::hmi {
 
 struct HttpOptions {
   std::string address = "127.0.0.1";
-  int port = 8080;            // 0: any free port (the one chosen is port())
-  std::string web_root;       // services/hmi/web
-  int threads = 64;           // each live client holds one
+  int port = 8080;                   // 0: any free port (the one chosen is port())
+  std::string web_root;              // services/hmi/web
+  int threads = 64;                  // each live client holds one
   const History* history = nullptr;  // --historian-db; none: /history answers 404
 };
 

@@ -18,8 +18,7 @@
 #include "users.hpp"
 
 int main(int argc, char** argv) {
-  CLI::App app{"cstr-hmi: the operator's web page and JSON API (docs/hmi.md); acts through the supervisor",
-               "cstr-hmi"};
+  CLI::App app{"cstr-hmi: the operator's web page and JSON API (docs/hmi.md); acts through the supervisor", "cstr-hmi"};
   cstr::tooling::ServiceOptions so;
   cstr::tooling::addServiceOptions(app, so);
   std::string listen = "127.0.0.1:8080";
@@ -34,7 +33,8 @@ int main(int argc, char** argv) {
   app.add_option("--users", users_file, "File of users, one per line: name role sha256-of-token (role viewer|operator)")
       ->required();
   app.add_option("--loop", loops, "Loop id (or a comma-separated list of ids)")->capture_default_str();
-  app.add_option("--web-root", web_root, "Directory of the page's files (share/cstr/web beside the executable's bin/)")->capture_default_str();
+  app.add_option("--web-root", web_root, "Directory of the page's files (share/cstr/web beside the executable's bin/)")
+      ->capture_default_str();
   app.add_option("--request-timeout", request_timeout_s, "Seconds an operator action may take to show in the plant")
       ->check(CLI::Range(0.5, 60.0))
       ->capture_default_str();
@@ -56,7 +56,7 @@ int main(int argc, char** argv) {
       config.loops.push_back(id);
     }
     config.request_timeout = std::chrono::milliseconds(static_cast<int64_t>(request_timeout_s * 1000.0));
-    struct stat st{};
+    struct stat st {};
     if (stat((web_root + "/index.html").c_str(), &st) != 0)
       throw cstr::ParameterError("--web-root = '" + web_root + "' has no index.html");
     if (stat((web_root + "/node_modules/uplot/dist/uPlot.iife.min.js").c_str(), &st) != 0)

@@ -19,7 +19,8 @@ struct TrendPoint {
 
 class Trend {
  public:
-  explicit Trend(double span_s = 1800.0, std::size_t max_points = 200000) : span_ns_(static_cast<int64_t>(span_s * 1e9)), max_(max_points) {}
+  explicit Trend(double span_s = 1800.0, std::size_t max_points = 200000)
+      : span_ns_(static_cast<int64_t>(span_s * 1e9)), max_(max_points) {}
 
   /// Appends a sample; a seq not above the newest (a restarted plant) starts the trend afresh.
   void add(const TrendPoint& p);

@@ -69,7 +69,8 @@ UserTable UserTable::parse(const std::string& text, const std::string& source) {
                            "' is not a SHA-256 digest; allowed: 64 hex digits (sha256sum of the token)");
     for (const auto& e : table.entries_) {
       if (e.user.name == name) throw ParameterError(where + ": name '" + name + "' is listed twice");
-      if (e.digest == digest) throw ParameterError(where + ": the token of '" + name + "' is also " + e.user.name + "'s");
+      if (e.digest == digest)
+        throw ParameterError(where + ": the token of '" + name + "' is also " + e.user.name + "'s");
     }
     table.entries_.push_back({{name, r}, digest});
   }
@@ -90,8 +91,7 @@ std::optional<User> UserTable::authenticate(const std::string& token) const {
   std::optional<User> found;
   for (const auto& e : entries_) {
     unsigned char diff = 0;
-    for (std::size_t i = 0; i < digest.size(); ++i)
-      diff |= static_cast<unsigned char>(digest[i] ^ e.digest[i]);
+    for (std::size_t i = 0; i < digest.size(); ++i) diff |= static_cast<unsigned char>(digest[i] ^ e.digest[i]);
     if (diff == 0) found = e.user;
   }
   return found;

@@ -67,8 +67,9 @@ int main(int argc, char** argv) {
   app.add_option("--latency-capacity", latency_capacity, "Round trips kept for --latency-out (reserved at start)")
       ->check(CLI::Range(size_t{1}, size_t{100'000'000}))
       ->capture_default_str();
-  app.add_option("--stats-out", stats_out, "Write run counters (samples, fail-safe, deadline misses, start-up) "
-                                           "as JSON to FILE at exit");
+  app.add_option("--stats-out", stats_out,
+                 "Write run counters (samples, fail-safe, deadline misses, start-up) "
+                 "as JSON to FILE at exit");
 
   return cstr::tooling::runMain(app, argc, argv, [&]() -> int {
     cstr::tooling::setupLogging("cstr-plant", so.log_level);

@@ -45,9 +45,9 @@ void PlantConfig::validate() const {
   if (setpoint != 0.0) {
     const auto r = reachableSet(model, model.caf_s, std::max(0.0, limits.u_min), limits.u_max);
     if (!r.contains(setpoint))
-      throw ParameterError(formatRangeError("setpoint", setpoint,
-                                            "[" + std::to_string(r.cb_lo) + ", " + std::to_string(r.cb_hi) +
-                                                "] (the reachable steady states)"));
+      throw ParameterError(formatRangeError(
+          "setpoint", setpoint,
+          "[" + std::to_string(r.cb_lo) + ", " + std::to_string(r.cb_hi) + "] (the reachable steady states)"));
   }
 }
 
@@ -58,15 +58,15 @@ struct PlantService::Loop {
   PlantArbiter arbiter;  // who commands, when to hold, when fail-safe: counted in samples
   double setpoint;
   double caf;
-  double u_applied;           // held over the interval that just ended
-  std::string applied_by;     // "" in fail-safe or before the first command
+  double u_applied;            // held over the interval that just ended
+  std::string applied_by;      // "" in fail-safe or before the first command
   std::string last_commander;  // who supplied the last applied command, kept through fail-safe
   uint64_t applied_seq = 0;
   cstr::msg::PlantMode mode = cstr::msg::PLANT_STARTING;
   RoundTripClock round_trip;  // send stamps for the loop-latency benchmark
   bool ever_commanded = false;
   cstr::msg::Measurement msg;  // reused every sample: no allocation once the strings have grown
-  EventThrottle refusals;  // refused, not entitled, slew-limited: one event per code and second
+  EventThrottle refusals;      // refused, not entitled, slew-limited: one event per code and second
   // Metrics (docs/operations.md): series looked up once, one atomic add per sample.
   prometheus::Counter& samples_total;
   prometheus::Counter& failsafe_total;
@@ -115,8 +115,7 @@ PlantService::PlantService(const dds::ParticipantOptions& o, PlantConfig config)
   // not also a fail-safe episode: the writers' lease is one period shorter than the deadline.
   const auto lease = dds::toDuration(wall * dds::commandLeasePeriods(config_.deadline_periods));
   measurement_ = std::make_unique<dds::Writer<cstr::msg::Measurement, cstr::msg::MeasurementPubSubType>>(
-      *participant_, dds::topic::kMeasurement, "measurement_writer",
-      [&](auto& q) {
+      *participant_, dds::topic::kMeasurement, "measurement_writer", [&](auto& q) {
         q.deadline().period = deadline;
         q.reliable_writer_qos().times.heartbeatPeriod = dds::toDuration(dds::controlHeartbeatSeconds(wall));
       });
@@ -197,13 +196,14 @@ void PlantService::refuse(Loop* l, const std::string& loop_id, CommandVerdict v,
     default: why = std::string(toString(v));
   }
   // Stale answers also occur legitimately while ownership moves between writers: a warning.
-  events_->raise(l->id, v == CommandVerdict::Stale ? cstr::msg::SEVERITY_WARNING : cstr::msg::SEVERITY_ALARM, code,
-                 "refused command from '" + printableId(who) + "': " + why + " (" + std::to_string(*count) + " since last report)",
-                 u, seq_);
+  events_->raise(
+      l->id, v == CommandVerdict::Stale ? cstr::msg::SEVERITY_WARNING : cstr::msg::SEVERITY_ALARM, code,
+      "refused command from '" + printableId(who) + "': " + why + " (" + std::to_string(*count) + " since last report)",
+      u, seq_);
 }
 
-void PlantService::notEntitled(Loop& l, const cstr::msg::Command& c, const dds::WriterGuid& guid, const CommandWriter& w,
-                               const OfferVerdict& v) {
+void PlantService::notEntitled(Loop& l, const cstr::msg::Command& c, const dds::WriterGuid& guid,
+                               const CommandWriter& w, const OfferVerdict& v) {
   ++counters_.not_entitled;
   l.not_entitled_total.Increment();
   if (!v.alarm) return;  // may resolve itself in the next samples (PlantArbiter::kQuietSamples)
@@ -211,8 +211,9 @@ void PlantService::notEntitled(Loop& l, const cstr::msg::Command& c, const dds::
   const auto count = l.refusals.occur(code, Clock::now());
   if (!count) return;
   // Names the writer as discovery and the certificate know it, not only as it names itself.
-  std::string who = "writer " + dds::WriterDirectory::text(guid) + (w.subject ? " (certificate CN=" + printableId(*w.subject) + ")" : "") +
-                    " as '" + printableId(c.controller_id()) + "'";
+  std::string who = "writer " + dds::WriterDirectory::text(guid) +
+                    (w.subject ? " (certificate CN=" + printableId(*w.subject) + ")" : "") + " as '" +
+                    printableId(c.controller_id()) + "'";
   std::string why;
   switch (v.entitlement) {
     case Entitlement::StrengthAbove:
@@ -222,8 +223,8 @@ void PlantService::notEntitled(Loop& l, const cstr::msg::Command& c, const dds::
       break;
     case Entitlement::Impersonation: why = "its certificate does not name that controller"; break;
     case Entitlement::AheadOfEpoch:
-      why = "it claims epoch " + std::to_string(c.epoch()) + ", which the supervisor has not published (newest: " +
-            std::to_string(l.arbiter.authorityEpoch()) + ")";
+      why = "it claims epoch " + std::to_string(c.epoch()) +
+            ", which the supervisor has not published (newest: " + std::to_string(l.arbiter.authorityEpoch()) + ")";
       break;
     case Entitlement::Undiscovered: why = "discovery never reported its writer"; break;
     case Entitlement::Entitled: break;
@@ -362,9 +363,9 @@ void PlantService::stepLoop(Loop& l) {
         events_->raise(l.id, cstr::msg::SEVERITY_INFO, "controller.changed",
                        "'" + d.by + "' replaces '" + l.last_commander + "' at sample " + std::to_string(seq_ + 1) +
                            ", bump " + std::to_string(u - l.u_applied) + " 1/min" +
-                           (d.sanctioned ? " (newer epoch)" : " (owner silent for " +
-                                                                  std::to_string(l.arbiter.rules().handover_samples) +
-                                                                  " samples)"),
+                           (d.sanctioned ? " (newer epoch)"
+                                         : " (owner silent for " + std::to_string(l.arbiter.rules().handover_samples) +
+                                               " samples)"),
                        u - l.u_applied, seq_ + 1);
       }
       if (d.kind == Kind::Hold) ++counters_.held_samples;
@@ -436,10 +437,10 @@ void PlantService::publishAll() {
 }
 
 PlantCounters PlantService::run() {
-  const auto wall_period = std::chrono::duration_cast<Clock::duration>(
-      std::chrono::duration<double>(config_.wallPeriodSeconds()));
-  const uint64_t last = config_.duration > 0.0 ? static_cast<uint64_t>(std::llround(config_.duration / config_.period))
-                                               : UINT64_MAX;
+  const auto wall_period =
+      std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(config_.wallPeriodSeconds()));
+  const uint64_t last =
+      config_.duration > 0.0 ? static_cast<uint64_t>(std::llround(config_.duration / config_.period)) : UINT64_MAX;
   spdlog::info("plant: {} loop(s), period {} min, {} ({} ms wall per sample)", loops_.size(), config_.period,
                config_.lockstep ? "lock-step" : "scaled real time",
                std::chrono::duration<double, std::milli>(wall_period).count());
@@ -466,7 +467,8 @@ PlantCounters PlantService::run() {
   while (!tooling::stopRequested() && seq_ < last) {
     tooling::telemetry().alive();  // READY=1, watchdog, health file: a stuck loop stops them
     if (config_.lockstep) {
-      const auto give_up = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(config_.lockstep_timeout));
+      const auto give_up = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                              std::chrono::duration<double>(config_.lockstep_timeout));
       collectInputs();
       auto republish = Clock::now() + std::chrono::milliseconds(100);
       while (!allAnswered() && !tooling::stopRequested() && Clock::now() < give_up) {
@@ -498,7 +500,8 @@ PlantCounters PlantService::run() {
     ++counters_.samples;
     publishAll();
     // Start-up and overload figures for docs/performance.md ("Scale").
-    if (counters_.first_match_s < 0.0 && commands_->status().matched.load() > 0) counters_.first_match_s = since_start();
+    if (counters_.first_match_s < 0.0 && commands_->status().matched.load() > 0)
+      counters_.first_match_s = since_start();
     if (counters_.all_commanded_s < 0.0 && loops_commanded_ == loops_.size()) counters_.all_commanded_s = since_start();
     if (!config_.lockstep && Clock::now() > next_tick) {
       ++counters_.late_ticks;
@@ -508,10 +511,11 @@ PlantCounters PlantService::run() {
   counters_.command_deadline_missed = commands_->status().deadline_missed.load();
   events_->raise(loops_.begin()->first, cstr::msg::SEVERITY_INFO, "plant.stopped",
                  "after " + std::to_string(counters_.samples) + " samples");
-  spdlog::info("plant: stopped after {} samples ({} in fail-safe, {} held, {} hand-overs, {} commands refused, {} "
-               "late ticks)",
-               counters_.samples, counters_.failsafe_samples, counters_.held_samples, counters_.handovers,
-               counters_.refused, counters_.late_ticks);
+  spdlog::info(
+      "plant: stopped after {} samples ({} in fail-safe, {} held, {} hand-overs, {} commands refused, {} "
+      "late ticks)",
+      counters_.samples, counters_.failsafe_samples, counters_.held_samples, counters_.handovers, counters_.refused,
+      counters_.late_ticks);
   // Both, whatever the first returns: || would skip the events when the measurements time out.
   const bool measurements_acked = measurement_->flush(dds::kShutdownFlush);
   const bool events_acked = events_->flush(dds::kShutdownFlush);

@@ -23,15 +23,15 @@ enum class FailSafePolicy { Hold, SafeInput };
 
 struct PlantConfig {
   std::vector<std::string> loops{"R1"};
-  double period = 0.01;        // sample period [model min]
-  double time_scale = 1.0;     // model minutes per wall second
+  double period = 0.01;     // sample period [model min]
+  double time_scale = 1.0;  // model minutes per wall second
   bool lockstep = false;
   double lockstep_timeout = 2.0;  // [wall s] to wait for an answer before fail-safe
   int lockstep_readers = 0;       // lock-step: measurement readers to wait for before sample 0
-  double duration = 0.0;       // [model min]; 0 = until SIGINT/SIGTERM
+  double duration = 0.0;          // [model min]; 0 = until SIGINT/SIGTERM
   double deadline_periods = 3.0;  // samples without a new command -> fail-safe (PlantArbiter)
   int handover_samples = 3;       // samples without a new command from the owner -> a standby takes over
-  double setpoint = 0.0;       // initial C_B setpoint; 0 = the steady state C_Bs
+  double setpoint = 0.0;          // initial C_B setpoint; 0 = the steady state C_Bs
   FailSafePolicy failsafe = FailSafePolicy::Hold;
   double safe_input = 4.0 / 7.0;
   InputLimits limits{0.0, 5.0};
@@ -56,10 +56,10 @@ struct PlantCounters {
   uint64_t not_entitled = 0;  // commands from writers the supervisor's epoch does not entitle
   uint64_t slew_limited = 0;  // loop-samples whose change of D the slew limit clipped
   // Overload and start-up figures for docs/performance.md ("Scale").
-  uint64_t late_ticks = 0;            // ticks whose work ended after the next tick was due
-  long command_deadline_missed = 0;   // the command reader's requested-deadline-missed count
-  double first_match_s = -1.0;        // [wall s from run()] until a command writer matched
-  double all_commanded_s = -1.0;      // [wall s from run()] until every loop had a command applied
+  uint64_t late_ticks = 0;           // ticks whose work ended after the next tick was due
+  long command_deadline_missed = 0;  // the command reader's requested-deadline-missed count
+  double first_match_s = -1.0;       // [wall s from run()] until a command writer matched
+  double all_commanded_s = -1.0;     // [wall s from run()] until every loop had a command applied
 };
 
 class PlantService {
@@ -97,7 +97,7 @@ class PlantService {
   std::unique_ptr<dds::Reader<cstr::msg::ActiveController, cstr::msg::ActiveControllerPubSubType>> authority_;
   std::map<std::string, std::unique_ptr<Loop>> loops_;
   std::map<std::string, uint64_t> foreign_loops_;  // refused commands per unknown loop id (bounded)
-  uint64_t foreign_overflow_ = 0;                   // refused commands for ids beyond that bound
+  uint64_t foreign_overflow_ = 0;                  // refused commands for ids beyond that bound
   uint64_t seq_ = 0;
   PlantCounters counters_;
   LatencyRecorder latency_;

@@ -56,8 +56,10 @@ nlohmann::json runBenchmark(const BenchmarkOptions& o, const std::vector<std::st
   add("feed-down", "disturbance-down", [](ScenarioOptions&) {});
   add("setpoint-up", "step-up", [](ScenarioOptions& s) { s.setpoint = 1.20; });
   add("setpoint-down", "step-down", [](ScenarioOptions& s) { s.setpoint = 1.05; });
-  add("mismatch-feed-up", "disturbance", [](ScenarioOptions&) {}, true);
-  add("mismatch-setpoint-up", "step-up", [](ScenarioOptions& s) { s.setpoint = 1.20; }, true);
+  add(
+      "mismatch-feed-up", "disturbance", [](ScenarioOptions&) {}, true);
+  add(
+      "mismatch-setpoint-up", "step-up", [](ScenarioOptions& s) { s.setpoint = 1.20; }, true);
   add("noise-feed-up", "disturbance", [&](ScenarioOptions& s) { s.noise_sd_cb = s.noise_sd_ca = o.noise_sd; });
   add("delay-feed-up", "disturbance", [&](ScenarioOptions& s) { s.delay_samples = o.delay_samples; });
 
@@ -88,9 +90,10 @@ nlohmann::json runBenchmark(const BenchmarkOptions& o, const std::vector<std::st
       << std::setprecision(10);
   table << "Benchmark (nonlinear plant; IAE [mol min/L], u_TV = sum |dD| [1/min], tail_TV over the last 5 min; "
            "ratios against imc-pid)\n";
-  table << std::left << std::setw(22) << "case" << std::setw(13) << "controller" << std::right << std::setw(9)
-        << "IAE" << std::setw(9) << "u_TV" << std::setw(9) << "settle" << std::setw(9) << "peak%" << std::setw(9)
-        << "tail_TV" << std::setw(10) << "IAE/imc" << std::setw(9) << "TV/imc" << "\n";
+  table << std::left << std::setw(22) << "case" << std::setw(13) << "controller" << std::right << std::setw(9) << "IAE"
+        << std::setw(9) << "u_TV" << std::setw(9) << "settle" << std::setw(9) << "peak%" << std::setw(9) << "tail_TV"
+        << std::setw(10) << "IAE/imc" << std::setw(9) << "TV/imc"
+        << "\n";
 
   for (const auto& c : cases) {
     std::vector<ScenarioResult> shown;  // nominal (or worst-case) trajectories for the plot
@@ -141,16 +144,15 @@ nlohmann::json runBenchmark(const BenchmarkOptions& o, const std::vector<std::st
       j["tv_ratio_imc_pid"] = std::isfinite(rt) ? nlohmann::json(rt) : nlohmann::json(nullptr);
       const double peak = cellValue(j, "overshoot_pct");  // peak deviation for a disturbance (metrics.md)
       csv << c.name << ',' << j["controller"].get<std::string>() << ',' << iae << ',' << tv << ','
-          << cellValue(j, "settling_time") << ',' << peak << ',' << cellValue(j, "tail_u_variation") << ',' << ri
-          << ',' << rt;
+          << cellValue(j, "settling_time") << ',' << peak << ',' << cellValue(j, "tail_u_variation") << ',' << ri << ','
+          << rt;
       if (j.contains("worst_plant"))
         csv << ',' << j["worst_plant"]["k1"].get<double>() << ',' << j["worst_plant"]["k2"].get<double>() << ','
             << j["worst_plant"]["k3"].get<double>();
-      else
-        csv << ",,,";
+      else csv << ",,,";
       csv << '\n';
-      table << std::left << std::setw(22) << c.name << std::setw(13) << j["controller"].get<std::string>()
-            << std::right << std::setw(9) << fmt(iae, 4) << std::setw(9) << fmt(tv, 3) << std::setw(9)
+      table << std::left << std::setw(22) << c.name << std::setw(13) << j["controller"].get<std::string>() << std::right
+            << std::setw(9) << fmt(iae, 4) << std::setw(9) << fmt(tv, 3) << std::setw(9)
             << fmt(cellValue(j, "settling_time"), 2) << std::setw(9) << fmt(peak, 2) << std::setw(9)
             << fmt(cellValue(j, "tail_u_variation"), 4) << std::setw(10) << fmt(ri, 3) << std::setw(9) << fmt(rt, 3)
             << "\n";

@@ -13,7 +13,7 @@
 namespace cstr::sim {
 
 struct BenchmarkOptions {
-  ScenarioOptions base;          // model, dt, CVODE, limits as for every scenario
+  ScenarioOptions base;           // model, dt, CVODE, limits as for every scenario
   std::size_t delay_samples = 3;  // the dead-time case (2 to 3 samples is what netem's 10 ms gave)
   double noise_sd = 0.002;        // [mol/L] on C_B and C_A
   double mismatch = 0.2;          // plant k1, k2, k3 at (1 -+ mismatch) x the model's

@@ -32,9 +32,7 @@ nlohmann::json derivation(const VanDeVusseParams& p, double lambda, double u_max
   const CascadeOuterModel outer = cascadeOuterModel(p, p.d_s, p.caf_s);
   const PidGains outer_gains = cascadeOuterGains(p, lambda);
   const ControllerConfig defaults;
-  auto m2 = [](const Eigen::Matrix2d& m) {
-    return nlohmann::json{{m(0, 0), m(0, 1)}, {m(1, 0), m(1, 1)}};
-  };
+  auto m2 = [](const Eigen::Matrix2d& m) { return nlohmann::json{{m(0, 0), m(0, 1)}, {m(1, 0), m(1, 1)}}; };
   return {
       {"steady_state", {{"d", op.d}, {"caf", op.caf}, {"ca", op.x.ca}, {"cb", op.x.cb}}},
       {"A", m2(ss.A)},
@@ -43,7 +41,8 @@ nlohmann::json derivation(const VanDeVusseParams& p, double lambda, double u_max
       {"G_Caf", {{"b1", gf.b1}, {"b0", gf.b0}, {"a1", gf.a1}, {"a0", gf.a0}}},
       {"normalised", {{"kp", n.kp}, {"beta", n.beta}, {"tau", n.tau}, {"zeta", n.zeta}, {"tau2", n.tau * n.tau}}},
       {"imc", {{"lambda", lambda}, {"kp", imc.kp}, {"ki", imc.ki}, {"kd", imc.kd}}},
-      {"imc_from_paper_printed_model", {{"kp", imc_paper_model.kp}, {"ki", imc_paper_model.ki}, {"kd", imc_paper_model.kd}}},
+      {"imc_from_paper_printed_model",
+       {{"kp", imc_paper_model.kp}, {"ki", imc_paper_model.ki}, {"kd", imc_paper_model.kd}}},
       {"ultimate", {{"ku", uc.ku}, {"pu", uc.pu}}},
       {"ziegler_nichols_pid", {{"kp", zn.kp}, {"ki", zn.ki}, {"kd", zn.kd}}},
       {"paper_zn_gains", {{"kp", 0.20}, {"ki", 0.95}, {"kd", 0.23}}},
@@ -107,7 +106,8 @@ void printDerivation(std::ostream& os, const nlohmann::json& d) {
   const auto& mx = d["max_cb"];
   os << "Maximum steady-state C_B = " << mx["cb"].get<double>() << " mol/L at D = " << mx["d"].get<double>()
      << " 1/min (C_Af = 11: " << d["max_cb_caf11"]["cb"].get<double>() << ")\n";
-  os << "Direct feed-through of D into dC_B/dt: " << d["feedthrough_dCb_dD"].get<double>() << " (mol/L per 1/min) / min\n";
+  os << "Direct feed-through of D into dC_B/dt: " << d["feedthrough_dCb_dD"].get<double>()
+     << " (mol/L per 1/min) / min\n";
   const auto& h = d["hybrid_boundary_layer"];
   os << "Hybrid boundary layer (K = " << h["k"].get<double>() << ", Kd = " << h["kd"].get<double>()
      << "): phi > C_Bs K / (1 - C_Bs Kd) = " << h["phi_min_continuous"].get<double>()

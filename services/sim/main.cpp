@@ -81,10 +81,12 @@ int main(int argc, char** argv) {
   app.add_option("--out-dir", out_dir, "Directory for CSV trajectories and PNG plots")->capture_default_str();
   app.add_flag("--json", json, "Print every result as a JSON array on stdout (and nothing else)");
   app.add_flag("--no-plot", no_plot, "Do not render PNG plots");
-  app.add_flag("--derivation", derive, "Print the paper's derivation (matrices, transfer function, gains, bounds) "
-                                      "from the corrected model and exit");
-  app.add_option("--repeat", repeat, "Benchmark: run each closed loop N times and report simulated minutes per "
-                                     "wall second (field sim_min_per_wall_s)")
+  app.add_flag("--derivation", derive,
+               "Print the paper's derivation (matrices, transfer function, gains, bounds) "
+               "from the corrected model and exit");
+  app.add_option("--repeat", repeat,
+                 "Benchmark: run each closed loop N times and report simulated minutes per "
+                 "wall second (field sim_min_per_wall_s)")
       ->check(CLI::Range(1, 100000))
       ->capture_default_str();
 
@@ -105,7 +107,8 @@ int main(int argc, char** argv) {
     opt.noise_sd_cb = opt.noise_sd_ca = noise_sd;
     const auto given = split(controllers);
     if (!controllers.empty() && given.empty())
-      throw cstr::ParameterError("controller = '" + controllers + "' is empty; allowed: pid, imc-pid, smc, hybrid, "
+      throw cstr::ParameterError("controller = '" + controllers +
+                                 "' is empty; allowed: pid, imc-pid, smc, hybrid, "
                                  "cascade-smc");
     for (const auto& l : given) (void)cstr::parseAlgorithm(l);
     auto labelsFor = [&](const std::string& scenario) -> std::vector<std::string> {
@@ -160,8 +163,7 @@ int main(int argc, char** argv) {
         for (int i = 1; i < repeat; ++i) (void)cstr::runScenario(def, opt, cfg, label);
         results.push_back(cstr::runScenario(def, opt, cfg, label));
         const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        spdlog::info("{} / {}: {} samples in {:.3f} ms", def.name, label, results.back().trajectory.size(),
-                     wall * 1e3);
+        spdlog::info("{} / {}: {} samples in {:.3f} ms", def.name, label, results.back().trajectory.size(), wall * 1e3);
         const std::string csv = out_dir + "/" + def.name + "_" + label + ".csv";
         cstr::sim::writeCsv(results.back(), csv);
         auto j = cstr::sim::toJson(results.back());

@@ -28,21 +28,29 @@ const ScenarioResult* find(const std::vector<ScenarioResult>& rs, const std::str
 
 nlohmann::json toJson(const ScenarioResult& r) {
   const auto& m = r.metrics;
-  return {{"scenario", r.scenario},         {"controller", r.controller},
-          {"rise_time", num(m.rise_time)},  {"settling_time", num(m.settling_time)},
-          {"overshoot_pct", num(m.overshoot_pct)}, {"undershoot_pct", num(m.undershoot_pct)},
-          {"peak_time", num(m.peak_time)},  {"iae", num(m.iae)},
-          {"ise", num(m.ise)},              {"itae", num(m.itae)},
-          {"u_min", num(m.u_min)},          {"u_max", num(m.u_max)},
+  return {{"scenario", r.scenario},
+          {"controller", r.controller},
+          {"rise_time", num(m.rise_time)},
+          {"settling_time", num(m.settling_time)},
+          {"overshoot_pct", num(m.overshoot_pct)},
+          {"undershoot_pct", num(m.undershoot_pct)},
+          {"peak_time", num(m.peak_time)},
+          {"iae", num(m.iae)},
+          {"ise", num(m.ise)},
+          {"itae", num(m.itae)},
+          {"u_min", num(m.u_min)},
+          {"u_max", num(m.u_max)},
           {"u_total_variation", num(m.u_total_variation)},
-          {"final_output", num(r.trajectory.back().y)}, {"final_setpoint", num(r.trajectory.back().r)}};
+          {"final_output", num(r.trajectory.back().y)},
+          {"final_setpoint", num(r.trajectory.back().r)}};
 }
 
 void writeCsv(const ScenarioResult& r, const std::string& path) {
   std::ofstream f(path);
   if (!f) throw std::runtime_error("cannot write " + path);
   f << "t_min,setpoint,c_b,u,c_af,c_a\n" << std::setprecision(10);
-  for (const auto& s : r.trajectory) f << s.t << ',' << s.r << ',' << s.y << ',' << s.u << ',' << s.caf << ',' << s.ca << '\n';
+  for (const auto& s : r.trajectory)
+    f << s.t << ',' << s.r << ',' << s.y << ',' << s.u << ',' << s.caf << ',' << s.ca << '\n';
 }
 
 void printPaperTables(std::ostream& os, const std::vector<ScenarioResult>& rs) {
@@ -54,8 +62,9 @@ void printPaperTables(std::ostream& os, const std::vector<ScenarioResult>& rs) {
   const PaperRow rows[] = {{"PID", "pid", 2.92, 7.42, 7.43, 1.07, 2.141, 1.465, 3.179},
                            {"HYBRID", "hybrid", 1.08, 2.0, 0.0, 0.997, 0.9549, 0.5198, 2.325}};
   os << "Table 1: Transient response (time in min; paper | ours)\n";
-  os << std::left << std::setw(12) << "controller" << std::setw(20) << "rise time" << std::setw(20)
-     << "settling time" << std::setw(20) << "overshoot %" << std::setw(20) << "peak time" << "\n";
+  os << std::left << std::setw(12) << "controller" << std::setw(20) << "rise time" << std::setw(20) << "settling time"
+     << std::setw(20) << "overshoot %" << std::setw(20) << "peak time"
+     << "\n";
   for (const auto& p : rows) {
     const auto* r = find(rs, p.ours);
     if (!r) continue;

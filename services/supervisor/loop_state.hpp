@@ -50,7 +50,7 @@ struct LoopState {
   prometheus::Counter* swaps_total = nullptr;
   prometheus::Counter* failovers_total = nullptr;
   prometheus::Gauge* standing_alarms = nullptr;
-  int64_t last_refusal_wall_ns = 0;     // newest command.refused.* event from the plant
+  int64_t last_refusal_wall_ns = 0;  // newest command.refused.* event from the plant
   std::string last_refusal_text;
 
   [[nodiscard]] const ControllerView* controller(const std::string& controller_id) const {
@@ -74,7 +74,8 @@ nlohmann::json alarmsJson(const LoopState& l, bool active_only, Clock::time_poin
 nlohmann::json alarmJson(const Alarm& a, Clock::time_point now);
 nlohmann::json statusJson(const LoopState& l, Clock::time_point now);
 /// The newest `last` events at or above `min_severity` whose code starts with `code_prefix`.
-nlohmann::json eventsJson(const LoopState& l, std::size_t last, int min_severity = 0, const std::string& code_prefix = {});
+nlohmann::json eventsJson(const LoopState& l, std::size_t last, int min_severity = 0,
+                          const std::string& code_prefix = {});
 
 /// Serialises untrusted text (event texts, ids) without throwing on invalid UTF-8.
 std::string dumpJson(const nlohmann::json& j);

@@ -44,20 +44,14 @@ ParsedRequest validateRequest(const cstr::msg::Request& request) {
   }
   const auto& a = request.args();
   switch (a._d()) {
-    case msg::REQUEST_STATUS:
-      r.command = StatusCmd{};
-      break;
-    case msg::REQUEST_CONTROLLERS:
-      r.command = ControllersCmd{};
-      break;
-    case msg::REQUEST_ALARMS:
-      r.command = AlarmsCmd{};
-      break;
+    case msg::REQUEST_STATUS: r.command = StatusCmd{}; break;
+    case msg::REQUEST_CONTROLLERS: r.command = ControllersCmd{}; break;
+    case msg::REQUEST_ALARMS: r.command = AlarmsCmd{}; break;
     case msg::REQUEST_EVENTS: {
       const auto& e = a.events();
       if (e.last() < 1 || e.last() > kMaxEvents)
-        throw BadRequest("events: last = " + std::to_string(e.last()) + " is out of range; allowed: an integer in [1, " +
-                         std::to_string(kMaxEvents) + "]");
+        throw BadRequest("events: last = " + std::to_string(e.last()) +
+                         " is out of range; allowed: an integer in [1, " + std::to_string(kMaxEvents) + "]");
       const auto severity = static_cast<uint32_t>(e.min_severity());
       if (severity > static_cast<uint32_t>(msg::SEVERITY_CRITICAL))
         throw BadRequest("events: severity = " + std::to_string(severity) +
@@ -78,12 +72,8 @@ ParsedRequest validateRequest(const cstr::msg::Request& request) {
       requireId("swap: controller id", a.swap().controller());
       r.command = SwapCmd{a.swap().controller()};
       break;
-    case msg::REQUEST_SETPOINT:
-      r.command = SetpointCmd{finite("setpoint C_B", a.setpoint().value())};
-      break;
-    case msg::REQUEST_DISTURB:
-      r.command = DisturbCmd{finite("disturbance C_Af", a.disturb().c_af())};
-      break;
+    case msg::REQUEST_SETPOINT: r.command = SetpointCmd{finite("setpoint C_B", a.setpoint().value())}; break;
+    case msg::REQUEST_DISTURB: r.command = DisturbCmd{finite("disturbance C_Af", a.disturb().c_af())}; break;
     case msg::REQUEST_TUNE: {
       const auto& t = a.tune();
       requireId("tune: controller id", t.controller());
@@ -94,7 +84,8 @@ ParsedRequest validateRequest(const cstr::msg::Request& request) {
       cmd.controller = t.controller();
       std::set<std::string> seen;
       for (const auto& p : t.parameters()) {
-        if (!validIdentifier(p.name())) throw BadRequest("tune: parameter name '" + printable(p.name()) + "' is invalid");
+        if (!validIdentifier(p.name()))
+          throw BadRequest("tune: parameter name '" + printable(p.name()) + "' is invalid");
         if (!seen.insert(p.name()).second) throw BadRequest("tune: parameter '" + p.name() + "' is given twice");
         // A choice key takes a word, which the controller checks; every other key a finite number.
         if (!cstr::takesChoice(p.name())) {
@@ -112,7 +103,8 @@ ParsedRequest validateRequest(const cstr::msg::Request& request) {
       break;
     }
     default:
-      throw BadRequest("unknown request " + requests::kindText(a._d()) + "; allowed: status, controllers, events, alarms, ack, "
+      throw BadRequest("unknown request " + requests::kindText(a._d()) +
+                       "; allowed: status, controllers, events, alarms, ack, "
                        "swap, setpoint, disturb, tune");
   }
   return r;

@@ -61,7 +61,7 @@ class BadRequest : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-inline constexpr std::size_t kMaxParameters = 63;  // of one tuning request
+inline constexpr std::size_t kMaxParameters = 63;   // of one tuning request
 inline constexpr std::size_t kMaxTextLength = 256;  // of any text field
 inline constexpr std::size_t kMaxEvents = 1000;
 

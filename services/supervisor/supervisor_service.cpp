@@ -49,8 +49,8 @@ SupervisorService::SupervisorService(const dds::ParticipantOptions& o, Superviso
   auto& t = tooling::telemetry();
   for (const auto& id : config_.loops) {
     LoopState& l = loops_.try_emplace(id, id, config_).first->second;
-    l.swaps_total = &t.counter("cstr_supervisor_swaps_total", "Swaps requested by an operator and published",
-                               {{"loop", id}});
+    l.swaps_total =
+        &t.counter("cstr_supervisor_swaps_total", "Swaps requested by an operator and published", {{"loop", id}});
     l.failovers_total = &t.counter("cstr_supervisor_failovers_total",
                                    "Failovers the supervisor decided (active controller lost)", {{"loop", id}});
     l.standing_alarms = &t.gauge("cstr_supervisor_standing_alarms",
@@ -75,9 +75,9 @@ void SupervisorService::readStatuses(Clock::time_point now) {
   statuses_->readBatch([&](const cstr::msg::ControllerStatus& s, const dds::SampleMeta& info) {
     LoopState* l = loop(s.loop_id());
     if (l == nullptr) return;
-    const auto discovered = l->sup.onStatus(
-        ControllerReport{s.controller_id(), s.algorithm(), toCore(s.role()), s.strength(), s.epoch()}, info.first_read,
-        info.instance_state == dds::InstanceState::Alive, steadySeconds(now));
+    const auto discovered =
+        l->sup.onStatus(ControllerReport{s.controller_id(), s.algorithm(), toCore(s.role()), s.strength(), s.epoch()},
+                        info.first_read, info.instance_state == dds::InstanceState::Alive, steadySeconds(now));
     if (!info.first_read) return;
     auto& c = l->controllers[s.controller_id()];
     c.status = s;
@@ -162,8 +162,12 @@ void SupervisorService::drainInputs(Clock::time_point now) {
 // Supervision
 
 PassFacts SupervisorService::passFacts(const LoopState& l) const {
-  return PassFacts{statuses_->status().matched.load(), status_writers_seen_.size(), l.events.size(),
-                   dds::wallNowNs(), l.last_refusal_wall_ns, printable(l.last_refusal_text, 160)};
+  return PassFacts{statuses_->status().matched.load(),
+                   status_writers_seen_.size(),
+                   l.events.size(),
+                   dds::wallNowNs(),
+                   l.last_refusal_wall_ns,
+                   printable(l.last_refusal_text, 160)};
 }
 
 void SupervisorService::carryOut(LoopState& l, const SupervisorActions& actions) {
@@ -187,9 +191,9 @@ void SupervisorService::carryOut(LoopState& l, const SupervisorActions& actions)
   if (lost.empty()) return;
   for (auto it = pending_.begin(); it != pending_.end();) {
     if (it->loop == l.id && it->kind == Pending::Kind::Swap && it->controller == lost) {
-      reply(it->loop, it->client, it->request_id, msg::REPLY_REFUSED,
-            "swap to '" + lost + "' abandoned: it was lost before the plant applied it; failover to '" + successor +
-                "'");
+      reply(
+          it->loop, it->client, it->request_id, msg::REPLY_REFUSED,
+          "swap to '" + lost + "' abandoned: it was lost before the plant applied it; failover to '" + successor + "'");
       it = pending_.erase(it);
     } else {
       ++it;
@@ -206,7 +210,8 @@ void SupervisorService::announce(LoopState& l, const AlarmChange& c, const std::
       events_->raise(l.id, severity, "alarm.raised", a.code + ": " + a.text, static_cast<double>(a.id), a.sample);
       break;
     case AlarmChange::Kind::Repeated:
-      events_->raise(l.id, severity, "alarm.repeated", a.code + ": " + a.text + count, static_cast<double>(a.id), a.sample);
+      events_->raise(l.id, severity, "alarm.repeated", a.code + ": " + a.text + count, static_cast<double>(a.id),
+                     a.sample);
       break;
     case AlarmChange::Kind::Cleared:
       events_->raise(l.id, Severity::SEVERITY_INFO, "alarm.cleared", a.code + count + "; awaits acknowledgement",
@@ -220,7 +225,8 @@ void SupervisorService::announce(LoopState& l, const AlarmChange& c, const std::
                            (a.active ? "; the condition still holds" : "; cleared"),
                        static_cast<double>(a.id), a.sample);
       else
-        events_->raise(l.id, Severity::SEVERITY_INFO, "alarm.cleared", a.code + count, static_cast<double>(a.id), a.sample);
+        events_->raise(l.id, Severity::SEVERITY_INFO, "alarm.cleared", a.code + count, static_cast<double>(a.id),
+                       a.sample);
       break;
   }
 }

@@ -58,11 +58,11 @@ class SupervisorService {
     uint64_t request_id = 0;
     Clock::time_point started;
     Clock::time_point deadline;
-    std::string controller;  // swap target / tuned controller
-    uint32_t epoch = 0;      // swap epoch
-    double value = 0.0;      // setpoint or C_Af
-    uint64_t tune_id = 0;    // Tuning.request_id we forwarded
-    double u_before = 0.0;   // swap: the input in force when it was requested
+    std::string controller;                                         // swap target / tuned controller
+    uint32_t epoch = 0;                                             // swap epoch
+    double value = 0.0;                                             // setpoint or C_Af
+    uint64_t tune_id = 0;                                           // Tuning.request_id we forwarded
+    double u_before = 0.0;                                          // swap: the input in force when it was requested
     std::vector<std::pair<std::string, double>> parameters_before;  // tune: as the controller reported them
   };
 

@@ -43,14 +43,14 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     eprosima::fastdds::dds::DomainParticipantQos pq;
     (void)eprosima::fastdds::dds::DomainParticipantFactory::get_instance()->get_participant_qos_from_profile(
         "cstr_participant", pq);
-    for (const char* w : {"measurement_writer", "command_writer", "state_writer", "status_writer", "event_writer",
-                          "request_writer"}) {
+    for (const char* w :
+         {"measurement_writer", "command_writer", "state_writer", "status_writer", "event_writer", "request_writer"}) {
       eprosima::fastrtps::PublisherAttributes a;
       (void)XMLProfileManager::fillPublisherAttributes(w, a, false);
     }
-    for (const char* r : {"measurement_reader", "command_reader", "state_reader", "status_reader", "event_reader",
-                          "request_reader", "historian_volatile_reader", "historian_state_reader",
-                          "historian_command_reader"}) {
+    for (const char* r :
+         {"measurement_reader", "command_reader", "state_reader", "status_reader", "event_reader", "request_reader",
+          "historian_volatile_reader", "historian_state_reader", "historian_command_reader"}) {
       eprosima::fastrtps::SubscriberAttributes a;
       (void)XMLProfileManager::fillSubscriberAttributes(r, a, false);
     }

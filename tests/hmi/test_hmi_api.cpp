@@ -81,8 +81,9 @@ TEST(HmiUsers, BadLinesNameLineFieldAndRange) {
     return std::string("accepted");
   };
   EXPECT_EQ(refused("carol admin " + d), "u.txt line 1: role = 'admin' is unknown; allowed: viewer, operator");
-  EXPECT_NE(refused("\ncarol viewer 1234").find("u.txt line 2: sha256 = '1234' is not a SHA-256 digest; allowed: 64 hex"),
-            std::string::npos);
+  EXPECT_NE(
+      refused("\ncarol viewer 1234").find("u.txt line 2: sha256 = '1234' is not a SHA-256 digest; allowed: 64 hex"),
+      std::string::npos);
   EXPECT_NE(refused("c/d viewer " + d).find("name = 'c/d' is invalid"), std::string::npos);
   EXPECT_NE(refused("a viewer " + d + "\na operator " + sha256Hex("y")).find("listed twice"), std::string::npos);
   EXPECT_NE(refused("a viewer " + d + " extra").find("'extra' after the digest"), std::string::npos);
@@ -102,8 +103,9 @@ TEST(HmiApi, FilesNeedNoTokenAndComeFromAFixedList) {
 
 TEST(HmiApi, PathTricksAre400) {
   const auto a = api();
-  const std::vector<std::string> tricks{"/../etc/passwd", "/api/v1/loops/../../x", "/api//v1/loops", "/./index.html",
-                              "/api/v1/loops/R1\\..", std::string("/api/v1/loops/R1\x01"), "relative"};
+  const std::vector<std::string> tricks{"/../etc/passwd", "/api/v1/loops/../../x", "/api//v1/loops",
+                                        "/./index.html",  "/api/v1/loops/R1\\..",  std::string("/api/v1/loops/R1\x01"),
+                                        "relative"};
   for (const auto& p : tricks) EXPECT_EQ(status(a.admit(get(p))), 400) << p;
   EXPECT_EQ(status(a.admit(get("/" + std::string(300, 'a')))), 400);
 }
@@ -157,7 +159,8 @@ TEST(HmiApi, CrossOriginAndForeignHostAreRefused) {
   auto r = post("/api/v1/loops/R1/swap");
   r.origin = "http://evil.example";
   EXPECT_EQ(status(a.admit(r)), 403);
-  EXPECT_EQ(error(a.admit(r)), "cross-origin request from 'http://evil.example' refused; allowed: http://127.0.0.1:8080");
+  EXPECT_EQ(error(a.admit(r)),
+            "cross-origin request from 'http://evil.example' refused; allowed: http://127.0.0.1:8080");
   r = get("/api/v1/loops");
   r.origin = "http://127.0.0.1:9999";  // another port is another origin
   EXPECT_EQ(status(a.admit(r)), 403);
@@ -228,7 +231,8 @@ TEST(HmiApi, BadBodiesNameTheFieldAndTheRange) {
             "body has a number beyond the range of a double; allowed: finite numbers");
   EXPECT_EQ(actionError(RouteKind::Setpoint, R"({"c_b": -1})"),
             "field 'c_b' = -1 is out of range; allowed: >= 0 mol/L (and reachable)");
-  EXPECT_EQ(actionError(RouteKind::Setpoint, R"({})"), "field 'c_b' is missing; allowed: a number in [0, reachable] mol/L");
+  EXPECT_EQ(actionError(RouteKind::Setpoint, R"({})"),
+            "field 'c_b' is missing; allowed: a number in [0, reachable] mol/L");
   EXPECT_EQ(actionError(RouteKind::Setpoint, R"({"c_b": 1, "cb": 2})"), "field 'cb' is unknown; allowed: c_b");
   EXPECT_EQ(actionError(RouteKind::Disturbance, R"({"c_af": 101})"),
             "field 'c_af' = 101 is out of range; allowed: [0, 100] mol/L");
@@ -274,7 +278,8 @@ TEST(HmiApi, ListenAddress) {
 
 TEST(HmiTrend, WindowAfterAndRestart) {
   Trend t(10.0, 1000);
-  for (uint64_t k = 1; k <= 30; ++k) t.add({k, static_cast<int64_t>(k) * 1000000000, 0.0, 0, 1.0 + static_cast<double>(k), 10, 1, 0.5, 0, "pid"});
+  for (uint64_t k = 1; k <= 30; ++k)
+    t.add({k, static_cast<int64_t>(k) * 1000000000, 0.0, 0, 1.0 + static_cast<double>(k), 10, 1, 0.5, 0, "pid"});
   EXPECT_EQ(t.size(), 11U);  // 20 s .. 30 s: the span is 10 s
   EXPECT_EQ(t.window(5.0)["seq"].size(), 6U);
   EXPECT_DOUBLE_EQ(t.window(5.0)["c_b"].back().get<double>(), 31.0);
@@ -300,7 +305,6 @@ TEST(HmiTrend, LongWindowsAreThinnedKeepingTheNewestAndModeChanges) {
   EXPECT_NE(std::find(seq.begin(), seq.end(), 5001), seq.end());
   EXPECT_NE(std::find(seq.begin(), seq.end(), 5002), seq.end());
 }
-
 
 TEST(HmiHistory, DecimatorKeepsEvenlySpacedSamplesInBoundedMemory) {
   EvenDecimator d(10);
@@ -340,7 +344,8 @@ namespace hist = cstr::historian;
 
 /// A historian file with `n` measurements of loop R1 (1 per 10 ms from t0) and 3 of loop R2.
 std::string recordFile(int n, int64_t t0) {
-  const auto path = (std::filesystem::temp_directory_path() / ("cstr-hmi-history-" + std::to_string(getpid()) + ".db")).string();
+  const auto path =
+      (std::filesystem::temp_directory_path() / ("cstr-hmi-history-" + std::to_string(getpid()) + ".db")).string();
   std::filesystem::remove(path);
   hist::StoreOptions o;
   o.path = path;
@@ -349,9 +354,23 @@ std::string recordFile(int n, int64_t t0) {
   auto add = [&](const std::string& loop, int k) {
     const int64_t t = t0 + int64_t{k} * 10'000'000;
     store.row(hist::Table::Measurement)
-        .i(store.session()).i(t).i(t).i(writer).i(k).t(loop)
-        .i(k).r(0.01 * k / 60.0).i(t).r(2.0 + k * 1e-4).r(1.0 + k * 1e-3).r(10.0).r(1.1)
-        .r(0.5 + k * 1e-5).t(k < 100 ? "" : "pid").i(k).t(k < 100 ? "STARTING" : "NORMAL")
+        .i(store.session())
+        .i(t)
+        .i(t)
+        .i(writer)
+        .i(k)
+        .t(loop)
+        .i(k)
+        .r(0.01 * k / 60.0)
+        .i(t)
+        .r(2.0 + k * 1e-4)
+        .r(1.0 + k * 1e-3)
+        .r(10.0)
+        .r(1.1)
+        .r(0.5 + k * 1e-5)
+        .t(k < 100 ? "" : "pid")
+        .i(k)
+        .t(k < 100 ? "STARTING" : "NORMAL")
         .finish();
   };
   for (int k = 1; k <= n; ++k) add("R1", k);

@@ -87,7 +87,8 @@ class ServiceFixture : public ::testing::Test {
     domain_ = uniqueDomain();
   }
   /// --domain <this test's> --log-level <level> (none if empty), then extra.
-  [[nodiscard]] std::vector<std::string> args(std::vector<std::string> extra, const std::string& log_level = "info") const;
+  [[nodiscard]] std::vector<std::string> args(std::vector<std::string> extra,
+                                              const std::string& log_level = "info") const;
   /// --domain <domain>, then extra (another domain: a replay target, a second plant).
   [[nodiscard]] static std::vector<std::string> on(int domain, std::vector<std::string> extra);
   [[nodiscard]] std::string d() const { return std::to_string(domain_); }

@@ -16,7 +16,8 @@ namespace cstr::test {
 
 class Probe {
  public:
-  explicit Probe(int domain, const std::string& name = "probe") : Probe(dds::ParticipantOptions{domain, name, "", ""}) {}
+  explicit Probe(int domain, const std::string& name = "probe")
+      : Probe(dds::ParticipantOptions{domain, name, "", ""}) {}
   /// With security: options naming an identity allowed to read every topic (the historian's).
   explicit Probe(const dds::ParticipantOptions& options)
       : participant_(options),

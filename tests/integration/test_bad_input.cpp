@@ -65,7 +65,7 @@ TEST_F(BadInput, RogueCommandsOfEveryKindAreRefusedAndCounted) {
   // cstr::dds::Participant's type support (KeyGuard) writes loop ids of any length, as any other
   // DDS implementation could.
   CommandWriter rogue(probe.participant(), cstr::dds::topic::kCommand, "command_writer",
-                            [](auto& q) { q.ownership_strength().value = 5000; });
+                      [](auto& q) { q.ownership_strength().value = 5000; });
   ASSERT_TRUE(rogue.waitForMatched(1, 10000ms));
   std::string who = "rogue";
   auto send = [&](const std::string& loop, double u, uint64_t answers) {
@@ -84,7 +84,7 @@ TEST_F(BadInput, RogueCommandsOfEveryKindAreRefusedAndCounted) {
     std::this_thread::sleep_for(2ms);  // pacing below the plant's reader depth, not a synchronisation
   };
   const std::string long_id(5000, 'L');  // beyond the generated types' 255-character bound
-  std::map<std::string, Tally> tally;  // event code -> what we sent
+  std::map<std::string, Tally> tally;    // event code -> what we sent
   const uint64_t now_seq = last().seq();
   const size_t events_before = probe.events().size();
   const size_t samples_before = probe.measurements().size();
@@ -127,12 +127,11 @@ TEST_F(BadInput, RogueCommandsOfEveryKindAreRefusedAndCounted) {
   }
   // The plant reports each kind at most once a second with the count since its last report.
   const size_t events_mark = probe.eventCount();
-  for (const auto& [code, value, answers, id] :
-       {std::tuple<std::string, double, uint64_t, std::string>{"command.refused.not-finite", std::nan(""), now_seq,
-                                                               "rogue"},
-        {"command.refused.out-of-range", 50.0, now_seq, "rogue"},
-        {"command.refused.stale", 1.0, 0, "rogue"},
-        {"command.refused.bad-source", 1.0, now_seq, "bad id"}}) {
+  for (const auto& [code, value, answers, id] : {std::tuple<std::string, double, uint64_t, std::string>{
+                                                     "command.refused.not-finite", std::nan(""), now_seq, "rogue"},
+                                                 {"command.refused.out-of-range", 50.0, now_seq, "rogue"},
+                                                 {"command.refused.stale", 1.0, 0, "rogue"},
+                                                 {"command.refused.bad-source", 1.0, now_seq, "bad id"}}) {
     auto& t = tally[code];
     t.flush = probe.sendUntilReported(code, events_mark, [&] {
       who = id;
@@ -168,18 +167,19 @@ TEST_F(BadInput, RogueCommandsOfEveryKindAreRefusedAndCounted) {
 
   // Phase 2: an unpaced burst of NaN; the reader's history (KEEP_LAST 10) may drop some before
   // the gate, which refuses the rest: none is applied either way.
-  const uint64_t before_burst = counts.count("command.refused.not-finite") ? counts.at("command.refused.not-finite") : 0;
+  const uint64_t before_burst =
+      counts.count("command.refused.not-finite") ? counts.at("command.refused.not-finite") : 0;
   constexpr int kBurst = 2000;
   for (int i = 0; i < kBurst; ++i) send("R1", std::nan(""), now_seq);
-  const uint64_t burst_flush =
-      probe.sendUntilReported("command.refused.not-finite", probe.eventCount(), [&] { send("R1", std::nan(""), now_seq); });
+  const uint64_t burst_flush = probe.sendUntilReported("command.refused.not-finite", probe.eventCount(),
+                                                       [&] { send("R1", std::nan(""), now_seq); });
   ASSERT_GT(burst_flush, 0u);
   const uint64_t burst_refused = reported().first["command.refused.not-finite"] - before_burst - burst_flush;
 
   // The rogue stops; its liveliness lapses and the genuine controller owns the loop again.
   const int64_t t_quiet = cstr::dds::wallNowNs();
-  ASSERT_TRUE(cstr::test::waitFor([&] { return last().applied_controller() == "pid" && last().wall_time_ns() > t_quiet; },
-                                  10s))
+  ASSERT_TRUE(
+      cstr::test::waitFor([&] { return last().applied_controller() == "pid" && last().wall_time_ns() > t_quiet; }, 10s))
       << plant.log();
 
   std::printf("rogue command writer (strength 5000 > every controller):\n");
@@ -450,11 +450,8 @@ TEST_F(BadInput, HostileQosFilesAndSecurityDirectories) {
   const std::string d = std::to_string(domain_);
   std::vector<Case> cases;
   const std::vector<std::pair<std::string, std::vector<std::string>>> services = {
-      {"cstr-plant", {}},
-      {"cstr-controller", {"--id", "pid", "--algorithm", "pid"}},
-      {"cstr-supervisor", {}},
-      {"cstrctl", {"status"}},
-      {"cstr-historian", {"record", "--db", f.dir + "/rec.db"}},
+      {"cstr-plant", {}},      {"cstr-controller", {"--id", "pid", "--algorithm", "pid"}}, {"cstr-supervisor", {}},
+      {"cstrctl", {"status"}}, {"cstr-historian", {"record", "--db", f.dir + "/rec.db"}},
   };
   for (const auto& [exe, base] : services) {
     auto with = [&](std::vector<std::string> extra) {
@@ -476,20 +473,21 @@ TEST_F(BadInput, HostileQosFilesAndSecurityDirectories) {
   }
   // The historian's own inputs: a file that is not its database (exit 1: a bad database file),
   // a bad time window or rate on a good one.
-  cases.push_back({"cstr-historian", {"export", "--db", f.db_garbage, "--topic", "measurement", "--csv", "-"},
-                   f.db_garbage, 1});
+  cases.push_back(
+      {"cstr-historian", {"export", "--db", f.db_garbage, "--topic", "measurement", "--csv", "-"}, f.db_garbage, 1});
   cases.push_back({"cstr-historian", {"verify", "--db", f.db_garbage}, f.db_garbage, 1});
   cases.push_back({"cstr-historian", {"replay", "--db", f.db_garbage, "--domain", d}, f.db_garbage, 1});
-  cases.push_back(
-      {"cstr-historian", {"export", "--db", db, "--topic", "measurement", "--from", "yesterday", "--csv", "-"}, "yesterday"});
+  cases.push_back({"cstr-historian",
+                   {"export", "--db", db, "--topic", "measurement", "--from", "yesterday", "--csv", "-"},
+                   "yesterday"});
   cases.push_back({"cstr-historian", {"export", "--db", db, "--topic", "nosuchtopic", "--csv", "-"}, "nosuchtopic"});
   cases.push_back({"cstr-historian", {"replay", "--db", db, "--domain", d, "--rate", "fast"}, "rate"});
   cases.push_back({"cstr-historian", {"replay", "--db", db, "--domain", d, "--topic", "gap"}, "gap"});
   runCases(cases, "hostile QoS files, security directories and databases:");
   // The same garbage through the environment instead of --qos (children inherit it).
   setenv("FASTRTPS_DEFAULT_PROFILES_FILE", f.garbage.c_str(), 1);
-  runCases({{"cstr-plant", {"--domain", d}, "qos file"}, {"cstr-controller", {"--id", "pid", "--algorithm", "pid",
-                                                                               "--domain", d}, "qos file"}},
+  runCases({{"cstr-plant", {"--domain", d}, "qos file"},
+            {"cstr-controller", {"--id", "pid", "--algorithm", "pid", "--domain", d}, "qos file"}},
            "FASTRTPS_DEFAULT_PROFILES_FILE=<garbage>:");
   unsetenv("FASTRTPS_DEFAULT_PROFILES_FILE");
   // The security files exist but are garbage: the participant cannot be created; the error says

@@ -33,8 +33,8 @@ TEST_F(ControlLoop, LockStepReproducesInProcessSimulation) {
   Probe probe(domain_);
   Process controller("cstr-controller", args({"--id", "pid", "--algorithm", "pid", "--priority", "10"}));
   // Two measurement readers: the controller and this test's probe (the whole run takes ~0.1 s).
-  Process plant("cstr-plant", args({"--lockstep", "--lockstep-timeout", "60", "--lockstep-readers", "2",
-                                      "--setpoint", "1.2", "--duration", "3"}));
+  Process plant("cstr-plant", args({"--lockstep", "--lockstep-timeout", "60", "--lockstep-readers", "2", "--setpoint",
+                                    "1.2", "--duration", "3"}));
   ASSERT_TRUE(cstr::test::waitFor([&] { return probe.measurements().size() >= 301; }, 90s)) << plant.log();
   EXPECT_EQ(plant.wait(20s), 0) << plant.log();
 
@@ -152,8 +152,7 @@ TEST_F(ControlLoop, ActiveControllerKilledStandbyTakesOverByOwnership) {
   // From kill -9 to the first sample integrated under the standby's command.
   const double takeover_ms = static_cast<double>(ms[first_hybrid].wall_time_ns() - killed_ns) / 1e6;
   const double bump = ms[first_hybrid].u_applied() - ms[first_hybrid - 1].u_applied();
-  std::printf("failover: %.1f ms from kill -9 to the first sample under hybrid, bump %.6f 1/min\n", takeover_ms,
-              bump);
+  std::printf("failover: %.1f ms from kill -9 to the first sample under hybrid, bump %.6f 1/min\n", takeover_ms, bump);
   // Target 3 periods (30 ms); on a loaded 2-core CI machine allow 20 periods.
   EXPECT_LT(takeover_ms, 200.0);
   // No bump beyond the fail-safe hold: the standby continued from the input in force.

@@ -60,9 +60,10 @@ std::string readFile(const fs::path& p) {
 // One line per fault for the soak report (docs/reliability.md is written from these).
 void report(const std::string& kind, int cycle, double takeover_ms, double bump, size_t failsafe_samples,
             long probe_missing, long historian_missing) {
-  std::printf("fault %-22s #%-3d take-over %8.1f ms  bump %+.6f 1/min  fail-safe samples %zu  missing: probe %ld, "
-              "historian %ld\n",
-              kind.c_str(), cycle, takeover_ms, bump, failsafe_samples, probe_missing, historian_missing);
+  std::printf(
+      "fault %-22s #%-3d take-over %8.1f ms  bump %+.6f 1/min  fail-safe samples %zu  missing: probe %ld, "
+      "historian %ld\n",
+      kind.c_str(), cycle, takeover_ms, bump, failsafe_samples, probe_missing, historian_missing);
   if (const char* path = std::getenv("CSTR_FAULT_REPORT"); path && *path) {
     // The kind is quoted: network kinds carry commas ("best-effort, deadline 3 periods").
     std::string quoted = "\"";
@@ -172,7 +173,7 @@ struct HistorianAccount {
   long in_outage = 0;
   long lost_while_running = 0;
   long silent = 0;
-  long around_controller_faults = 0;  // of the last two: within a controller fault's window
+  long around_controller_faults = 0;     // of the last two: within a controller fault's window
   std::vector<uint64_t> silent_samples;  // the first 10
 };
 HistorianAccount accountForMissingSamples(const std::vector<cstr::msg::Measurement>& seen,
@@ -391,11 +392,12 @@ TEST_F(Faults, KillAndRestartEveryServiceDuringALiveRun) {
     size_t outages = 0;
     for (const auto& g : gaps)
       if (g.kind == "outage")
-        report("historian.missing", static_cast<int>(++outages), 0.0, 0.0, 0, 0, static_cast<long>(g.last - g.first + 1));
-    std::printf("historian: %zu samples recorded, %ld missing in its %zu recorded outages (%d kills), %ld lost while "
-                "it ran, %ld lost silently, %ld of those around controller faults\n",
-                seqs.size(), a.in_outage, outages, cycle_h, a.lost_while_running, a.silent,
-                a.around_controller_faults);
+        report("historian.missing", static_cast<int>(++outages), 0.0, 0.0, 0, 0,
+               static_cast<long>(g.last - g.first + 1));
+    std::printf(
+        "historian: %zu samples recorded, %ld missing in its %zu recorded outages (%d kills), %ld lost while "
+        "it ran, %ld lost silently, %ld of those around controller faults\n",
+        seqs.size(), a.in_outage, outages, cycle_h, a.lost_while_running, a.silent, a.around_controller_faults);
     EXPECT_EQ(a.lost_while_running, 0) << "samples lost in the historian while it was running";
     EXPECT_EQ(a.silent, 0) << "samples missing in the historian with no gap recorded";
     EXPECT_LE(outages, static_cast<size_t>(cycle_h)) << "an outage the kills do not explain";
@@ -544,15 +546,17 @@ auto inNamespace(const std::string& netns, F f) -> decltype(f()) {
 class LinkImpairment {
  public:
   explicit LinkImpairment(NetnsPair& net) : net_(net) {
-    const bool routed =
-        NetnsPair::ns(net.plant, "ip tuntap add dev tq mode tun") && NetnsPair::ns(net.ctrl, "ip tuntap add dev tq mode tun") &&
-        NetnsPair::ns(net.plant, "ip link set tq up") && NetnsPair::ns(net.ctrl, "ip link set tq up") &&
-        NetnsPair::ns(net.plant, "sysctl -qw net.ipv4.ip_forward=1 net.ipv4.conf.all.rp_filter=0 "
-                                 "net.ipv4.conf.tq.rp_filter=0 net.ipv4.conf.tq.accept_local=1") &&
-        NetnsPair::ns(net.ctrl, "sysctl -qw net.ipv4.ip_forward=1 net.ipv4.conf.all.rp_filter=0 "
-                                "net.ipv4.conf.tq.rp_filter=0 net.ipv4.conf.tq.accept_local=1") &&
-        NetnsPair::ns(net.plant, "ip rule add iif tq lookup 100") && NetnsPair::ns(net.ctrl, "ip rule add iif tq lookup 100") &&
-        routes();
+    const bool routed = NetnsPair::ns(net.plant, "ip tuntap add dev tq mode tun") &&
+                        NetnsPair::ns(net.ctrl, "ip tuntap add dev tq mode tun") &&
+                        NetnsPair::ns(net.plant, "ip link set tq up") && NetnsPair::ns(net.ctrl, "ip link set tq up") &&
+                        NetnsPair::ns(net.plant,
+                                      "sysctl -qw net.ipv4.ip_forward=1 net.ipv4.conf.all.rp_filter=0 "
+                                      "net.ipv4.conf.tq.rp_filter=0 net.ipv4.conf.tq.accept_local=1") &&
+                        NetnsPair::ns(net.ctrl,
+                                      "sysctl -qw net.ipv4.ip_forward=1 net.ipv4.conf.all.rp_filter=0 "
+                                      "net.ipv4.conf.tq.rp_filter=0 net.ipv4.conf.tq.accept_local=1") &&
+                        NetnsPair::ns(net.plant, "ip rule add iif tq lookup 100") &&
+                        NetnsPair::ns(net.ctrl, "ip rule add iif tq lookup 100") && routes();
     if (!routed) {
       error_ = "could not set up the TUN detour (ip tuntap / ip rule / sysctl)";
       return;
@@ -738,16 +742,19 @@ TEST_F(NetFaults, CutLinkFailSafeWithinDeadlineAndBumplessRecovery) {
     // The last command that got through: where applied_command_seq stopped advancing.
     size_t last_cmd = enter - 1;
     while (last_cmd > from && ms[last_cmd - 1].applied_command_seq() == ms[enter - 1].applied_command_seq()) --last_cmd;
-    const double after_last_command_ms = static_cast<double>(ms[enter].wall_time_ns() - ms[last_cmd].wall_time_ns()) / 1e6;
+    const double after_last_command_ms =
+        static_cast<double>(ms[enter].wall_time_ns() - ms[last_cmd].wall_time_ns()) / 1e6;
     const double to_resume_ms = static_cast<double>(ms[exit].wall_time_ns() - t_up) / 1e6;
     const double bump = ms[exit].u_applied() - ms[exit - 1].u_applied();
     // Held input while cut.
-    for (size_t i = enter; i < exit; ++i) EXPECT_EQ(ms[i].u_applied(), ms[enter].u_applied()) << "sample " << ms[i].seq();
-    std::printf("link cut %lld ms: fail-safe %.1f ms after the last command got through (deadline 30 ms), %.1f ms "
-                "after `ip link set down` was started; control back %.1f ms after the link, bump %+.6f 1/min, %zu "
-                "samples held\n",
-                static_cast<long long>(cut_for.count()), after_last_command_ms, to_failsafe_ms, to_resume_ms, bump,
-                exit - enter);
+    for (size_t i = enter; i < exit; ++i)
+      EXPECT_EQ(ms[i].u_applied(), ms[enter].u_applied()) << "sample " << ms[i].seq();
+    std::printf(
+        "link cut %lld ms: fail-safe %.1f ms after the last command got through (deadline 30 ms), %.1f ms "
+        "after `ip link set down` was started; control back %.1f ms after the link, bump %+.6f 1/min, %zu "
+        "samples held\n",
+        static_cast<long long>(cut_for.count()), after_last_command_ms, to_failsafe_ms, to_resume_ms, bump,
+        exit - enter);
     report("net.cut(" + std::to_string(cut_for.count()) + "ms)", cycle, after_last_command_ms, bump, exit - enter, 0,
            -1);
     // Deadline 3 periods (30 ms), noticed on the next tick (10 ms); a loaded 2-core machine adds
@@ -773,8 +780,8 @@ struct ImpairmentOutcome {
   size_t failsafe = 0;
   size_t episodes = 0;
   size_t owner_lost = 0;
-  double worst_bump = 0.0;    // the largest |u(k) - u(k-1)| at a resume
-  double old_share = 0.0;     // the share of applied answers at least two samples old
+  double worst_bump = 0.0;          // the largest |u(k) - u(k-1)| at a resume
+  double old_share = 0.0;           // the share of applied answers at least two samples old
   double u_min = 0.0, u_max = 0.0;  // the applied input's range [1/min]
   double u_variation = 0.0;         // sum of |u(k) - u(k-1)| [1/min]: how much the input moved
 };
@@ -832,12 +839,13 @@ std::vector<ImpairmentOutcome> runImpaired(NetnsPair& net, LinkImpairment& link,
     const long dropped = after.dropped - before.dropped;
     std::string ages;
     for (const auto& [k, v] : age) ages += " " + std::to_string(k) + ":" + std::to_string(v);
-    std::printf("[%s] %s: %ld packets, %ld dropped (%.1f %%); fail-safe %zu of 750 samples in %zu episode(s), worst "
-                "resume bump %.6f; D in [%.3f, %.3f] moving %.3f 1/min in all; "
-                "age of the applied command in samples (age:count)%s\n",
-                label.c_str(), c.name, packets, dropped,
-                packets ? 100.0 * static_cast<double>(dropped) / static_cast<double>(packets) : 0.0, o.failsafe,
-                o.episodes, o.worst_bump, o.u_min, o.u_max, o.u_variation, ages.c_str());
+    std::printf(
+        "[%s] %s: %ld packets, %ld dropped (%.1f %%); fail-safe %zu of 750 samples in %zu episode(s), worst "
+        "resume bump %.6f; D in [%.3f, %.3f] moving %.3f 1/min in all; "
+        "age of the applied command in samples (age:count)%s\n",
+        label.c_str(), c.name, packets, dropped,
+        packets ? 100.0 * static_cast<double>(dropped) / static_cast<double>(packets) : 0.0, o.failsafe, o.episodes,
+        o.worst_bump, o.u_min, o.u_max, o.u_variation, ages.c_str());
     report("net." + label + "(" + c.name + ")", cycle, 0.0, o.worst_bump, o.failsafe, 0, -1);
     EXPECT_EQ(o.owner_lost, 0u) << c.name << ": another writer or none was applied outside fail-safe";
     EXPECT_LT(o.worst_bump, 0.05) << c.name << ": resume step";
@@ -854,7 +862,8 @@ std::vector<ImpairmentOutcome> runImpaired(NetnsPair& net, LinkImpairment& link,
 // sample reliably.
 std::string bestEffortControlQos() {
   std::string x = readFile(std::string(CSTR_SOURCE_DIR) + "/deploy/qos/cstr_qos.xml");
-  for (const char* profile : {"<data_reader profile_name=\"command_reader\">", "<data_reader profile_name=\"measurement_reader\">"}) {
+  for (const char* profile :
+       {"<data_reader profile_name=\"command_reader\">", "<data_reader profile_name=\"measurement_reader\">"}) {
     const auto at = x.find(profile);
     if (at == std::string::npos) return "";
     const auto rel = x.find("<reliability><kind>RELIABLE</kind></reliability>", at);
@@ -880,8 +889,8 @@ TEST_F(NetFaults, DelayAndLossWithTheDeployedQos) {
                                          {"loss 5 % plant->controller", 0ms, 0.05, 0.0},
                                          {"loss 5 % controller->plant", 0ms, 0.0, 0.05},
                                          {"delay 5 ms + loss 2 % each way", 5ms, 0.02, 0.02}};
-  const auto o = runImpaired(net, link, udp({"--setpoint", "1.15"}), udp(kControllers.at("pid")), domain_, cases,
-                             "reliable");
+  const auto o =
+      runImpaired(net, link, udp({"--setpoint", "1.15"}), udp(kControllers.at("pid")), domain_, cases, "reliable");
   ASSERT_EQ(o.size(), cases.size());
   EXPECT_LE(o[0].failsafe, 15u) << "a constant delay must not make the plant hold";
   // Proof that the delay was in force: 20 ms of round trip make the answers two samples old or

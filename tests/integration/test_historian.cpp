@@ -43,7 +43,8 @@ namespace {
 class Sql {
  public:
   explicit Sql(const std::string& path, bool writable = false) {
-    const int rc = sqlite3_open_v2(path.c_str(), &db_, writable ? SQLITE_OPEN_READWRITE : SQLITE_OPEN_READONLY, nullptr);
+    const int rc =
+        sqlite3_open_v2(path.c_str(), &db_, writable ? SQLITE_OPEN_READWRITE : SQLITE_OPEN_READONLY, nullptr);
     if (rc != SQLITE_OK) {
       // sqlite3_open_v2 allocates the handle even when it fails (the tests poll until the
       // historian has created the file): close it, or every failed poll leaks one.
@@ -175,7 +176,8 @@ class Historian : public cstr::test::ServiceFixture {
     Process historian("cstr-historian", record({"--db", db, "--commit-ms", "100"}));
     ASSERT_TRUE(cstr::test::waitFor([&] { return countRows(db, "session") >= 1; }, 20s)) << historian.log();
     std::optional<Process> controller;
-    if (controllerAvailable()) controller.emplace("cstr-controller", on(domain_, {"--id", "pid", "--algorithm", "pid"}));
+    if (controllerAvailable())
+      controller.emplace("cstr-controller", on(domain_, {"--id", "pid", "--algorithm", "pid"}));
     Process plant("cstr-plant", on(domain_, {"--duration", std::to_string(minutes)}));
     ASSERT_EQ(plant.wait(std::chrono::milliseconds(static_cast<int>(minutes * 1000) + 30000)), 0) << plant.log();
     // The plant's last sample is committed within the commit latency bound.
@@ -250,9 +252,9 @@ TEST(HistorianCore, CanonicalFormIsStableAndFollowsSqliteTypes) {
   ASSERT_EQ(std::vector<uint8_t>(a.bytes().begin(), a.bytes().end()),
             std::vector<uint8_t>(b.bytes().begin(), b.bytes().end()));
   // Length-prefixed table name, big-endian rid, typed values (docs/historian.md).
-  const std::vector<uint8_t> expected{11, 'm', 'e', 'a', 's', 'u', 'r', 'e', 'm', 'e', 'n', 't', 0, 0, 0, 0, 0, 0, 0,
-                                      7, 'I', 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 'R', 0, 0, 0, 0,
-                                      0, 0, 0, 0, 'N', 'T', 0, 0, 0, 2, 'R', '1'};
+  const std::vector<uint8_t> expected{11, 'm', 'e', 'a', 's', 'u',  'r',  'e',  'm',  'e',  'n',  't',  0,    0,   0, 0,
+                                      0,  0,   0,   7,   'I', 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 'R', 0, 0,
+                                      0,  0,   0,   0,   0,   0,    'N',  'T',  0,    0,    0,    2,    'R',  '1'};
   EXPECT_EQ(std::vector<uint8_t>(a.bytes().begin(), a.bytes().end()), expected);
   h::HashChain chain(h::HashChain::genesis("test"));
   const h::Digest first = chain.append(a.bytes());
@@ -304,8 +306,8 @@ static void reexecuteADelayedLoop(cstr::Algorithm algorithm) {
     m.applied_controller = applied_by;
     m.mode = applied_by.empty() ? "STARTING" : "NORMAL";
     loop.measurements.push_back(m);
-    const cstr::Answer a = session.onSample(cstr::Sample{m.seq, t, m.setpoint, m.c_b, m.c_a, m.u_applied,
-                                                         applied_seq, applied_by, m.mode == "NORMAL"});
+    const cstr::Answer a = session.onSample(
+        cstr::Sample{m.seq, t, m.setpoint, m.c_b, m.c_a, m.u_applied, applied_seq, applied_by, m.mode == "NORMAL"});
     ASSERT_TRUE(a.command) << "sample " << k;
     h::CommandRow c;
     c.rid = ++rid;
@@ -350,9 +352,7 @@ TEST(HistorianCore, ReexecutionExplainsADelayedLoopExactly) { reexecuteADelayedL
 
 // cascade-smc answers C_A as well as C_B: re-execution feeds the recorded C_A, so its commands
 // are explained exactly too (docs/sliding-mode-design.md, section 0).
-TEST(HistorianCore, ReexecutionExplainsACascadeSmcLoopExactly) {
-  reexecuteADelayedLoop(cstr::Algorithm::CascadeSmc);
-}
+TEST(HistorianCore, ReexecutionExplainsACascadeSmcLoopExactly) { reexecuteADelayedLoop(cstr::Algorithm::CascadeSmc); }
 
 TEST(HistorianCore, StoreChainsEveryRowAndVerifyAcceptsIt) {
   const std::string db = cstr::test::tempDir() + "/store.db";
@@ -395,7 +395,7 @@ TEST_F(Historian, KillNineMidRunThenRestartKeepsTheDatabaseAndReportsTheGapExact
   cstr::dds::Participant me(cstr::dds::ParticipantOptions{domain_, "test", "", ""});
   MeasurementSub truth(me, cstr::dds::topic::kMeasurement, "measurement_reader", kNoDeadline);
   cstr::dds::Writer<cstr::msg::Setpoint, cstr::msg::SetpointPubSubType> setpoints(me, cstr::dds::topic::kSetpoint,
-                                                                                 "state_writer");
+                                                                                  "state_writer");
   auto first = std::make_unique<Process>("cstr-historian", record({"--db", db, "--commit-ms", "50"}));
   ASSERT_TRUE(cstr::test::waitFor([&] { return countRows(db, "session") >= 1; }, 20s)) << first->log();
   std::optional<Process> controller;
@@ -433,14 +433,16 @@ TEST_F(Historian, KillNineMidRunThenRestartKeepsTheDatabaseAndReportsTheGapExact
   // No sample lost while the historian ran; every gap is an outage (the kill) or a join.
   EXPECT_EQ(s.integer("SELECT count(*) FROM gap WHERE kind IN ('loss', 'not_owner')"), 0);
   // The plant's measurements: exactly one outage gap, and it is exactly the missing seqs.
-  const auto gaps = s.rows("SELECT g.first_missing, g.last_missing, g.kind FROM gap g JOIN writer w ON w.rid = g.writer "
-                           "WHERE g.topic = 'cstr/measurement' AND g.basis = 'dds' ORDER BY g.rid");
+  const auto gaps = s.rows(
+      "SELECT g.first_missing, g.last_missing, g.kind FROM gap g JOIN writer w ON w.rid = g.writer "
+      "WHERE g.topic = 'cstr/measurement' AND g.basis = 'dds' ORDER BY g.rid");
   std::vector<std::pair<uint64_t, uint64_t>> outages;
   std::vector<std::pair<uint64_t, uint64_t>> joins;
   for (const auto& g : gaps) (g[2] == "outage" ? outages : joins).emplace_back(std::stoull(g[0]), std::stoull(g[1]));
   ASSERT_EQ(outages.size(), 1u) << "gaps: " << gaps.size();
   std::vector<uint64_t> seqs;
-  for (const auto& r : s.rows("SELECT seq FROM measurement WHERE loop_id = 'R1' ORDER BY rid")) seqs.push_back(std::stoull(r[0]));
+  for (const auto& r : s.rows("SELECT seq FROM measurement WHERE loop_id = 'R1' ORDER BY rid"))
+    seqs.push_back(std::stoull(r[0]));
   ASSERT_GE(seqs.size(), 500u);
   std::vector<uint64_t> missing;
   for (std::size_t i = 1; i < seqs.size(); ++i) {
@@ -526,10 +528,12 @@ TEST_F(RecordedRun, VerifyNamesAlteredDeletedAndInsertedRows) {
   }
   {  // inserted row, taking the record id of an existing event row
     const std::string db = copyOf("inserted.db");
-    Sql(db, true).exec("INSERT INTO measurement SELECT " + std::to_string(event_rid) +
-                       ", session, recv_ns, src_ns, writer, dds_seq, loop_id, seq, model_time, wall_ns, c_a, c_b + 0.5, "
-                       "c_af, setpoint, u_applied, applied_controller, applied_command_seq, mode, hash FROM measurement "
-                       "WHERE rid = " + std::to_string(mid));
+    Sql(db, true).exec(
+        "INSERT INTO measurement SELECT " + std::to_string(event_rid) +
+        ", session, recv_ns, src_ns, writer, dds_seq, loop_id, seq, model_time, wall_ns, c_a, c_b + 0.5, "
+        "c_af, setpoint, u_applied, applied_controller, applied_command_seq, mode, hash FROM measurement "
+        "WHERE rid = " +
+        std::to_string(mid));
     const auto r = historian({"verify", "--db", db, "--json"});
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_EQ(first(r), std::make_tuple(std::string("inserted"), event_rid, std::string("measurement"))) << r.output;
@@ -537,10 +541,12 @@ TEST_F(RecordedRun, VerifyNamesAlteredDeletedAndInsertedRows) {
   {  // inserted row appended with a fresh record id
     const std::string db = copyOf("appended.db");
     Sql w(db, true);
-    w.exec("INSERT INTO measurement (session, recv_ns, src_ns, writer, dds_seq, loop_id, seq, model_time, wall_ns, c_a, "
-           "c_b, c_af, setpoint, u_applied, applied_controller, applied_command_seq, mode, hash) SELECT session, recv_ns, "
-           "src_ns, writer, dds_seq, loop_id, seq, model_time, wall_ns, c_a, c_b, c_af, setpoint, u_applied, "
-           "applied_controller, applied_command_seq, mode, hash FROM measurement WHERE rid = " + std::to_string(mid));
+    w.exec(
+        "INSERT INTO measurement (session, recv_ns, src_ns, writer, dds_seq, loop_id, seq, model_time, wall_ns, c_a, "
+        "c_b, c_af, setpoint, u_applied, applied_controller, applied_command_seq, mode, hash) SELECT session, recv_ns, "
+        "src_ns, writer, dds_seq, loop_id, seq, model_time, wall_ns, c_a, c_b, c_af, setpoint, u_applied, "
+        "applied_controller, applied_command_seq, mode, hash FROM measurement WHERE rid = " +
+        std::to_string(mid));
     const int64_t added = w.integer("SELECT max(rid) FROM measurement");
     const auto r = historian({"verify", "--db", db, "--json"});
     EXPECT_EQ(r.exit_code, 1);
@@ -559,7 +565,8 @@ TEST_F(RecordedRun, VerifyNamesAlteredDeletedAndInsertedRows) {
 TEST_F(RecordedRun, ExportWritesTheWindowAsCsvAndNeverOverwrites) {
   const std::string csv = path("m.csv");
   fs::remove(csv);
-  const auto r = historian({"export", "--db", db_, "--topic", "measurement", "--from", "+0.5", "--to", "+1.5", "--csv", csv});
+  const auto r =
+      historian({"export", "--db", db_, "--topic", "measurement", "--from", "+0.5", "--to", "+1.5", "--csv", csv});
   ASSERT_EQ(r.exit_code, 0) << r.error;
   std::ifstream f(csv);
   std::string header;
@@ -574,8 +581,9 @@ TEST_F(RecordedRun, ExportWritesTheWindowAsCsvAndNeverOverwrites) {
                         "disturbance", "event", "request", "reply"})
     firsts += std::string(firsts.empty() ? "" : " UNION ALL ") + "SELECT min(src_ns) AS m FROM " + t;
   const int64_t t0 = s.integer("SELECT min(m) FROM (" + firsts + ")");
-  const int64_t expected = s.integer("SELECT count(*) FROM measurement WHERE src_ns >= " + std::to_string(t0 + 500000000) +
-                                     " AND src_ns <= " + std::to_string(t0 + 1500000000));
+  const int64_t expected =
+      s.integer("SELECT count(*) FROM measurement WHERE src_ns >= " + std::to_string(t0 + 500000000) +
+                " AND src_ns <= " + std::to_string(t0 + 1500000000));
   EXPECT_EQ(lines, expected);
   EXPECT_GT(lines, 50);
   const auto again = historian({"export", "--db", db_, "--topic", "measurement", "--csv", csv});
@@ -597,7 +605,8 @@ nlohmann::json mcapExpectation(const std::string& db, int64_t from, int64_t to, 
                                  " AND recv_ns <= " + std::to_string(b)))
       seek[std::string(t.topic)] = n;
   }
-  return {{"counts", counts}, {"seek", {{"start_ns", std::to_string(a)}, {"end_ns", std::to_string(b)}, {"counts", seek}}}};
+  return {{"counts", counts},
+          {"seek", {{"start_ns", std::to_string(a)}, {"end_ns", std::to_string(b)}, {"counts", seek}}}};
 }
 
 TEST_F(RecordedRun, ExportMcapIsReadByAnIndependentReaderWithEveryTopicCountAndSeek) {
@@ -621,8 +630,9 @@ TEST_F(RecordedRun, ExportMcapIsReadByAnIndependentReaderWithEveryTopicCountAndS
     EXPECT_EQ(out["per_topic"], expected["counts"]) << r.output;
     // node from PATH (the harness runs only our own executables); paths without quotes inside.
     const std::string log = path("node.log");
-    const int rc = std::system(("timeout 120 node '" + checker + "/check_mcap.mjs' '" + mcap + "' '" + exp + "' > '" +
-                                log + "' 2>&1").c_str());
+    const int rc = std::system(
+        ("timeout 120 node '" + checker + "/check_mcap.mjs' '" + mcap + "' '" + exp + "' > '" + log + "' 2>&1")
+            .c_str());
     EXPECT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 0) << slurp(log);
     EXPECT_NE(slurp(log).find("mcap ok"), std::string::npos) << slurp(log);
   };
@@ -671,20 +681,20 @@ TEST_F(RecordedRun, ExportMcapRefusesAnAlteredDatabaseUnlessUnverified) {
 TEST_F(RecordedRun, ReplayRepublishesTheExactValuesAtTheRequestedRate) {
   const int replay_domain = cstr::test::uniqueDomain();
   // Refused on the recorded domain, with a clear reason.
-  const auto refused =
-      historian({"replay", "--db", db_, "--domain", std::to_string(recorded_domain_), "--probe", "0"});
+  const auto refused = historian({"replay", "--db", db_, "--domain", std::to_string(recorded_domain_), "--probe", "0"});
   EXPECT_EQ(refused.exit_code, 2);
   EXPECT_NE(refused.error.find("recorded"), std::string::npos) << refused.error;
 
   Sql s(db_);
-  const auto recorded = s.rows("SELECT seq, model_time, c_a, c_b, c_af, setpoint, u_applied, applied_controller, mode, "
-                               "src_ns FROM measurement WHERE loop_id = 'R1' ORDER BY src_ns, rid");
+  const auto recorded = s.rows(
+      "SELECT seq, model_time, c_a, c_b, c_af, setpoint, u_applied, applied_controller, mode, "
+      "src_ns FROM measurement WHERE loop_id = 'R1' ORDER BY src_ns, rid");
   ASSERT_GT(recorded.size(), 200u);
   auto check = [&](const std::string& rate, double factor) {
     cstr::dds::Participant me(cstr::dds::ParticipantOptions{replay_domain, "watcher", "", ""});
     MeasurementSub watcher(me, cstr::dds::topic::kMeasurement, "measurement_reader", kNoDeadline);
-    const auto r = historian({"replay", "--db", db_, "--domain", std::to_string(replay_domain), "--rate", rate, "--topic",
-                              "measurement", "--loop", "R1", "--wait-readers", "1", "--probe", "0.5"});
+    const auto r = historian({"replay", "--db", db_, "--domain", std::to_string(replay_domain), "--rate", rate,
+                              "--topic", "measurement", "--loop", "R1", "--wait-readers", "1", "--probe", "0.5"});
     ASSERT_EQ(r.exit_code, 0) << r.error;
     ASSERT_TRUE(cstr::test::waitFor([&] { return watcher.poll().size() >= recorded.size(); }, 10s));
     const auto& got = watcher.poll();
@@ -733,7 +743,7 @@ TEST_F(Historian, AuditMetricsEqualCommonsAndReexecutionFlagsAnAlteredCommand) {
   cstr::dds::Participant me(cstr::dds::ParticipantOptions{domain_, "test", "", ""});
   MeasurementSub truth(me, cstr::dds::topic::kMeasurement, "measurement_reader", kNoDeadline);
   cstr::dds::Writer<cstr::msg::Setpoint, cstr::msg::SetpointPubSubType> setpoints(me, cstr::dds::topic::kSetpoint,
-                                                                                 "state_writer");
+                                                                                  "state_writer");
   {
     Process rec("cstr-historian", record({"--db", db, "--commit-ms", "100"}));
     ASSERT_TRUE(cstr::test::waitFor([&] { return countRows(db, "session") >= 1; }, 20s)) << rec.log();
@@ -774,9 +784,9 @@ TEST_F(Historian, AuditMetricsEqualCommonsAndReexecutionFlagsAnAlteredCommand) {
   ASSERT_NE(step, nullptr) << j["loops"]["R1"]["segments"].dump();
   EXPECT_EQ((*step)["metrics_kind"], "step");
   Sql s(db);
-  const std::string where = " FROM measurement WHERE loop_id = 'R1' AND rid >= " +
-                            std::to_string((*step)["first_rid"].get<int64_t>()) + " AND rid <= " +
-                            std::to_string((*step)["last_rid"].get<int64_t>()) + " ORDER BY rid";
+  const std::string where =
+      " FROM measurement WHERE loop_id = 'R1' AND rid >= " + std::to_string((*step)["first_rid"].get<int64_t>()) +
+      " AND rid <= " + std::to_string((*step)["last_rid"].get<int64_t>()) + " ORDER BY rid";
   const auto t = s.reals("SELECT model_time" + where);
   const auto y = s.reals("SELECT c_b" + where);
   const auto r = s.reals("SELECT setpoint" + where);
@@ -862,29 +872,88 @@ TEST_F(Historian, AuditOfAFlappingRecordPutsTheVerdictFirstGroupsRepeatsAndLeave
     uint64_t sup_dds = 0, ev_dds = 0, ev_seq = 0;
     auto ns = [&](uint64_t k) { return t0 + static_cast<int64_t>(k) * 10'000'000; };  // 10 ms a sample
     auto event = [&](uint64_t k, const char* sev, const char* code, const char* source) {
-      store.row(h::Table::Event).i(store.session()).i(ns(k)).i(ns(k)).i(ev).u(++ev_dds).t("R1").t(source).u(++ev_seq)
-          .i(ns(k)).r(0.01 * static_cast<double>(k)).u(k).t(sev).t(code).t("test").r(0.0).finish();
+      store.row(h::Table::Event)
+          .i(store.session())
+          .i(ns(k))
+          .i(ns(k))
+          .i(ev)
+          .u(++ev_dds)
+          .t("R1")
+          .t(source)
+          .u(++ev_seq)
+          .i(ns(k))
+          .r(0.01 * static_cast<double>(k))
+          .u(k)
+          .t(sev)
+          .t(code)
+          .t("test")
+          .r(0.0)
+          .finish();
     };
     for (uint64_t k = 0; k < kSamples; ++k) {
       const bool failsafe = k >= 300 && k < 300 + 10 * kEpisodes && k % 10 < 3;
       const std::string who = failsafe ? "" : k >= 800 ? "hybrid" : "pid";
       if (k == 100)
-        store.row(h::Table::Setpoint).i(store.session()).i(ns(k)).i(ns(k)).i(sup).u(++sup_dds).t("R1").r(1.2)
-            .t("operator").u(7).finish();
+        store.row(h::Table::Setpoint)
+            .i(store.session())
+            .i(ns(k))
+            .i(ns(k))
+            .i(sup)
+            .u(++sup_dds)
+            .t("R1")
+            .r(1.2)
+            .t("operator")
+            .u(7)
+            .finish();
       if (k == 799)
-        store.row(h::Table::ActiveController).i(store.session()).i(ns(k)).i(ns(k)).i(sup).u(++sup_dds).t("R1")
-            .t("hybrid").u(2).t("operator").t("swap").i(ns(k)).finish();
+        store.row(h::Table::ActiveController)
+            .i(store.session())
+            .i(ns(k))
+            .i(ns(k))
+            .i(sup)
+            .u(++sup_dds)
+            .t("R1")
+            .t("hybrid")
+            .u(2)
+            .t("operator")
+            .t("swap")
+            .i(ns(k))
+            .finish();
       if (k == 900)
-        store.row(h::Table::Disturbance).i(store.session()).i(ns(k)).i(ns(k)).i(sup).u(++sup_dds).t("R1").r(11.0)
-            .t("operator").u(8).finish();
+        store.row(h::Table::Disturbance)
+            .i(store.session())
+            .i(ns(k))
+            .i(ns(k))
+            .i(sup)
+            .u(++sup_dds)
+            .t("R1")
+            .r(11.0)
+            .t("operator")
+            .u(8)
+            .finish();
       if (failsafe && k % 10 == 0) {
         event(k, "WARNING", "failsafe.enter", "plant");
         event(k, "ALARM", "plant.failsafe", "supervisor");
       }
       const double t = 0.01 * static_cast<double>(k);
-      store.row(h::Table::Measurement).i(store.session()).i(ns(k)).i(ns(k)).i(plant).u(k + 1).t("R1").u(k).r(t)
-          .i(ns(k)).r(2.0).r(k > 100 ? 1.117 + 0.083 * (1.0 - std::exp(-(t - 1.0))) : 1.117)
-          .r(k > 900 ? 11.0 : 10.0).r(k > 100 ? 1.2 : 1.117).r(0.714).t(who).u(k).t(failsafe ? "FAILSAFE" : "NORMAL")
+      store.row(h::Table::Measurement)
+          .i(store.session())
+          .i(ns(k))
+          .i(ns(k))
+          .i(plant)
+          .u(k + 1)
+          .t("R1")
+          .u(k)
+          .r(t)
+          .i(ns(k))
+          .r(2.0)
+          .r(k > 100 ? 1.117 + 0.083 * (1.0 - std::exp(-(t - 1.0))) : 1.117)
+          .r(k > 900 ? 11.0 : 10.0)
+          .r(k > 100 ? 1.2 : 1.117)
+          .r(0.714)
+          .t(who)
+          .u(k)
+          .t(failsafe ? "FAILSAFE" : "NORMAL")
           .finish();
     }
     store.close("test");
@@ -919,20 +988,22 @@ TEST_F(Historian, AuditOfAFlappingRecordPutsTheVerdictFirstGroupsRepeatsAndLeave
   std::string first_page;
   for (std::size_t i = 0; i < lines.size() && i < 60; ++i) first_page += lines[i] + "\n";
   EXPECT_EQ(lines.at(0), "# Historian audit: PASS");
-  for (const char* must : {"cstr-historian ", "Command: `", " audit --db ", "## Verdict", "**PASS**", "| hash chain | intact",
-                           "| completeness | 0 sample(s) lost", "| re-execution |", "## Who was in charge",
-                           "| fail-safe | 40 period(s), 120 sample(s)"})
+  for (const char* must : {"cstr-historian ", "Command: `", " audit --db ", "## Verdict", "**PASS**",
+                           "| hash chain | intact", "| completeness | 0 sample(s) lost", "| re-execution |",
+                           "## Who was in charge", "| fail-safe | 40 period(s), 120 sample(s)"})
     EXPECT_NE(first_page.find(must), std::string::npos) << "not on the first page: " << must << "\n" << first_page;
   // Who was in charge: pid (with the 40 interruptions inside), then hybrid by the swap.
   EXPECT_NE(first_page.find("**pid** | in charge at the start of the record | 40 period(s), 120 sample(s)"),
-            std::string::npos) << first_page;
+            std::string::npos)
+      << first_page;
   EXPECT_NE(first_page.find("**hybrid** | swap, epoch 2, requested by 'operator' (swap)"), std::string::npos)
       << first_page;
   // The flapping, grouped: one line per kind of repeated entry, the requests still one each.
   const std::string md = slurp(out + "/audit.md");
-  for (const std::string must : {"ALARM plant.failsafe from 'supervisor' \u00d740 between",
-                                 "WARNING failsafe.enter from 'plant' \u00d740 between", "fail-safe period \u00d740 between",
-                                 "'pid' applied again (control resumed after fail-safe) \u00d740 between"})
+  for (const std::string must :
+       {"ALARM plant.failsafe from 'supervisor' \u00d740 between",
+        "WARNING failsafe.enter from 'plant' \u00d740 between", "fail-safe period \u00d740 between",
+        "'pid' applied again (control resumed after fail-safe) \u00d740 between"})
     EXPECT_NE(md.find(must), std::string::npos) << must << "\n" << md;
   EXPECT_NE(md.find("setpoint 1.2 mol/L requested by 'operator'"), std::string::npos);
   // The segments of the flapping are one row too; the swap to the hybrid keeps its own.
@@ -951,8 +1022,8 @@ TEST_F(Historian, AuditOfAFlappingRecordPutsTheVerdictFirstGroupsRepeatsAndLeave
 TEST_F(Historian, RotationBySizeKeepsOneChainAndRetentionBoundsTheSegments) {
   const std::string db = path("rot.db");
   {
-    Process rec("cstr-historian", record({"--db", db, "--commit-ms", "50", "--rotate-size", "0.07",
-                                               "--retain-segments", "2"}));
+    Process rec("cstr-historian",
+                record({"--db", db, "--commit-ms", "50", "--rotate-size", "0.07", "--retain-segments", "2"}));
     ASSERT_TRUE(cstr::test::waitFor([&] { return countRows(db, "session") >= 1; }, 20s)) << rec.log();
     // Ten loops: 1000 samples/s, so a 70 kB segment fills in well under a second.
     Process plant("cstr-plant", on(domain_, {"--duration", "5", "--loops", "10"}));
@@ -1023,8 +1094,11 @@ TEST_F(Historian, MissingCorruptOrForeignFilesAreRefusedAndLeftUntouched) {
     std::string file;
     std::string message;
   };
-  const std::vector<Case> cases{{corrupt, "corrupt"},   {foreign, "another application"}, {text, "not an SQLite database"},
-                                {empty, "empty file"}, {newer, "newer"}};
+  const std::vector<Case> cases{{corrupt, "corrupt"},
+                                {foreign, "another application"},
+                                {text, "not an SQLite database"},
+                                {empty, "empty file"},
+                                {newer, "newer"}};
   for (const auto& c : cases) {
     const std::string before = slurp(c.file);
     std::vector<std::vector<std::string>> commands{
@@ -1045,7 +1119,8 @@ TEST_F(Historian, MissingCorruptOrForeignFilesAreRefusedAndLeftUntouched) {
   const auto missing = historian({"verify", "--db", path("nope.db")});
   EXPECT_EQ(missing.exit_code, 2);
   EXPECT_NE(missing.error.find("nope.db"), std::string::npos) << missing.error;
-  const auto nodir = historian({"record", "--db", path("no/such/dir.db"), "--domain", std::to_string(domain_), "--seconds", "1"});
+  const auto nodir =
+      historian({"record", "--db", path("no/such/dir.db"), "--domain", std::to_string(domain_), "--seconds", "1"});
   EXPECT_NE(nodir.exit_code, 0);
   EXPECT_NE(nodir.error.find("does not exist"), std::string::npos) << nodir.error;
   EXPECT_FALSE(fs::exists(path("no")));

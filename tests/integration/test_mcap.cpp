@@ -68,8 +68,8 @@ Written writeSample(int n, uint64_t chunk_bytes) {
   const auto a = w.addChannel(s, "cstr/measurement", "json", {{"table", "measurement"}});
   const auto b = w.addChannel(s, "cstr/command", "json");
   for (int i = 0; i < n; ++i)
-    w.write(i % 2 ? b : a, static_cast<uint32_t>(i), 1000 + 10 * static_cast<uint64_t>(i), 900 + 10 * static_cast<uint64_t>(i),
-            R"({"i":)" + std::to_string(i) + "}");
+    w.write(i % 2 ? b : a, static_cast<uint32_t>(i), 1000 + 10 * static_cast<uint64_t>(i),
+            900 + 10 * static_cast<uint64_t>(i), R"({"i":)" + std::to_string(i) + "}");
   w.finish();
   return {out.str(), w.statistics()};
 }
@@ -97,7 +97,8 @@ TEST(HistorianCore, McapFileHasEveryIndexAndOffsetRight) {
   const auto summary_start = f.le<uint64_t>();
   const auto summary_offset_start = f.le<uint64_t>();
   const auto summary_crc = f.le<uint32_t>();
-  EXPECT_EQ(summary_crc, h::crc32(std::string_view(file).substr(summary_start, footer_at + 1 + 8 + 16 - summary_start)));
+  EXPECT_EQ(summary_crc,
+            h::crc32(std::string_view(file).substr(summary_start, footer_at + 1 + 8 + 16 - summary_start)));
   EXPECT_EQ(recordAt(file, summary_start - 13).op, 0x0F) << "data end right before the summary";
 
   // Summary offsets: each names a group of records of its opcode, and together they tile the summary.

@@ -52,11 +52,11 @@ std::string readFile(const fs::path& p) {
 // expects (identity_ca.pem, NAME_cert.pem, NAME_key.pem, permissions_ca.pem, governance.smime,
 // NAME_permissions.smime).
 struct Pki {
-  fs::path genuine;      // plant, pid, hybrid, supervisor, historian (the test's observer), imc-pid (a
-                         // controller the supervisor never names: the insider), mallory (identity only)
-  fs::path foreign;      // "pid": certificate of a foreign identity CA + pid's genuine permissions
-  fs::path self_signed;  // "mallory": genuine identity; permissions and governance signed by mallory,
-                         // trusted through permissions_ca.pem = the identity CA (the one-CA setup)
+  fs::path genuine;             // plant, pid, hybrid, supervisor, historian (the test's observer), imc-pid (a
+                                // controller the supervisor never names: the insider), mallory (identity only)
+  fs::path foreign;             // "pid": certificate of a foreign identity CA + pid's genuine permissions
+  fs::path self_signed;         // "mallory": genuine identity; permissions and governance signed by mallory,
+                                // trusted through permissions_ca.pem = the identity CA (the one-CA setup)
   fs::path self_signed_strict;  // the same, but with the genuine permissions CA
   std::string error;
 };
@@ -70,7 +70,8 @@ Pki makePki() {
   // Every domain the harness hands out (20..219) is a live domain here.
   const std::string env = "CSTR_LIVE_DOMAINS=0-230 CSTR_REPLAY_DOMAINS=231-232 ";
   p.genuine = base / "genuine";
-  if (shell(env + script + " " + p.genuine.string() + " plant pid hybrid supervisor historian controller:imc-pid identity:mallory > " +
+  if (shell(env + script + " " + p.genuine.string() +
+            " plant pid hybrid supervisor historian controller:imc-pid identity:mallory > " +
             (base / "make_certs.log").string() + " 2>&1") != 0) {
     p.error = "make_certs.sh failed: " + readFile(base / "make_certs.log");
     return p;
@@ -97,9 +98,9 @@ Pki makePki() {
   for (const char* f : {"identity_ca.pem", "mallory_cert.pem", "mallory_key.pem"})
     copyFile(p.genuine / f, p.self_signed / f);
   copyFile(p.genuine / "identity_ca.pem", p.self_signed / "permissions_ca.pem");
-  FILE* pipe = popen(("openssl x509 -in " + (p.genuine / "mallory_cert.pem").string() +
-                      " -noout -subject -nameopt RFC2253").c_str(),
-                     "r");
+  FILE* pipe = popen(
+      ("openssl x509 -in " + (p.genuine / "mallory_cert.pem").string() + " -noout -subject -nameopt RFC2253").c_str(),
+      "r");
   char line[512] = {};
   if (pipe == nullptr || std::fgets(line, sizeof line, pipe) == nullptr) {
     p.error = "openssl x509 -subject failed";
@@ -129,7 +130,8 @@ Pki makePki() {
   }
   p.self_signed_strict = base / "self-signed-strict";
   fs::create_directories(p.self_signed_strict);
-  for (const auto& e : fs::directory_iterator(p.self_signed)) copyFile(e.path(), p.self_signed_strict / e.path().filename());
+  for (const auto& e : fs::directory_iterator(p.self_signed))
+    copyFile(e.path(), p.self_signed_strict / e.path().filename());
   copyFile(p.genuine / "permissions_ca.pem", p.self_signed_strict / "permissions_ca.pem");
   return p;
 }
@@ -279,10 +281,11 @@ AttackResult attack(const cstr::dds::ParticipantOptions& o, Observer& observer, 
   r.setpoint_writer_matched = setpoints ? setpoints->status().matched.load() : 0;
   std::string refused;
   for (const auto& e : r.refused_locally) refused += " " + e;
-  std::printf("%s: reader matched %d, command writer matched %d, setpoint writer matched %d, %zu measurements read, "
-              "%zu commands written; refused by its own access control:%s\n",
-              who.c_str(), r.reader_matched, r.command_writer_matched, r.setpoint_writer_matched, r.measurements_read,
-              r.commands_written, refused.empty() ? " none" : refused.c_str());
+  std::printf(
+      "%s: reader matched %d, command writer matched %d, setpoint writer matched %d, %zu measurements read, "
+      "%zu commands written; refused by its own access control:%s\n",
+      who.c_str(), r.reader_matched, r.command_writer_matched, r.setpoint_writer_matched, r.measurements_read,
+      r.commands_written, refused.empty() ? " none" : refused.c_str());
   return r;
 }
 
@@ -519,24 +522,24 @@ void expectNotSeized(const InsiderRun& r, const std::string& alarm_code, const s
 }  // namespace
 
 TEST_F(Security, InsiderWithAGenuineControllerCertificateCannotSeizeTheLoop) {
-  const auto r = runInsider(observerOptions(), {domain_, "imc-pid", "", pki().genuine.string()},
-                            args({"--setpoint", "1.15"}), args({"--id", "pid", "--algorithm", "pid", "--priority", "10"}),
-                            args({}), "imc-pid");
+  const auto r =
+      runInsider(observerOptions(), {domain_, "imc-pid", "", pki().genuine.string()}, args({"--setpoint", "1.15"}),
+                 args({"--id", "pid", "--algorithm", "pid", "--priority", "10"}), args({}), "imc-pid");
   expectNotSeized(r, "command.refused.strength-above-entitlement",
                   {"CN=imc-pid", "as 'imc-pid'", "strength 5000", "epoch 1 (naming 'pid')"});
 }
 
 TEST_F(Security, InsiderCannotSeizeAnUnsecuredLoop) {
-  const auto r = runInsider(observerOptions(false), {domain_, "imc-pid", "", ""}, args({"--setpoint", "1.15"}, false),
-                            args({"--id", "pid", "--algorithm", "pid", "--priority", "10"}, false), args({}, false),
-                            "imc-pid");
+  const auto r =
+      runInsider(observerOptions(false), {domain_, "imc-pid", "", ""}, args({"--setpoint", "1.15"}, false),
+                 args({"--id", "pid", "--algorithm", "pid", "--priority", "10"}, false), args({}, false), "imc-pid");
   expectNotSeized(r, "command.refused.strength-above-entitlement", {"as 'imc-pid'", "strength 5000"});
 }
 
 TEST_F(Security, InsiderSpeakingAsTheNamedControllerIsRefusedByItsCertificate) {
   // imc-pid's genuine certificate, commands that say they are pid's.
-  const auto r = runInsider(observerOptions(), {domain_, "imc-pid", "", pki().genuine.string()},
-                            args({"--setpoint", "1.15"}), args({"--id", "pid", "--algorithm", "pid", "--priority", "10"}),
-                            args({}), "pid");
+  const auto r =
+      runInsider(observerOptions(), {domain_, "imc-pid", "", pki().genuine.string()}, args({"--setpoint", "1.15"}),
+                 args({"--id", "pid", "--algorithm", "pid", "--priority", "10"}), args({}), "pid");
   expectNotSeized(r, "command.refused.impersonation", {"CN=imc-pid", "as 'pid'", "does not name that controller"});
 }

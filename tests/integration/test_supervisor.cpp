@@ -190,7 +190,9 @@ class SupervisorTest : public ServiceFixture {
     return Process("cstr-controller",
                    args({"--id", id, "--algorithm", algorithm, "--priority", std::to_string(priority)}, "warn"));
   }
-  Process startSupervisor(std::vector<std::string> extra = {}) { return Process("cstr-supervisor", args(std::move(extra))); }
+  Process startSupervisor(std::vector<std::string> extra = {}) {
+    return Process("cstr-supervisor", args(std::move(extra)));
+  }
 
   RunResult ctl(std::vector<std::string> a) { return run("cstrctl", on(domain_, std::move(a)), 30s); }
   /// cstrctl --json ...: the parsed reply, or null if cstrctl printed no JSON.
@@ -373,7 +375,8 @@ TEST_F(SupervisorTest, SupervisorAnswersHostileRequestsAsBadRequests) {
   const auto long_wait = ask(rq::setpoint(1.0), 700000);
   ASSERT_TRUE(long_wait.has_value());
   EXPECT_EQ(long_wait->code(), cstr::msg::REPLY_BAD_REQUEST) << long_wait->message();
-  EXPECT_NE(long_wait->message().find("timeout_ms = 700000 is out of range"), std::string::npos) << long_wait->message();
+  EXPECT_NE(long_wait->message().find("timeout_ms = 700000 is out of range"), std::string::npos)
+      << long_wait->message();
   // Well-formed but out of range: the supervisor refuses it itself (code 1), naming the range, for
   // clients that do not check first.
   const auto far = ask(rq::disturb(250.0));

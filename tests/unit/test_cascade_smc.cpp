@@ -45,7 +45,7 @@ TEST(CascadeSmc, SurfaceOnCaHasRelativeDegreeOneWhereThePapersHasZero) {
   const double dsigma_dot_dd = (up.ca - dn.ca) / (2 * h);
   const double ds_dd = -(up.cb - dn.cb) / (2 * h);
   EXPECT_NEAR(dsigma_dot_dd, p.caf_s - x.ca, 1e-7);  // 7: relative degree one
-  EXPECT_NEAR(ds_dd, x.cb, 1e-7);                   // 1.117: relative degree zero
+  EXPECT_NEAR(ds_dd, x.cb, 1e-7);                    // 1.117: relative degree zero
 }
 
 TEST(CascadeSmc, EquivalentControlHoldsTheSurface) {

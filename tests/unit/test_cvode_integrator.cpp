@@ -25,7 +25,8 @@ TEST(CvodeIntegrator, ExponentialDecayToRequestedTolerance) {
     o.rtol = 1e-8;
     o.atol = 1e-14;
     o.stiff = stiff;
-    CvodeIntegrator ode(1, [k](double, const double* y, double* ydot) { ydot[0] = -k * y[0]; }, {}, o);
+    CvodeIntegrator ode(
+        1, [k](double, const double* y, double* ydot) { ydot[0] = -k * y[0]; }, {}, o);
     const double y0 = 2.0;
     ode.reset(0.0, &y0);
     for (double t = 0.5; t <= 5.0 + 1e-12; t += 0.5) {
@@ -120,7 +121,8 @@ TEST(CvodeIntegrator, RefusesBadConstruction) {
 TEST(CvodeIntegrator, ErrorNamesTheFailingCall) {
   CvodeOptions o;
   o.max_steps = 1;
-  CvodeIntegrator ode(1, [](double t, const double*, double* ydot) { ydot[0] = std::sin(50.0 * t); }, {}, o);
+  CvodeIntegrator ode(
+      1, [](double t, const double*, double* ydot) { ydot[0] = std::sin(50.0 * t); }, {}, o);
   const double y0 = 0.0;
   ode.reset(0.0, &y0);
   double y = 0.0;

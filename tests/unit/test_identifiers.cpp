@@ -28,7 +28,8 @@ TEST(Identifiers, IdsAreLettersDigitsDashUnderscoreUpTo32) {
   EXPECT_TRUE(cstr::validIdentifier(std::string(32, 'a')));
   EXPECT_FALSE(cstr::validIdentifier(std::string(33, 'a')));
   EXPECT_FALSE(cstr::validIdentifier(""));
-  for (const char* id : {"a.b", "../x", "a b", "a/b", "a\nb", "ü", "a;b"}) EXPECT_FALSE(cstr::validIdentifier(id)) << id;
+  for (const char* id : {"a.b", "../x", "a b", "a/b", "a\nb", "ü", "a;b"})
+    EXPECT_FALSE(cstr::validIdentifier(id)) << id;
 }
 
 TEST(Identifiers, CodesAreDottedUpTo64) {
@@ -71,11 +72,10 @@ TEST(Identifiers, ParseNumberTakesTheWholeText) {
 TEST(Identifiers, FiniteNumberErrorsNameFieldValueAndRange) {
   EXPECT_DOUBLE_EQ(cstr::parseFiniteNumber("--caf", "10", {0.0, 100.0, "mol/L", ""}), 10.0);
   EXPECT_DOUBLE_EQ(cstr::parseFiniteNumber("--caf", "100", {0.0, 100.0, "mol/L", ""}), 100.0);
-  EXPECT_EQ(errorOf("--caf", "250", {0.0, 100.0, "mol/L", ""}),
-            "--caf = 250 mol/L is out of range; allowed: [0, 100]");
-  EXPECT_EQ(errorOf("setpoint VALUE", "-0.2",
-                    {0.0, std::numeric_limits<double>::infinity(), "mol/L", "(and reachable)"}),
-            "setpoint VALUE = -0.2 mol/L is out of range; allowed: >= 0 (and reachable)");
+  EXPECT_EQ(errorOf("--caf", "250", {0.0, 100.0, "mol/L", ""}), "--caf = 250 mol/L is out of range; allowed: [0, 100]");
+  EXPECT_EQ(
+      errorOf("setpoint VALUE", "-0.2", {0.0, std::numeric_limits<double>::infinity(), "mol/L", "(and reachable)"}),
+      "setpoint VALUE = -0.2 mol/L is out of range; allowed: >= 0 (and reachable)");
   EXPECT_EQ(errorOf("tune kp", "abc"), "tune kp = 'abc' is not a number; allowed: a finite number");
   EXPECT_EQ(errorOf("tune kp", "nan"), "tune kp = 'nan' is not a finite number; allowed: a finite number");
   EXPECT_EQ(errorOf("tune kp", "-inf"), "tune kp = '-inf' is not a finite number; allowed: a finite number");

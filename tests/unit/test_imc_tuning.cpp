@@ -112,9 +112,9 @@ TEST(UltimateCycle, RefusesAPlantWithoutRhpZero) {
 TEST(ZieglerNichols, ClassicRuleFromTheUltimateCycle) {
   const UltimateCycle u{4.0, 2.0};
   const PidGains g = zieglerNicholsPid(u);
-  EXPECT_NEAR(g.kp, 2.4, 1e-12);          // 0.6 Ku
-  EXPECT_NEAR(g.ki, 2.4 / 1.0, 1e-12);    // tau_I = Pu / 2
-  EXPECT_NEAR(g.kd, 2.4 * 0.25, 1e-12);   // tau_D = Pu / 8
+  EXPECT_NEAR(g.kp, 2.4, 1e-12);         // 0.6 Ku
+  EXPECT_NEAR(g.ki, 2.4 / 1.0, 1e-12);   // tau_I = Pu / 2
+  EXPECT_NEAR(g.kd, 2.4 * 0.25, 1e-12);  // tau_D = Pu / 8
 }
 
 TEST(ZieglerNichols, PaperGainsAreNotAZieglerNicholsRule) {

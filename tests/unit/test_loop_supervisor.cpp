@@ -50,7 +50,7 @@ struct Loop {
   double t = 0.0;
   uint64_t seq = 0;
   std::map<std::string, ControllerReport> reporting;  // controllers whose statuses keep coming
-  std::string applied;                               // whom the plant applies
+  std::string applied;                                // whom the plant applies
   PlantMode mode = PlantMode::Starting;
   bool plant_publishes = false;
   std::string refusal_text;
@@ -139,8 +139,9 @@ TEST(LoopSupervisor, StartUpWaitsForTheSettleTimeThenPutsTheHighestPriorityInCha
   ASSERT_TRUE(l.sup.decided());
   ASSERT_EQ(events(a, "supervisor.recovered").size(), 1U);
   const auto recovered = events(a, "supervisor.recovered")[0];
-  EXPECT_EQ(recovered.text.rfind("no active controller; setpoint 0.9 mol/L and C_Af 10 mol/L from the plant at sample ", 0),
-            0U)
+  EXPECT_EQ(
+      recovered.text.rfind("no active controller; setpoint 0.9 mol/L and C_Af 10 mol/L from the plant at sample ", 0),
+      0U)
       << recovered.text;
   EXPECT_NE(recovered.text.find("controllers: hybrid (standby, alive), pid (standby, alive); 3 event(s)"),
             std::string::npos)
@@ -183,7 +184,8 @@ TEST(LoopSupervisor, InitialControllerIsPutInChargeOverPriorityAndWaitedFor) {
   ASSERT_EQ(e.size(), 1U);
   EXPECT_EQ(e[0].controller, "pid");
   EXPECT_EQ(e[0].epoch, 1U);
-  EXPECT_EQ(events(a, "controller.selected")[0].text, "'pid' put in charge at start-up (epoch 1, --initial-controller)");
+  EXPECT_EQ(events(a, "controller.selected")[0].text,
+            "'pid' put in charge at start-up (epoch 1, --initial-controller)");
 }
 
 TEST(LoopSupervisor, AControllerBuiltToFailIsNeverChosenAndAnActiveOneInFaultRaisesActiveFault) {
@@ -238,8 +240,8 @@ TEST(LoopSupervisor, FailoverConfirmsTheStandbyThePlantAlreadyAppliesWithANewEpo
   const auto f = events(a, "failover");
   ASSERT_EQ(f.size(), 1U);
   EXPECT_EQ(f[0].severity, EventSeverity::Alarm);
-  EXPECT_EQ(f[0].text, "active controller 'hybrid' lost; 'pid' took over at sample " + std::to_string(took_over) +
-                           "; epoch 2");
+  EXPECT_EQ(f[0].text,
+            "active controller 'hybrid' lost; 'pid' took over at sample " + std::to_string(took_over) + "; epoch 2");
   EXPECT_DOUBLE_EQ(f[0].value, 2.0);
   EXPECT_EQ(f[0].sample, took_over);
   // Over at once, but it stands until an operator acknowledges it, saying what happened.
@@ -276,8 +278,9 @@ TEST(LoopSupervisor, ActiveDeadAndNoStandbyAppliedWithinTheGraceTheSupervisorPic
   EXPECT_EQ(e[0].reason, "failover");
   const auto f = events(a, "failover");
   ASSERT_EQ(f.size(), 1U);
-  EXPECT_EQ(f[0].text, "active controller 'hybrid' lost; 'pid' chosen as the strongest alive standby (the plant had "
-                       "not moved to it); epoch 2");
+  EXPECT_EQ(f[0].text,
+            "active controller 'hybrid' lost; 'pid' chosen as the strongest alive standby (the plant had "
+            "not moved to it); epoch 2");
   EXPECT_EQ(f[0].sample, l.seq);
 }
 
@@ -313,8 +316,7 @@ TEST(LoopSupervisor, EpochsNeverGoBelowTheHighestSeen) {
   const auto adopted = l.sup.onAnnouncement(EpochDecision{"hybrid", 9, "peer", "swap", {}});
   ASSERT_TRUE(adopted);
   EXPECT_EQ(adopted->code, "active.adopted");
-  EXPECT_EQ(adopted->text,
-            "epoch 9 from 'peer' names 'hybrid' (swap); another supervisor is deciding for this loop");
+  EXPECT_EQ(adopted->text, "epoch 9 from 'peer' names 'hybrid' (swap); another supervisor is deciding for this loop");
   EXPECT_EQ(l.sup.active(), "hybrid");
   EXPECT_EQ(l.sup.epoch(), 9U);
   // And a failover after it counts on from there.
@@ -346,8 +348,8 @@ TEST(LoopSupervisor, AfterARestartTheControllerThePlantAppliesIsResumedUnderItsE
   EXPECT_EQ(e[0].reason, "recovered");
   const auto r = events(a, "supervisor.recovered");
   ASSERT_EQ(r.size(), 1U);
-  EXPECT_EQ(r[0].text.rfind("active 'pid' epoch 7 from its status (role active, applied by the plant); setpoint 0.9", 0),
-            0U)
+  EXPECT_EQ(
+      r[0].text.rfind("active 'pid' epoch 7 from its status (role active, applied by the plant); setpoint 0.9", 0), 0U)
       << r[0].text;
   EXPECT_EQ(r[0].value, 7.0);
   ASSERT_FALSE(a.empty());

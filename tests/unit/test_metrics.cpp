@@ -35,13 +35,13 @@ TEST(StepMetrics, FirstOrderResponse) {
   const double tau = 0.8;
   const Sampled s = sample([tau](double t) { return 1.0 - std::exp(-t / tau); }, 40.0 * tau, 1e-3);
   const StepMetrics m = metricsOf(s);
-  EXPECT_NEAR(m.rise_time, tau * std::log(9.0), 1e-3);        // t90 - t10 = tau (ln 10 - ln 10/9)
-  EXPECT_NEAR(m.settling_time, tau * std::log(50.0), 1e-3);   // |e| = 0.02 at tau ln 50
+  EXPECT_NEAR(m.rise_time, tau * std::log(9.0), 1e-3);       // t90 - t10 = tau (ln 10 - ln 10/9)
+  EXPECT_NEAR(m.settling_time, tau * std::log(50.0), 1e-3);  // |e| = 0.02 at tau ln 50
   EXPECT_DOUBLE_EQ(m.overshoot_pct, 0.0);
   EXPECT_DOUBLE_EQ(m.undershoot_pct, 0.0);
-  EXPECT_NEAR(m.iae, tau, 1e-6);                 // int exp(-t/tau)
-  EXPECT_NEAR(m.ise, tau / 2.0, 1e-6);           // int exp(-2t/tau)
-  EXPECT_NEAR(m.itae, tau * tau, 1e-6);          // int t exp(-t/tau)
+  EXPECT_NEAR(m.iae, tau, 1e-6);         // int exp(-t/tau)
+  EXPECT_NEAR(m.ise, tau / 2.0, 1e-6);   // int exp(-2t/tau)
+  EXPECT_NEAR(m.itae, tau * tau, 1e-6);  // int t exp(-t/tau)
   // No overshoot, so no peak: not the end of the window, nor the first sample at 1.0 in doubles.
   EXPECT_TRUE(std::isnan(m.peak_time)) << m.peak_time;
 }
@@ -148,8 +148,8 @@ TEST(StepMetrics, RefusesMalformedInput) {
 TEST(DisturbanceMetrics, PeakDeviationAndRecovery) {
   // Regulatory response at r = 2: e = 0.3 t exp(1 - t) peaks at t - t0 = 1 with 0.3 (15 % of r).
   const double t0 = 1.0;
-  Sampled s = sample([&](double t) { return t < t0 ? 2.0 : 2.0 - 0.3 * (t - t0) * std::exp(1.0 - (t - t0)); }, 30.0,
-                     1e-3, 2.0);
+  Sampled s =
+      sample([&](double t) { return t < t0 ? 2.0 : 2.0 - 0.3 * (t - t0) * std::exp(1.0 - (t - t0)); }, 30.0, 1e-3, 2.0);
   const StepMetrics m = disturbanceMetrics(s.t, s.y, s.r, s.u, t0);
   EXPECT_TRUE(std::isnan(m.rise_time));
   EXPECT_NEAR(m.overshoot_pct, 15.0, 1e-4);

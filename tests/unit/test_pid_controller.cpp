@@ -179,8 +179,7 @@ TEST(Pid, TrackFollowsTheAppliedInputWhileMeasurementMoves) {
   const double y_prev2 = 1.0 + 0.1 * std::sin(0.02 * 498);
   // u = u_applied + Kp (e - e_prev) + Ki e dt + (D - D_prev): the derivative term changes by its
   // second difference only, because the tracked integrator already holds D_prev.
-  const double expected_jump =
-      -kp * (y - y_prev) + ki * (r - y) * dt - kd * ((y - y_prev) - (y_prev - y_prev2)) / dt;
+  const double expected_jump = -kp * (y - y_prev) + ki * (r - y) * dt - kd * ((y - y_prev) - (y_prev - y_prev2)) / dt;
   EXPECT_NEAR(pid.update(r, y, dt), 0.6 + expected_jump, 1e-9);
   EXPECT_LT(std::abs(expected_jump), 0.01);  // small against u ~ 0.6
 }
@@ -253,7 +252,7 @@ TEST(Pid, SetParameterRefusesAndLeavesParametersUnchanged) {
   EXPECT_THROW(pid.setParameter("kd", -0.1), ParameterError);
   EXPECT_THROW(pid.setParameter("ki", std::nan("")), ParameterError);
   EXPECT_THROW(pid.setParameter("u_max", -10.0), ParameterError);  // below u_min
-  EXPECT_THROW(pid.setParameter("u_min", 5.0), ParameterError);     // not below u_max
+  EXPECT_THROW(pid.setParameter("u_min", 5.0), ParameterError);    // not below u_max
   EXPECT_EQ(pid.parameters(), before);
   EXPECT_DOUBLE_EQ(pid.update(1.2, 1.05, 0.01), twin.update(1.2, 1.05, 0.01));
 }

@@ -88,7 +88,7 @@ TEST(PlantArbiter, AStallOfTheWholeHostCostsNobodyTheLoop) {
   // the owner's first answer is simply applied.
   Loop l;
   l.step({"pid"});
-  ++l.seq;  // the first sample after the stall
+  ++l.seq;                                                   // the first sample after the stall
   l.arbiter.offer(command("hybrid", l.seq, 2.0, 1, false));  // delivered first: the owner's lease ran out
   l.arbiter.offer(command("pid", l.seq, 1.0, 1, true, ownership::named(1)));
   const auto d = l.arbiter.decide(l.seq);
@@ -314,7 +314,7 @@ TEST(SlewLimit, ClipsAChangeLargerThanTheLimitInEitherDirectionAndPassesTheRest)
   EXPECT_DOUBLE_EQ(slew.apply(3.0, 0.571), 1.071);  // the insider's step, one sample's worth of it
   EXPECT_DOUBLE_EQ(slew.apply(0.0, 0.571), 0.071);
   EXPECT_DOUBLE_EQ(slew.apply(0.9, 0.571), 0.9);
-  EXPECT_DOUBLE_EQ(slew.apply(1.071, 0.571), 1.071);  // exactly the limit passes
+  EXPECT_DOUBLE_EQ(slew.apply(1.071, 0.571), 1.071);      // exactly the limit passes
   EXPECT_DOUBLE_EQ(SlewLimit{0.0}.apply(5.0, 0.0), 5.0);  // 0 = no limit
 }
 

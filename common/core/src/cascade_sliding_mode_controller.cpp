@@ -150,8 +150,8 @@ void CascadeSlidingModeController::setParameter(std::string_view key, double val
 }
 
 std::vector<std::pair<std::string, double>> CascadeSlidingModeController::parameters() const {
-  return {{"kp", params_.outer.kp},         {"ki", params_.outer.ki},     {"kd", params_.outer.kd},
-          {"eta", params_.eta},             {"phi_ca", params_.phi},      {"u_min", params_.limits.u_min},
+  return {{"kp", params_.outer.kp},       {"ki", params_.outer.ki}, {"kd", params_.outer.kd},
+          {"eta", params_.eta},           {"phi_ca", params_.phi},  {"u_min", params_.limits.u_min},
           {"u_max", params_.limits.u_max}};
 }
 

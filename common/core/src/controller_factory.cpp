@@ -40,8 +40,10 @@ void ControllerConfig::set(std::string_view key, std::string_view value) {
   if (key == "kp") gain().kp = num();
   else if (key == "ki") gain().ki = num();
   else if (key == "kd") gain().kd = num();
-  else if (key == "lambda") { lambda = num(); gains.reset(); }
-  else if (key == "ks") ks = num();
+  else if (key == "lambda") {
+    lambda = num();
+    gains.reset();
+  } else if (key == "ks") ks = num();
   else if (key == "c") smc.c = num();
   else if (key == "k") smc.k = num();
   else if (key == "phi") smc.phi = num();

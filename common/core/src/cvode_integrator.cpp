@@ -62,8 +62,8 @@ struct VectorOwner {
 struct MatrixOwner {
   SUNMatrix m = nullptr;
   MatrixOwner(std::size_t n, SUNContext ctx)
-      : m(checkPtr(SUNDenseMatrix(static_cast<sunindextype>(n), static_cast<sunindextype>(n), ctx),
-                   "SUNDenseMatrix")) {}
+      : m(checkPtr(SUNDenseMatrix(static_cast<sunindextype>(n), static_cast<sunindextype>(n), ctx), "SUNDenseMatrix")) {
+  }
   ~MatrixOwner() { SUNMatDestroy(m); }
   MatrixOwner(const MatrixOwner&) = delete;
   MatrixOwner& operator=(const MatrixOwner&) = delete;
@@ -78,8 +78,7 @@ struct LinearSolverOwner {
 };
 struct SolverOwner {
   void* mem = nullptr;
-  SolverOwner(bool stiff, SUNContext ctx)
-      : mem(checkPtr(CVodeCreate(stiff ? CV_BDF : CV_ADAMS, ctx), "CVodeCreate")) {}
+  SolverOwner(bool stiff, SUNContext ctx) : mem(checkPtr(CVodeCreate(stiff ? CV_BDF : CV_ADAMS, ctx), "CVodeCreate")) {}
   ~SolverOwner() { CVodeFree(&mem); }
   SolverOwner(const SolverOwner&) = delete;
   SolverOwner& operator=(const SolverOwner&) = delete;
@@ -100,8 +99,14 @@ struct CvodeIntegrator::Impl {
   long reinits = 0;
 
   Impl(std::size_t n_, Rhs r, Jacobian j, CvodeOptions o)
-      : n(n_), rhs(std::move(r)), jac(std::move(j)), options(o), y(n, context.ctx),
-        matrix(n, context.ctx), solver(y.v, matrix.m, context.ctx), cvode(options.stiff, context.ctx) {
+      : n(n_),
+        rhs(std::move(r)),
+        jac(std::move(j)),
+        options(o),
+        y(n, context.ctx),
+        matrix(n, context.ctx),
+        solver(y.v, matrix.m, context.ctx),
+        cvode(options.stiff, context.ctx) {
     for (std::size_t i = 0; i < n; ++i) NV_Ith_S(y.v, i) = 0.0;
     check(CVodeInit(cvode.mem, &Impl::rhsThunk, 0.0, y.v), "CVodeInit");
     check(CVodeSetUserData(cvode.mem, this), "CVodeSetUserData");
@@ -134,8 +139,7 @@ struct CvodeIntegrator::Impl {
     }
     return 0;
   }
-  static int jacThunk(sunrealtype t, N_Vector yv, N_Vector, SUNMatrix j, void* user, N_Vector, N_Vector,
-                      N_Vector) {
+  static int jacThunk(sunrealtype t, N_Vector yv, N_Vector, SUNMatrix j, void* user, N_Vector, N_Vector, N_Vector) {
     auto* self = static_cast<Impl*>(user);
     const std::size_t n = self->n;
     double buf[16];

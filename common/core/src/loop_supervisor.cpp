@@ -72,10 +72,9 @@ SampleKind LoopSupervisor::onSample(const PlantSample& m, double now_s, Supervis
     const bool plant_restarted = m.seq + 100 < prev.seq;
     if (m.seq <= prev.seq && !plant_restarted) return SampleKind::Duplicate;  // or reordered
     if (plant_restarted) {
-      out.emplace_back(SupervisorEvent{EventSeverity::Warning, "plant.restarted",
-                                       "plant sequence went back from " + std::to_string(prev.seq) + " to " +
-                                           std::to_string(m.seq),
-                                       0.0, m.seq});
+      out.emplace_back(SupervisorEvent{
+          EventSeverity::Warning, "plant.restarted",
+          "plant sequence went back from " + std::to_string(prev.seq) + " to " + std::to_string(m.seq), 0.0, m.seq});
       applied_since_ = m.seq;
       kind = SampleKind::PlantRestarted;
     } else {
@@ -128,18 +127,16 @@ SupervisorActions LoopSupervisor::updateLiveness(double now_s) {
     const double silent = now_s - c.last_seen_s;
     c.alive = c.writer_alive && silent <= rules_.stale_status_s;
     if (was && !c.alive)
-      out.emplace_back(SupervisorEvent{
-          EventSeverity::Warning, "controller.lost",
-          "controller '" + id + "' lost: " +
-              (c.writer_alive ? "no status for " + std::to_string(millis(silent)) + " ms"
-                              : std::string("its status writer lost liveliness")) +
-              (id == active_ ? " (it is the active controller)" : ""),
-          silent, 0});
+      out.emplace_back(SupervisorEvent{EventSeverity::Warning, "controller.lost",
+                                       "controller '" + id + "' lost: " +
+                                           (c.writer_alive ? "no status for " + std::to_string(millis(silent)) + " ms"
+                                                           : std::string("its status writer lost liveliness")) +
+                                           (id == active_ ? " (it is the active controller)" : ""),
+                                       silent, 0});
     else if (!was && c.alive)
-      out.emplace_back(SupervisorEvent{EventSeverity::Info, "controller.alive",
-                                       "controller '" + id + "' is alive again (" +
-                                           std::string(toString(c.report.role)) + ")",
-                                       0.0, 0});
+      out.emplace_back(SupervisorEvent{
+          EventSeverity::Info, "controller.alive",
+          "controller '" + id + "' is alive again (" + std::string(toString(c.report.role)) + ")", 0.0, 0});
   }
   return out;
 }
@@ -159,8 +156,7 @@ bool LoopSupervisor::readyToDecide(double now_s, const PassFacts& f) const {
   // Early when everything others hold has visibly arrived: the plant's measurement, a status from
   // every matched status writer, and an active controller that the plant is applying.
   if (!sample_) return false;
-  if (f.status_writers_matched == 0 || static_cast<int>(f.status_writers_seen) < f.status_writers_matched)
-    return false;
+  if (f.status_writers_matched == 0 || static_cast<int>(f.status_writers_seen) < f.status_writers_matched) return false;
   const auto* applied = controller(sample_->applied_controller);
   return applied != nullptr && applied->alive && applied->report.role == ControlRole::Active;
 }
@@ -224,8 +220,8 @@ SupervisorActions LoopSupervisor::decideAtStart(double now_s, const PassFacts& f
   } else {
     found += "; no measurement yet";
   }
-  found += "; controllers: " + knownControllers() + "; " + std::to_string(f.events_received) +
-           " event(s) received so far";
+  found +=
+      "; controllers: " + knownControllers() + "; " + std::to_string(f.events_received) + " event(s) received so far";
   decided_ = true;
   decided_s_ = now_s;
   out.emplace_back(
@@ -270,12 +266,11 @@ SupervisorActions LoopSupervisor::supervise(double now_s) {
     const uint32_t epoch = std::max(epoch_, epoch_seen_) + 1;
     const std::string id = pick->report.id;
     out.emplace_back(name(id, epoch, rules_.name, "startup"));
-    out.emplace_back(SupervisorEvent{EventSeverity::Info, "controller.selected",
-                                     "'" + id + "' put in charge at start-up (epoch " + std::to_string(epoch) + ", " +
-                                         (rules_.initial_controller.empty() ? "strongest alive"
-                                                                            : "--initial-controller") +
-                                         ")",
-                                     static_cast<double>(epoch), 0});
+    out.emplace_back(
+        SupervisorEvent{EventSeverity::Info, "controller.selected",
+                        "'" + id + "' put in charge at start-up (epoch " + std::to_string(epoch) + ", " +
+                            (rules_.initial_controller.empty() ? "strongest alive" : "--initial-controller") + ")",
+                        static_cast<double>(epoch), 0});
     return out;
   }
   // Status late on a starved host (seen under ASan), but the plant still applies the active one:
@@ -311,15 +306,16 @@ SupervisorActions LoopSupervisor::supervise(double now_s) {
   auto decision = name(to, epoch, rules_.name, "failover");
   decision.lost = from;
   out.emplace_back(std::move(decision));
-  out.emplace_back(SupervisorEvent{EventSeverity::Alarm, "failover",
-                                   "active controller '" + from + "' lost; '" + to + "' " + why + "; epoch " +
-                                       std::to_string(epoch),
-                                   static_cast<double>(epoch), sample});
+  out.emplace_back(
+      SupervisorEvent{EventSeverity::Alarm, "failover",
+                      "active controller '" + from + "' lost; '" + to + "' " + why + "; epoch " + std::to_string(epoch),
+                      static_cast<double>(epoch), sample});
   // Over as soon as it is seen (the standby is in charge), but an operator must know: it stands
   // until acknowledged.
-  latchAlarm(out, "active.dead",
-             "active controller '" + from + "' was lost; '" + to + "' " + why + " (epoch " + std::to_string(epoch) + ")",
-             now_s);
+  latchAlarm(
+      out, "active.dead",
+      "active controller '" + from + "' was lost; '" + to + "' " + why + " (epoch " + std::to_string(epoch) + ")",
+      now_s);
   return out;
 }
 
@@ -373,10 +369,8 @@ SupervisorActions LoopSupervisor::updateAlarms(double now_s, const PassFacts& f)
   constexpr double kSilenceCredit = 0.05;
   const double pass = last_pass_s_ ? now_s - *last_pass_s_ : 0.0;
   last_pass_s_ = now_s;
-  if (samples_received_ != samples_at_last_pass_)
-    silence_s_ = 0.0;
-  else
-    silence_s_ += std::min(pass, kSilenceCredit);
+  if (samples_received_ != samples_at_last_pass_) silence_s_ = 0.0;
+  else silence_s_ += std::min(pass, kSilenceCredit);
   samples_at_last_pass_ = samples_received_;
   const double silence_limit = rules_.silence_periods * wall_period_s_;
   if (m != nullptr)
@@ -397,16 +391,14 @@ SupervisorActions LoopSupervisor::updateAlarms(double now_s, const PassFacts& f)
   // another controller than the one in charge: say so once it lasts longer than a swap takes.
   const bool mismatch = m != nullptr && active != nullptr && active->alive && !m->applied_controller.empty() &&
                         m->applied_controller != active_;
-  if (!mismatch)
-    mismatch_since_s_.reset();
-  else if (!mismatch_since_s_)
-    mismatch_since_s_ = now_s;
+  if (!mismatch) mismatch_since_s_.reset();
+  else if (!mismatch_since_s_) mismatch_since_s_ = now_s;
   setAlarm(out, "active.not-applied", mismatch && now_s - *mismatch_since_s_ > rules_.failover_grace_s,
            "the plant applies '" + (m ? m->applied_controller : std::string()) + "', not the active controller '" +
                active_ + "' (epoch " + std::to_string(epoch_) + ")",
            now_s);
-  const bool any_alive = std::any_of(controllers_.begin(), controllers_.end(),
-                                     [](const auto& kv) { return kv.second.alive; });
+  const bool any_alive =
+      std::any_of(controllers_.begin(), controllers_.end(), [](const auto& kv) { return kv.second.alive; });
   setAlarm(out, "no-controller", !any_alive, "no controller alive for loop " + id_, now_s, EventSeverity::Critical);
   // Redundancy lost: the active one works, but nobody could take over if it failed.
   const bool standby_left = std::any_of(controllers_.begin(), controllers_.end(), [&](const auto& kv) {

@@ -51,8 +51,7 @@ double PidController::derivativeStep(double error, double measurement, double dt
   previous_signal_ = signal;
   const double n = params_.derivative_filter_n;
   // Backward-Euler discretisation of Kd N s / (s + N); N = 0 means the plain difference quotient.
-  derivative_ = n > 0.0 ? (derivative_ + params_.gains.kd * n * delta) / (1.0 + n * dt)
-                        : params_.gains.kd * delta / dt;
+  derivative_ = n > 0.0 ? (derivative_ + params_.gains.kd * n * delta) / (1.0 + n * dt) : params_.gains.kd * delta / dt;
   return derivative_;
 }
 
@@ -85,8 +84,7 @@ double PidController::updateWithOffset(double setpoint, double measurement, doub
       break;
     }
     case AntiWindup::BackCalculation: {
-      const double tt = params_.tracking_time > 0.0 ? params_.tracking_time
-                                                    : params_.gains.kp / params_.gains.ki;
+      const double tt = params_.tracking_time > 0.0 ? params_.tracking_time : params_.gains.kp / params_.gains.ki;
       u_unsat = p + integral_ + d + offset;
       u = params_.limits.clamp(u_unsat);
       integral_ += step + (u - u_unsat) * dt / tt;
@@ -100,8 +98,7 @@ double PidController::updateWithOffset(double setpoint, double measurement, doub
   return u;
 }
 
-void PidController::trackWithOffset(double u_applied, double setpoint, double measurement, double dt,
-                                    double offset) {
+void PidController::trackWithOffset(double u_applied, double setpoint, double measurement, double dt, double offset) {
   requirePositive("dt", dt);
   const double e = setpoint - measurement;
   const double d = derivativeStep(e, measurement, dt);

@@ -84,9 +84,9 @@ OfferVerdict PlantArbiter::offer(const CommandOffer& o) {
     v.alarm = !may_resolve || !quietlyHeldBack(o.controller);
     return v;
   }
-  held_back_.erase(std::remove_if(held_back_.begin(), held_back_.end(),
-                                  [&](const HeldBack& h) { return h.id == o.controller; }),
-                   held_back_.end());
+  held_back_.erase(
+      std::remove_if(held_back_.begin(), held_back_.end(), [&](const HeldBack& h) { return h.id == o.controller; }),
+      held_back_.end());
   const std::string_view controller = o.controller;
   const uint64_t answers_seq = o.answers_seq;
   Source* s = find(controller);
@@ -116,7 +116,8 @@ OfferVerdict PlantArbiter::offer(const CommandOffer& o) {
 
 bool PlantArbiter::answered(uint64_t seq) const {
   if (const Source* o = find(owner_)) return o->fresh && o->answers_seq == seq;
-  return std::any_of(sources_.begin(), sources_.end(), [&](const Source& s) { return s.fresh && s.answers_seq == seq; });
+  return std::any_of(sources_.begin(), sources_.end(),
+                     [&](const Source& s) { return s.fresh && s.answers_seq == seq; });
 }
 
 ArbiterDecision PlantArbiter::apply(Source& s, ArbiterDecision d) {

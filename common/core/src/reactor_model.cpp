@@ -18,7 +18,7 @@ void VanDeVusseParams::validate() const {
 
 ReactorState reactorDerivatives(const VanDeVusseParams& p, const ReactorState& x, double d, double caf) {
   return {d * (caf - x.ca) - p.k1 * x.ca - p.k3 * x.ca * x.ca,  // eq. 11 with the parentheses restored
-          -d * x.cb + p.k1 * x.ca - p.k2 * x.cb};              // eq. 12 with the dilution sign corrected
+          -d * x.cb + p.k1 * x.ca - p.k2 * x.cb};               // eq. 12 with the dilution sign corrected
 }
 
 std::array<double, 4> reactorJacobian(const VanDeVusseParams& p, const ReactorState& x, double d) {
@@ -35,8 +35,7 @@ ReactorState steadyState(const VanDeVusseParams& p, double d, double caf) {
   return {ca, p.k1 * ca / (d + p.k2)};
 }
 
-std::vector<SteadyStatePoint> steadyStateCurve(const VanDeVusseParams& p, double caf, double d_lo, double d_hi,
-                                               int n) {
+std::vector<SteadyStatePoint> steadyStateCurve(const VanDeVusseParams& p, double caf, double d_lo, double d_hi, int n) {
   if (n < 2) throw std::invalid_argument("steadyStateCurve: n = " + std::to_string(n) + ", must be >= 2");
   std::vector<SteadyStatePoint> out;
   out.reserve(static_cast<std::size_t>(n));
@@ -58,9 +57,17 @@ SteadyStatePoint maximumProduct(const VanDeVusseParams& p, double caf) {
   double f2 = steadyState(p, x2, caf).cb;
   while (b - a > 1e-10) {
     if (f1 < f2) {
-      a = x1; x1 = x2; f1 = f2; x2 = a + g * (b - a); f2 = steadyState(p, x2, caf).cb;
+      a = x1;
+      x1 = x2;
+      f1 = f2;
+      x2 = a + g * (b - a);
+      f2 = steadyState(p, x2, caf).cb;
     } else {
-      b = x2; x2 = x1; f2 = f1; x1 = b - g * (b - a); f1 = steadyState(p, x1, caf).cb;
+      b = x2;
+      x2 = x1;
+      f2 = f1;
+      x1 = b - g * (b - a);
+      f1 = steadyState(p, x1, caf).cb;
     }
   }
   const double d = 0.5 * (a + b);
@@ -92,7 +99,8 @@ std::vector<double> inputsForSetpoint(const VanDeVusseParams& p, double caf, dou
     for (int i = 0; i < 200; ++i) {
       const double mid = 0.5 * (lo + hi);
       const bool below = steadyState(p, mid, caf).cb < cb;
-      if (below == rising) lo = mid; else hi = mid;
+      if (below == rising) lo = mid;
+      else hi = mid;
     }
     return 0.5 * (lo + hi);
   };

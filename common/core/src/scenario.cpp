@@ -18,8 +18,8 @@ void requireReachable(const VanDeVusseParams& p, double caf, double cb, const In
   std::ostringstream os;
   os << std::setprecision(4) << "setpoint C_B = " << cb << " mol/L is unreachable: at C_Af = " << caf
      << " mol/L and D in [" << std::max(0.0, lim.u_min) << ", " << lim.u_max << "] 1/min the steady state C_B(D) "
-     << "spans [" << r.cb_lo << ", " << r.cb_hi << "] (maximum at D = " << r.d_at_max
-     << " 1/min); allowed: [" << r.cb_lo << ", " << r.cb_hi << "]";
+     << "spans [" << r.cb_lo << ", " << r.cb_hi << "] (maximum at D = " << r.d_at_max << " 1/min); allowed: ["
+     << r.cb_lo << ", " << r.cb_hi << "]";
   throw ParameterError(os.str());
 }
 }  // namespace
@@ -47,10 +47,7 @@ ScenarioDefinition makeScenario(std::string_view name, const ScenarioOptions& o)
     // The paper's Simulink study has no saturation; physical_limits keeps D = D_s + u in [0, u_max].
     s.limits = o.physical_limits ? InputLimits{-o.model.d_s, o.u_max - o.model.d_s} : InputLimits::unbounded();
   } else if (name == "step-up" || name == "step-down" || name == "unreachable") {
-    const double target = o.setpoint != 0.0 ? o.setpoint
-                          : name == "step-up" ? 1.2
-                          : name == "step-down" ? 1.0
-                                                : 1.3;
+    const double target = o.setpoint != 0.0 ? o.setpoint : name == "step-up" ? 1.2 : name == "step-down" ? 1.0 : 1.3;
     s.description = "nonlinear plant, setpoint step C_B " + std::to_string(xs.cb) + " -> " + std::to_string(target);
     s.plant = PlantKind::Nonlinear;
     s.spec.t_end = name == "unreachable" ? 20.0 : 15.0;
@@ -70,8 +67,9 @@ ScenarioDefinition makeScenario(std::string_view name, const ScenarioOptions& o)
     s.spec.u_initial = o.model.d_s;
     s.regulatory = true;
   } else {
-    throw ParameterError("scenario = '" + std::string(name) +
-                         "' is unknown; allowed: paper, step-up, step-down, unreachable, disturbance, disturbance-down");
+    throw ParameterError(
+        "scenario = '" + std::string(name) +
+        "' is unknown; allowed: paper, step-up, step-down, unreachable, disturbance, disturbance-down");
   }
   if (o.t_end > 0.0) s.spec.t_end = o.t_end;
   if (o.plant_model && s.plant == PlantKind::Nonlinear) {
@@ -116,8 +114,10 @@ ScenarioResult runScenario(const ScenarioDefinition& s, const ScenarioOptions& o
   config.model = o.model;
   config.limits = s.limits;
   if (config.algorithm == Algorithm::CascadeSmc && s.plant == PlantKind::Linear)
-    throw ParameterError("cascade-smc needs absolute C_A and C_B (its equivalent control is the nonlinear model, "
-                         "eq. SM-3); scenario '" + s.name + "' is the linear plant in deviation variables");
+    throw ParameterError(
+        "cascade-smc needs absolute C_A and C_B (its equivalent control is the nonlinear model, "
+        "eq. SM-3); scenario '" +
+        s.name + "' is the linear plant in deviation variables");
   auto controller = makeController(config);
   auto plant = makePlant(s, o);
   ScenarioResult res{s.name, std::move(label), runClosedLoop(*plant, *controller, s.spec), {}};

@@ -6,8 +6,7 @@
 
 namespace cstr {
 
-SlidingModeController::SlidingModeController(PidParameters continuous, SlidingModeParameters smc,
-                                             std::string algorithm)
+SlidingModeController::SlidingModeController(PidParameters continuous, SlidingModeParameters smc, std::string algorithm)
     : continuous_(continuous, std::move(algorithm)), smc_(smc), surface_(smc.c, smc.derivative_filter_n) {
   smc_.validate();
 }
@@ -67,8 +66,7 @@ void SlidingModeController::setParameter(std::string_view key, double value) {
     continuous_.setParameter(key, value);
   } catch (const ParameterError& e) {
     const std::string msg = e.what();
-    if (msg.rfind("unknown parameter", 0) == 0)
-      throw ParameterError(msg + ", c, k, phi, surface_n, boundary_layer");
+    if (msg.rfind("unknown parameter", 0) == 0) throw ParameterError(msg + ", c, k, phi, surface_n, boundary_layer");
     throw;
   }
 }

@@ -16,7 +16,7 @@ void toSampleMeta(const eprosima::fastdds::dds::SampleInfo& info, SampleMeta& me
   meta.source_ns = info.source_timestamp.to_ns();
   meta.reception_ns = info.reception_timestamp.to_ns();
   std::memcpy(meta.instance.data(), info.instance_handle.value, meta.instance.size());
-  meta.instance_state = info.instance_state == fdds::ALIVE_INSTANCE_STATE ? InstanceState::Alive
+  meta.instance_state = info.instance_state == fdds::ALIVE_INSTANCE_STATE                ? InstanceState::Alive
                         : info.instance_state == fdds::NOT_ALIVE_DISPOSED_INSTANCE_STATE ? InstanceState::Disposed
                                                                                          : InstanceState::NoWriters;
   meta.first_read = info.sample_state == fdds::NOT_READ_SAMPLE_STATE;

@@ -38,8 +38,7 @@ std::string loadQosProfiles(const std::string& qos_file) {
   // needs (ours is ~10 kB) before a hostile or mistaken file can exhaust memory.
   constexpr std::uintmax_t kMaxQosFileBytes = 1u << 20;
   if (const auto size = std::filesystem::file_size(file); size > kMaxQosFileBytes)
-    throw ParameterError("qos file = '" + file + "' is " + std::to_string(size) +
-                         " bytes; allowed: at most 1 MiB");
+    throw ParameterError("qos file = '" + file + "' is " + std::to_string(size) + " bytes; allowed: at most 1 MiB");
   if (eprosima::fastdds::dds::DomainParticipantFactory::get_instance()->load_XML_profiles_file(file) !=
       ReturnCode_t::RETCODE_OK)
     throw ParameterError("qos file = '" + file + "' is not a valid Fast DDS XML profiles file");

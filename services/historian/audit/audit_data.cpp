@@ -47,11 +47,12 @@ AuditData loadAuditData(const std::vector<std::string>& files, const TimeWindow&
       while (s.step()) d.logs.push_back({s.i64(0), s.i64(1), str(s, 2), str(s, 3)});
     }
     {
-      Statement s = db.prepare("SELECT rid, detected_ns, writer, topic, basis, source, kind, first_missing, "
-                               "last_missing, count FROM gap ORDER BY rid");
+      Statement s = db.prepare(
+          "SELECT rid, detected_ns, writer, topic, basis, source, kind, first_missing, "
+          "last_missing, count FROM gap ORDER BY rid");
       while (s.step()) {
-        GapRow g{s.i64(0), s.i64(1), s.i64(2), str(s, 3), str(s, 4), str(s, 5), str(s, 6), "", u64(s, 7), u64(s, 8),
-                 u64(s, 9)};
+        GapRow g{s.i64(0),  s.i64(1), s.i64(2),  str(s, 3), str(s, 4), str(s, 5),
+                 str(s, 6), "",       u64(s, 7), u64(s, 8), u64(s, 9)};
         d.gaps.push_back(std::move(g));
       }
     }
@@ -141,36 +142,41 @@ AuditData loadAuditData(const std::vector<std::string>& files, const TimeWindow&
       }
     }
     {
-      Statement s = selectWindow(db, Table::Disturbance, "rid, src_ns, loop_id, c_af, requested_by, request_id", window);
+      Statement s =
+          selectWindow(db, Table::Disturbance, "rid, src_ns, loop_id, c_af, requested_by, request_id", window);
       while (s.step()) {
         const std::string loop = str(s, 2);
         if (wanted(loop)) d.loops[loop].disturbances.push_back({s.i64(0), s.i64(1), s.real(3), str(s, 4), u64(s, 5)});
       }
     }
     {
-      Statement s = selectWindow(db, Table::Event,
-                                 "rid, src_ns, loop_id, source, severity, code, text, seq, sample, model_time, value",
-                                 window);
+      Statement s =
+          selectWindow(db, Table::Event,
+                       "rid, src_ns, loop_id, source, severity, code, text, seq, sample, model_time, value", window);
       while (s.step()) {
-        EventRow e{s.i64(0),  s.i64(1),  str(s, 2),   str(s, 3),   str(s, 4), str(s, 5),
+        EventRow e{s.i64(0),  s.i64(1),  str(s, 2), str(s, 3), str(s, 4), str(s, 5),
                    str(s, 6), u64(s, 7), u64(s, 8), s.real(9), s.real(10)};
         if (e.loop_id.empty()) d.global_events.push_back(std::move(e));
         else if (wanted(e.loop_id)) d.loops[e.loop_id].events.push_back(std::move(e));
       }
     }
     {
-      Statement s = selectWindow(db, Table::Request, "rid, src_ns, loop_id, client_id, command, args, request_id", window);
-      while (s.step()) {
-        const std::string loop = str(s, 2);
-        if (wanted(loop)) d.loops[loop].requests.push_back({s.i64(0), s.i64(1), str(s, 3), str(s, 4), str(s, 5), u64(s, 6)});
-      }
-    }
-    {
-      Statement s = selectWindow(db, Table::Reply, "rid, src_ns, loop_id, client_id, message, request_id, ok, code", window);
+      Statement s =
+          selectWindow(db, Table::Request, "rid, src_ns, loop_id, client_id, command, args, request_id", window);
       while (s.step()) {
         const std::string loop = str(s, 2);
         if (wanted(loop))
-          d.loops[loop].replies.push_back({s.i64(0), s.i64(1), str(s, 3), str(s, 4), u64(s, 5), s.i64(6) != 0, s.i64(7)});
+          d.loops[loop].requests.push_back({s.i64(0), s.i64(1), str(s, 3), str(s, 4), str(s, 5), u64(s, 6)});
+      }
+    }
+    {
+      Statement s =
+          selectWindow(db, Table::Reply, "rid, src_ns, loop_id, client_id, message, request_id, ok, code", window);
+      while (s.step()) {
+        const std::string loop = str(s, 2);
+        if (wanted(loop))
+          d.loops[loop].replies.push_back(
+              {s.i64(0), s.i64(1), str(s, 3), str(s, 4), u64(s, 5), s.i64(6) != 0, s.i64(7)});
       }
     }
   }

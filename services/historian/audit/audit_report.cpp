@@ -30,11 +30,16 @@ std::string num(double v, int digits = 6) {
 }
 
 ordered_json metricsJson(const StepMetrics& m) {
-  return ordered_json{{"rise_time", m.rise_time},         {"settling_time", m.settling_time},
-                      {"overshoot_pct", m.overshoot_pct}, {"peak_time", m.peak_time},
-                      {"iae", m.iae},                     {"ise", m.ise},
-                      {"itae", m.itae},                   {"u_min", m.u_min},
-                      {"u_max", m.u_max},                 {"u_total_variation", m.u_total_variation},
+  return ordered_json{{"rise_time", m.rise_time},
+                      {"settling_time", m.settling_time},
+                      {"overshoot_pct", m.overshoot_pct},
+                      {"peak_time", m.peak_time},
+                      {"iae", m.iae},
+                      {"ise", m.ise},
+                      {"itae", m.itae},
+                      {"u_min", m.u_min},
+                      {"u_max", m.u_max},
+                      {"u_total_variation", m.u_total_variation},
                       {"undershoot_pct", m.undershoot_pct}};
 }
 
@@ -119,13 +124,14 @@ std::vector<Entry> loopTimeline(const LoopData& d) {
   std::vector<Entry> out;
   const auto& ms = d.measurements;
   for (const auto& s : d.setpoints) {
-    Entry e{s.src_ns, "setpoint", "setpoint " + num(s.value) + " mol/L requested by '" + s.requested_by + "' (request " +
-                                      std::to_string(s.request_id) + ")"};
+    Entry e{s.src_ns, "setpoint",
+            "setpoint " + num(s.value) + " mol/L requested by '" + s.requested_by + "' (request " +
+                std::to_string(s.request_id) + ")"};
     e.extra = {{"value", s.value}, {"requested_by", s.requested_by}, {"request_id", s.request_id}, {"rid", s.rid}};
     if (auto k = firstAfter(ms, s.src_ns, [&](const MeasurementRow& m) { return m.setpoint == s.value; })) {
       const double delay = static_cast<double>(ms[*k].src_ns - s.src_ns) / 1e6;
-      e.text += "; in force from sample " + std::to_string(ms[*k].seq) + " (t = " + num(ms[*k].model_time) +
-                " min), " + num(delay, 4) + " ms later";
+      e.text += "; in force from sample " + std::to_string(ms[*k].seq) + " (t = " + num(ms[*k].model_time) + " min), " +
+                num(delay, 4) + " ms later";
       e.extra["effective_sample"] = ms[*k].seq;
       e.extra["effective_model_time"] = ms[*k].model_time;
       e.extra["delay_ms"] = delay;
@@ -138,9 +144,13 @@ std::vector<Entry> loopTimeline(const LoopData& d) {
     Entry e{a.src_ns, "swap",
             "epoch " + std::to_string(a.epoch) + ": '" + a.controller_id + "' put in charge by '" + a.requested_by +
                 "' (" + a.reason + ")"};
-    e.extra = {{"epoch", a.epoch}, {"controller", a.controller_id}, {"requested_by", a.requested_by},
-               {"reason", a.reason}, {"rid", a.rid}};
-    if (auto k = firstAfter(ms, a.src_ns, [&](const MeasurementRow& m) { return m.applied_controller == a.controller_id; })) {
+    e.extra = {{"epoch", a.epoch},
+               {"controller", a.controller_id},
+               {"requested_by", a.requested_by},
+               {"reason", a.reason},
+               {"rid", a.rid}};
+    if (auto k = firstAfter(ms, a.src_ns,
+                            [&](const MeasurementRow& m) { return m.applied_controller == a.controller_id; })) {
       const double bump = bumpAt(ms, *k);
       e.text += "; took effect at sample " + std::to_string(ms[*k].seq) + ", " +
                 num(static_cast<double>(ms[*k].src_ns - a.src_ns) / 1e6, 4) + " ms later, bump " + num(bump) + " 1/min";
@@ -193,10 +203,13 @@ std::vector<Entry> loopTimeline(const LoopData& d) {
                          ev.code.rfind("controller.", 0) == 0 || ev.code.rfind("tune.", 0) == 0 ||
                          ev.code.rfind("plant.", 0) == 0;
     if (!alarm && !refused && !notable) continue;
-    Entry e{ev.src_ns, alarm ? "alarm" : refused ? "refused" : "event",
+    Entry e{ev.src_ns,
+            alarm     ? "alarm"
+            : refused ? "refused"
+                      : "event",
             ev.severity + " " + ev.code + " from '" + ev.source + "': " + ev.text};
-    e.extra = {{"severity", ev.severity}, {"code", ev.code}, {"source", ev.source}, {"seq", ev.seq},
-               {"sample", ev.sample}, {"value", ev.value}, {"rid", ev.rid}};
+    e.extra = {{"severity", ev.severity}, {"code", ev.code},   {"source", ev.source}, {"seq", ev.seq},
+               {"sample", ev.sample},     {"value", ev.value}, {"rid", ev.rid}};
     e.group = ev.severity + " " + ev.code + " from '" + ev.source + "'";
     out.push_back(std::move(e));
   }
@@ -207,8 +220,8 @@ std::vector<Entry> loopTimeline(const LoopData& d) {
       if (q.request_id == r.request_id && q.client_id == r.client_id) command = q.command + " " + q.args;
     Entry e{r.src_ns, "refused",
             "request " + std::to_string(r.request_id) + " from '" + r.client_id + "'" +
-                (command.empty() ? "" : " (" + command + ")") + " refused (code " + std::to_string(r.code) + "): " +
-                r.message};
+                (command.empty() ? "" : " (" + command + ")") + " refused (code " + std::to_string(r.code) +
+                "): " + r.message};
     e.extra = {{"request_id", r.request_id}, {"client", r.client_id}, {"code", r.code}, {"rid", r.rid}};
     out.push_back(std::move(e));
   }
@@ -328,7 +341,8 @@ void writePng(const std::string& loop, const LoopData& d, const std::string& pat
     if (c.kind == "swap.effective")
       fig.markers.push_back({ms[c.index].model_time, "swap", "#9467bd", "-> " + ms[c.index].applied_controller});
     else if (c.kind == "failover")
-      fig.markers.push_back({ms[c.index].model_time, "failover", "#ff7f0e", "failover -> " + ms[c.index].applied_controller});
+      fig.markers.push_back(
+          {ms[c.index].model_time, "failover", "#ff7f0e", "failover -> " + ms[c.index].applied_controller});
   }
   // Too many labels overlap into noise; the colours and the legend still tell the kinds apart.
   if (fig.markers.size() > 24)
@@ -367,8 +381,8 @@ std::vector<Segment> segmentLoop(const std::vector<MeasurementRow>& ms) {
       }
       const double r0 = r.front();
       const double y0 = y.front();
-      const bool step = (kind == "setpoint step" || (kind == "start" && std::abs(r0 - y0) > 0.02 * std::abs(r0))) &&
-                        r0 != y0;
+      const bool step =
+          (kind == "setpoint step" || (kind == "start" && std::abs(r0 - y0) > 0.02 * std::abs(r0))) && r0 != y0;
       try {
         if (step) {
           s.metrics = stepMetrics(t, y, r, u, StepWindow{t.front(), y0, r0});
@@ -404,8 +418,9 @@ std::vector<Segment> segmentLoop(const std::vector<MeasurementRow>& ms) {
 std::string shellCommand(const std::vector<std::string>& args) {
   std::string out;
   for (const auto& a : args) {
-    const bool plain = !a.empty() && a.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
-                                                         "0123456789-_./=:,+@%") == std::string::npos;
+    const bool plain = !a.empty() && a.find_first_not_of(
+                                         "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
+                                         "0123456789-_./=:,+@%") == std::string::npos;
     std::string q = a;
     if (!plain) {
       q = "'";
@@ -448,8 +463,8 @@ std::vector<Stint> inCharge(const LoopData& d) {
     const auto& r = runs[k];
     const std::string& who = ms[r.first].applied_controller;
     if (!out.empty() && !out.back().controller.empty()) {
-      const bool gap_then_same = who.empty() && k + 1 < runs.size() &&
-                                 ms[runs[k + 1].first].applied_controller == out.back().controller;
+      const bool gap_then_same =
+          who.empty() && k + 1 < runs.size() && ms[runs[k + 1].first].applied_controller == out.back().controller;
       if (gap_then_same || who == out.back().controller) {
         if (who.empty()) {
           ++out.back().failsafe_periods;
@@ -496,24 +511,31 @@ AuditOutcome writeAudit(const AuditOptions& o) {
   j["report"] = "cstr-historian audit";
   j["tool"] = std::string("cstr-historian ") + kVersion;
   j["command"] = o.command_line;
-  j["generated_utc"] = isoUtc(std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                       std::chrono::system_clock::now().time_since_epoch())
-                                       .count());
+  j["generated_utc"] =
+      isoUtc(std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
+                 .count());
   j["files"] = o.files;
   j["window"] = {{"from_utc", o.window.from_ns == INT64_MIN ? "" : isoUtc(o.window.from_ns)},
                  {"to_utc", o.window.to_ns == INT64_MAX ? "" : isoUtc(o.window.to_ns)}};
 
   // --- Chain -----------------------------------------------------------------------------
   j["chain"] = chain.toJson();
-  md << "## Chain verification\n\n" << (chain.ok() ? "**Intact.** " : "**FAILED.** ") << "\n\n```\n"
+  md << "## Chain verification\n\n"
+     << (chain.ok() ? "**Intact.** " : "**FAILED.** ") << "\n\n```\n"
      << chain.summary() << "```\n\n";
 
   // --- Sessions and completeness ---------------------------------------------------------
   ordered_json sessions = ordered_json::array();
   md << "## Recording sessions\n\n| started (UTC) | reason | domain | host | pid | file |\n|---|---|---|---|---|---|\n";
   for (const auto& s : d.sessions) {
-    sessions.push_back({{"rid", s.rid}, {"started_utc", isoUtc(s.started_ns)}, {"reason", s.reason}, {"domain", s.domain},
-                        {"host", s.host}, {"pid", s.pid}, {"version", s.version}, {"file", s.file}});
+    sessions.push_back({{"rid", s.rid},
+                        {"started_utc", isoUtc(s.started_ns)},
+                        {"reason", s.reason},
+                        {"domain", s.domain},
+                        {"host", s.host},
+                        {"pid", s.pid},
+                        {"version", s.version},
+                        {"file", s.file}});
     md << "| " << isoUtc(s.started_ns) << " | " << s.reason << " | " << s.domain << " | " << s.host << " | " << s.pid
        << " | " << fs::path(s.file).filename().string() << " |\n";
   }
@@ -527,9 +549,16 @@ AuditOutcome writeAudit(const AuditOptions& o) {
     if (!o.window.contains(g.detected_ns)) continue;
     by_kind[g.kind] += g.count;
     if (g.basis == "dds" && (g.kind == "loss" || g.kind == "outage")) outcome.lost += g.count;
-    gaps.push_back({{"rid", g.rid}, {"detected_utc", isoUtc(g.detected_ns)}, {"topic", g.topic},
-                    {"writer", g.writer_guid}, {"basis", g.basis}, {"source", g.source}, {"first_missing", g.first_missing},
-                    {"last_missing", g.last_missing}, {"count", g.count}, {"kind", g.kind}});
+    gaps.push_back({{"rid", g.rid},
+                    {"detected_utc", isoUtc(g.detected_ns)},
+                    {"topic", g.topic},
+                    {"writer", g.writer_guid},
+                    {"basis", g.basis},
+                    {"source", g.source},
+                    {"first_missing", g.first_missing},
+                    {"last_missing", g.last_missing},
+                    {"count", g.count},
+                    {"kind", g.kind}});
   }
   comp["samples_per_topic"] = d.samples_per_topic;
   comp["gaps"] = gaps;
@@ -690,8 +719,9 @@ AuditOutcome writeAudit(const AuditOptions& o) {
       if (flap_end[i] != 0) continue;
       md << "| " << i << " | " << s.kind << " | " << controllerLabel(s.controller) << " | " << s.last - s.first + 1
          << " | " << num(a.model_time, 5) << "-" << num(b.model_time, 5) << " | " << s.metrics_kind << " | "
-         << (s.metrics ? num(s.metrics->rise_time, 4) : "") << " | " << (s.metrics ? num(s.metrics->settling_time, 4) : "")
-         << " | " << (s.metrics ? num(s.metrics->overshoot_pct, 4) : "") << " | " << (s.metrics ? num(s.metrics->iae, 5) : "")
+         << (s.metrics ? num(s.metrics->rise_time, 4) : "") << " | "
+         << (s.metrics ? num(s.metrics->settling_time, 4) : "") << " | "
+         << (s.metrics ? num(s.metrics->overshoot_pct, 4) : "") << " | " << (s.metrics ? num(s.metrics->iae, 5) : "")
          << " | " << (s.metrics ? num(s.metrics->ise, 5) : "") << " | " << (s.metrics ? num(s.metrics->itae, 5) : "")
          << " |\n";
     }
@@ -700,8 +730,8 @@ AuditOutcome writeAudit(const AuditOptions& o) {
     md << "\n### Performance per controller\n\n| controller | segments | samples | minutes | IAE | ISE |\n"
           "|---|---|---|---|---|---|\n";
     for (const auto& [c, t] : per_controller) {
-      jc[c.empty() ? "" : c] = {{"segments", t.segments}, {"samples", t.samples}, {"minutes", t.minutes},
-                                {"iae", t.iae}, {"ise", t.ise}};
+      jc[c.empty() ? "" : c] = {
+          {"segments", t.segments}, {"samples", t.samples}, {"minutes", t.minutes}, {"iae", t.iae}, {"ise", t.ise}};
       md << "| " << controllerLabel(c) << " | " << t.segments << " | " << t.samples << " | " << num(t.minutes, 5)
          << " | " << num(t.iae, 5) << " | " << num(t.ise, 5) << " |\n";
     }
@@ -718,8 +748,12 @@ AuditOutcome writeAudit(const AuditOptions& o) {
       for (const auto& [k, v] : r.parameters) params[k] = v;
       ordered_json un = ordered_json::array();
       for (const auto& u : r.unexplained)
-        un.push_back({{"rid", u.rid}, {"answers_seq", u.answers_seq}, {"recorded_u", u.recorded},
-                      {"reexecuted_u", u.expected}, {"difference", u.recorded - u.expected}, {"why", u.why}});
+        un.push_back({{"rid", u.rid},
+                      {"answers_seq", u.answers_seq},
+                      {"recorded_u", u.recorded},
+                      {"reexecuted_u", u.expected},
+                      {"difference", u.recorded - u.expected},
+                      {"why", u.why}});
       jr.push_back({{"controller", r.controller_id},
                     {"participant", r.participant},
                     {"algorithm", r.algorithm},
@@ -751,8 +785,9 @@ AuditOutcome writeAudit(const AuditOptions& o) {
         md << "\n";
       }
       for (const auto& u : r.unexplained)
-        md << "  - unexplained: command rid " << u.rid << " answering sample " << u.answers_seq << ": recorded u = "
-           << num(u.recorded, 12) << ", re-executed " << num(u.expected, 12) << " (" << u.why << ")\n";
+        md << "  - unexplained: command rid " << u.rid << " answering sample " << u.answers_seq
+           << ": recorded u = " << num(u.recorded, 12) << ", re-executed " << num(u.expected, 12) << " (" << u.why
+           << ")\n";
       if (r.unexplained_total > r.unexplained.size())
         md << "  - ... and " << r.unexplained_total - r.unexplained.size() << " more\n";
     }
@@ -781,19 +816,17 @@ AuditOutcome writeAudit(const AuditOptions& o) {
   ordered_json hist = ordered_json::array();
   for (const auto& e : d.global_events)
     hist.push_back({{"time_utc", isoUtc(e.src_ns)}, {"source", e.source}, {"code", e.code}, {"text", e.text}});
-  for (const auto& l : d.logs) hist.push_back({{"time_utc", isoUtc(l.ts_ns)}, {"source", "log"}, {"code", l.kind}, {"text", l.detail}});
+  for (const auto& l : d.logs)
+    hist.push_back({{"time_utc", isoUtc(l.ts_ns)}, {"source", "log"}, {"code", l.kind}, {"text", l.detail}});
   j["historian"] = hist;
 
   // --- The first page: what an auditor reads before anything else ------------------------
   // The verdict is the exit code's rule (chain intact, every command explained); losses are
   // stated beside it, since a gap is reported, not hidden.
   const bool pass = outcome.chain_ok && outcome.unexplained == 0;
-  j["summary"] = {{"verdict", pass ? "PASS" : "FAIL"},
-                  {"chain_ok", outcome.chain_ok},
-                  {"samples_lost", outcome.lost},
-                  {"unexplained_commands", outcome.unexplained},
-                  {"alarms", outcome.alarms},
-                  {"loops", d.loops.size()}};
+  j["summary"] = {{"verdict", pass ? "PASS" : "FAIL"}, {"chain_ok", outcome.chain_ok},
+                  {"samples_lost", outcome.lost},      {"unexplained_commands", outcome.unexplained},
+                  {"alarms", outcome.alarms},          {"loops", d.loops.size()}};
   std::ostringstream head;
   head << "# Historian audit: " << (pass ? "PASS" : "FAIL") << "\n\n";
   head << "Made by cstr-historian " << kVersion << " on " << j["generated_utc"].get<std::string>()
@@ -818,7 +851,8 @@ AuditOutcome writeAudit(const AuditOptions& o) {
              " recorded command(s) are not explained by the declared controllers";
     head << why;
   }
-  head << (outcome.lost ? "; " + std::to_string(outcome.lost) + " sample(s) were lost (see completeness)" : "") << ".\n\n";
+  head << (outcome.lost ? "; " + std::to_string(outcome.lost) + " sample(s) were lost (see completeness)" : "")
+       << ".\n\n";
   uint64_t rows = 0;
   for (const auto& s : chain.segments) rows += s.rows;
   const ChainProblem* problem = chain.firstProblem();
@@ -833,7 +867,8 @@ AuditOutcome writeAudit(const AuditOptions& o) {
   head << "| check | result |\n|---|---|\n"
        << "| hash chain | " << (outcome.chain_ok ? "intact" : "**FAILED**") << ": " << rows << " rows in "
        << chain.segments.size() << " file(s)"
-       << (chain.segments.empty() ? std::string() : ", head sha256 `" + chain.segments.back().head_hex.substr(0, 16) + "...`")
+       << (chain.segments.empty() ? std::string()
+                                  : ", head sha256 `" + chain.segments.back().head_hex.substr(0, 16) + "...`")
        << (problem ? "; first problem: " + problem->kind + " at rid " + std::to_string(problem->rid) : "") << " |\n"
        << "| completeness | " << outcome.lost << " sample(s) lost; sequence gaps: "
        << (gap_text.empty() ? "none" : gap_text + " (join and not_owner are not losses)")
@@ -857,7 +892,8 @@ AuditOutcome writeAudit(const AuditOptions& o) {
   constexpr std::size_t kMaxStints = 12;
   for (const auto& [loop, rep] : reports) {
     const auto& ms = d.loops.at(loop).measurements;
-    head << "| loop | from (UTC) | to (UTC) | t [min] | in charge | how | fail-safe inside |\n|---|---|---|---|---|---|---|\n";
+    head
+        << "| loop | from (UTC) | to (UTC) | t [min] | in charge | how | fail-safe inside |\n|---|---|---|---|---|---|---|\n";
     for (std::size_t i = 0; i < rep.stints.size() && i < kMaxStints; ++i) {
       const auto& st = rep.stints[i];
       head << "| " << loop << " | " << isoUtc(ms[st.first].src_ns) << " | " << isoUtc(ms[st.last].src_ns) << " | "
@@ -865,7 +901,8 @@ AuditOutcome writeAudit(const AuditOptions& o) {
            << (st.controller.empty() ? "nobody" : "**" + st.controller + "**") << " | " << st.how << " | "
            << (st.failsafe_periods ? std::to_string(st.failsafe_periods) + " period(s), " +
                                          std::to_string(st.failsafe_samples) + " sample(s)"
-                                   : "") << " |\n";
+                                   : "")
+           << " |\n";
     }
     if (rep.stints.size() > kMaxStints)
       head << "| " << loop << " | ... | | | " << rep.stints.size() - kMaxStints

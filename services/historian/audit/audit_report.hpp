@@ -21,11 +21,11 @@ namespace cstr::historian {
 struct Segment {
   std::size_t first = 0;  // indices into LoopData::measurements, inclusive
   std::size_t last = 0;
-  std::string kind;        // start | setpoint step | disturbance | controller change | plant restart
-  std::string controller;  // applied_controller ("" = none: starting or fail-safe)
+  std::string kind;          // start | setpoint step | disturbance | controller change | plant restart
+  std::string controller;    // applied_controller ("" = none: starting or fail-safe)
   std::string metrics_kind;  // step | regulatory | "" (fewer than 2 samples)
   std::optional<StepMetrics> metrics;
-  uint64_t missing = 0;    // measurement seqs missing inside the segment
+  uint64_t missing = 0;  // measurement seqs missing inside the segment
 };
 
 /// Splits the loop's measurements and computes each segment's metrics: stepMetrics with
@@ -37,12 +37,12 @@ std::vector<Segment> segmentLoop(const std::vector<MeasurementRow>& ms);
 struct AuditOptions {
   std::vector<std::string> files;  // oldest first
   TimeWindow window;
-  std::set<std::string> loops;     // empty = every loop
+  std::set<std::string> loops;  // empty = every loop
   std::string out_dir = ".";
-  std::string name = "audit";      // <out_dir>/<name>.md, .json, <name>-<loop>.png
+  std::string name = "audit";  // <out_dir>/<name>.md, .json, <name>-<loop>.png
   ReexecOptions reexec;
   bool png = true;
-  std::string command_line;        // the command that made the report, printed in it ("" = unknown)
+  std::string command_line;  // the command that made the report, printed in it ("" = unknown)
 };
 
 struct AuditOutcome {

@@ -35,7 +35,8 @@ void csvText(std::ostream& out, std::string_view v) {
 void readRows(const ExportOptions& o, const std::function<void(const Statement&)>& row) {
   const auto& s = spec(o.table);
   const std::string tcol(timeColumn(o.table));
-  for (const auto& f : o.files) (void)Database::openExisting(f, false, o.check_integrity);  // all intact, before a row is read
+  for (const auto& f : o.files)
+    (void)Database::openExisting(f, false, o.check_integrity);  // all intact, before a row is read
   for (const auto& f : o.files) {
     Database db = Database::openExisting(f, false);
     std::string sql = selectSql(o.table) + " WHERE " + tcol + " >= ?1 AND " + tcol + " <= ?2";

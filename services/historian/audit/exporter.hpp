@@ -17,9 +17,9 @@ struct ExportOptions {
   std::vector<std::string> files;  // segments, oldest first
   Table table = Table::Measurement;
   TimeWindow window;
-  std::set<std::string> loops;     // sample tables only; empty = all
-  bool with_hash = false;          // append the chain hash (hex) of every row
-  bool check_integrity = true;     // PRAGMA quick_check of every file first (reads every page)
+  std::set<std::string> loops;  // sample tables only; empty = all
+  bool with_hash = false;       // append the chain hash (hex) of every row
+  bool check_integrity = true;  // PRAGMA quick_check of every file first (reads every page)
 };
 
 /// Column the window applies to: src_ns for topic tables, the row's own time otherwise.

@@ -124,7 +124,8 @@ McapExportResult exportMcap(const McapExportOptions& o, std::ostream& out) {
   for (Table t : tables) {
     for (const auto& f : o.files) {
       Database db = Database::openExisting(f, false);
-      Statement st = db.prepare("SELECT 1 FROM " + std::string(spec(t).name) + windowWhere(o.loops.size()) + " LIMIT 1");
+      Statement st =
+          db.prepare("SELECT 1 FROM " + std::string(spec(t).name) + windowWhere(o.loops.size()) + " LIMIT 1");
       bindWindow(st, o);
       if (st.step()) {
         present.push_back(t);

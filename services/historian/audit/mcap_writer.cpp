@@ -32,7 +32,8 @@ enum Op : uint8_t {
 void u8(std::string& b, uint8_t v) { b.push_back(static_cast<char>(v)); }
 template <class T>
 void le(std::string& b, T v) {
-  for (std::size_t i = 0; i < sizeof(T); ++i) b.push_back(static_cast<char>((static_cast<uint64_t>(v) >> (8 * i)) & 0xFF));
+  for (std::size_t i = 0; i < sizeof(T); ++i)
+    b.push_back(static_cast<char>((static_cast<uint64_t>(v) >> (8 * i)) & 0xFF));
 }
 void str(std::string& b, std::string_view s) {
   if (s.size() > std::numeric_limits<uint32_t>::max()) throw std::length_error("mcap: string longer than 4 GiB");

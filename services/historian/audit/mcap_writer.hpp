@@ -21,16 +21,16 @@ enum class McapCompression { None, Zstd };
 [[nodiscard]] uint32_t crc32(std::string_view bytes, uint32_t crc = 0) noexcept;
 
 struct McapWriterOptions {
-  std::string profile;                    // "" = no well-known profile
+  std::string profile;  // "" = no well-known profile
   std::string library = "cstr-historian";
-  uint64_t chunk_bytes = 1024 * 1024;     // a chunk is closed once its records exceed this
+  uint64_t chunk_bytes = 1024 * 1024;  // a chunk is closed once its records exceed this
   McapCompression compression = bestMcapCompression();
 };
 
 struct McapStatistics {
   uint64_t messages = 0;
   uint32_t chunks = 0;
-  uint64_t start_ns = 0, end_ns = 0;      // log_time of the first and last message
+  uint64_t start_ns = 0, end_ns = 0;  // log_time of the first and last message
   std::map<uint16_t, uint64_t> per_channel;
 };
 
@@ -48,8 +48,7 @@ class McapWriter {
                       const std::map<std::string, std::string>& metadata = {});
   /// log_time and publish_time in ns since 1970 UTC. Throws std::invalid_argument for an unknown
   /// channel or a call after finish().
-  void write(uint16_t channel_id, uint32_t sequence, uint64_t log_time, uint64_t publish_time,
-             std::string_view data);
+  void write(uint16_t channel_id, uint32_t sequence, uint64_t log_time, uint64_t publish_time, std::string_view data);
   /// Closes the open chunk, writes data end, the summary, the footer and the closing magic.
   void finish();
 

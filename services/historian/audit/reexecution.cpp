@@ -58,8 +58,15 @@ void retune(ControlSession& session, const Params& before, const Params& after, 
 }
 
 Sample toSample(const MeasurementRow& m) {
-  return Sample{m.seq, m.model_time, m.setpoint, m.c_b, m.c_a, m.u_applied, m.applied_command_seq,
-                m.applied_controller, m.mode == "NORMAL"};
+  return Sample{m.seq,
+                m.model_time,
+                m.setpoint,
+                m.c_b,
+                m.c_a,
+                m.u_applied,
+                m.applied_command_seq,
+                m.applied_controller,
+                m.mode == "NORMAL"};
 }
 
 double nominalPeriod(const std::vector<MeasurementRow>& ms) {
@@ -220,8 +227,8 @@ std::vector<ControllerReexecution> reexecute(const LoopData& loop, const std::ma
       }
       if (a.kind == Answer::Kind::Skipped) continue;  // the controller skips it too
       if (a.activation != Activation::None) {
-        const bool exact_here = a.activation == Activation::First ? i == begin && exact_start
-                                                                   : a.activation != Activation::Requested;
+        const bool exact_here =
+            a.activation == Activation::First ? i == begin && exact_start : a.activation != Activation::Requested;
         warm = exact_here ? 0 : o.warmup;
       }
       const double u_hat = a.u;

@@ -17,7 +17,7 @@ namespace cstr::historian {
 struct ReexecOptions {
   double abs_tol = 1e-9;  // |u_recorded - u_reexecuted| <= abs_tol + rel_tol |u_reexecuted| [1/min]
   double rel_tol = 1e-9;
-  int warmup = 5;         // samples not compared after a warm start (see below)
+  int warmup = 5;                 // samples not compared after a warm start (see below)
   double deadline_periods = 3.0;  // the controller's --deadline-periods (its default): the silence rule
   std::size_t max_listed = 200;
 };
@@ -37,16 +37,16 @@ struct ControllerReexecution {
   std::string algorithm;
   std::vector<std::pair<std::string, double>> parameters;  // as declared (first status)
   std::vector<std::string> ignored_parameters;             // declared but not settable offline
-  std::string start;        // how re-execution started (exact activation or warm start)
-  uint64_t commands = 0;    // recorded commands of this run
+  std::string start;                                       // how re-execution started (exact activation or warm start)
+  uint64_t commands = 0;                                   // recorded commands of this run
   uint64_t compared = 0;
   uint64_t explained = 0;
   uint64_t not_checked = 0;  // in a warm-up, or answering a measurement not in the record
   uint64_t unexplained_total = 0;
   uint64_t parameter_changes = 0;
-  double max_abs_diff = 0;  // over compared commands
+  double max_abs_diff = 0;                      // over compared commands
   std::vector<UnexplainedCommand> unexplained;  // at most max_listed
-  std::string error;        // why the run could not be re-executed at all ("" if it could)
+  std::string error;                            // why the run could not be re-executed at all ("" if it could)
 };
 
 std::vector<ControllerReexecution> reexecute(const LoopData& loop, const std::map<int64_t, std::string>& writer_guid,

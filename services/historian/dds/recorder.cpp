@@ -276,8 +276,16 @@ struct RecorderImpl {
   void recordGap(const char* topic, const std::string& loop, const WriterInfo& w, std::string_view basis,
                  const std::string& source, const SequenceGap& g) {
     RowBuilder& b = store->row(Table::Gap);
-    b.i(store->session()).i(wallNs()).t(topic).i(w.rid).t(basis).t(source).u(g.first_missing).u(g.last_missing)
-        .u(g.count()).t(toString(g.kind));
+    b.i(store->session())
+        .i(wallNs())
+        .t(topic)
+        .i(w.rid)
+        .t(basis)
+        .t(source)
+        .u(g.first_missing)
+        .u(g.last_missing)
+        .u(g.count())
+        .t(toString(g.kind));
     b.finish();
     ++summary.gaps;
     const bool lost = g.kind == GapKind::Loss || g.kind == GapKind::Outage;
@@ -471,7 +479,7 @@ Recorder::Recorder(const dds::ParticipantOptions& o, RecorderConfig config) : im
   const std::string vol = "historian_volatile_reader";
   const std::string state = "historian_state_reader";
   m.taps.push_back(std::make_unique<Tap<Measurement, MeasurementPubSubType>>(p, t::kMeasurement, Table::Measurement,
-                                                                            vol, &m.wakeup));
+                                                                             vol, &m.wakeup));
   m.taps.push_back(std::make_unique<Tap<Command, CommandPubSubType>>(
       p, t::kCommand, Table::Command, "historian_command_reader", &m.wakeup, [&](auto& q) {
         q.deadline().period = deadline;
@@ -485,7 +493,7 @@ Recorder::Recorder(const dds::ParticipantOptions& o, RecorderConfig config) : im
       p, t::kControllerStatus, Table::ControllerStatus, state, &m.wakeup));
   m.taps.push_back(std::make_unique<Tap<Tuning, TuningPubSubType>>(p, t::kTuning, Table::Tuning, vol, &m.wakeup));
   m.taps.push_back(std::make_unique<Tap<Disturbance, DisturbancePubSubType>>(p, t::kDisturbance, Table::Disturbance,
-                                                                            state, &m.wakeup));
+                                                                             state, &m.wakeup));
   m.taps.push_back(std::make_unique<Tap<Event, EventPubSubType>>(p, t::kEvent, Table::Event, state, &m.wakeup));
   m.taps.push_back(std::make_unique<Tap<Request, RequestPubSubType>>(p, t::kRequest, Table::Request, vol, &m.wakeup));
   m.taps.push_back(std::make_unique<Tap<Reply, ReplyPubSubType>>(p, t::kReply, Table::Reply, vol, &m.wakeup));
@@ -503,9 +511,10 @@ RecorderSummary Recorder::run() {
   m.events->raise("", cstr::msg::SEVERITY_INFO, "historian.started",
                   "recording into " + m.store->path() + ", session rid " + std::to_string(m.store->session()));
   const auto start = Clock::now();
-  const auto end = c.duration_s > 0 ? start + std::chrono::duration_cast<Clock::duration>(
-                                                  std::chrono::duration<double>(c.duration_s))
-                                    : Clock::time_point::max();
+  const auto end =
+      c.duration_s > 0
+          ? start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(c.duration_s))
+          : Clock::time_point::max();
   const auto anchor_every =
       std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(c.anchor_interval_s));
   auto next_anchor = start + anchor_every;
@@ -535,10 +544,11 @@ RecorderSummary Recorder::run() {
   m.summary.store = m.store->stats();
   m.store->close(tooling::stopRequested() ? "signal" : "duration reached");
   m.publishHead("stopped");  // the final head, after the session.stopped row
-  spdlog::info("historian: stopped: {} samples, {} duplicates skipped, {} gap(s) ({} samples lost), {} commits "
-               "(longest {:.1f} ms)",
-               m.summary.samples, m.summary.duplicates, m.summary.gaps, m.summary.lost, m.summary.store.commits,
-               m.summary.store.max_commit_ms);
+  spdlog::info(
+      "historian: stopped: {} samples, {} duplicates skipped, {} gap(s) ({} samples lost), {} commits "
+      "(longest {:.1f} ms)",
+      m.summary.samples, m.summary.duplicates, m.summary.gaps, m.summary.lost, m.summary.store.commits,
+      m.summary.store.max_commit_ms);
   return m.summary;
 }
 

@@ -15,10 +15,10 @@ struct RecorderConfig {
   StoreOptions store;
   // Command-reader timing mirrors the plant's (deadline and liveliness lease = deadline_periods
   // sample periods of wall time), so that it follows the same owner the plant applies.
-  double period = 0.01;          // sample period [model min]
-  double time_scale = 1.0;       // model minutes per wall second
+  double period = 0.01;     // sample period [model min]
+  double time_scale = 1.0;  // model minutes per wall second
   double deadline_periods = 3.0;
-  double duration_s = 0.0;       // stop after this many wall seconds (0 = until SIGINT/SIGTERM)
+  double duration_s = 0.0;          // stop after this many wall seconds (0 = until SIGINT/SIGTERM)
   double anchor_interval_s = 60.0;  // publish the chain head as an event this often [wall s]
   void validate() const;
 };
@@ -27,7 +27,7 @@ struct RecorderSummary {
   uint64_t samples = 0;
   uint64_t duplicates = 0;  // redelivered by durability after a restart, already stored
   uint64_t gaps = 0;
-  uint64_t lost = 0;        // samples in gaps of kind loss or outage
+  uint64_t lost = 0;  // samples in gaps of kind loss or outage
   StoreStats store;
 };
 

@@ -29,7 +29,7 @@ void ReplayConfig::validate() const {
 }
 
 std::vector<Table> defaultReplayTables() {
-  return {Table::Measurement, Table::Command,     Table::Setpoint, Table::ActiveController,
+  return {Table::Measurement,      Table::Command,     Table::Setpoint, Table::ActiveController,
           Table::ControllerStatus, Table::Disturbance, Table::Event};
 }
 
@@ -179,7 +179,8 @@ ReplaySummary replay(const dds::ParticipantOptions& o, ReplayConfig c) {
     throw ParameterError("replay onto domain " + std::to_string(o.domain) +
                          " is refused: the database was recorded on it, and a live plant there would apply replayed "
                          "commands. Choose another --domain (or --force, which publishes there only inside "
-                         "partition '" + (c.partition.empty() ? std::string("cstr-replay") : c.partition) + "')");
+                         "partition '" +
+                         (c.partition.empty() ? std::string("cstr-replay") : c.partition) + "')");
   if (on_recorded_domain && c.partition.empty()) c.partition = "cstr-replay";
 
   dds::Participant participant(o);
@@ -187,7 +188,7 @@ ReplaySummary replay(const dds::ParticipantOptions& o, ReplayConfig c) {
     // A live plant publishes measurements in the default partition: look for one before any
     // replay writer exists (our own writer would match the probe).
     dds::Reader<cstr::msg::Measurement, cstr::msg::MeasurementPubSubType> probe(participant, dds::topic::kMeasurement,
-                                                                               "historian_volatile_reader", nullptr);
+                                                                                "historian_volatile_reader", nullptr);
     const bool live = probe.waitForMatched(1, std::chrono::milliseconds(static_cast<int64_t>(c.probe_s * 1000)));
     if (live)
       throw ParameterError("replay onto domain " + std::to_string(o.domain) +
@@ -230,8 +231,8 @@ ReplaySummary replay(const dds::ParticipantOptions& o, ReplayConfig c) {
       // Merge the topics in source-time order (rid breaks ties: the order of reception).
       OutBase* next = nullptr;
       for (auto& out : outs)
-        if (out->valid() && (next == nullptr || out->src() < next->src() ||
-                             (out->src() == next->src() && out->rid() < next->rid())))
+        if (out->valid() &&
+            (next == nullptr || out->src() < next->src() || (out->src() == next->src() && out->rid() < next->rid())))
           next = out.get();
       if (next == nullptr) break;
       const int64_t src = next->src();

@@ -19,12 +19,12 @@ struct ReplayConfig {
   double rate = 1.0;               // speed factor; ignored with max_rate
   bool max_rate = false;
   TimeWindow window;
-  std::set<std::string> loops;     // empty = every loop
-  std::vector<Table> tables;       // topics to republish
-  std::string partition;           // "" = the default partition
-  bool force = false;              // allow the recorded domain (then only inside a partition)
-  double probe_s = 1.5;            // how long to look for a live plant before publishing [s]
-  int wait_readers = 0;            // wait for this many readers of the first topic before starting
+  std::set<std::string> loops;  // empty = every loop
+  std::vector<Table> tables;    // topics to republish
+  std::string partition;        // "" = the default partition
+  bool force = false;           // allow the recorded domain (then only inside a partition)
+  double probe_s = 1.5;         // how long to look for a live plant before publishing [s]
+  int wait_readers = 0;         // wait for this many readers of the first topic before starting
   double wait_timeout_s = 10.0;
   bool original_timestamps = false;  // DDS source timestamps as recorded (default: now)
   void validate() const;
@@ -36,9 +36,9 @@ std::vector<Table> defaultReplayTables();
 
 struct ReplaySummary {
   uint64_t published = 0;
-  double wall_s = 0.0;       // from first to last publication
-  double recorded_s = 0.0;   // source-time span of what was published
-  std::string partition;     // partition actually used
+  double wall_s = 0.0;      // from first to last publication
+  double recorded_s = 0.0;  // source-time span of what was published
+  std::string partition;    // partition actually used
   [[nodiscard]] double speed() const { return wall_s > 0 ? recorded_s / wall_s : 0.0; }
 };
 

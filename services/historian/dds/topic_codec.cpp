@@ -51,11 +51,25 @@ uint64_t u64(const Statement& s, int c) { return static_cast<uint64_t>(s.i64(c))
 }  // namespace
 
 void encode(RowBuilder& b, const cstr::msg::Measurement& m) {
-  b.u(m.seq()).r(m.model_time()).i(m.wall_time_ns()).r(m.c_a()).r(m.c_b()).r(m.c_af()).r(m.setpoint())
-      .r(m.u_applied()).t(m.applied_controller()).u(m.applied_command_seq()).t(dds::wire::recordName(m.mode()));
+  b.u(m.seq())
+      .r(m.model_time())
+      .i(m.wall_time_ns())
+      .r(m.c_a())
+      .r(m.c_b())
+      .r(m.c_af())
+      .r(m.setpoint())
+      .r(m.u_applied())
+      .t(m.applied_controller())
+      .u(m.applied_command_seq())
+      .t(dds::wire::recordName(m.mode()));
 }
 void encode(RowBuilder& b, const cstr::msg::Command& m) {
-  b.u(m.answers_seq()).r(m.u()).t(m.controller_id()).u(m.epoch()).b(m.active()).i(m.wall_time_ns())
+  b.u(m.answers_seq())
+      .r(m.u())
+      .t(m.controller_id())
+      .u(m.epoch())
+      .b(m.active())
+      .i(m.wall_time_ns())
       .i(m.measurement_wall_ns());
 }
 void encode(RowBuilder& b, const cstr::msg::Setpoint& m) { b.r(m.value()).t(m.requested_by()).u(m.request_id()); }
@@ -63,17 +77,34 @@ void encode(RowBuilder& b, const cstr::msg::ActiveController& m) {
   b.t(m.controller_id()).u(m.epoch()).t(m.requested_by()).t(m.reason()).i(m.wall_time_ns());
 }
 void encode(RowBuilder& b, const cstr::msg::ControllerStatus& m) {
-  b.t(m.controller_id()).t(m.algorithm()).t(dds::wire::recordName(m.role())).u(m.epoch()).i(m.strength())
-      .t(parametersJson(m.parameters())).u(m.last_answered_seq()).r(m.last_u()).u(m.commands_sent())
-      .u(m.last_request_id()).b(m.last_request_ok()).t(m.last_request_message()).i(m.wall_time_ns());
+  b.t(m.controller_id())
+      .t(m.algorithm())
+      .t(dds::wire::recordName(m.role()))
+      .u(m.epoch())
+      .i(m.strength())
+      .t(parametersJson(m.parameters()))
+      .u(m.last_answered_seq())
+      .r(m.last_u())
+      .u(m.commands_sent())
+      .u(m.last_request_id())
+      .b(m.last_request_ok())
+      .t(m.last_request_message())
+      .i(m.wall_time_ns());
 }
 void encode(RowBuilder& b, const cstr::msg::Tuning& m) {
   b.t(m.controller_id()).u(m.request_id()).t(parametersJson(m.parameters()));
 }
 void encode(RowBuilder& b, const cstr::msg::Disturbance& m) { b.r(m.c_af()).t(m.requested_by()).u(m.request_id()); }
 void encode(RowBuilder& b, const cstr::msg::Event& m) {
-  b.t(m.source()).u(m.seq()).i(m.wall_time_ns()).r(m.model_time()).u(m.sample()).t(dds::wire::recordName(m.severity()))
-      .t(m.code()).t(m.text()).r(m.value());
+  b.t(m.source())
+      .u(m.seq())
+      .i(m.wall_time_ns())
+      .r(m.model_time())
+      .u(m.sample())
+      .t(dds::wire::recordName(m.severity()))
+      .t(m.code())
+      .t(m.text())
+      .r(m.value());
 }
 void encode(RowBuilder& b, const cstr::msg::Request& m) {
   // The text form (cstrctl's words): the table's columns did not change with the typed wire.

@@ -34,5 +34,4 @@ void decode(const Statement& s, cstr::msg::Event& m);
 void decode(const Statement& s, cstr::msg::Request& m);
 void decode(const Statement& s, cstr::msg::Reply& m);
 
-
 }  // namespace cstr::historian

@@ -20,8 +20,8 @@ void fail(sqlite3* db, int rc, std::string_view what) {
 
 // ---------------------------------------------------------------------------------------------
 Statement::Statement(sqlite3* db, std::string_view sql) : db_(db) {
-  const int rc = sqlite3_prepare_v3(db, sql.data(), static_cast<int>(sql.size()), SQLITE_PREPARE_PERSISTENT, &stmt_,
-                                    nullptr);
+  const int rc =
+      sqlite3_prepare_v3(db, sql.data(), static_cast<int>(sql.size()), SQLITE_PREPARE_PERSISTENT, &stmt_, nullptr);
   check(db, rc, "prepare '" + std::string(sql.substr(0, 60)) + "'");
 }
 Statement::~Statement() { sqlite3_finalize(stmt_); }
@@ -135,8 +135,8 @@ Database Database::create(const std::string& path) {
   if (const auto dir = fs::path(path).parent_path(); !dir.empty() && !fs::is_directory(dir, ec))
     throw DatabaseError(path + ": directory " + dir.string() + " does not exist");
   sqlite3* raw = nullptr;
-  const int rc = sqlite3_open_v2(path.c_str(), &raw, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX,
-                                 nullptr);
+  const int rc =
+      sqlite3_open_v2(path.c_str(), &raw, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX, nullptr);
   Database db(raw, path);
   check(raw, rc, path + ": create");
   sqlite3_busy_timeout(raw, 5000);  // a reader polling the new file must not fail the creation

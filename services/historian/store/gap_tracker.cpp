@@ -30,7 +30,7 @@ std::vector<SequenceGap> SequenceState::settle() {
     const uint64_t prev = known_ ? frontier_ : 0;
     if (seq > prev + 1) {
       // A hole with the previous run on either side spans the restart: an outage.
-      const GapKind kind = !known_                                ? GapKind::Join
+      const GapKind kind = !known_                                 ? GapKind::Join
                            : !at_frontier_.this_run || !r.this_run ? GapKind::Outage
                            : r.owner_tag != at_frontier_.owner_tag ? GapKind::NotOwner
                                                                    : GapKind::Loss;

@@ -204,8 +204,9 @@ std::string createSql() {
   // transaction as the rows, so it is consistent after kill -9) and the sequence-number progress
   // that gap detection resumes from after a restart.
   sql += "CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);\n";
-  sql += "CREATE TABLE chain_head (id INTEGER PRIMARY KEY CHECK (id = 1), last_rid INTEGER NOT NULL, "
-         "last_hash BLOB NOT NULL, rows INTEGER NOT NULL);\n";
+  sql +=
+      "CREATE TABLE chain_head (id INTEGER PRIMARY KEY CHECK (id = 1), last_rid INTEGER NOT NULL, "
+      "last_hash BLOB NOT NULL, rows INTEGER NOT NULL);\n";
   sql += "CREATE TABLE progress (key TEXT PRIMARY KEY, last_seq INTEGER NOT NULL);\n";
   for (const auto& t : kTables) {
     sql += "CREATE TABLE " + std::string(t.name) + " (\n  rid INTEGER PRIMARY KEY";

@@ -24,7 +24,8 @@ int64_t indexOf(const std::string& name, const std::string& stem) {
       name.compare(name.size() - 3, 3, ".db") != 0)
     return -1;
   const std::string digits = name.substr(stem.size() + 1, name.size() - stem.size() - 4);
-  if (digits.empty() || !std::all_of(digits.begin(), digits.end(), [](char c) { return std::isdigit(static_cast<unsigned char>(c)); }))
+  if (digits.empty() ||
+      !std::all_of(digits.begin(), digits.end(), [](char c) { return std::isdigit(static_cast<unsigned char>(c)); }))
     return -1;
   return std::stoll(digits);
 }

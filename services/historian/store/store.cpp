@@ -172,8 +172,8 @@ void Store::prepareStatements() {
     insert_[static_cast<std::size_t>(t.id)] = std::make_unique<Statement>(db_.prepare(insertSql(t.id)));
   head_stmt_ = std::make_unique<Statement>(
       db_.prepare("UPDATE chain_head SET last_rid = ?1, last_hash = ?2, rows = rows + ?3 WHERE id = 1"));
-  progress_stmt_ = std::make_unique<Statement>(db_.prepare(
-      "INSERT INTO progress (key, last_seq) VALUES (?1, ?2) ON CONFLICT(key) DO UPDATE SET last_seq = ?2"));
+  progress_stmt_ = std::make_unique<Statement>(
+      db_.prepare("INSERT INTO progress (key, last_seq) VALUES (?1, ?2) ON CONFLICT(key) DO UPDATE SET last_seq = ?2"));
 }
 
 void Store::startSession(std::string_view reason) {
@@ -271,7 +271,9 @@ void Store::rotate() {
     throw DatabaseError(sealed_path + ": exists; cannot seal " + options_.path + " under that name");
   if (db_.meta("sealed").value_or("0") != "1") {
     RowBuilder& r = row(Table::Log);
-    r.i(session_rid_).i(wallNs()).t("segment.sealed")
+    r.i(session_rid_)
+        .i(wallNs())
+        .t("segment.sealed")
         .t(nlohmann::json{{"segment", segment_index_}, {"file", fs::path(sealed_path).filename().string()}}.dump());
     r.finish();
     commit();
@@ -303,11 +305,16 @@ void Store::rotate() {
   ++stats_.rotations;
   startSession("rotation");
   RowBuilder& r = row(Table::Log);
-  r.i(session_rid_).i(wallNs()).t("segment.opened").t(nlohmann::json{{"segment", segment_index_}, {"previous", previous}}.dump());
+  r.i(session_rid_)
+      .i(wallNs())
+      .t("segment.opened")
+      .t(nlohmann::json{{"segment", segment_index_}, {"previous", previous}}.dump());
   r.finish();
   for (const auto& removed : applyRetention(options_.path, options_.retention)) {
     RowBuilder& d = row(Table::Log);
-    d.i(session_rid_).i(wallNs()).t("segment.removed")
+    d.i(session_rid_)
+        .i(wallNs())
+        .t("segment.removed")
         .t(nlohmann::json{{"file", fs::path(removed).filename().string()}, {"why", "retention"}}.dump());
     d.finish();
   }
@@ -317,7 +324,9 @@ void Store::rotate() {
 void Store::close(std::string_view why) {
   if (db_.raw() == nullptr) return;
   RowBuilder& r = row(Table::Log);
-  r.i(session_rid_).i(wallNs()).t("session.stopped")
+  r.i(session_rid_)
+      .i(wallNs())
+      .t("session.stopped")
       .t(nlohmann::json{{"why", why}, {"rows", stats_.rows}, {"commits", stats_.commits}}.dump());
   r.finish();
   commit();

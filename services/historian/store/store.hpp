@@ -26,10 +26,10 @@ namespace cstr::historian {
 struct StoreOptions {
   std::string path;
   Synchronous synchronous = Synchronous::Normal;
-  std::size_t max_batch_rows = 20000;                    // commit at least this often [rows]
-  std::chrono::milliseconds max_commit_latency{200};     // and at least this often [wall ms]
-  uint64_t rotate_bytes = 0;                             // 0 = no size rotation
-  bool rotate_daily = false;                             // seal at each UTC midnight
+  std::size_t max_batch_rows = 20000;                 // commit at least this often [rows]
+  std::chrono::milliseconds max_commit_latency{200};  // and at least this often [wall ms]
+  uint64_t rotate_bytes = 0;                          // 0 = no size rotation
+  bool rotate_daily = false;                          // seal at each UTC midnight
   RetentionPolicy retention;
   void validate() const;
 };

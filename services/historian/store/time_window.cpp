@@ -40,9 +40,8 @@ int64_t parseInstant(std::string_view text, int64_t first_ns, int64_t last_ns) {
   const std::string s(text);
   const int n = std::sscanf(s.c_str(), "%4d-%2d-%2dT%2d:%2d:%lf%7s", &year, &month, &day, &hour, &minute, &sec, tail);
   // Nanoseconds since 1970 in an int64 reach to 2262; found by fuzz_historian_time_window.
-  if (n < 6 || (n == 7 && std::string_view(tail) != "Z") || year < 1970 || year > 2261 || month < 1 ||
-      month > 12 || day < 1 || day > 31 || hour < 0 || hour > 23 || minute < 0 || minute > 59 || !(sec >= 0) ||
-      sec >= 61)
+  if (n < 6 || (n == 7 && std::string_view(tail) != "Z") || year < 1970 || year > 2261 || month < 1 || month > 12 ||
+      day < 1 || day > 31 || hour < 0 || hour > 23 || minute < 0 || minute > 59 || !(sec >= 0) || sec >= 61)
     bad(text);
   tm.tm_year = year - 1900;
   tm.tm_mon = month - 1;

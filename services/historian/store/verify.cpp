@@ -110,8 +110,8 @@ SegmentVerification verifySegment(const Database& db, std::size_t max_problems) 
     if (rid > v.last_rid) {
       for (const auto& m : group)
         add({"inserted", rid, rid, std::string(m.spec->name),
-             "row rid " + rid_s + " in table " + std::string(m.spec->name) + " lies beyond the recorded chain head (rid " +
-                 std::to_string(v.last_rid) + ")"});
+             "row rid " + rid_s + " in table " + std::string(m.spec->name) +
+                 " lies beyond the recorded chain head (rid " + std::to_string(v.last_rid) + ")"});
       prev = group.front().stored;
       expected = rid + 1;
       continue;
@@ -120,15 +120,15 @@ SegmentVerification verifySegment(const Database& db, std::size_t max_problems) 
     if (rid < expected) {
       for (const auto& m : group)
         add({"inserted", rid, rid, std::string(m.spec->name),
-             "row rid " + rid_s + " in table " + std::string(m.spec->name) + " precedes this segment's chain start (rid " +
-                 std::to_string(v.first_rid) + ")"});
+             "row rid " + rid_s + " in table " + std::string(m.spec->name) +
+                 " precedes this segment's chain start (rid " + std::to_string(v.first_rid) + ")"});
       continue;
     }
     if (rid > expected) {
       add({"deleted", expected, rid - 1, "",
-           rid - 1 == expected ? "row rid " + std::to_string(expected) + " is missing (deleted)"
-                               : "rows rid " + std::to_string(expected) + ".." + std::to_string(rid - 1) +
-                                     " are missing (deleted)"});
+           rid - 1 == expected
+               ? "row rid " + std::to_string(expected) + " is missing (deleted)"
+               : "rows rid " + std::to_string(expected) + ".." + std::to_string(rid - 1) + " are missing (deleted)"});
       after_deletion = true;  // the next row cannot chain from what is gone: re-anchor on it
     }
     const Member* genuine = nullptr;
@@ -142,8 +142,9 @@ SegmentVerification verifySegment(const Database& db, std::size_t max_problems) 
       for (const auto& m : group)
         if (&m != genuine)
           add({"inserted", rid, rid, std::string(m.spec->name),
-               "row rid " + rid_s + " in table " + std::string(m.spec->name) + " duplicates the record id of a row in " +
-                   std::string(genuine->spec->name) + " and does not belong to the chain (inserted)"});
+               "row rid " + rid_s + " in table " + std::string(m.spec->name) +
+                   " duplicates the record id of a row in " + std::string(genuine->spec->name) +
+                   " and does not belong to the chain (inserted)"});
       prev = genuine->stored;
     } else {
       const Member& first = group.front();
@@ -152,7 +153,8 @@ SegmentVerification verifySegment(const Database& db, std::size_t max_problems) 
                shortHex(first.stored) + "..., its content hashes to " + shortHex(first.computed) + "..."});
       for (std::size_t i = 1; i < group.size(); ++i)
         add({"inserted", rid, rid, std::string(group[i].spec->name),
-             "row rid " + rid_s + " in table " + std::string(group[i].spec->name) + " duplicates a record id (inserted)"});
+             "row rid " + rid_s + " in table " + std::string(group[i].spec->name) +
+                 " duplicates a record id (inserted)"});
       prev = first.stored;  // re-anchor: later rows are judged on their own
     }
     expected = rid + 1;
@@ -163,7 +165,8 @@ SegmentVerification verifySegment(const Database& db, std::size_t max_problems) 
              " up to the recorded chain head are missing (deleted)"});
   else if (v.problems.empty() && prev != head_hash)
     add({"head", v.last_rid, v.last_rid, "chain_head",
-         "the last row's hash " + shortHex(prev) + "... differs from the recorded head " + shortHex(head_hash) + "..."});
+         "the last row's hash " + shortHex(prev) + "... differs from the recorded head " + shortHex(head_hash) +
+             "..."});
   return v;
 }
 
@@ -183,8 +186,9 @@ VerifyResult verifyFiles(const std::vector<std::string>& paths, std::size_t max_
     if (b.first_rid != a.last_rid + 1 || b.prev_hex != a.head_hex)
       r.links.push_back({"link", b.first_rid, b.first_rid, "",
                          b.path + " does not continue the chain of " + a.path + " (expected start rid " +
-                             std::to_string(a.last_rid + 1) + " after head " + a.head_hex.substr(0, 16) + "..., found rid " +
-                             std::to_string(b.first_rid) + " after " + b.prev_hex.substr(0, 16) + "...)"});
+                             std::to_string(a.last_rid + 1) + " after head " + a.head_hex.substr(0, 16) +
+                             "..., found rid " + std::to_string(b.first_rid) + " after " + b.prev_hex.substr(0, 16) +
+                             "...)"});
   }
   return r;
 }
@@ -219,15 +223,15 @@ const ChainProblem* VerifyResult::firstProblem() const {
 
 nlohmann::json VerifyResult::toJson() const {
   auto problem = [](const ChainProblem& p) {
-    return nlohmann::json{{"kind", p.kind}, {"rid", p.rid}, {"last_rid", p.last_rid}, {"table", p.table},
-                          {"detail", p.detail}};
+    return nlohmann::json{
+        {"kind", p.kind}, {"rid", p.rid}, {"last_rid", p.last_rid}, {"table", p.table}, {"detail", p.detail}};
   };
   nlohmann::json j;
   j["ok"] = ok();
   j["segments"] = nlohmann::json::array();
   uint64_t rows = 0;
   for (const auto& s : segments) {
-    nlohmann::json js{{"path", s.path},         {"rows", s.rows},         {"first_rid", s.first_rid},
+    nlohmann::json js{{"path", s.path},         {"rows", s.rows},          {"first_rid", s.first_rid},
                       {"last_rid", s.last_rid}, {"prev_hash", s.prev_hex}, {"head_hash", s.head_hex},
                       {"ok", s.ok()},           {"truncated", s.truncated}};
     js["problems"] = nlohmann::json::array();

@@ -13,20 +13,20 @@
 namespace cstr::historian {
 
 struct ChainProblem {
-  std::string kind;   // altered | deleted | inserted | head | link
-  int64_t rid = 0;    // first rid concerned (deleted: first missing)
+  std::string kind;      // altered | deleted | inserted | head | link
+  int64_t rid = 0;       // first rid concerned (deleted: first missing)
   int64_t last_rid = 0;  // deleted: last missing; otherwise = rid
-  std::string table;  // "" when unknown (a deleted row's table is gone with it)
+  std::string table;     // "" when unknown (a deleted row's table is gone with it)
   std::string detail;
 };
 
 struct SegmentVerification {
   std::string path;
   uint64_t rows = 0;
-  int64_t first_rid = 0;   // from meta: where this segment's chain starts
-  int64_t last_rid = 0;    // chain head recorded in the file
-  std::string prev_hex;    // chain value before first_rid (genesis or previous segment's head)
-  std::string head_hex;    // recorded head
+  int64_t first_rid = 0;  // from meta: where this segment's chain starts
+  int64_t last_rid = 0;   // chain head recorded in the file
+  std::string prev_hex;   // chain value before first_rid (genesis or previous segment's head)
+  std::string head_hex;   // recorded head
   std::vector<ChainProblem> problems;
   bool truncated = false;  // more problems than reported
   [[nodiscard]] bool ok() const noexcept { return problems.empty(); }

@@ -18,22 +18,22 @@
 namespace cstr {
 
 struct AlarmRules {
-  double on_delay_s = 0.0;     // the condition must hold this long before it is an alarm
+  double on_delay_s = 0.0;        // the condition must hold this long before it is an alarm
   double repeat_report_s = 10.0;  // a chattering alarm is announced at most once per interval
 };
 
 struct Alarm {
-  uint64_t id = 0;          // stable while standing; what an operator acknowledges
-  std::string code;         // "plant.failsafe", "redundancy.lost", ...
-  int severity = 0;         // the caller's severity scale (the wire enum's value)
-  std::string text;         // the newest description
-  bool active = true;       // the condition holds now
+  uint64_t id = 0;     // stable while standing; what an operator acknowledges
+  std::string code;    // "plant.failsafe", "redundancy.lost", ...
+  int severity = 0;    // the caller's severity scale (the wire enum's value)
+  std::string text;    // the newest description
+  bool active = true;  // the condition holds now
   bool acknowledged = false;
   std::string acknowledged_by;
-  uint32_t count = 1;       // times the condition became true while the alarm stood
-  double raised_s = 0.0;    // first activation
+  uint32_t count = 1;     // times the condition became true while the alarm stood
+  double raised_s = 0.0;  // first activation
   double last_change_s = 0.0;
-  uint64_t sample = 0;      // plant sample at the first activation
+  uint64_t sample = 0;                               // plant sample at the first activation
   [[nodiscard]] const char* state() const noexcept;  // "active-unacked", "active-acked", "cleared-unacked"
 };
 

@@ -32,9 +32,9 @@ CascadeOuterModel cascadeOuterModel(const VanDeVusseParams& p, double d, double 
 PidGains cascadeOuterGains(const VanDeVusseParams& p, double lambda);
 
 struct CascadeSmcParameters {
-  PidGains outer;      // kp [mol/L C_A per mol/L C_B], ki [1/min], kd must be 0
-  double eta = 5.0;    // reaching gain [mol/(L min)]: the largest |dsigma/dt| the law commands
-  double phi = 0.25;   // boundary-layer width on sigma [mol/L]; phi / eta = inner time constant [min]
+  PidGains outer;          // kp [mol/L C_A per mol/L C_B], ki [1/min], kd must be 0
+  double eta = 5.0;        // reaching gain [mol/(L min)]: the largest |dsigma/dt| the law commands
+  double phi = 0.25;       // boundary-layer width on sigma [mol/L]; phi / eta = inner time constant [min]
   VanDeVusseParams model;  // k1, k2, k3 and C_Af^ = caf_s used by D_eq
   InputLimits limits;
   void validate() const;
@@ -71,8 +71,8 @@ class CascadeSlidingModeController final : public Controller {
 
   CascadeSmcParameters params_;
   std::string algorithm_;
-  double integral_ = 0.0;     // outer integrator, part of C_A* [mol/L]
-  double last_error_ = 0.0;   // C_B error [mol/L]
+  double integral_ = 0.0;    // outer integrator, part of C_A* [mol/L]
+  double last_error_ = 0.0;  // C_B error [mol/L]
   double last_ca_ = 0.0;
   double last_ca_ref_ = 0.0;
   double last_output_ = 0.0;

@@ -21,7 +21,7 @@ struct ClosedLoopSpec {
   double dt = 0.01;     // sample period [min]
   double t_end = 20.0;  // [min]
   StepSignal setpoint;
-  StepSignal caf;       // feed concentration (absolute, or deviation for the linear plant)
+  StepSignal caf;          // feed concentration (absolute, or deviation for the linear plant)
   double u_initial = 0.0;  // input in force before t = 0 (bumpless activation)
   // Transport delay of the command path, in whole samples: u computed at k reaches the plant at
   // k + delay_samples (u_initial until then). Models the network between controller and plant.

@@ -34,7 +34,10 @@ class CommandGate {
   }
   /// answers_seq: the measurement index the command answers. Accepting records it as applied.
   CommandVerdict check(std::string_view loop_id, double u, uint64_t answers_seq) const;
-  void markApplied(uint64_t answers_seq) noexcept { last_applied_ = answers_seq; has_applied_ = true; }
+  void markApplied(uint64_t answers_seq) noexcept {
+    last_applied_ = answers_seq;
+    has_applied_ = true;
+  }
   [[nodiscard]] const InputLimits& limits() const noexcept { return limits_; }
   [[nodiscard]] const std::string& loopId() const noexcept { return loop_id_; }
 

@@ -81,8 +81,7 @@ class OwnershipPolicy {
 
   /// The supervisor names `named` in charge at `epoch`. A stale epoch is ignored (nullopt).
   /// `last_seq` is the last sample answered (where a demotion starts its hand-over).
-  std::optional<RoleChange> onEpoch(uint32_t epoch, std::string_view named, std::string_view reason,
-                                    uint64_t last_seq);
+  std::optional<RoleChange> onEpoch(uint32_t epoch, std::string_view named, std::string_view reason, uint64_t last_seq);
   /// One sample the law answers (before its update): who the plant applied decides failover.
   std::optional<RoleChange> onApplied(const Sample& m, uint64_t last_seq);
   /// The law failed: FAULT, no more commands until an epoch names a role again.
@@ -135,8 +134,8 @@ class WriterStrength {
 };
 
 struct SessionConfig {
-  std::string controller_id;     // compared with Sample::applied_controller
-  double period = 0.01;          // nominal sample period [model min]: the first dt
+  std::string controller_id;      // compared with Sample::applied_controller
+  double period = 0.01;           // nominal sample period [model min]: the first dt
   double deadline_periods = 3.0;  // command deadline [periods]: the hand-over and the silence limit
   void validate() const;          // throws ParameterError naming the field and its range
 };
@@ -159,13 +158,13 @@ struct Answer {
   };
   Kind kind = Kind::Skipped;
   double u = 0.0;
-  bool command = false;  // send u: answered, and not in FAULT
+  bool command = false;                        // send u: answered, and not in FAULT
   Activation activation = Activation::None;    // the law was (re-)activated on this sample, and why
   Activation reactivating = Activation::None;  // PlantRestart or Silence found on this sample (log it)
-  double silence = 0.0;       // [model min] since the last answered sample, when Silence
-  uint64_t previous_seq = 0;  // the last answered sample before a PlantRestart
-  std::string fault;          // what the law said, when Faulted
-  std::vector<RoleChange> roles;  // in order; empty on most samples (no allocation then)
+  double silence = 0.0;                        // [model min] since the last answered sample, when Silence
+  uint64_t previous_seq = 0;                   // the last answered sample before a PlantRestart
+  std::string fault;                           // what the law said, when Faulted
+  std::vector<RoleChange> roles;               // in order; empty on most samples (no allocation then)
 };
 
 class ControlSession {

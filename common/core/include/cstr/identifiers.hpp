@@ -109,8 +109,8 @@ inline double checkNumber(std::string_view field, double v, std::string_view sho
 inline double parseFiniteNumber(std::string_view field, std::string_view text, const NumberRule& rule = {}) {
   const auto v = parseNumber(text);
   if (!v)
-    throw ParameterError(std::string(field) + " = '" + printable(text) + "' is not a number; allowed: " +
-                         rule.allowed());
+    throw ParameterError(std::string(field) + " = '" + printable(text) +
+                         "' is not a number; allowed: " + rule.allowed());
   return detail::checkNumber(field, *v, text, rule);
 }
 

@@ -102,9 +102,9 @@ using SupervisorActions = std::vector<SupervisorAction>;
 
 /// What the service knows beyond one loop's samples, read by the decisions of one pass.
 struct PassFacts {
-  int status_writers_matched = 0;   // matched ControllerStatus writers (all loops)
+  int status_writers_matched = 0;       // matched ControllerStatus writers (all loops)
   std::size_t status_writers_seen = 0;  // of which a status arrived
-  std::size_t events_received = 0;  // events of this loop received so far (for the recovery text)
+  std::size_t events_received = 0;      // events of this loop received so far (for the recovery text)
   int64_t wall_now_ns = 0;
   int64_t last_refusal_wall_ns = 0;  // newest command.refused.* event from the plant (0: none)
   std::string last_refusal_text;     // "source: text", already made printable
@@ -156,9 +156,7 @@ class LoopSupervisor {
   [[nodiscard]] uint64_t appliedSince() const noexcept { return applied_since_; }
   [[nodiscard]] double wallPeriod() const noexcept { return wall_period_s_; }
   [[nodiscard]] const AlarmBook& alarms() const noexcept { return alarms_; }
-  [[nodiscard]] const std::map<std::string, SupervisedController>& controllers() const noexcept {
-    return controllers_;
-  }
+  [[nodiscard]] const std::map<std::string, SupervisedController>& controllers() const noexcept { return controllers_; }
   [[nodiscard]] const SupervisedController* controller(const std::string& id) const;
   [[nodiscard]] bool alive(const std::string& id) const;
   /// The alive, non-fault controller with the highest strength (= priority); the earliest seen on a tie.

@@ -7,13 +7,13 @@
 namespace cstr {
 
 struct StepMetrics {
-  double rise_time = 0.0;       // t90 - t10, first crossings, linearly interpolated
-  double settling_time = 0.0;   // last exit from the +-2 % band around the final setpoint
-  double overshoot_pct = 0.0;   // max(0, peak beyond the setpoint) / |step| * 100
-  double peak_time = 0.0;       // time of the first maximum beyond the setpoint; NaN without one
-  double iae = 0.0;             // int |e| dt
-  double ise = 0.0;             // int e^2 dt
-  double itae = 0.0;            // int (t - t0) |e| dt
+  double rise_time = 0.0;      // t90 - t10, first crossings, linearly interpolated
+  double settling_time = 0.0;  // last exit from the +-2 % band around the final setpoint
+  double overshoot_pct = 0.0;  // max(0, peak beyond the setpoint) / |step| * 100
+  double peak_time = 0.0;      // time of the first maximum beyond the setpoint; NaN without one
+  double iae = 0.0;            // int |e| dt
+  double ise = 0.0;            // int e^2 dt
+  double itae = 0.0;           // int (t - t0) |e| dt
   double u_min = 0.0;
   double u_max = 0.0;
   double u_total_variation = 0.0;  // sum |u_k - u_(k-1)|

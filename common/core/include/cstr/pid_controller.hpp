@@ -59,8 +59,8 @@ class PidController final : public Controller {
   PidParameters params_;
   std::string algorithm_;
   double integral_ = 0.0;
-  double derivative_ = 0.0;        // filtered derivative term (already times Kd)
-  double previous_signal_ = 0.0;   // e or -y from the previous sample
+  double derivative_ = 0.0;       // filtered derivative term (already times Kd)
+  double previous_signal_ = 0.0;  // e or -y from the previous sample
   double last_error_ = 0.0;
   double last_output_ = 0.0;
   double last_offset_ = 0.0;

@@ -45,7 +45,7 @@ class NonlinearReactorPlant final : public Plant {
   VanDeVusseParams params_;
   ReactorState x_;
   double t_ = 0.0;
-  double u_ = -1.0;    // input of the running ZOH interval (-1: none yet, forces a restart)
+  double u_ = -1.0;  // input of the running ZOH interval (-1: none yet, forces a restart)
   double caf_ = -1.0;
   CvodeIntegrator integrator_;
 };

@@ -42,8 +42,8 @@ struct CommandOffer {
   std::string_view controller;  // controller_id, as the command says
   uint64_t answers_seq = 0;
   double u = 0.0;
-  uint32_t epoch = 0;           // the epoch the writer believes in
-  bool active = false;          // the writer thinks it is in charge
+  uint32_t epoch = 0;   // the epoch the writer believes in
+  bool active = false;  // the writer thinks it is in charge
   CommandWriter writer;
 };
 
@@ -52,15 +52,15 @@ enum class Entitlement {
   /// Claims an epoch the plant has not heard from the supervisor yet: held back, quietly while
   /// the supervisor's sample may still be on its way (kQuietSamples), then refused aloud.
   AheadOfEpoch,
-  Undiscovered,     // no discovery data for its writer yet: same treatment as AheadOfEpoch
-  StrengthAbove,    // stronger than the epoch allows this controller: refused, alarm
-  Impersonation,    // security on, and the certificate names another controller: refused, alarm
+  Undiscovered,   // no discovery data for its writer yet: same treatment as AheadOfEpoch
+  StrengthAbove,  // stronger than the epoch allows this controller: refused, alarm
+  Impersonation,  // security on, and the certificate names another controller: refused, alarm
 };
 std::string_view toString(Entitlement e) noexcept;  // e.g. "strength-above-entitlement"
 
 struct OfferVerdict {
   Entitlement entitlement = Entitlement::Entitled;
-  bool alarm = false;           // report it: not a race the next samples resolve
+  bool alarm = false;            // report it: not a race the next samples resolve
   int32_t allowed_strength = 0;  // what this controller may write under the newest epoch
 };
 
@@ -72,11 +72,11 @@ struct ArbiterDecision {
     FailSafe,  // nobody commands: the caller applies its fail-safe policy
   };
   Kind kind = Kind::Starting;
-  double u = 0.0;             // Apply and Hold: the input to apply [1/min]
-  std::string by;             // Apply and Hold: the controller whose command it is
-  uint64_t answers_seq = 0;   // Apply and Hold: the sample that command answers
-  std::string replaced;       // Apply: non-empty on a hand-over, the previous owner
-  bool sanctioned = false;    // the hand-over came with a newer epoch (a swap), not a lost owner
+  double u = 0.0;            // Apply and Hold: the input to apply [1/min]
+  std::string by;            // Apply and Hold: the controller whose command it is
+  uint64_t answers_seq = 0;  // Apply and Hold: the sample that command answers
+  std::string replaced;      // Apply: non-empty on a hand-over, the previous owner
+  bool sanctioned = false;   // the hand-over came with a newer epoch (a swap), not a lost owner
   bool entered_failsafe = false;
   bool left_failsafe = false;
 };
@@ -124,10 +124,10 @@ class PlantArbiter {
     double u = 0.0;
     uint32_t epoch = 0;
     bool active = false;
-    bool fresh = false;     // offered since the last decision
-    uint32_t silent = 0;    // decisions since its last new command
+    bool fresh = false;   // offered since the last decision
+    uint32_t silent = 0;  // decisions since its last new command
   };
-  struct HeldBack {         // a controller whose commands are held back, and since when
+  struct HeldBack {  // a controller whose commands are held back, and since when
     std::string id;
     uint64_t since_decision = 0;
   };
@@ -143,8 +143,8 @@ class PlantArbiter {
   double last_u_ = 0.0;
   bool ever_applied_ = false;
   bool failsafe_ = false;
-  uint32_t epoch_ = 0;          // the supervisor's newest epoch heard (0: none yet)
-  std::string named_;           // the controller it names
+  uint32_t epoch_ = 0;  // the supervisor's newest epoch heard (0: none yet)
+  std::string named_;   // the controller it names
   bool require_subjects_ = false;
   uint64_t decisions_ = 0;
   std::vector<HeldBack> held_back_;  // bounded like sources_

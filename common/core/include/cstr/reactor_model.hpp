@@ -40,8 +40,7 @@ struct SteadyStatePoint {
 };
 
 /// C_B(D) at the steady state on a uniform grid of n points over [d_lo, d_hi].
-std::vector<SteadyStatePoint> steadyStateCurve(const VanDeVusseParams& p, double caf, double d_lo, double d_hi,
-                                               int n);
+std::vector<SteadyStatePoint> steadyStateCurve(const VanDeVusseParams& p, double caf, double d_lo, double d_hi, int n);
 
 /// The maximum of C_B(D) over D >= 0 for a given caf: the top of the reachable set [0, cb].
 SteadyStatePoint maximumProduct(const VanDeVusseParams& p, double caf);

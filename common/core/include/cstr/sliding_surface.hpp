@@ -7,10 +7,10 @@ namespace cstr {
 enum class SwitchingFunction { Sign, BoundaryLayer };
 
 struct SlidingModeParameters {
-  double c = 0.1;    // surface slope [1/min]   (paper: 0.1)
-  double k = 0.1;    // switching gain [1/min]  (paper: 0.1)
+  double c = 0.1;  // surface slope [1/min]   (paper: 0.1)
+  double k = 0.1;  // switching gain [1/min]  (paper: 0.1)
   SwitchingFunction switching = SwitchingFunction::Sign;
-  double phi = 0.1;  // boundary-layer width [mol/(L min)], used with BoundaryLayer
+  double phi = 0.1;                  // boundary-layer width [mol/(L min)], used with BoundaryLayer
   double derivative_filter_n = 0.0;  // [1/min]; 0 = plain difference
   void validate() const;
 };

@@ -39,13 +39,13 @@ enum class InstanceState : uint8_t { Alive, Disposed, NoWriters };
 using InstanceKey = std::array<uint8_t, 16>;  // the keyed instance (one loop id, or loop + controller)
 
 struct SampleMeta {
-  WriterGuid writer{};        // the writing DataWriter's RTPS GUID (also what WriterDirectory keys on)
-  uint64_t writer_seq = 0;    // the writer's own sequence number of this sample
-  int64_t source_ns = 0;      // source timestamp [ns since the epoch, the writer's clock]
-  int64_t reception_ns = 0;   // reception timestamp [ns, this host's clock]; 0 if not stamped
+  WriterGuid writer{};       // the writing DataWriter's RTPS GUID (also what WriterDirectory keys on)
+  uint64_t writer_seq = 0;   // the writer's own sequence number of this sample
+  int64_t source_ns = 0;     // source timestamp [ns since the epoch, the writer's clock]
+  int64_t reception_ns = 0;  // reception timestamp [ns, this host's clock]; 0 if not stamped
   InstanceKey instance{};
   InstanceState instance_state = InstanceState::Alive;
-  bool first_read = true;     // false once an earlier read() already returned this sample
+  bool first_read = true;  // false once an earlier read() already returned this sample
 };
 
 /// Fills meta from a SampleInfo: fixed-size copies only (the plant takes each command with it).
@@ -282,8 +282,9 @@ class Reader {
       ~Loan() { reader->return_loan(b.data_, b.infos_); }
     };
     for (;;) {
-      const ReturnCode_t rc = take ? reader_->take(batch_.data_, batch_.infos_, kMaxBatch)
-                                   : reader_->read(batch_.data_, batch_.infos_, eprosima::fastdds::dds::LENGTH_UNLIMITED);
+      const ReturnCode_t rc =
+          take ? reader_->take(batch_.data_, batch_.infos_, kMaxBatch)
+               : reader_->read(batch_.data_, batch_.infos_, eprosima::fastdds::dds::LENGTH_UNLIMITED);
       if (rc != ReturnCode_t::RETCODE_OK) return;
       std::size_t n = 0;
       {

@@ -17,8 +17,8 @@ class EventLog {
   EventLog(Participant& p, std::string source)
       : source_(std::move(source)), writer_(p, topic::kEvent, "event_writer") {}
 
-  void raise(const std::string& loop_id, cstr::msg::Severity severity, const std::string& code,
-             const std::string& text, double value = 0.0, uint64_t sample = 0, double model_time = -1.0) {
+  void raise(const std::string& loop_id, cstr::msg::Severity severity, const std::string& code, const std::string& text,
+             double value = 0.0, uint64_t sample = 0, double model_time = -1.0) {
     std::lock_guard<std::mutex> lock(mutex_);
     cstr::msg::Event e;
     e.loop_id(loop_id);

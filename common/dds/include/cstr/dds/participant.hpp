@@ -67,9 +67,9 @@ class KeyGuard final : public PubSubType {
 
 struct ParticipantOptions {
   int domain = 0;
-  std::string name;            // participant name shown in discovery tools
-  std::string qos_file;        // "" = FASTRTPS_DEFAULT_PROFILES_FILE or the project's default file
-  std::string security_dir;    // "" = no DDS Security; else certificates of `name` in this dir
+  std::string name;          // participant name shown in discovery tools
+  std::string qos_file;      // "" = FASTRTPS_DEFAULT_PROFILES_FILE or the project's default file
+  std::string security_dir;  // "" = no DDS Security; else certificates of `name` in this dir
   void validate() const;
 };
 

@@ -46,7 +46,8 @@ inline std::string kindText(msg::RequestKind kind) {
   const auto n = kindName(kind);
   return n.empty() ? "kind " + std::to_string(static_cast<uint32_t>(kind)) : std::string(n);
 }
-inline constexpr std::string_view kKindNames = "status, controllers, events, alarms, ack, swap, setpoint, disturb, tune";
+inline constexpr std::string_view kKindNames =
+    "status, controllers, events, alarms, ack, swap, setpoint, disturb, tune";
 
 inline constexpr std::string_view kSeverityNames[] = {"info", "warning", "alarm", "critical"};
 /// "info" .. "critical" as the wire Severity; nullopt otherwise.
@@ -197,8 +198,9 @@ inline msg::RequestArgs fromText(const std::string& command, std::vector<std::st
   }
   if (command == "status" || command == "controllers" || command == "alarms") {
     count(0, 0, "no arguments");
-    return noArguments(command == "status" ? msg::REQUEST_STATUS
-                                           : command == "alarms" ? msg::REQUEST_ALARMS : msg::REQUEST_CONTROLLERS);
+    return noArguments(command == "status"   ? msg::REQUEST_STATUS
+                       : command == "alarms" ? msg::REQUEST_ALARMS
+                                             : msg::REQUEST_CONTROLLERS);
   }
   if (command == "events") {
     count(0, 3, "at most last=N, severity=LEVEL and code=PREFIX");

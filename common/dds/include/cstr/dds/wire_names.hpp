@@ -78,7 +78,9 @@ constexpr const char* recordName(cstr::msg::Severity v) noexcept {
   return n ? n->record : "?";
 }
 /// Either spelling; empty when it is neither.
-constexpr std::optional<cstr::msg::PlantMode> parseMode(std::string_view s) noexcept { return detail::parse(kModes, s); }
+constexpr std::optional<cstr::msg::PlantMode> parseMode(std::string_view s) noexcept {
+  return detail::parse(kModes, s);
+}
 constexpr std::optional<cstr::msg::ControllerRole> parseRole(std::string_view s) noexcept {
   return detail::parse(kRoles, s);
 }

@@ -10,10 +10,10 @@ namespace cstr::tooling {
 
 enum class ExitCode : int {
   Ok = 0,
-  Failure = 1,      // the command ran and failed (timeout, refused request, verification failed)
-  BadArguments = 2, // the command line or a config file is wrong
-  Internal = 3,     // an unexpected exception
-  Timeout = 4,      // no answer within --timeout
+  Failure = 1,       // the command ran and failed (timeout, refused request, verification failed)
+  BadArguments = 2,  // the command line or a config file is wrong
+  Internal = 3,      // an unexpected exception
+  Timeout = 4,       // no answer within --timeout
 };
 
 /// Adds --version and --log-level (trace|debug|info|warn|error|off) to app.

@@ -12,10 +12,10 @@ namespace cstr::tooling {
 enum class RtPolicy { Fifo, RoundRobin };
 
 struct SchedulingOptions {
-  int rt_priority = 0;          // 1..99: SCHED_FIFO / SCHED_RR at that priority; 0: the normal scheduler
+  int rt_priority = 0;  // 1..99: SCHED_FIFO / SCHED_RR at that priority; 0: the normal scheduler
   RtPolicy policy = RtPolicy::Fifo;
-  bool lock_memory = true;      // mlockall: no page of ours is reclaimed under memory pressure
-  std::vector<int> cpus;        // empty: any CPU
+  bool lock_memory = true;  // mlockall: no page of ours is reclaimed under memory pressure
+  std::vector<int> cpus;    // empty: any CPU
 };
 
 /// What applyScheduling could do; each refusal is also logged as one warning naming the privilege.

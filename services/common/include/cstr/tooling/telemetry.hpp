@@ -95,7 +95,7 @@ class Telemetry {
   std::unique_ptr<prometheus::Exposer> exposer_;
   std::string health_file_;
   std::string health_tmp_;
-  bool notify_ = false;   // NOTIFY_SOCKET is set
+  bool notify_ = false;  // NOTIFY_SOCKET is set
   bool ready_sent_ = false;
   std::chrono::microseconds watchdog_interval_{0};  // 0 = no watchdog pings
   std::chrono::steady_clock::duration beat_every_{};
