@@ -1,7 +1,7 @@
 #pragma once
 // The review view of cstr-hmi: one loop's measurements read from a historian database over a
 // chosen window (GET /api/v1/loops/{id}/history), in the JSON shape of /trend. It reads through
-// the historian's own code (cstr_historian_core: readRows, parseInstant); no SQL here.
+// the historian's own code (cstr_historian: readRows, parseInstant); no SQL here.
 #include <cstdint>
 #include <deque>
 #include <nlohmann/json.hpp>
