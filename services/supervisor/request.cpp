@@ -9,12 +9,6 @@
 
 namespace cstr::supervisor {
 
-std::string fmt(double v, int digits) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
-  return buf;
-}
-
 namespace {
 
 /// The shared number check (cstr/identifiers.hpp), its refusal as a BadRequest.

@@ -72,8 +72,6 @@ ParsedRequest validateRequest(const cstr::msg::Request& request);
 // The shared validator (common/core cstr/identifiers.hpp): the same rules as cstrctl and the services.
 using cstr::parseNumber;
 using cstr::printable;
-
-/// A number for messages: %g with `digits` significant digits.
-std::string fmt(double v, int digits = 6);
+using cstr::significant;  // numbers in replies and events (cstr/number_text.hpp)
 
 }  // namespace cstr::supervisor

@@ -27,9 +27,9 @@ std::string who(const cstr::msg::Request& r) {
 }
 /// The reachable C_B interval for messages, rounded inwards so every value shown is accepted.
 std::string rangeText(const ReachableSet& r) {
-  return "[" + fmt(std::ceil(r.cb_lo * 1e4) / 1e4) + ", " + fmt(std::floor(r.cb_hi * 1e4) / 1e4) + "]";
+  return "[" + significant(std::ceil(r.cb_lo * 1e4) / 1e4) + ", " + significant(std::floor(r.cb_hi * 1e4) / 1e4) + "]";
 }
-std::string signedFmt(double v) { return (v >= 0.0 ? "+" : "") + fmt(v, 4); }
+std::string signedFmt(double v) { return (v >= 0.0 ? "+" : "") + significant(v, 4); }
 }  // namespace
 
 void SupervisorService::onRequest(const cstr::msg::Request& r, Clock::time_point now) {
@@ -170,13 +170,14 @@ void SupervisorService::handleSetpoint(LoopState& l, const cstr::msg::Request& r
   const ReachableSet rs = reachableSet(config_.model, caf, 0.0, config_.u_max);
   if (!rs.contains(c.value))
     return refuse(l, r, "setpoint.refused",
-                  "setpoint C_B = " + fmt(c.value) + " mol/L is unreachable at C_Af = " + fmt(caf) +
-                      " mol/L with D in [0, " + fmt(config_.u_max) + "] 1/min; allowed: " + rangeText(rs) + " mol/L");
+                  "setpoint C_B = " + significant(c.value) + " mol/L is unreachable at C_Af = " + significant(caf) +
+                      " mol/L with D in [0, " + significant(config_.u_max) + "] 1/min; allowed: " + rangeText(rs) +
+                      " mol/L");
   supersede(l.id, Pending::Kind::Setpoint, r, "");
-  const std::string was = l.setpoint ? fmt(*l.setpoint) : "unknown";
+  const std::string was = l.setpoint ? significant(*l.setpoint) : "unknown";
   publishSetpoint(l, c.value, r.client_id(), r.request_id());
   events_->raise(l.id, Severity::SEVERITY_INFO, "setpoint.requested",
-                 "setpoint C_B = " + fmt(c.value) + " mol/L (was " + was + ", " + who(r) + ")", c.value,
+                 "setpoint C_B = " + significant(c.value) + " mol/L (was " + was + ", " + who(r) + ")", c.value,
                  l.measurement ? l.measurement->seq() : 0);
   Pending q(Pending::Kind::Setpoint, l.id, r, now, p.timeout);
   q.value = c.value;
@@ -187,7 +188,7 @@ void SupervisorService::handleDisturb(LoopState& l, const cstr::msg::Request& r,
                                       const ParsedRequest& p, Clock::time_point now) {
   if (!(c.caf >= 0.0 && c.caf <= 100.0))
     return refuse(l, r, "disturbance.refused",
-                  "disturbance C_Af = " + fmt(c.caf) + " mol/L is out of range; allowed: [0, 100] mol/L");
+                  "disturbance C_Af = " + significant(c.caf) + " mol/L is out of range; allowed: [0, 100] mol/L");
   supersede(l.id, Pending::Kind::Disturbance, r, "");
   cstr::msg::Disturbance d;
   d.loop_id(l.id);
@@ -199,13 +200,14 @@ void SupervisorService::handleDisturb(LoopState& l, const cstr::msg::Request& r,
   if (l.setpoint && c.caf > 0.0) {
     const ReachableSet rs = reachableSet(config_.model, c.caf, 0.0, config_.u_max);
     if (!rs.contains(*l.setpoint)) {
-      note = "; the setpoint " + fmt(*l.setpoint) + " mol/L becomes unreachable (allowed " + rangeText(rs) + ")";
+      note =
+          "; the setpoint " + significant(*l.setpoint) + " mol/L becomes unreachable (allowed " + rangeText(rs) + ")";
       events_->raise(l.id, Severity::SEVERITY_WARNING, "setpoint.unreachable",
-                     "at C_Af = " + fmt(c.caf) + " mol/L" + note, *l.setpoint);
+                     "at C_Af = " + significant(c.caf) + " mol/L" + note, *l.setpoint);
     }
   }
   events_->raise(l.id, Severity::SEVERITY_INFO, "disturbance.requested",
-                 "C_Af = " + fmt(c.caf) + " mol/L (" + who(r) + ")" + note, c.caf,
+                 "C_Af = " + significant(c.caf) + " mol/L (" + who(r) + ")" + note, c.caf,
                  l.measurement ? l.measurement->seq() : 0);
   Pending q(Pending::Kind::Disturbance, l.id, r, now, p.timeout);
   q.value = c.caf;
@@ -227,12 +229,12 @@ void SupervisorService::handleTune(LoopState& l, const cstr::msg::Request& r, co
     if (!v.text.empty()) continue;
     if (v.name == "u_max" && !(v.value > 0.0 && v.value <= config_.u_max))
       return refuse(l, r, "tune.refused",
-                    "u_max = " + fmt(v.value) + " 1/min is outside the loop's input range; allowed: (0, " +
-                        fmt(config_.u_max) + "] 1/min (the plant's limit, supervisor --u-max)");
+                    "u_max = " + significant(v.value) + " 1/min is outside the loop's input range; allowed: (0, " +
+                        significant(config_.u_max) + "] 1/min (the plant's limit, supervisor --u-max)");
     if (v.name == "u_min" && !(v.value >= 0.0 && v.value < config_.u_max))
       return refuse(l, r, "tune.refused",
-                    "u_min = " + fmt(v.value) + " 1/min is outside the loop's input range; allowed: [0, " +
-                        fmt(config_.u_max) + ") 1/min");
+                    "u_min = " + significant(v.value) + " 1/min is outside the loop's input range; allowed: [0, " +
+                        significant(config_.u_max) + ") 1/min");
   }
   supersede(l.id, Pending::Kind::Tune, r, c.controller);
   cstr::msg::Tuning t;
@@ -246,7 +248,7 @@ void SupervisorService::handleTune(LoopState& l, const cstr::msg::Request& r, co
     param.value(v.value);
     param.text(v.text);
     t.parameters().push_back(param);
-    list += (list.empty() ? "" : " ") + v.name + "=" + (v.text.empty() ? fmt(v.value, 10) : v.text);
+    list += (list.empty() ? "" : " ") + v.name + "=" + (v.text.empty() ? significant(v.value, 10) : v.text);
   }
   tuning_out_->write(t);
   events_->raise(l.id, Severity::SEVERITY_INFO, "tune.forwarded",
@@ -288,14 +290,14 @@ void SupervisorService::completeOnMeasurement(LoopState& l, Clock::time_point no
     } else if (q.kind == Pending::Kind::Setpoint && m.setpoint() == q.value) {
       const auto ms = elapsedMs(q.started, now);
       reply(l.id, q.client, q.request_id, msg::REPLY_OK,
-            "setpoint C_B = " + fmt(q.value) + " mol/L in force at sample " + std::to_string(m.seq()) + ", " +
+            "setpoint C_B = " + significant(q.value) + " mol/L in force at sample " + std::to_string(m.seq()) + ", " +
                 std::to_string(ms) + " ms",
             {{"setpoint", q.value}, {"sample", m.seq()}, {"c_b", m.c_b()}, {"elapsed_ms", ms}});
       done = true;
     } else if (q.kind == Pending::Kind::Disturbance && m.c_af() == q.value) {
       const auto ms = elapsedMs(q.started, now);
       reply(l.id, q.client, q.request_id, msg::REPLY_OK,
-            "C_Af = " + fmt(q.value) + " mol/L in force at sample " + std::to_string(m.seq()) + ", " +
+            "C_Af = " + significant(q.value) + " mol/L in force at sample " + std::to_string(m.seq()) + ", " +
                 std::to_string(ms) + " ms",
             {{"c_af", q.value}, {"sample", m.seq()}, {"elapsed_ms", ms}});
       done = true;
@@ -325,7 +327,8 @@ void SupervisorService::completeOnStatus(Clock::time_point now) {
       for (const auto& [name, old] : q.parameters_before)
         if (name == p.name() && old != p.value()) {
           changed[name] = {{"old", old}, {"new", p.value()}};
-          changes += (changes.empty() ? "" : ", ") + name + " " + fmt(old, 10) + " -> " + fmt(p.value(), 10);
+          changes +=
+              (changes.empty() ? "" : ", ") + name + " " + significant(old, 10) + " -> " + significant(p.value(), 10);
         }
     }
     if (ok && !changes.empty()) text += " (" + changes + ")";
@@ -359,12 +362,12 @@ void SupervisorService::expirePending(Clock::time_point now) {
                (m ? "; the plant applies '" + m->applied_controller() + "'" : "; no measurement from the plant");
         break;
       case Pending::Kind::Setpoint:
-        text = "setpoint " + fmt(q.value) + " mol/L not confirmed by the plant" + within +
-               (m ? "; it reports " + fmt(m->setpoint()) : "; no measurement from the plant");
+        text = "setpoint " + significant(q.value) + " mol/L not confirmed by the plant" + within +
+               (m ? "; it reports " + significant(m->setpoint()) : "; no measurement from the plant");
         break;
       case Pending::Kind::Disturbance:
-        text = "C_Af = " + fmt(q.value) + " mol/L not confirmed by the plant" + within +
-               (m ? "; it reports " + fmt(m->c_af()) : "; no measurement from the plant");
+        text = "C_Af = " + significant(q.value) + " mol/L not confirmed by the plant" + within +
+               (m ? "; it reports " + significant(m->c_af()) : "; no measurement from the plant");
         break;
       case Pending::Kind::Tune:
         text = "controller '" + q.controller + "' did not answer tuning request " + std::to_string(q.tune_id) + within;

@@ -103,9 +103,10 @@ void SupervisorService::onMeasurement(const cstr::msg::Measurement& m, Clock::ti
   if (l->sup.decided() && !l->setpoint) {
     // The plant was not heard within the recovery window: its setpoint is the one to stand for.
     publishSetpoint(*l, m.setpoint(), config_.name + " (recovered)", 0);
-    events_->raise(l->id, Severity::SEVERITY_INFO, "setpoint.recovered",
-                   "setpoint " + fmt(m.setpoint()) + " mol/L taken from the plant at sample " + std::to_string(m.seq()),
-                   m.setpoint(), m.seq());
+    events_->raise(
+        l->id, Severity::SEVERITY_INFO, "setpoint.recovered",
+        "setpoint " + significant(m.setpoint()) + " mol/L taken from the plant at sample " + std::to_string(m.seq()),
+        m.setpoint(), m.seq());
   }
   completeOnMeasurement(*l, now);
 }
@@ -147,8 +148,8 @@ void SupervisorService::drainInputs(Clock::time_point now) {
       continue;
     if (l->setpoint && *l->setpoint == sp.value()) continue;
     events_->raise(l->id, Severity::SEVERITY_INFO, "setpoint.adopted",
-                   "setpoint C_B = " + fmt(sp.value()) + " mol/L written by '" + sp.requested_by() + "' (was " +
-                       (l->setpoint ? fmt(*l->setpoint) : std::string("unknown")) +
+                   "setpoint C_B = " + significant(sp.value()) + " mol/L written by '" + sp.requested_by() + "' (was " +
+                       (l->setpoint ? significant(*l->setpoint) : std::string("unknown")) +
                        "): another writer (a peer supervisor, a replay) set it, and the plant applies it",
                    sp.value(), l->measurement ? l->measurement->seq() : 0);
     l->setpoint = sp.value();
@@ -254,8 +255,8 @@ void SupervisorService::publishSetpoint(LoopState& l, double value, const std::s
   s.requested_by(by);
   s.request_id(request_id);
   if (!setpoint_out_->write(s))
-    events_->raise(l.id, Severity::SEVERITY_ALARM, "setpoint.write_failed", "could not publish setpoint " + fmt(value),
-                   value);
+    events_->raise(l.id, Severity::SEVERITY_ALARM, "setpoint.write_failed",
+                   "could not publish setpoint " + significant(value), value);
   l.setpoint = value;
 }
 
@@ -265,7 +266,7 @@ void SupervisorService::run() {
   for (const auto& [id, l] : loops_)
     events_->raise(id, Severity::SEVERITY_INFO, "supervisor.started",
                    config_.name + " supervising loop " + id + "; learning the state others hold for up to " +
-                       fmt(config_.recovery_window_s) + " s before deciding");
+                       significant(config_.recovery_window_s) + " s before deciding");
   spdlog::info("supervisor: {} loop(s), u_max {} 1/min, initial controller '{}'", loops_.size(), config_.u_max,
                config_.initial_controller);
   while (!tooling::stopRequested()) {

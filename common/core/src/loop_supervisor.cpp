@@ -4,17 +4,12 @@
 #include <cstdio>
 #include <tuple>
 
+#include "cstr/number_text.hpp"
 #include "cstr/validation.hpp"
 
 namespace cstr {
 
 namespace {
-// A number for event texts: %g with `digits` significant digits (as the supervisor's replies).
-std::string num(double v, int digits = 6) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
-  return buf;
-}
 long long millis(double s) { return static_cast<long long>(s * 1e3); }
 }  // namespace
 
@@ -214,9 +209,9 @@ SupervisorActions LoopSupervisor::decideAtStart(double now_s, const PassFacts& f
   if (sample_) {
     const auto& m = *sample_;
     out.emplace_back(SetpointTaken{m.setpoint});
-    found += "; setpoint " + num(m.setpoint) + " mol/L and C_Af " + num(m.c_af) + " mol/L from the plant at sample " +
-             std::to_string(m.seq) + " (" + std::string(toString(m.mode)) + ", applying '" + m.applied_controller +
-             "')";
+    found += "; setpoint " + significant(m.setpoint) + " mol/L and C_Af " + significant(m.c_af) +
+             " mol/L from the plant at sample " + std::to_string(m.seq) + " (" + std::string(toString(m.mode)) +
+             ", applying '" + m.applied_controller + "')";
   } else {
     found += "; no measurement yet";
   }
@@ -376,7 +371,7 @@ SupervisorActions LoopSupervisor::updateAlarms(double now_s, const PassFacts& f)
   if (m != nullptr)
     setAlarm(out, "measurement.silent", silence_s_ > silence_limit,
              "no measurement for " + std::to_string(millis(now_s - last_sample_s_)) + " ms (period " +
-                 num(wall_period_s_ * 1e3, 3) + " ms); last sample " + std::to_string(m->seq),
+                 significant(wall_period_s_ * 1e3, 3) + " ms); last sample " + std::to_string(m->seq),
              now_s);
   else  // never heard: discovery on a loaded host takes seconds, so allow recovery_wait_s first
     setAlarm(out, "measurement.silent", silence_s_ > std::max(silence_limit, rules_.recovery_wait_s),

@@ -11,6 +11,7 @@
 #include <map>
 #include <sstream>
 
+#include "cstr/number_text.hpp"
 #include "cstr/tooling/plot.hpp"
 #include "cstr/version.hpp"
 #include "store/verify.hpp"
@@ -22,12 +23,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string num(double v, int digits = 6) {
-  if (std::isnan(v)) return "n/a";
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
-  return buf;
-}
+std::string num(double v, int digits = 6) { return std::isnan(v) ? "n/a" : significant(v, digits); }
 
 ordered_json metricsJson(const StepMetrics& m) {
   return ordered_json{{"rise_time", m.rise_time},

@@ -12,6 +12,7 @@
 #include <string>
 #include <string_view>
 
+#include "cstr/number_text.hpp"
 #include "cstr/validation.hpp"
 
 namespace cstr {
@@ -77,11 +78,7 @@ struct NumberRule {
   std::string_view note;
 
   [[nodiscard]] std::string allowed() const {
-    auto g = [](double v) {
-      char buf[32];
-      std::snprintf(buf, sizeof buf, "%g", v);
-      return std::string(buf);
-    };
+    const auto g = [](double v) { return significant(v); };
     std::string r;
     if (std::isfinite(lo) && std::isfinite(hi)) r = "[" + g(lo) + ", " + g(hi) + "]";
     else if (std::isfinite(lo)) r = ">= " + g(lo);
