@@ -320,12 +320,14 @@ log "C_B = $(status_field "round(r['body']['plant']['c_b'], 4)") mol/L after 3 s
 # --- live swap ---------------------------------------------------------------------------------
 # Under CPU starvation a standby's 300 ms status lease can lapse for a moment; the supervisor then
 # refuses the swap ("not alive"): wait until it is alive and ask again (3 tries).
-# A refusal "already active" means an earlier try took effect after cstrctl gave up waiting, or
-# ownership moved to hybrid by itself under load: either way hybrid is in charge.
+# "already in charge" (a no-op, exit 0) means an earlier try took effect after cstrctl gave up
+# waiting, or ownership moved to hybrid by itself under load: either way hybrid is in charge.
 for try in 1 2 3; do
   wait_until "hybrid alive before the swap" 20 controller_alive hybrid
-  ctl swap hybrid && break
-  if field "r['message']" | grep -q "already active"; then T[swap_ms]="(already active)"; break; fi
+  if ctl swap hybrid; then
+    field "r['message']" | grep -q "already in charge" && T[swap_ms]="(already in charge)"
+    break
+  fi
   [ $try = 3 ] && die "cstrctl swap hybrid: $(cat "$out/ctl.json" "$out/ctl.err")"
   log "swap refused ($(field "r['message']")); again"
 done

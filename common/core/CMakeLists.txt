@@ -19,6 +19,8 @@ add_library(cstr_core SHARED
   src/scenario.cpp
   src/command_gate.cpp
   src/plant_arbiter.cpp
+  src/feed_observer.cpp
+  src/peak_guard.cpp
   src/control_session.cpp
   src/alarm_book.cpp
   src/loop_supervisor.cpp

@@ -6,6 +6,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "cstr/number_text.hpp"
 #include "cstr/tooling/service.hpp"
 #include "cstr/tooling/telemetry.hpp"
 #include "cstr/validation.hpp"
@@ -40,6 +41,7 @@ struct ControllerService::Loop {
   ControllerConfig control;  // this loop's parameters (tuning is per loop and controller)
   ControlSession session;    // decides every sample (cstr/control_session.hpp); this file carries out
   uint64_t commands_sent = 0;
+  bool recovering = false;  // the guard steers D back from past the yield peak (one event per episode)
   // Metrics (docs/operations.md): series looked up once, no lookup or allocation per sample.
   prometheus::Counter& commands_total;
   prometheus::Histogram& compute_seconds;
@@ -52,7 +54,7 @@ struct ControllerService::Loop {
   Loop(std::string loop_id, const ControllerServiceConfig& c)
       : id(std::move(loop_id)),
         control(c.control),
-        session(SessionConfig{c.id, c.period, c.deadline_periods}, makeController(control)),
+        session(SessionConfig{c.id, c.period, c.deadline_periods}, makeController(control), reactorGuard(control)),
         commands_total(
             tooling::telemetry().counter("cstr_controller_commands_total", "Commands written", {{"loop", id}})),
         compute_seconds(tooling::telemetry().histogram(
@@ -149,13 +151,15 @@ void ControllerService::onMeasurement(Loop& l, const cstr::msg::Measurement& m) 
   const auto computing = Clock::now();
   const Answer a =
       l.session.onSample(Sample{m.seq(), m.model_time(), m.setpoint(), m.c_b(), m.c_a(), m.u_applied(),
-                                m.applied_command_seq(), m.applied_controller(), m.mode() == cstr::msg::PLANT_NORMAL});
+                                m.applied_command_seq(), m.applied_controller(), m.mode() == cstr::msg::PLANT_NORMAL,
+                                m.c_af()});
   l.compute_seconds.Observe(std::chrono::duration<double>(Clock::now() - computing).count());
   if (a.reactivating == Activation::PlantRestart)
     spdlog::warn("{} [{}]: plant sequence went back from {} to {}; re-activating", config_.id, l.id, a.previous_seq,
                  m.seq());
   else if (a.reactivating == Activation::Silence)
     spdlog::warn("{} [{}]: no measurement for {} min of model time; re-activating", config_.id, l.id, a.silence);
+  reportGuard(l, a, m.seq());
   for (const auto& change : a.roles) {
     if (change.after == ControlRole::Fault)
       events_->raise(l.id, cstr::msg::SEVERITY_CRITICAL, "controller.fault", change.why, 0.0, m.seq());
@@ -173,6 +177,23 @@ void ControllerService::onMeasurement(Loop& l, const cstr::msg::Measurement& m) 
   l.commands_total.Increment();
   ++l.commands_sent;
   ++commands_sent_;
+}
+
+void ControllerService::reportGuard(Loop& l, const Answer& a, uint64_t seq) {
+  // One event per episode, from the controller in charge: the supervisor's loop.past_peak and
+  // setpoint.unreachable alarms stand meanwhile.
+  const bool recovering = a.capped && a.peak && a.peak->recovering() && l.session.role() == ControlRole::Active;
+  if (recovering && !l.recovering) {
+    spdlog::warn("{} [{}]: D = {} 1/min is past the guard's limit {} (yield peak D* = {}); steering back", config_.id,
+                 l.id, a.peak->u_cap, a.peak->u_limit, a.peak->d_peak);
+    events_->raise(l.id, cstr::msg::SEVERITY_WARNING, "guard.recovering",
+                   config_.id + ": D is past the yield peak's guard (" + significant(a.peak->u_limit, 4) +
+                       " 1/min, D* = " + significant(a.peak->d_peak, 4) + " 1/min at C_Af = " +
+                       significant(a.peak->caf, 4) + " mol/L); steering back to the low branch at " +
+                       significant(l.session.peakGuardRules()->recovery_rate, 3) + " 1/min per min",
+                   a.peak->u_cap, seq);
+  }
+  if (a.kind == Answer::Kind::Answered) l.recovering = recovering;
 }
 
 namespace {

@@ -50,6 +50,7 @@ class ControllerService {
  private:
   struct Loop;
   Loop* find(const std::string& loop_id);
+  void reportGuard(Loop& l, const Answer& a, uint64_t seq);
   void onMeasurement(Loop& l, const cstr::msg::Measurement& m);
   void onActiveController(Loop& l, const cstr::msg::ActiveController& a);
   void onTuning(Loop& l, const cstr::msg::Tuning& t);

@@ -10,6 +10,7 @@
 
 #include "cstr/tooling/cli.hpp"
 #include "cstr/tooling/service.hpp"
+#include "cstr/peak_guard.hpp"
 #include "watch_view.hpp"
 
 namespace cstr::cli {
@@ -62,6 +63,7 @@ int watchLoop(SupervisorClient& client, const WatchOptions& o) {
   // The alternate screen keeps the operator's scrollback as it was; the cursor is hidden while we draw.
   if (tty) std::cout << "\x1b[?1049h\x1b[?25l";
   Trend trend(o.window_s, 400);
+  const PeakGuard guard{PeakGuardRules{}};
   cstr::msg::Measurement m;
   const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / o.rate_hz));
   auto next = Clock::now();
@@ -69,7 +71,10 @@ int watchLoop(SupervisorClient& client, const WatchOptions& o) {
   while (!tooling::stopRequested()) {
     while (measurements.take(m))
       if (m.loop_id() == client.loop()) {
-        trend.add({secondsOf(Clock::now()), m.c_b(), m.setpoint(), m.u_applied(), m.c_af(), m.seq(), m.model_time()});
+        // The setpoint in force by the controllers' own rule, from the same measurement.
+        const double in_force = guard.assess(m.c_af(), m.setpoint(), m.u_applied(), 0.0).setpoint;
+        trend.add({secondsOf(Clock::now()), m.c_b(), in_force, m.u_applied(), m.c_af(), m.seq(), m.model_time(),
+                   m.setpoint()});
         applied = m.applied_controller();
       }
     FrameInput in;

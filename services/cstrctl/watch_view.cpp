@@ -125,7 +125,10 @@ std::string renderFrame(const FrameInput& in) {
                        : ""));
   if (last != nullptr) {
     lines.push_back("C_B        " + fmt("%.4f", last->c_b) + " mol/L   setpoint " + fmt("%.4f", last->setpoint) +
-                    "   error " + fmt("%+.4f", last->setpoint - last->c_b));
+                    "   error " + fmt("%+.4f", last->setpoint - last->c_b) +
+                    (last->requested > last->setpoint ? std::string("   ") + red + "requested " +
+                                                            fmt("%.4f", last->requested) + " is unreachable" + off
+                                                      : std::string()));
     lines.push_back("D          " + fmt("%.4f", last->d) + " 1/min from '" + in.applied + "'   C_Af " +
                     fmt("%.3f", last->c_af) + " mol/L");
   } else {

@@ -12,11 +12,12 @@ namespace cstr::cli {
 struct TrendPoint {
   double wall_s;  // seconds on the watcher's steady clock
   double c_b;
-  double setpoint;
+  double setpoint;  // in force: what the loop holds (cstr/peak_guard.hpp)
   double d;
   double c_af;
   uint64_t seq;       // the plant's sample number
   double model_time;  // [min]
+  double requested;   // the setpoint asked for; above `setpoint` when it is unreachable
 };
 
 /// The samples of the last `window_s` seconds, thinned to at most `max_points` (the plant sends

@@ -1,5 +1,7 @@
 #include "trend.hpp"
 
+#include "cstr/peak_guard.hpp"
+
 #include <algorithm>
 #include <iterator>
 
@@ -20,7 +22,10 @@ nlohmann::json Trend::columns(std::deque<TrendPoint>::const_iterator from, std::
   nlohmann::json t = nlohmann::json::array(), seq = nlohmann::json::array(), mt = nlohmann::json::array(),
                  cb = nlohmann::json::array(), sp = nlohmann::json::array(), u = nlohmann::json::array(),
                  caf = nlohmann::json::array(), ca = nlohmann::json::array(), mode = nlohmann::json::array(),
-                 applied = nlohmann::json::array();
+                 applied = nlohmann::json::array(), in_force = nlohmann::json::array();
+  // The setpoint the loop holds, by the controllers' own rule (one guard per call: its cache is
+  // not shared between the server's threads).
+  const PeakGuard guard{PeakGuardRules{}};
   std::size_t i = 0;
   for (auto it = from; it != to; ++it, ++i) {
     const bool edge = it != from && std::prev(it)->mode != it->mode;
@@ -30,14 +35,16 @@ nlohmann::json Trend::columns(std::deque<TrendPoint>::const_iterator from, std::
     mt.push_back(it->model_time);
     cb.push_back(it->c_b);
     sp.push_back(it->setpoint);
+    in_force.push_back(guard.assess(it->c_af, it->setpoint, it->u, 0.0).setpoint);
     u.push_back(it->u);
     caf.push_back(it->c_af);
     ca.push_back(it->c_a);
     mode.push_back(it->mode == 1 ? "failsafe" : it->mode == 2 ? "starting" : "normal");
     applied.push_back(it->applied);
   }
-  return {{"t", t}, {"seq", seq},  {"model_time", mt}, {"c_b", cb},    {"setpoint", sp},
-          {"d", u}, {"c_af", caf}, {"c_a", ca},        {"mode", mode}, {"applied", applied}};
+  return {{"t", t},        {"seq", seq},   {"model_time", mt}, {"c_b", cb},           {"setpoint", sp},
+          {"d", u},        {"c_af", caf},  {"c_a", ca},        {"mode", mode},        {"applied", applied},
+          {"setpoint_in_force", in_force}};
 }
 
 nlohmann::json Trend::window(double seconds, std::size_t max) const {

@@ -37,7 +37,17 @@ nlohmann::json plantJson(const LoopState& l) {
           {"u_applied", m.u_applied()},
           {"applied_controller", m.applied_controller()},
           {"applied_since", l.sup.appliedSince()},
-          {"mode", dds::wire::name(m.mode())}};
+          {"mode", dds::wire::name(m.mode())},
+          {"peak", peakJson(l)}};
+}
+
+nlohmann::json peakJson(const LoopState& l) {
+  const auto& p = l.sup.peak();
+  if (!p) return nullptr;
+  // The setpoint requested and the one the loop holds, by the controllers' own rule (PeakGuard).
+  return {{"setpoint_requested", p->requested}, {"setpoint_in_force", p->setpoint}, {"clamped", p->clamped()},
+          {"reachable_max", p->cb_limit},       {"d_limit", p->u_limit},           {"d_peak", p->d_peak},
+          {"cb_peak", p->cb_peak},              {"branch", toString(p->branch)}};
 }
 
 nlohmann::json controllersJson(const LoopState& l, Clock::time_point now) {

@@ -52,13 +52,15 @@ struct LoopState {
   prometheus::Gauge* standing_alarms = nullptr;
   int64_t last_refusal_wall_ns = 0;  // newest command.refused.* event from the plant
   std::string last_refusal_text;
+  int64_t last_slew_wall_ns = 0;  // newest command.slew_limited event from the plant
+  std::string last_slew_text;
 
   [[nodiscard]] const ControllerView* controller(const std::string& controller_id) const {
     auto it = controllers.find(controller_id);
     return it == controllers.end() ? nullptr : &it->second;
   }
   [[nodiscard]] bool alive(const std::string& controller_id) const { return sup.alive(controller_id); }
-  /// "pid (active, alive), hybrid (standby, dead)" for refusal messages.
+  /// "pid (active), hybrid (lost)" for refusal messages: the words of cstrctl status.
   [[nodiscard]] std::string knownControllers() const { return sup.knownControllers(); }
 };
 
@@ -68,6 +70,8 @@ PlantMode toCore(cstr::msg::PlantMode m);
 
 /// Bodies of the status, controllers and events replies (the JSON cstrctl prints with --json).
 nlohmann::json plantJson(const LoopState& l);
+/// The yield peak and the setpoint in force for the newest measurement (null before one).
+nlohmann::json peakJson(const LoopState& l);
 nlohmann::json controllersJson(const LoopState& l, Clock::time_point now);
 /// The standing alarms; `active_only` leaves out the cleared ones that await acknowledgement.
 nlohmann::json alarmsJson(const LoopState& l, bool active_only, Clock::time_point now);

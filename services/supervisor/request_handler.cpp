@@ -138,15 +138,20 @@ void SupervisorService::handleSwap(LoopState& l, const cstr::msg::Request& r, co
                   "controller '" + c.controller + "' is unknown on loop " + l.id + "; known: " + l.knownControllers());
   if (!l.alive(c.controller))
     return refuse(l, r, "swap.refused",
-                  "controller '" + c.controller + "' is not alive (last status " +
+                  "controller '" + c.controller + "' is lost (last status " +
                       std::to_string(elapsedMs(target->last_seen, now)) + " ms ago); known: " + l.knownControllers());
   if (target->status.role() == cstr::msg::ROLE_FAULT)
     return refuse(l, r, "swap.refused",
                   "controller '" + c.controller + "' reports a fault; known: " + l.knownControllers());
-  if (c.controller == l.sup.active())
-    return refuse(l, r, "swap.refused",
-                  "controller '" + c.controller + "' is already active (epoch " + std::to_string(l.sup.epoch()) +
-                      "); known: " + l.knownControllers());
+  if (c.controller == l.sup.active()) {
+    // Nothing to do is not an error: the loop is where the operator wants it (exit 0, no epoch).
+    const std::string text = "controller '" + c.controller + "' is already in charge (epoch " +
+                             std::to_string(l.sup.epoch()) + "); nothing to swap";
+    events_->raise(l.id, Severity::SEVERITY_INFO, "swap.noop", text + " (" + who(r) + ")", l.sup.epoch(),
+                   l.measurement ? l.measurement->seq() : 0);
+    return reply(l.id, r.client_id(), r.request_id(), msg::REPLY_OK, text,
+                 {{"controller", c.controller}, {"epoch", l.sup.epoch()}, {"noop", true}});
+  }
 
   const std::string from = l.sup.active();
   const auto decision = l.sup.swapTo(c.controller, r.client_id());
@@ -167,12 +172,12 @@ void SupervisorService::handleSetpoint(LoopState& l, const cstr::msg::Request& r
                                        const ParsedRequest& p, Clock::time_point now) {
   // The reachable set depends on the feed in force: a disturbed plant reaches less.
   const double caf = l.measurement ? l.measurement->c_af() : config_.model.caf_s;
-  const ReachableSet rs = reachableSet(config_.model, caf, 0.0, config_.u_max);
+  const ReachableSet rs = l.sup.reachable(caf);
   if (!rs.contains(c.value))
     return refuse(l, r, "setpoint.refused",
                   "setpoint C_B = " + significant(c.value) + " mol/L is unreachable at C_Af = " + significant(caf) +
-                      " mol/L with D in [0, " + significant(config_.u_max) + "] 1/min; allowed: " + rangeText(rs) +
-                      " mol/L");
+                      " mol/L left of the yield peak (D <= " + significant(rs.d_at_max, 4) + " 1/min); allowed: " +
+                      rangeText(rs) + " mol/L");
   supersede(l.id, Pending::Kind::Setpoint, r, "");
   const std::string was = l.setpoint ? significant(*l.setpoint) : "unknown";
   publishSetpoint(l, c.value, r.client_id(), r.request_id());
@@ -198,13 +203,11 @@ void SupervisorService::handleDisturb(LoopState& l, const cstr::msg::Request& r,
   disturbance_out_->write(d);
   std::string note;
   if (l.setpoint && c.caf > 0.0) {
-    const ReachableSet rs = reachableSet(config_.model, c.caf, 0.0, config_.u_max);
-    if (!rs.contains(*l.setpoint)) {
-      note =
-          "; the setpoint " + significant(*l.setpoint) + " mol/L becomes unreachable (allowed " + rangeText(rs) + ")";
-      events_->raise(l.id, Severity::SEVERITY_WARNING, "setpoint.unreachable",
-                     "at C_Af = " + significant(c.caf) + " mol/L" + note, *l.setpoint);
-    }
+    // The loop will hold the most it can, and the setpoint.unreachable alarm stands meanwhile.
+    const ReachableSet rs = l.sup.reachable(c.caf);
+    if (!rs.contains(*l.setpoint))
+      note = "; the setpoint " + significant(*l.setpoint) + " mol/L becomes unreachable (allowed " + rangeText(rs) +
+             "): the loop will hold " + significant(rs.cb_hi, 5) + " mol/L";
   }
   events_->raise(l.id, Severity::SEVERITY_INFO, "disturbance.requested",
                  "C_Af = " + significant(c.caf) + " mol/L (" + who(r) + ")" + note, c.caf,
@@ -222,7 +225,7 @@ void SupervisorService::handleTune(LoopState& l, const cstr::msg::Request& r, co
                   "controller '" + c.controller + "' is unknown on loop " + l.id + "; known: " + l.knownControllers());
   if (!l.alive(c.controller))
     return refuse(l, r, "tune.refused",
-                  "controller '" + c.controller + "' is not alive; known: " + l.knownControllers());
+                  "controller '" + c.controller + "' is lost; known: " + l.knownControllers());
   // The controller checks its own ranges; the loop's actuator range is the supervisor's to know:
   // a controller limit outside it would be clipped by the plant (or refused) without a word.
   for (const auto& v : c.parameters) {

@@ -24,6 +24,9 @@ void SupervisorConfig::validate() const {
 
 SupervisorService::SupervisorService(const dds::ParticipantOptions& o, SupervisorConfig config)
     : config_(std::move(config)) {
+  // The guard's model and actuator range are the loop's: the controllers clamp by the same rule.
+  config_.peak_guard.model = config_.model;
+  config_.peak_guard.limits = {0.0, config_.u_max};
   config_.validate();
   participant_ = std::make_unique<dds::Participant>(o);
   auto& p = *participant_;
@@ -120,6 +123,10 @@ void SupervisorService::onEvent(const cstr::msg::Event& e) {
     l->last_refusal_wall_ns = e.wall_time_ns();
     l->last_refusal_text = e.source() + ": " + e.text();
   }
+  if (e.code() == "command.slew_limited" && e.wall_time_ns() > l->last_slew_wall_ns) {
+    l->last_slew_wall_ns = e.wall_time_ns();
+    l->last_slew_text = e.text();
+  }
 }
 
 void SupervisorService::drainInputs(Clock::time_point now) {
@@ -144,8 +151,7 @@ void SupervisorService::drainInputs(Clock::time_point now) {
     if (l == nullptr || info.writer == setpoint_out_->guid()) continue;
     // Only what the plant would apply (it checks the same, and alarms on the rest).
     const double caf = l->measurement ? l->measurement->c_af() : config_.model.caf_s;
-    if (!std::isfinite(sp.value()) || !reachableSet(config_.model, caf, 0.0, config_.u_max).contains(sp.value()))
-      continue;
+    if (!std::isfinite(sp.value()) || !l->sup.reachable(caf).contains(sp.value())) continue;
     if (l->setpoint && *l->setpoint == sp.value()) continue;
     events_->raise(l->id, Severity::SEVERITY_INFO, "setpoint.adopted",
                    "setpoint C_B = " + significant(sp.value()) + " mol/L written by '" + sp.requested_by() + "' (was " +
@@ -168,7 +174,9 @@ PassFacts SupervisorService::passFacts(const LoopState& l) const {
                    l.events.size(),
                    dds::wallNowNs(),
                    l.last_refusal_wall_ns,
-                   printable(l.last_refusal_text, 160)};
+                   printable(l.last_refusal_text, 160),
+                   l.last_slew_wall_ns,
+                   printable(l.last_slew_text, 160)};
 }
 
 void SupervisorService::carryOut(LoopState& l, const SupervisorActions& actions) {

@@ -3,6 +3,7 @@
 // sample-sequence checks, tuning, failover, and a kill -9 restart of the supervisor.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <limits>
@@ -217,7 +218,9 @@ class SupervisorTest : public ServiceFixture {
             const json& b = s.at("body");
             if (b.at("active").at("id") != active || b.at("plant").is_null()) return false;
             if (b.at("plant").at("applied_controller") != active || b.at("plant").at("mode") != "normal") return false;
-            if (alarmCodes(b.at("alarms")) != expected_alarms) return false;
+            auto expected = expected_alarms;
+            std::sort(expected.begin(), expected.end());
+            if (alarmCodes(b.at("alarms")) != expected) return false;
             for (const auto& id : controllers) {
               bool alive = false;
               for (const auto& c : b.at("controllers"))
@@ -236,6 +239,7 @@ class SupervisorTest : public ServiceFixture {
   [[gnu::noinline]] static std::vector<std::string> alarmCodes(const json& alarms) {
     std::vector<std::string> codes;
     for (const auto& a : alarms) codes.push_back(a.at("code").get<std::string>());
+    std::sort(codes.begin(), codes.end());
     return codes;
   }
   [[gnu::noinline]] static std::string field(const json& j, const char* key) { return j.at(key).get<std::string>(); }
@@ -517,14 +521,15 @@ TEST_F(SupervisorTest, SupervisorSwapsPidHybridPidBumplessWithUnbrokenSamples) {
   expectUnbroken(samples, hiccupAllowance(samples));
 
   // Refusals name the known controllers.
+  // Swapping to the controller in charge is an explicit no-op, not an error.
   auto r = ctl({"swap", "pid"});
-  EXPECT_EQ(r.exit_code, 1);
-  EXPECT_NE(r.error.find("already active"), std::string::npos) << r.error;
-  EXPECT_NE(r.error.find("hybrid (standby, alive)"), std::string::npos) << r.error;
+  EXPECT_EQ(r.exit_code, 0) << r.error;
+  EXPECT_NE((r.output + r.error).find("already in charge"), std::string::npos) << r.output << r.error;
   r = ctl({"swap", "nosuch"});
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.error.find("'nosuch' is unknown"), std::string::npos) << r.error;
-  EXPECT_NE(r.error.find("pid (active, alive)"), std::string::npos) << r.error;
+  EXPECT_NE(r.error.find("pid (active)"), std::string::npos) << r.error;
+  EXPECT_NE(r.error.find("hybrid (standby)"), std::string::npos) << r.error;
   EXPECT_TRUE(plant.running());
 }
 
@@ -627,22 +632,33 @@ TEST_F(SupervisorTest, SupervisorFailoverAfterKillOfActiveController) {
           << e["text"];
       EXPECT_EQ(e["severity"], "alarm");
     }
-  // With pid dead nobody could take over from the hybrid: redundancy.lost holds, and the
-  // failover stands as a latched active.dead until an operator acknowledges it.
-  ASSERT_TRUE(waitForSteady("hybrid", {"hybrid"}, 10s, {"redundancy.lost"})) << sup.log();
+  // With pid dead nobody could take over from the hybrid: redundancy.lost holds, and active.dead
+  // stands active, naming the lost controller, for as long as pid stays dead.
+  ASSERT_TRUE(waitForSteady("hybrid", {"hybrid"}, 10s, {"redundancy.lost", "active.dead"})) << sup.log();
   const json alarms = ctlJson({"alarms"});
-  bool dead_latched = false;
+  bool dead_standing = false;
   for (const auto& a : alarms.at("body").at("alarms")) {
     const auto code = field(a, "code");
     const auto state = field(a, "state");
     const auto text = field(a, "text");
     if (code != "active.dead") continue;
-    dead_latched = state == "cleared-unacked" && text.find("'pid' was lost") != std::string::npos;
+    dead_standing = state == "active-unacked" && text.find("'pid' was lost") != std::string::npos;
     EXPECT_EQ(ctl({"ack", std::to_string(a.at("id").get<uint64_t>())}).exit_code, 0);
   }
-  EXPECT_TRUE(dead_latched) << alarms.dump(2);
-  EXPECT_NE(ctl({"ack", "active.dead"}).exit_code, 0) << "acknowledged twice";
+  EXPECT_TRUE(dead_standing) << alarms.dump(2);
   EXPECT_TRUE(hasEvent(ctlJson({"events", "--code", "alarm.acknowledged"}), "alarm.acknowledged"));
+  // pid restarted: the condition is over, and acknowledged already, the alarm is gone.
+  auto pid_again = startController("pid", "pid", 10);
+  ASSERT_TRUE(waitFor(
+      [&] {
+        const json now = ctlJson({"alarms"});
+        for (const auto& a : now.at("body").at("alarms"))
+          if (field(a, "code") == "active.dead") return false;
+        return true;
+      },
+      15s))
+      << ctlJson({"alarms"}).dump(2);
+  EXPECT_NE(ctl({"ack", "active.dead"}).exit_code, 0) << "no active.dead stands any more";
   // The take-over itself is the plant's and DDS's (command lease and deadline): a sample or
   // two of fail-safe hold may fall into it; the sequence itself must not break.
   const auto samples = rec.samples();

@@ -143,7 +143,7 @@ TEST(LoopSupervisor, StartUpWaitsForTheSettleTimeThenPutsTheHighestPriorityInCha
       recovered.text.rfind("no active controller; setpoint 0.9 mol/L and C_Af 10 mol/L from the plant at sample ", 0),
       0U)
       << recovered.text;
-  EXPECT_NE(recovered.text.find("controllers: hybrid (standby, alive), pid (standby, alive); 3 event(s)"),
+  EXPECT_NE(recovered.text.find("controllers: hybrid (standby), pid (standby); 3 event(s)"),
             std::string::npos)
       << recovered.text;
   EXPECT_TRUE(epochs(a).empty());
@@ -211,7 +211,7 @@ TEST(LoopSupervisor, AControllerBuiltToFailIsNeverChosenAndAnActiveOneInFaultRai
   EXPECT_EQ(fault[0].alarm.severity, static_cast<int>(EventSeverity::Alarm));
   EXPECT_TRUE(l.sup.alarms().active("active.fault"));
   EXPECT_EQ(l.sup.strongestAlive(), nullptr);  // nobody left to fail over to
-  EXPECT_EQ(l.sup.knownControllers(), "faulty (fault, alive), pid (fault, alive)");
+  EXPECT_EQ(l.sup.knownControllers(), "faulty (fault), pid (fault)");
 }
 
 TEST(LoopSupervisor, FailoverConfirmsTheStandbyThePlantAlreadyAppliesWithANewEpoch) {
@@ -244,15 +244,22 @@ TEST(LoopSupervisor, FailoverConfirmsTheStandbyThePlantAlreadyAppliesWithANewEpo
             "active controller 'hybrid' lost; 'pid' took over at sample " + std::to_string(took_over) + "; epoch 2");
   EXPECT_DOUBLE_EQ(f[0].value, 2.0);
   EXPECT_EQ(f[0].sample, took_over);
-  // Over at once, but it stands until an operator acknowledges it, saying what happened.
+  // The loop is in charge again, but hybrid is still gone: the alarm stands active, saying what
+  // happened, until hybrid is back (and then until an operator acknowledges it).
   const Alarm* dead = l.sup.alarms().find("active.dead");
   ASSERT_NE(dead, nullptr);
-  EXPECT_FALSE(dead->active);
+  EXPECT_TRUE(dead->active);
   EXPECT_FALSE(dead->acknowledged);
   EXPECT_EQ(dead->text, "active controller 'hybrid' was lost; 'pid' took over at sample " + std::to_string(took_over) +
-                            " (epoch 2)");
+                            " (epoch 2); it is still dead");
   EXPECT_EQ(l.sup.active(), "pid");
   EXPECT_TRUE(epochs(l.run(2.0)).empty());  // confirmed once
+  EXPECT_TRUE(l.sup.alarms().active("active.dead"));
+  l.status("hybrid", ControlRole::Standby, 20, 2);  // restarted by an operator
+  a = l.run(0.05);
+  ASSERT_EQ(alarms(a, "active.dead").size(), 1U);
+  EXPECT_EQ(alarms(a, "active.dead")[0].kind, AlarmChange::Kind::Cleared);
+  ASSERT_NE(l.sup.alarms().find("active.dead"), nullptr) << "cleared, not yet acknowledged";
 }
 
 TEST(LoopSupervisor, ActiveDeadAndNoStandbyAppliedWithinTheGraceTheSupervisorPicksOne) {

@@ -104,12 +104,23 @@ void SessionConfig::validate() const {
   requireInRange("deadline_periods", deadline_periods, 1.0, 1000.0);
 }
 
-ControlSession::ControlSession(SessionConfig config, std::unique_ptr<Controller> controller)
+ControlSession::ControlSession(SessionConfig config, std::unique_ptr<Controller> controller,
+                               std::optional<PeakGuardRules> peak_guard)
     : config_(std::move(config)),
       controller_(std::move(controller)),
-      ownership_(config_.controller_id, config_.deadline_periods) {
+      ownership_(config_.controller_id, config_.deadline_periods),
+      guard_rules_(std::move(peak_guard)) {
   config_.validate();
   if (!controller_) throw ParameterError("ControlSession: no controller");
+  if (guard_rules_) observer_.emplace(guard_rules_->model);
+  makeGuard();
+}
+
+void ControlSession::makeGuard() {
+  if (!guard_rules_) return;
+  PeakGuardRules rules = *guard_rules_;
+  rules.limits = controller_->limits();  // a retuned u_max moves the guard's limit with it
+  guard_.emplace(rules);
 }
 
 std::optional<RoleChange> ControlSession::onEpoch(uint32_t epoch, std::string_view named, std::string_view reason) {
@@ -154,11 +165,19 @@ Answer ControlSession::onSample(const Sample& m) {
   if (!(dt > 0.0)) dt = config_.period;
   if (!std::isfinite(m.setpoint) || !std::isfinite(m.c_b) || !std::isfinite(m.u_applied)) return a;
 
+  // The law regulates to the setpoint in force: the requested one, clamped to what the guarded
+  // loop can hold at this feed (an unreachable setpoint would wind it past the yield peak).
+  double r = m.setpoint;
+  if (guard_) {
+    const double estimate = observer_->update(m.c_a, m.u_applied, dt);
+    a.peak = guard_->assess(std::isfinite(m.c_af) ? m.c_af : estimate, m.setpoint, m.u_applied, dt);
+    r = a.peak->setpoint;
+  }
   // C_A too: a state-based law (cascade-smc) needs both measurements.
   const ProcessMeasurement y{m.c_b, m.c_a};
   if (!activated_) {
     try {
-      controller_->activate(m.u_applied, m.setpoint, y);
+      controller_->activate(m.u_applied, r, y);
     } catch (const std::exception& e) {
       // A sample the law cannot start from (cascade-smc without a finite C_A): a fault, as in
       // update(). The next sample tries again.
@@ -177,11 +196,17 @@ Answer ControlSession::onSample(const Sample& m) {
 
   double u = m.u_applied;
   try {
-    u = controller_->update(m.setpoint, y, dt);
+    u = controller_->update(r, y, dt);
   } catch (const std::exception& e) {
     return faulted(std::move(a), e.what());
   }
   if (!std::isfinite(u)) return faulted(std::move(a), "the control law returned u = " + std::to_string(u));
+  if (a.peak && u > a.peak->u_cap) {
+    // Anti-windup at the guard's limit as at the law's own: the law continues from what it sent.
+    u = a.peak->u_cap;
+    controller_->align(u);
+    a.capped = true;
+  }
   last_seq_ = m.seq;
   last_model_time_ = m.model_time;
   last_u_ = u;
@@ -200,6 +225,7 @@ std::vector<std::pair<std::string, std::string>> ControlSession::retune(
     } catch (const std::exception& e) {
       refused.emplace_back(k, e.what());
     }
+    if (k == "u_min" || k == "u_max") makeGuard();
   };
   auto isGain = [](const std::string& k) { return k == "kp" || k == "ki" || k == "kd"; };
   for (const auto& [k, v] : changes)

@@ -149,4 +149,11 @@ std::unique_ptr<Controller> makeController(const ControllerConfig& c) {
   return nullptr;
 }
 
+PeakGuardRules reactorGuard(const ControllerConfig& c) {
+  PeakGuardRules guard;
+  guard.model = c.model;
+  guard.limits = c.limits;
+  return guard;
+}
+
 }  // namespace cstr

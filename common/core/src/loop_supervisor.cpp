@@ -31,12 +31,11 @@ void SupervisorRules::validate() const {
   requireInRange("startup_settle [s]", startup_settle_s, 0.0, 60.0);
   requireInRange("failover_grace [s]", failover_grace_s, 0.0, 60.0);
   requireInRange("recovery_wait [s]", recovery_wait_s, 0.0, 600.0);
+  peak_guard.validate();
 }
 
 LoopSupervisor::LoopSupervisor(std::string loop_id, SupervisorRules rules)
-    : id_(std::move(loop_id)), rules_(std::move(rules)) {
-  rules_.validate();
-}
+    : id_(std::move(loop_id)), rules_(std::move(rules)), guard_((rules_.validate(), rules_.peak_guard)) {}
 
 // ---------------------------------------------------------------------------------------------
 // Inputs
@@ -89,10 +88,14 @@ SampleKind LoopSupervisor::onSample(const PlantSample& m, double now_s, Supervis
   sample_ = m;
   last_sample_s_ = now_s;
   ++samples_received_;
+  peak_ = guard_.assess(m.c_af, m.setpoint, m.u_applied, 0.0);
+  if (m.mode != PlantMode::FailSafe) failsafe_since_.reset();
+  else if (!failsafe_since_) failsafe_since_ = m.seq;
   // Per sample, not per loop pass: a fail-safe episode shorter than one pass is still an alarm.
   if (decided_)
     setAlarm(out, "plant.failsafe", m.mode == PlantMode::FailSafe,
-             "the plant is in fail-safe (no valid command within its deadline) since sample " + std::to_string(m.seq),
+             "the plant is in fail-safe (no valid command within its deadline) since sample " +
+                 std::to_string(failsafe_since_.value_or(m.seq)),
              now_s);
   return kind;
 }
@@ -305,12 +308,11 @@ SupervisorActions LoopSupervisor::supervise(double now_s) {
       SupervisorEvent{EventSeverity::Alarm, "failover",
                       "active controller '" + from + "' lost; '" + to + "' " + why + "; epoch " + std::to_string(epoch),
                       static_cast<double>(epoch), sample});
-  // Over as soon as it is seen (the standby is in charge), but an operator must know: it stands
-  // until acknowledged.
-  latchAlarm(
-      out, "active.dead",
-      "active controller '" + from + "' was lost; '" + to + "' " + why + " (epoch " + std::to_string(epoch) + ")",
-      now_s);
+  // The loop is in charge again, but one controller is gone: active.dead stands while it stays
+  // dead (updateAlarms), and until acknowledged after it is back.
+  lost_ = from;
+  lost_text_ =
+      "active controller '" + from + "' was lost; '" + to + "' " + why + " (epoch " + std::to_string(epoch) + ")";
   return out;
 }
 
@@ -378,8 +380,11 @@ SupervisorActions LoopSupervisor::updateAlarms(double now_s, const PassFacts& f)
              "no measurement from the plant since the supervisor started", now_s);
   for (auto& c : alarms_.flush(now_s)) out.emplace_back(std::move(c));
   const auto* active = controller(active_);
-  setAlarm(out, "active.dead", !active_.empty() && (active == nullptr || !active->alive),
-           "active controller '" + active_ + "' is dead", now_s);
+  const bool active_dead = !active_.empty() && (active == nullptr || !active->alive);
+  if (!lost_.empty() && (alive(lost_) || lost_ == active_)) lost_.clear();  // restarted, or named again
+  setAlarm(out, "active.dead", active_dead || !lost_.empty(),
+           active_dead ? "active controller '" + active_ + "' is dead" : lost_text_ + "; it is still dead", now_s);
+  updatePeakAlarms(out, now_s, f);
   setAlarm(out, "active.fault", active != nullptr && active->alive && active->report.role == ControlRole::Fault,
            "active controller '" + active_ + "' reports a fault", now_s);
   // A swap that timed out, or commands of the active one being refused, leave the plant under
@@ -408,6 +413,29 @@ SupervisorActions LoopSupervisor::updateAlarms(double now_s, const PassFacts& f)
   return out;
 }
 
+void LoopSupervisor::updatePeakAlarms(SupervisorActions& out, double now_s, const PassFacts& f) {
+  const PlantSample* m = sample_ ? &*sample_ : nullptr;
+  const bool have = m != nullptr && peak_.has_value();
+  const PeakAssessment a = have ? *peak_ : PeakAssessment{};
+  // The loop holds what it can (the controllers clamp to it): say so for as long as it lasts.
+  setAlarm(out, "setpoint.unreachable", have && a.clamped(),
+           "setpoint C_B = " + significant(a.requested, 5) + " mol/L is unreachable at C_Af = " + significant(a.caf, 5) +
+               " mol/L; the loop holds " + significant(a.setpoint, 5) +
+               " mol/L, the most it can hold left of the yield peak (D* = " + significant(a.d_peak, 4) + " 1/min)",
+           now_s, EventSeverity::Warning);
+  setAlarm(out, "loop.past_peak", have && m->mode == PlantMode::Normal && a.branch == Branch::High,
+           "D = " + significant(m ? m->u_applied : 0.0, 4) + " 1/min is past the yield peak D* = " +
+               significant(a.d_peak, 4) + " 1/min at C_Af = " + significant(a.caf, 4) +
+               " mol/L, where more D gives less C_B; the controller steers back to the low branch",
+           now_s);
+  // The plant's slew-limit events (one a second while it clips): one alarm that clears once the
+  // commands have stayed inside the limit for refusal_hold_s.
+  const bool slewing = f.last_slew_wall_ns > 0 &&
+                       static_cast<double>(f.wall_now_ns - f.last_slew_wall_ns) * 1e-9 < rules_.refusal_hold_s;
+  setAlarm(out, "command.slew_limited", slewing, "the plant clips commands at its slew limit: " + f.last_slew_text,
+           now_s);
+}
+
 EpochDecision LoopSupervisor::swapTo(const std::string& controller, const std::string& by) {
   return name(controller, std::max(epoch_, epoch_seen_) + 1, by, "swap");
 }
@@ -424,12 +452,6 @@ EpochDecision LoopSupervisor::name(const std::string& controller, uint32_t epoch
 void LoopSupervisor::setAlarm(SupervisorActions& out, const std::string& code, bool on, const std::string& text,
                               double now_s, EventSeverity severity, const AlarmRules& rules) {
   if (auto c = alarms_.update(code, on, static_cast<int>(severity), text, now_s, sampleSeq(), rules))
-    out.emplace_back(std::move(*c));
-}
-
-void LoopSupervisor::latchAlarm(SupervisorActions& out, const std::string& code, const std::string& text,
-                                double now_s) {
-  if (auto c = alarms_.latch(code, static_cast<int>(EventSeverity::Alarm), text, now_s, sampleSeq()))
     out.emplace_back(std::move(*c));
 }
 
@@ -462,7 +484,7 @@ std::string LoopSupervisor::knownControllers() const {
   std::string s;
   for (const auto& [cid, c] : controllers_) {
     if (!s.empty()) s += ", ";
-    s += cid + " (" + std::string(toString(c.report.role)) + ", " + (c.alive ? "alive" : "dead") + ")";
+    s += cid + " (" + (c.alive ? std::string(toString(c.report.role)) : std::string("lost")) + ")";
   }
   return s;
 }

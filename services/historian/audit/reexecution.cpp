@@ -66,7 +66,8 @@ Sample toSample(const MeasurementRow& m) {
                 m.u_applied,
                 m.applied_command_seq,
                 m.applied_controller,
-                m.mode == "NORMAL"};
+                m.mode == "NORMAL",
+                m.c_af};
 }
 
 double nominalPeriod(const std::vector<MeasurementRow>& ms) {
@@ -139,7 +140,7 @@ std::vector<ControllerReexecution> reexecute(const LoopData& loop, const std::ma
       }
       // The controller's silence rule needs its period and deadline, which it does not declare:
       // the plant's measured period and the controller's default deadline (o.deadline_periods).
-      session.emplace(SessionConfig{r.controller_id, period, o.deadline_periods}, std::move(ctl));
+      session.emplace(SessionConfig{r.controller_id, period, o.deadline_periods}, std::move(ctl), reactorGuard(cfg));
     } catch (const std::exception& e) {
       r.error = std::string("the declared algorithm and parameters do not make a controller: ") + e.what();
       for (const auto* c : cmds) unexplain(r, *c, std::nan(""), "declaration invalid", o.max_listed);

@@ -8,7 +8,7 @@ const SEVERITY = { info: 0, warning: 1, alarm: 2, critical: 3 };
 const hmi = {
   loop: null,
   token: sessionStorage.getItem('cstr-hmi-token'),
-  data: { t: [], seq: [], c_b: [], setpoint: [], d: [], c_af: [], mode: [] },
+  data: { t: [], seq: [], c_b: [], setpoint: [], setpoint_in_force: [], d: [], c_af: [], mode: [] },
   windowS: 300,
   events: [],
   marks: [],
@@ -16,7 +16,7 @@ const hmi = {
   live: null,
   dirty: false,
   redraws: 0,  // trend redraws so far (the browser test counts them per second)
-  review: { t: [], seq: [], c_b: [], setpoint: [], d: [], c_af: [], mode: [] },  // from /history
+  review: { t: [], seq: [], c_b: [], setpoint: [], setpoint_in_force: [], d: [], c_af: [], mode: [] },  // from /history
 };
 window.hmi = hmi;
 
@@ -129,6 +129,7 @@ function buildPlots() {
   plots.cb = makePlot($('trend-cb'), 'C_B and setpoint [mol/L]', [
     { label: 'C_B', stroke: '#1565c0', width: 2 },
     { label: 'setpoint', stroke: '#ef6c00', dash: [6, 4] },
+    { label: 'in force', stroke: '#c62828', width: 1 },
   ]);
   plots.d = makePlot($('trend-d'), 'D, dilution rate [1/min]', [{ label: 'D', stroke: '#2e7d32' }]);
   plots.caf = makePlot($('trend-caf'), 'C_Af, feed [mol/L]', [{ label: 'C_Af', stroke: '#6a1b9a' }]);
@@ -136,6 +137,7 @@ function buildPlots() {
   plots.reviewCb = makePlot($('review-cb'), 'Review: C_B and setpoint [mol/L]', [
     { label: 'C_B', stroke: '#1565c0', width: 2 },
     { label: 'setpoint', stroke: '#ef6c00', dash: [6, 4] },
+    { label: 'in force', stroke: '#c62828', width: 1 },
   ], shadeReview);
   plots.reviewD = makePlot($('review-d'), 'Review: D, dilution rate [1/min]', [{ label: 'D', stroke: '#2e7d32' }], shadeReview);
 }
@@ -152,7 +154,7 @@ async function loadReview() {
     return;
   }
   for (const key of Object.keys(hmi.review)) hmi.review[key] = body[key] || [];
-  plots.reviewCb.setData([body.t, body.c_b, body.setpoint]);
+  plots.reviewCb.setData([body.t, body.c_b, body.setpoint, body.setpoint_in_force || body.setpoint]);
   plots.reviewD.setData([body.t, body.d]);
   out.className = 'ok';
   text(out, `${body.from} .. ${body.to}: ${body.samples} samples` +
@@ -198,7 +200,7 @@ function redraw() {
     hmi.dirty = false;
     hmi.redraws++;
     const d = hmi.data;
-    plots.cb.setData([d.t, d.c_b, d.setpoint]);
+    plots.cb.setData([d.t, d.c_b, d.setpoint, d.setpoint_in_force]);
     plots.d.setData([d.t, d.d]);
     plots.caf.setData([d.t, d.c_af]);
     const n = d.t.length;

@@ -30,7 +30,9 @@
 // - Retune. The controller applied the changed keys in the request's order, then kp, ki, kd;
 //   the re-execution, from the declared parameters, non-gain keys then the gains. Kept: both, as
 //   retune(): the caller gives the changes, the gains are applied last.
+#include <cmath>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -39,6 +41,8 @@
 #include <vector>
 
 #include "cstr/controller.hpp"
+#include "cstr/feed_observer.hpp"
+#include "cstr/peak_guard.hpp"
 
 namespace cstr {
 
@@ -53,6 +57,7 @@ struct Sample {
   uint64_t applied_command_seq = 0;     // the sample the applied command answered
   std::string_view applied_controller;  // who supplied u_applied ("" = nobody yet)
   bool plant_applies_commands = false;  // the plant is in NORMAL mode (not starting, not fail-safe)
+  double c_af = std::numeric_limits<double>::quiet_NaN();  // feed in force [mol/L]; NaN = not measured
 };
 
 enum class ControlRole { Standby, Active, Fault };
@@ -164,12 +169,18 @@ struct Answer {
   double silence = 0.0;                        // [model min] since the last answered sample, when Silence
   uint64_t previous_seq = 0;                   // the last answered sample before a PlantRestart
   std::string fault;                           // what the law said, when Faulted
+  std::optional<PeakAssessment> peak;          // the guard's view of this sample (with a guard)
+  bool capped = false;                         // the guard cut the law's output to peak->u_cap
   std::vector<RoleChange> roles;               // in order; empty on most samples (no allocation then)
 };
 
 class ControlSession {
  public:
-  ControlSession(SessionConfig config, std::unique_ptr<Controller> controller);
+  /// `peak_guard`: the yield-peak guard (cstr/peak_guard.hpp), with the law's limits in place of
+  /// the rules' own. Every session that drives this reactor has one (reactorGuard()); none only
+  /// for tests of the lifecycle with laws that are not about this reactor.
+  ControlSession(SessionConfig config, std::unique_ptr<Controller> controller,
+                 std::optional<PeakGuardRules> peak_guard = std::nullopt);
 
   /// One sample: the only entry point of the control law's lifecycle.
   Answer onSample(const Sample& m);
@@ -191,13 +202,20 @@ class ControlSession {
   [[nodiscard]] const OwnershipPolicy& ownership() const noexcept { return ownership_; }
   [[nodiscard]] const Controller& controller() const noexcept { return *controller_; }
   [[nodiscard]] const SessionConfig& config() const noexcept { return config_; }
+  [[nodiscard]] const std::optional<PeakGuardRules>& peakGuardRules() const noexcept { return guard_rules_; }
+  /// C_Af as the guard last used it: the sample's when measured, else the observer's estimate.
+  [[nodiscard]] double feedEstimate() const noexcept { return observer_ ? observer_->estimate() : std::nan(""); }
 
  private:
   Answer faulted(Answer a, std::string why);
+  void makeGuard();
 
   SessionConfig config_;
   std::unique_ptr<Controller> controller_;
   OwnershipPolicy ownership_;
+  std::optional<PeakGuardRules> guard_rules_;
+  std::optional<PeakGuard> guard_;
+  std::optional<FeedObserver> observer_;
   bool activated_ = false;
   Activation pending_ = Activation::First;  // why the next activation happens
   uint64_t last_seq_ = 0;

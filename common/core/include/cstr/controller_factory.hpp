@@ -6,6 +6,7 @@
 #include <string>
 #include <string_view>
 
+#include "cstr/control_session.hpp"
 #include "cstr/controller.hpp"
 #include "cstr/reactor_model.hpp"
 #include "cstr/imc_pid_tuning.hpp"
@@ -52,5 +53,9 @@ struct ControllerConfig {
 PidGains resolveGains(const ControllerConfig& c);
 
 std::unique_ptr<Controller> makeController(const ControllerConfig& c);
+
+/// The yield-peak guard of a law that drives this reactor, as cstr-controller and the historian's
+/// re-execution both run it (ControlSession's third argument): the config's model and limits.
+PeakGuardRules reactorGuard(const ControllerConfig& c);
 
 }  // namespace cstr

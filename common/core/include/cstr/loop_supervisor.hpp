@@ -19,6 +19,7 @@
 
 #include "cstr/alarm_book.hpp"
 #include "cstr/control_session.hpp"  // ControlRole
+#include "cstr/peak_guard.hpp"
 
 namespace cstr {
 
@@ -70,7 +71,10 @@ struct SupervisorRules {
   double startup_settle_s = 0.5;    // after the first controller appears, compare priorities
   double failover_grace_s = 1.0;    // active dead, no standby applied: pick one ourselves
   double recovery_wait_s = 5.0;     // after a restart, wait this long for the status of the one applied
-  void validate() const;            // throws ParameterError naming the field and its range
+  // The yield peak and the setpoint in force, assessed from each measurement by the rule the
+  // controllers apply (cstr/peak_guard.hpp): setpoint.unreachable and loop.past_peak.
+  PeakGuardRules peak_guard;
+  void validate() const;  // throws ParameterError naming the field and its range
 };
 
 /// "Publish epoch E naming controller X": the ActiveController sample to write.
@@ -108,6 +112,8 @@ struct PassFacts {
   int64_t wall_now_ns = 0;
   int64_t last_refusal_wall_ns = 0;  // newest command.refused.* event from the plant (0: none)
   std::string last_refusal_text;     // "source: text", already made printable
+  int64_t last_slew_wall_ns = 0;     // newest command.slew_limited event from the plant (0: none)
+  std::string last_slew_text;        // its text, already made printable
 };
 
 /// How a measurement relates to the one before.
@@ -156,12 +162,16 @@ class LoopSupervisor {
   [[nodiscard]] uint64_t appliedSince() const noexcept { return applied_since_; }
   [[nodiscard]] double wallPeriod() const noexcept { return wall_period_s_; }
   [[nodiscard]] const AlarmBook& alarms() const noexcept { return alarms_; }
+  /// The guard's view of the newest measurement: the setpoint in force, the peak, the branch.
+  [[nodiscard]] const std::optional<PeakAssessment>& peak() const noexcept { return peak_; }
+  /// The setpoints the guarded loop can hold at this C_Af: what a setpoint request may ask.
+  [[nodiscard]] ReachableSet reachable(double caf) const { return guard_.reachable(caf); }
   [[nodiscard]] const std::map<std::string, SupervisedController>& controllers() const noexcept { return controllers_; }
   [[nodiscard]] const SupervisedController* controller(const std::string& id) const;
   [[nodiscard]] bool alive(const std::string& id) const;
   /// The alive, non-fault controller with the highest strength (= priority); the earliest seen on a tie.
   [[nodiscard]] const SupervisedController* strongestAlive(const std::string& except = {}) const;
-  /// "pid (active, alive), hybrid (standby, dead)" for messages.
+  /// "pid (active), hybrid (lost)" for messages: a dead controller's role is "lost", as in status.
   [[nodiscard]] std::string knownControllers() const;
   /// The newest measurement is fresh (within stale_status_s, or 3 sample periods if longer) and
   /// shows the plant in normal mode applying this controller.
@@ -170,9 +180,9 @@ class LoopSupervisor {
  private:
   EpochDecision name(const std::string& controller, uint32_t epoch, const std::string& by, const std::string& reason);
   void resumeAfterRestart(double now_s, SupervisorActions& out);
+  void updatePeakAlarms(SupervisorActions& out, double now_s, const PassFacts& f);
   void setAlarm(SupervisorActions& out, const std::string& code, bool on, const std::string& text, double now_s,
                 EventSeverity severity = EventSeverity::Alarm, const AlarmRules& rules = {});
-  void latchAlarm(SupervisorActions& out, const std::string& code, const std::string& text, double now_s);
   [[nodiscard]] uint64_t sampleSeq() const noexcept { return sample_ ? sample_->seq : 0; }
 
   std::string id_;
@@ -180,6 +190,9 @@ class LoopSupervisor {
   double started_s_ = 0.0;
   // Plant.
   std::optional<PlantSample> sample_;  // the newest
+  PeakGuard guard_;
+  std::optional<PeakAssessment> peak_;   // of the newest sample
+  std::optional<uint64_t> failsafe_since_;  // the first sample of the fail-safe episode in progress
   double last_sample_s_ = 0.0;
   double wall_period_s_ = 0.01;  // estimated from the plant's stamps; the silence alarm scales with it
   uint64_t period_samples_ = 0;  // measurements that went into wall_period_s_
@@ -192,6 +205,10 @@ class LoopSupervisor {
   double decided_s_ = 0.0;
   std::optional<double> active_dead_since_s_;
   std::optional<double> mismatch_since_s_;  // the plant applies someone other than the live active one
+  // The last active controller lost to a failover, and its successor: active.dead stands while it
+  // stays dead (an operator restarts it), not only the instant before the failover.
+  std::string lost_;
+  std::string lost_text_;
   // Controllers, keyed by id.
   std::map<std::string, SupervisedController> controllers_;
   uint64_t next_order_ = 0;
