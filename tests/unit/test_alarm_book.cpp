@@ -1,7 +1,10 @@
 // AlarmBook: ISA-18.2 states, on-delay, acknowledgement and chattering.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "cstr/alarm_book.hpp"
+#include "cstr/validation.hpp"
 
 namespace cstr {
 namespace {
@@ -83,6 +86,43 @@ TEST(AlarmBook, TheNumberOfCodesIsBounded) {
   AlarmBook b;
   for (std::size_t i = 0; i < 2 * AlarmBook::kMaxCodes; ++i) b.update("c" + std::to_string(i), true, 1, "x", 0.0, 0);
   EXPECT_EQ(b.standing().size(), AlarmBook::kMaxCodes);
+}
+
+TEST(AlarmBook, ALevelAlarmRisesAboveItsLimitAndClearsOnlyBelowItsDeadband) {
+  AlarmBook b;
+  const double limit = 0.05, deadband = 0.01;
+  EXPECT_FALSE(b.updateLevel("loop.deviation", 0.05, limit, deadband, 2, "dev", 0.0, 0));  // at the limit: not above
+  const auto raised = b.updateLevel("loop.deviation", 0.051, limit, deadband, 2, "dev", 1.0, 1);
+  ASSERT_TRUE(raised);
+  EXPECT_EQ(raised->kind, Kind::Raised);
+  // Inside the deadband it stands, however the value wanders there.
+  for (int i = 0; i < 100; ++i) {
+    const double v = 0.0405 + 0.0095 * ((i % 2 == 0) ? 1.0 : 0.0);
+    EXPECT_FALSE(b.updateLevel("loop.deviation", v, limit, deadband, 2, "dev", 2.0 + i, 2));
+    EXPECT_TRUE(b.active("loop.deviation"));
+  }
+  EXPECT_FALSE(b.updateLevel("loop.deviation", std::nan(""), limit, deadband, 2, "dev", 200.0, 3));
+  EXPECT_TRUE(b.active("loop.deviation"));
+  const auto cleared = b.updateLevel("loop.deviation", 0.0399, limit, deadband, 2, "dev", 300.0, 4);
+  ASSERT_TRUE(cleared);
+  EXPECT_EQ(cleared->kind, Kind::Cleared);
+  // Back inside the deadband from below it stays clear: rising needs the limit itself.
+  EXPECT_FALSE(b.updateLevel("loop.deviation", 0.049, limit, deadband, 2, "dev", 301.0, 5));
+  EXPECT_FALSE(b.active("loop.deviation"));
+}
+
+TEST(AlarmBook, ALevelAlarmKeepsItsOnDelayAndRefusesANegativeDeadband) {
+  AlarmBook b;
+  const AlarmRules rules{0.5, 10.0};
+  // Noise across the limit, never below the deadband: the on-delay runs on without restarting.
+  std::optional<AlarmChange> c;
+  double t = 0.0;
+  for (int i = 0; !c && i < 100; ++i, t += 0.01)
+    c = b.updateLevel("x", (i % 2 == 0) ? 1.1 : 0.95, 1.0, 0.1, 1, "x", t, 0, rules);
+  ASSERT_TRUE(c);
+  EXPECT_NEAR(c->alarm.raised_s, 0.5, 0.011);
+  EXPECT_THROW(b.updateLevel("x", 1.0, 1.0, -0.1, 1, "x", 1.0, 0), ParameterError);
+  EXPECT_THROW(b.updateLevel("x", 1.0, std::nan(""), 0.1, 1, "x", 1.0, 0), ParameterError);
 }
 
 }  // namespace

@@ -1,7 +1,10 @@
 #include "cstr/alarm_book.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
+
+#include "cstr/validation.hpp"
 
 namespace cstr {
 
@@ -97,15 +100,33 @@ std::optional<AlarmChange> AlarmBook::update(const std::string& code, bool condi
                                              const AlarmRules& rules) {
   Track* t = track(code);
   if (t == nullptr) return std::nullopt;
+  return evaluate(*t, code, condition, severity, text, now_s, sample, rules);
+}
+
+std::optional<AlarmChange> AlarmBook::updateLevel(const std::string& code, double value, double high_limit,
+                                                  double deadband, int severity, const std::string& text, double now_s,
+                                                  uint64_t sample, const AlarmRules& rules) {
+  requireNonNegative("deadband", deadband);
+  if (std::isnan(high_limit)) throw ParameterError(formatRangeError("high_limit", high_limit, "a number"));
+  Track* t = track(code);
+  if (t == nullptr) return std::nullopt;
+  if (value > high_limit) t->level_high = true;
+  else if (value < high_limit - deadband) t->level_high = false;
+  return evaluate(*t, code, t->level_high, severity, text, now_s, sample, rules);
+}
+
+std::optional<AlarmChange> AlarmBook::evaluate(Track& t, const std::string& code, bool condition, int severity,
+                                               const std::string& text, double now_s, uint64_t sample,
+                                               const AlarmRules& rules) {
   if (condition) {
-    if (t->true_since < 0.0) t->true_since = now_s;
-    if (now_s - t->true_since < rules.on_delay_s) return std::nullopt;
-    return activate(*t, code, severity, text, now_s, sample, rules);
+    if (t.true_since < 0.0) t.true_since = now_s;
+    if (now_s - t.true_since < rules.on_delay_s) return std::nullopt;
+    return activate(t, code, severity, text, now_s, sample, rules);
   }
-  t->true_since = -1.0;
+  t.true_since = -1.0;
   Alarm* a = findMutable(code);
   if (a == nullptr || !a->active) return std::nullopt;
-  return deactivate(*t, *a, now_s, rules);
+  return deactivate(t, *a, now_s, rules);
 }
 
 std::optional<AlarmChange> AlarmBook::latch(const std::string& code, int severity, const std::string& text,

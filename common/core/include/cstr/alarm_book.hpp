@@ -49,6 +49,14 @@ class AlarmBook {
   /// Evaluates `code`'s condition now. Returns a change to announce, if any.
   std::optional<AlarmChange> update(const std::string& code, bool condition, int severity, const std::string& text,
                                     double now_s, uint64_t sample, const AlarmRules& rules = {});
+  /// An analog high alarm with a deadband (ISA-18.2's hysteresis): the condition becomes true when
+  /// value > high_limit and false only when value < high_limit - deadband, so a value hovering at
+  /// the limit (noise) is one alarm, not a chattering one. In between it keeps its last state; a
+  /// NaN value does too. The on-delay then applies as in update(). Throws ParameterError for a
+  /// negative or non-finite deadband or a NaN limit.
+  std::optional<AlarmChange> updateLevel(const std::string& code, double value, double high_limit, double deadband,
+                                         int severity, const std::string& text, double now_s, uint64_t sample,
+                                         const AlarmRules& rules = {});
   /// An event that is an alarm on its own (a controller died and another took over): raised and
   /// cleared at once, it stands until acknowledged. Repeats of the same code add to its count.
   std::optional<AlarmChange> latch(const std::string& code, int severity, const std::string& text, double now_s,
@@ -72,9 +80,12 @@ class AlarmBook {
     double true_since = -1.0;  // on-delay: when the condition became true (-1: false)
     double last_report_s = -1e300;
     bool clear_pending = false;  // a clear not yet announced (chattering)
+    bool level_high = false;     // updateLevel's condition, held through its deadband
   };
   Track* track(const std::string& code);
   Alarm* findMutable(const std::string& code);
+  std::optional<AlarmChange> evaluate(Track& t, const std::string& code, bool condition, int severity,
+                                      const std::string& text, double now_s, uint64_t sample, const AlarmRules& rules);
   std::optional<AlarmChange> activate(Track& t, const std::string& code, int severity, const std::string& text,
                                       double now_s, uint64_t sample, const AlarmRules& rules);
   std::optional<AlarmChange> deactivate(Track& t, Alarm& a, double now_s, const AlarmRules& rules);
