@@ -21,6 +21,7 @@ add_library(cstr_core SHARED
   src/plant_arbiter.cpp
   src/control_session.cpp
   src/alarm_book.cpp
+  src/control_performance.cpp
   src/loop_supervisor.cpp
 )
 target_include_directories(cstr_core PUBLIC

@@ -12,6 +12,7 @@ add_executable(cstr_unit_tests
   test_plant_arbiter.cpp
   test_control_session.cpp
   test_alarm_book.cpp
+  test_control_performance.cpp
   test_event_throttle.cpp
   test_loop_supervisor.cpp
   test_identifiers.cpp
