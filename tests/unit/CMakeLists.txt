@@ -13,6 +13,7 @@ add_executable(cstr_unit_tests
   test_control_session.cpp
   test_peak_guard.cpp
   test_alarm_book.cpp
+  test_control_performance.cpp
   test_event_throttle.cpp
   test_loop_supervisor.cpp
   test_identifiers.cpp
