@@ -55,6 +55,8 @@ struct Loop {
   bool plant_publishes = false;
   std::string refusal_text;
   int64_t last_refusal_ns = 0;
+  std::string slew_text;
+  int64_t last_slew_ns = 0;
 
   SupervisorActions status(const std::string& id, ControlRole role, int32_t strength, uint32_t epoch = 0) {
     reporting[id] = ControllerReport{id, "pid", role, strength, epoch};
@@ -73,7 +75,9 @@ struct Loop {
     sup.onSample(PlantSample{seq, static_cast<int64_t>(seq) * 10'000'000, mode, applied, 1.0, 0.9, 10.0}, t, out);
     return out;
   }
-  PassFacts facts() const { return PassFacts{0, 0, 3, static_cast<int64_t>(t * 1e9), last_refusal_ns, refusal_text}; }
+  PassFacts facts() const {
+    return PassFacts{0, 0, 3, static_cast<int64_t>(t * 1e9), last_refusal_ns, refusal_text, last_slew_ns, slew_text};
+  }
   SupervisorActions pass() {
     SupervisorActions out = sup.updateLiveness(t);
     if (!sup.decided()) {
