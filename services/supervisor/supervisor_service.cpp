@@ -95,7 +95,7 @@ void SupervisorService::onMeasurement(const cstr::msg::Measurement& m, Clock::ti
   if (l == nullptr) return;
   SupervisorActions actions;
   const auto kind = l->sup.onSample(PlantSample{m.seq(), m.wall_time_ns(), toCore(m.mode()), m.applied_controller(),
-                                                m.u_applied(), m.setpoint(), m.c_af()},
+                                                m.u_applied(), m.setpoint(), m.c_af(), m.model_time(), m.c_b()},
                                     steadySeconds(now), actions);
   if (kind == SampleKind::Duplicate) return;
   // The swap's bump is measured against the input of the sample before (request_handler.cpp).

@@ -35,6 +35,7 @@ class MeasurementRecorder {
     std::string applied_controller;
     cstr::msg::PlantMode mode;
     int64_t wall_ns;  // the plant's publication stamp
+    double c_b;
   };
   explicit MeasurementRecorder(int domain)
       : participant_(dds::ParticipantOptions{domain, "test-recorder", "", ""}),
@@ -78,7 +79,7 @@ class MeasurementRecorder {
       wake_.waitFor(20ms);
       while (reader_.take(m)) {
         std::lock_guard<std::mutex> lock(mutex_);
-        samples_.push_back({m.seq(), m.u_applied(), m.applied_controller(), m.mode(), m.wall_time_ns()});
+        samples_.push_back({m.seq(), m.u_applied(), m.applied_controller(), m.mode(), m.wall_time_ns(), m.c_b()});
       }
     }
   }
@@ -711,6 +712,66 @@ TEST_F(SupervisorTest, SupervisorKillNineRestartKeepsEpochActiveAndSetpoint) {
   const auto samples = rec.samples();
   expectCommandedAround(samples, {sw["body"]["sample"].get<uint64_t>()});
   expectUnbroken(samples, hiccupAllowance(samples));
+}
+
+// The sequence, "The loop protects itself": C_Af 11, setpoint 1.3, C_Af 10 made 1.3
+// unreachable, and every shipped controller used to wind D up past the yield peak (D* = 1.292)
+// and stay there, C_B = 0.89, with no alarm. Under each of the README's controllers in turn, the
+// loop must hold the reachable maximum with setpoint.unreachable standing, never cross the
+// guard's limit, and settle at 1.2 once that is asked for, with the alarm cleared.
+TEST_F(SupervisorTest, AnUnreachableSetpointUnderEveryControllerHoldsTheMaximumAndSaysSo) {
+  auto plant = startPlant();
+  auto pid = startController("pid", "pid", 10);
+  Process hybrid("cstr-controller", args({"--id", "hybrid", "--algorithm", "hybrid", "--priority", "5", "--set",
+                                          "switching=sat", "--set", "phi=0.5"},
+                                         "warn"));
+  auto cascade = startController("cascade", "cascade-smc", 3);
+  auto sup = startSupervisor({"--initial-controller", "hybrid"});
+  ASSERT_TRUE(waitForSteady("hybrid", {"pid", "hybrid", "cascade"})) << sup.log();
+  MeasurementRecorder rec(domain_);
+  const double u_limit = 0.97 * 1.2921;  // PeakGuard at C_Af = 10 (test_peak_guard.cpp)
+  const double cb_limit = 1.26576;
+  auto plantNow = [&] { return status().at("body").at("plant"); };
+  auto cb = [&] { return plantNow().at("c_b").get<double>(); };
+  auto standing = [&](const std::string& code) {
+    for (const auto& a : status().at("body").at("alarms"))
+      if (field(a, "code") == code) return true;
+    return false;
+  };
+  for (const std::string id : {"hybrid", "cascade", "pid"}) {
+    SCOPED_TRACE(id);
+    ASSERT_EQ(ctl({"swap", id}).exit_code, 0);
+    ASSERT_EQ(ctl({"disturb", "--caf", "11"}).exit_code, 0);
+    ASSERT_EQ(ctl({"setpoint", "1.3"}).exit_code, 0);
+    ASSERT_TRUE(waitFor([&] { return std::abs(cb() - 1.3) < 0.01; }, 60s)) << status().dump(2);
+    const std::size_t from = rec.size();
+    const auto t0 = std::chrono::steady_clock::now();
+    ASSERT_EQ(ctl({"disturb", "--caf", "10"}).exit_code, 0);
+    // Held at the reachable maximum (not 0.89 past the peak), and said so as a standing alarm.
+    ASSERT_TRUE(waitFor([&] { return std::abs(cb() - cb_limit) < 0.01 && standing("setpoint.unreachable"); }, 60s))
+        << status().dump(2);
+    const double held_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const json p = plantNow().at("peak");
+    EXPECT_TRUE(p.at("clamped").get<bool>());
+    EXPECT_NEAR(p.at("setpoint_in_force").get<double>(), cb_limit, 1e-4);
+    EXPECT_DOUBLE_EQ(p.at("setpoint_requested").get<double>(), 1.3);
+    const auto t1 = std::chrono::steady_clock::now();
+    ASSERT_EQ(ctl({"setpoint", "1.2"}).exit_code, 0);
+    ASSERT_TRUE(waitFor([&] { return std::abs(cb() - 1.2) < 0.005 && !standing("setpoint.unreachable"); }, 60s))
+        << status().dump(2);
+    const double settled_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+    double max_u = 0.0;
+    const auto samples = rec.samples();
+    for (std::size_t i = from; i < samples.size(); ++i) max_u = std::max(max_u, samples[i].u_applied);
+    EXPECT_LE(max_u, u_limit + 1e-6) << "D crossed the guard's limit";
+    std::cout << "[ measured ] " << id << ": at the reachable maximum " << held_s << " s after C_Af 10, at 1.2 "
+              << settled_s << " s after the setpoint; max D " << max_u << " 1/min\n";
+  }
+  // Nothing else stood on the way: no saturation, deviation, oscillation or past-peak alarm.
+  const json alarms = ctlJson({"alarms"});
+  for (const auto& a : alarms.at("body").at("alarms"))
+    EXPECT_EQ(field(a, "code"), "setpoint.unreachable") << "unexpected alarm " << a.dump();
+  EXPECT_TRUE(plant.running());
 }
 
 }  // namespace

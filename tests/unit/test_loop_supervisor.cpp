@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -57,6 +59,9 @@ struct Loop {
   int64_t last_refusal_ns = 0;
   std::string slew_text;
   int64_t last_slew_ns = 0;
+  double u = 1.0;                       // D the plant applies [1/min]
+  double caf = 10.0;                    // [mol/L]
+  std::function<double(double)> c_b;    // C_B at model time t [min]; unset: on the setpoint 0.9
 
   SupervisorActions status(const std::string& id, ControlRole role, int32_t strength, uint32_t epoch = 0) {
     reporting[id] = ControllerReport{id, "pid", role, strength, epoch};
@@ -72,7 +77,10 @@ struct Loop {
   SupervisorActions sample() {
     ++seq;
     SupervisorActions out;
-    sup.onSample(PlantSample{seq, static_cast<int64_t>(seq) * 10'000'000, mode, applied, 1.0, 0.9, 10.0}, t, out);
+    const double model_time = static_cast<double>(seq) * 0.01;
+    sup.onSample(PlantSample{seq, static_cast<int64_t>(seq) * 10'000'000, mode, applied, u, 0.9, caf, model_time,
+                             c_b ? c_b(model_time) : 0.9},
+                 t, out);
     return out;
   }
   PassFacts facts() const {
@@ -501,6 +509,103 @@ TEST(LoopSupervisor, RefusedCommandsStandForTheHoldTime) {
   a = l.run(rules.refusal_hold_s);
   ASSERT_EQ(alarms(a, "command.refused").size(), 1U);
   EXPECT_EQ(alarms(a, "command.refused")[0].kind, AlarmChange::Kind::Cleared);
+}
+
+
+// The loop's own performance and its limits, as standing alarms (issue "The loop protects itself").
+std::vector<std::string> standingCodes(const LoopSupervisor& sup) {
+  std::vector<std::string> codes;
+  for (const auto& a : sup.alarms().standing())
+    if (a.active) codes.push_back(a.code);
+  return codes;
+}
+
+TEST(LoopSupervisor, ASustainedOscillationIsAStandingAlarmThatClears) {
+  Loop l;
+  l.startTwo();
+  l.run(2.0);
+  EXPECT_TRUE(standingCodes(l.sup).empty());
+  l.c_b = [](double t) { return 0.9 + 0.02 * std::sin(2.0 * M_PI * t / 0.5); };  // a 0.5 min limit cycle
+  l.run(8.0);
+  EXPECT_TRUE(l.sup.alarms().active("loop.oscillating")) << ::testing::PrintToString(standingCodes(l.sup));
+  EXPECT_FALSE(l.sup.alarms().active("loop.deviation"));
+  l.c_b = nullptr;
+  l.run(8.0);
+  EXPECT_FALSE(l.sup.alarms().active("loop.oscillating"));
+  ASSERT_NE(l.sup.alarms().find("loop.oscillating"), nullptr) << "cleared, awaiting acknowledgement";
+}
+
+TEST(LoopSupervisor, DAtItsLimitForMinutesIsSaturationNotBefore) {
+  Loop l;
+  l.startTwo();
+  l.u = 0.0;
+  l.run(1.5);
+  EXPECT_FALSE(l.sup.alarms().active("loop.saturated"));
+  l.run(1.0);
+  EXPECT_TRUE(l.sup.alarms().active("loop.saturated"));
+  l.u = 0.5;
+  l.run(0.1);
+  EXPECT_FALSE(l.sup.alarms().active("loop.saturated"));
+}
+
+TEST(LoopSupervisor, AFeedThatMakesTheSetpointUnreachableRaisesItAndTheLoopHoldsTheMaximum) {
+  Loop l;
+  l.startTwo();
+  l.caf = 6.0;  // C_B at most 0.834 mol/L: the setpoint 0.9 is out of reach
+  const auto a = l.run(0.05);
+  ASSERT_EQ(alarms(a, "setpoint.unreachable").size(), 1U);
+  EXPECT_EQ(alarms(a, "setpoint.unreachable")[0].kind, AlarmChange::Kind::Raised);
+  const PeakAssessment p = *l.sup.peak();
+  EXPECT_TRUE(p.clamped());
+  EXPECT_NEAR(p.setpoint, 0.8337, 1e-3);
+  EXPECT_NE(alarms(a, "setpoint.unreachable")[0].alarm.text.find("setpoint C_B = 0.9 mol/L is unreachable at C_Af = 6"),
+            std::string::npos)
+      << alarms(a, "setpoint.unreachable")[0].alarm.text;
+  // The loop holds that maximum: no deviation alarm for the gap to the unreachable setpoint.
+  l.c_b = [&](double) { return p.setpoint; };
+  l.run(8.0);
+  EXPECT_FALSE(l.sup.alarms().active("loop.deviation"));
+  l.caf = 10.0;
+  l.c_b = nullptr;
+  l.run(0.05);
+  EXPECT_FALSE(l.sup.alarms().active("setpoint.unreachable"));
+}
+
+TEST(LoopSupervisor, DPastTheYieldPeakIsAStandingAlarm) {
+  Loop l;
+  l.startTwo();
+  l.u = 5.0;
+  l.c_b = [](double) { return 0.89; };
+  l.run(0.05);
+  EXPECT_TRUE(l.sup.alarms().active("loop.past_peak"));
+  EXPECT_EQ(l.sup.peak()->branch, Branch::High);
+  l.u = 1.0;
+  l.c_b = nullptr;
+  l.run(0.05);
+  EXPECT_FALSE(l.sup.alarms().active("loop.past_peak"));
+}
+
+TEST(LoopSupervisor, TheFailsafeAlarmGivesTheEpisodesFirstSample) {
+  Loop l;
+  l.startTwo();
+  l.mode = PlantMode::FailSafe;
+  l.run(0.01);
+  const uint64_t first = l.seq;
+  l.run(0.5);
+  const Alarm* a = l.sup.alarms().find("plant.failsafe");
+  ASSERT_NE(a, nullptr);
+  EXPECT_NE(a->text.find("since sample " + std::to_string(first)), std::string::npos) << a->text;
+}
+
+TEST(LoopSupervisor, SlewLimitEventsStandAsOneAlarmThatClears) {
+  Loop l;
+  l.startTwo();
+  l.slew_text = "D change clipped to 4 1/min";
+  l.last_slew_ns = static_cast<int64_t>(l.t * 1e9);
+  l.run(0.05);
+  EXPECT_TRUE(l.sup.alarms().active("command.slew_limited"));
+  l.run(SupervisorRules{}.refusal_hold_s + 0.1);
+  EXPECT_FALSE(l.sup.alarms().active("command.slew_limited"));
 }
 
 }  // namespace

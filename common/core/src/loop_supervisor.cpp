@@ -1,6 +1,7 @@
 #include "cstr/loop_supervisor.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <tuple>
 
@@ -32,10 +33,12 @@ void SupervisorRules::validate() const {
   requireInRange("failover_grace [s]", failover_grace_s, 0.0, 60.0);
   requireInRange("recovery_wait [s]", recovery_wait_s, 0.0, 600.0);
   peak_guard.validate();
+  performance.validate();
 }
 
 LoopSupervisor::LoopSupervisor(std::string loop_id, SupervisorRules rules)
-    : id_(std::move(loop_id)), rules_(std::move(rules)), guard_((rules_.validate(), rules_.peak_guard)) {}
+    : id_(std::move(loop_id)), rules_(std::move(rules)), guard_((rules_.validate(), rules_.peak_guard)),
+      monitor_(rules_.performance) {}
 
 // ---------------------------------------------------------------------------------------------
 // Inputs
@@ -89,6 +92,7 @@ SampleKind LoopSupervisor::onSample(const PlantSample& m, double now_s, Supervis
   last_sample_s_ = now_s;
   ++samples_received_;
   peak_ = guard_.assess(m.c_af, m.setpoint, m.u_applied, 0.0);
+  updatePerformance(m, now_s, out);
   if (m.mode != PlantMode::FailSafe) failsafe_since_.reset();
   else if (!failsafe_since_) failsafe_since_ = m.seq;
   // Per sample, not per loop pass: a fail-safe episode shorter than one pass is still an alarm.
@@ -411,6 +415,18 @@ SupervisorActions LoopSupervisor::updateAlarms(double now_s, const PassFacts& f)
                         static_cast<double>(f.wall_now_ns - f.last_refusal_wall_ns) * 1e-9 < rules_.refusal_hold_s;
   setAlarm(out, "command.refused", refusing, "the plant refuses commands: " + f.last_refusal_text, now_s);
   return out;
+}
+
+void LoopSupervisor::updatePerformance(const PlantSample& m, double now_s, SupervisorActions& out) {
+  if (!std::isfinite(m.c_b)) return;
+  // Against the setpoint in force: an unreachable one is setpoint.unreachable, not a deviation.
+  const PerformanceState p =
+      monitor_.update({m.model_time, peak_->setpoint, m.c_b, m.u_applied, rules_.peak_guard.limits.u_min,
+                       rules_.peak_guard.limits.u_max, m.mode == PlantMode::Normal});
+  if (!decided_) return;
+  setAlarm(out, "loop.saturated", p.saturated, p.saturated_text, now_s);
+  setAlarm(out, "loop.deviation", p.deviating, p.deviation_text, now_s, EventSeverity::Warning);
+  setAlarm(out, "loop.oscillating", p.oscillating, p.oscillation_text, now_s, EventSeverity::Warning);
 }
 
 void LoopSupervisor::updatePeakAlarms(SupervisorActions& out, double now_s, const PassFacts& f) {

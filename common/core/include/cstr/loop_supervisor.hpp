@@ -10,6 +10,7 @@
 // seconds on one monotonic clock (the service passes the steady clock), so a unit test advances
 // them by hand.
 #include <cstdint>
+#include <limits>
 #include <map>
 #include <optional>
 #include <string>
@@ -18,6 +19,7 @@
 #include <vector>
 
 #include "cstr/alarm_book.hpp"
+#include "cstr/control_performance.hpp"
 #include "cstr/control_session.hpp"  // ControlRole
 #include "cstr/peak_guard.hpp"
 
@@ -38,6 +40,8 @@ struct PlantSample {
   double u_applied = 0.0;
   double setpoint = 0.0;  // C_B [mol/L]
   double c_af = 0.0;      // [mol/L]
+  double model_time = 0.0;  // [min]: the performance monitor's clock
+  double c_b = std::numeric_limits<double>::quiet_NaN();  // [mol/L]; NaN: not monitored
 };
 
 /// What the decisions read of one controller status.
@@ -74,6 +78,8 @@ struct SupervisorRules {
   // The yield peak and the setpoint in force, assessed from each measurement by the rule the
   // controllers apply (cstr/peak_guard.hpp): setpoint.unreachable and loop.past_peak.
   PeakGuardRules peak_guard;
+  // Saturation, deviation and oscillation on the plant's model time (cstr/control_performance.hpp).
+  PerformanceRules performance;
   void validate() const;  // throws ParameterError naming the field and its range
 };
 
@@ -181,6 +187,7 @@ class LoopSupervisor {
   EpochDecision name(const std::string& controller, uint32_t epoch, const std::string& by, const std::string& reason);
   void resumeAfterRestart(double now_s, SupervisorActions& out);
   void updatePeakAlarms(SupervisorActions& out, double now_s, const PassFacts& f);
+  void updatePerformance(const PlantSample& m, double now_s, SupervisorActions& out);
   void setAlarm(SupervisorActions& out, const std::string& code, bool on, const std::string& text, double now_s,
                 EventSeverity severity = EventSeverity::Alarm, const AlarmRules& rules = {});
   [[nodiscard]] uint64_t sampleSeq() const noexcept { return sample_ ? sample_->seq : 0; }
@@ -192,6 +199,7 @@ class LoopSupervisor {
   std::optional<PlantSample> sample_;  // the newest
   PeakGuard guard_;
   std::optional<PeakAssessment> peak_;   // of the newest sample
+  ControlPerformanceMonitor monitor_;
   std::optional<uint64_t> failsafe_since_;  // the first sample of the fail-safe episode in progress
   double last_sample_s_ = 0.0;
   double wall_period_s_ = 0.01;  // estimated from the plant's stamps; the silence alarm scales with it
