@@ -734,9 +734,9 @@ TEST_F(SupervisorTest, AnUnreachableSetpointUnderEveryControllerHoldsTheMaximumA
   auto plantNow = [&] { return status().at("body").at("plant"); };
   auto cb = [&] { return plantNow().at("c_b").get<double>(); };
   auto standing = [&](const std::string& code) {
-    for (const auto& a : status().at("body").at("alarms"))
-      if (field(a, "code") == code) return true;
-    return false;
+    const json s = status();
+    const auto codes = alarmCodes(s.at("body").at("alarms"));
+    return std::find(codes.begin(), codes.end(), code) != codes.end();
   };
   for (const std::string id : {"hybrid", "cascade", "pid"}) {
     SCOPED_TRACE(id);
@@ -752,7 +752,7 @@ TEST_F(SupervisorTest, AnUnreachableSetpointUnderEveryControllerHoldsTheMaximumA
         << status().dump(2);
     const double held_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const json p = plantNow().at("peak");
-    EXPECT_TRUE(p.at("clamped").get<bool>());
+    EXPECT_EQ(p.at("clamped").dump(), "true");
     EXPECT_NEAR(p.at("setpoint_in_force").get<double>(), cb_limit, 1e-4);
     EXPECT_DOUBLE_EQ(p.at("setpoint_requested").get<double>(), 1.3);
     const auto t1 = std::chrono::steady_clock::now();

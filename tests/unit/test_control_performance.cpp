@@ -59,6 +59,14 @@ Trace feed(ControlPerformanceMonitor& m, double t0, double t1, const std::functi
   return run;
 }
 
+// The saturation tests below were written against a 2 min on-time; the default is longer (5 min)
+// since a hybrid held D at 0 for 2.1 min on an ordinary setpoint move down from the peak.
+PerformanceRules twoMinuteSaturation() {
+  PerformanceRules r;
+  r.saturation_time_min = 2.0;
+  return r;
+}
+
 TEST(PerformanceRules, DefaultsAreValidAndABadFieldIsNamed) {
   EXPECT_NO_THROW(PerformanceRules{}.validate());
   EXPECT_NEAR(PerformanceRules{}.iaeLimit(), 0.01 * 0.15 / std::numbers::pi, 1e-15);
@@ -88,7 +96,7 @@ TEST(PerformanceRules, DefaultsAreValidAndABadFieldIsNamed) {
 }
 
 TEST(ControlPerformance, SaturationIsRaisedAfterItsTimeAtALimitAndClearsWhenDLeavesIt) {
-  ControlPerformanceMonitor m;
+  ControlPerformanceMonitor m{twoMinuteSaturation()};
   feed(m, 0.0, 1.0, [](double t) { return sample(t, kR0, kR0); });
   // D at the upper limit from t = 1: not saturated for 2 min, then saturated.
   Trace before = feed(m, 1.0, 2.98, [](double t) { return sample(t, 1.3, 1.2, 5.0); });
@@ -209,7 +217,7 @@ TEST(ControlPerformance, ADampedStepResponseAndNoiseAreNoOscillation) {
 }
 
 TEST(ControlPerformance, AFailSafeGapAndAModelTimeResetStartTheTimersAfresh) {
-  ControlPerformanceMonitor m;
+  ControlPerformanceMonitor m{twoMinuteSaturation()};
   // 1.5 min at the limit, then fail-safe for 5 min (held at the limit): nothing is reported.
   feed(m, 0.0, 1.5, [](double t) { return sample(t, 1.3, 1.2, 5.0); });
   Trace failsafe = feed(m, 1.5, 6.5, [](double t) {

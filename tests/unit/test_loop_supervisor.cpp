@@ -539,7 +539,7 @@ TEST(LoopSupervisor, DAtItsLimitForMinutesIsSaturationNotBefore) {
   Loop l;
   l.startTwo();
   l.u = 0.0;
-  l.run(1.5);
+  l.run(4.5);  // model minutes = wall seconds here; PerformanceRules: 5 min at a limit
   EXPECT_FALSE(l.sup.alarms().active("loop.saturated"));
   l.run(1.0);
   EXPECT_TRUE(l.sup.alarms().active("loop.saturated"));

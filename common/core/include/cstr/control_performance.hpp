@@ -17,11 +17,12 @@
 namespace cstr {
 
 struct PerformanceRules {
-  // Output saturated. The loop settles in 1-3 min, so D held at a limit for 2 min (5 process time
-  // constants of 0.4 min) is no transient kick but a loop that cannot reach its setpoint.
+  // Output saturated. The loops settle in 1-3 min, but an ordinary setpoint move down from the
+  // yield peak (1.266 -> 1.2) holds D at 0 for 2.1 min (the hybrid, measured live): 5 min (12
+  // process time constants of 0.4 min) at a limit is no transient but a loop that has lost authority.
   double saturation_tolerance = 0.005;  // [1/min] |D - limit| within this is at the limit (0.1 % of 0..5)
   double saturation_deadband = 0.005;   // [1/min] leaves the limit only beyond tolerance + this
-  double saturation_time_min = 2.0;     // [min] held this long at a limit: saturated
+  double saturation_time_min = 5.0;     // [min] held this long at a limit: saturated
   // Actuator limits when a sample carries none (NaN there); the plant's D range [1/min].
   double u_min = 0.0;
   double u_max = 5.0;
