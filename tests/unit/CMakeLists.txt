@@ -5,6 +5,7 @@ add_executable(cstr_unit_tests
   test_imc_tuning.cpp
   test_pid_controller.cpp
   test_sliding_mode.cpp
+  test_setpoint_weight.cpp
   test_cascade_smc.cpp
   test_cvode_integrator.cpp
   test_metrics.cpp

@@ -221,7 +221,11 @@ TEST(Scenario, IntegralActionBeyondThePeakDrivesDToTheLimit) {
   double cb_max = 0.0;
   for (const auto& s : r.trajectory) cb_max = std::max(cb_max, s.y);
   const double u_max = o.u_max;
-  EXPECT_GT(r.trajectory.back().u, u_max - 1e-3);
+  // Conditional integration stops one integrator step (Ki e dt = 0.95 * 0.41 * 0.01 = 0.004) short
+  // of the clamp: the candidate would saturate, so the output is recomputed from the old integral.
+  // Where it stops depends on the path (4.9996 with the paper's derivative on the error, 4.9986
+  // with the default on the measurement, which has no kick at the setpoint step).
+  EXPECT_GT(r.trajectory.back().u, u_max - 4e-3);
   EXPECT_LE(r.trajectory.back().u, u_max);
   EXPECT_LT(cb_max, 1.2661);
   EXPECT_GT(cb_max, 1.25);  // it did get close to the peak on the way

@@ -79,10 +79,14 @@ TEST(SwitchingTerm, BoundaryLayerIsLinearInsideAndSaturatesOutside) {
   EXPECT_DOUBLE_EQ(switchingTerm(p, 0.5), switchingTerm(sign, 0.5));
 }
 
+// The paper's hybrid (eq. 25 with eq. 30 as printed): derivative and surface rate on the error,
+// b = 1, so that the expectations below can spell out the kick terms of Kd de/dt and dS.
 ControllerConfig hybridConfig() {
   ControllerConfig c;
   c.algorithm = Algorithm::Hybrid;
   c.preset = GainPreset::Paper;
+  c.derivative_on = DerivativeOn::Error;
+  c.setpoint_weight = 1.0;
   c.smc.c = 0.1;
   c.smc.k = 0.1;
   c.limits = InputLimits::unbounded();

@@ -30,6 +30,7 @@ PidGains cascadeOuterGains(const VanDeVusseParams& p, double lambda) {
 void CascadeSmcParameters::validate() const {
   requireNonNegative("kp", outer.kp);
   requireNonNegative("ki", outer.ki);
+  requireInRange("setpoint_weight", setpoint_weight, 0.0, 1.0);
   if (outer.kd != 0.0) throw ParameterError(formatRangeError("kd", outer.kd, "0 (cascade-smc has no derivative term)"));
   requirePositive("eta", eta);
   requirePositive("phi_ca", phi);
@@ -64,10 +65,11 @@ double CascadeSlidingModeController::referenceFor(double u, double ca) const {
   return ca - params_.phi * r;
 }
 
-void CascadeSlidingModeController::backSolve(double u, double e, double ca) {
+void CascadeSlidingModeController::backSolve(double u, double setpoint, double cb, double ca) {
   last_ca_ref_ = referenceFor(u, ca);
-  integral_ = last_ca_ref_ - params_.outer.kp * e;
-  last_error_ = e;
+  integral_ = last_ca_ref_ - proportional(setpoint, cb);
+  last_setpoint_ = setpoint;
+  last_cb_ = cb;
   last_ca_ = ca;
   last_output_ = u;
   has_previous_ = true;
@@ -82,22 +84,23 @@ double requireCa(const ProcessMeasurement& y) {
 }  // namespace
 
 void CascadeSlidingModeController::activate(double u_in_force, double setpoint, const ProcessMeasurement& y) {
-  backSolve(u_in_force, setpoint - y.c_b, requireCa(y));
+  backSolve(u_in_force, setpoint, y.c_b, requireCa(y));
 }
 
 void CascadeSlidingModeController::track(double u_applied, double setpoint, const ProcessMeasurement& y, double dt) {
   requirePositive("dt", dt);
-  backSolve(u_applied, setpoint - y.c_b, requireCa(y));
+  backSolve(u_applied, setpoint, y.c_b, requireCa(y));
 }
 
 double CascadeSlidingModeController::update(double setpoint, const ProcessMeasurement& y, double dt) {
   requirePositive("dt", dt);
   const double ca = requireCa(y);
   const double e = setpoint - y.c_b;
-  if (!has_previous_) backSolve(equivalentControl(ca), e, ca);  // never activated: start on the surface
+  if (!has_previous_) backSolve(equivalentControl(ca), setpoint, y.c_b, ca);  // never activated: start on the surface
   const auto& g = params_.outer;
   const double candidate = integral_ + g.ki * e * dt;
-  double ca_ref = g.kp * e + candidate;
+  const double p = proportional(setpoint, y.c_b);
+  double ca_ref = p + candidate;
   double u_unsat = innerLaw(ca, ca_ref);
   double u = params_.limits.clamp(u_unsat);
   // Conditional integration as the PID's clamping: a larger e raises C_A* and so D (eq. SM-4),
@@ -106,10 +109,11 @@ double CascadeSlidingModeController::update(double setpoint, const ProcessMeasur
   if (!pushes_out) {
     integral_ = candidate;
   } else {
-    ca_ref = g.kp * e + integral_;
+    ca_ref = p + integral_;
     u = params_.limits.clamp(innerLaw(ca, ca_ref));
   }
-  last_error_ = e;
+  last_setpoint_ = setpoint;
+  last_cb_ = y.c_b;
   last_ca_ = ca;
   last_ca_ref_ = ca_ref;
   last_output_ = u;
@@ -126,7 +130,7 @@ void CascadeSlidingModeController::align(double u_applied) {
 }
 
 void CascadeSlidingModeController::reset() {
-  integral_ = last_error_ = last_ca_ = last_ca_ref_ = last_output_ = 0.0;
+  integral_ = last_setpoint_ = last_cb_ = last_ca_ = last_ca_ref_ = last_output_ = 0.0;
   has_previous_ = false;
 }
 
@@ -138,21 +142,23 @@ void CascadeSlidingModeController::setParameter(std::string_view key, double val
   else if (key == "kd") p.outer.kd = value;
   else if (key == "eta") p.eta = value;
   else if (key == "phi_ca") p.phi = value;
+  else if (key == "setpoint_weight") p.setpoint_weight = value;
   else if (key == "u_min") p.limits.u_min = value;
   else if (key == "u_max") p.limits.u_max = value;
   else
     throw ParameterError("unknown parameter '" + std::string(key) + "' for " + algorithm_ +
-                         "; allowed: kp, ki, eta, phi_ca, u_min, u_max");
+                         "; allowed: kp, ki, eta, phi_ca, setpoint_weight, u_min, u_max");
   p.validate();
   params_ = p;
   // Bumpless retune: C_A* is re-solved so that the new law gives the last output at the last C_A.
-  if (has_previous_) backSolve(last_output_, last_error_, last_ca_);
+  if (has_previous_) backSolve(last_output_, last_setpoint_, last_cb_, last_ca_);
 }
 
 std::vector<std::pair<std::string, double>> CascadeSlidingModeController::parameters() const {
-  return {{"kp", params_.outer.kp},       {"ki", params_.outer.ki}, {"kd", params_.outer.kd},
-          {"eta", params_.eta},           {"phi_ca", params_.phi},  {"u_min", params_.limits.u_min},
-          {"u_max", params_.limits.u_max}};
+  return {{"kp", params_.outer.kp},        {"ki", params_.outer.ki},
+          {"kd", params_.outer.kd},        {"eta", params_.eta},
+          {"phi_ca", params_.phi},         {"setpoint_weight", params_.setpoint_weight},
+          {"u_min", params_.limits.u_min}, {"u_max", params_.limits.u_max}};
 }
 
 }  // namespace cstr

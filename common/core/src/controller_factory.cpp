@@ -1,5 +1,6 @@
 #include "cstr/controller_factory.hpp"
 
+#include <algorithm>
 #include <string>
 
 #include "cstr/cascade_sliding_mode_controller.hpp"
@@ -53,7 +54,11 @@ void ControllerConfig::set(std::string_view key, std::string_view value) {
   else if (key == "u_max") limits.u_max = num();
   else if (key == "eta") eta = num();
   else if (key == "phi_ca") phi_ca = num();
-  else if (key == "preset") {
+  else if (key == "setpoint_weight") {
+    const double b = num();
+    requireInRange(key, b, 0.0, 1.0);
+    setpoint_weight = b;
+  } else if (key == "preset") {
     if (value == "paper") preset = GainPreset::Paper;
     else if (value == "derived") preset = GainPreset::Derived;
     else throw ParameterError("preset = '" + std::string(value) + "' is unknown; allowed: paper, derived");
@@ -75,7 +80,7 @@ void ControllerConfig::set(std::string_view key, std::string_view value) {
   } else {
     throw ParameterError("unknown parameter '" + std::string(key) +
                          "'; allowed: kp, ki, kd, lambda, preset, ks, c, k, phi, switching, n, surface_n, "
-                         "derivative_on, anti_windup, u_min, u_max, eta, phi_ca");
+                         "derivative_on, anti_windup, setpoint_weight, u_min, u_max, eta, phi_ca");
   }
 }
 
@@ -90,6 +95,7 @@ void ControllerConfig::validate() const {
   smc.validate();
   requirePositive("eta", eta);
   requirePositive("phi_ca", phi_ca);
+  if (setpoint_weight) requireInRange("setpoint_weight", *setpoint_weight, 0.0, 1.0);
   limits.validate();
   model.validate();
   const PidGains g = resolveGains(*this);
@@ -121,18 +127,49 @@ PidGains resolveGains(const ControllerConfig& c) {
   return {};
 }
 
+DerivativeOn resolveDerivativeOn(const ControllerConfig& c) {
+  return c.derivative_on.value_or(DerivativeOn::Measurement);
+}
+
+double resolveSetpointWeight(const ControllerConfig& c) {
+  if (c.setpoint_weight) return *c.setpoint_weight;
+  const VanDeVusseParams& m = c.model;
+  const ReactorState xs = steadyState(m, m.d_s, m.caf_s);
+  // C_B(D) is concave on the low-D branch: its slope K = dC_B/dD is largest at the window's lowest
+  // C_B, so 1/K_max there is the smallest steady-state move of D per unit step of any step inside.
+  // (K at the design point would not do: K(0.95) is twice K(1.117), and b = 1/(Kp K_s) lets a step
+  // 1.0 -> 0.9 kick D by 1.9 times the 0.089 1/min it needs.) Ki dt dr is left out: < 3 % at 0.01 min.
+  constexpr double kWindowBelow = 0.2;
+  const auto d_window = inputsForSetpoint(m, m.caf_s, (1.0 - kWindowBelow) * xs.cb);
+  if (d_window.empty()) return 1.0;  // no low branch below the design point: nothing to weigh against
+  const double d_lo = d_window.front();
+  const double k_max = transferFunction(linearize(m, operatingPoint(m, d_lo, m.caf_s)), 0).dcGain();
+  const PidGains g = resolveGains(c);
+  double instant = g.kp;   // dD/d(b r) in the step's first sample (C_B has not moved yet)
+  double switching = 0.0;  // dU_D/dr in that sample
+  if (c.algorithm == Algorithm::CascadeSmc) instant = g.kp * c.eta / (c.phi_ca * (m.caf_s - xs.ca));  // eq. SM-4
+  if (c.algorithm == Algorithm::Smc || c.algorithm == Algorithm::Hybrid) {
+    if (c.smc.switching == SwitchingFunction::Sign) return 0.0;
+    switching = c.smc.k * c.smc.c / c.smc.phi;  // S moves by c dr, inside the layer
+  }
+  if (!(instant > 0.0)) return 1.0;
+  return std::clamp((1.0 / k_max - switching) / instant, 0.0, 1.0);
+}
+
 std::unique_ptr<Controller> makeController(const ControllerConfig& c) {
   c.validate();
   PidParameters pid;
   pid.gains = resolveGains(c);
   pid.derivative_filter_n = c.derivative_filter_n;
-  pid.derivative_on = c.derivative_on;
+  pid.derivative_on = resolveDerivativeOn(c);
+  pid.setpoint_weight = resolveSetpointWeight(c);
   pid.anti_windup = c.anti_windup;
   pid.limits = c.limits;
   const std::string name(toString(c.algorithm));
   if (c.algorithm == Algorithm::CascadeSmc) {
     CascadeSmcParameters p;
     p.outer = pid.gains;
+    p.setpoint_weight = pid.setpoint_weight;
     p.eta = c.eta;
     p.phi = c.phi_ca;
     p.model = c.model;

@@ -18,6 +18,7 @@ void PidParameters::validate() const {
   requireNonNegative("kd", gains.kd);
   requireNonNegative("n (derivative filter)", derivative_filter_n);
   requireNonNegative("tracking_time", tracking_time);
+  requireInRange("setpoint_weight", setpoint_weight, 0.0, 1.0);
   if (anti_windup == AntiWindup::BackCalculation && tracking_time == 0.0 && gains.ki == 0.0)
     throw ParameterError("anti_windup = back-calculation needs ki > 0 or tracking_time > 0");
   limits.validate();
@@ -29,7 +30,8 @@ PidController::PidController(PidParameters params, std::string algorithm)
 }
 
 void PidController::reset() {
-  integral_ = derivative_ = previous_signal_ = last_error_ = last_output_ = last_offset_ = 0.0;
+  integral_ = derivative_ = previous_signal_ = last_output_ = last_offset_ = 0.0;
+  last_setpoint_ = last_measurement_ = 0.0;
   has_previous_ = false;
 }
 
@@ -37,8 +39,9 @@ void PidController::activateWithOffset(double u_in_force, double setpoint, doubl
   const double e = setpoint - measurement;
   previous_signal_ = params_.derivative_on == DerivativeOn::Error ? e : -measurement;
   derivative_ = 0.0;
-  integral_ = u_in_force - params_.gains.kp * e - offset;
-  last_error_ = e;
+  integral_ = u_in_force - proportional(setpoint, measurement) - offset;
+  last_setpoint_ = setpoint;
+  last_measurement_ = measurement;
   last_output_ = u_in_force;
   last_offset_ = offset;
   has_previous_ = true;
@@ -59,7 +62,7 @@ double PidController::updateWithOffset(double setpoint, double measurement, doub
   requirePositive("dt", dt);
   const double e = setpoint - measurement;
   const double d = derivativeStep(e, measurement, dt);
-  const double p = params_.gains.kp * e;
+  const double p = proportional(setpoint, measurement);
   const double step = params_.gains.ki * e * dt;
   double u_unsat = 0.0;
   double u = 0.0;
@@ -92,7 +95,8 @@ double PidController::updateWithOffset(double setpoint, double measurement, doub
     }
   }
   has_previous_ = true;
-  last_error_ = e;
+  last_setpoint_ = setpoint;
+  last_measurement_ = measurement;
   last_output_ = u;
   last_offset_ = offset;
   return u;
@@ -103,9 +107,10 @@ void PidController::trackWithOffset(double u_applied, double setpoint, double me
   const double e = setpoint - measurement;
   const double d = derivativeStep(e, measurement, dt);
   // Back-solve the integrator so that this controller's output equals the applied input.
-  integral_ = u_applied - params_.gains.kp * e - d - offset;
+  integral_ = u_applied - proportional(setpoint, measurement) - d - offset;
   has_previous_ = true;
-  last_error_ = e;
+  last_setpoint_ = setpoint;
+  last_measurement_ = measurement;
   last_output_ = u_applied;
   last_offset_ = offset;
 }
@@ -122,7 +127,8 @@ void PidController::setPidParameters(const PidParameters& p) {
   const double scale = params_.gains.kd > 0.0 ? p.gains.kd / params_.gains.kd : 0.0;
   derivative_ *= scale;
   params_ = p;
-  if (has_previous_) integral_ = last_output_ - params_.gains.kp * last_error_ - derivative_ - last_offset_;
+  if (has_previous_)
+    integral_ = last_output_ - proportional(last_setpoint_, last_measurement_) - derivative_ - last_offset_;
 }
 
 void PidController::setParameter(std::string_view key, double value) {
@@ -132,11 +138,12 @@ void PidController::setParameter(std::string_view key, double value) {
   else if (key == "kd") p.gains.kd = value;
   else if (key == "n") p.derivative_filter_n = value;
   else if (key == "tracking_time") p.tracking_time = value;
+  else if (key == "setpoint_weight") p.setpoint_weight = value;
   else if (key == "u_min") p.limits.u_min = value;
   else if (key == "u_max") p.limits.u_max = value;
   else
     throw ParameterError("unknown parameter '" + std::string(key) + "' for " + algorithm_ +
-                         "; allowed: kp, ki, kd, n, tracking_time, u_min, u_max");
+                         "; allowed: kp, ki, kd, n, tracking_time, setpoint_weight, u_min, u_max");
   requireFinite(key, value);
   setPidParameters(p);
 }
@@ -147,6 +154,7 @@ std::vector<std::pair<std::string, double>> PidController::parameters() const {
           {"kd", params_.gains.kd},
           {"n", params_.derivative_filter_n},
           {"tracking_time", params_.tracking_time},
+          {"setpoint_weight", params_.setpoint_weight},
           {"u_min", params_.limits.u_min},
           {"u_max", params_.limits.u_max}};
 }

@@ -40,6 +40,7 @@ ScenarioDefinition makeScenario(std::string_view name, const ScenarioOptions& o)
   if (name == "paper") {
     s.description = "paper study: unit setpoint step on the linearised model, deviation variables";
     s.plant = PlantKind::Linear;
+    s.paper_form = true;
     s.spec.t_end = 20.0;
     s.spec.setpoint = {0.0, 1.0, 0.0};
     s.spec.caf = {0.0, 0.0, 0.0};
@@ -113,6 +114,10 @@ ScenarioResult runScenario(const ScenarioDefinition& s, const ScenarioOptions& o
                            std::string label) {
   config.model = o.model;
   config.limits = s.limits;
+  if (s.paper_form) {
+    if (!config.derivative_on) config.derivative_on = DerivativeOn::Error;  // eq. 30 as printed
+    if (!config.setpoint_weight) config.setpoint_weight = 1.0;
+  }
   if (config.algorithm == Algorithm::CascadeSmc && s.plant == PlantKind::Linear)
     throw ParameterError(
         "cascade-smc needs absolute C_A and C_B (its equivalent control is the nonlinear model, "

@@ -7,14 +7,16 @@
 namespace cstr {
 
 SlidingModeController::SlidingModeController(PidParameters continuous, SlidingModeParameters smc, std::string algorithm)
-    : continuous_(continuous, std::move(algorithm)), smc_(smc), surface_(smc.c, smc.derivative_filter_n) {
+    : continuous_(continuous, std::move(algorithm)),
+      smc_(smc),
+      surface_(smc.c, smc.derivative_filter_n, continuous.derivative_on) {
   smc_.validate();
 }
 
 void SlidingModeController::activate(double u_in_force, double setpoint, const ProcessMeasurement& y) {
   const double measurement = y.c_b;
   const double e = setpoint - measurement;
-  surface_.reset(e);
+  surface_.reset(e, measurement);
   // The switching term already in force at take-over is part of u_in_force, not a new step.
   last_switching_ = switchingTerm(smc_, surface_.value());
   continuous_.activateWithOffset(u_in_force, setpoint, measurement, last_switching_);
@@ -22,21 +24,21 @@ void SlidingModeController::activate(double u_in_force, double setpoint, const P
 
 double SlidingModeController::update(double setpoint, const ProcessMeasurement& y, double dt) {
   const double measurement = y.c_b;
-  const double s = surface_.update(setpoint - measurement, dt);
+  const double s = surface_.update(setpoint - measurement, dt, measurement);
   last_switching_ = switchingTerm(smc_, s);
   return continuous_.updateWithOffset(setpoint, measurement, dt, last_switching_);
 }
 
 void SlidingModeController::track(double u_applied, double setpoint, const ProcessMeasurement& y, double dt) {
   const double measurement = y.c_b;
-  const double s = surface_.update(setpoint - measurement, dt);
+  const double s = surface_.update(setpoint - measurement, dt, measurement);
   last_switching_ = switchingTerm(smc_, s);
   continuous_.trackWithOffset(u_applied, setpoint, measurement, dt, last_switching_);
 }
 
 void SlidingModeController::reset() {
   continuous_.reset();
-  surface_ = SlidingSurface(smc_.c, smc_.derivative_filter_n);
+  surface_ = SlidingSurface(smc_.c, smc_.derivative_filter_n, continuous_.pidParameters().derivative_on);
   last_switching_ = 0.0;
 }
 

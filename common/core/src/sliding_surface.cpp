@@ -11,7 +11,8 @@ void SlidingModeParameters::validate() const {
   requireNonNegative("n (surface filter)", derivative_filter_n);
 }
 
-SlidingSurface::SlidingSurface(double c, double derivative_filter_n) : c_(c), n_(derivative_filter_n) {
+SlidingSurface::SlidingSurface(double c, double derivative_filter_n, DerivativeOn derivative_on)
+    : c_(c), n_(derivative_filter_n), derivative_on_(derivative_on) {
   requirePositive("c", c);
 }
 
@@ -20,19 +21,20 @@ void SlidingSurface::setSlope(double c) {
   c_ = c;
 }
 
-void SlidingSurface::reset(double e) {
-  previous_error_ = e;
+void SlidingSurface::reset(double e, double y) {
+  previous_signal_ = derivative_on_ == DerivativeOn::Error ? e : -y;
   error_rate_ = 0.0;
   s_ = c_ * e;
   has_previous_ = true;
 }
 
-double SlidingSurface::update(double e, double dt) {
+double SlidingSurface::update(double e, double dt, double y) {
   requirePositive("dt", dt);
-  if (!has_previous_) reset(e);
-  const double raw = (e - previous_error_) / dt;
+  if (!has_previous_) reset(e, y);
+  const double signal = derivative_on_ == DerivativeOn::Error ? e : -y;
+  const double raw = (signal - previous_signal_) / dt;
   error_rate_ = n_ > 0.0 ? (error_rate_ + n_ * dt * raw) / (1.0 + n_ * dt) : raw;
-  previous_error_ = e;
+  previous_signal_ = signal;
   s_ = error_rate_ + c_ * e;  // eq. 28
   return s_;
 }

@@ -7,7 +7,8 @@
 //   equivalent control (eq. SM-3):  D_eq = (k1 C_A + k3 C_A^2) / (C_Af^ - C_A)
 //   boundary-layer reaching law (eq. SM-4): D = D_eq - eta / (C_Af^ - C_A) sat(sigma / phi)
 //   zero dynamics on sigma = 0 (eq. SM-5): dC_B/dt = -(D_eq + k2) C_B + k1 C_A*, eigenvalue -(D + k2) < 0;
-//   outer IMC-PI on C_B (eq. SM-8):  C_A* = Kc e + Ki int(e) dt, tuned on the reduced model of eq. SM-7.
+//   outer IMC-PI on C_B (eq. SM-8):  C_A* = Kc (b r - y) + Ki int(e) dt, tuned on the reduced model of
+//     eq. SM-7, with setpoint weight b (b = 1: the PI on e; b < 1 softens the reference step).
 // Measurements: C_B and C_A (Measurement.c_a); C_Af is not measured, C_Af^ is the model's nominal feed.
 #include <string>
 
@@ -37,6 +38,7 @@ struct CascadeSmcParameters {
   double phi = 0.25;       // boundary-layer width on sigma [mol/L]; phi / eta = inner time constant [min]
   VanDeVusseParams model;  // k1, k2, k3 and C_Af^ = caf_s used by D_eq
   InputLimits limits;
+  double setpoint_weight = 1.0;  // b in [0, 1] of the outer proportional term
   void validate() const;
 };
 
@@ -67,12 +69,16 @@ class CascadeSlidingModeController final : public Controller {
   /// The C_A* for which the inner law at ca gives u (inverse of eq. SM-4 inside the layer; on
   /// its edge when u is further from D_eq than eta allows).
   [[nodiscard]] double referenceFor(double u, double ca) const;
-  void backSolve(double u, double e, double ca);
+  void backSolve(double u, double setpoint, double cb, double ca);
+  [[nodiscard]] double proportional(double setpoint, double cb) const noexcept {
+    return params_.outer.kp * (params_.setpoint_weight * setpoint - cb);
+  }
 
   CascadeSmcParameters params_;
   std::string algorithm_;
-  double integral_ = 0.0;    // outer integrator, part of C_A* [mol/L]
-  double last_error_ = 0.0;  // C_B error [mol/L]
+  double integral_ = 0.0;       // outer integrator, part of C_A* [mol/L]
+  double last_setpoint_ = 0.0;  // C_B setpoint [mol/L]
+  double last_cb_ = 0.0;        // C_B measurement [mol/L]
   double last_ca_ = 0.0;
   double last_ca_ref_ = 0.0;
   double last_output_ = 0.0;

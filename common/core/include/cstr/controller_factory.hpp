@@ -32,13 +32,19 @@ struct ControllerConfig {
   double eta = 5.0;
   double phi_ca = 0.25;
   double derivative_filter_n = 0.0;
-  DerivativeOn derivative_on = DerivativeOn::Error;
+  // Unset: on the measurement (a setpoint step does not kick D through Kd or the surface's de/dt);
+  // the paper study sets the paper's form, on the error (scenario.cpp).
+  std::optional<DerivativeOn> derivative_on;
+  // b of the proportional term Kp (b r - y) (and of cascade-smc's outer C_A*); unset: from the
+  // model (resolveSetpointWeight), the paper study: 1.
+  std::optional<double> setpoint_weight;
   AntiWindup anti_windup = AntiWindup::Clamping;
   InputLimits limits{0.0, 5.0};
   VanDeVusseParams model;
 
   /// Sets one key from text (kp, ki, kd, lambda, preset, ks, c, k, phi, switching, n, surface_n,
-  /// derivative_on, anti_windup, u_min, u_max, eta, phi_ca). Throws ParameterError naming key and value.
+  /// derivative_on, anti_windup, setpoint_weight, u_min, u_max, eta, phi_ca). Throws ParameterError
+  /// naming key and value.
   void set(std::string_view key, std::string_view value);
   void validate() const;
 };
@@ -50,6 +56,17 @@ struct ControllerConfig {
 /// The PID gains the config resolves to (the continuous part for smc/hybrid, the outer loop's
 /// IMC-PI on C_B for cascade-smc).
 PidGains resolveGains(const ControllerConfig& c);
+
+/// Where the config takes the derivative (and the sliding surface's de/dt): unset = measurement.
+DerivativeOn resolveDerivativeOn(const ControllerConfig& c);
+
+/// The setpoint weight b in [0, 1] the config resolves to: its explicit value, else the largest b
+/// for which the first move of D on a setpoint step, b G0 dr plus the switching term's, is at
+/// most the steady-state change of D that the step needs, for every step on the low-D branch above
+/// 0.8 C_B,s (the plant's gain dC_B/dD is largest at 0.8 C_B,s). G0 is the law's instantaneous gain from
+/// b r to D: Kp, or for cascade-smc Kc eta / (phi_ca (C_Af,s - C_A,s)). 0 with sign switching:
+/// K sgn(S) alone moves D by K at any step.
+double resolveSetpointWeight(const ControllerConfig& c);
 
 std::unique_ptr<Controller> makeController(const ControllerConfig& c);
 

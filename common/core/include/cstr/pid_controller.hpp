@@ -1,7 +1,9 @@
 #pragma once
 // Parallel-form PID, paper eq. 30 written with gains: u = Kp e + Ki int(e) dt + Kd de/dt,
-// with saturation, anti-windup, optional first-order derivative filter Kd N s / (s + N), and the
-// derivative taken on the error (as the paper) or on the measurement (no setpoint kick).
+// with saturation, anti-windup, optional first-order derivative filter Kd N s / (s + N), the
+// derivative taken on the error (as the paper) or on the measurement (no setpoint kick), and
+// setpoint weighting (2-DOF): the proportional term is Kp (b r - y), the integral always acts on
+// the full error e = r - y, so b changes how hard a setpoint step kicks, not where the loop settles.
 #include "cstr/controller.hpp"
 #include "cstr/imc_pid_tuning.hpp"
 
@@ -14,6 +16,7 @@ struct PidParameters {
   AntiWindup anti_windup = AntiWindup::Clamping;
   double tracking_time = 0.0;  // back-calculation time constant [min]; 0 = Kp/Ki (= tau_I)
   InputLimits limits;
+  double setpoint_weight = 1.0;  // b in [0, 1]; 1 = the paper's Kp e
   void validate() const;
 };
 
@@ -55,13 +58,17 @@ class PidController final : public Controller {
 
  private:
   double derivativeStep(double error, double measurement, double dt);
+  [[nodiscard]] double proportional(double setpoint, double measurement) const noexcept {
+    return params_.gains.kp * (params_.setpoint_weight * setpoint - measurement);
+  }
 
   PidParameters params_;
   std::string algorithm_;
   double integral_ = 0.0;
   double derivative_ = 0.0;       // filtered derivative term (already times Kd)
   double previous_signal_ = 0.0;  // e or -y from the previous sample
-  double last_error_ = 0.0;
+  double last_setpoint_ = 0.0;
+  double last_measurement_ = 0.0;
   double last_output_ = 0.0;
   double last_offset_ = 0.0;
   bool has_previous_ = false;

@@ -40,6 +40,9 @@ struct ScenarioDefinition {
   bool regulatory = false;  // disturbance rejection at constant setpoint
   InputLimits limits;       // applied to every controller of the scenario
   ReactorState x0;          // initial state (nonlinear plant)
+  // The paper's controller form (derivative on the error, b = 1) for what the config leaves unset:
+  // the paper study reproduces its Tables 1 and 2, the others run the product's defaults.
+  bool paper_form = false;
 };
 
 struct ScenarioResult {
