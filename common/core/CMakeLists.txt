@@ -11,6 +11,7 @@ add_library(cstr_core SHARED
   src/sliding_mode_controller.cpp
   src/cascade_sliding_mode_controller.cpp
   src/sliding_mode_analysis.cpp
+  src/tuning_bounds.cpp
   src/controller_factory.cpp
   src/cvode_integrator.cpp
   src/plant.cpp

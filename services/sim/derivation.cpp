@@ -1,12 +1,16 @@
 #include "derivation.hpp"
 
+#include <cmath>
 #include <iomanip>
+#include <sstream>
+#include <string>
 
 #include "cstr/cascade_sliding_mode_controller.hpp"
 #include "cstr/controller_factory.hpp"
 #include "cstr/imc_pid_tuning.hpp"
 #include "cstr/sliding_mode_analysis.hpp"
 #include "cstr/linearization.hpp"
+#include "cstr/tuning_bounds.hpp"
 
 namespace cstr::sim {
 
@@ -32,6 +36,40 @@ nlohmann::json derivation(const VanDeVusseParams& p, double lambda, double u_max
   const CascadeOuterModel outer = cascadeOuterModel(p, p.d_s, p.caf_s);
   const PidGains outer_gains = cascadeOuterGains(p, lambda);
   const ControllerConfig defaults;
+  // TuningBounds on every shipped design at its defaults (lambda as given): margins, verdict and
+  // the setpoint weight b the factory resolves (controller_factory.hpp).
+  const TuningBounds bounds;
+  nlohmann::json tuning = nlohmann::json::array();
+  for (const char* name : {"pid", "imc-pid", "smc", "hybrid", "hybrid switching=sat phi=0.5", "cascade-smc"}) {
+    ControllerConfig c;
+    const std::string label(name);
+    c.algorithm = parseAlgorithm(label.substr(0, label.find(' ')));
+    c.lambda = lambda;
+    c.model = p;
+    if (label.find("sat") != std::string::npos) {
+      c.set("switching", "sat");
+      c.set("phi", "0.5");
+    }
+    const LoopMargins m = sampledLoopMargins(c, dt);
+    const TuningVerdict v = bounds.check(c, dt);
+    const PidGains g = resolveGains(c);
+    auto num = [](double x) { return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr); };
+    tuning.push_back({{"controller", label},
+                      {"kp", g.kp},
+                      {"ki", g.ki},
+                      {"kd", g.kd},
+                      {"setpoint_weight", resolveSetpointWeight(c)},
+                      {"spectral_radius", m.spectral_radius},
+                      {"gain_margin", num(m.gain_margin)},
+                      {"phase_crossover", num(m.phase_crossover)},
+                      {"phase_margin_deg", num(m.phase_margin_deg)},
+                      {"gain_crossover", num(m.gain_crossover)},
+                      {"phi_min_sampled", c.smc.switching == SwitchingFunction::BoundaryLayer
+                                              ? nlohmann::json(hybridSampledBoundaryLayerBound(p, g, c.smc, dt))
+                                              : nlohmann::json(nullptr)},
+                      {"accepted", v.ok},
+                      {"refusal", v.message}});
+  }
   auto m2 = [](const Eigen::Matrix2d& m) { return nlohmann::json{{m(0, 0), m(0, 1)}, {m(1, 0), m(1, 1)}}; };
   return {
       {"steady_state", {{"d", op.d}, {"caf", op.caf}, {"ca", op.x.ca}, {"cb", op.x.cb}}},
@@ -71,6 +109,11 @@ nlohmann::json derivation(const VanDeVusseParams& p, double lambda, double u_max
         {"phi_ca", defaults.phi_ca},
         {"inner_time_constant", defaults.phi_ca / defaults.eta},
         {"inner_sample_factor", 1.0 - defaults.eta * dt / defaults.phi_ca}}},
+      {"tuning_bounds",
+       {{"dt", dt},
+        {"min_gain_margin", bounds.limits().min_gain_margin},
+        {"min_phase_margin_deg", bounds.limits().min_phase_margin_deg},
+        {"designs", tuning}}},
   };
 }
 
@@ -124,6 +167,25 @@ void printDerivation(std::ostream& os, const nlohmann::json& d) {
   os << "  eta = " << c["eta"].get<double>() << " mol/(L min), phi_ca = " << c["phi_ca"].get<double>()
      << " mol/L: inner time constant " << c["inner_time_constant"].get<double>()
      << " min, sigma_(k+1) = " << c["inner_sample_factor"].get<double>() << " sigma_k inside the layer\n";
+  const auto& tb = d["tuning_bounds"];
+  os << "Sampled-loop margins at dt = " << tb["dt"].get<double>()
+     << " min (linearised at the design point; refused below GM " << tb["min_gain_margin"].get<double>() << ", PM "
+     << tb["min_phase_margin_deg"].get<double>() << " deg); b = setpoint weight:\n";
+  auto val = [](const nlohmann::json& x) {
+    if (x.is_null()) return std::string("inf");
+    std::ostringstream v;
+    v << std::setprecision(4) << x.get<double>();
+    return v.str();
+  };
+  for (const auto& t : tb["designs"]) {
+    os << "  " << t["controller"].get<std::string>() << " (kp = " << t["kp"].get<double>()
+       << ", ki = " << t["ki"].get<double>() << ", kd = " << t["kd"].get<double>()
+       << "): radius = " << t["spectral_radius"].get<double>() << ", GM = " << val(t["gain_margin"]) << " at "
+       << val(t["phase_crossover"]) << " rad/min, PM = " << val(t["phase_margin_deg"]) << " deg at "
+       << val(t["gain_crossover"]) << " rad/min, b = " << t["setpoint_weight"].get<double>()
+       << (t["phi_min_sampled"].is_null() ? "" : ", phi > " + val(t["phi_min_sampled"])) << ": "
+       << (t["accepted"].get<bool>() ? "accepted" : "refused: " + t["refusal"].get<std::string>()) << "\n";
+  }
 }
 
 }  // namespace cstr::sim

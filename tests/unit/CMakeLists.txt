@@ -6,6 +6,7 @@ add_executable(cstr_unit_tests
   test_pid_controller.cpp
   test_sliding_mode.cpp
   test_setpoint_weight.cpp
+  test_tuning_bounds.cpp
   test_cascade_smc.cpp
   test_cvode_integrator.cpp
   test_metrics.cpp
@@ -18,6 +19,8 @@ add_executable(cstr_unit_tests
   test_identifiers.cpp
 )
 target_link_libraries(cstr_unit_tests PRIVATE cstr_core GTest::gtest_main cstr_warnings)
+# test_tuning_bounds reads the shipped deploy/config/controller-*.toml.
+target_compile_definitions(cstr_unit_tests PRIVATE CSTR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(cstr_unit_tests PROPERTIES LABELS unit)
 
 # services/common's telemetry (--metrics address, state gauges): links cstr_tooling, so not in
