@@ -75,6 +75,10 @@ TEST(SetpointKick, DefaultConfigIsMeasurementDerivativeWithAModelWeight) {
 }
 
 TEST(SetpointKick, FirstSampleMovesDAtMostTheSteadyStateChange) {
+  // Sign switching moves D by K = 0.1 when S leaves 0, by 2K when S had the other sign: from the
+  // steady state at 1.2 (e = +1e-16, U_D = +K) the step to 1.1 moves D by -0.2002 (0.92 of the
+  // 0.2175 needed); a step down from a state with U_D = +K at C_B = 1.0 would move it by 0.2, more
+  // than the 0.089 the step needs. No setpoint weight removes that: it is the discontinuity of sgn.
   const VanDeVusseParams m;
   for (const auto& [name, cfg] : shippedControllers()) {
     for (const Step& s : kSteps) {

@@ -65,7 +65,7 @@ DerivativeOn resolveDerivativeOn(const ControllerConfig& c);
 /// most the steady-state change of D that the step needs, for every step on the low-D branch above
 /// 0.8 C_B,s (the plant's gain dC_B/dD is largest at 0.8 C_B,s). G0 is the law's instantaneous gain from
 /// b r to D: Kp, or for cascade-smc Kc eta / (phi_ca (C_Af,s - C_A,s)). 0 with sign switching:
-/// K sgn(S) alone moves D by K at any step.
+/// K sgn(S) alone moves D by K at any step (2K when S had the other sign).
 double resolveSetpointWeight(const ControllerConfig& c);
 
 std::unique_ptr<Controller> makeController(const ControllerConfig& c);
