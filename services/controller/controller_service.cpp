@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cstr/number_text.hpp"
+#include "cstr/tuning_bounds.hpp"
 #include "cstr/tooling/service.hpp"
 #include "cstr/tooling/telemetry.hpp"
 #include "cstr/validation.hpp"
@@ -33,6 +34,9 @@ void ControllerServiceConfig::validate() const {
   requireInRange("time_scale", time_scale, 1e-3, 1e4);
   requireInRange("deadline_periods", deadline_periods, 1.0, 1000.0);
   control.validate();
+  // A tuning the core knows to be unstable (or too close) never starts unless asked for by name.
+  if (const auto verdict = TuningBounds{}.check(control, period); !verdict && !force_tuning)
+    throw ParameterError(verdict.message + "; --force-tuning starts it anyway");
 }
 
 /// One reactor served by this process: its own control session (law, role), and status.
@@ -233,6 +237,10 @@ void ControllerService::onTuning(Loop& l, const cstr::msg::Tuning& t) {
       trial.set(p.name(), text);
     }
     (void)makeController(trial);
+    // The core's stability bounds (cstr/tuning_bounds.hpp): refused with the bound, unless the
+    // operator forces it, and then said so in the event the audit lists.
+    const TuningVerdict verdict = TuningBounds{}.check(trial, config_.period);
+    if (!verdict && !t.force()) throw ParameterError(verdict.message + "; cstrctl tune --force applies it anyway");
     const PidGains before = resolveGains(l.control);
     const PidGains after = resolveGains(trial);
     std::vector<std::pair<std::string, double>> changes;
@@ -252,8 +260,10 @@ void ControllerService::onTuning(Loop& l, const cstr::msg::Tuning& t) {
     if (const auto refused = l.session.retune(changes); !refused.empty()) throw ParameterError(refused.front().second);
     l.control = trial;
     s.last_request_ok(true);
-    s.last_request_message("applied " + std::to_string(t.parameters().size()) + " parameter(s)");
-    events_->raise(l.id, cstr::msg::SEVERITY_INFO, "tune.applied", config_.id + ": " + s.last_request_message(), 0.0,
+    s.last_request_message("applied " + std::to_string(t.parameters().size()) + " parameter(s)" +
+                           (verdict ? std::string() : " (forced: " + verdict.message + ")"));
+    events_->raise(l.id, verdict ? cstr::msg::SEVERITY_INFO : cstr::msg::SEVERITY_WARNING,
+                   verdict ? "tune.applied" : "tune.forced", config_.id + ": " + s.last_request_message(), 0.0,
                    l.session.lastSeq());
   } catch (const std::exception& e) {
     s.last_request_ok(false);

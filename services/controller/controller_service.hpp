@@ -29,6 +29,7 @@ struct ControllerServiceConfig {
   double deadline_periods = 3.0;
   double heartbeat_s = 0.1;  // status heartbeat of each loop [wall s]
   ControllerConfig control;
+  bool force_tuning = false;  // start with a tuning the core's stability bounds refuse (--force-tuning)
   void validate() const;
 };
 

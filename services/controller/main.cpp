@@ -48,7 +48,10 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--set", params,
                  "Parameter key=value (repeatable): kp, ki, kd, c, k, phi, switching, n, "
-                 "derivative_on, anti_windup, u_min, u_max, ks; cascade-smc: eta, phi_ca");
+                 "derivative_on, setpoint_weight, anti_windup, u_min, u_max, ks; cascade-smc: eta, phi_ca");
+  app.add_flag("--force-tuning", c.force_tuning,
+               "Start even if the tuning is unstable on the linearised loop or below the minimum gain or phase "
+               "margin (otherwise refused with the bound, exit code 2)");
   app.add_option("--period", c.period, "Nominal sample period [model min]")->capture_default_str();
   app.add_option("--time-scale", c.time_scale, "Model minutes per wall second (for QoS deadlines)")
       ->capture_default_str();

@@ -149,9 +149,14 @@ int main(int argc, char** argv) {
   std::vector<std::string> tune_params;
   tune->add_option("ID", tune_id, "Controller id")->required();
   tune->add_option("PARAMS", tune_params, "key=value ... (a number, or a word for a choice)")->required();
+  bool tune_force = false;
+  tune->add_flag("--force", tune_force,
+                 "Apply even if the result is unstable on the linearised loop or below the minimum gain or phase "
+                 "margin (the refusal names the bound); recorded as forced in the event and the audit");
   tune->footer(
       "Keys, by algorithm (the controller checks each value and refuses the whole set if one is wrong):\n"
-      "  every algorithm   kp, ki, kd, n (derivative filter), u_min, u_max [1/min, inside the plant's range]\n"
+      "  every algorithm   kp, ki, kd, n (derivative filter), setpoint_weight [0..1], u_min, u_max [1/min,\n"
+      "                    inside the plant's range]\n"
       "  imc-pid, hybrid   lambda [min] (re-derives kp, ki, kd), preset=paper|derived\n"
       "  smc, hybrid       c [1/min], k, phi (boundary layer), ks, surface_n, switching=sign|sat\n"
       "  cascade-smc       lambda [min] (re-derives the outer kp, ki), eta [1/min], phi_ca [mol/L]\n"
@@ -235,7 +240,7 @@ int main(int argc, char** argv) {
                                        ? rq::parameter(key, 0.0, value)
                                        : rq::parameter(key, cstr::parseFiniteNumber("tune " + key, value)));
             }
-            return rq::tune(tune_id, std::move(parameters));
+            return rq::tune(tune_id, std::move(parameters), tune_force);
           }
           return rq::status();  // watch: polls the status itself
         };

@@ -76,6 +76,7 @@ ParsedRequest validateRequest(const cstr::msg::Request& request) {
                          std::to_string(kMaxParameters));
       TuneCmd cmd;
       cmd.controller = t.controller();
+      cmd.force = t.force();
       std::set<std::string> seen;
       for (const auto& p : t.parameters()) {
         if (!validIdentifier(p.name()))

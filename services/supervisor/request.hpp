@@ -46,6 +46,7 @@ struct TuneValue {
 struct TuneCmd {
   std::string controller;
   std::vector<TuneValue> parameters;
+  bool force = false;  // past the stability bounds: the controller applies it and records that
 };
 using Command =
     std::variant<StatusCmd, ControllersCmd, EventsCmd, AlarmsCmd, AckCmd, SwapCmd, SetpointCmd, DisturbCmd, TuneCmd>;

@@ -244,6 +244,7 @@ void SupervisorService::handleTune(LoopState& l, const cstr::msg::Request& r, co
   t.loop_id(l.id);
   t.controller_id(c.controller);
   t.request_id(nextTuneId());
+  t.force(c.force);
   std::string list;
   for (const auto& v : c.parameters) {
     cstr::msg::Parameter param;
@@ -255,8 +256,8 @@ void SupervisorService::handleTune(LoopState& l, const cstr::msg::Request& r, co
   }
   tuning_out_->write(t);
   events_->raise(l.id, Severity::SEVERITY_INFO, "tune.forwarded",
-                 list + " forwarded to '" + c.controller + "' as tuning request " + std::to_string(t.request_id()) +
-                     " (" + who(r) + ")",
+                 list + (c.force ? " (--force: past the stability bounds)" : "") + " forwarded to '" + c.controller +
+                     "' as tuning request " + std::to_string(t.request_id()) + " (" + who(r) + ")",
                  0.0, l.measurement ? l.measurement->seq() : 0);
   Pending q(Pending::Kind::Tune, l.id, r, now, p.timeout);
   q.controller = c.controller;

@@ -244,6 +244,8 @@ class SupervisorTest : public ServiceFixture {
     return codes;
   }
   [[gnu::noinline]] static std::string field(const json& j, const char* key) { return j.at(key).get<std::string>(); }
+  [[gnu::noinline]] static double number(const json& j, const char* key) { return j.at(key).get<double>(); }
+  [[gnu::noinline]] static bool flag(const json& j, const char* key) { return j.at(key).get<bool>(); }
 
   static bool hasEvent(const json& events_reply, const std::string& code) {
     for (const auto& e : events_reply.at("body").at("events"))
@@ -732,7 +734,7 @@ TEST_F(SupervisorTest, AnUnreachableSetpointUnderEveryControllerHoldsTheMaximumA
   const double u_limit = 0.97 * 1.2921;  // PeakGuard at C_Af = 10 (test_peak_guard.cpp)
   const double cb_limit = 1.26576;
   auto plantNow = [&] { return status().at("body").at("plant"); };
-  auto cb = [&] { return plantNow().at("c_b").get<double>(); };
+  auto cb = [&] { return number(plantNow(), "c_b"); };
   auto standing = [&](const std::string& code) {
     const json s = status();
     const auto codes = alarmCodes(s.at("body").at("alarms"));
@@ -752,9 +754,9 @@ TEST_F(SupervisorTest, AnUnreachableSetpointUnderEveryControllerHoldsTheMaximumA
         << status().dump(2);
     const double held_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const json p = plantNow().at("peak");
-    EXPECT_EQ(p.at("clamped").dump(), "true");
-    EXPECT_NEAR(p.at("setpoint_in_force").get<double>(), cb_limit, 1e-4);
-    EXPECT_DOUBLE_EQ(p.at("setpoint_requested").get<double>(), 1.3);
+    EXPECT_TRUE(flag(p, "clamped"));
+    EXPECT_NEAR(number(p, "setpoint_in_force"), cb_limit, 1e-4);
+    EXPECT_DOUBLE_EQ(number(p, "setpoint_requested"), 1.3);
     const auto t1 = std::chrono::steady_clock::now();
     ASSERT_EQ(ctl({"setpoint", "1.2"}).exit_code, 0);
     ASSERT_TRUE(waitFor([&] { return std::abs(cb() - 1.2) < 0.005 && !standing("setpoint.unreachable"); }, 60s))

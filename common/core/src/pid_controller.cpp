@@ -155,6 +155,8 @@ std::vector<std::pair<std::string, double>> PidController::parameters() const {
           {"n", params_.derivative_filter_n},
           {"tracking_time", params_.tracking_time},
           {"setpoint_weight", params_.setpoint_weight},
+          // Declared so that an audit re-executes the same law; set at start only (--set derivative_on=).
+          {"derivative_on_measurement", params_.derivative_on == DerivativeOn::Measurement ? 1.0 : 0.0},
           {"u_min", params_.limits.u_min},
           {"u_max", params_.limits.u_max}};
 }

@@ -31,9 +31,17 @@ bool isGain(const std::string& k) { return k == "kp" || k == "ki" || k == "kd"; 
 // know (tracking_time, ...) go to `late`: set on the built controller with setParameter().
 void configure(ControllerConfig& cfg, const Params& ps, Params& late) {
   static const std::set<std::string> kSettable = {"lambda", "ks", "c", "k", "phi", "n", "surface_n", "u_min", "u_max"};
+  // A record from before the setpoint weight and the derivative on the measurement declares
+  // neither: its controllers ran the paper's form (derivative on the error, b = 1).
+  const auto declares = [&](const char* key) {
+    return std::any_of(ps.begin(), ps.end(), [&](const auto& p) { return p.first == key; });
+  };
+  if (!declares("derivative_on_measurement") && cfg.algorithm != Algorithm::CascadeSmc) cfg.set("derivative_on", "error");
+  if (!declares("setpoint_weight")) cfg.set("setpoint_weight", "1");
   for (const auto& [k, v] : ps) {
     if (isGain(k)) continue;
     if (k == "boundary_layer") cfg.set("switching", v != 0.0 ? "sat" : "sign");
+    else if (k == "derivative_on_measurement") cfg.set("derivative_on", v != 0.0 ? "measurement" : "error");
     else if (kSettable.count(k)) cfg.set(k, exact(v));
     else late.emplace_back(k, v);
   }

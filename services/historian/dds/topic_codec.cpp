@@ -1,5 +1,6 @@
 #include "dds/topic_codec.hpp"
 
+#include <algorithm>
 #include <nlohmann/json.hpp>
 
 #include "cstr/dds/requests.hpp"
@@ -91,8 +92,18 @@ void encode(RowBuilder& b, const cstr::msg::ControllerStatus& m) {
       .t(m.last_request_message())
       .i(m.wall_time_ns());
 }
+// A forced tuning (past the stability bounds) is recorded as "_force": true in the parameters'
+// JSON: schema 1 keeps its columns, and its older rows read back as not forced.
+constexpr const char* kForceKey = "_force";
 void encode(RowBuilder& b, const cstr::msg::Tuning& m) {
-  b.t(m.controller_id()).u(m.request_id()).t(parametersJson(m.parameters()));
+  auto ps = m.parameters();
+  if (m.force()) ps.push_back([] {
+      cstr::msg::Parameter p;
+      p.name(kForceKey);
+      p.value(1.0);
+      return p;
+    }());
+  b.t(m.controller_id()).u(m.request_id()).t(parametersJson(ps));
 }
 void encode(RowBuilder& b, const cstr::msg::Disturbance& m) { b.r(m.c_af()).t(m.requested_by()).u(m.request_id()); }
 void encode(RowBuilder& b, const cstr::msg::Event& m) {
@@ -179,7 +190,11 @@ void decode(const Statement& s, cstr::msg::Tuning& m) {
   m.loop_id(str(s, kLoopIdColumn));
   m.controller_id(str(s, c++));
   m.request_id(u64(s, c++));
-  m.parameters(parseParameters(s.text(c++)));
+  auto ps = parseParameters(s.text(c++));
+  const auto forced = std::find_if(ps.begin(), ps.end(), [](const auto& p) { return p.name() == kForceKey; });
+  m.force(forced != ps.end() && forced->value() != 0.0);
+  if (forced != ps.end()) ps.erase(forced);
+  m.parameters(ps);
 }
 void decode(const Statement& s, cstr::msg::Disturbance& m) {
   int c = kFirstFieldColumn;

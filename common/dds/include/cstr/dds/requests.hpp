@@ -112,10 +112,11 @@ inline msg::Parameter parameter(std::string name, double value, std::string text
   p.text(std::move(text));
   return p;
 }
-inline msg::RequestArgs tune(std::string controller, std::vector<msg::Parameter> parameters) {
+inline msg::RequestArgs tune(std::string controller, std::vector<msg::Parameter> parameters, bool force = false) {
   msg::TuneArgs t;
   t.controller(std::move(controller));
   t.parameters(std::move(parameters));
+  t.force(force);
   msg::RequestArgs a;
   a.tune(t);
   return a;
@@ -159,6 +160,7 @@ inline Text toText(const msg::Request& r) {
       for (const auto& p : a.tune().parameters())
         t.args.push_back(p.name() + "=" +
                          (takesChoice(p.name()) || !p.text().empty() ? p.text() : numberText(p.value())));
+      if (a.tune().force()) t.args.push_back("--force");
       break;
     default: break;
   }
