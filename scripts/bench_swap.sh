@@ -49,7 +49,7 @@ ALG[pid]=pid; ALG[hybrid]=hybrid
 PRIO[pid]=10; PRIO[hybrid]=5
 start_controller() {  # id domain log
   local extra=()
-  [ "$1" = hybrid ] && extra=(--set switching=sat)
+  [ "$1" = hybrid ] && extra=(--set switching=sat --set phi=0.5)
   "$BIN/cstr-controller" --domain "$2" --id "$1" --algorithm "${ALG[$1]}" --priority "${PRIO[$1]}" \
     "${extra[@]}" --log-level info >> "$3" 2>&1 &
   CTRL_PID[$1]=$!; PIDS+=("$!")

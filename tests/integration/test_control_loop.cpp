@@ -72,11 +72,11 @@ TEST_F(ControlLoop, LockStepReproducesInProcessSimulation) {
 }
 
 // The plant's actuator slew limit (--max-slew): the PID's answer to a setpoint step 1.117 -> 1.2
-// asks for jumps of up to 1.9 1/min a sample; the plant moves D by at most 0.05 per sample, and
-// says so.
+// asks for a first step of 0.017 1/min (its proportional part; no derivative kick); the plant
+// moves D by at most 0.005 per sample, and says so.
 TEST_F(ControlLoop, SlewLimitBoundsEveryChangeOfTheInputAndIsAlarmed) {
   Probe probe(domain_);
-  Process plant("cstr-plant", args({"--max-slew", "0.05"}));
+  Process plant("cstr-plant", args({"--max-slew", "0.005"}));
   Process pid("cstr-controller", args({"--id", "pid", "--algorithm", "pid", "--priority", "10"}));
   auto samplesUnderPid = [&] {
     size_t n = 0;
@@ -103,18 +103,19 @@ TEST_F(ControlLoop, SlewLimitBoundsEveryChangeOfTheInputAndIsAlarmed) {
   for (size_t i = 1; i < ms.size(); ++i) {
     const double step = std::abs(ms[i].u_applied() - ms[i - 1].u_applied());
     largest = std::max(largest, step);
-    at_limit += step > 0.05 - 1e-12;
+    at_limit += step > 0.005 - 1e-12;
   }
-  EXPECT_LE(largest, 0.05 + 1e-12);
+  EXPECT_LE(largest, 0.005 + 1e-12);
   EXPECT_GE(at_limit, 1u) << "the limit never bit: the test proves nothing";
   for (const auto& e : probe.events())
     if (e.code() == "command.slew_limited") {
       EXPECT_EQ(e.severity(), cstr::msg::SEVERITY_ALARM);
-      EXPECT_NE(e.text().find("is more than 0.05"), std::string::npos) << e.text();
-      // What the PID asked for (the event's value): its derivative kick, far beyond the limit.
-      EXPECT_GT(e.value(), 0.5714 + 0.5) << e.text();
+      EXPECT_NE(e.text().find("is more than 0.005"), std::string::npos) << e.text();
+      // What the PID asked for (the event's value): its first step on the setpoint, 0.017 1/min
+      // (no derivative kick any more: the derivative acts on the measurement), beyond the limit.
+      EXPECT_GT(e.value(), 0.5714 + 0.005) << e.text();
     }
-  std::printf("slew limit 0.05: %zu samples at the limit, largest |dD| %.6f 1/min\n", at_limit, largest);
+  std::printf("slew limit 0.005: %zu samples at the limit, largest |dD| %.6f 1/min\n", at_limit, largest);
 }
 
 TEST_F(ControlLoop, ActiveControllerKilledStandbyTakesOverByOwnership) {
@@ -122,7 +123,8 @@ TEST_F(ControlLoop, ActiveControllerKilledStandbyTakesOverByOwnership) {
   Process plant("cstr-plant", args({"--setpoint", "1.15"}));
   Process pid("cstr-controller", args({"--id", "pid", "--algorithm", "pid", "--priority", "10"}));
   Process hybrid("cstr-controller",
-                 args({"--id", "hybrid", "--algorithm", "hybrid", "--priority", "5", "--set", "switching=sat"}));
+                 args({"--id", "hybrid", "--algorithm", "hybrid", "--priority", "5", "--set", "switching=sat",
+                       "--set", "phi=0.5"}));
   auto applied = [&](const std::string& who) {
     cstr::msg::Measurement m;
     return probe.lastMeasurement(m) && m.applied_controller() == who;
@@ -183,7 +185,7 @@ TEST_F(ControlLoop, NoControllerFailSafeThenRecovery) {
   const double held = ms.back().u_applied();
   for (size_t i = ms.size() - 40; i < ms.size(); ++i) EXPECT_EQ(ms[i].u_applied(), held);
 
-  Process hybrid("cstr-controller", args({"--id", "hybrid", "--algorithm", "hybrid", "--set", "switching=sat"}));
+  Process hybrid("cstr-controller", args({"--id", "hybrid", "--algorithm", "hybrid", "--set", "switching=sat", "--set", "phi=0.5"}));
   ASSERT_TRUE(cstr::test::waitFor([&] { return mode(cstr::msg::PLANT_NORMAL); }, 30s)) << plant.log();
   EXPECT_TRUE(cstr::test::waitFor([&] { return probe.countEvents("failsafe.exit") >= 1; }, 5s));
   ms = probe.measurements();

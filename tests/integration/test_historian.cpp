@@ -280,7 +280,9 @@ static void reexecuteADelayedLoop(cstr::Algorithm algorithm) {
   cfg.set("preset", "derived");
   cfg.model = o.model;
   cfg.limits = s.limits;
-  cstr::ControlSession session(cstr::SessionConfig{id, s.spec.dt, 3.0}, cstr::makeController(cfg));
+  // Guarded as cstr-controller runs it: the re-execution applies the same PeakGuard.
+  cstr::ControlSession session(cstr::SessionConfig{id, s.spec.dt, 3.0}, cstr::makeController(cfg),
+                               cstr::reactorGuard(cfg));
   auto plant = cstr::makePlant(s, o);
   h::LoopData loop;
   const int64_t plant_writer = 1, command_writer = 2, status_writer = 3;
@@ -300,6 +302,7 @@ static void reexecuteADelayedLoop(cstr::Algorithm algorithm) {
     m.model_time = t;
     m.c_a = plant->state().ca;
     m.c_b = plant->output();
+    m.c_af = o.model.caf_s;
     m.setpoint = s.spec.setpoint.at(t);
     m.u_applied = u;
     m.applied_command_seq = applied_seq;
@@ -307,7 +310,8 @@ static void reexecuteADelayedLoop(cstr::Algorithm algorithm) {
     m.mode = applied_by.empty() ? "STARTING" : "NORMAL";
     loop.measurements.push_back(m);
     const cstr::Answer a = session.onSample(
-        cstr::Sample{m.seq, t, m.setpoint, m.c_b, m.c_a, m.u_applied, applied_seq, applied_by, m.mode == "NORMAL"});
+        cstr::Sample{m.seq, t, m.setpoint, m.c_b, m.c_a, m.u_applied, applied_seq, applied_by, m.mode == "NORMAL",
+                     m.c_af});
     ASSERT_TRUE(a.command) << "sample " << k;
     h::CommandRow c;
     c.rid = ++rid;
