@@ -29,6 +29,11 @@ import time
 from datetime import datetime
 
 
+# The supervisor's alarms on what the loop does, as opposed to its parts failing.
+LOOP_ALARMS = ("loop.saturated", "loop.deviation", "loop.oscillating", "loop.past_peak", "setpoint.unreachable",
+               "command.slew_limited")
+
+
 class DemoFailure(RuntimeError):
     """A step of the demo that did not do what it must; the demo stops and exits 1."""
 
@@ -307,6 +312,13 @@ def run(step):
         codes[e.get("code")] = codes.get(e.get("code"), 0) + 1
     for code in ("failover", "failsafe.enter", "controller.changed", "command.refused.stale"):
         print(f"events {code:28s} {codes.get(code, 0)}")
+    # The loop's own alarms (docs/operations.md, "Loop protection") must not fire on the demo's
+    # ordinary steps, swaps and failover: each would be a false alarm an operator learns to ignore.
+    loop_alarms = [e.get("text", "") for e in events if e.get("code") == "alarm.raised" and
+                   e.get("text", "").split(":")[0] in LOOP_ALARMS]
+    print(f"events {'alarm.raised (loop alarms)':28s} {len(loop_alarms)}")
+    if loop_alarms:
+        raise DemoFailure("loop alarms raised during the ordinary scenario: " + "; ".join(loop_alarms[:5]))
     if not have_historian:
         raise DemoFailure(f"{bin_dir}/cstr-historian is not built: nothing was recorded")
     step[0] = "verify the record"

@@ -153,10 +153,9 @@ void ControllerService::onActiveController(Loop& l, const cstr::msg::ActiveContr
 
 void ControllerService::onMeasurement(Loop& l, const cstr::msg::Measurement& m) {
   const auto computing = Clock::now();
-  const Answer a =
-      l.session.onSample(Sample{m.seq(), m.model_time(), m.setpoint(), m.c_b(), m.c_a(), m.u_applied(),
-                                m.applied_command_seq(), m.applied_controller(), m.mode() == cstr::msg::PLANT_NORMAL,
-                                m.c_af()});
+  const Answer a = l.session.onSample(Sample{m.seq(), m.model_time(), m.setpoint(), m.c_b(), m.c_a(), m.u_applied(),
+                                             m.applied_command_seq(), m.applied_controller(),
+                                             m.mode() == cstr::msg::PLANT_NORMAL, m.c_af()});
   l.compute_seconds.Observe(std::chrono::duration<double>(Clock::now() - computing).count());
   if (a.reactivating == Activation::PlantRestart)
     spdlog::warn("{} [{}]: plant sequence went back from {} to {}; re-activating", config_.id, l.id, a.previous_seq,

@@ -82,9 +82,9 @@ std::string formatStatus(const json& b) {
       if (at(peak, "clamped").is_boolean() && at(peak, "clamped").get<bool>())
         os << "        setpoint in force " << num(at(peak, "setpoint_in_force")) << " mol/L (requested "
            << num(at(peak, "setpoint_requested")) << " mol/L is unreachable at this C_Af)\n";
-      os << "        yield peak: C_B at most " << num(at(peak, "reachable_max")) << " mol/L with D <= "
-         << num(at(peak, "d_limit")) << " 1/min (peak D* = " << num(at(peak, "d_peak")) << " 1/min), "
-         << str(at(peak, "branch")) << " branch\n";
+      os << "        yield peak: C_B at most " << num(at(peak, "reachable_max"))
+         << " mol/L with D <= " << num(at(peak, "d_limit")) << " 1/min (peak D* = " << num(at(peak, "d_peak"))
+         << " 1/min), " << str(at(peak, "branch")) << " branch\n";
     }
   } else {
     os << "plant:  no measurement received\n";

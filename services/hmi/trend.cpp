@@ -42,8 +42,16 @@ nlohmann::json Trend::columns(std::deque<TrendPoint>::const_iterator from, std::
     mode.push_back(it->mode == 1 ? "failsafe" : it->mode == 2 ? "starting" : "normal");
     applied.push_back(it->applied);
   }
-  return {{"t", t},        {"seq", seq},   {"model_time", mt}, {"c_b", cb},           {"setpoint", sp},
-          {"d", u},        {"c_af", caf},  {"c_a", ca},        {"mode", mode},        {"applied", applied},
+  return {{"t", t},
+          {"seq", seq},
+          {"model_time", mt},
+          {"c_b", cb},
+          {"setpoint", sp},
+          {"d", u},
+          {"c_af", caf},
+          {"c_a", ca},
+          {"mode", mode},
+          {"applied", applied},
           {"setpoint_in_force", in_force}};
 }
 

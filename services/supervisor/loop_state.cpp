@@ -45,9 +45,14 @@ nlohmann::json peakJson(const LoopState& l) {
   const auto& p = l.sup.peak();
   if (!p) return nullptr;
   // The setpoint requested and the one the loop holds, by the controllers' own rule (PeakGuard).
-  return {{"setpoint_requested", p->requested}, {"setpoint_in_force", p->setpoint}, {"clamped", p->clamped()},
-          {"reachable_max", p->cb_limit},       {"d_limit", p->u_limit},           {"d_peak", p->d_peak},
-          {"cb_peak", p->cb_peak},              {"branch", toString(p->branch)}};
+  return {{"setpoint_requested", p->requested},
+          {"setpoint_in_force", p->setpoint},
+          {"clamped", p->clamped()},
+          {"reachable_max", p->cb_limit},
+          {"d_limit", p->u_limit},
+          {"d_peak", p->d_peak},
+          {"cb_peak", p->cb_peak},
+          {"branch", toString(p->branch)}};
 }
 
 nlohmann::json controllersJson(const LoopState& l, Clock::time_point now) {

@@ -176,8 +176,8 @@ void SupervisorService::handleSetpoint(LoopState& l, const cstr::msg::Request& r
   if (!rs.contains(c.value))
     return refuse(l, r, "setpoint.refused",
                   "setpoint C_B = " + significant(c.value) + " mol/L is unreachable at C_Af = " + significant(caf) +
-                      " mol/L left of the yield peak (D <= " + significant(rs.d_at_max, 4) + " 1/min); allowed: " +
-                      rangeText(rs) + " mol/L");
+                      " mol/L left of the yield peak (D <= " + significant(rs.d_at_max, 4) +
+                      " 1/min); allowed: " + rangeText(rs) + " mol/L");
   supersede(l.id, Pending::Kind::Setpoint, r, "");
   const std::string was = l.setpoint ? significant(*l.setpoint) : "unknown";
   publishSetpoint(l, c.value, r.client_id(), r.request_id());
@@ -224,8 +224,7 @@ void SupervisorService::handleTune(LoopState& l, const cstr::msg::Request& r, co
     return refuse(l, r, "tune.refused",
                   "controller '" + c.controller + "' is unknown on loop " + l.id + "; known: " + l.knownControllers());
   if (!l.alive(c.controller))
-    return refuse(l, r, "tune.refused",
-                  "controller '" + c.controller + "' is lost; known: " + l.knownControllers());
+    return refuse(l, r, "tune.refused", "controller '" + c.controller + "' is lost; known: " + l.knownControllers());
   // The controller checks its own ranges; the loop's actuator range is the supervisor's to know:
   // a controller limit outside it would be clipped by the plant (or refused) without a word.
   for (const auto& v : c.parameters) {

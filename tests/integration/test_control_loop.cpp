@@ -122,9 +122,8 @@ TEST_F(ControlLoop, ActiveControllerKilledStandbyTakesOverByOwnership) {
   Probe probe(domain_);
   Process plant("cstr-plant", args({"--setpoint", "1.15"}));
   Process pid("cstr-controller", args({"--id", "pid", "--algorithm", "pid", "--priority", "10"}));
-  Process hybrid("cstr-controller",
-                 args({"--id", "hybrid", "--algorithm", "hybrid", "--priority", "5", "--set", "switching=sat",
-                       "--set", "phi=0.5"}));
+  Process hybrid("cstr-controller", args({"--id", "hybrid", "--algorithm", "hybrid", "--priority", "5", "--set",
+                                          "switching=sat", "--set", "phi=0.5"}));
   auto applied = [&](const std::string& who) {
     cstr::msg::Measurement m;
     return probe.lastMeasurement(m) && m.applied_controller() == who;
@@ -185,7 +184,8 @@ TEST_F(ControlLoop, NoControllerFailSafeThenRecovery) {
   const double held = ms.back().u_applied();
   for (size_t i = ms.size() - 40; i < ms.size(); ++i) EXPECT_EQ(ms[i].u_applied(), held);
 
-  Process hybrid("cstr-controller", args({"--id", "hybrid", "--algorithm", "hybrid", "--set", "switching=sat", "--set", "phi=0.5"}));
+  Process hybrid("cstr-controller",
+                 args({"--id", "hybrid", "--algorithm", "hybrid", "--set", "switching=sat", "--set", "phi=0.5"}));
   ASSERT_TRUE(cstr::test::waitFor([&] { return mode(cstr::msg::PLANT_NORMAL); }, 30s)) << plant.log();
   EXPECT_TRUE(cstr::test::waitFor([&] { return probe.countEvents("failsafe.exit") >= 1; }, 5s));
   ms = probe.measurements();

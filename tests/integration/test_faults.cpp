@@ -92,7 +92,8 @@ class Faults : public cstr::test::ServiceFixture {};
 
 const std::map<std::string, std::vector<std::string>> kControllers{
     {"pid", {"--id", "pid", "--algorithm", "pid", "--priority", "10"}},
-    {"hybrid", {"--id", "hybrid", "--algorithm", "hybrid", "--priority", "5", "--set", "switching=sat", "--set", "phi=0.5"}},
+    {"hybrid",
+     {"--id", "hybrid", "--algorithm", "hybrid", "--priority", "5", "--set", "switching=sat", "--set", "phi=0.5"}},
 };
 
 // Columns of a historian table, through its own export (the CSV header names the columns).

@@ -309,9 +309,8 @@ static void reexecuteADelayedLoop(cstr::Algorithm algorithm) {
     m.applied_controller = applied_by;
     m.mode = applied_by.empty() ? "STARTING" : "NORMAL";
     loop.measurements.push_back(m);
-    const cstr::Answer a = session.onSample(
-        cstr::Sample{m.seq, t, m.setpoint, m.c_b, m.c_a, m.u_applied, applied_seq, applied_by, m.mode == "NORMAL",
-                     m.c_af});
+    const cstr::Answer a = session.onSample(cstr::Sample{m.seq, t, m.setpoint, m.c_b, m.c_a, m.u_applied, applied_seq,
+                                                         applied_by, m.mode == "NORMAL", m.c_af});
     ASSERT_TRUE(a.command) << "sample " << k;
     h::CommandRow c;
     c.rid = ++rid;

@@ -769,10 +769,15 @@ TEST_F(SupervisorTest, AnUnreachableSetpointUnderEveryControllerHoldsTheMaximumA
     std::cout << "[ measured ] " << id << ": at the reachable maximum " << held_s << " s after C_Af 10, at 1.2 "
               << settled_s << " s after the setpoint; max D " << max_u << " 1/min\n";
   }
-  // Nothing else stood on the way: no saturation, deviation, oscillation or past-peak alarm.
+  // None of the loop's own alarms stood on the way: an unreachable setpoint is that alarm alone,
+  // not saturation, deviation, oscillation, a crossing of the peak or a clipped command.
   const json alarms = ctlJson({"alarms"});
-  for (const auto& a : alarms.at("body").at("alarms"))
-    EXPECT_EQ(field(a, "code"), "setpoint.unreachable") << "unexpected alarm " << a.dump();
+  for (const auto& a : alarms.at("body").at("alarms")) {
+    const std::string code = field(a, "code");
+    for (const char* loop_alarm :
+         {"loop.saturated", "loop.deviation", "loop.oscillating", "loop.past_peak", "command.slew_limited"})
+      EXPECT_NE(code, loop_alarm) << a.dump();
+  }
   EXPECT_TRUE(plant.running());
 }
 

@@ -59,9 +59,9 @@ struct Loop {
   int64_t last_refusal_ns = 0;
   std::string slew_text;
   int64_t last_slew_ns = 0;
-  double u = 1.0;                       // D the plant applies [1/min]
-  double caf = 10.0;                    // [mol/L]
-  std::function<double(double)> c_b;    // C_B at model time t [min]; unset: on the setpoint 0.9
+  double u = 1.0;                     // D the plant applies [1/min]
+  double caf = 10.0;                  // [mol/L]
+  std::function<double(double)> c_b;  // C_B at model time t [min]; unset: on the setpoint 0.9
 
   SupervisorActions status(const std::string& id, ControlRole role, int32_t strength, uint32_t epoch = 0) {
     reporting[id] = ControllerReport{id, "pid", role, strength, epoch};
@@ -155,8 +155,7 @@ TEST(LoopSupervisor, StartUpWaitsForTheSettleTimeThenPutsTheHighestPriorityInCha
       recovered.text.rfind("no active controller; setpoint 0.9 mol/L and C_Af 10 mol/L from the plant at sample ", 0),
       0U)
       << recovered.text;
-  EXPECT_NE(recovered.text.find("controllers: hybrid (standby), pid (standby); 3 event(s)"),
-            std::string::npos)
+  EXPECT_NE(recovered.text.find("controllers: hybrid (standby), pid (standby); 3 event(s)"), std::string::npos)
       << recovered.text;
   EXPECT_TRUE(epochs(a).empty());
   a = l.run(0.24);  // t = 0.49: still within 0.5 s of the first controller
@@ -510,7 +509,6 @@ TEST(LoopSupervisor, RefusedCommandsStandForTheHoldTime) {
   ASSERT_EQ(alarms(a, "command.refused").size(), 1U);
   EXPECT_EQ(alarms(a, "command.refused")[0].kind, AlarmChange::Kind::Cleared);
 }
-
 
 // The loop's own performance and its limits, as standing alarms (issue "The loop protects itself").
 std::vector<std::string> standingCodes(const LoopSupervisor& sup) {

@@ -136,8 +136,8 @@ struct GuardedLoop {
     for (int k = 0; k < static_cast<int>(std::lround(minutes / kDt)); ++k) {
       const auto x = plant.state();
       ++seq;
-      Sample m{seq,   static_cast<double>(seq) * kDt, setpoint, x.cb, x.ca, u, seq - 1, session->config().controller_id,
-               true};
+      Sample m{seq,     static_cast<double>(seq) * kDt,  setpoint, x.cb, x.ca, u,
+               seq - 1, session->config().controller_id, true};
       if (measure_feed) m.c_af = caf;
       const Answer a = session->onSample(m);
       ASSERT_EQ(a.kind, Answer::Kind::Answered);

@@ -37,7 +37,9 @@ void SupervisorRules::validate() const {
 }
 
 LoopSupervisor::LoopSupervisor(std::string loop_id, SupervisorRules rules)
-    : id_(std::move(loop_id)), rules_(std::move(rules)), guard_((rules_.validate(), rules_.peak_guard)),
+    : id_(std::move(loop_id)),
+      rules_(std::move(rules)),
+      guard_((rules_.validate(), rules_.peak_guard)),
       monitor_(rules_.performance) {}
 
 // ---------------------------------------------------------------------------------------------
@@ -435,8 +437,8 @@ void LoopSupervisor::updatePeakAlarms(SupervisorActions& out, double now_s, cons
   const PeakAssessment a = have ? *peak_ : PeakAssessment{};
   // The loop holds what it can (the controllers clamp to it): say so for as long as it lasts.
   setAlarm(out, "setpoint.unreachable", have && a.clamped(),
-           "setpoint C_B = " + significant(a.requested, 5) + " mol/L is unreachable at C_Af = " + significant(a.caf, 5) +
-               " mol/L; the loop holds " + significant(a.setpoint, 5) +
+           "setpoint C_B = " + significant(a.requested, 5) + " mol/L is unreachable at C_Af = " +
+               significant(a.caf, 5) + " mol/L; the loop holds " + significant(a.setpoint, 5) +
                " mol/L, the most it can hold left of the yield peak (D* = " + significant(a.d_peak, 4) + " 1/min)",
            now_s, EventSeverity::Warning);
   setAlarm(out, "loop.past_peak", have && m->mode == PlantMode::Normal && a.branch == Branch::High,

@@ -36,7 +36,8 @@ void configure(ControllerConfig& cfg, const Params& ps, Params& late) {
   const auto declares = [&](const char* key) {
     return std::any_of(ps.begin(), ps.end(), [&](const auto& p) { return p.first == key; });
   };
-  if (!declares("derivative_on_measurement") && cfg.algorithm != Algorithm::CascadeSmc) cfg.set("derivative_on", "error");
+  if (!declares("derivative_on_measurement") && cfg.algorithm != Algorithm::CascadeSmc)
+    cfg.set("derivative_on", "error");
   if (!declares("setpoint_weight")) cfg.set("setpoint_weight", "1");
   for (const auto& [k, v] : ps) {
     if (isGain(k)) continue;

@@ -97,7 +97,8 @@ void encode(RowBuilder& b, const cstr::msg::ControllerStatus& m) {
 constexpr const char* kForceKey = "_force";
 void encode(RowBuilder& b, const cstr::msg::Tuning& m) {
   auto ps = m.parameters();
-  if (m.force()) ps.push_back([] {
+  if (m.force())
+    ps.push_back([] {
       cstr::msg::Parameter p;
       p.name(kForceKey);
       p.value(1.0);

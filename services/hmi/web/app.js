@@ -205,7 +205,10 @@ function redraw() {
     plots.caf.setData([d.t, d.c_af]);
     const n = d.t.length;
     if (n > 0) {
-      text($('newest'), 'sample ' + d.seq[n - 1] + ', C_B ' + d.c_b[n - 1].toFixed(4));
+      const inForce = d.setpoint_in_force[n - 1], requested = d.setpoint[n - 1];
+      // The setpoint the loop holds, and the requested one when the feed makes it unreachable.
+      text($('newest'), 'sample ' + d.seq[n - 1] + ', C_B ' + d.c_b[n - 1].toFixed(4) + ', setpoint in force ' +
+        inForce.toFixed(4) + (requested > inForce + 1e-9 ? ' (requested ' + requested.toFixed(4) + ': unreachable)' : ''));
       const mode = d.mode[n - 1];
       text($('plant-state'), mode);
       $('plant-state').className = 'badge ' + mode;

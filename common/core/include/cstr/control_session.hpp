@@ -53,10 +53,10 @@ struct Sample {
   double setpoint = 0.0;    // C_B setpoint [mol/L]
   double c_b = 0.0;
   double c_a = 0.0;
-  double u_applied = 0.0;               // the input the plant applied over the last period [1/min]
-  uint64_t applied_command_seq = 0;     // the sample the applied command answered
-  std::string_view applied_controller;  // who supplied u_applied ("" = nobody yet)
-  bool plant_applies_commands = false;  // the plant is in NORMAL mode (not starting, not fail-safe)
+  double u_applied = 0.0;                                  // the input the plant applied over the last period [1/min]
+  uint64_t applied_command_seq = 0;                        // the sample the applied command answered
+  std::string_view applied_controller;                     // who supplied u_applied ("" = nobody yet)
+  bool plant_applies_commands = false;                     // the plant is in NORMAL mode (not starting, not fail-safe)
   double c_af = std::numeric_limits<double>::quiet_NaN();  // feed in force [mol/L]; NaN = not measured
 };
 

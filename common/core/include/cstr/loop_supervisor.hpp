@@ -38,9 +38,9 @@ struct PlantSample {
   PlantMode mode = PlantMode::Starting;
   std::string applied_controller;  // "" = nobody
   double u_applied = 0.0;
-  double setpoint = 0.0;  // C_B [mol/L]
-  double c_af = 0.0;      // [mol/L]
-  double model_time = 0.0;  // [min]: the performance monitor's clock
+  double setpoint = 0.0;                                  // C_B [mol/L]
+  double c_af = 0.0;                                      // [mol/L]
+  double model_time = 0.0;                                // [min]: the performance monitor's clock
   double c_b = std::numeric_limits<double>::quiet_NaN();  // [mol/L]; NaN: not monitored
 };
 
@@ -198,7 +198,7 @@ class LoopSupervisor {
   // Plant.
   std::optional<PlantSample> sample_;  // the newest
   PeakGuard guard_;
-  std::optional<PeakAssessment> peak_;   // of the newest sample
+  std::optional<PeakAssessment> peak_;  // of the newest sample
   ControlPerformanceMonitor monitor_;
   std::optional<uint64_t> failsafe_since_;  // the first sample of the fail-safe episode in progress
   double last_sample_s_ = 0.0;
