@@ -30,6 +30,9 @@
 // - Retune. The controller applied the changed keys in the request's order, then kp, ki, kd;
 //   the re-execution, from the declared parameters, non-gain keys then the gains. Kept: both, as
 //   retune(): the caller gives the changes, the gains are applied last.
+// - The yield peak (PeakGuard, with FeedObserver when a sample carries no C_Af): the law
+//   regulates to the setpoint in force and its output is capped left of the peak, here, so that
+//   the live controller and the re-execution clamp alike.
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -203,8 +206,6 @@ class ControlSession {
   [[nodiscard]] const Controller& controller() const noexcept { return *controller_; }
   [[nodiscard]] const SessionConfig& config() const noexcept { return config_; }
   [[nodiscard]] const std::optional<PeakGuardRules>& peakGuardRules() const noexcept { return guard_rules_; }
-  /// C_Af as the guard last used it: the sample's when measured, else the observer's estimate.
-  [[nodiscard]] double feedEstimate() const noexcept { return observer_ ? observer_->estimate() : std::nan(""); }
 
  private:
   Answer faulted(Answer a, std::string why);
