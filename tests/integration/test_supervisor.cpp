@@ -796,5 +796,60 @@ TEST_F(LoopProtection, AnUnreachableSetpointUnderEveryControllerHoldsTheMaximumA
   EXPECT_TRUE(plant.running());
 }
 
+// Started past the peak: the plant's fail-safe input is D = 5 (C_B -> 0.89, the far branch) when
+// a controller takes over. It must steer back to the low branch by itself, without a jump in D,
+// with loop.past_peak standing meanwhile and guard.recovering said once.
+TEST_F(LoopProtection, AControllerThatTakesOverPastThePeakSteersBackAndSaysSo) {
+  Process plant("cstr-plant", args({"--failsafe", "safe", "--safe-input", "5"}, "warn"));
+  MeasurementRecorder rec(domain_);
+  {
+    auto first = startController("first", "pid", 10);
+    ASSERT_TRUE(waitFor(
+        [&] {
+          const auto m = rec.last();
+          return m && m->applied_controller == "first";
+        },
+        30s));
+  }  // killed: the plant holds its fail-safe input, D = 5
+  ASSERT_TRUE(waitFor(
+      [&] {
+        const auto m = rec.last();
+        return m && m->u_applied == 5.0 && m->c_b < 0.93;
+      },
+      30s))
+      << plant.log();
+  const std::size_t from = rec.size();
+  Process hybrid("cstr-controller", args({"--id", "hybrid", "--algorithm", "hybrid", "--priority", "5", "--set",
+                                          "switching=sat", "--set", "phi=0.5"},
+                                         "warn"));
+  auto sup = startSupervisor({"--initial-controller", "hybrid"});
+  const auto t0 = std::chrono::steady_clock::now();
+  ASSERT_TRUE(waitFor(
+      [&] {
+        const auto m = rec.last();
+        return m && m->applied_controller == "hybrid" && std::abs(m->c_b - 1.117) < 0.005 && m->u_applied < 1.2;
+      },
+      60s))
+      << sup.log();
+  const double back_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  // No jump on the way back: the cap descends 0.05 1/min a sample, the law adds its own step.
+  const auto samples = rec.samples();
+  double largest = 0.0;
+  for (std::size_t i = from + 1; i < samples.size(); ++i)
+    if (samples[i].applied_controller == "hybrid" && samples[i - 1].applied_controller == "hybrid" &&
+        samples[i].seq == samples[i - 1].seq + 1)
+      largest = std::max(largest, std::abs(samples[i].u_applied - samples[i - 1].u_applied));
+  EXPECT_LE(largest, 0.1) << "the way back jumped";
+  const json ev = ctlJson({"events", "--last", "300"});
+  EXPECT_TRUE(hasEvent(ev, "guard.recovering")) << ev.dump(2);
+  bool past_peak_raised = false;
+  for (const auto& e : ev.at("body").at("events"))
+    past_peak_raised =
+        past_peak_raised || (field(e, "code") == "alarm.raised" && field(e, "text").rfind("loop.past_peak", 0) == 0);
+  EXPECT_TRUE(past_peak_raised) << ev.dump(2);
+  std::cout << "[ measured ] from D = 5 (C_B " << samples[from].c_b << ") back to C_B = 1.117 +- 0.005 in " << back_s
+            << " s after the controller started; largest step of D " << largest << " 1/min\n";
+}
+
 }  // namespace
 }  // namespace cstr::test
