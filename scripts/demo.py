@@ -56,6 +56,12 @@ class Services:
         cmd = head + ["--domain", str(self.domain), *self.security, *args]
         self.procs[name] = (subprocess.Popen(cmd, stdout=logf, stderr=subprocess.STDOUT), logf)
         log(f"started {name} (pid {self.procs[name][0].pid}): {' '.join(cmd[1:])}")
+        if self.security:
+            # Every pair of secured participants authenticates on discovery. With the seven
+            # services started within 25 ms (21 handshakes at once), supervisor and pid never
+            # authenticated in 2 of 11 secured demos (the historian got pid's statuses); Fast DDS
+            # 2.9 has no handshake retry settings to raise. Started 0.3 s apart, as systemd would.
+            time.sleep(0.3)
 
     def check_alive(self):
         """Every service started is still running; a DemoFailure naming the first that is not."""
