@@ -12,6 +12,11 @@ namespace cstr {
 
 namespace {
 long long millis(double s) { return static_cast<long long>(s * 1e3); }
+/// A plant event reported once a second while its condition lasts (refused or clipped commands)
+/// stands as an alarm until hold_s have passed without a new one.
+bool heldWithin(int64_t last_event_ns, int64_t now_ns, double hold_s) {
+  return last_event_ns > 0 && static_cast<double>(now_ns - last_event_ns) * 1e-9 < hold_s;
+}
 }  // namespace
 
 std::string_view toString(PlantMode m) noexcept {
@@ -413,8 +418,7 @@ SupervisorActions LoopSupervisor::updateAlarms(double now_s, const PassFacts& f)
   setAlarm(out, "redundancy.lost", active != nullptr && active->alive && !standby_left,
            "no standby left for loop " + id_ + ": if '" + active_ + "' fails, the plant holds fail-safe", now_s,
            EventSeverity::Warning, AlarmRules{rules_.redundancy_delay_s});
-  const bool refusing = f.last_refusal_wall_ns > 0 &&
-                        static_cast<double>(f.wall_now_ns - f.last_refusal_wall_ns) * 1e-9 < rules_.refusal_hold_s;
+  const bool refusing = heldWithin(f.last_refusal_wall_ns, f.wall_now_ns, rules_.refusal_hold_s);
   setAlarm(out, "command.refused", refusing, "the plant refuses commands: " + f.last_refusal_text, now_s);
   return out;
 }
@@ -435,21 +439,26 @@ void LoopSupervisor::updatePeakAlarms(SupervisorActions& out, double now_s, cons
   const PlantSample* m = sample_ ? &*sample_ : nullptr;
   const bool have = m != nullptr && peak_.has_value();
   const PeakAssessment a = have ? *peak_ : PeakAssessment{};
-  // The loop holds what it can (the controllers clamp to it): say so for as long as it lasts.
-  setAlarm(out, "setpoint.unreachable", have && a.clamped(),
-           "setpoint C_B = " + significant(a.requested, 5) + " mol/L is unreachable at C_Af = " +
-               significant(a.caf, 5) + " mol/L; the loop holds " + significant(a.setpoint, 5) +
-               " mol/L, the most it can hold left of the yield peak (D* = " + significant(a.d_peak, 4) + " 1/min)",
+  // The loop holds what it can (the controllers clamp to it): say so for as long as it lasts. The
+  // texts are made only while a condition holds (a cleared alarm keeps its last text).
+  const bool clamped = have && a.clamped();
+  setAlarm(out, "setpoint.unreachable", clamped,
+           clamped
+               ? "setpoint C_B = " + significant(a.requested, 5) + " mol/L is unreachable at C_Af = " +
+                     significant(a.caf, 5) + " mol/L; the loop holds " + significant(a.setpoint, 5) +
+                     " mol/L, the most it can hold left of the yield peak (D* = " + significant(a.d_peak, 4) + " 1/min)"
+               : std::string(),
            now_s, EventSeverity::Warning);
-  setAlarm(out, "loop.past_peak", have && m->mode == PlantMode::Normal && a.branch == Branch::High,
-           "D = " + significant(m ? m->u_applied : 0.0, 4) + " 1/min is past the yield peak D* = " +
-               significant(a.d_peak, 4) + " 1/min at C_Af = " + significant(a.caf, 4) +
-               " mol/L, where more D gives less C_B; the controller steers back to the low branch",
+  const bool past = have && m->mode == PlantMode::Normal && a.branch == Branch::High;
+  setAlarm(out, "loop.past_peak", past,
+           past ? "D = " + significant(m->u_applied, 4) + " 1/min is past the yield peak D* = " +
+                      significant(a.d_peak, 4) + " 1/min at C_Af = " + significant(a.caf, 4) +
+                      " mol/L, where more D gives less C_B; the controller steers back to the low branch"
+                : std::string(),
            now_s);
-  // The plant's slew-limit events (one a second while it clips): one alarm that clears once the
-  // commands have stayed inside the limit for refusal_hold_s.
-  const bool slewing = f.last_slew_wall_ns > 0 &&
-                       static_cast<double>(f.wall_now_ns - f.last_slew_wall_ns) * 1e-9 < rules_.refusal_hold_s;
+  // The plant's slew-limit events: one alarm that clears once the commands have stayed inside the
+  // limit for refusal_hold_s.
+  const bool slewing = heldWithin(f.last_slew_wall_ns, f.wall_now_ns, rules_.refusal_hold_s);
   setAlarm(out, "command.slew_limited", slewing, "the plant clips commands at its slew limit: " + f.last_slew_text,
            now_s);
 }

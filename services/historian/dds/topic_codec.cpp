@@ -97,13 +97,7 @@ void encode(RowBuilder& b, const cstr::msg::ControllerStatus& m) {
 constexpr const char* kForceKey = "_force";
 void encode(RowBuilder& b, const cstr::msg::Tuning& m) {
   auto ps = m.parameters();
-  if (m.force())
-    ps.push_back([] {
-      cstr::msg::Parameter p;
-      p.name(kForceKey);
-      p.value(1.0);
-      return p;
-    }());
+  if (m.force()) ps.push_back(requests::parameter(kForceKey, 1.0));
   b.t(m.controller_id()).u(m.request_id()).t(parametersJson(ps));
 }
 void encode(RowBuilder& b, const cstr::msg::Disturbance& m) { b.r(m.c_af()).t(m.requested_by()).u(m.request_id()); }
