@@ -135,7 +135,9 @@ def active_of(svc):
 def swap(svc, target, label, swaps):
     """A live swap through cstrctl; its reply (sample, bump, time) goes into the summary."""
     log(f"live swap {label}")
-    r = cstrctl(svc, "swap", target)
+    # Secured, a restarted controller must authenticate with the plant before the plant applies
+    # it; on a busy host that took over 10 s once (a fresh-clone CI run): wait up to 30 s.
+    r = cstrctl(svc, "swap", target, timeout=30 if svc.security else 10)
     swaps.append((label, r["body"]))
     log(f"  {r['message']}")
 
