@@ -16,7 +16,7 @@ PACKAGES=(
   libcli11-dev nlohmann-json3-dev
   gnuplot-nox python3-scipy python3-yaml iproute2
   stress-ng linux-perf systemd
-  libcivetweb-dev chromium
+  libcivetweb-dev libboost-dev chromium sslscan
   prometheus-cpp-dev libsystemd-dev prometheus libzstd-dev
   clang-format clang-tidy
 )

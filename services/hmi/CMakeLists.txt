@@ -1,9 +1,12 @@
 # cstr-hmi: the operator's web page and JSON API (docs/hmi.md).
-find_package(civetweb REQUIRED)
+# HTTP(S): Boost.Beast over Asio (header-only, Debian's libboost-dev) with OpenSSL; civetweb gave
+# every connection a thread and its TLS crashed with OpenSSL 3 (docs/hmi.md, "The HTTP layer").
+find_package(Boost 1.74 REQUIRED)
 find_package(OpenSSL REQUIRED)
+find_package(Threads REQUIRED)
 
 # The HTTP decisions, the user table, the trend and the historian review: pure, unit-tested (tests/hmi).
-add_library(cstr_hmi_core STATIC api.cpp users.cpp trend.cpp history.cpp)
+add_library(cstr_hmi_core STATIC api.cpp admission.cpp users.cpp trend.cpp history.cpp)
 target_include_directories(cstr_hmi_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cstr_hmi_core PUBLIC cstr_core cstr_dds nlohmann_json::nlohmann_json PRIVATE cstr_historian OpenSSL::Crypto cstr_warnings)
 
@@ -11,8 +14,10 @@ target_link_libraries(cstr_hmi_core PUBLIC cstr_core cstr_dds nlohmann_json::nlo
 # parses and maps errors.
 add_library(cstr_hmi STATIC hmi_service.cpp http_server.cpp)
 target_include_directories(cstr_hmi PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(cstr_hmi PUBLIC cstr_hmi_core cstr_supervisor_client cstr_dds cstr_tooling civetweb::civetweb
-                      PRIVATE cstr_warnings)
+target_link_libraries(cstr_hmi PUBLIC cstr_hmi_core cstr_supervisor_client cstr_dds cstr_tooling
+                      PRIVATE Boost::headers OpenSSL::SSL OpenSSL::Crypto Threads::Threads cstr_warnings)
+# Asio's scheduler trips GCC 12's -Wnull-dereference in its own templates (not our code).
+set_source_files_properties(http_server.cpp PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)
 add_executable(cstr-hmi main.cpp)
 target_link_libraries(cstr-hmi PRIVATE cstr_hmi cstr_warnings)
 # The page's files at run time: share/cstr/web beside bin/ (cstr/dds/data_dir.hpp), unless

@@ -53,7 +53,8 @@ const std::map<std::string, std::pair<std::string, std::string>>& files() {
 }
 
 bool isPost(RouteKind k) {
-  return k == RouteKind::Swap || k == RouteKind::Setpoint || k == RouteKind::Disturbance || k == RouteKind::Ack;
+  return k == RouteKind::Swap || k == RouteKind::Setpoint || k == RouteKind::Disturbance || k == RouteKind::Ack ||
+         k == RouteKind::Tune;
 }
 
 std::string lower(std::string s) {
@@ -87,6 +88,48 @@ std::optional<Answer> onlyFields(const json& body, const std::vector<std::string
   return std::nullopt;
 }
 
+/// {"controller": ID, "parameters": {"kc": 1.2, "switching": "sat"}, "force": false}: the same
+/// request as `cstrctl tune ID kc=1.2 switching=sat [--force]`; the controller checks the values.
+std::variant<SupervisorRequest, Answer> parseTune(const json& body) {
+  if (auto e = onlyFields(body, {"controller", "parameters", "force"})) return *e;
+  const auto id = body.find("controller");
+  if (id == body.end()) return errorAnswer(400, "field 'controller' is missing; allowed: a controller id");
+  if (!id->is_string() || !cstr::validIdentifier(id->get<std::string>()))
+    return errorAnswer(400, "field 'controller' = " + printable(id->dump()) +
+                                " is invalid; allowed: a controller id of 1..32 letters, digits, '-', '_'");
+  const auto ps = body.find("parameters");
+  const std::string range = "an object of 1.." + std::to_string(requests::kMaxParameters) + " name: number or word";
+  if (ps == body.end() || !ps->is_object() || ps->empty() || ps->size() > requests::kMaxParameters)
+    return errorAnswer(400, "field 'parameters' " + (ps == body.end() ? std::string("is missing") : "is invalid") +
+                                "; allowed: " + range);
+  std::vector<cstr::msg::Parameter> parameters;
+  std::string summary;
+  for (const auto& [name, value] : ps->items()) {
+    if (!cstr::validIdentifier(name))
+      return errorAnswer(400, "parameter '" + printable(name) + "' is invalid; allowed: 1..32 letters, digits, '-', '_'");
+    if (value.is_number() && !value.is_boolean() && std::isfinite(value.get<double>())) {
+      parameters.push_back(requests::parameter(name, value.get<double>()));
+      summary += " " + name + "=" + shortNumber(value.get<double>());
+    } else if (value.is_string() && cstr::validIdentifier(value.get<std::string>())) {
+      parameters.push_back(requests::parameter(name, 0.0, value.get<std::string>()));
+      summary += " " + name + "=" + value.get<std::string>();
+    } else {
+      return errorAnswer(400, "parameter '" + name + "' = " + printable(value.dump()) +
+                                  " is invalid; allowed: a finite number, or a word of letters, digits, '-', '_'");
+    }
+  }
+  bool force = false;
+  if (const auto f = body.find("force"); f != body.end()) {
+    if (!f->is_boolean())
+      return errorAnswer(400, "field 'force' = " + printable(f->dump()) + " is invalid; allowed: true or false");
+    force = f->get<bool>();
+  }
+  SupervisorRequest s;
+  s.args = requests::tune(id->get<std::string>(), std::move(parameters), force);
+  s.summary = "tune " + id->get<std::string>() + summary + (force ? " (forced)" : "");
+  return s;
+}
+
 }  // namespace
 
 ListenAddress parseListen(const std::string& text) {
@@ -111,24 +154,31 @@ ListenAddress parseListen(const std::string& text) {
   return l;
 }
 
+bool ListenAddress::loopback() const { return address.rfind("127.", 0) == 0 || address == "[::1]"; }
+
 std::vector<std::string> ListenAddress::hostNames() const {
   if (address == "0.0.0.0" || address == "[::]") return {};
-  if (address.rfind("127.", 0) == 0 || address == "[::1]") return {address, "localhost"};
+  if (loopback()) return {address, "localhost"};
   return {address};
 }
 
 Answer errorAnswer(int status, const std::string& message) {
-  return {
-      status,
-      json{{"ok", false}, {"status", status}, {"error", message}}.dump(-1, ' ', false, json::error_handler_t::replace),
-      "application/json", status == 401};
+  Answer a;
+  a.status = status;
+  a.body =
+      json{{"ok", false}, {"status", status}, {"error", message}}.dump(-1, ' ', false, json::error_handler_t::replace);
+  a.www_authenticate = status == 401;
+  return a;
 }
 
-Api::Api(UserTable users, std::vector<std::string> loops, Policy policy)
-    : users_(std::move(users)), loops_(std::move(loops)), policy_(std::move(policy)) {}
+Api::Api(UserTable users, std::vector<std::string> loops, Policy policy, AdmissionLimits limits)
+    : users_(std::move(users)),
+      loops_(std::move(loops)),
+      policy_(std::move(policy)),
+      throttle_(std::make_unique<LoginThrottle>(limits)) {}
 
 std::variant<Admitted, Answer> Api::admit(const HttpRequest& r) const {
-  // The path, decoded by civetweb: no dot segments, empty segments, backslashes or control
+  // The path, decoded by the adapter: no dot segments, empty segments, backslashes or control
   // characters, whatever the route (a file name never comes from it anyway).
   const std::string& p = r.path;
   if (p.empty() || p[0] != '/' || p.size() > 256)
@@ -141,7 +191,30 @@ std::variant<Admitted, Answer> Api::admit(const HttpRequest& r) const {
   for (std::size_t i = 0; i < parts.size(); ++i)
     if (parts[i] == "." || parts[i] == ".." || (parts[i].empty() && i + 1 < parts.size()))
       return errorAnswer(400, "path '" + printable(p) + "' has an empty, '.' or '..' segment");
+  if (auto refused = checkOrigin(r)) return *refused;
 
+  Admitted a;
+  if (auto f = files().find(p); f != files().end()) {
+    if (r.method != "GET" && r.method != "HEAD")
+      return errorAnswer(405, "method " + printable(r.method) + " on " + p + " is not allowed; allowed: GET");
+    a.route = {RouteKind::File, "", "", f->second.first, f->second.second};
+    return a;
+  }
+  if (parts.size() < 3 || parts[0] != "api" || parts[1] != "v1" || parts[2] != "loops")
+    return errorAnswer(404, "no such resource '" + printable(p) + "'; the API is under /api/v1/loops (docs/hmi.md)");
+
+  // Everything under the API needs a user.
+  auto user = authenticate(r);
+  if (auto* refused = std::get_if<Answer>(&user)) return *refused;
+  a.user = std::get<User>(user);
+  auto route_or = route(parts);
+  if (auto* refused = std::get_if<Answer>(&route_or)) return *refused;
+  a.route = std::get<Route>(route_or);
+  if (auto refused = checkPost(r, a.route, *a.user)) return *refused;
+  return a;
+}
+
+std::optional<Answer> Api::checkOrigin(const HttpRequest& r) const {
   // DNS rebinding: a page of another name resolved to us must not reach the API.
   const std::string host_name = lower(r.host.substr(
       0, r.host.rfind(':') == std::string::npos || r.host.back() == ']' ? std::string::npos : r.host.rfind(':')));
@@ -158,78 +231,87 @@ std::variant<Admitted, Answer> Api::admit(const HttpRequest& r) const {
   if (!r.sec_fetch_site.empty() && r.sec_fetch_site != "same-origin" && r.sec_fetch_site != "none")
     return errorAnswer(
         403, "cross-site request (Sec-Fetch-Site: " + printable(r.sec_fetch_site) + ") refused; allowed: same-origin");
+  return std::nullopt;
+}
 
-  Admitted a;
-  if (auto f = files().find(p); f != files().end()) {
-    if (r.method != "GET" && r.method != "HEAD")
-      return errorAnswer(405, "method " + printable(r.method) + " on " + p + " is not allowed; allowed: GET");
-    a.route = {RouteKind::File, "", "", f->second.first, f->second.second};
+std::variant<User, Answer> Api::authenticate(const HttpRequest& r) const {
+  // A blocked address is answered before its token is looked at: it learns nothing by trying.
+  if (const auto wait = throttle_->blocked(r.peer, r.received)) {
+    auto a = errorAnswer(429, "too many failed logins from " + printable(r.peer) + "; allowed: " +
+                                  std::to_string(throttle_->limit()) + " per minute; try again in " +
+                                  std::to_string(wait->count()) + " s");
+    a.retry_after_s = static_cast<int>(wait->count());
     return a;
   }
-  if (parts.size() < 3 || parts[0] != "api" || parts[1] != "v1" || parts[2] != "loops")
-    return errorAnswer(404, "no such resource '" + printable(p) + "'; the API is under /api/v1/loops (docs/hmi.md)");
-
-  // Everything under the API needs a user.
   const std::string& auth = r.authorization;
+  std::optional<Answer> refused;
   if (auth.empty()) return errorAnswer(401, "no Authorization header; allowed: Authorization: Bearer TOKEN");
-  if (lower(auth.substr(0, 7)) != "bearer ")
-    return errorAnswer(401, "Authorization scheme is not Bearer; allowed: Authorization: Bearer TOKEN");
-  a.user = users_.authenticate(auth.substr(7));
-  if (!a.user) return errorAnswer(401, "the token is not one of the --users file's");
-
-  if (parts.size() == 3) {
-    a.route.kind = RouteKind::Loops;
+  if (lower(auth.substr(0, 7)) != "bearer ") {
+    refused = errorAnswer(401, "Authorization scheme is not Bearer; allowed: Authorization: Bearer TOKEN");
+  } else if (auto user = users_.authenticate(auth.substr(7))) {
+    return *user;
   } else {
-    const std::string& loop = parts[3];
-    if (std::find(loops_.begin(), loops_.end(), loop) == loops_.end()) {
-      std::string known;
-      for (const auto& l : loops_) known += (known.empty() ? "" : ", ") + l;
-      return errorAnswer(404, "loop '" + printable(loop) + "' is unknown; known: " + known);
-    }
-    a.route.loop = loop;
-    const std::size_t n = parts.size();
-    if (n == 4) {
-      a.route.kind = RouteKind::Status;
-    } else if (n == 5 && parts[4] == "trend") {
-      a.route.kind = RouteKind::Trend;
-    } else if (n == 5 && parts[4] == "history") {
-      a.route.kind = RouteKind::History;
-    } else if (n == 5 && parts[4] == "alarms") {
-      a.route.kind = RouteKind::Alarms;
-    } else if (n == 5 && parts[4] == "events") {
-      a.route.kind = RouteKind::Events;
-    } else if (n == 5 && parts[4] == "live") {
-      a.route.kind = RouteKind::Live;
-    } else if (n == 5 && parts[4] == "swap") {
-      a.route.kind = RouteKind::Swap;
-    } else if (n == 5 && parts[4] == "setpoint") {
-      a.route.kind = RouteKind::Setpoint;
-    } else if (n == 5 && parts[4] == "disturbance") {
-      a.route.kind = RouteKind::Disturbance;
-    } else if (n == 7 && parts[4] == "alarms" && parts[6] == "ack") {
-      if (!cstr::validCode(parts[5]))
-        return errorAnswer(400,
-                           "alarm '" + printable(parts[5]) +
-                               "' is invalid; allowed: an alarm id or code of 1..64 letters, digits, '-', '_', '.'");
-      a.route.kind = RouteKind::Ack;
-      a.route.alarm = parts[5];
-    } else {
-      return errorAnswer(
-          404,
-          "no such resource '" + printable(p) +
-              "'; under a loop: alarms, events, trend, history, live, swap, setpoint, disturbance, alarms/{alarm}/ack");
-    }
+    refused = errorAnswer(401, "the token is not one of the --users file's");
   }
+  // A missing header is a page that has not asked for the token yet; a wrong one is a try.
+  if (throttle_->failed(r.peer, r.received))
+    refused->security_event = "failed logins from " + printable(r.peer) + " reached " +
+                              std::to_string(throttle_->limit()) + " in a minute: its requests get 429 for a while";
+  return *refused;
+}
 
-  const bool post = isPost(a.route.kind);
+std::variant<Route, Answer> Api::route(const std::vector<std::string>& parts) const {
+  Route route;
+  if (parts.size() == 3) {
+    route.kind = RouteKind::Loops;
+    return route;
+  }
+  const std::string& loop = parts[3];
+  if (std::find(loops_.begin(), loops_.end(), loop) == loops_.end()) {
+    std::string known;
+    for (const auto& l : loops_) known += (known.empty() ? "" : ", ") + l;
+    return errorAnswer(404, "loop '" + printable(loop) + "' is unknown; known: " + known);
+  }
+  route.loop = loop;
+  static const std::map<std::string, RouteKind> kUnderLoop{
+      {"trend", RouteKind::Trend},           {"history", RouteKind::History}, {"alarms", RouteKind::Alarms},
+      {"events", RouteKind::Events},         {"live", RouteKind::Live},       {"swap", RouteKind::Swap},
+      {"setpoint", RouteKind::Setpoint},     {"tune", RouteKind::Tune},
+      {"disturbance", RouteKind::Disturbance}};
+  const std::size_t n = parts.size();
+  if (n == 4) {
+    route.kind = RouteKind::Status;
+  } else if (const auto it = kUnderLoop.find(parts[4]); n == 5 && it != kUnderLoop.end()) {
+    route.kind = it->second;
+  } else if (n == 7 && parts[4] == "alarms" && parts[6] == "ack") {
+    if (!cstr::validCode(parts[5]))
+      return errorAnswer(400, "alarm '" + printable(parts[5]) +
+                                  "' is invalid; allowed: an alarm id or code of 1..64 letters, digits, '-', '_', '.'");
+    route.kind = RouteKind::Ack;
+    route.alarm = parts[5];
+  } else {
+    std::string p;
+    for (const auto& part : parts) p += "/" + part;
+    return errorAnswer(404, "no such resource '" + printable(p) +
+                                "'; under a loop: alarms, events, trend, history, live, swap, setpoint, disturbance, "
+                                "tune, alarms/{alarm}/ack");
+  }
+  return route;
+}
+
+std::optional<Answer> Api::checkPost(const HttpRequest& r, const Route& route, const User& user) const {
+  const bool post = isPost(route.kind);
   if (post && r.method != "POST")
-    return errorAnswer(405, "method " + printable(r.method) + " on " + p + " is not allowed; allowed: POST");
+    return errorAnswer(405, "method " + printable(r.method) + " on " + r.path + " is not allowed; allowed: POST");
   if (!post && r.method != "GET" && r.method != "HEAD")
-    return errorAnswer(405, "method " + printable(r.method) + " on " + p + " is not allowed; allowed: GET");
-  if (!post) return a;
+    return errorAnswer(405, "method " + printable(r.method) + " on " + r.path + " is not allowed; allowed: GET");
+  if (!post) return std::nullopt;
 
-  if (a.user->role != Role::Operator)
-    return errorAnswer(403, "user '" + a.user->name + "' is a viewer; only an operator may change the loop");
+  if (route.kind == RouteKind::Tune && user.role != Role::Engineer)
+    return errorAnswer(403, "user '" + user.name + "' is " + (user.role == Role::Operator ? "an " : "a ") +
+                                roleName(user.role) + "; only an engineer may tune the loop");
+  if (!mayOperate(user.role))
+    return errorAnswer(403, "user '" + user.name + "' is a viewer; only an operator may change the loop");
   // A form or a no-CORS fetch from another site cannot send this type without a preflight.
   const std::string type = lower(r.content_type.substr(0, r.content_type.find(';')));
   if (type != "application/json")
@@ -239,7 +321,7 @@ std::variant<Admitted, Answer> Api::admit(const HttpRequest& r) const {
   if (static_cast<unsigned long long>(r.content_length) > policy_.max_body)
     return errorAnswer(413, "body of " + std::to_string(r.content_length) + " bytes is too large; allowed: 0.." +
                                 std::to_string(policy_.max_body) + " bytes");
-  return a;
+  return std::nullopt;
 }
 
 std::variant<SupervisorRequest, Answer> Api::parseAction(const Route& route, const std::string& text) {
@@ -295,6 +377,7 @@ std::variant<SupervisorRequest, Answer> Api::parseAction(const Route& route, con
       s.summary = "disturbance C_Af = " + shortNumber(caf) + " mol/L";
       break;
     }
+    case RouteKind::Tune: return parseTune(body);
     case RouteKind::Ack: {
       if (auto e = onlyFields(body, {})) return *e;
       s.args = requests::ack(route.alarm);

@@ -1,8 +1,10 @@
 #pragma once
-// The HTTP decisions of cstr-hmi, pure (no civetweb, no DDS): which route a request names, who
+// The HTTP decisions of cstr-hmi, pure (no sockets, no DDS): which route a request names, who
 // may use it, what a POST body means as a supervisor request, and which status a reply becomes.
-// The civetweb adapter (http_server.cpp) only copies a request in and an Answer out.
+// The HTTP adapter (http_server.cpp) only copies a request in and an Answer out.
+#include <chrono>
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <variant>
 #include <string>
@@ -10,11 +12,12 @@
 #include <vector>
 
 #include "cstr/dds/requests.hpp"  // the typed request and its ReplyCode
+#include "admission.hpp"
 #include "users.hpp"
 
 namespace cstr::hmi {
 
-/// What the adapter copies out of a civetweb request (headers absent = empty).
+/// What the adapter copies out of an HTTP request (headers absent = empty).
 struct HttpRequest {
   std::string method;
   std::string path;   // URL-decoded, without the query
@@ -24,8 +27,10 @@ struct HttpRequest {
   std::string sec_fetch_site;
   std::string content_type;
   std::string authorization;
-  long long content_length = -1;  // -1: not given
+  long long content_length = -1;  // -1: not given (or chunked)
   bool tls = false;
+  std::string peer;  // the client's address, for the failed-login throttle
+  std::chrono::steady_clock::time_point received{};
 };
 
 /// A complete response: status, JSON (or file) body.
@@ -34,6 +39,8 @@ struct Answer {
   std::string body;
   std::string content_type = "application/json";
   bool www_authenticate = false;  // 401: tell the client the scheme (Bearer)
+  int retry_after_s = 0;          // 429/503: Retry-After, when known
+  std::string security_event;     // not empty: the adapter logs it and raises it as an event
 };
 
 /// Text from a client, made safe to echo: cstr::printable with the HMI's longer default.
@@ -45,7 +52,21 @@ std::vector<std::pair<std::string, std::string>> queryPairs(const std::string& q
 /// An error answer: {"ok": false, "status": N, "error": message}.
 Answer errorAnswer(int status, const std::string& message);
 
-enum class RouteKind { File, Loops, Status, Alarms, Events, Trend, History, Live, Swap, Setpoint, Disturbance, Ack };
+enum class RouteKind {
+  File,
+  Loops,
+  Status,
+  Alarms,
+  Events,
+  Trend,
+  History,
+  Live,
+  Swap,
+  Setpoint,
+  Disturbance,
+  Ack,
+  Tune
+};
 
 struct Route {
   RouteKind kind = RouteKind::File;
@@ -68,7 +89,7 @@ struct Policy {
 
 /// What a POST asks of the supervisor.
 struct SupervisorRequest {
-  cstr::msg::RequestArgs args;  // swap | setpoint | disturb | ack (cstr/dds/requests.hpp)
+  cstr::msg::RequestArgs args;  // swap | setpoint | disturb | ack | tune (cstr/dds/requests.hpp)
   std::string summary;          // for the operator event: "swap to hybrid"
 };
 
@@ -84,16 +105,18 @@ struct ListenAddress {
   /// The Host names a browser uses for it: 127.0.0.1 and localhost for loopback, none (any)
   /// for a wildcard address (docs/hmi.md, "Security").
   [[nodiscard]] std::vector<std::string> hostNames() const;
+  /// 127.0.0.0/8 or [::1]: plain HTTP there never leaves the host.
+  [[nodiscard]] bool loopback() const;
 };
 ListenAddress parseListen(const std::string& text);
 
 class Api {
  public:
-  Api(UserTable users, std::vector<std::string> loops, Policy policy = {});
+  Api(UserTable users, std::vector<std::string> loops, Policy policy = {}, AdmissionLimits limits = {});
 
   /// The decision on the request line and headers, before any body is read: the route and user,
-  /// or the error to send (400 bad path, 403 cross origin / viewer's POST, 401, 404, 405, 411,
-  /// 413, 415).
+  /// or the error to send (400 bad path, 403 cross origin / a viewer's POST / an operator's
+  /// tune, 401, 404, 405, 411, 413, 415, 429 after too many failed logins from r.peer).
   [[nodiscard]] std::variant<Admitted, Answer> admit(const HttpRequest& r) const;
 
   /// The body of an admitted POST as a supervisor request, or a 400 naming the field and range.
@@ -110,11 +133,18 @@ class Api {
   [[nodiscard]] static int statusFor(RouteKind kind, cstr::msg::ReplyCode reply_code);
 
   [[nodiscard]] const std::vector<std::string>& loops() const noexcept { return loops_; }
+  [[nodiscard]] std::size_t maxBody() const noexcept { return policy_.max_body; }
 
  private:
+  [[nodiscard]] std::optional<Answer> checkOrigin(const HttpRequest& r) const;
+  [[nodiscard]] std::variant<User, Answer> authenticate(const HttpRequest& r) const;
+  [[nodiscard]] std::variant<Route, Answer> route(const std::vector<std::string>& parts) const;
+  [[nodiscard]] std::optional<Answer> checkPost(const HttpRequest& r, const Route& route, const User& user) const;
+
   UserTable users_;
   std::vector<std::string> loops_;
   Policy policy_;
+  std::unique_ptr<LoginThrottle> throttle_;  // state, behind a const API: thread-safe itself
 };
 
 }  // namespace cstr::hmi

@@ -168,4 +168,9 @@ Result HmiService::act(const std::string& loop, const User& user, RouteKind kind
   return {status, body};
 }
 
+void HmiService::securityEvent(const std::string& text) {
+  spdlog::warn("{}", text);
+  for (const auto& loop : config_.loops) events_.raise(loop, cstr::msg::SEVERITY_WARNING, "hmi.login_throttled", text);
+}
+
 }  // namespace cstr::hmi

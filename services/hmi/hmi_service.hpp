@@ -54,6 +54,10 @@ class HmiService {
   /// publishes the outcome as an Event naming the user.
   Result act(const std::string& loop, const User& user, RouteKind kind, const SupervisorRequest& request);
 
+  /// A security event of the HTTP side (failed logins throttled): logged, and raised as a
+  /// warning event on every loop, naming the client address.
+  void securityEvent(const std::string& text);
+
   void stop();
 
  private:

@@ -1,5 +1,7 @@
-// cstr-hmi: the operator's web page and JSON API for the loops, over HTTP (civetweb); one more
-// DDS participant that reads the loop and acts only through the supervisor's request/reply.
+// cstr-hmi: the operator's web page and JSON API for the loops, over HTTPS (or HTTP on loopback);
+// one more DDS participant that reads the loop and acts only through the supervisor's
+// request/reply.
+#include <sys/resource.h>
 #include <sys/stat.h>
 
 #include <iostream>
@@ -17,6 +19,42 @@
 #include "http_server.hpp"
 #include "users.hpp"
 
+namespace {
+
+/// --tls-cert and --tls-key come together or not at all.
+std::optional<cstr::hmi::TlsFiles> tlsFiles(const std::string& cert, const std::string& key) {
+  if (cert.empty() && key.empty()) return std::nullopt;
+  if (cert.empty() || key.empty())
+    throw cstr::ParameterError(std::string(cert.empty() ? "--tls-key" : "--tls-cert") + " is given without " +
+                               (cert.empty() ? "--tls-cert" : "--tls-key") + "; allowed: both, or neither");
+  return cstr::hmi::TlsFiles{cert, key};
+}
+
+/// Every connection is a descriptor: make room for the caps, within the hard limit.
+void raiseFileLimit(const cstr::hmi::AdmissionLimits& limits) {
+  rlimit r{};
+  if (getrlimit(RLIMIT_NOFILE, &r) != 0) return;
+  const rlim_t want = static_cast<rlim_t>(limits.connections_total + 256);
+  if (r.rlim_cur >= want) return;
+  r.rlim_cur = std::min(want, r.rlim_max);
+  setrlimit(RLIMIT_NOFILE, &r);
+}
+
+/// --issue-token NAME:ROLE: the token on stdout's first line, the --users line on the second.
+int issueToken(const std::string& spec) {
+  const auto colon = spec.find(':');
+  const std::string name = spec.substr(0, colon);
+  const std::string role = colon == std::string::npos ? "" : spec.substr(colon + 1);
+  const std::string token = cstr::hmi::newToken();
+  // Checked by the same parser as the file, so a line printed here is always accepted.
+  const std::string line = name + " " + role + " " + cstr::hmi::sha256Hex(token);
+  (void)cstr::hmi::UserTable::parse(line + "\n", "--issue-token = '" + spec + "'");
+  std::cout << token << "\n" << line << std::endl;
+  return 0;
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   CLI::App app{"cstr-hmi: the operator's web page and JSON API (docs/hmi.md); acts through the supervisor", "cstr-hmi"};
   cstr::tooling::ServiceOptions so;
@@ -26,28 +64,53 @@ int main(int argc, char** argv) {
   std::string loops = "R1";
   std::string web_root = (cstr::dds::dataDir() / "web").string();
   double request_timeout_s = 5.0;
-  int threads = 64;
   std::string historian_db;
+  std::string tls_cert;
+  std::string tls_key;
+  bool insecure_http = false;
+  std::string issue_token;
+  cstr::hmi::AdmissionLimits limits;
   app.add_option("--listen", listen, "ADDR:PORT to serve on (port 0: any free one, printed at start)")
       ->capture_default_str();
-  app.add_option("--users", users_file, "File of users, one per line: name role sha256-of-token (role viewer|operator)")
-      ->required();
+  app.add_option("--users", users_file,
+                 "File of users, one per line: name role sha256-of-token (role viewer|operator|engineer)");
+  app.add_option("--issue-token", issue_token,
+                 "NAME:ROLE: print a new random token and its --users line, and exit (docs/operations.md)");
+  app.add_option("--tls-cert", tls_cert, "PEM certificate (chain) of this server: serve HTTPS (TLS 1.2/1.3 only)");
+  app.add_option("--tls-key", tls_key, "PEM private key of --tls-cert");
+  app.add_flag("--insecure-http", insecure_http,
+               "Serve plain HTTP on a non-loopback --listen (tokens cross the network in clear text)");
   app.add_option("--loop", loops, "Loop id (or a comma-separated list of ids)")->capture_default_str();
   app.add_option("--web-root", web_root, "Directory of the page's files (share/cstr/web beside the executable's bin/)")
       ->capture_default_str();
   app.add_option("--request-timeout", request_timeout_s, "Seconds an operator action may take to show in the plant")
       ->check(CLI::Range(0.5, 60.0))
       ->capture_default_str();
-  app.add_option("--threads", threads, "HTTP worker threads (each live view holds one)")
-      ->check(CLI::Range(4, 1024))
+  app.add_option("--max-connections-per-address", limits.connections_per_address,
+                 "Open connections one client address may hold")
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
+  app.add_option("--max-streams-per-user", limits.streams_per_user, "Live views one user may hold open")
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
+  app.add_option("--max-streams", limits.streams_total, "Live views open in total")
+      ->check(CLI::Range(1, 4000))
       ->capture_default_str();
   app.add_option("--historian-db", historian_db,
                  "cstr-historian database FILE (opened read-only) for the review view, /api/v1/loops/{id}/history");
 
   return cstr::tooling::runMain(app, argc, argv, [&]() -> int {
+    if (!issue_token.empty()) return issueToken(issue_token);
+    if (users_file.empty()) throw cstr::ParameterError("--users is required (or --issue-token NAME:ROLE)");
     cstr::tooling::setupLogging("cstr-hmi", so.log_level);
     cstr::tooling::installShutdownHandlers();
     const auto address = cstr::hmi::parseListen(listen);
+    const auto tls = tlsFiles(tls_cert, tls_key);
+    if (!tls && !address.loopback() && !insecure_http)
+      throw cstr::ParameterError("--listen = " + listen +
+                                 " is not loopback, and plain HTTP there sends every token in clear text; allowed: "
+                                 "--tls-cert FILE --tls-key FILE (HTTPS), or --insecure-http to serve HTTP anyway");
+    raiseFileLimit(limits);
     cstr::hmi::ServiceConfig config;
     config.loops.clear();
     std::stringstream ss(loops);
@@ -71,14 +134,15 @@ int main(int argc, char** argv) {
 
     cstr::hmi::Policy policy;
     policy.allowed_hosts = address.hostNames();
-    const cstr::hmi::Api api(std::move(users), config.loops, policy);
+    const cstr::hmi::Api api(std::move(users), config.loops, policy, limits);
     cstr::dds::ParticipantOptions po{so.domain, "cstr-hmi", so.qos_file, so.security_dir};
     cstr::hmi::HmiService service(po, config);
     cstr::hmi::HttpOptions http;
     http.address = address.address;
     http.port = address.port;
     http.web_root = web_root;
-    http.threads = threads;
+    http.tls = tls;
+    http.limits = limits;
     http.history = history ? &*history : nullptr;
     cstr::hmi::HttpServer server(api, service, http);
     // On stdout, one line, so scripts (demo, tests) can find the port chosen for --listen ...:0.

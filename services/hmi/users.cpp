@@ -1,6 +1,7 @@
 #include "users.hpp"
 
 #include <openssl/evp.h>
+#include <openssl/rand.h>
 
 #include <cctype>
 #include <fstream>
@@ -20,6 +21,27 @@ std::string sha256Hex(const std::string& text) {
   for (unsigned int i = 0; i < length; ++i) {
     out += hex[digest[i] >> 4];
     out += hex[digest[i] & 0xf];
+  }
+  return out;
+}
+
+const char* roleName(Role role) {
+  switch (role) {
+    case Role::Viewer: return "viewer";
+    case Role::Operator: return "operator";
+    case Role::Engineer: return "engineer";
+  }
+  return "viewer";
+}
+
+std::string newToken() {
+  unsigned char bytes[24];
+  if (RAND_bytes(bytes, sizeof bytes) != 1) throw std::runtime_error("no random bytes (OpenSSL RAND_bytes)");
+  static const char* alphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_";
+  std::string out;
+  for (std::size_t i = 0; i < sizeof bytes; i += 3) {  // 3 bytes -> 4 characters, no padding
+    const unsigned v = (bytes[i] << 16U) | (bytes[i + 1] << 8U) | bytes[i + 2];
+    for (int k = 3; k >= 0; --k) out += alphabet[(v >> (6U * static_cast<unsigned>(k))) & 63U];
   }
   return out;
 }
@@ -60,8 +82,10 @@ UserTable UserTable::parse(const std::string& text, const std::string& source) {
       r = Role::Viewer;
     } else if (role == "operator") {
       r = Role::Operator;
+    } else if (role == "engineer") {
+      r = Role::Engineer;
     } else {
-      throw ParameterError(where + ": role = '" + role + "' is unknown; allowed: viewer, operator");
+      throw ParameterError(where + ": role = '" + role + "' is unknown; allowed: viewer, operator, engineer");
     }
     for (auto& c : digest) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
     if (!isDigest(digest))
@@ -86,7 +110,7 @@ UserTable UserTable::load(const std::string& path) {
 }
 
 std::optional<User> UserTable::authenticate(const std::string& token) const {
-  if (token.empty()) return std::nullopt;
+  if (token.size() < kMinTokenLength) return std::nullopt;
   const std::string digest = sha256Hex(token);
   std::optional<User> found;
   for (const auto& e : entries_) {

@@ -6,7 +6,15 @@
 
 namespace cstr::hmi {
 
-enum class Role { Viewer, Operator };
+// An operator runs the loop (swap, setpoint, disturbance, acknowledge); an engineer also tunes
+// it, as in a DCS, where tuning is an engineering action; a viewer only reads.
+enum class Role { Viewer, Operator, Engineer };
+
+/// "viewer", "operator", "engineer".
+const char* roleName(Role role);
+
+/// May change the loop (every POST but tune).
+inline bool mayOperate(Role role) { return role == Role::Operator || role == Role::Engineer; }
 
 struct User {
   std::string name;
@@ -15,6 +23,13 @@ struct User {
 
 /// Lower-case hex SHA-256 of `text` (OpenSSL).
 std::string sha256Hex(const std::string& text);
+
+/// The shortest token accepted: 22 base64url characters carry 132 bits, so a hash of a token
+/// (not a password) is enough, and a guessed one is out of reach.
+inline constexpr std::size_t kMinTokenLength = 22;
+
+/// A new token of 32 base64url characters (192 random bits from OpenSSL's RAND_bytes).
+std::string newToken();
 
 class UserTable {
  public:

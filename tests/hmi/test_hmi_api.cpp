@@ -1,8 +1,10 @@
-// The HTTP decisions of cstr-hmi (services/hmi/api.*, users.*, trend.*, history.*), without civetweb or DDS.
+// The HTTP decisions of cstr-hmi (services/hmi/api.*, admission.*, users.*, trend.*, history.*), without sockets or
+// DDS.
 #include <gtest/gtest.h>
 
 #include <unistd.h>
 
+#include <chrono>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
@@ -17,9 +19,14 @@
 namespace cstr::hmi {
 namespace {
 
+// Tokens of at least kMinTokenLength characters, as newToken() makes them.
+const std::string kOp = "op-token-0123456789abcdef";
+const std::string kView = "view-token-0123456789abcdef";
+const std::string kEng = "eng-token-0123456789abcdef";
+
 UserTable users() {
-  return UserTable::parse("# name role sha256\n\nalice operator " + sha256Hex("op-token") + "\nbob viewer " +
-                              sha256Hex("view-token") + "\n",
+  return UserTable::parse("# name role sha256\n\nalice operator " + sha256Hex(kOp) + "\nbob viewer " + sha256Hex(kView) +
+                              "\ncarol engineer " + sha256Hex(kEng) + "\n",
                           "users.txt");
 }
 
@@ -29,7 +36,7 @@ Api api() {
   return Api(users(), {"R1", "R2"}, p);
 }
 
-HttpRequest get(const std::string& path, const std::string& token = "op-token") {
+HttpRequest get(const std::string& path, const std::string& token = kOp) {
   HttpRequest r;
   r.method = "GET";
   r.path = path;
@@ -38,7 +45,7 @@ HttpRequest get(const std::string& path, const std::string& token = "op-token") 
   return r;
 }
 
-HttpRequest post(const std::string& path, std::size_t length = 20, const std::string& token = "op-token") {
+HttpRequest post(const std::string& path, std::size_t length = 20, const std::string& token = kOp) {
   HttpRequest r = get(path, token);
   r.method = "POST";
   r.content_type = "application/json";
@@ -60,14 +67,27 @@ TEST(HmiSha256, KnownVector) {
 
 TEST(HmiUsers, AuthenticatesByTokenDigest) {
   const auto t = users();
-  EXPECT_EQ(t.size(), 2U);
-  ASSERT_TRUE(t.authenticate("op-token"));
-  EXPECT_EQ(t.authenticate("op-token")->name, "alice");
-  EXPECT_EQ(t.authenticate("op-token")->role, Role::Operator);
-  EXPECT_EQ(t.authenticate("view-token")->role, Role::Viewer);
-  EXPECT_FALSE(t.authenticate("op-token "));
+  EXPECT_EQ(t.size(), 3U);
+  ASSERT_TRUE(t.authenticate(kOp));
+  EXPECT_EQ(t.authenticate(kOp)->name, "alice");
+  EXPECT_EQ(t.authenticate(kOp)->role, Role::Operator);
+  EXPECT_EQ(t.authenticate(kView)->role, Role::Viewer);
+  EXPECT_EQ(t.authenticate(kEng)->role, Role::Engineer);
+  EXPECT_FALSE(t.authenticate(kOp + " "));
   EXPECT_FALSE(t.authenticate(""));
-  EXPECT_FALSE(t.authenticate(sha256Hex("op-token")));  // the digest is not the token
+  EXPECT_FALSE(t.authenticate(sha256Hex(kOp)));  // the digest is not the token
+  // A short token is refused even when listed: its digest could be found by trying.
+  const auto weak = UserTable::parse("dave operator " + sha256Hex("abc") + "\n", "u.txt");
+  EXPECT_FALSE(weak.authenticate("abc"));
+}
+
+TEST(HmiUsers, NewTokensAreLongAndDistinct) {
+  const auto a = newToken();
+  const auto b = newToken();
+  EXPECT_EQ(a.size(), 32U);  // 192 bits
+  EXPECT_GE(a.size(), kMinTokenLength);
+  EXPECT_NE(a, b);
+  EXPECT_EQ(a.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_"), std::string::npos);
 }
 
 TEST(HmiUsers, BadLinesNameLineFieldAndRange) {
@@ -80,7 +100,7 @@ TEST(HmiUsers, BadLinesNameLineFieldAndRange) {
     }
     return std::string("accepted");
   };
-  EXPECT_EQ(refused("carol admin " + d), "u.txt line 1: role = 'admin' is unknown; allowed: viewer, operator");
+  EXPECT_EQ(refused("carol admin " + d), "u.txt line 1: role = 'admin' is unknown; allowed: viewer, operator, engineer");
   EXPECT_NE(
       refused("\ncarol viewer 1234").find("u.txt line 2: sha256 = '1234' is not a SHA-256 digest; allowed: 64 hex"),
       std::string::npos);
@@ -119,7 +139,7 @@ TEST(HmiApi, TokenIsRequiredOnTheApi) {
   auto basic = get("/api/v1/loops", "");
   basic.authorization = "Basic YWxpY2U6eA==";
   EXPECT_EQ(status(a.admit(basic)), 401);
-  EXPECT_EQ(status(a.admit(get("/api/v1/loops", "view-token"))), 200);
+  EXPECT_EQ(status(a.admit(get("/api/v1/loops", kView))), 200);
   // An unknown loop is only named to a user.
   EXPECT_EQ(status(a.admit(get("/api/v1/loops/R9", ""))), 401);
   const auto unknown = a.admit(get("/api/v1/loops/R9"));
@@ -149,9 +169,101 @@ TEST(HmiApi, RoutesOfALoop) {
 }
 
 TEST(HmiApi, ViewerMayNotPost) {
-  const auto d = api().admit(post("/api/v1/loops/R1/swap", 20, "view-token"));
+  const auto d = api().admit(post("/api/v1/loops/R1/swap", 20, kView));
   EXPECT_EQ(status(d), 403);
   EXPECT_EQ(error(d), "user 'bob' is a viewer; only an operator may change the loop");
+}
+
+TEST(HmiApi, OnlyAnEngineerMayTune) {
+  const auto a = api();
+  const auto op = a.admit(post("/api/v1/loops/R1/tune"));
+  EXPECT_EQ(status(op), 403);
+  EXPECT_EQ(error(op), "user 'alice' is an operator; only an engineer may tune the loop");
+  EXPECT_EQ(error(a.admit(post("/api/v1/loops/R1/tune", 20, kView))),
+            "user 'bob' is a viewer; only an engineer may tune the loop");
+  const auto eng = a.admit(post("/api/v1/loops/R1/tune", 20, kEng));
+  ASSERT_EQ(status(eng), 200);
+  EXPECT_EQ(std::get<Admitted>(eng).route.kind, RouteKind::Tune);
+  EXPECT_EQ(std::get<Admitted>(eng).user->role, Role::Engineer);
+  // An engineer also operates.
+  EXPECT_EQ(status(a.admit(post("/api/v1/loops/R1/swap", 20, kEng))), 200);
+  EXPECT_EQ(status(a.admit(get("/api/v1/loops/R1/tune", kEng))), 405);
+}
+
+TEST(HmiApi, FailedLoginsFromOneAddressAreThrottled) {
+  const auto a = api();
+  const auto t0 = std::chrono::steady_clock::time_point{} + std::chrono::hours(1);
+  auto attempt = [&](const std::string& token, const std::string& peer, std::chrono::seconds at) {
+    auto r = get("/api/v1/loops", token);
+    r.peer = peer;
+    r.received = t0 + at;
+    return a.admit(r);
+  };
+  for (int i = 0; i < 4; ++i) {
+    const auto d = attempt("wrong-token-0123456789abcdef", "10.0.0.9", std::chrono::seconds(i));
+    EXPECT_EQ(status(d), 401);
+    EXPECT_TRUE(std::get<Answer>(d).security_event.empty());
+  }
+  // The fifth failure in a minute blocks the address, and says so once.
+  const auto fifth = attempt("wrong-token-0123456789abcdef", "10.0.0.9", std::chrono::seconds(4));
+  EXPECT_EQ(status(fifth), 401);
+  EXPECT_NE(std::get<Answer>(fifth).security_event.find("failed logins from 10.0.0.9 reached 5"), std::string::npos);
+  // Then even the right token gets 429, and learns nothing; another address is not affected.
+  const auto blocked = attempt(kOp, "10.0.0.9", std::chrono::seconds(10));
+  EXPECT_EQ(status(blocked), 429);
+  EXPECT_EQ(std::get<Answer>(blocked).retry_after_s, 50);
+  EXPECT_EQ(error(blocked), "too many failed logins from 10.0.0.9; allowed: 5 per minute; try again in 50 s");
+  EXPECT_EQ(status(attempt(kOp, "10.0.0.10", std::chrono::seconds(10))), 200);
+  // A request without a token is a page that has not asked yet, not a try.
+  for (int i = 0; i < 10; ++i) EXPECT_EQ(status(attempt("", "10.0.0.11", std::chrono::seconds(i))), 401);
+  EXPECT_EQ(status(attempt(kOp, "10.0.0.11", std::chrono::seconds(11))), 200);
+  // When the oldest failure leaves the window, the address may try again.
+  EXPECT_EQ(status(attempt(kOp, "10.0.0.9", std::chrono::seconds(60))), 200);
+}
+
+TEST(HmiAdmission, ConnectionsPerAddressAndInTotal) {
+  AdmissionLimits l;
+  l.connections_per_address = 2;
+  l.connections_total = 3;
+  ConnectionBudget b(l);
+  EXPECT_TRUE(b.openConnection("a"));
+  EXPECT_TRUE(b.openConnection("a"));
+  EXPECT_FALSE(b.openConnection("a"));
+  EXPECT_TRUE(b.openConnection("b"));
+  EXPECT_FALSE(b.openConnection("c"));  // the total
+  EXPECT_EQ(b.connections(), 3U);
+  b.closeConnection("a");
+  EXPECT_TRUE(b.openConnection("c"));
+  b.closeConnection("nobody");  // not held: nothing changes
+  EXPECT_EQ(b.connections(), 3U);
+}
+
+TEST(HmiAdmission, LiveStreamsPerUserAndInTotal) {
+  AdmissionLimits l;
+  l.streams_per_user = 2;
+  l.streams_total = 3;
+  ConnectionBudget b(l);
+  EXPECT_FALSE(b.openStream("bob"));
+  EXPECT_FALSE(b.openStream("bob"));
+  const auto third = b.openStream("bob");
+  ASSERT_TRUE(third);
+  EXPECT_EQ(third->status, 429);
+  EXPECT_EQ(third->message, "user 'bob' has 2 live views open; allowed: at most 2 per user (close one)");
+  EXPECT_FALSE(b.openStream("alice"));
+  const auto full = b.openStream("carol");
+  ASSERT_TRUE(full);
+  EXPECT_EQ(full->status, 503);
+  b.closeStream("bob");
+  EXPECT_FALSE(b.openStream("carol"));
+  EXPECT_EQ(b.streams(), 3U);
+}
+
+TEST(HmiApi, ListenLoopback) {
+  EXPECT_TRUE(parseListen("127.0.0.1:8080").loopback());
+  EXPECT_TRUE(parseListen("127.0.0.5:0").loopback());
+  EXPECT_TRUE(parseListen("[::1]:8080").loopback());
+  EXPECT_FALSE(parseListen("0.0.0.0:8443").loopback());
+  EXPECT_FALSE(parseListen("192.168.1.4:8443").loopback());
 }
 
 TEST(HmiApi, CrossOriginAndForeignHostAreRefused) {
@@ -217,6 +329,38 @@ TEST(HmiApi, ActionBodiesBecomeSupervisorRequests) {
   s = std::get<SupervisorRequest>(Api::parseAction(route(RouteKind::Ack), ""));
   ASSERT_EQ(s.args._d(), cstr::msg::REQUEST_ACK);
   EXPECT_EQ(s.args.ack().alarm(), "3");
+}
+
+TEST(HmiApi, TuneBodiesAreCstrctlsTuneRequest) {
+  auto s = std::get<SupervisorRequest>(Api::parseAction(
+      route(RouteKind::Tune), R"({"controller": "hybrid", "parameters": {"phi": 0.5, "switching": "sat"}})"));
+  ASSERT_EQ(s.args._d(), cstr::msg::REQUEST_TUNE);
+  EXPECT_EQ(s.args.tune().controller(), "hybrid");
+  ASSERT_EQ(s.args.tune().parameters().size(), 2U);
+  EXPECT_EQ(s.args.tune().parameters()[0].name(), "phi");
+  EXPECT_DOUBLE_EQ(s.args.tune().parameters()[0].value(), 0.5);
+  EXPECT_EQ(s.args.tune().parameters()[1].text(), "sat");
+  EXPECT_FALSE(s.args.tune().force());
+  EXPECT_EQ(s.summary, "tune hybrid phi=0.5 switching=sat");
+  s = std::get<SupervisorRequest>(
+      Api::parseAction(route(RouteKind::Tune), R"({"controller": "pid", "parameters": {"kc": 2}, "force": true})"));
+  EXPECT_TRUE(s.args.tune().force());
+  EXPECT_EQ(s.summary, "tune pid kc=2 (forced)");
+
+  EXPECT_EQ(actionError(RouteKind::Tune, R"({"parameters": {"kc": 2}})"),
+            "field 'controller' is missing; allowed: a controller id");
+  EXPECT_EQ(actionError(RouteKind::Tune, R"({"controller": "pid"})"),
+            "field 'parameters' is missing; allowed: an object of 1..63 name: number or word");
+  EXPECT_EQ(actionError(RouteKind::Tune, R"({"controller": "pid", "parameters": {}})"),
+            "field 'parameters' is invalid; allowed: an object of 1..63 name: number or word");
+  EXPECT_EQ(actionError(RouteKind::Tune, R"({"controller": "pid", "parameters": {"kc": true}})"),
+            "parameter 'kc' = true is invalid; allowed: a finite number, or a word of letters, digits, '-', '_'");
+  EXPECT_EQ(actionError(RouteKind::Tune, R"({"controller": "pid", "parameters": {"k c": 1}})"),
+            "parameter 'k c' is invalid; allowed: 1..32 letters, digits, '-', '_'");
+  EXPECT_EQ(actionError(RouteKind::Tune, R"({"controller": "pid", "parameters": {"kc": 1}, "force": 1})"),
+            "field 'force' = 1 is invalid; allowed: true or false");
+  EXPECT_EQ(actionError(RouteKind::Tune, R"({"controller": "pid", "parameters": {"kc": 1}, "forse": true})"),
+            "field 'forse' is unknown; allowed: controller, parameters, force");
 }
 
 TEST(HmiApi, BadBodiesNameTheFieldAndTheRange) {
