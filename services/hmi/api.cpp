@@ -106,7 +106,8 @@ std::variant<SupervisorRequest, Answer> parseTune(const json& body) {
   std::string summary;
   for (const auto& [name, value] : ps->items()) {
     if (!cstr::validIdentifier(name))
-      return errorAnswer(400, "parameter '" + printable(name) + "' is invalid; allowed: 1..32 letters, digits, '-', '_'");
+      return errorAnswer(400,
+                         "parameter '" + printable(name) + "' is invalid; allowed: 1..32 letters, digits, '-', '_'");
     if (value.is_number() && !value.is_boolean() && std::isfinite(value.get<double>())) {
       parameters.push_back(requests::parameter(name, value.get<double>()));
       summary += " " + name + "=" + shortNumber(value.get<double>());
@@ -237,8 +238,8 @@ std::optional<Answer> Api::checkOrigin(const HttpRequest& r) const {
 std::variant<User, Answer> Api::authenticate(const HttpRequest& r) const {
   // A blocked address is answered before its token is looked at: it learns nothing by trying.
   if (const auto wait = throttle_->blocked(r.peer, r.received)) {
-    auto a = errorAnswer(429, "too many failed logins from " + printable(r.peer) + "; allowed: " +
-                                  std::to_string(throttle_->limit()) + " per minute; try again in " +
+    auto a = errorAnswer(429, "too many failed logins from " + printable(r.peer) +
+                                  "; allowed: " + std::to_string(throttle_->limit()) + " per minute; try again in " +
                                   std::to_string(wait->count()) + " s");
     a.retry_after_s = static_cast<int>(wait->count());
     return a;
@@ -274,10 +275,9 @@ std::variant<Route, Answer> Api::route(const std::vector<std::string>& parts) co
   }
   route.loop = loop;
   static const std::map<std::string, RouteKind> kUnderLoop{
-      {"trend", RouteKind::Trend},           {"history", RouteKind::History}, {"alarms", RouteKind::Alarms},
-      {"events", RouteKind::Events},         {"live", RouteKind::Live},       {"swap", RouteKind::Swap},
-      {"setpoint", RouteKind::Setpoint},     {"tune", RouteKind::Tune},
-      {"disturbance", RouteKind::Disturbance}};
+      {"trend", RouteKind::Trend},       {"history", RouteKind::History}, {"alarms", RouteKind::Alarms},
+      {"events", RouteKind::Events},     {"live", RouteKind::Live},       {"swap", RouteKind::Swap},
+      {"setpoint", RouteKind::Setpoint}, {"tune", RouteKind::Tune},       {"disturbance", RouteKind::Disturbance}};
   const std::size_t n = parts.size();
   if (n == 4) {
     route.kind = RouteKind::Status;

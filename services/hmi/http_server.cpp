@@ -2,6 +2,7 @@
 
 #include <openssl/err.h>
 #include <openssl/ssl.h>
+#include <openssl/x509.h>
 #include <spdlog/spdlog.h>
 
 #include <atomic>
@@ -66,8 +67,8 @@ constexpr const char* kSecurityHeaders =
     "Content-Security-Policy: default-src 'self'; style-src 'self' 'unsafe-inline'; frame-ancestors 'none'\r\n";
 
 std::string responseHead(const Answer& a, bool tls, bool keep_alive) {
-  std::string h = "HTTP/1.1 " + std::to_string(a.status) + " " + reason(a.status) + "\r\nContent-Type: " +
-                  a.content_type + "\r\nContent-Length: " + std::to_string(a.body.size()) +
+  std::string h = "HTTP/1.1 " + std::to_string(a.status) + " " + reason(a.status) +
+                  "\r\nContent-Type: " + a.content_type + "\r\nContent-Length: " + std::to_string(a.body.size()) +
                   "\r\nCache-Control: no-store\r\n" + kSecurityHeaders;
   if (tls) h += "Strict-Transport-Security: max-age=31536000\r\n";
   if (a.www_authenticate) h += "WWW-Authenticate: Bearer realm=\"cstr-hmi\"\r\n";
@@ -139,8 +140,12 @@ ssl::context makeTlsContext(const TlsFiles& files) {
   ERR_clear_error();
   if (SSL_CTX_use_certificate_chain_file(h, files.cert_file.c_str()) != 1)
     throw ParameterError("--tls-cert = '" + files.cert_file + "' is not a readable PEM certificate: " + opensslError());
-  if (SSL_CTX_use_PrivateKey_file(h, files.key_file.c_str(), SSL_FILETYPE_PEM) != 1)
+  if (SSL_CTX_use_PrivateKey_file(h, files.key_file.c_str(), SSL_FILETYPE_PEM) != 1) {
+    if (ERR_GET_REASON(ERR_peek_error()) == X509_R_KEY_VALUES_MISMATCH)
+      throw ParameterError("--tls-key = '" + files.key_file + "' is not the key of --tls-cert = '" + files.cert_file +
+                           "'");
     throw ParameterError("--tls-key = '" + files.key_file + "' is not a readable PEM private key: " + opensslError());
+  }
   if (SSL_CTX_check_private_key(h) != 1)
     throw ParameterError("--tls-key = '" + files.key_file + "' is not the key of --tls-cert = '" + files.cert_file +
                          "'");
@@ -229,10 +234,9 @@ class Session : public std::enable_shared_from_this<Session<Stream>> {
     // that sends a header line every few seconds loses its connection, not an operator's turn.
     lowest().expires_after(first_ ? server_.options.timeouts.header : server_.options.timeouts.idle);
     first_ = false;
-    http::async_read_header(stream_, buffer_, *parser_,
-                            [self = this->shared_from_this()](beast::error_code ec, std::size_t) {
-                              self->onHeader(ec);
-                            });
+    http::async_read_header(
+        stream_, buffer_, *parser_,
+        [self = this->shared_from_this()](beast::error_code ec, std::size_t) { self->onHeader(ec); });
   }
 
   void onHeader(beast::error_code ec) {
@@ -257,7 +261,8 @@ class Session : public std::enable_shared_from_this<Session<Stream>> {
     lowest().expires_after(server_.options.timeouts.body);
     http::async_read(stream_, buffer_, *parser_, [self = this->shared_from_this()](beast::error_code e, std::size_t) {
       if (e) {
-        if (e == beast::error::timeout || e == net::error::eof || e == http::error::partial_message) return self->close();
+        if (e == beast::error::timeout || e == net::error::eof || e == http::error::partial_message)
+          return self->close();
         return self->respond(errorAnswer(400, "the body could not be read: " + e.message()), false, false);
       }
       self->runBlocking(false, true, std::move(self->parser_->get().body()));

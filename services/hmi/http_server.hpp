@@ -40,7 +40,7 @@ struct HttpOptions {
   std::optional<TlsFiles> tls;       // none: plain HTTP
   AdmissionLimits limits;
   HttpTimeouts timeouts;
-  int io_threads = 2;       // serve every connection and stream
+  int io_threads = 2;        // serve every connection and stream
   int blocking_threads = 4;  // supervisor requests and historian reads, which wait
 };
 

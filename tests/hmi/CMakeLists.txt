@@ -12,4 +12,7 @@ add_test(NAME hmi.history COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/h
 # of docs/hmi.md (docs/figures/hmi.png) is a copy of test-out/hmi/hmi.png from this run. Skipped (77) without chromium or puppeteer-core.
 add_test(NAME hmi.browser COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/browser_test.py ${CMAKE_BINARY_DIR}/bin
                                   ${CMAKE_BINARY_DIR}/test-out/hmi/hmi.png)
-set_tests_properties(hmi.api hmi.history hmi.browser PROPERTIES LABELS "hmi;integration" TIMEOUT 300 SKIP_RETURN_CODE 77)
+# HTTPS with the deployment CA's server certificate (make_certs.sh), the slowloris and stream caps,
+# the failed-login throttle (tls_test.py).
+add_test(NAME hmi.tls COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tls_test.py ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(hmi.api hmi.history hmi.browser hmi.tls PROPERTIES LABELS "hmi;integration" TIMEOUT 300 SKIP_RETURN_CODE 77)

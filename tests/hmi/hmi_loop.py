@@ -1,6 +1,7 @@
 """A loop for the cstr-hmi tests: plant, pid and hybrid controllers, supervisor and cstr-hmi on a
-private DDS domain, with an operator (alice) and a viewer (bob). Every process is killed by its
-pid and reaped on exit, also when a test fails."""
+private DDS domain, with an operator (alice), a viewer (bob) and an engineer (carol); over HTTPS
+when given a CA to trust (tls_ca) and cstr-hmi's --tls-cert/--tls-key in hmi_args. Every process
+is killed by its pid and reaped on exit, also when a test fails."""
 import hashlib
 import http.client
 import json
@@ -9,6 +10,7 @@ import re
 import secrets
 import shutil
 import signal
+import ssl
 import subprocess
 import tempfile
 import time
@@ -27,18 +29,22 @@ def check(name, ok, detail=""):
 
 
 class Loop:
-    def __init__(self, bin_dir, domain=None, plant_args=()):
+    def __init__(self, bin_dir, domain=None, plant_args=(), hmi_args=(), tls_ca=None):
         self.bin = Path(bin_dir)
         self.domain = str(domain if domain is not None else 20 + (os.getpid() * 7) % 200)
         self.tmp = Path(tempfile.mkdtemp(prefix="cstr-hmi-test-"))
         self.procs = []
         self.operator_token = secrets.token_urlsafe(24)
         self.viewer_token = secrets.token_urlsafe(24)
+        self.engineer_token = secrets.token_urlsafe(24)
         self.users = self.tmp / "users"
         self.users.write_text(
             f"alice operator {hashlib.sha256(self.operator_token.encode()).hexdigest()}\n"
-            f"bob viewer {hashlib.sha256(self.viewer_token.encode()).hexdigest()}\n")
+            f"bob viewer {hashlib.sha256(self.viewer_token.encode()).hexdigest()}\n"
+            f"carol engineer {hashlib.sha256(self.engineer_token.encode()).hexdigest()}\n")
         self.plant_args = list(plant_args)
+        self.hmi_args = list(hmi_args)
+        self.tls = ssl.create_default_context(cafile=str(tls_ca)) if tls_ca else None
         self.port = None
         self.hmi = None
 
@@ -57,7 +63,7 @@ class Loop:
         self._start("cstr-controller", "--id", "hybrid", "--algorithm", "hybrid", "--priority", "5",
                     "--set", "switching=sat", "--set", "phi=0.5", "--log-level", "warn")
         self._start("cstr-supervisor", "--initial-controller", "pid", "--log-level", "warn")
-        self.hmi, self.port = self.start_hmi()
+        self.hmi, self.port = self.start_hmi(*self.hmi_args)
         # Ready when the supervisor's status shows the pid applied by the plant.
         deadline = time.monotonic() + 45
         while time.monotonic() < deadline:
@@ -74,7 +80,7 @@ class Loop:
         log = self.tmp / f"cstr-hmi-{len(self.procs) - 1}.log"
         deadline = time.monotonic() + 30
         while time.monotonic() < deadline:
-            m = re.search(r"serving http://127\.0\.0\.1:(\d+)/", log.read_text())
+            m = re.search(r"serving https?://127\.0\.0\.1:(\d+)/", log.read_text())
             if m:
                 return p, int(m.group(1))
             if p.poll() is not None:
@@ -101,17 +107,28 @@ class Loop:
 
     @property
     def url(self):
-        return f"http://127.0.0.1:{self.port}/"
+        return f"{'https' if self.tls else 'http'}://127.0.0.1:{self.port}/"
 
-    def request(self, method, path, body=None, token="operator", headers=None, raw_body=None, timeout=20, port=None):
+    def connection(self, port=None, timeout=20, source=None):
+        """An HTTP(S) connection to cstr-hmi, from the loopback address `source` if given."""
+        src = (source, 0) if source else None
+        if self.tls:
+            return http.client.HTTPSConnection("127.0.0.1", port or self.port, timeout=timeout, context=self.tls,
+                                               source_address=src)
+        return http.client.HTTPConnection("127.0.0.1", port or self.port, timeout=timeout, source_address=src)
+
+    def request(self, method, path, body=None, token="operator", headers=None, raw_body=None, timeout=20, port=None,
+                source=None):
         """One request (to the loop's cstr-hmi, or the one on `port`); returns (status, parsed JSON or text)."""
         port = port or self.port
-        c = http.client.HTTPConnection("127.0.0.1", port, timeout=timeout)
+        c = self.connection(port, timeout, source)
         h = {"Host": f"127.0.0.1:{port}"}
         if token == "operator":
             h["Authorization"] = "Bearer " + self.operator_token
         elif token == "viewer":
             h["Authorization"] = "Bearer " + self.viewer_token
+        elif token == "engineer":
+            h["Authorization"] = "Bearer " + self.engineer_token
         elif token:
             h["Authorization"] = "Bearer " + token
         data = raw_body

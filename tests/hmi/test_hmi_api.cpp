@@ -25,8 +25,8 @@ const std::string kView = "view-token-0123456789abcdef";
 const std::string kEng = "eng-token-0123456789abcdef";
 
 UserTable users() {
-  return UserTable::parse("# name role sha256\n\nalice operator " + sha256Hex(kOp) + "\nbob viewer " + sha256Hex(kView) +
-                              "\ncarol engineer " + sha256Hex(kEng) + "\n",
+  return UserTable::parse("# name role sha256\n\nalice operator " + sha256Hex(kOp) + "\nbob viewer " +
+                              sha256Hex(kView) + "\ncarol engineer " + sha256Hex(kEng) + "\n",
                           "users.txt");
 }
 
@@ -100,7 +100,8 @@ TEST(HmiUsers, BadLinesNameLineFieldAndRange) {
     }
     return std::string("accepted");
   };
-  EXPECT_EQ(refused("carol admin " + d), "u.txt line 1: role = 'admin' is unknown; allowed: viewer, operator, engineer");
+  EXPECT_EQ(refused("carol admin " + d),
+            "u.txt line 1: role = 'admin' is unknown; allowed: viewer, operator, engineer");
   EXPECT_NE(
       refused("\ncarol viewer 1234").find("u.txt line 2: sha256 = '1234' is not a SHA-256 digest; allowed: 64 hex"),
       std::string::npos);
