@@ -173,10 +173,21 @@ Answer errorAnswer(int status, const std::string& message) {
 }
 
 Api::Api(UserTable users, std::vector<std::string> loops, Policy policy, AdmissionLimits limits)
-    : users_(std::move(users)),
+    : users_(std::make_shared<const UserTable>(std::move(users))),
       loops_(std::move(loops)),
       policy_(std::move(policy)),
       throttle_(std::make_unique<LoginThrottle>(limits)) {}
+
+std::shared_ptr<const UserTable> Api::users() const {
+  const std::lock_guard<std::mutex> lock(users_mutex_);
+  return users_;
+}
+
+void Api::replaceUsers(UserTable users) const {
+  auto table = std::make_shared<const UserTable>(std::move(users));
+  const std::lock_guard<std::mutex> lock(users_mutex_);
+  users_ = std::move(table);
+}
 
 std::variant<Admitted, Answer> Api::admit(const HttpRequest& r) const {
   // The path, decoded by the adapter: no dot segments, empty segments, backslashes or control
@@ -249,7 +260,7 @@ std::variant<User, Answer> Api::authenticate(const HttpRequest& r) const {
   if (auth.empty()) return errorAnswer(401, "no Authorization header; allowed: Authorization: Bearer TOKEN");
   if (lower(auth.substr(0, 7)) != "bearer ") {
     refused = errorAnswer(401, "Authorization scheme is not Bearer; allowed: Authorization: Bearer TOKEN");
-  } else if (auto user = users_.authenticate(auth.substr(7))) {
+  } else if (auto user = users()->authenticate(auth.substr(7))) {
     return *user;
   } else {
     refused = errorAnswer(401, "the token is not one of the --users file's");

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cstdint>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <variant>
 #include <string>
@@ -135,13 +136,19 @@ class Api {
   [[nodiscard]] const std::vector<std::string>& loops() const noexcept { return loops_; }
   [[nodiscard]] std::size_t maxBody() const noexcept { return policy_.max_body; }
 
+  /// A new --users table (an operator added or revoked): requests admitted from now on use it.
+  void replaceUsers(UserTable users) const;
+
  private:
   [[nodiscard]] std::optional<Answer> checkOrigin(const HttpRequest& r) const;
   [[nodiscard]] std::variant<User, Answer> authenticate(const HttpRequest& r) const;
   [[nodiscard]] std::variant<Route, Answer> route(const std::vector<std::string>& parts) const;
   [[nodiscard]] std::optional<Answer> checkPost(const HttpRequest& r, const Route& route, const User& user) const;
 
-  UserTable users_;
+  std::shared_ptr<const UserTable> users() const;
+
+  mutable std::mutex users_mutex_;
+  mutable std::shared_ptr<const UserTable> users_;
   std::vector<std::string> loops_;
   Policy policy_;
   std::unique_ptr<LoginThrottle> throttle_;  // state, behind a const API: thread-safe itself

@@ -4,6 +4,8 @@
 #include <sys/resource.h>
 #include <sys/stat.h>
 
+#include <spdlog/spdlog.h>
+
 #include <iostream>
 #include <optional>
 #include <sstream>
@@ -20,6 +22,13 @@
 #include "users.hpp"
 
 namespace {
+
+/// The file's modification time (ns), 0 when it cannot be read.
+int64_t modified(const std::string& path) {
+  struct stat st {};
+  if (stat(path.c_str(), &st) != 0) return 0;
+  return static_cast<int64_t>(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec;
+}
 
 /// --tls-cert and --tls-key come together or not at all.
 std::optional<cstr::hmi::TlsFiles> tlsFiles(const std::string& cert, const std::string& key) {
@@ -147,7 +156,22 @@ int main(int argc, char** argv) {
     cstr::hmi::HttpServer server(api, service, http);
     // On stdout, one line, so scripts (demo, tests) can find the port chosen for --listen ...:0.
     std::cout << "cstr-hmi: serving " << server.url() << " for loop(s) " << loops << std::endl;
-    while (!cstr::tooling::stopRequested()) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    // The users file is read again when it changes: adding or revoking an operator needs no
+    // restart. A file that no longer parses keeps the last good table, and says why.
+    auto users_changed = modified(users_file);
+    for (int tick = 0; !cstr::tooling::stopRequested(); ++tick) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      if (tick % 10 != 0 || modified(users_file) == users_changed) continue;
+      users_changed = modified(users_file);
+      try {
+        auto table = cstr::hmi::UserTable::load(users_file);
+        const auto n = table.size();
+        api.replaceUsers(std::move(table));
+        spdlog::info("--users = '{}' read again: {} user(s)", users_file, n);
+      } catch (const std::exception& e) {
+        spdlog::error("--users = '{}' changed but is refused, the previous users stay: {}", users_file, e.what());
+      }
+    }
     return 0;
   });
 }
