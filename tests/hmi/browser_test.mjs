@@ -3,10 +3,17 @@
 // an unreachable setpoint shows the supervisor's refusal, a viewer's Swap is refused and changes
 // nothing, and the operator's action is in the page's event log with the user's name. The review
 // panel of a cstr-hmi started with --historian-db draws the recorded samples.
+// At 1280x800 (a common operator screen): every Swap button lies inside the viewport and its card,
+// the page has no horizontal scroll, and no two event labels on the trend overlap (DOM geometry).
+// The engineer's tune form: hidden for an operator and a viewer; shown, and its answers (409, 400,
+// 200, a force confirmed or not) shown verbatim, with /loops and /tune answered by the test
+// (request interception, the contract of docs/hmi.md); against the real server only when
+// ENGINEER_TOKEN is set and /api/v1/loops says that user is an engineer.
 import { execFileSync } from 'node:child_process';
 import puppeteer from 'puppeteer-core';
 
-const { HMI_URL, REVIEW_URL, OPERATOR_TOKEN, VIEWER_TOKEN, CSTRCTL, DOMAIN, CHROMIUM, SCREENSHOT } = process.env;
+const { HMI_URL, REVIEW_URL, OPERATOR_TOKEN, VIEWER_TOKEN, ENGINEER_TOKEN, CSTRCTL, DOMAIN, CHROMIUM, SCREENSHOT } = process.env;
+const VIEWPORT = { width: 1280, height: 800 };
 const failures = [];
 function check(name, ok, detail = '') {
   console.log((ok ? 'ok    ' : 'FAIL  ') + name + (ok ? '' : '\n      ' + String(detail).slice(0, 1500)));
@@ -22,14 +29,57 @@ function status() {
 async function signIn(page, token, errors, url = HMI_URL) {
   page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
   page.on('pageerror', (e) => errors.push(String(e)));
-  await page.setViewport({ width: 1600, height: 1000 });
+  await page.setViewport(VIEWPORT);
   await page.goto(url, { waitUntil: 'load' });
   await page.waitForSelector('#login[open]', { timeout: 10000 });
   await page.type('#token', token);
   await page.click('#login-form button[type=submit]');
   // Signed in when the controllers' table shows both controllers.
-  await page.waitForFunction(() => document.querySelectorAll('#controllers tbody tr').length >= 2, { timeout: 20000 });
+  await page.waitForFunction(() => document.querySelectorAll('#controllers tbody tr.controller').length >= 2, { timeout: 20000 });
 }
+
+// The page's geometry as the browser laid it out: each Swap button's box against the viewport and
+// its card (section), the page's scroll width, and the boxes of the trend's visible mark labels.
+const geometry = (page) => page.evaluate(() => {
+  window.scrollTo(0, 0);  // the top of the page, as an operator first sees it
+  const box = (r) => ({ left: r.left, right: r.right, top: r.top, bottom: r.bottom });
+  const inside = (a, b) => a.left >= b.left - 0.5 && a.right <= b.right + 0.5 && a.top >= b.top - 0.5 && a.bottom <= b.bottom + 0.5;
+  const view = { left: 0, top: 0, right: document.documentElement.clientWidth, bottom: window.innerHeight };
+  const swaps = [...document.querySelectorAll('button.swap')].map((b) => {
+    const r = box(b.getBoundingClientRect()), card = box(b.closest('section').getBoundingClientRect());
+    return { controller: b.dataset.controller, box: r, card, inView: inside(r, view), inCard: inside(r, card) };
+  });
+  const over = box(document.querySelector('#trend-cb .u-over').getBoundingClientRect());
+  const labels = [...document.querySelectorAll('#trend-cb .mark-label')]
+    .filter((e) => !e.hidden && e.getClientRects().length > 0)
+    .map((e) => ({ text: e.textContent, title: e.title, box: box(e.getBoundingClientRect()) }));
+  const overlaps = [];
+  for (let i = 0; i < labels.length; i++) {
+    for (let j = i + 1; j < labels.length; j++) {
+      const a = labels[i].box, b = labels[j].box;
+      if (a.left < b.right && b.left < a.right && a.top < b.bottom && b.top < a.bottom) overlaps.push([labels[i].text, labels[j].text]);
+    }
+  }
+  return { view, swaps, labels, overlaps, marks: window.hmi.markLines.length,
+    labelsInPlot: labels.every((l) => l.box.left >= over.left - 0.5 && l.box.right <= over.right + 0.5),
+    scrollWidth: document.documentElement.scrollWidth };
+});
+
+function checkGeometry(g, when) {
+  check(`${when}: every Swap button lies inside the 1280x800 viewport and inside its card`,
+    g.swaps.length >= 1 && g.swaps.every((b) => b.inView && b.inCard), JSON.stringify({ view: g.view, swaps: g.swaps }));
+  check(`${when}: the page has no horizontal scroll at 1280 px`, g.scrollWidth <= g.view.right, `scrollWidth ${g.scrollWidth}`);
+  check(`${when}: no two visible event labels on the trend overlap`,
+    g.marks >= 3 && g.overlaps.length === 0, JSON.stringify({ marks: g.marks, overlaps: g.overlaps, labels: g.labels }));
+  // Three rows of labels: three marks close together are all named (some maybe abbreviated),
+  // inside the plot, and each names its event in full on hover (title).
+  check(`${when}: the marks are labelled inside the plot, with the full event on hover`,
+    g.labels.length >= Math.min(3, g.marks) && g.labelsInPlot && g.labels.every((l) => / \S+: /.test(l.title)),
+    JSON.stringify(g.labels));
+}
+
+const waitText = (page, id, re, timeout = 15000) => page.waitForFunction(
+  (i, src) => new RegExp(src).test(document.getElementById(i).textContent), { timeout }, id, re.source).catch(() => {});
 
 const newest = (page) => page.evaluate(() => {
   const s = window.hmi.data.seq;
@@ -77,7 +127,18 @@ try {
     { timeout: 15000 }).catch(() => {});
   check('a setpoint step from the page is in force in the plant (cstrctl status over DDS)',
     Math.abs(status().plant.setpoint - 1.2) < 1e-9, await resultText(page));
-  await new Promise((r) => setTimeout(r, 4000));  // for the screenshot: C_B on its way to 1.2
+
+  // A C_Af "step" to the feed in force (10 mol/L) from the page: a third mark within seconds of the
+  // swap and the setpoint, so that their labels would collide at the 5-minute window.
+  await page.type('#caf', '10');
+  await page.click('#caf-form button');
+  await waitText(page, 'action-result', /C_Af = 10: /);
+  await page.waitForFunction(() => window.hmi.markLines.length >= 3, { timeout: 10000 }).catch(() => {});
+  await new Promise((r) => setTimeout(r, 300));
+  checkGeometry(await geometry(page), '5 min window');
+  check('the tune form is hidden for an operator when /loops names no engineer',
+    await page.$eval('#tune', (e) => e.hidden && e.getClientRects().length === 0));
+  await new Promise((r) => setTimeout(r, 3000));  // for the screenshot: C_B on its way to 1.2
 
   // An unreachable setpoint: the supervisor's reason, verbatim.
   await page.$eval('#setpoint', (e) => { e.value = ''; });
@@ -101,11 +162,17 @@ try {
   check('the event log filters', filtered.length >= 1 && filtered.every((t) => t.includes('operator.')), filtered.join('\n'));
   await page.$eval('#event-filter', (e) => { e.value = ''; e.dispatchEvent(new Event('input')); });
 
+  await page.$eval('#window', (e) => { e.value = '60'; e.dispatchEvent(new Event('change')); });
+  await new Promise((r) => setTimeout(r, 1500));
+  checkGeometry(await geometry(page), '1 min window');
   if (SCREENSHOT) {
-    await page.$eval('#window', (e) => { e.value = '60'; e.dispatchEvent(new Event('change')); });
-    await new Promise((r) => setTimeout(r, 1500));
+    // At 1280 px wide: the view an operator's screen gives (the whole page's height).
     await page.screenshot({ path: SCREENSHOT, fullPage: true });
     console.log('screenshot: ' + SCREENSHOT);
+    const top = SCREENSHOT.replace(/(\.png)?$/, '-1280x800.png');
+    await page.screenshot({ path: top });  // the first screen only, as the operator sees it
+    console.log('screenshot: ' + top);
+    console.log('marks: ' + JSON.stringify(await page.evaluate(() => window.hmi.markLines)));
   }
 
   // A viewer, in a separate browser context (its own session storage): Swap is refused.
@@ -118,6 +185,7 @@ try {
     .catch(() => {});
   const vtext = await resultText(vpage);
   check('a viewer\'s Swap is refused (403)', /refused \(403\): user 'bob' is a viewer/.test(vtext), vtext);
+  check('the tune form is hidden for a viewer', await vpage.$eval('#tune', (e) => e.hidden && e.getClientRects().length === 0));
   await new Promise((r) => setTimeout(r, 1000));
   const afterViewer = status();
   check('a viewer\'s Swap changes nothing (cstrctl status over DDS)',

@@ -3,7 +3,11 @@
 services on a private domain (ctest hmi.browser). The steps and their checks are in
 browser_test.mjs; this starts and stops the loop. Exit 77 (skipped) when chromium or
 puppeteer-core (scripts/setup.sh runs npm ci in tests/hmi) is missing.
-Usage: browser_test.py BIN_DIR [SCREENSHOT.png]"""
+Usage: browser_test.py BIN_DIR [SCREENSHOT.png]
+The page's files are cstr-hmi's default (share/cstr/web beside BIN_DIR), or the directory in
+$HMI_WEB_ROOT (e.g. services/hmi/web of a worktree, with its node_modules/uplot), so a change to the
+page can be tried without a rebuild. $HMI_TEST_ENGINEER=1 also runs the engineer's tune form's
+steps (they need a cstr-hmi with POST /tune and the engineer role)."""
 import os
 import shutil
 import subprocess
@@ -15,6 +19,14 @@ sys.path.insert(0, str(HERE))
 from hmi_loop import Loop  # noqa: E402
 
 CHROMIUM = "/usr/bin/chromium"
+WEB_ROOT = os.environ.get("HMI_WEB_ROOT", "")
+
+
+class PageLoop(Loop):
+    """The loop, with every cstr-hmi serving the page from $HMI_WEB_ROOT when it is set."""
+
+    def start_hmi(self, *args):
+        return super().start_hmi(*(("--web-root", WEB_ROOT) if WEB_ROOT else ()), *args)
 
 
 def main():
@@ -27,7 +39,7 @@ def main():
     shot = sys.argv[2] if len(sys.argv) > 2 else ""
     if shot:
         Path(shot).parent.mkdir(parents=True, exist_ok=True)
-    with Loop(sys.argv[1]) as loop:
+    with PageLoop(sys.argv[1]) as loop:
         # A short recording, and a second cstr-hmi reading it, for the review panel's step.
         db = loop.tmp / "review.db"
         subprocess.run([str(loop.bin / "cstr-historian"), "record", "--domain", loop.domain, "--db", str(db),

@@ -2,6 +2,11 @@
 'use strict';
 
 const MARK_CODES = ['swap.applied', 'failover', 'setpoint.requested', 'disturbance.requested'];
+// A mark's label, and the shorter one it gets where the full one would collide with another.
+const MARK_SHORT = { swap: 'sw', failover: 'fo', setpoint: 'sp', disturbance: 'dist' };
+const MARK_ROWS = 3;        // rows of labels at the top of the C_B trend
+const MARK_ROW_PX = 12;     // height of a row; the labels' font is 10px (.mark-label in style.css)
+const MARK_GAP_PX = 4;      // at least this much between two labels of a row
 const SEVERITY = { info: 0, warning: 1, alarm: 2, critical: 3 };
 
 // What the page shows, also read by the browser test (tests/hmi/browser_test.mjs).
@@ -12,6 +17,10 @@ const hmi = {
   windowS: 300,
   events: [],
   marks: [],
+  markLines: [],   // the C_B trend's marks as last drawn: {x (CSS px in the plot), text}
+  markLabels: [],  // those of them with a label
+  user: null,      // {name, role} from /loops, when the server says who is signed in
+  controllers: [], // the controllers as last shown (the tune form's choices)
   lastAction: null,
   live: null,
   dirty: false,
@@ -64,6 +73,8 @@ $('login-form').addEventListener('submit', (ev) => {
 $('logout').addEventListener('click', () => {
   sessionStorage.removeItem('cstr-hmi-token');
   hmi.token = null;
+  hmi.user = null;
+  showUser();
   if (hmi.live) hmi.live.abort();
   askToken('');
 });
@@ -89,19 +100,88 @@ function shadeFailsafe(u, d = hmi.data, marks = hmi.marks) {
     }
   }
   ctx.strokeStyle = 'rgba(60, 60, 160, 0.7)';
-  ctx.fillStyle = 'rgba(60, 60, 160, 0.9)';
-  ctx.font = '10px sans-serif';
   ctx.setLineDash([4, 3]);
-  for (const m of marks) {
-    if (d.t.length === 0 || m.t < d.t[0]) continue;
+  const inWindow = d.t.length === 0 ? [] : marks.filter((m) => m.t >= d.t[0]);
+  for (const m of inWindow) {
     const x = u.valToPos(m.t, 'x', true);
     ctx.beginPath();
     ctx.moveTo(x, top);
     ctx.lineTo(x, top + height);
     ctx.stroke();
-    if (u === plots.cb) ctx.fillText(m.label, x + 2, top + 10);
   }
   ctx.restore();
+  if (u === plots.cb) showMarkLabels(u, inWindow);
+}
+
+// --- the marks' labels: HTML over the C_B trend, laid out so that no two overlap -------------
+
+const measureCtx = document.createElement('canvas').getContext('2d');
+const labelWidths = new Map();
+
+function labelWidth(s) {
+  // The rendered width of a .mark-label (10px font, 2px padding each side), cached per text.
+  if (!labelWidths.has(s)) {
+    measureCtx.font = '10px sans-serif';
+    labelWidths.set(s, Math.ceil(measureCtx.measureText(s).width) + 4);
+  }
+  return labelWidths.get(s);
+}
+
+// Where each mark's label goes: marks [{x, label, short}] (x in CSS px, plot width `width`), newest
+// (rightmost) first so that the latest change is always named. A label sits right of its line, or
+// left of it at the right edge, in the first of MARK_ROWS rows where it overlaps no other; failing
+// that its short form; failing that none (the line stays, and hovering it names the event).
+function layoutMarkLabels(marks, width) {
+  const rows = Array.from({ length: MARK_ROWS }, () => []);
+  const fits = (row, x0, x1) => row.every(([a, b]) => x1 + MARK_GAP_PX <= a || x0 >= b + MARK_GAP_PX);
+  return marks.map((m) => {
+    for (const s of [m.label, m.short]) {
+      const w = labelWidth(s);
+      const x0 = m.x + 2 + w <= width ? m.x + 2 : m.x - 2 - w;
+      if (x0 < 0) continue;
+      const r = rows.findIndex((row) => fits(row, x0, x0 + w));
+      if (r >= 0) {
+        rows[r].push([x0, x0 + w]);
+        return { text: s, left: x0, row: r };
+      }
+    }
+    return null;
+  });
+}
+
+function showMarkLabels(u, marks) {
+  const box = plots.cbLabels;
+  if (!box) return;
+  const width = u.bbox.width / uPlot.pxRatio;
+  const placed = marks.map((m) => ({ ...m, x: u.valToPos(m.t, 'x') })).sort((a, b) => b.x - a.x);
+  const layout = layoutMarkLabels(placed, width);
+  while (box.children.length < placed.length) {
+    const span = document.createElement('span');
+    span.className = 'mark-label';
+    box.appendChild(span);
+  }
+  hmi.markLabels = [];
+  [...box.children].forEach((span, i) => {
+    const at = i < placed.length ? layout[i] : null;
+    span.hidden = !at;
+    if (!at) return;
+    hmi.markLabels.push({ x: placed[i].x, text: placed[i].text });
+    if (span.textContent !== at.text) span.textContent = at.text;
+    span.title = placed[i].text;
+    span.style.left = at.left + 'px';
+    span.style.top = at.row * MARK_ROW_PX + 'px';
+  });
+  hmi.markLines = placed.map((m) => ({ x: m.x, text: m.text }));
+}
+
+function markUnder(u, ev) {
+  // The full text of the mark nearest the pointer (within 4 px), for the trend's tooltip.
+  const x = ev.clientX - u.over.getBoundingClientRect().left;
+  let best = null;
+  for (const m of hmi.markLines || []) {
+    if (Math.abs(m.x - x) <= 4 && (!best || Math.abs(m.x - x) < Math.abs(best.x - x))) best = m;
+  }
+  return best ? best.text : '';
 }
 
 const plots = {};
@@ -133,6 +213,10 @@ function buildPlots() {
   ]);
   plots.d = makePlot($('trend-d'), 'D, dilution rate [1/min]', [{ label: 'D', stroke: '#2e7d32' }]);
   plots.caf = makePlot($('trend-caf'), 'C_Af, feed [mol/L]', [{ label: 'C_Af', stroke: '#6a1b9a' }]);
+  plots.cbLabels = document.createElement('div');
+  plots.cbLabels.className = 'mark-labels';
+  plots.cb.over.appendChild(plots.cbLabels);
+  plots.cb.over.addEventListener('mousemove', (ev) => { plots.cb.over.title = markUnder(plots.cb, ev); });
   const shadeReview = (u) => shadeFailsafe(u, hmi.review, []);
   plots.reviewCb = makePlot($('review-cb'), 'Review: C_B and setpoint [mol/L]', [
     { label: 'C_B', stroke: '#1565c0', width: 2 },
@@ -265,8 +349,20 @@ async function followLive(after) {
 
 // --- status, controllers, alarms, events ------------------------------------------------------
 
-function paramsText(p) {
-  return Object.entries(p || {}).map(([k, v]) => `${k}=${Number(v).toPrecision(4)}`).join(' ');
+function paramText(v) {
+  return typeof v === 'number' ? v.toPrecision(4) : String(v);
+}
+
+function paramsCell(row, p, span) {
+  // A controller's parameters on a row of their own, one unbreakable `key=value` each.
+  const td = cell(row, '', 'params');
+  td.colSpan = span;
+  for (const [k, v] of Object.entries(p || {})) {
+    const item = document.createElement('span');
+    item.className = 'param';
+    item.textContent = `${k}=${paramText(v)}`;
+    td.append(item, ' ');
+  }
 }
 
 // Tables with buttons are rebuilt only when what they show changes, so a button is never swapped
@@ -285,17 +381,19 @@ function showControllers(status) {
     return;
   }
   shown.controllers = key;
+  hmi.controllers = list;
   tbody.replaceChildren();
   for (const c of list) {
     const row = tbody.insertRow();
     row.dataset.controller = c.id;
+    row.className = 'controller';
     cell(row, c.id);
     cell(row, c.algorithm);
     cell(row, c.role, c.role === 'active' ? 'ok' : c.role === 'standby' ? '' : 'error');
     cell(row, c.alive ? `alive (${c.last_status_ms} ms)` : 'LOST', c.alive ? '' : 'error');
     cell(row, c.strength);
-    cell(row, paramsText(c.parameters), 'params');
-    const td = cell(row, '');
+    const td = cell(row, '', 'act');
+    paramsCell(tbody.insertRow(), c.parameters, row.cells.length);
     if (c.role === 'standby' && c.alive) {
       const b = document.createElement('button');
       b.textContent = 'Swap';
@@ -305,7 +403,77 @@ function showControllers(status) {
       td.appendChild(b);
     }
   }
+  fillTune();
 }
+
+// --- the engineer's tune form (shown only when /loops says the user is an engineer) ------------
+
+function showUser() {
+  const u = hmi.user;
+  text($('user'), u ? `${u.name} (${u.role})` : '');
+  $('tune').hidden = !(u && u.role === 'engineer');
+}
+
+function tunedController() {
+  return (hmi.controllers || []).find((c) => c.id === $('tune-controller').value);
+}
+
+function showTuneValue() {
+  const c = tunedController();
+  const v = c && c.parameters ? c.parameters[$('tune-parameter').value] : undefined;
+  $('tune-value').value = v === undefined ? '' : String(v);
+}
+
+function fillTuneParameters(resetValue) {
+  // The selected controller's parameters; what the engineer picked or typed is kept.
+  const sel = $('tune-parameter');
+  const keep = sel.value;
+  const names = Object.keys((tunedController() || {}).parameters || {});
+  sel.replaceChildren(...names.map((k) => new Option(k, k)));
+  if (names.includes(keep)) sel.value = keep;
+  else resetValue = true;
+  if (resetValue || $('tune-value').value === '') showTuneValue();
+}
+
+function fillTune() {
+  const sel = $('tune-controller');
+  const keep = sel.value;
+  const list = hmi.controllers || [];
+  sel.replaceChildren(...list.map((c) => new Option(`${c.id} (${c.algorithm}, ${c.role})`, c.id)));
+  if (list.some((c) => c.id === keep)) sel.value = keep;
+  fillTuneParameters(sel.value !== keep);
+}
+
+$('tune-controller').addEventListener('change', () => fillTuneParameters(true));
+$('tune-parameter').addEventListener('change', showTuneValue);
+
+function confirmForce(what) {
+  // A forced tuning overrides the supervisor's stability checks: only after an explicit yes.
+  return new Promise((resolve) => {
+    const d = $('force-confirm');
+    text($('force-what'), what);
+    d.returnValue = '';
+    d.addEventListener('close', () => resolve(d.returnValue === 'force'), { once: true });
+    d.showModal();
+  });
+}
+
+$('tune-form').addEventListener('submit', async (ev) => {
+  ev.preventDefault();
+  const id = $('tune-controller').value, name = $('tune-parameter').value;
+  const raw = $('tune-value').value.trim();
+  // A number as a number; a word (a choice such as switching=sat) as a string.
+  const value = raw !== '' && Number.isFinite(Number(raw)) ? Number(raw) : raw;
+  const force = $('tune-force').checked;
+  const what = `tune ${id} ${name}=${raw}` + (force ? ' (forced)' : '');
+  if (force && !(await confirmForce(what))) {
+    $('tune-result').className = '';
+    text($('tune-result'), `${what}: not sent (force not confirmed)`);
+    return;
+  }
+  $('tune-force').checked = false;  // forcing is never left on for the next change
+  act(`/loops/${hmi.loop}/tune`, { controller: id, parameters: { [name]: value }, force }, what, $('tune-result'));
+});
 
 function showAlarms(body) {
   const key = JSON.stringify((body.alarms || []).map((a) => [a.id, a.state, a.count, a.acknowledged_by]));
@@ -358,7 +526,11 @@ $('event-severity').addEventListener('change', showEvents);
 function updateMarks() {
   hmi.marks = hmi.events
     .filter((e) => MARK_CODES.some((c) => e.code.startsWith(c)))
-    .map((e) => ({ t: e.wall_time_ns / 1e9, label: e.code.replace('.requested', '').replace('.applied', '') }));
+    .map((e) => {
+      const label = e.code.replace('.requested', '').replace('.applied', '');
+      return { t: e.wall_time_ns / 1e9, label, short: MARK_SHORT[label] || label.slice(0, 4),
+        text: `${clock(e.wall_time_ns)} ${e.code}: ${e.text}` };
+    });
   hmi.dirty = true;
 }
 
@@ -384,8 +556,7 @@ async function refresh() {
 
 // --- actions ----------------------------------------------------------------------------------
 
-async function act(path, body, what) {
-  const out = $('action-result');
+async function act(path, body, what, out = $('action-result')) {
   out.className = '';
   text(out, what + ': sent, waiting for the plant...');
   try {
@@ -393,7 +564,7 @@ async function act(path, body, what) {
     // A refusal shows the supervisor's reason verbatim.
     hmi.lastAction = { what, status: r.status, body: r.body };
     out.className = r.status === 200 ? 'ok' : 'error';
-    text(out, r.status === 200 ? `${what}: ${r.body.message}` : `${what} refused (${r.status}): ${r.body.error}`);
+    text(out, r.status === 200 ? `${what}: ${r.body.message ?? 'done'}` : `${what} refused (${r.status}): ${r.body.error}`);
   } catch (e) {
     if (e instanceof Unauthorized) askToken(e.message);
     else text(out, `${what}: ${e}`);
@@ -433,11 +604,14 @@ async function start() {
   if (!hmi.token) { askToken(''); return; }
   let loops;
   try {
-    loops = (await api('/loops')).body.loops;
+    const { body } = await api('/loops');
+    loops = body.loops;
+    hmi.user = body.user || null;  // absent (older servers): no user shown, no tune form
   } catch (e) {
     askToken(e instanceof Unauthorized ? e.message : String(e));
     return;
   }
+  showUser();
   const select = $('loop');
   select.replaceChildren();
   for (const l of loops) select.add(new Option(l.id, l.id));
