@@ -35,7 +35,7 @@ async function signIn(page, token, errors, url = HMI_URL) {
   await page.type('#token', token);
   await page.click('#login-form button[type=submit]');
   // Signed in when the controllers' table shows both controllers.
-  await page.waitForFunction(() => document.querySelectorAll('#controllers tbody tr.controller').length >= 2, { timeout: 20000 });
+  await page.waitForFunction(() => document.querySelectorAll('#controllers tbody tr[data-controller]').length >= 2, { timeout: 20000 });
 }
 
 // The page's geometry as the browser laid it out: each Swap button's box against the viewport and
@@ -60,7 +60,7 @@ const geometry = (page) => page.evaluate(() => {
       if (a.left < b.right && b.left < a.right && a.top < b.bottom && b.top < a.bottom) overlaps.push([labels[i].text, labels[j].text]);
     }
   }
-  return { view, swaps, labels, overlaps, marks: window.hmi.markLines.length,
+  return { view, swaps, labels, overlaps, marks: (window.hmi.markLines || []).length,
     labelsInPlot: labels.every((l) => l.box.left >= over.left - 0.5 && l.box.right <= over.right + 0.5),
     scrollWidth: document.documentElement.scrollWidth };
 });
@@ -78,6 +78,12 @@ function checkGeometry(g, when) {
     JSON.stringify(g.labels));
 }
 
+// The tune form is not on the page (or hidden): what an operator and a viewer get.
+const tuneHidden = (page) => page.evaluate(() => {
+  const e = document.getElementById('tune');
+  return !e || (e.hidden && e.getClientRects().length === 0);
+});
+
 const waitText = (page, id, re, timeout = 15000) => page.waitForFunction(
   (i, src) => new RegExp(src).test(document.getElementById(i).textContent), { timeout }, id, re.source).catch(() => {});
 
@@ -86,6 +92,139 @@ const newest = (page) => page.evaluate(() => {
   return s.length ? s[s.length - 1] : 0;
 });
 const resultText = (page) => page.$eval('#action-result', (e) => e.textContent);
+
+// Console errors other than chromium's line for a refusal the step asked for.
+const unexpected = (errors) => errors.filter((e) => !/^Failed to load resource: the server responded with a status of (400|409)/.test(e));
+
+async function setValue(page, selector, value) {
+  await page.$eval(selector, (e) => { e.value = ''; });
+  await page.type(selector, value);
+}
+
+// Submits the tune form; with force, answers the confirmation with `confirm` (true: Force it).
+async function submitTune(page, { force = false, confirm = true } = {}) {
+  await page.$eval('#tune-result', (e) => { e.textContent = ''; });
+  if (force) await page.click('#tune-force');
+  await page.click('#tune-form button[type=submit]');
+  let asked = '';
+  if (force) {
+    await page.waitForSelector('#force-confirm[open]', { timeout: 5000 });
+    asked = await page.$eval('#force-what', (e) => e.textContent);
+    await page.click(confirm ? '#force-yes' : '#force-confirm button[value=cancel]');
+  }
+  await page.waitForFunction(() => /: (?!sent, waiting)|refused|not sent/.test(document.getElementById('tune-result').textContent),
+    { timeout: 15000 }).catch(() => {});
+  return { asked, shown: await page.$eval('#tune-result', (e) => e.textContent), reply: await page.evaluate(() => window.hmi.lastAction) };
+}
+
+// The tune form against the API's contract, before the server has it: the test answers
+// GET /api/v1/loops (the real reply plus user carol, an engineer) and POST .../tune; everything
+// else goes to the real server with alice's token.
+async function tuneWithAnsweredServer(browser) {
+  const context = await browser.createBrowserContext();
+  const page = await context.newPage();
+  const loops = await (await fetch(new URL('api/v1/loops', HMI_URL), { headers: { Authorization: 'Bearer ' + OPERATOR_TOKEN } })).json();
+  const sent = [];
+  let answer = null;
+  await page.setRequestInterception(true);
+  page.on('request', (req) => {
+    const path = new URL(req.url()).pathname;
+    const json = (status, body) => req.respond({ status, contentType: 'application/json', body: JSON.stringify(body) });
+    if (req.method() === 'GET' && path === '/api/v1/loops') return json(200, { ...loops, user: { name: 'carol', role: 'engineer' } });
+    if (req.method() === 'POST' && path === '/api/v1/loops/R1/tune') {
+      sent.push(JSON.parse(req.postData()));
+      return json(answer.status, answer.body);
+    }
+    return req.continue();
+  });
+  const errors = [];
+  await signIn(page, OPERATOR_TOKEN, errors);
+  await page.waitForSelector('#tune:not([hidden])', { timeout: 5000 }).catch(() => {});
+  const form = await page.evaluate(() => {
+    const $ = (id) => document.getElementById(id);
+    const c = window.hmi.controllers.find((x) => x.id === $('tune-controller').value);
+    return { shown: !$('tune').hidden && $('tune').getClientRects().length > 0, user: $('user').textContent,
+      controllers: [...$('tune-controller').options].map((o) => o.value), parameters: [...$('tune-parameter').options].map((o) => o.value),
+      value: $('tune-value').value, current: c && c.parameters[$('tune-parameter').value], expected: c && Object.keys(c.parameters) };
+  });
+  check('engineer (answers by the test): the tune form is shown, with every controller and its parameters',
+    form.shown && form.user === 'carol (engineer)' && ['hybrid', 'pid'].every((id) => form.controllers.includes(id)) &&
+    JSON.stringify(form.parameters) === JSON.stringify(form.expected) && form.parameters.length > 0 && Number(form.value) === form.current,
+    JSON.stringify(form));
+
+  await page.select('#tune-controller', 'pid');
+  await page.select('#tune-parameter', 'ki');
+  const pidKi = await page.$eval('#tune-value', (e) => e.value);
+  const current = await page.evaluate(() => window.hmi.controllers.find((c) => c.id === 'pid').parameters.ki);
+  check('engineer: choosing a controller and a parameter shows its value', Number(pidKi) === current, `${pidKi} vs ${current}`);
+
+  const bound = 'ki = 50 1/min makes the linearised loop unstable (closed-loop pole at +0.31 1/min): the stability bound is ki <= 4.12 1/min; --force applies it anyway';
+  answer = { status: 409, body: { ok: false, status: 409, error: bound } };
+  await setValue(page, '#tune-value', '50');
+  let r = await submitTune(page);
+  check('engineer: a refused tuning shows the 409\'s error verbatim, and the request is the contract\'s',
+    r.shown === `tune pid ki=50 refused (409): ${bound}` &&
+    JSON.stringify(sent.at(-1)) === JSON.stringify({ controller: 'pid', parameters: { ki: 50 }, force: false }),
+    JSON.stringify({ r, sent: sent.at(-1) }));
+
+  const bad = "parameters.ki: 'fast' is not a number";
+  answer = { status: 400, body: { ok: false, status: 400, error: bad } };
+  await setValue(page, '#tune-value', 'fast');
+  r = await submitTune(page);
+  check('engineer: a 400 shows the error naming the field verbatim (a word is sent as a string)',
+    r.shown.endsWith(`refused (400): ${bad}`) && sent.at(-1).parameters.ki === 'fast', JSON.stringify({ r, sent: sent.at(-1) }));
+
+  await setValue(page, '#tune-value', '50');
+  const before = sent.length;
+  r = await submitTune(page, { force: true, confirm: false });
+  check('engineer: force asks first, and Cancel sends nothing',
+    r.asked === 'tune pid ki=50 (forced)' && sent.length === before && /not sent \(force not confirmed\)/.test(r.shown), JSON.stringify(r));
+
+  answer = { status: 200, body: { ok: true, status: 200, message: 'pid: ki 0.95 -> 50 (forced, unstable on the linearised loop)' } };
+  await page.$eval('#tune-force', (e) => { e.checked = false; });
+  r = await submitTune(page, { force: true, confirm: true });
+  check('engineer: a confirmed force is sent with force true, its answer shown, and force is cleared',
+    sent.length === before + 1 && sent.at(-1).force === true && r.shown === `tune pid ki=50 (forced): ${answer.body.message}` &&
+    !(await page.$eval('#tune-force', (e) => e.checked)), JSON.stringify({ r, sent: sent.at(-1) }));
+  check('engineer: no console error (but the refusals\' own "Failed to load resource")', unexpected(errors).length === 0, errors.join('\n'));
+  await context.close();
+}
+
+// The same form against the real server: only once cstr-hmi has the engineer role
+// (browser_test.py sets ENGINEER_TOKEN then) and /api/v1/loops says the user is one.
+async function tuneOnServer(browser) {
+  const who = ENGINEER_TOKEN ? await fetch(new URL('api/v1/loops', HMI_URL), { headers: { Authorization: 'Bearer ' + ENGINEER_TOKEN } })
+    .then((r) => r.json()).catch(() => ({})) : {};
+  if (!who.user || who.user.role !== 'engineer') {
+    console.log('skip  the tune form against the server: ' + (ENGINEER_TOKEN ? `/api/v1/loops names no engineer (${JSON.stringify(who.user)})` :
+      'no engineer user (HMI_TEST_ENGINEER=1, or a cstr-hmi whose --users takes the engineer role)'));
+    return;
+  }
+  const context = await browser.createBrowserContext();
+  const page = await context.newPage();
+  const errors = [];
+  await signIn(page, ENGINEER_TOKEN, errors);
+  await page.waitForSelector('#tune:not([hidden])', { timeout: 5000 }).catch(() => {});
+  await page.select('#tune-controller', 'pid');
+  await page.select('#tune-parameter', 'ki');
+  const ki = Number((status().controllers.find((c) => c.id === 'pid').parameters.ki * 1.05).toPrecision(4));
+  await setValue(page, '#tune-value', String(ki));
+  let r = await submitTune(page);
+  const tuned = status().controllers.find((c) => c.id === 'pid').parameters.ki;
+  check('engineer: a tuning from the page is in force in the controller (cstrctl status over DDS)',
+    r.reply && r.reply.status === 200 && Math.abs(tuned - ki) < 1e-9, JSON.stringify({ r, tuned, ki }));
+  await page.select('#tune-parameter', 'kp');
+  await setValue(page, '#tune-value', '1000');
+  r = await submitTune(page);
+  check('engineer: a tuning beyond the stability bound shows the supervisor\'s 409 verbatim',
+    r.reply && r.reply.status === 409 && r.shown.endsWith(`refused (409): ${r.reply.body.error}`), JSON.stringify(r));
+  const asOperator = await fetch(new URL('api/v1/loops/R1/tune', HMI_URL), { method: 'POST',
+    headers: { Authorization: 'Bearer ' + OPERATOR_TOKEN, 'Content-Type': 'application/json' },
+    body: JSON.stringify({ controller: 'pid', parameters: { ki }, force: false }) });
+  check('an operator\'s tuning is refused (403)', asOperator.status === 403, String(asOperator.status));
+  check('engineer: no console error (but the refusals\' own "Failed to load resource")', unexpected(errors).length === 0, errors.join('\n'));
+  await context.close();
+}
 
 const browser = await puppeteer.launch({
   executablePath: CHROMIUM, headless: true,
@@ -133,11 +272,11 @@ try {
   await page.type('#caf', '10');
   await page.click('#caf-form button');
   await waitText(page, 'action-result', /C_Af = 10: /);
-  await page.waitForFunction(() => window.hmi.markLines.length >= 3, { timeout: 10000 }).catch(() => {});
+  await page.waitForFunction(() => (window.hmi.markLines || []).length >= 3, { timeout: 10000 }).catch(() => {});
   await new Promise((r) => setTimeout(r, 300));
   checkGeometry(await geometry(page), '5 min window');
   check('the tune form is hidden for an operator when /loops names no engineer',
-    await page.$eval('#tune', (e) => e.hidden && e.getClientRects().length === 0));
+    await tuneHidden(page));
   await new Promise((r) => setTimeout(r, 3000));  // for the screenshot: C_B on its way to 1.2
 
   // An unreachable setpoint: the supervisor's reason, verbatim.
@@ -166,6 +305,7 @@ try {
   await new Promise((r) => setTimeout(r, 1500));
   checkGeometry(await geometry(page), '1 min window');
   if (SCREENSHOT) {
+    await page.mouse.move(VIEWPORT.width - 1, VIEWPORT.height - 1);  // no cursor line on the trend
     // At 1280 px wide: the view an operator's screen gives (the whole page's height).
     await page.screenshot({ path: SCREENSHOT, fullPage: true });
     console.log('screenshot: ' + SCREENSHOT);
@@ -185,12 +325,15 @@ try {
     .catch(() => {});
   const vtext = await resultText(vpage);
   check('a viewer\'s Swap is refused (403)', /refused \(403\): user 'bob' is a viewer/.test(vtext), vtext);
-  check('the tune form is hidden for a viewer', await vpage.$eval('#tune', (e) => e.hidden && e.getClientRects().length === 0));
+  check('the tune form is hidden for a viewer', await tuneHidden(vpage));
   await new Promise((r) => setTimeout(r, 1000));
   const afterViewer = status();
   check('a viewer\'s Swap changes nothing (cstrctl status over DDS)',
     afterViewer.active.id === 'hybrid' && afterViewer.plant.applied_controller === 'hybrid', JSON.stringify(afterViewer.active));
   await viewerContext.close();
+
+  await tuneWithAnsweredServer(browser);
+  await tuneOnServer(browser);
 
   // The review panel: Load draws the recorded samples (the reply's count) into its chart.
   const rpage = await browser.newPage();
