@@ -9,7 +9,7 @@
 // 200, a force confirmed or not) shown verbatim, with /loops and /tune answered by the test
 // (request interception, the contract of docs/hmi.md); against the real server only when
 // ENGINEER_TOKEN is set and /api/v1/loops says that user is an engineer.
-import { execFileSync } from 'node:child_process';
+import { execFile, execFileSync } from 'node:child_process';
 import puppeteer from 'puppeteer-core';
 
 const { HMI_URL, REVIEW_URL, OPERATOR_TOKEN, VIEWER_TOKEN, ENGINEER_TOKEN, CSTRCTL, DOMAIN, CHROMIUM, SCREENSHOT } = process.env;
@@ -71,10 +71,10 @@ function checkGeometry(g, when) {
   check(`${when}: the page has no horizontal scroll at 1280 px`, g.scrollWidth <= g.view.right, `scrollWidth ${g.scrollWidth}`);
   check(`${when}: no two visible event labels on the trend overlap`,
     g.marks >= 3 && g.overlaps.length === 0, JSON.stringify({ marks: g.marks, overlaps: g.overlaps, labels: g.labels }));
-  // Three rows of labels: three marks close together are all named (some maybe abbreviated),
+  // Three rows of labels: at least three of the crowded marks are named (some maybe abbreviated),
   // inside the plot, and each names its event in full on hover (title).
   check(`${when}: the marks are labelled inside the plot, with the full event on hover`,
-    g.labels.length >= Math.min(3, g.marks) && g.labelsInPlot && g.labels.every((l) => / \S+: /.test(l.title)),
+    g.marks >= 3 && g.labels.length >= 3 && g.labelsInPlot && g.labels.every((l) => / \S+: /.test(l.title)),
     JSON.stringify(g.labels));
 }
 
@@ -272,7 +272,11 @@ try {
   await page.type('#caf', '10');
   await page.click('#caf-form button');
   await waitText(page, 'action-result', /C_Af = 10: /);
-  await page.waitForFunction(() => (window.hmi.markLines || []).length >= 3, { timeout: 10000 }).catch(() => {});
+  // And three more from cstrctl at once: marks a fraction of a second apart, more than the rows.
+  const disturb = () => new Promise((resolve) => execFile(CSTRCTL, ['--domain', DOMAIN, 'disturb', '--caf', '10'],
+    { timeout: 30000 }, (e, out, err) => resolve(check('cstrctl disturb --caf 10 (one of three at once)', !e, err))));
+  await Promise.all([disturb(), disturb(), disturb()]);
+  await page.waitForFunction(() => (window.hmi.markLines || []).length >= 6, { timeout: 10000 }).catch(() => {});
   await new Promise((r) => setTimeout(r, 300));
   checkGeometry(await geometry(page), '5 min window');
   check('the tune form is hidden for an operator when /loops names no engineer',
