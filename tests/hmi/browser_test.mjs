@@ -94,6 +94,14 @@ const newest = (page) => page.evaluate(() => {
 const resultText = (page) => page.$eval('#action-result', (e) => e.textContent);
 
 // Console errors other than chromium's line for a refusal the step asked for.
+// The controllers' card (the tune form in it) as a screenshot beside SCREENSHOT, named with `suffix`.
+async function shootSide(page, suffix) {
+  if (!SCREENSHOT) return;
+  const path = SCREENSHOT.replace(/(\.png)?$/, suffix + '.png');
+  await (await page.$('#side')).screenshot({ path });
+  console.log('screenshot: ' + path);
+}
+
 const unexpected = (errors) => errors.filter((e) => !/^Failed to load resource: the server responded with a status of (400|409)/.test(e));
 
 async function setValue(page, selector, value) {
@@ -166,6 +174,7 @@ async function tuneWithAnsweredServer(browser) {
     r.shown === `tune pid ki=50 refused (409): ${bound}` &&
     JSON.stringify(sent.at(-1)) === JSON.stringify({ controller: 'pid', parameters: { ki: 50 }, force: false }),
     JSON.stringify({ r, sent: sent.at(-1) }));
+  await shootSide(page, '-tune-answered');
 
   const bad = "parameters.ki: 'fast' is not a number";
   answer = { status: 400, body: { ok: false, status: 400, error: bad } };
@@ -218,6 +227,8 @@ async function tuneOnServer(browser) {
   r = await submitTune(page);
   check('engineer: a tuning beyond the stability bound shows the supervisor\'s 409 verbatim',
     r.reply && r.reply.status === 409 && r.shown.endsWith(`refused (409): ${r.reply.body.error}`), JSON.stringify(r));
+  console.log('      shown: ' + r.shown);
+  await shootSide(page, '-tune');
   const asOperator = await fetch(new URL('api/v1/loops/R1/tune', HMI_URL), { method: 'POST',
     headers: { Authorization: 'Bearer ' + OPERATOR_TOKEN, 'Content-Type': 'application/json' },
     body: JSON.stringify({ controller: 'pid', parameters: { ki }, force: false }) });
