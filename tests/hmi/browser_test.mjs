@@ -347,8 +347,9 @@ try {
     afterViewer.active.id === 'hybrid' && afterViewer.plant.applied_controller === 'hybrid', JSON.stringify(afterViewer.active));
   await viewerContext.close();
 
-  await tuneWithAnsweredServer(browser);
-  await tuneOnServer(browser);
+  // A step that throws (e.g. a page without the form) is one failure, and the others still run.
+  await tuneWithAnsweredServer(browser).catch((e) => check('engineer (answers by the test): the steps ran', false, e.stack));
+  await tuneOnServer(browser).catch((e) => check('engineer: the steps against the server ran', false, e.stack));
 
   // The review panel: Load draws the recorded samples (the reply's count) into its chart.
   const rpage = await browser.newPage();
