@@ -141,6 +141,18 @@ def main():
               len(samples) == len(set(samples)) and samples == sorted(samples),
               f"{r.status} {r.getheader('Content-Type')} {len(samples)}")
 
+        # Tuning is an engineer's: the same checks and refusals as cstrctl tune.
+        expect(loop, "operator's tune: 403", "POST", url + "/tune", 403, "user 'alice' is an operator; only an engineer",
+               body={"controller": "pid", "parameters": {"ki": 1.0}})
+        expect(loop, "unsafe tune: 409 with the controller's bound", "POST", url + "/tune", 409, "refused",
+               body={"controller": "pid", "parameters": {"kp": 1000}}, token="engineer")
+        expect(loop, "engineer's tune: 200", "POST", url + "/tune", 200,
+               body={"controller": "pid", "parameters": {"ki": 1.0}}, token="engineer")
+        pid = next(c for c in loop.cstrctl_status()["controllers"] if c["id"] == "pid")
+        check("the tuning is in force (cstrctl status over DDS)", abs(pid["parameters"]["ki"] - 1.0) < 1e-9, pid)
+        s, who = loop.request("GET", "/api/v1/loops", token="engineer")
+        check("/api/v1/loops names the user and role", who.get("user") == {"name": "carol", "role": "engineer"}, who)
+
         body = expect(loop, "unreachable setpoint: 422", "POST", url + "/setpoint", 422,
                       "setpoint C_B = 1.5 mol/L is unreachable at C_Af = ", body={"c_b": 1.5})
         check("422 carries the supervisor's reachable range", "allowed: [" in body.get("error", ""), body)
