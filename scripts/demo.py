@@ -2,8 +2,8 @@
 """The one-host live demo: plant, a PID controller, a hybrid controller in standby, the
 supervisor and the historian on a private DDS domain; a scenario driven through cstrctl
 (setpoint step under PID, live swap to the hybrid, feed disturbance, kill -9 of the active
-controller and the failover, a restart, a swap back, a swap to cascade-smc and the feed back to
-10 mol/L under it); then a summary from the historian's
+controller and the failover, a restart, a swap back, a swap to cascade-smc (made by the operator
+through cstr-hmi's API, as from the page) and the feed back to 10 mol/L under it); then a summary from the historian's
 audit of the recorded data. Every process is started here, killed by its pid and reaped.
 
 Usage: scripts/demo.py [--build DIR] [--out DIR] [--domain N] [--hold SECONDS] [--secure]
@@ -11,8 +11,9 @@ Usage: scripts/demo.py [--build DIR] [--out DIR] [--domain N] [--hold SECONDS] [
 The operator's web page (cstr-hmi, docs/hmi.md) runs beside the services: its URL and the
 operator token made for this run are printed at the start. With --keep-running, everything
 keeps running after the scenario until Ctrl-C, so the page can be used (press Swap).
-With --secure, every service and cstrctl run with DDS Security on (authentication, access
-control, encryption), with certificates made for this run by scripts/make_certs.sh.
+With --secure, every service, cstrctl and cstr-hmi run with DDS Security on (authentication,
+access control, encryption), with certificates made for this run by scripts/make_certs.sh, and
+cstr-hmi serves HTTPS with a server certificate from the same CA (printed: the CA to trust).
 Exits 0 only if every step did what it must, the record verifies and the audit is written;
 otherwise 1, naming the step that failed.
 """
@@ -23,9 +24,12 @@ import re
 import secrets
 import os
 import signal
+import ssl
 import subprocess
 import sys
 import time
+import urllib.error
+import urllib.request
 from datetime import datetime
 
 
@@ -142,25 +146,56 @@ def swap(svc, target, label, swaps):
     log(f"  {r['message']}")
 
 
+def swap_from_hmi(hmi, target, label, swaps):
+    """The same swap as an operator makes it from the page: a POST to cstr-hmi's API."""
+    log(f"live swap {label}, by the operator through cstr-hmi")
+    r = hmi.post("/api/v1/loops/R1/swap", {"controller": target})
+    swaps.append((label, r["body"]))
+    log(f"  {r['message']}")
+
+
 def hold(svc, seconds, why):
     log(f"{why}: {seconds:.0f} s (= {seconds:.0f} model min at 1 min/s)")
     time.sleep(seconds)  # the plant runs on its own; this is the scenario's pace, not a synchronisation
     svc.check_alive()
 
 
+class Hmi:
+    """The running cstr-hmi: its URL, the operator's token, and the CA to trust (HTTPS)."""
+
+    def __init__(self, url, token, ca):
+        self.url, self.token, self.ca = url, token, ca
+
+    def post(self, path, body, timeout=40):
+        req = urllib.request.Request(self.url.rstrip("/") + path, data=json.dumps(body).encode(), method="POST",
+                                     headers={"Authorization": "Bearer " + self.token,
+                                              "Content-Type": "application/json"})
+        ctx = ssl.create_default_context(cafile=self.ca) if self.ca else None
+        try:
+            with urllib.request.urlopen(req, timeout=timeout, context=ctx) as r:
+                return json.loads(r.read())
+        except urllib.error.HTTPError as e:
+            body = json.loads(e.read() or b"{}")
+            raise RuntimeError(f"cstr-hmi POST {path} answered {e.code}: {body.get('error')}") from None
+
+
 def start_hmi(svc, args, out, bin_dir):
-    """cstr-hmi with one operator whose token is made for this run (only its SHA-256 is on disk)."""
+    """cstr-hmi with one operator whose token is made for this run (only its SHA-256 is on disk);
+    under --secure on HTTPS, with its certificate from the run's CA. An Hmi, or None if not built."""
     if not os.path.exists(os.path.join(bin_dir, "cstr-hmi")):
         log("cstr-hmi is not built: no web page in this run")
-        return
-    if svc.security:
-        log("cstr-hmi is not started under --secure: it has no DDS permissions document yet")
-        return
-    token = secrets.token_urlsafe(18)
+        return None
+    token = secrets.token_urlsafe(24)
     users = os.path.join(out, "hmi-users")
     with open(users, "w") as f:
         f.write(f"operator operator {hashlib.sha256(token.encode()).hexdigest()}\n")
-    svc.start("hmi", "cstr-hmi", "--listen", args.hmi_listen, "--users", users)
+    tls, ca = [], None
+    if svc.security:
+        pki = svc.security[1]
+        tls = ["--tls-cert", os.path.join(pki, "cstr-hmi_tls_cert.pem"), "--tls-key",
+               os.path.join(pki, "cstr-hmi_tls_key.pem")]
+        ca = os.path.join(pki, "identity_ca.pem")
+    svc.start("hmi", "cstr-hmi", "--listen", args.hmi_listen, "--users", users, *tls)
     url = None
     end = time.monotonic() + 20
     while url is None and time.monotonic() < end:
@@ -171,7 +206,8 @@ def start_hmi(svc, args, out, bin_dir):
             time.sleep(0.1)
     if url is None:
         raise DemoFailure("cstr-hmi did not say where it serves within 20 s (hmi.log)")
-    log(f"HMI: {url}  user 'operator', token {token}")
+    log(f"HMI: {url}  user 'operator', token {token}" + (f"  (trust the CA {ca})" if ca else ""))
+    return Hmi(url, token, ca)
 
 
 def keep_running(svc):
@@ -222,8 +258,10 @@ def run(step):
     if args.secure:
         step[0] = "make certificates"
         security = os.path.join(out, "pki")
-        names = ["plant", "pid", "hybrid", "controller:cascade", "supervisor", "historian", "cstrctl"]
-        r = subprocess.run([os.path.join(here, "make_certs.sh"), security, *names], capture_output=True, text=True)
+        names = ["plant", "pid", "hybrid", "controller:cascade", "supervisor", "historian", "cstrctl", "cstr-hmi",
+                 "tls-server:cstr-hmi"]
+        r = subprocess.run([os.path.join(here, "make_certs.sh"), security, "--san", "DNS:localhost,IP:127.0.0.1",
+                            *names], capture_output=True, text=True)
         if r.returncode != 0:
             raise DemoFailure(f"scripts/make_certs.sh exited {r.returncode}: {(r.stderr or r.stdout).strip()}")
         log(f"DDS Security on: certificates and signed permissions in {security}")
@@ -252,7 +290,7 @@ def run(step):
         # pair of participants authenticates first, which takes seconds on a busy host.
         wait_until("the supervisor to know pid, hybrid and cascade", lambda: all_alive(svc, "pid", "hybrid", "cascade"),
                    60)
-        start_hmi(svc, args, out, bin_dir)
+        hmi = start_hmi(svc, args, out, bin_dir)
         hold(svc, 3, "steady state under the PID")
 
         step[0] = "setpoint step"
@@ -289,7 +327,10 @@ def run(step):
         hold(svc, args.hold / 2, "hybrid in charge again")
 
         step[0] = "swap to cascade-smc"
-        swap(svc, "cascade", "hybrid -> cascade-smc", swaps)
+        if hmi:
+            swap_from_hmi(hmi, "cascade", "hybrid -> cascade-smc", swaps)
+        else:
+            swap(svc, "cascade", "hybrid -> cascade-smc", swaps)
         hold(svc, args.hold / 2, "cascade-smc in charge")
 
         step[0] = "feed disturbance under cascade-smc"

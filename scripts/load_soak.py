@@ -10,11 +10,14 @@ Phase 2, "kill": under the same load, --kills times kill -9 of the active contro
 standby 3 s later. Reported: kill to the plant's first sample under the standby (its
 controller.changed log stamp), p50 / p90 / max, in ms and in sample periods.
 
+With --secure, every service and cstrctl run under DDS Security (certificates from
+scripts/make_certs.sh in OUT/pki), to compare the figures with security on.
+
 Loads: none; stress (stress-ng --cpu 4 --io 2 --vm 2 --vm-bytes 512M); hogs (N busy loops,
 --hogs); build (a parallel C++ build of this repository, -j3, over and over).
 
 Usage: scripts/load_soak.py [--build build] [--minutes 10] [--load stress] [--kills 20]
-       [--service-args "--deadline-periods 4"] [--plant-args "--handover-samples 2"] [--json FILE]
+       [--service-args "--deadline-periods 4"] [--plant-args "--handover-samples 2"] [--json FILE] [--secure]
        scripts/load_soak.py --report FILE     (the results in FILE as Markdown tables)
 Builds nothing. Every process it starts is killed by pid and reaped, also on failure.
 """
@@ -96,9 +99,16 @@ class Loop:
             f.unlink(missing_ok=True)
         self.stats = args.out / f"{tag}.plant.json"
         self.ctrl = {}
+        self.security = ["--security", str(args.pki)] if args.secure else []
 
     def common(self):
-        return ["--domain", str(self.domain)] + self.extra
+        return ["--domain", str(self.domain)] + self.security + self.extra
+
+    def pause(self):
+        # Secured participants authenticate pairwise on discovery; started within a few ms of
+        # each other, some pairs never did (scripts/demo.py --secure staggers them the same way).
+        if self.security:
+            time.sleep(0.3)
 
     def start_controller(self, cid):
         alg = ["--algorithm", "pid", "--priority", "10"] if cid == "pid" else \
@@ -112,14 +122,17 @@ class Loop:
         self.plant = self.procs.start([str(self.bin / "cstr-plant"), *self.common(), *self.plant_extra,
                                        "--stats-out", str(self.stats)],
                                       self.log["plant"])
+        self.pause()
         self.start_controller("pid")
+        self.pause()
         self.start_controller("hybrid")
+        self.pause()
         self.supervisor = self.procs.start([str(self.bin / "cstr-supervisor"), *self.common(),
                                             "--initial-controller", "pid"], self.log["supervisor"])
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline:
-            r = subprocess.run([str(self.bin / "cstrctl"), "--domain", str(self.domain), "--json", "--timeout", "2",
-                                "status"], capture_output=True, text=True)
+            r = subprocess.run([str(self.bin / "cstrctl"), "--domain", str(self.domain), *self.security, "--json",
+                                "--timeout", "2", "status"], capture_output=True, text=True)
             try:
                 if json.loads(r.stdout)["body"]["active"]["id"] == "pid":
                     return
@@ -312,6 +325,7 @@ def main():
     ap.add_argument("--out", type=Path, default=ROOT / "out" / "load_soak")
     ap.add_argument("--json", type=Path, help="append the result as one JSON line to FILE")
     ap.add_argument("--label", default="", help="name of this configuration in the result")
+    ap.add_argument("--secure", action="store_true", help="every service and cstrctl under DDS Security")
     args = ap.parse_args()
     if args.minutes < 0 or args.kills < 0:
         ap.error(f"--minutes = {args.minutes} and --kills = {args.kills} must be >= 0")
@@ -321,9 +335,13 @@ def main():
         if not (Path(args.build) / "bin" / b).exists():
             ap.error(f"{args.build}/bin/{b} is not built")
     args.out.mkdir(parents=True, exist_ok=True)
+    args.pki = args.out / "pki"
+    if args.secure:
+        subprocess.run([str(ROOT / "scripts" / "make_certs.sh"), str(args.pki), "plant", "pid", "hybrid", "supervisor",
+                        "cstrctl"], check=True, capture_output=True)
     procs = Processes()
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(1))
-    result = {"label": args.label, "service_args": args.service_args, "plant_args": args.plant_args, "controller_args": args.controller_args, "load": args.load,
+    result = {"label": args.label, "secure": args.secure, "service_args": args.service_args, "plant_args": args.plant_args, "controller_args": args.controller_args, "load": args.load,
               "when": datetime.datetime.utcnow().isoformat(timespec="seconds") + "Z"}
     try:
         if args.minutes > 0:
