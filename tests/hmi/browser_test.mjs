@@ -239,7 +239,9 @@ async function tuneOnServer(browser) {
 
 const browser = await puppeteer.launch({
   executablePath: CHROMIUM, headless: true,
-  args: ['--no-sandbox', '--disable-gpu', '--disable-dev-shm-usage'],
+  // The page is served over HTTPS; chromium trusts exactly the server's key of this run.
+  args: ['--no-sandbox', '--disable-gpu', '--disable-dev-shm-usage',
+    ...(process.env.SPKI_PIN ? [`--ignore-certificate-errors-spki-list=${process.env.SPKI_PIN}`] : [])],
 });
 try {
   const page = await browser.newPage();

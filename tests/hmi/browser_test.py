@@ -6,15 +6,16 @@ puppeteer-core (scripts/setup.sh runs npm ci in tests/hmi) is missing.
 Usage: browser_test.py BIN_DIR [SCREENSHOT.png]
 The page's files are cstr-hmi's default (share/cstr/web beside BIN_DIR), or the directory in
 $HMI_WEB_ROOT (e.g. services/hmi/web of a worktree, with its node_modules/uplot), so a change to the
-page can be tried without a rebuild. An engineer user (carol) is added, and the tune form's steps
-against the server run, when $HMI_TEST_ENGINEER is 1, or when it is unset and cstr-hmi's --help
-names the engineer role; $HMI_TEST_ENGINEER=0 leaves them out."""
+page can be tried without a rebuild. The page is served over HTTPS, with a server certificate from
+scripts/make_certs.sh: chromium trusts exactly that key (--ignore-certificate-errors-spki-list),
+node's fetch the CA (NODE_EXTRA_CA_CERTS)."""
+import base64
 import hashlib
 import os
-import secrets
 import shutil
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -23,31 +24,21 @@ from hmi_loop import Loop  # noqa: E402
 
 CHROMIUM = "/usr/bin/chromium"
 WEB_ROOT = os.environ.get("HMI_WEB_ROOT", "")
+REPO = HERE.parents[1]
 
 
-def engineer_role(bin_dir):
-    """Whether to add an engineer: $HMI_TEST_ENGINEER, else whether cstr-hmi knows the role."""
-    flag = os.environ.get("HMI_TEST_ENGINEER", "")
-    if flag:
-        return flag == "1"
-    r = subprocess.run([str(Path(bin_dir) / "cstr-hmi"), "--help"], capture_output=True, text=True, timeout=30)
-    return "engineer" in r.stdout
-
-
-class PageLoop(Loop):
-    """The loop, with every cstr-hmi serving the page from $HMI_WEB_ROOT when it is set, and the
-    engineer carol in the users file when the server takes that role."""
-
-    def __init__(self, bin_dir):
-        super().__init__(bin_dir)
-        self.engineer_token = ""
-        if engineer_role(bin_dir):
-            self.engineer_token = secrets.token_urlsafe(24)
-            with open(self.users, "a") as f:
-                f.write(f"carol engineer {hashlib.sha256(self.engineer_token.encode()).hexdigest()}\n")
-
-    def start_hmi(self, *args):
-        return super().start_hmi(*(("--web-root", WEB_ROOT) if WEB_ROOT else ()), *args)
+def tls_material(tmp):
+    """A server certificate for 127.0.0.1 from a CA made for this run; (cert, key, CA, SPKI pin)."""
+    pki = tmp / "pki"
+    subprocess.run([str(REPO / "scripts" / "make_certs.sh"), str(pki), "--san", "DNS:localhost,IP:127.0.0.1",
+                    "tls-server:cstr-hmi"], check=True, capture_output=True, timeout=120)
+    cert = pki / "cstr-hmi_tls_cert.pem"
+    pub = subprocess.run(["openssl", "x509", "-in", str(cert), "-noout", "-pubkey"], check=True,
+                         capture_output=True).stdout
+    der = subprocess.run(["openssl", "pkey", "-pubin", "-outform", "der"], input=pub, check=True,
+                         capture_output=True).stdout
+    pin = base64.b64encode(hashlib.sha256(der).digest()).decode()
+    return cert, pki / "cstr-hmi_tls_key.pem", pki / "identity_ca.pem", pin
 
 
 def main():
@@ -60,17 +51,22 @@ def main():
     shot = sys.argv[2] if len(sys.argv) > 2 else ""
     if shot:
         Path(shot).parent.mkdir(parents=True, exist_ok=True)
-    with PageLoop(sys.argv[1]) as loop:
+    tmp = Path(tempfile.mkdtemp(prefix="cstr-hmi-browser-"))
+    cert, key, ca, pin = tls_material(tmp)
+    web = ("--web-root", WEB_ROOT) if WEB_ROOT else ()
+    with Loop(sys.argv[1], hmi_args=("--tls-cert", str(cert), "--tls-key", str(key), *web), tls_ca=ca) as loop:
         # A short recording, and a second cstr-hmi reading it, for the review panel's step.
         db = loop.tmp / "review.db"
         subprocess.run([str(loop.bin / "cstr-historian"), "record", "--domain", loop.domain, "--db", str(db),
                         "--seconds", "3", "--log-level", "warn"], check=True, timeout=90)
         _, review_port = loop.start_hmi("--historian-db", str(db))
-        env = dict(os.environ, HMI_URL=loop.url, REVIEW_URL=f"http://127.0.0.1:{review_port}/", OPERATOR_TOKEN=loop.operator_token, VIEWER_TOKEN=loop.viewer_token,
-                   ENGINEER_TOKEN=loop.engineer_token,
+        env = dict(os.environ, HMI_URL=loop.url, REVIEW_URL=f"https://127.0.0.1:{review_port}/",
+                   OPERATOR_TOKEN=loop.operator_token, VIEWER_TOKEN=loop.viewer_token,
+                   ENGINEER_TOKEN=loop.engineer_token, SPKI_PIN=pin, NODE_EXTRA_CA_CERTS=str(ca),
                    CSTRCTL=str(loop.bin / "cstrctl"), DOMAIN=loop.domain, CHROMIUM=CHROMIUM, SCREENSHOT=shot)
         r = subprocess.run(["node", str(HERE / "browser_test.mjs")], env=env, timeout=240)
-        return r.returncode
+    shutil.rmtree(tmp, ignore_errors=True)
+    return r.returncode
 
 
 if __name__ == "__main__":

@@ -63,7 +63,7 @@ class Loop:
         self._start("cstr-controller", "--id", "hybrid", "--algorithm", "hybrid", "--priority", "5",
                     "--set", "switching=sat", "--set", "phi=0.5", "--log-level", "warn")
         self._start("cstr-supervisor", "--initial-controller", "pid", "--log-level", "warn")
-        self.hmi, self.port = self.start_hmi(*self.hmi_args)
+        self.hmi, self.port = self.start_hmi()
         # Ready when the supervisor's status shows the pid applied by the plant.
         deadline = time.monotonic() + 45
         while time.monotonic() < deadline:
@@ -75,8 +75,9 @@ class Loop:
         raise RuntimeError(f"the loop did not come up through cstr-hmi: {s} {body}")
 
     def start_hmi(self, *args):
-        """One more cstr-hmi on the loop's domain (extra args, e.g. --historian-db); (process, port)."""
-        p = self._start("cstr-hmi", "--listen", "127.0.0.1:0", "--users", str(self.users), *args)
+        """One more cstr-hmi on the loop's domain (the loop's hmi_args and extra args, e.g.
+        --historian-db); (process, port)."""
+        p = self._start("cstr-hmi", "--listen", "127.0.0.1:0", "--users", str(self.users), *self.hmi_args, *args)
         log = self.tmp / f"cstr-hmi-{len(self.procs) - 1}.log"
         deadline = time.monotonic() + 30
         while time.monotonic() < deadline:
