@@ -199,16 +199,12 @@ async function tuneWithAnsweredServer(browser) {
   await context.close();
 }
 
-// The same form against the real server: only once cstr-hmi has the engineer role
-// (browser_test.py sets ENGINEER_TOKEN then) and /api/v1/loops says the user is one.
+// The same form against the real server, as the engineer carol (hmi_loop.py's users file).
 async function tuneOnServer(browser) {
-  const who = ENGINEER_TOKEN ? await fetch(new URL('api/v1/loops', HMI_URL), { headers: { Authorization: 'Bearer ' + ENGINEER_TOKEN } })
-    .then((r) => r.json()).catch(() => ({})) : {};
-  if (!who.user || who.user.role !== 'engineer') {
-    console.log('skip  the tune form against the server: ' + (ENGINEER_TOKEN ? `/api/v1/loops names no engineer (${JSON.stringify(who.user)})` :
-      'no engineer user (HMI_TEST_ENGINEER=1, or a cstr-hmi whose --users takes the engineer role)'));
-    return;
-  }
+  const who = await fetch(new URL('api/v1/loops', HMI_URL), { headers: { Authorization: 'Bearer ' + ENGINEER_TOKEN } })
+    .then((r) => r.json()).catch((e) => ({ error: String(e) }));
+  check('/api/v1/loops names carol as an engineer', who.user && who.user.role === 'engineer', JSON.stringify(who));
+  if (!who.user || who.user.role !== 'engineer') return;
   const context = await browser.createBrowserContext();
   const page = await context.newPage();
   const errors = [];
