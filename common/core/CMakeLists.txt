@@ -26,6 +26,7 @@ add_library(cstr_core SHARED
   src/alarm_book.cpp
   src/control_performance.cpp
   src/loop_supervisor.cpp
+  src/request_identity.cpp
 )
 target_include_directories(cstr_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

@@ -1,10 +1,13 @@
 #include "client.hpp"
 
+#include <pwd.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <array>
 #include <cstdlib>
+
+#include "cstr/request_identity.hpp"
 
 namespace cstr::cli {
 
@@ -14,24 +17,37 @@ std::string hostName() {
   if (gethostname(buf.data(), buf.size() - 1) != 0) return "host";
   return buf.data();
 }
-// The operator's login, so that an acknowledgement in the audit trail names a person.
-std::string userName() {
-  std::array<char, 256> buf{};
-  if (getlogin_r(buf.data(), buf.size() - 1) == 0 && buf[0] != 0) return buf.data();
-  const char* u = std::getenv("USER");
-  return u != nullptr && *u != 0 ? std::string(u).substr(0, 32) : "unknown";
+// The account this process runs as (its uid, not $USER or the terminal's login, which a caller
+// sets at will), so that a request in the audit trail names a person. A name outside the user
+// name rule (rare, but POSIX allows more) is recorded by its uid.
+std::string accountName() {
+  std::array<char, 1024> buf{};
+  passwd pw{};
+  passwd* found = nullptr;
+  if (getpwuid_r(getuid(), &pw, buf.data(), buf.size(), &found) == 0 && found != nullptr &&
+      validUserName(found->pw_name))
+    return found->pw_name;
+  return "uid-" + std::to_string(getuid());
 }
 }  // namespace
 
-SupervisorClient::SupervisorClient(const dds::ParticipantOptions& options, std::string loop)
-    : SupervisorClient(options, std::move(loop), "cstrctl") {}
-
 SupervisorClient::SupervisorClient(const dds::ParticipantOptions& options, std::string loop, const std::string& program)
     : loop_(std::move(loop)),
-      client_id_(userName() + "@" + hostName() + "/" + program + "-" + std::to_string(getpid())) {
+      client_id_(hostName() + "/" + program + "-" + std::to_string(getpid())),
+      tool_(options.name),
+      user_(accountName()) {
   participant_ = std::make_unique<dds::Participant>(options);
-  requests_ = std::make_unique<dds::Writer<cstr::msg::Request, cstr::msg::RequestPubSubType>>(
-      *participant_, dds::topic::kRequest, "request_writer");
+  try {
+    requests_ = std::make_unique<dds::Writer<cstr::msg::Request, cstr::msg::RequestPubSubType>>(
+        *participant_, dds::topic::kRequest, "request_writer");
+  } catch (const dds::DdsError& e) {
+    if (options.security_dir.empty()) throw;
+    // DDS Security's access control refused the writer: say whose permissions, not only the call.
+    throw dds::DdsError(std::string(e.what()) + ": the permissions of '" + options.name + "' (" +
+                        options.security_dir + "/" + options.name +
+                        "_permissions.smime) do not allow writing requests (topic " + dds::topic::kRequest +
+                        "); a viewer's certificate may only read");
+  }
   replies_ = std::make_unique<dds::Reader<cstr::msg::Reply, cstr::msg::ReplyPubSubType>>(
       *participant_, dds::topic::kReply, "request_reader", &wakeup_);
 }
@@ -46,19 +62,27 @@ bool SupervisorClient::connect(std::chrono::steady_clock::time_point until) {
   return true;
 }
 
+void SupervisorClient::user(const std::string& name) {
+  requireUserName("--user", name);
+  user_ = name;
+}
+
 std::optional<cstr::msg::Reply> SupervisorClient::call(const cstr::msg::RequestArgs& args,
                                                        std::chrono::milliseconds timeout,
                                                        std::chrono::steady_clock::time_point until) {
-  return call(loop_, client_id_, args, timeout, until);
+  return call(loop_, user_, args, timeout, until);
 }
 
-std::optional<cstr::msg::Reply> SupervisorClient::call(const std::string& loop, const std::string& client_id,
+std::optional<cstr::msg::Reply> SupervisorClient::call(const std::string& loop, const std::string& user,
                                                        const cstr::msg::RequestArgs& args,
                                                        std::chrono::milliseconds timeout,
                                                        std::chrono::steady_clock::time_point until) {
+  const std::string& client_id = client_id_;
   cstr::msg::Request request;
   request.loop_id(loop);
   request.client_id(client_id);
+  request.identity().user(user);
+  request.identity().tool(tool_);
   // Wall microseconds: unique for this client id even if the pid is reused later.
   request.request_id(static_cast<uint64_t>(dds::wallNowNs() / 1000));
   request.timeout_ms(static_cast<uint32_t>(std::clamp<int64_t>(timeout.count(), 0, requests::kMaxTimeoutMs)));

@@ -15,9 +15,12 @@ namespace cstr::cli {
 
 class SupervisorClient {
  public:
-  SupervisorClient(const dds::ParticipantOptions& options, std::string loop);
-  /// `program` is the last part of the client id (user@host/program-pid).
-  SupervisorClient(const dds::ParticipantOptions& options, std::string loop, const std::string& program);
+  /// `program` is the last part of the client id (host/program-pid), which only tells our replies
+  /// from others'. Who asks is the request's typed identity: the tool is the participant's name
+  /// (options.name), which under DDS Security is the CN of its certificate, so the supervisor can
+  /// check it; the user is the name of our uid until user() says otherwise. Throws DdsError naming
+  /// the permissions document when its grant does not allow writing requests (a viewer's).
+  SupervisorClient(const dds::ParticipantOptions& options, std::string loop, const std::string& program = "cstrctl");
   ~SupervisorClient();
   SupervisorClient(const SupervisorClient&) = delete;
   SupervisorClient& operator=(const SupervisorClient&) = delete;
@@ -32,22 +35,26 @@ class SupervisorClient {
   /// matched our reader is lost.
   std::optional<cstr::msg::Reply> call(const cstr::msg::RequestArgs& args, std::chrono::milliseconds timeout,
                                        std::chrono::steady_clock::time_point until);
-  /// The same for another loop, on behalf of `client_id` (cstr-hmi names the operator there, so
-  /// the supervisor's events say who asked). Not for concurrent use: callers serialise calls.
-  std::optional<cstr::msg::Reply> call(const std::string& loop, const std::string& client_id,
+  /// The same for another loop, on behalf of `user` (cstr-hmi's logged-in operator: the HMI
+  /// vouches for the user it names). Not for concurrent use: callers serialise calls.
+  std::optional<cstr::msg::Reply> call(const std::string& loop, const std::string& user,
                                        const cstr::msg::RequestArgs& args, std::chrono::milliseconds timeout,
                                        std::chrono::steady_clock::time_point until);
 
+  /// The person our own requests name (cstrctl --user); checked: 1..32 characters of [A-Za-z0-9_.-].
+  void user(const std::string& name);
+  [[nodiscard]] const std::string& user() const noexcept { return user_; }
+  [[nodiscard]] const std::string& tool() const noexcept { return tool_; }
   [[nodiscard]] const std::string& clientId() const noexcept { return client_id_; }
   [[nodiscard]] const std::string& loop() const noexcept { return loop_; }
-  /// "host/program-pid": what follows the user's name in a client id.
-  [[nodiscard]] std::string origin() const { return client_id_.substr(client_id_.find('@') + 1); }
   /// For readers of our own (cstrctl watch takes the plant's measurements directly).
   [[nodiscard]] dds::Participant& participant() noexcept { return *participant_; }
 
  private:
   std::string loop_;
   std::string client_id_;
+  std::string tool_;
+  std::string user_;
   dds::Wakeup wakeup_;
   std::unique_ptr<dds::Participant> participant_;
   std::unique_ptr<dds::Writer<cstr::msg::Request, cstr::msg::RequestPubSubType>> requests_;

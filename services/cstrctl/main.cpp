@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "client.hpp"
+#include "cstr/request_identity.hpp"
 #include "cstr/controller_factory.hpp"
 #include "cstr/tooling/cli.hpp"
 #include "cstr/tooling/service.hpp"
@@ -118,6 +119,10 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.1, 600.0))
       ->capture_default_str();
   app.add_flag("--json", as_json, "Print the reply as JSON {ok, code, message, body}");
+  std::string user;
+  app.add_option("--user", user,
+                 "The person the requests name (recorded as claimed under cstrctl's certificate); default: the "
+                 "name of this process's uid");
 
   app.add_subcommand("status", "Plant state, setpoint, active controller, standbys and their health, alarms");
   app.add_subcommand("controllers", "Every controller of the loop with role, liveliness and parameters");
@@ -254,7 +259,9 @@ int main(int argc, char** argv) {
         };
 
         cstr::dds::ParticipantOptions po{so.domain, "cstrctl", so.qos_file, so.security_dir};
+        if (!user.empty()) cstr::requireUserName("--user", user);  // before any DDS: exit 2
         cstr::cli::SupervisorClient client(po, loop);
+        if (!user.empty()) client.user(user);
         if (command == "watch") {
           // No supervisor needed to start: the trend comes from the plant, and the view says when
           // the supervisor does not answer.

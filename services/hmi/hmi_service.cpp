@@ -10,7 +10,6 @@ using nlohmann::json;
 HmiService::HmiService(const dds::ParticipantOptions& options, ServiceConfig config)
     : config_(std::move(config)),
       client_(options, config_.loops.front(), "cstr-hmi"),
-      events_(client_.participant(), "cstr-hmi"),
       measurements_(client_.participant(), dds::topic::kMeasurement, "measurement_reader", &wakeup_) {
   for (const auto& l : config_.loops) trends_.emplace(l, Trend());
   ingest_thread_ = std::thread([this] { ingest(); });
@@ -25,7 +24,6 @@ void HmiService::stop() {
   fresh_.notify_all();
   if (ingest_thread_.joinable()) ingest_thread_.join();
   if (poll_thread_.joinable()) poll_thread_.join();
-  events_.flush(dds::kShutdownFlush);
 }
 
 void HmiService::ingest() {
@@ -45,16 +43,17 @@ void HmiService::ingest() {
   }
 }
 
-std::optional<cstr::msg::Reply> HmiService::call(const std::string& loop, const std::string& client_id,
+std::optional<cstr::msg::Reply> HmiService::call(const std::string& loop, const std::string& user,
                                                  const cstr::msg::RequestArgs& args,
                                                  std::chrono::milliseconds timeout) {
   const std::lock_guard<std::mutex> lock(client_mutex_);
   // One second past the supervisor's own deadline, so its timeout answer arrives first (as cstrctl).
-  return client_.call(loop, client_id, args, timeout, Clock::now() + timeout + std::chrono::seconds(1));
+  return client_.call(loop, user, args, timeout, Clock::now() + timeout + std::chrono::seconds(1));
 }
 
 void HmiService::poll() {
-  const std::string self = "cstr-hmi@" + client_.origin();
+  // The HMI's own polls name the account it runs as: no operator asked for them.
+  const std::string self = client_.user();
   const std::vector<std::pair<std::string, cstr::msg::RequestArgs>> queries{
       {"status", requests::status()}, {"alarms", requests::alarms()}, {"events", requests::events(300)}};
   // The event list is the supervisor's largest answer: asked for every other round only, so the
@@ -141,9 +140,8 @@ std::optional<json> HmiService::live(const std::string& loop, uint64_t& after, u
 }
 
 Result HmiService::act(const std::string& loop, const User& user, RouteKind kind, const SupervisorRequest& request) {
-  // The request carries the operator's name, so the supervisor's own events say who asked.
-  const std::string client_id = user.name + "@" + client_.origin();
-  const auto reply = call(loop, client_id, request.args, config_.request_timeout);
+  // The request names the operator we logged in, so the supervisor's own events say who asked.
+  const auto reply = call(loop, user.name, request.args, config_.request_timeout);
   int status = 504;
   json body;
   std::string outcome;
@@ -161,10 +159,9 @@ Result HmiService::act(const std::string& loop, const User& user, RouteKind kind
     // The supervisor's reason verbatim: that is what the operator must read.
     if (!reply->ok()) body["error"] = reply->message();
   }
-  const bool ok = reply && reply->ok();
-  events_.raise(
-      loop, ok ? cstr::msg::SEVERITY_INFO : cstr::msg::SEVERITY_WARNING, ok ? "operator.action" : "operator.refused",
-      "operator '" + user.name + "' (cstr-hmi): " + request.summary + (ok ? ": done: " : ": refused: ") + outcome);
+  // Done or refused, the supervisor recorded it (naming the user), and only it could: this HMI
+  // may write requests, not events. What the supervisor never heard of is only in our log.
+  if (!reply) spdlog::warn("operator '{}': {}: {}", user.name, request.summary, outcome);
   return {status, body};
 }
 

@@ -1,7 +1,10 @@
 #pragma once
 // cstr-hmi's DDS side: the plant's measurements into a trend per loop, the supervisor's status,
-// alarms and events polled over request/reply, and operator actions sent the same way, each
-// one also published as an Event naming the user.
+// alarms and events polled over request/reply, and operator actions sent the same way. Each
+// action names its operator in the request's identity, as the user this HMI logged in (the HMI
+// vouches for it, under its own certificate); the supervisor records it in its events, which is
+// what the page's event log shows. The HMI writes no events itself: its permissions allow it
+// to write requests and nothing else (deploy/security/permissions/hmi.xml).
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -16,7 +19,6 @@
 
 #include "api.hpp"
 #include "client.hpp"
-#include "cstr/dds/event_log.hpp"
 #include "trend.hpp"
 
 namespace cstr::hmi {
@@ -50,8 +52,8 @@ class HmiService {
   /// trend's restart count the caller last saw (a new one sends the whole window again).
   [[nodiscard]] std::optional<nlohmann::json> live(const std::string& loop, uint64_t& after, uint64_t& generation,
                                                    std::chrono::milliseconds timeout) const;
-  /// Sends the operator's request to the supervisor as `user`, waits for its answer, and
-  /// publishes the outcome as an Event naming the user.
+  /// Sends the operator's request to the supervisor on behalf of `user` and waits for its answer;
+  /// the supervisor's events record who asked and what came of it.
   Result act(const std::string& loop, const User& user, RouteKind kind, const SupervisorRequest& request);
 
   void stop();
@@ -59,13 +61,12 @@ class HmiService {
  private:
   void ingest();
   void poll();
-  std::optional<cstr::msg::Reply> call(const std::string& loop, const std::string& client_id,
+  std::optional<cstr::msg::Reply> call(const std::string& loop, const std::string& user,
                                        const cstr::msg::RequestArgs& args, std::chrono::milliseconds timeout);
 
   ServiceConfig config_;
   cli::SupervisorClient client_;
   std::mutex client_mutex_;  // the client matches one reply at a time
-  dds::EventLog events_;
   dds::Wakeup wakeup_;
   dds::Reader<cstr::msg::Measurement, cstr::msg::MeasurementPubSubType> measurements_;
 

@@ -22,8 +22,9 @@ std::string requestKey(const std::string& client, uint64_t request_id) {
 long long elapsedMs(Clock::time_point from, Clock::time_point to) {
   return std::chrono::duration_cast<std::chrono::milliseconds>(to - from).count();
 }
-std::string who(const cstr::msg::Request& r) {
-  return "request " + std::to_string(r.request_id()) + " from " + printable(r.client_id());
+/// "request 17 by alice via cstr-hmi (CN=cstr-hmi, authenticated)": every event about a request names it so.
+std::string who(const cstr::msg::Request& r, const CheckedIdentity& id) {
+  return "request " + std::to_string(r.request_id()) + " by " + id.text();
 }
 /// The reachable C_B interval for messages, rounded inwards so every value shown is accepted.
 std::string rangeText(const ReachableSet& r) {
@@ -32,9 +33,43 @@ std::string rangeText(const ReachableSet& r) {
 std::string signedFmt(double v) { return (v >= 0.0 ? "+" : "") + significant(v, 4); }
 }  // namespace
 
-void SupervisorService::onRequest(const cstr::msg::Request& r, Clock::time_point now) {
+void SupervisorService::onRequest(const cstr::msg::Request& r, const dds::SampleMeta& meta, Clock::time_point now) {
   LoopState* l = loop(r.loop_id());
   if (l == nullptr) return;  // another supervisor may host that loop
+  // Who wrote it, as discovery and the certificate know it, before anything the request says is
+  // believed: a forged repeat of a genuine request must not be answered from the cache either.
+  const dds::WriterIdentity writer = participant_->writers().lookup(meta.writer);
+  Asked a{r, identity_check_.check({r.identity().user(), r.identity().tool()},
+                                   {dds::WriterDirectory::text(meta.writer), writer.subject})};
+  switch (a.who.verdict) {
+    case IdentityVerdict::Accepted: break;
+    case IdentityVerdict::Unresolved:
+      // The client repeats every second; by then discovery has reported the certificate.
+      spdlog::debug("[{}] request {} not answered yet: {}", l->id, r.request_id(), a.who.reason);
+      return;
+    case IdentityVerdict::Malformed:
+      events_->raise(l->id, Severity::SEVERITY_WARNING, "request.bad",
+                     a.who.reason + " (request " + std::to_string(r.request_id()) + " from " +
+                         printable(r.client_id()) + ")");
+      reply(l->id, r.client_id(), r.request_id(), msg::REPLY_BAD_REQUEST, a.who.reason);
+      return;
+    case IdentityVerdict::Forged: {
+      const std::string text = a.who.reason + " (" + requests::kindText(r.args()._d()) + " request " +
+                               std::to_string(r.request_id()) + " from " + printable(r.client_id()) + ")";
+      if (const auto change = l->sup.forgedRequest(text, steadySeconds(now))) announce(*l, *change);
+      events_->raise(l->id, Severity::SEVERITY_ALARM, "request.refused.forged", text);
+      reply(l->id, r.client_id(), r.request_id(), msg::REPLY_REFUSED,
+            "refused: " + a.who.reason + "; the tool must be the CN of the requester's certificate");
+      return;
+    }
+  }
+  onChecked(a, now);
+}
+
+void SupervisorService::onChecked(const Asked& a, Clock::time_point now) {
+  const cstr::msg::Request& r = a.r;
+  LoopState* l = loop(r.loop_id());
+  if (l == nullptr) return;
   const std::string key = requestKey(r.client_id(), r.request_id());
   if (auto it = recent_replies_.find(key); it != recent_replies_.end()) {
     // A repeat of a request already answered (the first reply may have raced discovery).
@@ -46,32 +81,32 @@ void SupervisorService::onRequest(const cstr::msg::Request& r, Clock::time_point
     if (p.loop == l->id && p.client == r.client_id() && p.request_id == r.request_id()) return;  // in progress
   if (!l->sup.decided()) {
     const bool queued = std::any_of(deferred_.begin(), deferred_.end(), [&](const auto& d) {
-      return d.client_id() == r.client_id() && d.request_id() == r.request_id();
+      return d.r.client_id() == r.client_id() && d.r.request_id() == r.request_id();
     });
-    if (!queued && deferred_.size() < kMaxDeferred) deferred_.push_back(r);
+    if (!queued && deferred_.size() < kMaxDeferred) deferred_.push_back(a);
     return;
   }
   ParsedRequest parsed;
   try {
     parsed = validateRequest(r);
   } catch (const BadRequest& e) {
-    events_->raise(l->id, Severity::SEVERITY_WARNING, "request.bad", std::string(e.what()) + " (" + who(r) + ")");
+    events_->raise(l->id, Severity::SEVERITY_WARNING, "request.bad", std::string(e.what()) + " (" + who(r, a.who) + ")");
     reply(l->id, r.client_id(), r.request_id(), msg::REPLY_BAD_REQUEST, e.what());
     return;
   }
   try {
-    handle(*l, r, parsed, now);
+    handle(*l, a, parsed, now);
   } catch (const std::exception& e) {
     // Never let one request take the supervisor down; say what went wrong instead.
     events_->raise(l->id, Severity::SEVERITY_ALARM, "request.failed",
-                   requests::kindText(r.args()._d()) + " failed: " + e.what() + " (" + who(r) + ")");
+                   requests::kindText(r.args()._d()) + " failed: " + e.what() + " (" + who(r, a.who) + ")");
     reply(l->id, r.client_id(), r.request_id(), msg::REPLY_BAD_REQUEST,
           requests::kindText(r.args()._d()) + " failed: " + e.what());
   }
 }
 
-void SupervisorService::handle(LoopState& l, const cstr::msg::Request& r, const ParsedRequest& p,
-                               Clock::time_point now) {
+void SupervisorService::handle(LoopState& l, const Asked& a, const ParsedRequest& p, Clock::time_point now) {
+  const cstr::msg::Request& r = a.r;
   if (std::holds_alternative<StatusCmd>(p.command)) {
     std::string summary = "loop " + l.id + ": active '" + l.sup.active() + "' epoch " + std::to_string(l.sup.epoch());
     if (l.measurement)
@@ -93,15 +128,15 @@ void SupervisorService::handle(LoopState& l, const cstr::msg::Request& r, const 
     reply(l.id, r.client_id(), r.request_id(), msg::REPLY_OK,
           std::to_string(l.sup.alarms().standing().size()) + " standing alarm(s) on loop " + l.id,
           {{"loop", l.id}, {"alarms", alarmsJson(l, false, now)}});
-  } else if (const auto* a = std::get_if<AckCmd>(&p.command)) {
-    const std::string by = printable(r.client_id(), 64);
-    const auto change = l.sup.acknowledge(a->alarm, by, steadySeconds(now));
+  } else if (const auto* ack = std::get_if<AckCmd>(&p.command)) {
+    const std::string by = a.who.text();
+    const auto change = l.sup.acknowledge(ack->alarm, by, steadySeconds(now));
     if (!change) {
       std::string standing;
       for (const auto& s : l.sup.alarms().standing())
         standing += (standing.empty() ? "" : ", ") + std::to_string(s.id) + " " + s.code + " (" + s.state() + ")";
-      return refuse(l, r, "ack.refused",
-                    "no standing alarm '" + a->alarm + "' on loop " + l.id +
+      return refuse(l, a, "ack.refused",
+                    "no standing alarm '" + ack->alarm + "' on loop " + l.id +
                         "; standing: " + (standing.empty() ? "none" : standing));
     }
     announce(l, *change, by);
@@ -115,90 +150,93 @@ void SupervisorService::handle(LoopState& l, const cstr::msg::Request& r, const 
     reply(l.id, r.client_id(), r.request_id(), msg::REPLY_OK,
           std::to_string(n) + " of " + std::to_string(l.events.size()) + " event(s) on loop " + l.id, body);
   } else if (const auto* s = std::get_if<SwapCmd>(&p.command)) {
-    handleSwap(l, r, *s, p, now);
+    handleSwap(l, a, *s, p, now);
   } else if (const auto* sp = std::get_if<SetpointCmd>(&p.command)) {
-    handleSetpoint(l, r, *sp, p, now);
+    handleSetpoint(l, a, *sp, p, now);
   } else if (const auto* d = std::get_if<DisturbCmd>(&p.command)) {
-    handleDisturb(l, r, *d, p, now);
+    handleDisturb(l, a, *d, p, now);
   } else if (const auto* t = std::get_if<TuneCmd>(&p.command)) {
-    handleTune(l, r, *t, p, now);
+    handleTune(l, a, *t, p, now);
   }
 }
 
-void SupervisorService::handleSwap(LoopState& l, const cstr::msg::Request& r, const SwapCmd& c, const ParsedRequest& p,
+void SupervisorService::handleSwap(LoopState& l, const Asked& a, const SwapCmd& c, const ParsedRequest& p,
                                    Clock::time_point now) {
+  const cstr::msg::Request& r = a.r;
   for (const auto& q : pending_)
     if (q.loop == l.id && q.kind == Pending::Kind::Swap)
-      return refuse(l, r, "swap.refused",
+      return refuse(l, a, "swap.refused",
                     "a swap to '" + q.controller + "' (request " + std::to_string(q.request_id) +
                         ") is still in progress on loop " + l.id + "; try again when it completes");
   const auto* target = l.controller(c.controller);
   if (target == nullptr)
-    return refuse(l, r, "swap.refused",
+    return refuse(l, a, "swap.refused",
                   "controller '" + c.controller + "' is unknown on loop " + l.id + "; known: " + l.knownControllers());
   if (!l.alive(c.controller))
-    return refuse(l, r, "swap.refused",
+    return refuse(l, a, "swap.refused",
                   "controller '" + c.controller + "' is lost (last status " +
                       std::to_string(elapsedMs(target->last_seen, now)) + " ms ago); known: " + l.knownControllers());
   if (target->status.role() == cstr::msg::ROLE_FAULT)
-    return refuse(l, r, "swap.refused",
+    return refuse(l, a, "swap.refused",
                   "controller '" + c.controller + "' reports a fault; known: " + l.knownControllers());
   if (c.controller == l.sup.active()) {
     // Nothing to do is not an error: the loop is where the operator wants it (exit 0, no epoch).
     const std::string text = "controller '" + c.controller + "' is already in charge (epoch " +
                              std::to_string(l.sup.epoch()) + "); nothing to swap";
-    events_->raise(l.id, Severity::SEVERITY_INFO, "swap.noop", text + " (" + who(r) + ")", l.sup.epoch(),
+    events_->raise(l.id, Severity::SEVERITY_INFO, "swap.noop", text + " (" + who(r, a.who) + ")", l.sup.epoch(),
                    l.measurement ? l.measurement->seq() : 0);
     return reply(l.id, r.client_id(), r.request_id(), msg::REPLY_OK, text,
                  {{"controller", c.controller}, {"epoch", l.sup.epoch()}, {"noop", true}});
   }
 
   const std::string from = l.sup.active();
-  const auto decision = l.sup.swapTo(c.controller, r.client_id());
+  const auto decision = l.sup.swapTo(c.controller, a.who.text());
   const uint32_t epoch = decision.epoch;
   publishActive(l, decision);
   events_->raise(
       l.id, Severity::SEVERITY_INFO, "swap.requested",
-      "swap from '" + from + "' to '" + c.controller + "' (epoch " + std::to_string(epoch) + ", " + who(r) + ")", epoch,
+      "swap from '" + from + "' to '" + c.controller + "' (epoch " + std::to_string(epoch) + ", " + who(r, a.who) + ")", epoch,
       l.measurement ? l.measurement->seq() : 0);
-  Pending q(Pending::Kind::Swap, l.id, r, now, p.timeout);
+  Pending q(Pending::Kind::Swap, l.id, r, a.who, now, p.timeout);
   q.controller = c.controller;
   q.epoch = epoch;
   q.u_before = l.measurement ? l.measurement->u_applied() : 0.0;
   pending_.push_back(std::move(q));
 }
 
-void SupervisorService::handleSetpoint(LoopState& l, const cstr::msg::Request& r, const SetpointCmd& c,
-                                       const ParsedRequest& p, Clock::time_point now) {
+void SupervisorService::handleSetpoint(LoopState& l, const Asked& a, const SetpointCmd& c, const ParsedRequest& p,
+                                       Clock::time_point now) {
+  const cstr::msg::Request& r = a.r;
   // The reachable set depends on the feed in force: a disturbed plant reaches less.
   const double caf = l.measurement ? l.measurement->c_af() : config_.model.caf_s;
   const ReachableSet rs = l.sup.reachable(caf);
   if (!rs.contains(c.value))
-    return refuse(l, r, "setpoint.refused",
+    return refuse(l, a, "setpoint.refused",
                   "setpoint C_B = " + significant(c.value) + " mol/L is unreachable at C_Af = " + significant(caf) +
                       " mol/L left of the yield peak (D <= " + significant(rs.d_at_max, 4) +
                       " 1/min); allowed: " + rangeText(rs) + " mol/L");
-  supersede(l.id, Pending::Kind::Setpoint, r, "");
+  supersede(l.id, Pending::Kind::Setpoint, a, "");
   const std::string was = l.setpoint ? significant(*l.setpoint) : "unknown";
-  publishSetpoint(l, c.value, r.client_id(), r.request_id());
+  publishSetpoint(l, c.value, a.who.text(), r.request_id());
   events_->raise(l.id, Severity::SEVERITY_INFO, "setpoint.requested",
-                 "setpoint C_B = " + significant(c.value) + " mol/L (was " + was + ", " + who(r) + ")", c.value,
+                 "setpoint C_B = " + significant(c.value) + " mol/L (was " + was + ", " + who(r, a.who) + ")", c.value,
                  l.measurement ? l.measurement->seq() : 0);
-  Pending q(Pending::Kind::Setpoint, l.id, r, now, p.timeout);
+  Pending q(Pending::Kind::Setpoint, l.id, r, a.who, now, p.timeout);
   q.value = c.value;
   pending_.push_back(std::move(q));
 }
 
-void SupervisorService::handleDisturb(LoopState& l, const cstr::msg::Request& r, const DisturbCmd& c,
-                                      const ParsedRequest& p, Clock::time_point now) {
+void SupervisorService::handleDisturb(LoopState& l, const Asked& a, const DisturbCmd& c, const ParsedRequest& p,
+                                      Clock::time_point now) {
+  const cstr::msg::Request& r = a.r;
   if (!(c.caf >= 0.0 && c.caf <= 100.0))
-    return refuse(l, r, "disturbance.refused",
+    return refuse(l, a, "disturbance.refused",
                   "disturbance C_Af = " + significant(c.caf) + " mol/L is out of range; allowed: [0, 100] mol/L");
-  supersede(l.id, Pending::Kind::Disturbance, r, "");
+  supersede(l.id, Pending::Kind::Disturbance, a, "");
   cstr::msg::Disturbance d;
   d.loop_id(l.id);
   d.c_af(c.caf);
-  d.requested_by(r.client_id());
+  d.requested_by(a.who.text());
   d.request_id(r.request_id());
   disturbance_out_->write(d);
   std::string note;
@@ -210,35 +248,36 @@ void SupervisorService::handleDisturb(LoopState& l, const cstr::msg::Request& r,
              "): the loop will hold " + significant(rs.cb_hi, 5) + " mol/L";
   }
   events_->raise(l.id, Severity::SEVERITY_INFO, "disturbance.requested",
-                 "C_Af = " + significant(c.caf) + " mol/L (" + who(r) + ")" + note, c.caf,
+                 "C_Af = " + significant(c.caf) + " mol/L (" + who(r, a.who) + ")" + note, c.caf,
                  l.measurement ? l.measurement->seq() : 0);
-  Pending q(Pending::Kind::Disturbance, l.id, r, now, p.timeout);
+  Pending q(Pending::Kind::Disturbance, l.id, r, a.who, now, p.timeout);
   q.value = c.caf;
   pending_.push_back(std::move(q));
 }
 
-void SupervisorService::handleTune(LoopState& l, const cstr::msg::Request& r, const TuneCmd& c, const ParsedRequest& p,
+void SupervisorService::handleTune(LoopState& l, const Asked& a, const TuneCmd& c, const ParsedRequest& p,
                                    Clock::time_point now) {
+  const cstr::msg::Request& r = a.r;
   const auto* target = l.controller(c.controller);
   if (target == nullptr)
-    return refuse(l, r, "tune.refused",
+    return refuse(l, a, "tune.refused",
                   "controller '" + c.controller + "' is unknown on loop " + l.id + "; known: " + l.knownControllers());
   if (!l.alive(c.controller))
-    return refuse(l, r, "tune.refused", "controller '" + c.controller + "' is lost; known: " + l.knownControllers());
+    return refuse(l, a, "tune.refused", "controller '" + c.controller + "' is lost; known: " + l.knownControllers());
   // The controller checks its own ranges; the loop's actuator range is the supervisor's to know:
   // a controller limit outside it would be clipped by the plant (or refused) without a word.
   for (const auto& v : c.parameters) {
     if (!v.text.empty()) continue;
     if (v.name == "u_max" && !(v.value > 0.0 && v.value <= config_.u_max))
-      return refuse(l, r, "tune.refused",
+      return refuse(l, a, "tune.refused",
                     "u_max = " + significant(v.value) + " 1/min is outside the loop's input range; allowed: (0, " +
                         significant(config_.u_max) + "] 1/min (the plant's limit, supervisor --u-max)");
     if (v.name == "u_min" && !(v.value >= 0.0 && v.value < config_.u_max))
-      return refuse(l, r, "tune.refused",
+      return refuse(l, a, "tune.refused",
                     "u_min = " + significant(v.value) + " 1/min is outside the loop's input range; allowed: [0, " +
                         significant(config_.u_max) + ") 1/min");
   }
-  supersede(l.id, Pending::Kind::Tune, r, c.controller);
+  supersede(l.id, Pending::Kind::Tune, a, c.controller);
   cstr::msg::Tuning t;
   t.loop_id(l.id);
   t.controller_id(c.controller);
@@ -256,9 +295,9 @@ void SupervisorService::handleTune(LoopState& l, const cstr::msg::Request& r, co
   tuning_out_->write(t);
   events_->raise(l.id, Severity::SEVERITY_INFO, "tune.forwarded",
                  list + (c.force ? " (--force: past the stability bounds)" : "") + " forwarded to '" + c.controller +
-                     "' as tuning request " + std::to_string(t.request_id()) + " (" + who(r) + ")",
+                     "' as tuning request " + std::to_string(t.request_id()) + " (" + who(r, a.who) + ")",
                  0.0, l.measurement ? l.measurement->seq() : 0);
-  Pending q(Pending::Kind::Tune, l.id, r, now, p.timeout);
+  Pending q(Pending::Kind::Tune, l.id, r, a.who, now, p.timeout);
   q.controller = c.controller;
   q.tune_id = t.request_id();
   for (const auto& param : target->status.parameters()) q.parameters_before.emplace_back(param.name(), param.value());
@@ -278,7 +317,9 @@ void SupervisorService::completeOnMeasurement(LoopState& l, Clock::time_point no
       const auto ms = elapsedMs(q.started, now);
       const std::string text = "swap to " + q.controller + " applied at sample " + std::to_string(m.seq()) + ", bump " +
                                signedFmt(bump) + " 1/min, " + std::to_string(ms) + " ms";
-      events_->raise(l.id, Severity::SEVERITY_INFO, "swap.applied", text + " (epoch " + std::to_string(q.epoch) + ")",
+      events_->raise(l.id, Severity::SEVERITY_INFO, "swap.applied",
+                     text + " (epoch " + std::to_string(q.epoch) + ", request " + std::to_string(q.request_id) +
+                         " by " + q.by + ")",
                      bump, m.seq(), m.model_time());
       reply(l.id, q.client, q.request_id, msg::REPLY_OK, text,
             {{"controller", q.controller},
@@ -336,7 +377,8 @@ void SupervisorService::completeOnStatus(Clock::time_point now) {
     }
     if (ok && !changes.empty()) text += " (" + changes + ")";
     events_->raise(q.loop, ok ? Severity::SEVERITY_INFO : Severity::SEVERITY_WARNING, "tune.result",
-                   text + " (tuning request " + std::to_string(q.tune_id) + ")");
+                   text + " (tuning request " + std::to_string(q.tune_id) + ", request " +
+                       std::to_string(q.request_id) + " by " + q.by + ")");
     reply(q.loop, q.client, q.request_id, ok ? msg::REPLY_OK : msg::REPLY_REFUSED, text,
           {{"controller", q.controller},
            {"ok", ok},
@@ -377,18 +419,18 @@ void SupervisorService::expirePending(Clock::time_point now) {
         break;
     }
     events_->raise(q.loop, Severity::SEVERITY_WARNING, "request.timeout",
-                   text + " (request " + std::to_string(q.request_id) + " from " + printable(q.client) + ")");
+                   text + " (request " + std::to_string(q.request_id) + " by " + q.by + ")");
     reply(q.loop, q.client, q.request_id, msg::REPLY_TIMEOUT, text);
     it = pending_.erase(it);
   }
 }
 
-void SupervisorService::supersede(const std::string& loop_id, Pending::Kind kind, const cstr::msg::Request& by,
+void SupervisorService::supersede(const std::string& loop_id, Pending::Kind kind, const Asked& by,
                                   const std::string& controller) {
   // Only the newest setpoint (or C_Af, or tuning of one controller) can ever show in the plant.
   for (auto it = pending_.begin(); it != pending_.end();) {
     if (it->loop == loop_id && it->kind == kind && it->controller == controller) {
-      reply(it->loop, it->client, it->request_id, msg::REPLY_REFUSED, "superseded by " + who(by));
+      reply(it->loop, it->client, it->request_id, msg::REPLY_REFUSED, "superseded by " + who(by.r, by.who));
       it = pending_.erase(it);
     } else {
       ++it;
@@ -396,10 +438,10 @@ void SupervisorService::supersede(const std::string& loop_id, Pending::Kind kind
   }
 }
 
-void SupervisorService::refuse(LoopState& l, const cstr::msg::Request& r, const std::string& event_code,
+void SupervisorService::refuse(LoopState& l, const Asked& a, const std::string& event_code,
                                const std::string& message) {
-  events_->raise(l.id, Severity::SEVERITY_WARNING, event_code, message + " (" + who(r) + ")");
-  reply(l.id, r.client_id(), r.request_id(), msg::REPLY_REFUSED, message);
+  events_->raise(l.id, Severity::SEVERITY_WARNING, event_code, message + " (" + who(a.r, a.who) + ")");
+  reply(l.id, a.r.client_id(), a.r.request_id(), msg::REPLY_REFUSED, message);
 }
 
 void SupervisorService::reply(const std::string& loop_id, const std::string& client, uint64_t request_id,

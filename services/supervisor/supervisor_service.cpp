@@ -23,7 +23,7 @@ void SupervisorConfig::validate() const {
 }
 
 SupervisorService::SupervisorService(const dds::ParticipantOptions& o, SupervisorConfig config)
-    : config_(std::move(config)) {
+    : config_(std::move(config)), identity_check_(!o.security_dir.empty()) {
   // The guard's model and actuator range are the loop's: the controllers clamp by the same rule.
   config_.peak_guard.model = config_.model;
   config_.peak_guard.limits = {0.0, config_.u_max};
@@ -162,7 +162,8 @@ void SupervisorService::drainInputs(Clock::time_point now) {
   }
   completeOnStatus(now);
   cstr::msg::Request r;
-  while (requests_->take(r)) onRequest(r, now);
+  dds::SampleMeta meta;
+  while (requests_->take(r, &meta)) onRequest(r, meta, now);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -290,16 +291,16 @@ void SupervisorService::run() {
       if (!l.sup.decided()) {
         if (!l.sup.readyToDecide(now_s, passFacts(l))) continue;
         carryOut(l, l.sup.decideAtStart(now_s, passFacts(l)));
-        std::vector<cstr::msg::Request> waiting;
+        std::vector<Asked> waiting;
         for (auto it = deferred_.begin(); it != deferred_.end();) {
-          if (it->loop_id() == id) {
+          if (it->r.loop_id() == id) {
             waiting.push_back(std::move(*it));
             it = deferred_.erase(it);
           } else {
             ++it;
           }
         }
-        for (const auto& r : waiting) onRequest(r, now);
+        for (const auto& a : waiting) onChecked(a, now);
       }
       carryOut(l, l.sup.supervise(now_s));
       carryOut(l, l.sup.updateAlarms(now_s, passFacts(l)));

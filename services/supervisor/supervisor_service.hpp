@@ -18,6 +18,7 @@
 #include "cstr/dds/topics.hpp"
 #include "cstr/loop_supervisor.hpp"
 #include "cstr/reactor_model.hpp"
+#include "cstr/request_identity.hpp"
 #include "loop_state.hpp"
 #include "request.hpp"
 
@@ -44,17 +45,19 @@ class SupervisorService {
  private:
   struct Pending {
     enum class Kind { Swap, Setpoint, Disturbance, Tune };
-    Pending(Kind k, std::string loop_id, const cstr::msg::Request& r, Clock::time_point now,
-            std::chrono::milliseconds timeout)
+    Pending(Kind k, std::string loop_id, const cstr::msg::Request& r, const CheckedIdentity& who,
+            Clock::time_point now, std::chrono::milliseconds timeout)
         : kind(k),
           loop(std::move(loop_id)),
           client(r.client_id()),
+          by(who.text()),
           request_id(r.request_id()),
           started(now),
           deadline(now + timeout) {}
     Kind kind;
     std::string loop;
     std::string client;
+    std::string by;  // the checked identity, as the record shows it
     uint64_t request_id = 0;
     Clock::time_point started;
     Clock::time_point deadline;
@@ -82,28 +85,32 @@ class SupervisorService {
   void publishSetpoint(LoopState& l, double value, const std::string& by, uint64_t request_id);
   LoopState* loop(const std::string& id);
 
-  // Requests (request_handler.cpp).
-  void onRequest(const cstr::msg::Request& r, Clock::time_point now);
-  void handle(LoopState& l, const cstr::msg::Request& r, const ParsedRequest& p, Clock::time_point now);
-  void handleSwap(LoopState& l, const cstr::msg::Request& r, const SwapCmd& c, const ParsedRequest& p,
-                  Clock::time_point now);
-  void handleSetpoint(LoopState& l, const cstr::msg::Request& r, const SetpointCmd& c, const ParsedRequest& p,
+  // Requests (request_handler.cpp). A request arrives with who wrote it (its writer's GUID, and
+  // its certificate's CN under DDS Security); RequestIdentityCheck decides what its identity is.
+  /// A request and its checked identity: what every handler reads.
+  struct Asked {
+    cstr::msg::Request r;
+    CheckedIdentity who;
+  };
+  void onRequest(const cstr::msg::Request& r, const dds::SampleMeta& meta, Clock::time_point now);
+  void onChecked(const Asked& a, Clock::time_point now);
+  void handle(LoopState& l, const Asked& a, const ParsedRequest& p, Clock::time_point now);
+  void handleSwap(LoopState& l, const Asked& a, const SwapCmd& c, const ParsedRequest& p, Clock::time_point now);
+  void handleSetpoint(LoopState& l, const Asked& a, const SetpointCmd& c, const ParsedRequest& p,
                       Clock::time_point now);
-  void handleDisturb(LoopState& l, const cstr::msg::Request& r, const DisturbCmd& c, const ParsedRequest& p,
-                     Clock::time_point now);
-  void handleTune(LoopState& l, const cstr::msg::Request& r, const TuneCmd& c, const ParsedRequest& p,
-                  Clock::time_point now);
+  void handleDisturb(LoopState& l, const Asked& a, const DisturbCmd& c, const ParsedRequest& p, Clock::time_point now);
+  void handleTune(LoopState& l, const Asked& a, const TuneCmd& c, const ParsedRequest& p, Clock::time_point now);
   void completeOnMeasurement(LoopState& l, Clock::time_point now);
   void completeOnStatus(Clock::time_point now);
   void expirePending(Clock::time_point now);
-  void supersede(const std::string& loop, Pending::Kind kind, const cstr::msg::Request& by,
-                 const std::string& controller);
+  void supersede(const std::string& loop, Pending::Kind kind, const Asked& by, const std::string& controller);
   void reply(const std::string& loop, const std::string& client, uint64_t request_id, msg::ReplyCode code,
              const std::string& message, const nlohmann::json& body = nullptr);
-  void refuse(LoopState& l, const cstr::msg::Request& r, const std::string& event_code, const std::string& message);
+  void refuse(LoopState& l, const Asked& a, const std::string& event_code, const std::string& message);
   uint64_t nextTuneId();
 
   SupervisorConfig config_;
+  RequestIdentityCheck identity_check_;
   dds::Wakeup wakeup_;
   std::unique_ptr<dds::Participant> participant_;
   std::unique_ptr<dds::EventLog> events_;
@@ -124,7 +131,7 @@ class SupervisorService {
   std::map<std::string, LoopState> loops_;
   std::set<dds::WriterGuid> status_writers_seen_;
   std::vector<Pending> pending_;
-  std::vector<cstr::msg::Request> deferred_;  // arrived before the start-up decision
+  std::vector<Asked> deferred_;  // arrived before the start-up decision
   // cstrctl repeats a request until it hears back: answer repeats from here, never twice.
   std::map<std::string, cstr::msg::Reply> recent_replies_;
   std::deque<std::string> recent_order_;

@@ -147,16 +147,19 @@ def main():
         body = expect(loop, "reachable setpoint: 200", "POST", url + "/setpoint", 200, body={"c_b": 1.0})
         check("setpoint in force in the plant (cstrctl status)",
               abs(loop.cstrctl_status()["plant"]["setpoint"] - 1.0) < 1e-9, body)
+        # The supervisor records who asked: the HMI writes no events (its permissions forbid it).
+        # Unsecured, the identity is marked so.
         deadline, found = time.monotonic() + 10, {}
-        while time.monotonic() < deadline and len(found) < 2:
+        while time.monotonic() < deadline and not found:
             s, ev = loop.request("GET", url + "/events")
             for e in ev.get("events", []) if s == 200 else []:
-                if e["code"] == "operator.action" and "operator 'alice'" in e["text"] and "setpoint C_B = 1" in e["text"]:
-                    found["hmi"] = e
-                if e["code"] == "setpoint.requested" and "from alice@" in e["text"]:
+                if e["code"] == "setpoint.requested" and "by alice via cstr-hmi (unauthenticated)" in e["text"]:
                     found["supervisor"] = e
+                if e["source"] == "cstr-hmi":
+                    found["hmi"] = e
             time.sleep(0.3)
-        check("the action is an Event naming the user (cstr-hmi's and the supervisor's)", len(found) == 2, found)
+        check("the action is the supervisor's Event naming the user and the tool, none from cstr-hmi",
+              list(found) == ["supervisor"], found)
         check("cstr-hmi still running after all that", loop.alive())
     print(f"{len(failures)} failure(s)")
     return 1 if failures else 0

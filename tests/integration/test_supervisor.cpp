@@ -12,6 +12,7 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include "cstr/dds/endpoint.hpp"
@@ -323,10 +324,13 @@ TEST_F(SupervisorTest, SupervisorAnswersHostileRequestsAsBadRequests) {
 
   uint64_t id = 0;
   namespace rq = cstr::requests;
-  auto ask = [&](const cstr::msg::RequestArgs& args, uint32_t timeout_ms = 0) -> std::optional<cstr::msg::Reply> {
+  auto ask = [&](const cstr::msg::RequestArgs& args, uint32_t timeout_ms = 0, const std::string& user = "hostile",
+                 const std::string& tool = "test-hostile") -> std::optional<cstr::msg::Reply> {
     cstr::msg::Request r;
     r.loop_id("R1");
     r.client_id("hostile-test");
+    r.identity().user(user);
+    r.identity().tool(tool);
     r.request_id(++id);
     r.timeout_ms(timeout_ms);
     r.args(args);
@@ -378,6 +382,18 @@ TEST_F(SupervisorTest, SupervisorAnswersHostileRequestsAsBadRequests) {
     EXPECT_FALSE(y->ok());
     EXPECT_EQ(y->code(), cstr::msg::REPLY_BAD_REQUEST) << what << ": " << y->message();
     EXPECT_FALSE(y->message().empty());
+  }
+  // Who asks is checked before what is asked: an identity that is no name is not understood.
+  for (const auto& [user, tool, field] : std::vector<std::tuple<std::string, std::string, std::string>>{
+           {"", "test-hostile", "identity.user = ''"},
+           {"al ice", "test-hostile", "identity.user = 'al ice'"},
+           {"hostile", "", "identity.tool = ''"},
+           {"hostile", std::string(40, 't'), "identity.tool = 'tttt"}}) {
+    const auto y = ask(rq::setpoint(1.0), 0, user, tool);
+    ASSERT_TRUE(y.has_value()) << "no reply to identity '" << user << "' '" << tool << "'\n" << sup.log();
+    EXPECT_EQ(y->code(), cstr::msg::REPLY_BAD_REQUEST) << y->message();
+    EXPECT_NE(y->message().find(field), std::string::npos) << y->message();
+    EXPECT_NE(y->message().find("allowed: 1..32 characters of"), std::string::npos) << y->message();
   }
   const auto long_wait = ask(rq::setpoint(1.0), 700000);
   ASSERT_TRUE(long_wait.has_value());

@@ -19,6 +19,7 @@ add_executable(cstr_unit_tests
   test_event_throttle.cpp
   test_loop_supervisor.cpp
   test_identifiers.cpp
+  test_request_identity.cpp
 )
 target_link_libraries(cstr_unit_tests PRIVATE cstr_core GTest::gtest_main cstr_warnings)
 # test_tuning_bounds reads the shipped deploy/config/controller-*.toml.

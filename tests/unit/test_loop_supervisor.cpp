@@ -606,5 +606,24 @@ TEST(LoopSupervisor, SlewLimitEventsStandAsOneAlarmThatClears) {
   EXPECT_FALSE(l.sup.alarms().active("command.slew_limited"));
 }
 
+TEST(LoopSupervisor, AForgedRequestIsAnAlarmThatStandsUntilAcknowledgedAndCountsRepeats) {
+  LoopSupervisor sup("R1", SupervisorRules{});
+  sup.start(0.0);
+  const std::string text = "writer 01.0f|0.0.1.3 (certificate CN=cstrctl) claims the tool 'cstr-hmi'";
+  const auto raised = sup.forgedRequest(text, 1.0);
+  ASSERT_TRUE(raised.has_value());
+  EXPECT_EQ(raised->kind, AlarmChange::Kind::Raised);
+  EXPECT_EQ(raised->alarm.code, "request.forged");
+  EXPECT_EQ(raised->alarm.text, text);
+  EXPECT_EQ(raised->alarm.severity, static_cast<int>(EventSeverity::Alarm));
+  (void)sup.forgedRequest(text, 2.0);  // the forger tries again
+  const Alarm* a = sup.alarms().find("request.forged");
+  ASSERT_NE(a, nullptr);
+  EXPECT_EQ(a->count, 2u);
+  EXPECT_FALSE(a->active) << "an event, not a condition: it stands as cleared-unacknowledged";
+  ASSERT_TRUE(sup.acknowledge("request.forged", "alice", 3.0).has_value());
+  EXPECT_EQ(sup.alarms().find("request.forged"), nullptr);
+}
+
 }  // namespace
 }  // namespace cstr

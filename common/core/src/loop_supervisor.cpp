@@ -467,6 +467,10 @@ EpochDecision LoopSupervisor::swapTo(const std::string& controller, const std::s
   return name(controller, std::max(epoch_, epoch_seen_) + 1, by, "swap");
 }
 
+std::optional<AlarmChange> LoopSupervisor::forgedRequest(const std::string& text, double now_s) {
+  return alarms_.latch("request.forged", static_cast<int>(EventSeverity::Alarm), text, now_s, sampleSeq());
+}
+
 EpochDecision LoopSupervisor::name(const std::string& controller, uint32_t epoch, const std::string& by,
                                    const std::string& reason) {
   active_ = controller;

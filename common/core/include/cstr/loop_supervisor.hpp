@@ -157,6 +157,9 @@ class LoopSupervisor {
   std::optional<AlarmChange> acknowledge(const std::string& id_or_code, const std::string& by, double now_s) {
     return alarms_.acknowledge(id_or_code, by, now_s);
   }
+  /// A request whose identity is forged (cstr/request_identity.hpp): `request.forged`, an alarm
+  /// that stands until an operator acknowledges it (someone holds a certificate and lies with it).
+  std::optional<AlarmChange> forgedRequest(const std::string& text, double now_s);
 
   // State ------------------------------------------------------------------------------------
 
