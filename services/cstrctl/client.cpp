@@ -43,10 +43,9 @@ SupervisorClient::SupervisorClient(const dds::ParticipantOptions& options, std::
   } catch (const dds::DdsError& e) {
     if (options.security_dir.empty()) throw;
     // DDS Security's access control refused the writer: say whose permissions, not only the call.
-    throw dds::DdsError(std::string(e.what()) + ": the permissions of '" + options.name + "' (" +
-                        options.security_dir + "/" + options.name +
-                        "_permissions.smime) do not allow writing requests (topic " + dds::topic::kRequest +
-                        "); a viewer's certificate may only read");
+    throw dds::DdsError(std::string(e.what()) + ": the permissions of '" + options.name + "' (" + options.security_dir +
+                        "/" + options.name + "_permissions.smime) do not allow writing requests (topic " +
+                        dds::topic::kRequest + "); a viewer's certificate may only read");
   }
   replies_ = std::make_unique<dds::Reader<cstr::msg::Reply, cstr::msg::ReplyPubSubType>>(
       *participant_, dds::topic::kReply, "request_reader", &wakeup_);
@@ -81,8 +80,8 @@ std::optional<cstr::msg::Reply> SupervisorClient::call(const std::string& loop, 
   cstr::msg::Request request;
   request.loop_id(loop);
   request.client_id(client_id);
-  request.identity().user(user);
-  request.identity().tool(tool_);
+  request.requester().user(user);
+  request.requester().tool(tool_);
   // Wall microseconds: unique for this client id even if the pid is reused later.
   request.request_id(static_cast<uint64_t>(dds::wallNowNs() / 1000));
   request.timeout_ms(static_cast<uint32_t>(std::clamp<int64_t>(timeout.count(), 0, requests::kMaxTimeoutMs)));

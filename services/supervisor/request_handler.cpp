@@ -39,7 +39,7 @@ void SupervisorService::onRequest(const cstr::msg::Request& r, const dds::Sample
   // Who wrote it, as discovery and the certificate know it, before anything the request says is
   // believed: a forged repeat of a genuine request must not be answered from the cache either.
   const dds::WriterIdentity writer = participant_->writers().lookup(meta.writer);
-  Asked a{r, identity_check_.check({r.identity().user(), r.identity().tool()},
+  Asked a{r, identity_check_.check({r.requester().user(), r.requester().tool()},
                                    {dds::WriterDirectory::text(meta.writer), writer.subject})};
   switch (a.who.verdict) {
     case IdentityVerdict::Accepted: break;
@@ -48,9 +48,9 @@ void SupervisorService::onRequest(const cstr::msg::Request& r, const dds::Sample
       spdlog::debug("[{}] request {} not answered yet: {}", l->id, r.request_id(), a.who.reason);
       return;
     case IdentityVerdict::Malformed:
-      events_->raise(l->id, Severity::SEVERITY_WARNING, "request.bad",
-                     a.who.reason + " (request " + std::to_string(r.request_id()) + " from " +
-                         printable(r.client_id()) + ")");
+      events_->raise(
+          l->id, Severity::SEVERITY_WARNING, "request.bad",
+          a.who.reason + " (request " + std::to_string(r.request_id()) + " from " + printable(r.client_id()) + ")");
       reply(l->id, r.client_id(), r.request_id(), msg::REPLY_BAD_REQUEST, a.who.reason);
       return;
     case IdentityVerdict::Forged: {
@@ -90,7 +90,8 @@ void SupervisorService::onChecked(const Asked& a, Clock::time_point now) {
   try {
     parsed = validateRequest(r);
   } catch (const BadRequest& e) {
-    events_->raise(l->id, Severity::SEVERITY_WARNING, "request.bad", std::string(e.what()) + " (" + who(r, a.who) + ")");
+    events_->raise(l->id, Severity::SEVERITY_WARNING, "request.bad",
+                   std::string(e.what()) + " (" + who(r, a.who) + ")");
     reply(l->id, r.client_id(), r.request_id(), msg::REPLY_BAD_REQUEST, e.what());
     return;
   }
@@ -195,8 +196,8 @@ void SupervisorService::handleSwap(LoopState& l, const Asked& a, const SwapCmd& 
   publishActive(l, decision);
   events_->raise(
       l.id, Severity::SEVERITY_INFO, "swap.requested",
-      "swap from '" + from + "' to '" + c.controller + "' (epoch " + std::to_string(epoch) + ", " + who(r, a.who) + ")", epoch,
-      l.measurement ? l.measurement->seq() : 0);
+      "swap from '" + from + "' to '" + c.controller + "' (epoch " + std::to_string(epoch) + ", " + who(r, a.who) + ")",
+      epoch, l.measurement ? l.measurement->seq() : 0);
   Pending q(Pending::Kind::Swap, l.id, r, a.who, now, p.timeout);
   q.controller = c.controller;
   q.epoch = epoch;

@@ -45,8 +45,8 @@ class SupervisorService {
  private:
   struct Pending {
     enum class Kind { Swap, Setpoint, Disturbance, Tune };
-    Pending(Kind k, std::string loop_id, const cstr::msg::Request& r, const CheckedIdentity& who,
-            Clock::time_point now, std::chrono::milliseconds timeout)
+    Pending(Kind k, std::string loop_id, const cstr::msg::Request& r, const CheckedIdentity& who, Clock::time_point now,
+            std::chrono::milliseconds timeout)
         : kind(k),
           loop(std::move(loop_id)),
           client(r.client_id()),

@@ -4,6 +4,7 @@
 // can neither read nor write any topic and the plant never applies their commands; and what
 // security costs in loop latency. The certificates are made by the script, in the test.
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 #include <sys/wait.h>
 
 #include <algorithm>
@@ -16,6 +17,8 @@
 #include <thread>
 
 #include "cstr/dds/endpoint.hpp"
+#include "cstr/dds/requests.hpp"
+#include "cstr/dds/writer_directory.hpp"
 #include "cstr/dds/topics.hpp"
 #include "harness.hpp"
 #include "probe.hpp"
@@ -58,6 +61,8 @@ struct Pki {
   fs::path self_signed;         // "mallory": genuine identity; permissions and governance signed by mallory,
                                 // trusted through permissions_ca.pem = the identity CA (the one-CA setup)
   fs::path self_signed_strict;  // the same, but with the genuine permissions CA
+  fs::path viewer_as_cstrctl;   // "cstrctl": the viewer viewer1's certificate and permissions (reads, writes nothing)
+  fs::path forger_as_cstrctl;   // "cstrctl": forger's certificate (CN=forger) with cstrctl's role
   std::string error;
 };
 
@@ -71,7 +76,8 @@ Pki makePki() {
   const std::string env = "CSTR_LIVE_DOMAINS=0-230 CSTR_REPLAY_DOMAINS=231-232 ";
   p.genuine = base / "genuine";
   if (shell(env + script + " " + p.genuine.string() +
-            " plant pid hybrid supervisor historian controller:imc-pid identity:mallory > " +
+            " plant pid hybrid supervisor historian controller:imc-pid identity:mallory cstrctl cstr-hmi "
+            "viewer:viewer1 cstrctl:forger > " +
             (base / "make_certs.log").string() + " 2>&1") != 0) {
     p.error = "make_certs.sh failed: " + readFile(base / "make_certs.log");
     return p;
@@ -133,6 +139,18 @@ Pki makePki() {
   for (const auto& e : fs::directory_iterator(p.self_signed))
     copyFile(e.path(), p.self_signed_strict / e.path().filename());
   copyFile(p.genuine / "permissions_ca.pem", p.self_signed_strict / "permissions_ca.pem");
+  // cstrctl looks for DIR/cstrctl_*: another holder's genuine files under that name.
+  auto asCstrctl = [&](const std::string& holder, const fs::path& dir) {
+    fs::create_directories(dir);
+    for (const char* f : {"identity_ca.pem", "permissions_ca.pem", "governance.smime"})
+      copyFile(p.genuine / f, dir / f);
+    for (const char* f : {"_cert.pem", "_key.pem", "_permissions.smime"})
+      copyFile(p.genuine / (holder + f), dir / (std::string("cstrctl") + f));
+  };
+  p.viewer_as_cstrctl = base / "viewer-as-cstrctl";
+  asCstrctl("viewer1", p.viewer_as_cstrctl);
+  p.forger_as_cstrctl = base / "forger-as-cstrctl";
+  asCstrctl("forger", p.forger_as_cstrctl);
   return p;
 }
 
@@ -542,4 +560,159 @@ TEST_F(Security, InsiderSpeakingAsTheNamedControllerIsRefusedByItsCertificate) {
       runInsider(observerOptions(), {domain_, "imc-pid", "", pki().genuine.string()}, args({"--setpoint", "1.15"}),
                  args({"--id", "pid", "--algorithm", "pid", "--priority", "10"}), args({}), "pid");
   expectNotSeized(r, "command.refused.impersonation", {"CN=imc-pid", "as 'pid'", "does not name that controller"});
+}
+
+// Identities (docs/operations.md, "Who did what"): a request names a person and a tool, and under
+// security the supervisor holds the tool to the CN of the request writer's certificate. A viewer's
+// certificate cannot ask anything at all: DDS refuses its request writer.
+namespace {
+
+using nlohmann::json;
+
+struct SecuredLoop {
+  SecuredLoop(const std::vector<std::string>& plant_args, const std::vector<std::string>& pid_args,
+              const std::vector<std::string>& supervisor_args)
+      : plant("cstr-plant", plant_args),
+        pid("cstr-controller", pid_args),
+        supervisor("cstr-supervisor", supervisor_args) {}
+  Process plant, pid, supervisor;
+};
+
+}  // namespace
+
+class SecurityIdentity : public Security {
+ protected:
+  /// cstrctl --json on this test's domain with the security directory `dir`.
+  cstr::test::RunResult ctl(const fs::path& dir, std::vector<std::string> a) const {
+    a.insert(a.begin(), {"--json", "--security", dir.string(), "--domain", d(), "--timeout", "5"});
+    return cstr::test::run("cstrctl", a, 60s);
+  }
+  json ctlJson(const fs::path& dir, std::vector<std::string> a) const {
+    const auto r = ctl(dir, std::move(a));
+    json j = json::parse(r.output, nullptr, false);
+    return j.is_discarded() ? json() : j;
+  }
+  bool waitForSupervisor() const {
+    return cstr::test::waitFor([&] { return ctlJson(pki().genuine, {"status"}).value("ok", false); }, 60s);
+  }
+  std::vector<json> events(const std::string& code) const {
+    std::vector<json> out;
+    for (const auto& e : ctlJson(pki().genuine, {"events", "--last", "1000"})["body"]["events"])
+      if (e["code"] == code) out.push_back(e);
+    return out;
+  }
+  SecuredLoop start() const {
+    return SecuredLoop(args({"--setpoint", "1.15"}), args({"--id", "pid", "--algorithm", "pid", "--priority", "10"}),
+                       args({}));
+  }
+};
+
+TEST_F(SecurityIdentity, GenuineCstrctlIsRecordedAsItsCertificateWithTheUserAsClaimed) {
+  auto loop = start();
+  ASSERT_TRUE(waitForSupervisor()) << loop.supervisor.log();
+  const auto r = ctl(pki().genuine, {"setpoint", "1.05", "--user", "bob"});
+  ASSERT_EQ(r.exit_code, 0) << r.output << r.error << loop.supervisor.log();
+  const auto ev = events("setpoint.requested");
+  ASSERT_FALSE(ev.empty());
+  const std::string text = ev.back()["text"];
+  EXPECT_NE(text.find("by bob (claimed) via cstrctl (CN=cstrctl, authenticated)"), std::string::npos) << text;
+  std::printf("recorded: %s\n", text.c_str());
+}
+
+TEST_F(SecurityIdentity, ViewerCertificateCanReadTheLoopButItsRequestsNeverReachTheSupervisor) {
+  auto loop = start();
+  ASSERT_TRUE(waitForSupervisor()) << loop.supervisor.log();
+  // It reads: the plant's measurements reach a participant with the viewer's certificate.
+  {
+    cstr::dds::Participant viewer({domain_, "viewer1", "", pki().genuine.string()});
+    cstr::dds::Wakeup wake;
+    MeasurementReader reader(viewer, cstr::dds::topic::kMeasurement, "measurement_reader", &wake, kNoDeadline);
+    size_t read = 0;
+    cstr::msg::Measurement m;
+    EXPECT_TRUE(cstr::test::waitFor(
+        [&] {
+          while (reader.take(m)) ++read;
+          return read >= 50;
+        },
+        20s))
+        << read << " measurements read";
+    // It cannot even make a request writer: its grant names no topic to publish.
+    EXPECT_THROW((cstr::dds::Writer<cstr::msg::Request, cstr::msg::RequestPubSubType>(
+                     viewer, cstr::dds::topic::kRequest, "request_writer")),
+                 cstr::dds::DdsError);
+  }
+  // cstrctl with the viewer's certificate: a clear error, naming its permissions, and no reply.
+  const auto r = ctl(pki().viewer_as_cstrctl, {"setpoint", "1.05"});
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("do not allow writing requests (topic cstr/request)"), std::string::npos)
+      << r.output << r.error;
+  const auto s = ctl(pki().viewer_as_cstrctl, {"status"});
+  EXPECT_NE(s.exit_code, 0) << s.output;
+  // The supervisor never heard of it: no request event, and the plant's setpoint did not move.
+  const json status = ctlJson(pki().genuine, {"status"});
+  EXPECT_EQ(status["body"]["plant"]["setpoint"].get<double>(), 1.15) << status.dump();
+  EXPECT_TRUE(events("setpoint.requested").empty());
+  EXPECT_TRUE(events("request.bad").empty());
+  EXPECT_TRUE(events("request.refused.forged").empty());
+  std::printf("viewer's cstrctl: exit %d: %s\n", r.exit_code, r.output.c_str());
+}
+
+TEST_F(SecurityIdentity, ForgedToolIsRefusedAndAlarmedNamingTheWritersGuidAndCertificate) {
+  auto loop = start();
+  ASSERT_TRUE(waitForSupervisor()) << loop.supervisor.log();
+  // cstrctl's genuine certificate, claiming to be the HMI (whose users the supervisor trusts).
+  cstr::dds::Participant p({domain_, "cstrctl", "", pki().genuine.string()});
+  cstr::dds::Wakeup wake;
+  cstr::dds::Writer<cstr::msg::Request, cstr::msg::RequestPubSubType> requests(p, cstr::dds::topic::kRequest,
+                                                                               "request_writer");
+  cstr::dds::Reader<cstr::msg::Reply, cstr::msg::ReplyPubSubType> replies(p, cstr::dds::topic::kReply, "request_reader",
+                                                                          &wake);
+  ASSERT_TRUE(requests.waitForMatched(1, 20s));
+  ASSERT_TRUE(replies.waitForMatched(1, 20s));
+  cstr::msg::Request q;
+  q.loop_id("R1");
+  q.client_id("forger-test");
+  q.requester().user("alice");
+  q.requester().tool("cstr-hmi");
+  q.request_id(1);
+  q.args(cstr::requests::setpoint(1.05));
+  std::optional<cstr::msg::Reply> got;
+  cstr::test::waitFor(
+      [&] {
+        requests.write(q);
+        cstr::msg::Reply y;
+        for (int i = 0; i < 50 && !got; ++i) {
+          while (replies.take(y))
+            if (y.client_id() == "forger-test" && y.request_id() == 1) got = y;
+          if (!got) wake.waitFor(10ms);
+        }
+        return got.has_value();
+      },
+      20s);
+  ASSERT_TRUE(got.has_value()) << loop.supervisor.log();
+  EXPECT_EQ(got->code(), cstr::msg::REPLY_REFUSED) << got->message();
+  const std::string guid = cstr::dds::WriterDirectory::text(requests.guid());
+  EXPECT_NE(got->message().find("certificate CN=cstrctl"), std::string::npos) << got->message();
+  // The standing alarm names the writer by GUID and certificate.
+  const json alarms = ctlJson(pki().genuine, {"alarms"});
+  const json* forged = nullptr;
+  for (const auto& a : alarms["body"]["alarms"])
+    if (a["code"] == "request.forged") forged = &a;
+  ASSERT_NE(forged, nullptr) << alarms.dump(1);
+  const std::string text = (*forged)["text"];
+  EXPECT_NE(text.find(guid), std::string::npos) << text << " (writer " << guid << ")";
+  EXPECT_NE(text.find("certificate CN=cstrctl"), std::string::npos) << text;
+  EXPECT_NE(text.find("claims the tool 'cstr-hmi'"), std::string::npos) << text;
+  std::printf("alarm: %s\n", text.c_str());
+
+  // The real cstrctl, with a certificate whose CN is not cstrctl: its tool is not its certificate.
+  const auto r = ctl(pki().forger_as_cstrctl, {"setpoint", "1.05", "--user", "alice"});
+  EXPECT_EQ(r.exit_code, 1) << r.output << r.error;
+  EXPECT_NE(r.output.find("certificate CN=forger"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("claims the tool 'cstrctl'"), std::string::npos) << r.output;
+  // Neither was carried out.
+  const json status = ctlJson(pki().genuine, {"status"});
+  EXPECT_EQ(status["body"]["plant"]["setpoint"].get<double>(), 1.15) << status.dump();
+  EXPECT_TRUE(events("setpoint.requested").empty());
+  EXPECT_EQ(events("request.refused.forged").size(), 2u);
 }

@@ -303,10 +303,23 @@ TEST_F(SupervisorTest, SupervisorRefusesBadSetpointsWithExitCodesAndMessages) {
 
   // A reachable one is applied, and the reply waits for the plant to echo it.
   int rc = -1;
-  const json ok = ctlJson({"setpoint", "1.0"}, &rc);
+  const json ok = ctlJson({"setpoint", "1.0", "--user", "bob.smith"}, &rc);
   EXPECT_EQ(rc, 0) << ok.dump();
   EXPECT_EQ(ok["body"]["setpoint"], 1.0);
   EXPECT_EQ(status()["body"]["plant"]["setpoint"].get<double>(), 1.0);
+  // Who asked, as cstrctl says: unsecured, nothing can vouch for it, and the record says so.
+  bool named = false;
+  for (const auto& e : ctlJson({"events", "--last", "100"})["body"]["events"])
+    named =
+        named || (e["code"] == "setpoint.requested" &&
+                  e["text"].get<std::string>().find("by bob.smith via cstrctl (unauthenticated)") != std::string::npos);
+  EXPECT_TRUE(named) << ctlJson({"events", "--last", "100"}).dump(1);
+  // --user is checked before anything is sent.
+  const auto bad_user = ctl({"setpoint", "1.0", "--user", "bob smith"});
+  EXPECT_EQ(bad_user.exit_code, 2);
+  EXPECT_NE(bad_user.error.find("--user = 'bob smith' is invalid; allowed: 1..32 characters of [A-Za-z0-9_.-]"),
+            std::string::npos)
+      << bad_user.error;
   EXPECT_EQ(sup.stop(), 0);
 }
 
@@ -329,8 +342,8 @@ TEST_F(SupervisorTest, SupervisorAnswersHostileRequestsAsBadRequests) {
     cstr::msg::Request r;
     r.loop_id("R1");
     r.client_id("hostile-test");
-    r.identity().user(user);
-    r.identity().tool(tool);
+    r.requester().user(user);
+    r.requester().tool(tool);
     r.request_id(++id);
     r.timeout_ms(timeout_ms);
     r.args(args);

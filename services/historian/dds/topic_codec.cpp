@@ -218,8 +218,8 @@ void decode(const Statement& s, cstr::msg::Request& m) {
   // A replayed request is asked by the replay (its default participant name, so a secured replay
   // domain's supervisor finds it its certificate's CN), not by the person recorded: the row keeps
   // no identity, and the replay must not speak for anyone.
-  m.identity().user("replay");
-  m.identity().tool("historian-replay");
+  m.requester().user("replay");
+  m.requester().tool("historian-replay");
   m.request_id(u64(s, c++));
   const std::string command = str(s, c++);
   std::vector<std::string> args;
