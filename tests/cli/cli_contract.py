@@ -105,6 +105,9 @@ with tempfile.TemporaryDirectory() as tmp:
     # Ids: one rule in every executable (cstr/identifiers.hpp), so a dotted id never leaves cstrctl.
     expect("cstrctl swap pid.2 is a bad argument naming the rule", "cstrctl", ctl + ["swap", "pid.2"], 2,
            stderr=r"swap ID = 'pid\.2' is invalid; allowed: 1\.\.32 characters of \[A-Za-z0-9_-\]")
+    # The person a request names (cstr/request_identity.hpp): checked before anything is sent.
+    expect("cstrctl --user 'a b' is a bad argument naming the rule", "cstrctl", ctl + ["--user", "a b", "status"], 2,
+           stderr=r"--user = 'a b' is invalid; allowed: 1\.\.32 characters of \[A-Za-z0-9_\.-\]")
 
     # cstrctl tune: words for choices, numbers for the rest, the keys in --help.
     expect("cstrctl tune switching=sign passes the client's checks", "cstrctl",

@@ -12,4 +12,7 @@ add_test(NAME hmi.history COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/h
 # of docs/hmi.md (docs/figures/hmi.png) is a copy of test-out/hmi/hmi.png from this run. Skipped (77) without chromium or puppeteer-core.
 add_test(NAME hmi.browser COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/browser_test.py ${CMAKE_BINARY_DIR}/bin
                                   ${CMAKE_BINARY_DIR}/test-out/hmi/hmi.png)
-set_tests_properties(hmi.api hmi.history hmi.browser PROPERTIES LABELS "hmi;integration" TIMEOUT 300 SKIP_RETURN_CODE 77)
+# Under DDS Security: a swap through the API, recorded as alice via cstr-hmi, authenticated.
+add_test(NAME hmi.secure_identity COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/secure_identity_test.py
+                                          ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(hmi.api hmi.history hmi.browser hmi.secure_identity PROPERTIES LABELS "hmi;integration" TIMEOUT 300 SKIP_RETURN_CODE 77)
