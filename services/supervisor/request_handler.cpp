@@ -57,7 +57,11 @@ void SupervisorService::onRequest(const cstr::msg::Request& r, const dds::Sample
       const std::string text = a.who.reason + " (" + requests::kindText(r.args()._d()) + " request " +
                                std::to_string(r.request_id()) + " from " + printable(r.client_id()) + ")";
       if (const auto change = l->sup.forgedRequest(text, steadySeconds(now))) announce(*l, *change);
-      events_->raise(l->id, Severity::SEVERITY_ALARM, "request.refused.forged", text);
+      // One event per certificate and second, with the count: a forger writing in a loop must not
+      // flood the record (the alarm counts every attempt).
+      if (const auto n = forged_events_.occur(a.who.certificate.value_or(""), now))
+        events_->raise(l->id, Severity::SEVERITY_ALARM, "request.refused.forged",
+                       text + (*n > 1 ? " (" + std::to_string(*n) + " since the last report)" : ""));
       reply(l->id, r.client_id(), r.request_id(), msg::REPLY_REFUSED,
             "refused: " + a.who.reason + "; the tool must be the CN of the requester's certificate");
       return;

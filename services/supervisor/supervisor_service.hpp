@@ -16,6 +16,7 @@
 #include "cstr/dds/endpoint.hpp"
 #include "cstr/dds/event_log.hpp"
 #include "cstr/dds/topics.hpp"
+#include "cstr/event_throttle.hpp"
 #include "cstr/loop_supervisor.hpp"
 #include "cstr/reactor_model.hpp"
 #include "cstr/request_identity.hpp"
@@ -111,6 +112,7 @@ class SupervisorService {
 
   SupervisorConfig config_;
   RequestIdentityCheck identity_check_;
+  EventThrottle forged_events_;  // request.refused.forged, per certificate CN
   dds::Wakeup wakeup_;
   std::unique_ptr<dds::Participant> participant_;
   std::unique_ptr<dds::EventLog> events_;

@@ -714,5 +714,13 @@ TEST_F(SecurityIdentity, ForgedToolIsRefusedAndAlarmedNamingTheWritersGuidAndCer
   const json status = ctlJson(pki().genuine, {"status"});
   EXPECT_EQ(status["body"]["plant"]["setpoint"].get<double>(), 1.15) << status.dump();
   EXPECT_TRUE(events("setpoint.requested").empty());
-  EXPECT_EQ(events("request.refused.forged").size(), 2u);
+  // Both attempts are on record, each naming its certificate.
+  const auto refused = events("request.refused.forged");
+  auto recorded = [&](const std::string& cn) {
+    return std::any_of(refused.begin(), refused.end(), [&](const json& e) {
+      return e["text"].get<std::string>().find("certificate CN=" + cn + ")") != std::string::npos;
+    });
+  };
+  EXPECT_TRUE(recorded("cstrctl")) << json(refused).dump(1);
+  EXPECT_TRUE(recorded("forger")) << json(refused).dump(1);
 }
