@@ -118,7 +118,7 @@ void SupervisorService::handle(LoopState& l, const Asked& a, const ParsedRequest
       summary += ", plant " + std::string(dds::wire::name(l.measurement->mode())) + " at sample " +
                  std::to_string(l.measurement->seq());
     const auto active = std::count_if(l.sup.alarms().standing().begin(), l.sup.alarms().standing().end(),
-                                      [](const Alarm& a) { return a.active; });
+                                      [](const Alarm& x) { return x.active; });
     summary += ", " + std::to_string(active) + " active alarm(s), " +
                std::to_string(l.sup.alarms().standing().size() - static_cast<std::size_t>(active)) +
                " cleared awaiting acknowledgement";
