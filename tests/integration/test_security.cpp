@@ -597,7 +597,12 @@ class SecurityIdentity : public Security {
   }
   std::vector<json> events(const std::string& code) const {
     std::vector<json> out;
-    for (const auto& e : ctlJson(pki().genuine, {"events", "--last", "1000"})["body"]["events"])
+    const auto r = ctl(pki().genuine, {"events", "--last", "200"});
+    const json j = json::parse(r.output, nullptr, false);
+    EXPECT_FALSE(j.is_discarded() || !j.contains("body") || !j["body"].contains("events"))
+        << "cstrctl events: exit " << r.exit_code << ": " << r.output << r.error;
+    if (j.is_discarded() || !j.contains("body") || !j["body"].contains("events")) return out;
+    for (const auto& e : j["body"]["events"])
       if (e["code"] == code) out.push_back(e);
     return out;
   }
