@@ -309,11 +309,12 @@ TEST_F(SupervisorTest, SupervisorRefusesBadSetpointsWithExitCodesAndMessages) {
   EXPECT_EQ(status()["body"]["plant"]["setpoint"].get<double>(), 1.0);
   // Who asked, as cstrctl says: unsecured, nothing can vouch for it, and the record says so.
   bool named = false;
-  for (const auto& e : ctlJson({"events", "--last", "100"})["body"]["events"])
+  const json recent = ctlJson({"events", "--last", "100"});
+  for (const auto& e : recent["body"]["events"])
     named =
         named || (e["code"] == "setpoint.requested" &&
                   e["text"].get<std::string>().find("by bob.smith via cstrctl (unauthenticated)") != std::string::npos);
-  EXPECT_TRUE(named) << ctlJson({"events", "--last", "100"}).dump(1);
+  EXPECT_TRUE(named) << recent.dump(1);
   // --user is checked before anything is sent.
   const auto bad_user = ctl({"setpoint", "1.0", "--user", "bob smith"});
   EXPECT_EQ(bad_user.exit_code, 2);
