@@ -7,6 +7,7 @@
 #include <array>
 #include <cstdlib>
 
+#include "cstr/dds/certificate.hpp"
 #include "cstr/request_identity.hpp"
 
 namespace cstr::cli {
@@ -34,7 +35,10 @@ std::string accountName() {
 SupervisorClient::SupervisorClient(const dds::ParticipantOptions& options, std::string loop, const std::string& program)
     : loop_(std::move(loop)),
       client_id_(hostName() + "/" + program + "-" + std::to_string(getpid())),
-      tool_(options.name),
+      // Under DDS Security the tool is who our certificate says we are: that is what the supervisor
+      // checks it against, and what it records.
+      tool_(options.security_dir.empty() ? options.name
+                                         : dds::certificateCommonName(options.security_dir, options.name)),
       user_(accountName()) {
   participant_ = std::make_unique<dds::Participant>(options);
   try {

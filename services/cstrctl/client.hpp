@@ -17,8 +17,7 @@ class SupervisorClient {
  public:
   /// `program` is the last part of the client id (host/program-pid), which only tells our replies
   /// from others'. Who asks is the request's typed identity: the tool is the participant's name
-  /// (options.name), which under DDS Security is the CN of its certificate, so the supervisor can
-  /// check it; the user is the name of our uid until user() says otherwise. Throws DdsError naming
+  /// (options.name), under DDS Security the CN of its certificate (which the supervisor checks); the user is the name of our uid until user() says otherwise. Throws DdsError naming
   /// the permissions document when its grant does not allow writing requests (a viewer's).
   SupervisorClient(const dds::ParticipantOptions& options, std::string loop, const std::string& program = "cstrctl");
   ~SupervisorClient();

@@ -64,6 +64,15 @@ def main():
               "by alice via cstr-hmi (CN=cstr-hmi, authenticated)" in text, text)
         print("recorded: " + text)
         check("cstr-hmi wrote no event (its permissions allow requests only)", not from_hmi, from_hmi)
+        # The page's event log is the supervisor's events, as cstr-hmi polls them (300 at a time).
+        deadline, shown = time.monotonic() + 10, None
+        while time.monotonic() < deadline and shown is None:
+            s, ev = loop.request("GET", "/api/v1/loops/R1/events")
+            shown = next((e for e in (ev.get("events", []) if s == 200 else [])
+                          if e["code"] == "swap.requested" and "by alice via cstr-hmi (CN=cstr-hmi" in e["text"]), None)
+            time.sleep(0.3)
+        check("the page's event log shows the swap naming alice via cstr-hmi, authenticated", shown is not None,
+              f"{s} {str(ev)[:300]}")
         check("cstr-hmi still running", loop.alive())
     print(f"{len(failures)} failure(s)")
     return 1 if failures else 0

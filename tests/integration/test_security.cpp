@@ -62,7 +62,7 @@ struct Pki {
                                 // trusted through permissions_ca.pem = the identity CA (the one-CA setup)
   fs::path self_signed_strict;  // the same, but with the genuine permissions CA
   fs::path viewer_as_cstrctl;   // "cstrctl": the viewer viewer1's certificate and permissions (reads, writes nothing)
-  fs::path forger_as_cstrctl;   // "cstrctl": forger's certificate (CN=forger) with cstrctl's role
+  fs::path ops2_as_cstrctl;     // "cstrctl": a second operator console's certificate (CN=ops2, role cstrctl)
   std::string error;
 };
 
@@ -77,7 +77,7 @@ Pki makePki() {
   p.genuine = base / "genuine";
   if (shell(env + script + " " + p.genuine.string() +
             " plant pid hybrid supervisor historian controller:imc-pid identity:mallory cstrctl cstr-hmi "
-            "viewer:viewer1 cstrctl:forger > " +
+            "viewer:viewer1 cstrctl:ops2 > " +
             (base / "make_certs.log").string() + " 2>&1") != 0) {
     p.error = "make_certs.sh failed: " + readFile(base / "make_certs.log");
     return p;
@@ -149,8 +149,8 @@ Pki makePki() {
   };
   p.viewer_as_cstrctl = base / "viewer-as-cstrctl";
   asCstrctl("viewer1", p.viewer_as_cstrctl);
-  p.forger_as_cstrctl = base / "forger-as-cstrctl";
-  asCstrctl("forger", p.forger_as_cstrctl);
+  p.ops2_as_cstrctl = base / "ops2-as-cstrctl";
+  asCstrctl("ops2", p.ops2_as_cstrctl);
   return p;
 }
 
@@ -622,6 +622,15 @@ TEST_F(SecurityIdentity, GenuineCstrctlIsRecordedAsItsCertificateWithTheUserAsCl
   const std::string text = ev.back()["text"];
   EXPECT_NE(text.find("by bob (claimed) via cstrctl (CN=cstrctl, authenticated)"), std::string::npos) << text;
   std::printf("recorded: %s\n", text.c_str());
+  // A second console with a cstrctl certificate of its own: cstrctl names the tool by its
+  // certificate's CN, so the record says which console asked.
+  const auto second = ctl(pki().ops2_as_cstrctl, {"setpoint", "1.1", "--user", "carol"});
+  ASSERT_EQ(second.exit_code, 0) << second.output << second.error;
+  const auto again = events("setpoint.requested");
+  ASSERT_EQ(again.size(), 2u);
+  const std::string second_text = again.back()["text"];
+  EXPECT_NE(second_text.find("by carol (claimed) via ops2 (CN=ops2, authenticated)"), std::string::npos) << second_text;
+  std::printf("recorded: %s\n", second_text.c_str());
 }
 
 TEST_F(SecurityIdentity, ViewerCertificateCanReadTheLoopButItsRequestsNeverReachTheSupervisor) {
@@ -665,61 +674,72 @@ TEST_F(SecurityIdentity, ViewerCertificateCanReadTheLoopButItsRequestsNeverReach
 TEST_F(SecurityIdentity, ForgedToolIsRefusedAndAlarmedNamingTheWritersGuidAndCertificate) {
   auto loop = start();
   ASSERT_TRUE(waitForSupervisor()) << loop.supervisor.log();
+  // A genuine certificate `holder`, writing a request whose tool says `tool`; the writer's GUID
+  // and the reply.
+  auto forge = [&](const std::string& holder, const std::string& tool, uint64_t id) {
+    cstr::dds::Participant p({domain_, holder, "", pki().genuine.string()});
+    cstr::dds::Wakeup wake;
+    cstr::dds::Writer<cstr::msg::Request, cstr::msg::RequestPubSubType> requests(p, cstr::dds::topic::kRequest,
+                                                                                 "request_writer");
+    cstr::dds::Reader<cstr::msg::Reply, cstr::msg::ReplyPubSubType> replies(p, cstr::dds::topic::kReply,
+                                                                            "request_reader", &wake);
+    EXPECT_TRUE(requests.waitForMatched(1, 20s));
+    EXPECT_TRUE(replies.waitForMatched(1, 20s));
+    cstr::msg::Request q;
+    q.loop_id("R1");
+    q.client_id("forger-test");
+    q.requester().user("alice");
+    q.requester().tool(tool);
+    q.request_id(id);
+    q.args(cstr::requests::setpoint(1.05));
+    std::optional<cstr::msg::Reply> got;
+    cstr::test::waitFor(
+        [&] {
+          requests.write(q);
+          cstr::msg::Reply y;
+          for (int i = 0; i < 50 && !got; ++i) {
+            while (replies.take(y))
+              if (y.client_id() == "forger-test" && y.request_id() == id) got = y;
+            if (!got) wake.waitFor(10ms);
+          }
+          return got.has_value();
+        },
+        20s);
+    return std::make_pair(cstr::dds::WriterDirectory::text(requests.guid()), got);
+  };
+  auto standingText = [&] {
+    const json alarms = ctlJson(pki().genuine, {"alarms"});
+    for (const auto& a : alarms["body"]["alarms"])
+      if (a["code"] == "request.forged") return a["text"].get<std::string>();
+    ADD_FAILURE() << "no request.forged alarm: " << alarms.dump(1);
+    return std::string();
+  };
+
   // cstrctl's genuine certificate, claiming to be the HMI (whose users the supervisor trusts).
-  cstr::dds::Participant p({domain_, "cstrctl", "", pki().genuine.string()});
-  cstr::dds::Wakeup wake;
-  cstr::dds::Writer<cstr::msg::Request, cstr::msg::RequestPubSubType> requests(p, cstr::dds::topic::kRequest,
-                                                                               "request_writer");
-  cstr::dds::Reader<cstr::msg::Reply, cstr::msg::ReplyPubSubType> replies(p, cstr::dds::topic::kReply, "request_reader",
-                                                                          &wake);
-  ASSERT_TRUE(requests.waitForMatched(1, 20s));
-  ASSERT_TRUE(replies.waitForMatched(1, 20s));
-  cstr::msg::Request q;
-  q.loop_id("R1");
-  q.client_id("forger-test");
-  q.requester().user("alice");
-  q.requester().tool("cstr-hmi");
-  q.request_id(1);
-  q.args(cstr::requests::setpoint(1.05));
-  std::optional<cstr::msg::Reply> got;
-  cstr::test::waitFor(
-      [&] {
-        requests.write(q);
-        cstr::msg::Reply y;
-        for (int i = 0; i < 50 && !got; ++i) {
-          while (replies.take(y))
-            if (y.client_id() == "forger-test" && y.request_id() == 1) got = y;
-          if (!got) wake.waitFor(10ms);
-        }
-        return got.has_value();
-      },
-      20s);
+  const auto [guid, got] = forge("cstrctl", "cstr-hmi", 1);
   ASSERT_TRUE(got.has_value()) << loop.supervisor.log();
   EXPECT_EQ(got->code(), cstr::msg::REPLY_REFUSED) << got->message();
-  const std::string guid = cstr::dds::WriterDirectory::text(requests.guid());
   EXPECT_NE(got->message().find("certificate CN=cstrctl"), std::string::npos) << got->message();
   // The standing alarm names the writer by GUID and certificate.
-  const json alarms = ctlJson(pki().genuine, {"alarms"});
-  const json* forged = nullptr;
-  for (const auto& a : alarms["body"]["alarms"])
-    if (a["code"] == "request.forged") forged = &a;
-  ASSERT_NE(forged, nullptr) << alarms.dump(1);
-  const std::string text = (*forged)["text"];
+  std::string text = standingText();
   EXPECT_NE(text.find(guid), std::string::npos) << text << " (writer " << guid << ")";
   EXPECT_NE(text.find("certificate CN=cstrctl"), std::string::npos) << text;
   EXPECT_NE(text.find("claims the tool 'cstr-hmi'"), std::string::npos) << text;
   std::printf("alarm: %s\n", text.c_str());
 
-  // The real cstrctl, with a certificate whose CN is not cstrctl: its tool is not its certificate.
-  const auto r = ctl(pki().forger_as_cstrctl, {"setpoint", "1.05", "--user", "alice"});
-  EXPECT_EQ(r.exit_code, 1) << r.output << r.error;
-  EXPECT_NE(r.output.find("certificate CN=forger"), std::string::npos) << r.output;
-  EXPECT_NE(r.output.find("claims the tool 'cstrctl'"), std::string::npos) << r.output;
-  // Neither was carried out.
+  // Another console's certificate (CN=ops2) claiming to be cstrctl: a tool is its certificate.
+  const auto [guid2, got2] = forge("ops2", "cstrctl", 2);
+  ASSERT_TRUE(got2.has_value()) << loop.supervisor.log();
+  EXPECT_EQ(got2->code(), cstr::msg::REPLY_REFUSED) << got2->message();
+  text = standingText();
+  EXPECT_NE(text.find(guid2), std::string::npos) << text << " (writer " << guid2 << ")";
+  EXPECT_NE(text.find("certificate CN=ops2) claims the tool 'cstrctl'"), std::string::npos) << text;
+  std::printf("alarm: %s\n", text.c_str());
+
+  // Neither was carried out, and both attempts are on record, each naming its certificate.
   const json status = ctlJson(pki().genuine, {"status"});
   EXPECT_EQ(status["body"]["plant"]["setpoint"].get<double>(), 1.15) << status.dump();
   EXPECT_TRUE(events("setpoint.requested").empty());
-  // Both attempts are on record, each naming its certificate.
   const auto refused = events("request.refused.forged");
   auto recorded = [&](const std::string& cn) {
     return std::any_of(refused.begin(), refused.end(), [&](const json& e) {
@@ -727,5 +747,5 @@ TEST_F(SecurityIdentity, ForgedToolIsRefusedAndAlarmedNamingTheWritersGuidAndCer
     });
   };
   EXPECT_TRUE(recorded("cstrctl")) << json(refused).dump(1);
-  EXPECT_TRUE(recorded("forger")) << json(refused).dump(1);
+  EXPECT_TRUE(recorded("ops2")) << json(refused).dump(1);
 }
