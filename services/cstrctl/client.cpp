@@ -47,9 +47,9 @@ SupervisorClient::SupervisorClient(const dds::ParticipantOptions& options, std::
   } catch (const dds::DdsError& e) {
     if (options.security_dir.empty()) throw;
     // DDS Security's access control refused the writer: say whose permissions, not only the call.
-    throw dds::DdsError(std::string(e.what()) + ": the permissions of '" + options.name + "' (" + options.security_dir +
-                        "/" + options.name + "_permissions.smime) do not allow writing requests (topic " +
-                        dds::topic::kRequest + "); a viewer's certificate may only read");
+    throw NotPermitted(std::string(e.what()) + ": the permissions of '" + options.name + "' (" + options.security_dir +
+                       "/" + options.name + "_permissions.smime) do not allow writing requests (topic " +
+                       dds::topic::kRequest + "); a viewer's certificate may only read");
   }
   replies_ = std::make_unique<dds::Reader<cstr::msg::Reply, cstr::msg::ReplyPubSubType>>(
       *participant_, dds::topic::kReply, "request_reader", &wakeup_);

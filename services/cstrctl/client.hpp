@@ -13,12 +13,20 @@
 
 namespace cstr::cli {
 
+/// DDS Security's access control refused us the request writer: the certificate may not ask
+/// (a viewer's). Not an internal error: cstrctl exits 1, as for a refused request.
+class NotPermitted : public dds::DdsError {
+ public:
+  using dds::DdsError::DdsError;
+};
+
 class SupervisorClient {
  public:
   /// `program` is the last part of the client id (host/program-pid), which only tells our replies
   /// from others'. Who asks is the request's typed identity: the tool is the participant's name
-  /// (options.name), under DDS Security the CN of its certificate (which the supervisor checks); the user is the name of our uid until user() says otherwise. Throws DdsError naming
-  /// the permissions document when its grant does not allow writing requests (a viewer's).
+  /// (options.name), under DDS Security the CN of its certificate (which the supervisor checks);
+  /// the user is the name of our uid until user() says otherwise. Throws NotPermitted naming the
+  /// permissions document when its grant does not allow writing requests (a viewer's).
   SupervisorClient(const dds::ParticipantOptions& options, std::string loop, const std::string& program = "cstrctl");
   ~SupervisorClient();
   SupervisorClient(const SupervisorClient&) = delete;

@@ -7,6 +7,7 @@
 #include <fastdds/dds/log/StdoutErrConsumer.hpp>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <set>
 #include <string_view>
 #include <thread>
@@ -260,7 +261,16 @@ int main(int argc, char** argv) {
 
         cstr::dds::ParticipantOptions po{so.domain, "cstrctl", so.qos_file, so.security_dir};
         if (!user.empty()) cstr::requireUserName("--user", user);  // before any DDS: exit 2
-        cstr::cli::SupervisorClient client(po, loop);
+        std::optional<cstr::cli::SupervisorClient> connection;
+        try {
+          connection.emplace(po, loop);
+        } catch (const cstr::cli::NotPermitted& e) {
+          // A certificate that may not ask (a viewer's): refused, like a refused request.
+          if (as_json) printJsonError(ExitCode::Failure, e.what());
+          std::cerr << "cstrctl: refused: " << e.what() << '\n';
+          return static_cast<int>(ExitCode::Failure);
+        }
+        cstr::cli::SupervisorClient& client = *connection;
         if (!user.empty()) client.user(user);
         if (command == "watch") {
           // No supervisor needed to start: the trend comes from the plant, and the view says when

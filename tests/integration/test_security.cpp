@@ -657,11 +657,11 @@ TEST_F(SecurityIdentity, ViewerCertificateCanReadTheLoopButItsRequestsNeverReach
   }
   // cstrctl with the viewer's certificate: a clear error, naming its permissions, and no reply.
   const auto r = ctl(pki().viewer_as_cstrctl, {"setpoint", "1.05"});
-  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(r.exit_code, 1) << "refused, as a refused request: " << r.output << r.error;
   EXPECT_NE(r.output.find("do not allow writing requests (topic cstr/request)"), std::string::npos)
       << r.output << r.error;
   const auto s = ctl(pki().viewer_as_cstrctl, {"status"});
-  EXPECT_NE(s.exit_code, 0) << s.output;
+  EXPECT_EQ(s.exit_code, 1) << s.output;
   // The supervisor never heard of it: no request event, and the plant's setpoint did not move.
   const json status = ctlJson(pki().genuine, {"status"});
   EXPECT_EQ(status["body"]["plant"]["setpoint"].get<double>(), 1.15) << status.dump();
