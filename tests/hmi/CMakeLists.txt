@@ -15,4 +15,11 @@ add_test(NAME hmi.browser COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/b
 # HTTPS with the deployment CA's server certificate (make_certs.sh), the slowloris and stream caps,
 # the failed-login throttle (tls_test.py).
 add_test(NAME hmi.tls COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tls_test.py ${CMAKE_BINARY_DIR}/bin)
-set_tests_properties(hmi.api hmi.history hmi.browser hmi.tls PROPERTIES LABELS "hmi;integration" TIMEOUT 300 SKIP_RETURN_CODE 77)
+# Under DDS Security: a swap through the API, recorded as alice via cstr-hmi, authenticated.
+add_test(NAME hmi.secure_identity COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/secure_identity_test.py
+                                          ${CMAKE_BINARY_DIR}/bin)
+# docs/operations.md, "Securing a plant network", every command of it in order.
+add_test(NAME ops.secure_walkthrough COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/secure_walkthrough.py
+                                             ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(hmi.api hmi.history hmi.browser hmi.tls hmi.secure_identity ops.secure_walkthrough PROPERTIES
+                     LABELS "hmi;integration" TIMEOUT 300 SKIP_RETURN_CODE 77)

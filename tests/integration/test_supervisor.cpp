@@ -12,6 +12,7 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include "cstr/dds/endpoint.hpp"
@@ -302,10 +303,24 @@ TEST_F(SupervisorTest, SupervisorRefusesBadSetpointsWithExitCodesAndMessages) {
 
   // A reachable one is applied, and the reply waits for the plant to echo it.
   int rc = -1;
-  const json ok = ctlJson({"setpoint", "1.0"}, &rc);
+  const json ok = ctlJson({"setpoint", "1.0", "--user", "bob.smith"}, &rc);
   EXPECT_EQ(rc, 0) << ok.dump();
   EXPECT_EQ(ok["body"]["setpoint"], 1.0);
   EXPECT_EQ(status()["body"]["plant"]["setpoint"].get<double>(), 1.0);
+  // Who asked, as cstrctl says: unsecured, nothing can vouch for it, and the record says so.
+  bool named = false;
+  const json recent = ctlJson({"events", "--last", "100"});
+  for (const auto& e : recent["body"]["events"])
+    named =
+        named || (e["code"] == "setpoint.requested" &&
+                  e["text"].get<std::string>().find("by bob.smith via cstrctl (unauthenticated)") != std::string::npos);
+  EXPECT_TRUE(named) << recent.dump(1);
+  // --user is checked before anything is sent.
+  const auto bad_user = ctl({"setpoint", "1.0", "--user", "bob smith"});
+  EXPECT_EQ(bad_user.exit_code, 2);
+  EXPECT_NE(bad_user.error.find("--user = 'bob smith' is invalid; allowed: 1..32 characters of [A-Za-z0-9_.-]"),
+            std::string::npos)
+      << bad_user.error;
   EXPECT_EQ(sup.stop(), 0);
 }
 
@@ -323,10 +338,13 @@ TEST_F(SupervisorTest, SupervisorAnswersHostileRequestsAsBadRequests) {
 
   uint64_t id = 0;
   namespace rq = cstr::requests;
-  auto ask = [&](const cstr::msg::RequestArgs& args, uint32_t timeout_ms = 0) -> std::optional<cstr::msg::Reply> {
+  auto ask = [&](const cstr::msg::RequestArgs& args, uint32_t timeout_ms = 0, const std::string& user = "hostile",
+                 const std::string& tool = "test-hostile") -> std::optional<cstr::msg::Reply> {
     cstr::msg::Request r;
     r.loop_id("R1");
     r.client_id("hostile-test");
+    r.requester().user(user);
+    r.requester().tool(tool);
     r.request_id(++id);
     r.timeout_ms(timeout_ms);
     r.args(args);
@@ -378,6 +396,18 @@ TEST_F(SupervisorTest, SupervisorAnswersHostileRequestsAsBadRequests) {
     EXPECT_FALSE(y->ok());
     EXPECT_EQ(y->code(), cstr::msg::REPLY_BAD_REQUEST) << what << ": " << y->message();
     EXPECT_FALSE(y->message().empty());
+  }
+  // Who asks is checked before what is asked: an identity that is no name is not understood.
+  for (const auto& [user, tool, field] : std::vector<std::tuple<std::string, std::string, std::string>>{
+           {"", "test-hostile", "identity.user = ''"},
+           {"al ice", "test-hostile", "identity.user = 'al ice'"},
+           {"hostile", "", "identity.tool = ''"},
+           {"hostile", std::string(40, 't'), "identity.tool = 'tttt"}}) {
+    const auto y = ask(rq::setpoint(1.0), 0, user, tool);
+    ASSERT_TRUE(y.has_value()) << "no reply to identity '" << user << "' '" << tool << "'\n" << sup.log();
+    EXPECT_EQ(y->code(), cstr::msg::REPLY_BAD_REQUEST) << y->message();
+    EXPECT_NE(y->message().find(field), std::string::npos) << y->message();
+    EXPECT_NE(y->message().find("allowed: 1..32 characters of"), std::string::npos) << y->message();
   }
   const auto long_wait = ask(rq::setpoint(1.0), 700000);
   ASSERT_TRUE(long_wait.has_value());
