@@ -167,7 +167,10 @@ Result HmiService::act(const std::string& loop, const User& user, RouteKind kind
 
 void HmiService::securityEvent(const std::string& text) {
   spdlog::warn("{}", text);
-  for (const auto& loop : config_.loops) events_.raise(loop, cstr::msg::SEVERITY_WARNING, "hmi.login_throttled", text);
+  // The supervisor records it as its event (this HMI may write requests, not events).
+  for (const auto& loop : config_.loops)
+    if (!call(loop, client_.user(), requests::notice("hmi.login_throttled", text), std::chrono::milliseconds(2000)))
+      spdlog::warn("[{}] the supervisor did not confirm the notice: it is only in this log", loop);
 }
 
 }  // namespace cstr::hmi

@@ -56,8 +56,9 @@ class HmiService {
   /// the supervisor's events record who asked and what came of it.
   Result act(const std::string& loop, const User& user, RouteKind kind, const SupervisorRequest& request);
 
-  /// A security event of the HTTP side (failed logins throttled): logged, and raised as a
-  /// warning event on every loop, naming the client address.
+  /// A security event of the HTTP side (failed logins throttled): logged, and sent to every
+  /// loop's supervisor as a notice, which records it as its warning event naming the address.
+  /// Waits for the supervisors: call it off the threads that serve connections.
   void securityEvent(const std::string& text);
 
   void stop();

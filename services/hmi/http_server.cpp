@@ -249,7 +249,10 @@ class Session : public std::enable_shared_from_this<Session<Stream>> {
     const bool head = request_->method == "HEAD";
     auto decision = server_.api.admit(*request_);
     if (auto* refused = std::get_if<Answer>(&decision)) {
-      if (!refused->security_event.empty()) server_.service.securityEvent(refused->security_event);
+      if (!refused->security_event.empty())
+        net::post(server_.pool, [&service = server_.service, text = refused->security_event] {
+          service.securityEvent(text);
+        });
       return respond(std::move(*refused), head, bodyless());
     }
     admitted_ = std::get<Admitted>(std::move(decision));

@@ -1,5 +1,6 @@
 #include "request.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <set>
@@ -97,10 +98,19 @@ ParsedRequest validateRequest(const cstr::msg::Request& request) {
       r.command = std::move(cmd);
       break;
     }
+    case msg::REQUEST_NOTICE: {
+      const auto& n = a.notice();
+      if (std::find(std::begin(kNoticeCodes), std::end(kNoticeCodes), n.code()) == std::end(kNoticeCodes))
+        throw BadRequest("notice: code '" + printable(n.code()) + "' is unknown; allowed: hmi.login_throttled");
+      if (n.text().empty() || n.text().size() > kMaxTextLength)
+        throw BadRequest("notice: text of " + std::to_string(n.text().size()) + " characters; allowed: 1.." +
+                         std::to_string(kMaxTextLength));
+      r.command = NoticeCmd{n.code(), printable(n.text(), kMaxTextLength)};
+      break;
+    }
     default:
-      throw BadRequest("unknown request " + requests::kindText(a._d()) +
-                       "; allowed: status, controllers, events, alarms, ack, "
-                       "swap, setpoint, disturb, tune");
+      throw BadRequest("unknown request " + requests::kindText(a._d()) + "; allowed: " +
+                       std::string(requests::kKindNames));
   }
   return r;
 }

@@ -48,8 +48,13 @@ struct TuneCmd {
   std::vector<TuneValue> parameters;
   bool force = false;  // past the stability bounds: the controller applies it and records that
 };
-using Command =
-    std::variant<StatusCmd, ControllersCmd, EventsCmd, AlarmsCmd, AckCmd, SwapCmd, SetpointCmd, DisturbCmd, TuneCmd>;
+/// A tool's security notice, recorded as the supervisor's event (a code of kNoticeCodes).
+struct NoticeCmd {
+  std::string code;
+  std::string text;
+};
+using Command = std::variant<StatusCmd, ControllersCmd, EventsCmd, AlarmsCmd, AckCmd, SwapCmd, SetpointCmd, DisturbCmd,
+                             TuneCmd, NoticeCmd>;
 
 struct ParsedRequest {
   Command command;
@@ -65,6 +70,8 @@ class BadRequest : public std::runtime_error {
 inline constexpr std::size_t kMaxParameters = 63;   // of one tuning request
 inline constexpr std::size_t kMaxTextLength = 256;  // of any text field
 inline constexpr std::size_t kMaxEvents = 1000;
+/// The notices a tool may report: the supervisor records nothing else on its word.
+inline constexpr std::string_view kNoticeCodes[] = {"hmi.login_throttled"};
 
 /// The request's typed fields checked (identifiers, finite numbers, counts, the timeout); throws
 /// BadRequest naming the field, its value and what is allowed.

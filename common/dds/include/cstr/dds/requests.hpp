@@ -38,6 +38,7 @@ inline std::string_view kindName(msg::RequestKind kind) {
     case msg::REQUEST_SETPOINT: return "setpoint";
     case msg::REQUEST_DISTURB: return "disturb";
     case msg::REQUEST_TUNE: return "tune";
+    case msg::REQUEST_NOTICE: return "notice";
   }
   return "";
 }
@@ -47,7 +48,7 @@ inline std::string kindText(msg::RequestKind kind) {
   return n.empty() ? "kind " + std::to_string(static_cast<uint32_t>(kind)) : std::string(n);
 }
 inline constexpr std::string_view kKindNames =
-    "status, controllers, events, alarms, ack, swap, setpoint, disturb, tune";
+    "status, controllers, events, alarms, ack, swap, setpoint, disturb, tune, notice";
 
 inline constexpr std::string_view kSeverityNames[] = {"info", "warning", "alarm", "critical"};
 /// "info" .. "critical" as the wire Severity; nullopt otherwise.
@@ -122,6 +123,16 @@ inline msg::RequestArgs tune(std::string controller, std::vector<msg::Parameter>
   return a;
 }
 
+/// A tool's security notice, recorded by the supervisor as its event `code`.
+inline msg::RequestArgs notice(std::string code, std::string text) {
+  msg::NoticeArgs n;
+  n.code(std::move(code));
+  n.text(std::move(text));
+  msg::RequestArgs a;
+  a.notice(n);
+  return a;
+}
+
 /// The text form of a request: the command and its arguments as cstrctl's command line has them
 /// (setpoint 0.9, disturb caf=10, tune pid kp=1 switching=sat, events last=50 severity=warning),
 /// then timeout_ms=N when the request has its own.
@@ -161,6 +172,10 @@ inline Text toText(const msg::Request& r) {
         t.args.push_back(p.name() + "=" +
                          (takesChoice(p.name()) || !p.text().empty() ? p.text() : numberText(p.value())));
       if (a.tune().force()) t.args.push_back("--force");
+      break;
+    case msg::REQUEST_NOTICE:
+      t.args.push_back(a.notice().code());
+      t.args.push_back(a.notice().text());
       break;
     default: break;
   }
@@ -265,6 +280,10 @@ inline msg::RequestArgs fromText(const std::string& command, std::vector<std::st
       ps.push_back(v ? parameter(key, *v) : parameter(key, 0.0, text));
     }
     return tune(args[0], std::move(ps));
+  }
+  if (command == "notice") {
+    count(2, 2, "a code and a text");
+    return notice(args[0], args[1]);
   }
   fail("unknown command '" + printable(command) + "'; allowed: " + std::string(kKindNames));
   return {};
