@@ -35,12 +35,11 @@ std::string accountName() {
 SupervisorClient::SupervisorClient(const dds::ParticipantOptions& options, std::string loop, const std::string& program)
     : loop_(std::move(loop)),
       client_id_(hostName() + "/" + program + "-" + std::to_string(getpid())),
-      // Under DDS Security the tool is who our certificate says we are: that is what the supervisor
-      // checks it against, and what it records.
-      tool_(options.security_dir.empty() ? options.name
-                                         : dds::certificateCommonName(options.security_dir, options.name)),
       user_(accountName()) {
-  participant_ = std::make_unique<dds::Participant>(options);
+  participant_ = std::make_unique<dds::Participant>(options);  // checks the security files first
+  // Under DDS Security the tool is who our certificate says we are: that is what the supervisor
+  // checks it against, and what it records.
+  tool_ = options.security_dir.empty() ? options.name : dds::certificateCommonName(options.security_dir, options.name);
   try {
     requests_ = std::make_unique<dds::Writer<cstr::msg::Request, cstr::msg::RequestPubSubType>>(
         *participant_, dds::topic::kRequest, "request_writer");
