@@ -137,3 +137,7 @@ if(CSTR_BUILD_DDS)
   set_tests_properties(cli.cstr-historian.bad_metrics PROPERTIES LABELS cli
     PASS_REGULAR_EXPRESSION "metrics = '\\[::1\\]:9464' is invalid \\(IPv6 addresses are not supported by civetweb here\\)")
 endif()
+
+# scripts/make_certs.sh: the hmi and viewer roles' grants, the TLS server certificate with its SANs.
+add_test(NAME cli.make_certs COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/make_certs_test.sh)
+set_tests_properties(cli.make_certs PROPERTIES LABELS cli TIMEOUT 60)
