@@ -62,6 +62,7 @@ class Walk:
         (self.tmp / "build").mkdir()
         (self.tmp / "build" / "bin").symlink_to(Path(bin_dir).resolve())
         (self.tmp / "scripts").symlink_to(REPO / "scripts")
+        (self.tmp / "deploy").symlink_to(REPO / "deploy")  # make_certs.sh reads ../deploy/security
         self.domain = str(30 + (os.getpid() * 11) % 160)
         self.port = str(free_port())
         self.services = {}  # the command's --id / executable -> Popen
@@ -100,16 +101,19 @@ class Walk:
             print(f"kept for a look: {self.tmp}")
 
 
-def until(what, fn, timeout=60):
-    """fn() until it returns something, within timeout seconds; one check either way."""
+def until(what, fn, timeout=60, pause=2.0, quiet=False):
+    """fn() until it returns something, within timeout seconds; one check either way (none when
+    quiet and it fails). Every 2 s, as an engineer would look: each cstrctl run is one more secured
+    participant whose handshakes the services must serve."""
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         got = fn()
         if got:
             check(what, True)
             return got
-        time.sleep(0.5)
-    check(what, False, f"not within {timeout} s")
+        time.sleep(pause)
+    if not quiet:
+        check(what, False, f"not within {timeout} s")
     return None
 
 
@@ -128,12 +132,16 @@ def main():
 def walk(w, commands):
     """Each command in turn. A few need patience, as they would by hand: the loop's first status
     (every pair of participants authenticates), the first swap through the HMI (cstr-hmi
-    authenticates too) and the refusal after a revocation (the file is read again each second)."""
+    authenticates too), the refusal after a revocation (the file is read again each second) and
+    the swap to the restarted controller (it authenticates before the supervisor knows it)."""
     status_cmd = None
+    restart = None
     for cmd in commands:
         if "cstrctl" in cmd and cmd.endswith("--json status"):
             status_cmd = cmd
-            if not until("the secured loop comes up (cstrctl status)", lambda: ok_run(w, cmd), 90):
+            # Up means what an engineer would look for: pid in charge, hybrid alive beside it.
+            if not until("the secured loop comes up: pid active, hybrid alive (cstrctl status)",
+                         lambda: ok_run(w, cmd, lambda r: both_alive(r.stdout)), 90):
                 return
             continue
         if "curl" in cmd and "/swap" in cmd:
@@ -143,6 +151,18 @@ def walk(w, commands):
         if "curl" in cmd and "%{http_code}" in cmd:
             until("the revoked token is refused (401)", lambda: ok_run(w, cmd, lambda r: r.stdout.strip() == "401"), 10)
             continue
+        if "cstrctl" in cmd and " swap " in cmd:
+            # The restarted controller authenticates with the supervisor first (a few seconds).
+            # When Fast DDS 2.9 loses that handshake for good, the doc's remedy: restart it again.
+            for attempt in range(3):
+                if until(f"$ {cmd[:110]} (once the restarted controller is known)", lambda: ok_run(w, cmd), 40,
+                         quiet=attempt < 2):
+                    break
+                print("      the supervisor does not know the restarted pid after 40 s: restart it again")
+                w.run(restart)
+            continue
+        if cmd.endswith(" &") and "--id pid" in cmd:
+            restart = cmd
         before = cert_serial(w, "pid") if cmd.endswith("make_certs.sh pki pid") else None
         r = w.run(cmd)
         if r is None:
@@ -157,6 +177,12 @@ def walk(w, commands):
         body = json.loads(w.run(status_cmd).stdout)["body"]
         check("after the renewal, pid is in charge again", (body.get("active") or {}).get("id") == "pid",
               body.get("active"))
+
+
+def both_alive(text):
+    body = json.loads(text).get("body") or {}
+    alive = {c["id"] for c in body.get("controllers", []) if c.get("alive")}
+    return (body.get("active") or {}).get("id") == "pid" and {"pid", "hybrid"} <= alive
 
 
 def ok_run(w, cmd, accept=lambda r: True):
