@@ -250,9 +250,8 @@ class Session : public std::enable_shared_from_this<Session<Stream>> {
     auto decision = server_.api.admit(*request_);
     if (auto* refused = std::get_if<Answer>(&decision)) {
       if (!refused->security_event.empty())
-        net::post(server_.pool, [&service = server_.service, text = refused->security_event] {
-          service.securityEvent(text);
-        });
+        net::post(server_.pool,
+                  [&service = server_.service, text = refused->security_event] { service.securityEvent(text); });
       return respond(std::move(*refused), head, bodyless());
     }
     admitted_ = std::get<Admitted>(std::move(decision));

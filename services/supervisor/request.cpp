@@ -109,8 +109,8 @@ ParsedRequest validateRequest(const cstr::msg::Request& request) {
       break;
     }
     default:
-      throw BadRequest("unknown request " + requests::kindText(a._d()) + "; allowed: " +
-                       std::string(requests::kKindNames));
+      throw BadRequest("unknown request " + requests::kindText(a._d()) +
+                       "; allowed: " + std::string(requests::kKindNames));
   }
   return r;
 }

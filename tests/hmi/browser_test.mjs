@@ -1,14 +1,14 @@
 // The cstr-hmi page in headless chromium: loads without console errors, the trend's newest point
 // advances, Swap puts the hybrid in charge (checked with cstrctl over DDS, not through the page),
 // an unreachable setpoint shows the supervisor's refusal, a viewer's Swap is refused and changes
-// nothing, and the operator's action is in the page's event log with the user's name. The review
+// nothing, and the operator's action is in the page's event log with the user's name (the
+// supervisor's event: "by alice via cstr-hmi"). The review
 // panel of a cstr-hmi started with --historian-db draws the recorded samples.
 // At 1280x800 (a common operator screen): every Swap button lies inside the viewport and its card,
 // the page has no horizontal scroll, and no two event labels on the trend overlap (DOM geometry).
 // The engineer's tune form: hidden for an operator and a viewer; shown, and its answers (409, 400,
 // 200, a force confirmed or not) shown verbatim, with /loops and /tune answered by the test
-// (request interception, the contract of docs/hmi.md); against the real server only when
-// ENGINEER_TOKEN is set and /api/v1/loops says that user is an engineer.
+// (request interception, the contract of docs/hmi.md); and against the real server as carol.
 import { execFile, execFileSync } from 'node:child_process';
 import puppeteer from 'puppeteer-core';
 
@@ -283,7 +283,10 @@ try {
   await waitText(page, 'action-result', /C_Af = 10: /);
   // And three more from cstrctl at once: marks a fraction of a second apart, more than the rows.
   const disturb = () => new Promise((resolve) => execFile(CSTRCTL, ['--domain', DOMAIN, 'disturb', '--caf', '10'],
-    { timeout: 30000 }, (e, out, err) => resolve(check('cstrctl disturb --caf 10 (one of three at once)', !e, err))));
+    // A request overtaken by the next one is refused as superseded: that is the supervisor's rule
+    // (only the newest C_Af can show in the plant), and its event is a mark all the same.
+    { timeout: 30000 }, (e, out, err) => resolve(check('cstrctl disturb --caf 10 (one of three at once): done or superseded',
+      !e || /superseded/.test(err), err))));
   await Promise.all([disturb(), disturb(), disturb()]);
   await page.waitForFunction(() => (window.hmi.markLines || []).length >= 6, { timeout: 10000 }).catch(() => {});
   await new Promise((r) => setTimeout(r, 300));
@@ -304,14 +307,14 @@ try {
     reply && reply.status === 422 && refusal.includes(reply.body.error) &&
     /setpoint C_B = 1.5 mol\/L is unreachable at C_Af = .* allowed: \[/.test(refusal), refusal);
 
-  // The event log names the operator.
+  // The event log names the operator: the supervisor's record of her swap, through this HMI.
   const logged = await page.waitForFunction(
-    () => [...document.querySelectorAll('#events tbody tr')].some((r) => /operator 'alice' \(cstr-hmi\): swap to hybrid: done/.test(r.textContent)),
+    () => [...document.querySelectorAll('#events tbody tr')].some((r) => /swap\.applied.*swap to hybrid.*by alice via cstr-hmi/.test(r.textContent)),
     { timeout: 10000 }).then(() => true, () => false);
   check('the operator\'s swap is in the page\'s event log with the user\'s name', logged);
-  await page.type('#event-filter', 'operator.');
+  await page.type('#event-filter', 'swap.');
   const filtered = await page.$$eval('#events tbody tr', (rows) => rows.map((r) => r.textContent));
-  check('the event log filters', filtered.length >= 1 && filtered.every((t) => t.includes('operator.')), filtered.join('\n'));
+  check('the event log filters', filtered.length >= 1 && filtered.every((t) => t.includes('swap.')), filtered.join('\n'));
   await page.$eval('#event-filter', (e) => { e.value = ''; e.dispatchEvent(new Event('input')); });
 
   await page.$eval('#window', (e) => { e.value = '60'; e.dispatchEvent(new Event('change')); });
