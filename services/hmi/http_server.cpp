@@ -159,9 +159,9 @@ class HttpServer::Impl {
   Impl(const Api& api, HmiService& service, HttpOptions options);
   ~Impl();
 
-  /// The answer to an admitted request that waits on nobody (files, cached state, the trend).
+  /// The answer to an admitted request that waits on nobody (files, the cached supervisor state).
   Answer now(const Admitted& admitted);
-  /// The answer to one that waits on the supervisor or on SQLite: run on the blocking pool.
+  /// The answer to one that waits (the supervisor, SQLite) or takes long (a trend): on the pool.
   Answer blocking(const HttpRequest& r, const Admitted& admitted, const std::string& body);
   /// What cannot be answered at once: actions and historian reads wait, and a trend of up to
   /// 30 min is 180,000 samples of JSON; none of them may hold a thread that serves connections.

@@ -6,7 +6,7 @@
 // Why Beast and not civetweb (docs/hmi.md, "The HTTP layer"): civetweb gives every connection a
 // worker thread, so 200 idle sockets shut an operator out, and its TLS crashed with Debian 12's
 // OpenSSL 3. Here a few threads serve every connection asynchronously, a live view is a timer,
-// and only the calls that wait on the supervisor or SQLite run on a small pool of their own.
+// and only what waits (the supervisor, SQLite) or takes long (a trend) runs on a small pool.
 #include <chrono>
 #include <memory>
 #include <optional>
