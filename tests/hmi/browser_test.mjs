@@ -12,7 +12,9 @@
 import { execFile, execFileSync } from 'node:child_process';
 import puppeteer from 'puppeteer-core';
 
-const { HMI_URL, REVIEW_URL, OPERATOR_TOKEN, VIEWER_TOKEN, ENGINEER_TOKEN, CSTRCTL, DOMAIN, CHROMIUM, SCREENSHOT } = process.env;
+const { HMI_URL, REVIEW_URL, OPERATOR_TOKEN, VIEWER_TOKEN, ENGINEER_TOKEN, CSTRCTL, DOMAIN, CHROMIUM, SCREENSHOT, SECURITY } = process.env;
+// cstrctl on the same (secured) domain as the loop.
+const CSTRCTL_ARGS = ['--domain', DOMAIN, ...(SECURITY ? ['--security', SECURITY] : [])];
 const VIEWPORT = { width: 1280, height: 800 };
 const failures = [];
 function check(name, ok, detail = '') {
@@ -22,7 +24,7 @@ function check(name, ok, detail = '') {
 
 // The loop as the supervisor reports it over DDS: the test's own view, not the page's.
 function status() {
-  const out = execFileSync(CSTRCTL, ['--domain', DOMAIN, 'status', '--json'], { encoding: 'utf8', timeout: 30000 });
+  const out = execFileSync(CSTRCTL, [...CSTRCTL_ARGS, 'status', '--json'], { encoding: 'utf8', timeout: 30000 });
   return JSON.parse(out).body;
 }
 
@@ -282,9 +284,11 @@ try {
   await page.click('#caf-form button');
   await waitText(page, 'action-result', /C_Af = 10: /);
   // And three more from cstrctl at once: marks a fraction of a second apart, more than the rows.
-  const disturb = () => new Promise((resolve) => execFile(CSTRCTL, ['--domain', DOMAIN, 'disturb', '--caf', '10'],
+  const disturb = () => new Promise((resolve) => execFile(CSTRCTL, [...CSTRCTL_ARGS, '--timeout', '30', 'disturb', '--caf', '10'],
     // A request overtaken by the next one is refused as superseded: that is the supervisor's rule
-    // (only the newest C_Af can show in the plant), and its event is a mark all the same.
+    // (only the newest C_Af can show in the plant), and its event is a mark all the same. Each
+    // secured cstrctl authenticates first, three at once: 30 s, not the default 5 s, to find the
+    // supervisor.
     { timeout: 30000 }, (e, out, err) => resolve(check('cstrctl disturb --caf 10 (one of three at once): done or superseded',
       !e || /superseded/.test(err), err))));
   await Promise.all([disturb(), disturb(), disturb()]);

@@ -29,7 +29,7 @@ def check(name, ok, detail=""):
 
 
 class Loop:
-    def __init__(self, bin_dir, domain=None, plant_args=(), hmi_args=(), tls_ca=None):
+    def __init__(self, bin_dir, domain=None, plant_args=(), hmi_args=(), tls_ca=None, security=None):
         self.bin = Path(bin_dir)
         self.domain = str(domain if domain is not None else 20 + (os.getpid() * 7) % 200)
         self.tmp = Path(tempfile.mkdtemp(prefix="cstr-hmi-test-"))
@@ -45,14 +45,18 @@ class Loop:
         self.plant_args = list(plant_args)
         self.hmi_args = list(hmi_args)
         self.tls = ssl.create_default_context(cafile=str(tls_ca)) if tls_ca else None
+        # DDS Security for every process (certificates in that directory, make_certs.sh).
+        self.security = ["--security", str(security)] if security else []
         self.port = None
         self.hmi = None
 
     def _start(self, exe, *args):
         log = open(self.tmp / f"{exe}-{len(self.procs)}.log", "w")
-        p = subprocess.Popen([str(self.bin / exe), "--domain", self.domain, *args], stdout=log,
+        p = subprocess.Popen([str(self.bin / exe), "--domain", self.domain, *self.security, *args], stdout=log,
                              stderr=subprocess.STDOUT)
         self.procs.append((p, log))
+        if self.security:
+            time.sleep(0.3)  # secured participants started apart, as demo.py --secure does
         return p
 
     def __enter__(self):
@@ -65,7 +69,7 @@ class Loop:
         self._start("cstr-supervisor", "--initial-controller", "pid", "--log-level", "warn")
         self.hmi, self.port = self.start_hmi()
         # Ready when the supervisor's status shows the pid applied by the plant.
-        deadline = time.monotonic() + 45
+        deadline = time.monotonic() + (90 if self.security else 45)
         while time.monotonic() < deadline:
             s, body = self.request("GET", "/api/v1/loops/R1")
             if s == 200 and (body.get("plant") or {}).get("applied_controller") == "pid" and \
@@ -150,7 +154,7 @@ class Loop:
 
     def cstrctl_status(self):
         """The loop's status as cstrctl sees it over DDS, not through cstr-hmi."""
-        r = subprocess.run([str(self.bin / "cstrctl"), "--domain", self.domain, "status", "--json"],
+        r = subprocess.run([str(self.bin / "cstrctl"), "--domain", self.domain, *self.security, "status", "--json"],
                            capture_output=True, text=True, timeout=30)
         return json.loads(r.stdout)["body"]
 
