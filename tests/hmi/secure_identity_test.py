@@ -19,22 +19,15 @@ SOURCE = Path(__file__).resolve().parents[2]
 
 
 class SecuredLoop(Loop):
-    """The test loop with --security DIR on every process (cstrctl included)."""
+    """The test loop with --security DIR on every process (Loop's own option), and cstrctl calls."""
 
-    def __init__(self, bin_dir, security):
-        super().__init__(bin_dir)
-        self.security = str(security)
-
-    def _start(self, exe, *args):
-        return super()._start(exe, "--security", self.security, *args)
+    def __init__(self, bin_dir, security, domain):
+        super().__init__(bin_dir, domain=domain, security=security)
 
     def ctl(self, *args):
-        r = subprocess.run([str(self.bin / "cstrctl"), "--domain", self.domain, "--security", self.security,
-                            "--json", *args], capture_output=True, text=True, timeout=60)
+        r = subprocess.run([str(self.bin / "cstrctl"), "--domain", self.domain, *self.security, "--json", *args],
+                           capture_output=True, text=True, timeout=60)
         return json.loads(r.stdout) if r.stdout.strip() else {"ok": False, "message": r.stderr}
-
-    def cstrctl_status(self):
-        return self.ctl("status")["body"]
 
 
 def main():
@@ -46,8 +39,7 @@ def main():
     if r.returncode != 0:
         print("make_certs.sh failed: " + r.stderr)
         return 1
-    loop = SecuredLoop(sys.argv[1], certs)
-    loop.domain = str(domain)
+    loop = SecuredLoop(sys.argv[1], certs, domain)
     with loop:
         s, body = loop.request("POST", "/api/v1/loops/R1/swap", body={"controller": "hybrid"})
         check("a swap through cstr-hmi is applied (200)", s == 200, f"{s} {body}")

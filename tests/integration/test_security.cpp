@@ -460,8 +460,18 @@ InsiderRun runInsider(const cstr::dds::ParticipantOptions& observer, const cstr:
                       const std::vector<std::string>& supervisor_args, const std::string& speaks_as) {
   InsiderRun r;
   cstr::test::Probe probe(observer);
+  // One participant after the other, each once the probe has met it: started together, the
+  // pairwise handshakes (Fast DDS 2.9 retries none it lost) left the probe without pid's status
+  // in one CI run of two.
   Process plant("cstr-plant", plant_args);
+  cstr::test::waitFor([&] { return !probe.measurements().empty(); }, 30s);
   Process pid("cstr-controller", pid_args);
+  cstr::test::waitFor(
+      [&] {
+        const auto ss = probe.statuses();
+        return std::any_of(ss.begin(), ss.end(), [](const auto& s) { return s.controller_id() == "pid"; });
+      },
+      30s);
   Process supervisor("cstr-supervisor", supervisor_args);
   auto underPid = [&](size_t samples) {
     const auto ms = probe.measurements();
