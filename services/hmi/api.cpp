@@ -400,6 +400,32 @@ std::variant<SupervisorRequest, Answer> Api::parseAction(const Route& route, con
   return s;
 }
 
+std::string percentDecoded(std::string_view text, bool plus_is_space, bool* malformed) {
+  auto hex = [](char c) -> int {
+    if (c >= '0' && c <= '9') return c - '0';
+    if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+    if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+    return -1;
+  };
+  if (malformed != nullptr) *malformed = false;
+  std::string out;
+  out.reserve(text.size());
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    if (text[i] == '+' && plus_is_space) {
+      out += ' ';
+    } else if (text[i] != '%') {
+      out += text[i];
+    } else if (i + 2 < text.size() && hex(text[i + 1]) >= 0 && hex(text[i + 2]) >= 0) {
+      out += static_cast<char>(hex(text[i + 1]) * 16 + hex(text[i + 2]));
+      i += 2;
+    } else {
+      out += text[i];
+      if (malformed != nullptr) *malformed = true;
+    }
+  }
+  return out;
+}
+
 std::vector<std::pair<std::string, std::string>> queryPairs(const std::string& query) {
   std::vector<std::pair<std::string, std::string>> out;
   std::size_t i = 0;

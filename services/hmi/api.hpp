@@ -9,6 +9,7 @@
 #include <optional>
 #include <variant>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -46,6 +47,10 @@ struct Answer {
 
 /// Text from a client, made safe to echo: cstr::printable with the HMI's longer default.
 std::string printable(const std::string& text, std::size_t max = 64);
+
+/// %XX decoded, and '+' as a space where a query's form encoding means one (not in a path). A
+/// '%' not followed by two hex digits is kept as it is, and reported in *malformed.
+std::string percentDecoded(std::string_view text, bool plus_is_space, bool* malformed = nullptr);
 
 /// The `key=value` pairs of a query in order, empty pairs skipped, values still URL-encoded.
 std::vector<std::pair<std::string, std::string>> queryPairs(const std::string& query);

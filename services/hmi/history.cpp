@@ -38,22 +38,6 @@ std::deque<TrendPoint> EvenDecimator::points() const {
 }
 
 namespace {
-std::string urlDecode(const std::string& s) {
-  std::string out;
-  for (std::size_t i = 0; i < s.size(); ++i) {
-    if (s[i] == '+') {
-      out += ' ';
-    } else if (s[i] == '%' && i + 2 < s.size() && std::isxdigit(static_cast<unsigned char>(s[i + 1])) &&
-               std::isxdigit(static_cast<unsigned char>(s[i + 2]))) {
-      out += static_cast<char>(std::stoi(s.substr(i + 1, 2), nullptr, 16));
-      i += 2;
-    } else {
-      out += s[i];
-    }
-  }
-  return out;
-}
-
 // NaN is stored as NULL (database.hpp); the live trend sends it as null, so must the review.
 double realOrNaN(const hist::Statement& st, int c) {
   return st.isNull(c) ? std::numeric_limits<double>::quiet_NaN() : st.real(c);
@@ -66,9 +50,9 @@ std::variant<HistoryQuery, Answer> parseHistoryQuery(const std::string& query) {
   HistoryQuery q;
   for (const auto& [key, raw] : queryPairs(query)) {
     if (key == "from") {
-      q.from = urlDecode(raw);
+      q.from = percentDecoded(raw, true);
     } else if (key == "to") {
-      q.to = urlDecode(raw);
+      q.to = percentDecoded(raw, true);
     } else {
       return errorAnswer(400, "query parameter '" + printable(key) + "' is unknown; allowed: from, to");
     }

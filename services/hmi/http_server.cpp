@@ -92,28 +92,6 @@ std::string readFile(const std::string& path) {
   return s.str();
 }
 
-/// %XX decoded; nullopt for a '%' not followed by two hex digits.
-std::optional<std::string> percentDecoded(std::string_view text) {
-  std::string out;
-  out.reserve(text.size());
-  auto hex = [](char c) -> int {
-    if (c >= '0' && c <= '9') return c - '0';
-    if (c >= 'a' && c <= 'f') return c - 'a' + 10;
-    if (c >= 'A' && c <= 'F') return c - 'A' + 10;
-    return -1;
-  };
-  for (std::size_t i = 0; i < text.size(); ++i) {
-    if (text[i] != '%') {
-      out += text[i];
-      continue;
-    }
-    if (i + 2 >= text.size() || hex(text[i + 1]) < 0 || hex(text[i + 2]) < 0) return std::nullopt;
-    out += static_cast<char>(hex(text[i + 1]) * 16 + hex(text[i + 2]));
-    i += 2;
-  }
-  return out;
-}
-
 std::string opensslError() {
   const unsigned long e = ERR_get_error();
   if (e == 0) return "unknown OpenSSL error";
@@ -277,9 +255,9 @@ class Session : public std::enable_shared_from_this<Session<Stream>> {
     r.method = std::string(req.method_string());
     const std::string_view target(req.target().data(), req.target().size());
     const auto q = target.find('?');
-    auto path = percentDecoded(target.substr(0, q));
-    if (!path) return std::nullopt;
-    r.path = std::move(*path);
+    bool malformed = false;
+    r.path = percentDecoded(target.substr(0, q), false, &malformed);
+    if (malformed) return std::nullopt;
     if (q != std::string_view::npos) r.query = std::string(target.substr(q + 1));
     auto field = [&](http::field f) { return std::string(req[f]); };
     r.host = field(http::field::host);

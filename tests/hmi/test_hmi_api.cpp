@@ -259,6 +259,17 @@ TEST(HmiAdmission, LiveStreamsPerUserAndInTotal) {
   EXPECT_EQ(b.streams(), 3U);
 }
 
+TEST(HmiApi, PercentDecodingOfPathsAndQueries) {
+  bool bad = true;
+  EXPECT_EQ(percentDecoded("/a%2e%2E/b+c", false, &bad), "/a../b+c");  // a path: '+' is a plus
+  EXPECT_FALSE(bad);
+  EXPECT_EQ(percentDecoded("%2B10+s", true), "+10 s");  // a query's form encoding
+  EXPECT_EQ(percentDecoded("x%2", false, &bad), "x%2");
+  EXPECT_TRUE(bad);
+  EXPECT_EQ(percentDecoded("%zz%41", true, &bad), "%zzA");
+  EXPECT_TRUE(bad);
+}
+
 TEST(HmiApi, ListenLoopback) {
   EXPECT_TRUE(parseListen("127.0.0.1:8080").loopback());
   EXPECT_TRUE(parseListen("127.0.0.5:0").loopback());
