@@ -161,8 +161,10 @@ int main(int argc, char** argv) {
     auto users_changed = modified(users_file);
     for (int tick = 0; !cstr::tooling::stopRequested(); ++tick) {
       std::this_thread::sleep_for(std::chrono::milliseconds(100));
-      if (tick % 10 != 0 || modified(users_file) == users_changed) continue;
-      users_changed = modified(users_file);
+      if (tick % 10 != 0) continue;
+      const auto now_modified = modified(users_file);
+      if (now_modified == users_changed) continue;
+      users_changed = now_modified;
       try {
         auto table = cstr::hmi::UserTable::load(users_file);
         const auto n = table.size();

@@ -26,6 +26,13 @@ void requireId(const std::string& field, const std::string& id) {
     throw BadRequest(field + " '" + printable(id) + "' is invalid; allowed: 1..32 characters of [A-Za-z0-9_-]");
 }
 
+/// kNoticeCodes as a list, for the refusal.
+std::string noticeCodes() {
+  std::string list;
+  for (const auto c : kNoticeCodes) list += (list.empty() ? "" : ", ") + std::string(c);
+  return list;
+}
+
 }  // namespace
 
 ParsedRequest validateRequest(const cstr::msg::Request& request) {
@@ -101,7 +108,7 @@ ParsedRequest validateRequest(const cstr::msg::Request& request) {
     case msg::REQUEST_NOTICE: {
       const auto& n = a.notice();
       if (std::find(std::begin(kNoticeCodes), std::end(kNoticeCodes), n.code()) == std::end(kNoticeCodes))
-        throw BadRequest("notice: code '" + printable(n.code()) + "' is unknown; allowed: hmi.login_throttled");
+        throw BadRequest("notice: code '" + printable(n.code()) + "' is unknown; allowed: " + noticeCodes());
       if (n.text().empty() || n.text().size() > kMaxTextLength)
         throw BadRequest("notice: text of " + std::to_string(n.text().size()) + " characters; allowed: 1.." +
                          std::to_string(kMaxTextLength));

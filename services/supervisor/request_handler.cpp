@@ -163,8 +163,9 @@ void SupervisorService::handle(LoopState& l, const Asked& a, const ParsedRequest
   } else if (const auto* t = std::get_if<TuneCmd>(&p.command)) {
     handleTune(l, a, *t, p, now);
   } else if (const auto* n = std::get_if<NoticeCmd>(&p.command)) {
-    // Only the HMI reports notices (its login throttle); recorded under its checked identity.
-    if (r.requester().tool() != "cstr-hmi")
+    // Only a tool that logs its users in reports notices (cstr-hmi's login throttle); recorded
+    // under its checked identity.
+    if (std::find(std::begin(kVouchingTools), std::end(kVouchingTools), a.who.tool) == std::end(kVouchingTools))
       return refuse(l, a, "request.refused", "notice '" + n->code + "' comes only from cstr-hmi");
     events_->raise(l.id, Severity::SEVERITY_WARNING, n->code, n->text + " (reported by " + who(r, a.who) + ")");
     reply(l.id, r.client_id(), r.request_id(), msg::REPLY_OK, "notice recorded");
