@@ -40,6 +40,11 @@ SupervisorClient::SupervisorClient(const dds::ParticipantOptions& options, std::
   // Under DDS Security the tool is who our certificate says we are: that is what the supervisor
   // checks it against, and what it records.
   tool_ = options.security_dir.empty() ? options.name : dds::certificateCommonName(options.security_dir, options.name);
+  openEndpoints();
+}
+
+void SupervisorClient::openEndpoints() {
+  const auto& options = participant_->options();
   try {
     requests_ = std::make_unique<dds::Writer<cstr::msg::Request, cstr::msg::RequestPubSubType>>(
         *participant_, dds::topic::kRequest, "request_writer");
@@ -57,11 +62,46 @@ SupervisorClient::SupervisorClient(const dds::ParticipantOptions& options, std::
 SupervisorClient::~SupervisorClient() = default;
 
 bool SupervisorClient::connect(std::chrono::steady_clock::time_point until) {
+  const bool secured = !participant_->options().security_dir.empty();
+  auto opened = std::chrono::steady_clock::now();
+  // Half the time given, within [kRejoinMin, kRejoinAfter]: a default 5 s call rejoins once.
+  const auto rejoin_after = std::clamp(std::chrono::duration_cast<std::chrono::milliseconds>(until - opened) / 2,
+                                       std::chrono::milliseconds(kRejoinMin), std::chrono::milliseconds(kRejoinAfter));
   while (requests_->status().matched.load() < 1 || replies_->status().matched.load() < 1) {
-    if (std::chrono::steady_clock::now() >= until) return false;
-    wakeup_.waitUntil(std::min(until, std::chrono::steady_clock::now() + std::chrono::milliseconds(5)));
+    const auto now = std::chrono::steady_clock::now();
+    if (now >= until) return false;
+    // Fast DDS 2.9 under DDS Security now and then never completes the key exchange with a
+    // peer it did authenticate (its "No key material yet" warning for ever; about 1 secured
+    // client in 20 on a busy host, docs/security.md). New endpoints do not help; a new
+    // participant authenticates, and exchanges its keys, afresh.
+    if (secured && now - opened >= rejoin_after && !participant_->writers().authenticatedPeers().empty()) {
+      const auto options = participant_->options();
+      replies_.reset();
+      requests_.reset();
+      participant_.reset();
+      participant_ = std::make_unique<dds::Participant>(options);
+      openEndpoints();
+      opened = now;
+      ++rejoins_;
+      continue;
+    }
+    wakeup_.waitUntil(std::min(until, now + std::chrono::milliseconds(5)));
   }
   return true;
+}
+
+std::string SupervisorClient::connectionState() const {
+  const auto plural = [](int n, const char* what) { return std::to_string(n) + " " + what + (n == 1 ? "" : "s"); };
+  std::string out = plural(requests_->status().matched.load(), "request reader") + " and " +
+                    plural(replies_->status().matched.load(), "reply writer") + " matched";
+  if (!participant_->options().security_dir.empty()) {
+    const auto peers = participant_->writers().authenticatedPeers();
+    std::string names;
+    for (const auto& p : peers) names += (names.empty() ? "" : ", ") + p;
+    out += "; authenticated: " + (names.empty() ? std::string("none") : names);
+    if (rejoins_ > 0) out += "; joined anew " + plural(rejoins_, "time");
+  }
+  return out;
 }
 
 void SupervisorClient::user(const std::string& name) {

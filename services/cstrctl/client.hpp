@@ -32,8 +32,17 @@ class SupervisorClient {
   SupervisorClient(const SupervisorClient&) = delete;
   SupervisorClient& operator=(const SupervisorClient&) = delete;
 
-  /// Waits until a supervisor's request reader and reply writer are both matched.
+  /// Waits until a supervisor's request reader and reply writer are both matched. Under DDS
+  /// Security, a participant whose endpoints are still unmatched half the time given (2 to 5 s)
+  /// after it authenticated a peer is made anew (participant() changes).
   bool connect(std::chrono::steady_clock::time_point until);
+  static constexpr std::chrono::seconds kRejoinMin{2};
+  static constexpr std::chrono::seconds kRejoinAfter{5};
+  /// How often connect() made its participant anew.
+  [[nodiscard]] int rejoins() const noexcept { return rejoins_; }
+  /// What connect() waited for, for the message of one that gave up: "0 request readers and 1
+  /// reply writer matched; authenticated: hybrid, pid, plant" (the peers only under DDS Security).
+  [[nodiscard]] std::string connectionState() const;
 
   /// Sends the request (its arguments built with cstr/dds/requests.hpp; `timeout` is how long the
   /// supervisor may wait for the plant, 0 for its default) and waits for the reply carrying our
@@ -58,6 +67,9 @@ class SupervisorClient {
   [[nodiscard]] dds::Participant& participant() noexcept { return *participant_; }
 
  private:
+  void openEndpoints();
+
+  int rejoins_ = 0;
   std::string loop_;
   std::string client_id_;
   std::string tool_;

@@ -281,7 +281,7 @@ int main(int argc, char** argv) {
         }
         if (!client.connect(std::chrono::steady_clock::now() + timeout))
           return fail("no supervisor on domain " + std::to_string(so.domain) + " loop " + loop + " within " +
-                      seconds(timeout_s) + " s");
+                      seconds(timeout_s) + " s (" + client.connectionState() + ")");
         // One extra second past the supervisor's own deadline, so its timeout answer (code 3, with
         // the reason) arrives before we give up on our own.
         const auto reply =

@@ -24,7 +24,7 @@ function check(name, ok, detail = '') {
 
 // The loop as the supervisor reports it over DDS: the test's own view, not the page's.
 function status() {
-  const out = execFileSync(CSTRCTL, [...CSTRCTL_ARGS, 'status', '--json'], { encoding: 'utf8', timeout: 30000 });
+  const out = execFileSync(CSTRCTL, [...CSTRCTL_ARGS, '--timeout', '20', 'status', '--json'], { encoding: 'utf8', timeout: 30000 });
   return JSON.parse(out).body;
 }
 

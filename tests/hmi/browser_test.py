@@ -69,6 +69,8 @@ def main():
                    ENGINEER_TOKEN=loop.engineer_token, SPKI_PIN=pin, NODE_EXTRA_CA_CERTS=str(ca),
                    CSTRCTL=str(loop.bin / "cstrctl"), DOMAIN=loop.domain, SECURITY=str(pki), CHROMIUM=CHROMIUM, SCREENSHOT=shot)
         r = subprocess.run(["node", str(HERE / "browser_test.mjs")], env=env, timeout=240)
+        if r.returncode != 0:
+            loop.print_logs()  # what the services said, for the failed step
     shutil.rmtree(tmp, ignore_errors=True)
     return r.returncode
 

@@ -110,6 +110,12 @@ class Loop:
             print(f"logs kept in {self.tmp}")
         return False
 
+    def print_logs(self, lines=40):
+        """The tail of every service's log, for a failed step (the directory is removed on a clean exit)."""
+        for path in sorted(self.tmp.glob("*.log")):
+            tail = path.read_text(errors="replace").splitlines()[-lines:]
+            print(f"--- {path.name} (last {len(tail)} lines)\n" + "\n".join(tail))
+
     @property
     def url(self):
         return f"{'https' if self.tls else 'http'}://127.0.0.1:{self.port}/"

@@ -38,6 +38,14 @@ void WriterDirectory::participantAuthenticated(const std::array<uint8_t, 12>& pr
   subjects_[prefix] = std::move(subject_cn);
 }
 
+std::vector<std::string> WriterDirectory::authenticatedPeers() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<std::string> out;
+  for (const auto& [prefix, cn] : subjects_) out.push_back(cn);
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
 void WriterDirectory::participantRemoved(const std::array<uint8_t, 12>& prefix) {
   std::lock_guard<std::mutex> lock(mutex_);
   subjects_.erase(prefix);

@@ -11,6 +11,7 @@
 #include <optional>
 #include <set>
 #include <string>
+#include <vector>
 
 namespace cstr::dds {
 
@@ -26,6 +27,9 @@ class WriterDirectory {
   /// Only writers of watched topics are kept (a domain may hold thousands of writers).
   void watch(const std::string& topic);
   [[nodiscard]] WriterIdentity lookup(const WriterGuid& writer) const;
+  /// The certificate CNs of the participants that authenticated with us (sorted; empty without
+  /// security): what a client that found no peer can tell its operator.
+  [[nodiscard]] std::vector<std::string> authenticatedPeers() const;
 
   // Called by the participant's discovery listener.
   void writerDiscovered(const std::string& topic, const WriterGuid& writer, int32_t strength);
