@@ -8,7 +8,9 @@ a candidate build, interleaved A B B A per repeat so that both share the host's 
 baseline's own repeats is noise.
 
 Usage: scripts/bench_loop_ab.py --baseline DIR --candidate DIR [--samples 5000] [--repeats 3]
-       [--time-scale 2] [--transport shm|udp] [--json FILE]
+       [--time-scale 2] [--transport shm|udp] [--baseline-qos FILE] [--candidate-qos FILE] [--json FILE]
+  --baseline-qos / --candidate-qos: one build with two QoS files (default: the transport's profile),
+  e.g. the QoS file of an older commit (`git show REV:deploy/qos/cstr_qos.xml > /tmp/old.xml`).
   DIR is a build directory with bin/cstr-plant and bin/cstr-controller (build a baseline with
   `git worktree add --detach ../base <commit>` and `cmake --preset default` there).
 Builds nothing. Every process it starts is killed by pid and reaped, also on failure.
@@ -73,6 +75,8 @@ def main():
     ap.add_argument("--time-scale", type=float, default=2.0, help="model min per wall s (2: a 5 ms period)")
     ap.add_argument("--transport", choices=["shm", "udp"], default="shm")
     ap.add_argument("--json", help="write the per-run figures here")
+    ap.add_argument("--baseline-qos", help="QoS profiles file of the baseline runs (default: the transport's)")
+    ap.add_argument("--candidate-qos", help="QoS profiles file of the candidate runs (default: the transport's)")
     a = ap.parse_args()
     if a.samples < 100:
         ap.error(f"--samples {a.samples}: must be at least 100")
@@ -82,7 +86,11 @@ def main():
         for exe in ("cstr-plant", "cstr-controller"):
             if not os.access(Path(getattr(a, name)) / "bin" / exe, os.X_OK):
                 ap.error(f"--{name} {getattr(a, name)}: bin/{exe} is not built there")
-    qos = ROOT / "deploy" / "qos" / ("cstr_qos_shm.xml" if a.transport == "shm" else "cstr_qos.xml")
+    default_qos = ROOT / "deploy" / "qos" / ("cstr_qos_shm.xml" if a.transport == "shm" else "cstr_qos.xml")
+    qos = {name: Path(getattr(a, f"{name}_qos") or default_qos) for name in ("baseline", "candidate")}
+    for name, f in qos.items():
+        if not f.is_file():
+            ap.error(f"--{name}-qos {f}: not a file")
     domain = 100 + os.getpid() % 100
     runs = {"baseline": [], "candidate": []}
     with tempfile.TemporaryDirectory(prefix="bench_loop_ab.") as tmp:
@@ -90,7 +98,7 @@ def main():
             for i, name in enumerate(("baseline", "candidate", "candidate", "baseline")):
                 load = open("/proc/loadavg").read().split()[0]
                 print(f"bench_loop_ab: repeat {rep + 1}/{a.repeats}, run {i + 1}/4: {name} (load {load})", flush=True)
-                v = run_pair(getattr(a, name), qos, domain, a.samples, a.time_scale, f"{tmp}/{name}_{rep}_{i}.rtt")
+                v = run_pair(getattr(a, name), qos[name], domain, a.samples, a.time_scale, f"{tmp}/{name}_{rep}_{i}.rtt")
                 runs[name].append(summary(v))
                 domain = 100 + (domain - 99) % 100
     print(f"\nround trip [us], {a.transport}, {a.samples} samples per run after {WARMUP} warm-up, "

@@ -20,6 +20,9 @@
       <transport_descriptor>
         <transport_id>cstr_udpv4</transport_id>
         <type>UDPv4</type>
+        <!-- 4 MiB, as in cstr_qos.xml (a descheduled receiver must not overflow its socket). -->
+        <sendBufferSize>4194304</sendBufferSize>
+        <receiveBufferSize>4194304</receiveBufferSize>
       </transport_descriptor>
     </transport_descriptors>
 
@@ -80,10 +83,14 @@
 
     <!-- command: controllers -> plant. Exclusive ownership picks the strongest live writer.
          Lease (2 periods) shorter than the deadline (3 periods): ownership moves to a standby
-         before the plant's fail-safe deadline runs out. -->
+         before the plant's fail-safe deadline runs out. Depth 32 (0.32 s), as the measurement's:
+         a sample a reader missed (the historian, descheduled on a busy host) is repaired from the
+         writer's history; with depth 1 it was gone (7 to 19 commands lost per demo under
+         stress-ng, docs/reliability.md). The plant is not slowed: reliable delivery is in order
+         either way, and depth 1 only turned the repair into a GAP. -->
     <data_writer profile_name="command_writer">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <historyQos><kind>KEEP_LAST</kind><depth>32</depth></historyQos>
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind>
@@ -136,10 +143,12 @@
       </qos>
     </data_reader>
 
-    <!-- controller_status: heartbeat every 100 ms; liveliness shows a dead controller in 300 ms. -->
+    <!-- controller_status: heartbeat every 100 ms; liveliness shows a dead controller in 300 ms.
+         Depth 4, so that the historian's missed status is repaired; the supervisor's reader keeps
+         the newest only (depth 1), so a late joiner's durable history never shows it an old one. -->
     <data_writer profile_name="status_writer">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos>
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>

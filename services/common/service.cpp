@@ -1,6 +1,9 @@
 #include "cstr/tooling/service.hpp"
 
+#include <spdlog/spdlog.h>
+
 #include <csignal>
+#include <fstream>
 
 #include "cstr/tooling/cli.hpp"
 #include "cstr/identifiers.hpp"
@@ -30,6 +33,20 @@ void installShutdownHandlers() {
   sigemptyset(&sa.sa_mask);
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
+}
+
+void checkSocketBuffers(const std::string& who) {
+  constexpr long kWanted = 4L << 20;  // deploy/qos/cstr_qos.xml, receiveBufferSize / sendBufferSize
+  for (const char* key : {"rmem_max", "wmem_max"}) {
+    std::ifstream in(std::string("/proc/sys/net/core/") + key);
+    long value = 0;
+    if (!(in >> value) || value >= kWanted) continue;
+    spdlog::warn(
+        "{}: net.core.{} = {} bytes caps the UDP socket buffers below the {} the QoS profiles ask for; "
+        "under load the record may lose samples (sysctl -w net.core.rmem_max={} net.core.wmem_max={}, "
+        "or deploy/sysctl/90-cstr.conf)",
+        who, key, value, kWanted, kWanted, kWanted);
+  }
 }
 
 bool stopRequested() noexcept { return g_stop.load(); }

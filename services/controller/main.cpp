@@ -61,6 +61,7 @@ int main(int argc, char** argv) {
   return cstr::tooling::runMain(app, argc, argv, [&]() -> int {
     cstr::tooling::setupLogging("cstr-controller", so.log_level);
     cstr::tooling::installShutdownHandlers();
+    cstr::tooling::checkSocketBuffers("cstr-controller");
     cstr::tooling::Telemetry telemetry(to, "cstr-controller");
     c.control.algorithm = cstr::parseAlgorithm(algorithm);
     // %.17g: std::to_string keeps 6 decimals, which made a lambda of 1e-7 "0.000000".

@@ -262,6 +262,7 @@ int main(int argc, char** argv) {
     try {
       if (rec->parsed()) {
         cstr::tooling::installShutdownHandlers();
+        cstr::tooling::checkSocketBuffers("cstr-historian");
         cstr::tooling::Telemetry telemetry(rto, "cstr-historian");
         rcfg.store.path = rc.db;
         rcfg.store.synchronous = sync == "full" ? h::Synchronous::Full : h::Synchronous::Normal;

@@ -113,6 +113,7 @@ int main(int argc, char** argv) {
     if (users_file.empty()) throw cstr::ParameterError("--users is required (or --issue-token NAME:ROLE)");
     cstr::tooling::setupLogging("cstr-hmi", so.log_level);
     cstr::tooling::installShutdownHandlers();
+    cstr::tooling::checkSocketBuffers("cstr-hmi");
     const auto address = cstr::hmi::parseListen(listen);
     const auto tls = tlsFiles(tls_cert, tls_key);
     if (!tls && !address.loopback() && !insecure_http)

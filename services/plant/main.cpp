@@ -74,6 +74,7 @@ int main(int argc, char** argv) {
   return cstr::tooling::runMain(app, argc, argv, [&]() -> int {
     cstr::tooling::setupLogging("cstr-plant", so.log_level);
     cstr::tooling::installShutdownHandlers();
+    cstr::tooling::checkSocketBuffers("cstr-plant");
     cstr::tooling::Telemetry telemetry(to, "cstr-plant");
     c.failsafe = failsafe == "hold" ? cstr::plant::FailSafePolicy::Hold : cstr::plant::FailSafePolicy::SafeInput;
     c.loops.clear();

@@ -37,6 +37,7 @@ int main(int argc, char** argv) {
   return cstr::tooling::runMain(app, argc, argv, [&]() -> int {
     cstr::tooling::setupLogging("cstr-supervisor", so.log_level);
     cstr::tooling::installShutdownHandlers();
+    cstr::tooling::checkSocketBuffers("cstr-supervisor");
     cstr::tooling::Telemetry telemetry(to, "cstr-supervisor");
     c.loops.clear();
     std::stringstream ss(loops);

@@ -18,6 +18,10 @@ void addServiceOptions(CLI::App& app, ServiceOptions& o);
 
 /// Installs SIGINT/SIGTERM handlers that set the flag returned by stopRequested().
 void installShutdownHandlers();
+/// Warns (once, naming the sysctl) when the kernel caps UDP socket buffers below the 4 MiB the
+/// QoS profiles ask for: a receiver descheduled for 0.2 s then overflows its socket and the
+/// record loses samples (docs/reliability.md, "A complete record").
+void checkSocketBuffers(const std::string& who);
 bool stopRequested() noexcept;
 void requestStop() noexcept;
 
