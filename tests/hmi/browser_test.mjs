@@ -107,8 +107,10 @@ async function shootSide(page, suffix) {
 const unexpected = (errors) => errors.filter((e) => !/^Failed to load resource: the server responded with a status of (400|409)/.test(e));
 
 async function setValue(page, selector, value) {
+  // Focused first, as a person clicks before typing: the page leaves a focused field alone.
+  await page.focus(selector);
   await page.$eval(selector, (e) => { e.value = ''; });
-  await page.type(selector, value);
+  await page.keyboard.type(value);
 }
 
 // Submits the tune form; with force, answers the confirmation with `confirm` (true: Force it).

@@ -432,7 +432,10 @@ function fillTuneParameters(resetValue) {
   sel.replaceChildren(...names.map((k) => new Option(k, k)));
   if (names.includes(keep)) sel.value = keep;
   else resetValue = true;
-  if (resetValue || $('tune-value').value === '') showTuneValue();
+  // An empty field shows the value in force, but never while the engineer is typing in it: a
+  // refresh between clearing it and typing would put the old value in front of the new one.
+  const editing = document.activeElement === $('tune-value');
+  if (resetValue || ($('tune-value').value === '' && !editing)) showTuneValue();
 }
 
 function fillTune() {
