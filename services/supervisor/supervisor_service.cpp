@@ -183,12 +183,14 @@ PassFacts SupervisorService::passFacts(const LoopState& l) const {
 void SupervisorService::carryOut(LoopState& l, const SupervisorActions& actions) {
   std::string lost;  // a failover's lost controller: swaps to it can no longer complete
   std::string successor;
+  bool followed = false;  // not lost: the plant kept applying the successor
   for (const auto& action : actions) {
     if (const auto* d = std::get_if<EpochDecision>(&action)) {
       publishActive(l, *d);
       if (!d->lost.empty()) {
         lost = d->lost;
         successor = d->controller;
+        followed = d->reason == "followed";
       }
     } else if (const auto* e = std::get_if<SupervisorEvent>(&action)) {
       events_->raise(l.id, static_cast<Severity>(e->severity), e->code, e->text, e->value, e->sample);
@@ -201,9 +203,11 @@ void SupervisorService::carryOut(LoopState& l, const SupervisorActions& actions)
   if (lost.empty()) return;
   for (auto it = pending_.begin(); it != pending_.end();) {
     if (it->loop == l.id && it->kind == Pending::Kind::Swap && it->controller == lost) {
-      reply(
-          it->loop, it->client, it->request_id, msg::REPLY_REFUSED,
-          "swap to '" + lost + "' abandoned: it was lost before the plant applied it; failover to '" + successor + "'");
+      reply(it->loop, it->client, it->request_id, msg::REPLY_REFUSED,
+            followed ? "swap to '" + lost + "' abandoned: the plant kept applying '" + successor +
+                           "', which the supervisor now follows"
+                     : "swap to '" + lost + "' abandoned: it was lost before the plant applied it; failover to '" +
+                           successor + "'");
       it = pending_.erase(it);
     } else {
       ++it;

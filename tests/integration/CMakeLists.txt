@@ -35,3 +35,11 @@ add_test(NAME integration.health_watchdog
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/health_watchdog.py ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(integration.metrics_scrape integration.health_watchdog PROPERTIES LABELS integration
                      RUN_SERIAL TRUE TIMEOUT 180)
+
+# No lasting disagreement (docs/reliability.md): every controller killed and restarted in random
+# orders; after each run the plant applies the controller the supervisor names, alone active.
+# 10 runs here (about 45 s); the note's 50: scripts/kill_restart_soak.py --runs 50.
+add_test(NAME integration.kill_restart_soak
+         COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/scripts/kill_restart_soak.py --build ${CMAKE_BINARY_DIR}
+                 --runs 10)
+set_tests_properties(integration.kill_restart_soak PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 300)

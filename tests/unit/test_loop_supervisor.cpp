@@ -273,6 +273,57 @@ TEST(LoopSupervisor, FailoverConfirmsTheStandbyThePlantAlreadyAppliesWithANewEpo
   ASSERT_NE(l.sup.alarms().find("active.dead"), nullptr) << "cleared, not yet acknowledged";
 }
 
+// Every controller dies; pid comes back first and takes the loop by ownership at its failover
+// strength under epoch 1 (which names hybrid); hybrid comes back before the supervisor confirmed
+// pid, and is named, alive and "active" too: both active, the plant applying pid for good (seen
+// 1 in 5 tries before this rule). The supervisor follows the plant once it lasts follow_plant_s.
+TEST(LoopSupervisor, TwoActiveAtOnceTheSupervisorFollowsThePlantWithinTheStatedTime) {
+  Loop l;
+  l.startTwo();
+  l.run(0.5);
+  l.kill("hybrid");
+  l.kill("pid");
+  l.applied = "";
+  l.mode = PlantMode::FailSafe;
+  l.run(0.5);
+  // pid back first, in charge by ownership under epoch 1; hybrid back 10 ms later, named by epoch 1.
+  l.status("pid", ControlRole::Active, 1003, 1);
+  l.mode = PlantMode::Normal;
+  l.applied = "pid";
+  l.status("hybrid", ControlRole::Active, 1002, 1);
+  auto a = l.run(0.01);
+  EXPECT_TRUE(epochs(a).empty()) << "hybrid, the named one, is alive: no failover";
+  EXPECT_EQ(l.sup.active(), "hybrid");
+  // The alarm first: after failover_grace_s (1 s) it stands.
+  a = l.run(1.5);
+  EXPECT_TRUE(epochs(a).empty());
+  EXPECT_TRUE(l.sup.alarms().active("active.not-applied"));
+  // Then, past follow_plant_s (3 s) of it, the supervisor names pid under a new epoch.
+  a = l.run(2.0);
+  const auto e = epochs(a);
+  ASSERT_EQ(e.size(), 1U);
+  EXPECT_EQ(e[0].controller, "pid");
+  EXPECT_EQ(e[0].epoch, 2U);
+  EXPECT_EQ(e[0].reason, "followed");
+  EXPECT_EQ(e[0].lost, "hybrid");
+  const auto f = events(a, "active.followed");
+  ASSERT_EQ(f.size(), 1U);
+  EXPECT_EQ(f[0].severity, EventSeverity::Alarm);
+  EXPECT_NE(f[0].text.find("the plant applied 'pid', not the named 'hybrid', for 30"), std::string::npos) << f[0].text;
+  EXPECT_NE(
+      f[0].text.find("'pid' confirmed in charge as the plant applies it (epoch 2); cstrctl swap hybrid puts it back"),
+      std::string::npos)
+      << f[0].text;
+  EXPECT_EQ(l.sup.active(), "pid");
+  // pid confirms the epoch, hybrid steps down: the disagreement and its alarm are over, and no
+  // further decision follows.
+  l.reporting["pid"].epoch = 2;
+  l.reporting["hybrid"] = ControllerReport{"hybrid", "pid", ControlRole::Standby, 1001, 2};
+  a = l.run(2.0);
+  EXPECT_TRUE(epochs(a).empty());
+  EXPECT_FALSE(l.sup.alarms().active("active.not-applied"));
+}
+
 TEST(LoopSupervisor, ActiveDeadAndNoStandbyAppliedWithinTheGraceTheSupervisorPicksOne) {
   SupervisorRules rules;
   Loop l(rules);

@@ -36,6 +36,7 @@ void SupervisorRules::validate() const {
   requireInRange("refusal_hold [s]", refusal_hold_s, 0.1, 3600.0);
   requireInRange("startup_settle [s]", startup_settle_s, 0.0, 60.0);
   requireInRange("failover_grace [s]", failover_grace_s, 0.0, 60.0);
+  requireInRange("follow_plant [s]", follow_plant_s, 0.1, 60.0);
   requireInRange("recovery_wait [s]", recovery_wait_s, 0.0, 600.0);
   peak_guard.validate();
   performance.validate();
@@ -280,6 +281,28 @@ SupervisorActions LoopSupervisor::supervise(double now_s) {
                         "'" + id + "' put in charge at start-up (epoch " + std::to_string(epoch) + ", " +
                             (rules_.initial_controller.empty() ? "strongest alive" : "--initial-controller") + ")",
                         static_cast<double>(epoch), 0});
+    return out;
+  }
+  // Two in charge: the named controller is alive, but the plant applies another live one. That
+  // one took over while the named one was dead and kept its failover strength, above the named
+  // one's (ownership_strength.hpp), and the named one came back before we confirmed the failover.
+  // Neither steps down by itself. The data path is the ground truth: confirm the applied one
+  // under a new epoch, as after any failover (bumpless: it keeps the loop); a swap puts it back.
+  if (alive(active_) && mismatch_since_s_ && now_s - *mismatch_since_s_ > rules_.follow_plant_s && sample_ &&
+      alive(sample_->applied_controller) && plantApplies(sample_->applied_controller, now_s)) {
+    const std::string from = active_, to = sample_->applied_controller;
+    const uint32_t epoch = std::max(epoch_, epoch_seen_) + 1;
+    const auto held_ms = millis(now_s - *mismatch_since_s_);
+    auto decision = name(to, epoch, rules_.name, "followed");
+    decision.lost = from;
+    out.emplace_back(std::move(decision));
+    out.emplace_back(SupervisorEvent{EventSeverity::Alarm, "active.followed",
+                                     "the plant applied '" + to + "', not the named '" + from + "', for " +
+                                         std::to_string(held_ms) + " ms; '" + to +
+                                         "' confirmed in charge as the plant applies it (epoch " +
+                                         std::to_string(epoch) + "); cstrctl swap " + from + " puts it back",
+                                     static_cast<double>(epoch), sampleSeq()});
+    mismatch_since_s_.reset();
     return out;
   }
   // Status late on a starved host (seen under ASan), but the plant still applies the active one:

@@ -75,6 +75,9 @@ struct SupervisorRules {
   double startup_settle_s = 0.5;    // after the first controller appears, compare priorities
   double failover_grace_s = 1.0;    // active dead, no standby applied: pick one ourselves
   double recovery_wait_s = 5.0;     // after a restart, wait this long for the status of the one applied
+  // The live active controller not applied this long while the plant applies another live one
+  // (300 periods at 10 ms; a swap takes 50 ms): the supervisor follows the plant.
+  double follow_plant_s = 3.0;
   // The yield peak and the setpoint in force, assessed from each measurement by the rule the
   // controllers apply (cstr/peak_guard.hpp): setpoint.unreachable and loop.past_peak.
   PeakGuardRules peak_guard;
@@ -88,8 +91,8 @@ struct EpochDecision {
   std::string controller;
   uint32_t epoch = 0;
   std::string by;
-  std::string reason;  // "startup", "recovered", "failover", "swap"
-  std::string lost;    // failover: the controller that was lost (its pending swaps are void)
+  std::string reason;  // "startup", "recovered", "failover", "followed" (the plant's choice), "swap"
+  std::string lost;    // failover, followed: the controller named before (its pending swaps are void)
 };
 
 /// An event to record (code, text, value and sample as on the wire).
