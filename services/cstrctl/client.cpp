@@ -72,7 +72,7 @@ bool SupervisorClient::connect(std::chrono::steady_clock::time_point until) {
     if (now >= until) return false;
     // Fast DDS 2.9 under DDS Security now and then never completes the key exchange with a
     // peer it did authenticate (its "No key material yet" warning for ever; about 1 secured
-    // client in 20 on a busy host, docs/security.md). New endpoints do not help; a new
+    // client in 20 on a busy host, docs/reliability.md). New endpoints do not help; a new
     // participant authenticates, and exchanges its keys, afresh.
     if (secured && now - opened >= rejoin_after && !participant_->writers().authenticatedPeers().empty()) {
       const auto options = participant_->options();
