@@ -149,7 +149,9 @@ int main(int argc, char** argv) {
   setpoint->add_option("VALUE", setpoint_text, "C_B setpoint [mol/L]")->required();
   auto* disturb = app.add_subcommand("disturb", "Change the feed concentration C_Af [mol/L]");
   std::string caf_text;
-  disturb->add_option("--caf", caf_text, "C_Af [mol/L], in [0, 100]")->required();
+  // Positional like setpoint's VALUE (cstrctl disturb 11); --caf 11 as before.
+  auto* caf_value = disturb->add_option("VALUE", caf_text, "C_Af [mol/L], in [0, 100]");
+  disturb->add_option("--caf", caf_text, "The same, as an option")->excludes(caf_value);
   auto* tune = app.add_subcommand("tune", "Change controller parameters live (validated by the controller)");
   std::string tune_id;
   std::vector<std::string> tune_params;
@@ -230,8 +232,13 @@ int main(int argc, char** argv) {
                                                         {0.0, std::numeric_limits<double>::infinity(), "mol/L",
                                                          "(and reachable, which the supervisor checks)"}));
           }
-          if (command == "disturb")
-            return rq::disturb(cstr::parseFiniteNumber("--caf", caf_text, {0.0, 100.0, "mol/L", ""}));
+          if (command == "disturb") {
+            if (caf_text.empty())
+              throw cstr::ParameterError(
+                  "disturb needs C_Af: cstrctl disturb VALUE (or --caf VALUE), in [0, 100] mol/L");
+            const char* field = disturb->get_option("--caf")->count() > 0 ? "--caf" : "disturb VALUE";
+            return rq::disturb(cstr::parseFiniteNumber(field, caf_text, {0.0, 100.0, "mol/L", ""}));
+          }
           if (command == "tune") {
             cstr::requireIdentifier("tune ID", tune_id);
             std::vector<cstr::msg::Parameter> parameters;

@@ -100,6 +100,15 @@ with tempfile.TemporaryDirectory() as tmp:
     check("cstrctl JSON error has the message", doc is not None and "allowed: [0, 100]" in doc.get("message", ""),
           str(doc))
     expect("cstrctl unknown command is JSON", "cstrctl", ["frobnicate", "--json"], 2, one_json=True)
+    # disturb's value is positional like setpoint's (or --caf), the error naming what was typed.
+    expect("cstrctl disturb 250 names its VALUE", "cstrctl", ctl + ["disturb", "250"], 2,
+           stderr=r"disturb VALUE = 250 mol/L is out of range; allowed: \[0, 100\]")
+    expect("cstrctl disturb without a value says both forms", "cstrctl", ctl + ["disturb"], 2,
+           stderr=r"cstrctl disturb VALUE \(or --caf VALUE\)")
+    expect("cstrctl disturb 11 --caf 11 is refused", "cstrctl", ctl + ["disturb", "11", "--caf", "11"], 2,
+           stderr=r"excludes --caf")
+    expect("cstrctl disturb 11 reaches the request (no supervisor here: exit 4)", "cstrctl",
+           ctl + ["--timeout", "1", "disturb", "11"], 4, stderr="no supervisor")
     expect("cstrctl setpoint -1 is invalid, not unreachable", "cstrctl", ctl + ["setpoint", "-1"], 2,
            stderr=r"out of range; allowed: >= 0")
     # Ids: one rule in every executable (cstr/identifiers.hpp), so a dotted id never leaves cstrctl.
