@@ -306,8 +306,15 @@ int main(int argc, char** argv) {
           if (!expect_head.empty()) j["expected_head_matches"] = head_ok;
           std::cout << j.dump(2) << std::endl;
         } else {
-          std::cout << r.summary();
-          if (!head_ok) std::cout << "FAILED: the chain does not match the anchor " << expect_head << "\n";
+          // One verdict per run: an intact chain that misses the anchor is a failure, not an OK.
+          std::string summary = r.summary();
+          if (!head_ok && summary.rfind("OK: ", 0) == 0)
+            std::cout << "FAILED: the chain does not match the anchor " << expect_head
+                      << " (rows altered, removed or added since it was taken, or it is another record's); in itself "
+                      << summary.substr(4);
+          else
+            std::cout << summary
+                      << (head_ok ? "" : "FAILED: the chain does not match the anchor " + expect_head + "\n");
         }
         return code(r.ok() && head_ok ? ExitCode::Ok : ExitCode::Failure);
       }

@@ -503,6 +503,12 @@ TEST_F(RecordedRun, VerifyNamesAlteredDeletedAndInsertedRows) {
   const auto ok = historian({"verify", "--db", db_});
   ASSERT_EQ(ok.exit_code, 0) << ok.output << ok.error;
   EXPECT_NE(ok.output.find("OK:"), std::string::npos);
+  // A wrong anchor: one verdict, FAILED, never OK beside it; exit 1.
+  const auto anchored = historian({"verify", "--db", db_, "--expect-head", std::string(64, '0')});
+  EXPECT_EQ(anchored.exit_code, 1) << anchored.output;
+  EXPECT_EQ(anchored.output.find("OK"), std::string::npos) << anchored.output;
+  EXPECT_EQ(anchored.output.rfind("FAILED: the chain does not match the anchor 000", 0), 0U) << anchored.output;
+  EXPECT_NE(anchored.output.find("chain intact"), std::string::npos) << anchored.output;
 
   auto first = [](const RunResult& r) {
     const auto j = nlohmann::json::parse(r.output);
