@@ -423,10 +423,19 @@ def print_audit(a):
                   f"{fmt(m.get('iae'), 4):>8s} {fmt(m.get('ise'), 5):>9s}")
     comp = a.get("completeness") or {}
     if comp:
-        print(f"\nData completeness: {json.dumps(comp)[:300]}")
+        # Sentences, not the JSON (audit.json has it whole): samples per topic, losses, continuity.
+        per_topic = ", ".join(f"{t.removeprefix('cstr/')} {n}" for t, n in sorted(comp.get("samples_per_topic", {}).items()))
+        kinds = comp.get("missing_by_kind") or {}
+        not_lost = ", ".join(f"{n} {k}" for k, n in sorted(kinds.items()) if k in ("join", "not_owner"))
+        print(f"\nRecorded samples: {per_topic}")
+        print(f"Samples lost: {comp.get('samples_lost', 0)}" + (f" (not losses: {not_lost})" if not_lost else ""))
+        for c in comp.get("measurement_continuity", []):
+            print(f"Measurements of {c.get('loop')}: seq {c.get('first_seq')}..{c.get('last_seq')}, "
+                  f"{c.get('received')} received, {c.get('missing')} missing")
     chain = a.get("verification") or a.get("chain") or {}
     if chain:
-        print(f"Hash chain: {json.dumps(chain)[:200]}")
+        print(f"Hash chain: {'intact' if chain.get('ok') else 'BROKEN'}, {chain.get('rows', 0)} rows, "
+              f"head sha256 {str(chain.get('head_hash', ''))[:16]}...")
     for loop in loops_of(a):
         for r in loop.get("reexecution", []):
             print(f"re-execution {str(r.get('controller'))[:10]:10s} {str(r.get('algorithm'))[:12]:12s} "
