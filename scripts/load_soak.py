@@ -94,7 +94,7 @@ class Loop:
         self.extra = shlex.split(args.service_args)
         self.plant_extra = shlex.split(args.plant_args)
         self.controller_extra = shlex.split(args.controller_args)
-        self.log = {n: args.out / f"{tag}.{n}.log" for n in ("plant", "pid", "hybrid", "supervisor")}
+        self.log = {n: args.out / f"{tag}.{n}.log" for n in ("plant", "pid", "hybrid", "supervisor", "historian")}
         for f in self.log.values():
             f.unlink(missing_ok=True)
         self.stats = args.out / f"{tag}.plant.json"
@@ -129,6 +129,13 @@ class Loop:
         self.pause()
         self.supervisor = self.procs.start([str(self.bin / "cstr-supervisor"), *self.common(),
                                             "--initial-controller", "pid"], self.log["supervisor"])
+        self.pause()
+        # The record of the soak: every topic, its losses counted by the historian (its summary).
+        db = self.args.out / f"{self.tag}.historian.db"
+        for f in db.parent.glob(db.name + "*"):
+            f.unlink()
+        self.historian = self.procs.start([str(self.bin / "cstr-historian"), "record", *self.common(), "--db", str(db),
+                                           "--log-level", "warn"], self.log["historian"])
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline:
             r = subprocess.run([str(self.bin / "cstrctl"), "--domain", str(self.domain), *self.security, "--json",
@@ -143,8 +150,16 @@ class Loop:
 
     def stop(self):
         # The plant before the controllers: stopping them first would be a fail-safe of our own.
-        for p in [self.supervisor, self.plant, *self.ctrl.values()]:
+        # The historian last, so that it records the others' last samples.
+        for p in [self.supervisor, self.plant, *self.ctrl.values(), self.historian]:
             self.procs.stop(p)
+
+    def record_summary(self):
+        """The historian's own summary line at exit (samples, gaps, lost), or {}."""
+        for line in reversed(self.log["historian"].read_text(errors="replace").splitlines()):
+            if line.startswith("{") and '"lost"' in line:
+                return json.loads(line)
+        return {}
 
     def lines(self, name, pattern, before=None, after=None):
         """Log lines with `pattern` stamped in [after, before): neither the start-up (controllers
@@ -197,6 +212,7 @@ def hold_phase(procs, args):
         procs.stop(p)
     loop.stop()
     stats = json.loads(loop.stats.read_text()) if loop.stats.exists() else {}
+    record = loop.record_summary()
     alarms = loop.lines("supervisor", "alarm.raised", t_stop, t_start)
     codes = {}
     for a in alarms:
@@ -218,6 +234,8 @@ def hold_phase(procs, args):
         "alarms_raised": len(alarms),
         "alarms_by_code": codes,
         "role_changes": roles,
+        "recorded_samples": record.get("samples"),
+        "recorded_lost": record.get("lost"),
         "schedstat": sched,
     }
 
@@ -279,8 +297,8 @@ def report(path):
     """Markdown tables of every result in a --json file (docs/reliability.md, "Load")."""
     rows = [json.loads(l) for l in open(path) if l.strip()]
     print("| configuration | load | minutes | samples | spurious hand-overs | fail-safe entries | fail-safe samples "
-          "| held samples | late ticks | alarms raised | mean load average |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+          "| held samples | late ticks | alarms raised | mean load average | recorded samples (lost) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         h = r.get("hold")
         if not h:
@@ -288,7 +306,8 @@ def report(path):
         codes = ", ".join(f"{k} {v}" for k, v in sorted(h["alarms_by_code"].items()))
         print(f"| {r['label']} | {r['load']} | {h['minutes']:g} | {h['samples']} | {h['spurious_handovers']} | "
               f"{h['failsafe_entries']} | {h['failsafe_samples']} | {h['held_samples'] if h.get('held_samples') is not None else 'n/a'} | {h['late_ticks']} | "
-              f"{h['alarms_raised']}{' (' + codes + ')' if codes else ''} | {h['loadavg_mean']} |")
+              f"{h['alarms_raised']}{' (' + codes + ')' if codes else ''} | {h['loadavg_mean']} | "
+              f"{h.get('recorded_samples', 'n/a')} ({h.get('recorded_lost', 'n/a')}) |")
     print("\n| configuration | load | kills | taken over | p50 | p90 | max | max in periods | fail-safe entries | largest bump |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
@@ -331,14 +350,14 @@ def main():
         ap.error(f"--minutes = {args.minutes} and --kills = {args.kills} must be >= 0")
     if args.load == "stress" and subprocess.run(["which", "stress-ng"], capture_output=True).returncode != 0:
         ap.error("--load stress needs stress-ng (scripts/setup.sh installs it)")
-    for b in ("cstr-plant", "cstr-controller", "cstr-supervisor", "cstrctl"):
+    for b in ("cstr-plant", "cstr-controller", "cstr-supervisor", "cstr-historian", "cstrctl"):
         if not (Path(args.build) / "bin" / b).exists():
             ap.error(f"{args.build}/bin/{b} is not built")
     args.out.mkdir(parents=True, exist_ok=True)
     args.pki = args.out / "pki"
     if args.secure:
         subprocess.run([str(ROOT / "scripts" / "make_certs.sh"), str(args.pki), "plant", "pid", "hybrid", "supervisor",
-                        "cstrctl"], check=True, capture_output=True)
+                        "historian", "cstrctl"], check=True, capture_output=True)
     procs = Processes()
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(1))
     result = {"label": args.label, "secure": args.secure, "service_args": args.service_args, "plant_args": args.plant_args, "controller_args": args.controller_args, "load": args.load,
