@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <array>
 #include <cstdlib>
+#include <optional>
+#include <set>
 
 #include "cstr/dds/certificate.hpp"
 #include "cstr/request_identity.hpp"
@@ -102,6 +104,23 @@ std::string SupervisorClient::connectionState() const {
     if (rejoins_ > 0) out += "; joined anew " + plural(rejoins_, "time");
   }
   return out;
+}
+
+std::vector<std::string> SupervisorClient::servedLoops(std::chrono::milliseconds wait) {
+  dds::Wakeup wake;
+  dds::Reader<cstr::msg::ActiveController, cstr::msg::ActiveControllerPubSubType> epochs(
+      *participant_, dds::topic::kActiveController, "state_reader", &wake);
+  std::set<std::string> loops;
+  const auto until = std::chrono::steady_clock::now() + wait;
+  // Durable samples arrive right after the match; a little longer for a second supervisor's.
+  std::optional<std::chrono::steady_clock::time_point> settle;
+  while (std::chrono::steady_clock::now() < until && (!settle || std::chrono::steady_clock::now() < *settle)) {
+    cstr::msg::ActiveController a;
+    while (epochs.take(a)) loops.insert(a.loop_id());
+    if (!settle && !loops.empty()) settle = std::chrono::steady_clock::now() + std::chrono::milliseconds(200);
+    wake.waitUntil(std::min(until, std::chrono::steady_clock::now() + std::chrono::milliseconds(20)));
+  }
+  return {loops.begin(), loops.end()};
 }
 
 void SupervisorClient::user(const std::string& name) {

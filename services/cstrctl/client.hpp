@@ -57,6 +57,10 @@ class SupervisorClient {
                                        const cstr::msg::RequestArgs& args, std::chrono::milliseconds timeout,
                                        std::chrono::steady_clock::time_point until);
 
+  /// The loops the supervisors on our domain serve, from their durable ActiveController samples
+  /// (at most `wait` to receive them): what a request for an unknown loop is told.
+  [[nodiscard]] std::vector<std::string> servedLoops(std::chrono::milliseconds wait);
+
   /// The person our own requests name (cstrctl --user); checked: 1..32 characters of [A-Za-z0-9_.-].
   void user(const std::string& name);
   [[nodiscard]] const std::string& user() const noexcept { return user_; }

@@ -1,4 +1,5 @@
 // cstrctl: the operator's command line for cstr-supervisor (request/reply over DDS).
+#include <algorithm>
 #include <cctype>
 #include <limits>
 #include <cstdio>
@@ -286,16 +287,28 @@ int main(int argc, char** argv) {
           watch_options.domain = so.domain;
           return cstr::cli::watchLoop(client, watch_options);
         }
+        // A loop nobody serves is answered by nobody: say which loops the supervisors do serve.
+        const auto served = [&]() {
+          const auto loops = client.servedLoops(std::chrono::seconds(1));
+          std::string list;
+          for (const auto& l : loops) list += (list.empty() ? "" : ", ") + l;
+          if (loops.empty())
+            return "; no supervisor on domain " + std::to_string(so.domain) +
+                   " has put a controller in charge of any loop yet";
+          if (std::find(loops.begin(), loops.end(), loop) != loops.end()) return std::string();
+          return "; loop " + loop + " is not served here: the supervisors on domain " + std::to_string(so.domain) +
+                 " serve " + list + " (cstrctl --loop ID)";
+        };
         if (!client.connect(std::chrono::steady_clock::now() + timeout))
           return fail("no supervisor on domain " + std::to_string(so.domain) + " loop " + loop + " within " +
-                      seconds(timeout_s) + " s (" + client.connectionState() + ")");
+                      seconds(timeout_s) + " s (" + client.connectionState() + ")" + served());
         // One extra second past the supervisor's own deadline, so its timeout answer (code 3, with
         // the reason) arrives before we give up on our own.
         const auto reply =
             client.call(args, timeout, std::chrono::steady_clock::now() + timeout + std::chrono::seconds(1));
         if (!reply)
           return fail("no reply from the supervisor of loop " + loop + " on domain " + std::to_string(so.domain) +
-                      " within " + seconds(timeout_s + 1.0) + " s");
+                      " within " + seconds(timeout_s) + " s (--timeout)" + served());
 
         nlohmann::json body = nlohmann::json::parse(reply->body_json(), nullptr, false);
         if (body.is_discarded()) body = reply->body_json();

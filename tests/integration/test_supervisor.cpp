@@ -295,6 +295,14 @@ TEST_F(SupervisorTest, SupervisorRefusesBadSetpointsWithExitCodesAndMessages) {
   r = ctl({"disturb", "--caf", "250"});
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.error.find("--caf = 250 mol/L is out of range; allowed: [0, 100]"), std::string::npos) << r.error;
+  // A loop nobody serves, before any controller was put in charge: the timeout given, and why
+  // no loop can be named.
+  r = ctl({"--loop", "R9", "--timeout", "1", "status"});
+  EXPECT_EQ(r.exit_code, 4) << r.error;
+  EXPECT_NE(r.error.find("loop R9 on domain " + d() + " within 1 s (--timeout); no supervisor on domain " + d() +
+                         " has put a controller in charge of any loop yet"),
+            std::string::npos)
+      << r.error;
 
   // None of it reached the plant; the refusals are on record.
   EXPECT_EQ(status()["body"]["plant"]["setpoint"].get<double>(), before);
@@ -436,6 +444,14 @@ TEST_F(SupervisorTest, SupervisorStatusJsonContents) {
   auto hybrid = startController("hybrid", "hybrid", 5);
   auto sup = startSupervisor({"--initial-controller", "pid"});
   ASSERT_TRUE(waitForSteady("pid", {"pid", "hybrid"})) << sup.log();
+
+  // A loop this supervisor does not serve: the loops that are served.
+  const auto other = ctl({"--loop", "R9", "--timeout", "1", "status"});
+  EXPECT_EQ(other.exit_code, 4) << other.error;
+  EXPECT_NE(other.error.find("loop R9 is not served here: the supervisors on domain " + d() +
+                             " serve R1 (cstrctl --loop ID)"),
+            std::string::npos)
+      << other.error;
 
   int rc = -1;
   const json s = ctlJson({"status"}, &rc);
