@@ -121,11 +121,11 @@
     </data_reader>
 
     <!-- controller_status: heartbeat every 100 ms; liveliness shows a dead controller in 300 ms.
-         Depth 4, so that the historian's missed status is repaired; the supervisor's reader keeps
-         the newest only (depth 1), so a late joiner's durable history never shows it an old one. -->
+         Depth 1 on purpose: a supervisor restarted late must get each controller's newest status
+         only, never its older ones (durable history); a missed heartbeat is replaced 100 ms later. -->
     <data_writer profile_name="status_writer">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>

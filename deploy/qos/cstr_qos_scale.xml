@@ -149,7 +149,7 @@
     <!-- controller_status: heartbeat every 100 ms; liveliness shows a dead controller in 300 ms. -->
     <data_writer profile_name="status_writer">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
         <resourceLimitsQos><max_samples>1024</max_samples><max_instances>1024</max_instances><max_samples_per_instance>1</max_samples_per_instance><allocated_samples>1024</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
