@@ -29,6 +29,8 @@ def check(name, ok, detail=""):
 
 
 class Loop:
+    HMI_REJOIN_S = 25  # secured: no supervisor status through cstr-hmi this long, start it again
+
     def __init__(self, bin_dir, domain=None, plant_args=(), hmi_args=(), tls_ca=None, security=None):
         self.bin = Path(bin_dir)
         self.domain = str(domain if domain is not None else 20 + (os.getpid() * 7) % 200)
@@ -70,11 +72,23 @@ class Loop:
         self.hmi, self.port = self.start_hmi()
         # Ready when the supervisor's status shows the pid applied by the plant.
         deadline = time.monotonic() + (90 if self.security else 45)
+        rejoin_at = time.monotonic() + self.HMI_REJOIN_S if self.security else None
         while time.monotonic() < deadline:
             s, body = self.request("GET", "/api/v1/loops/R1")
             if s == 200 and (body.get("plant") or {}).get("applied_controller") == "pid" and \
                     any(c["id"] == "hybrid" and c["alive"] for c in body.get("controllers", [])):
                 return self
+            if rejoin_at is not None and time.monotonic() > rejoin_at and s == 503:
+                # Fast DDS 2.9 now and then never completes a secured participant's key exchange
+                # with a peer it authenticated (docs/reliability.md, "A key exchange that never
+                # completes"); cstr-hmi has no rejoin of its own yet, so start it again, as an
+                # operator would (docs/operations.md).
+                print(f"hmi_loop: cstr-hmi has had no status from the supervisor for {self.HMI_REJOIN_S} s "
+                      f"({body.get('error')}); starting it again", flush=True)
+                self.hmi.terminate()
+                self.hmi.wait(timeout=10)
+                self.hmi, self.port = self.start_hmi()
+                rejoin_at = time.monotonic() + self.HMI_REJOIN_S
             time.sleep(0.2)
         raise RuntimeError(f"the loop did not come up through cstr-hmi: {s} {body}")
 
