@@ -12,6 +12,7 @@ import shutil
 import signal
 import ssl
 import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -62,6 +63,15 @@ class Loop:
         return p
 
     def __enter__(self):
+        # `with` calls __exit__ only once __enter__ returned: a loop that does not come up must
+        # still have every process it started stopped by pid and reaped.
+        try:
+            return self._up()
+        except BaseException:
+            self.__exit__(*sys.exc_info())
+            raise
+
+    def _up(self):
         if shutil.which("fastdds"):
             subprocess.run(["fastdds", "shm", "clean"], capture_output=True)
         self._start("cstr-plant", "--log-level", "warn", *self.plant_args)
