@@ -127,9 +127,9 @@ def main():
             loop.start_controller(cid)
         loop.start("supervisor", "cstr-supervisor", "--initial-controller", "pid")
         deadline = time.monotonic() + 60
-        while agreement(loop.status()) and time.monotonic() < deadline:
+        while (why := agreement(loop.status())) and time.monotonic() < deadline:
             time.sleep(0.2)
-        if why := agreement(loop.status()):
+        if why:
             print(f"kill_restart_soak: FAILED: the loop did not come up within 60 s: {why}")
             return 1
         for run in range(1, a.runs + 1):
