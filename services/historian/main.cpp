@@ -100,6 +100,8 @@ int main(int argc, char** argv) {
   double rotate_mb = 0.0;
   std::size_t batch_rows = rcfg.store.max_batch_rows;
   int commit_ms = static_cast<int>(rcfg.store.max_commit_latency.count());
+  double hold_mb = static_cast<double>(rcfg.store.hold_max_bytes) / 1048576.0;
+  int hold_s = static_cast<int>(rcfg.store.hold_max_age.count());
   addDbOption(rec, rc, false);
   rec->add_option("--name", name, "Participant / event source name")->capture_default_str();
   rec->add_option("--synchronous", sync,
@@ -110,6 +112,11 @@ int main(int argc, char** argv) {
   rec->add_option("--batch-rows", batch_rows, "Commit at least every this many rows")->capture_default_str();
   rec->add_option("--commit-ms", commit_ms, "Commit latency bound [wall ms]: no sample waits longer uncommitted")
       ->capture_default_str();
+  rec->add_option("--hold-mb", hold_mb,
+                  "While the disk refuses writes (full, read-only): hold at most this much of the record in memory "
+                  "[MB]; beyond it samples are left out and recorded as an outage gap")
+      ->capture_default_str();
+  rec->add_option("--hold-seconds", hold_s, "... and at most this long [wall s]")->capture_default_str();
   rec->add_option("--rotate-size", rotate_mb, "Seal the file and start a new segment at this size [MB] (0 = never)")
       ->capture_default_str();
   rec->add_flag("--rotate-daily", rcfg.store.rotate_daily,
@@ -268,6 +275,9 @@ int main(int argc, char** argv) {
         rcfg.store.synchronous = sync == "full" ? h::Synchronous::Full : h::Synchronous::Normal;
         rcfg.store.max_batch_rows = batch_rows;
         rcfg.store.max_commit_latency = std::chrono::milliseconds(commit_ms);
+        cstr::requireInRange("hold-mb [MB]", hold_mb, 1.0, 65536.0);
+        rcfg.store.hold_max_bytes = static_cast<std::size_t>(hold_mb * 1048576.0);
+        rcfg.store.hold_max_age = std::chrono::seconds(hold_s);
         cstr::requireNonNegative("rotate-size [MB]", rotate_mb);
         rcfg.store.rotate_bytes = static_cast<uint64_t>(rotate_mb * 1024.0 * 1024.0);
         cstr::dds::ParticipantOptions po{rso.domain, name, rso.qos_file, rso.security_dir};
@@ -279,10 +289,14 @@ int main(int argc, char** argv) {
                                     {"lost", s.lost},
                                     {"commits", s.store.commits},
                                     {"max_commit_ms", s.store.max_commit_ms},
-                                    {"rotations", s.store.rotations}}
+                                    {"rotations", s.store.rotations},
+                                    {"disk_refusals", s.store.holds},
+                                    {"left_out", s.left_out},
+                                    {"unwritten_rows", s.store.unwritten_rows}}
                          .dump()
                   << std::endl;
-        return code(ExitCode::Ok);
+        // Held rows the disk never took are lost: the run did not record what it received.
+        return code(s.store.unwritten_rows > 0 ? ExitCode::Failure : ExitCode::Ok);
       }
       if (ver->parsed()) {
         const auto r = h::verifyFiles(filesOf(vc.db, vc.all_segments), max_problems);

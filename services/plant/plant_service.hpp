@@ -30,8 +30,9 @@ struct PlantConfig {
   int lockstep_readers = 0;       // lock-step: measurement readers to wait for before sample 0
   double duration = 0.0;          // [model min]; 0 = until SIGINT/SIGTERM
   double deadline_periods = 3.0;  // samples without a new command -> fail-safe (PlantArbiter)
-  int handover_samples = 3;       // samples without a new command from the owner -> a standby takes over
-  double setpoint = 0.0;          // initial C_B setpoint; 0 = the steady state C_Bs
+  // samples without a new command from the owner -> a standby takes over
+  int handover_samples = static_cast<int>(ArbiterRules{}.handover_samples);
+  double setpoint = 0.0;  // initial C_B setpoint; 0 = the steady state C_Bs
   FailSafePolicy failsafe = FailSafePolicy::Hold;
   double safe_input = 4.0 / 7.0;
   InputLimits limits{0.0, 5.0};

@@ -115,6 +115,10 @@ void SupervisorService::onMeasurement(const cstr::msg::Measurement& m, Clock::ti
 }
 
 void SupervisorService::onEvent(const cstr::msg::Event& e) {
+  if (e.code() == "historian.disk_full" && e.wall_time_ns() > last_storage_fault_wall_ns_) {
+    last_storage_fault_wall_ns_ = e.wall_time_ns();  // the historian records every loop
+    last_storage_fault_text_ = e.source() + ": " + e.text();
+  }
   LoopState* l = loop(e.loop_id());
   if (l == nullptr) return;
   l->events.push_back(e);
@@ -177,7 +181,9 @@ PassFacts SupervisorService::passFacts(const LoopState& l) const {
                    l.last_refusal_wall_ns,
                    printable(l.last_refusal_text, 160),
                    l.last_slew_wall_ns,
-                   printable(l.last_slew_text, 160)};
+                   printable(l.last_slew_text, 160),
+                   last_storage_fault_wall_ns_,
+                   printable(last_storage_fault_text_, 200)};
 }
 
 void SupervisorService::carryOut(LoopState& l, const SupervisorActions& actions) {

@@ -132,6 +132,8 @@ class SupervisorService {
 
   std::map<std::string, LoopState> loops_;
   std::set<dds::WriterGuid> status_writers_seen_;
+  int64_t last_storage_fault_wall_ns_ = 0;  // newest historian.disk_full event (the historian serves every loop)
+  std::string last_storage_fault_text_;
   std::vector<Pending> pending_;
   std::vector<Asked> deferred_;  // arrived before the start-up decision
   // cstrctl repeats a request until it hears back: answer repeats from here, never twice.

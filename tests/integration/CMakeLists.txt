@@ -43,3 +43,10 @@ add_test(NAME integration.kill_restart_soak
          COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/scripts/kill_restart_soak.py --build ${CMAKE_BINARY_DIR}
                  --runs 10)
 set_tests_properties(integration.kill_restart_soak PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 300)
+
+# A full disk under the recording historian (docs/reliability.md, "A full disk"): a tmpfs the test
+# mounts, filled from outside twice while the loop runs. Needs root; skipped (77) where it cannot mount.
+add_test(NAME integration.historian_disk_full
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/historian_disk_full.py ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(integration.historian_disk_full PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 180
+                     SKIP_RETURN_CODE 77)

@@ -377,6 +377,76 @@ TEST(HistorianCore, StoreChainsEveryRowAndVerifyAcceptsIt) {
   EXPECT_EQ(v.segments.at(0).rows, 103u);  // session, writer, 100 setpoints, session.stopped
 }
 
+TEST(HistorianCore, ADiskThatRefusesWritesLosesNothingWithinTheHoldBoundAndTheChainVerifies) {
+  const std::string db = cstr::test::tempDir() + "/held.db";
+  fs::remove(db);
+  std::vector<h::StorageChange::Kind> changes;
+  {
+    h::StoreOptions o;
+    o.path = db;
+    o.retry_interval = std::chrono::milliseconds(10);
+    h::Store store(o, h::SessionInfo{});
+    store.setOnStorageChange([&](const h::StorageChange& c) { changes.push_back(c.kind); });
+    const int64_t w = store.writer("00.01", "cstr/setpoint", 1);
+    auto add = [&](int i) {
+      auto& r = store.row(h::Table::Setpoint);
+      r.i(store.session()).i(i).i(i).i(w).i(i + 1).t("R1").r(1.0 + i).t(std::string(200, 'x')).u(0);
+      r.finish();
+    };
+    for (int i = 0; i < 10; ++i) add(i);
+    store.commit();
+    // The file may not grow any more: SQLite answers SQLITE_FULL, as on a full disk.
+    const int64_t pages = store.database().queryInt("PRAGMA page_count");
+    sqlite3_exec(store.database().raw(), ("PRAGMA max_page_count = " + std::to_string(pages)).c_str(), nullptr, nullptr,
+                 nullptr);
+    for (int i = 10; i < 400; ++i) add(i);
+    store.commit();
+    ASSERT_TRUE(store.holding());
+    EXPECT_TRUE(store.accepting()) << "far below the hold bound";
+    EXPECT_GE(store.pendingRows(), 390u);
+    EXPECT_LE(store.commitIfDue(), o.retry_interval);  // not due yet: nothing tried
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    (void)store.commitIfDue();  // still full
+    EXPECT_TRUE(store.holding());
+    sqlite3_exec(store.database().raw(), "PRAGMA max_page_count = 1073741823", nullptr, nullptr, nullptr);
+    for (int i = 400; i < 410; ++i) add(i);  // kept behind the held rows
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    (void)store.commitIfDue();
+    EXPECT_FALSE(store.holding());
+    EXPECT_EQ(store.pendingRows(), 0u);
+    EXPECT_EQ(store.stats().holds, 1u);
+    store.close("test");
+    EXPECT_EQ(store.stats().unwritten_rows, 0u);
+  }
+  ASSERT_GE(changes.size(), 3u);
+  EXPECT_EQ(changes.front(), h::StorageChange::Kind::Refused);
+  EXPECT_EQ(changes[1], h::StorageChange::Kind::StillRefused);
+  EXPECT_EQ(changes.back(), h::StorageChange::Kind::Resumed);
+  const auto v = h::verifyFiles({db});
+  EXPECT_TRUE(v.ok()) << v.summary();
+  EXPECT_EQ(v.segments.at(0).rows, 413u);  // session, writer, 410 setpoints, session.stopped
+  Sql q(db);
+  EXPECT_EQ(q.integer("SELECT count(*) FROM setpoint"), 410);
+  EXPECT_EQ(q.integer("SELECT max(dds_seq) - min(dds_seq) + 1 FROM setpoint"), 410) << "in order, none twice";
+}
+
+TEST(HistorianCore, SamplesLeftOutBeyondTheHoldBoundAreAnOutageGap) {
+  h::SequenceState s;
+  s.receive(1);
+  s.receive(2);
+  s.markOutage();  // 3..5 left out: the disk refused and the bound was reached
+  s.receive(6);
+  auto g = s.settle();
+  ASSERT_EQ(g.size(), 1u);
+  EXPECT_EQ(g[0].kind, h::GapKind::Outage);
+  EXPECT_EQ(g[0].first_missing, 3u);
+  EXPECT_EQ(g[0].last_missing, 5u);
+  s.receive(8);  // the next hole is a loss again
+  g = s.settle();
+  ASSERT_EQ(g.size(), 1u);
+  EXPECT_EQ(g[0].kind, h::GapKind::Loss);
+}
+
 // ---- the executable -------------------------------------------------------------------------
 
 TEST_F(Historian, EverySubcommandAnswersHelpAndVersion) {

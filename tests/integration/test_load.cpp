@@ -76,7 +76,7 @@ TEST_F(Load, DefaultDeploymentHoldsTheLoopOnABusyHostAndStillFailsOverFast) {
   EXPECT_EQ(count(held, events_from, "alarm.raised"), 0u) << list(held, events_from);
 
   // Under the same load, kill -9 the controller in charge: the standby answers, so the plant
-  // hands over after 3 unanswered samples (the default --handover-samples).
+  // hands over after 2 unanswered samples (the default --handover-samples).
   uint64_t last_seq = 0;
   {
     cstr::msg::Measurement m;

@@ -59,6 +59,8 @@ struct Loop {
   int64_t last_refusal_ns = 0;
   std::string slew_text;
   int64_t last_slew_ns = 0;
+  std::string storage_text;
+  int64_t last_storage_ns = 0;
   double u = 1.0;                     // D the plant applies [1/min]
   double caf = 10.0;                  // [mol/L]
   std::function<double(double)> c_b;  // C_B at model time t [min]; unset: on the setpoint 0.9
@@ -84,7 +86,16 @@ struct Loop {
     return out;
   }
   PassFacts facts() const {
-    return PassFacts{0, 0, 3, static_cast<int64_t>(t * 1e9), last_refusal_ns, refusal_text, last_slew_ns, slew_text};
+    return PassFacts{0,
+                     0,
+                     3,
+                     static_cast<int64_t>(t * 1e9),
+                     last_refusal_ns,
+                     refusal_text,
+                     last_slew_ns,
+                     slew_text,
+                     last_storage_ns,
+                     storage_text};
   }
   SupervisorActions pass() {
     SupervisorActions out = sup.updateLiveness(t);
@@ -655,6 +666,24 @@ TEST(LoopSupervisor, SlewLimitEventsStandAsOneAlarmThatClears) {
   EXPECT_TRUE(l.sup.alarms().active("command.slew_limited"));
   l.run(SupervisorRules{}.refusal_hold_s + 0.1);
   EXPECT_FALSE(l.sup.alarms().active("command.slew_limited"));
+}
+
+TEST(LoopSupervisor, TheHistoriansDiskRefusalsStandAsOneAlarmWhileTheyComeAndClearAfter) {
+  Loop l;
+  l.startTwo();
+  l.storage_text = "historian: the record cannot be written to /data/h.db (database or disk is full)";
+  const double hold = SupervisorRules{}.refusal_hold_s;
+  for (double end = l.t + 2.5 * hold; l.t < end;) {  // repeated every 2 s, as the historian does
+    l.last_storage_ns = static_cast<int64_t>(l.t * 1e9);
+    l.run(2.0);
+    ASSERT_TRUE(l.sup.alarms().active("historian.disk_full")) << "at t = " << l.t;
+  }
+  const Alarm* a = l.sup.alarms().find("historian.disk_full");
+  ASSERT_NE(a, nullptr);
+  EXPECT_EQ(a->count, 1u) << "one standing alarm, not one per event";
+  EXPECT_NE(a->text.find("disk is full"), std::string::npos) << a->text;
+  l.run(hold + 0.1);  // the historian writes again: no more refusals
+  EXPECT_FALSE(l.sup.alarms().active("historian.disk_full"));
 }
 
 TEST(LoopSupervisor, AForgedRequestIsAnAlarmThatStandsUntilAcknowledgedAndCountsRepeats) {

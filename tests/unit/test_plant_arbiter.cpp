@@ -50,8 +50,8 @@ TEST(PlantArbiter, StartsUntilTheFirstCommandThenAppliesTheOwnerEverySample) {
 TEST(PlantArbiter, AnOwnerLateByFewerThanTheHandOverHoldsItsLastCommandAndKeepsTheLoop) {
   Loop l;
   l.step({"pid"}, 1, 0.7);
-  // Two samples without the owner while the standby answers: late, not lost.
-  for (int i = 0; i < 2; ++i) {
+  // Fewer samples than the hand-over without the owner while the standby answers: late, not lost.
+  for (int i = 0; i + 1 < static_cast<int>(ArbiterRules{}.handover_samples); ++i) {
     const auto d = l.step({"hybrid"}, 1, 2.0);
     EXPECT_EQ(d.kind, Kind::Hold) << i;
     EXPECT_EQ(d.by, "pid");
@@ -72,7 +72,7 @@ TEST(PlantArbiter, ALostOwnerHandsOverAtTheHandOverSampleToTheStandbyThatAnswers
     d = l.step({"hybrid"}, 1, 1.5);
     ++samples;
   } while (d.kind == Kind::Hold && samples < 10);
-  EXPECT_EQ(samples, 3);  // handover_samples
+  EXPECT_EQ(samples, static_cast<int>(ArbiterRules{}.handover_samples));
   EXPECT_EQ(d.kind, Kind::Apply);
   EXPECT_EQ(d.by, "hybrid");
   EXPECT_EQ(d.replaced, "pid");

@@ -443,6 +443,10 @@ SupervisorActions LoopSupervisor::updateAlarms(double now_s, const PassFacts& f)
            EventSeverity::Warning, AlarmRules{rules_.redundancy_delay_s});
   const bool refusing = heldWithin(f.last_refusal_wall_ns, f.wall_now_ns, rules_.refusal_hold_s);
   setAlarm(out, "command.refused", refusing, "the plant refuses commands: " + f.last_refusal_text, now_s);
+  // The historian repeats its disk-refusal event while it lasts: the record of this loop is at risk.
+  const bool unrecorded = heldWithin(f.last_storage_fault_wall_ns, f.wall_now_ns, rules_.refusal_hold_s);
+  setAlarm(out, "historian.disk_full", unrecorded,
+           "the historian cannot write the record: " + f.last_storage_fault_text, now_s);
   return out;
 }
 

@@ -19,6 +19,7 @@
 #include "cstr/dds/endpoint.hpp"
 #include "cstr/dds/event_log.hpp"
 #include "cstr/dds/topics.hpp"
+#include "cstr/number_text.hpp"
 #include "cstr/tooling/service.hpp"
 #include "cstr/tooling/telemetry.hpp"
 #include "cstr/validation.hpp"
@@ -165,13 +166,18 @@ struct RecorderImpl {
   prometheus::Counter* gaps_total = nullptr;
   prometheus::Histogram* commit_seconds = nullptr;
   prometheus::Gauge* database_bytes = nullptr;
+  prometheus::Gauge* storage_gauge = nullptr;
   uint64_t rows_counted = 0;
   uint64_t gaps_counted = 0;
+  Clock::time_point last_storage_event{};
+  bool overflow_logged = false;
+  uint64_t left_out_at_hold = 0;
 
   ~RecorderImpl() {
     stopTaker();
     if (store) store->setBeforeCommit({});
     if (store) store->setAfterCommit({});
+    if (store) store->setOnStorageChange({});
   }
   void setUpMetrics() {
     auto& t = tooling::telemetry();
@@ -179,6 +185,8 @@ struct RecorderImpl {
     gaps_total = &t.counter("cstr_historian_gaps_total", "Sequence gaps detected (rows of table gap)");
     commit_seconds = &t.histogram("cstr_historian_commit_duration_seconds", "Time one SQLite commit took",
                                   {0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5});
+    storage_gauge = &t.gauge("cstr_historian_storage_refused",
+                             "1 while the disk refuses writes and rows are held in memory (historian.disk_full)");
     database_bytes = &t.gauge("cstr_historian_database_size_bytes",
                               "Size of the segment being written (its pages, committed rows not yet "
                               "checkpointed included)");
@@ -193,6 +201,7 @@ struct RecorderImpl {
       commit_seconds->Observe(seconds);
       measure();
     });
+    store->setOnStorageChange([this](const StorageChange& c) { onStorage(c); });
     t.watchEndpoints(participant->endpointTotals());
   }
   void countMetrics() {
@@ -230,9 +239,70 @@ struct RecorderImpl {
     for (const auto& item : items) {
       TapBase& t = *taps[item.tap];
       if (std::holds_alternative<std::monostate>(item.sample)) settle(t.touched);
-      else t.process(*this, item);
+      else if (store->accepting()) t.process(*this, item);
+      else leaveOut(item);
     }
     items.clear();
+  }
+
+  // The disk refuses writes and the hold bound is reached: the sample is not stored, and the
+  // hole it leaves is recorded as an outage once the disk takes rows again.
+  void leaveOut(const Item& item) {
+    ++summary.left_out;
+    GuidKey k;
+    std::memcpy(k.bytes.data(), item.meta.writer.data(), item.meta.writer.size());
+    auto it = writers.find(k);
+    if (it == writers.end()) return;  // never stored: its first stored sample shows the hole as a join
+    it->second.dds.markOutage();
+    if (const auto* e = std::get_if<cstr::msg::Event>(&item.sample))
+      sourceOf(it->second, e->source()).state.markOutage();
+  }
+
+  // The disk's refusals as the operator sees them: an alarm-severity event at the first refusal
+  // and again every 2 s while it lasts (the supervisor keeps the alarm standing while they come),
+  // and one event when the held rows are written.
+  void onStorage(const StorageChange& c) {
+    const auto now = Clock::now();
+    const auto& o = config.store;
+    const auto mb = [](std::size_t bytes) { return significant(static_cast<double>(bytes) / 1048576.0, 3); };
+    const std::string held = std::to_string(c.held_rows) + " rows (" + mb(c.held_bytes) + " MB) held in memory for " +
+                             significant(c.held_s, 3) + " s (bound " + mb(o.hold_max_bytes) + " MB, " +
+                             std::to_string(o.hold_max_age.count()) + " s)";
+    switch (c.kind) {
+      case StorageChange::Kind::Refused:
+        spdlog::error("historian: the disk refuses the record ({}); {}; retrying every {} ms", c.error, held,
+                      o.retry_interval.count());
+        break;
+      case StorageChange::Kind::StillRefused:
+        if (now - last_storage_event < std::chrono::seconds(2)) return;
+        if (!store->accepting() && !overflow_logged) {
+          overflow_logged = true;
+          spdlog::error(
+              "historian: the hold bound is reached; samples from now on are left out and recorded as an "
+              "outage gap once the disk takes rows again");
+        }
+        break;
+      case StorageChange::Kind::Resumed:
+        spdlog::warn(
+            "historian: the disk takes the record again: {} held rows written after {:.1f} s; {} samples were "
+            "left out",
+            c.held_rows, c.held_s, summary.left_out - left_out_at_hold);
+        events->raise("", cstr::msg::SEVERITY_INFO, "historian.disk_recovered",
+                      std::to_string(c.held_rows) + " held rows written to " + store->path() + " after " +
+                          significant(c.held_s, 3) + " s; " + std::to_string(summary.left_out - left_out_at_hold) +
+                          " samples were left out (recorded as outage gaps)",
+                      static_cast<double>(c.held_rows));
+        left_out_at_hold = summary.left_out;
+        overflow_logged = false;
+        storage_gauge->Set(0);
+        return;
+    }
+    last_storage_event = now;
+    storage_gauge->Set(1);
+    events->raise("", cstr::msg::SEVERITY_ALARM, "historian.disk_full",
+                  "the record cannot be written to " + store->path() + " (" + c.error + "); " + held +
+                      (store->accepting() ? "" : "; the bound is reached and new samples are left out"),
+                  static_cast<double>(c.held_rows));
   }
 
   void initWriter(WriterInfo& w, std::string guid_hex, const char* topic) {
@@ -533,7 +603,7 @@ RecorderSummary Recorder::run() {
     }
     if (Clock::now() >= next_anchor) {
       m.store->commit();
-      m.publishHead("periodic anchor");
+      if (!m.store->holding()) m.publishHead("periodic anchor");  // a head not on disk anchors nothing
       next_anchor += anchor_every;
     }
   }
@@ -543,12 +613,16 @@ RecorderSummary Recorder::run() {
   m.store->commit();
   m.summary.store = m.store->stats();
   m.store->close(tooling::stopRequested() ? "signal" : "duration reached");
-  m.publishHead("stopped");  // the final head, after the session.stopped row
+  m.summary.store = m.store->stats();
+  if (m.summary.store.unwritten_rows > 0)
+    spdlog::error("historian: the disk still refused the record at the stop: {} held rows are lost",
+                  m.summary.store.unwritten_rows);
+  else m.publishHead("stopped");  // the final head, after the session.stopped row
   spdlog::info(
       "historian: stopped: {} samples, {} duplicates skipped, {} gap(s) ({} samples lost), {} commits "
-      "(longest {:.1f} ms)",
+      "(longest {:.1f} ms), {} disk refusal(s), {} samples left out",
       m.summary.samples, m.summary.duplicates, m.summary.gaps, m.summary.lost, m.summary.store.commits,
-      m.summary.store.max_commit_ms);
+      m.summary.store.max_commit_ms, m.summary.store.holds, m.summary.left_out);
   return m.summary;
 }
 

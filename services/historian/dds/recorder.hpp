@@ -27,7 +27,8 @@ struct RecorderSummary {
   uint64_t samples = 0;
   uint64_t duplicates = 0;  // redelivered by durability after a restart, already stored
   uint64_t gaps = 0;
-  uint64_t lost = 0;  // samples in gaps of kind loss or outage
+  uint64_t lost = 0;      // samples in gaps of kind loss or outage
+  uint64_t left_out = 0;  // samples not stored while the disk refused writes beyond the hold bound
   StoreStats store;
 };
 

@@ -15,7 +15,11 @@ namespace fs = std::filesystem;
 void fail(sqlite3* db, int rc, std::string_view what) {
   std::string msg = std::string(what) + ": " + (db ? sqlite3_errmsg(db) : sqlite3_errstr(rc));
   if (rc == SQLITE_CORRUPT || rc == SQLITE_NOTADB) msg += " (the file is corrupt or not a database)";
-  throw DatabaseError(msg);
+  throw DatabaseError(msg, rc & 0xff);
+}
+
+bool DatabaseError::storageUnavailable() const noexcept {
+  return code_ == SQLITE_FULL || code_ == SQLITE_IOERR || code_ == SQLITE_READONLY || code_ == SQLITE_CANTOPEN;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -123,7 +127,7 @@ Database Database::openExisting(const std::string& path, bool writable, bool int
     }
   } catch (const DatabaseError& e) {
     const std::string what = e.what();
-    throw DatabaseError(what.rfind(path, 0) == 0 ? what : path + ": " + what);
+    throw DatabaseError(what.rfind(path, 0) == 0 ? what : path + ": " + what, e.code());
   }
   return db;
 }
@@ -179,7 +183,7 @@ void Database::exec(std::string_view sql) {
     std::string msg = path_ + ": " + (err ? err : sqlite3_errstr(rc));
     sqlite3_free(err);
     if (rc == SQLITE_CORRUPT || rc == SQLITE_NOTADB) msg += " (the file is corrupt)";
-    throw DatabaseError(msg);
+    throw DatabaseError(msg, rc & 0xff);
   }
 }
 

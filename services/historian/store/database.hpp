@@ -15,7 +15,15 @@ namespace cstr::historian {
 /// Any problem with a database file (missing, not ours, corrupt, I/O). Mapped to exit code 1.
 class DatabaseError : public std::runtime_error {
  public:
-  using std::runtime_error::runtime_error;
+  explicit DatabaseError(const std::string& what, int sqlite_code = 0) : std::runtime_error(what), code_(sqlite_code) {}
+  /// SQLite's primary result code (SQLITE_FULL, ...), 0 where the check was ours.
+  [[nodiscard]] int code() const noexcept { return code_; }
+  /// The storage refuses writes (disk full, read-only, I/O error): the file itself is intact, and
+  /// writing may work again once the filesystem does.
+  [[nodiscard]] bool storageUnavailable() const noexcept;
+
+ private:
+  int code_ = 0;
 };
 
 class Statement {

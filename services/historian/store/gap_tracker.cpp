@@ -21,7 +21,9 @@ SequenceState SequenceState::restored(uint64_t frontier) {
 
 bool SequenceState::receive(uint64_t seq, uint64_t owner_tag, bool this_run) {
   if (known_ && seq <= frontier_) return false;
-  return pending_.emplace(seq, Received{owner_tag, this_run}).second;
+  const bool added = pending_.emplace(seq, Received{owner_tag, this_run, outage_}).second;
+  if (added) outage_ = false;
+  return added;
 }
 
 std::vector<SequenceGap> SequenceState::settle() {
@@ -30,10 +32,10 @@ std::vector<SequenceGap> SequenceState::settle() {
     const uint64_t prev = known_ ? frontier_ : 0;
     if (seq > prev + 1) {
       // A hole with the previous run on either side spans the restart: an outage.
-      const GapKind kind = !known_                                 ? GapKind::Join
-                           : !at_frontier_.this_run || !r.this_run ? GapKind::Outage
-                           : r.owner_tag != at_frontier_.owner_tag ? GapKind::NotOwner
-                                                                   : GapKind::Loss;
+      const GapKind kind = !known_                                                   ? GapKind::Join
+                           : !at_frontier_.this_run || !r.this_run || r.after_outage ? GapKind::Outage
+                           : r.owner_tag != at_frontier_.owner_tag                   ? GapKind::NotOwner
+                                                                                     : GapKind::Loss;
       gaps.push_back({prev + 1, seq - 1, kind});
     }
     known_ = true;

@@ -19,7 +19,8 @@ namespace cstr::historian {
 enum class GapKind {
   Loss,      // missing between two samples received in the same run: the historian lost them
   Outage,    // missing across a historian restart: published while it was down (or received and
-             // not committed before a kill), and not redelivered by durability
+             // not committed before a kill), and not redelivered by durability; or left out
+             // while the disk refused writes and the memory bound was reached
   Join,      // before the first sample ever received from a writer: published before the
              // historian matched it (volatile topics) or beyond durability's depth
   NotOwner,  // command topic only: another writer owned the instance meanwhile (exclusive
@@ -45,6 +46,9 @@ class SequenceState {
   /// sample arrived; a hole between samples with different tags is NotOwner, not Loss.
   /// `this_run` false: a row the previous run stored but had not settled (re-read at restart).
   bool receive(uint64_t seq, uint64_t owner_tag = 0, bool this_run = true);
+  /// A sample was left out on purpose (the disk refused it and the hold bound was reached): the
+  /// hole before the next sample received is an outage, not a loss.
+  void markOutage() noexcept { outage_ = true; }
 
   /// Call when the reader is empty: returns the holes below the highest sequence number
   /// received, in order, and advances the frontier to it.
@@ -60,10 +64,12 @@ class SequenceState {
   struct Received {
     uint64_t owner_tag = 0;
     bool this_run = true;
+    bool after_outage = false;
   };
   uint64_t frontier_ = 0;
   Received at_frontier_{0, false};
   bool known_ = false;
+  bool outage_ = false;
   std::map<uint64_t, Received> pending_;  // received since the last settle
 };
 

@@ -28,6 +28,12 @@ void StoreOptions::validate() const {
     throw ParameterError(formatRangeError("batch_rows", static_cast<double>(max_batch_rows), "[1, 1e7]"));
   if (max_commit_latency.count() < 1 || max_commit_latency.count() > 60'000)
     throw ParameterError(formatRangeError("commit_ms", static_cast<double>(max_commit_latency.count()), "[1, 60000]"));
+  if (hold_max_bytes < 1024 * 1024 || hold_max_bytes > (std::size_t{64} << 30))
+    throw ParameterError(formatRangeError("hold-mb [bytes]", static_cast<double>(hold_max_bytes), "[1 MiB, 64 GiB]"));
+  if (hold_max_age.count() < 1 || hold_max_age.count() > 86400)
+    throw ParameterError(formatRangeError("hold-seconds", static_cast<double>(hold_max_age.count()), "[1, 86400]"));
+  if (retry_interval.count() < 10 || retry_interval.count() > 60'000)
+    throw ParameterError(formatRangeError("retry_ms", static_cast<double>(retry_interval.count()), "[10, 60000]"));
   if (rotate_bytes != 0 && rotate_bytes < 64 * 1024)
     throw ParameterError(formatRangeError("rotate size [bytes]", static_cast<double>(rotate_bytes), ">= 65536"));
   if (retention.keep_segments < 0) throw ParameterError("retain-segments must be >= 0");
@@ -35,33 +41,37 @@ void StoreOptions::validate() const {
 }
 
 // ---------------------------------------------------------------------------------------------
+std::size_t HeldRow::bytes() const noexcept {
+  std::size_t n = sizeof(HeldRow) + values.capacity() * sizeof(values[0]);
+  for (const auto& v : values)
+    if (const auto* t = std::get_if<std::string>(&v)) n += t->capacity();
+  return n;
+}
+
 RowBuilder& RowBuilder::i(int64_t v) {
-  stmt_->bind(++param_, v);
+  row_.values.emplace_back(v);
   store_->canon_.integer(v);
   return *this;
 }
 RowBuilder& RowBuilder::r(double v) {
-  stmt_->bind(++param_, v);
+  row_.values.emplace_back(v);
   store_->canon_.real(v);
   return *this;
 }
 RowBuilder& RowBuilder::t(std::string_view v) {
-  stmt_->bind(++param_, v);
+  row_.values.emplace_back(std::string(v));
   store_->canon_.text(v);
   return *this;
 }
 int64_t RowBuilder::finish() {
-  const auto& s = spec(table_);
-  if (param_ != static_cast<int>(s.columns.size()) + 1)
-    throw std::logic_error("row for table " + std::string(s.name) + " has " + std::to_string(param_ - 1) +
+  const auto& s = spec(row_.table);
+  if (row_.values.size() != s.columns.size())
+    throw std::logic_error("row for table " + std::string(s.name) + " has " + std::to_string(row_.values.size()) +
                            " values, expected " + std::to_string(s.columns.size()));
-  const Digest& h = store_->chain_.append(store_->canon_.bytes());
-  stmt_->bindBlob(param_ + 1, h);
-  stmt_->step();
-  stmt_->rearm();
-  ++store_->rows_in_txn_;
-  ++store_->stats_.rows;
-  return rid_;
+  row_.hash = store_->chain_.append(store_->canon_.bytes());
+  const int64_t rid = row_.rid;
+  store_->append(std::move(row_));
+  return rid;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -109,6 +119,8 @@ void Store::openActive(bool /*fresh_series*/) {
     Digest d{};
     std::copy(b.begin(), b.end(), d.begin());
     chain_.reset(d);
+    committed_rid_ = last_rid_;
+    committed_head_ = d;
   }
   // Refuse to extend a chain whose head does not match the rows (tampered or damaged file).
   int64_t max_rid = 0;
@@ -186,52 +198,161 @@ void Store::startSession(std::string_view reason) {
 void Store::begin() {
   db_.exec("BEGIN");
   in_txn_ = true;
-  rows_in_txn_ = 0;
-  txn_started_ = Clock::now();
 }
 
 RowBuilder& Store::row(Table t) {
-  if (!in_txn_) begin();
+  if (unsaved_.empty()) txn_started_ = Clock::now();
   builder_.store_ = this;
-  builder_.table_ = t;
-  builder_.stmt_ = insert_[static_cast<std::size_t>(t)].get();
-  builder_.param_ = 1;
-  builder_.rid_ = ++last_rid_;
-  builder_.stmt_->bind(1, builder_.rid_);
-  canon_.begin(spec(t).name, builder_.rid_);
+  builder_.row_ = HeldRow{};
+  builder_.row_.table = t;
+  builder_.row_.rid = ++last_rid_;
+  builder_.row_.values.reserve(spec(t).columns.size());
+  canon_.begin(spec(t).name, builder_.row_.rid);
   return builder_;
 }
 
+namespace {
+// Steps a statement once and makes it ready for new bindings, also when the step throws.
+void stepOnce(Statement& s) {
+  struct Rearm {
+    Statement& s;
+    ~Rearm() { s.rearm(); }
+  } rearm{s};
+  s.step();
+}
+}  // namespace
+
+void Store::writeRow(const HeldRow& r) {
+  Statement& s = *insert_[static_cast<std::size_t>(r.table)];
+  int p = 1;
+  s.bind(p++, r.rid);
+  for (const auto& v : r.values) std::visit([&](const auto& x) { s.bind(p++, x); }, v);
+  s.bindBlob(p, r.hash);
+  stepOnce(s);
+}
+
+void Store::append(HeldRow&& r) {
+  ++stats_.rows;
+  unsaved_bytes_ += r.bytes();
+  unsaved_.push_back(std::move(r));
+  if (holding_) return;  // the next retry writes it, after every row held before it
+  try {
+    if (!in_txn_) begin();
+    writeRow(unsaved_.back());
+  } catch (const DatabaseError& e) {
+    if (!e.storageUnavailable()) throw;
+    hold(e);
+  }
+}
+
 void Store::commit() {
-  if (!in_txn_) return;
+  if (holding_ || unsaved_.empty()) return;
+  try {
+    commitOpen();
+  } catch (const DatabaseError& e) {
+    if (!e.storageUnavailable()) throw;
+    hold(e);
+  }
+}
+
+void Store::commitOpen() {
   if (before_commit_) before_commit_();
   const auto t0 = Clock::now();
+  if (!in_txn_) begin();
   head_stmt_->bind(1, last_rid_);
   head_stmt_->bindBlob(2, chain_.head());
-  head_stmt_->bind(3, static_cast<int64_t>(rows_in_txn_));
-  head_stmt_->step();
-  head_stmt_->reset();
+  head_stmt_->bind(3, static_cast<int64_t>(unsaved_.size()));
+  stepOnce(*head_stmt_);
   for (const auto& [k, v] : dirty_progress_) {
     progress_stmt_->bind(1, k);
     progress_stmt_->bind(2, static_cast<int64_t>(v));
-    progress_stmt_->step();
-    progress_stmt_->reset();
+    stepOnce(*progress_stmt_);
   }
-  dirty_progress_.clear();
   db_.exec("COMMIT");
   in_txn_ = false;
-  rows_in_txn_ = 0;
+  dirty_progress_.clear();
+  unsaved_.clear();
+  unsaved_bytes_ = 0;
+  committed_rid_ = last_rid_;
+  committed_head_ = chain_.head();
   ++stats_.commits;
   const double took_s = std::chrono::duration<double>(Clock::now() - t0).count();
   stats_.max_commit_ms = std::max(stats_.max_commit_ms, took_s * 1e3);
   if (after_commit_) after_commit_(took_s);
 }
 
-std::chrono::steady_clock::duration Store::commitIfDue() {
-  if (!in_txn_) return std::chrono::hours(1);
+void Store::hold(const DatabaseError& e) {
+  // Whatever SQLite kept of the transaction goes: the held rows are written again as a whole.
+  if (in_txn_ && db_.raw() != nullptr && sqlite3_get_autocommit(db_.raw()) == 0) {
+    try {
+      db_.exec("ROLLBACK");
+    } catch (const DatabaseError&) {  // the disk refuses that too; closing the file discards it
+    }
+  }
+  in_txn_ = false;
   const auto now = Clock::now();
+  const bool first = !holding_;
+  if (first) {
+    holding_ = true;
+    hold_since_ = now;
+    ++stats_.holds;
+  }
+  hold_code_ = e.code();
+  next_retry_ = now + options_.retry_interval;
+  if (on_storage_)
+    on_storage_(StorageChange{first ? StorageChange::Kind::Refused : StorageChange::Kind::StillRefused, e.what(),
+                              unsaved_.size(), unsaved_bytes_,
+                              std::chrono::duration<double>(now - hold_since_).count()});
+}
+
+bool Store::accepting() const {
+  return !holding_ || (unsaved_bytes_ < options_.hold_max_bytes && Clock::now() - txn_started_ < options_.hold_max_age);
+}
+
+void Store::reopen() {
+  insert_ = {};
+  head_stmt_.reset();
+  progress_stmt_.reset();
+  db_.close();  // lets go of the file: an operator can unmount, check and mount the filesystem
+  db_ = Database::openExisting(options_.path, true);
+  db_.configureForRecording(options_.synchronous);
+  Statement h = db_.prepare("SELECT last_rid, last_hash FROM chain_head WHERE id = 1");
+  const bool same = h.step() && h.i64(0) == committed_rid_ && h.blob(1).size() == committed_head_.size() &&
+                    std::equal(committed_head_.begin(), committed_head_.end(), h.blob(1).begin());
+  if (!same)
+    throw DatabaseError(options_.path + ": its chain head is no longer rid " + std::to_string(committed_rid_) +
+                        ", which this historian committed (the filesystem lost committed rows); it is left as it is");
+  prepareStatements();
+}
+
+void Store::tryResume() {
+  const std::size_t rows = unsaved_.size();
+  const double held_s = std::chrono::duration<double>(Clock::now() - hold_since_).count();
+  try {
+    // Full: the same file takes the rows once there is space. Read-only or failing: the handle
+    // is dead, and the file is opened again once the filesystem is back.
+    if (hold_code_ != SQLITE_FULL || db_.raw() == nullptr) reopen();
+    begin();
+    for (const auto& r : unsaved_) writeRow(r);
+    commitOpen();
+  } catch (const DatabaseError& e) {
+    hold(e);  // any failure while the disk is back in doubt leaves the file as it is
+    return;
+  }
+  holding_ = false;
+  if (on_storage_) on_storage_(StorageChange{StorageChange::Kind::Resumed, {}, rows, 0, held_s});
+}
+
+std::chrono::steady_clock::duration Store::commitIfDue() {
+  const auto now = Clock::now();
+  if (holding_) {
+    if (now < next_retry_) return next_retry_ - now;
+    tryResume();
+    return holding_ ? options_.retry_interval : options_.max_commit_latency;
+  }
+  if (unsaved_.empty()) return std::chrono::hours(1);
   const auto due = txn_started_ + options_.max_commit_latency;
-  if (rows_in_txn_ >= options_.max_batch_rows || now >= due) {
+  if (unsaved_.size() >= options_.max_batch_rows || now >= due) {
     commit();
     return options_.max_commit_latency;
   }
@@ -253,6 +374,7 @@ int64_t Store::writer(const std::string& guid, std::string_view topic, int64_t r
 }
 
 bool Store::rotateIfDue(int64_t now_wall_ns) {
+  if (holding_) return false;
   bool due = options_.rotate_daily && utcDay(now_wall_ns) != utcDay(segment_started_ns_);
   if (!due && options_.rotate_bytes > 0) {
     const auto bytes = db_.queryInt("PRAGMA page_count") * db_.queryInt("PRAGMA page_size");
@@ -260,11 +382,12 @@ bool Store::rotateIfDue(int64_t now_wall_ns) {
   }
   if (!due) return false;
   rotate();
-  return true;
+  return !holding_;
 }
 
 void Store::rotate() {
   commit();
+  if (holding_) return;  // the disk refuses writes: rotate once it takes them again
   const std::string sealed_path = segmentPath(options_.path, segment_index_);
   std::error_code ec;
   if (fs::exists(sealed_path, ec))
@@ -277,6 +400,7 @@ void Store::rotate() {
         .t(nlohmann::json{{"segment", segment_index_}, {"file", fs::path(sealed_path).filename().string()}}.dump());
     r.finish();
     commit();
+    if (holding_) return;
     db_.setMeta("sealed", "1");  // a crash from here on finishes the rotation at the next start
   }
   // Fold the WAL into the main file before the rename, so the sealed file stands alone.
@@ -322,6 +446,16 @@ void Store::rotate() {
 }
 
 void Store::close(std::string_view why) {
+  if (holding_) tryResume();  // a last try: what is still refused now is lost
+  if (holding_) {
+    stats_.unwritten_rows = unsaved_.size();
+    unsaved_.clear();
+    insert_ = {};
+    head_stmt_.reset();
+    progress_stmt_.reset();
+    db_.close();
+    return;
+  }
   if (db_.raw() == nullptr) return;
   RowBuilder& r = row(Table::Log);
   r.i(session_rid_)
@@ -330,6 +464,7 @@ void Store::close(std::string_view why) {
       .t(nlohmann::json{{"why", why}, {"rows", stats_.rows}, {"commits", stats_.commits}}.dump());
   r.finish();
   commit();
+  if (holding_) stats_.unwritten_rows = unsaved_.size();
   insert_ = {};
   head_stmt_.reset();
   progress_stmt_.reset();

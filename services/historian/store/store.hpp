@@ -3,7 +3,9 @@
 // record id and chain hash) and committed when the batch is full or its oldest row has waited
 // the commit latency bound; the chain head and the gap-detection progress are written in the
 // same transaction, so they always agree with the rows, after kill -9 too. Rotation by size or
-// UTC day seals the file and continues the chain in a new one. No DDS.
+// UTC day seals the file and continues the chain in a new one. A disk that refuses a write
+// (full, read-only, failing) does not stop the record: the uncommitted rows are held in memory,
+// up to a bound in bytes and seconds, and written in order once the disk takes them. No DDS.
 #include <array>
 #include <chrono>
 #include <cstdint>
@@ -14,6 +16,7 @@
 #include <string>
 #include <string_view>
 #include <unordered_map>
+#include <variant>
 #include <vector>
 
 #include "store/database.hpp"
@@ -31,6 +34,11 @@ struct StoreOptions {
   uint64_t rotate_bytes = 0;                          // 0 = no size rotation
   bool rotate_daily = false;                          // seal at each UTC midnight
   RetentionPolicy retention;
+  // While the disk refuses writes: rows held in memory at most this much and this long; a write
+  // is tried again this often.
+  std::size_t hold_max_bytes = 64u << 20;
+  std::chrono::seconds hold_max_age{600};
+  std::chrono::milliseconds retry_interval{1000};
   void validate() const;
 };
 
@@ -44,6 +52,16 @@ struct SessionInfo {
 
 class Store;
 
+/// A chained row appended but not yet committed: kept until its transaction commits, so that
+/// rows a refusing disk rolled back can be written again, with the same rid and hash.
+struct HeldRow {
+  Table table = Table::Log;
+  int64_t rid = 0;
+  std::vector<std::variant<int64_t, double, std::string>> values;  // spec(table).columns' order
+  Digest hash{};
+  [[nodiscard]] std::size_t bytes() const noexcept;
+};
+
 /// One row being appended: values in the column order of spec(table).columns, then finish().
 class RowBuilder {
  public:
@@ -52,16 +70,13 @@ class RowBuilder {
   RowBuilder& r(double v);
   RowBuilder& t(std::string_view v);
   RowBuilder& b(bool v) { return i(v ? 1 : 0); }
-  /// Inserts the row into the open transaction; returns its rid.
+  /// Appends the row to the open transaction (or to the held rows); returns its rid.
   int64_t finish();
 
  private:
   friend class Store;
   Store* store_ = nullptr;
-  Table table_ = Table::Log;
-  Statement* stmt_ = nullptr;
-  int param_ = 0;
-  int64_t rid_ = 0;
+  HeldRow row_;
 };
 
 struct StoreStats {
@@ -69,6 +84,18 @@ struct StoreStats {
   uint64_t commits = 0;
   double max_commit_ms = 0.0;
   uint64_t rotations = 0;
+  uint64_t holds = 0;           // times the disk refused a write and rows were held in memory
+  uint64_t unwritten_rows = 0;  // held rows still refused when the store closed (lost)
+};
+
+/// What the disk did, for the caller's alarm and log.
+struct StorageChange {
+  enum class Kind { Refused, StillRefused, Resumed };
+  Kind kind = Kind::Refused;
+  std::string error;          // SQLite's message of the last refusal
+  std::size_t held_rows = 0;  // rows held in memory now (Resumed: rows just written)
+  std::size_t held_bytes = 0;
+  double held_s = 0.0;  // since the first refusal [wall s]
 };
 
 class Store {
@@ -81,8 +108,16 @@ class Store {
 
   RowBuilder& row(Table t);
   void commit();
-  /// Commits if due; returns the time until the next commit falls due (1 h if nothing pending).
+  /// Commits if due (while holding: tries the disk again if due); returns the time until then
+  /// (1 h if nothing pending).
   std::chrono::steady_clock::duration commitIfDue();
+  /// The disk refused a write: rows are held in memory until it takes them again.
+  [[nodiscard]] bool holding() const noexcept { return holding_; }
+  /// false while holding and the hold bound (bytes or age) is reached: add no more samples (the
+  /// caller records what it left out as a gap); the store's own rows are still kept.
+  [[nodiscard]] bool accepting() const;
+  /// Called when the disk refuses a write, at every refused retry, and when it takes them again.
+  void setOnStorageChange(std::function<void(const StorageChange&)> f) { on_storage_ = std::move(f); }
   /// Commits everything, logs why the session ended and closes the file.
   void close(std::string_view why);
 
@@ -90,7 +125,7 @@ class Store {
   [[nodiscard]] int64_t lastRid() const noexcept { return last_rid_; }
   [[nodiscard]] const Digest& head() const noexcept { return chain_.head(); }
   [[nodiscard]] const StoreStats& stats() const noexcept { return stats_; }
-  [[nodiscard]] std::size_t pendingRows() const noexcept { return rows_in_txn_; }
+  [[nodiscard]] std::size_t pendingRows() const noexcept { return unsaved_.size(); }
   [[nodiscard]] const std::string& path() const noexcept { return options_.path; }
   [[nodiscard]] const Database& database() const noexcept { return db_; }
 
@@ -120,6 +155,12 @@ class Store {
   void startSession(std::string_view reason);
   void rotate();
   void begin();
+  void append(HeldRow&& r);
+  void writeRow(const HeldRow& r);
+  void commitOpen();
+  void hold(const DatabaseError& e);
+  void tryResume();
+  void reopen();
 
   StoreOptions options_;
   SessionInfo info_;
@@ -136,8 +177,16 @@ class Store {
   int64_t segment_started_ns_ = 0;
   std::string series_id_;
   bool in_txn_ = false;
-  std::size_t rows_in_txn_ = 0;
-  std::chrono::steady_clock::time_point txn_started_{};
+  std::vector<HeldRow> unsaved_;  // appended since the last commit, in rid order
+  std::size_t unsaved_bytes_ = 0;
+  std::chrono::steady_clock::time_point txn_started_{};  // when the oldest unsaved row came
+  int64_t committed_rid_ = 0;                            // the file's chain head, as of the last commit
+  Digest committed_head_{};
+  bool holding_ = false;
+  int hold_code_ = 0;
+  std::chrono::steady_clock::time_point hold_since_{};
+  std::chrono::steady_clock::time_point next_retry_{};
+  std::function<void(const StorageChange&)> on_storage_;
   std::map<std::string, uint64_t> progress_;
   std::map<std::string, uint64_t> dirty_progress_;
   std::unordered_map<std::string, int64_t> writers_;

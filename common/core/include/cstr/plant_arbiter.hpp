@@ -21,8 +21,9 @@ namespace cstr {
 
 struct ArbiterRules {
   /// The owner is lost after this many samples without a new command from it, if another
-  /// controller answers meanwhile. Below that the plant holds the owner's last command.
-  uint32_t handover_samples = 3;
+  /// controller answers meanwhile. Below that the plant holds the owner's last command. 2: the
+  /// failover within 3 periods at p50 under load (docs/reliability.md, "The trade-off").
+  uint32_t handover_samples = 2;
   /// No new command from the owner (and nobody to take over) for this many samples: fail-safe.
   uint32_t failsafe_samples = 3;
   /// Lock-step: only an answer to the sample just published counts; otherwise fail-safe at once.

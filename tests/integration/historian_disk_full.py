@@ -1,0 +1,190 @@
+#!/usr/bin/env python3
+"""A full disk under a recording historian (docs/reliability.md, "A full disk"; ctest
+integration.historian_disk_full).
+
+The loop (plant, pid, supervisor) runs on a private domain; cstr-historian records into a small
+tmpfs this test mounts. Twice the test fills the filesystem from outside, then frees it:
+
+1. for less than the hold bound: nothing may be lost, the rows held in memory are written in order;
+2. for longer than the bound (--hold-seconds 3): what overflowed is recorded as an outage gap, and
+   only that.
+
+Throughout: the historian raises historian.disk_full and the supervisor stands it as an alarm that
+clears afterwards; the historian neither exits nor corrupts the file (the chain verifies); the
+plant never holds fail-safe. Exit 0 on success, 1 with the reason, 77 where no tmpfs can be
+mounted (not root). Every process is killed by pid and reaped, the mount removed, also on failure.
+
+Usage: historian_disk_full.py BIN_DIR
+"""
+import errno
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HOLD_S = 3  # the historian's --hold-seconds in this test
+
+
+class Fail(Exception):
+    pass
+
+
+def wait_for(what, cond, timeout):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if cond():
+            return
+        time.sleep(0.1)
+    raise Fail(f"{what}: not within {timeout} s")
+
+
+class Run:
+    def __init__(self, bin_dir, work):
+        self.bin, self.work = Path(bin_dir), work
+        self.domain = str(150 + os.getpid() % 80)
+        self.procs = {}
+
+    def start(self, name, exe, *args):
+        log = open(self.work / f"{name}.log", "w")
+        self.procs[name] = subprocess.Popen([str(self.bin / exe), "--domain", self.domain, *args], stdout=log,
+                                            stderr=subprocess.STDOUT)
+
+    def log(self, name):
+        return (self.work / f"{name}.log").read_text(errors="replace")
+
+    def alive(self, name):
+        return self.procs[name].poll() is None
+
+    def stop(self, name):
+        p = self.procs.pop(name)
+        if p.poll() is None:
+            p.send_signal(signal.SIGTERM)
+            try:
+                p.wait(15)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+        return p.returncode
+
+    def stop_all(self):
+        for name in list(self.procs):
+            p = self.procs.pop(name)
+            if p.poll() is None:
+                p.kill()
+            p.wait()
+
+
+def fill(path):
+    """Writes zeros into `path` until the filesystem refuses (ENOSPC)."""
+    with open(path, "wb", buffering=0) as f:
+        block = b"\0" * 65536
+        try:
+            while True:
+                f.write(block)
+        except OSError as e:
+            if e.errno != errno.ENOSPC:
+                raise
+        try:  # the last partial block
+            while True:
+                f.write(b"\0" * 512)
+        except OSError:
+            pass
+
+
+def measurement_rows(db):
+    try:
+        with sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=5) as c:
+            return c.execute("SELECT count(*) FROM measurement").fetchone()[0]
+    except sqlite3.Error:
+        return 0
+
+
+def episode(run, mnt, refused_count, hold_for):
+    """Fills the disk, waits for the historian's refusal, holds `hold_for` s, frees the disk and
+    waits for the held rows to be written."""
+    filler = mnt / "filler"
+    fill(filler)
+    wait_for("the historian reports the refusal",
+             lambda: run.log("historian").count("the disk refuses the record") > refused_count, 20)
+    wait_for("the supervisor raises historian.disk_full",
+             lambda: run.log("supervisor").count("alarm.raised: historian.disk_full") > refused_count, 20)
+    time.sleep(hold_for)
+    if not run.alive("historian"):
+        raise Fail(f"the historian exited on the full disk (historian.log):\n{run.log('historian')[-2000:]}")
+    filler.unlink()
+    wait_for("the historian writes the held rows",
+             lambda: run.log("historian").count("the disk takes the record again") > refused_count, 20)
+
+
+def main():
+    bin_dir = sys.argv[1] if len(sys.argv) > 1 else "build/bin"
+    work = Path(tempfile.mkdtemp(prefix="disk_full."))
+    mnt = work / "mnt"
+    mnt.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=8m", "tmpfs", str(mnt)], capture_output=True).returncode:
+        print("historian_disk_full: cannot mount a tmpfs (not root?); skipped")
+        return 77
+    subprocess.run(["fastdds", "shm", "clean"], capture_output=True)
+    run = Run(bin_dir, work)
+    db = mnt / "h.db"
+    try:
+        run.start("plant", "cstr-plant", "--stats-out", str(work / "plant.json"))
+        run.start("pid", "cstr-controller", "--id", "pid", "--algorithm", "pid", "--priority", "10")
+        run.start("supervisor", "cstr-supervisor", "--initial-controller", "pid")
+        run.start("historian", "cstr-historian", "record", "--db", str(db), "--hold-seconds", str(HOLD_S))
+        wait_for("the historian records measurements", lambda: measurement_rows(db) > 200, 60)
+
+        episode(run, mnt, 0, HOLD_S - 2)  # inside the bound: nothing is left out
+        if "the hold bound is reached" in run.log("historian"):
+            raise Fail("samples were left out inside the hold bound")
+        wait_for("the alarm clears", lambda: "alarm.cleared: historian.disk_full" in run.log("supervisor"), 20)
+        # The operator acknowledges it (ISA-18.2: until then a new refusal only counts as a repeat).
+        subprocess.run([str(run.bin / "cstrctl"), "--domain", run.domain, "--timeout", "10", "ack",
+                        "historian.disk_full"], check=True, capture_output=True)
+        episode(run, mnt, 1, HOLD_S + 3)  # beyond it: the rest is an outage gap
+
+        run.stop("supervisor")
+        run.stop("plant")
+        run.stop("pid")
+        rc = run.stop("historian")
+        summary = next((json.loads(l) for l in reversed(run.log("historian").splitlines()) if l.startswith("{")), {})
+        if rc != 0:
+            raise Fail(f"the historian exited with {rc}: {run.log('historian')[-1500:]}")
+        if summary.get("disk_refusals") != 2 or not summary.get("left_out"):
+            raise Fail(f"expected 2 disk refusals and samples left out in the second: {summary}")
+
+        v = subprocess.run([str(Path(bin_dir) / "cstr-historian"), "verify", "--db", str(db)], capture_output=True,
+                           text=True)
+        if v.returncode != 0:
+            raise Fail(f"verify failed after the full disk: {v.stdout}{v.stderr}")
+        with sqlite3.connect(f"file:{db}?mode=ro", uri=True) as c:
+            rows, first, last = c.execute("SELECT count(*), min(dds_seq), max(dds_seq) FROM measurement").fetchone()
+            gaps = dict(c.execute("SELECT kind, sum(count) FROM gap WHERE topic = 'cstr/measurement' AND basis = 'dds' "
+                                  "GROUP BY kind").fetchall())
+        # Every measurement the plant published between the first and the last recorded one is a row
+        # or in an outage gap: nothing lost, nothing twice.
+        inside = sum(n for kind, n in gaps.items() if kind != "join")  # join: before the first row
+        if rows + inside != last - first + 1 or gaps.get("loss", 0) or not gaps.get("outage"):
+            raise Fail(f"measurements: {rows} rows, seq {first}..{last}, gaps {gaps}")
+        stats = json.loads((work / "plant.json").read_text())
+        if stats.get("failsafe_samples"):
+            raise Fail(f"the loop was touched: {stats['failsafe_samples']} fail-safe samples")
+        print(f"historian_disk_full: 2 full-disk episodes; {rows} measurements recorded, {gaps.get('outage')} in an "
+              f"outage gap (left out beyond the {HOLD_S} s bound), 0 lost; the chain verifies; "
+              f"{stats.get('samples')} plant samples, 0 fail-safe")
+        return 0
+    except Fail as e:
+        print(f"historian_disk_full: FAILED: {e} (logs in {work})")
+        return 1
+    finally:
+        run.stop_all()
+        subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
