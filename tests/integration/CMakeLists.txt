@@ -50,3 +50,7 @@ add_test(NAME integration.historian_disk_full
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/historian_disk_full.py ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(integration.historian_disk_full PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 180
                      SKIP_RETURN_CODE 77)
+add_test(NAME integration.historian_read_only
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/historian_disk_full.py ${CMAKE_BINARY_DIR}/bin --read-only)
+set_tests_properties(integration.historian_read_only PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 180
+                     SKIP_RETURN_CODE 77)

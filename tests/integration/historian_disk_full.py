@@ -14,7 +14,13 @@ clears afterwards; the historian neither exits nor corrupts the file (the chain 
 plant never holds fail-safe. Exit 0 on success, 1 with the reason, 77 where no tmpfs can be
 mounted (not root). Every process is killed by pid and reaped, the mount removed, also on failure.
 
-Usage: historian_disk_full.py BIN_DIR
+With --read-only, the filesystem fails instead: an ext4 image on a loop device, mounted with
+errors=remount-ro, is made to report an error (its trigger_fs_error), so that the kernel remounts
+it read-only as after an I/O error. The historian must let go of the file, so that the operator
+can unmount, check (e2fsck) and mount it again, and then write what it held, in order, with
+nothing lost. Skipped (77) where loop devices or the trigger are not available.
+
+Usage: historian_disk_full.py BIN_DIR [--read-only]
 """
 import errno
 import json
@@ -121,8 +127,87 @@ def episode(run, mnt, refused_count, hold_for):
              lambda: run.log("historian").count("the disk takes the record again") > refused_count, 20)
 
 
+def check_record(bin_dir, db, work, want_outage):
+    """The chain verifies; every measurement between the first and last recorded is a row or in an
+    outage gap (none lost, none twice); the plant never held fail-safe. Returns a summary line."""
+    v = subprocess.run([str(Path(bin_dir) / "cstr-historian"), "verify", "--db", str(db)], capture_output=True,
+                       text=True)
+    if v.returncode != 0:
+        raise Fail(f"verify failed: {v.stdout}{v.stderr}")
+    with sqlite3.connect(f"file:{db}?mode=ro", uri=True) as c:
+        rows, first, last = c.execute("SELECT count(*), min(dds_seq), max(dds_seq) FROM measurement").fetchone()
+        gaps = dict(c.execute("SELECT kind, sum(count) FROM gap WHERE topic = 'cstr/measurement' AND basis = 'dds' "
+                              "GROUP BY kind").fetchall())
+    inside = sum(n for kind, n in gaps.items() if kind != "join")  # join: before the first row
+    if rows + inside != last - first + 1 or gaps.get("loss", 0) or bool(gaps.get("outage")) != want_outage:
+        raise Fail(f"measurements: {rows} rows, seq {first}..{last}, gaps {gaps}")
+    stats = json.loads((work / "plant.json").read_text())
+    if stats.get("failsafe_samples"):
+        raise Fail(f"the loop was touched: {stats['failsafe_samples']} fail-safe samples")
+    return (f"{rows} measurements recorded, {gaps.get('outage', 0)} in an outage gap, 0 lost; the chain verifies; "
+            f"{stats.get('samples')} plant samples, 0 fail-safe")
+
+
+def read_only(bin_dir, work):
+    """The ext4 image remounted read-only by the kernel, then checked and mounted again."""
+    mnt, img = work / "mnt", work / "fs.img"
+    subprocess.run(["truncate", "-s", "64M", str(img)], check=True)
+    if subprocess.run(["mkfs.ext4", "-q", "-F", str(img)], capture_output=True).returncode or subprocess.run(
+            ["mount", "-o", "loop,errors=remount-ro", str(img), str(mnt)], capture_output=True).returncode:
+        print("historian_disk_full: cannot make or mount an ext4 loop image; skipped")
+        return 77
+    dev = Path(subprocess.run(["findmnt", "-n", "-o", "SOURCE", str(mnt)], capture_output=True,
+                              text=True).stdout.strip()).name
+    trigger = Path(f"/sys/fs/ext4/{dev}/trigger_fs_error")
+    if not trigger.exists():
+        subprocess.run(["umount", str(mnt)], capture_output=True)
+        print(f"historian_disk_full: {trigger} is not available; skipped")
+        return 77
+    run = Run(bin_dir, work)
+    db = mnt / "h.db"
+    try:
+        run.start("plant", "cstr-plant", "--stats-out", str(work / "plant.json"))
+        run.start("pid", "cstr-controller", "--id", "pid", "--algorithm", "pid", "--priority", "10")
+        run.start("supervisor", "cstr-supervisor", "--initial-controller", "pid")
+        # FULL: every commit is on disk before the error, so the file the check leaves is the
+        # historian's committed record (with NORMAL the filesystem may lose the last commits).
+        run.start("historian", "cstr-historian", "record", "--db", str(db), "--synchronous", "full")
+        wait_for("the historian records measurements", lambda: measurement_rows(db) > 200, 60)
+        trigger.write_text("cstr test: simulated I/O error\n")
+        wait_for("the historian reports the refusal", lambda: "the disk refuses the record" in run.log("historian"), 20)
+        wait_for("the supervisor raises historian.disk_full",
+                 lambda: "alarm.raised: historian.disk_full" in run.log("supervisor"), 20)
+        # The operator's repair: the historian has let go of the file, so the filesystem unmounts.
+        wait_for("the filesystem unmounts (the historian let go of the file)",
+                 lambda: subprocess.run(["umount", str(mnt)], capture_output=True).returncode == 0, 20)
+        fsck = subprocess.run(["e2fsck", "-f", "-y", str(img)], capture_output=True, text=True)
+        if fsck.returncode > 2:
+            raise Fail(f"e2fsck exited {fsck.returncode}: {fsck.stdout}{fsck.stderr}")
+        subprocess.run(["mount", "-o", "loop,errors=remount-ro", str(img), str(mnt)], check=True)
+        wait_for("the historian writes the held rows", lambda: "the disk takes the record again" in run.log("historian"),
+                 30)
+        for name in ("supervisor", "plant", "pid"):
+            run.stop(name)
+        rc = run.stop("historian")
+        if rc != 0:
+            raise Fail(f"the historian exited with {rc}: {run.log('historian')[-1500:]}")
+        print(f"historian_disk_full: read-only remount survived; {check_record(bin_dir, db, work, False)}")
+        return 0
+    except Fail as e:
+        print(f"historian_disk_full: FAILED (read-only): {e} (logs in {work})")
+        return 1
+    finally:
+        run.stop_all()
+        subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
+
+
 def main():
     bin_dir = sys.argv[1] if len(sys.argv) > 1 else "build/bin"
+    if "--read-only" in sys.argv[2:]:
+        work = Path(tempfile.mkdtemp(prefix="disk_ro."))
+        (work / "mnt").mkdir()
+        subprocess.run(["fastdds", "shm", "clean"], capture_output=True)
+        return read_only(bin_dir, work)
     work = Path(tempfile.mkdtemp(prefix="disk_full."))
     mnt = work / "mnt"
     mnt.mkdir()
@@ -158,25 +243,8 @@ def main():
         if summary.get("disk_refusals") != 2 or not summary.get("left_out"):
             raise Fail(f"expected 2 disk refusals and samples left out in the second: {summary}")
 
-        v = subprocess.run([str(Path(bin_dir) / "cstr-historian"), "verify", "--db", str(db)], capture_output=True,
-                           text=True)
-        if v.returncode != 0:
-            raise Fail(f"verify failed after the full disk: {v.stdout}{v.stderr}")
-        with sqlite3.connect(f"file:{db}?mode=ro", uri=True) as c:
-            rows, first, last = c.execute("SELECT count(*), min(dds_seq), max(dds_seq) FROM measurement").fetchone()
-            gaps = dict(c.execute("SELECT kind, sum(count) FROM gap WHERE topic = 'cstr/measurement' AND basis = 'dds' "
-                                  "GROUP BY kind").fetchall())
-        # Every measurement the plant published between the first and the last recorded one is a row
-        # or in an outage gap: nothing lost, nothing twice.
-        inside = sum(n for kind, n in gaps.items() if kind != "join")  # join: before the first row
-        if rows + inside != last - first + 1 or gaps.get("loss", 0) or not gaps.get("outage"):
-            raise Fail(f"measurements: {rows} rows, seq {first}..{last}, gaps {gaps}")
-        stats = json.loads((work / "plant.json").read_text())
-        if stats.get("failsafe_samples"):
-            raise Fail(f"the loop was touched: {stats['failsafe_samples']} fail-safe samples")
-        print(f"historian_disk_full: 2 full-disk episodes; {rows} measurements recorded, {gaps.get('outage')} in an "
-              f"outage gap (left out beyond the {HOLD_S} s bound), 0 lost; the chain verifies; "
-              f"{stats.get('samples')} plant samples, 0 fail-safe")
+        print(f"historian_disk_full: 2 full-disk episodes, the second beyond the {HOLD_S} s bound; "
+              f"{check_record(bin_dir, db, work, True)}")
         return 0
     except Fail as e:
         print(f"historian_disk_full: FAILED: {e} (logs in {work})")

@@ -298,6 +298,9 @@ void Store::hold(const DatabaseError& e) {
     ++stats_.holds;
   }
   hold_code_ = e.code();
+  // A read-only or failing filesystem: let go of the file at once, so that an operator can
+  // unmount, check and mount it again. A full one keeps it: space may come back any moment.
+  if (hold_code_ != SQLITE_FULL) release();
   next_retry_ = now + options_.retry_interval;
   if (on_storage_)
     on_storage_(StorageChange{first ? StorageChange::Kind::Refused : StorageChange::Kind::StillRefused, e.what(),
@@ -309,12 +312,20 @@ bool Store::accepting() const {
   return !holding_ || (unsaved_bytes_ < options_.hold_max_bytes && Clock::now() - txn_started_ < options_.hold_max_age);
 }
 
-void Store::reopen() {
+void Store::release() {
   insert_ = {};
   head_stmt_.reset();
   progress_stmt_.reset();
-  db_.close();  // lets go of the file: an operator can unmount, check and mount the filesystem
+  in_txn_ = false;
+  db_.close();
+}
+
+void Store::reopen() {
   db_ = Database::openExisting(options_.path, true);
+  if (sqlite3_db_readonly(db_.raw(), "main") == 1) {  // SQLite opens a read-only filesystem read-only
+    release();
+    throw DatabaseError(options_.path + ": the filesystem is still read-only", SQLITE_READONLY);
+  }
   db_.configureForRecording(options_.synchronous);
   Statement h = db_.prepare("SELECT last_rid, last_hash FROM chain_head WHERE id = 1");
   const bool same = h.step() && h.i64(0) == committed_rid_ && h.blob(1).size() == committed_head_.size() &&
@@ -331,7 +342,7 @@ void Store::tryResume() {
   try {
     // Full: the same file takes the rows once there is space. Read-only or failing: the handle
     // is dead, and the file is opened again once the filesystem is back.
-    if (hold_code_ != SQLITE_FULL || db_.raw() == nullptr) reopen();
+    if (db_.raw() == nullptr) reopen();
     begin();
     for (const auto& r : unsaved_) writeRow(r);
     commitOpen();
@@ -450,10 +461,7 @@ void Store::close(std::string_view why) {
   if (holding_) {
     stats_.unwritten_rows = unsaved_.size();
     unsaved_.clear();
-    insert_ = {};
-    head_stmt_.reset();
-    progress_stmt_.reset();
-    db_.close();
+    release();
     return;
   }
   if (db_.raw() == nullptr) return;
@@ -465,10 +473,7 @@ void Store::close(std::string_view why) {
   r.finish();
   commit();
   if (holding_) stats_.unwritten_rows = unsaved_.size();
-  insert_ = {};
-  head_stmt_.reset();
-  progress_stmt_.reset();
-  db_.close();
+  release();
 }
 
 }  // namespace cstr::historian

@@ -160,6 +160,7 @@ class Store {
   void commitOpen();
   void hold(const DatabaseError& e);
   void tryResume();
+  void release();  // closes the file (statements first); the held rows stay
   void reopen();
 
   StoreOptions options_;
