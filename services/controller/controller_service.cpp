@@ -199,24 +199,6 @@ void ControllerService::reportGuard(Loop& l, const Answer& a, uint64_t seq) {
   if (a.kind == Answer::Kind::Answered) l.recovering = recovering;
 }
 
-namespace {
-
-/// The named choices a running controller can take: the others change its structure, and are
-/// set at start (--set key=value).
-void requireLiveChoice(Algorithm algorithm, const std::string& key, const std::string& value) {
-  const bool sliding = algorithm == Algorithm::Smc || algorithm == Algorithm::Hybrid;
-  const bool imc = algorithm == Algorithm::ImcPid || algorithm == Algorithm::Hybrid;
-  if ((key == "switching" && sliding) || (key == "preset" && imc)) return;
-  if (key == "switching" || key == "preset")
-    throw ParameterError(key + " does not apply to " + std::string(toString(algorithm)) +
-                         "; switching applies to smc and hybrid, preset to imc-pid and hybrid");
-  throw ParameterError(key + " = '" + value + "' cannot be changed while the controller runs; the live choices " +
-                       "are switching (sign, sat) and preset (paper, derived); restart with --set " + key + "=" +
-                       value);
-}
-
-}  // namespace
-
 void ControllerService::onTuning(Loop& l, const cstr::msg::Tuning& t) {
   if (t.controller_id() != config_.id) return;
   auto& s = l.status;
@@ -225,8 +207,10 @@ void ControllerService::onTuning(Loop& l, const cstr::msg::Tuning& t) {
     // Validate the whole set on a copy first: on any error nothing changes.
     ControllerConfig trial = l.control;
     for (const auto& p : t.parameters()) {
+      // Only this algorithm's live keys: ControllerConfig::set takes every algorithm's, and a key
+      // another law has (lambda on pid) would silently reset the gains in force.
+      requireParameterKey(trial.algorithm, p.name(), true);
       if (!p.text().empty()) {
-        requireLiveChoice(trial.algorithm, p.name(), p.text());
         trial.set(p.name(), p.text());
         continue;
       }

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "controller_service.hpp"
+#include "cstr/controller_factory.hpp"
 #include "cstr/tooling/cli.hpp"
 #include "cstr/tooling/scheduling.hpp"
 #include "cstr/tooling/service.hpp"
@@ -46,9 +47,8 @@ int main(int argc, char** argv) {
   app.add_option("--preset", preset, "IMC gains: paper | derived")
       ->check(CLI::IsMember({"paper", "derived"}))
       ->capture_default_str();
-  app.add_option("--set", params,
-                 "Parameter key=value (repeatable): kp, ki, kd, c, k, phi, switching, n, "
-                 "derivative_on, setpoint_weight, anti_windup, u_min, u_max, ks; cascade-smc: eta, phi_ca");
+  app.add_option("--set", params, "Parameter key=value (repeatable): the algorithm's keys, listed below");
+  app.footer("Keys of --set, by algorithm:\n" + cstr::parameterKeysHelp(false));
   app.add_flag("--force-tuning", c.force_tuning,
                "Start even if the tuning is unstable on the linearised loop or below the minimum gain or phase "
                "margin (otherwise refused with the bound, exit code 2)");
@@ -72,6 +72,7 @@ int main(int argc, char** argv) {
     for (const auto& kv : params) {
       const auto eq = kv.find('=');
       if (eq == std::string::npos) throw cstr::ParameterError("--set '" + kv + "' is not key=value");
+      cstr::requireParameterKey(c.control.algorithm, kv.substr(0, eq), false);
       c.control.set(kv.substr(0, eq), kv.substr(eq + 1));
     }
     c.loops.clear();

@@ -162,14 +162,10 @@ int main(int argc, char** argv) {
   tune->add_flag("--force", tune_force,
                  "Apply even if the result is unstable on the linearised loop or below the minimum gain or phase "
                  "margin (the refusal names the bound); recorded as forced in the event and the audit");
-  tune->footer(
-      "Keys, by algorithm (the controller checks each value and refuses the whole set if one is wrong):\n"
-      "  every algorithm   kp, ki, kd, n (derivative filter), setpoint_weight [0..1], u_min, u_max [1/min,\n"
-      "                    inside the plant's range]\n"
-      "  imc-pid, hybrid   lambda [min] (re-derives kp, ki, kd), preset=paper|derived\n"
-      "  smc, hybrid       c [1/min], k, phi (boundary layer), ks, surface_n, switching=sign|sat\n"
-      "  cascade-smc       lambda [min] (re-derives the outer kp, ki), eta [1/min], phi_ca [mol/L]\n"
-      "The reply shows each changed parameter's old and new value. Example: cstrctl tune hybrid switching=sat phi=0.3");
+  tune->footer("Keys, by algorithm (the controller checks each value and refuses the whole set if one is wrong):\n" +
+               cstr::parameterKeysHelp(true) +
+               "The reply shows each changed parameter's old and new value. Example: cstrctl tune hybrid "
+               "switching=sat phi=0.3");
 
   auto* watch = app.add_subcommand("watch",
                                    "Live view of the loop until Ctrl-C: C_B and setpoint, D, C_Af, mode, "

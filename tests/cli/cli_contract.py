@@ -125,6 +125,16 @@ with tempfile.TemporaryDirectory() as tmp:
            stderr=r"tune kp = 'abc' is not a number")
     expect("cstrctl tune --help lists the keys", "cstrctl", ["tune", "--help"], 0,
            stdout=r"kp, ki, kd.*lambda.*preset=paper\|derived.*switching=sign\|sat")
+    # Each algorithm's own keys (cstr/controller_factory.hpp's one table): pid has no lambda, the
+    # cascade no kd, and what only a restart changes is said apart.
+    expect("cstrctl tune --help: each algorithm's keys", "cstrctl", ["tune", "--help"], 0,
+           stdout=r"\n  pid +kp, ki, kd, n, setpoint_weight, u_min, u_max\n.*"
+                  r"\n  cascade-smc +kp, ki, setpoint_weight, u_min, u_max, lambda, eta, phi_ca\n.*"
+                  r"Set at start only \(cstr-controller --set\): derivative_on=error\|measurement")
+    expect("cstr-controller --set lambda on pid lists only pid's keys", "cstr-controller",
+           ["--id", "x", "--algorithm", "pid", "--set", "lambda=1"], 2,
+           stderr=r"unknown parameter 'lambda' for pid; allowed: kp, ki, kd, n, setpoint_weight, u_min, u_max, "
+                  r"derivative_on, anti_windup\n")
 
 if failures:
     print(f"{len(failures)} case(s) failed: " + "; ".join(failures))

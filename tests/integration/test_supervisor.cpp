@@ -632,7 +632,7 @@ TEST_F(SupervisorTest, SupervisorTuneAcceptedAndRefused) {
   EXPECT_NE(r.error.find("allowed: sign, sat"), std::string::npos) << r.error;
   r = ctl({"tune", "pid", "switching=sat"});
   EXPECT_EQ(r.exit_code, 1) << r.error;
-  EXPECT_NE(r.error.find("switching does not apply to pid"), std::string::npos) << r.error;
+  EXPECT_NE(r.error.find("unknown parameter 'switching' for pid"), std::string::npos) << r.error;
   r = ctl({"tune", "pid", "anti_windup=none"});
   EXPECT_EQ(r.exit_code, 1) << r.error;
   EXPECT_NE(r.error.find("cannot be changed while the controller runs"), std::string::npos) << r.error;
@@ -647,9 +647,18 @@ TEST_F(SupervisorTest, SupervisorTuneAcceptedAndRefused) {
   r = ctl({"tune", "pid", "kp=-1"});
   EXPECT_EQ(r.exit_code, 1) << r.error;
   EXPECT_NE(r.error.find("kp"), std::string::npos) << r.error;
+  // Only pid's own keys are offered (cstr/controller_factory.hpp's table), not every algorithm's.
   r = ctl({"tune", "pid", "no_such_gain=1"});
   EXPECT_EQ(r.exit_code, 1) << r.error;
-  EXPECT_NE(r.error.find("no_such_gain"), std::string::npos) << r.error;
+  EXPECT_NE(r.error.find("unknown parameter 'no_such_gain' for pid; allowed: kp, ki, kd, n, setpoint_weight, u_min, "
+                         "u_max"),
+            std::string::npos)
+      << r.error;
+  EXPECT_EQ(r.error.find("lambda"), std::string::npos) << r.error;
+  // lambda is imc-pid's: on pid it used to be taken and reset the gains in force to the defaults.
+  r = ctl({"tune", "pid", "lambda=1"});
+  EXPECT_EQ(r.exit_code, 1) << r.error;
+  EXPECT_EQ(parametersOf("pid")["kp"], 0.25);
   r = ctl({"tune", "ghost", "kp=1"});
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.error.find("'ghost' is unknown"), std::string::npos) << r.error;

@@ -7,6 +7,7 @@ add_executable(cstr_unit_tests
   test_sliding_mode.cpp
   test_setpoint_weight.cpp
   test_tuning_bounds.cpp
+  test_parameter_keys.cpp
   test_cascade_smc.cpp
   test_cvode_integrator.cpp
   test_metrics.cpp

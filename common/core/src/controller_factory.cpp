@@ -22,6 +22,49 @@ std::string_view toString(Algorithm a) noexcept {
   return "?";
 }
 
+namespace {
+
+constexpr Algorithm kAlgorithms[] = {Algorithm::Pid, Algorithm::ImcPid, Algorithm::Smc, Algorithm::Hybrid,
+                                     Algorithm::CascadeSmc};
+constexpr unsigned bit(Algorithm a) { return 1u << static_cast<unsigned>(a); }
+constexpr unsigned kPid = bit(Algorithm::Pid), kImc = bit(Algorithm::ImcPid), kSmc = bit(Algorithm::Smc),
+                   kHybrid = bit(Algorithm::Hybrid), kCascade = bit(Algorithm::CascadeSmc);
+constexpr unsigned kPidLike = kPid | kImc | kSmc | kHybrid;  // a PID law with a derivative term
+constexpr unsigned kEvery = kPidLike | kCascade;
+
+struct KeyRow {
+  ParameterKey key;
+  unsigned algorithms;
+};
+
+// The one table of keys (cstr/controller_factory.hpp). Which algorithm each acts on follows
+// resolveGains and makeController: ks only sets smc's gains (hybrid's come from IMC), lambda only
+// the IMC and cascade-smc designs; cascade-smc has no derivative term, so neither kd nor n, nor
+// derivative_on or anti_windup (its outer PI integrates conditionally, by its own law).
+constexpr KeyRow kKeys[] = {
+    {{"kp", "", true, "proportional gain"}, kEvery},
+    {{"ki", "", true, "integral gain [1/min]"}, kEvery},
+    {{"kd", "", true, "derivative gain [min]"}, kPidLike},
+    {{"n", "", true, "derivative filter"}, kPidLike},
+    {{"setpoint_weight", "", true, "b in [0, 1]"}, kEvery},
+    {{"u_min", "", true, "[1/min], inside the plant's range"}, kEvery},
+    {{"u_max", "", true, "[1/min], inside the plant's range"}, kEvery},
+    {{"lambda", "", true, "[min], re-derives the gains"}, kImc | kHybrid | kCascade},
+    {{"preset", "paper|derived", true, "where the IMC gains come from"}, kImc | kHybrid},
+    {{"ks", "", true, "smc's equivalent-control gain (0: 1/Kp of the model)"}, kSmc},
+    {{"c", "", true, "surface slope [1/min]"}, kSmc | kHybrid},
+    {{"k", "", true, "switching gain"}, kSmc | kHybrid},
+    {{"phi", "", true, "boundary layer"}, kSmc | kHybrid},
+    {{"surface_n", "", true, "surface derivative filter"}, kSmc | kHybrid},
+    {{"switching", "sign|sat", true, ""}, kSmc | kHybrid},
+    {{"eta", "", true, "inner reaching gain [1/min]"}, kCascade},
+    {{"phi_ca", "", true, "inner boundary layer [mol/L]"}, kCascade},
+    {{"derivative_on", "error|measurement", false, ""}, kPidLike},
+    {{"anti_windup", "none|clamping|back-calculation", false, ""}, kPidLike},
+};
+
+}  // namespace
+
 Algorithm parseAlgorithm(std::string_view name) {
   if (name == "pid") return Algorithm::Pid;
   if (name == "imc-pid") return Algorithm::ImcPid;
@@ -78,14 +121,66 @@ void ControllerConfig::set(std::string_view key, std::string_view value) {
       throw ParameterError("anti_windup = '" + std::string(value) +
                            "' is unknown; allowed: none, clamping, back-calculation");
   } else {
-    throw ParameterError("unknown parameter '" + std::string(key) +
-                         "'; allowed: kp, ki, kd, lambda, preset, ks, c, k, phi, switching, n, surface_n, "
-                         "derivative_on, anti_windup, setpoint_weight, u_min, u_max, eta, phi_ca");
+    std::string all;
+    for (const auto& k : kKeys) all += (all.empty() ? "" : ", ") + std::string(k.key.name);
+    throw ParameterError("unknown parameter '" + std::string(key) + "'; allowed: " + all);
   }
 }
 
+std::vector<const ParameterKey*> parameterKeys(Algorithm a) {
+  std::vector<const ParameterKey*> out;
+  for (const auto& k : kKeys)
+    if (k.algorithms & bit(a)) out.push_back(&k.key);
+  return out;
+}
+
+namespace {
+
+std::string keyList(Algorithm a, bool live_only, bool with_choices) {
+  std::string list;
+  for (const ParameterKey* k : parameterKeys(a)) {
+    if (live_only && !k->live) continue;
+    list += (list.empty() ? "" : ", ") + std::string(k->name);
+    if (with_choices && !k->choices.empty()) list += "=" + std::string(k->choices);
+  }
+  return list;
+}
+
+}  // namespace
+
+void requireParameterKey(Algorithm a, std::string_view key, bool live) {
+  const auto keys = parameterKeys(a);
+  const auto it = std::find_if(keys.begin(), keys.end(), [&](const ParameterKey* k) { return k->name == key; });
+  const std::string name(toString(a));
+  if (it != keys.end() && (!live || (*it)->live)) return;
+  if (it != keys.end())
+    throw ParameterError(std::string(key) + " cannot be changed while the controller runs; the live keys of " + name +
+                         " are " + keyList(a, true, false) + "; restart it with --set " + std::string(key) + "=...");
+  throw ParameterError("unknown parameter '" + std::string(key) + "' for " + name +
+                       "; allowed: " + keyList(a, live, false));
+}
+
+std::string parameterKeysHelp(bool live) {
+  std::string out;
+  for (Algorithm a : kAlgorithms) {
+    std::string name(toString(a));
+    out += "  " + name + std::string(13 - name.size(), ' ') + keyList(a, live, true) + "\n";
+  }
+  std::string meaning, start_only;
+  for (const auto& k : kKeys) {
+    if (!k.key.meaning.empty())
+      meaning += (meaning.empty() ? "" : "; ") + std::string(k.key.name) + ": " + std::string(k.key.meaning);
+    if (live && !k.key.live)
+      start_only += (start_only.empty() ? "" : ", ") + std::string(k.key.name) + "=" + std::string(k.key.choices);
+  }
+  out += "Meaning: " + meaning + ".\n";
+  if (!start_only.empty()) out += "Set at start only (cstr-controller --set): " + start_only + ".\n";
+  return out;
+}
+
 bool takesChoice(std::string_view key) noexcept {
-  return key == "preset" || key == "switching" || key == "derivative_on" || key == "anti_windup";
+  return std::any_of(std::begin(kKeys), std::end(kKeys),
+                     [&](const auto& k) { return k.key.name == key && !k.key.choices.empty(); });
 }
 
 void ControllerConfig::validate() const {

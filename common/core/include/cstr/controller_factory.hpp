@@ -5,6 +5,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "cstr/control_session.hpp"
 #include "cstr/controller.hpp"
@@ -43,12 +44,33 @@ struct ControllerConfig {
   InputLimits limits{0.0, 5.0};
   VanDeVusseParams model;
 
-  /// Sets one key from text (kp, ki, kd, lambda, preset, ks, c, k, phi, switching, n, surface_n,
-  /// derivative_on, anti_windup, setpoint_weight, u_min, u_max, eta, phi_ca). Throws ParameterError
-  /// naming key and value.
+  /// Sets one key of the table below from text, whatever the algorithm (start-up defaults and
+  /// cstr-sim's --set apply to every algorithm alike; requireParameterKey says which keys act on
+  /// one). Throws ParameterError naming key and value.
   void set(std::string_view key, std::string_view value);
   void validate() const;
 };
+
+/// One key of ControllerConfig::set. The one table of them (controller_factory.cpp) says which
+/// algorithms each acts on: the controller refuses the others by it, and cstrctl and
+/// cstr-controller list them from it.
+struct ParameterKey {
+  std::string_view name;
+  std::string_view choices;  // "sign|sat" for a word; empty for a number
+  bool live;                 // a running controller takes it (cstrctl tune); else at start only (--set)
+  std::string_view meaning;  // for people: unit, range, what it re-derives
+};
+
+/// The keys that act on `a`, in the table's order (live and start-only ones).
+[[nodiscard]] std::vector<const ParameterKey*> parameterKeys(Algorithm a);
+
+/// Throws ParameterError unless `key` acts on `a` (and, if `live`, a running controller takes it),
+/// naming the key and only a's keys: "unknown parameter 'nosuch' for pid; allowed: kp, ...".
+void requireParameterKey(Algorithm a, std::string_view key, bool live);
+
+/// The keys by algorithm, one line each (choices as key=a|b), then what each means: the help of
+/// cstrctl tune (`live`) and of cstr-controller --set.
+[[nodiscard]] std::string parameterKeysHelp(bool live);
 
 /// Whether `key` takes a word (preset, switching, derivative_on, anti_windup) rather than a
 /// number: clients check a value's form with it before anything is sent.
