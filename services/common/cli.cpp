@@ -41,7 +41,8 @@ namespace {
 bool takesValue(const CLI::App& app, const std::string& token) {
   if (token.size() < 2 || token[0] != '-' || token.find('=') != std::string::npos) return false;
   const CLI::Option* o = app.get_option_no_throw(token);
-  return o != nullptr && o->get_type_size() != 0;
+  // A flag is expected(0), not type_size(0): both say whether a value follows.
+  return o != nullptr && o->get_type_size() != 0 && o->get_expected_max() != 0;
 }
 
 std::string optionName(const std::string& token) { return token.substr(0, token.find('=')); }
@@ -115,6 +116,18 @@ std::vector<std::string> subcommandOptionsAnywhere(const CLI::App& app, int argc
   }
   top.insert(top.end(), rest.begin(), rest.end());
   return top;
+}
+
+std::string firstWord(const CLI::App& app, int argc, const char* const* argv) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string token = argv[i];
+    if (token.size() < 2 || token[0] != '-') return token;
+    bool value_follows = takesValue(app, token);
+    for (const CLI::App* s : app.get_subcommands([](const CLI::App*) { return true; }))
+      value_follows = value_follows || takesValue(*s, token);
+    if (value_follows) ++i;
+  }
+  return {};
 }
 
 int runMain(CLI::App& app, int argc, char** argv, const std::function<int()>& body, const ErrorReporter& also_report) {

@@ -179,17 +179,16 @@ int main(int argc, char** argv) {
       ->capture_default_str();
 
   // CLI11 reports a mistyped command as "A subcommand is required"; name it instead, since the
-  // command is what operators type first.
-  if (argc > 1 && argv[1][0] != '-') {
+  // command is what operators type first (after options or not: cstrctl --domain 7 stauts).
+  if (const std::string word = cstr::tooling::firstWord(app, argc, argv); !word.empty()) {
     std::string known;
     bool found = false;
     for (const auto* sub : app.get_subcommands({})) {
       known += (known.empty() ? "" : ", ") + sub->get_name();
-      found = found || sub->get_name() == argv[1];
+      found = found || sub->get_name() == word;
     }
     if (!found) {
-      const std::string message =
-          "unknown command '" + std::string(argv[1]) + "'; the commands are " + known + " (cstrctl --help)";
+      const std::string message = "unknown command '" + word + "'; the commands are " + known + " (cstrctl --help)";
       std::cerr << "cstrctl: " << message << '\n';
       if (wantsJson(argc, argv)) printJsonError(ExitCode::BadArguments, message);
       return static_cast<int>(cstr::tooling::ExitCode::BadArguments);

@@ -100,6 +100,11 @@ with tempfile.TemporaryDirectory() as tmp:
     check("cstrctl JSON error has the message", doc is not None and "allowed: [0, 100]" in doc.get("message", ""),
           str(doc))
     expect("cstrctl unknown command is JSON", "cstrctl", ["frobnicate", "--json"], 2, one_json=True)
+    # Named wherever the options stand (CLI11 alone said "A subcommand is required").
+    expect("cstrctl unknown command after options names itself, exit 2", "cstrctl",
+           ctl + ["--timeout", "1", "stauts"], 2, stderr=r"unknown command 'stauts'; the commands are status, ")
+    expect("cstrctl --json before an unknown command: one document, exit 2", "cstrctl",
+           ["--json", "--loop", "R1", "frobnicate"], 2, stderr=r"unknown command 'frobnicate'", one_json=True)
     # disturb's value is positional like setpoint's (or --caf), the error naming what was typed.
     expect("cstrctl disturb 250 names its VALUE", "cstrctl", ctl + ["disturb", "250"], 2,
            stderr=r"disturb VALUE = 250 mol/L is out of range; allowed: \[0, 100\]")

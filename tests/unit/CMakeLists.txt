@@ -29,6 +29,6 @@ gtest_discover_tests(cstr_unit_tests PROPERTIES LABELS unit)
 
 # services/common's telemetry (--metrics address, state gauges): links cstr_tooling, so not in
 # the core's binary.
-add_executable(cstr_tooling_tests test_telemetry.cpp)
+add_executable(cstr_tooling_tests test_telemetry.cpp test_cli_words.cpp)
 target_link_libraries(cstr_tooling_tests PRIVATE cstr_tooling GTest::gtest_main cstr_warnings)
 gtest_discover_tests(cstr_tooling_tests PROPERTIES LABELS unit)

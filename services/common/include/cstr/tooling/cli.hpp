@@ -28,6 +28,11 @@ void setupLogging(const std::string& program, const std::string& level);
 /// before it, wherever they were given. Without a subcommand, argv is returned unchanged.
 std::vector<std::string> subcommandOptionsAnywhere(const CLI::App& app, int argc, const char* const* argv);
 
+/// The first token of argv that is neither an option (of app or a subcommand) nor an option's
+/// value: the subcommand as typed, wherever the options stand, so a mistyped one can be named.
+/// Empty if there is none.
+std::string firstWord(const CLI::App& app, int argc, const char* const* argv);
+
 /// Called with the exit code and the message of an error runMain maps, before it returns, so a
 /// tool can also report it in its own format (cstrctl --json).
 using ErrorReporter = std::function<void(ExitCode, const std::string& message)>;
