@@ -310,6 +310,10 @@ int main(int argc, char** argv) {
         if (command == "events" && follow && reply->ok())
           return followEvents(client, args, body, as_json, last, timeout);
         if (as_json) {
+          // The one-line message for people goes to stderr as well (docs/operations.md): stdout
+          // is the document.
+          std::cerr << "cstrctl: " << (reply->code() == cstr::msg::REPLY_REFUSED ? "refused: " : "") << reply->message()
+                    << '\n';
           std::cout << nlohmann::json{{"ok", reply->ok()},
                                       {"code", exitCodeFor(reply->code())},
                                       {"message", reply->message()},

@@ -655,6 +655,12 @@ TEST_F(SupervisorTest, SupervisorTuneAcceptedAndRefused) {
             std::string::npos)
       << r.error;
   EXPECT_EQ(r.error.find("lambda"), std::string::npos) << r.error;
+  // With --json the document is on stdout and the one-line message on stderr (docs/operations.md).
+  r = ctl({"--json", "tune", "pid", "no_such_gain=1"});
+  EXPECT_EQ(r.exit_code, 1) << r.error;
+  EXPECT_EQ(json::parse(r.output, nullptr, false).value("ok", true), false) << r.output;
+  EXPECT_NE(r.error.find("cstrctl: refused: "), std::string::npos) << r.error;
+  EXPECT_NE(r.error.find("unknown parameter 'no_such_gain' for pid"), std::string::npos) << r.error;
   // lambda is imc-pid's: on pid it used to be taken and reset the gains in force to the defaults.
   r = ctl({"tune", "pid", "lambda=1"});
   EXPECT_EQ(r.exit_code, 1) << r.error;
