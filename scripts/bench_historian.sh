@@ -37,9 +37,9 @@ echo "rows    : $ROWS (batched, cli), $INSERT_ROWS (one INSERT per transaction),
 echo
 
 for r in $(seq "$ROUNDS"); do
-  "$HIST" bench --mode batched --rows "$ROWS" --out "$TMP/batched-$r.db" --log-level warn |
+  "$HIST" bench --mode batched --rows "$ROWS" --out "$TMP/batched-$r.db" --log-level warn --json |
     jq -c '. + {contender: "ours"}' >> "$RESULTS"
-  "$HIST" bench --mode per-insert --rows "$INSERT_ROWS" --out "$TMP/insert-$r.db" --log-level warn |
+  "$HIST" bench --mode per-insert --rows "$INSERT_ROWS" --out "$TMP/insert-$r.db" --log-level warn --json |
     jq -c '. + {contender: "insert"}' >> "$RESULTS"
   "$HIST" bench --mode csv --rows "$ROWS" --out "$TMP/rows-$r.csv" --log-level warn > /dev/null
   sqlite3 "$TMP/cli-$r.db" "PRAGMA journal_mode = WAL; PRAGMA synchronous = NORMAL; $PLAIN_SQL" > /dev/null
@@ -53,7 +53,7 @@ for r in $(seq "$ROUNDS"); do
   [ "$r" -lt "$ROUNDS" ] && rm -f "$TMP/batched-$r.db"*
 done
 # The FULL synchronous level (fsync at each commit), once.
-"$HIST" bench --mode batched --rows "$ROWS" --synchronous full --out "$TMP/full.db" --log-level warn |
+"$HIST" bench --mode batched --rows "$ROWS" --synchronous full --out "$TMP/full.db" --log-level warn --json |
   jq -c '. + {contender: "ours-full"}' >> "$RESULTS"
 rm -f "$TMP/full.db"*
 
@@ -74,7 +74,7 @@ for _ in $(seq 100); do [ -f "$TMP/e2e-dst.db" ] && break; sleep 0.1; done
 cpu_before=$(cpu_of "$REC_PID")
 /usr/bin/time -f '%e %U %S' -o "$TMP/rep.time" \
   "$HIST" replay --db "$TMP/e2e-src.db" --domain "$DOMAIN" --rate max --topic measurement --wait-readers 1 \
-  --probe 0.5 --log-level warn > "$TMP/rep.out"
+  --probe 0.5 --log-level warn --json > "$TMP/rep.out"
 sleep 1  # the last commit (the commit latency bound is 200 ms)
 cpu_after=$(cpu_of "$REC_PID")
 kill -INT "$REC_PID"

@@ -24,7 +24,7 @@ echo "record  : $ROWS measurements + $ROWS commands ($(du -m "$TMP/hour.db" | cu
 now() { date +%s.%N; }
 for r in $(seq "$ROUNDS"); do
   t0=$(now)
-  "$HIST" export --db "$TMP/hour.db" --mcap "$TMP/hour.mcap" --overwrite --log-level warn > "$TMP/mcap.json"
+  "$HIST" export --db "$TMP/hour.db" --mcap "$TMP/hour.mcap" --overwrite --log-level warn --json > "$TMP/mcap.json"
   t1=$(now)
   "$HIST" export --db "$TMP/hour.db" --topic measurement --csv "$TMP/m.csv" --overwrite --log-level warn 2> /dev/null
   "$HIST" export --db "$TMP/hour.db" --topic command --csv "$TMP/c.csv" --overwrite --log-level warn 2> /dev/null

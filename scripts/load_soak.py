@@ -135,7 +135,7 @@ class Loop:
         for f in db.parent.glob(db.name + "*"):
             f.unlink()
         self.historian = self.procs.start([str(self.bin / "cstr-historian"), "record", *self.common(), "--db", str(db),
-                                           "--log-level", "warn"], self.log["historian"])
+                                           "--log-level", "warn", "--json"], self.log["historian"])
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline:
             r = subprocess.run([str(self.bin / "cstrctl"), "--domain", str(self.domain), *self.security, "--json",

@@ -7,6 +7,7 @@
 #include <functional>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "audit/audit_report.hpp"
 #include "bench.hpp"
@@ -30,6 +31,53 @@ using cstr::tooling::ExitCode;
 namespace h = cstr::historian;
 
 int code(ExitCode c) { return static_cast<int>(c); }
+
+/// What every subcommand prints when it has done its job: one JSON document with --json, else one
+/// sentence for people, on stdout, or on stderr where stdout holds the data (schema, --csv -).
+void printOutcome(bool as_json, const nlohmann::json& doc, const std::string& sentence, bool stdout_is_data = false) {
+  if (as_json) std::cout << doc.dump() << std::endl;
+  else (stdout_is_data ? std::cerr : std::cout) << sentence << std::endl;
+}
+
+std::string fixed(double v, int digits) {
+  std::ostringstream os;
+  os.setf(std::ios::fixed);
+  os.precision(digits);
+  os << v;
+  return os.str();
+}
+
+/// "N rows, source time A to B": how many of what were written, over which span of `clock`.
+std::string countAndSpan(uint64_t n, const std::string& what, const std::string& clock, int64_t first_ns,
+                         int64_t last_ns) {
+  if (n == 0) return "no " + what + " (none in the window)";
+  return std::to_string(n) + " " + what + ", " + clock + " " + h::isoUtc(first_ns) + " to " + h::isoUtc(last_ns);
+}
+
+std::string recordSentence(const h::RecorderSummary& s, const std::string& db) {
+  std::ostringstream os;
+  os << "recorded " << s.samples << " samples into " << db << ": " << s.lost << " lost, " << s.gaps
+     << " gap(s) in the writers' sequences, " << s.duplicates << " duplicates dropped, " << s.store.commits
+     << " commits (the longest " << fixed(s.store.max_commit_ms, 1) << " ms)";
+  if (s.store.rotations > 0) os << ", " << s.store.rotations << " segment rotation(s)";
+  if (s.store.holds > 0)
+    os << "; the disk refused writes " << s.store.holds << " time(s): " << s.left_out << " samples left out, "
+       << s.store.unwritten_rows << " held rows never written";
+  return os.str();
+}
+
+nlohmann::json recordDoc(const h::RecorderSummary& s) {
+  return {{"samples", s.samples},
+          {"duplicates", s.duplicates},
+          {"gaps", s.gaps},
+          {"lost", s.lost},
+          {"commits", s.store.commits},
+          {"max_commit_ms", s.store.max_commit_ms},
+          {"rotations", s.store.rotations},
+          {"disk_refusals", s.store.holds},
+          {"left_out", s.left_out},
+          {"unwritten_rows", s.store.unwritten_rows}};
+}
 
 std::vector<std::string> filesOf(const std::string& db, bool all_segments) {
   if (!all_segments) return {db};
@@ -74,6 +122,41 @@ void addReadOptions(CLI::App* sub, Common& c) {
                   "Window start: ISO-8601 UTC (2025-03-01T12:00:00Z), +S after the first or -S before the last sample");
   sub->add_option("--to", c.to, "Window end (same forms)");
   sub->add_option("--loop", c.loops, "Loop id(s) (repeatable or comma-separated; default: every loop)")->delimiter(',');
+}
+
+const char* typeName(h::ColumnType t) {
+  return t == h::ColumnType::Integer ? "INTEGER"
+         : t == h::ColumnType::Real  ? "REAL"
+         : t == h::ColumnType::Text  ? "TEXT"
+                                     : "BLOB";
+}
+
+void printSchemaMarkdown() {
+  for (const auto& t : h::allTables()) {
+    std::cout << "#### `" << t.name << "`" << (t.topic.empty() ? "" : " (topic `" + std::string(t.topic) + "`)") << ": "
+              << t.doc << "\n\n| column | type | meaning |\n|---|---|---|\n| rid | INTEGER | record id: "
+              << "global, contiguous over all tables and segments; the chain's order |\n";
+    for (const auto& c : t.columns) {
+      std::string doc(c.doc);  // a '|' would end the Markdown cell
+      for (std::size_t i = doc.find('|'); i != std::string::npos; i = doc.find('|', i + 2)) doc.insert(i, "\\");
+      std::cout << "| " << c.name << " | " << typeName(c.type) << " | " << doc << " |\n";
+    }
+    std::cout << "| hash | BLOB | SHA-256 chain value of this row (32 bytes) |\n\n";
+  }
+}
+
+nlohmann::json schemaDoc() {
+  nlohmann::json tables = nlohmann::json::array();
+  for (const auto& t : h::allTables()) {
+    nlohmann::json columns = nlohmann::json::array();
+    for (const auto& c : t.columns)
+      columns.push_back({{"name", std::string(c.name)}, {"type", typeName(c.type)}, {"doc", std::string(c.doc)}});
+    tables.push_back({{"name", std::string(t.name)},
+                      {"topic", t.topic.empty() ? nlohmann::json() : nlohmann::json(std::string(t.topic))},
+                      {"doc", std::string(t.doc)},
+                      {"columns", columns}});
+  }
+  return {{"version", h::kSchemaVersion}, {"application_id", h::kApplicationId}, {"tables", tables}};
 }
 
 }  // namespace
@@ -138,17 +221,20 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   rec->add_option("--anchor-interval", rcfg.anchor_interval_s, "Publish the chain head as an event this often [wall s]")
       ->capture_default_str();
+  // One flag for every subcommand, as cstrctl's: only one subcommand is parsed.
+  bool as_json = false;
+  const char* json_help = "Print the outcome as one JSON document instead of a sentence";
+  rec->add_flag("--json", as_json, json_help);
 
   // verify ------------------------------------------------------------------------------
   auto* ver = app.add_subcommand("verify", "Re-walk the hash chain; name the first altered, deleted or inserted row");
   cstr::tooling::addCommonOptions(*ver, log_level);
   Common vc;
-  bool ver_json = false;
   std::size_t max_problems = 50;
   std::string expect_head;
   addDbOption(ver, vc, true);
   ver->add_flag("--all-segments", vc.all_segments, "Verify the rotated segments too, and that each continues the last");
-  ver->add_flag("--json", ver_json, "Print the result as JSON");
+  ver->add_flag("--json", as_json, json_help);
   ver->add_option("--max-problems", max_problems, "Problems listed at most per file")->capture_default_str();
   ver->add_option("--expect-head", expect_head,
                   "Anchor kept elsewhere: HEX (the chain head must equal it) or RID:HEX (row RID's chain hash)");
@@ -186,6 +272,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   rep->add_flag("--original-timestamps", pcfg.original_timestamps, "Publish with the recorded DDS source timestamps");
   rep->add_option("--name", rep_name, "Participant name")->capture_default_str();
+  rep->add_flag("--json", as_json, json_help);
 
   // export ------------------------------------------------------------------------------
   auto* exp = app.add_subcommand("export",
@@ -210,6 +297,7 @@ int main(int argc, char** argv) {
   exp->add_flag("--with-hash", with_hash, "CSV: append each row's chain hash");
   exp->add_flag("--overwrite", overwrite, "Replace an existing output file");
   exp->add_flag("--unverified", unverified, "MCAP: export without verifying the hash chain first");
+  exp->add_flag("--json", as_json, json_help);
 
   // audit -------------------------------------------------------------------------------
   auto* aud = app.add_subcommand("audit", "Report (Markdown, JSON, PNG) from the database alone");
@@ -228,12 +316,14 @@ int main(int argc, char** argv) {
   aud->add_option("--warmup", acfg.reexec.warmup, "Re-execution: samples not compared after a warm start")
       ->capture_default_str();
   aud->add_flag("--no-png", no_png, "Do not draw the trend plots");
+  aud->add_flag("--json", as_json, json_help);
 
   // schema / bench ----------------------------------------------------------------------
   auto* sch = app.add_subcommand("schema", "Print the SQL schema this version writes");
   cstr::tooling::addCommonOptions(*sch, log_level);
   bool schema_markdown = false;
   sch->add_flag("--markdown", schema_markdown, "Print the tables and their columns as Markdown (docs/historian.md)");
+  sch->add_flag("--json", as_json, "Print the tables and their columns as one JSON document");
   auto* ben = app.add_subcommand("bench", "Ingest benchmark on synthetic rows (see scripts/bench_historian.sh)");
   cstr::tooling::addCommonOptions(*ben, log_level);
   h::BenchOptions bcfg;
@@ -253,6 +343,7 @@ int main(int argc, char** argv) {
   ben->add_option("--batch-rows", bcfg.batch_rows, "Batched: rows per commit at most")->capture_default_str();
   ben->add_option("--commit-ms", bcfg.commit_ms, "Batched: commit latency bound [ms]")->capture_default_str();
   ben->add_flag("--commands", bcfg.commands, "Batched: also a command answering each sample (cstr/command)");
+  ben->add_flag("--json", as_json, json_help);
 
   // Every subcommand answers --version with the program's version.
   for (auto* sub : app.get_subcommands([](CLI::App*) { return true; }))
@@ -283,18 +374,7 @@ int main(int argc, char** argv) {
         cstr::dds::ParticipantOptions po{rso.domain, name, rso.qos_file, rso.security_dir};
         h::Recorder recorder(po, rcfg);
         const auto s = recorder.run();
-        std::cout << nlohmann::json{{"samples", s.samples},
-                                    {"duplicates", s.duplicates},
-                                    {"gaps", s.gaps},
-                                    {"lost", s.lost},
-                                    {"commits", s.store.commits},
-                                    {"max_commit_ms", s.store.max_commit_ms},
-                                    {"rotations", s.store.rotations},
-                                    {"disk_refusals", s.store.holds},
-                                    {"left_out", s.left_out},
-                                    {"unwritten_rows", s.store.unwritten_rows}}
-                         .dump()
-                  << std::endl;
+        printOutcome(as_json, recordDoc(s), recordSentence(s, rc.db));
         // Held rows the disk never took are lost: the run did not record what it received.
         return code(s.store.unwritten_rows > 0 ? ExitCode::Failure : ExitCode::Ok);
       }
@@ -315,9 +395,10 @@ int main(int argc, char** argv) {
             head_ok = at && *at == expect_head.substr(colon + 1);
           }
         }
-        if (ver_json) {
+        if (as_json) {
           auto j = r.toJson();
           if (!expect_head.empty()) j["expected_head_matches"] = head_ok;
+          j["ok"] = r.ok() && head_ok;  // the document's verdict is the exit code's
           std::cout << j.dump(2) << std::endl;
         } else {
           // One verdict per run: an intact chain that misses the anchor is a failure, not an OK.
@@ -366,13 +447,16 @@ int main(int argc, char** argv) {
         }
         cstr::dds::ParticipantOptions po{pso.domain, rep_name, pso.qos_file, pso.security_dir};
         const auto s = h::replay(po, pcfg);
-        std::cout << nlohmann::json{{"published", s.published},
-                                    {"wall_s", s.wall_s},
-                                    {"recorded_s", s.recorded_s},
-                                    {"speed", s.speed()},
-                                    {"partition", s.partition}}
-                         .dump()
-                  << std::endl;
+        printOutcome(as_json,
+                     {{"published", s.published},
+                      {"wall_s", s.wall_s},
+                      {"recorded_s", s.recorded_s},
+                      {"speed", s.speed()},
+                      {"partition", s.partition}},
+                     "replayed " + std::to_string(s.published) + " samples on domain " + std::to_string(pso.domain) +
+                         (s.partition.empty() ? "" : " in partition '" + s.partition + "'") + ": " +
+                         fixed(s.recorded_s, 3) + " s of record in " + fixed(s.wall_s, 3) + " s (" +
+                         fixed(s.speed(), 2) + " times the recorded pace)");
         return code(ExitCode::Ok);
       }
       if (exp->parsed()) {
@@ -421,12 +505,21 @@ int main(int argc, char** argv) {
           }
           h::McapExportResult r;
           writeFile("mcap", mcap, std::ios::binary, [&](std::ostream& out) { r = h::exportMcap(mo, out); });
-          std::cout << nlohmann::json{{"messages", r.messages},
-                                      {"chunks", r.chunks},
-                                      {"per_topic", r.per_topic},
-                                      {"verified", !unverified}}
-                           .dump()
-                    << std::endl;
+          printOutcome(
+              as_json,
+              {{"file", mcap},
+               {"messages", r.messages},
+               {"chunks", r.chunks},
+               {"per_topic", r.per_topic},
+               {"first_src_ns", r.messages ? nlohmann::json(r.first_src_ns) : nlohmann::json()},
+               {"last_src_ns", r.messages ? nlohmann::json(r.last_src_ns) : nlohmann::json()},
+               {"verified", !unverified}},
+              "wrote " + mcap + ": " +
+                  countAndSpan(r.messages,
+                               r.messages == 0 ? std::string("messages")
+                                               : "messages on " + std::to_string(r.per_topic.size()) + " topic(s)",
+                               "source time", r.first_src_ns, r.last_src_ns) +
+                  (unverified ? " (the chain was not verified: --unverified)" : " (chain verified first)"));
           return code(ExitCode::Ok);
         }
         if (export_topics.size() != 1)
@@ -438,13 +531,23 @@ int main(int argc, char** argv) {
         eo.window = window;
         eo.loops = loopSet(ec.loops);
         eo.with_hash = with_hash;
-        if (csv == "-") {
-          h::exportCsv(eo, std::cout);
-        } else {
-          uint64_t rows = 0;
-          writeFile("csv", csv, std::ios::out, [&](std::ostream& out) { rows = h::exportCsv(eo, out); });
-          std::cerr << "exported " << rows << " rows to " << csv << "\n";
-        }
+        // Standard output holds the CSV: the sentence goes to stderr, and a JSON document has no room.
+        if (csv == "-" && as_json) throw cstr::ParameterError("json: --csv - writes the CSV to standard output");
+        h::CsvExportResult r;
+        if (csv == "-") r = h::exportCsv(eo, std::cout);
+        else writeFile("csv", csv, std::ios::out, [&](std::ostream& out) { r = h::exportCsv(eo, out); });
+        const std::string table(h::spec(eo.table).name);
+        const std::string where = csv == "-" ? "standard output" : csv;
+        printOutcome(as_json,
+                     {{"file", csv},
+                      {"table", table},
+                      {"rows", r.rows},
+                      {"first_ns", r.rows ? nlohmann::json(r.first_ns) : nlohmann::json()},
+                      {"last_ns", r.rows ? nlohmann::json(r.last_ns) : nlohmann::json()}},
+                     "wrote " + where + ": " +
+                         countAndSpan(r.rows, "rows of " + table, h::spec(eo.table).dds_sample ? "source time" : "time",
+                                      r.first_ns, r.last_ns),
+                     csv == "-");
         return code(ExitCode::Ok);
       }
       if (aud->parsed()) {
@@ -454,34 +557,36 @@ int main(int argc, char** argv) {
         acfg.png = !no_png;
         acfg.command_line = h::shellCommand({argv, argv + argc});
         const auto out = h::writeAudit(acfg);
-        std::cout << "audit: " << out.markdown_path << ", " << out.json_path;
-        for (const auto& p : out.png_paths) std::cout << ", " << p;
-        std::cout << "\nchain " << (out.chain_ok ? "intact" : "FAILED") << "; " << out.lost << " samples lost; "
-                  << out.unexplained << " commands unexplained; " << out.alarms << " alarms\n";
-        return code(out.chain_ok && out.unexplained == 0 ? ExitCode::Ok : ExitCode::Failure);
-      }
-      if (sch->parsed() && schema_markdown) {
-        for (const auto& t : h::allTables()) {
-          std::cout << "#### `" << t.name << "`" << (t.topic.empty() ? "" : " (topic `" + std::string(t.topic) + "`)")
-                    << ": " << t.doc << "\n\n| column | type | meaning |\n|---|---|---|\n| rid | INTEGER | record id: "
-                    << "global, contiguous over all tables and segments; the chain's order |\n";
-          for (const auto& c : t.columns) {
-            const char* type = c.type == h::ColumnType::Integer ? "INTEGER"
-                               : c.type == h::ColumnType::Real  ? "REAL"
-                               : c.type == h::ColumnType::Text  ? "TEXT"
-                                                                : "BLOB";
-            std::string doc(c.doc);  // a '|' would end the Markdown cell
-            for (std::size_t i = doc.find('|'); i != std::string::npos; i = doc.find('|', i + 2)) doc.insert(i, "\\");
-            std::cout << "| " << c.name << " | " << type << " | " << doc << " |\n";
-          }
-          std::cout << "| hash | BLOB | SHA-256 chain value of this row (32 bytes) |\n\n";
-        }
-        return code(ExitCode::Ok);
+        const bool pass = out.chain_ok && out.unexplained == 0;
+        std::string files = out.markdown_path + ", " + out.json_path;
+        for (const auto& p : out.png_paths) files += ", " + p;
+        printOutcome(as_json,
+                     {{"verdict", pass ? "PASS" : "FAIL"},
+                      {"chain_ok", out.chain_ok},
+                      {"lost", out.lost},
+                      {"unexplained", out.unexplained},
+                      {"alarms", out.alarms},
+                      {"markdown", out.markdown_path},
+                      {"json", out.json_path},
+                      {"png", out.png_paths}},
+                     "audit " + std::string(pass ? "PASS" : "FAIL") + ": chain " +
+                         (out.chain_ok ? "intact" : "FAILED") + ", " + std::to_string(out.lost) + " samples lost, " +
+                         std::to_string(out.unexplained) + " commands unexplained, " + std::to_string(out.alarms) +
+                         " alarms; wrote " + files);
+        return code(pass ? ExitCode::Ok : ExitCode::Failure);
       }
       if (sch->parsed()) {
-        std::cout << "-- cstr-historian schema version " << h::kSchemaVersion << " (PRAGMA user_version), "
-                  << "PRAGMA application_id = " << h::kApplicationId << " ('CSTR')\n"
-                  << h::createSql();
+        if (as_json && schema_markdown) throw cstr::ParameterError("schema: --json or --markdown, not both");
+        if (as_json) {
+          std::cout << schemaDoc().dump(2) << std::endl;
+          return code(ExitCode::Ok);
+        }
+        if (schema_markdown) printSchemaMarkdown();
+        else
+          std::cout << "-- cstr-historian schema version " << h::kSchemaVersion << " (PRAGMA user_version), "
+                    << "PRAGMA application_id = " << h::kApplicationId << " ('CSTR')\n"
+                    << h::createSql();
+        std::cerr << "schema version " << h::kSchemaVersion << ": " << h::allTables().size() << " tables" << std::endl;
         return code(ExitCode::Ok);
       }
       if (ben->parsed()) {
@@ -490,19 +595,24 @@ int main(int argc, char** argv) {
                                             : h::BenchMode::Batched;
         bcfg.synchronous = bsync == "full" ? h::Synchronous::Full : h::Synchronous::Normal;
         const auto r = h::benchIngest(bcfg);
-        std::cout << nlohmann::json{{"mode", bmode},
-                                    {"rows", r.rows},
-                                    {"seconds", r.seconds},
-                                    {"cpu_seconds", r.cpu_seconds},
-                                    {"rows_per_s", r.rowsPerSecond()},
-                                    {"synchronous", bsync}}
-                         .dump()
-                  << std::endl;
+        printOutcome(as_json,
+                     {{"mode", bmode},
+                      {"rows", r.rows},
+                      {"seconds", r.seconds},
+                      {"cpu_seconds", r.cpu_seconds},
+                      {"rows_per_s", r.rowsPerSecond()},
+                      {"synchronous", bsync}},
+                     "wrote " + bcfg.path + ": " + std::to_string(r.rows) + " rows " + bmode + " (synchronous " +
+                         bsync + ") in " + fixed(r.seconds, 3) + " s, " + fixed(r.rowsPerSecond(), 0) + " rows/s, " +
+                         fixed(r.cpu_seconds, 3) + " CPU-s");
         return code(ExitCode::Ok);
       }
     } catch (const h::DatabaseError& e) {
       std::cerr << "cstr-historian: error: " << e.what() << "\n";
       return code(ExitCode::Failure);
+    } catch (const h::ReplayTimeout& e) {
+      std::cerr << "cstr-historian: error: " << e.what() << "\n";
+      return code(ExitCode::Timeout);
     }
     return code(ExitCode::BadArguments);
   });

@@ -47,6 +47,27 @@ def expect(name, exe, args, code, stdout=None, stderr=None, one_json=False):
     return doc
 
 
+def expect_doc(name, exe, args, code, **fields):
+    """Runs exe args; checks the exit code and that stdout is exactly one JSON document holding
+    `fields` (a value, or a regex for a string). Returns the document (or None)."""
+    rc, out, err = run(exe, *args)
+    doc = None
+    try:
+        doc = json.loads(out)  # raises on no document, and on two documents
+        good = rc == code and isinstance(doc, dict)
+        for k, v in fields.items():
+            got = doc.get(k) if isinstance(doc, dict) else None
+            good = good and (re.search(v, got) is not None if isinstance(v, str) and isinstance(got, str) else got == v)
+    except json.JSONDecodeError:
+        good = False
+    check(name, good, f"$ {exe} {' '.join(args)}\nexit {rc}\nstdout: {out}\nstderr: {err}")
+    return doc
+
+
+def one_line(text):
+    return len(text.strip().splitlines()) == 1
+
+
 with tempfile.TemporaryDirectory() as tmp:
     tmp = Path(tmp)
     domain = str(100 + os.getpid() % 100)  # nobody answers on it: cstrctl times out
@@ -58,8 +79,57 @@ with tempfile.TemporaryDirectory() as tmp:
     expect("historian --db X verify (option before the subcommand)", "cstr-historian", ["--db", db, "verify", "--json"],
            0, stdout='"ok": true')
     expect("historian --log-level warn --db X verify", "cstr-historian", ["--log-level", "warn", "--db", db, "verify"], 0)
-    expect("historian --domain before record is accepted", "cstr-historian",
-           ["--domain", domain, "record", "--db", str(tmp / "r.db"), "--seconds", "0.5"], 0, stdout=r'"samples":\s*\d+')
+    expect("historian --domain before record is accepted; one sentence", "cstr-historian",
+           ["--domain", domain, "record", "--db", str(tmp / "r.db"), "--seconds", "0.5"], 0,
+           stdout=r"^recorded \d+ samples into \S*r\.db: \d+ lost, .* commits \(the longest [\d.]+ ms\)\n$")
+    expect_doc("historian record --json is one document", "cstr-historian",
+               ["record", "--domain", domain, "--db", str(tmp / "r2.db"), "--seconds", "0.5", "--json"], 0, lost=0)
+
+    # Every subcommand: one sentence on success (stderr where stdout is data), one document with --json.
+    expect("historian bench: one sentence", "cstr-historian", ["bench", "--out", str(tmp / "b.db"), "--rows", "50"], 0,
+           stdout=r"^wrote \S*b\.db: 50 rows batched \(synchronous normal\) in [\d.]+ s, \d+ rows/s, [\d.]+ CPU-s\n$")
+    expect_doc("historian bench --json", "cstr-historian",
+               ["bench", "--out", str(tmp / "b2.db"), "--rows", "50", "--json"], 0, rows=50, mode="batched")
+    expect("historian verify: one line, OK", "cstr-historian", ["verify", "--db", db], 0,
+           stdout=r"^OK: \d+ rows in 1 file\(s\), chain intact; [^\n]*\n$")
+    # A wrong anchor: one verdict, FAILED, never OK beside it (exit 1); the document says the same.
+    rc, out, err = run("cstr-historian", "verify", "--db", db, "--expect-head", "0" * 64)
+    check("historian verify, wrong anchor: FAILED only, exit 1",
+          rc == 1 and out.startswith("FAILED: the chain does not match the anchor") and "OK" not in out and one_line(out),
+          f"exit {rc}\n{out}{err}")
+    expect_doc("historian verify --json, wrong anchor: ok false", "cstr-historian",
+               ["verify", "--db", db, "--expect-head", "0" * 64, "--json"], 1, ok=False, expected_head_matches=False)
+    span = r"source time \d{4}-\d\d-\d\dT[\d:.]+Z to \d{4}-\d\d-\d\dT[\d:.]+Z"
+    expect("historian export --csv FILE: file, rows, time span", "cstr-historian",
+           ["export", "--db", db, "--topic", "measurement", "--csv", str(tmp / "m.csv")], 0,
+           stdout=rf"^wrote \S*m\.csv: 200 rows of measurement, {span}\n$")
+    rc, out, err = run("cstr-historian", "export", "--db", db, "--topic", "measurement", "--csv", "-")
+    check("historian export --csv -: the CSV on stdout, the sentence on stderr",
+          rc == 0 and out.startswith("src_utc,rid,") and re.search(rf"^wrote standard output: 200 rows of measurement, {span}\n$",
+                                                                 err) is not None, f"exit {rc}\n{out[:300]}\n{err}")
+    expect("historian export --csv - --json is refused", "cstr-historian",
+           ["export", "--db", db, "--topic", "measurement", "--csv", "-", "--json"], 2, stderr="standard output")
+    expect("historian export --mcap: file, messages, time span", "cstr-historian",
+           ["export", "--db", db, "--mcap", str(tmp / "m.mcap")], 0,
+           stdout=rf"^wrote \S*m\.mcap: \d+ messages on \d+ topic\(s\), {span} \(chain verified first\)\n$")
+    expect_doc("historian export --mcap --json", "cstr-historian",
+               ["export", "--db", db, "--mcap", str(tmp / "m.mcap"), "--overwrite", "--json"], 0, verified=True)
+    expect("historian audit: one sentence with the verdict and the files", "cstr-historian",
+           ["audit", "--db", db, "--out-dir", str(tmp / "audit"), "--no-png"], 0,
+           stdout=r"^audit PASS: chain intact, 0 samples lost, 0 commands unexplained, \d+ alarms; wrote \S*audit\.md, "
+                  r"\S*audit\.json\n$")
+    expect_doc("historian audit --json", "cstr-historian",
+               ["audit", "--db", db, "--out-dir", str(tmp / "audit"), "--no-png", "--json"], 0, verdict="PASS")
+    replay = ["replay", "--db", db, "--domain", domain, "--rate", "max", "--probe", "0.3"]
+    expect("historian replay: one sentence", "cstr-historian", replay, 0,
+           stdout=r"^replayed 200 samples on domain \d+: [\d.]+ s of record in [\d.]+ s \([\d.]+ times the recorded "
+                  r"pace\)\n$")
+    expect_doc("historian replay --json", "cstr-historian", replay + ["--json"], 0, published=200)
+    expect("historian replay: nobody listening within --wait-timeout is exit 4", "cstr-historian",
+           replay + ["--wait-readers", "1", "--wait-timeout", "0.5"], 4, stderr=r"fewer than 1 reader\(s\)")
+    expect("historian schema: the DDL on stdout, the sentence on stderr", "cstr-historian", ["schema"], 0,
+           stdout=r"^-- cstr-historian schema version \d+.*CREATE TABLE", stderr=r"^schema version \d+: \d+ tables\n$")
+    expect_doc("historian schema --json", "cstr-historian", ["schema", "--json"], 0, application_id=0x43535452)
 
     # Config files: read wherever --config stands; a bad key names the file, the key and the keys.
     bad_value = tmp / "bad-value.toml"

@@ -221,7 +221,7 @@ def main():
         run.start("plant", "cstr-plant", "--stats-out", str(work / "plant.json"))
         run.start("pid", "cstr-controller", "--id", "pid", "--algorithm", "pid", "--priority", "10")
         run.start("supervisor", "cstr-supervisor", "--initial-controller", "pid")
-        run.start("historian", "cstr-historian", "record", "--db", str(db), "--hold-seconds", str(HOLD_S))
+        run.start("historian", "cstr-historian", "record", "--db", str(db), "--hold-seconds", str(HOLD_S), "--json")
         wait_for("the historian records measurements", lambda: measurement_rows(db) > 200, 60)
 
         episode(run, mnt, 0, HOLD_S - 2)  # inside the bound: nothing is left out

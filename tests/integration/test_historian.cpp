@@ -700,7 +700,7 @@ TEST_F(RecordedRun, ExportMcapIsReadByAnIndependentReaderWithEveryTopicCountAndS
   const auto check = [&](const std::vector<std::string>& window, const nlohmann::json& expected) {
     const std::string mcap = path("run.mcap"), exp = path("run.expected.json");
     std::ofstream(exp) << expected.dump();
-    std::vector<std::string> args{"export", "--db", db_, "--mcap", mcap, "--overwrite"};
+    std::vector<std::string> args{"export", "--db", db_, "--mcap", mcap, "--overwrite", "--json"};
     args.insert(args.end(), window.begin(), window.end());
     const auto r = historian(args);
     ASSERT_EQ(r.exit_code, 0) << r.output << r.error;
@@ -743,7 +743,7 @@ TEST_F(RecordedRun, ExportMcapRefusesAnAlteredDatabaseUnlessUnverified) {
   EXPECT_FALSE(fs::exists(mcap)) << "nothing written for a file that fails verification";
   EXPECT_FALSE(fs::exists(mcap + ".partial"));
 
-  const auto u = historian({"export", "--db", db, "--mcap", mcap, "--unverified"});
+  const auto u = historian({"export", "--db", db, "--mcap", mcap, "--unverified", "--json"});
   ASSERT_EQ(u.exit_code, 0) << u.error;
   EXPECT_FALSE(nlohmann::json::parse(u.output)["verified"].get<bool>());
   EXPECT_EQ(nlohmann::json::parse(u.output)["per_topic"]["cstr/measurement"].get<int64_t>(),
@@ -772,8 +772,9 @@ TEST_F(RecordedRun, ReplayRepublishesTheExactValuesAtTheRequestedRate) {
   auto check = [&](const std::string& rate, double factor) {
     cstr::dds::Participant me(cstr::dds::ParticipantOptions{replay_domain, "watcher", "", ""});
     MeasurementSub watcher(me, cstr::dds::topic::kMeasurement, "measurement_reader", kNoDeadline);
-    const auto r = historian({"replay", "--db", db_, "--domain", std::to_string(replay_domain), "--rate", rate,
-                              "--topic", "measurement", "--loop", "R1", "--wait-readers", "1", "--probe", "0.5"});
+    const auto r =
+        historian({"replay", "--db", db_, "--domain", std::to_string(replay_domain), "--rate", rate, "--topic",
+                   "measurement", "--loop", "R1", "--wait-readers", "1", "--probe", "0.5", "--json"});
     ASSERT_EQ(r.exit_code, 0) << r.error;
     ASSERT_TRUE(cstr::test::waitFor([&] { return watcher.poll().size() >= recorded.size(); }, 10s));
     const auto& got = watcher.poll();

@@ -1,5 +1,6 @@
 #include "audit/exporter.hpp"
 
+#include <algorithm>
 #include <cstdio>
 
 #include "store/database.hpp"
@@ -55,7 +56,7 @@ void readRows(const ExportOptions& o, const std::function<void(const Statement&)
   }
 }
 
-uint64_t exportCsv(const ExportOptions& o, std::ostream& out) {
+CsvExportResult exportCsv(const ExportOptions& o, std::ostream& out) {
   const auto& s = spec(o.table);
   const std::string tcol(timeColumn(o.table));
   const int ncols = static_cast<int>(s.columns.size());
@@ -64,10 +65,13 @@ uint64_t exportCsv(const ExportOptions& o, std::ostream& out) {
   for (const auto& c : s.columns) out << ',' << c.name;
   if (o.with_hash) out << ",hash";
   out << '\n';
-  uint64_t rows = 0;
+  CsvExportResult r;
   char num[40];
   readRows(o, [&](const Statement& st) {
-    out << isoUtc(st.i64(tindex));
+    const int64_t t = st.i64(tindex);
+    r.first_ns = r.rows == 0 ? t : std::min(r.first_ns, t);
+    r.last_ns = r.rows == 0 ? t : std::max(r.last_ns, t);
+    out << isoUtc(t);
     for (int c = 0; c <= ncols; ++c) {
       out << ',';
       switch (st.columnType(c)) {
@@ -83,9 +87,9 @@ uint64_t exportCsv(const ExportOptions& o, std::ostream& out) {
     }
     if (o.with_hash) out << ',' << toHex(st.blob(ncols + 1));
     out << '\n';
-    ++rows;
+    ++r.rows;
   });
-  return rows;
+  return r;
 }
 
 }  // namespace cstr::historian

@@ -32,8 +32,13 @@ class Statement;
 /// is checked intact before the first row. The CSV export and cstr-hmi's review read through it.
 void readRows(const ExportOptions& o, const std::function<void(const Statement&)>& row);
 
-/// Writes a header line (src_utc or time_utc, rid, the columns) and one line per row; returns
-/// the number of rows.
-uint64_t exportCsv(const ExportOptions& o, std::ostream& out);
+struct CsvExportResult {
+  uint64_t rows = 0;
+  int64_t first_ns = 0;  // span of the time column (timeColumn) over the rows (0, 0 if none)
+  int64_t last_ns = 0;
+};
+
+/// Writes a header line (src_utc or time_utc, rid, the columns) and one line per row.
+CsvExportResult exportCsv(const ExportOptions& o, std::ostream& out);
 
 }  // namespace cstr::historian

@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <algorithm>
 #include <cstdio>
 #include <memory>
 #include <stdexcept>
@@ -146,6 +147,7 @@ McapExportResult exportMcap(const McapExportOptions& o, std::ostream& out) {
   const int src_col = columnIndex(Table::Measurement, "src_ns") + 1;
   const int seq_col = columnIndex(Table::Measurement, "dds_seq") + 1;
   std::string json;
+  McapExportResult r;
   for (const auto& f : o.files) {
     Database db = Database::openExisting(f, false);
     // One cursor per topic, merged by rid: messages come out in the order they were received.
@@ -168,13 +170,16 @@ McapExportResult exportMcap(const McapExportOptions& o, std::ostream& out) {
       if (!next) break;
       const Statement& st = *next->st;
       rowJson(json, spec(next->table), st);
+      const int64_t src = st.i64(src_col);
+      r.first_src_ns = r.messages == 0 ? src : std::min(r.first_src_ns, src);
+      r.last_src_ns = r.messages == 0 ? src : std::max(r.last_src_ns, src);
+      ++r.messages;
       w.write(channel.at(next->table), static_cast<uint32_t>(st.i64(seq_col)), static_cast<uint64_t>(st.i64(recv_col)),
               static_cast<uint64_t>(st.i64(src_col)), json);
       next->live = next->st->step();
     }
   }
   w.finish();
-  McapExportResult r;
   r.messages = w.statistics().messages;
   r.chunks = w.statistics().chunks;
   for (const auto& [t, id] : channel) {

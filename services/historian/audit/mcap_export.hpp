@@ -28,6 +28,8 @@ struct McapExportResult {
   uint64_t messages = 0;
   uint32_t chunks = 0;
   std::map<std::string, uint64_t> per_topic;  // DDS topic -> messages
+  int64_t first_src_ns = 0;                   // source time span of the messages (0, 0 if none)
+  int64_t last_src_ns = 0;
 };
 
 /// JSON Schema (draft 2020-12) of one topic table's rows as exported: rid and every column,

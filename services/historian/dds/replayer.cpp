@@ -207,9 +207,9 @@ ReplaySummary replay(const dds::ParticipantOptions& o, ReplayConfig c) {
     const auto until = Clock::now() + std::chrono::milliseconds(static_cast<int64_t>(c.wait_timeout_s * 1000));
     while (outs.front()->matched() < c.wait_readers) {
       if (Clock::now() > until || tooling::stopRequested())
-        throw std::runtime_error("replay: fewer than " + std::to_string(c.wait_readers) + " reader(s) of " +
-                                 std::string(spec(c.tables.front()).topic) + " matched within " +
-                                 std::to_string(c.wait_timeout_s) + " s");
+        throw ReplayTimeout("replay: fewer than " + std::to_string(c.wait_readers) + " reader(s) of " +
+                            std::string(spec(c.tables.front()).topic) + " matched within " +
+                            std::to_string(c.wait_timeout_s) + " s");
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
   }

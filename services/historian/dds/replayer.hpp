@@ -5,6 +5,7 @@
 // safety".
 #include <cstdint>
 #include <set>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -33,6 +34,13 @@ struct ReplayConfig {
 /// The default topic set: what watchers need; never tuning/request/reply (commands to services)
 /// unless asked for by name.
 std::vector<Table> defaultReplayTables();
+
+/// Fewer readers than --wait-readers matched within --wait-timeout: nobody listened, nothing was
+/// published (exit 4, as a cstrctl request nobody answers).
+class ReplayTimeout : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
 
 struct ReplaySummary {
   uint64_t published = 0;
