@@ -448,6 +448,8 @@ TEST_F(SupervisorTest, SupervisorStatusJsonContents) {
   // A loop this supervisor does not serve: the loops that are served.
   const auto other = ctl({"--loop", "R9", "--timeout", "1", "status"});
   EXPECT_EQ(other.exit_code, 4) << other.error;
+  // The timeout named is the one given, not cstrctl's own extra second.
+  EXPECT_NE(other.error.find("loop R9 on domain " + d() + " within 1 s (--timeout)"), std::string::npos) << other.error;
   EXPECT_NE(other.error.find("loop R9 is not served here: the supervisors on domain " + d() +
                              " serve R1 (cstrctl --loop ID)"),
             std::string::npos)
