@@ -162,14 +162,10 @@ int main(int argc, char** argv) {
   tune->add_flag("--force", tune_force,
                  "Apply even if the result is unstable on the linearised loop or below the minimum gain or phase "
                  "margin (the refusal names the bound); recorded as forced in the event and the audit");
-  tune->footer(
-      "Keys, by algorithm (the controller checks each value and refuses the whole set if one is wrong):\n"
-      "  every algorithm   kp, ki, kd, n (derivative filter), setpoint_weight [0..1], u_min, u_max [1/min,\n"
-      "                    inside the plant's range]\n"
-      "  imc-pid, hybrid   lambda [min] (re-derives kp, ki, kd), preset=paper|derived\n"
-      "  smc, hybrid       c [1/min], k, phi (boundary layer), ks, surface_n, switching=sign|sat\n"
-      "  cascade-smc       lambda [min] (re-derives the outer kp, ki), eta [1/min], phi_ca [mol/L]\n"
-      "The reply shows each changed parameter's old and new value. Example: cstrctl tune hybrid switching=sat phi=0.3");
+  tune->footer("Keys, by algorithm (the controller checks each value and refuses the whole set if one is wrong):\n" +
+               cstr::parameterKeysHelp(true) +
+               "The reply shows each changed parameter's old and new value. Example: cstrctl tune hybrid "
+               "switching=sat phi=0.3");
 
   auto* watch = app.add_subcommand("watch",
                                    "Live view of the loop until Ctrl-C: C_B and setpoint, D, C_Af, mode, "
@@ -183,17 +179,16 @@ int main(int argc, char** argv) {
       ->capture_default_str();
 
   // CLI11 reports a mistyped command as "A subcommand is required"; name it instead, since the
-  // command is what operators type first.
-  if (argc > 1 && argv[1][0] != '-') {
+  // command is what operators type first (after options or not: cstrctl --domain 7 stauts).
+  if (const std::string word = cstr::tooling::firstWord(app, argc, argv); !word.empty()) {
     std::string known;
     bool found = false;
     for (const auto* sub : app.get_subcommands({})) {
       known += (known.empty() ? "" : ", ") + sub->get_name();
-      found = found || sub->get_name() == argv[1];
+      found = found || sub->get_name() == word;
     }
     if (!found) {
-      const std::string message =
-          "unknown command '" + std::string(argv[1]) + "'; the commands are " + known + " (cstrctl --help)";
+      const std::string message = "unknown command '" + word + "'; the commands are " + known + " (cstrctl --help)";
       std::cerr << "cstrctl: " << message << '\n';
       if (wantsJson(argc, argv)) printJsonError(ExitCode::BadArguments, message);
       return static_cast<int>(cstr::tooling::ExitCode::BadArguments);
@@ -315,6 +310,10 @@ int main(int argc, char** argv) {
         if (command == "events" && follow && reply->ok())
           return followEvents(client, args, body, as_json, last, timeout);
         if (as_json) {
+          // The one-line message for people goes to stderr as well (docs/operations.md): stdout
+          // is the document.
+          std::cerr << "cstrctl: " << (reply->code() == cstr::msg::REPLY_REFUSED ? "refused: " : "") << reply->message()
+                    << '\n';
           std::cout << nlohmann::json{{"ok", reply->ok()},
                                       {"code", exitCodeFor(reply->code())},
                                       {"message", reply->message()},

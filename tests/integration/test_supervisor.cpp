@@ -448,6 +448,8 @@ TEST_F(SupervisorTest, SupervisorStatusJsonContents) {
   // A loop this supervisor does not serve: the loops that are served.
   const auto other = ctl({"--loop", "R9", "--timeout", "1", "status"});
   EXPECT_EQ(other.exit_code, 4) << other.error;
+  // The timeout named is the one given, not cstrctl's own extra second.
+  EXPECT_NE(other.error.find("loop R9 on domain " + d() + " within 1 s (--timeout)"), std::string::npos) << other.error;
   EXPECT_NE(other.error.find("loop R9 is not served here: the supervisors on domain " + d() +
                              " serve R1 (cstrctl --loop ID)"),
             std::string::npos)
@@ -632,7 +634,7 @@ TEST_F(SupervisorTest, SupervisorTuneAcceptedAndRefused) {
   EXPECT_NE(r.error.find("allowed: sign, sat"), std::string::npos) << r.error;
   r = ctl({"tune", "pid", "switching=sat"});
   EXPECT_EQ(r.exit_code, 1) << r.error;
-  EXPECT_NE(r.error.find("switching does not apply to pid"), std::string::npos) << r.error;
+  EXPECT_NE(r.error.find("unknown parameter 'switching' for pid"), std::string::npos) << r.error;
   r = ctl({"tune", "pid", "anti_windup=none"});
   EXPECT_EQ(r.exit_code, 1) << r.error;
   EXPECT_NE(r.error.find("cannot be changed while the controller runs"), std::string::npos) << r.error;
@@ -647,9 +649,24 @@ TEST_F(SupervisorTest, SupervisorTuneAcceptedAndRefused) {
   r = ctl({"tune", "pid", "kp=-1"});
   EXPECT_EQ(r.exit_code, 1) << r.error;
   EXPECT_NE(r.error.find("kp"), std::string::npos) << r.error;
+  // Only pid's own keys are offered (cstr/controller_factory.hpp's table), not every algorithm's.
   r = ctl({"tune", "pid", "no_such_gain=1"});
   EXPECT_EQ(r.exit_code, 1) << r.error;
-  EXPECT_NE(r.error.find("no_such_gain"), std::string::npos) << r.error;
+  EXPECT_NE(r.error.find("unknown parameter 'no_such_gain' for pid; allowed: kp, ki, kd, n, setpoint_weight, u_min, "
+                         "u_max"),
+            std::string::npos)
+      << r.error;
+  EXPECT_EQ(r.error.find("lambda"), std::string::npos) << r.error;
+  // With --json the document is on stdout and the one-line message on stderr (docs/operations.md).
+  r = ctl({"--json", "tune", "pid", "no_such_gain=1"});
+  EXPECT_EQ(r.exit_code, 1) << r.error;
+  EXPECT_EQ(json::parse(r.output, nullptr, false).value("ok", true), false) << r.output;
+  EXPECT_NE(r.error.find("cstrctl: refused: "), std::string::npos) << r.error;
+  EXPECT_NE(r.error.find("unknown parameter 'no_such_gain' for pid"), std::string::npos) << r.error;
+  // lambda is imc-pid's: on pid it used to be taken and reset the gains in force to the defaults.
+  r = ctl({"tune", "pid", "lambda=1"});
+  EXPECT_EQ(r.exit_code, 1) << r.error;
+  EXPECT_EQ(parametersOf("pid")["kp"], 0.25);
   r = ctl({"tune", "ghost", "kp=1"});
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.error.find("'ghost' is unknown"), std::string::npos) << r.error;
