@@ -42,8 +42,12 @@ class DemoFailure(RuntimeError):
     """A step of the demo that did not do what it must; the demo stops and exits 1."""
 
 
+# The name on every log line: scripts that reuse this module (scripts/endurance.py) set their own.
+PROG = "demo"
+
+
 def log(msg):
-    print(f"{datetime.now().strftime('%H:%M:%S.%f')[:-3]} demo: {msg}", flush=True)
+    print(f"{datetime.now().strftime('%H:%M:%S.%f')[:-3]} {PROG}: {msg}", flush=True)
 
 
 class Services:
@@ -152,6 +156,38 @@ def swap_from_hmi(hmi, target, label, swaps):
     r = hmi.post("/api/v1/loops/R1/swap", {"controller": target})
     swaps.append((label, r["body"]))
     log(f"  {r['message']}")
+
+
+# The demo's controllers, id -> cstr-controller's options, in the order they are started.
+CONTROLLERS = {
+    "pid": ("--id", "pid", "--algorithm", "pid", "--priority", "10"),
+    "hybrid": ("--id", "hybrid", "--algorithm", "hybrid", "--priority", "5", "--set", "switching=sat", "--set", "phi=0.5"),
+    # The sliding-mode design that is well posed on this plant (docs/sliding-mode-design.md):
+    # it reads C_A as well as C_B.
+    "cascade": ("--id", "cascade", "--algorithm", "cascade-smc", "--priority", "3"),
+}
+
+
+def start_controller(svc, cid):
+    """One of CONTROLLERS, at start-up or restarted after a kill (it comes back as standby)."""
+    svc.start(cid, "cstr-controller", *CONTROLLERS[cid])
+
+
+def start_loop(svc, db):
+    """The historian recording into `db` (None: no historian), the plant, the three controllers and
+    the supervisor; returns once the supervisor has put pid in charge and knows every controller."""
+    if db:
+        svc.start("historian", "cstr-historian", "--db", db, subcommand="record")
+    svc.start("plant", "cstr-plant", "--name", "plant")
+    for cid in CONTROLLERS:
+        start_controller(svc, cid)
+    svc.start("supervisor", "cstr-supervisor", "--initial-controller", "pid")
+    time.sleep(1.0)
+    svc.check_alive()
+    wait_until("the supervisor to put pid in charge", lambda: active_of(svc) == "pid", 30)
+    # Every controller known to the supervisor before the scenario: with DDS Security each
+    # pair of participants authenticates first, which takes seconds on a busy host.
+    wait_until("the supervisor to know pid, hybrid and cascade", lambda: all_alive(svc, *CONTROLLERS), 60)
 
 
 def hold(svc, seconds, why):
@@ -272,24 +308,7 @@ def run(step):
     try:
         log(f"DDS domain {args.domain}, logs and records in {out}")
         have_historian = os.path.exists(os.path.join(bin_dir, "cstr-historian"))
-        if have_historian:
-            svc.start("historian", "cstr-historian", "--db", db, subcommand="record")
-        svc.start("plant", "cstr-plant", "--name", "plant")
-        svc.start("pid", "cstr-controller", "--id", "pid", "--algorithm", "pid", "--priority", "10")
-        hybrid_args = ("--id", "hybrid", "--algorithm", "hybrid", "--priority", "5",
-                       "--set", "switching=sat", "--set", "phi=0.5")
-        svc.start("hybrid", "cstr-controller", *hybrid_args)
-        # The sliding-mode design that is well posed on this plant (docs/sliding-mode-design.md):
-        # it reads C_A as well as C_B.
-        svc.start("cascade", "cstr-controller", "--id", "cascade", "--algorithm", "cascade-smc", "--priority", "3")
-        svc.start("supervisor", "cstr-supervisor", "--initial-controller", "pid")
-        time.sleep(1.0)
-        svc.check_alive()
-        wait_until("the supervisor to put pid in charge", lambda: active_of(svc) == "pid", 30)
-        # Every controller known to the supervisor before the scenario: with DDS Security each
-        # pair of participants authenticates first, which takes seconds on a busy host.
-        wait_until("the supervisor to know pid, hybrid and cascade", lambda: all_alive(svc, "pid", "hybrid", "cascade"),
-                   60)
+        start_loop(svc, db if have_historian else None)
         hmi = start_hmi(svc, args, out, bin_dir)
         hold(svc, 3, "steady state under the PID")
 
@@ -318,7 +337,7 @@ def run(step):
 
         step[0] = "restart of the hybrid"
         log("restart the hybrid (it comes back as standby)")
-        svc.start("hybrid", "cstr-controller", *hybrid_args)
+        start_controller(svc, "hybrid")
         wait_until("the restarted hybrid to report alive", lambda: all_alive(svc, "hybrid"), 20)
         hold(svc, 3, "hybrid tracking in standby")
 

@@ -83,6 +83,17 @@ if(CSTR_BUILD_DDS)
                    --out ${CMAKE_BINARY_DIR}/test-out/demo-secure)
   set_tests_properties(demo.secure PROPERTIES LABELS "demo;integration" RUN_SERIAL TRUE TIMEOUT 300
                        PASS_REGULAR_EXPRESSION "DDS Security on.*record verified.*audit report: .*audit.md")
+  # Weeks of uptime, measured in an hour (scripts/endurance.py, issue 25): its 5-minute form, the
+  # schedule compressed (a swap every 10 s, a kill -9 every 25 s, a step every 15 s); it fails on a
+  # service dying, a swap or failover not done, the HMI's stream ending, samples lost, or growth.
+  # Its output directory is emptied first (a fixture), so that only this run's results are there.
+  add_test(NAME endurance.short.clean COMMAND ${CMAKE_COMMAND} -E rm -rf ${CMAKE_BINARY_DIR}/test-out/endurance)
+  add_test(NAME endurance.short
+           COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/scripts/endurance.py --build ${CMAKE_BINARY_DIR} --minutes 5
+                   --out ${CMAKE_BINARY_DIR}/test-out/endurance)
+  set_tests_properties(endurance.short.clean PROPERTIES LABELS "endurance;integration" FIXTURES_SETUP endurance_out)
+  set_tests_properties(endurance.short PROPERTIES LABELS "endurance;integration" RUN_SERIAL TRUE TIMEOUT 600
+                       FIXTURES_REQUIRED endurance_out)
 endif()
 
 # The shared command-line grammar: options in any position, config-file errors, --json's one
