@@ -177,7 +177,8 @@ def start_loop(svc, db):
     """The historian recording into `db` (None: no historian), the plant, the three controllers and
     the supervisor; returns once the supervisor has put pid in charge and knows every controller."""
     if db:
-        svc.start("historian", "cstr-historian", "--db", db, subcommand="record")
+        # --json: its summary at exit is one JSON document (scripts/endurance.py reads it).
+        svc.start("historian", "cstr-historian", "--db", db, "--json", subcommand="record")
     svc.start("plant", "cstr-plant", "--name", "plant")
     for cid in CONTROLLERS:
         start_controller(svc, cid)
