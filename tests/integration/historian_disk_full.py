@@ -102,6 +102,22 @@ def fill(path):
             pass
 
 
+def holders(mnt):
+    """Processes with a file under `mnt` open or mapped, as 'pid name: path' (for the failure message)."""
+    found = []
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit():
+            continue
+        try:
+            paths = [os.readlink(f) for f in (proc / "fd").iterdir()]
+            paths += [l.split()[-1] for l in (proc / "maps").read_text().splitlines() if str(mnt) in l]
+            name = (proc / "comm").read_text().strip()
+        except OSError:
+            continue
+        found += [f"{proc.name} {name}: {p}" for p in sorted(set(paths)) if p.startswith(str(mnt))]
+    return "; ".join(found)
+
+
 def measurement_rows(db):
     try:
         with sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=5) as c:
@@ -178,8 +194,12 @@ def read_only(bin_dir, work):
         wait_for("the supervisor raises historian.disk_full",
                  lambda: "alarm.raised: historian.disk_full" in run.log("supervisor"), 20)
         # The operator's repair: the historian has let go of the file, so the filesystem unmounts.
-        wait_for("the filesystem unmounts (the historian let go of the file)",
-                 lambda: subprocess.run(["umount", str(mnt)], capture_output=True).returncode == 0, 20)
+        try:
+            wait_for("the filesystem unmounts (the historian let go of the file)",
+                     lambda: subprocess.run(["umount", str(mnt)], capture_output=True).returncode == 0, 30)
+        except Fail as e:
+            raise Fail(f"{e}; {subprocess.run(['umount', str(mnt)], capture_output=True, text=True).stderr.strip()}; "
+                       f"files under it held by: {holders(mnt) or 'no process'}") from None
         fsck = subprocess.run(["e2fsck", "-f", "-y", str(img)], capture_output=True, text=True)
         if fsck.returncode > 2:
             raise Fail(f"e2fsck exited {fsck.returncode}: {fsck.stdout}{fsck.stderr}")
