@@ -60,6 +60,14 @@ class Run:
         self.procs[name] = subprocess.Popen([str(self.bin / exe), "--domain", self.domain, *args], stdout=log,
                                             stderr=subprocess.STDOUT)
 
+    def start_loop(self, db, *historian_args):
+        """Plant, pid and supervisor, and the historian recording into `db`; returns once it records."""
+        self.start("plant", "cstr-plant", "--stats-out", str(self.work / "plant.json"))
+        self.start("pid", "cstr-controller", "--id", "pid", "--algorithm", "pid", "--priority", "10")
+        self.start("supervisor", "cstr-supervisor", "--initial-controller", "pid")
+        self.start("historian", "cstr-historian", "record", "--db", str(db), *historian_args)
+        wait_for("the historian records measurements", lambda: measurement_rows(db) > 200, 60)
+
     def log(self, name):
         return (self.work / f"{name}.log").read_text(errors="replace")
 
@@ -182,13 +190,9 @@ def read_only(bin_dir, work):
     run = Run(bin_dir, work)
     db = mnt / "h.db"
     try:
-        run.start("plant", "cstr-plant", "--stats-out", str(work / "plant.json"))
-        run.start("pid", "cstr-controller", "--id", "pid", "--algorithm", "pid", "--priority", "10")
-        run.start("supervisor", "cstr-supervisor", "--initial-controller", "pid")
         # FULL: every commit is on disk before the error, so the file the check leaves is the
         # historian's committed record (with NORMAL the filesystem may lose the last commits).
-        run.start("historian", "cstr-historian", "record", "--db", str(db), "--synchronous", "full")
-        wait_for("the historian records measurements", lambda: measurement_rows(db) > 200, 60)
+        run.start_loop(db, "--synchronous", "full")
         trigger.write_text("cstr test: simulated I/O error\n")
         wait_for("the historian reports the refusal", lambda: "the disk refuses the record" in run.log("historian"), 20)
         wait_for("the supervisor raises historian.disk_full",
@@ -238,11 +242,7 @@ def main():
     run = Run(bin_dir, work)
     db = mnt / "h.db"
     try:
-        run.start("plant", "cstr-plant", "--stats-out", str(work / "plant.json"))
-        run.start("pid", "cstr-controller", "--id", "pid", "--algorithm", "pid", "--priority", "10")
-        run.start("supervisor", "cstr-supervisor", "--initial-controller", "pid")
-        run.start("historian", "cstr-historian", "record", "--db", str(db), "--hold-seconds", str(HOLD_S), "--json")
-        wait_for("the historian records measurements", lambda: measurement_rows(db) > 200, 60)
+        run.start_loop(db, "--hold-seconds", str(HOLD_S), "--json")
 
         episode(run, mnt, 0, HOLD_S - 2)  # inside the bound: nothing is left out
         if "the hold bound is reached" in run.log("historian"):
