@@ -68,6 +68,15 @@ class Run:
         self.start("historian", "cstr-historian", "record", "--db", str(db), *historian_args)
         wait_for("the historian records measurements", lambda: measurement_rows(db) > 200, 60)
 
+    def stop_loop(self):
+        """The plant's side first, the historian last (it records them to the end); Fail unless
+        the historian exits 0."""
+        for name in ("supervisor", "plant", "pid"):
+            self.stop(name)
+        rc = self.stop("historian")
+        if rc != 0:
+            raise Fail(f"the historian exited with {rc}: {self.log('historian')[-1500:]}")
+
     def log(self, name):
         return (self.work / f"{name}.log").read_text(errors="replace")
 
@@ -210,11 +219,7 @@ def read_only(bin_dir, work):
         subprocess.run(["mount", "-o", "loop,errors=remount-ro", str(img), str(mnt)], check=True)
         wait_for("the historian writes the held rows", lambda: "the disk takes the record again" in run.log("historian"),
                  30)
-        for name in ("supervisor", "plant", "pid"):
-            run.stop(name)
-        rc = run.stop("historian")
-        if rc != 0:
-            raise Fail(f"the historian exited with {rc}: {run.log('historian')[-1500:]}")
+        run.stop_loop()
         print(f"historian_disk_full: read-only remount survived; {check_record(bin_dir, db, work, False)}")
         return 0
     except Fail as e:
@@ -253,13 +258,8 @@ def main():
                         "historian.disk_full"], check=True, capture_output=True)
         episode(run, mnt, 1, HOLD_S + 3)  # beyond it: the rest is an outage gap
 
-        run.stop("supervisor")
-        run.stop("plant")
-        run.stop("pid")
-        rc = run.stop("historian")
+        run.stop_loop()
         summary = next((json.loads(l) for l in reversed(run.log("historian").splitlines()) if l.startswith("{")), {})
-        if rc != 0:
-            raise Fail(f"the historian exited with {rc}: {run.log('historian')[-1500:]}")
         if summary.get("disk_refusals") != 2 or not summary.get("left_out"):
             raise Fail(f"expected 2 disk refusals and samples left out in the second: {summary}")
 

@@ -312,10 +312,14 @@ bool Store::accepting() const {
   return !holding_ || (unsaved_bytes_ < options_.hold_max_bytes && Clock::now() - txn_started_ < options_.hold_max_age);
 }
 
-void Store::release() {
+void Store::finalizeStatements() {
   insert_ = {};
   head_stmt_.reset();
   progress_stmt_.reset();
+}
+
+void Store::release() {
+  finalizeStatements();
   in_txn_ = false;
   db_.close();
 }
@@ -415,9 +419,7 @@ void Store::rotate() {
     db_.setMeta("sealed", "1");  // a crash from here on finishes the rotation at the next start
   }
   // Fold the WAL into the main file before the rename, so the sealed file stands alone.
-  insert_ = {};
-  head_stmt_.reset();
-  progress_stmt_.reset();
+  finalizeStatements();
   for (int attempt = 0; attempt < 50; ++attempt) {
     Statement c = db_.prepare("PRAGMA wal_checkpoint(TRUNCATE)");
     if (c.step() && c.i64(0) == 0) break;

@@ -160,7 +160,8 @@ class Store {
   void commitOpen();
   void hold(const DatabaseError& e);
   void tryResume();
-  void release();  // closes the file (statements first); the held rows stay
+  void finalizeStatements();  // before the connection closes (rotation, release)
+  void release();             // closes the file (statements first); the held rows stay
   void reopen();
 
   StoreOptions options_;
