@@ -118,8 +118,9 @@ void addReadOptions(CLI::App* sub, Common& c) {
   addDbOption(sub, c, true);
   sub->add_flag("--all-segments", c.all_segments,
                 "Also read the rotated segments of --db (<stem>.NNNNNN.db), oldest first");
-  sub->add_option("--from", c.from,
-                  "Window start: ISO-8601 UTC (2025-03-01T12:00:00Z), +S after the first or -S before the last sample");
+  sub->add_option(
+      "--from", c.from,
+      "Window start: ISO-8601 UTC (2025-03-01T12:00:00Z), +S after the first or -S before the last recorded measurement");
   sub->add_option("--to", c.to, "Window end (same forms)");
   sub->add_option("--loop", c.loops, "Loop id(s) (repeatable or comma-separated; default: every loop)")->delimiter(',');
 }

@@ -71,7 +71,8 @@ History::History(std::string path) : path_(std::move(path)) {
 std::variant<nlohmann::json, Answer> History::read(const std::string& loop, const HistoryQuery& q,
                                                    std::size_t max) const {
   const std::vector<std::string> files{path_};
-  const auto [first, last] = hist::sourceTimeRange(files);
+  const auto span = hist::recordedSpan(files);
+  const int64_t first = span.first_ns, last = span.last_ns;
   hist::ExportOptions o;
   o.files = files;
   o.table = hist::Table::Measurement;
@@ -80,7 +81,7 @@ std::variant<nlohmann::json, Answer> History::read(const std::string& loop, cons
   const auto instant = [&](const char* field, const std::string& text, int64_t open) -> std::variant<int64_t, Answer> {
     if (text.empty()) return open;
     try {
-      return hist::parseInstant(text, first, last);
+      return hist::parseInstant(text, span);
     } catch (const ParameterError& e) {
       return errorAnswer(400, std::string(field) + ": " + printable(e.what(), 400));
     }

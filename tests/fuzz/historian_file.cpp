@@ -38,7 +38,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   try {
     h::Database db = h::Database::openExisting(path, false, true);
     (void)h::verifySegment(db, 10);
-    (void)h::sourceTimeRange({path});
+    (void)h::recordedSpan({path});
     using namespace cstr::msg;
     decodeRows<Measurement>(db, h::Table::Measurement);
     decodeRows<Command>(db, h::Table::Command);

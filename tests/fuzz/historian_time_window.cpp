@@ -1,5 +1,5 @@
-// parseInstant(): the --from / --to text of replay, export and audit, against a recorded time
-// range. Input: 16 bytes of first/last source time [ns], then the text. Properties: refused with
+// parseInstant(): the --from / --to text of replay, export and audit, against a recorded
+// measurement span. Input: 16 bytes of first/last source time [ns], then the text. Properties: refused with
 // ParameterError and nothing else; no signed overflow or float-to-integer overflow (UBSan); an
 // accepted offset lands between the range's ends moved by at most the offset.
 #include <cstdint>
@@ -16,7 +16,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const auto last = first + static_cast<int64_t>(in.value<uint32_t>()) * 1'000'000;
   const std::string text(reinterpret_cast<const char*>(data) + (size - in.left()), in.left());
   try {
-    (void)cstr::historian::parseInstant(text, first, last);
+    (void)cstr::historian::parseInstant(text, {first, last, 1});
   } catch (const cstr::ParameterError&) {
   }
   return 0;

@@ -654,12 +654,8 @@ TEST_F(RecordedRun, ExportWritesTheWindowAsCsvAndNeverOverwrites) {
   int lines = 0;
   for (std::string l; std::getline(f, l);) ++lines;
   Sql s(db_);
-  // "+S" counts from the first sample of any topic.
-  std::string firsts;
-  for (const char* t : {"measurement", "command", "setpoint", "active_controller", "controller_status", "tuning",
-                        "disturbance", "event", "request", "reply"})
-    firsts += std::string(firsts.empty() ? "" : " UNION ALL ") + "SELECT min(src_ns) AS m FROM " + t;
-  const int64_t t0 = s.integer("SELECT min(m) FROM (" + firsts + ")");
+  // "+S" counts from the first recorded measurement, not from older durable rows of other topics.
+  const int64_t t0 = s.integer("SELECT min(src_ns) FROM measurement");
   const int64_t expected =
       s.integer("SELECT count(*) FROM measurement WHERE src_ns >= " + std::to_string(t0 + 500000000) +
                 " AND src_ns <= " + std::to_string(t0 + 1500000000));
@@ -933,6 +929,30 @@ TEST_F(Historian, AuditMetricsEqualCommonsAndReexecutionFlagsAnAlteredCommand) {
   EXPECT_NE(supervisor.log().find("setpoint.adopted"), std::string::npos) << supervisor.log();
 }
 
+// Loop R1's sample k, received when written (at t_ns), 10 ms of model time apart, C_A 2, D 0.714.
+void measurementRow(h::Store& store, int64_t writer, uint64_t k, int64_t t_ns, double c_b, double c_af, double setpoint,
+                    const std::string& applied, const char* mode) {
+  store.row(h::Table::Measurement)
+      .i(store.session())
+      .i(t_ns)
+      .i(t_ns)
+      .i(writer)
+      .u(k + 1)
+      .t("R1")
+      .u(k)
+      .r(0.01 * static_cast<double>(k))
+      .i(t_ns)
+      .r(2.0)
+      .r(c_b)
+      .r(c_af)
+      .r(setpoint)
+      .r(0.714)
+      .t(applied)
+      .u(k)
+      .t(mode)
+      .finish();
+}
+
 // A record made row by row (no DDS) of what the auditor got: a setpoint step, then 40
 // short fail-safe episodes, each with its plant and supervisor events, then a swap and a feed
 // disturbance. The report's first page must answer the audit questions, the flapping must be a
@@ -1016,25 +1036,8 @@ TEST_F(Historian, AuditOfAFlappingRecordPutsTheVerdictFirstGroupsRepeatsAndLeave
         event(k, "ALARM", "plant.failsafe", "supervisor");
       }
       const double t = 0.01 * static_cast<double>(k);
-      store.row(h::Table::Measurement)
-          .i(store.session())
-          .i(ns(k))
-          .i(ns(k))
-          .i(plant)
-          .u(k + 1)
-          .t("R1")
-          .u(k)
-          .r(t)
-          .i(ns(k))
-          .r(2.0)
-          .r(k > 100 ? 1.117 + 0.083 * (1.0 - std::exp(-(t - 1.0))) : 1.117)
-          .r(k > 900 ? 11.0 : 10.0)
-          .r(k > 100 ? 1.2 : 1.117)
-          .r(0.714)
-          .t(who)
-          .u(k)
-          .t(failsafe ? "FAILSAFE" : "NORMAL")
-          .finish();
+      measurementRow(store, plant, k, ns(k), k > 100 ? 1.117 + 0.083 * (1.0 - std::exp(-(t - 1.0))) : 1.117,
+                     k > 900 ? 11.0 : 10.0, k > 100 ? 1.2 : 1.117, who, failsafe ? "FAILSAFE" : "NORMAL");
     }
     store.close("test");
   }
@@ -1097,6 +1100,137 @@ TEST_F(Historian, AuditOfAFlappingRecordPutsTheVerdictFirstGroupsRepeatsAndLeave
   for (const auto& e : j["loops"]["R1"]["timeline"]) failsafe_entries += e["kind"] == "failsafe";
   EXPECT_EQ(failsafe_entries, static_cast<std::size_t>(kEpisodes));
   EXPECT_EQ(j["loops"]["R1"]["in_charge"].size(), 2u) << j["loops"]["R1"]["in_charge"].dump();
+}
+
+// The historian joined a running loop: the supervisor's setpoint and swap, and an alarm, were
+// written an hour before the recording began and arrived as durable history. The record's span is
+// the recording's, +S counts from the first recorded measurement, and no delay is computed from
+// the old decisions to the first sample.
+TEST_F(Historian, AJoinedRecordStartsWithTheRecordingAndMarksDurableHistoryApart) {
+  const std::string db = path("joined.db");
+  constexpr int64_t kHour = 3'600'000'000'000;
+  int64_t started = 0, first_measurement = 0;
+  {
+    h::StoreOptions so;
+    so.path = db;
+    const int64_t before = h::wallNs();
+    h::Store store(so, h::SessionInfo{});
+    started = before;                            // the session's own start, read back below, is a little later
+    const int64_t t0 = h::wallNs() + 2'000'000;  // received 2 ms after the start: on joining
+    const int64_t plant = store.writer("01.02.03.04.05.06.07.08.09.0a.0b.0c.00000102", "cstr/measurement", t0);
+    const int64_t sup = store.writer("0a.02.03.04.05.06.07.08.09.0a.0b.0c.00000302", "cstr/setpoint", t0);
+    const int64_t ev = store.writer("01.02.03.04.05.06.07.08.09.0a.0b.0c.00000502", "cstr/event", t0);
+    store.row(h::Table::Setpoint)
+        .i(store.session())
+        .i(t0)
+        .i(started - kHour)
+        .i(sup)
+        .u(1)
+        .t("R1")
+        .r(1.1)
+        .t("operator")
+        .u(7)
+        .finish();
+    store.row(h::Table::ActiveController)
+        .i(store.session())
+        .i(t0)
+        .i(started - kHour + 1'000'000'000)
+        .i(sup)
+        .u(2)
+        .t("R1")
+        .t("hybrid")
+        .u(3)
+        .t("operator")
+        .t("swap")
+        .i(started - kHour + 1'000'000'000)
+        .finish();
+    store.row(h::Table::Event)
+        .i(store.session())
+        .i(t0)
+        .i(started - kHour / 2)
+        .i(ev)
+        .u(1)
+        .t("R1")
+        .t("supervisor")
+        .u(1)
+        .i(started - kHour / 2)
+        .r(0.0)
+        .u(0)
+        .t("ALARM")
+        .t("loop.stuck")
+        .t("old")
+        .r(0.0)
+        .finish();
+    // 300 measurements from 0.5 s after the start, 10 ms apart; a setpoint step live at sample 200.
+    first_measurement = started + 500'000'000;
+    auto ns = [&](uint64_t k) { return first_measurement + static_cast<int64_t>(k) * 10'000'000; };
+    for (uint64_t k = 0; k < 300; ++k) {
+      if (k == 200)
+        store.row(h::Table::Setpoint)
+            .i(store.session())
+            .i(ns(k) - 5'000'000)
+            .i(ns(k) - 5'000'000)
+            .i(sup)
+            .u(3)
+            .t("R1")
+            .r(1.2)
+            .t("operator")
+            .u(8)
+            .finish();
+      measurementRow(store, plant, k, ns(k), 1.1, 10.0, k >= 200 ? 1.2 : 1.1, "hybrid", "NORMAL");
+    }
+    store.close("test");
+  }
+  const int64_t session_started = Sql(db).integer("SELECT min(started_ns) FROM session");
+  ASSERT_GE(session_started, started);
+  ASSERT_LT(session_started, first_measurement);
+  // The one definition of the span, and an offset through it.
+  const auto span = h::recordedSpan({db});
+  EXPECT_EQ(span.first_ns, first_measurement);
+  EXPECT_EQ(span.last_ns, first_measurement + int64_t{299} * 10'000'000);
+  EXPECT_EQ(span.measurements, 300u);
+  const auto w = h::resolveWindow("+1", "-0.5", {db});
+  EXPECT_EQ(w.from_ns, first_measurement + 1'000'000'000);
+  EXPECT_EQ(w.to_ns, span.last_ns - 500'000'000);
+  const std::string csv = path("joined.csv");
+  fs::remove(csv);
+  const auto e =
+      historian({"export", "--db", db, "--topic", "measurement", "--from", "+1", "--to", "+2", "--csv", csv});
+  ASSERT_EQ(e.exit_code, 0) << e.error;
+  int lines = -1;  // the header
+  std::ifstream f(csv);
+  for (std::string l; std::getline(f, l);) ++lines;
+  EXPECT_EQ(lines, 101) << "samples 100..200 lie in [+1 s, +2 s] of the first measurement";
+
+  const std::string out = path("joined-audit");
+  fs::remove_all(out);
+  const auto a = historian({"audit", "--db", db, "--out", out, "--no-png"});
+  ASSERT_NE(a.exit_code, 2) << a.output << a.error;
+  const auto j = nlohmann::json::parse(slurp(out + "/audit.json"));
+  EXPECT_EQ(j["record"]["recording_started_utc"], h::isoUtc(session_started));
+  EXPECT_EQ(j["record"]["first_measurement_utc"], h::isoUtc(first_measurement));
+  EXPECT_EQ(j["record"]["rows_received_on_joining"], 3);
+  EXPECT_EQ(j["record"]["oldest_received_on_joining_utc"], h::isoUtc(started - kHour));
+  int joined = 0, live = 0;
+  for (const auto& x : j["loops"]["R1"]["timeline"]) {
+    if (x.value("joined", false)) {
+      ++joined;
+      EXPECT_FALSE(x.contains("delay_ms")) << x.dump();
+      EXPECT_EQ(x["text"].get<std::string>().rfind("[before recording] ", 0), 0u) << x.dump();
+    } else if (x["kind"] == "setpoint") {
+      ++live;
+      EXPECT_NEAR(x["delay_ms"].get<double>(), 5.0, 1e-6) << x.dump();
+    }
+  }
+  EXPECT_EQ(joined, 3);
+  EXPECT_EQ(live, 1);
+  const std::string md = slurp(out + "/audit.md");
+  EXPECT_NE(md.find("Record: recorded from " + h::isoUtc(session_started)), std::string::npos) << md.substr(0, 800);
+  EXPECT_NE(md.find("3 row(s) received on joining"), std::string::npos) << md.substr(0, 800);
+  EXPECT_NE(md.find("in force at the first recorded sample 0"), std::string::npos);
+  const auto began = md.find("**recording began**");
+  ASSERT_NE(began, std::string::npos) << md;
+  EXPECT_GT(began, md.rfind("[before recording]")) << "the durable history is listed apart, before the recording";
 }
 
 TEST_F(Historian, RotationBySizeKeepsOneChainAndRetentionBoundsTheSegments) {

@@ -29,7 +29,15 @@ AuditData loadAuditData(const std::vector<std::string>& files, const TimeWindow&
   AuditData d;
   d.files = files;
   d.window = window;
+  d.span = recordedSpan(files);
   auto wanted = [&](const std::string& loop) { return loops.empty() || loops.count(loop) > 0; };
+  // The recording in force at reception is the newest one started at or before it; a rotation
+  // continues its recording (its session row only opens the new file), so it is no join.
+  auto joined = [&d](int64_t recv_ns, int64_t src_ns) {
+    for (auto it = d.sessions.rbegin(); it != d.sessions.rend(); ++it)
+      if (it->reason != "rotation" && it->started_ns <= recv_ns) return src_ns < it->started_ns;
+    return false;
+  };
   for (const auto& f : files) {
     Database db = Database::openExisting(f, false);
     db.exec("BEGIN");  // one snapshot per file, even while a recorder commits to it
@@ -126,36 +134,42 @@ AuditData loadAuditData(const std::vector<std::string>& files, const TimeWindow&
       }
     }
     {
-      Statement s = selectWindow(db, Table::Setpoint, "rid, src_ns, loop_id, value, requested_by, request_id", window);
+      Statement s =
+          selectWindow(db, Table::Setpoint, "rid, src_ns, loop_id, value, requested_by, request_id, recv_ns", window);
       while (s.step()) {
         const std::string loop = str(s, 2);
-        if (wanted(loop)) d.loops[loop].setpoints.push_back({s.i64(0), s.i64(1), s.real(3), str(s, 4), u64(s, 5)});
+        if (wanted(loop))
+          d.loops[loop].setpoints.push_back(
+              {s.i64(0), s.i64(1), s.real(3), str(s, 4), u64(s, 5), joined(s.i64(6), s.i64(1))});
       }
     }
     {
       Statement s = selectWindow(db, Table::ActiveController,
-                                 "rid, src_ns, loop_id, controller_id, requested_by, reason, epoch", window);
+                                 "rid, src_ns, loop_id, controller_id, requested_by, reason, epoch, recv_ns", window);
       while (s.step()) {
         const std::string loop = str(s, 2);
         if (wanted(loop))
-          d.loops[loop].actives.push_back({s.i64(0), s.i64(1), str(s, 3), str(s, 4), str(s, 5), u64(s, 6)});
+          d.loops[loop].actives.push_back(
+              {s.i64(0), s.i64(1), str(s, 3), str(s, 4), str(s, 5), u64(s, 6), joined(s.i64(7), s.i64(1))});
       }
     }
     {
       Statement s =
-          selectWindow(db, Table::Disturbance, "rid, src_ns, loop_id, c_af, requested_by, request_id", window);
+          selectWindow(db, Table::Disturbance, "rid, src_ns, loop_id, c_af, requested_by, request_id, recv_ns", window);
       while (s.step()) {
         const std::string loop = str(s, 2);
-        if (wanted(loop)) d.loops[loop].disturbances.push_back({s.i64(0), s.i64(1), s.real(3), str(s, 4), u64(s, 5)});
+        if (wanted(loop))
+          d.loops[loop].disturbances.push_back(
+              {s.i64(0), s.i64(1), s.real(3), str(s, 4), u64(s, 5), joined(s.i64(6), s.i64(1))});
       }
     }
     {
-      Statement s =
-          selectWindow(db, Table::Event,
-                       "rid, src_ns, loop_id, source, severity, code, text, seq, sample, model_time, value", window);
+      Statement s = selectWindow(
+          db, Table::Event,
+          "rid, src_ns, loop_id, source, severity, code, text, seq, sample, model_time, value, recv_ns", window);
       while (s.step()) {
-        EventRow e{s.i64(0),  s.i64(1),  str(s, 2), str(s, 3), str(s, 4), str(s, 5),
-                   str(s, 6), u64(s, 7), u64(s, 8), s.real(9), s.real(10)};
+        EventRow e{s.i64(0),  s.i64(1),  str(s, 2), str(s, 3), str(s, 4),  str(s, 5),
+                   str(s, 6), u64(s, 7), u64(s, 8), s.real(9), s.real(10), joined(s.i64(11), s.i64(1))};
         if (e.loop_id.empty()) d.global_events.push_back(std::move(e));
         else if (wanted(e.loop_id)) d.loops[e.loop_id].events.push_back(std::move(e));
       }

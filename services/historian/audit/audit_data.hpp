@@ -39,23 +39,27 @@ struct SetpointRow {
   double value = 0;
   std::string requested_by;
   uint64_t request_id = 0;
+  bool joined = false;  // received on joining, written before recording began (see loadAuditData)
 };
 struct ActiveControllerRow {
   int64_t rid = 0, src_ns = 0;
   std::string controller_id, requested_by, reason;
   uint64_t epoch = 0;
+  bool joined = false;  // received on joining, written before recording began (see loadAuditData)
 };
 struct DisturbanceRow {
   int64_t rid = 0, src_ns = 0;
   double c_af = 0;
   std::string requested_by;
   uint64_t request_id = 0;
+  bool joined = false;  // received on joining, written before recording began (see loadAuditData)
 };
 struct EventRow {
   int64_t rid = 0, src_ns = 0;
   std::string loop_id, source, severity, code, text;
   uint64_t seq = 0, sample = 0;
   double model_time = 0, value = 0;
+  bool joined = false;  // received on joining, written before recording began (see loadAuditData)
 };
 struct RequestRow {
   int64_t rid = 0, src_ns = 0;
@@ -98,6 +102,7 @@ struct LoopData {
 struct AuditData {
   std::vector<std::string> files;
   TimeWindow window;
+  RecordedSpan span;  // the first and last recorded measurement, every loop (what +S/-S count from)
   std::map<std::string, LoopData> loops;
   std::vector<EventRow> global_events;  // loop_id "" (the historian's own, service-wide ones)
   std::vector<GapRow> gaps;
@@ -107,7 +112,11 @@ struct AuditData {
   std::map<std::string, uint64_t> samples_per_topic;
 };
 
-/// Reads every file (oldest first). `loops` empty = every loop.
+/// Reads every file (oldest first). `loops` empty = every loop. A row of a durable topic is
+/// `joined` when its source time is earlier than the start of the recording session that
+/// received it: durable history handed over on joining, not recorded live. (Across hosts, a
+/// writer's clock behind the historian's by more than the transport delay would mark a row
+/// written just after the start as joined too: an error toward caution.)
 AuditData loadAuditData(const std::vector<std::string>& files, const TimeWindow& window,
                         const std::set<std::string>& loops);
 

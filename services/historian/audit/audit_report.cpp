@@ -112,6 +112,19 @@ std::optional<std::size_t> firstAfter(const std::vector<MeasurementRow>& ms, int
   return std::nullopt;
 }
 
+// A decision written before the recording began reached the historian as durable history on
+// joining. Its delay to the first measurement would measure the historian's start, not the loop:
+// none is given, only whether the record opens with it in force.
+constexpr const char* kBeforeRecording = "[before recording] ";
+template <class InForce>
+void markJoined(Entry& e, const std::vector<MeasurementRow>& ms, InForce in_force) {
+  e.text = kBeforeRecording + e.text + "; received on joining (durable history)";
+  e.text += ms.empty()             ? "; no measurement recorded"
+            : in_force(ms.front()) ? "; in force at the first recorded sample " + std::to_string(ms.front().seq)
+                                   : "; not in force at the first recorded sample " + std::to_string(ms.front().seq);
+  e.extra["joined"] = true;
+}
+
 double bumpAt(const std::vector<MeasurementRow>& ms, std::size_t k) {
   return k > 0 && ms[k].seq == ms[k - 1].seq + 1 ? ms[k].u_applied - ms[k - 1].u_applied : std::nan("");
 }
@@ -124,7 +137,9 @@ std::vector<Entry> loopTimeline(const LoopData& d) {
             "setpoint " + num(s.value) + " mol/L requested by '" + s.requested_by + "' (request " +
                 std::to_string(s.request_id) + ")"};
     e.extra = {{"value", s.value}, {"requested_by", s.requested_by}, {"request_id", s.request_id}, {"rid", s.rid}};
-    if (auto k = firstAfter(ms, s.src_ns, [&](const MeasurementRow& m) { return m.setpoint == s.value; })) {
+    if (s.joined) {
+      markJoined(e, ms, [&](const MeasurementRow& m) { return m.setpoint == s.value; });
+    } else if (auto k = firstAfter(ms, s.src_ns, [&](const MeasurementRow& m) { return m.setpoint == s.value; })) {
       const double delay = static_cast<double>(ms[*k].src_ns - s.src_ns) / 1e6;
       e.text += "; in force from sample " + std::to_string(ms[*k].seq) + " (t = " + num(ms[*k].model_time) + " min), " +
                 num(delay, 4) + " ms later";
@@ -145,8 +160,10 @@ std::vector<Entry> loopTimeline(const LoopData& d) {
                {"requested_by", a.requested_by},
                {"reason", a.reason},
                {"rid", a.rid}};
-    if (auto k = firstAfter(ms, a.src_ns,
-                            [&](const MeasurementRow& m) { return m.applied_controller == a.controller_id; })) {
+    if (a.joined) {
+      markJoined(e, ms, [&](const MeasurementRow& m) { return m.applied_controller == a.controller_id; });
+    } else if (auto k = firstAfter(ms, a.src_ns,
+                                   [&](const MeasurementRow& m) { return m.applied_controller == a.controller_id; })) {
       const double bump = bumpAt(ms, *k);
       e.text += "; took effect at sample " + std::to_string(ms[*k].seq) + ", " +
                 num(static_cast<double>(ms[*k].src_ns - a.src_ns) / 1e6, 4) + " ms later, bump " + num(bump) + " 1/min";
@@ -163,7 +180,8 @@ std::vector<Entry> loopTimeline(const LoopData& d) {
             "C_Af " + num(dist.c_af) + " mol/L requested by '" + dist.requested_by + "' (request " +
                 std::to_string(dist.request_id) + ")"};
     e.extra = {{"c_af", dist.c_af}, {"requested_by", dist.requested_by}, {"rid", dist.rid}};
-    if (auto k = firstAfter(ms, dist.src_ns, [&](const MeasurementRow& m) { return m.c_af == dist.c_af; }))
+    if (dist.joined) markJoined(e, ms, [&](const MeasurementRow& m) { return m.c_af == dist.c_af; });
+    else if (auto k = firstAfter(ms, dist.src_ns, [&](const MeasurementRow& m) { return m.c_af == dist.c_af; }))
       e.text += "; in force from sample " + std::to_string(ms[*k].seq);
     out.push_back(std::move(e));
   }
@@ -206,6 +224,10 @@ std::vector<Entry> loopTimeline(const LoopData& d) {
             ev.severity + " " + ev.code + " from '" + ev.source + "': " + ev.text};
     e.extra = {{"severity", ev.severity}, {"code", ev.code},   {"source", ev.source}, {"seq", ev.seq},
                {"sample", ev.sample},     {"value", ev.value}, {"rid", ev.rid}};
+    if (ev.joined) {
+      e.text = kBeforeRecording + e.text;
+      e.extra["joined"] = true;
+    }
     e.group = ev.severity + " " + ev.code + " from '" + ev.source + "'";
     out.push_back(std::move(e));
   }
@@ -223,6 +245,53 @@ std::vector<Entry> loopTimeline(const LoopData& d) {
   }
   std::stable_sort(out.begin(), out.end(), [](const Entry& a, const Entry& b) { return a.t_ns < b.t_ns; });
   return out;
+}
+
+// The rows of durable topics received on joining, every loop: how many, and the oldest's time.
+std::pair<uint64_t, int64_t> joinedRows(const AuditData& d) {
+  uint64_t n = 0;
+  int64_t oldest = INT64_MAX;
+  const auto count = [&](const auto& rows) {
+    for (const auto& r : rows)
+      if (r.joined) {
+        ++n;
+        oldest = std::min(oldest, r.src_ns);
+      }
+  };
+  for (const auto& [loop, ld] : d.loops) {
+    count(ld.setpoints);
+    count(ld.actives);
+    count(ld.disturbances);
+    count(ld.events);
+  }
+  count(d.global_events);
+  return {n, oldest};
+}
+
+// The record's span is the recording sessions': from the first session's start to the last
+// recorded measurement. Durable history older than that is counted apart, never as record time.
+ordered_json recordJson(const AuditData& d) {
+  const auto [joined, oldest] = joinedRows(d);
+  ordered_json r{{"recording_started_utc", d.sessions.empty() ? "" : isoUtc(d.sessions.front().started_ns)},
+                 {"first_measurement_utc", d.span.empty() ? "" : isoUtc(d.span.first_ns)},
+                 {"last_measurement_utc", d.span.empty() ? "" : isoUtc(d.span.last_ns)},
+                 {"measurements", d.span.measurements},
+                 {"rows_received_on_joining", joined},
+                 {"oldest_received_on_joining_utc", joined ? isoUtc(oldest) : ""}};
+  return r;
+}
+
+std::string recordSpanText(const AuditData& d) {
+  std::string t =
+      d.sessions.empty() ? "no recording session" : "recorded from " + isoUtc(d.sessions.front().started_ns);
+  t += d.span.empty() ? ", no measurement"
+                      : " to " + isoUtc(d.span.last_ns) + " (UTC), first measurement " + isoUtc(d.span.first_ns) +
+                            " (+S/-S count from the first/last)";
+  const auto [joined, oldest] = joinedRows(d);
+  if (joined)
+    t += "; " + std::to_string(joined) + " row(s) received on joining, written before recording began (from " +
+         isoUtc(oldest) + "), marked [before recording]";
+  return t;
 }
 
 ordered_json entriesJson(const std::vector<Entry>& es) {
@@ -513,6 +582,7 @@ AuditOutcome writeAudit(const AuditOptions& o) {
   j["files"] = o.files;
   j["window"] = {{"from_utc", o.window.from_ns == INT64_MIN ? "" : isoUtc(o.window.from_ns)},
                  {"to_utc", o.window.to_ns == INT64_MAX ? "" : isoUtc(o.window.to_ns)}};
+  j["record"] = recordJson(d);
 
   // --- Chain -----------------------------------------------------------------------------
   j["chain"] = chain.toJson();
@@ -634,9 +704,16 @@ AuditOutcome writeAudit(const AuditOptions& o) {
     if (timeline.empty()) md << "Nothing notable.\n\n";
     else {
       md << "| time (UTC) | kind | what |\n|---|---|---|\n";
-      for (const auto& r : groupTimeline(timeline))
+      bool before = false;  // durable history comes first (it is older); a line marks where recording began
+      for (const auto& r : groupTimeline(timeline)) {
+        const bool joined = r.text.rfind(kBeforeRecording, 0) == 0;
+        if (before && !joined && !d.sessions.empty())
+          md << "| " << isoUtc(d.sessions.front().started_ns)
+             << " | recording | **recording began**: the rows above were received on joining |\n";
+        before = joined;
         md << "| " << isoUtc(r.t0) << (r.count > 1 ? " .. " + isoUtc(r.t1) : "") << " | " << r.kind
            << (r.count > 1 ? " \u00d7" + std::to_string(r.count) : "") << " | " << r.text << " |\n";
+      }
       md << "\n";
     }
     // Segments and controllers
@@ -829,9 +906,7 @@ AuditOutcome writeAudit(const AuditOptions& o) {
        << " from the database alone:";
   for (const auto& f : o.files) head << " `" << f << "`";
   head << ".  \nCommand: `" << (o.command_line.empty() ? "(not given)" : o.command_line) << "`  \n";
-  const auto [first_ns, last_ns] = sourceTimeRange(o.files);
-  head << "Record: " << (first_ns ? isoUtc(first_ns) : "empty") << " to " << (last_ns ? isoUtc(last_ns) : "empty")
-       << " (UTC, source time); window: "
+  head << "Record: " << recordSpanText(d) << "; window: "
        << (o.window.from_ns == INT64_MIN && o.window.to_ns == INT64_MAX
                ? std::string("the whole record")
                : (o.window.from_ns == INT64_MIN ? std::string("start") : isoUtc(o.window.from_ns)) + " to " +

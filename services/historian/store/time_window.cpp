@@ -15,13 +15,17 @@ namespace {
 [[noreturn]] void bad(std::string_view text) {
   throw ParameterError("time '" + std::string(text) +
                        "' is not understood; allowed: YYYY-MM-DDTHH:MM:SS[.fff][Z] (UTC, years 1970..2261), +SECONDS "
-                       "(after the first sample), -SECONDS (before the last sample), SECONDS <= 1e10");
+                       "(after the first recorded measurement), -SECONDS (before the last), SECONDS <= 1e10");
 }
 }  // namespace
 
-int64_t parseInstant(std::string_view text, int64_t first_ns, int64_t last_ns) {
+int64_t parseInstant(std::string_view text, const RecordedSpan& span) {
   if (text.empty()) bad(text);
   if (text[0] == '+' || text[0] == '-') {
+    if (span.empty())
+      throw ParameterError("time '" + std::string(text) +
+                           "': an offset counts from the first (+) or last (-) recorded measurement, and the record "
+                           "holds none; give an instant YYYY-MM-DDTHH:MM:SS[.fff]Z instead");
     double s = 0.0;
     const auto* end = text.data() + text.size();
     const auto r = std::from_chars(text.data() + 1, end, s);
@@ -29,7 +33,8 @@ int64_t parseInstant(std::string_view text, int64_t first_ns, int64_t last_ns) {
     if (r.ec != std::errc() || r.ptr != end || !std::isfinite(s) || s < 0 || s > 1e10) bad(text);
     const auto off = static_cast<int64_t>(std::llround(s * 1e9));
     int64_t at = 0;
-    if (text[0] == '+' ? __builtin_add_overflow(first_ns, off, &at) : __builtin_sub_overflow(last_ns, off, &at))
+    if (text[0] == '+' ? __builtin_add_overflow(span.first_ns, off, &at)
+                       : __builtin_sub_overflow(span.last_ns, off, &at))
       bad(text);
     return at;
   }
@@ -53,30 +58,28 @@ int64_t parseInstant(std::string_view text, int64_t first_ns, int64_t last_ns) {
   return static_cast<int64_t>(t) * 1'000'000'000LL + static_cast<int64_t>(std::llround(sec * 1e9));
 }
 
-std::pair<int64_t, int64_t> sourceTimeRange(const std::vector<std::string>& files) {
-  int64_t lo = std::numeric_limits<int64_t>::max();
-  int64_t hi = std::numeric_limits<int64_t>::min();
+RecordedSpan recordedSpan(const std::vector<std::string>& files) {
+  RecordedSpan span{std::numeric_limits<int64_t>::max(), std::numeric_limits<int64_t>::min(), 0};
   for (const auto& f : files) {
     Database db = Database::openExisting(f, false);
-    for (const auto& t : allTables()) {
-      if (!t.dds_sample) continue;
-      Statement s = db.prepare("SELECT min(src_ns), max(src_ns) FROM " + std::string(t.name));
-      if (s.step() && !s.isNull(0)) {
-        lo = std::min(lo, s.i64(0));
-        hi = std::max(hi, s.i64(1));
-      }
+    Statement s =
+        db.prepare("SELECT min(src_ns), max(src_ns), count(*) FROM " + std::string(spec(Table::Measurement).name));
+    if (s.step() && !s.isNull(0)) {
+      span.first_ns = std::min(span.first_ns, s.i64(0));
+      span.last_ns = std::max(span.last_ns, s.i64(1));
+      span.measurements += static_cast<uint64_t>(s.i64(2));
     }
   }
-  if (lo > hi) return {0, 0};
-  return {lo, hi};
+  if (span.empty()) return {};
+  return span;
 }
 
 TimeWindow resolveWindow(const std::string& from, const std::string& to, const std::vector<std::string>& files) {
   TimeWindow w;
   if (from.empty() && to.empty()) return w;
-  const auto [first, last] = sourceTimeRange(files);
-  if (!from.empty()) w.from_ns = parseInstant(from, first, last);
-  if (!to.empty()) w.to_ns = parseInstant(to, first, last);
+  const auto span = recordedSpan(files);
+  if (!from.empty()) w.from_ns = parseInstant(from, span);
+  if (!to.empty()) w.to_ns = parseInstant(to, span);
   if (w.from_ns > w.to_ns) throw ParameterError("time window: --from is after --to");
   return w;
 }

@@ -1,6 +1,6 @@
 #pragma once
-// Time windows for replay, export and audit: ISO-8601 UTC instants or offsets from the first
-// (+S) or last (-S) recorded sample, in seconds. No DDS.
+// Time windows for replay, export, audit and the HMI's history: ISO-8601 UTC instants or
+// offsets from the first (+S) or last (-S) recorded measurement, in seconds. No DDS.
 #include <cstdint>
 #include <limits>
 #include <string>
@@ -15,15 +15,27 @@ struct TimeWindow {
   [[nodiscard]] bool contains(int64_t t) const noexcept { return t >= from_ns && t <= to_ns; }
 };
 
-/// "2025-03-01T12:00:00.250Z" (UTC, 'Z' optional), "+12.5" (after first_ns), "-30" (before
-/// last_ns). Throws ParameterError naming the text and the forms allowed.
-int64_t parseInstant(std::string_view text, int64_t first_ns, int64_t last_ns);
+/// The first and last recorded measurement's source time: what +S and -S count from. Only a
+/// measurement is certainly recorded time: its topic is volatile, so the historian never receives
+/// one written before it joined, whereas the durable topics (setpoint, swaps, events) hand it
+/// their history on joining, perhaps hours older than the recording.
+struct RecordedSpan {
+  int64_t first_ns = 0, last_ns = 0;
+  uint64_t measurements = 0;  // 0: no measurement recorded; an offset then has nothing to count from
+  [[nodiscard]] bool empty() const noexcept { return measurements == 0; }
+};
+
+/// Over every file, every loop. The one definition of the record's span: export, replay, audit
+/// and the HMI all resolve +S/-S through it.
+RecordedSpan recordedSpan(const std::vector<std::string>& files);
+
+/// "2025-03-01T12:00:00.250Z" (UTC, 'Z' optional), "+12.5" (after the span's first measurement),
+/// "-30" (before its last). Throws ParameterError naming the text and the forms allowed, or, for
+/// an offset, that no measurement was recorded.
+int64_t parseInstant(std::string_view text, const RecordedSpan& span);
 
 /// Empty texts leave that end open.
 TimeWindow resolveWindow(const std::string& from, const std::string& to, const std::vector<std::string>& files);
-
-/// Earliest and latest DDS source timestamp over every sample table of the files ({0, 0} if none).
-std::pair<int64_t, int64_t> sourceTimeRange(const std::vector<std::string>& files);
 
 /// "2025-03-01T12:00:00.250Z".
 std::string isoUtc(int64_t ns);
