@@ -1,5 +1,6 @@
 #include "cstr/tooling/scheduling.hpp"
 
+#include <malloc.h>
 #include <sched.h>
 #include <spdlog/spdlog.h>
 #include <sys/mman.h>
@@ -95,6 +96,14 @@ void addSchedulingOptions(CLI::App& app, SchedulingOptions& o) {
       "Pin every thread of this process to these CPUs (e.g. 1 or 0,2-3; default: any)");
 }
 
+void oneMallocArena() {
+  // glibc gives each contending thread an arena of its own (up to 8 per core); the free space
+  // inside them is not returned, and their high-water marks creep with fragmentation. The
+  // supervisor's RSS grew 68 MiB/h in the 12-fold endurance schedule with its live heap
+  // (heaptrack) flat at 26 MB, and 35 MiB/h with one arena (docs/reliability.md, "Endurance").
+  mallopt(M_ARENA_MAX, 1);
+}
+
 SchedulingOutcome applyScheduling(const SchedulingOptions& o, const std::string& who) {
   SchedulingOutcome out;
   auto warn = [&](std::string text) {
@@ -128,6 +137,9 @@ SchedulingOutcome applyScheduling(const SchedulingOptions& o, const std::string&
       // ownership change) waits for a page from a busy disk. About 70 MB resident per service.
       if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
         out.memory_locked = true;
+        // Locked pages cannot be given back (madvise(MADV_DONTNEED) refuses them), so every page
+        // a malloc arena ever touched stays resident.
+        oneMallocArena();
       } else {
         const int err = errno;
         warn(std::string("memory not locked (mlockall: ") + std::strerror(err) +

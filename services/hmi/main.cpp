@@ -14,6 +14,7 @@
 #include "api.hpp"
 #include "cstr/dds/data_dir.hpp"
 #include "cstr/tooling/cli.hpp"
+#include "cstr/tooling/scheduling.hpp"
 #include "cstr/tooling/service.hpp"
 #include "cstr/validation.hpp"
 #include "hmi_service.hpp"
@@ -145,6 +146,9 @@ int main(int argc, char** argv) {
     cstr::hmi::Policy policy;
     policy.allowed_hosts = address.hostNames();
     const cstr::hmi::Api api(std::move(users), config.loops, policy, limits);
+    // Its io threads build large JSON answers (a 30-minute trend) concurrently; in one arena the
+    // space they free is reused (cstr/tooling/scheduling.hpp).
+    cstr::tooling::oneMallocArena();
     cstr::dds::ParticipantOptions po{so.domain, "cstr-hmi", so.qos_file, so.security_dir};
     cstr::hmi::HmiService service(po, config);
     cstr::hmi::HttpOptions http;

@@ -38,6 +38,12 @@ std::vector<int> parseCpuList(const std::string& text, int cpu_count);
 /// a loop on the normal scheduler still runs; docs/reliability.md measures what it costs.
 SchedulingOutcome applyScheduling(const SchedulingOptions& o, const std::string& who);
 
+/// Every thread allocates from one malloc arena: for a long-running service, so that free space
+/// is reused rather than spread over per-thread arenas that never shrink. Call before the DDS
+/// participant's threads exist (an arena, once a thread has one, stays). applyScheduling calls it
+/// when it locks memory, where an arena's pages cannot be returned at all.
+void oneMallocArena();
+
 /// The service defaults: the plant and the controllers carry the loop, the supervisor watches it.
 constexpr int kLoopRtPriority = 40;
 constexpr int kSupervisorRtPriority = 20;
