@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "cstr/control_session.hpp"
+#include "cstr/plant_sequence.hpp"
 #include "cstr/pid_controller.hpp"
 #include "cstr/validation.hpp"
 
@@ -468,3 +469,13 @@ TEST(ControlSession, ABadConfigurationIsRefusedNamingTheField) {
 
 }  // namespace
 }  // namespace cstr
+
+// The one rule the session, the supervisor, the re-execution and the audit share.
+TEST(PlantSequence, ARestartIsAStepBackOfMoreThan100AndASmallerOneIsAReorderedSample) {
+  EXPECT_FALSE(cstr::plantRestarted(500, 501));
+  EXPECT_FALSE(cstr::plantRestarted(500, 500));  // repeated
+  EXPECT_FALSE(cstr::plantRestarted(500, 400));  // 100 back: reordered, at the limit
+  EXPECT_TRUE(cstr::plantRestarted(500, 399));
+  EXPECT_TRUE(cstr::plantRestarted(500, 0));
+  EXPECT_FALSE(cstr::plantRestarted(50, 0));  // a restart inside the first 100 samples looks reordered
+}

@@ -5,6 +5,7 @@
 
 #include "cstr/ownership_strength.hpp"
 #include "cstr/validation.hpp"
+#include "cstr/plant_sequence.hpp"
 
 namespace cstr {
 
@@ -147,7 +148,7 @@ Answer ControlSession::faulted(Answer a, std::string why) {
 Answer ControlSession::onSample(const Sample& m) {
   Answer a;
   if (activated_ && m.seq <= last_seq_) {
-    if (m.seq + 100 >= last_seq_) return a;  // duplicate or reordered
+    if (!plantRestarted(last_seq_, m.seq)) return a;  // duplicate or reordered
     // The plant restarted from sample 0: start over from the input it holds.
     activated_ = false;
     pending_ = a.reactivating = Activation::PlantRestart;

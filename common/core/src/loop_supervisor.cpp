@@ -7,6 +7,7 @@
 
 #include "cstr/number_text.hpp"
 #include "cstr/validation.hpp"
+#include "cstr/plant_sequence.hpp"
 
 namespace cstr {
 
@@ -74,7 +75,7 @@ SampleKind LoopSupervisor::onSample(const PlantSample& m, double now_s, Supervis
   SampleKind kind = SampleKind::First;
   if (sample_) {
     const auto& prev = *sample_;
-    const bool plant_restarted = m.seq + 100 < prev.seq;
+    const bool plant_restarted = plantRestarted(prev.seq, m.seq);
     if (m.seq <= prev.seq && !plant_restarted) return SampleKind::Duplicate;  // or reordered
     if (plant_restarted) {
       out.emplace_back(SupervisorEvent{

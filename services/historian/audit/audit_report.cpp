@@ -15,6 +15,7 @@
 #include "cstr/tooling/plot.hpp"
 #include "cstr/version.hpp"
 #include "store/verify.hpp"
+#include "cstr/plant_sequence.hpp"
 
 namespace cstr::historian {
 
@@ -467,7 +468,7 @@ std::vector<Segment> segmentLoop(const std::vector<MeasurementRow>& ms) {
     const auto& a = ms[i - 1];
     const auto& b = ms[i];
     std::string k;
-    if (b.seq + 100 < a.seq) k = "plant restart";
+    if (plantRestarted(a.seq, b.seq)) k = "plant restart";
     else if (b.setpoint != a.setpoint) k = "setpoint step";
     else if (b.c_af != a.c_af) k = "disturbance";
     else if (b.applied_controller != a.applied_controller) k = "controller change";

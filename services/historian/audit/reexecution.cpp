@@ -11,6 +11,7 @@
 
 #include "cstr/control_session.hpp"
 #include "cstr/controller_factory.hpp"
+#include "cstr/plant_sequence.hpp"
 
 namespace cstr::historian {
 
@@ -222,7 +223,7 @@ std::vector<ControllerReexecution> reexecute(const LoopData& loop, const std::ma
       // cannot replay what they did, so it re-activates and does not compare the warm-up. (A
       // silence the controller saw too is the session's own rule, and re-activates exactly.)
       if (fed && m.seq > prev_seq + 1) session->reactivate();
-      if (!fed || m.seq > prev_seq || m.seq + 100 < prev_seq) prev_seq = m.seq;
+      if (!fed || m.seq > prev_seq || plantRestarted(prev_seq, m.seq)) prev_seq = m.seq;
       fed = true;
       while (next_change < changes.size() && m.seq > changes[next_change].after_seq && session->activated()) {
         retune(*session, *current, *changes[next_change].params, r);
