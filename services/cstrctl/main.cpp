@@ -21,6 +21,7 @@
 #include "cstr/identifiers.hpp"
 #include "output.hpp"
 #include "watch.hpp"
+#include "cstr/feed_range.hpp"
 
 namespace {
 
@@ -151,7 +152,7 @@ int main(int argc, char** argv) {
   auto* disturb = app.add_subcommand("disturb", "Change the feed concentration C_Af [mol/L]");
   std::string caf_text;
   // Positional like setpoint's VALUE (cstrctl disturb 11); --caf 11 as before.
-  auto* caf_value = disturb->add_option("VALUE", caf_text, "C_Af [mol/L], in [0, 100]");
+  auto* caf_value = disturb->add_option("VALUE", caf_text, "C_Af, in " + cstr::feedConcentrationRange());
   disturb->add_option("--caf", caf_text, "The same, as an option")->excludes(caf_value);
   auto* tune = app.add_subcommand("tune", "Change controller parameters live (validated by the controller)");
   std::string tune_id;
@@ -230,10 +231,11 @@ int main(int argc, char** argv) {
           }
           if (command == "disturb") {
             if (caf_text.empty())
-              throw cstr::ParameterError(
-                  "disturb needs C_Af: cstrctl disturb VALUE (or --caf VALUE), in [0, 100] mol/L");
+              throw cstr::ParameterError("disturb needs C_Af: cstrctl disturb VALUE (or --caf VALUE), in " +
+                                         cstr::feedConcentrationRange());
             const char* field = disturb->get_option("--caf")->count() > 0 ? "--caf" : "disturb VALUE";
-            return rq::disturb(cstr::parseFiniteNumber(field, caf_text, {0.0, 100.0, "mol/L", ""}));
+            return rq::disturb(cstr::parseFiniteNumber(
+                field, caf_text, {cstr::kFeedConcentrationMin, cstr::kFeedConcentrationMax, "mol/L", ""}));
           }
           if (command == "tune") {
             cstr::requireIdentifier("tune ID", tune_id);

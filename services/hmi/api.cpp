@@ -11,6 +11,7 @@
 
 #include "cstr/identifiers.hpp"
 #include "cstr/validation.hpp"
+#include "cstr/feed_range.hpp"
 
 namespace cstr::hmi {
 
@@ -378,11 +379,11 @@ std::variant<SupervisorRequest, Answer> Api::parseAction(const Route& route, con
     }
     case RouteKind::Disturbance: {
       if (auto e = onlyFields(body, {"c_af"})) return *e;
-      const std::string range = "[0, " + shortNumber(kMaxFeedConcentration) + "] mol/L";
+      const std::string range = feedConcentrationRange();
       auto v = numberField(body, "c_af", range);
       if (auto* e = std::get_if<Answer>(&v)) return *e;
       const double caf = std::get<double>(v);
-      if (caf < 0.0 || caf > kMaxFeedConcentration)
+      if (!feedConcentrationAllowed(caf))
         return errorAnswer(400, "field 'c_af' = " + shortNumber(caf) + " is out of range; allowed: " + range);
       s.args = requests::disturb(caf);
       s.summary = "disturbance C_Af = " + shortNumber(caf) + " mol/L";

@@ -16,6 +16,7 @@
 #include "cstr/dds/requests.hpp"  // the typed request and its ReplyCode
 #include "admission.hpp"
 #include "users.hpp"
+#include "cstr/feed_range.hpp"
 
 namespace cstr::hmi {
 
@@ -101,7 +102,6 @@ struct SupervisorRequest {
 
 inline constexpr double kMinTrendSeconds = 1.0;
 inline constexpr double kMaxTrendSeconds = 1800.0;
-inline constexpr double kMaxFeedConcentration = 100.0;  // the supervisor's C_Af range [mol/L]
 
 /// --listen ADDR:PORT: an IPv4 address (or [IPv6]) and a port in [0, 65535] (0 = any free one).
 /// Throws cstr::ParameterError naming the value and what is allowed.

@@ -13,6 +13,7 @@
 #include "cstr/tooling/service.hpp"
 #include "cstr/tooling/telemetry.hpp"
 #include "cstr/validation.hpp"
+#include "cstr/feed_range.hpp"
 
 namespace cstr::plant {
 
@@ -312,9 +313,9 @@ void PlantService::collectInputs() {
   while (disturbances_->take(d)) {
     auto it = loops_.find(d.loop_id());
     if (it == loops_.end()) continue;
-    if (!std::isfinite(d.c_af()) || d.c_af() < 0.0 || d.c_af() > 100.0) {
+    if (!cstr::feedConcentrationAllowed(d.c_af())) {
       events_->raise(d.loop_id(), cstr::msg::SEVERITY_ALARM, "disturbance.refused",
-                     "C_Af = " + std::to_string(d.c_af()) + " is outside [0, 100] mol/L", d.c_af());
+                     "C_Af = " + std::to_string(d.c_af()) + " is outside " + cstr::feedConcentrationRange(), d.c_af());
       continue;
     }
     if (it->second->caf != d.c_af())

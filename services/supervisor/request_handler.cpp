@@ -7,6 +7,7 @@
 
 #include "cstr/dds/requests.hpp"
 #include "supervisor_service.hpp"
+#include "cstr/feed_range.hpp"
 
 namespace cstr::supervisor {
 
@@ -241,9 +242,10 @@ void SupervisorService::handleSetpoint(LoopState& l, const Asked& a, const Setpo
 void SupervisorService::handleDisturb(LoopState& l, const Asked& a, const DisturbCmd& c, const ParsedRequest& p,
                                       Clock::time_point now) {
   const cstr::msg::Request& r = a.r;
-  if (!(c.caf >= 0.0 && c.caf <= 100.0))
-    return refuse(l, a, "disturbance.refused",
-                  "disturbance C_Af = " + significant(c.caf) + " mol/L is out of range; allowed: [0, 100] mol/L");
+  if (!feedConcentrationAllowed(c.caf))
+    return refuse(
+        l, a, "disturbance.refused",
+        "disturbance C_Af = " + significant(c.caf) + " mol/L is out of range; allowed: " + feedConcentrationRange());
   supersede(l.id, Pending::Kind::Disturbance, a, "");
   cstr::msg::Disturbance d;
   d.loop_id(l.id);
