@@ -93,3 +93,13 @@ TEST(RequestIdentity, UserNamesFollowTheHmisUsersFileRule) {
 }
 
 }  // namespace
+
+// The audit reads the recorded text back: what text() wrote as authenticated, and nothing else.
+TEST(RequestIdentity, TheRecordedTextSaysAuthenticatedOnlyWhenTextMadeItSo) {
+  const auto secured = RequestIdentityCheck(true).check({"bob", "cstrctl"}, kCtlWriter);
+  const auto unsecured = RequestIdentityCheck(false).check({"bob", "cstrctl"}, kUnsecuredWriter);
+  EXPECT_TRUE(cstr::recordedAuthenticated(secured.text()));
+  EXPECT_FALSE(cstr::recordedAuthenticated(unsecured.text()));
+  EXPECT_FALSE(cstr::recordedAuthenticated("unknown@vm/cstrctl-15486"));
+  EXPECT_FALSE(cstr::recordedAuthenticated(""));
+}

@@ -45,6 +45,11 @@ std::string CheckedIdentity::text() const {
          ", authenticated)";
 }
 
+bool recordedAuthenticated(std::string_view identity_text) noexcept {
+  constexpr std::string_view kMark = ", authenticated)";  // text()'s ending, and only its
+  return identity_text.size() >= kMark.size() && identity_text.substr(identity_text.size() - kMark.size()) == kMark;
+}
+
 CheckedIdentity RequestIdentityCheck::check(const IdentityClaim& claim, const RequestWriter& writer) const {
   CheckedIdentity id;
   id.user = printable(claim.user, 32);

@@ -62,6 +62,11 @@ struct CheckedIdentity {
   [[nodiscard]] std::string text() const;
 };
 
+/// Whether an identity as recorded (CheckedIdentity::text(), in requested_by and in the
+/// supervisor's events) says it was authenticated. Text of any other form (a record from before
+/// the typed identity, "unknown@host/cstrctl-PID") was not: the audit reads the record with this.
+[[nodiscard]] bool recordedAuthenticated(std::string_view identity_text) noexcept;
+
 class RequestIdentityCheck {
  public:
   /// `secured`: DDS Security is on, so every writer has a certificate and every claim is checked.

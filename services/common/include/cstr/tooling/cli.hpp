@@ -14,6 +14,9 @@ enum class ExitCode : int {
   BadArguments = 2,  // the command line or a config file is wrong
   Internal = 3,      // an unexpected exception
   Timeout = 4,       // no answer within --timeout
+  // The command ran and its result holds findings a person must read, none of them a failure
+  // (cstr-historian audit: PASS WITH FINDINGS). Not 3, which is already an internal error.
+  Findings = 5,
 };
 
 /// Adds --version and --log-level (trace|debug|info|warn|error|off) to app.
