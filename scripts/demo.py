@@ -14,8 +14,9 @@ keeps running after the scenario until Ctrl-C, so the page can be used (press Sw
 With --secure, every service, cstrctl and cstr-hmi run with DDS Security on (authentication,
 access control, encryption), with certificates made for this run by scripts/make_certs.sh, and
 cstr-hmi serves HTTPS with a server certificate from the same CA (printed: the CA to trust).
-Exits 0 only if every step did what it must, the record verifies and the audit is written;
-otherwise 1, naming the step that failed.
+Exits 0 only if every step did what it must, the record verifies and the audit is written with
+PASS, or PASS WITH FINDINGS of the kinds the scenario may have (DEMO_FINDINGS); otherwise 1,
+naming the step that failed.
 """
 import argparse
 import hashlib
@@ -36,6 +37,16 @@ from datetime import datetime
 # The supervisor's alarms on what the loop does, as opposed to its parts failing.
 LOOP_ALARMS = ("loop.saturated", "loop.deviation", "loop.oscillating", "loop.past_peak", "setpoint.unreachable",
                "command.slew_limited")
+
+
+# cstr-historian audit's exit codes (docs/historian.md): PASS, PASS WITH FINDINGS; FAIL is 1.
+AUDIT_PASS, AUDIT_FINDINGS = 0, 5
+# Findings the demo's scenario may have: without DDS Security no identity is authenticated; a
+# sample the historian lost is the recorder's completeness on a busy host, not the loop's doing.
+# Any other (the plant applying another controller than the named one, fail-safe, a setpoint not
+# in force, a clipped command) is what the scenario shows does not happen: the demo fails on it.
+DEMO_FINDINGS = {"identity.unauthenticated", "samples.lost"}
+DEMO_FINDINGS_SECURE = {"samples.lost"}
 
 
 class DemoFailure(RuntimeError):
@@ -399,10 +410,11 @@ def run(step):
     step[0] = "audit"
     r = subprocess.run([historian, "audit", "--db", db, "--out", out, "--name", "audit"], capture_output=True, text=True)
     report = os.path.join(out, "audit.json")
-    if r.returncode != 0 or not os.path.exists(report):
+    if r.returncode not in (AUDIT_PASS, AUDIT_FINDINGS) or not os.path.exists(report):
         raise DemoFailure(f"cstr-historian audit --db {db} exited {r.returncode}: {(r.stderr or r.stdout).strip()}")
     audit = json.load(open(report))
     print_audit(audit)
+    check_findings(audit, args.secure)
     # The historian re-runs every controller on the recorded measurements (C_A included): each
     # command cascade-smc sent must be its law's answer.
     runs = [r for loop in loops_of(audit) for r in loop.get("reexecution", []) if r.get("algorithm") == "cascade-smc"]
@@ -420,6 +432,19 @@ def run(step):
         print(f"trend plot:   {png}")
     print(f"logs:         {out}")
     return 0
+
+
+def check_findings(audit, secure):
+    """Prints every finding of the audit; fails on one the scenario must not have."""
+    findings = (audit.get("findings") or {}).get("items", [])
+    allowed = DEMO_FINDINGS_SECURE if secure else DEMO_FINDINGS
+    print(f"\naudit verdict: {audit.get('summary', {}).get('verdict')}, {len(findings)} finding(s)")
+    for f in findings:
+        print(f"finding {f.get('kind'):26s} {f.get('from_utc')} to {f.get('to_utc')}: {f.get('text')}")
+    unexpected = [f for f in findings if f.get("kind") not in allowed]
+    if unexpected:
+        raise DemoFailure(f"the audit found what the demo's scenario must not have: "
+                          + "; ".join(f"{f.get('kind')}: {f.get('text')}" for f in unexpected[:5]))
 
 
 def loops_of(audit):

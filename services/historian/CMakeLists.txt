@@ -20,6 +20,9 @@ add_library(cstr_historian SHARED
   audit/mcap_export.cpp
   audit/audit_data.cpp
   audit/reexecution.cpp
+  audit/alarm_table.cpp
+  audit/findings.cpp
+  audit/audit_sections.cpp
   audit/audit_report.cpp
   bench.cpp
   dds/topic_codec.cpp

@@ -300,7 +300,8 @@ int main(int argc, char** argv) {
   exp->add_flag("--json", as_json, json_help);
 
   // audit -------------------------------------------------------------------------------
-  auto* aud = app.add_subcommand("audit", "Report (Markdown, JSON, PNG) from the database alone");
+  auto* aud = app.add_subcommand(
+      "audit", "Report (Markdown, JSON, PNG) from the database alone; exit 0 PASS, 5 PASS WITH FINDINGS, 1 FAIL");
   cstr::tooling::addCommonOptions(*aud, log_level);
   Common ac;
   h::AuditOptions acfg;
@@ -314,6 +315,10 @@ int main(int argc, char** argv) {
   aud->add_option("--rel-tolerance", acfg.reexec.rel_tol, "Re-execution: relative tolerance on u")
       ->capture_default_str();
   aud->add_option("--warmup", acfg.reexec.warmup, "Re-execution: samples not compared after a warm start")
+      ->capture_default_str();
+  aud->add_option("--grace-samples", acfg.findings.grace_samples,
+                  "Findings: samples the plant may take to apply the named controller or a new setpoint")
+      ->check(CLI::Range(uint64_t{1}, uint64_t{1'000'000}))
       ->capture_default_str();
   aud->add_flag("--no-png", no_png, "Do not draw the trend plots");
   aud->add_flag("--json", as_json, json_help);
@@ -557,23 +562,24 @@ int main(int argc, char** argv) {
         acfg.png = !no_png;
         acfg.command_line = h::shellCommand({argv, argv + argc});
         const auto out = h::writeAudit(acfg);
-        const bool pass = out.chain_ok && out.unexplained == 0;
+        const std::string verdict(h::toString(out.verdict));
         std::string files = out.markdown_path + ", " + out.json_path;
         for (const auto& p : out.png_paths) files += ", " + p;
         printOutcome(as_json,
-                     {{"verdict", pass ? "PASS" : "FAIL"},
+                     {{"verdict", verdict},
                       {"chain_ok", out.chain_ok},
                       {"lost", out.lost},
                       {"unexplained", out.unexplained},
+                      {"findings", out.findings.size()},
                       {"alarms", out.alarms},
                       {"markdown", out.markdown_path},
                       {"json", out.json_path},
                       {"png", out.png_paths}},
-                     "audit " + std::string(pass ? "PASS" : "FAIL") + ": chain " +
-                         (out.chain_ok ? "intact" : "FAILED") + ", " + std::to_string(out.lost) + " samples lost, " +
-                         std::to_string(out.unexplained) + " commands unexplained, " + std::to_string(out.alarms) +
-                         " alarms; wrote " + files);
-        return code(pass ? ExitCode::Ok : ExitCode::Failure);
+                     "audit " + verdict + ": chain " + (out.chain_ok ? "intact" : "FAILED") + ", " +
+                         std::to_string(out.lost) + " samples lost, " + std::to_string(out.unexplained) +
+                         " commands unexplained, " + std::to_string(out.findings.size()) + " findings, " +
+                         std::to_string(out.alarms) + " alarms; wrote " + files);
+        return code(h::exitCode(out.verdict));
       }
       if (sch->parsed()) {
         if (as_json && schema_markdown) throw cstr::ParameterError("schema: --json or --markdown, not both");

@@ -849,13 +849,16 @@ TEST_F(Historian, AuditMetricsEqualCommonsAndReexecutionFlagsAnAlteredCommand) {
   }
   const std::string out = path("audit");
   const auto a = historian({"audit", "--db", db, "--out", out});
-  ASSERT_EQ(a.exit_code, 0) << a.output << a.error;
+  // The test's setpoint names no authenticated identity: its one finding (exit 5, PASS WITH FINDINGS).
+  ASSERT_EQ(a.exit_code, 5) << a.output << a.error;
   ASSERT_TRUE(fs::exists(out + "/audit.md"));
   ASSERT_TRUE(fs::exists(out + "/audit-R1.png"));
   EXPECT_FALSE(fs::exists(out + "/audit-R1.png.dat"));
   EXPECT_FALSE(fs::exists(out + "/audit-R1.png.gp"));
   const auto j = nlohmann::json::parse(slurp(out + "/audit.json"));
   EXPECT_TRUE(j["summary"]["chain_ok"].get<bool>());
+  EXPECT_EQ(j["summary"]["verdict"], "PASS WITH FINDINGS");
+  for (const auto& f : j["findings"]["items"]) EXPECT_EQ(f["kind"], "identity.unauthenticated") << f.dump();
 
   // The step segment's metrics against cstr::stepMetrics on the same rows.
   const nlohmann::json* step = nullptr;
@@ -1041,7 +1044,7 @@ TEST_F(Historian, AuditOfAFlappingRecordPutsTheVerdictFirstGroupsRepeatsAndLeave
   const std::string out = path("flapping-audit");
   fs::remove_all(out);
   const auto a = historian({"audit", "--db", db, "--out", out});
-  ASSERT_EQ(a.exit_code, 0) << a.output << a.error;
+  ASSERT_EQ(a.exit_code, 5) << a.output << a.error;  // PASS WITH FINDINGS: the fail-safe periods
 
   // The report and nothing else: no gnuplot data or script beside the PNG.
   std::set<std::string> files;
@@ -1067,8 +1070,15 @@ TEST_F(Historian, AuditOfAFlappingRecordPutsTheVerdictFirstGroupsRepeatsAndLeave
   }
   std::string first_page;
   for (std::size_t i = 0; i < lines.size() && i < 60; ++i) first_page += lines[i] + "\n";
-  EXPECT_EQ(lines.at(0), "# Historian audit: PASS");
-  for (const char* must : {"cstr-historian ", "Command: `", " audit --db ", "## Verdict", "**PASS**",
+  EXPECT_EQ(lines.at(0), "# Historian audit: PASS WITH FINDINGS");
+  // The 40 fail-safe periods are findings: 3 on the first page, the other 37 as one row; the
+  // operator's unauthenticated setpoint, swap and disturbance one more.
+  for (const char* must :
+       {"41 finding(s)", "| failsafe | R1 | ", "| failsafe | | ", " | \u00d737 more, listed under \"All findings\" |",
+        "| identity.unauthenticated | all | ", "'operator': 3 action(s) (disturbance, setpoint, swap)", "## Alarms",
+        "0 alarm(s) of the supervisor's alarm book", "plant.failsafe \u00d740;"})
+    EXPECT_NE(first_page.find(must), std::string::npos) << "not on the first page: " << must << "\n" << first_page;
+  for (const char* must : {"cstr-historian ", "Command: `", " audit --db ", "## Verdict", "**PASS WITH FINDINGS**",
                            "| hash chain | intact", "| completeness | 0 sample(s) lost", "| re-execution |",
                            "## Who was in charge", "| fail-safe | 40 period(s), 120 sample(s)"})
     EXPECT_NE(first_page.find(must), std::string::npos) << "not on the first page: " << must << "\n" << first_page;
@@ -1089,10 +1099,16 @@ TEST_F(Historian, AuditOfAFlappingRecordPutsTheVerdictFirstGroupsRepeatsAndLeave
   // The segments of the flapping are one row too; the swap to the hybrid keeps its own.
   EXPECT_NE(md.find("| controller change \u00d780 | (none: starting or fail-safe), pid |"), std::string::npos) << md;
   EXPECT_NE(md.find("| controller change | hybrid |"), std::string::npos) << md;
-  EXPECT_LT(lines.size(), 150u) << "the 160 repeated timeline entries are not grouped";
+  // Every finding is listed once more in full ("## All findings"): not the timeline's to group.
+  std::size_t listed = 0;
+  for (const auto& l : lines) listed += l.rfind("| failsafe | R1 | ", 0) == 0;
+  EXPECT_EQ(listed, 3u + 40u);  // 3 on the first page, all 40 under "All findings"
+  EXPECT_LT(lines.size() - 40, 150u) << "the 160 repeated timeline entries are not grouped";
   // audit.json keeps every entry.
   const auto j = nlohmann::json::parse(slurp(out + "/audit.json"));
-  EXPECT_EQ(j["summary"]["verdict"], "PASS");
+  EXPECT_EQ(j["summary"]["verdict"], "PASS WITH FINDINGS");
+  EXPECT_EQ(j["findings"]["items"].size(), 41u);
+  EXPECT_NE(md.find("## All findings"), std::string::npos);
   std::size_t failsafe_entries = 0;
   for (const auto& e : j["loops"]["R1"]["timeline"]) failsafe_entries += e["kind"] == "failsafe";
   EXPECT_EQ(failsafe_entries, static_cast<std::size_t>(kEpisodes));

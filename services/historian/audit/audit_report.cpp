@@ -11,6 +11,7 @@
 #include <map>
 #include <sstream>
 
+#include "audit/audit_sections.hpp"
 #include "cstr/number_text.hpp"
 #include "cstr/tooling/plot.hpp"
 #include "cstr/version.hpp"
@@ -486,6 +487,20 @@ std::vector<Stint> inCharge(const LoopData& d) {
   return out;
 }
 
+// The verdict's reason in one sentence, samples lost beside it: a gap is reported, not hidden.
+std::string verdictReason(const AuditOutcome& o) {
+  std::string why;
+  if (!o.chain_ok) why += "the hash chain does not verify (the record was altered)";
+  if (o.unexplained)
+    why += (why.empty() ? "" : "; ") + std::to_string(o.unexplained) +
+           " recorded command(s) are not explained by the declared controllers";
+  if (why.empty()) why = "the record is unaltered and the declared controllers explain every recorded command";
+  if (o.verdict == Verdict::Pass) why += "; no invariant of the loop is violated";
+  if (!o.findings.empty()) why += "; " + std::to_string(o.findings.size()) + " finding(s), listed below";
+  if (o.lost) why += "; " + std::to_string(o.lost) + " sample(s) were lost (see completeness)";
+  return why;
+}
+
 struct LoopReport {
   std::vector<Entry> timeline;
   std::vector<Segment> segments;
@@ -614,8 +629,6 @@ AuditOutcome writeAudit(const AuditOptions& o) {
     // Timeline
     rep.timeline = loopTimeline(ld);
     const auto& timeline = rep.timeline;
-    for (const auto& e : timeline)
-      if (e.kind == "alarm") ++outcome.alarms;
     jl["timeline"] = entriesJson(timeline);
     rep.stints = inCharge(ld);
     ordered_json js_in = ordered_json::array();
@@ -751,7 +764,14 @@ AuditOutcome writeAudit(const AuditOptions& o) {
                       {"difference", u.recorded - u.expected},
                       {"why", u.why}});
       jr.push_back({{"controller", r.controller_id},
+                    {"run", r.run},
                     {"participant", r.participant},
+                    {"writers", r.writers},
+                    {"first_utc", isoUtc(r.first_ns)},
+                    {"last_utc", isoUtc(r.last_ns)},
+                    {"epochs", r.epochs},
+                    {"first_compared_sample", r.first_compared_seq},
+                    {"last_compared_sample", r.last_compared_seq},
                     {"algorithm", r.algorithm},
                     {"parameters", params},
                     {"ignored_parameters", r.ignored_parameters},
@@ -765,11 +785,10 @@ AuditOutcome writeAudit(const AuditOptions& o) {
                     {"max_abs_difference", r.max_abs_diff},
                     {"error", r.error},
                     {"unexplained", un}});
-      md << "- **" << r.controller_id << "** (" << (r.algorithm.empty() ? "?" : r.algorithm) << ", process "
-         << r.participant.substr(0, 12) << "...): " << r.commands << " commands recorded, " << r.compared
-         << " compared, " << r.explained << " explained, **" << r.unexplained_total << " unexplained**, "
-         << r.not_checked << " not checked; max |difference| " << num(r.max_abs_diff, 3) << ". " << r.start
-         << (r.error.empty() ? "" : ". " + r.error) << "\n";
+      md << "- " << runLabel(r) << ", " << (r.algorithm.empty() ? "?" : r.algorithm) << ": " << r.commands
+         << " commands recorded, " << r.compared << " compared, " << r.explained << " explained, **"
+         << r.unexplained_total << " unexplained**, " << r.not_checked << " not checked; max |difference| "
+         << num(r.max_abs_diff, 3) << ". " << r.start << (r.error.empty() ? "" : ". " + r.error) << "\n";
       if (!r.parameters.empty()) {
         md << "  - declared:";
         for (const auto& [k, v] : r.parameters) md << " " << k << "=" << num(v, 10);
@@ -817,14 +836,27 @@ AuditOutcome writeAudit(const AuditOptions& o) {
   j["historian"] = hist;
 
   // --- The first page: what an auditor reads before anything else ------------------------
-  // The verdict is the exit code's rule (chain intact, every command explained); losses are
-  // stated beside it, since a gap is reported, not hidden.
-  const bool pass = outcome.chain_ok && outcome.unexplained == 0;
-  j["summary"] = {{"verdict", pass ? "PASS" : "FAIL"}, {"chain_ok", outcome.chain_ok},
-                  {"samples_lost", outcome.lost},      {"unexplained_commands", outcome.unexplained},
-                  {"alarms", outcome.alarms},          {"loops", d.loops.size()}};
+  // The verdict is the exit code's rule (findings.hpp): tampering or an unexplained command
+  // fails; any violated invariant of the loop is a finding beside a pass.
+  const auto alarms = alarmTable(d);
+  const auto rate = alarmRate(annunciationTimes(d));
+  outcome.alarms = alarms.size();
+  outcome.findings = findFindings(d, alarms, o.findings);
+  outcome.verdict = auditVerdict(outcome.chain_ok, outcome.unexplained, outcome.findings.size());
+  const std::string verdict(toString(outcome.verdict));
+  j["summary"] = {{"verdict", verdict},
+                  {"chain_ok", outcome.chain_ok},
+                  {"samples_lost", outcome.lost},
+                  {"unexplained_commands", outcome.unexplained},
+                  {"findings", outcome.findings.size()},
+                  {"alarms", outcome.alarms},
+                  {"loops", d.loops.size()}};
+  j["findings"] = findingsJson(outcome.findings, o.findings);
+  j["alarms"] = alarmsJson(d, alarms, rate);
+  writeFindingsDetails(md, outcome.findings);
+  writeAlarmsDetails(md, alarms);
   std::ostringstream head;
-  head << "# Historian audit: " << (pass ? "PASS" : "FAIL") << "\n\n";
+  head << "# Historian audit: " << verdict << "\n\n";
   head << "Made by cstr-historian " << kVersion << " on " << j["generated_utc"].get<std::string>()
        << " from the database alone:";
   for (const auto& f : o.files) head << " `" << f << "`";
@@ -837,18 +869,7 @@ AuditOutcome writeAudit(const AuditOptions& o) {
                : (o.window.from_ns == INT64_MIN ? std::string("start") : isoUtc(o.window.from_ns)) + " to " +
                      (o.window.to_ns == INT64_MAX ? std::string("end") : isoUtc(o.window.to_ns)))
        << ".\n\n";
-  head << "## Verdict\n\n**" << (pass ? "PASS" : "FAIL") << "**: ";
-  if (pass) head << "the record is unaltered and the declared controllers explain every recorded command";
-  else {
-    std::string why;
-    if (!outcome.chain_ok) why += "the hash chain does not verify (the record was altered)";
-    if (outcome.unexplained)
-      why += (why.empty() ? "" : "; ") + std::to_string(outcome.unexplained) +
-             " recorded command(s) are not explained by the declared controllers";
-    head << why;
-  }
-  head << (outcome.lost ? "; " + std::to_string(outcome.lost) + " sample(s) were lost (see completeness)" : "")
-       << ".\n\n";
+  head << "## Verdict\n\n**" << verdict << "**: " << verdictReason(outcome) << ".\n\n";
   uint64_t rows = 0;
   for (const auto& s : chain.segments) rows += s.rows;
   const ChainProblem* problem = chain.firstProblem();
@@ -873,15 +894,14 @@ AuditOutcome writeAudit(const AuditOptions& o) {
   {
     std::string re;
     for (const auto& [loop, rep] : reports)
-      for (const auto& r : rep.runs)
-        re += (re.empty() ? "" : "; ") + loop + " '" + r.controller_id + "' " + std::to_string(r.explained) + "/" +
-              std::to_string(r.compared) + " explained" +
-              (r.unexplained_total ? ", **" + std::to_string(r.unexplained_total) + " unexplained**" : "") +
-              (r.error.empty() ? "" : " (not re-executed: " + r.error + ")");
+      for (const auto& r : rep.runs) re += (re.empty() ? "" : "<br>") + loop + " " + reexecutionSummary(r);
     head << (re.empty() ? "no controller published" : re) << " |\n";
   }
   head << "| fail-safe | " << failsafe_periods << " period(s), " << failsafe_samples << " sample(s) |\n"
-       << "| alarms | " << outcome.alarms << " |\n\n";
+       << "| alarms | " << outcome.alarms << " raised; peak " << rate.peak << " per 10 min: " << rate.guidance()
+       << " |\n\n";
+  writeFindingsFirstPage(head, outcome.findings, o.findings);
+  writeAlarmsFirstPage(head, d, alarms, rate);
   head << "## Who was in charge\n\nThe controller whose commands the plant applied (Measurement.applied_controller), "
           "from the first to the last sample of each stretch; a fail-safe interruption between two stretches of the "
           "same controller is counted inside it.\n\n";

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "audit/audit_data.hpp"
+#include "audit/findings.hpp"
 #include "cstr/metrics.hpp"
 #include "audit/reexecution.hpp"
 #include "store/time_window.hpp"
@@ -41,6 +42,7 @@ struct AuditOptions {
   std::string out_dir = ".";
   std::string name = "audit";  // <out_dir>/<name>.md, .json, <name>-<loop>.png
   ReexecOptions reexec;
+  FindingRules findings;
   bool png = true;
   std::string command_line;  // the command that made the report, printed in it ("" = unknown)
 };
@@ -49,7 +51,9 @@ struct AuditOutcome {
   bool chain_ok = false;
   uint64_t lost = 0;         // samples in loss/outage gaps
   uint64_t unexplained = 0;  // commands the declared algorithms do not explain
-  uint64_t alarms = 0;
+  uint64_t alarms = 0;       // alarms of the supervisor's alarm book (the report's alarm table)
+  Verdict verdict = Verdict::Fail;
+  std::vector<Finding> findings;
   std::string markdown_path;
   std::string json_path;
   std::vector<std::string> png_paths;

@@ -1,6 +1,7 @@
 #include "audit/reexecution.hpp"
 
 #include <algorithm>
+#include <climits>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -94,6 +95,28 @@ void unexplain(ControllerReexecution& r, const CommandRow& c, double expected, s
   if (r.unexplained.size() < max) r.unexplained.push_back({c.rid, c.answers_seq, c.u, expected, std::move(why)});
 }
 
+// The run's instance: its writers, its span and the epochs it held, from what it published.
+void describeRun(ControllerReexecution& r, const std::vector<const CommandRow*>& cmds,
+                 const std::vector<const StatusRow*>& sts, const std::map<int64_t, std::string>& writer_guid) {
+  std::set<std::string> writers;
+  std::set<uint64_t> epochs;
+  r.first_ns = INT64_MAX;
+  r.last_ns = INT64_MIN;
+  auto seen = [&](int64_t writer, int64_t t) {
+    const auto it = writer_guid.find(writer);
+    writers.insert(it == writer_guid.end() ? std::string("?") : it->second);
+    r.first_ns = std::min(r.first_ns, t);
+    r.last_ns = std::max(r.last_ns, t);
+  };
+  for (const auto* c : cmds) {
+    seen(c->writer, c->src_ns);
+    if (c->active) epochs.insert(c->epoch);
+  }
+  for (const auto* s : sts) seen(s->writer, s->src_ns);
+  r.writers.assign(writers.begin(), writers.end());
+  r.epochs.assign(epochs.begin(), epochs.end());
+}
+
 }  // namespace
 
 std::vector<ControllerReexecution> reexecute(const LoopData& loop, const std::map<int64_t, std::string>& writer_guid,
@@ -124,6 +147,7 @@ std::vector<ControllerReexecution> reexecute(const LoopData& loop, const std::ma
     const auto& cmds = commands[key];
     const auto& sts = statuses[key];
     r.commands = cmds.size();
+    describeRun(r, cmds, sts, writer_guid);
     if (sts.empty()) {
       r.error = "no controller_status of this run was recorded: algorithm and parameters are undeclared";
       for (const auto* c : cmds) unexplain(r, *c, std::nan(""), "undeclared controller", o.max_listed);
@@ -247,7 +271,8 @@ std::vector<ControllerReexecution> reexecute(const LoopData& loop, const std::ma
         if (warm > 0) {
           ++r.not_checked;
         } else {
-          ++r.compared;
+          if (r.compared++ == 0) r.first_compared_seq = c.answers_seq;
+          r.last_compared_seq = c.answers_seq;
           const double diff = std::abs(c.u - u_hat);
           if (std::isfinite(diff)) r.max_abs_diff = std::max(r.max_abs_diff, diff);
           if (std::isfinite(c.u) && diff <= o.abs_tol + o.rel_tol * std::abs(u_hat)) ++r.explained;
@@ -258,6 +283,12 @@ std::vector<ControllerReexecution> reexecute(const LoopData& loop, const std::ma
     }
     out.push_back(std::move(r));
   }
+  // Runs of one controller id numbered in the order they appear in the record.
+  std::stable_sort(out.begin(), out.end(), [](const ControllerReexecution& a, const ControllerReexecution& b) {
+    return a.controller_id != b.controller_id ? a.controller_id < b.controller_id : a.first_ns < b.first_ns;
+  });
+  for (std::size_t i = 0; i < out.size(); ++i)
+    out[i].run = i > 0 && out[i - 1].controller_id == out[i].controller_id ? out[i - 1].run + 1 : 1;
   return out;
 }
 

@@ -6,6 +6,7 @@
 // declared algorithm does not explain is listed.
 // docs/historian.md, "Re-execution". No DDS.
 #include <cstdint>
+#include <map>
 #include <string>
 #include <utility>
 #include <vector>
@@ -38,7 +39,15 @@ struct ControllerReexecution {
   std::vector<std::pair<std::string, double>> parameters;  // as declared (first status)
   std::vector<std::string> ignored_parameters;             // declared but not settable offline
   std::string start;                                       // how re-execution started (exact activation or warm start)
-  uint64_t commands = 0;                                   // recorded commands of this run
+  // Which run: the n-th process of this controller id (1 = first in the record), its writers'
+  // GUIDs, the source times of its first and last command or status, and the epochs its commands
+  // claimed while active (in charge); compared samples as Measurement.seq (0, 0: none).
+  int run = 0;
+  std::vector<std::string> writers;
+  int64_t first_ns = 0, last_ns = 0;
+  std::vector<uint64_t> epochs;
+  uint64_t first_compared_seq = 0, last_compared_seq = 0;
+  uint64_t commands = 0;  // recorded commands of this run
   uint64_t compared = 0;
   uint64_t explained = 0;
   uint64_t not_checked = 0;  // in a warm-up, or answering a measurement not in the record
