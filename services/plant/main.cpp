@@ -58,6 +58,12 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--rtol", c.cvode.rtol, "CVODE relative tolerance")->capture_default_str();
   app.add_option("--atol", c.cvode.atol, "CVODE absolute tolerance")->capture_default_str();
+  app.add_option("--fault-ignore-epoch-periods", c.fault_ignore_epoch_periods,
+                 "TEST FAULT, never on a real plant: after each change of owner keep applying the previous "
+                 "owner's last command for N samples, as a plant ignoring the new epoch would (tests the audit's "
+                 "disagreement finding; 0 = off)")
+      ->check(CLI::Range(0, 1'000'000))
+      ->capture_default_str();
   // Benchmark instrumentation (scripts/bench_latency.sh, bench_scale.sh; docs/performance.md).
   std::string latency_out;
   std::string stats_out;

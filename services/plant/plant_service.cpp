@@ -40,6 +40,7 @@ void PlantConfig::validate() const {
   limits.validate();
   requireInRange("safe_input", safe_input, limits.u_min, limits.u_max);
   requireInRange("max_slew [1/min per sample]", max_slew, 0.0, limits.u_max - limits.u_min);
+  requireInRange("fault_ignore_epoch_periods", fault_ignore_epoch_periods, 0, 1'000'000);
   model.validate();
   cvode.validate();
   if (setpoint != 0.0) {
@@ -65,6 +66,8 @@ struct PlantService::Loop {
   cstr::msg::PlantMode mode = cstr::msg::PLANT_STARTING;
   RoundTripClock round_trip;  // send stamps for the loop-latency benchmark
   bool ever_commanded = false;
+  uint32_t fault_left = 0;  // --fault-ignore-epoch-periods: samples the previous owner still has
+  bool fault_active = false;
   cstr::msg::Measurement msg;  // reused every sample: no allocation once the strings have grown
   EventThrottle refusals;      // refused, not entitled, slew-limited: one event per code and second
   // Metrics (docs/operations.md): series looked up once, one atomic add per sample.
@@ -346,22 +349,39 @@ bool PlantService::allAnswered() const {
   return true;
 }
 
+PlantService::Commanded PlantService::faultIgnoringEpoch(Loop& l, const ArbiterDecision& d) {
+  const auto n = static_cast<uint32_t>(config_.fault_ignore_epoch_periods);
+  if (n == 0 || l.last_commander.empty() || d.by == l.last_commander) {
+    l.fault_active = false;
+    return {d.u, d.by, d.answers_seq};
+  }
+  if (!l.fault_active) {
+    l.fault_active = true;
+    l.fault_left = n;
+    spdlog::warn("[{}] test fault: '{}' kept applied for {} samples instead of '{}'", l.id, l.last_commander, n, d.by);
+  }
+  if (l.fault_left == 0) return {d.u, d.by, d.answers_seq};
+  --l.fault_left;
+  return {l.u_applied, l.last_commander, l.applied_seq};
+}
+
 void PlantService::stepLoop(Loop& l) {
   using Kind = ArbiterDecision::Kind;
   const ArbiterDecision d = l.arbiter.decide(seq_);
   double u = l.u_applied;
   switch (d.kind) {
     case Kind::Apply:
-    case Kind::Hold:
-      u = slewLimited(l, d.u);
+    case Kind::Hold: {
+      const Commanded c = faultIgnoringEpoch(l, d);
+      u = slewLimited(l, c.u);
       if (d.left_failsafe)
         events_->raise(l.id, cstr::msg::SEVERITY_INFO, "failsafe.exit",
-                       "commands from '" + d.by + "' again; control resumes", u, seq_);
+                       "commands from '" + c.by + "' again; control resumes", u, seq_);
       // Also when a fail-safe hold lay between the two: the audit trail names every hand-over.
-      if (!l.last_commander.empty() && l.last_commander != d.by) {
+      if (!l.last_commander.empty() && l.last_commander != c.by) {
         ++counters_.handovers;
         events_->raise(l.id, cstr::msg::SEVERITY_INFO, "controller.changed",
-                       "'" + d.by + "' replaces '" + l.last_commander + "' at sample " + std::to_string(seq_ + 1) +
+                       "'" + c.by + "' replaces '" + l.last_commander + "' at sample " + std::to_string(seq_ + 1) +
                            ", bump " + std::to_string(u - l.u_applied) + " 1/min" +
                            (d.sanctioned ? " (newer epoch)"
                                          : " (owner silent for " + std::to_string(l.arbiter.rules().handover_samples) +
@@ -369,14 +389,15 @@ void PlantService::stepLoop(Loop& l) {
                        u - l.u_applied, seq_ + 1);
       }
       if (d.kind == Kind::Hold) ++counters_.held_samples;
-      l.applied_by = d.by;
-      l.last_commander = d.by;
-      l.applied_seq = d.answers_seq;
+      l.applied_by = c.by;
+      l.last_commander = c.by;
+      l.applied_seq = c.answers_seq;
       l.gate.markApplied(d.answers_seq);
       l.mode = cstr::msg::PLANT_NORMAL;
       if (!l.ever_commanded) ++loops_commanded_;
       l.ever_commanded = true;
       break;
+    }
     case Kind::Starting:
       l.mode = cstr::msg::PLANT_STARTING;  // hold the steady-state input until a controller answers
       ++counters_.starting_samples;

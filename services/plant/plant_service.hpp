@@ -42,6 +42,10 @@ struct PlantConfig {
   VanDeVusseParams model;
   CvodeOptions cvode;
   size_t latency_capacity = 0;  // round trips to record (0 = none); see LatencyRecorder
+  /// A test fault, never for a real plant: after each change of owner the plant keeps applying the
+  /// previous owner's last command for this many samples, as a plant that ignored the new epoch
+  /// would; the audit's disagreement finding is tested with it. 0 = off.
+  int fault_ignore_epoch_periods = 0;
   void validate() const;
   [[nodiscard]] double wallPeriodSeconds() const { return period / time_scale; }
 };
@@ -81,6 +85,13 @@ class PlantService {
   void notEntitled(Loop& l, const cstr::msg::Command& c, const dds::WriterGuid& guid, const CommandWriter& w,
                    const OfferVerdict& v);
   void stepLoop(Loop& l);
+  struct Commanded {  // what the plant applies of an Apply or Hold decision
+    double u;
+    std::string by;
+    uint64_t answers_seq;
+  };
+  /// The decision, or under --fault-ignore-epoch-periods the previous owner's command still.
+  Commanded faultIgnoringEpoch(Loop& l, const ArbiterDecision& d);
   double slewLimited(Loop& l, double u);
   void publish(Loop& l);
   void publishAll();

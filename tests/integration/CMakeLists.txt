@@ -69,3 +69,11 @@ set_tests_properties(integration.historian_disk_full PROPERTIES LABELS integrati
 # The read-only remount (historian_disk_full.py --read-only) is not in ctest yet: it passed in 4 of 5
 # runs, and in the fifth (a fresh-clone CI) the filesystem stayed busy for 20 s after the historian
 # reported that it had let go of the file (docs/reliability.md, "A full disk").
+
+# The audit of a real disagreement (docs/historian.md, "Audit"): the plant's test fault
+# --fault-ignore-epoch-periods keeps pid applied after a swap to hybrid; the audit exits 5 (PASS
+# WITH FINDINGS) with the disagreement as a finding and active.not-applied raised, cleared and
+# acknowledged in its alarm table.
+add_test(NAME integration.audit_findings
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/audit_findings.py ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(integration.audit_findings PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 180)
