@@ -116,7 +116,8 @@ with tempfile.TemporaryDirectory() as tmp:
                ["export", "--db", db, "--mcap", str(tmp / "m.mcap"), "--overwrite", "--json"], 0, verified=True)
     expect("historian audit: one sentence with the verdict and the files", "cstr-historian",
            ["audit", "--db", db, "--out-dir", str(tmp / "audit"), "--no-png"], 0,
-           stdout=r"^audit PASS: chain intact, 0 samples lost, 0 commands unexplained, \d+ alarms; wrote \S*audit\.md, "
+           stdout=r"^audit PASS: chain intact, 0 samples lost, 0 commands unexplained, 0 findings, \d+ alarms; wrote "
+                  r"\S*audit\.md, "
                   r"\S*audit\.json\n$")
     expect_doc("historian audit --json", "cstr-historian",
                ["audit", "--db", db, "--out-dir", str(tmp / "audit"), "--no-png", "--json"], 0, verdict="PASS")
