@@ -3,10 +3,12 @@
 // and its exit code (services/historian/audit/alarm_table.hpp, findings.hpp).
 #include <gtest/gtest.h>
 
+#include <map>
 #include <string>
 #include <vector>
 
 #include "audit/alarm_table.hpp"
+#include "audit/audit_sections.hpp"
 #include "audit/findings.hpp"
 
 namespace h = cstr::historian;
@@ -308,4 +310,41 @@ TEST(HistorianCore, TheVerdictIsPassOnlyWithoutFindingsAndFailsOnTamperingOrUnex
   EXPECT_EQ(static_cast<int>(h::exitCode(Verdict::Pass)), 0);
   EXPECT_EQ(static_cast<int>(h::exitCode(Verdict::PassWithFindings)), 5);
   EXPECT_EQ(static_cast<int>(h::exitCode(Verdict::Fail)), 1);
+}
+
+// Two processes of one controller id: numbered in record order, each with its writers, span and
+// the epochs its active commands claimed; one that never commanded in charge says so.
+TEST(HistorianCore, ReexecutionRowsNameTheRunItsWritersSpanAndEpochs) {
+  h::LoopData l;
+  const std::map<int64_t, std::string> guids{{1, "0a.00000103"}, {2, "0b.00000103"}};
+  auto command = [&](int64_t rid, int64_t writer, uint64_t sample, uint64_t epoch, bool active) {
+    h::CommandRow c;
+    c.rid = rid;
+    c.src_ns = at(sample);
+    c.writer = writer;
+    c.controller_id = "cascade";
+    c.answers_seq = sample;
+    c.epoch = epoch;
+    c.active = active;
+    l.commands.push_back(c);
+  };
+  command(1, 2, 500, 7, true);  // the second process, listed first: ordered by time, not by rid
+  command(2, 2, 600, 9, true);
+  command(3, 1, 100, 0, false);
+  command(4, 1, 200, 0, false);
+  const auto runs = h::reexecute(l, guids, h::ReexecOptions{});
+  ASSERT_EQ(runs.size(), 2u);
+  EXPECT_EQ(runs[0].run, 1);
+  EXPECT_EQ(runs[0].writers, (std::vector<std::string>{"0a.00000103"}));
+  EXPECT_EQ(runs[0].first_ns, at(100));
+  EXPECT_EQ(runs[0].last_ns, at(200));
+  EXPECT_TRUE(runs[0].epochs.empty());
+  EXPECT_EQ(runs[1].run, 2);
+  EXPECT_EQ(runs[1].epochs, (std::vector<uint64_t>{7, 9}));
+  EXPECT_EQ(h::runLabel(runs[0]).rfind("'cascade' run 1 (writer 0a.00000103, ", 0), 0u) << h::runLabel(runs[0]);
+  EXPECT_NE(h::runLabel(runs[0]).find(", never in charge)"), std::string::npos) << h::runLabel(runs[0]);
+  EXPECT_NE(h::runLabel(runs[1]).find(", epochs 7, 9)"), std::string::npos) << h::runLabel(runs[1]);
+  // Undeclared (no status recorded): the summary says it was not re-executed, and why.
+  EXPECT_NE(h::reexecutionSummary(runs[1]).find("not re-executed: no controller_status"), std::string::npos)
+      << h::reexecutionSummary(runs[1]);
 }

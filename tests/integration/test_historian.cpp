@@ -349,6 +349,12 @@ static void reexecuteADelayedLoop(cstr::Algorithm algorithm) {
   EXPECT_EQ(r.explained, 400u) << "first unexplained answers sample "
                                << (r.unexplained.empty() ? 0 : r.unexplained.front().answers_seq);
   EXPECT_EQ(r.max_abs_diff, 0.0);
+  // Labelled: the first run of this id, its writers, its span, the epoch it held, what was compared.
+  EXPECT_EQ(r.run, 1);
+  EXPECT_EQ(r.writers, (std::vector<std::string>{"02.0.0.0.3", "02.0.0.0.4"}));
+  EXPECT_EQ(r.epochs, (std::vector<uint64_t>{0}));
+  EXPECT_EQ(r.first_compared_seq, 0u);
+  EXPECT_EQ(r.last_compared_seq, 399u);
 }
 
 TEST(HistorianCore, ReexecutionExplainsADelayedLoopExactly) { reexecuteADelayedLoop(cstr::Algorithm::Pid); }
