@@ -229,6 +229,14 @@ const h::Finding* only(const std::vector<h::Finding>& fs, const std::string& kin
   return found;
 }
 
+// The finding's samples, first to last, and how many.
+void expectSamples(const h::Finding* f, uint64_t first, uint64_t last, uint64_t count) {
+  ASSERT_NE(f, nullptr);
+  EXPECT_EQ(f->first_sample, first) << f->text;
+  EXPECT_EQ(f->last_sample, last) << f->text;
+  EXPECT_EQ(f->count, count) << f->text;
+}
+
 }  // namespace
 
 TEST(HistorianCore, FindingsNameEachViolatedInvariantWithItsTimes) {
@@ -237,21 +245,15 @@ TEST(HistorianCore, FindingsNameEachViolatedInvariantWithItsTimes) {
   ASSERT_EQ(fs.size(), 6u);
 
   const auto* dis = only(fs, "controller.disagreement");
+  expectSamples(dis, 300, 449, 150);  // from the first sample after the decision, still pid
   ASSERT_NE(dis, nullptr);
   EXPECT_EQ(dis->loop, "R1");
-  EXPECT_EQ(dis->first_sample, 300u);  // the first sample after the decision, still pid
-  EXPECT_EQ(dis->last_sample, 449u);
-  EXPECT_EQ(dis->count, 150u);
   EXPECT_EQ(dis->first_ns, at(300) + 5'000'000);
   EXPECT_EQ(dis->last_ns, at(449) + 5'000'000);
   EXPECT_NE(dis->text.find("applied 'pid' while the supervisor named 'hybrid' (epoch 2, swap)"), std::string::npos)
       << dis->text;
 
-  const auto* fsafe = only(fs, "failsafe");
-  ASSERT_NE(fsafe, nullptr);
-  EXPECT_EQ(fsafe->first_sample, 600u);
-  EXPECT_EQ(fsafe->last_sample, 609u);
-  EXPECT_EQ(fsafe->count, 10u);
+  expectSamples(only(fs, "failsafe"), 600, 609, 10);
 
   const auto* sp = only(fs, "setpoint.not_in_force");
   ASSERT_NE(sp, nullptr);
@@ -262,10 +264,8 @@ TEST(HistorianCore, FindingsNameEachViolatedInvariantWithItsTimes) {
       << sp->text;
 
   const auto* clip = only(fs, "command.clipped");
+  expectSamples(clip, 800, 804, 5);
   ASSERT_NE(clip, nullptr);
-  EXPECT_EQ(clip->first_sample, 800u);
-  EXPECT_EQ(clip->last_sample, 804u);
-  EXPECT_EQ(clip->count, 5u);
   EXPECT_NE(clip->text.find("0.05 1/min"), std::string::npos) << clip->text;
 
   const auto* lost = only(fs, "samples.lost");
