@@ -172,6 +172,7 @@ void identities(const AuditData& d, const std::vector<AlarmRecord>& alarms, std:
   }
   for (const auto& a : alarms)
     if (a.acknowledged_ns != 0 && !a.acknowledged_by.empty()) act(a.acknowledged_by, a.acknowledged_ns, "acknowledge");
+  const std::size_t first = out.size();
   for (const auto& [who, a] : by) {
     std::string kinds;
     for (const auto& k : a.kinds) kinds += (kinds.empty() ? "" : ", ") + k;
@@ -180,6 +181,8 @@ void identities(const AuditData& d, const std::vector<AlarmRecord>& alarms, std:
              ") recorded without an authenticated identity (DDS Security off, or a record from before it)";
     out.push_back(std::move(f));
   }
+  std::stable_sort(out.begin() + static_cast<std::ptrdiff_t>(first), out.end(),
+                   [](const Finding& a, const Finding& b) { return a.first_ns < b.first_ns; });
 }
 
 }  // namespace
