@@ -111,6 +111,23 @@ TEST(HistorianCore, AlarmTableOpensANewAlarmWhenARestartedSupervisorReusesAnId) 
   EXPECT_TRUE(t[1].open_at_end);
 }
 
+// An alarm raised an hour before the historian joined arrives as durable history: it is in the
+// table, marked, but its raise is no annunciation of the recorded time.
+TEST(HistorianCore, AnAlarmReceivedOnJoiningIsMarkedAndLeftOutOfTheRate) {
+  h::AuditData d;
+  auto& ev = d.loops["R1"].events;
+  ev.push_back(event(1, 0, "ALARM", "alarm.raised", 4, "redundancy.lost: no standby"));
+  ev.back().src_ns -= 3'600'000'000'000;
+  ev.back().joined = true;
+  ev.push_back(event(2, 100, "ALARM", "alarm.raised", 5, "plant.failsafe: the plant is in fail-safe"));
+  const auto alarms = h::alarmTable(d);
+  ASSERT_EQ(alarms.size(), 2u);
+  EXPECT_TRUE(alarms[0].joined);
+  EXPECT_EQ(alarms[0].code, "redundancy.lost");
+  EXPECT_FALSE(alarms[1].joined);
+  EXPECT_EQ(h::annunciationTimes(d), std::vector<int64_t>{at(100)});
+}
+
 TEST(HistorianCore, AlarmRateCountsAnnunciationsPerTenMinutesAndFindsEachFlood) {
   constexpr int64_t kMin = 60'000'000'000;
   EXPECT_EQ(h::alarmRate({}).guidance(), "no alarm announced");

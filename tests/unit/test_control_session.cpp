@@ -133,6 +133,39 @@ TEST(ControlSession, FirstAnswerOfARealPidContinuesFromTheAppliedInput) {
   EXPECT_NEAR(a.u, 0.7 + 5.0 * 0.1 * kPeriod, 1e-9);
 }
 
+// The re-execution of a record joined while pid was in charge: the law is known, its integral is
+// not. A session started 50 samples late, from the input then applied, keeps a constant offset to
+// the controller; continued from the controller's own answer after its warm-up, it gives the
+// controller's answers from then on.
+TEST(ControlSession, AWarmStartContinuedFromTheControllersOwnAnswerFollowsItExactly) {
+  PidParameters p;
+  p.gains = {0.2, 0.95, 0.23};
+  p.limits = {0.0, 5.0};
+  p.derivative_on = DerivativeOn::Measurement;
+  const auto pid = [&] {
+    return ControlSession(SessionConfig{"pid", kPeriod, 3.0}, std::make_unique<PidController>(p));
+  };
+  ControlSession controller = pid(), late = pid(), continued = pid();
+  Stream s;
+  s.appliedBy("pid", 0);
+  double u = 0.7, offset = 0.0;
+  for (int k = 0; k < 120; ++k) {
+    const double c_b = 1.0 + 0.05 * std::sin(0.1 * k);  // a transient the integral remembers
+    const Sample m = s.next(u, 1.1, c_b);
+    const double answer = controller.onSample(m).u;
+    if (k >= 50) {
+      const double a = late.onSample(m).u, b = continued.onSample(m).u;
+      if (k == 54) continued.continueFrom(answer);  // the warm-up's last sample
+      if (k > 54) {
+        EXPECT_NEAR(b, answer, 1e-12) << "sample " << k;
+        offset = std::max(offset, std::abs(a - answer));
+      }
+    }
+    u = answer;
+  }
+  EXPECT_GT(offset, 1e-6) << "without continueFrom the unknown integral stays an offset";
+}
+
 TEST(ControlSession, AlignsOnlyWhenSomeoneElseSuppliedTheInputOrThePlantHoldsIt) {
   Fixture f;
   Stream s;

@@ -130,6 +130,11 @@ std::optional<RoleChange> ControlSession::onEpoch(uint32_t epoch, std::string_vi
   return c;
 }
 
+void ControlSession::continueFrom(double u) {
+  controller_->align(u);
+  last_u_ = u;
+}
+
 void ControlSession::reactivate() noexcept {
   if (!activated_) return;  // already due: keep the reason it is due for
   activated_ = false;

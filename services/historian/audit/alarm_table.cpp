@@ -34,6 +34,7 @@ class Pairing {
       a.raised_ns = e.src_ns;
       a.sample = e.sample;
       a.severity = e.severity;
+      a.joined = e.joined;
       const auto colon = e.text.find(": ");
       a.text = colon == std::string::npos ? e.text : e.text.substr(colon + 2);
       return;
@@ -115,7 +116,7 @@ std::vector<int64_t> annunciationTimes(const AuditData& d) {
   std::vector<int64_t> t;
   auto add = [&](const std::vector<EventRow>& es) {
     for (const auto& e : es)
-      if (e.code == "alarm.raised" || e.code == "alarm.repeated") t.push_back(e.src_ns);
+      if ((e.code == "alarm.raised" || e.code == "alarm.repeated") && !e.joined) t.push_back(e.src_ns);
   };
   for (const auto& [loop, ld] : d.loops) add(ld.events);
   add(d.global_events);

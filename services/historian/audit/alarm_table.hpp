@@ -24,6 +24,7 @@ struct AlarmRecord {
   int64_t removed_ns = 0;       // cleared and acknowledged: no longer standing; 0: still standing
   bool open_at_end = false;     // still standing at the end of the record
   bool superseded = false;      // its id raised anew (a restarted supervisor): its end is not recorded
+  bool joined = false;          // raised before recording began: its raise arrived on joining
 };
 
 /// The alarms of every loop, in order of their raise.
@@ -48,7 +49,8 @@ struct AlarmRate {
 
 /// times: the annunciation times [ns], any order.
 AlarmRate alarmRate(std::vector<int64_t> times);
-/// The annunciation times of a record (alarm.raised and alarm.repeated, every loop).
+/// The annunciation times of a record (alarm.raised and alarm.repeated, every loop), recorded
+/// live: one received on joining was announced before the recording, outside its time.
 std::vector<int64_t> annunciationTimes(const AuditData& d);
 
 /// "alarm 3 active.dead (plant) acknowledged by X; cleared" -> "X": the acknowledger as recorded

@@ -49,10 +49,10 @@ void alarmRows(std::ostream& md, const std::vector<AlarmRecord>& alarms, std::si
         "|---|---|---|---|---|---|---|---|---|\n";
   for (std::size_t i = 0; i < alarms.size() && i < max; ++i) {
     const auto& a = alarms[i];
-    md << "| " << utcOrDash(a.raised_ns) << " | " << a.loop << " | " << a.code << " (" << a.id
-       << (a.repeats ? ", repeated " + std::to_string(a.repeats) + "x" : "") << ") | " << a.severity << " | "
-       << a.source << " | " << cell(acknowledged(a)) << " | " << cleared(a) << " | " << activeFor(a) << " | "
-       << cell(a.text) << " |\n";
+    md << "| " << (a.joined ? "[before recording] " : "") << utcOrDash(a.raised_ns) << " | " << a.loop << " | "
+       << a.code << " (" << a.id << (a.repeats ? ", repeated " + std::to_string(a.repeats) + "x" : "") << ") | "
+       << a.severity << " | " << a.source << " | " << cell(acknowledged(a)) << " | " << cleared(a) << " | "
+       << activeFor(a) << " | " << cell(a.text) << " |\n";
   }
 }
 
@@ -180,7 +180,8 @@ ordered_json alarmsJson(const AuditData& d, const std::vector<AlarmRecord>& alar
          {"active_s", a.raised_ns && a.cleared_ns ? ordered_json(static_cast<double>(a.cleared_ns - a.raised_ns) / 1e9)
                                                   : ordered_json(nullptr)},
          {"standing_at_end", a.open_at_end},
-         {"superseded", a.superseded}});
+         {"superseded", a.superseded},
+         {"joined", a.joined}});
   ordered_json floods = ordered_json::array();
   for (const auto& f : rate.floods)
     floods.push_back(

@@ -220,7 +220,8 @@ std::vector<ControllerReexecution> reexecute(const LoopData& loop, const std::ma
     const bool exact_start = ms[begin].seq == start_seq;
     r.start = exact_start ? "exact: activated at sample " + std::to_string(start_seq) + ", as the controller was"
                           : "warm: the controller started at sample " + std::to_string(start_seq) +
-                                ", before the record; outputs compared after " + std::to_string(o.warmup) + " samples";
+                                ", before the record; its state taken from its own answer after " +
+                                std::to_string(o.warmup) + " samples, every answer compared after that";
 
     // Live parameter changes: a status with new parameters applies from last_answered_seq + 1.
     struct Change {
@@ -271,6 +272,11 @@ std::vector<ControllerReexecution> reexecute(const LoopData& loop, const std::ma
         const CommandRow& c = *it->second;
         if (warm > 0) {
           ++r.not_checked;
+          // A warm start knows the law, not the state it had built before (an integral of the
+          // errors before the record): that state stays a constant offset. At the warm-up's end
+          // the law continues from the controller's own recorded answer, as a standby takes over
+          // from the input in force; every answer after it is compared.
+          if (warm == 1 && std::isfinite(c.u)) session->continueFrom(c.u);
         } else {
           if (r.compared++ == 0) r.first_compared_seq = c.answers_seq;
           r.last_compared_seq = c.answers_seq;
@@ -280,7 +286,8 @@ std::vector<ControllerReexecution> reexecute(const LoopData& loop, const std::ma
           else unexplain(r, c, u_hat, "differs from the declared algorithm's output", o.max_listed);
         }
       }
-      if (warm > 0) --warm;
+      // The warm-up ends on a sample the controller answered in the record.
+      if (warm > 1 || (warm == 1 && answer_at.count(i) != 0)) --warm;
     }
     out.push_back(std::move(r));
   }

@@ -18,7 +18,7 @@ namespace cstr::historian {
 struct ReexecOptions {
   double abs_tol = 1e-9;  // |u_recorded - u_reexecuted| <= abs_tol + rel_tol |u_reexecuted| [1/min]
   double rel_tol = 1e-9;
-  int warmup = 5;                 // samples not compared after a warm start (see below)
+  int warmup = 5;                 // samples not compared after a warm start; its state then from the last one
   double deadline_periods = 3.0;  // the controller's --deadline-periods (its default): the silence rule
   std::size_t max_listed = 200;
 };

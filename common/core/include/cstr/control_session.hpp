@@ -195,6 +195,10 @@ class ControlSession {
   std::vector<std::pair<std::string, std::string>> retune(const std::vector<std::pair<std::string, double>>& changes);
   /// The next sample activates the law afresh (Activation::Requested).
   void reactivate() noexcept;
+  /// The law's answer to the last sample was in fact u (recorded): its state continues from u, as
+  /// align() makes a standby continue from the input in force. For a re-execution that started
+  /// warm, not knowing the state (an integral) the controller had built before the record.
+  void continueFrom(double u);
 
   [[nodiscard]] bool activated() const noexcept { return activated_; }
   [[nodiscard]] uint64_t lastSeq() const noexcept { return last_seq_; }  // last sample the law answered
