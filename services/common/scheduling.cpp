@@ -100,7 +100,7 @@ void oneMallocArena() {
   // glibc gives each contending thread an arena of its own (up to 8 per core); the free space
   // inside them is not returned, and their high-water marks creep with fragmentation. The
   // supervisor's RSS grew 68 MiB/h in the 12-fold endurance schedule with its live heap
-  // (heaptrack) flat at 26 MB, and 35 MiB/h with one arena (docs/reliability.md, "Endurance").
+  // (heaptrack) flat at 26 MB, and 18.8 MiB/h with one arena (docs/reliability.md, "Endurance").
   mallopt(M_ARENA_MAX, 1);
 }
 
