@@ -290,8 +290,8 @@ try {
     // A request overtaken by the next one is refused as superseded: that is the supervisor's rule
     // (only the newest C_Af can show in the plant), and its event is a mark all the same. Each
     // secured cstrctl authenticates first, three at once: 30 s, not the default 5 s, to find the
-    // supervisor.
-    { timeout: 30000 }, (e, out, err) => resolve(check('cstrctl disturb --caf 10 (one of three at once): done or superseded',
+    // supervisor. The kill after 45 s lies beyond that, so a failure shows cstrctl's own message.
+    { timeout: 45000 }, (e, out, err) => resolve(check('cstrctl disturb --caf 10 (one of three at once): done or superseded',
       !e || /superseded/.test(err), err))));
   await Promise.all([disturb(), disturb(), disturb()]);
   await page.waitForFunction(() => (window.hmi.markLines || []).length >= 6, { timeout: 10000 }).catch(() => {});

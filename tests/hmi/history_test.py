@@ -27,10 +27,9 @@ def main():
         with sqlite3.connect(f"file:{db}?mode=ro", uri=True) as c:
             rows = c.execute("SELECT seq, c_b, setpoint, u_applied, model_time FROM measurement "
                              "WHERE loop_id = 'R1' ORDER BY rid").fetchall()
-            # "+S" counts from the first sample of any topic (docs/historian.md), as the historian does.
-            sample_tables = [t for (t,) in c.execute("SELECT name FROM sqlite_master WHERE type = 'table'")
-                             if any(col[1] == "src_ns" for col in c.execute(f"PRAGMA table_info({t})"))]
-            first = min(v for t in sample_tables for (v,) in c.execute(f"SELECT min(src_ns) FROM {t}") if v is not None)
+            # "+S" counts from the first recorded measurement (docs/historian.md), as the historian
+            # does: not from older rows of the durable topics, received on joining.
+            first = c.execute("SELECT min(src_ns) FROM measurement").fetchone()[0]
             window_rows = c.execute("SELECT count(*) FROM measurement WHERE loop_id = 'R1' AND src_ns BETWEEN ? AND ?",
                                     (first + 1_000_000_000, first + 3_000_000_000)).fetchone()[0]
         check("the recording holds a few seconds of measurements", len(rows) >= 100, len(rows))
@@ -51,7 +50,7 @@ def main():
             check("the /trend shape (t, seq, c_b, setpoint, d, c_af, c_a, mode, applied)",
                   all(len(h[k]) == len(h["seq"]) for k in ("t", "c_b", "setpoint", "d", "c_af", "c_a", "mode", "applied")))
 
-        # A window 1 s .. 3 s after the first sample: about 2 s of the plant's samples.
+        # A window 1 s .. 3 s after the first measurement: about 2 s of the plant's samples.
         s, w = loop.request("GET", url + "?from=%2B1&to=%2B3", port=port)
         if s == 200:
             lo, hi = first / 1e9 + 1.0, first / 1e9 + 3.0
