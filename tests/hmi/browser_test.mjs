@@ -286,13 +286,24 @@ try {
   await page.click('#caf-form button');
   await waitText(page, 'action-result', /C_Af = 10: /);
   // And three more from cstrctl at once: marks a fraction of a second apart, more than the rows.
-  const disturb = () => new Promise((resolve) => execFile(CSTRCTL, [...CSTRCTL_ARGS, '--timeout', '30', 'disturb', '--caf', '10'],
-    // A request overtaken by the next one is refused as superseded: that is the supervisor's rule
-    // (only the newest C_Af can show in the plant), and its event is a mark all the same. Each
-    // secured cstrctl authenticates first, three at once: 30 s, not the default 5 s, to find the
-    // supervisor. The kill after 45 s lies beyond that, so a failure shows cstrctl's own message.
-    { timeout: 45000 }, (e, out, err) => resolve(check('cstrctl disturb --caf 10 (one of three at once): done or superseded',
-      !e || /superseded/.test(err), err))));
+  // A request overtaken by the next one is refused as superseded: that is the supervisor's rule
+  // (only the newest C_Af can show in the plant), and its event is a mark all the same. Each
+  // secured cstrctl authenticates first, three at once: 30 s, not the default 5 s, to find the
+  // supervisor. The kill after 45 s lies beyond that, so a failure shows cstrctl's own message.
+  const disturbOnce = () => new Promise((resolve) => execFile(CSTRCTL, [...CSTRCTL_ARGS, '--timeout', '30', 'disturb', '--caf', '10'],
+    { timeout: 45000 }, (e, out, err) => resolve({ ok: !e || /superseded/.test(err),
+      text: e ? `exit ${e.code}, signal ${e.signal}, stdout ${out.trim()}, stderr ${err.trim()}` : err })));
+  // In two fresh-clone CI runs one of the three was killed at its limit without a word (a secured
+  // participant that never finished; docs/reliability.md, "A key exchange that never completes"):
+  // it is tried once more, as an operator would, and says so; the second try must succeed.
+  const disturb = async () => {
+    let r = await disturbOnce();
+    if (!r.ok) {
+      console.log(`cstrctl disturb --caf 10: the first try failed (${r.text}); once more`);
+      r = await disturbOnce();
+    }
+    return check('cstrctl disturb --caf 10 (one of three at once): done or superseded', r.ok, r.text);
+  };
   await Promise.all([disturb(), disturb(), disturb()]);
   await page.waitForFunction(() => (window.hmi.markLines || []).length >= 6, { timeout: 10000 }).catch(() => {});
   await new Promise((r) => setTimeout(r, 300));
