@@ -101,6 +101,9 @@ void oneMallocArena() {
   // inside them is not returned, and their high-water marks creep with fragmentation. The
   // supervisor's RSS grew 68 MiB/h in the 12-fold endurance schedule with its live heap
   // (heaptrack) flat at 26 MB, and 18.8 MiB/h with one arena (docs/reliability.md, "Endurance").
+  // Not for the plant and the controllers: their threads then contend for one lock, and under
+  // fork and context-switch storms the loop handed over and held fail-safe (load.matrix_short,
+  // historian_disk_full in a fresh-clone CI); their RSS was flat without it.
   mallopt(M_ARENA_MAX, 1);
 }
 
@@ -137,9 +140,6 @@ SchedulingOutcome applyScheduling(const SchedulingOptions& o, const std::string&
       // ownership change) waits for a page from a busy disk. About 70 MB resident per service.
       if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
         out.memory_locked = true;
-        // Locked pages cannot be given back (madvise(MADV_DONTNEED) refuses them), so every page
-        // a malloc arena ever touched stays resident.
-        oneMallocArena();
       } else {
         const int err = errno;
         warn(std::string("memory not locked (mlockall: ") + std::strerror(err) +

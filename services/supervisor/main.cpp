@@ -44,6 +44,8 @@ int main(int argc, char** argv) {
     for (std::string id; std::getline(ss, id, ',');) c.loops.push_back(id);
     // Before the participant: Fast DDS's threads inherit this thread's policy.
     cstr::tooling::applyScheduling(sched, "cstr-supervisor");
+    // Its memory is locked: freed pages stay resident, so all of it in one arena to be reused.
+    cstr::tooling::oneMallocArena();
     cstr::dds::ParticipantOptions po{so.domain, c.name, so.qos_file, so.security_dir};
     cstr::supervisor::SupervisorService service(po, c);
     service.run();

@@ -40,8 +40,9 @@ SchedulingOutcome applyScheduling(const SchedulingOptions& o, const std::string&
 
 /// Every thread allocates from one malloc arena: for a long-running service, so that free space
 /// is reused rather than spread over per-thread arenas that never shrink. Call before the DDS
-/// participant's threads exist (an arena, once a thread has one, stays). applyScheduling calls it
-/// when it locks memory, where an arena's pages cannot be returned at all.
+/// participant's threads exist (an arena, once a thread has one, stays). The supervisor (which
+/// locks its memory, so an arena's pages cannot be returned at all) and cstr-hmi call it; the
+/// processes that carry the loop do not (scheduling.cpp says why).
 void oneMallocArena();
 
 /// The service defaults: the plant and the controllers carry the loop, the supervisor watches it.
