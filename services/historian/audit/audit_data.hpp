@@ -112,6 +112,9 @@ struct AuditData {
   std::map<std::string, uint64_t> samples_per_topic;
 };
 
+/// How the report marks a row `joined` (received on joining), in the timeline and the alarm table.
+inline constexpr const char* kBeforeRecording = "[before recording] ";
+
 /// Reads every file (oldest first). `loops` empty = every loop. A row of a durable topic is
 /// `joined` when its source time is earlier than the start of the recording session that
 /// received it: durable history handed over on joining, not recorded live. (Across hosts, a

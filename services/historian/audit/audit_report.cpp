@@ -117,7 +117,6 @@ std::optional<std::size_t> firstAfter(const std::vector<MeasurementRow>& ms, int
 // A decision written before the recording began reached the historian as durable history on
 // joining. Its delay to the first measurement would measure the historian's start, not the loop:
 // none is given, only whether the record opens with it in force.
-constexpr const char* kBeforeRecording = "[before recording] ";
 template <class InForce>
 void markJoined(Entry& e, const std::vector<MeasurementRow>& ms, InForce in_force) {
   e.text = kBeforeRecording + e.text + "; received on joining (durable history)";

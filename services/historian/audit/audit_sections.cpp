@@ -49,10 +49,10 @@ void alarmRows(std::ostream& md, const std::vector<AlarmRecord>& alarms, std::si
         "|---|---|---|---|---|---|---|---|---|\n";
   for (std::size_t i = 0; i < alarms.size() && i < max; ++i) {
     const auto& a = alarms[i];
-    md << "| " << (a.joined ? "[before recording] " : "") << utcOrDash(a.raised_ns) << " | " << a.loop << " | "
-       << a.code << " (" << a.id << (a.repeats ? ", repeated " + std::to_string(a.repeats) + "x" : "") << ") | "
-       << a.severity << " | " << a.source << " | " << cell(acknowledged(a)) << " | " << cleared(a) << " | "
-       << activeFor(a) << " | " << cell(a.text) << " |\n";
+    md << "| " << (a.joined ? kBeforeRecording : "") << utcOrDash(a.raised_ns) << " | " << a.loop << " | " << a.code
+       << " (" << a.id << (a.repeats ? ", repeated " + std::to_string(a.repeats) + "x" : "") << ") | " << a.severity
+       << " | " << a.source << " | " << cell(acknowledged(a)) << " | " << cleared(a) << " | " << activeFor(a) << " | "
+       << cell(a.text) << " |\n";
   }
 }
 
