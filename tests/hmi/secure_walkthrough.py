@@ -66,6 +66,7 @@ class Walk:
         self.domain = str(30 + (os.getpid() * 11) % 160)
         self.port = str(free_port())
         self.services = {}  # the command's --id / executable -> Popen
+        self.started = {}  # the same name -> the command line that started it
 
     def subst(self, cmd):
         return cmd.replace("--domain 42", f"--domain {self.domain}").replace("8443", self.port)
@@ -77,6 +78,7 @@ class Walk:
             name = argv[argv.index("--id") + 1] if "--id" in argv else Path(argv[0]).name
             if name in self.services:
                 self.stop(name)  # the same line again: the service restarted (the renewal)
+            self.started[name] = cmd
             log = open(self.tmp / f"{name}.log", "a")
             self.services[name] = subprocess.Popen(argv, cwd=self.tmp, stdout=log, stderr=subprocess.STDOUT)
             time.sleep(0.3)  # secured participants started apart, as systemd would (demo.py --secure)
@@ -140,9 +142,17 @@ def walk(w, commands):
         if "cstrctl" in cmd and cmd.endswith("--json status"):
             status_cmd = cmd
             # Up means what an engineer would look for: pid in charge, hybrid alive beside it.
-            if not until("the secured loop comes up: pid active, hybrid alive (cstrctl status)",
-                         lambda: ok_run(w, cmd, lambda r: both_alive(r.stdout)), 90):
-                return
+            # When Fast DDS 2.9 loses a key exchange for good, the doc's remedy: restart the
+            # service the supervisor does not list (docs/reliability.md), at most twice.
+            for attempt in range(3):
+                if until("the secured loop comes up: pid active, hybrid alive (cstrctl status)",
+                         lambda: ok_run(w, cmd, lambda r: both_alive(r.stdout)), 40, quiet=attempt < 2):
+                    break
+                if attempt == 2:
+                    return
+                for name in not_listed(w, cmd):
+                    print(f"      the loop is not up after 40 s; {name} is not listed: restart it")
+                    w.run(w.started[name])
             continue
         if "curl" in cmd and "/swap" in cmd:
             until("the operator's swap through the HMI is done (curl)",
@@ -183,6 +193,18 @@ def both_alive(text):
     body = json.loads(text).get("body") or {}
     alive = {c["id"] for c in body.get("controllers", []) if c.get("alive")}
     return (body.get("active") or {}).get("id") == "pid" and {"pid", "hybrid"} <= alive
+
+
+def not_listed(w, status_cmd):
+    """The services a secured status shows unknown: the supervisor itself when cstrctl finds no
+    supervisor, else each controller it does not list alive, else pid when another is active."""
+    r = w.run(status_cmd)
+    if r.returncode != 0:
+        return ["cstr-supervisor"]
+    body = json.loads(r.stdout).get("body") or {}
+    alive = {c["id"] for c in body.get("controllers", []) if c.get("alive")}
+    missing = [c for c in ("pid", "hybrid") if c not in alive]
+    return missing or ["pid"]
 
 
 def ok_run(w, cmd, accept=lambda r: True):
