@@ -11,6 +11,7 @@ add_library(cstr_tooling SHARED
   common/plot.cpp
   common/scheduling.cpp
   common/service.cpp
+  common/stuck_guard.cpp
   common/telemetry.cpp
 )
 target_include_directories(cstr_tooling PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/common/include)

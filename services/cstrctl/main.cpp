@@ -18,6 +18,7 @@
 #include "cstr/controller_factory.hpp"
 #include "cstr/tooling/cli.hpp"
 #include "cstr/tooling/service.hpp"
+#include "cstr/tooling/stuck_guard.hpp"
 #include "cstr/identifiers.hpp"
 #include "output.hpp"
 #include "watch.hpp"
@@ -45,11 +46,13 @@ int exitCodeFor(cstr::msg::ReplyCode reply_code) {
 
 /// With --json, stdout holds exactly one document, whatever happens: {ok, code, message, body},
 /// where code is the exit code cstrctl returns.
-void printJsonError(ExitCode code, const std::string& message) {
-  std::cout << nlohmann::json{{"ok", false}, {"code", static_cast<int>(code)}, {"message", message}, {"body", nullptr}}
-                   .dump(2, ' ', false, nlohmann::json::error_handler_t::replace)
-            << '\n';
+std::string jsonError(ExitCode code, const std::string& message) {
+  return nlohmann::json{{"ok", false}, {"code", static_cast<int>(code)}, {"message", message}, {"body", nullptr}}.dump(
+             2, ' ', false, nlohmann::json::error_handler_t::replace) +
+         '\n';
 }
+
+void printJsonError(ExitCode code, const std::string& message) { std::cout << jsonError(code, message); }
 
 bool wantsJson(int argc, char** argv) {
   for (int i = 1; i < argc; ++i)
@@ -266,6 +269,26 @@ int main(int argc, char** argv) {
 
         cstr::dds::ParticipantOptions po{so.domain, "cstrctl", so.qos_file, so.security_dir};
         if (!user.empty()) cstr::requireUserName("--user", user);  // before any DDS: exit 2
+        // Declared before the connection, so that it still watches while the connection closes.
+        cstr::tooling::StuckGuard guard("cstrctl");
+        // Finding the supervisor (--timeout), its answer (--timeout + 1 s) and the served loops
+        // (1 s each) with room for a loaded host; past that the call is stuck, not slow.
+        const std::string stuck = "stuck inside Fast DDS for 15 s past twice --timeout (" + seconds(timeout_s) +
+                                  " s), without an answer: gave up (docs/reliability.md, \"A key exchange that "
+                                  "never completes\")";
+        guard.arm(std::chrono::steady_clock::now() +
+                      std::chrono::milliseconds(static_cast<int64_t>(2000.0 * timeout_s)) + std::chrono::seconds(15),
+                  "error: " + stuck, static_cast<int>(ExitCode::Timeout),
+                  as_json ? jsonError(ExitCode::Timeout, stuck) : std::string());
+        // Once the answer is out, a teardown that blocks must not take it away: exit with it.
+        const auto closing = [&guard](int code) {
+          std::cout.flush();
+          guard.arm(std::chrono::steady_clock::now() + std::chrono::seconds(5),
+                    "warning: closing the DDS participant blocked for 5 s; exiting with the answer's code " +
+                        std::to_string(code),
+                    code);
+          return code;
+        };
         std::optional<cstr::cli::SupervisorClient> connection;
         try {
           connection.emplace(po, loop);
@@ -282,7 +305,8 @@ int main(int argc, char** argv) {
           // the supervisor does not answer.
           if (as_json) throw cstr::ParameterError("watch draws a screen; it has no --json form");
           watch_options.domain = so.domain;
-          return cstr::cli::watchLoop(client, watch_options);
+          guard.disarm();  // runs until the operator ends it
+          return closing(cstr::cli::watchLoop(client, watch_options));
         }
         // A loop nobody serves is answered by nobody: say which loops the supervisors do serve.
         const auto served = [&]() {
@@ -297,20 +321,23 @@ int main(int argc, char** argv) {
                  " serve " + list + " (cstrctl --loop ID)";
         };
         if (!client.connect(std::chrono::steady_clock::now() + timeout))
-          return fail("no supervisor on domain " + std::to_string(so.domain) + " loop " + loop + " within " +
-                      seconds(timeout_s) + " s (" + client.connectionState() + ")" + served());
+          return closing(fail("no supervisor on domain " + std::to_string(so.domain) + " loop " + loop + " within " +
+                              seconds(timeout_s) + " s (" + client.connectionState() + ")" + served()));
         // One extra second past the supervisor's own deadline, so its timeout answer (code 3, with
         // the reason) arrives before we give up on our own.
         const auto reply =
             client.call(args, timeout, std::chrono::steady_clock::now() + timeout + std::chrono::seconds(1));
         if (!reply)
-          return fail("no reply from the supervisor of loop " + loop + " on domain " + std::to_string(so.domain) +
-                      " within " + seconds(timeout_s) + " s (--timeout)" + served());
+          return closing(fail("no reply from the supervisor of loop " + loop + " on domain " +
+                              std::to_string(so.domain) + " within " + seconds(timeout_s) + " s (--timeout; " +
+                              client.connectionState() + ")" + served()));
 
         nlohmann::json body = nlohmann::json::parse(reply->body_json(), nullptr, false);
         if (body.is_discarded()) body = reply->body_json();
-        if (command == "events" && follow && reply->ok())
-          return followEvents(client, args, body, as_json, last, timeout);
+        if (command == "events" && follow && reply->ok()) {
+          guard.disarm();  // follows until the operator ends it
+          return closing(followEvents(client, args, body, as_json, last, timeout));
+        }
         if (as_json) {
           // The one-line message for people goes to stderr as well (docs/operations.md): stdout
           // is the document.
@@ -328,7 +355,7 @@ int main(int argc, char** argv) {
           std::cerr << "cstrctl: " << (reply->code() == cstr::msg::REPLY_REFUSED ? "refused: " : "") << reply->message()
                     << '\n';
         }
-        return exitCodeFor(reply->code());
+        return closing(exitCodeFor(reply->code()));
       },
       [&](ExitCode code, const std::string& message) {
         // A refusal before any request (a bad argument, a bad command line) is still one JSON

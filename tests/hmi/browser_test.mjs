@@ -289,13 +289,14 @@ try {
   // A request overtaken by the next one is refused as superseded: that is the supervisor's rule
   // (only the newest C_Af can show in the plant), and its event is a mark all the same. Each
   // secured cstrctl authenticates first, three at once: 30 s, not the default 5 s, to find the
-  // supervisor. The kill after 45 s lies beyond that, so a failure shows cstrctl's own message.
+  // supervisor. The kill after 80 s lies beyond cstrctl's own limit for a call stuck inside Fast
+  // DDS (twice --timeout + 15 s, StuckGuard), so a failure shows cstrctl's own message.
   const disturbOnce = () => new Promise((resolve) => execFile(CSTRCTL, [...CSTRCTL_ARGS, '--timeout', '30', 'disturb', '--caf', '10'],
-    { timeout: 45000 }, (e, out, err) => resolve({ ok: !e || /superseded/.test(err),
+    { timeout: 80000 }, (e, out, err) => resolve({ ok: !e || /superseded/.test(err),
       text: e ? `exit ${e.code}, signal ${e.signal}, stdout ${out.trim()}, stderr ${err.trim()}` : err })));
   // In two fresh-clone CI runs one of the three was killed at its limit without a word (a secured
   // participant that never finished; docs/reliability.md, "A key exchange that never completes"):
-  // it is tried once more, as an operator would, and says so; the second try must succeed.
+  // a failed one is tried once more, as an operator would, and says so; the second must succeed.
   const disturb = async () => {
     let r = await disturbOnce();
     if (!r.ok) {

@@ -27,8 +27,8 @@ target_link_libraries(cstr_unit_tests PRIVATE cstr_core GTest::gtest_main cstr_w
 target_compile_definitions(cstr_unit_tests PRIVATE CSTR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(cstr_unit_tests PROPERTIES LABELS unit)
 
-# services/common's telemetry (--metrics address, state gauges): links cstr_tooling, so not in
+# services/common's telemetry (--metrics address, state gauges), CLI words and StuckGuard: links cstr_tooling, so not in
 # the core's binary.
-add_executable(cstr_tooling_tests test_telemetry.cpp test_cli_words.cpp)
+add_executable(cstr_tooling_tests test_telemetry.cpp test_cli_words.cpp test_stuck_guard.cpp)
 target_link_libraries(cstr_tooling_tests PRIVATE cstr_tooling GTest::gtest_main cstr_warnings)
 gtest_discover_tests(cstr_tooling_tests PROPERTIES LABELS unit)
