@@ -4,11 +4,14 @@
 // corrupt or foreign files refused untouched. Plus the pure parts (sequence tracking, chain).
 #include <gtest/gtest.h>
 #include <sqlite3.h>
+#include <sys/mount.h>
 #include <sys/wait.h>
 
+#include <cerrno>
 #include <climits>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <deque>
 #include <filesystem>
 #include <fstream>
@@ -434,6 +437,93 @@ TEST(HistorianCore, ADiskThatRefusesWritesLosesNothingWithinTheHoldBoundAndTheCh
   Sql q(db);
   EXPECT_EQ(q.integer("SELECT count(*) FROM setpoint"), 410);
   EXPECT_EQ(q.integer("SELECT max(dds_seq) - min(dds_seq) + 1 FROM setpoint"), 410) << "in order, none twice";
+}
+
+// A disk that fills while the store rotates: it took the last commit, then refused the sealing,
+// the checkpoint or the new active file. A real 1 MiB tmpfs, freed 4 KiB at a time, walks the
+// rotation into the disk's limit: at least the new active file is refused (its rows held, no
+// half-made file left). Nothing is lost and the segments verify as one chain. The store folds
+// its own WAL to make room (without that, the WAL alone filled this disk and nothing resumed).
+TEST(HistorianCore, ADiskThatFillsDuringARotationLosesNothingAndTheSegmentsVerify) {
+  const std::string dir = cstr::test::tempDir() + "/rotation-full";
+  fs::create_directories(dir);
+  if (::mount("tmpfs", dir.c_str(), "tmpfs", 0, "size=1m") != 0)
+    GTEST_SKIP() << "SKIPPED: a tmpfs needs CAP_SYS_ADMIN: " << std::strerror(errno);
+  struct Unmount {
+    std::string d;
+    ~Unmount() { ::umount2(d.c_str(), MNT_DETACH); }
+  } unmount{dir};
+  const std::string db = dir + "/h.db", filler = dir + "/filler";
+  h::StoreOptions o;
+  o.path = db;
+  o.rotate_bytes = 64 * 1024;
+  o.retry_interval = std::chrono::milliseconds(10);
+  uint64_t next = 0;  // setpoints are numbered: each must be stored once
+  {
+    h::Store store(o, h::SessionInfo{});
+    const int64_t w = store.writer("00.01", "cstr/setpoint", 1);
+    const auto setpoints = [&](int n) {
+      for (int i = 0; i < n; ++i, ++next) {
+        store.row(h::Table::Setpoint)
+            .i(store.session())
+            .i(static_cast<int64_t>(next))
+            .i(static_cast<int64_t>(next))
+            .i(w)
+            .u(next + 1)
+            .t("R1")
+            .r(1.0)
+            .t("test")
+            .u(next)
+            .finish();
+      }
+      store.commit();
+    };
+    while (fs::file_size(db) < o.rotate_bytes) {
+      setpoints(100);
+      Sql(db, true).exec("PRAGMA wal_checkpoint(TRUNCATE)");  // the rows in the main file, the WAL empty
+    }
+    // Fill the disk, then give back 4 KiB at a time until the rotation is through.
+    {
+      std::ofstream f(filler, std::ios::binary);
+      const std::string block(4096, 'x');
+      while (f.write(block.data(), static_cast<std::streamsize>(block.size())) && f.flush()) {
+      }
+    }
+    uint64_t held_during_rotation = 0;
+    for (int step = 0; step < 400 && store.stats().rotations == 0; ++step) {
+      fs::resize_file(filler, fs::file_size(filler) >= 4096 ? fs::file_size(filler) - 4096 : 0);
+      setpoints(1);
+      std::this_thread::sleep_for(std::chrono::milliseconds(12));
+      (void)store.commitIfDue();
+      if (!store.holding()) (void)store.rotateIfDue(h::wallNs());
+      if (store.stats().rotations > 0 && store.holding()) {
+        ++held_during_rotation;
+        EXPECT_FALSE(fs::exists(db)) << "a half-made active file is left behind";
+      }
+    }
+    ASSERT_EQ(store.stats().rotations, 1u);
+    fs::remove(filler);
+    for (int i = 0; i < 100 && store.holding(); ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(12));
+      (void)store.commitIfDue();
+    }
+    ASSERT_FALSE(store.holding());
+    setpoints(10);
+    store.close("test");
+    EXPECT_GT(store.stats().holds, 0u) << "the disk never refused: the test did not test";
+    RecordProperty("held_during_rotation", std::to_string(held_during_rotation));
+    EXPECT_GE(held_during_rotation, 1u) << "the rotation never met the full disk: the test did not test";
+  }
+  const auto files = h::allSegments(db);
+  ASSERT_EQ(files.size(), 2u);
+  const auto v = h::verifyFiles(files);
+  EXPECT_TRUE(v.ok()) << v.summary();
+  int64_t rows = 0;
+  for (const auto& f : files) rows += Sql(f).integer("SELECT count(*) FROM setpoint");
+  EXPECT_EQ(rows, static_cast<int64_t>(next)) << "every setpoint once, in one of the two files";
+  EXPECT_EQ(Sql(files.back()).integer("SELECT count(DISTINCT request_id) FROM setpoint") +
+                Sql(files.front()).integer("SELECT count(DISTINCT request_id) FROM setpoint"),
+            static_cast<int64_t>(next));
 }
 
 TEST(HistorianCore, SamplesLeftOutBeyondTheHoldBoundAreAnOutageGap) {

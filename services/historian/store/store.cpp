@@ -153,17 +153,21 @@ void Store::beginSegment(bool fresh_series) {
     chain_.reset(HashChain::genesis(series_id_));
     last_rid_ = 0;
     segment_index_ = 1;
+    committed_rid_ = 0;
+    committed_head_ = chain_.head();
   }
+  // From the committed head, not the chain in memory: rows held while the disk refused the new
+  // file already extend that, and are written into this file after its meta.
   db_.setMeta("series_id", series_id_);
   db_.setMeta("segment_index", std::to_string(segment_index_));
   db_.setMeta("created_ns", std::to_string(now));
-  db_.setMeta("chain_first_rid", std::to_string(last_rid_ + 1));
-  db_.setMeta("chain_prev_hash", toHex(chain_.head()));
+  db_.setMeta("chain_first_rid", std::to_string(committed_rid_ + 1));
+  db_.setMeta("chain_prev_hash", toHex(committed_head_));
   db_.setMeta("hash", "sha256");
   {
     Statement h = db_.prepare("INSERT INTO chain_head (id, last_rid, last_hash, rows) VALUES (1, ?1, ?2, 0)");
-    h.bind(1, last_rid_);
-    h.bindBlob(2, chain_.head());
+    h.bind(1, committed_rid_);
+    h.bindBlob(2, committed_head_);
     h.step();
   }
   {
@@ -340,13 +344,31 @@ void Store::reopen() {
   prepareStatements();
 }
 
+void Store::reclaimWal() {
+  // A full disk may be full of our own WAL: committed frames that SQLite folds into the file
+  // only every 1000 pages. Folded and truncated now, they give back their space; a fold the
+  // disk refuses leaves the WAL whole, to be tried again at the next retry.
+  try {
+    Statement c = db_.prepare("PRAGMA wal_checkpoint(TRUNCATE)");
+    (void)c.step();
+  } catch (const DatabaseError&) {
+  }
+}
+
 void Store::tryResume() {
   const std::size_t rows = unsaved_.size();
   const double held_s = std::chrono::duration<double>(Clock::now() - hold_since_).count();
   try {
     // Full: the same file takes the rows once there is space. Read-only or failing: the handle
     // is dead, and the file is opened again once the filesystem is back.
-    if (db_.raw() == nullptr) reopen();
+    if (segment_pending_) {
+      openNewSegment();
+      segment_pending_ = false;
+    } else if (db_.raw() == nullptr) {
+      reopen();
+    } else if (hold_code_ == SQLITE_FULL) {
+      reclaimWal();
+    }
     begin();
     for (const auto& r : unsaved_) writeRow(r);
     commitOpen();
@@ -407,23 +429,37 @@ void Store::rotate() {
   std::error_code ec;
   if (fs::exists(sealed_path, ec))
     throw DatabaseError(sealed_path + ": exists; cannot seal " + options_.path + " under that name");
-  if (db_.meta("sealed").value_or("0") != "1") {
-    RowBuilder& r = row(Table::Log);
-    r.i(session_rid_)
-        .i(wallNs())
-        .t("segment.sealed")
-        .t(nlohmann::json{{"segment", segment_index_}, {"file", fs::path(sealed_path).filename().string()}}.dump());
-    r.finish();
-    commit();
-    if (holding_) return;
-    db_.setMeta("sealed", "1");  // a crash from here on finishes the rotation at the next start
-  }
-  // Fold the WAL into the main file before the rename, so the sealed file stands alone.
-  finalizeStatements();
-  for (int attempt = 0; attempt < 50; ++attempt) {
-    Statement c = db_.prepare("PRAGMA wal_checkpoint(TRUNCATE)");
-    if (c.step() && c.i64(0) == 0) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));  // a reader holds a snapshot
+  bool finalized = false;
+  try {
+    if (db_.meta("sealed").value_or("0") != "1") {
+      if (seal_logged_for_ != segment_index_) {  // a retry after a refusal logs the seal once
+        RowBuilder& r = row(Table::Log);
+        r.i(session_rid_)
+            .i(wallNs())
+            .t("segment.sealed")
+            .t(nlohmann::json{{"segment", segment_index_}, {"file", fs::path(sealed_path).filename().string()}}.dump());
+        r.finish();
+        seal_logged_for_ = segment_index_;
+      }
+      commit();
+      if (holding_) return;
+      db_.setMeta("sealed", "1");  // a crash from here on finishes the rotation at the next start
+    }
+    // Fold the WAL into the main file before the rename, so the sealed file stands alone.
+    finalizeStatements();
+    finalized = true;
+    for (int attempt = 0; attempt < 50; ++attempt) {
+      Statement c = db_.prepare("PRAGMA wal_checkpoint(TRUNCATE)");
+      if (c.step() && c.i64(0) == 0) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));  // a reader holds a snapshot
+    }
+  } catch (const DatabaseError& e) {
+    // A disk that took the last commit but not the seal or the checkpoint: the rotation is
+    // tried again once it takes writes (rotateIfDue is refused while holding).
+    if (!e.storageUnavailable()) throw;
+    if (finalized && db_.raw() != nullptr) prepareStatements();  // a full disk keeps the file open
+    hold(e);
+    return;
   }
   try {
     db_.exec("PRAGMA journal_mode = DELETE");
@@ -431,21 +467,27 @@ void Store::rotate() {
   }
   db_.close();
   fs::rename(options_.path, sealed_path);
-  const std::string previous = fs::path(sealed_path).filename().string();
+  previous_segment_ = fs::path(sealed_path).filename().string();
 
+  // From here every row belongs to the new segment (its writer rows too), made now or, if the
+  // disk refuses the new file, by the retry that writes the held rows.
   ++segment_index_;
-  db_ = Database::create(options_.path);
-  beginSegment(false);
-  db_.setMeta("previous_segment", previous);
-  openActive(false);
+  writers_.clear();
   ++generation_;
   ++stats_.rotations;
+  try {
+    openNewSegment();
+  } catch (const DatabaseError& e) {
+    if (!e.storageUnavailable()) throw;
+    segment_pending_ = true;
+    hold(e);
+  }
   startSession("rotation");
   RowBuilder& r = row(Table::Log);
   r.i(session_rid_)
       .i(wallNs())
       .t("segment.opened")
-      .t(nlohmann::json{{"segment", segment_index_}, {"previous", previous}}.dump());
+      .t(nlohmann::json{{"segment", segment_index_}, {"previous", previous_segment_}}.dump());
   r.finish();
   for (const auto& removed : applyRetention(options_.path, options_.retention)) {
     RowBuilder& d = row(Table::Log);
@@ -456,6 +498,23 @@ void Store::rotate() {
     d.finish();
   }
   commit();
+}
+
+void Store::openNewSegment() {
+  try {
+    db_ = Database::create(options_.path);
+    beginSegment(false);
+    db_.setMeta("previous_segment", previous_segment_);
+    db_.configureForRecording(options_.synchronous);
+    prepareStatements();
+  } catch (const DatabaseError&) {
+    // A half-made file would be taken for the active segment at the next start and refused: gone.
+    finalizeStatements();
+    db_.close();
+    std::error_code ec;
+    for (const char* suffix : {"", "-wal", "-shm", "-journal"}) fs::remove(options_.path + suffix, ec);
+    throw;
+  }
 }
 
 void Store::close(std::string_view why) {

@@ -163,6 +163,8 @@ class Store {
   void finalizeStatements();  // before the connection closes (rotation, release)
   void release();             // closes the file (statements first); the held rows stay
   void reopen();
+  void reclaimWal();      // a full disk: fold the WAL into the file and truncate it
+  void openNewSegment();  // the active file after a rotation; on failure no half-made file is left
 
   StoreOptions options_;
   SessionInfo info_;
@@ -185,6 +187,9 @@ class Store {
   int64_t committed_rid_ = 0;                            // the file's chain head, as of the last commit
   Digest committed_head_{};
   bool holding_ = false;
+  bool segment_pending_ = false;  // sealed and renamed, but the disk refused the new active file
+  std::string previous_segment_;  // the sealed file's name, for the new one's meta
+  int64_t seal_logged_for_ = 0;   // the segment whose segment.sealed row is appended
   int hold_code_ = 0;
   std::chrono::steady_clock::time_point hold_since_{};
   std::chrono::steady_clock::time_point next_retry_{};
