@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cstr/number_text.hpp"
+#include "cstr/ownership_strength.hpp"
 #include "cstr/tuning_bounds.hpp"
 #include "cstr/tooling/service.hpp"
 #include "cstr/tooling/telemetry.hpp"
@@ -25,11 +26,10 @@ cstr::msg::ControllerRole wireRole(ControlRole r) {
 }  // namespace
 
 void ControllerServiceConfig::validate() const {
-  if (id.empty() || id.size() > 32) throw ParameterError("id = '" + id + "' is invalid; allowed: 1..32 characters");
   tooling::validateIdentifier("id", id);
   if (loops.empty()) throw ParameterError("loops: at least one loop id is needed");
   for (const auto& l : loops) tooling::validateLoopId(l);
-  requireInRange("priority", priority, 1, 999);
+  requireInRange("priority", priority, 1, ownership::kMaxPriority);
   requireInRange("period [min]", period, 1e-4, 10.0);
   requireInRange("time_scale", time_scale, 1e-3, 1e4);
   requireInRange("deadline_periods", deadline_periods, 1.0, 1000.0);

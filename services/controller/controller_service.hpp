@@ -23,7 +23,7 @@ namespace cstr::controller {
 struct ControllerServiceConfig {
   std::string id;
   std::vector<std::string> loops{"R1"};
-  int priority = 1;         // standby ownership strength, 1..999 (higher takes over first)
+  int priority = 1;         // standby ownership strength, 1..ownership::kMaxPriority (higher first)
   double period = 0.01;     // nominal sample period [model min], for the first dt and QoS timing
   double time_scale = 1.0;  // model minutes per wall second (QoS timing only)
   double deadline_periods = 3.0;

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "controller_service.hpp"
+#include "cstr/ownership_strength.hpp"
 #include "cstr/controller_factory.hpp"
 #include "cstr/tooling/cli.hpp"
 #include "cstr/tooling/scheduling.hpp"
@@ -41,7 +42,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--loops", nloops, "Serve N loops named R1..RN (overrides --loop)")->check(CLI::Range(1, 10000));
   app.add_option("--stats-out", stats_out, "Write run counters (commands, deadline misses) as JSON to FILE at exit");
-  app.add_option("--priority", c.priority, "Standby priority = ownership strength (1..999; higher takes over first)")
+  app.add_option("--priority", c.priority,
+                 "Standby priority = ownership strength (1.." + std::to_string(cstr::ownership::kMaxPriority) +
+                     "; higher takes over first)")
       ->capture_default_str();
   app.add_option("--lambda", lambda, "IMC filter time constant [min]")->capture_default_str();
   app.add_option("--preset", preset, "IMC gains: paper | derived")

@@ -23,16 +23,13 @@
 #include "output.hpp"
 #include "watch.hpp"
 #include "cstr/feed_range.hpp"
+#include "cstr/number_text.hpp"
 
 namespace {
 
 using cstr::tooling::ExitCode;
 
-std::string seconds(double s) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", s);
-  return buf;
-}
+std::string seconds(double s) { return cstr::significant(s); }
 
 int exitCodeFor(cstr::msg::ReplyCode reply_code) {
   switch (reply_code) {

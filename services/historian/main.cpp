@@ -24,9 +24,11 @@
 #include "store/schema.hpp"
 #include "store/segments.hpp"
 #include "store/verify.hpp"
+#include "cstr/number_text.hpp"
 
 namespace {
 
+using cstr::fixed;
 using cstr::tooling::ExitCode;
 namespace h = cstr::historian;
 
@@ -37,14 +39,6 @@ int code(ExitCode c) { return static_cast<int>(c); }
 void printOutcome(bool as_json, const nlohmann::json& doc, const std::string& sentence, bool stdout_is_data = false) {
   if (as_json) std::cout << doc.dump() << std::endl;
   else (stdout_is_data ? std::cerr : std::cout) << sentence << std::endl;
-}
-
-std::string fixed(double v, int digits) {
-  std::ostringstream os;
-  os.setf(std::ios::fixed);
-  os.precision(digits);
-  os << v;
-  return os.str();
 }
 
 /// "N rows, source time A to B": how many of what were written, over which span of `clock`.

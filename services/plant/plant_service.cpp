@@ -10,6 +10,7 @@
 
 #include "cstr/dds/wire_names.hpp"
 #include "cstr/event_throttle.hpp"
+#include "cstr/identifiers.hpp"
 #include "cstr/tooling/service.hpp"
 #include "cstr/tooling/telemetry.hpp"
 #include "cstr/validation.hpp"
@@ -22,11 +23,7 @@ using cstr::msg::Severity;
 
 namespace {
 // An id from a sample, fit to quote in an event: printable ASCII, at most 40 characters.
-std::string printableId(const std::string& id) {
-  std::string out;
-  for (char c : id.substr(0, 40)) out += std::isprint(static_cast<unsigned char>(c)) ? c : '?';
-  return id.size() > 40 ? out + "..." : out;
-}
+std::string printableId(const std::string& id) { return cstr::printable(id, 40); }
 }  // namespace
 
 void PlantConfig::validate() const {

@@ -8,6 +8,7 @@
 #include <spdlog/spdlog.h>
 
 #include "report.hpp"
+#include "cstr/number_text.hpp"
 
 namespace cstr::sim {
 
@@ -32,13 +33,6 @@ double tailVariation(const std::vector<ClosedLoopSample>& tr, double window) {
 
 double cellValue(const nlohmann::json& j, const char* k) {
   return j.contains(k) && j[k].is_number() ? j[k].get<double>() : std::numeric_limits<double>::quiet_NaN();
-}
-
-std::string fmt(double v, int prec) {
-  if (!std::isfinite(v)) return "n/a";
-  std::ostringstream os;
-  os << std::fixed << std::setprecision(prec) << v;
-  return os.str();
 }
 
 }  // namespace
@@ -152,10 +146,10 @@ nlohmann::json runBenchmark(const BenchmarkOptions& o, const std::vector<std::st
       else csv << ",,,";
       csv << '\n';
       table << std::left << std::setw(22) << c.name << std::setw(13) << j["controller"].get<std::string>() << std::right
-            << std::setw(9) << fmt(iae, 4) << std::setw(9) << fmt(tv, 3) << std::setw(9)
-            << fmt(cellValue(j, "settling_time"), 2) << std::setw(9) << fmt(peak, 2) << std::setw(9)
-            << fmt(cellValue(j, "tail_u_variation"), 4) << std::setw(10) << fmt(ri, 3) << std::setw(9) << fmt(rt, 3)
-            << "\n";
+            << std::setw(9) << cstr::fixed(iae, 4) << std::setw(9) << cstr::fixed(tv, 3) << std::setw(9)
+            << cstr::fixed(cellValue(j, "settling_time"), 2) << std::setw(9) << cstr::fixed(peak, 2) << std::setw(9)
+            << cstr::fixed(cellValue(j, "tail_u_variation"), 4) << std::setw(10) << cstr::fixed(ri, 3) << std::setw(9)
+            << cstr::fixed(rt, 3) << "\n";
       rows.push_back(j);
     }
     if (o.plot) {

@@ -39,9 +39,10 @@ ParsedRequest validateRequest(const cstr::msg::Request& request) {
   ParsedRequest r;
   // The client's patience; the plant decides how long a change takes. 0: the client left it to us.
   if (request.timeout_ms() != 0) {
-    if (request.timeout_ms() > 600000)
-      throw BadRequest("timeout_ms = " + std::to_string(request.timeout_ms()) +
-                       " is out of range; allowed: [1, 600000] (0 for the default, 5000)");
+    if (request.timeout_ms() > requests::kMaxTimeoutMs)
+      throw BadRequest("timeout_ms = " + std::to_string(request.timeout_ms()) + " is out of range; allowed: [1, " +
+                       std::to_string(requests::kMaxTimeoutMs) + "] (0 for the default, " +
+                       std::to_string(requests::kDefaultTimeoutMs) + ")");
     r.timeout = std::chrono::milliseconds(request.timeout_ms());
   }
   const auto& a = request.args();

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "Request.h"
+#include "cstr/dds/requests.hpp"
 #include "cstr/identifiers.hpp"
 
 namespace cstr::supervisor {
@@ -58,7 +59,7 @@ using Command = std::variant<StatusCmd, ControllersCmd, EventsCmd, AlarmsCmd, Ac
 
 struct ParsedRequest {
   Command command;
-  std::chrono::milliseconds timeout{5000};  // how long a state change may take to show in the plant
+  std::chrono::milliseconds timeout{requests::kDefaultTimeoutMs};  // how long a change may take to show in the plant
 };
 
 /// A request that cannot be understood (cstr::msg::REPLY_BAD_REQUEST); what() is the sentence sent back.
@@ -67,7 +68,7 @@ class BadRequest : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-inline constexpr std::size_t kMaxParameters = 63;   // of one tuning request
+using requests::kMaxParameters;                     // of one tuning request
 inline constexpr std::size_t kMaxTextLength = 256;  // of any text field
 inline constexpr std::size_t kMaxEvents = 1000;
 /// The notices a tool may report: the supervisor records nothing else on its word.

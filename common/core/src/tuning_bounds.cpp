@@ -10,6 +10,7 @@
 #include "cstr/linearization.hpp"
 #include "cstr/sliding_mode_analysis.hpp"
 #include "cstr/validation.hpp"
+#include "cstr/number_text.hpp"
 
 namespace cstr {
 
@@ -110,12 +111,7 @@ double bisect(F f, double lo, double hi) {
   return 0.5 * (lo + hi);
 }
 
-std::string number(double v) {
-  std::ostringstream os;
-  os.precision(4);
-  os << v;
-  return os.str();
-}
+std::string number(double v) { return significant(v, 4); }
 
 std::string where(const ControllerConfig& c, double dt) {
   std::string s = std::string(toString(c.algorithm));
