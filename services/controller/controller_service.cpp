@@ -90,7 +90,7 @@ ControllerService::ControllerService(const dds::ParticipantOptions& o, Controlle
   const auto deadline = dds::toDuration(wall * config_.deadline_periods);
   const auto lease = dds::toDuration(wall * dds::commandLeasePeriods(config_.deadline_periods));
   strength_ = config_.priority;
-  commands_ = std::make_unique<dds::Writer<cstr::msg::Command, cstr::msg::CommandPubSubType>>(
+  commands_ = std::make_unique<dds::Writer<cstr::msg::Command>>(
       *participant_, dds::topic::kCommand, "command_writer", [&](auto& q) {
         q.deadline().period = deadline;
         q.liveliness().lease_duration = lease;
@@ -98,15 +98,15 @@ ControllerService::ControllerService(const dds::ParticipantOptions& o, Controlle
         // Start as standby: a restarted controller must not take ownership back on its own.
         q.ownership_strength().value = static_cast<uint32_t>(strength_);
       });
-  status_ = std::make_unique<dds::Writer<cstr::msg::ControllerStatus, cstr::msg::ControllerStatusPubSubType>>(
-      *participant_, dds::topic::kControllerStatus, "status_writer");
-  measurements_ = std::make_unique<dds::Reader<cstr::msg::Measurement, cstr::msg::MeasurementPubSubType>>(
+  status_ = std::make_unique<dds::Writer<cstr::msg::ControllerStatus>>(*participant_, dds::topic::kControllerStatus,
+                                                                       "status_writer");
+  measurements_ = std::make_unique<dds::Reader<cstr::msg::Measurement>>(
       *participant_, dds::topic::kMeasurement, "measurement_reader", &wakeup_,
       [&](auto& q) { q.deadline().period = deadline; });
-  active_ = std::make_unique<dds::Reader<cstr::msg::ActiveController, cstr::msg::ActiveControllerPubSubType>>(
-      *participant_, dds::topic::kActiveController, "state_reader", &wakeup_);
-  tuning_ = std::make_unique<dds::Reader<cstr::msg::Tuning, cstr::msg::TuningPubSubType>>(
-      *participant_, dds::topic::kTuning, "request_reader", &wakeup_);
+  active_ = std::make_unique<dds::Reader<cstr::msg::ActiveController>>(*participant_, dds::topic::kActiveController,
+                                                                       "state_reader", &wakeup_);
+  tuning_ =
+      std::make_unique<dds::Reader<cstr::msg::Tuning>>(*participant_, dds::topic::kTuning, "request_reader", &wakeup_);
   const size_t n = loops_.size();
   dds::requireInstances(*commands_, "command_writer", n);
   dds::requireInstances(*status_, "status_writer", n);

@@ -66,11 +66,11 @@ class ControllerService {
   dds::Wakeup wakeup_;
   std::unique_ptr<dds::Participant> participant_;
   std::unique_ptr<dds::EventLog> events_;
-  std::unique_ptr<dds::Writer<cstr::msg::Command, cstr::msg::CommandPubSubType>> commands_;
-  std::unique_ptr<dds::Writer<cstr::msg::ControllerStatus, cstr::msg::ControllerStatusPubSubType>> status_;
-  std::unique_ptr<dds::Reader<cstr::msg::Measurement, cstr::msg::MeasurementPubSubType>> measurements_;
-  std::unique_ptr<dds::Reader<cstr::msg::ActiveController, cstr::msg::ActiveControllerPubSubType>> active_;
-  std::unique_ptr<dds::Reader<cstr::msg::Tuning, cstr::msg::TuningPubSubType>> tuning_;
+  std::unique_ptr<dds::Writer<cstr::msg::Command>> commands_;
+  std::unique_ptr<dds::Writer<cstr::msg::ControllerStatus>> status_;
+  std::unique_ptr<dds::Reader<cstr::msg::Measurement>> measurements_;
+  std::unique_ptr<dds::Reader<cstr::msg::ActiveController>> active_;
+  std::unique_ptr<dds::Reader<cstr::msg::Tuning>> tuning_;
 
   // Measurements are taken in batches, loaned by Fast DDS (see takeMeasurements).
   std::vector<std::unique_ptr<Loop>> loops_;  // in configuration order (the heartbeat's order)

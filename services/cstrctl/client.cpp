@@ -48,8 +48,8 @@ SupervisorClient::SupervisorClient(const dds::ParticipantOptions& options, std::
 void SupervisorClient::openEndpoints() {
   const auto& options = participant_->options();
   try {
-    requests_ = std::make_unique<dds::Writer<cstr::msg::Request, cstr::msg::RequestPubSubType>>(
-        *participant_, dds::topic::kRequest, "request_writer");
+    requests_ =
+        std::make_unique<dds::Writer<cstr::msg::Request>>(*participant_, dds::topic::kRequest, "request_writer");
   } catch (const dds::DdsError& e) {
     if (options.security_dir.empty()) throw;
     // DDS Security's access control refused the writer: say whose permissions, not only the call.
@@ -57,8 +57,8 @@ void SupervisorClient::openEndpoints() {
                        "/" + options.name + "_permissions.smime) do not allow writing requests (topic " +
                        dds::topic::kRequest + "); a viewer's certificate may only read");
   }
-  replies_ = std::make_unique<dds::Reader<cstr::msg::Reply, cstr::msg::ReplyPubSubType>>(
-      *participant_, dds::topic::kReply, "request_reader", &wakeup_);
+  replies_ =
+      std::make_unique<dds::Reader<cstr::msg::Reply>>(*participant_, dds::topic::kReply, "request_reader", &wakeup_);
 }
 
 SupervisorClient::~SupervisorClient() = default;
@@ -108,8 +108,7 @@ std::string SupervisorClient::connectionState() const {
 
 std::vector<std::string> SupervisorClient::servedLoops(std::chrono::milliseconds wait) {
   dds::Wakeup wake;
-  dds::Reader<cstr::msg::ActiveController, cstr::msg::ActiveControllerPubSubType> epochs(
-      *participant_, dds::topic::kActiveController, "state_reader", &wake);
+  dds::Reader<cstr::msg::ActiveController> epochs(*participant_, dds::topic::kActiveController, "state_reader", &wake);
   std::set<std::string> loops;
   const auto until = std::chrono::steady_clock::now() + wait;
   // Durable samples arrive right after the match; a little longer for a second supervisor's.

@@ -80,8 +80,8 @@ class SupervisorClient {
   std::string user_;
   dds::Wakeup wakeup_;
   std::unique_ptr<dds::Participant> participant_;
-  std::unique_ptr<dds::Writer<cstr::msg::Request, cstr::msg::RequestPubSubType>> requests_;
-  std::unique_ptr<dds::Reader<cstr::msg::Reply, cstr::msg::ReplyPubSubType>> replies_;
+  std::unique_ptr<dds::Writer<cstr::msg::Request>> requests_;
+  std::unique_ptr<dds::Reader<cstr::msg::Reply>> replies_;
 };
 
 }  // namespace cstr::cli

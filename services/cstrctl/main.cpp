@@ -4,8 +4,6 @@
 #include <limits>
 #include <cstdio>
 #include <cstdlib>
-#include <fastdds/dds/log/Log.hpp>
-#include <fastdds/dds/log/StdoutErrConsumer.hpp>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -201,10 +199,7 @@ int main(int argc, char** argv) {
       [&]() -> int {
         cstr::tooling::setupLogging("cstrctl", so.log_level);
         cstr::tooling::validateLoopId(loop);
-        // Fast DDS logs to stdout by default, which would corrupt --json output.
-        eprosima::fastdds::dds::Log::ClearConsumers();
-        eprosima::fastdds::dds::Log::RegisterConsumer(std::make_unique<eprosima::fastdds::dds::StdoutErrConsumer>());
-        eprosima::fastdds::dds::Log::SetVerbosity(eprosima::fastdds::dds::Log::Kind::Error);
+        cstr::dds::quietDdsLog();  // stdout is the --json document
 
         const std::string command = app.get_subcommands().front()->get_name();
         // The typed request, checked here first: a value that cannot be a number never leaves.

@@ -54,8 +54,8 @@ void pollStatus(SupervisorClient& client, const WatchOptions& o, StatusBox& box)
 int watchLoop(SupervisorClient& client, const WatchOptions& o) {
   tooling::installShutdownHandlers();
   dds::Wakeup wakeup;
-  dds::Reader<cstr::msg::Measurement, cstr::msg::MeasurementPubSubType> measurements(
-      client.participant(), dds::topic::kMeasurement, "measurement_reader", &wakeup);
+  dds::Reader<cstr::msg::Measurement> measurements(client.participant(), dds::topic::kMeasurement, "measurement_reader",
+                                                   &wakeup);
   StatusBox box;
   std::thread poller([&] { pollStatus(client, o, box); });
 

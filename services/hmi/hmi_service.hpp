@@ -73,7 +73,7 @@ class HmiService {
   cli::SupervisorClient client_;
   std::mutex client_mutex_;  // the client matches one reply at a time
   dds::Wakeup wakeup_;
-  dds::Reader<cstr::msg::Measurement, cstr::msg::MeasurementPubSubType> measurements_;
+  dds::Reader<cstr::msg::Measurement> measurements_;
 
   struct Cached {
     nlohmann::json body;

@@ -115,23 +115,23 @@ PlantService::PlantService(const dds::ParticipantOptions& o, PlantConfig config)
   // Ownership must move to a standby before the fail-safe deadline runs out, so a failover is
   // not also a fail-safe episode: the writers' lease is one period shorter than the deadline.
   const auto lease = dds::toDuration(wall * dds::commandLeasePeriods(config_.deadline_periods));
-  measurement_ = std::make_unique<dds::Writer<cstr::msg::Measurement, cstr::msg::MeasurementPubSubType>>(
+  measurement_ = std::make_unique<dds::Writer<cstr::msg::Measurement>>(
       *participant_, dds::topic::kMeasurement, "measurement_writer", [&](auto& q) {
         q.deadline().period = deadline;
         q.reliable_writer_qos().times.heartbeatPeriod = dds::toDuration(dds::controlHeartbeatSeconds(wall));
       });
-  commands_ = std::make_unique<dds::Reader<cstr::msg::Command, cstr::msg::CommandPubSubType>>(
-      *participant_, dds::topic::kCommand, "command_reader", &wakeup_, [&](auto& q) {
-        q.deadline().period = deadline;
-        q.liveliness().lease_duration = lease;
-      });
-  setpoints_ = std::make_unique<dds::Reader<cstr::msg::Setpoint, cstr::msg::SetpointPubSubType>>(
-      *participant_, dds::topic::kSetpoint, "state_reader", &wakeup_);
-  disturbances_ = std::make_unique<dds::Reader<cstr::msg::Disturbance, cstr::msg::DisturbancePubSubType>>(
-      *participant_, dds::topic::kDisturbance, "state_reader", &wakeup_);
+  commands_ = std::make_unique<dds::Reader<cstr::msg::Command>>(*participant_, dds::topic::kCommand, "command_reader",
+                                                                &wakeup_, [&](auto& q) {
+                                                                  q.deadline().period = deadline;
+                                                                  q.liveliness().lease_duration = lease;
+                                                                });
+  setpoints_ = std::make_unique<dds::Reader<cstr::msg::Setpoint>>(*participant_, dds::topic::kSetpoint, "state_reader",
+                                                                  &wakeup_);
+  disturbances_ = std::make_unique<dds::Reader<cstr::msg::Disturbance>>(*participant_, dds::topic::kDisturbance,
+                                                                        "state_reader", &wakeup_);
   // Durable: a plant that starts after the supervisor, or outlives it, still knows who it named.
-  authority_ = std::make_unique<dds::Reader<cstr::msg::ActiveController, cstr::msg::ActiveControllerPubSubType>>(
-      *participant_, dds::topic::kActiveController, "state_reader", &wakeup_);
+  authority_ = std::make_unique<dds::Reader<cstr::msg::ActiveController>>(*participant_, dds::topic::kActiveController,
+                                                                          "state_reader", &wakeup_);
   const size_t n = config_.loops.size();
   dds::requireInstances(*measurement_, "measurement_writer", n);
   dds::requireInstances(*commands_, "command_reader", n);

@@ -102,11 +102,11 @@ class PlantService {
   dds::Wakeup wakeup_;
   std::unique_ptr<dds::Participant> participant_;
   std::unique_ptr<dds::EventLog> events_;
-  std::unique_ptr<dds::Writer<cstr::msg::Measurement, cstr::msg::MeasurementPubSubType>> measurement_;
-  std::unique_ptr<dds::Reader<cstr::msg::Command, cstr::msg::CommandPubSubType>> commands_;
-  std::unique_ptr<dds::Reader<cstr::msg::Setpoint, cstr::msg::SetpointPubSubType>> setpoints_;
-  std::unique_ptr<dds::Reader<cstr::msg::Disturbance, cstr::msg::DisturbancePubSubType>> disturbances_;
-  std::unique_ptr<dds::Reader<cstr::msg::ActiveController, cstr::msg::ActiveControllerPubSubType>> authority_;
+  std::unique_ptr<dds::Writer<cstr::msg::Measurement>> measurement_;
+  std::unique_ptr<dds::Reader<cstr::msg::Command>> commands_;
+  std::unique_ptr<dds::Reader<cstr::msg::Setpoint>> setpoints_;
+  std::unique_ptr<dds::Reader<cstr::msg::Disturbance>> disturbances_;
+  std::unique_ptr<dds::Reader<cstr::msg::ActiveController>> authority_;
   std::map<std::string, std::unique_ptr<Loop>> loops_;
   std::map<std::string, uint64_t> foreign_loops_;  // refused commands per unknown loop id (bounded)
   uint64_t foreign_overflow_ = 0;                  // refused commands for ids beyond that bound

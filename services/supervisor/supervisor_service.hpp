@@ -116,19 +116,19 @@ class SupervisorService {
   dds::Wakeup wakeup_;
   std::unique_ptr<dds::Participant> participant_;
   std::unique_ptr<dds::EventLog> events_;
-  std::unique_ptr<dds::Reader<cstr::msg::Measurement, cstr::msg::MeasurementPubSubType>> measurements_;
-  std::unique_ptr<dds::Reader<cstr::msg::ControllerStatus, cstr::msg::ControllerStatusPubSubType>> statuses_;
-  std::unique_ptr<dds::Reader<cstr::msg::Event, cstr::msg::EventPubSubType>> event_reader_;
-  std::unique_ptr<dds::Reader<cstr::msg::ActiveController, cstr::msg::ActiveControllerPubSubType>> active_in_;
-  std::unique_ptr<dds::Reader<cstr::msg::Request, cstr::msg::RequestPubSubType>> requests_;
+  std::unique_ptr<dds::Reader<cstr::msg::Measurement>> measurements_;
+  std::unique_ptr<dds::Reader<cstr::msg::ControllerStatus>> statuses_;
+  std::unique_ptr<dds::Reader<cstr::msg::Event>> event_reader_;
+  std::unique_ptr<dds::Reader<cstr::msg::ActiveController>> active_in_;
+  std::unique_ptr<dds::Reader<cstr::msg::Request>> requests_;
   // Setpoints written by others (a peer supervisor, a replay): the plant applies any writer's,
   // so the supervisor stands for the latest one too (docs/historian.md, "Replay safety").
-  std::unique_ptr<dds::Reader<cstr::msg::Setpoint, cstr::msg::SetpointPubSubType>> setpoint_in_;
-  std::unique_ptr<dds::Writer<cstr::msg::ActiveController, cstr::msg::ActiveControllerPubSubType>> active_out_;
-  std::unique_ptr<dds::Writer<cstr::msg::Setpoint, cstr::msg::SetpointPubSubType>> setpoint_out_;
-  std::unique_ptr<dds::Writer<cstr::msg::Disturbance, cstr::msg::DisturbancePubSubType>> disturbance_out_;
-  std::unique_ptr<dds::Writer<cstr::msg::Tuning, cstr::msg::TuningPubSubType>> tuning_out_;
-  std::unique_ptr<dds::Writer<cstr::msg::Reply, cstr::msg::ReplyPubSubType>> reply_out_;
+  std::unique_ptr<dds::Reader<cstr::msg::Setpoint>> setpoint_in_;
+  std::unique_ptr<dds::Writer<cstr::msg::ActiveController>> active_out_;
+  std::unique_ptr<dds::Writer<cstr::msg::Setpoint>> setpoint_out_;
+  std::unique_ptr<dds::Writer<cstr::msg::Disturbance>> disturbance_out_;
+  std::unique_ptr<dds::Writer<cstr::msg::Tuning>> tuning_out_;
+  std::unique_ptr<dds::Writer<cstr::msg::Reply>> reply_out_;
 
   std::map<std::string, LoopState> loops_;
   std::set<dds::WriterGuid> status_writers_seen_;

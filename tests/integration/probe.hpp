@@ -107,9 +107,9 @@ class Probe {
   }
   dds::Wakeup wake_;
   dds::Participant participant_;
-  dds::Reader<cstr::msg::Measurement, cstr::msg::MeasurementPubSubType> measurements_;
-  dds::Reader<cstr::msg::Event, cstr::msg::EventPubSubType> events_;
-  dds::Reader<cstr::msg::ControllerStatus, cstr::msg::ControllerStatusPubSubType> status_;
+  dds::Reader<cstr::msg::Measurement> measurements_;
+  dds::Reader<cstr::msg::Event> events_;
+  dds::Reader<cstr::msg::ControllerStatus> status_;
   std::mutex mutex_;
   std::vector<cstr::msg::Measurement> m_;
   std::vector<cstr::msg::Event> e_;

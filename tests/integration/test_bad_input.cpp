@@ -29,8 +29,8 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-using CommandWriter = cstr::dds::Writer<cstr::msg::Command, cstr::msg::CommandPubSubType>;
-using SetpointWriter = cstr::dds::Writer<cstr::msg::Setpoint, cstr::msg::SetpointPubSubType>;
+using CommandWriter = cstr::dds::Writer<cstr::msg::Command>;
+using SetpointWriter = cstr::dds::Writer<cstr::msg::Setpoint>;
 
 class BadInput : public cstr::test::ServiceFixture {};
 

@@ -84,8 +84,7 @@ TEST_F(ControlLoop, SlewLimitBoundsEveryChangeOfTheInputAndIsAlarmed) {
     return n;
   };
   ASSERT_TRUE(cstr::test::waitFor([&] { return samplesUnderPid() >= 50; }, 30s)) << plant.log();
-  cstr::dds::Writer<cstr::msg::Setpoint, cstr::msg::SetpointPubSubType> setpoint(
-      probe.participant(), cstr::dds::topic::kSetpoint, "state_writer");
+  cstr::dds::Writer<cstr::msg::Setpoint> setpoint(probe.participant(), cstr::dds::topic::kSetpoint, "state_writer");
   ASSERT_TRUE(setpoint.waitForMatched(1, 10s));
   cstr::msg::Setpoint sp;
   sp.loop_id("R1");
@@ -210,9 +209,8 @@ TEST_F(ControlLoop, RogueCommandsNeverReachTheReactor) {
       },
       30s));
   // A rogue writer stronger than any controller.
-  cstr::dds::Writer<cstr::msg::Command, cstr::msg::CommandPubSubType> rogue(
-      probe.participant(), cstr::dds::topic::kCommand, "command_writer",
-      [](auto& q) { q.ownership_strength().value = 5000; });
+  cstr::dds::Writer<cstr::msg::Command> rogue(probe.participant(), cstr::dds::topic::kCommand, "command_writer",
+                                              [](auto& q) { q.ownership_strength().value = 5000; });
   ASSERT_TRUE(rogue.waitForMatched(1, 10000ms));
   const double bad[] = {std::nan(""), INFINITY, -INFINITY, -1.0, 50.0};
   cstr::msg::Measurement m;

@@ -132,7 +132,7 @@ struct Collected {
   int64_t recv_ns;  // DDS reception timestamp at the test's reader
 };
 
-template <class T, class PubSubType>
+template <class T>
 class Subscriber {
  public:
   Subscriber(cstr::dds::Participant& p, const char* topic, const std::string& profile,
@@ -145,13 +145,13 @@ class Subscriber {
     while (reader_.take(s, &info)) got_.push_back({s, info.reception_ns});
     return got_;
   }
-  cstr::dds::Reader<T, PubSubType>& reader() { return reader_; }
+  cstr::dds::Reader<T>& reader() { return reader_; }
 
  private:
-  cstr::dds::Reader<T, PubSubType> reader_;
+  cstr::dds::Reader<T> reader_;
   std::vector<Collected<T>> got_;
 };
-using MeasurementSub = Subscriber<cstr::msg::Measurement, cstr::msg::MeasurementPubSubType>;
+using MeasurementSub = Subscriber<cstr::msg::Measurement>;
 
 const cstr::dds::ReaderQosEdit kNoDeadline = [](auto& q) {
   q.deadline().period = eprosima::fastrtps::c_TimeInfinite;
@@ -563,8 +563,7 @@ TEST_F(Historian, KillNineMidRunThenRestartKeepsTheDatabaseAndReportsTheGapExact
   const std::string db = path("live.db");
   cstr::dds::Participant me(cstr::dds::ParticipantOptions{domain_, "test", "", ""});
   MeasurementSub truth(me, cstr::dds::topic::kMeasurement, "measurement_reader", kNoDeadline);
-  cstr::dds::Writer<cstr::msg::Setpoint, cstr::msg::SetpointPubSubType> setpoints(me, cstr::dds::topic::kSetpoint,
-                                                                                  "state_writer");
+  cstr::dds::Writer<cstr::msg::Setpoint> setpoints(me, cstr::dds::topic::kSetpoint, "state_writer");
   auto first = std::make_unique<Process>("cstr-historian", record({"--db", db, "--commit-ms", "50"}));
   ASSERT_TRUE(cstr::test::waitFor([&] { return countRows(db, "session") >= 1; }, 20s)) << first->log();
   std::optional<Process> controller;
@@ -914,8 +913,7 @@ TEST_F(Historian, AuditMetricsEqualCommonsAndReexecutionFlagsAnAlteredCommand) {
   const std::string db = path("audit.db");
   cstr::dds::Participant me(cstr::dds::ParticipantOptions{domain_, "test", "", ""});
   MeasurementSub truth(me, cstr::dds::topic::kMeasurement, "measurement_reader", kNoDeadline);
-  cstr::dds::Writer<cstr::msg::Setpoint, cstr::msg::SetpointPubSubType> setpoints(me, cstr::dds::topic::kSetpoint,
-                                                                                  "state_writer");
+  cstr::dds::Writer<cstr::msg::Setpoint> setpoints(me, cstr::dds::topic::kSetpoint, "state_writer");
   {
     Process rec("cstr-historian", record({"--db", db, "--commit-ms", "100"}));
     ASSERT_TRUE(cstr::test::waitFor([&] { return countRows(db, "session") >= 1; }, 20s)) << rec.log();

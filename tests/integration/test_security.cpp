@@ -159,10 +159,10 @@ const Pki& pki() {
   return p;
 }
 
-using MeasurementReader = cstr::dds::Reader<cstr::msg::Measurement, cstr::msg::MeasurementPubSubType>;
-using CommandReader = cstr::dds::Reader<cstr::msg::Command, cstr::msg::CommandPubSubType>;
-using CommandWriter = cstr::dds::Writer<cstr::msg::Command, cstr::msg::CommandPubSubType>;
-using SetpointWriter = cstr::dds::Writer<cstr::msg::Setpoint, cstr::msg::SetpointPubSubType>;
+using MeasurementReader = cstr::dds::Reader<cstr::msg::Measurement>;
+using CommandReader = cstr::dds::Reader<cstr::msg::Command>;
+using CommandWriter = cstr::dds::Writer<cstr::msg::Command>;
+using SetpointWriter = cstr::dds::Writer<cstr::msg::Setpoint>;
 
 const cstr::dds::ReaderQosEdit kNoDeadline = [](fdds::DataReaderQos& q) {
   q.deadline().period = eprosima::fastrtps::c_TimeInfinite;
@@ -661,8 +661,7 @@ TEST_F(SecurityIdentity, ViewerCertificateCanReadTheLoopButItsRequestsNeverReach
         20s))
         << read << " measurements read";
     // It cannot even make a request writer: its grant names no topic to publish.
-    EXPECT_THROW((cstr::dds::Writer<cstr::msg::Request, cstr::msg::RequestPubSubType>(
-                     viewer, cstr::dds::topic::kRequest, "request_writer")),
+    EXPECT_THROW((cstr::dds::Writer<cstr::msg::Request>(viewer, cstr::dds::topic::kRequest, "request_writer")),
                  cstr::dds::DdsError);
   }
   // cstrctl with the viewer's certificate: a clear error, naming its permissions, and no reply.
@@ -689,10 +688,8 @@ TEST_F(SecurityIdentity, ForgedToolIsRefusedAndAlarmedNamingTheWritersGuidAndCer
   auto forge = [&](const std::string& holder, const std::string& tool, uint64_t id) {
     cstr::dds::Participant p({domain_, holder, "", pki().genuine.string()});
     cstr::dds::Wakeup wake;
-    cstr::dds::Writer<cstr::msg::Request, cstr::msg::RequestPubSubType> requests(p, cstr::dds::topic::kRequest,
-                                                                                 "request_writer");
-    cstr::dds::Reader<cstr::msg::Reply, cstr::msg::ReplyPubSubType> replies(p, cstr::dds::topic::kReply,
-                                                                            "request_reader", &wake);
+    cstr::dds::Writer<cstr::msg::Request> requests(p, cstr::dds::topic::kRequest, "request_writer");
+    cstr::dds::Reader<cstr::msg::Reply> replies(p, cstr::dds::topic::kReply, "request_reader", &wake);
     EXPECT_TRUE(requests.waitForMatched(1, 20s));
     EXPECT_TRUE(replies.waitForMatched(1, 20s));
     cstr::msg::Request q;

@@ -86,7 +86,7 @@ class MeasurementRecorder {
   }
   dds::Participant participant_;
   dds::Wakeup wake_;
-  dds::Reader<cstr::msg::Measurement, cstr::msg::MeasurementPubSubType> reader_;
+  dds::Reader<cstr::msg::Measurement> reader_;
   mutable std::mutex mutex_;
   std::vector<Sample> samples_;
   std::atomic<bool> stop_{false};
@@ -339,8 +339,8 @@ TEST_F(SupervisorTest, SupervisorAnswersHostileRequestsAsBadRequests) {
 
   dds::Participant p(dds::ParticipantOptions{domain_, "test-hostile", "", ""});
   dds::Wakeup wake;
-  dds::Writer<cstr::msg::Request, cstr::msg::RequestPubSubType> requests(p, dds::topic::kRequest, "request_writer");
-  dds::Reader<cstr::msg::Reply, cstr::msg::ReplyPubSubType> replies(p, dds::topic::kReply, "request_reader", &wake);
+  dds::Writer<cstr::msg::Request> requests(p, dds::topic::kRequest, "request_writer");
+  dds::Reader<cstr::msg::Reply> replies(p, dds::topic::kReply, "request_reader", &wake);
   ASSERT_TRUE(requests.waitForMatched(1, 10s));
   ASSERT_TRUE(replies.waitForMatched(1, 10s));
 

@@ -1,4 +1,6 @@
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/log/Log.hpp>
+#include <fastdds/dds/log/StdoutErrConsumer.hpp>
 #include <filesystem>
 #include <mutex>
 
@@ -20,6 +22,13 @@ std::filesystem::path dataDir() {
   const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
   if (ec || exe.empty()) return {};
   return (exe.parent_path() / ".." / "share" / "cstr").lexically_normal();
+}
+
+void quietDdsLog() {
+  using eprosima::fastdds::dds::Log;
+  Log::ClearConsumers();
+  Log::RegisterConsumer(std::make_unique<eprosima::fastdds::dds::StdoutErrConsumer>());
+  Log::SetVerbosity(Log::Kind::Error);
 }
 
 std::string loadQosProfiles(const std::string& qos_file) {

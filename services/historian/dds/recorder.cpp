@@ -480,7 +480,7 @@ struct RecorderImpl {
 };
 
 namespace {
-template <class T, class PubSubType>
+template <class T>
 struct Tap final : TapBase {
   Tap(dds::Participant& p, const char* topic_name, Table t, const std::string& profile, dds::Wakeup* wake,
       const dds::ReaderQosEdit& edit = {})
@@ -497,7 +497,7 @@ struct Tap final : TapBase {
     r.onSample(name, table, std::get<T>(item.sample), item.meta, touched);
   }
   [[nodiscard]] const char* topic() const override { return name; }
-  dds::Reader<T, PubSubType> reader;
+  dds::Reader<T> reader;
   const char* name;
   Table table;
   T sample;
@@ -548,25 +548,22 @@ Recorder::Recorder(const dds::ParticipantOptions& o, RecorderConfig config) : im
   namespace t = dds::topic;
   const std::string vol = "historian_volatile_reader";
   const std::string state = "historian_state_reader";
-  m.taps.push_back(std::make_unique<Tap<Measurement, MeasurementPubSubType>>(p, t::kMeasurement, Table::Measurement,
-                                                                             vol, &m.wakeup));
-  m.taps.push_back(std::make_unique<Tap<Command, CommandPubSubType>>(
-      p, t::kCommand, Table::Command, "historian_command_reader", &m.wakeup, [&](auto& q) {
-        q.deadline().period = deadline;
-        q.liveliness().lease_duration = deadline;
-      }));
+  m.taps.push_back(std::make_unique<Tap<Measurement>>(p, t::kMeasurement, Table::Measurement, vol, &m.wakeup));
+  m.taps.push_back(std::make_unique<Tap<Command>>(p, t::kCommand, Table::Command, "historian_command_reader", &m.wakeup,
+                                                  [&](auto& q) {
+                                                    q.deadline().period = deadline;
+                                                    q.liveliness().lease_duration = deadline;
+                                                  }));
+  m.taps.push_back(std::make_unique<Tap<Setpoint>>(p, t::kSetpoint, Table::Setpoint, state, &m.wakeup));
   m.taps.push_back(
-      std::make_unique<Tap<Setpoint, SetpointPubSubType>>(p, t::kSetpoint, Table::Setpoint, state, &m.wakeup));
-  m.taps.push_back(std::make_unique<Tap<ActiveController, ActiveControllerPubSubType>>(
-      p, t::kActiveController, Table::ActiveController, state, &m.wakeup));
-  m.taps.push_back(std::make_unique<Tap<ControllerStatus, ControllerStatusPubSubType>>(
-      p, t::kControllerStatus, Table::ControllerStatus, state, &m.wakeup));
-  m.taps.push_back(std::make_unique<Tap<Tuning, TuningPubSubType>>(p, t::kTuning, Table::Tuning, vol, &m.wakeup));
-  m.taps.push_back(std::make_unique<Tap<Disturbance, DisturbancePubSubType>>(p, t::kDisturbance, Table::Disturbance,
-                                                                             state, &m.wakeup));
-  m.taps.push_back(std::make_unique<Tap<Event, EventPubSubType>>(p, t::kEvent, Table::Event, state, &m.wakeup));
-  m.taps.push_back(std::make_unique<Tap<Request, RequestPubSubType>>(p, t::kRequest, Table::Request, vol, &m.wakeup));
-  m.taps.push_back(std::make_unique<Tap<Reply, ReplyPubSubType>>(p, t::kReply, Table::Reply, vol, &m.wakeup));
+      std::make_unique<Tap<ActiveController>>(p, t::kActiveController, Table::ActiveController, state, &m.wakeup));
+  m.taps.push_back(
+      std::make_unique<Tap<ControllerStatus>>(p, t::kControllerStatus, Table::ControllerStatus, state, &m.wakeup));
+  m.taps.push_back(std::make_unique<Tap<Tuning>>(p, t::kTuning, Table::Tuning, vol, &m.wakeup));
+  m.taps.push_back(std::make_unique<Tap<Disturbance>>(p, t::kDisturbance, Table::Disturbance, state, &m.wakeup));
+  m.taps.push_back(std::make_unique<Tap<Event>>(p, t::kEvent, Table::Event, state, &m.wakeup));
+  m.taps.push_back(std::make_unique<Tap<Request>>(p, t::kRequest, Table::Request, vol, &m.wakeup));
+  m.taps.push_back(std::make_unique<Tap<Reply>>(p, t::kReply, Table::Reply, vol, &m.wakeup));
   for (std::size_t i = 0; i < m.taps.size(); ++i) m.taps[i]->index = i;
   m.setUpMetrics();
 }

@@ -80,7 +80,7 @@ struct OutBase {
   uint64_t published = 0;
 };
 
-template <class T, class PubSubType>
+template <class T>
 struct Out final : OutBase {
   Out(dds::Participant& p, Table t) : table(t), writer(p, std::string(spec(t).topic), writerProfile(t), kReplayEdit) {}
   void open(const Database& db, const ReplayConfig& c) override {
@@ -133,7 +133,7 @@ struct Out final : OutBase {
   [[nodiscard]] int64_t rid() const override { return stmt->i64(0); }
 
   Table table;
-  dds::Writer<T, PubSubType> writer;
+  dds::Writer<T> writer;
   std::unique_ptr<Statement> stmt;
   T sample;
   bool has_row = false;
@@ -143,16 +143,16 @@ struct Out final : OutBase {
 std::unique_ptr<OutBase> makeOut(dds::Participant& p, Table t) {
   using namespace cstr::msg;
   switch (t) {
-    case Table::Measurement: return std::make_unique<Out<Measurement, MeasurementPubSubType>>(p, t);
-    case Table::Command: return std::make_unique<Out<Command, CommandPubSubType>>(p, t);
-    case Table::Setpoint: return std::make_unique<Out<Setpoint, SetpointPubSubType>>(p, t);
-    case Table::ActiveController: return std::make_unique<Out<ActiveController, ActiveControllerPubSubType>>(p, t);
-    case Table::ControllerStatus: return std::make_unique<Out<ControllerStatus, ControllerStatusPubSubType>>(p, t);
-    case Table::Tuning: return std::make_unique<Out<Tuning, TuningPubSubType>>(p, t);
-    case Table::Disturbance: return std::make_unique<Out<Disturbance, DisturbancePubSubType>>(p, t);
-    case Table::Event: return std::make_unique<Out<Event, EventPubSubType>>(p, t);
-    case Table::Request: return std::make_unique<Out<Request, RequestPubSubType>>(p, t);
-    case Table::Reply: return std::make_unique<Out<Reply, ReplyPubSubType>>(p, t);
+    case Table::Measurement: return std::make_unique<Out<Measurement>>(p, t);
+    case Table::Command: return std::make_unique<Out<Command>>(p, t);
+    case Table::Setpoint: return std::make_unique<Out<Setpoint>>(p, t);
+    case Table::ActiveController: return std::make_unique<Out<ActiveController>>(p, t);
+    case Table::ControllerStatus: return std::make_unique<Out<ControllerStatus>>(p, t);
+    case Table::Tuning: return std::make_unique<Out<Tuning>>(p, t);
+    case Table::Disturbance: return std::make_unique<Out<Disturbance>>(p, t);
+    case Table::Event: return std::make_unique<Out<Event>>(p, t);
+    case Table::Request: return std::make_unique<Out<Request>>(p, t);
+    case Table::Reply: return std::make_unique<Out<Reply>>(p, t);
     default: throw ParameterError("table '" + std::string(spec(t).name) + "' cannot be replayed");
   }
 }
@@ -187,8 +187,8 @@ ReplaySummary replay(const dds::ParticipantOptions& o, ReplayConfig c) {
   if (!c.force && c.probe_s > 0) {
     // A live plant publishes measurements in the default partition: look for one before any
     // replay writer exists (our own writer would match the probe).
-    dds::Reader<cstr::msg::Measurement, cstr::msg::MeasurementPubSubType> probe(participant, dds::topic::kMeasurement,
-                                                                                "historian_volatile_reader", nullptr);
+    dds::Reader<cstr::msg::Measurement> probe(participant, dds::topic::kMeasurement, "historian_volatile_reader",
+                                              nullptr);
     const bool live = probe.waitForMatched(1, std::chrono::milliseconds(static_cast<int64_t>(c.probe_s * 1000)));
     if (live)
       throw ParameterError("replay onto domain " + std::to_string(o.domain) +

@@ -21,6 +21,7 @@
 #include <thread>
 
 #include "cstr/dds/participant.hpp"
+#include "cstr/dds/type_support.hpp"
 #include "cstr/dds/wakeup.hpp"
 #include "cstr/dds/writer_directory.hpp"
 #include "cstr/validation.hpp"
@@ -68,7 +69,7 @@ struct ReaderStatus {
   std::atomic<long> samples_lost{0};
 };
 
-template <class T, class PubSubType>
+template <class T, class PubSubType = typename TypeSupportOf<T>::type>
 class Writer {
  public:
   Writer(Participant& p, const std::string& topic, const std::string& profile, const WriterQosEdit& edit = {})
@@ -172,7 +173,7 @@ class Writer {
   eprosima::fastdds::dds::DataWriter* writer_ = nullptr;
 };
 
-template <class T, class PubSubType>
+template <class T, class PubSubType = typename TypeSupportOf<T>::type>
 class Reader {
  public:
   /// wake (optional) is notified on data and on every status change.

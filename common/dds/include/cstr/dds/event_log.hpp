@@ -42,7 +42,7 @@ class EventLog {
 
  private:
   std::string source_;
-  Writer<cstr::msg::Event, cstr::msg::EventPubSubType> writer_;
+  Writer<cstr::msg::Event> writer_;
   std::mutex mutex_;
   uint64_t seq_ = 0;
 };

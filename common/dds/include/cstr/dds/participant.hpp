@@ -76,6 +76,10 @@ struct ParticipantOptions {
 /// Loads the XML profiles once per process (idempotent); returns the file used.
 std::string loadQosProfiles(const std::string& qos_file);
 
+/// Fast DDS's own log to stderr, errors only: by default it writes to stdout, which is a command
+/// line tool's document (cstrctl --json).
+void quietDdsLog();
+
 class Participant {
  public:
   /// watched_writers: the topics whose remote writers writers() keeps (discovery is reported

@@ -21,8 +21,50 @@
 #include "SetpointPubSubTypes.h"
 #include "Tuning.h"
 #include "TuningPubSubTypes.h"
+#include "cstr/dds/type_support.hpp"
 
 namespace cstr::dds {
+
+template <>
+struct TypeSupportOf<msg::ActiveController> {
+  using type = msg::ActiveControllerPubSubType;
+};
+template <>
+struct TypeSupportOf<msg::Command> {
+  using type = msg::CommandPubSubType;
+};
+template <>
+struct TypeSupportOf<msg::ControllerStatus> {
+  using type = msg::ControllerStatusPubSubType;
+};
+template <>
+struct TypeSupportOf<msg::Disturbance> {
+  using type = msg::DisturbancePubSubType;
+};
+template <>
+struct TypeSupportOf<msg::Event> {
+  using type = msg::EventPubSubType;
+};
+template <>
+struct TypeSupportOf<msg::Measurement> {
+  using type = msg::MeasurementPubSubType;
+};
+template <>
+struct TypeSupportOf<msg::Request> {
+  using type = msg::RequestPubSubType;
+};
+template <>
+struct TypeSupportOf<msg::Reply> {
+  using type = msg::ReplyPubSubType;
+};
+template <>
+struct TypeSupportOf<msg::Setpoint> {
+  using type = msg::SetpointPubSubType;
+};
+template <>
+struct TypeSupportOf<msg::Tuning> {
+  using type = msg::TuningPubSubType;
+};
 
 namespace topic {
 inline constexpr const char* kMeasurement = "cstr/measurement";
