@@ -321,8 +321,8 @@ int main(int argc, char** argv) {
             client.call(args, timeout, std::chrono::steady_clock::now() + timeout + std::chrono::seconds(1));
         if (!reply)
           return closing(fail("no reply from the supervisor of loop " + loop + " on domain " +
-                              std::to_string(so.domain) + " within " + seconds(timeout_s) + " s (--timeout; " +
-                              client.connectionState() + ")" + served()));
+                              std::to_string(so.domain) + " within " + seconds(timeout_s) + " s (--timeout)" +
+                              served() + "; " + client.connectionState()));
 
         nlohmann::json body = nlohmann::json::parse(reply->body_json(), nullptr, false);
         if (body.is_discarded()) body = reply->body_json();
