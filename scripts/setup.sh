@@ -7,11 +7,12 @@ set -euo pipefail
 
 # prometheus-cpp-dev: --metrics; libsystemd-dev: sd_notify (READY, watchdog); prometheus: promtool,
 # which lints /metrics in ctest; libzstd-dev: zstd-compressed MCAP chunks (used when present);
-# systemd: systemd-analyze verify of deploy/systemd in scripts/check_deploy.sh.
+# systemd: systemd-analyze verify of deploy/systemd in scripts/check_deploy.sh; libnlopt-cxx-dev:
+# the independent oracle of the MPC's QP solver in the unit tests (the product does not link it).
 PACKAGES=(
   build-essential cmake pkg-config
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools
-  libeigen3-dev libsundials-dev libspdlog-dev libgtest-dev
+  libeigen3-dev libsundials-dev libspdlog-dev libgtest-dev libnlopt-cxx-dev
   libsqlite3-dev sqlite3 libssl-dev openssl
   libcli11-dev nlohmann-json3-dev
   gnuplot-nox python3-scipy python3-yaml iproute2

@@ -21,6 +21,10 @@ add_library(cstr_core SHARED
   src/command_gate.cpp
   src/plant_arbiter.cpp
   src/feed_observer.cpp
+  src/product_balance_observer.cpp
+  src/prediction_model.cpp
+  src/qp_solver.cpp
+  src/model_predictive_controller.cpp
   src/peak_guard.cpp
   src/control_session.cpp
   src/alarm_book.cpp

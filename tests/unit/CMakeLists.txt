@@ -21,8 +21,16 @@ add_executable(cstr_unit_tests
   test_loop_supervisor.cpp
   test_identifiers.cpp
   test_request_identity.cpp
+  test_qp_solver.cpp
+  test_mpc.cpp
 )
 target_link_libraries(cstr_unit_tests PRIVATE cstr_core GTest::gtest_main cstr_warnings)
+# NLopt (libnlopt-cxx-dev) is the independent oracle of the MPC's QP solver (test_qp_solver.cpp):
+# linked by this test binary only, never by cstr_core or a product executable.
+# Found by pkg-config: its CMake package shares the name NLopt with the C library's (libnlopt-dev).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(NLOPT_CXX REQUIRED IMPORTED_TARGET nlopt_cxx>=2.7)
+target_link_libraries(cstr_unit_tests PRIVATE PkgConfig::NLOPT_CXX)
 # test_tuning_bounds reads the shipped deploy/config/controller-*.toml.
 target_compile_definitions(cstr_unit_tests PRIVATE CSTR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(cstr_unit_tests PROPERTIES LABELS unit)

@@ -1,12 +1,14 @@
 #include "cstr/controller_factory.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <string>
 
 #include "cstr/cascade_sliding_mode_controller.hpp"
 #include "cstr/pid_controller.hpp"
 #include "cstr/sliding_mode_controller.hpp"
 #include "cstr/identifiers.hpp"
+#include "cstr/model_predictive_controller.hpp"
 #include "cstr/validation.hpp"
 
 namespace cstr {
@@ -18,6 +20,7 @@ std::string_view toString(Algorithm a) noexcept {
     case Algorithm::Smc: return "smc";
     case Algorithm::Hybrid: return "hybrid";
     case Algorithm::CascadeSmc: return "cascade-smc";
+    case Algorithm::Mpc: return "mpc";
   }
   return "?";
 }
@@ -25,12 +28,14 @@ std::string_view toString(Algorithm a) noexcept {
 namespace {
 
 constexpr Algorithm kAlgorithms[] = {Algorithm::Pid, Algorithm::ImcPid, Algorithm::Smc, Algorithm::Hybrid,
-                                     Algorithm::CascadeSmc};
+                                     Algorithm::CascadeSmc, Algorithm::Mpc};
 constexpr unsigned bit(Algorithm a) { return 1u << static_cast<unsigned>(a); }
 constexpr unsigned kPid = bit(Algorithm::Pid), kImc = bit(Algorithm::ImcPid), kSmc = bit(Algorithm::Smc),
-                   kHybrid = bit(Algorithm::Hybrid), kCascade = bit(Algorithm::CascadeSmc);
+                   kHybrid = bit(Algorithm::Hybrid), kCascade = bit(Algorithm::CascadeSmc),
+                   kMpc = bit(Algorithm::Mpc);
 constexpr unsigned kPidLike = kPid | kImc | kSmc | kHybrid;  // a PID law with a derivative term
-constexpr unsigned kEvery = kPidLike | kCascade;
+constexpr unsigned kFeedback = kPidLike | kCascade;          // a law with gains and a setpoint weight
+constexpr unsigned kEvery = kFeedback | kMpc;
 
 struct KeyRow {
   ParameterKey key;
@@ -42,11 +47,11 @@ struct KeyRow {
 // the IMC and cascade-smc designs; cascade-smc has no derivative term, so neither kd nor n, nor
 // derivative_on or anti_windup (its outer PI integrates conditionally, by its own law).
 constexpr KeyRow kKeys[] = {
-    {{"kp", "", true, "proportional gain"}, kEvery},
-    {{"ki", "", true, "integral gain [1/min]"}, kEvery},
+    {{"kp", "", true, "proportional gain"}, kFeedback},
+    {{"ki", "", true, "integral gain [1/min]"}, kFeedback},
     {{"kd", "", true, "derivative gain [min]"}, kPidLike},
     {{"n", "", true, "derivative filter"}, kPidLike},
-    {{"setpoint_weight", "", true, "b in [0, 1]"}, kEvery},
+    {{"setpoint_weight", "", true, "b in [0, 1]"}, kFeedback},
     {{"u_min", "", true, "[1/min], inside the plant's range"}, kEvery},
     {{"u_max", "", true, "[1/min], inside the plant's range"}, kEvery},
     {{"lambda", "", true, "[min], re-derives the gains"}, kImc | kHybrid | kCascade},
@@ -59,6 +64,12 @@ constexpr KeyRow kKeys[] = {
     {{"switching", "sign|sat", true, ""}, kSmc | kHybrid},
     {{"eta", "", true, "inner reaching gain [1/min]"}, kCascade},
     {{"phi_ca", "", true, "inner boundary layer [mol/L]"}, kCascade},
+    {{"horizon", "", true, "prediction steps N in [2, 60]"}, kMpc},
+    {{"prediction_step", "", true, "h [min] in [0.005, 0.5]"}, kMpc},
+    {{"move_weight", "", true, "on (delta D)^2 per step"}, kMpc},
+    {{"input_weight", "", true, "on (D - D_s)^2 per step"}, kMpc},
+    {{"terminal_weight", "", true, "on the last step's (C_B - r)^2"}, kMpc},
+    {{"slew", "", true, "largest change of D per sample [1/min]"}, kMpc},
     {{"derivative_on", "error|measurement", false, ""}, kPidLike},
     {{"anti_windup", "none|clamping|back-calculation", false, ""}, kPidLike},
 };
@@ -71,8 +82,9 @@ Algorithm parseAlgorithm(std::string_view name) {
   if (name == "smc") return Algorithm::Smc;
   if (name == "hybrid") return Algorithm::Hybrid;
   if (name == "cascade-smc") return Algorithm::CascadeSmc;
+  if (name == "mpc") return Algorithm::Mpc;
   throw ParameterError("algorithm = '" + std::string(name) +
-                       "' is unknown; allowed: pid, imc-pid, smc, hybrid, cascade-smc");
+                       "' is unknown; allowed: pid, imc-pid, smc, hybrid, cascade-smc, mpc");
 }
 
 void ControllerConfig::set(std::string_view key, std::string_view value) {
@@ -97,6 +109,16 @@ void ControllerConfig::set(std::string_view key, std::string_view value) {
   else if (key == "u_max") limits.u_max = num();
   else if (key == "eta") eta = num();
   else if (key == "phi_ca") phi_ca = num();
+  else if (key == "horizon") {
+    const double v = num();
+    requireInRange(key, v, 2.0, 60.0);
+    if (v != std::round(v)) throw ParameterError(formatRangeError(key, v, "a whole number in [2, 60]"));
+    mpc.horizon = static_cast<int>(v);
+  } else if (key == "prediction_step") mpc.prediction_step = num();
+  else if (key == "move_weight") mpc.move_weight = num();
+  else if (key == "input_weight") mpc.input_weight = num();
+  else if (key == "terminal_weight") mpc.terminal_weight = num();
+  else if (key == "slew") mpc.slew = num();
   else if (key == "setpoint_weight") {
     const double b = num();
     requireInRange(key, b, 0.0, 1.0);
@@ -193,6 +215,7 @@ void ControllerConfig::validate() const {
   if (setpoint_weight) requireInRange("setpoint_weight", *setpoint_weight, 0.0, 1.0);
   limits.validate();
   model.validate();
+  mpc.validate();
   const PidGains g = resolveGains(*this);
   requireNonNegative("kp", g.kp);
   requireNonNegative("ki", g.ki);
@@ -214,6 +237,7 @@ PidGains resolveGains(const ControllerConfig& c) {
       return {ks, ks * c.smc.c, 0.0};
     }
     case Algorithm::CascadeSmc: return cascadeOuterGains(c.model, c.lambda);
+    case Algorithm::Mpc: return {};  // no gains: the plan is the QP's
     case Algorithm::ImcPid:
     case Algorithm::Hybrid:
       return c.preset == GainPreset::Paper ? ImcPidTuning::paperPrinted()
@@ -261,6 +285,12 @@ std::unique_ptr<Controller> makeController(const ControllerConfig& c) {
   pid.anti_windup = c.anti_windup;
   pid.limits = c.limits;
   const std::string name(toString(c.algorithm));
+  if (c.algorithm == Algorithm::Mpc) {
+    MpcParameters p;
+    p.tuning = c.mpc;
+    p.guard = reactorGuard(c);  // the plan stays left of the peak by the session's own rule
+    return std::make_unique<ModelPredictiveController>(p, name);
+  }
   if (c.algorithm == Algorithm::CascadeSmc) {
     CascadeSmcParameters p;
     p.outer = pid.gains;
@@ -276,7 +306,8 @@ std::unique_ptr<Controller> makeController(const ControllerConfig& c) {
     case Algorithm::ImcPid: return std::make_unique<PidController>(pid, name);
     case Algorithm::Smc:
     case Algorithm::Hybrid: return std::make_unique<SlidingModeController>(pid, c.smc, name);
-    case Algorithm::CascadeSmc: break;  // above
+    case Algorithm::CascadeSmc:
+    case Algorithm::Mpc: break;  // above
   }
   return nullptr;
 }

@@ -11,13 +11,14 @@
 #include "cstr/controller.hpp"
 #include "cstr/reactor_model.hpp"
 #include "cstr/imc_pid_tuning.hpp"
+#include "cstr/model_predictive_controller.hpp"
 #include "cstr/sliding_surface.hpp"
 
 namespace cstr {
 
-enum class Algorithm { Pid, ImcPid, Smc, Hybrid, CascadeSmc };
+enum class Algorithm { Pid, ImcPid, Smc, Hybrid, CascadeSmc, Mpc };
 std::string_view toString(Algorithm a) noexcept;
-/// Throws ParameterError for an unknown name; allowed: pid, imc-pid, smc, hybrid, cascade-smc.
+/// Throws ParameterError for an unknown name; allowed: pid, imc-pid, smc, hybrid, cascade-smc, mpc.
 Algorithm parseAlgorithm(std::string_view name);
 
 enum class GainPreset { Paper, Derived };
@@ -33,6 +34,7 @@ struct ControllerConfig {
   // sigma = C_A - C_A* [mol/L]; phi_ca / eta = 0.05 min is the inner loop's time constant.
   double eta = 5.0;
   double phi_ca = 0.25;
+  MpcTuning mpc;  // mpc (docs/mpc.md): horizon, prediction step, weights, slew per sample
   double derivative_filter_n = 0.0;
   // Unset: on the measurement (a setpoint step does not kick D through Kd or the surface's de/dt);
   // the paper study sets the paper's form, on the error (scenario.cpp).

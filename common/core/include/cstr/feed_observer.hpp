@@ -25,6 +25,7 @@ class FeedObserver {
   /// The first sample starts the estimate at the C_A balance's steady state.
   double update(double ca, double d, double dt);
   [[nodiscard]] double estimate() const noexcept { return caf_; }
+  [[nodiscard]] double caEstimate() const noexcept { return ca_; }  // C_A^ [mol/L], the filtered C_A
   [[nodiscard]] bool started() const noexcept { return started_; }
   void reset() noexcept { started_ = false; }
 

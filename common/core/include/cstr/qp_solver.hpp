@@ -1,0 +1,58 @@
+#pragma once
+// A small dense convex QP solver for the MPC's problem (a few dozen variables, box and rate rows):
+//   minimise 1/2 x' H x + g' x   subject to   lower <= A x <= upper   (H symmetric positive definite)
+// Mehrotra's predictor-corrector primal-dual interior point (Nocedal & Wright, Numerical
+// Optimization, 2nd ed., algorithm 16.4), which starts from any x (feasible or not), followed by
+// an active-set polish: the equality-constrained QP on the rows the interior point found active,
+// kept only if it satisfies the KKT conditions (OSQP's polish, Stellato et al. 2020, sec. 4.2).
+// Deterministic: a fixed iteration limit, no clock, the same floating-point operations for the
+// same data, so the historian's re-execution reproduces every answer bit for bit.
+#include <Eigen/Dense>
+#include <string_view>
+
+namespace cstr {
+
+struct QuadraticProgram {
+  Eigen::MatrixXd h;      // n x n, symmetric positive definite
+  Eigen::VectorXd g;      // n
+  Eigen::MatrixXd a;      // m x n constraint rows
+  Eigen::VectorXd lower;  // m, -infinity where a row has no lower bound
+  Eigen::VectorXd upper;  // m, +infinity where a row has no upper bound
+  /// Throws ParameterError naming the first inconsistent dimension or bound (lower > upper, NaN).
+  void validate() const;
+  [[nodiscard]] double objective(const Eigen::VectorXd& x) const { return 0.5 * x.dot(h * x) + g.dot(x); }
+};
+
+struct QpSolverSettings {
+  int max_iterations = 40;     // interior-point iterations; the bound on a sample's compute time
+  double tolerance = 1e-10;    // on the scaled KKT residuals and the complementarity gap
+  double feasibility = 1e-9;   // constraint violation accepted from the polish
+  void validate() const;       // throws ParameterError naming the field and its range
+};
+
+enum class QpStatus {
+  Solved,        // KKT conditions met to the tolerance
+  NotConverged,  // the iteration limit came first (or the rows admit no x): x is not to be applied
+};
+std::string_view toString(QpStatus s) noexcept;  // "solved", "not-converged"
+
+struct QpResult {
+  QpStatus status = QpStatus::NotConverged;
+  Eigen::VectorXd x;
+  Eigen::VectorXd multipliers;  // m, > 0 at an active lower bound, < 0 at an active upper bound
+  int iterations = 0;
+  bool polished = false;  // x came from the active-set polish
+};
+
+class QpSolver {
+ public:
+  explicit QpSolver(QpSolverSettings settings = {});
+  /// Solves `qp` from the start point `x0` (any point; the warm start of a receding horizon).
+  [[nodiscard]] QpResult solve(const QuadraticProgram& qp, const Eigen::VectorXd& x0) const;
+  [[nodiscard]] const QpSolverSettings& settings() const noexcept { return settings_; }
+
+ private:
+  QpSolverSettings settings_;
+};
+
+}  // namespace cstr

@@ -1,0 +1,246 @@
+#include "cstr/model_predictive_controller.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "cstr/validation.hpp"
+
+namespace cstr {
+
+void MpcTuning::validate() const {
+  requireInRange("horizon", horizon, 2, 60);
+  requireInRange("prediction_step [min]", prediction_step, 0.005, 0.5);
+  // A move weight > 0 makes the QP's Hessian positive definite whatever the model's gain.
+  requireInRange("move_weight", move_weight, 1e-6, 1e3);
+  requireInRange("input_weight", input_weight, 0.0, 1e3);
+  requireInRange("terminal_weight", terminal_weight, 0.0, 1e3);
+  requirePositive("slew [1/min per sample]", slew);
+}
+
+void MpcParameters::validate() const {
+  tuning.validate();
+  guard.validate();
+  solver.validate();
+  // The model's D is absolute: a negative dilution rate has no steady state.
+  requireNonNegative("u_min", guard.limits.u_min);
+}
+
+ModelPredictiveController::ModelPredictiveController(MpcParameters params, std::string algorithm)
+    : params_((params.validate(), params)),
+      algorithm_(std::move(algorithm)),
+      guard_(params_.guard),
+      solver_(params_.solver),
+      prediction_(params_.guard.model),
+      feed_(params_.guard.model),
+      product_(params_.guard.model) {}
+
+namespace {
+double requireCa(const ProcessMeasurement& y) {
+  if (!std::isfinite(y.c_a))
+    throw ParameterError(formatRangeError("C_A measurement", y.c_a, "a finite number (mpc needs C_A)"));
+  return y.c_a;
+}
+}  // namespace
+
+void ModelPredictiveController::observe(const ProcessMeasurement& y, double d, double dt) {
+  feed_.update(y.c_a, d, dt);
+  product_.update(y.c_b, y.c_a, d, dt);
+}
+
+void ModelPredictiveController::activate(double u_in_force, double /*setpoint*/, const ProcessMeasurement& y) {
+  requireCa(y);
+  // A fresh start (first sample, plant restart, silence): the observers start from this sample
+  // as a steady state, and the plan holds the input in force, so the first move is the QP's own.
+  feed_.reset();
+  product_.reset();
+  observe(y, u_in_force, 1.0);
+  observed_ = true;
+  u_prev_ = u_in_force;
+  plan_.assign(static_cast<size_t>(params_.tuning.horizon), u_in_force);
+  active_ = true;
+}
+
+void ModelPredictiveController::track(double u_applied, double setpoint, const ProcessMeasurement& y, double dt) {
+  requirePositive("dt", dt);
+  if (!active_) {
+    activate(u_applied, setpoint, y);
+    observed_ = false;
+    return;
+  }
+  requireCa(y);
+  u_prev_ = u_applied;
+  observe(y, u_applied, dt);
+  plan_.assign(static_cast<size_t>(params_.tuning.horizon), u_applied);
+}
+
+double ModelPredictiveController::update(double setpoint, const ProcessMeasurement& y, double dt) {
+  requirePositive("dt", dt);
+  requireCa(y);
+  if (!active_) activate(params_.guard.limits.clamp(params_.guard.model.d_s), setpoint, y);
+  if (!observed_) observe(y, u_prev_, dt);
+  observed_ = false;
+  const PeakAssessment peak = guard_.assess(feed_.estimate(), setpoint, u_prev_, dt);
+  u_prev_ = solve(peak.setpoint, peak, dt);
+  return u_prev_;
+}
+
+void ModelPredictiveController::align(double u_applied) { u_prev_ = u_applied; }
+
+void ModelPredictiveController::reset() {
+  active_ = observed_ = false;
+  feed_.reset();
+  product_.reset();
+  plan_.clear();
+  predicted_cb_.clear();
+  status_ = {};
+  u_prev_ = u_steady_ = 0.0;
+}
+
+double ModelPredictiveController::steadyInputFor(double setpoint, double u_limit) const {
+  // C_B(D) rises on the low branch [u_min, u_limit]: bisection finds its one root there.
+  double lo = params_.guard.limits.u_min;
+  double hi = std::max(lo, u_limit);
+  if (prediction_.steadyProduct(hi) <= setpoint) return hi;
+  if (prediction_.steadyProduct(lo) >= setpoint) return lo;
+  for (int i = 0; i < 60; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (prediction_.steadyProduct(mid) < setpoint ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+double ModelPredictiveController::solve(double setpoint, const PeakAssessment& peak, double dt) {
+  const MpcTuning& t = params_.tuning;
+  const InputLimits& lim = params_.guard.limits;
+  const auto n = static_cast<Eigen::Index>(t.horizon);
+  const double h = t.prediction_step;
+  const double step_slew = t.slew * h / dt;  // the per-sample limit over one prediction step
+  prediction_.setDisturbances(feed_.estimate(), product_.disturbance());
+  u_steady_ = steadyInputFor(setpoint, peak.u_limit);
+
+  // Bounds per step: the guard's cap (descending to u_limit at its recovery rate when the plant
+  // is past the peak), widened to what the slew limit can reach from u_prev: always feasible.
+  Eigen::VectorXd lo(n), hi(n), ubar(n);
+  for (Eigen::Index j = 0; j < n; ++j) {
+    const double reach = t.slew + static_cast<double>(j) * step_slew;
+    const double cap = std::max(peak.u_limit, peak.u_cap - params_.guard.recovery_rate * h * static_cast<double>(j));
+    hi[j] = std::max(std::min(lim.u_max, cap), u_prev_ - reach);
+    lo[j] = std::min(std::min(lim.u_min, u_prev_ + reach), hi[j]);
+    // The previous plan is the linearisation trajectory: on the grid of h > dt, shifting it by one
+    // sample leaves each step's input as it was (the real-time iteration's shift).
+    const double prev = static_cast<size_t>(j) < plan_.size() ? plan_[static_cast<size_t>(j)] : u_prev_;
+    ubar[j] = std::clamp(prev, lo[j], hi[j]);
+  }
+
+  // Prediction along ubar from the observers' state, and G = d C_B,k / d u_j (lower triangular).
+  Eigen::Vector2d x(feed_.caEstimate(), product_.cbEstimate());
+  std::vector<PredictionStep> steps(static_cast<size_t>(n));
+  Eigen::VectorXd cbbar(n);
+  for (Eigen::Index k = 0; k < n; ++k) {
+    auto& s = steps[static_cast<size_t>(k)];
+    s = prediction_.step(x, ubar[k], h);
+    x = s.x;
+    cbbar[k] = x[1];
+  }
+  Eigen::MatrixXd g = Eigen::MatrixXd::Zero(n, n);
+  Eigen::RowVectorXd g_ca(n);  // d C_A,N / d u_j: the terminal C_A
+  for (Eigen::Index j = 0; j < n; ++j) {
+    Eigen::Vector2d v = steps[static_cast<size_t>(j)].b;
+    g(j, j) = v[1];
+    for (Eigen::Index k = j + 1; k < n; ++k) {
+      v = steps[static_cast<size_t>(k)].a * v;
+      g(k, j) = v[1];
+    }
+    g_ca[j] = v[0];
+  }
+
+  // Condensed Gauss-Newton QP in the absolute inputs u: C_B - r = G u + e.
+  const Eigen::VectorXd e = cbbar - g * ubar - Eigen::VectorXd::Constant(n, setpoint);
+  Eigen::VectorXd q = Eigen::VectorXd::Ones(n);
+  q[n - 1] = t.terminal_weight;
+  Eigen::MatrixXd diff = Eigen::MatrixXd::Identity(n, n);  // (u_j - u_(j-1)), u_(-1) = u_prev
+  for (Eigen::Index j = 1; j < n; ++j) diff(j, j - 1) = -1.0;
+  Eigen::VectorXd anchor = Eigen::VectorXd::Zero(n);
+  anchor[0] = u_prev_;
+  QuadraticProgram qp;
+  qp.h = g.transpose() * q.asDiagonal() * g + t.move_weight * diff.transpose() * diff +
+         t.input_weight * Eigen::MatrixXd::Identity(n, n);
+  qp.g = g.transpose() * q.cwiseProduct(e) - t.move_weight * diff.transpose() * anchor -
+         t.input_weight * u_steady_ * Eigen::VectorXd::Ones(n);
+  // Terminal C_A at its steady value for u_s: with C_B alone at the horizon's end, a plan that
+  // lowers D exploits the inverse response (the RHP zero: less D raises C_B for a while, then
+  // lowers it for good) and settles short of r near the peak. C_A,N = C_A,s pins the end of the
+  // plan to the steady state of r (Mayne et al. 2000, Automatica 36(6), sec. 3: terminal cost).
+  const double e_ca = x[0] - g_ca.dot(ubar) - steadyState(prediction_.model(), u_steady_, feed_.estimate()).ca;
+  qp.h += t.terminal_weight * g_ca.transpose() * g_ca;
+  qp.g += t.terminal_weight * e_ca * g_ca.transpose();
+  qp.a.resize(2 * n, n);
+  qp.a.topRows(n).setIdentity();
+  qp.a.bottomRows(n) = diff;
+  Eigen::VectorXd rate = Eigen::VectorXd::Constant(n, step_slew);
+  rate[0] = t.slew;
+  qp.lower.resize(2 * n);
+  qp.upper.resize(2 * n);
+  qp.lower.head(n) = lo;
+  qp.lower.tail(n) = anchor - rate;
+  qp.upper.head(n) = hi;
+  qp.upper.tail(n) = anchor + rate;
+
+  const QpResult res = solver_.solve(qp, ubar);
+  ++status_.solves;
+  status_.last = res.status;
+  status_.last_iterations = res.iterations;
+  Eigen::VectorXd u = res.x;
+  if (res.status != QpStatus::Solved) {
+    // Fallback: the previous plan, shifted (ubar), never an unconverged iterate.
+    ++status_.fallbacks;
+    u = ubar;
+  }
+  // The interior point meets the rows to 1e-9; the plant's slew check is exact, so is the clamp.
+  u[0] = std::clamp(std::clamp(u[0], lo[0], hi[0]), u_prev_ - t.slew, u_prev_ + t.slew);
+  plan_.assign(u.data(), u.data() + n);
+  const Eigen::VectorXd predicted = cbbar + g * (u - ubar);
+  predicted_cb_.assign(predicted.data(), predicted.data() + n);
+  return u[0];
+}
+
+void ModelPredictiveController::setParameter(std::string_view key, double value) {
+  requireFinite(key, value);
+  MpcParameters p = params_;
+  MpcTuning& t = p.tuning;
+  if (key == "horizon") {
+    if (value != std::round(value))
+      throw ParameterError(formatRangeError("horizon", value, "a whole number of prediction steps in [2, 60]"));
+    t.horizon = static_cast<int>(std::clamp(value, -1.0, 1e6));
+  } else if (key == "prediction_step") t.prediction_step = value;
+  else if (key == "move_weight") t.move_weight = value;
+  else if (key == "input_weight") t.input_weight = value;
+  else if (key == "terminal_weight") t.terminal_weight = value;
+  else if (key == "slew") t.slew = value;
+  else if (key == "u_min") p.guard.limits.u_min = value;
+  else if (key == "u_max") p.guard.limits.u_max = value;
+  else
+    throw ParameterError("unknown parameter '" + std::string(key) + "' for " + algorithm_ +
+                         "; allowed: horizon, prediction_step, move_weight, input_weight, terminal_weight, slew, "
+                         "u_min, u_max");
+  p.validate();
+  params_ = p;
+  guard_ = PeakGuard(params_.guard);
+  // Bumpless: the next plan starts from the input in force; its first move is the slew's at most.
+  if (active_) plan_.assign(static_cast<size_t>(t.horizon), u_prev_);
+}
+
+std::vector<std::pair<std::string, double>> ModelPredictiveController::parameters() const {
+  const MpcTuning& t = params_.tuning;
+  return {{"horizon", t.horizon},
+          {"prediction_step", t.prediction_step},
+          {"move_weight", t.move_weight},
+          {"input_weight", t.input_weight},
+          {"terminal_weight", t.terminal_weight},
+          {"slew", t.slew},
+          {"u_min", params_.guard.limits.u_min},
+          {"u_max", params_.guard.limits.u_max}};
+}
+
+}  // namespace cstr

@@ -1,0 +1,217 @@
+#include "cstr/qp_solver.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "cstr/validation.hpp"
+
+namespace cstr {
+
+std::string_view toString(QpStatus s) noexcept {
+  switch (s) {
+    case QpStatus::Solved: return "solved";
+    case QpStatus::NotConverged: return "not-converged";
+  }
+  return "?";
+}
+
+void QuadraticProgram::validate() const {
+  const auto n = g.size();
+  const auto m = lower.size();
+  auto dimension = [](const char* field, Eigen::Index got, Eigen::Index want) {
+    if (got != want)
+      throw ParameterError(std::string(field) + " has " + std::to_string(got) + " entries; allowed: " +
+                           std::to_string(want));
+  };
+  dimension("QP h rows", h.rows(), n);
+  dimension("QP h columns", h.cols(), n);
+  dimension("QP a columns", a.cols(), m == 0 ? a.cols() : n);
+  dimension("QP a rows", a.rows(), m);
+  dimension("QP upper", upper.size(), m);
+  if (!h.allFinite() || !g.allFinite() || !a.allFinite())
+    throw ParameterError("QP h, g and a must be finite");
+  for (Eigen::Index i = 0; i < m; ++i)
+    if (std::isnan(lower[i]) || std::isnan(upper[i]) || lower[i] > upper[i])
+      throw ParameterError(formatRangeError("QP lower[" + std::to_string(i) + "]", lower[i],
+                                            "<= upper[" + std::to_string(i) + "] = " + std::to_string(upper[i])));
+}
+
+void QpSolverSettings::validate() const {
+  requireInRange("max_iterations", max_iterations, 1, 1000);
+  requireInRange("tolerance", tolerance, 1e-15, 1e-3);
+  requireInRange("feasibility", feasibility, 1e-15, 1e-3);
+}
+
+QpSolver::QpSolver(QpSolverSettings settings) : settings_(settings) { settings_.validate(); }
+
+namespace {
+
+/// The ranged rows as one-sided rows G x >= b; row_of / sign_of map each back to its ranged row.
+/// An equality row (lower == upper) has no interior, where the interior point stalls: its two
+/// copies are relaxed by `relax` (the feasibility tolerance) and the polish restores it exactly
+/// from `exact`.
+struct OneSided {
+  Eigen::MatrixXd g;
+  Eigen::VectorXd b;
+  Eigen::VectorXd exact;
+  std::vector<Eigen::Index> row_of;
+  std::vector<double> sign_of;
+  std::vector<bool> equality;
+};
+
+OneSided oneSided(const QuadraticProgram& qp, double relax) {
+  OneSided o;
+  const auto n = qp.g.size();
+  for (Eigen::Index i = 0; i < qp.lower.size(); ++i) {
+    const bool eq = qp.lower[i] == qp.upper[i];
+    if (std::isfinite(qp.lower[i])) {
+      o.row_of.push_back(i);
+      o.sign_of.push_back(1.0);
+      o.equality.push_back(eq);
+    }
+    if (std::isfinite(qp.upper[i])) {
+      o.row_of.push_back(i);
+      o.sign_of.push_back(-1.0);
+      o.equality.push_back(eq);
+    }
+  }
+  const auto m = static_cast<Eigen::Index>(o.row_of.size());
+  o.g.resize(m, n);
+  o.b.resize(m);
+  o.exact.resize(m);
+  for (Eigen::Index k = 0; k < m; ++k) {
+    const auto i = o.row_of[k];
+    o.g.row(k) = o.sign_of[k] * qp.a.row(i);
+    o.exact[k] = o.sign_of[k] > 0.0 ? qp.lower[i] : -qp.upper[i];
+    o.b[k] = o.exact[k] - (o.equality[k] ? relax * (1.0 + std::abs(o.exact[k])) : 0.0);
+  }
+  return o;
+}
+
+/// The largest alpha in (0, 1] with v + alpha dv >= 0.
+double stepToBoundary(const Eigen::VectorXd& v, const Eigen::VectorXd& dv) {
+  double alpha = 1.0;
+  for (Eigen::Index i = 0; i < v.size(); ++i)
+    if (dv[i] < 0.0) alpha = std::min(alpha, -v[i] / dv[i]);
+  return alpha;
+}
+
+struct Iterate {
+  Eigen::VectorXd x, s, lambda;
+};
+
+/// The equality-constrained QP on the rows the interior point left active (lambda_i > s_i, and
+/// every equality row, once); its solution, if it is feasible and dual feasible, is the exact
+/// optimum rather than one near it.
+bool polish(const QuadraticProgram& qp, const OneSided& o, const QpSolverSettings& st, Iterate& it) {
+  const auto n = qp.g.size();
+  std::vector<Eigen::Index> active;
+  for (Eigen::Index k = 0; k < o.b.size(); ++k) {
+    const auto uk = static_cast<size_t>(k);
+    if (o.equality[uk] ? o.sign_of[uk] > 0.0 : it.lambda[k] > it.s[k]) active.push_back(k);
+  }
+  const auto na = static_cast<Eigen::Index>(active.size());
+  Eigen::MatrixXd kkt = Eigen::MatrixXd::Zero(n + na, n + na);
+  Eigen::VectorXd rhs(n + na);
+  kkt.topLeftCorner(n, n) = qp.h;
+  rhs.head(n) = -qp.g;
+  for (Eigen::Index j = 0; j < na; ++j) {
+    kkt.block(0, n + j, n, 1) = -o.g.row(active[j]).transpose();
+    kkt.block(n + j, 0, 1, n) = o.g.row(active[j]);
+    rhs[n + j] = o.exact[active[j]];
+  }
+  // Complete orthogonal decomposition: active rows may be linearly dependent (a box and a rate
+  // row active at the same point), where the KKT matrix is singular but x is still unique.
+  const Eigen::VectorXd z = kkt.completeOrthogonalDecomposition().solve(rhs);
+  const Eigen::VectorXd x = z.head(n);
+  Eigen::VectorXd lambda = Eigen::VectorXd::Zero(o.b.size());
+  bool dual_feasible = true;
+  const double scale = 1.0 + qp.g.lpNorm<Eigen::Infinity>() + qp.h.lpNorm<Eigen::Infinity>();
+  for (Eigen::Index j = 0; j < na; ++j) {
+    const auto k = active[j];
+    if (o.equality[static_cast<size_t>(k)] && z[n + j] < 0.0) {
+      lambda[k + 1] = -z[n + j];  // an equality's multiplier has either sign: the upper copy's
+    } else {
+      lambda[k] = z[n + j];
+      dual_feasible = dual_feasible && z[n + j] >= -st.feasibility * scale;
+    }
+  }
+  const Eigen::VectorXd slack = o.g * x - o.exact;
+  const double stationarity = (qp.h * x + qp.g - o.g.transpose() * lambda).lpNorm<Eigen::Infinity>();
+  const bool ok = dual_feasible &&
+                  (o.b.size() == 0 || slack.minCoeff() >= -st.feasibility * (1.0 + o.exact.lpNorm<Eigen::Infinity>())) &&
+                  stationarity <= 1e3 * st.tolerance * scale && x.allFinite();
+  if (!ok) return false;
+  it.x = x;
+  it.s = slack.cwiseMax(0.0);
+  it.lambda = lambda.cwiseMax(0.0);
+  return true;
+}
+
+}  // namespace
+
+QpResult QpSolver::solve(const QuadraticProgram& qp, const Eigen::VectorXd& x0) const {
+  qp.validate();
+  if (x0.size() != qp.g.size())
+    throw ParameterError("QP start point has " + std::to_string(x0.size()) + " entries; allowed: " +
+                         std::to_string(qp.g.size()));
+  const OneSided o = oneSided(qp, settings_.feasibility);
+  const auto m = o.b.size();
+  QpResult r;
+  Iterate it{x0.allFinite() ? x0 : Eigen::VectorXd::Zero(qp.g.size()), {}, {}};
+  it.s = (o.g * it.x - o.b).cwiseMax(1.0);
+  it.lambda = Eigen::VectorXd::Ones(m);
+  const double tol = settings_.tolerance;
+  const double dual_scale = 1.0 + qp.g.lpNorm<Eigen::Infinity>();
+  const double primal_scale = 1.0 + (m > 0 ? o.b.lpNorm<Eigen::Infinity>() : 0.0);
+  bool converged = false;
+  for (r.iterations = 0; r.iterations < settings_.max_iterations; ++r.iterations) {
+    const Eigen::VectorXd rd = qp.h * it.x + qp.g - o.g.transpose() * it.lambda;
+    const Eigen::VectorXd rp = o.g * it.x - it.s - o.b;
+    const double mu = m > 0 ? it.s.dot(it.lambda) / static_cast<double>(m) : 0.0;
+    if (rd.lpNorm<Eigen::Infinity>() <= tol * dual_scale &&
+        (m == 0 || (rp.lpNorm<Eigen::Infinity>() <= tol * primal_scale && mu <= tol))) {
+      converged = true;
+      break;
+    }
+    // Normal equations of the Newton step (N&W eq. 16.62): (H + G' S^-1 Lambda G) dx = ...
+    const Eigen::VectorXd w = it.lambda.cwiseQuotient(it.s);
+    const Eigen::MatrixXd normal = qp.h + o.g.transpose() * w.asDiagonal() * o.g;
+    const Eigen::LLT<Eigen::MatrixXd> llt(normal);
+    // A factorisation that fails or multipliers past 1e20 are what an infeasible problem does.
+    if (llt.info() != Eigen::Success || !(mu < 1e20)) break;
+    auto direction = [&](const Eigen::VectorXd& rc, Eigen::VectorXd& dx, Eigen::VectorXd& ds, Eigen::VectorXd& dl) {
+      dx = llt.solve(-rd + o.g.transpose() * (rc - it.lambda.cwiseProduct(rp)).cwiseQuotient(it.s));
+      ds = o.g * dx + rp;
+      dl = (rc - it.lambda.cwiseProduct(ds)).cwiseQuotient(it.s);
+    };
+    Eigen::VectorXd dx, ds, dl;
+    const Eigen::VectorXd sl = it.s.cwiseProduct(it.lambda);
+    direction(-sl, dx, ds, dl);  // predictor (affine scaling)
+    const double a_aff = std::min(stepToBoundary(it.s, ds), stepToBoundary(it.lambda, dl));
+    const double mu_aff =
+        m > 0 ? (it.s + a_aff * ds).dot(it.lambda + a_aff * dl) / static_cast<double>(m) : 0.0;
+    const double sigma = mu > 0.0 ? std::min(1.0, std::pow(mu_aff / mu, 3.0)) : 0.0;  // Mehrotra's centring heuristic
+    const Eigen::VectorXd rc =
+        -sl - ds.cwiseProduct(dl) + Eigen::VectorXd::Constant(m, sigma * mu);  // corrector
+    direction(rc, dx, ds, dl);
+    // A fixed fraction to the boundary: tau -> 1 (N&W eq. 16.66) made mu cycle near 1e-6 on the
+    // MPC's QPs, steps so close to the boundary that the iterates lost their centrality.
+    const double tau = 0.99;
+    const double alpha = std::min(1.0, tau * std::min(stepToBoundary(it.s, ds), stepToBoundary(it.lambda, dl)));
+    it.x += alpha * dx;
+    it.s += alpha * ds;
+    it.lambda += alpha * dl;
+  }
+  r.polished = it.x.allFinite() && polish(qp, o, settings_, it);
+  r.status = converged || r.polished ? QpStatus::Solved : QpStatus::NotConverged;
+  r.x = it.x;
+  r.multipliers = Eigen::VectorXd::Zero(qp.lower.size());
+  for (Eigen::Index k = 0; k < m; ++k) r.multipliers[o.row_of[k]] += o.sign_of[k] * it.lambda[k];
+  return r;
+}
+
+}  // namespace cstr

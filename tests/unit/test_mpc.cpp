@@ -1,0 +1,245 @@
+// ModelPredictiveController (algorithm "mpc", docs/mpc.md): the prediction model's derivatives,
+// the observers, bumpless start, the input and slew limits, offset-free tracking under model
+// mismatch, the branch it holds near the yield peak, the solver's fallback, determinism, and its
+// place in the factory and the key table.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "cstr/closed_loop.hpp"
+#include "cstr/controller_factory.hpp"
+#include "cstr/model_predictive_controller.hpp"
+#include "cstr/plant.hpp"
+#include "cstr/validation.hpp"
+
+namespace cstr {
+namespace {
+
+ControllerConfig mpcConfig() {
+  ControllerConfig c;
+  c.algorithm = Algorithm::Mpc;
+  return c;
+}
+
+MpcParameters mpcParameters() {
+  MpcParameters p;
+  p.guard.limits = {0.0, 5.0};
+  return p;
+}
+
+struct LoopRun {
+  std::vector<ClosedLoopSample> trace;
+  [[nodiscard]] double maxSlew(double u0) const {
+    double worst = 0.0, prev = u0;
+    for (const auto& s : trace) {
+      worst = std::max(worst, std::abs(s.u - prev));
+      prev = s.u;
+    }
+    return worst;
+  }
+};
+
+/// The nonlinear plant (CVODE) from the steady state at u0, setpoint r from t = 0.1 min.
+LoopRun closedLoop(Controller& ctl, const VanDeVusseParams& plant_params, double u0, double r, double t_end,
+               double caf = 10.0) {
+  const ReactorState x0 = steadyState(plant_params, u0, caf);
+  NonlinearReactorPlant plant(plant_params, x0);
+  ClosedLoopSpec spec;
+  spec.t_end = t_end;
+  spec.setpoint = {x0.cb, r, 0.1};
+  spec.caf = {caf, caf, 0.0};
+  spec.u_initial = u0;
+  return {runClosedLoop(plant, ctl, spec)};
+}
+
+TEST(PredictionModel, SensitivitiesAreTheDerivativesOfTheStep) {
+  PredictionModel m{VanDeVusseParams{}};
+  m.setDisturbances(10.5, 0.03);
+  const Eigen::Vector2d x(3.1, 1.05);
+  const double d = 0.8, h = 0.05, e = 1e-6;
+  const PredictionStep s = m.step(x, d, h);
+  for (int i = 0; i < 2; ++i) {
+    Eigen::Vector2d dx = Eigen::Vector2d::Zero();
+    dx[i] = e;
+    const Eigen::Vector2d fd = (m.step(x + dx, d, h).x - m.step(x - dx, d, h).x) / (2 * e);
+    EXPECT_NEAR((s.a.col(i) - fd).lpNorm<Eigen::Infinity>(), 0.0, 1e-8) << i;
+  }
+  const Eigen::Vector2d fd_u = (m.step(x, d + e, h).x - m.step(x, d - e, h).x) / (2 * e);
+  EXPECT_NEAR((s.b - fd_u).lpNorm<Eigen::Infinity>(), 0.0, 1e-8);
+}
+
+TEST(PredictionModel, StepsToTheSteadyStateItDeclares) {
+  // 400 steps of 0.05 min (20 min, ~50 time constants) end where steadyProduct says.
+  PredictionModel m{VanDeVusseParams{}};
+  m.setDisturbances(9.0, -0.05);
+  Eigen::Vector2d x(1.0, 0.5);
+  for (int k = 0; k < 400; ++k) x = m.step(x, 1.1, 0.05).x;
+  EXPECT_NEAR(x[1], m.steadyProduct(1.1), 1e-10);
+  EXPECT_NEAR(x[0], steadyState(VanDeVusseParams{}, 1.1, 9.0).ca, 1e-10);
+}
+
+TEST(ProductBalanceObserver, FindsTheDisturbanceOfAWrongK2) {
+  // The plant's k2 is 20 % low: the model sees w = (k2_model - k2_plant) C_B once converged.
+  VanDeVusseParams plant;
+  plant.k2 *= 0.8;
+  const VanDeVusseParams model;
+  const ReactorState xs = steadyState(plant, 0.7, 10.0);
+  ProductBalanceObserver obs(model);
+  obs.update(xs.cb + 0.05, xs.ca, 0.7, 0.01);  // started off the steady state
+  for (int k = 0; k < 500; ++k) obs.update(xs.cb, xs.ca, 0.7, 0.01);
+  EXPECT_NEAR(obs.disturbance(), (model.k2 - plant.k2) * xs.cb, 1e-6);
+  EXPECT_NEAR(obs.cbEstimate(), xs.cb, 1e-8);
+}
+
+TEST(Mpc, IsInTheFactoryAndTheKeyTable) {
+  EXPECT_EQ(parseAlgorithm("mpc"), Algorithm::Mpc);
+  EXPECT_EQ(toString(Algorithm::Mpc), "mpc");
+  const auto ctl = makeController(mpcConfig());
+  EXPECT_EQ(ctl->algorithm(), "mpc");
+  EXPECT_NO_THROW(requireParameterKey(Algorithm::Mpc, "move_weight", true));
+  EXPECT_NO_THROW(requireParameterKey(Algorithm::Mpc, "horizon", true));
+  EXPECT_THROW(requireParameterKey(Algorithm::Mpc, "kp", true), ParameterError);
+  EXPECT_THROW(requireParameterKey(Algorithm::Pid, "horizon", true), ParameterError);
+  ControllerConfig c = mpcConfig();
+  c.set("horizon", "20");
+  c.set("slew", "0.02");
+  EXPECT_EQ(c.mpc.horizon, 20);
+  EXPECT_DOUBLE_EQ(c.mpc.slew, 0.02);
+  const auto p = makeController(c)->parameters();
+  EXPECT_EQ(p.front().first, "horizon");
+  EXPECT_DOUBLE_EQ(p.front().second, 20.0);
+}
+
+TEST(Mpc, RefusesBadTuningNamingTheKeyValueAndRange) {
+  ControllerConfig c = mpcConfig();
+  try {
+    c.set("horizon", "2.5");
+    FAIL() << "a fractional horizon accepted";
+  } catch (const ParameterError& e) {
+    EXPECT_NE(std::string(e.what()).find("horizon = 2.5"), std::string::npos) << e.what();
+  }
+  auto ctl = makeController(mpcConfig());
+  try {
+    ctl->setParameter("move_weight", 0.0);
+    FAIL() << "move_weight 0 accepted";
+  } catch (const ParameterError& e) {
+    EXPECT_NE(std::string(e.what()).find("move_weight = 0 is out of range; allowed: [1e-06, 1000]"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_THROW(ctl->setParameter("prediction_step", 1.0), ParameterError);
+  EXPECT_THROW(ctl->setParameter("kp", 1.0), ParameterError);
+  EXPECT_DOUBLE_EQ(ctl->parameters()[2].second, MpcTuning{}.move_weight);  // nothing changed
+  EXPECT_THROW(ctl->update(1.1, ProcessMeasurement{1.1}, 0.01), ParameterError);  // C_A is needed
+}
+
+TEST(Mpc, StartsBumplessAtASteadyState) {
+  const VanDeVusseParams p;
+  const ReactorState xs = steadyState(p, p.d_s, p.caf_s);
+  ModelPredictiveController ctl(mpcParameters());
+  ctl.activate(p.d_s, xs.cb, {xs.cb, xs.ca});
+  for (int k = 0; k < 50; ++k) EXPECT_NEAR(ctl.update(xs.cb, {xs.cb, xs.ca}, 0.01), p.d_s, 1e-9) << k;
+  // A setpoint step: the first move is at most the slew, from the input in force.
+  ModelPredictiveController step(mpcParameters());
+  step.activate(0.9, xs.cb, {xs.cb, xs.ca});
+  const double u1 = step.update(1.2, {xs.cb, xs.ca}, 0.01);
+  EXPECT_LE(std::abs(u1 - 0.9), MpcTuning{}.slew + 1e-15);
+}
+
+TEST(Mpc, TracksASetpointStepWithinTheInputAndSlewLimits) {
+  MpcParameters prm = mpcParameters();
+  prm.tuning.slew = 0.01;  // active on this step: D must move by ~0.2
+  ModelPredictiveController ctl(prm);
+  const VanDeVusseParams p;
+  const LoopRun run = closedLoop(ctl, p, p.d_s, 1.2, 6.0);
+  EXPECT_LE(run.maxSlew(p.d_s), 0.01 + 1e-12);
+  for (const auto& s : run.trace) {
+    EXPECT_GE(s.u, 0.0);
+    EXPECT_LE(s.u, 5.0);
+  }
+  EXPECT_NEAR(run.trace.back().y, 1.2, 1e-5);
+  EXPECT_NEAR(run.trace.back().u, inputsForSetpoint(p, 10.0, 1.2).front(), 1e-4);
+  EXPECT_EQ(ctl.solverStatus().fallbacks, 0u);
+  EXPECT_EQ(ctl.solverStatus().solves, run.trace.size());
+}
+
+TEST(Mpc, IsOffsetFreeOnAMismatchedPlantWithAnUnmeasuredFeedStep) {
+  // Plant: k1 +20 %, k2 -20 %, k3 +20 %, C_Af 11 instead of the model's 10.
+  VanDeVusseParams plant;
+  plant.k1 *= 1.2;
+  plant.k2 *= 0.8;
+  plant.k3 *= 1.2;
+  ModelPredictiveController ctl(mpcParameters());
+  const LoopRun run = closedLoop(ctl, plant, 0.5, 1.15, 15.0, 11.0);
+  EXPECT_NEAR(run.trace.back().y, 1.15, 1e-5);
+  EXPECT_NEAR(run.trace.back().u, inputsForSetpoint(plant, 11.0, 1.15).front(), 1e-3);
+}
+
+TEST(Mpc, HoldsTheLowBranchNearThePeak) {
+  // r = 1.26, 0.006 below the peak: two D hold it, ~1.05 and ~1.58 (docs/mpc.md, "Branch").
+  const VanDeVusseParams p;
+  const auto roots = inputsForSetpoint(p, 10.0, 1.26);
+  ASSERT_EQ(roots.size(), 2u);
+  ModelPredictiveController ctl(mpcParameters());
+  const LoopRun run = closedLoop(ctl, p, p.d_s, 1.26, 10.0);
+  const double d_peak = maximumProduct(p, 10.0).d;
+  for (const auto& s : run.trace) EXPECT_LE(s.u, (1.0 - PeakGuardRules{}.margin) * d_peak + 1e-9);
+  EXPECT_NEAR(run.trace.back().u, roots.front(), 2e-3);
+  EXPECT_NEAR(run.trace.back().y, 1.26, 1e-4);
+}
+
+TEST(Mpc, ComesBackFromTheHighBranch) {
+  // Started on the high branch (D = 2.5, C_B = 1.08): the plan descends at the guard's recovery
+  // rate and settles on the low root of r = 1.1, not on the high one beside it.
+  const VanDeVusseParams p;
+  const auto roots = inputsForSetpoint(p, 10.0, 1.1);
+  ASSERT_EQ(roots.size(), 2u);
+  ModelPredictiveController ctl(mpcParameters());
+  const LoopRun run = closedLoop(ctl, p, 2.5, 1.1, 10.0);
+  EXPECT_NEAR(run.trace.back().u, roots.front(), 1e-3);
+  EXPECT_NEAR(run.trace.back().y, 1.1, 1e-4);
+  EXPECT_GT(std::abs(roots.back() - roots.front()), 1.0);  // the two branches are far apart
+}
+
+TEST(Mpc, FallsBackToThePreviousPlanWhenTheSolverRunsOut) {
+  MpcParameters prm = mpcParameters();
+  prm.solver.max_iterations = 1;
+  ModelPredictiveController ctl(prm);
+  const VanDeVusseParams p;
+  const LoopRun run = closedLoop(ctl, p, p.d_s, 1.2, 1.0);
+  EXPECT_GT(ctl.solverStatus().fallbacks, 0u);
+  EXPECT_LE(run.maxSlew(p.d_s), prm.tuning.slew + 1e-12);
+  for (const auto& s : run.trace) EXPECT_TRUE(std::isfinite(s.u));
+}
+
+TEST(Mpc, AlignsOnTheAppliedInputAndRetunesBumplessly) {
+  const VanDeVusseParams p;
+  const ReactorState xs = steadyState(p, p.d_s, p.caf_s);
+  ModelPredictiveController ctl(mpcParameters());
+  ctl.activate(p.d_s, xs.cb, {xs.cb, xs.ca});
+  (void)ctl.update(xs.cb, {xs.cb, xs.ca}, 0.01);
+  ctl.align(0.8);  // another controller applied 0.8
+  EXPECT_LE(std::abs(ctl.update(xs.cb, {xs.cb, xs.ca}, 0.01) - 0.8), MpcTuning{}.slew + 1e-15);
+  const double before = ctl.update(xs.cb, {xs.cb, xs.ca}, 0.01);
+  ctl.setParameter("horizon", 12);
+  ctl.setParameter("move_weight", 0.5);
+  EXPECT_LE(std::abs(ctl.update(xs.cb, {xs.cb, xs.ca}, 0.01) - before), MpcTuning{}.slew + 1e-15);
+  EXPECT_EQ(ctl.plan().size(), 12u);
+}
+
+TEST(Mpc, ReproducesEveryCommandToTheBit) {
+  // The historian's re-execution runs the same code on the same samples: the same commands.
+  const VanDeVusseParams p;
+  auto a = makeController(mpcConfig());
+  auto b = makeController(mpcConfig());
+  const LoopRun ra = closedLoop(*a, p, p.d_s, 1.22, 3.0);
+  const LoopRun rb = closedLoop(*b, p, p.d_s, 1.22, 3.0);
+  ASSERT_EQ(ra.trace.size(), rb.trace.size());
+  for (size_t k = 0; k < ra.trace.size(); ++k) ASSERT_EQ(ra.trace[k].u, rb.trace[k].u) << k;
+}
+
+}  // namespace
+}  // namespace cstr
