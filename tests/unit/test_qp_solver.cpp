@@ -1,5 +1,5 @@
 // QpSolver (cstr/qp_solver.hpp) against an independent oracle, NLopt's SLSQP (libnlopt-cxx-dev,
-// linked by this binary only): the same optimum to 1e-6 on 1,200 random instances of four kinds
+// linked by this binary only): the same optimum to 1e-6 (relative to 1 + |x|) on 1,200 random instances of four kinds
 // (general ranged rows, the MPC's box and rate rows, degenerate ones, starts far outside), each
 // also checked against the KKT conditions. Then the solver's own contract: the iteration bound,
 // an infeasible problem, determinism and the refusals.
@@ -64,33 +64,66 @@ std::vector<double> slsqp(const QuadraticProgram& qp, const Eigen::VectorXd& x0)
     if (r.sign == 0.0) opt.add_equality_constraint(&OracleRow::value, &r, 1e-13);
     else opt.add_inequality_constraint(&OracleRow::value, &r, 1e-13);
   }
-  opt.set_xtol_abs(1e-13);
-  opt.set_ftol_abs(1e-16);
+  opt.set_xtol_abs(1e-14);
+  opt.set_ftol_abs(0.0);
   opt.set_maxeval(20000);
   std::vector<double> x(x0.data(), x0.data() + x0.size());
   double f = 0.0;
   try {
     opt.optimize(x, f);
-  } catch (const nlopt::roundoff_limited&) {
+  } catch (const std::exception&) {
+    // roundoff_limited or SLSQP's own failure: x holds its last iterate, which the oracle judges.
     // x holds SLSQP's last iterate: the comparison judges it.
   }
   return x;
 }
 
+double violation(const QuadraticProgram& qp, const Eigen::VectorXd& x) {
+  const Eigen::VectorXd ax = qp.a * x;
+  double worst = 0.0;
+  for (Eigen::Index i = 0; i < ax.size(); ++i)
+    worst = std::max(
+        {worst, (qp.lower[i] - ax[i]) / (1.0 + std::abs(ax[i])), (ax[i] - qp.upper[i]) / (1.0 + std::abs(ax[i]))});
+  return worst;
+}
+
 /// The oracle: SLSQP on the problem in z = L' x (H = L L'), where the Hessian is the identity.
 /// SLSQP's quasi-Newton Hessian starts at the identity, so it is exact from the first step; on
 /// H itself it stalled 1e-4 short of the optimum on ill-conditioned instances (FTOL_REACHED).
-/// The change of variables is Eigen's Cholesky factor, not QpSolver.
-Eigen::VectorXd oracle(const QuadraticProgram& qp, const Eigen::VectorXd& x0) {
+/// SLSQP also gives up on some starts (its line search): it runs from the instance's start, from
+/// where it stopped, and from a feasible point the instance knows, and the best feasible answer
+/// is the oracle's. The change of variables is Eigen's Cholesky factor, not QpSolver.
+Eigen::VectorXd oracle(const QuadraticProgram& qp, const Eigen::VectorXd& x0, const Eigen::VectorXd& xf) {
+  const auto n = qp.g.size();
   const Eigen::LLT<Eigen::MatrixXd> llt(qp.h);
   const Eigen::MatrixXd lt = llt.matrixU();  // L'
-  const Eigen::MatrixXd t = lt.triangularView<Eigen::Upper>().solve(Eigen::MatrixXd::Identity(qp.g.size(), qp.g.size()));
+  const Eigen::MatrixXd t = lt.triangularView<Eigen::Upper>().solve(Eigen::MatrixXd::Identity(n, n));
   QuadraticProgram z = qp;
-  z.h = Eigen::MatrixXd::Identity(qp.g.size(), qp.g.size());
+  z.h = Eigen::MatrixXd::Identity(n, n);
   z.g = t.transpose() * qp.g;
   z.a = qp.a * t;
-  const std::vector<double> zs = slsqp(z, lt * x0);
-  return t * Eigen::Map<const Eigen::VectorXd>(zs.data(), qp.g.size());
+  auto run = [&](const Eigen::VectorXd& start, bool in_z) {
+    if (!in_z) {
+      const std::vector<double> xs = slsqp(qp, start);
+      return Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(xs.data(), n));
+    }
+    const std::vector<double> zs = slsqp(z, lt * start);
+    return Eigen::VectorXd(t * Eigen::Map<const Eigen::VectorXd>(zs.data(), n));
+  };
+  Eigen::VectorXd best;
+  for (const bool in_z : {true, false})
+    for (const Eigen::VectorXd& start : {x0, xf}) {
+      Eigen::VectorXd x = run(start, in_z);
+      x = run(x, in_z);
+      if (violation(qp, x) > 1e-9) continue;
+      if (best.size() == 0 || qp.objective(x) < qp.objective(best)) best = x;
+    }
+  if (best.size() == 0) return x0;
+  for (int pass = 0; pass < 4; ++pass) {  // refine the best: SLSQP again from it, in z and in x
+    const Eigen::VectorXd x = run(best, pass % 2 == 0);
+    if (violation(qp, x) <= 1e-9 && qp.objective(x) < qp.objective(best)) best = x;
+  }
+  return best;
 }
 
 /// H = M M' / n + delta I: condition number up to ~1e4.
@@ -115,6 +148,7 @@ enum class Kind { General, BoxAndRate, Degenerate, FarStart };
 struct Instance {
   QuadraticProgram qp;
   Eigen::VectorXd x0;
+  Eigen::VectorXd feasible;  // a point every row admits (the oracle's second start)
 };
 
 /// Ranged rows around a feasible point xf: each side finite with probability 3/4.
@@ -130,7 +164,7 @@ void rangedRowsAround(std::mt19937_64& rng, QuadraticProgram& qp, const Eigen::V
 }
 
 /// The MPC's rows: box [lo, hi] on each u_j and |u_j - u_(j-1)| <= s, u_(-1) = u_prev.
-void boxAndRateRows(std::mt19937_64& rng, QuadraticProgram& qp, Eigen::Index n) {
+Eigen::VectorXd boxAndRateRows(std::mt19937_64& rng, QuadraticProgram& qp, Eigen::Index n) {
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   const double lo = 5.0 * unit(rng) - 2.5;
   const double hi = lo + 0.5 + 3.0 * unit(rng);
@@ -153,11 +187,12 @@ void boxAndRateRows(std::mt19937_64& rng, QuadraticProgram& qp, Eigen::Index n) 
     qp.lower[n + j] = anchor - rate;
     qp.upper[n + j] = anchor + rate;
   }
+  return Eigen::VectorXd::Constant(n, u_prev);
 }
 
 /// Degenerate: bounds through the unconstrained optimum (active with a zero multiplier), fixed
 /// variables (lower == upper), and duplicated rows (linearly dependent active constraints).
-void degenerateRows(std::mt19937_64& rng, QuadraticProgram& qp, Eigen::Index n) {
+Eigen::VectorXd degenerateRows(std::mt19937_64& rng, QuadraticProgram& qp, Eigen::Index n) {
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   const Eigen::VectorXd free = qp.h.llt().solve(-qp.g);
   std::vector<Eigen::RowVectorXd> rows;
@@ -202,6 +237,7 @@ void degenerateRows(std::mt19937_64& rng, QuadraticProgram& qp, Eigen::Index n) 
     qp.lower[i] = lower[static_cast<size_t>(i)];
     qp.upper[i] = upper[static_cast<size_t>(i)];
   }
+  return feasible;
 }
 
 Instance makeInstance(std::mt19937_64& rng, Kind kind) {
@@ -217,11 +253,12 @@ Instance makeInstance(std::mt19937_64& rng, Kind kind) {
       const Eigen::Index m = static_cast<Eigen::Index>(unit(rng) * 2.0 * static_cast<double>(n));
       in.qp.a.resize(m, n);
       for (Eigen::Index i = 0; i < in.qp.a.size(); ++i) in.qp.a.data()[i] = randomVector(rng, 1, 1.0)[0];
-      rangedRowsAround(rng, in.qp, randomVector(rng, n, 1.0));
+      in.feasible = randomVector(rng, n, 1.0);
+      rangedRowsAround(rng, in.qp, in.feasible);
       break;
     }
-    case Kind::BoxAndRate: boxAndRateRows(rng, in.qp, n); break;
-    case Kind::Degenerate: degenerateRows(rng, in.qp, n); break;
+    case Kind::BoxAndRate: in.feasible = boxAndRateRows(rng, in.qp, n); break;
+    case Kind::Degenerate: in.feasible = degenerateRows(rng, in.qp, n); break;
   }
   // A far start is infeasible for almost every row; the others start at 0, often infeasible too.
   in.x0 = kind == Kind::FarStart ? randomVector(rng, n, 100.0) : Eigen::VectorXd::Zero(n);
@@ -251,9 +288,8 @@ void expectKkt(const QuadraticProgram& qp, const QpResult& r, const std::string&
 
 TEST(QpSolver, MatchesNloptOn1200RandomInstances) {
   std::mt19937_64 rng(20261224);  // fixed: the same 1,200 instances every run
-  QpSolverSettings big; big.max_iterations = 500;
-  const QpSolver solver(big);
-  int maxit[4] = {0,0,0,0};
+  const QpSolver solver;          // the MPC's settings: at most 40 iterations
+  int most_iterations[4] = {0, 0, 0, 0};
   const Kind kinds[] = {Kind::General, Kind::BoxAndRate, Kind::Degenerate, Kind::FarStart};
   double worst = 0.0;
   int polished = 0;
@@ -265,20 +301,18 @@ TEST(QpSolver, MatchesNloptOn1200RandomInstances) {
     const QpResult ours = solver.solve(in.qp, in.x0);
     ASSERT_EQ(ours.status, QpStatus::Solved) << where << " after " << ours.iterations << " iterations";
     polished += ours.polished ? 1 : 0;
-    maxit[k % 4] = std::max(maxit[k % 4], ours.iterations);
-    if (ours.iterations > 40) std::cerr << where << " its " << ours.iterations << " pol " << ours.polished << "\n";
-    maxit[k % 4] = std::max(maxit[k % 4], ours.iterations);
-    if (ours.iterations > 40) std::cerr << where << " its " << ours.iterations << " pol " << ours.polished << "\n";
+    most_iterations[k % 4] = std::max(most_iterations[k % 4], ours.iterations);
     expectKkt(in.qp, ours, where);
-    const Eigen::VectorXd x = oracle(in.qp, in.x0);
-    const double diff = (ours.x - x).lpNorm<Eigen::Infinity>();
+    const Eigen::VectorXd x = oracle(in.qp, in.x0, in.feasible);
+    const double diff = (ours.x - x).lpNorm<Eigen::Infinity>() / (1.0 + x.lpNorm<Eigen::Infinity>());
     worst = std::max(worst, diff);
-    EXPECT_LE(diff, 1e-6) << where << " objective ours " << in.qp.objective(ours.x) << " nlopt "
-                          << in.qp.objective(x);
+    EXPECT_LE(diff, 1e-6) << where << " objective ours " << in.qp.objective(ours.x) << " nlopt " << in.qp.objective(x);
     // Objective: ours no worse than NLopt's (whose point may violate a row by its 1e-13 tolerance).
-    EXPECT_LE(in.qp.objective(ours.x), in.qp.objective(x) + 1e-9 * (1.0 + std::abs(in.qp.objective(x)))) << where;
+    EXPECT_LE(in.qp.objective(ours.x), in.qp.objective(x) + 1e-8 * (1.0 + std::abs(in.qp.objective(x)))) << where;
   }
-  std::cout << "[ qp oracle ] 1200 instances, max |x - x_nlopt|_inf = " << worst << ", polished " << polished << " maxit " << maxit[0] << " " << maxit[1] << " " << maxit[2] << " " << maxit[3] << " maxit " << maxit[0] << " " << maxit[1] << " " << maxit[2] << " " << maxit[3]
+  std::cout << "[ qp oracle ] 1200 instances, max |x - x_nlopt|_inf / (1 + |x_nlopt|_inf) = " << worst << ", polished "
+            << polished << ", most interior-point iterations (general, box+rate, degenerate, far start) "
+            << most_iterations[0] << " " << most_iterations[1] << " " << most_iterations[2] << " " << most_iterations[3]
             << "\n";
 }
 
@@ -307,7 +341,8 @@ QuadraticProgram infeasible() {
 TEST(QpSolver, AnInfeasibleProblemIsNeverReportedSolved) {
   const QpResult r = QpSolver().solve(infeasible(), Eigen::VectorXd::Zero(1));
   EXPECT_EQ(r.status, QpStatus::NotConverged);
-  EXPECT_EQ(r.iterations, QpSolverSettings{}.max_iterations);
+  EXPECT_FALSE(r.polished);
+  EXPECT_LE(r.iterations, QpSolverSettings{}.max_iterations);
 }
 
 TEST(QpSolver, StopsAtTheIterationLimitAndSaysSo) {

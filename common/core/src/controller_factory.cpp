@@ -27,12 +27,11 @@ std::string_view toString(Algorithm a) noexcept {
 
 namespace {
 
-constexpr Algorithm kAlgorithms[] = {Algorithm::Pid, Algorithm::ImcPid, Algorithm::Smc, Algorithm::Hybrid,
-                                     Algorithm::CascadeSmc, Algorithm::Mpc};
+constexpr Algorithm kAlgorithms[] = {Algorithm::Pid,    Algorithm::ImcPid,     Algorithm::Smc,
+                                     Algorithm::Hybrid, Algorithm::CascadeSmc, Algorithm::Mpc};
 constexpr unsigned bit(Algorithm a) { return 1u << static_cast<unsigned>(a); }
 constexpr unsigned kPid = bit(Algorithm::Pid), kImc = bit(Algorithm::ImcPid), kSmc = bit(Algorithm::Smc),
-                   kHybrid = bit(Algorithm::Hybrid), kCascade = bit(Algorithm::CascadeSmc),
-                   kMpc = bit(Algorithm::Mpc);
+                   kHybrid = bit(Algorithm::Hybrid), kCascade = bit(Algorithm::CascadeSmc), kMpc = bit(Algorithm::Mpc);
 constexpr unsigned kPidLike = kPid | kImc | kSmc | kHybrid;  // a PID law with a derivative term
 constexpr unsigned kFeedback = kPidLike | kCascade;          // a law with gains and a setpoint weight
 constexpr unsigned kEvery = kFeedback | kMpc;

@@ -23,16 +23,15 @@ void QuadraticProgram::validate() const {
   const auto m = lower.size();
   auto dimension = [](const char* field, Eigen::Index got, Eigen::Index want) {
     if (got != want)
-      throw ParameterError(std::string(field) + " has " + std::to_string(got) + " entries; allowed: " +
-                           std::to_string(want));
+      throw ParameterError(std::string(field) + " has " + std::to_string(got) +
+                           " entries; allowed: " + std::to_string(want));
   };
   dimension("QP h rows", h.rows(), n);
   dimension("QP h columns", h.cols(), n);
   dimension("QP a columns", a.cols(), m == 0 ? a.cols() : n);
   dimension("QP a rows", a.rows(), m);
   dimension("QP upper", upper.size(), m);
-  if (!h.allFinite() || !g.allFinite() || !a.allFinite())
-    throw ParameterError("QP h, g and a must be finite");
+  if (!h.allFinite() || !g.allFinite() || !a.allFinite()) throw ParameterError("QP h, g and a must be finite");
   for (Eigen::Index i = 0; i < m; ++i)
     if (std::isnan(lower[i]) || std::isnan(upper[i]) || lower[i] > upper[i])
       throw ParameterError(formatRangeError("QP lower[" + std::to_string(i) + "]", lower[i],
@@ -43,6 +42,7 @@ void QpSolverSettings::validate() const {
   requireInRange("max_iterations", max_iterations, 1, 1000);
   requireInRange("tolerance", tolerance, 1e-15, 1e-3);
   requireInRange("feasibility", feasibility, 1e-15, 1e-3);
+  requireInRange("polish_steps", polish_steps, 0, 1000);
 }
 
 QpSolver::QpSolver(QpSolverSettings settings) : settings_(settings) { settings_.validate(); }
@@ -103,16 +103,15 @@ struct Iterate {
   Eigen::VectorXd x, s, lambda;
 };
 
-/// The equality-constrained QP on the rows the interior point left active (lambda_i > s_i, and
-/// every equality row, once); its solution, if it is feasible and dual feasible, is the exact
-/// optimum rather than one near it.
-bool polish(const QuadraticProgram& qp, const OneSided& o, const QpSolverSettings& st, Iterate& it) {
+/// The solution of the equality-constrained QP on the rows in `active` (G_k x = exact_k): x, and
+/// each row's multiplier (0 off the active set), through the KKT system
+///   [H  -G_A'] [x]   [-g]
+///   [G_A  0  ] [y] = [b_A].
+/// A complete orthogonal decomposition, because active rows may be linearly dependent (a box and
+/// a rate row active at the same point): the KKT matrix is singular there, x is still unique.
+void equalityQp(const QuadraticProgram& qp, const OneSided& o, const std::vector<Eigen::Index>& active,
+                Eigen::VectorXd& x, Eigen::VectorXd& y) {
   const auto n = qp.g.size();
-  std::vector<Eigen::Index> active;
-  for (Eigen::Index k = 0; k < o.b.size(); ++k) {
-    const auto uk = static_cast<size_t>(k);
-    if (o.equality[uk] ? o.sign_of[uk] > 0.0 : it.lambda[k] > it.s[k]) active.push_back(k);
-  }
   const auto na = static_cast<Eigen::Index>(active.size());
   Eigen::MatrixXd kkt = Eigen::MatrixXd::Zero(n + na, n + na);
   Eigen::VectorXd rhs(n + na);
@@ -123,32 +122,67 @@ bool polish(const QuadraticProgram& qp, const OneSided& o, const QpSolverSetting
     kkt.block(n + j, 0, 1, n) = o.g.row(active[j]);
     rhs[n + j] = o.exact[active[j]];
   }
-  // Complete orthogonal decomposition: active rows may be linearly dependent (a box and a rate
-  // row active at the same point), where the KKT matrix is singular but x is still unique.
   const Eigen::VectorXd z = kkt.completeOrthogonalDecomposition().solve(rhs);
-  const Eigen::VectorXd x = z.head(n);
-  Eigen::VectorXd lambda = Eigen::VectorXd::Zero(o.b.size());
-  bool dual_feasible = true;
-  const double scale = 1.0 + qp.g.lpNorm<Eigen::Infinity>() + qp.h.lpNorm<Eigen::Infinity>();
-  for (Eigen::Index j = 0; j < na; ++j) {
-    const auto k = active[j];
-    if (o.equality[static_cast<size_t>(k)] && z[n + j] < 0.0) {
-      lambda[k + 1] = -z[n + j];  // an equality's multiplier has either sign: the upper copy's
-    } else {
-      lambda[k] = z[n + j];
-      dual_feasible = dual_feasible && z[n + j] >= -st.feasibility * scale;
-    }
+  x = z.head(n);
+  y = Eigen::VectorXd::Zero(o.b.size());
+  for (Eigen::Index j = 0; j < na; ++j) y[active[j]] = z[n + j];
+}
+
+/// The polish: from the rows the interior point left active (lambda_i > s_i, and every equality
+/// row once), a few steps of a primal active-set method (Nocedal & Wright, algorithm 16.3): drop
+/// the row of the most negative multiplier, or add the most violated row, and solve again, until
+/// the KKT conditions hold exactly. The interior point's tolerance leaves weakly active rows
+/// ambiguous; this makes the answer the optimum itself. At most `steps` changes: bounded work.
+bool polish(const QuadraticProgram& qp, const OneSided& o, const QpSolverSettings& st, Iterate& it, int steps) {
+  std::vector<Eigen::Index> active;
+  for (Eigen::Index k = 0; k < o.b.size(); ++k) {
+    const auto uk = static_cast<size_t>(k);
+    if (o.equality[uk] ? o.sign_of[uk] > 0.0 : it.lambda[k] > it.s[k]) active.push_back(k);
   }
-  const Eigen::VectorXd slack = o.g * x - o.exact;
-  const double stationarity = (qp.h * x + qp.g - o.g.transpose() * lambda).lpNorm<Eigen::Infinity>();
-  const bool ok = dual_feasible &&
-                  (o.b.size() == 0 || slack.minCoeff() >= -st.feasibility * (1.0 + o.exact.lpNorm<Eigen::Infinity>())) &&
-                  stationarity <= 1e3 * st.tolerance * scale && x.allFinite();
-  if (!ok) return false;
-  it.x = x;
-  it.s = slack.cwiseMax(0.0);
-  it.lambda = lambda.cwiseMax(0.0);
-  return true;
+  const double scale = 1.0 + qp.g.lpNorm<Eigen::Infinity>() + qp.h.lpNorm<Eigen::Infinity>();
+  const double feasible = st.feasibility * (1.0 + (o.b.size() > 0 ? o.exact.lpNorm<Eigen::Infinity>() : 0.0));
+  Eigen::VectorXd x, y;
+  for (int step = 0; step <= steps; ++step) {
+    equalityQp(qp, o, active, x, y);
+    if (!x.allFinite()) return false;
+    // The most negative multiplier of an inequality row (an equality's has either sign).
+    Eigen::Index drop = -1;
+    double most_negative = -st.feasibility * scale;
+    for (Eigen::Index k : active)
+      if (!o.equality[static_cast<size_t>(k)] && y[k] < most_negative) {
+        most_negative = y[k];
+        drop = k;
+      }
+    if (drop >= 0) {
+      active.erase(std::find(active.begin(), active.end(), drop));
+      continue;
+    }
+    const Eigen::VectorXd slack = o.g * x - o.exact;
+    Eigen::Index add = -1;
+    double most_violated = -feasible;
+    for (Eigen::Index k = 0; k < slack.size(); ++k)
+      if (slack[k] < most_violated && std::find(active.begin(), active.end(), k) == active.end()) {
+        most_violated = slack[k];
+        add = k;
+      }
+    if (add >= 0) {
+      active.push_back(add);
+      continue;
+    }
+    const double stationarity = (qp.h * x + qp.g - o.g.transpose() * y).lpNorm<Eigen::Infinity>();
+    if (!(stationarity <= 1e3 * st.tolerance * scale)) return false;
+    // An equality's negative multiplier belongs to its upper copy (the next row).
+    for (Eigen::Index k : active)
+      if (o.equality[static_cast<size_t>(k)] && y[k] < 0.0) {
+        y[k + 1] = -y[k];
+        y[k] = 0.0;
+      }
+    it.x = x;
+    it.s = slack.cwiseMax(0.0);
+    it.lambda = y.cwiseMax(0.0);
+    return true;
+  }
+  return false;
 }
 
 }  // namespace
@@ -156,8 +190,8 @@ bool polish(const QuadraticProgram& qp, const OneSided& o, const QpSolverSetting
 QpResult QpSolver::solve(const QuadraticProgram& qp, const Eigen::VectorXd& x0) const {
   qp.validate();
   if (x0.size() != qp.g.size())
-    throw ParameterError("QP start point has " + std::to_string(x0.size()) + " entries; allowed: " +
-                         std::to_string(qp.g.size()));
+    throw ParameterError("QP start point has " + std::to_string(x0.size()) +
+                         " entries; allowed: " + std::to_string(qp.g.size()));
   const OneSided o = oneSided(qp, settings_.feasibility);
   const auto m = o.b.size();
   QpResult r;
@@ -192,11 +226,9 @@ QpResult QpSolver::solve(const QuadraticProgram& qp, const Eigen::VectorXd& x0) 
     const Eigen::VectorXd sl = it.s.cwiseProduct(it.lambda);
     direction(-sl, dx, ds, dl);  // predictor (affine scaling)
     const double a_aff = std::min(stepToBoundary(it.s, ds), stepToBoundary(it.lambda, dl));
-    const double mu_aff =
-        m > 0 ? (it.s + a_aff * ds).dot(it.lambda + a_aff * dl) / static_cast<double>(m) : 0.0;
+    const double mu_aff = m > 0 ? (it.s + a_aff * ds).dot(it.lambda + a_aff * dl) / static_cast<double>(m) : 0.0;
     const double sigma = mu > 0.0 ? std::min(1.0, std::pow(mu_aff / mu, 3.0)) : 0.0;  // Mehrotra's centring heuristic
-    const Eigen::VectorXd rc =
-        -sl - ds.cwiseProduct(dl) + Eigen::VectorXd::Constant(m, sigma * mu);  // corrector
+    const Eigen::VectorXd rc = -sl - ds.cwiseProduct(dl) + Eigen::VectorXd::Constant(m, sigma * mu);  // corrector
     direction(rc, dx, ds, dl);
     // A fixed fraction to the boundary: tau -> 1 (N&W eq. 16.66) made mu cycle near 1e-6 on the
     // MPC's QPs, steps so close to the boundary that the iterates lost their centrality.
@@ -206,7 +238,7 @@ QpResult QpSolver::solve(const QuadraticProgram& qp, const Eigen::VectorXd& x0) 
     it.s += alpha * ds;
     it.lambda += alpha * dl;
   }
-  r.polished = it.x.allFinite() && polish(qp, o, settings_, it);
+  r.polished = it.x.allFinite() && polish(qp, o, settings_, it, settings_.polish_steps);
   r.status = converged || r.polished ? QpStatus::Solved : QpStatus::NotConverged;
   r.x = it.x;
   r.multipliers = Eigen::VectorXd::Zero(qp.lower.size());

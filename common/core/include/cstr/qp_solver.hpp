@@ -4,7 +4,8 @@
 // Mehrotra's predictor-corrector primal-dual interior point (Nocedal & Wright, Numerical
 // Optimization, 2nd ed., algorithm 16.4), which starts from any x (feasible or not), followed by
 // an active-set polish: the equality-constrained QP on the rows the interior point found active,
-// kept only if it satisfies the KKT conditions (OSQP's polish, Stellato et al. 2020, sec. 4.2).
+// corrected by a few active-set steps and kept only if it satisfies the KKT conditions (OSQP's
+// polish, Stellato et al. 2020, sec. 4.2; N&W algorithm 16.3).
 // Deterministic: a fixed iteration limit, no clock, the same floating-point operations for the
 // same data, so the historian's re-execution reproduces every answer bit for bit.
 #include <Eigen/Dense>
@@ -24,10 +25,11 @@ struct QuadraticProgram {
 };
 
 struct QpSolverSettings {
-  int max_iterations = 40;     // interior-point iterations; the bound on a sample's compute time
-  double tolerance = 1e-10;    // on the scaled KKT residuals and the complementarity gap
-  double feasibility = 1e-9;   // constraint violation accepted from the polish
-  void validate() const;       // throws ParameterError naming the field and its range
+  int max_iterations = 40;    // interior-point iterations; the bound on a sample's compute time
+  double tolerance = 1e-10;   // on the scaled KKT residuals and the complementarity gap
+  double feasibility = 1e-9;  // constraint violation accepted from the polish
+  int polish_steps = 8;       // active-set changes the polish may make after the interior point
+  void validate() const;      // throws ParameterError naming the field and its range
 };
 
 enum class QpStatus {
