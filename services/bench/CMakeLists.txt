@@ -10,3 +10,7 @@ target_link_libraries(cstr_alloc_count PRIVATE ${CMAKE_DL_LIBS} cstr_warnings)
 # Wake-up latency of a periodic thread under load, with the services' scheduling options.
 add_executable(cstr-wakeup-probe wakeup_probe.cpp)
 target_link_libraries(cstr-wakeup-probe PRIVATE cstr_tooling cstr_warnings)
+
+# Per-sample compute time of the control laws (docs/mpc.md): pure core, timed around update().
+add_executable(cstr-bench-control-timing control_timing.cpp)
+target_link_libraries(cstr-bench-control-timing PRIVATE cstr_core cstr_tooling cstr_warnings)

@@ -32,9 +32,10 @@ int main(int argc, char** argv) {
   std::string preset = "derived";
   app.add_option("--id", c.id, "Controller instance id (unique per loop)")->required();
   app.add_option("--algorithm", algorithm,
-                 "pid | imc-pid | smc | hybrid | cascade-smc (cascade-smc reads C_A too; docs/sliding-mode-design.md)")
+                 "pid | imc-pid | smc | hybrid | cascade-smc | mpc (cascade-smc and mpc read C_A too; "
+                 "docs/sliding-mode-design.md, docs/mpc.md)")
       ->required()
-      ->check(CLI::IsMember({"pid", "imc-pid", "smc", "hybrid", "cascade-smc"}));
+      ->check(CLI::IsMember({"pid", "imc-pid", "smc", "hybrid", "cascade-smc", "mpc"}));
   std::string loop = "R1";
   int nloops = 0;
   std::string stats_out;

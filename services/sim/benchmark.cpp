@@ -50,6 +50,8 @@ nlohmann::json runBenchmark(const BenchmarkOptions& o, const std::vector<std::st
   add("feed-down", "disturbance-down", [](ScenarioOptions&) {});
   add("setpoint-up", "step-up", [](ScenarioOptions& s) { s.setpoint = 1.20; });
   add("setpoint-down", "step-down", [](ScenarioOptions& s) { s.setpoint = 1.05; });
+  // 0.006 below the yield peak, where the gain dC_B/dD nears zero (issue 26: every feedback law is slow here).
+  add("setpoint-near-peak", "step-up", [](ScenarioOptions& s) { s.setpoint = 1.26; });
   add(
       "mismatch-feed-up", "disturbance", [](ScenarioOptions&) {}, true);
   add(

@@ -51,8 +51,9 @@ int main(int argc, char** argv) {
                  "measurement noise and --delay-samples; docs/sliding-mode-design.md)")
       ->capture_default_str();
   app.add_option("--controller,-c", controllers,
-                 "Comma-separated controllers: pid, imc-pid, smc, hybrid, cascade-smc (default: all five; the "
-                 "paper study on the linear plant without cascade-smc, which needs absolute C_A)");
+                 "Comma-separated controllers: pid, imc-pid, smc, hybrid, cascade-smc, mpc (default: the first five, "
+                 "and mpc in the benchmark; the paper study on the linear plant without cascade-smc and mpc, which "
+                 "need absolute C_A)");
   app.add_option("--lambda", lambda, "IMC filter time constant lambda [min] (> 0)")->capture_default_str();
   app.add_option("--preset", preset,
                  "IMC gains: 'paper' (printed) or 'derived' (from the corrected model); default: paper for the "
@@ -109,11 +110,12 @@ int main(int argc, char** argv) {
     if (!controllers.empty() && given.empty())
       throw cstr::ParameterError("controller = '" + controllers +
                                  "' is empty; allowed: pid, imc-pid, smc, hybrid, "
-                                 "cascade-smc");
+                                 "cascade-smc, mpc");
     for (const auto& l : given) (void)cstr::parseAlgorithm(l);
     auto labelsFor = [&](const std::string& scenario) -> std::vector<std::string> {
       if (!given.empty()) return given;
       if (scenario == "paper") return {"pid", "imc-pid", "smc", "hybrid"};
+      if (scenario == "benchmark") return {"pid", "imc-pid", "smc", "hybrid", "cascade-smc", "mpc"};
       return {"pid", "imc-pid", "smc", "hybrid", "cascade-smc"};
     };
     auto configFor = [&](const std::string& label, const std::string& scenario) {

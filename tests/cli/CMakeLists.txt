@@ -2,7 +2,7 @@
 set(CSTR_EXECUTABLES cstr-sim)
 if(CSTR_BUILD_DDS)
   list(APPEND CSTR_EXECUTABLES cstr-plant cstr-controller cstr-supervisor cstrctl cstr-historian cstr-wakeup-probe
-       cstr-hmi)
+       cstr-hmi cstr-bench-control-timing)
 endif()
 foreach(exe IN LISTS CSTR_EXECUTABLES)
   add_test(NAME cli.${exe}.help COMMAND ${exe} --help)

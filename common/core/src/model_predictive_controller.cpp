@@ -179,7 +179,7 @@ double ModelPredictiveController::solve(double setpoint, const PeakAssessment& p
   qp.a.topRows(n).setIdentity();
   qp.a.bottomRows(n) = diff;
   Eigen::VectorXd rate = Eigen::VectorXd::Constant(n, step_slew);
-  rate[0] = t.slew;
+  rate.head(1).setConstant(t.slew);  // the first move is one sample's
   qp.lower.resize(2 * n);
   qp.upper.resize(2 * n);
   qp.lower.head(n) = lo;

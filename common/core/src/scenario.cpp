@@ -123,6 +123,9 @@ ScenarioResult runScenario(const ScenarioDefinition& s, const ScenarioOptions& o
         "cascade-smc needs absolute C_A and C_B (its equivalent control is the nonlinear model, "
         "eq. SM-3); scenario '" +
         s.name + "' is the linear plant in deviation variables");
+  if (config.algorithm == Algorithm::Mpc && s.plant == PlantKind::Linear)
+    throw ParameterError("mpc needs absolute C_A and C_B (it predicts with the nonlinear model); scenario '" + s.name +
+                         "' is the linear plant in deviation variables");
   auto controller = makeController(config);
   auto plant = makePlant(s, o);
   ScenarioResult res{s.name, std::move(label), runClosedLoop(*plant, *controller, s.spec), {}};
