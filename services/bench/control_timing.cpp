@@ -67,8 +67,8 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(size_t{10}, size_t{100000000}))
       ->capture_default_str();
   return cstr::tooling::runMain(app, argc, argv, [&]() -> int {
-    std::printf("%-12s %9s %9s %9s %9s  (per-sample compute time of update() [us], %zu samples)\n", "algorithm",
-                "p50", "p99", "p99.9", "max", samples);
+    std::printf("%-12s %9s %9s %9s %9s  (per-sample compute time of update() [us], %zu samples)\n", "algorithm", "p50",
+                "p99", "p99.9", "max", samples);
     size_t from = 0;
     while (from <= algorithms.size()) {
       const size_t comma = std::min(algorithms.find(',', from), algorithms.size());

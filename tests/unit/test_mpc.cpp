@@ -177,8 +177,23 @@ TEST(Mpc, IsOffsetFreeOnAMismatchedPlantWithAnUnmeasuredFeedStep) {
   EXPECT_NEAR(run.trace.back().u, inputsForSetpoint(plant, 11.0, 1.15).front(), 1e-3);
 }
 
+TEST(Mpc, ReachesASetpointThatTheFeedEstimateAloneCallsUnreachable) {
+  // k1 +20 %, k2 -20 %, k3 +20 % (the benchmark's worst plant for cascade-smc): C_Af^ settles at
+  // ~8.7 to explain the C_A balance, where the nominal model's peak is below 1.2; the plant holds
+  // 1.2 at D = 0.358. With the guard's setpoint clamp the MPC stopped at 1.126 (IAE 1.04).
+  VanDeVusseParams plant;
+  plant.k1 *= 1.2;
+  plant.k2 *= 0.8;
+  plant.k3 *= 1.2;
+  const double u0 = inputsForSetpoint(plant, 10.0, 1.117).front();
+  ModelPredictiveController ctl(mpcParameters());
+  const LoopRun run = closedLoop(ctl, plant, u0, 1.2, 8.0);
+  EXPECT_NEAR(run.trace.back().y, 1.2, 1e-4);
+  EXPECT_NEAR(run.trace.back().u, inputsForSetpoint(plant, 10.0, 1.2).front(), 1e-3);
+}
+
 TEST(Mpc, HoldsTheLowBranchNearThePeak) {
-  // r = 1.26, 0.006 below the peak: two D hold it, ~1.05 and ~1.58 (docs/mpc.md, "Branch").
+  // r = 1.26, 0.006 below the peak: two D hold it, 1.105 and 1.51 (docs/mpc.md, "Branch").
   const VanDeVusseParams p;
   const auto roots = inputsForSetpoint(p, 10.0, 1.26);
   ASSERT_EQ(roots.size(), 2u);
@@ -192,7 +207,7 @@ TEST(Mpc, HoldsTheLowBranchNearThePeak) {
 }
 
 TEST(Mpc, ComesBackFromTheHighBranch) {
-  // Started on the high branch (D = 2.5, C_B = 1.08): the plan descends at the guard's recovery
+  // Started on the high branch (D = 2.5, C_B = 1.162): the plan descends at the guard's recovery
   // rate and settles on the low root of r = 1.1, not on the high one beside it.
   const VanDeVusseParams p;
   const auto roots = inputsForSetpoint(p, 10.0, 1.1);

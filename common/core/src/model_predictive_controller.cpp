@@ -81,7 +81,10 @@ double ModelPredictiveController::update(double setpoint, const ProcessMeasureme
   if (!observed_) observe(y, u_prev_, dt);
   observed_ = false;
   const PeakAssessment peak = guard_.assess(feed_.estimate(), setpoint, u_prev_, dt);
-  u_prev_ = solve(peak.setpoint, peak, dt);
+  // The guard's cap only: its setpoint clamp judges reachability by the C_A balance alone (the
+  // nominal k's with C_Af^), which under a k1/k2 mismatch held r = 1.2 at 1.126 on a plant that
+  // reaches 1.2. The reachable maximum here is the prediction's own, w^ included (solve()).
+  u_prev_ = solve(setpoint, peak, dt);
   return u_prev_;
 }
 
@@ -117,6 +120,8 @@ double ModelPredictiveController::solve(double setpoint, const PeakAssessment& p
   const double h = t.prediction_step;
   const double step_slew = t.slew * h / dt;  // the per-sample limit over one prediction step
   prediction_.setDisturbances(feed_.estimate(), product_.disturbance());
+  // A setpoint above what u_limit holds is regulated to that maximum, never past the peak.
+  setpoint = std::min(setpoint, prediction_.steadyProduct(std::max(lim.u_min, peak.u_limit)));
   u_steady_ = steadyInputFor(setpoint, peak.u_limit);
 
   // Bounds per step: the guard's cap (descending to u_limit at its recovery rate when the plant
