@@ -75,26 +75,18 @@ void CascadeSlidingModeController::backSolve(double u, double setpoint, double c
   has_previous_ = true;
 }
 
-namespace {
-double requireCa(const ProcessMeasurement& y) {
-  if (!std::isfinite(y.c_a))
-    throw ParameterError(formatRangeError("C_A measurement", y.c_a, "a finite number (cascade-smc needs C_A)"));
-  return y.c_a;
-}
-}  // namespace
-
 void CascadeSlidingModeController::activate(double u_in_force, double setpoint, const ProcessMeasurement& y) {
-  backSolve(u_in_force, setpoint, y.c_b, requireCa(y));
+  backSolve(u_in_force, setpoint, y.c_b, requireMeasuredCa(y, algorithm_));
 }
 
 void CascadeSlidingModeController::track(double u_applied, double setpoint, const ProcessMeasurement& y, double dt) {
   requirePositive("dt", dt);
-  backSolve(u_applied, setpoint, y.c_b, requireCa(y));
+  backSolve(u_applied, setpoint, y.c_b, requireMeasuredCa(y, algorithm_));
 }
 
 double CascadeSlidingModeController::update(double setpoint, const ProcessMeasurement& y, double dt) {
   requirePositive("dt", dt);
-  const double ca = requireCa(y);
+  const double ca = requireMeasuredCa(y, algorithm_);
   const double e = setpoint - y.c_b;
   if (!has_previous_) backSolve(equivalentControl(ca), setpoint, y.c_b, ca);  // never activated: start on the surface
   const auto& g = params_.outer;

@@ -35,21 +35,13 @@ ModelPredictiveController::ModelPredictiveController(MpcParameters params, std::
       feed_(params_.guard.model),
       product_(params_.guard.model) {}
 
-namespace {
-double requireCa(const ProcessMeasurement& y) {
-  if (!std::isfinite(y.c_a))
-    throw ParameterError(formatRangeError("C_A measurement", y.c_a, "a finite number (mpc needs C_A)"));
-  return y.c_a;
-}
-}  // namespace
-
 void ModelPredictiveController::observe(const ProcessMeasurement& y, double d, double dt) {
   feed_.update(y.c_a, d, dt);
   product_.update(y.c_b, y.c_a, d, dt);
 }
 
 void ModelPredictiveController::activate(double u_in_force, double /*setpoint*/, const ProcessMeasurement& y) {
-  requireCa(y);
+  requireMeasuredCa(y, algorithm_);
   // A fresh start (first sample, plant restart, silence): the observers start from this sample
   // as a steady state, and the plan holds the input in force, so the first move is the QP's own.
   feed_.reset();
@@ -68,7 +60,7 @@ void ModelPredictiveController::track(double u_applied, double setpoint, const P
     observed_ = false;
     return;
   }
-  requireCa(y);
+  requireMeasuredCa(y, algorithm_);
   u_prev_ = u_applied;
   observe(y, u_applied, dt);
   plan_.assign(static_cast<size_t>(params_.tuning.horizon), u_applied);
@@ -76,7 +68,7 @@ void ModelPredictiveController::track(double u_applied, double setpoint, const P
 
 double ModelPredictiveController::update(double setpoint, const ProcessMeasurement& y, double dt) {
   requirePositive("dt", dt);
-  requireCa(y);
+  requireMeasuredCa(y, algorithm_);
   if (!active_) activate(params_.guard.limits.clamp(params_.guard.model.d_s), setpoint, y);
   if (!observed_) observe(y, u_prev_, dt);
   observed_ = false;

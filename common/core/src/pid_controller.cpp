@@ -7,6 +7,13 @@
 
 namespace cstr {
 
+double requireMeasuredCa(const ProcessMeasurement& y, std::string_view algorithm) {
+  if (!std::isfinite(y.c_a))
+    throw ParameterError(
+        formatRangeError("C_A measurement", y.c_a, "a finite number (" + std::string(algorithm) + " needs C_A)"));
+  return y.c_a;
+}
+
 void InputLimits::validate() const {
   if (std::isnan(u_min) || std::isnan(u_max) || !(u_max > u_min))
     throw ParameterError(formatRangeError("u_max", u_max, "> u_min = " + std::to_string(u_min)));

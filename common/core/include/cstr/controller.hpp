@@ -34,6 +34,10 @@ struct ProcessMeasurement {
   ProcessMeasurement(double cb, double ca) : c_b(cb), c_a(ca) {}
 };
 
+/// The measured C_A of a state-based law (cascade-smc, mpc); throws ParameterError naming the
+/// measurement and the law when it is not finite.
+double requireMeasuredCa(const ProcessMeasurement& y, std::string_view algorithm);
+
 enum class DerivativeOn { Error, Measurement };
 enum class AntiWindup { None, Clamping, BackCalculation };
 
