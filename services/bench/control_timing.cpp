@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "cstr/controller_factory.hpp"
+#include "cstr/model_predictive_controller.hpp"
 #include "cstr/plant.hpp"
 #include "cstr/tooling/cli.hpp"
 
@@ -17,6 +18,7 @@ namespace {
 struct Timing {
   std::string algorithm;
   std::vector<double> us;  // one per sample
+  std::string note;        // mpc: its QPs and fallbacks
   [[nodiscard]] double quantile(double q) const {
     std::vector<double> v = us;
     const auto k = static_cast<size_t>(q * static_cast<double>(v.size() - 1));
@@ -35,7 +37,7 @@ Timing timeLaw(const std::string& name, size_t samples) {
   constexpr double kDt = 0.01;  // [min], the loop's period
   const double setpoints[] = {1.2, 1.26, 1.05, 1.117};
   const double feeds[] = {10.0, 11.0, 10.0, 9.0};
-  Timing t{name, {}};
+  Timing t{name, {}, {}};
   t.us.reserve(samples);
   double u = p.d_s;
   law->activate(u, 1.117, {plant.state().cb, plant.state().ca});
@@ -50,6 +52,9 @@ Timing timeLaw(const std::string& name, size_t samples) {
     t.us.push_back(std::chrono::duration<double, std::micro>(stop - start).count());
     plant.step(u, caf, kDt);
   }
+  if (const auto* mpc = dynamic_cast<const cstr::ModelPredictiveController*>(law.get()))
+    t.note = std::to_string(mpc->solverStatus().solves) + " QPs, " + std::to_string(mpc->solverStatus().fallbacks) +
+             " fallbacks";
   return t;
 }
 
@@ -76,8 +81,8 @@ int main(int argc, char** argv) {
       from = comma + 1;
       if (name.empty()) continue;
       const Timing t = timeLaw(name, samples);
-      std::printf("%-12s %9.1f %9.1f %9.1f %9.1f\n", t.algorithm.c_str(), t.quantile(0.5), t.quantile(0.99),
-                  t.quantile(0.999), t.max());
+      std::printf("%-12s %9.2f %9.2f %9.2f %9.2f  %s\n", t.algorithm.c_str(), t.quantile(0.5), t.quantile(0.99),
+                  t.quantile(0.999), t.max(), t.note.c_str());
     }
     return 0;
   });

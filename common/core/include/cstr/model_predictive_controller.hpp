@@ -3,9 +3,10 @@
 // Bock & Schloeder 2005): once per sample, one Gauss-Newton QP on the nonlinear reactor model
 // linearised along the trajectory that the previous plan predicts, solved by QpSolver.
 //   minimise  sum_k=1..N q_k (C_B,k - r)^2 + move_weight sum_j (u_j - u_(j-1))^2 + input_weight sum_j (u_j - u_s)^2
+//             + terminal_weight (C_A,N - C_A,s)^2
 //   subject to  lo_j <= u_j <= hi_j,  |u_0 - u_applied| <= slew,  |u_j - u_(j-1)| <= slew h / dt
 // q_k = 1, q_N = terminal_weight; u_j is held over prediction step j of length h; u_s is the
-// low-branch steady input for r. Offset-free: the prediction starts from the observers' state and
+// low-branch steady input for r, C_A,s its steady C_A. Offset-free: the prediction starts from the observers' state and
 // carries their disturbances, C_Af^ (FeedObserver, C_A balance) and w^ (ProductBalanceObserver,
 // C_B balance); at a steady state both make the model agree with the plant, so r is met there.
 // The branch: every planned D stays left of the yield peak, under the cap of PeakGuard with the
