@@ -103,6 +103,9 @@ TEST(Mpc, IsInTheFactoryAndTheKeyTable) {
   EXPECT_NO_THROW(requireParameterKey(Algorithm::Mpc, "horizon", true));
   EXPECT_THROW(requireParameterKey(Algorithm::Mpc, "kp", true), ParameterError);
   EXPECT_THROW(requireParameterKey(Algorithm::Pid, "horizon", true), ParameterError);
+  // The observers' bandwidth is set at start only: a live change would restart the estimates.
+  EXPECT_NO_THROW(requireParameterKey(Algorithm::Mpc, "observer_bandwidth", false));
+  EXPECT_THROW(requireParameterKey(Algorithm::Mpc, "observer_bandwidth", true), ParameterError);
   ControllerConfig c = mpcConfig();
   c.set("horizon", "20");
   c.set("slew", "0.02");

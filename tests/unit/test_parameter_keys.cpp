@@ -71,8 +71,8 @@ TEST(ParameterKeys, HelpListsEachAlgorithmOnItsOwnLine) {
                       "k, phi, surface_n, switching=sign|sat\n"),
             std::string::npos)
       << live;
-  EXPECT_NE(live.find("Set at start only (cstr-controller --set): derivative_on=error|measurement, "
-                      "anti_windup=none|clamping|back-calculation.\n"),
+  EXPECT_NE(live.find("Set at start only (cstr-controller --set): observer_bandwidth=N, "
+                      "derivative_on=error|measurement, anti_windup=none|clamping|back-calculation.\n"),
             std::string::npos)
       << live;
   const std::string start = cstr::parameterKeysHelp(false);

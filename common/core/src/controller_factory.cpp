@@ -69,6 +69,7 @@ constexpr KeyRow kKeys[] = {
     {{"input_weight", "", true, "on (D - D_s)^2 per step"}, kMpc},
     {{"terminal_weight", "", true, "on the last step's (C_B - r)^2"}, kMpc},
     {{"slew", "", true, "largest change of D per sample [1/min]"}, kMpc},
+    {{"observer_bandwidth", "", false, "omega of the C_Af and C_B-balance observers [1/min]"}, kMpc},
     {{"derivative_on", "error|measurement", false, ""}, kPidLike},
     {{"anti_windup", "none|clamping|back-calculation", false, ""}, kPidLike},
 };
@@ -118,6 +119,7 @@ void ControllerConfig::set(std::string_view key, std::string_view value) {
   else if (key == "input_weight") mpc.input_weight = num();
   else if (key == "terminal_weight") mpc.terminal_weight = num();
   else if (key == "slew") mpc.slew = num();
+  else if (key == "observer_bandwidth") mpc.observer_bandwidth = num();
   else if (key == "setpoint_weight") {
     const double b = num();
     requireInRange(key, b, 0.0, 1.0);
@@ -192,7 +194,8 @@ std::string parameterKeysHelp(bool live) {
     if (!k.key.meaning.empty())
       meaning += (meaning.empty() ? "" : "; ") + std::string(k.key.name) + ": " + std::string(k.key.meaning);
     if (live && !k.key.live)
-      start_only += (start_only.empty() ? "" : ", ") + std::string(k.key.name) + "=" + std::string(k.key.choices);
+      start_only += (start_only.empty() ? "" : ", ") + std::string(k.key.name) + "=" +
+                    (k.key.choices.empty() ? std::string("N") : std::string(k.key.choices));  // N: a number
   }
   out += "Meaning: " + meaning + ".\n";
   if (!start_only.empty()) out += "Set at start only (cstr-controller --set): " + start_only + ".\n";

@@ -16,6 +16,7 @@ void MpcTuning::validate() const {
   requireInRange("input_weight", input_weight, 0.0, 1e3);
   requireInRange("terminal_weight", terminal_weight, 0.0, 1e3);
   requirePositive("slew [1/min per sample]", slew);
+  requireInRange("observer_bandwidth [1/min]", observer_bandwidth, 0.5, 50.0);
 }
 
 void MpcParameters::validate() const {
@@ -32,8 +33,8 @@ ModelPredictiveController::ModelPredictiveController(MpcParameters params, std::
       guard_(params_.guard),
       solver_(params_.solver),
       prediction_(params_.guard.model),
-      feed_(params_.guard.model),
-      product_(params_.guard.model) {}
+      feed_(params_.guard.model, {params_.tuning.observer_bandwidth}),
+      product_(params_.guard.model, {params_.tuning.observer_bandwidth}) {}
 
 void ModelPredictiveController::observe(const ProcessMeasurement& y, double d, double dt) {
   feed_.update(y.c_a, d, dt);
@@ -215,15 +216,21 @@ void ModelPredictiveController::setParameter(std::string_view key, double value)
   else if (key == "input_weight") t.input_weight = value;
   else if (key == "terminal_weight") t.terminal_weight = value;
   else if (key == "slew") t.slew = value;
+  else if (key == "observer_bandwidth") t.observer_bandwidth = value;
   else if (key == "u_min") p.guard.limits.u_min = value;
   else if (key == "u_max") p.guard.limits.u_max = value;
   else
     throw ParameterError("unknown parameter '" + std::string(key) + "' for " + algorithm_ +
                          "; allowed: horizon, prediction_step, move_weight, input_weight, terminal_weight, slew, "
-                         "u_min, u_max");
+                         "observer_bandwidth, u_min, u_max");
   p.validate();
+  const bool new_bandwidth = p.tuning.observer_bandwidth != params_.tuning.observer_bandwidth;
   params_ = p;
   guard_ = PeakGuard(params_.guard);
+  if (new_bandwidth) {  // start-only (the key table): the observers start again from the next sample
+    feed_ = FeedObserver(params_.guard.model, {params_.tuning.observer_bandwidth});
+    product_ = ProductBalanceObserver(params_.guard.model, {params_.tuning.observer_bandwidth});
+  }
   // Bumpless: the next plan starts from the input in force; its first move is the slew's at most.
   if (active_) plan_.assign(static_cast<size_t>(t.horizon), u_prev_);
 }
@@ -236,6 +243,7 @@ std::vector<std::pair<std::string, double>> ModelPredictiveController::parameter
           {"input_weight", t.input_weight},
           {"terminal_weight", t.terminal_weight},
           {"slew", t.slew},
+          {"observer_bandwidth", t.observer_bandwidth},
           {"u_min", params_.guard.limits.u_min},
           {"u_max", params_.guard.limits.u_max}};
 }

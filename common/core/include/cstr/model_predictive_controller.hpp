@@ -29,13 +29,14 @@ namespace cstr {
 
 /// The MPC's tuning, each key of ControllerConfig::set (docs/mpc.md says why each default).
 struct MpcTuning {
-  int horizon = 30;               // prediction steps N [-]
-  double prediction_step = 0.05;  // h [min]: N h = 1.5 min, ~4 of the process's 0.4 min time constants
-  double move_weight = 0.3;       // on (delta D)^2 per step [(mol/L)^2 / (1/min)^2]: move suppression
-  double input_weight = 0.3;      // on (D - u_s)^2 per step: the pull to r's steady state past the RHP zero
-  double terminal_weight = 5.0;   // q_N: the last step stands for the tail beyond the horizon
-  double slew = 0.05;             // largest change of D per sample [1/min per sample]
-  void validate() const;          // throws ParameterError naming the field, the value and its range
+  int horizon = 30;                  // prediction steps N [-]
+  double prediction_step = 0.05;     // h [min]: N h = 1.5 min, ~4 of the process's 0.4 min time constants
+  double move_weight = 0.3;          // on (delta D)^2 per step [(mol/L)^2 / (1/min)^2]: move suppression
+  double input_weight = 0.3;         // on (D - u_s)^2 per step: the pull to r's steady state past the RHP zero
+  double terminal_weight = 5.0;      // q_N: the last step stands for the tail beyond the horizon
+  double slew = 0.05;                // largest change of D per sample [1/min per sample]
+  double observer_bandwidth = 16.0;  // omega of both observers [1/min]: 4x FeedObserver's default, docs/mpc.md
+  void validate() const;             // throws ParameterError naming the field, the value and its range
 };
 
 struct MpcParameters {
