@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "cstr/closed_loop.hpp"
+#include "cstr/control_session.hpp"
 #include "cstr/controller_factory.hpp"
 #include "cstr/model_predictive_controller.hpp"
 #include "cstr/plant.hpp"
@@ -246,6 +247,36 @@ TEST(Mpc, AlignsOnTheAppliedInputAndRetunesBumplessly) {
   ctl.setParameter("move_weight", 0.5);
   EXPECT_LE(std::abs(ctl.update(xs.cb, {xs.cb, xs.ca}, 0.01) - before), MpcTuning{}.slew + 1e-15);
   EXPECT_EQ(ctl.plan().size(), 12u);
+}
+
+TEST(Mpc, TakesOverBumplesslyBehindTheControlSession) {
+  // The loop as cstr-controller runs it: a ControlSession with the reactor's guard. Another
+  // controller ("pid") holds D_s at the steady state; mpc answers every sample as a standby
+  // (aligned on the applied input), then the plant applies mpc's answers and a setpoint step follows.
+  const ControllerConfig cfg = mpcConfig();
+  ControlSession session(SessionConfig{"mpc", 0.01, 3.0}, makeController(cfg), reactorGuard(cfg));
+  const VanDeVusseParams p;
+  NonlinearReactorPlant plant(p, steadyState(p, p.d_s, p.caf_s));
+  const double r0 = plant.state().cb;
+  double u = p.d_s;
+  double worst_bump = 0.0, worst_slew = 0.0;
+  for (uint64_t k = 1; k <= 600; ++k) {
+    const bool ours = k > 200;
+    const double r = k > 300 ? 1.2 : r0;
+    const ReactorState x = plant.state();
+    const Sample m{k, 0.01 * static_cast<double>(k), r, x.cb, x.ca, u, k - 1, ours ? "mpc" : "pid", true, 10.0};
+    const Answer a = session.onSample(m);
+    ASSERT_EQ(a.kind, Answer::Kind::Answered) << k;
+    if (!ours) worst_bump = std::max(worst_bump, std::abs(a.u - u));
+    if (ours) {
+      worst_slew = std::max(worst_slew, std::abs(a.u - u));
+      u = a.u;
+    }
+    plant.step(u, 10.0, 0.01);
+  }
+  EXPECT_LE(worst_bump, 1e-3);  // issue 26: |bump| <= 1e-3 1/min at a swap
+  EXPECT_LE(worst_slew, MpcTuning{}.slew + 1e-12);
+  EXPECT_NEAR(plant.state().cb, 1.2, 2e-3);  // 3 min after the step
 }
 
 TEST(Mpc, ReproducesEveryCommandToTheBit) {
