@@ -64,22 +64,19 @@ int main(int argc, char** argv) {
   CLI::App app{"cstr-bench-control-timing: per-sample compute time of control laws", "cstr-bench-control-timing"};
   std::string log_level = "warn";
   cstr::tooling::addCommonOptions(app, log_level);
-  std::string algorithms = "pid,cascade-smc,mpc";
+  std::vector<std::string> algorithms{"pid", "cascade-smc", "mpc"};
   size_t samples = 100000;
   app.add_option("--controller,-c", algorithms, "Comma-separated algorithms, timed one after another")
+      ->delimiter(',')
       ->capture_default_str();
   app.add_option("--samples", samples, "Samples per algorithm (0.01 min each)")
       ->check(CLI::Range(size_t{10}, size_t{100000000}))
       ->capture_default_str();
   return cstr::tooling::runMain(app, argc, argv, [&]() -> int {
+    for (const std::string& name : algorithms) (void)cstr::parseAlgorithm(name);  // refused before any output
     std::printf("%-12s %9s %9s %9s %9s  (per-sample compute time of update() [us], %zu samples)\n", "algorithm", "p50",
                 "p99", "p99.9", "max", samples);
-    size_t from = 0;
-    while (from <= algorithms.size()) {
-      const size_t comma = std::min(algorithms.find(',', from), algorithms.size());
-      const std::string name = algorithms.substr(from, comma - from);
-      from = comma + 1;
-      if (name.empty()) continue;
+    for (const std::string& name : algorithms) {
       const Timing t = timeLaw(name, samples);
       std::printf("%-12s %9.2f %9.2f %9.2f %9.2f  %s\n", t.algorithm.c_str(), t.quantile(0.5), t.quantile(0.99),
                   t.quantile(0.999), t.max(), t.note.c_str());
