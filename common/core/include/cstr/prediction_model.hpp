@@ -4,8 +4,8 @@
 // prediction step h with D held over it, and the exact derivative of that RK4 step (the
 // variational equations carried through its four stages), which the real-time iteration needs
 // to linearise along the predicted trajectory (Diehl, Bock & Schloeder 2005, SIAM J. Control
-// Optim. 43(5)). RK4 is accurate here: the fastest eigenvalue, -(D + k2 + ...) ~ -7 1/min at
-// D = 5, gives h |lambda| = 0.35 at h = 0.05 min (RK4 is stable to 2.78).
+// Optim. 43(5)). RK4 is accurate here: the fastest eigenvalue, -(D + k1 + 2 k3 C_A) = -8.2 1/min
+// at D = 5, gives h |lambda| = 0.41 at h = 0.05 min (RK4 is stable to 2.78).
 #include <Eigen/Dense>
 
 #include "cstr/reactor_model.hpp"
