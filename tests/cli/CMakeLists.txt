@@ -50,6 +50,10 @@ add_test(NAME cli.cstr-sim.cascade_refuses_linear_plant COMMAND cstr-sim paper -
          --out-dir ${CMAKE_BINARY_DIR}/test-out)
 set_tests_properties(cli.cstr-sim.cascade_refuses_linear_plant PROPERTIES LABELS cli
   PASS_REGULAR_EXPRESSION "cascade-smc needs absolute C_A and C_B")
+add_test(NAME cli.cstr-sim.mpc_refuses_linear_plant COMMAND cstr-sim paper -c mpc --no-plot
+         --out-dir ${CMAKE_BINARY_DIR}/test-out)
+set_tests_properties(cli.cstr-sim.mpc_refuses_linear_plant PROPERTIES LABELS cli
+  PASS_REGULAR_EXPRESSION "mpc needs absolute C_A and C_B")
 add_test(NAME cli.cstr-sim.benchmark_json COMMAND cstr-sim benchmark -c imc-pid,cascade-smc --json --no-plot
          --out-dir ${CMAKE_BINARY_DIR}/test-out/benchmark)
 set_tests_properties(cli.cstr-sim.benchmark_json PROPERTIES LABELS cli
