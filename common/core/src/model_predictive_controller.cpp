@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <utility>
 
 #include "cstr/validation.hpp"
 
@@ -27,8 +28,16 @@ void MpcParameters::validate() const {
   requireNonNegative("u_min", guard.limits.u_min);
 }
 
+namespace {
+// The members built from the parameters (guard, observers) are built from validated ones.
+MpcParameters validated(MpcParameters p) {
+  p.validate();
+  return p;
+}
+}  // namespace
+
 ModelPredictiveController::ModelPredictiveController(MpcParameters params, std::string algorithm)
-    : params_((params.validate(), params)),
+    : params_(validated(std::move(params))),
       algorithm_(std::move(algorithm)),
       guard_(params_.guard),
       solver_(params_.solver),
@@ -47,7 +56,7 @@ void ModelPredictiveController::activate(double u_in_force, double /*setpoint*/,
   // as a steady state, and the plan holds the input in force, so the first move is the QP's own.
   feed_.reset();
   product_.reset();
-  observe(y, u_in_force, 1.0);
+  observe(y, u_in_force, 1.0);  // a first sample only starts the observers: dt is not used
   observed_ = true;
   u_prev_ = u_in_force;
   plan_.assign(static_cast<size_t>(params_.tuning.horizon), u_in_force);
