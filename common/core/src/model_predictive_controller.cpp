@@ -37,7 +37,7 @@ MpcParameters validated(MpcParameters p) {
 }  // namespace
 
 ModelPredictiveController::ModelPredictiveController(MpcParameters params, std::string algorithm)
-    : params_(validated(std::move(params))),
+    : params_(validated(params)),
       algorithm_(std::move(algorithm)),
       guard_(params_.guard),
       solver_(params_.solver),
