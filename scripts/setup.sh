@@ -7,7 +7,8 @@ set -euo pipefail
 
 # prometheus-cpp-dev: --metrics; libsystemd-dev: sd_notify (READY, watchdog); prometheus: promtool,
 # which lints /metrics in ctest; libzstd-dev: zstd-compressed MCAP chunks (used when present);
-# systemd: systemd-analyze verify of deploy/systemd in scripts/check_deploy.sh.
+# systemd: systemd-analyze verify of deploy/systemd in scripts/check_deploy.sh; libmodbus-dev (3.1.6):
+# the Modbus TCP field I/O and the virtual PLC cstr-vplc (docs/field_io.md).
 PACKAGES=(
   build-essential cmake pkg-config
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools
@@ -17,7 +18,7 @@ PACKAGES=(
   gnuplot-nox python3-scipy python3-yaml iproute2
   stress-ng linux-perf systemd
   libcivetweb-dev libboost-dev chromium sslscan
-  prometheus-cpp-dev libsystemd-dev prometheus libzstd-dev
+  prometheus-cpp-dev libsystemd-dev prometheus libzstd-dev libmodbus-dev
   clang-format clang-tidy
 )
 # node and npm run the MCAP export's independent reader (@mcap/core, tests/mcap); a node that

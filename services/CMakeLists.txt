@@ -4,6 +4,8 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(prometheus-cpp REQUIRED)  # prometheus-cpp-dev (Debian ships no version file): the --metrics endpoint
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)  # libsystemd-dev: sd_notify
+# libmodbus-dev (Debian 12: 3.1.6): Modbus TCP field I/O (services/field_io) and cstr-vplc.
+pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus>=3.1.6)
 
 # Helpers shared by every executable: CLI conventions, logging set-up, plotting, JSON.
 add_library(cstr_tooling SHARED
