@@ -1,6 +1,8 @@
 # cstr_core: the control science. Pure C++ (Eigen, SUNDIALS); no DDS, no logging.
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(SUNDIALS 6.4 REQUIRED)
+# The project's TOML reader (CLI11's, header-only) for the field register map; private to its .cpp.
+find_package(CLI11 REQUIRED)
 
 add_library(cstr_core SHARED
   src/reactor_model.cpp
@@ -27,6 +29,8 @@ add_library(cstr_core SHARED
   src/control_performance.cpp
   src/loop_supervisor.cpp
   src/request_identity.cpp
+  src/field_register_map.cpp
+  src/simulated_field_io.cpp
 )
 target_include_directories(cstr_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
@@ -34,4 +38,4 @@ target_include_directories(cstr_core PUBLIC
 target_link_libraries(cstr_core
   PUBLIC Eigen3::Eigen
   PRIVATE SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunmatrixdense_shared
-          SUNDIALS::sunlinsoldense_shared cstr_warnings)
+          SUNDIALS::sunlinsoldense_shared CLI11::CLI11 cstr_warnings)

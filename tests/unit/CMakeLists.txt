@@ -21,9 +21,11 @@ add_executable(cstr_unit_tests
   test_loop_supervisor.cpp
   test_identifiers.cpp
   test_request_identity.cpp
+  test_field_register_map.cpp
+  test_simulated_field_io.cpp
 )
 target_link_libraries(cstr_unit_tests PRIVATE cstr_core GTest::gtest_main cstr_warnings)
-# test_tuning_bounds reads the shipped deploy/config/controller-*.toml.
+# test_tuning_bounds reads the shipped deploy/config/controller-*.toml, test_field_register_map field-io-vplc.toml.
 target_compile_definitions(cstr_unit_tests PRIVATE CSTR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(cstr_unit_tests PROPERTIES LABELS unit)
 

@@ -1,0 +1,281 @@
+// The field register map: every data type and word order through the codec, scaling both ways,
+// bad quality, and each configuration error naming its key, value and allowed range.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "cstr/field_register_map.hpp"
+#include "cstr/validation.hpp"
+
+namespace cstr {
+namespace {
+
+FieldSignal signal(FieldDataType type, double scale, double offset, double min, double max,
+                   WordOrder order = WordOrder::HighWordFirst) {
+  FieldSignal s;
+  s.name = "x";
+  s.function = RegisterFunction::HoldingRegister;
+  s.type = type;
+  s.word_order = order;
+  s.scale = scale;
+  s.offset = offset;
+  s.min = min;
+  s.max = max;
+  return s;
+}
+
+FieldValue decode(const FieldSignal& s, std::array<uint16_t, 2> w) {
+  return decodeSignal(s, std::span<const uint16_t>(w.data(), s.words()));
+}
+
+TEST(FieldCodec, Uint16ScaledRoundTripsWithinHalfACount) {
+  const FieldSignal s = signal(FieldDataType::Uint16, 1e-4, 0.0, 0.0, 5.0);  // D: 0.0001 1/min per count
+  EXPECT_EQ(encodeSignal(s, 4.0 / 7.0)[0], 5714);
+  EXPECT_EQ(encodeSignal(s, 5.0)[0], 50000);  // above int16's range: uint16 holds it
+  for (double v : {0.0, 0.12345, 4.0 / 7.0, 2.5, 5.0}) {
+    const FieldValue back = decode(s, encodeSignal(s, v));
+    EXPECT_TRUE(back.good()) << v;
+    EXPECT_NEAR(back.value, v, 0.5e-4 + 1e-12) << v;  // half a count (0.12345 is a tie)
+  }
+}
+
+TEST(FieldCodec, Int16ScaledWithOffsetCarriesNegativeCounts) {
+  // A transmitter's -10..+10 mapped as -20000..20000 counts around an offset of 1.
+  const FieldSignal s = signal(FieldDataType::Int16, 5e-4, 1.0, -9.0, 11.0);
+  EXPECT_EQ(static_cast<int16_t>(encodeSignal(s, -9.0)[0]), -20000);
+  EXPECT_EQ(encodeSignal(s, 1.0)[0], 0);
+  EXPECT_EQ(encodeSignal(s, -9.0)[0], 0xB1E0);  // two's complement on the wire
+  for (double v : {-9.0, -1.2345, 1.0, 3.3, 11.0}) {
+    const FieldValue back = decode(s, encodeSignal(s, v));
+    EXPECT_TRUE(back.good()) << v;
+    EXPECT_NEAR(back.value, v, 2.5e-4) << v;
+  }
+}
+
+TEST(FieldCodec, Float32WordOrdersPutTheHalvesWhereStated) {
+  // 1.5f = 0x3FC00000: ABCD puts 0x3FC0 at the lower address, CDAB puts 0x0000 there.
+  const FieldSignal hi = signal(FieldDataType::Float32, 1.0, 0.0, -10.0, 10.0, WordOrder::HighWordFirst);
+  const FieldSignal lo = signal(FieldDataType::Float32, 1.0, 0.0, -10.0, 10.0, WordOrder::LowWordFirst);
+  EXPECT_EQ(encodeSignal(hi, 1.5), (std::array<uint16_t, 2>{0x3FC0, 0x0000}));
+  EXPECT_EQ(encodeSignal(lo, 1.5), (std::array<uint16_t, 2>{0x0000, 0x3FC0}));
+  // -2.75f = 0xC0300000 read in each order.
+  EXPECT_DOUBLE_EQ(decode(hi, {0xC030, 0x0000}).value, -2.75);
+  EXPECT_DOUBLE_EQ(decode(lo, {0x0000, 0xC030}).value, -2.75);
+  // The wrong order reads a different number: 0x00003FC0 is a denormal near 2.3e-41.
+  EXPECT_LT(std::abs(decode(lo, {0x3FC0, 0x0000}).value), 1e-40);
+  for (double v : {-9.99, -1.0 / 3.0, 0.0, 1.117, 6.5}) {
+    EXPECT_NEAR(decode(hi, encodeSignal(hi, v)).value, v, std::abs(v) * 1.2e-7) << v;
+    EXPECT_NEAR(decode(lo, encodeSignal(lo, v)).value, v, std::abs(v) * 1.2e-7) << v;
+  }
+}
+
+TEST(FieldCodec, Float32ScaleAndOffsetApply) {
+  const FieldSignal s = signal(FieldDataType::Float32, 0.001, 2.0, 0.0, 10.0);  // raw in milli-units above 2
+  const auto w = encodeSignal(s, 3.25);
+  EXPECT_FLOAT_EQ(std::bit_cast<float>((uint32_t{w[0]} << 16) | w[1]), 1250.0f);
+  EXPECT_NEAR(decode(s, w).value, 3.25, 1e-6);
+}
+
+TEST(FieldCodec, OutOfRangeAndNotFiniteAreBadQuality) {
+  const FieldSignal u = signal(FieldDataType::Uint16, 1e-4, 0.0, 0.0, 5.0);
+  const FieldValue high = decode(u, {50001, 0});
+  EXPECT_EQ(high.quality, Quality::OutOfRange);
+  EXPECT_NEAR(high.value, 5.0001, 1e-9);                    // the value stays readable for the event
+  EXPECT_EQ(decode(u, {50000, 0}).quality, Quality::Good);  // the bound itself is valid
+  const FieldSignal f = signal(FieldDataType::Float32, 1.0, 0.0, 0.0, 5.0);
+  EXPECT_EQ(decode(f, {0x7FC0, 0x0000}).quality, Quality::NotFinite);   // quiet NaN: garbage
+  EXPECT_EQ(decode(f, {0x7F80, 0x0000}).quality, Quality::NotFinite);   // +inf
+  EXPECT_EQ(decode(f, {0xBF80, 0x0000}).quality, Quality::OutOfRange);  // -1.0
+  EXPECT_FALSE(FieldValue{}.good());
+  EXPECT_EQ(decodeCoil(true).value, 1.0);
+  EXPECT_TRUE(decodeCoil(false).good());
+}
+
+TEST(FieldCodec, ACommandOutsideItsRangeIsNeverEncoded) {
+  const FieldSignal s = signal(FieldDataType::Uint16, 1e-4, 0.0, 0.0, 5.0);
+  try {
+    encodeSignal(s, 5.2);
+    FAIL() << "5.2 was encoded";
+  } catch (const ParameterError& e) {
+    EXPECT_NE(std::string(e.what()).find("x = 5.2 is out of range; allowed: [0, 5]"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(encodeSignal(s, std::numeric_limits<double>::quiet_NaN()), ParameterError);
+  EXPECT_THROW(encodeSignal(s, -1e-3), ParameterError);
+  EXPECT_THROW(decodeSignal(s, std::span<const uint16_t>()), std::invalid_argument);
+}
+
+// The shipped example, with one line replaced or removed.
+const char* kMap = R"(
+[device]
+host = "127.0.0.1"
+port = 1502
+unit-id = 1
+[polling]
+period-ms = 10
+timeout-ms = 4
+retries = 1
+reconnect-max-ms = 2000
+[heartbeat]
+address = 10
+timeout-ms = 100
+[c_a]
+function = "input"
+address = 0
+type = "float32"
+word-order = "high-first"
+min = 0.0
+max = 10.0
+[c_b]
+function = "input"
+address = 2
+type = "float32"
+word-order = "low-first"
+min = 0.0
+max = 5.0
+[d]
+function = "holding"
+address = 0
+type = "uint16"
+scale = 0.0001
+min = 0.0
+max = 5.0
+[device_failsafe]
+function = "coil"
+address = 0
+)";
+
+FieldRegisterMap parse(const std::string& text) {
+  std::istringstream in(text);
+  return parseFieldRegisterMap(in, "test.toml");
+}
+
+std::string replaced(const std::string& line, const std::string& with) {
+  std::string t = kMap;
+  const auto at = t.find(line + "\n");
+  if (at == std::string::npos) throw std::logic_error("no line " + line);
+  return t.replace(at, line.size() + 1, with.empty() ? "" : with + "\n");
+}
+
+std::string errorOf(const std::string& text) {
+  try {
+    parse(text);
+  } catch (const ParameterError& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+TEST(FieldRegisterMapConfig, ReadsEveryKey) {
+  const FieldRegisterMap m = parse(kMap);
+  EXPECT_EQ(m.device.host, "127.0.0.1");
+  EXPECT_EQ(m.device.port, 1502);
+  EXPECT_DOUBLE_EQ(m.polling.period_s, 0.010);
+  EXPECT_DOUBLE_EQ(m.polling.timeout_s, 0.004);
+  EXPECT_EQ(m.polling.retries, 1);
+  EXPECT_DOUBLE_EQ(m.polling.reconnect_max_s, 2.0);
+  EXPECT_EQ(m.heartbeat_address, 10);
+  EXPECT_DOUBLE_EQ(m.heartbeat_timeout_s, 0.1);
+  EXPECT_EQ(m.c_b.name, "c_b");
+  EXPECT_EQ(m.c_b.function, RegisterFunction::InputRegister);
+  EXPECT_EQ(m.c_b.address, 2);
+  EXPECT_EQ(m.c_b.type, FieldDataType::Float32);
+  EXPECT_EQ(m.c_b.word_order, WordOrder::LowWordFirst);
+  EXPECT_DOUBLE_EQ(m.c_b.max, 5.0);
+  EXPECT_EQ(m.d.function, RegisterFunction::HoldingRegister);
+  EXPECT_DOUBLE_EQ(m.d.scale, 1e-4);
+  EXPECT_DOUBLE_EQ(m.d.offset, 0.0);  // default
+  ASSERT_TRUE(m.device_failsafe.has_value());
+  EXPECT_EQ(m.device_failsafe->function, RegisterFunction::Coil);
+}
+
+TEST(FieldRegisterMapConfig, TheShippedExampleIsValid) {
+  const FieldRegisterMap m = readFieldRegisterMap(std::string(CSTR_SOURCE_DIR) + "/deploy/config/field-io-vplc.toml");
+  EXPECT_EQ(m.device.port, 1502);
+  EXPECT_EQ(m.d.address, 0);
+  EXPECT_TRUE(m.device_failsafe.has_value());
+}
+
+TEST(FieldRegisterMapConfig, TheFailsafeCoilIsOptional) {
+  std::string t = kMap;
+  t.erase(t.find("[device_failsafe]"));
+  EXPECT_FALSE(parse(t).device_failsafe.has_value());
+}
+
+struct ConfigError {
+  std::string line;     // replaced ...
+  std::string with;     // ... by this ("" = removed)
+  std::string message;  // a part of the error
+};
+
+class FieldRegisterMapError : public ::testing::TestWithParam<ConfigError> {};
+
+TEST_P(FieldRegisterMapError, NamesTheKeyTheValueAndWhatIsAllowed) {
+  const ConfigError& c = GetParam();
+  const std::string e = errorOf(replaced(c.line, c.with));
+  EXPECT_NE(e.find("config 'test.toml': "), std::string::npos) << e;
+  EXPECT_NE(e.find(c.message), std::string::npos) << e;
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    EachKey, FieldRegisterMapError,
+    ::testing::Values(
+        ConfigError{"port = 1502", "port = 70000",
+                    "[device] port = 70000 is out of range; allowed: an integer in [1, 65535]"},
+        ConfigError{"port = 1502", "port = 15.5", "[device] port = 15.5 is out of range"},
+        ConfigError{"port = 1502", "port = \"x\"", "[device] port = \"x\" is not a number"},
+        ConfigError{"unit-id = 1", "unit-id = 0",
+                    "[device] unit-id = 0 is out of range; allowed: an integer in [1, 255]"},
+        ConfigError{"host = \"127.0.0.1\"", "", "[device] host is missing"},
+        ConfigError{"host = \"127.0.0.1\"", "host = \"127.0.0.1\"\nhots = 1",
+                    "[device] hots is unknown; allowed: host, port, unit-id"},
+        ConfigError{"period-ms = 10", "period-ms = 0.5",
+                    "[polling] period-ms = 0.5 is out of range; allowed: [1, 10000]"},
+        ConfigError{"timeout-ms = 4", "timeout-ms = 6", "[polling] timeout-ms = 6 is out of range; allowed: [0.1, 5]"},
+        ConfigError{"retries = 1", "retries = 11",
+                    "[polling] retries = 11 is out of range; allowed: an integer in [0, 10]"},
+        ConfigError{"reconnect-max-ms = 2000", "reconnect-max-ms = 5",
+                    "[polling] reconnect-max-ms = 5 is out of range; allowed: [10, 600000]"},
+        ConfigError{"timeout-ms = 100", "timeout-ms = 15",
+                    "[heartbeat] timeout-ms = 15 is out of range; allowed: [20, 60000]"},
+        ConfigError{"address = 10", "", "[heartbeat] address is missing"},
+        ConfigError{"address = 10", "address = 0", "[heartbeat] address = 0 overlaps [d] (holding registers 0..0)"},
+        ConfigError{"address = 2", "address = 1", "[c_b] address = 1 overlaps [c_a] (input registers 0..1)"},
+        ConfigError{"address = 2", "address = 65535",
+                    "[c_b] address = 65535 is out of range; allowed: an integer in [0, 65534]"},
+        ConfigError{"word-order = \"low-first\"", "word-order = \"big\"",
+                    "[c_b] word-order = \"big\" is not allowed; allowed: high-first, low-first"},
+        ConfigError{"word-order = \"low-first\"", "", "[c_b] word-order is missing; allowed: high-first, low-first"},
+        ConfigError{"type = \"uint16\"", "type = \"int32\"",
+                    "[d] type = \"int32\" is not allowed; allowed: int16, uint16, float32"},
+        ConfigError{
+            "type = \"uint16\"", "type = \"uint16\"\nword-order = \"high-first\"",
+            "[d] word-order is unknown; allowed: function, address, type, scale, offset, min, max (word-order is for float32 only)"},
+        ConfigError{"function = \"holding\"", "function = \"input\"",
+                    "[d] function = \"input\" is not allowed; allowed: holding"},
+        ConfigError{"function = \"holding\"", "function = \"discrete\"",
+                    "[d] function = \"discrete\" is not allowed; allowed: holding, input, coil"},
+        ConfigError{"scale = 0.0001", "scale = 0",
+                    "[d] scale = 0 is out of range; allowed: a finite number other than 0"},
+        ConfigError{"scale = 0.0001", "scale = 0.00001",
+                    "[d] max = 5 needs 500000 raw counts; allowed: [0, 65535] for uint16"},
+        ConfigError{"max = 5.0\n[device_failsafe]", "max = -1\n[device_failsafe]",
+                    "[d] max = -1 is out of range; allowed: > min = 0"},
+        ConfigError{"[device_failsafe]", "[device_failsafe]\ntype = \"uint16\"",
+                    "[device_failsafe] type is unknown; allowed: function, address (a coil has no type or scaling)"},
+        ConfigError{"[c_a]", "[c_x]",
+                    "table [c_x] is unknown; allowed: device, polling, heartbeat, c_a, c_b, d, device_failsafe"},
+        ConfigError{"[heartbeat]", "[heartbeat]\naddress = 11",
+                    "[heartbeat] address is given twice or as a list; allowed: one value"}));
+
+TEST(FieldRegisterMapConfig, AMissingTableAndAnUnreadableFileAreNamed) {
+  std::string t = kMap;
+  t.erase(t.find("[c_a]"), t.find("[c_b]") - t.find("[c_a]"));
+  EXPECT_NE(errorOf(t).find("table [c_a] is missing"), std::string::npos) << errorOf(t);
+  EXPECT_NE(errorOf("top = 1\n" + std::string(kMap)).find("key 'top' is not in a table"), std::string::npos);
+  EXPECT_THROW(readFieldRegisterMap("/nonexistent/map.toml"), ParameterError);
+}
+
+}  // namespace
+}  // namespace cstr
