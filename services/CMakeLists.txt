@@ -23,6 +23,8 @@ target_link_libraries(cstr_tooling PUBLIC cstr_core spdlog::spdlog CLI11::CLI11 
 target_include_directories(cstr_tooling PRIVATE ${CMAKE_SOURCE_DIR}/common/dds/include)
 
 add_subdirectory(sim)
+add_subdirectory(field_io)
+add_subdirectory(vplc)
 if(CSTR_BUILD_DDS)
   add_subdirectory(plant)
   add_subdirectory(controller)
@@ -35,7 +37,8 @@ endif()
 
 # `cmake --install build --prefix P`: P/bin, P/lib (RUNPATH $ORIGIN/../lib), P/share/cstr/{qos,web}.
 install(TARGETS cstr_core cstr_tooling LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(TARGETS cstr-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS cstr_field_io LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(TARGETS cstr-sim cstr-vplc RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 if(CSTR_BUILD_DDS)
   install(TARGETS cstr_msgs cstr_dds cstr_supervisor cstr_historian LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
   install(TARGETS cstr-plant cstr-controller cstr-supervisor cstrctl cstr-historian cstr-hmi

@@ -1,0 +1,74 @@
+#pragma once
+// The field backend for a Modbus TCP device (a PLC, an I/O gateway, cstr-vplc): per period one
+// read of each data table the register map uses, and one write of D with the heartbeat. It never
+// throws for a field fault: a lost device, a timeout, a Modbus exception, a garbled response or a
+// value out of range give a bad reading and one named event when the fault starts (and one when
+// it ends), and the connection comes back with a backoff that doubles up to reconnect-max-ms.
+#include <chrono>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "cstr/field_io.hpp"
+#include "cstr/field_io/modbus_context.hpp"
+
+namespace cstr::field_io {
+
+class ModbusFieldIo final : public FieldIo {
+ public:
+  using Clock = std::chrono::steady_clock;
+  /// Throws ParameterError if the map is invalid or a data table's signals do not fit one request.
+  explicit ModbusFieldIo(FieldRegisterMap map);
+  /// Connects first if it is time to (never blocks longer than one request timeout for it).
+  FieldReading read() override;
+  /// D and the heartbeat; skipped while disconnected, so the device's own heartbeat watch takes over.
+  void write(const FieldCommand& command) override;
+  std::vector<FieldEvent> takeEvents() override;
+  [[nodiscard]] std::string source() const override;
+  [[nodiscard]] bool connected() const noexcept { return ctx_.has_value(); }
+
+  struct Counters {
+    uint64_t reads = 0;
+    uint64_t bad_reads = 0;
+    uint64_t retries = 0;   // requests repeated after a timeout
+    uint64_t connects = 0;  // successful connections, the first included
+    uint64_t failed_connects = 0;
+  };
+  [[nodiscard]] const Counters& counters() const noexcept { return counters_; }
+
+ private:
+  struct Block {  // one read request: consecutive registers of one table
+    RegisterFunction function;
+    int first = 0;
+    std::vector<uint16_t> words;
+    [[nodiscard]] bool holds(const FieldSignal& s) const { return s.function == function; }
+    [[nodiscard]] FieldValue decode(const FieldSignal& s) const;
+  };
+  bool connect();
+  /// `request` returns libmodbus's count; retried on a timeout, then the connection is dropped.
+  template <typename Request>
+  bool transact(const std::string& what, int expected, Request&& request);
+  void lose(const std::string& code, const std::string& text);
+  void fault(const std::string& key, const std::string& code, const std::string& text, double value);
+  void clearFault();
+  FieldReading bad(Quality q, const std::string& signal);
+
+  FieldRegisterMap map_;
+  std::vector<Block> blocks_;
+  std::optional<ModbusContext> ctx_;  // set while connected
+  Clock::time_point next_attempt_{};
+  double backoff_s_;
+  Clock::time_point lost_at_{};
+  int attempts_ = 0;  // connection attempts in this outage
+  bool ever_connected_ = false;
+  bool outage_told_ = false;
+  uint16_t heartbeat_ = 0;
+  std::optional<std::array<uint16_t, 2>> written_d_;  // what this backend wrote last (read back)
+  bool readback_bad_ = false;
+  bool device_failsafe_ = false;
+  std::string fault_;  // the data fault in force ("" = none): told once when it starts and when it ends
+  std::vector<FieldEvent> events_;
+  Counters counters_;
+};
+
+}  // namespace cstr::field_io

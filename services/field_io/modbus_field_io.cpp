@@ -1,0 +1,257 @@
+#include "cstr/field_io/modbus_field_io.hpp"
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <sstream>
+#include <utility>
+
+#include "cstr/validation.hpp"
+
+namespace cstr::field_io {
+
+namespace {
+
+std::string text(double v) {
+  std::ostringstream os;
+  os << v;
+  return os.str();
+}
+
+// The device answered with a Modbus exception: the connection is sound, the request was not.
+bool isException(int e) { return e > MODBUS_ENOBASE && e <= EMBXGTAR; }
+
+}  // namespace
+
+FieldValue ModbusFieldIo::Block::decode(const FieldSignal& s) const {
+  const auto at = static_cast<std::size_t>(s.address - first);
+  return decodeSignal(s, std::span<const uint16_t>(words.data() + at, s.words()));
+}
+
+ModbusFieldIo::ModbusFieldIo(FieldRegisterMap map) : map_(std::move(map)), backoff_s_(map_.polling.period_s) {
+  map_.validate();
+  // One request per data table and period; the read-back of D rides in the holding block.
+  for (RegisterFunction f : {RegisterFunction::InputRegister, RegisterFunction::HoldingRegister}) {
+    int lo = 65536;
+    int hi = -1;
+    for (const FieldSignal* s : {&map_.c_a, &map_.c_b, &map_.d})
+      if (s->function == f) {
+        lo = std::min(lo, int{s->address});
+        hi = std::max(hi, s->address + static_cast<int>(s->words()));
+      }
+    if (hi < 0) continue;
+    if (hi - lo > MODBUS_MAX_READ_REGISTERS)
+      throw ParameterError(formatRangeError("the " + std::string(toString(f)) + " signals' span [registers]", hi - lo,
+                                            "at most 125 (one read request per period)"));
+    blocks_.push_back({f, lo, std::vector<uint16_t>(static_cast<std::size_t>(hi - lo))});
+  }
+}
+
+std::string ModbusFieldIo::source() const {
+  return "modbus " + map_.device.host + ":" + std::to_string(map_.device.port) + " unit " +
+         std::to_string(map_.device.unit_id);
+}
+
+std::vector<FieldEvent> ModbusFieldIo::takeEvents() { return std::exchange(events_, {}); }
+
+bool ModbusFieldIo::connect() {
+  if (ctx_) return true;
+  const auto now = Clock::now();
+  if (now < next_attempt_) return false;
+  ++attempts_;
+  ModbusContext ctx = ModbusContext::tcpClient(map_.device.host, map_.device.port);
+  const auto us = static_cast<uint32_t>(std::lround(map_.polling.timeout_s * 1e6));
+  modbus_set_slave(ctx.get(), map_.device.unit_id);
+  modbus_set_response_timeout(ctx.get(), us / 1'000'000, us % 1'000'000);
+  modbus_set_byte_timeout(ctx.get(), us / 1'000'000, us % 1'000'000);
+  if (modbus_connect(ctx.get()) == -1) {
+    const int e = errno;
+    ++counters_.failed_connects;
+    if (!outage_told_) {
+      outage_told_ = true;
+      lost_at_ = now;
+      events_.push_back({"io.disconnected",
+                         "cannot connect to " + source() + ": " + modbusError(e) + "; retrying with backoff up to " +
+                             text(map_.polling.reconnect_max_s) + " s",
+                         true});
+    }
+    // Doubling from one period: a device that restarts is found within a few periods, a dead one
+    // costs one attempt per reconnect-max-ms.
+    next_attempt_ = now + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(backoff_s_));
+    backoff_s_ = std::min(2.0 * backoff_s_, map_.polling.reconnect_max_s);
+    return false;
+  }
+  ctx_.emplace(std::move(ctx));
+  ++counters_.connects;
+  const double outage = std::chrono::duration<double>(now - lost_at_).count();
+  if (!ever_connected_) events_.push_back({"io.connected", "connected to " + source(), false});
+  else
+    events_.push_back({"io.reconnected",
+                       "connected to " + source() + " again after " + text(std::round(outage * 1e3) / 1e3) + " s and " +
+                           std::to_string(attempts_) + " attempt(s)",
+                       false, outage});
+  ever_connected_ = true;
+  outage_told_ = false;
+  attempts_ = 0;
+  backoff_s_ = map_.polling.period_s;
+  written_d_.reset();  // what the device holds now is not ours until we write
+  return true;
+}
+
+void ModbusFieldIo::lose(const std::string& code, const std::string& why) {
+  ctx_.reset();
+  lost_at_ = Clock::now();
+  attempts_ = 0;
+  backoff_s_ = map_.polling.period_s;
+  next_attempt_ = lost_at_;  // one immediate attempt: a dropped connection to a live device comes back at once
+  if (!outage_told_) {
+    outage_told_ = true;
+    events_.push_back({code, why + "; disconnected from " + source() + ", reconnecting with backoff", true});
+  }
+}
+
+template <typename Request>
+bool ModbusFieldIo::transact(const std::string& what, int expected, Request&& request) {
+  for (int attempt = 0;; ++attempt) {
+    errno = 0;
+    const int n = request(ctx_->get());
+    if (n == expected) return true;
+    const int e = n == -1 ? errno : EMBBADDATA;
+    if (e == ETIMEDOUT && attempt < map_.polling.retries) {
+      ++counters_.retries;
+      modbus_flush(ctx_->get());  // a late answer to the first attempt must not pass for the retry's
+      continue;
+    }
+    if (isException(e)) {
+      fault("io.exception:" + what, "io.exception", what + ": the device answered " + modbusError(e), 0.0);
+      return false;
+    }
+    // A timeout after the retries, a reset, a garbled answer: the stream cannot be trusted.
+    lose(e == ETIMEDOUT                           ? "io.timeout"
+         : e == EMBBADDATA || e >= MODBUS_ENOBASE ? "io.bad_response"
+                                                  : "io.disconnected",
+         what + ": " + modbusError(e) +
+             (e == ETIMEDOUT ? " (no answer within " + text(map_.polling.timeout_s * 1e3) + " ms, " +
+                                   std::to_string(map_.polling.retries + 1) + " attempt(s))"
+                             : ""));
+    return false;
+  }
+}
+
+void ModbusFieldIo::fault(const std::string& key, const std::string& code, const std::string& why, double value) {
+  if (fault_ == key) return;
+  fault_ = key;
+  events_.push_back({code, why + "; no command is computed from this reading", true, value});
+}
+
+void ModbusFieldIo::clearFault() {
+  if (fault_.empty()) return;
+  events_.push_back({"io.recovered", "readings from " + source() + " are good again (after " + fault_ + ")", false});
+  fault_.clear();
+}
+
+FieldReading ModbusFieldIo::bad(Quality q, const std::string& signal) {
+  ++counters_.bad_reads;
+  FieldReading r;
+  r.quality = q;
+  r.bad_signal = signal;
+  r.device_failsafe = device_failsafe_;
+  return r;
+}
+
+FieldReading ModbusFieldIo::read() {
+  ++counters_.reads;
+  if (!connect()) return bad(Quality::NoData, "device");
+  for (Block& b : blocks_) {
+    const int n = static_cast<int>(b.words.size());
+    const std::string what = "read " + std::string(toString(b.function)) + " registers " + std::to_string(b.first) +
+                             ".." + std::to_string(b.first + n - 1);
+    const bool ok = transact(what, n, [&](modbus_t* c) {
+      return b.function == RegisterFunction::InputRegister ? modbus_read_input_registers(c, b.first, n, b.words.data())
+                                                           : modbus_read_registers(c, b.first, n, b.words.data());
+    });
+    if (!ok) return bad(Quality::NoData, "device");
+  }
+  if (map_.device_failsafe) {
+    uint8_t bit = 0;
+    const std::string what = "read coil " + std::to_string(map_.device_failsafe->address);
+    if (!transact(what, 1, [&](modbus_t* c) { return modbus_read_bits(c, map_.device_failsafe->address, 1, &bit); }))
+      return bad(Quality::NoData, "device");
+    if ((bit != 0) != device_failsafe_)
+      events_.push_back({bit != 0 ? "io.device_failsafe" : "io.device_failsafe_cleared",
+                         bit != 0 ? "the device reports it holds its own safe D (it lost our heartbeat)"
+                                  : "the device follows our D again",
+                         bit != 0});
+    device_failsafe_ = bit != 0;
+  }
+  FieldReading r;
+  r.device_failsafe = device_failsafe_;
+  FieldValue values[2];
+  const FieldSignal* signals[2] = {&map_.c_a, &map_.c_b};
+  for (int i = 0; i < 2; ++i) {
+    for (const Block& b : blocks_)
+      if (b.holds(*signals[i])) values[i] = b.decode(*signals[i]);
+    if (!values[i].good()) {
+      const FieldSignal& s = *signals[i];
+      fault("io.bad_quality:" + s.name, "io.bad_quality",
+            s.name + " = " + text(values[i].value) + " is " + std::string(toString(values[i].quality)) +
+                "; allowed: [" + text(s.min) + ", " + text(s.max) + "]",
+            values[i].value);
+      return bad(values[i].quality, s.name);
+    }
+  }
+  // Read-back: another Modbus client writing our output register is a second hand on the valve.
+  for (const Block& b : blocks_)
+    if (b.holds(map_.d) && written_d_) {
+      const auto at = static_cast<std::size_t>(map_.d.address - b.first);
+      const bool same =
+          std::equal(b.words.begin() + static_cast<std::ptrdiff_t>(at),
+                     b.words.begin() + static_cast<std::ptrdiff_t>(at + map_.d.words()), written_d_->begin());
+      if (!same && !readback_bad_)
+        events_.push_back(
+            {"io.readback_mismatch",
+             "holding register " + std::to_string(map_.d.address) + " (d) reads " + text(b.decode(map_.d).value) +
+                 ", not the " +
+                 text(decodeSignal(map_.d, std::span<const uint16_t>(written_d_->data(), map_.d.words())).value) +
+                 " written: another client writes the device's D",
+             true, b.decode(map_.d).value});
+      else if (same && readback_bad_) events_.push_back({"io.readback_ok", "d reads back as written again", false});
+      readback_bad_ = !same;
+    }
+  clearFault();
+  r.x = {values[0].value, values[1].value};
+  r.quality = Quality::Good;
+  return r;
+}
+
+void ModbusFieldIo::write(const FieldCommand& command) {
+  if (!ctx_) return;
+  std::array<uint16_t, 2> d{};
+  try {
+    d = encodeSignal(map_.d, command.d);
+  } catch (const ParameterError& e) {
+    // Neither D nor the heartbeat: the device's own watch takes it to its safe D.
+    events_.push_back(
+        {"io.command_refused", std::string(e.what()) + "; not written, heartbeat withheld", true, command.d});
+    return;
+  }
+  ++heartbeat_;
+  const int n = static_cast<int>(map_.d.words());
+  if (map_.heartbeat_address == map_.d.address + n) {
+    // Adjacent: D and the heartbeat in one request, so the device never sees one without the other.
+    uint16_t out[3] = {d[0], d[1], 0};
+    out[n] = heartbeat_;
+    if (!transact("write d and heartbeat", n + 1,
+                  [&](modbus_t* c) { return modbus_write_registers(c, map_.d.address, n + 1, out); }))
+      return;
+  } else {
+    if (!transact("write d", n, [&](modbus_t* c) { return modbus_write_registers(c, map_.d.address, n, d.data()); }))
+      return;
+    if (!transact("write heartbeat", 1,
+                  [&](modbus_t* c) { return modbus_write_register(c, map_.heartbeat_address, heartbeat_); }))
+      return;
+  }
+  written_d_ = d;
+}
+
+}  // namespace cstr::field_io

@@ -1,0 +1,223 @@
+#include "virtual_plc.hpp"
+
+#include <spdlog/spdlog.h>
+#include <sys/select.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <stdexcept>
+#include <thread>
+#include <utility>
+
+#include "cstr/tooling/service.hpp"
+#include "cstr/validation.hpp"
+
+namespace cstr::vplc {
+
+using Clock = std::chrono::steady_clock;
+
+/// A socket this program accepted or listens on: closed once, by its owner.
+class VirtualPlc::Socket {
+ public:
+  explicit Socket(int fd) : fd_(fd) {}
+  Socket(Socket&& o) noexcept : fd_(std::exchange(o.fd_, -1)) {}
+  Socket& operator=(Socket&& o) noexcept {
+    if (this != &o) {
+      reset();
+      fd_ = std::exchange(o.fd_, -1);
+    }
+    return *this;
+  }
+  ~Socket() { reset(); }
+  [[nodiscard]] int fd() const noexcept { return fd_; }
+
+ private:
+  void reset() noexcept {
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = -1;
+  }
+  int fd_;
+};
+
+void VplcConfig::validate() const {
+  requireInRange("port", port, 1, 65535);
+  requireInRange("period [min]", period, 1e-4, 10.0);
+  requireInRange("time-scale [model min per wall s]", time_scale, 1e-3, 1e4);
+  requireNonNegative("safe-d [1/min]", safe_d);
+  requireNonNegative("heartbeat-timeout [s]", heartbeat_timeout_s);
+  requireNonNegative("duration [s]", duration_s);
+  requireInRange("fault-delay [ms]", fault_delay_ms, 0.0, 10000.0);
+}
+
+namespace {
+
+// Registers to allocate for a table: one past the highest address a signal of it uses.
+int tableSize(const FieldRegisterMap& m, RegisterFunction f) {
+  int n = 0;
+  for (const FieldSignal* s : {&m.c_a, &m.c_b, &m.d})
+    if (s->function == f) n = std::max(n, s->address + static_cast<int>(s->words()));
+  if (f == RegisterFunction::HoldingRegister) n = std::max(n, m.heartbeat_address + 1);
+  if (f == RegisterFunction::Coil && m.device_failsafe) n = m.device_failsafe->address + 1;
+  return n;
+}
+
+}  // namespace
+
+VirtualPlc::VirtualPlc(FieldRegisterMap map, VplcConfig config)
+    : map_(std::move(map)),
+      config_(std::move(config)),
+      process_(VanDeVusseParams{}, steadyState(VanDeVusseParams{}, VanDeVusseParams{}.d_s, VanDeVusseParams{}.caf_s),
+               config_.period),
+      ctx_(field_io::ModbusContext::tcpServer(config_.listen, config_.port)),
+      mapping_(std::max(1, tableSize(map_, RegisterFunction::Coil)), 0,
+               tableSize(map_, RegisterFunction::HoldingRegister), tableSize(map_, RegisterFunction::InputRegister)),
+      d_(config_.safe_d) {
+  map_.validate();
+  config_.validate();
+  requireInRange("safe-d [1/min]", config_.safe_d, map_.d.min, map_.d.max);
+  if (config_.heartbeat_timeout_s == 0.0) config_.heartbeat_timeout_s = map_.heartbeat_timeout_s;
+  modbus_set_slave(ctx_.get(), map_.device.unit_id);
+  const int fd = modbus_tcp_listen(ctx_.get(), 8);
+  if (fd == -1)
+    throw std::runtime_error("cannot listen on " + config_.listen + ":" + std::to_string(config_.port) + ": " +
+                             field_io::modbusError(errno));
+  listening_.emplace_back(fd);
+  // The registers hold the state before the first scan: D reads as the safe D the device holds.
+  const auto d = encodeSignal(map_.d, config_.safe_d);
+  std::copy_n(d.begin(), map_.d.words(), mapping_.get()->tab_registers + map_.d.address);
+  const FieldReading x = process_.read();  // the initial state, nothing integrated yet
+  publish(map_.c_a, x.x.ca);
+  publish(map_.c_b, x.x.cb);
+  last_heartbeat_ = mapping_.get()->tab_registers[map_.heartbeat_address];
+  spdlog::info("vplc: listening on {}:{} (unit {}), scan every {} ms, heartbeat timeout {} ms, safe D = {} 1/min",
+               config_.listen, config_.port, map_.device.unit_id, config_.wallPeriodSeconds() * 1e3,
+               config_.heartbeat_timeout_s * 1e3, config_.safe_d);
+}
+
+VirtualPlc::~VirtualPlc() {
+  // The sockets close themselves; the context must not close the last client's a second time.
+  modbus_set_socket(ctx_.get(), -1);
+}
+
+void VirtualPlc::publish(const FieldSignal& s, double value) {
+  // A transmitter saturates at its range ends, as a 4-20 mA loop does.
+  const auto w = encodeSignal(s, std::clamp(value, s.min, s.max));
+  uint16_t* table = s.function == RegisterFunction::InputRegister ? mapping_.get()->tab_input_registers
+                                                                  : mapping_.get()->tab_registers;
+  std::copy_n(w.begin(), s.words(), table + s.address);
+}
+
+void VirtualPlc::answer(std::size_t client) {
+  uint8_t query[MODBUS_TCP_MAX_ADU_LENGTH];
+  modbus_set_socket(ctx_.get(), clients_[client].fd());
+  const int n = modbus_receive(ctx_.get(), query);
+  if (n == -1) {
+    spdlog::info("vplc: client on socket {} left ({})", clients_[client].fd(), field_io::modbusError(errno));
+    modbus_set_socket(ctx_.get(), -1);
+    clients_.erase(clients_.begin() + static_cast<std::ptrdiff_t>(client));
+    return;
+  }
+  if (n == 0) return;  // for another unit id: a gateway's other devices
+  if (config_.fault_delay_ms > 0.0)
+    std::this_thread::sleep_for(std::chrono::duration<double, std::milli>(config_.fault_delay_ms));
+  if (modbus_reply(ctx_.get(), query, n, mapping_.get()) == -1)
+    spdlog::warn("vplc: reply failed: {}", field_io::modbusError(errno));
+}
+
+void VirtualPlc::serveUntil(Clock::time_point until) {
+  while (!tooling::stopRequested()) {
+    const auto left = until - Clock::now();
+    if (left <= Clock::duration::zero()) return;
+    fd_set readable;
+    FD_ZERO(&readable);
+    int top = listening_.front().fd();
+    FD_SET(top, &readable);
+    for (const Socket& c : clients_) {
+      FD_SET(c.fd(), &readable);
+      top = std::max(top, c.fd());
+    }
+    const auto us = std::chrono::duration_cast<std::chrono::microseconds>(left).count();
+    timeval tv{static_cast<time_t>(us / 1'000'000), static_cast<suseconds_t>(us % 1'000'000)};
+    const int ready = ::select(top + 1, &readable, nullptr, nullptr, &tv);
+    if (ready <= 0) {
+      if (ready == -1 && errno != EINTR) throw std::runtime_error("select: " + field_io::modbusError(errno));
+      continue;
+    }
+    if (FD_ISSET(listening_.front().fd(), &readable)) {
+      int server = listening_.front().fd();
+      const int fd = modbus_tcp_accept(ctx_.get(), &server);
+      if (fd == -1) {
+        spdlog::warn("vplc: accept failed: {}", field_io::modbusError(errno));
+      } else if (static_cast<std::size_t>(fd) >= FD_SETSIZE || clients_.size() >= 16) {
+        spdlog::warn("vplc: refused a client: {} connected already", clients_.size());
+        Socket refused(fd);
+      } else {
+        clients_.emplace_back(fd);
+        spdlog::info("vplc: client connected on socket {} ({} connected)", fd, clients_.size());
+      }
+    }
+    // Backwards: answer() may remove the client it serves.
+    for (std::size_t i = clients_.size(); i-- > 0;)
+      if (FD_ISSET(clients_[i].fd(), &readable)) answer(i);
+  }
+}
+
+void VirtualPlc::scan() {
+  const auto now = Clock::now();
+  uint16_t* holding = mapping_.get()->tab_registers;
+  const uint16_t beat = holding[map_.heartbeat_address];
+  if (beat != last_heartbeat_) {
+    last_heartbeat_ = beat;
+    last_beat_ = now;
+    ever_beat_ = true;
+    if (failsafe_) spdlog::info("vplc: heartbeat {}: following the D register", beat);
+    failsafe_ = false;
+  } else if (!failsafe_ && std::chrono::duration<double>(now - last_beat_).count() > config_.heartbeat_timeout_s) {
+    failsafe_ = true;
+    spdlog::warn("vplc: heartbeat stood still at {} for {} ms (> {} ms): fail-safe, holding D = {} 1/min", beat,
+                 std::lround(std::chrono::duration<double, std::milli>(now - last_beat_).count()),
+                 config_.heartbeat_timeout_s * 1e3, config_.safe_d);
+  }
+  if (failsafe_) {
+    d_ = config_.safe_d;
+  } else {
+    const FieldValue d = decodeSignal(map_.d, std::span<const uint16_t>(holding + map_.d.address, map_.d.words()));
+    if (d.good()) {
+      d_ = d.value;
+      d_refused_ = false;
+    } else if (!d_refused_) {
+      d_refused_ = true;
+      spdlog::warn("vplc: D register holds {} ({}; allowed [{}, {}]): keeping D = {} 1/min", d.value,
+                   toString(d.quality), map_.d.min, map_.d.max, d_);
+    }
+  }
+  process_.write({d_, VanDeVusseParams{}.caf_s});
+  const FieldReading x = process_.read();
+  for (const FieldEvent& e : process_.takeEvents()) spdlog::error("vplc: {}: {}", e.code, e.text);
+  publish(map_.c_a, x.x.ca);
+  publish(map_.c_b, x.x.cb);
+  if (map_.device_failsafe) mapping_.get()->tab_bits[map_.device_failsafe->address] = failsafe_ ? 1 : 0;
+  ++scans_;
+}
+
+uint64_t VirtualPlc::run() {
+  const auto period =
+      std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(config_.wallPeriodSeconds()));
+  const auto end = config_.duration_s > 0.0 ? Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                                                 std::chrono::duration<double>(config_.duration_s))
+                                            : Clock::time_point::max();
+  auto next = Clock::now() + period;
+  while (!tooling::stopRequested() && Clock::now() < end) {
+    serveUntil(next);
+    next += period;
+    // Late by more than a scan (the host stalled): a new grid, not a burst of scans.
+    if (Clock::now() > next) next = Clock::now() + period;
+    scan();
+  }
+  spdlog::info("vplc: stopped after {} scans, {}", scans_, failsafe_ ? "in fail-safe" : "following D");
+  return scans_;
+}
+
+}  // namespace cstr::vplc

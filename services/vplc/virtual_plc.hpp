@@ -1,0 +1,61 @@
+#pragma once
+// cstr-vplc: a virtual PLC. The simulated reactor (SimulatedFieldIo, the CVODE plant cstr-plant
+// integrates) behind a Modbus TCP server laid out by the same register map the client reads, with
+// the program a real PLC would run around it: one scan per period that watches the heartbeat and
+// holds its own safe D when it stops, whoever was commanding.
+#include <chrono>
+#include <string>
+#include <vector>
+
+#include "cstr/field_io/modbus_context.hpp"
+#include "cstr/simulated_field_io.hpp"
+
+namespace cstr::vplc {
+
+struct VplcConfig {
+  std::string listen = "127.0.0.1";  // IPv4 address to listen on ("0.0.0.0": every interface)
+  int port = 1502;
+  double period = 0.01;            // scan and integration period [model min]
+  double time_scale = 1.0;         // model minutes per wall second
+  double safe_d = 4.0 / 7.0;       // the device's own fail-safe dilution rate [1/min]
+  double heartbeat_timeout_s = 0;  // [wall s] without a new heartbeat -> safe D; 0 = the map's
+  double duration_s = 0.0;         // [wall s]; 0 = until SIGINT/SIGTERM
+  double fault_delay_ms = 0.0;     // TEST FAULT: every answer this much late (a slow device)
+  void validate() const;
+  [[nodiscard]] double wallPeriodSeconds() const { return period / time_scale; }
+};
+
+class VirtualPlc {
+ public:
+  /// Listens at once; throws std::runtime_error naming the address if it cannot.
+  VirtualPlc(FieldRegisterMap map, VplcConfig config);
+  ~VirtualPlc();
+  VirtualPlc(const VirtualPlc&) = delete;
+  VirtualPlc& operator=(const VirtualPlc&) = delete;
+  /// Scans until stopRequested() or the duration; returns the number of scans.
+  uint64_t run();
+
+ private:
+  class Socket;
+  void serveUntil(std::chrono::steady_clock::time_point until);
+  void answer(std::size_t client);
+  void scan();
+  void publish(const FieldSignal& s, double value);
+
+  FieldRegisterMap map_;
+  VplcConfig config_;
+  SimulatedFieldIo process_;
+  field_io::ModbusContext ctx_;
+  field_io::ModbusMapping mapping_;
+  std::vector<Socket> listening_;  // one socket; a vector so Socket stays incomplete here
+  std::vector<Socket> clients_;
+  uint16_t last_heartbeat_ = 0;
+  std::chrono::steady_clock::time_point last_beat_;
+  bool ever_beat_ = false;
+  bool failsafe_ = true;  // at power-up nobody commands the device: it holds its safe D
+  double d_ = 0.0;        // the input the last scan applied [1/min]
+  bool d_refused_ = false;
+  uint64_t scans_ = 0;
+};
+
+}  // namespace cstr::vplc
