@@ -3,6 +3,7 @@ include(GoogleTest)
 
 add_subdirectory(unit)
 add_subdirectory(cli)
+add_subdirectory(field_io)
 # Fuzz targets (CSTR_FUZZ, clang) and, always, the replay of their regression corpora.
 add_subdirectory(fuzz)
 if(CSTR_BUILD_DDS)

@@ -119,7 +119,11 @@ bool ModbusFieldIo::transact(const std::string& what, int expected, Request&& re
     const int e = n == -1 ? errno : EMBBADDATA;
     if (e == ETIMEDOUT && attempt < map_.polling.retries) {
       ++counters_.retries;
-      modbus_flush(ctx_->get());  // a late answer to the first attempt must not pass for the retry's
+      // Over TCP nothing is lost: a timeout is a slow device whose answer is still coming. Take it
+      // (within one more timeout) before asking again, or it would pass for the retry's answer.
+      uint8_t late[MODBUS_TCP_MAX_ADU_LENGTH];
+      modbus_receive_confirmation(ctx_->get(), late);
+      modbus_flush(ctx_->get());
       continue;
     }
     if (isException(e)) {

@@ -91,6 +91,7 @@ VirtualPlc::VirtualPlc(FieldRegisterMap map, VplcConfig config)
   publish(map_.c_a, x.x.ca);
   publish(map_.c_b, x.x.cb);
   last_heartbeat_ = mapping_.get()->tab_registers[map_.heartbeat_address];
+  if (map_.device_failsafe) mapping_.get()->tab_bits[map_.device_failsafe->address] = 1;
   spdlog::info("vplc: listening on {}:{} (unit {}), scan every {} ms, heartbeat timeout {} ms, safe D = {} 1/min",
                config_.listen, config_.port, map_.device.unit_id, config_.wallPeriodSeconds() * 1e3,
                config_.heartbeat_timeout_s * 1e3, config_.safe_d);

@@ -114,7 +114,7 @@ port = 1502
 unit-id = 1
 [polling]
 period-ms = 10
-timeout-ms = 4
+timeout-ms = 3
 retries = 1
 reconnect-max-ms = 2000
 [heartbeat]
@@ -172,7 +172,7 @@ TEST(FieldRegisterMapConfig, ReadsEveryKey) {
   EXPECT_EQ(m.device.host, "127.0.0.1");
   EXPECT_EQ(m.device.port, 1502);
   EXPECT_DOUBLE_EQ(m.polling.period_s, 0.010);
-  EXPECT_DOUBLE_EQ(m.polling.timeout_s, 0.004);
+  EXPECT_DOUBLE_EQ(m.polling.timeout_s, 0.003);
   EXPECT_EQ(m.polling.retries, 1);
   EXPECT_DOUBLE_EQ(m.polling.reconnect_max_s, 2.0);
   EXPECT_EQ(m.heartbeat_address, 10);
@@ -232,7 +232,8 @@ INSTANTIATE_TEST_SUITE_P(
                     "[device] hots is unknown; allowed: host, port, unit-id"},
         ConfigError{"period-ms = 10", "period-ms = 0.5",
                     "[polling] period-ms = 0.5 is out of range; allowed: [1, 10000]"},
-        ConfigError{"timeout-ms = 4", "timeout-ms = 6", "[polling] timeout-ms = 6 is out of range; allowed: [0.1, 5]"},
+        ConfigError{"timeout-ms = 3", "timeout-ms = 3.5",
+                    "[polling] timeout-ms = 3.5 is out of range; allowed: [0.1, 3.33333]"},
         ConfigError{"retries = 1", "retries = 11",
                     "[polling] retries = 11 is out of range; allowed: an integer in [0, 10]"},
         ConfigError{"reconnect-max-ms = 2000", "reconnect-max-ms = 5",

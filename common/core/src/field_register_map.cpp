@@ -162,8 +162,10 @@ void FieldRegisterMap::validate() const {
   requireInRange("[device] unit-id", device.unit_id, 1, 255);
   requireInRange("[polling] period-ms", polling.period_s * 1e3, 1.0, 10000.0);
   requireInRange("[polling] retries", polling.retries, 0, 10);
-  // A request and its retries end within the period, so a slow device costs one sample, not a backlog.
-  requireInRange("[polling] timeout-ms", polling.timeout_s * 1e3, 0.1, polling.period_s * 1e3 / (polling.retries + 1));
+  // A request and its retries end within the period, so a slow device costs one sample, not a
+  // backlog. A retry waits one timeout more for the late answer before it asks again.
+  requireInRange("[polling] timeout-ms", polling.timeout_s * 1e3, 0.1,
+                 polling.period_s * 1e3 / (2 * polling.retries + 1));
   requireInRange("[polling] reconnect-max-ms", polling.reconnect_max_s * 1e3, polling.period_s * 1e3, 600000.0);
   requireInRange("[heartbeat] address", heartbeat_address, 0, 65535);
   // Two periods at least, or one late poll would trip the device into its safe state.

@@ -1,0 +1,281 @@
+// ModbusFieldIo against cstr-vplc, a real Modbus TCP server in its own process: the reactor read
+// and commanded through registers, the device killed with kill -9 and restarted, its heartbeat
+// watch, a slow device, a second writer, a value out of range and a Modbus exception. Every case
+// must give a named event, a bad reading while it lasts, and no exception.
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <optional>
+#include <thread>
+
+#include "cstr/field_io/modbus_field_io.hpp"
+#include "cstr/plant.hpp"
+#include "harness.hpp"
+
+namespace cstr {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using field_io::ModbusFieldIo;
+using test::Process;
+
+/// A TCP port on 127.0.0.1 nobody listens on now (the kernel's choice for port 0).
+int freePort() {
+  const int s = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  socklen_t n = sizeof a;
+  if (s < 0 || ::bind(s, reinterpret_cast<sockaddr*>(&a), n) != 0 ||
+      ::getsockname(s, reinterpret_cast<sockaddr*>(&a), &n) != 0)
+    throw std::runtime_error("no free port");
+  ::close(s);
+  return ntohs(a.sin_port);
+}
+
+/// The shipped example map, pointed at `port`.
+FieldRegisterMap exampleMap(int port) {
+  FieldRegisterMap m = readFieldRegisterMap(std::string(CSTR_SOURCE_DIR) + "/deploy/config/field-io-vplc.toml");
+  m.device.port = port;
+  return m;
+}
+
+/// The example map as cstr-vplc reads it (its port comes from --port).
+std::string mapFile() { return std::string(CSTR_SOURCE_DIR) + "/deploy/config/field-io-vplc.toml"; }
+
+class ModbusFieldIoTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    port_ = freePort();
+    map_file_ = mapFile();
+  }
+  Process startPlc(std::vector<std::string> extra = {}) {
+    std::vector<std::string> args{"--io-config", map_file_, "--port", std::to_string(port_)};
+    args.insert(args.end(), extra.begin(), extra.end());
+    Process p("cstr-vplc", args);
+    // A client started before the server listens would only test the start-up race.
+    const auto end = Clock::now() + std::chrono::seconds(10);
+    while (p.log().find("vplc: listening on") == std::string::npos && p.running() && Clock::now() < end)
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    if (p.log().find("vplc: listening on") == std::string::npos)
+      throw std::runtime_error("cstr-vplc did not listen within 10 s: " + p.log());
+    return p;
+  }
+  /// Polls at 100 Hz (read, then write d) until `done` or the timeout; returns whether done.
+  bool pollUntil(ModbusFieldIo& io, double d, const std::function<bool(const FieldReading&)>& done,
+                 std::chrono::milliseconds timeout) {
+    const auto end = Clock::now() + timeout;
+    auto next = Clock::now();
+    while (Clock::now() < end) {
+      const FieldReading r = io.read();
+      io.write({d, 10.0});
+      for (FieldEvent& e : io.takeEvents()) events_.push_back(std::move(e));
+      if (done(r)) return true;
+      next += std::chrono::milliseconds(10);
+      std::this_thread::sleep_until(next);
+    }
+    return false;
+  }
+  [[nodiscard]] std::vector<std::string> codes() const {
+    std::vector<std::string> c;
+    for (const auto& e : events_) c.push_back(e.code);
+    return c;
+  }
+  [[nodiscard]] bool raised(const std::string& code) const {
+    return std::any_of(events_.begin(), events_.end(), [&](const FieldEvent& e) { return e.code == code; });
+  }
+  [[nodiscard]] std::string eventText() const {
+    std::string t;
+    for (const auto& e : events_) t += e.code + ": " + e.text + "\n";
+    return t;
+  }
+  int port_ = 0;
+  std::string map_file_;
+  std::vector<FieldEvent> events_;
+};
+
+TEST_F(ModbusFieldIoTest, TheDeviceIntegratesTheCommandedDAsTheSimulatorDoes) {
+  Process plc = startPlc();
+  ModbusFieldIo io(exampleMap(port_));
+  ASSERT_TRUE(pollUntil(
+      io, 1.0, [](const FieldReading& r) { return r.good() && !r.device_failsafe; }, std::chrono::seconds(5)))
+      << eventText() << plc.log();
+  EXPECT_EQ(codes().front(), "io.connected") << eventText();
+  // The device started in its own safe state and left it at our first heartbeat.
+  EXPECT_TRUE(raised("io.device_failsafe_cleared")) << eventText();
+  // 3 s at D = 1.0 (3 model min): the device's C_B against the same CVODE plant run here.
+  int good = 0;
+  int reads = 0;
+  FieldReading last;
+  pollUntil(
+      io, 1.0,
+      [&](const FieldReading& r) {
+        ++reads;
+        good += r.good() ? 1 : 0;
+        last = r;
+        return false;
+      },
+      std::chrono::seconds(3));
+  const VanDeVusseParams p;
+  NonlinearReactorPlant reference(p, steadyState(p, p.d_s, p.caf_s));
+  for (int k = 0; k < 300; ++k) reference.step(1.0, p.caf_s, 0.01);
+  EXPECT_EQ(good, reads) << eventText();
+  EXPECT_GT(reads, 250);
+  // Scan grids differ by a few periods at most, and C_B moves ~1e-3 mol/L per period here.
+  EXPECT_NEAR(last.x.cb, reference.state().cb, 0.01) << eventText();
+  EXPECT_NEAR(last.x.ca, reference.state().ca, 0.02);
+  EXPECT_GT(std::abs(last.x.cb - steadyState(p, p.d_s, p.caf_s).cb), 0.05);  // the command moved it
+  EXPECT_FALSE(raised("io.readback_mismatch")) << eventText();
+  EXPECT_EQ(io.counters().connects, 1u);
+}
+
+TEST_F(ModbusFieldIoTest, KilledDeviceGivesBadReadingsAndIsReconnectedWithBackoffWhenItReturns) {
+  std::optional<Process> plc(startPlc());
+  ModbusFieldIo io(exampleMap(port_));
+  ASSERT_TRUE(pollUntil(
+      io, 0.8, [](const FieldReading& r) { return r.good() && !r.device_failsafe; }, std::chrono::seconds(5)))
+      << eventText();
+  plc->kill9();
+  plc.reset();
+  // The next poll finds the connection gone: a bad reading and one io.disconnected.
+  const auto killed = Clock::now();
+  ASSERT_TRUE(pollUntil(
+      io, 0.8, [](const FieldReading& r) { return r.quality == Quality::NoData; }, std::chrono::seconds(2)))
+      << eventText();
+  EXPECT_LT(std::chrono::duration<double>(Clock::now() - killed).count(), 0.1);
+  // 1.5 s without the device: never a good reading, each poll quick (no connect blocks the loop).
+  int good_while_down = 0;
+  double slowest_s = 0.0;
+  const auto down_until = Clock::now() + std::chrono::milliseconds(1500);
+  while (Clock::now() < down_until) {
+    const auto t0 = Clock::now();
+    good_while_down += io.read().good() ? 1 : 0;
+    io.write({0.8, 10.0});
+    slowest_s = std::max(slowest_s, std::chrono::duration<double>(Clock::now() - t0).count());
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  for (FieldEvent& e : io.takeEvents()) events_.push_back(std::move(e));
+  EXPECT_EQ(good_while_down, 0);
+  EXPECT_LT(slowest_s, 0.003 * 3 + 0.005) << "a poll of a dead device must not block beyond its timeout";
+  const auto lost = std::count_if(events_.begin(), events_.end(), [](const FieldEvent& e) {
+    return e.alarm && (e.code == "io.disconnected" || e.code == "io.bad_response" || e.code == "io.timeout");
+  });
+  EXPECT_EQ(lost, 1) << "one event per outage, not one per attempt:\n" << eventText();
+  EXPECT_GT(io.counters().failed_connects, 3u);   // it kept trying ...
+  EXPECT_LT(io.counters().failed_connects, 20u);  // ... with a backoff, not every period (150 polls)
+  // Restarted: found within the backoff in force (at most reconnect-max-ms = 2 s) plus a poll.
+  plc.emplace(startPlc());
+  const auto restarted = Clock::now();
+  ASSERT_TRUE(pollUntil(
+      io, 0.8, [](const FieldReading& r) { return r.good() && !r.device_failsafe; }, std::chrono::seconds(5)))
+      << eventText() << plc->log();
+  EXPECT_LT(std::chrono::duration<double>(Clock::now() - restarted).count(), 2.0 + 0.5);
+  EXPECT_TRUE(raised("io.reconnected")) << eventText();
+  EXPECT_EQ(io.counters().connects, 2u);
+  // The restarted device came up in its safe state, and follows us again at our heartbeat.
+  EXPECT_NE(plc->log().find("following the D register"), std::string::npos) << plc->log();
+}
+
+TEST_F(ModbusFieldIoTest, TheDeviceHoldsItsSafeDWhenTheHeartbeatStops) {
+  Process plc = startPlc({"--safe-d", "0.3"});
+  ModbusFieldIo io(exampleMap(port_));
+  ASSERT_TRUE(pollUntil(
+      io, 1.2, [](const FieldReading& r) { return r.good() && !r.device_failsafe; }, std::chrono::seconds(5)))
+      << eventText();
+  // Reads only from here: no heartbeat. The map's timeout is 100 ms.
+  const auto stopped = Clock::now();
+  std::optional<double> after_s;
+  while (Clock::now() - stopped < std::chrono::seconds(2)) {
+    if (io.read().device_failsafe) {
+      after_s = std::chrono::duration<double>(Clock::now() - stopped).count();
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  for (FieldEvent& e : io.takeEvents()) events_.push_back(std::move(e));
+  ASSERT_TRUE(after_s.has_value()) << eventText() << plc.log();
+  EXPECT_GT(*after_s, 0.1 - 0.011);  // not before its timeout (one scan of slack) ...
+  EXPECT_LT(*after_s, 0.1 + 0.05);   // ... and within a few scans of it
+  EXPECT_TRUE(raised("io.device_failsafe")) << eventText();
+  EXPECT_NE(plc.log().find("fail-safe, holding D = 0.3"), std::string::npos) << plc.log();
+  // The heartbeat again: the device follows D, and says so.
+  ASSERT_TRUE(pollUntil(
+      io, 1.2, [](const FieldReading& r) { return r.good() && !r.device_failsafe; }, std::chrono::seconds(2)))
+      << eventText();
+}
+
+TEST_F(ModbusFieldIoTest, ASlowDeviceIsATimeoutWithinTheRetriesNotAStall) {
+  Process plc = startPlc({"--fault-delay-ms", "30"});  // > timeout-ms 3 x (1 + 2 retries 1)
+  ModbusFieldIo io(exampleMap(port_));
+  double slowest_s = 0.0;
+  int good = 0;
+  const auto end = Clock::now() + std::chrono::seconds(2);
+  while (Clock::now() < end) {
+    const auto t0 = Clock::now();
+    good += io.read().good() ? 1 : 0;
+    io.write({0.8, 10.0});
+    slowest_s = std::max(slowest_s, std::chrono::duration<double>(Clock::now() - t0).count());
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  for (FieldEvent& e : io.takeEvents()) events_.push_back(std::move(e));
+  EXPECT_EQ(good, 0) << eventText();
+  EXPECT_TRUE(raised("io.timeout")) << eventText();
+  EXPECT_GT(io.counters().retries, 0u);
+  // A request is at most 3 timeouts of 3 ms (one retry: the late answer, then the second attempt);
+  // a poll is a connect or a read, and a write.
+  EXPECT_LT(slowest_s, 2 * 3 * 0.003 + 0.01);
+}
+
+TEST_F(ModbusFieldIoTest, ASecondWriterOfDIsDetectedByReadBack) {
+  Process plc = startPlc();
+  ModbusFieldIo io(exampleMap(port_));
+  ModbusFieldIo intruder(exampleMap(port_));
+  ASSERT_TRUE(pollUntil(
+      io, 0.8, [](const FieldReading& r) { return r.good() && !r.device_failsafe; }, std::chrono::seconds(5)));
+  intruder.read();
+  intruder.write({2.0, 10.0});
+  io.read();
+  auto e = io.takeEvents();
+  ASSERT_FALSE(e.empty());
+  EXPECT_EQ(e.front().code, "io.readback_mismatch");
+  EXPECT_NEAR(e.front().value, 2.0, 1e-4);
+  EXPECT_NE(e.front().text.find("not the 0.8 written"), std::string::npos) << e.front().text;
+}
+
+TEST_F(ModbusFieldIoTest, AValueOutOfItsRangeIsBadQualityAndNamed) {
+  Process plc = startPlc();
+  FieldRegisterMap m = exampleMap(port_);
+  m.c_b.max = 0.5;  // the reactor holds C_B = 1.117 mol/L: above this transmitter's valid range
+  ModbusFieldIo io(m);
+  ASSERT_TRUE(pollUntil(
+      io, 0.8, [](const FieldReading& r) { return r.quality == Quality::OutOfRange; }, std::chrono::seconds(5)))
+      << eventText();
+  pollUntil(
+      io, 0.8, [](const FieldReading&) { return false; }, std::chrono::milliseconds(200));
+  const auto c = codes();
+  EXPECT_EQ(std::count(c.begin(), c.end(), "io.bad_quality"), 1) << eventText();
+  EXPECT_NE(eventText().find("c_b = 1.11"), std::string::npos) << eventText();
+  EXPECT_NE(eventText().find("allowed: [0, 0.5]"), std::string::npos) << eventText();
+}
+
+TEST_F(ModbusFieldIoTest, AModbusExceptionIsABadReadingOnALiveConnection) {
+  Process plc = startPlc();
+  FieldRegisterMap m = exampleMap(port_);
+  m.c_b.address = 40;  // the device has input registers 0..3 only: illegal data address
+  ModbusFieldIo io(m);
+  ASSERT_TRUE(pollUntil(
+      io, 0.8, [](const FieldReading& r) { return r.quality == Quality::NoData; }, std::chrono::seconds(5)));
+  pollUntil(
+      io, 0.8, [](const FieldReading&) { return false; }, std::chrono::milliseconds(300));
+  EXPECT_TRUE(raised("io.exception")) << eventText();
+  EXPECT_NE(eventText().find("Illegal data address"), std::string::npos) << eventText();
+  EXPECT_TRUE(io.connected());
+  EXPECT_EQ(io.counters().connects, 1u) << "an exception is an answer: no reconnection\n" << eventText() << plc.log();
+}
+
+}  // namespace
+}  // namespace cstr
