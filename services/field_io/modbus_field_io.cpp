@@ -6,6 +6,7 @@
 #include <sstream>
 #include <utility>
 
+#include "cstr/field_io/modbus_context.hpp"
 #include "cstr/validation.hpp"
 
 namespace cstr::field_io {
@@ -47,6 +48,8 @@ ModbusFieldIo::ModbusFieldIo(FieldRegisterMap map) : map_(std::move(map)), backo
   }
 }
 
+ModbusFieldIo::~ModbusFieldIo() = default;
+
 std::string ModbusFieldIo::source() const {
   return "modbus " + map_.device.host + ":" + std::to_string(map_.device.port) + " unit " +
          std::to_string(map_.device.unit_id);
@@ -73,7 +76,7 @@ bool ModbusFieldIo::connect() {
       events_.push_back({"io.disconnected",
                          "cannot connect to " + source() + ": " + modbusError(e) + "; retrying with backoff up to " +
                              text(map_.polling.reconnect_max_s) + " s",
-                         true});
+                         FieldSeverity::Alarm});
     }
     // Doubling from one period: a device that restarts is found within a few periods, a dead one
     // costs one attempt per reconnect-max-ms.
@@ -81,15 +84,15 @@ bool ModbusFieldIo::connect() {
     backoff_s_ = std::min(2.0 * backoff_s_, map_.polling.reconnect_max_s);
     return false;
   }
-  ctx_.emplace(std::move(ctx));
+  ctx_ = std::make_unique<ModbusContext>(std::move(ctx));
   ++counters_.connects;
   const double outage = std::chrono::duration<double>(now - lost_at_).count();
-  if (!ever_connected_) events_.push_back({"io.connected", "connected to " + source(), false});
+  if (!ever_connected_) events_.push_back({"io.connected", "connected to " + source(), FieldSeverity::Info});
   else
     events_.push_back({"io.reconnected",
                        "connected to " + source() + " again after " + text(std::round(outage * 1e3) / 1e3) + " s and " +
                            std::to_string(attempts_) + " attempt(s)",
-                       false, outage});
+                       FieldSeverity::Info, outage});
   ever_connected_ = true;
   outage_told_ = false;
   attempts_ = 0;
@@ -106,7 +109,8 @@ void ModbusFieldIo::lose(const std::string& code, const std::string& why) {
   next_attempt_ = lost_at_;  // one immediate attempt: a dropped connection to a live device comes back at once
   if (!outage_told_) {
     outage_told_ = true;
-    events_.push_back({code, why + "; disconnected from " + source() + ", reconnecting with backoff", true});
+    events_.push_back(
+        {code, why + "; disconnected from " + source() + ", reconnecting with backoff", FieldSeverity::Alarm});
   }
 }
 
@@ -145,12 +149,13 @@ bool ModbusFieldIo::transact(const std::string& what, int expected, Request&& re
 void ModbusFieldIo::fault(const std::string& key, const std::string& code, const std::string& why, double value) {
   if (fault_ == key) return;
   fault_ = key;
-  events_.push_back({code, why + "; no command is computed from this reading", true, value});
+  events_.push_back({code, why + "; no command is computed from this reading", FieldSeverity::Alarm, value});
 }
 
 void ModbusFieldIo::clearFault() {
   if (fault_.empty()) return;
-  events_.push_back({"io.recovered", "readings from " + source() + " are good again (after " + fault_ + ")", false});
+  events_.push_back(
+      {"io.recovered", "readings from " + source() + " are good again (after " + fault_ + ")", FieldSeverity::Info});
   fault_.clear();
 }
 
@@ -185,7 +190,7 @@ FieldReading ModbusFieldIo::read() {
       events_.push_back({bit != 0 ? "io.device_failsafe" : "io.device_failsafe_cleared",
                          bit != 0 ? "the device reports it holds its own safe D (it lost our heartbeat)"
                                   : "the device follows our D again",
-                         bit != 0});
+                         bit != 0 ? FieldSeverity::Alarm : FieldSeverity::Info});
     device_failsafe_ = bit != 0;
   }
   FieldReading r;
@@ -218,8 +223,9 @@ FieldReading ModbusFieldIo::read() {
                  ", not the " +
                  text(decodeSignal(map_.d, std::span<const uint16_t>(written_d_->data(), map_.d.words())).value) +
                  " written: another client writes the device's D",
-             true, b.decode(map_.d).value});
-      else if (same && readback_bad_) events_.push_back({"io.readback_ok", "d reads back as written again", false});
+             FieldSeverity::Alarm, b.decode(map_.d).value});
+      else if (same && readback_bad_)
+        events_.push_back({"io.readback_ok", "d reads back as written again", FieldSeverity::Info});
       readback_bad_ = !same;
     }
   clearFault();
@@ -235,8 +241,8 @@ void ModbusFieldIo::write(const FieldCommand& command) {
     d = encodeSignal(map_.d, command.d);
   } catch (const ParameterError& e) {
     // Neither D nor the heartbeat: the device's own watch takes it to its safe D.
-    events_.push_back(
-        {"io.command_refused", std::string(e.what()) + "; not written, heartbeat withheld", true, command.d});
+    events_.push_back({"io.command_refused", std::string(e.what()) + "; not written, heartbeat withheld",
+                       FieldSeverity::Alarm, command.d});
     return;
   }
   ++heartbeat_;

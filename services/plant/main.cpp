@@ -3,12 +3,33 @@
 
 #include <sstream>
 
+#include "cstr/field_io/modbus_field_io.hpp"
 #include "cstr/tooling/cli.hpp"
 #include "cstr/tooling/scheduling.hpp"
 #include "cstr/tooling/service.hpp"
 #include "cstr/tooling/telemetry.hpp"
 #include "cstr/validation.hpp"
 #include "plant_service.hpp"
+
+namespace {
+
+/// --io modbus: one device, polled at the plant's own sample period.
+std::function<std::unique_ptr<cstr::FieldIo>(const std::string&)> modbusBackend(const std::string& file,
+                                                                                const cstr::plant::PlantConfig& c) {
+  if (file.empty()) throw cstr::ParameterError("--io-config: missing; --io modbus needs the device's register map");
+  if (c.loops.size() != 1)
+    throw cstr::ParameterError(cstr::formatRangeError("loops with --io modbus", static_cast<double>(c.loops.size()),
+                                                      "1 (one device per plant process)"));
+  const cstr::FieldRegisterMap map = cstr::readFieldRegisterMap(file);
+  const double wall_ms = c.wallPeriodSeconds() * 1e3;
+  if (std::abs(map.polling.period_s * 1e3 - wall_ms) > 1e-6)
+    throw cstr::ParameterError(cstr::formatRangeError("config '" + file + "': [polling] period-ms",
+                                                      map.polling.period_s * 1e3,
+                                                      std::to_string(wall_ms) + " (the plant's period / time-scale)"));
+  return [map](const std::string&) { return std::make_unique<cstr::field_io::ModbusFieldIo>(map); };
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"cstr-plant: simulated isothermal Van de Vusse CSTR(s) publishing measurements over DDS", "cstr-plant"};
@@ -64,6 +85,13 @@ int main(int argc, char** argv) {
                  "disagreement finding; 0 = off)")
       ->check(CLI::Range(0, 1'000'000))
       ->capture_default_str();
+  std::string io = "simulator";
+  std::string io_config;
+  app.add_option("--io", io, "Field backend: the simulated reactor, or a Modbus TCP device (docs/field_io.md)")
+      ->check(CLI::IsMember({"simulator", "modbus"}))
+      ->capture_default_str();
+  app.add_option("--io-config", io_config,
+                 "--io modbus: the device's register map (TOML, deploy/config/field-io-*.toml)");
   // Benchmark instrumentation (scripts/bench_latency.sh, bench_scale.sh; docs/performance.md).
   std::string latency_out;
   std::string stats_out;
@@ -91,6 +119,7 @@ int main(int argc, char** argv) {
       for (std::string id; std::getline(ss, id, ',');) c.loops.push_back(id);
     }
     c.latency_capacity = latency_out.empty() ? 0 : latency_capacity;
+    if (io == "modbus") c.field_io = modbusBackend(io_config, c);
     // Lock-step runs as fast as its controllers answer: at a real-time priority that is a busy
     // loop nobody else could preempt, so it keeps the normal scheduler unless asked.
     if (c.lockstep && app.count("--rt-priority") == 0) sched.rt_priority = 0;

@@ -14,6 +14,7 @@
 #include "cstr/tooling/telemetry.hpp"
 #include "cstr/validation.hpp"
 #include "cstr/feed_range.hpp"
+#include "cstr/simulated_field_io.hpp"
 
 namespace cstr::plant {
 
@@ -42,6 +43,8 @@ void PlantConfig::validate() const {
   requireInRange("safe_input", safe_input, limits.u_min, limits.u_max);
   requireInRange("max_slew [1/min per sample]", max_slew, 0.0, limits.u_max - limits.u_min);
   requireInRange("fault_ignore_epoch_periods", fault_ignore_epoch_periods, 0, 1'000'000);
+  // A device runs in its own time: lock-step would wait for commands while its process moves on.
+  if (field_io && lockstep) throw ParameterError("lockstep: not with a field device (--io modbus); allowed: off");
   model.validate();
   cvode.validate();
   if (setpoint != 0.0) {
@@ -55,7 +58,8 @@ void PlantConfig::validate() const {
 
 struct PlantService::Loop {
   std::string id;
-  NonlinearReactorPlant reactor;
+  std::unique_ptr<FieldIo> io;  // the simulator or a device: read once per sample, written once
+  FieldReading reading;         // the process at the sample last read; published only when good
   CommandGate gate;
   PlantArbiter arbiter;  // who commands, when to hold, when fail-safe: counted in samples
   double setpoint;
@@ -80,7 +84,10 @@ struct PlantService::Loop {
 
   Loop(std::string loop_id, const PlantConfig& c)
       : id(loop_id),
-        reactor(c.model, steadyState(c.model, c.model.d_s, c.model.caf_s), c.cvode),
+        io(c.field_io ? c.field_io(loop_id)
+                      : std::make_unique<SimulatedFieldIo>(c.model, steadyState(c.model, c.model.d_s, c.model.caf_s),
+                                                           c.period, c.cvode)),
+        reading(io->read()),
         gate(loop_id, c.limits),
         arbiter(ArbiterRules{static_cast<uint32_t>(c.handover_samples),
                              static_cast<uint32_t>(std::ceil(c.deadline_periods - 1e-9)), c.lockstep}),
@@ -415,22 +422,29 @@ void PlantService::stepLoop(Loop& l) {
       ++counters_.failsafe_samples;
       break;
   }
-  try {
-    l.reactor.step(u, l.caf, config_.period);
-  } catch (const std::exception& e) {
-    // Never stop the plant: report, restart the integrator from the last good state.
-    events_->raise(l.id, cstr::msg::SEVERITY_CRITICAL, "plant.integration_failed", e.what(), u, seq_);
-    l.reactor.restart(l.reactor.state());
-  }
+  l.io->write({u, l.caf});
+  l.reading = l.io->read();
+  raiseFieldEvents(l);
   l.u_applied = u;
   l.samples_total.Increment();
   if (l.mode == cstr::msg::PLANT_FAILSAFE) l.failsafe_total.Increment();
   l.mode_gauge.set(static_cast<std::size_t>(l.mode));
 }
 
+void PlantService::raiseFieldEvents(Loop& l) {
+  static constexpr cstr::msg::Severity kSeverity[] = {cstr::msg::SEVERITY_INFO, cstr::msg::SEVERITY_WARNING,
+                                                      cstr::msg::SEVERITY_ALARM, cstr::msg::SEVERITY_CRITICAL};
+  for (const FieldEvent& e : l.io->takeEvents())
+    events_->raise(l.id, kSeverity[static_cast<int>(e.severity)], e.code, e.text, e.value, seq_);
+}
+
 void PlantService::publish(Loop& l) {
+  // A bad reading is no measurement: nobody computes a command from it, nor from a device that
+  // holds its own safe D (it is not applying ours). Those samples go unanswered, so the arbiter
+  // takes the loop to fail-safe after deadline-periods, as for silent controllers.
+  if (!l.reading.good() || l.reading.device_failsafe) return;
   auto& m = l.msg;
-  const auto x = l.reactor.state();
+  const auto x = l.reading.x;
   m.seq(seq_);
   m.model_time(static_cast<double>(seq_) * config_.period);
   m.wall_time_ns(dds::wallNowNs());
@@ -466,8 +480,13 @@ PlantCounters PlantService::run() {
   spdlog::info("plant: {} loop(s), period {} min, {} ({} ms wall per sample)", loops_.size(), config_.period,
                config_.lockstep ? "lock-step" : "scaled real time",
                std::chrono::duration<double, std::milli>(wall_period).count());
+  // The plant's declared source: what the measurements come from (docs/field_io.md).
+  const std::string source = loops_.begin()->second->io->source();
+  spdlog::info("plant: measurements from {}", source);
   events_->raise(loops_.begin()->first, cstr::msg::SEVERITY_INFO, "plant.started",
-                 std::to_string(loops_.size()) + " loop(s), " + (config_.lockstep ? "lock-step" : "real time"));
+                 std::to_string(loops_.size()) + " loop(s), " + (config_.lockstep ? "lock-step" : "real time") +
+                     ", source " + source);
+  for (auto& [id, l] : loops_) raiseFieldEvents(*l);  // the device's connection at the first read
   const auto started = Clock::now();
   auto since_start = [&] { return std::chrono::duration<double>(Clock::now() - started).count(); };
   if (config_.lockstep && config_.lockstep_readers > 0) {

@@ -3,6 +3,7 @@
 // loop over the sample, publish its measurement, then collect commands until the next tick
 // (scaled real time) or until every loop has its answer (lock-step).
 #include <chrono>
+#include <functional>
 #include <map>
 #include <memory>
 #include <optional>
@@ -13,6 +14,7 @@
 #include "cstr/dds/endpoint.hpp"
 #include "cstr/dds/event_log.hpp"
 #include "cstr/dds/topics.hpp"
+#include "cstr/field_io.hpp"
 #include "cstr/plant.hpp"
 #include "cstr/plant_arbiter.hpp"
 #include "latency_recorder.hpp"
@@ -46,6 +48,8 @@ struct PlantConfig {
   /// previous owner's last command for this many samples, as a plant that ignored the new epoch
   /// would; the audit's disagreement finding is tested with it. 0 = off.
   int fault_ignore_epoch_periods = 0;
+  /// The field backend of a loop (docs/field_io.md); empty: the simulator (SimulatedFieldIo).
+  std::function<std::unique_ptr<FieldIo>(const std::string& loop_id)> field_io;
   void validate() const;
   [[nodiscard]] double wallPeriodSeconds() const { return period / time_scale; }
 };
@@ -93,6 +97,7 @@ class PlantService {
   /// The decision, or under --fault-ignore-epoch-periods the previous owner's command still.
   Commanded faultIgnoringEpoch(Loop& l, const ArbiterDecision& d);
   double slewLimited(Loop& l, double u);
+  void raiseFieldEvents(Loop& l);
   void publish(Loop& l);
   void publishAll();
   void refuse(Loop* l, const std::string& loop_id, CommandVerdict v, double u, const std::string& who);

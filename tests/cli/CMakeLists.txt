@@ -1,5 +1,5 @@
 # Smoke tests: every executable answers --help and --version, and refuses bad arguments.
-set(CSTR_EXECUTABLES cstr-sim cstr-vplc)
+set(CSTR_EXECUTABLES cstr-sim cstr-vplc cstr-field-bench)
 if(CSTR_BUILD_DDS)
   list(APPEND CSTR_EXECUTABLES cstr-plant cstr-controller cstr-supervisor cstrctl cstr-historian cstr-wakeup-probe
        cstr-hmi)

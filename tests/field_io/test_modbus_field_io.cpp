@@ -162,7 +162,7 @@ TEST_F(ModbusFieldIoTest, KilledDeviceGivesBadReadingsAndIsReconnectedWithBackof
   EXPECT_EQ(good_while_down, 0);
   EXPECT_LT(slowest_s, 0.003 * 3 + 0.005) << "a poll of a dead device must not block beyond its timeout";
   const auto lost = std::count_if(events_.begin(), events_.end(), [](const FieldEvent& e) {
-    return e.alarm && (e.code == "io.disconnected" || e.code == "io.bad_response" || e.code == "io.timeout");
+    return e.alarm() && (e.code == "io.disconnected" || e.code == "io.bad_response" || e.code == "io.timeout");
   });
   EXPECT_EQ(lost, 1) << "one event per outage, not one per attempt:\n" << eventText();
   EXPECT_GT(io.counters().failed_connects, 3u);   // it kept trying ...

@@ -39,7 +39,7 @@ TEST(SimulatedFieldIo, AnUnphysicalInputIsAnEventNotACrash) {
   const auto events = io.takeEvents();
   ASSERT_EQ(events.size(), 1u);
   EXPECT_EQ(events[0].code, "plant.integration_failed");
-  EXPECT_TRUE(events[0].alarm);
+  EXPECT_EQ(events[0].severity, FieldSeverity::Critical);
 }
 
 }  // namespace

@@ -17,7 +17,7 @@ FieldReading SimulatedFieldIo::read() {
       reactor_.step(command_.d, command_.c_af, period_);
     } catch (const std::exception& e) {
       // Never stop the loop: report, and continue from the last good state.
-      events_.push_back({"plant.integration_failed", e.what(), true, command_.d});
+      events_.push_back({"plant.integration_failed", e.what(), FieldSeverity::Critical, command_.d});
       reactor_.restart(reactor_.state());
     }
   }

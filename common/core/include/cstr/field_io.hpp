@@ -13,11 +13,15 @@ namespace cstr {
 
 /// A named fault or recovery of the field I/O (io.disconnected, io.reconnected, ...), in the
 /// order it happened, for the service's event log.
+/// As the event log's severities (idl/Common.idl), which the core does not include.
+enum class FieldSeverity { Info, Warning, Alarm, Critical };
+
 struct FieldEvent {
   std::string code;
   std::string text;
-  bool alarm = false;  // raised as an alarm (a fault), else information (a recovery)
+  FieldSeverity severity = FieldSeverity::Info;  // a fault is an alarm, a recovery information
   double value = 0.0;
+  [[nodiscard]] bool alarm() const noexcept { return severity >= FieldSeverity::Alarm; }
 };
 
 struct FieldReading {

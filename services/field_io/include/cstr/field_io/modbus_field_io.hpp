@@ -5,27 +5,32 @@
 // value out of range give a bad reading and one named event when the fault starts (and one when
 // it ends), and the connection comes back with a backoff that doubles up to reconnect-max-ms.
 #include <chrono>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "cstr/field_io.hpp"
-#include "cstr/field_io/modbus_context.hpp"
 
 namespace cstr::field_io {
+
+// libmodbus's header defines ON and OFF as macros, which break Fast DDS's headers: it stays in
+// the .cpp files, and the context is held through a pointer.
+class ModbusContext;
 
 class ModbusFieldIo final : public FieldIo {
  public:
   using Clock = std::chrono::steady_clock;
   /// Throws ParameterError if the map is invalid or a data table's signals do not fit one request.
   explicit ModbusFieldIo(FieldRegisterMap map);
+  ~ModbusFieldIo() override;
   /// Connects first if it is time to (never blocks longer than one request timeout for it).
   FieldReading read() override;
   /// D and the heartbeat; skipped while disconnected, so the device's own heartbeat watch takes over.
   void write(const FieldCommand& command) override;
   std::vector<FieldEvent> takeEvents() override;
   [[nodiscard]] std::string source() const override;
-  [[nodiscard]] bool connected() const noexcept { return ctx_.has_value(); }
+  [[nodiscard]] bool connected() const noexcept { return ctx_ != nullptr; }
 
   struct Counters {
     uint64_t reads = 0;
@@ -55,7 +60,7 @@ class ModbusFieldIo final : public FieldIo {
 
   FieldRegisterMap map_;
   std::vector<Block> blocks_;
-  std::optional<ModbusContext> ctx_;  // set while connected
+  std::unique_ptr<ModbusContext> ctx_;  // set while connected
   Clock::time_point next_attempt_{};
   double backoff_s_;
   Clock::time_point lost_at_{};
