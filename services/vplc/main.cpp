@@ -3,6 +3,7 @@
 
 #include "cstr/field_register_map.hpp"
 #include "cstr/tooling/cli.hpp"
+#include "cstr/tooling/scheduling.hpp"
 #include "cstr/tooling/service.hpp"
 #include "virtual_plc.hpp"
 
@@ -13,6 +14,11 @@ int main(int argc, char** argv) {
       "cstr-vplc"};
   std::string log_level = "info";
   cstr::tooling::addCommonOptions(app, log_level);
+  // A PLC's scan is real-time: at the normal scheduler a busy host delays its answers past the
+  // client's timeout (seen on 2 shared cores: 3 ms timeouts and reconnects every few seconds).
+  cstr::tooling::SchedulingOptions sched;
+  sched.rt_priority = cstr::tooling::defaultRtPriority(cstr::tooling::kLoopRtPriority);
+  cstr::tooling::addSchedulingOptions(app, sched);
   std::string map_file;
   cstr::vplc::VplcConfig c;
   app.add_option("--io-config", map_file, "Register map (TOML, e.g. deploy/config/field-io-vplc.toml)")->required();
@@ -31,6 +37,7 @@ int main(int argc, char** argv) {
   return cstr::tooling::runMain(app, argc, argv, [&]() -> int {
     cstr::tooling::setupLogging("cstr-vplc", log_level);
     cstr::tooling::installShutdownHandlers();
+    cstr::tooling::applyScheduling(sched, "cstr-vplc");
     cstr::FieldRegisterMap map = cstr::readFieldRegisterMap(map_file);
     if (app.count("--port") == 0) c.port = map.device.port;
     cstr::vplc::VirtualPlc plc(std::move(map), c);

@@ -77,3 +77,11 @@ set_tests_properties(integration.historian_disk_full PROPERTIES LABELS integrati
 add_test(NAME integration.audit_findings
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/audit_findings.py ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(integration.audit_findings PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 180)
+
+# The loop through the virtual PLC (docs/field_io.md): pid controls the reactor behind cstr-vplc
+# over Modbus TCP; the vPLC is killed with kill -9 and restarted on the same port. The plant must
+# name the outage, go fail-safe and publish nothing from no data, reconnect within its backoff
+# and hold the setpoint again.
+add_test(NAME integration.field_io_loop
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/field_io_loop.py ${CMAKE_BINARY_DIR}/bin ${CMAKE_SOURCE_DIR})
+set_tests_properties(integration.field_io_loop PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 240)
