@@ -80,6 +80,24 @@ class ModbusFieldIoTest : public ::testing::Test {
     }
     return false;
   }
+  struct Polls {
+    int good = 0;
+    double slowest_s = 0.0;  // the longest read + write [s]
+  };
+  /// Polls every 10 ms for `span` (read, then write D = 0.8), timing each poll.
+  Polls timedPolls(ModbusFieldIo& io, std::chrono::milliseconds span) {
+    Polls p;
+    const auto end = Clock::now() + span;
+    while (Clock::now() < end) {
+      const auto t0 = Clock::now();
+      p.good += io.read().good() ? 1 : 0;
+      io.write({0.8, 10.0});
+      p.slowest_s = std::max(p.slowest_s, std::chrono::duration<double>(Clock::now() - t0).count());
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    for (FieldEvent& e : io.takeEvents()) events_.push_back(std::move(e));
+    return p;
+  }
   [[nodiscard]] std::vector<std::string> codes() const {
     std::vector<std::string> c;
     for (const auto& e : events_) c.push_back(e.code);
@@ -148,19 +166,9 @@ TEST_F(ModbusFieldIoTest, KilledDeviceGivesBadReadingsAndIsReconnectedWithBackof
       << eventText();
   EXPECT_LT(std::chrono::duration<double>(Clock::now() - killed).count(), 0.1);
   // 1.5 s without the device: never a good reading, each poll quick (no connect blocks the loop).
-  int good_while_down = 0;
-  double slowest_s = 0.0;
-  const auto down_until = Clock::now() + std::chrono::milliseconds(1500);
-  while (Clock::now() < down_until) {
-    const auto t0 = Clock::now();
-    good_while_down += io.read().good() ? 1 : 0;
-    io.write({0.8, 10.0});
-    slowest_s = std::max(slowest_s, std::chrono::duration<double>(Clock::now() - t0).count());
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  for (FieldEvent& e : io.takeEvents()) events_.push_back(std::move(e));
-  EXPECT_EQ(good_while_down, 0);
-  EXPECT_LT(slowest_s, 0.003 * 3 + 0.005) << "a poll of a dead device must not block beyond its timeout";
+  const Polls down = timedPolls(io, std::chrono::milliseconds(1500));
+  EXPECT_EQ(down.good, 0);
+  EXPECT_LT(down.slowest_s, 0.003 * 3 + 0.005) << "a poll of a dead device must not block beyond its timeout";
   const auto lost = std::count_if(events_.begin(), events_.end(), [](const FieldEvent& e) {
     return e.alarm() && (e.code == "io.disconnected" || e.code == "io.bad_response" || e.code == "io.timeout");
   });
@@ -211,23 +219,13 @@ TEST_F(ModbusFieldIoTest, TheDeviceHoldsItsSafeDWhenTheHeartbeatStops) {
 TEST_F(ModbusFieldIoTest, ASlowDeviceIsATimeoutWithinTheRetriesNotAStall) {
   Process plc = startPlc({"--fault-delay-ms", "30"});  // > timeout-ms 3 x (1 + 2 retries 1)
   ModbusFieldIo io(exampleMap(port_));
-  double slowest_s = 0.0;
-  int good = 0;
-  const auto end = Clock::now() + std::chrono::seconds(2);
-  while (Clock::now() < end) {
-    const auto t0 = Clock::now();
-    good += io.read().good() ? 1 : 0;
-    io.write({0.8, 10.0});
-    slowest_s = std::max(slowest_s, std::chrono::duration<double>(Clock::now() - t0).count());
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  for (FieldEvent& e : io.takeEvents()) events_.push_back(std::move(e));
-  EXPECT_EQ(good, 0) << eventText();
+  const Polls slow = timedPolls(io, std::chrono::seconds(2));
+  EXPECT_EQ(slow.good, 0) << eventText();
   EXPECT_TRUE(raised("io.timeout")) << eventText();
   EXPECT_GT(io.counters().retries, 0u);
   // A request is at most 3 timeouts of 3 ms (one retry: the late answer, then the second attempt);
   // a poll is a connect or a read, and a write.
-  EXPECT_LT(slowest_s, 2 * 3 * 0.003 + 0.01);
+  EXPECT_LT(slow.slowest_s, 2 * 3 * 0.003 + 0.01);
 }
 
 TEST_F(ModbusFieldIoTest, ASecondWriterOfDIsDetectedByReadBack) {
