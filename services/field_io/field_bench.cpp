@@ -15,6 +15,7 @@
 #include "cstr/field_io/modbus_field_io.hpp"
 #include "cstr/simulated_field_io.hpp"
 #include "cstr/tooling/cli.hpp"
+#include "cstr/tooling/scheduling.hpp"
 #include "cstr/tooling/service.hpp"
 
 namespace {
@@ -53,6 +54,10 @@ int main(int argc, char** argv) {
       "cstr-field-bench"};
   std::string log_level = "info";
   cstr::tooling::addCommonOptions(app, log_level);
+  // At the plant's own priority, so the figures are what cstr-plant --io modbus sees.
+  cstr::tooling::SchedulingOptions sched;
+  sched.rt_priority = cstr::tooling::defaultRtPriority(cstr::tooling::kLoopRtPriority);
+  cstr::tooling::addSchedulingOptions(app, sched);
   std::string map_file;
   std::string json_out;
   double seconds = 10.0;
@@ -67,6 +72,7 @@ int main(int argc, char** argv) {
   return cstr::tooling::runMain(app, argc, argv, [&]() -> int {
     cstr::tooling::setupLogging("cstr-field-bench", log_level);
     cstr::tooling::installShutdownHandlers();
+    cstr::tooling::applyScheduling(sched, "cstr-field-bench");
     cstr::FieldRegisterMap map = cstr::readFieldRegisterMap(map_file);
     if (port != 0) map.device.port = port;
     const double period_s = map.polling.period_s;
