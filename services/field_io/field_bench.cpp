@@ -14,8 +14,8 @@
 
 #include "cstr/field_io/modbus_field_io.hpp"
 #include "cstr/simulated_field_io.hpp"
+#include "cstr/field_io/field_tool.hpp"
 #include "cstr/tooling/cli.hpp"
-#include "cstr/tooling/scheduling.hpp"
 #include "cstr/tooling/service.hpp"
 
 namespace {
@@ -52,29 +52,16 @@ int main(int argc, char** argv) {
       "cstr-field-bench: the Modbus field backend's round trip per period (write D, read the process) "
       "beside the simulator backend's tick, in the same run",
       "cstr-field-bench"};
-  std::string log_level = "info";
-  cstr::tooling::addCommonOptions(app, log_level);
-  // At the plant's own priority, so the figures are what cstr-plant --io modbus sees.
-  cstr::tooling::SchedulingOptions sched;
-  sched.rt_priority = cstr::tooling::defaultRtPriority(cstr::tooling::kLoopRtPriority);
-  cstr::tooling::addSchedulingOptions(app, sched);
-  std::string map_file;
+  cstr::field_io::FieldToolOptions tool;
+  cstr::field_io::addFieldToolOptions(app, tool, "The device's TCP port");
   std::string json_out;
   double seconds = 10.0;
   double d = 0.8;
-  int port = 0;
-  app.add_option("--io-config", map_file, "Register map (TOML) of the device to poll")->required();
-  app.add_option("--port", port, "The device's TCP port (default: the map's [device] port)")
-      ->check(CLI::Range(1, 65535));
   app.add_option("--seconds", seconds, "Wall seconds to run")->check(CLI::Range(0.1, 86400.0))->capture_default_str();
   app.add_option("--d", d, "Dilution rate written every period [1/min]")->capture_default_str();
   app.add_option("--json", json_out, "Write the summary as JSON to FILE");
   return cstr::tooling::runMain(app, argc, argv, [&]() -> int {
-    cstr::tooling::setupLogging("cstr-field-bench", log_level);
-    cstr::tooling::installShutdownHandlers();
-    cstr::tooling::applyScheduling(sched, "cstr-field-bench");
-    cstr::FieldRegisterMap map = cstr::readFieldRegisterMap(map_file);
-    if (port != 0) map.device.port = port;
+    const cstr::FieldRegisterMap map = cstr::field_io::startFieldTool(tool, "cstr-field-bench");
     const double period_s = map.polling.period_s;
     cstr::field_io::ModbusFieldIo modbus(map);
     const cstr::VanDeVusseParams p;
