@@ -39,7 +39,7 @@ RUN apt-get update \
       libsundials-cvode6 libsundials-nvecserial6 libsundials-sunlinsol3 libsundials-sunmatrix4 \
       libspdlog1.10 libfmt9 libsqlite3-0 libzstd1 \
       libprometheus-cpp-core1.0 libprometheus-cpp-pull1.0 libcivetweb1 \
-      libsystemd0 libcap2 libgcrypt20 libgpg-error0 liblz4-1 liblzma5 \
+      libsystemd0 libcap2 libgcrypt20 libgpg-error0 liblz4-1 liblzma5 libmodbus5 \
       fastdds-tools python3 gnuplot-nox \
  && rm -rf /var/lib/apt/lists/*
 RUN groupadd --system cstr \
