@@ -15,7 +15,7 @@ for exe in cstr-vplc cstr-field-bench; do
 done
 PORT=$(/usr/bin/python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
 LOG=$(mktemp)
-"$BUILD/bin/cstr-vplc" --io-config "$MAP" --port "$PORT" >"$LOG" 2>&1 &
+"$BUILD/bin/cstr-vplc" --io-config "$MAP" --listen "127.0.0.1:$PORT" >"$LOG" 2>&1 &
 VPLC=$!
 trap 'kill "$VPLC" 2>/dev/null || true; wait "$VPLC" 2>/dev/null || true; rm -f "$LOG"' EXIT
 for _ in $(seq 500); do grep -q "listening on" "$LOG" && break; sleep 0.01; done

@@ -12,7 +12,8 @@ void addFieldToolOptions(CLI::App& app, FieldToolOptions& o, const std::string& 
   o.scheduling.rt_priority = tooling::defaultRtPriority(tooling::kLoopRtPriority);
   tooling::addSchedulingOptions(app, o.scheduling);
   app.add_option("--io-config", o.map_file, "Register map (TOML, e.g. deploy/config/field-io-vplc.toml)")->required();
-  app.add_option("--port", o.port, port_help + " (default: the map's [device] port)")->check(CLI::Range(1, 65535));
+  if (!port_help.empty())
+    app.add_option("--port", o.port, port_help + " (default: the map's [device] port)")->check(CLI::Range(1, 65535));
 }
 
 FieldRegisterMap startFieldTool(const FieldToolOptions& o, const std::string& program) {

@@ -9,21 +9,27 @@ int main(int argc, char** argv) {
       "register map (the file the plant's Modbus backend reads); holds its own safe D when the heartbeat stops",
       "cstr-vplc"};
   cstr::field_io::FieldToolOptions tool;
-  cstr::field_io::addFieldToolOptions(app, tool, "TCP port to listen on");
+  cstr::field_io::addFieldToolOptions(app, tool, "");
   cstr::vplc::VplcConfig c;
-  app.add_option("--listen", c.listen, "IPv4 address to listen on (0.0.0.0: every interface)")->capture_default_str();
+  std::string listen = c.listen;
+  app.add_option("--listen", listen,
+                 "ADDR[:PORT] to serve Modbus TCP on (an IPv4 address, 0.0.0.0: every interface; PORT default: "
+                 "the map's [device] port)")
+      ->capture_default_str();
   app.add_option("--period", c.period, "Scan and integration period [model min]")->capture_default_str();
   app.add_option("--time-scale", c.time_scale, "Model minutes per wall second")->capture_default_str();
-  app.add_option("--safe-d", c.safe_d, "The device's own fail-safe dilution rate [1/min]")->capture_default_str();
+  app.add_option("--safe-input", c.safe_d, "The device's own fail-safe dilution rate [1/min]")->capture_default_str();
   app.add_option("--heartbeat-timeout", c.heartbeat_timeout_s,
                  "Wall seconds without a new heartbeat before the safe D (default: the map's [heartbeat] timeout-ms)");
-  app.add_option("--duration", c.duration_s, "Wall seconds to run (0 = until SIGINT/SIGTERM)")->capture_default_str();
+  app.add_option("--seconds", c.duration_s, "Stop after this many wall seconds (0 = until SIGINT/SIGTERM)")
+      ->capture_default_str();
   app.add_option("--fault-delay-ms", c.fault_delay_ms,
                  "TEST FAULT: answer every request this many milliseconds late (a slow device)")
       ->capture_default_str();
   return cstr::tooling::runMain(app, argc, argv, [&]() -> int {
     cstr::FieldRegisterMap map = cstr::field_io::startFieldTool(tool, "cstr-vplc");
     c.port = map.device.port;
+    cstr::vplc::parseListen(listen, c);
     cstr::vplc::VirtualPlc plc(std::move(map), c);
     plc.run();
     return 0;

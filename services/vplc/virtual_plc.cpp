@@ -41,13 +41,33 @@ class VirtualPlc::Socket {
   int fd_;
 };
 
+void parseListen(const std::string& text, VplcConfig& config) {
+  const auto colon = text.rfind(':');
+  config.listen = text.substr(0, colon);
+  if (config.listen.empty())
+    throw ParameterError("--listen = '" + text +
+                         "': the address is missing; allowed: ADDR[:PORT], e.g. 127.0.0.1:1502");
+  if (colon == std::string::npos) return;
+  const std::string port = text.substr(colon + 1);
+  std::size_t end = 0;
+  int p = 0;
+  try {
+    p = std::stoi(port, &end);
+  } catch (const std::exception&) {
+    end = 0;
+  }
+  if (end == 0 || end != port.size() || p < 1 || p > 65535)
+    throw ParameterError("--listen = '" + text + "': port '" + port + "' is out of range; allowed: 1..65535");
+  config.port = p;
+}
+
 void VplcConfig::validate() const {
   requireInRange("port", port, 1, 65535);
   requireInRange("period [min]", period, 1e-4, 10.0);
   requireInRange("time-scale [model min per wall s]", time_scale, 1e-3, 1e4);
-  requireNonNegative("safe-d [1/min]", safe_d);
+  requireNonNegative("safe-input [1/min]", safe_d);
   requireNonNegative("heartbeat-timeout [s]", heartbeat_timeout_s);
-  requireNonNegative("duration [s]", duration_s);
+  requireNonNegative("seconds", duration_s);
   requireInRange("fault-delay [ms]", fault_delay_ms, 0.0, 10000.0);
 }
 
@@ -76,7 +96,7 @@ VirtualPlc::VirtualPlc(FieldRegisterMap map, VplcConfig config)
       d_(config_.safe_d) {
   map_.validate();
   config_.validate();
-  requireInRange("safe-d [1/min]", config_.safe_d, map_.d.min, map_.d.max);
+  requireInRange("safe-input [1/min] (within [d] min..max)", config_.safe_d, map_.d.min, map_.d.max);
   if (config_.heartbeat_timeout_s == 0.0) config_.heartbeat_timeout_s = map_.heartbeat_timeout_s;
   modbus_set_slave(ctx_.get(), map_.device.unit_id);
   const int fd = modbus_tcp_listen(ctx_.get(), 8);

@@ -25,6 +25,10 @@ struct VplcConfig {
   [[nodiscard]] double wallPeriodSeconds() const { return period / time_scale; }
 };
 
+/// --listen ADDR[:PORT] into config.listen and config.port (kept when PORT is not given); throws
+/// ParameterError naming --listen, the value and what is allowed.
+void parseListen(const std::string& text, VplcConfig& config);
+
 class VirtualPlc {
  public:
   /// Listens at once; throws std::runtime_error naming the address if it cannot.

@@ -44,7 +44,7 @@ FieldRegisterMap exampleMap(int port) {
   return m;
 }
 
-/// The example map as cstr-vplc reads it (its port comes from --port).
+/// The example map as cstr-vplc reads it (its port comes from --listen).
 std::string mapFile() { return std::string(CSTR_SOURCE_DIR) + "/deploy/config/field-io-vplc.toml"; }
 
 class ModbusFieldIoTest : public ::testing::Test {
@@ -54,7 +54,7 @@ class ModbusFieldIoTest : public ::testing::Test {
     map_file_ = mapFile();
   }
   Process startPlc(std::vector<std::string> extra = {}) {
-    std::vector<std::string> args{"--io-config", map_file_, "--port", std::to_string(port_)};
+    std::vector<std::string> args{"--io-config", map_file_, "--listen", "127.0.0.1:" + std::to_string(port_)};
     args.insert(args.end(), extra.begin(), extra.end());
     Process p("cstr-vplc", args);
     // A client started before the server listens would only test the start-up race.
@@ -189,7 +189,7 @@ TEST_F(ModbusFieldIoTest, KilledDeviceGivesBadReadingsAndIsReconnectedWithBackof
 }
 
 TEST_F(ModbusFieldIoTest, TheDeviceHoldsItsSafeDWhenTheHeartbeatStops) {
-  Process plc = startPlc({"--safe-d", "0.3"});
+  Process plc = startPlc({"--safe-input", "0.3"});
   ModbusFieldIo io(exampleMap(port_));
   ASSERT_TRUE(pollUntil(
       io, 1.2, [](const FieldReading& r) { return r.good() && !r.device_failsafe; }, std::chrono::seconds(5)))

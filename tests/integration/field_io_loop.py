@@ -43,8 +43,8 @@ def start_vplc(run, map_file, port):
     """Starts cstr-vplc (its log appended to, across restarts) and returns once it listens."""
     run.vplc_starts = getattr(run, "vplc_starts", 0) + 1
     log = open(run.work / "vplc.log", "a")
-    run.procs["vplc"] = subprocess.Popen([str(run.bin / "cstr-vplc"), "--io-config", str(map_file), "--port",
-                                          str(port)], stdout=log, stderr=subprocess.STDOUT)
+    run.procs["vplc"] = subprocess.Popen([str(run.bin / "cstr-vplc"), "--io-config", str(map_file), "--listen",
+                                          f"127.0.0.1:{port}"], stdout=log, stderr=subprocess.STDOUT)
     wait_for("cstr-vplc listens", lambda: run.log("vplc").count("listening on") >= run.vplc_starts, 10)
 
 

@@ -16,7 +16,8 @@ struct FieldToolOptions {
   int port = 0;  // 0: the map's [device] port
 };
 
-/// --version, --log-level, the scheduling options, --io-config (required), --port.
+/// --version, --log-level, the scheduling options, --io-config (required), and --port unless
+/// port_help is empty.
 void addFieldToolOptions(CLI::App& app, FieldToolOptions& o, const std::string& port_help);
 /// Logging, shutdown handlers, scheduling; the map read and validated, with --port applied.
 FieldRegisterMap startFieldTool(const FieldToolOptions& o, const std::string& program);
