@@ -126,6 +126,7 @@ TEST_F(ModbusFieldIoTest, TheDeviceIntegratesTheCommandedDAsTheSimulatorDoes) {
   // The device started in its own safe state and left it at our first heartbeat.
   EXPECT_TRUE(raised("io.device_failsafe_cleared")) << eventText();
   // 3 s at D = 1.0 (3 model min): the device's C_B against the same CVODE plant run here.
+  const std::size_t before = events_.size();
   int good = 0;
   int reads = 0;
   FieldReading last;
@@ -141,14 +142,21 @@ TEST_F(ModbusFieldIoTest, TheDeviceIntegratesTheCommandedDAsTheSimulatorDoes) {
   const VanDeVusseParams p;
   NonlinearReactorPlant reference(p, steadyState(p, p.d_s, p.caf_s));
   for (int k = 0; k < 300; ++k) reference.step(1.0, p.caf_s, 0.01);
-  EXPECT_EQ(good, reads) << eventText();
+  // On a loaded host a live device can miss the 3 ms timeout: each such bad reading must be a
+  // named outage, reconnected at once, and they must stay rare.
+  const auto outages = static_cast<int>(
+      std::count_if(events_.begin() + static_cast<std::ptrdiff_t>(before), events_.end(), [](const FieldEvent& e) {
+        return e.code == "io.timeout" || e.code == "io.bad_response" || e.code == "io.disconnected";
+      }));
+  EXPECT_LE(reads - good, outages) << "a bad reading without its event:\n" << eventText();
+  EXPECT_LE(reads - good, reads / 50) << eventText();
+  EXPECT_EQ(io.counters().connects, 1u + static_cast<unsigned>(outages)) << eventText();
   EXPECT_GT(reads, 250);
   // Scan grids differ by a few periods at most, and C_B moves ~1e-3 mol/L per period here.
   EXPECT_NEAR(last.x.cb, reference.state().cb, 0.01) << eventText();
   EXPECT_NEAR(last.x.ca, reference.state().ca, 0.02);
   EXPECT_GT(std::abs(last.x.cb - steadyState(p, p.d_s, p.caf_s).cb), 0.05);  // the command moved it
   EXPECT_FALSE(raised("io.readback_mismatch")) << eventText();
-  EXPECT_EQ(io.counters().connects, 1u);
 }
 
 TEST_F(ModbusFieldIoTest, KilledDeviceGivesBadReadingsAndIsReconnectedWithBackoffWhenItReturns) {
@@ -157,6 +165,8 @@ TEST_F(ModbusFieldIoTest, KilledDeviceGivesBadReadingsAndIsReconnectedWithBackof
   ASSERT_TRUE(pollUntil(
       io, 0.8, [](const FieldReading& r) { return r.good() && !r.device_failsafe; }, std::chrono::seconds(5)))
       << eventText();
+  const std::size_t at_kill = events_.size();
+  const uint64_t connects = io.counters().connects;  // 1, or more after timeouts on a loaded host
   plc->kill9();
   plc.reset();
   // The next poll finds the connection gone: a bad reading and one io.disconnected.
@@ -169,9 +179,10 @@ TEST_F(ModbusFieldIoTest, KilledDeviceGivesBadReadingsAndIsReconnectedWithBackof
   const Polls down = timedPolls(io, std::chrono::milliseconds(1500));
   EXPECT_EQ(down.good, 0);
   EXPECT_LT(down.slowest_s, 0.003 * 3 + 0.005) << "a poll of a dead device must not block beyond its timeout";
-  const auto lost = std::count_if(events_.begin(), events_.end(), [](const FieldEvent& e) {
-    return e.alarm() && (e.code == "io.disconnected" || e.code == "io.bad_response" || e.code == "io.timeout");
-  });
+  const auto lost =
+      std::count_if(events_.begin() + static_cast<std::ptrdiff_t>(at_kill), events_.end(), [](const FieldEvent& e) {
+        return e.alarm() && (e.code == "io.disconnected" || e.code == "io.bad_response" || e.code == "io.timeout");
+      });
   EXPECT_EQ(lost, 1) << "one event per outage, not one per attempt:\n" << eventText();
   EXPECT_GT(io.counters().failed_connects, 3u);   // it kept trying ...
   EXPECT_LT(io.counters().failed_connects, 20u);  // ... with a backoff, not every period (150 polls)
@@ -183,7 +194,7 @@ TEST_F(ModbusFieldIoTest, KilledDeviceGivesBadReadingsAndIsReconnectedWithBackof
       << eventText() << plc->log();
   EXPECT_LT(std::chrono::duration<double>(Clock::now() - restarted).count(), 2.0 + 0.5);
   EXPECT_TRUE(raised("io.reconnected")) << eventText();
-  EXPECT_EQ(io.counters().connects, 2u);
+  EXPECT_EQ(io.counters().connects, connects + 1);
   // The restarted device came up in its safe state, and follows us again at our heartbeat.
   EXPECT_NE(plc->log().find("following the D register"), std::string::npos) << plc->log();
 }

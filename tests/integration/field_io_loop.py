@@ -93,6 +93,7 @@ def main():
             # The device vanishes.
             p = run.procs.pop("vplc")
             at_kill = len(run.log("plant"))
+            at_kill_supervisor = len(run.log("supervisor"))
             os.kill(p.pid, signal.SIGKILL)
             p.wait()
             killed = time.monotonic()
@@ -102,7 +103,7 @@ def main():
             wait_for("the plant goes fail-safe", lambda: "failsafe.enter" in since_kill(), 5)
             detect_s = time.monotonic() - killed
             wait_for("the supervisor sees the measurements stop (none is published from no data)",
-                     lambda: "measurement.silent" in run.log("supervisor"), 10)
+                     lambda: "measurement.silent" in run.log("supervisor")[at_kill_supervisor:], 10)
             if "io.reconnected" in since_kill() or "failsafe.exit" in since_kill():
                 raise Fail(f"the plant came back without its device:\n{since_kill()[-3000:]}")
 
