@@ -86,9 +86,18 @@ bool ModbusFieldIo::connect() {
   }
   ctx_ = std::make_unique<ModbusContext>(std::move(ctx));
   ++counters_.connects;
-  const double outage = std::chrono::duration<double>(now - lost_at_).count();
+  answered_ = false;
+  written_d_.reset();  // what the device holds now is not ours until we write
+  return true;
+}
+
+void ModbusFieldIo::answered() {
+  if (answered_) return;
+  // Only now is the device back: a TCP connection to a device that never answers is no recovery.
+  answered_ = true;
+  const double outage = std::chrono::duration<double>(Clock::now() - lost_at_).count();
   if (!ever_connected_) events_.push_back({"io.connected", "connected to " + source(), FieldSeverity::Info});
-  else
+  else if (outage_told_)
     events_.push_back({"io.reconnected",
                        "connected to " + source() + " again after " + text(std::round(outage * 1e3) / 1e3) + " s and " +
                            std::to_string(attempts_) + " attempt(s)",
@@ -97,18 +106,26 @@ bool ModbusFieldIo::connect() {
   outage_told_ = false;
   attempts_ = 0;
   backoff_s_ = map_.polling.period_s;
-  written_d_.reset();  // what the device holds now is not ours until we write
-  return true;
 }
 
 void ModbusFieldIo::lose(const std::string& code, const std::string& why) {
   ctx_.reset();
-  lost_at_ = Clock::now();
-  attempts_ = 0;
-  backoff_s_ = map_.polling.period_s;
-  next_attempt_ = lost_at_;  // one immediate attempt: a dropped connection to a live device comes back at once
+  const auto now = Clock::now();
+  if (answered_) {
+    // A working connection broke: one attempt at once, a live device comes back at once.
+    attempts_ = 0;
+    backoff_s_ = map_.polling.period_s;
+    next_attempt_ = now;
+  } else {
+    // This connection never carried an answer (a device that accepts and stays silent): back off
+    // as for a refused connection, or it would be a reconnect per period.
+    next_attempt_ = now + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(backoff_s_));
+    backoff_s_ = std::min(2.0 * backoff_s_, map_.polling.reconnect_max_s);
+  }
+  answered_ = false;
   if (!outage_told_) {
     outage_told_ = true;
+    lost_at_ = now;
     events_.push_back(
         {code, why + "; disconnected from " + source() + ", reconnecting with backoff", FieldSeverity::Alarm});
   }
@@ -131,6 +148,7 @@ bool ModbusFieldIo::transact(const std::string& what, int expected, Request&& re
       continue;
     }
     if (isException(e)) {
+      answered();  // an exception is an answer: the connection is sound
       fault("io.exception:" + what, "io.exception", what + ": the device answered " + modbusError(e), 0.0);
       return false;
     }
@@ -181,11 +199,14 @@ FieldReading ModbusFieldIo::read() {
     });
     if (!ok) return bad(Quality::NoData, "device");
   }
+  uint8_t bit = 0;
   if (map_.device_failsafe) {
-    uint8_t bit = 0;
     const std::string what = "read coil " + std::to_string(map_.device_failsafe->address);
     if (!transact(what, 1, [&](modbus_t* c) { return modbus_read_bits(c, map_.device_failsafe->address, 1, &bit); }))
       return bad(Quality::NoData, "device");
+  }
+  answered();
+  if (map_.device_failsafe) {
     if ((bit != 0) != device_failsafe_)
       events_.push_back({bit != 0 ? "io.device_failsafe" : "io.device_failsafe_cleared",
                          bit != 0 ? "the device reports it holds its own safe D (it lost our heartbeat)"

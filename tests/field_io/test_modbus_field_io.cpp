@@ -233,6 +233,11 @@ TEST_F(ModbusFieldIoTest, ASlowDeviceIsATimeoutWithinTheRetriesNotAStall) {
   const Polls slow = timedPolls(io, std::chrono::seconds(2));
   EXPECT_EQ(slow.good, 0) << eventText();
   EXPECT_TRUE(raised("io.timeout")) << eventText();
+  // The device accepts connections but never answers in time: one event, not one per reconnect,
+  // and connections with a backoff (10, 20, 40, ... ms: 8 in 2 s), not one per period (200).
+  EXPECT_EQ(events_.size(), 1u) << eventText();
+  EXPECT_GE(io.counters().connects, 5u);
+  EXPECT_LE(io.counters().connects, 10u);
   EXPECT_GT(io.counters().retries, 0u);
   // A request is at most 3 timeouts of 3 ms (one retry: the late answer, then the second attempt);
   // a poll is a connect or a read, and a write.

@@ -53,6 +53,8 @@ class ModbusFieldIo final : public FieldIo {
   /// `request` returns libmodbus's count; retried on a timeout, then the connection is dropped.
   template <typename Request>
   bool transact(const std::string& what, int expected, Request&& request);
+  /// The device answered on this connection: the first time, it is (re)connected.
+  void answered();
   void lose(const std::string& code, const std::string& text);
   void fault(const std::string& key, const std::string& code, const std::string& text, double value);
   void clearFault();
@@ -67,6 +69,7 @@ class ModbusFieldIo final : public FieldIo {
   int attempts_ = 0;  // connection attempts in this outage
   bool ever_connected_ = false;
   bool outage_told_ = false;
+  bool answered_ = false;  // the connection in use has carried an answer
   uint16_t heartbeat_ = 0;
   std::optional<std::array<uint16_t, 2>> written_d_;  // what this backend wrote last (read back)
   bool readback_bad_ = false;
