@@ -26,6 +26,8 @@ int main(int argc, char** argv) {
   app.add_option("--fault-delay-ms", c.fault_delay_ms,
                  "TEST FAULT: answer every request this many milliseconds late (a slow device)")
       ->capture_default_str();
+  app.add_flag("--fault-garbage-c-b", c.fault_garbage_c_b,
+               "TEST FAULT: C_B's registers hold all ones (0xFFFF each; a float32 NaN) instead of the measurement");
   return cstr::tooling::runMain(app, argc, argv, [&]() -> int {
     cstr::FieldRegisterMap map = cstr::field_io::startFieldTool(tool, "cstr-vplc");
     c.port = map.device.port;

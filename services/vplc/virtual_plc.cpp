@@ -219,6 +219,11 @@ void VirtualPlc::scan() {
   for (const FieldEvent& e : process_.takeEvents()) spdlog::error("vplc: {}: {}", e.code, e.text);
   publish(map_.c_a, x.x.ca);
   publish(map_.c_b, x.x.cb);
+  if (config_.fault_garbage_c_b) {
+    uint16_t* table = map_.c_b.function == RegisterFunction::InputRegister ? mapping_.get()->tab_input_registers
+                                                                           : mapping_.get()->tab_registers;
+    std::fill_n(table + map_.c_b.address, map_.c_b.words(), uint16_t{0xFFFF});
+  }
   if (map_.device_failsafe) mapping_.get()->tab_bits[map_.device_failsafe->address] = failsafe_ ? 1 : 0;
   ++scans_;
 }

@@ -17,10 +17,11 @@ struct VplcConfig {
   int port = 1502;
   double period = 0.01;            // scan and integration period [model min]
   double time_scale = 1.0;         // model minutes per wall second
-  double safe_d = 4.0 / 7.0;       // the device's own fail-safe dilution rate [1/min]
+  double safe_d = 4.0 / 7.0;       // the device's own fail-safe dilution rate [1/min] (--safe-input)
   double heartbeat_timeout_s = 0;  // [wall s] without a new heartbeat -> safe D; 0 = the map's
   double duration_s = 0.0;         // [wall s]; 0 = until SIGINT/SIGTERM
   double fault_delay_ms = 0.0;     // TEST FAULT: every answer this much late (a slow device)
+  bool fault_garbage_c_b = false;  // TEST FAULT: C_B's registers hold all ones (a float32 NaN)
   void validate() const;
   [[nodiscard]] double wallPeriodSeconds() const { return period / time_scale; }
 };

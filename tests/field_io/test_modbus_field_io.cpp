@@ -276,6 +276,20 @@ TEST_F(ModbusFieldIoTest, AValueOutOfItsRangeIsBadQualityAndNamed) {
   EXPECT_NE(eventText().find("allowed: [0, 0.5]"), std::string::npos) << eventText();
 }
 
+TEST_F(ModbusFieldIoTest, GarbageInARegisterIsBadQualityAndNamed) {
+  Process plc = startPlc({"--fault-garbage-c-b"});
+  ModbusFieldIo io(exampleMap(port_));
+  ASSERT_TRUE(pollUntil(
+      io, 0.8, [](const FieldReading& r) { return r.quality == Quality::NotFinite; }, std::chrono::seconds(5)))
+      << eventText();
+  const Polls p = timedPolls(io, std::chrono::milliseconds(300));
+  EXPECT_EQ(p.good, 0) << "no reading with garbage in C_B may be good";
+  const auto c = codes();
+  EXPECT_EQ(std::count(c.begin(), c.end(), "io.bad_quality"), 1) << eventText();
+  EXPECT_NE(eventText().find("nan is not-finite; allowed: [0, 5]"), std::string::npos)
+      << eventText();  // all ones: -nan
+}
+
 TEST_F(ModbusFieldIoTest, AModbusExceptionIsABadReadingOnALiveConnection) {
   Process plc = startPlc();
   FieldRegisterMap m = exampleMap(port_);
