@@ -203,8 +203,7 @@ def start_loop(svc, db):
     svc.start("supervisor", "cstr-supervisor", "--initial-controller", "pid")
     time.sleep(1.0)
     svc.check_alive()
-    wait_until("the supervisor to put pid in charge", lambda: active_of(svc) == "pid", 30)
-    # Every controller known to the supervisor before the scenario: with DDS Security each
+    # Every controller known to the supervisor first, pid in charge then: with DDS Security each
     # pair of participants authenticates first, which takes seconds on a busy host. Fast DDS 2.9
     # now and then never finishes a key exchange it began (cstrctl rejoins for it: client.cpp);
     # in a fresh-clone CI the supervisor never knew the hybrid in 60 s. A controller it has not
@@ -228,6 +227,9 @@ def start_loop(svc, db):
                 svc.stop(c)
                 start_controller(svc, c)
     wait_until("the supervisor to know pid, hybrid and cascade", lambda: all_alive(svc, *CONTROLLERS), 60)
+    # A fresh-clone CI run's supervisor never knew pid itself, and so never put it in charge: the
+    # restart above is what lets this wait succeed.
+    wait_until("the supervisor to put pid in charge", lambda: active_of(svc) == "pid", 30)
 
 
 def hold(svc, seconds, why):

@@ -83,6 +83,7 @@ CPU_REL, CPU_ABS_MS_S = 0.5, 1.0  # CPU per interval: fail when the fitted rise 
 # max(50 % of its mean, 1 ms/s) and the slope is 3 standard errors above 0 (bursts are not a trend)
 SIGNIFICANT = 3.0
 DB_ACCEL = 1.5  # database: fail when it grows 1.5x faster in the last third than in the first
+RECORD_END_SLACK_S = 5.0  # the newest measurement in the record, before the end of the run
 # Memory that grows by design until it is full, each bounded: while it fills, its growth is no
 # leak. A service's RSS is checked from the moment its cache is full when that leaves a window;
 # otherwise its bound is raised by the cache's fill rate, measured by a proxy of the run.
@@ -886,6 +887,7 @@ def main():
     svc, lock = demo.Services(bin_dir, str(out), args.domain), threading.Lock()
     stream = sampler = scenario = None
     fatal, interrupted, codes, early, prefill = None, False, {}, set(), None
+    run_end_wall = None
     t0 = time.monotonic()
     try:
         demo.start_loop(svc, str(db))
@@ -902,6 +904,7 @@ def main():
         sampler.start()
         scenario = Scenario(svc, lock, sampler, stream, t0)
         scenario.run(acts, duration)
+        run_end_wall = time.time()
         log("run done")
     except KeyboardInterrupt:
         interrupted = True
@@ -919,11 +922,20 @@ def main():
     if interrupted:
         return 130
     return report(args, bin_dir, out, db, periods, warmup, duration, t0, sampler, scenario, stream, fatal, codes,
-                  early, prefill)
+                  early, prefill, run_end_wall)
+
+
+def recorded_until(db):
+    """The wall time [s] of the newest measurement in the record, or None."""
+    with contextlib.suppress(sqlite3.Error):
+        with contextlib.closing(sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=5.0)) as c:
+            newest = c.execute("SELECT max(src_ns) FROM measurement").fetchone()[0]
+            return newest / 1e9 if newest else None
+    return None
 
 
 def report(args, bin_dir, out, db, periods, warmup, duration, t0, sampler, scenario, stream, fatal, codes, early,
-           prefill):
+           prefill, run_end_wall=None):
     """The analysis, endurance.json, the plot and the summary; 0 when every check passed, else 1."""
     failures = [f"the run stopped: {fatal}"] if fatal else []
     summary = historian_summary(out)
@@ -957,6 +969,14 @@ def report(args, bin_dir, out, db, periods, warmup, duration, t0, sampler, scena
 
     # The verdict: growth first, then the events the run must have.
     failures += failures_of(res) + run_failures(res, stream, fatal, scenario is not None)
+    # A recorder that stops receiving loses no sequence number it saw: "0 lost" and a chain that
+    # verifies say nothing of a record that ends early. The newest measurement must be the run's.
+    newest = recorded_until(db) if db.exists() else None
+    res["recorded_until_s_before_end"] = round(run_end_wall - newest, 1) if newest and run_end_wall else None
+    if run_end_wall and not fatal and (newest is None or run_end_wall - newest > RECORD_END_SLACK_S):
+        failures.append("the record ends " + ("before any measurement" if newest is None else
+                        f"{run_end_wall - newest:.1f} s before the run did") +
+                        f" (allowed: {RECORD_END_SLACK_S:g} s): the historian stopped recording measurements")
     res["failures"] = failures
     res["passed"] = not failures
     res["samples"] = {"instances": instances, "db": sampler.db_series if sampler else [],
