@@ -105,8 +105,9 @@ a restarted controller's instance is also skipped for its first {INSTANCE_SETTLE
                  swaps, kills and steps take 60/k min, so memory that grows with them grows k-fold
                  faster; the bound is multiplied by k (12 at --minutes 5)
   fds, threads   fail if the fitted rise over the window > {COUNT_RISE:g}
-  CPU            reported in ms per s; fail if the per-interval CPU's fitted rise over the window
-                 > max({CPU_REL:.0%} of its mean, {CPU_ABS_MS_S:g} ms/s) and its slope > {SIGNIFICANT:g} standard errors
+  CPU            reported in ms per s; fail if the per-interval CPU's rise over the window (the median
+                 slope of all pairs, so that a burst of a few intervals is not a climb)
+                 > max({CPU_REL:.0%} of its mean, {CPU_ABS_MS_S:g} ms/s) and its least-squares slope > {SIGNIFICANT:g} standard errors
   database       bytes/h and bytes per recorded sample reported; fail if its growth rate in the last
                  third of the window > {DB_ACCEL:g}x that in the first third (it must be linear)
   caches that fill by design: RSS checked from the time they are full if that leaves a window,
@@ -195,6 +196,29 @@ def hmi_events(hmi):
         return None
 
 
+def thread_digest(gdb_out):
+    """From `thread apply all bt`: one line per thread, its LWP, the call it waits in (frame #0) and
+    the innermost frame of Fast DDS or of ours, e.g. 'LWP 123: __libc_recvfrom <- ...UDPChannelResource::Receive'."""
+    threads = []
+    for line in gdb_out.splitlines():
+        if line.startswith("Thread "):
+            threads.append([line.split("(LWP ", 1)[1].split(")")[0] if "(LWP " in line else line, None, None, None])
+        elif threads and line.startswith("#"):
+            rest = line.split(None, 1)[1] if " " in line else ""
+            rest = rest.split(" in ", 1)[1] if rest.startswith("0x") and " in " in rest else rest
+            func = rest.split(" (")[0]
+            if " from " in rest and func == "??":
+                func = "?? in " + rest.rsplit("/", 1)[-1]
+            t = threads[-1]
+            t[1] = t[1] or func
+            if not t[2] and func.startswith(("eprosima::", "cstr::")):
+                t[2] = func  # the innermost frame of Fast DDS or of ours, by name
+            if not t[3] and ("libfastrtps" in func or "cstr::" in func):
+                t[3] = func  # else the innermost that is in them at all
+    return [f"LWP {lwp}: {first[:60]}" + (f" <- {(ours or near)[:140]}" if (ours or near) else "")
+            for lwp, first, ours, near in threads if first]
+
+
 class Sampler(threading.Thread):
     """Every `interval` s: each running service's /proc figures (one series per process instance)
     and the database's size. `lock` is held while the services are killed or started."""
@@ -206,6 +230,8 @@ class Sampler(threading.Thread):
         self.db_series = []  # [t, file bytes, page bytes]
         self.events = []  # [t, events in the supervisor's answer to the HMI (up to 300)]
         self.loadavg = []
+        self.threads_dumped = False
+        self.stuck_threads = []  # where each of the historian's threads waited, once it stopped hearing
         self.stopping = threading.Event()
 
     def note_start(self, name):
@@ -227,8 +253,31 @@ class Sampler(threading.Thread):
             if s:
                 self.instances[key]["samples"].append({"t": t, **s})
         self.db_series.append([t, *db_sample(self.db)])
+        self.watch_recorder()
         self.events.append([t, hmi_events(self.hmi)])
         self.loadavg.append([t, float(Path("/proc/loadavg").read_text().split()[0])])
+
+    def watch_recorder(self):
+        """Once the record's newest measurement is older than RECORD_END_SLACK_S, the historian's
+        threads as they are then (historian-threads.txt): where a recorder that stopped hearing
+        waits is the evidence its cause needs, and it is gone once the run stops it."""
+        newest = recorded_until(self.db) if self.db.exists() else None
+        if self.threads_dumped or newest is None or time.time() - newest <= RECORD_END_SLACK_S:
+            return
+        self.threads_dumped = True
+        with self.lock:
+            proc = self.svc.procs.get("historian")
+        if not proc:
+            return
+        out = self.db.parent / "historian-threads.txt"
+        log(f"the record's newest measurement is {time.time() - newest:.1f} s old: the historian's threads -> {out}")
+        with contextlib.suppress(OSError, subprocess.TimeoutExpired):
+            r = subprocess.run(["gdb", "-batch", "-p", str(proc[0].pid), "-ex", "set pagination off",
+                                "-ex", "thread apply all bt 30"], capture_output=True, text=True, timeout=60)
+            out.write_text(r.stdout + r.stderr)
+            self.stuck_threads = thread_digest(r.stdout or "")
+            for line in self.stuck_threads:
+                log(f"  {line}")
 
     def run(self):
         # On a fixed grid from t0, so that the samples do not drift later by the time they take.
@@ -460,6 +509,18 @@ def fit(points):
     return b, (resid / (n - 2) / sxx) ** 0.5
 
 
+def median_slope(points):
+    """Theil-Sen: the median of the slopes between every pair of [(t, y)], or None with < 3 points.
+    A burst of a few intervals (a checkpoint, a neighbour's build starting) moves a least-squares
+    line by its square; it moves this one by at most its share of the pairs."""
+    slopes = sorted((y2 - y1) / (t2 - t1) for i, (t1, y1) in enumerate(points) for t2, y2 in points[i + 1:]
+                    if t2 > t1)
+    if len(points) < 3 or not slopes:
+        return None
+    k = len(slopes)
+    return slopes[k // 2] if k % 2 else (slopes[k // 2 - 1] + slopes[k // 2]) / 2
+
+
 def cpu_rates(samples, min_dt):
     """CPU per interval [(mid t, ms of CPU per s)] from consecutive samples at least `min_dt` s
     apart: CPU time counts in 10 ms ticks, so the last sample (taken at the stop, just after the
@@ -494,10 +555,12 @@ def analyse_instance(inst, warmup_s, slack_s, cache=None, churn=1.0):
     # CPU: ms per s over the window, and whether the per-interval figure climbs.
     rates = cpu_rates(pts, slack_s / 2)
     cpu = {"ms_per_s": round((pts[-1]["cpu_s"] - pts[0]["cpu_s"]) * 1e3 / window, 2) if window > 0 else None}
-    f = fit(rates)
-    if f and cpu["ms_per_s"] is not None:
-        cpu["interval_slope_ms_s_per_h"] = round(f[0] * 3600, 3)
-        cpu["interval_rise_ms_s"] = round(f[0] * window, 3)
+    # The rise is the median slope's (a climb, not a burst), its significance least squares'.
+    f, m = fit(rates), median_slope(rates)
+    if f and m is not None and cpu["ms_per_s"] is not None:
+        cpu["interval_slope_ms_s_per_h"] = round(m * 3600, 3)
+        cpu["interval_rise_ms_s"] = round(m * window, 3)
+        cpu["least_squares_rise_ms_s"] = round(f[0] * window, 3)
         cpu["interval_rise_sigmas"] = round(f[0] / f[1], 1) if f[1] > 0 else None
         cpu["bound_rise_ms_s"] = round(max(CPU_REL * cpu["ms_per_s"], CPU_ABS_MS_S), 3)
     cpu["verdict"] = (short(need_growth) if window < need_growth or "bound_rise_ms_s" not in cpu else
@@ -976,7 +1039,9 @@ def report(args, bin_dir, out, db, periods, warmup, duration, t0, sampler, scena
     if run_end_wall and not fatal and (newest is None or run_end_wall - newest > RECORD_END_SLACK_S):
         failures.append("the record ends " + ("before any measurement" if newest is None else
                         f"{run_end_wall - newest:.1f} s before the run did") +
-                        f" (allowed: {RECORD_END_SLACK_S:g} s): the historian stopped recording measurements")
+                        f" (allowed: {RECORD_END_SLACK_S:g} s): the historian stopped recording measurements" +
+                        (f"; its threads then: {'; '.join(sampler.stuck_threads)}" if sampler and
+                         sampler.stuck_threads else ""))
     res["failures"] = failures
     res["passed"] = not failures
     res["samples"] = {"instances": instances, "db": sampler.db_series if sampler else [],

@@ -6,10 +6,15 @@
 #include <fastdds/rtps/builtin/data/ParticipantProxyData.h>
 #include <fastdds/rtps/builtin/data/WriterProxyData.h>
 #include <fastdds/rtps/common/Token.h>
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
 #include <climits>
 #include <filesystem>
+#include <mutex>
+#include <set>
 
+#include "cstr/identifiers.hpp"
 #include "cstr/validation.hpp"
 
 namespace cstr::dds {
@@ -54,9 +59,21 @@ class Participant::DiscoveryListener final : public eprosima::fastdds::dds::Doma
     using Status = eprosima::fastrtps::rtps::ParticipantDiscoveryInfo;
     std::array<uint8_t, 12> prefix{};
     std::copy_n(info.info.m_guid.guidPrefix.value, prefix.size(), prefix.begin());
+    const std::string name = cstr::printable(info.info.m_participantName.to_string());
     if (info.status == Status::REMOVED_PARTICIPANT || info.status == Status::DROPPED_PARTICIPANT) {
+      // Dropped: no announcement within its lease. A process that lives on is rediscovered at its
+      // next announcement; one that is not again has stopped hearing us (or we it): say both.
+      if (info.status == Status::DROPPED_PARTICIPANT) {
+        spdlog::warn("dds: participant '{}' dropped: no announcement within its lease", name);
+        std::lock_guard<std::mutex> l(mutex_);
+        dropped_.insert(prefix);
+      }
       writers_.participantRemoved(prefix);
       return;
+    }
+    if (info.status == Status::DISCOVERED_PARTICIPANT) {
+      std::lock_guard<std::mutex> l(mutex_);
+      if (dropped_.erase(prefix) > 0) spdlog::info("dds: participant '{}' rediscovered after a drop", name);
     }
 #if HAVE_SECURITY
     // With security on, Fast DDS reports a participant only once it authenticated, and its
@@ -86,6 +103,8 @@ class Participant::DiscoveryListener final : public eprosima::fastdds::dds::Doma
 
  private:
   WriterDirectory& writers_;
+  std::mutex mutex_;
+  std::set<std::array<uint8_t, 12>> dropped_;  // prefixes dropped by lease and not yet seen again
 };
 
 Participant::Participant(const ParticipantOptions& options, const std::vector<std::string>& watched_writers)
