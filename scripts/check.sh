@@ -8,11 +8,21 @@ cmake --preset default
 cmake --build --preset default
 # Stale shared-memory segments of killed processes would slow discovery down.
 fastdds shm clean >/dev/null 2>&1 || true
+# ctest, and when it fails the tail of each failed test's output after its summary: a CI log cut
+# to its head and tail still says why (scripts/lib/ctest_failures.py).
+run_ctest() {
+  local dir=$1
+  shift
+  local rc=0
+  ctest "$@" || rc=$?
+  if [ "$rc" -ne 0 ]; then python3 scripts/lib/ctest_failures.py "$dir" 30 || true; fi
+  return "$rc"
+}
 # CSTR_CI_EXCLUDE=REGEX leaves matching tests out (e.g. '^NetFaults\.' where no netns can be made).
 if [ -n "${CSTR_CI_EXCLUDE:-}" ]; then
-  ctest --preset default -E "$CSTR_CI_EXCLUDE" "$@"
+  run_ctest build --preset default -E "$CSTR_CI_EXCLUDE" "$@"
 else
-  ctest --preset default "$@"
+  run_ctest build --preset default "$@"
 fi
 
 # Sanitizer step (docs/reliability.md, "Sanitizers"), on by default (CI runs it):
@@ -29,8 +39,8 @@ if [ "$sanitizer" = asan ]; then
   # The test preset sets ASAN_OPTIONS, LSAN_OPTIONS and UBSAN_OPTIONS (CMakePresets.json).
   # new_delete_type_mismatch=0 there: Fast DDS 2.9.1 itself deletes a StatisticsReaderImpl
   # through the wrong type (seen in every service at shutdown); everything else aborts the test.
-  ctest --preset asan -L 'unit|fuzz|cli'
-  ctest --preset asan -L integration -R 'ControlLoop\.|BadInput\.Rogue|SupervisorTest\.|Faults\.Kill'
+  run_ctest build-asan --preset asan -L 'unit|fuzz|cli'
+  run_ctest build-asan --preset asan -L integration -R 'ControlLoop\.|BadInput\.Rogue|SupervisorTest\.|Faults\.Kill'
 elif [ "$sanitizer" != none ]; then
   echo "check.sh: CSTR_CHECK_SANITIZER = '${sanitizer}' is unknown; allowed: asan, none" >&2
   exit 2

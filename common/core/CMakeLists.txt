@@ -30,6 +30,7 @@ add_library(cstr_core SHARED
   src/peak_guard.cpp
   src/control_session.cpp
   src/alarm_book.cpp
+  src/silence_watch.cpp
   src/control_performance.cpp
   src/loop_supervisor.cpp
   src/request_identity.cpp

@@ -119,6 +119,10 @@ void SupervisorService::onEvent(const cstr::msg::Event& e) {
     last_storage_fault_wall_ns_ = e.wall_time_ns();  // the historian records every loop
     last_storage_fault_text_ = e.source() + ": " + e.text();
   }
+  if (e.code() == "historian.silent" && e.wall_time_ns() > last_record_silence_wall_ns_) {
+    last_record_silence_wall_ns_ = e.wall_time_ns();
+    last_record_silence_text_ = e.source() + ": " + e.text();
+  }
   LoopState* l = loop(e.loop_id());
   if (l == nullptr) return;
   l->events.push_back(e);
@@ -183,7 +187,9 @@ PassFacts SupervisorService::passFacts(const LoopState& l) const {
                    l.last_slew_wall_ns,
                    printable(l.last_slew_text, 160),
                    last_storage_fault_wall_ns_,
-                   printable(last_storage_fault_text_, 200)};
+                   printable(last_storage_fault_text_, 200),
+                   last_record_silence_wall_ns_,
+                   printable(last_record_silence_text_, 200)};
 }
 
 void SupervisorService::carryOut(LoopState& l, const SupervisorActions& actions) {

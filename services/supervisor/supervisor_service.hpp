@@ -134,6 +134,8 @@ class SupervisorService {
   std::set<dds::WriterGuid> status_writers_seen_;
   int64_t last_storage_fault_wall_ns_ = 0;  // newest historian.disk_full event (the historian serves every loop)
   std::string last_storage_fault_text_;
+  int64_t last_record_silence_wall_ns_ = 0;  // newest historian.silent event
+  std::string last_record_silence_text_;
   std::vector<Pending> pending_;
   std::vector<Asked> deferred_;  // arrived before the start-up decision
   // cstrctl repeats a request until it hears back: answer repeats from here, never twice.

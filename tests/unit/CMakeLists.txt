@@ -18,6 +18,7 @@ add_executable(cstr_unit_tests
   test_alarm_book.cpp
   test_control_performance.cpp
   test_event_throttle.cpp
+  test_silence_watch.cpp
   test_loop_supervisor.cpp
   test_identifiers.cpp
   test_request_identity.cpp

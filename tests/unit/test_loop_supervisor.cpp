@@ -61,6 +61,8 @@ struct Loop {
   int64_t last_slew_ns = 0;
   std::string storage_text;
   int64_t last_storage_ns = 0;
+  std::string silence_text;
+  int64_t last_silence_ns = 0;
   double u = 1.0;                     // D the plant applies [1/min]
   double caf = 10.0;                  // [mol/L]
   std::function<double(double)> c_b;  // C_B at model time t [min]; unset: on the setpoint 0.9
@@ -95,7 +97,9 @@ struct Loop {
                      last_slew_ns,
                      slew_text,
                      last_storage_ns,
-                     storage_text};
+                     storage_text,
+                     last_silence_ns,
+                     silence_text};
   }
   SupervisorActions pass() {
     SupervisorActions out = sup.updateLiveness(t);
@@ -668,22 +672,49 @@ TEST(LoopSupervisor, SlewLimitEventsStandAsOneAlarmThatClears) {
   EXPECT_FALSE(l.sup.alarms().active("command.slew_limited"));
 }
 
+// A historian event repeated every 2 s while its condition lasts (`last_ns` is the newest one's
+// time) stands as one alarm, with the event's text, and clears once the events stop.
+void expectOneAlarmWhileRepeated(Loop& l, const std::string& code, int64_t& last_ns, const std::string& fragment) {
+  const double hold = SupervisorRules{}.refusal_hold_s;
+  for (double end = l.t + 2.5 * hold; l.t < end;) {
+    last_ns = static_cast<int64_t>(l.t * 1e9);
+    l.run(2.0);
+    ASSERT_TRUE(l.sup.alarms().active(code)) << "at t = " << l.t;
+  }
+  const Alarm* a = l.sup.alarms().find(code);
+  ASSERT_NE(a, nullptr);
+  EXPECT_EQ(a->count, 1u) << "one standing alarm, not one per event";
+  EXPECT_NE(a->text.find(fragment), std::string::npos) << a->text;
+  l.run(hold + 0.1);  // the events stop
+  EXPECT_FALSE(l.sup.alarms().active(code));
+}
+
 TEST(LoopSupervisor, TheHistoriansDiskRefusalsStandAsOneAlarmWhileTheyComeAndClearAfter) {
   Loop l;
   l.startTwo();
   l.storage_text = "historian: the record cannot be written to /data/h.db (database or disk is full)";
-  const double hold = SupervisorRules{}.refusal_hold_s;
-  for (double end = l.t + 2.5 * hold; l.t < end;) {  // repeated every 2 s, as the historian does
-    l.last_storage_ns = static_cast<int64_t>(l.t * 1e9);
+  expectOneAlarmWhileRepeated(l, "historian.disk_full", l.last_storage_ns, "disk is full");
+}
+
+TEST(LoopSupervisor, AHistorianThatHearsNoMeasurementWhileThePlantIsHeardIsOneStandingAlarm) {
+  Loop l;
+  l.startTwo();
+  l.silence_text = "historian: no measurement recorded for 5.01 s while 1 measurement writer(s) are matched";
+  expectOneAlarmWhileRepeated(l, "historian.silent", l.last_silence_ns, "5.01 s");
+}
+
+TEST(LoopSupervisor, AHistorianSilentBecauseThePlantIsSilentAddsNoSecondAlarm) {
+  Loop l;
+  l.startTwo();
+  l.plant_publishes = false;  // the plant stops: the supervisor hears nothing either
+  l.run(2.0);
+  ASSERT_TRUE(l.sup.alarms().active("measurement.silent"));
+  for (int k = 0; k < 3; ++k) {
+    l.last_silence_ns = static_cast<int64_t>(l.t * 1e9);
+    l.silence_text = "historian: no measurement recorded for 7 s and no measurement writer is matched";
     l.run(2.0);
-    ASSERT_TRUE(l.sup.alarms().active("historian.disk_full")) << "at t = " << l.t;
+    EXPECT_FALSE(l.sup.alarms().active("historian.silent")) << "one cause, one alarm (EEMUA 191)";
   }
-  const Alarm* a = l.sup.alarms().find("historian.disk_full");
-  ASSERT_NE(a, nullptr);
-  EXPECT_EQ(a->count, 1u) << "one standing alarm, not one per event";
-  EXPECT_NE(a->text.find("disk is full"), std::string::npos) << a->text;
-  l.run(hold + 0.1);  // the historian writes again: no more refusals
-  EXPECT_FALSE(l.sup.alarms().active("historian.disk_full"));
 }
 
 TEST(LoopSupervisor, AForgedRequestIsAnAlarmThatStandsUntilAcknowledgedAndCountsRepeats) {

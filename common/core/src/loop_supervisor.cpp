@@ -448,6 +448,11 @@ SupervisorActions LoopSupervisor::updateAlarms(double now_s, const PassFacts& f)
   const bool unrecorded = heldWithin(f.last_storage_fault_wall_ns, f.wall_now_ns, rules_.refusal_hold_s);
   setAlarm(out, "historian.disk_full", unrecorded,
            "the historian cannot write the record: " + f.last_storage_fault_text, now_s);
+  // The historian hears no measurement while this supervisor does: the record has a hole. (With
+  // the plant itself silent, measurement.silent is the alarm, and the historian's silence its echo.)
+  const bool unheard = heldWithin(f.last_record_silence_wall_ns, f.wall_now_ns, rules_.refusal_hold_s) &&
+                       sample_.has_value() && !alarms_.active("measurement.silent");
+  setAlarm(out, "historian.silent", unheard, "the record misses measurements: " + f.last_record_silence_text, now_s);
   return out;
 }
 

@@ -20,6 +20,7 @@
 #include "cstr/dds/event_log.hpp"
 #include "cstr/dds/topics.hpp"
 #include "cstr/number_text.hpp"
+#include "cstr/silence_watch.hpp"
 #include "cstr/tooling/service.hpp"
 #include "cstr/tooling/telemetry.hpp"
 #include "cstr/validation.hpp"
@@ -134,6 +135,8 @@ class ItemQueue {
   std::vector<Item> items_;
 };
 
+constexpr std::size_t kMeasurementTap = 0;  // the first tap the recorder opens
+
 struct TapBase {
   virtual ~TapBase() = default;
   /// Taker thread: takes up to `max` samples into `out`; true if the reader is empty afterwards.
@@ -141,6 +144,7 @@ struct TapBase {
   /// Database thread: stores one sample.
   virtual void process(RecorderImpl& r, const Item& item) = 0;
   [[nodiscard]] virtual const char* topic() const = 0;
+  [[nodiscard]] virtual int matchedWriters() const = 0;
   std::size_t index = 0;
   std::vector<WriterInfo*> touched;  // database thread: writers received since the last settle
 };
@@ -170,6 +174,10 @@ struct RecorderImpl {
   uint64_t rows_counted = 0;
   uint64_t gaps_counted = 0;
   Clock::time_point last_storage_event{};
+  // Measurements that stop while the recorder runs (docs/reliability.md, "A recorder that stopped
+  // hearing"): "0 lost" counts only what it saw, so the silence itself is reported.
+  SilenceWatch measurement_silence;
+  const Clock::time_point started = Clock::now();
   bool overflow_logged = false;
   uint64_t left_out_at_hold = 0;
 
@@ -238,11 +246,40 @@ struct RecorderImpl {
   void process(std::vector<Item>& items) {
     for (const auto& item : items) {
       TapBase& t = *taps[item.tap];
+      if (item.tap == kMeasurementTap && !std::holds_alternative<std::monostate>(item.sample))
+        measurement_silence.heard(secondsNow());
       if (std::holds_alternative<std::monostate>(item.sample)) settle(t.touched);
       else if (store->accepting()) t.process(*this, item);
       else leaveOut(item);
     }
     items.clear();
+  }
+
+  [[nodiscard]] double secondsNow() const { return std::chrono::duration<double>(Clock::now() - started).count(); }
+
+  // While it lasts, every 2 s: an alarm-severity event when a measurement writer is still matched
+  // (this recorder should hear it), a warning when none is (the plant stopped, or it lost the
+  // plant); the supervisor, which hears the plant itself, decides whether it is an alarm.
+  void checkSilence() {
+    const auto r = measurement_silence.update(secondsNow());
+    if (!r) return;
+    const std::string silent = significant(r->silent_s, 3) + " s";
+    if (r->kind == SilenceReport::Kind::Ended) {
+      spdlog::warn("historian: measurements recorded again after {} of silence", silent);
+      events->raise("", cstr::msg::SEVERITY_INFO, "historian.heard_again",
+                    "measurements recorded again after " + silent + " of silence (the record has a hole)", r->silent_s);
+      return;
+    }
+    const int matched = taps[kMeasurementTap]->matchedWriters();
+    const std::string text =
+        "no measurement recorded for " + silent +
+        (matched > 0 ? " while " + std::to_string(matched) +
+                           " measurement writer(s) are matched: this recorder should hear them"
+                     : " and no measurement writer is matched (the plant stopped, or this recorder lost it)");
+    if (matched > 0) spdlog::error("historian: {}", text);
+    else spdlog::warn("historian: {}", text);
+    events->raise("", matched > 0 ? cstr::msg::SEVERITY_ALARM : cstr::msg::SEVERITY_WARNING, "historian.silent", text,
+                  r->silent_s);
   }
 
   // The disk refuses writes and the hold bound is reached: the sample is not stored, and the
@@ -497,6 +534,7 @@ struct Tap final : TapBase {
     r.onSample(name, table, std::get<T>(item.sample), item.meta, touched);
   }
   [[nodiscard]] const char* topic() const override { return name; }
+  [[nodiscard]] int matchedWriters() const override { return reader.status().matched.load(); }
   dds::Reader<T> reader;
   const char* name;
   Table table;
@@ -549,6 +587,7 @@ Recorder::Recorder(const dds::ParticipantOptions& o, RecorderConfig config) : im
   const std::string vol = "historian_volatile_reader";
   const std::string state = "historian_state_reader";
   m.taps.push_back(std::make_unique<Tap<Measurement>>(p, t::kMeasurement, Table::Measurement, vol, &m.wakeup));
+  // (kMeasurementTap: the first)
   m.taps.push_back(std::make_unique<Tap<Command>>(p, t::kCommand, Table::Command, "historian_command_reader", &m.wakeup,
                                                   [&](auto& q) {
                                                     q.deadline().period = deadline;
@@ -592,6 +631,7 @@ RecorderSummary Recorder::run() {
     tooling::telemetry().alive();  // READY=1, watchdog, health file: a stuck loop stops them
     m.queue.popAll(items, Clock::now() + std::min<Clock::duration>(until_commit, std::chrono::milliseconds(50)));
     m.process(items);
+    m.checkSilence();
     until_commit = m.store->commitIfDue();
     m.countMetrics();
     if (m.store->pendingRows() == 0 && m.store->rotateIfDue(wallNs())) {

@@ -119,12 +119,14 @@ struct PassFacts {
   std::size_t status_writers_seen = 0;  // of which a status arrived
   std::size_t events_received = 0;      // events of this loop received so far (for the recovery text)
   int64_t wall_now_ns = 0;
-  int64_t last_refusal_wall_ns = 0;        // newest command.refused.* event from the plant (0: none)
-  std::string last_refusal_text;           // "source: text", already made printable
-  int64_t last_slew_wall_ns = 0;           // newest command.slew_limited event from the plant (0: none)
-  std::string last_slew_text;              // its text, already made printable
-  int64_t last_storage_fault_wall_ns = 0;  // newest historian.disk_full event (any loop; 0: none)
-  std::string last_storage_fault_text;     // its text, already made printable
+  int64_t last_refusal_wall_ns = 0;         // newest command.refused.* event from the plant (0: none)
+  std::string last_refusal_text;            // "source: text", already made printable
+  int64_t last_slew_wall_ns = 0;            // newest command.slew_limited event from the plant (0: none)
+  std::string last_slew_text;               // its text, already made printable
+  int64_t last_storage_fault_wall_ns = 0;   // newest historian.disk_full event (any loop; 0: none)
+  std::string last_storage_fault_text;      // its text, already made printable
+  int64_t last_record_silence_wall_ns = 0;  // newest historian.silent event (any loop; 0: none)
+  std::string last_record_silence_text;     // its text, already made printable
 };
 
 /// How a measurement relates to the one before.
