@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <cstdlib>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -375,6 +376,12 @@ int main(int argc, char** argv) {
         h::Recorder recorder(po, rcfg);
         const auto s = recorder.run();
         printOutcome(as_json, recordDoc(s), recordSentence(s, rc.db));
+        if (s.dds_stuck) {  // the record is closed; the DDS teardown would wait for the stuck call for good
+          spdlog::error("cstr-historian: exiting without the DDS teardown (a Fast DDS call did not return)");
+          spdlog::shutdown();
+          std::cout.flush();
+          std::_Exit(code(ExitCode::Failure));
+        }
         // Held rows the disk never took are lost: the run did not record what it received.
         return code(s.store.unwritten_rows > 0 ? ExitCode::Failure : ExitCode::Ok);
       }

@@ -159,6 +159,12 @@ struct RecorderImpl {
   std::vector<std::unique_ptr<TapBase>> taps;
   ItemQueue queue{1'000'000};
   std::atomic<bool> taker_stop{false};
+  std::atomic<int> taker_in_tap{-1};                 // the tap being drained (-1: none)
+  std::atomic<Clock::duration::rep> taker_round{0};  // the end of its last round
+  std::mutex taker_mutex;
+  std::condition_variable taker_finished;
+  bool taker_done = false;
+  bool taker_stuck_reported = false;
   std::thread taker;
   std::unordered_map<GuidKey, WriterInfo, GuidHash> writers;
   std::unordered_map<std::string, Ownership> command_owner;  // loop -> owner of its last command
@@ -226,22 +232,56 @@ struct RecorderImpl {
     std::vector<Item> batch;
     auto round = [&] {
       for (auto& t : taps) {
-        if (t->drain(batch, 20000)) batch.push_back(Item{t->index, {}, std::monostate{}});
+        taker_in_tap = static_cast<int>(t->index);  // where it is, should Fast DDS not return
+        const bool empty = t->drain(batch, 20000);
+        taker_in_tap = -1;
+        if (empty) batch.push_back(Item{t->index, {}, std::monostate{}});
         queue.push(batch, taker_stop);
       }
+      taker_round = Clock::now().time_since_epoch().count();
     };
     while (!taker_stop.load()) {
       wakeup.waitFor(std::chrono::milliseconds(20));
       round();
     }
     round();  // what arrived up to the stop
+    std::lock_guard<std::mutex> l(taker_mutex);
+    taker_done = true;
+    taker_finished.notify_all();
   }
-  void stopTaker() {
-    if (!taker.joinable()) return;
+  // Bounded: a taker stuck inside Fast DDS must not keep the record from being closed. False
+  // when it did not finish within `bound` (it is then left running: dds_stuck).
+  bool stopTaker(std::chrono::seconds bound = std::chrono::seconds(10)) {
+    if (!taker.joinable()) return true;
     taker_stop = true;
     wakeup.notify();
     queue.wake();
+    std::unique_lock<std::mutex> l(taker_mutex);
+    if (!taker_finished.wait_for(l, bound, [&] { return taker_done; })) {
+      taker.detach();
+      summary.dds_stuck = true;
+      return false;
+    }
+    l.unlock();
     taker.join();
+    return true;
+  }
+  // The taker's rounds take milliseconds; one that has not ended for 5 s is inside a Fast DDS call
+  // that does not return (docs/reliability.md, "A recorder that stopped hearing"): said once, with
+  // the topic, as the evidence a silence needs.
+  void checkTaker() {
+    const int tap = taker_in_tap.load();
+    const auto since = Clock::time_point(Clock::duration(taker_round.load()));
+    if (tap < 0 || taker_stuck_reported || since == Clock::time_point{} ||
+        Clock::now() - since < std::chrono::seconds(5))
+      return;
+    taker_stuck_reported = true;
+    const std::string text = std::string("the taker thread has been inside Fast DDS's take() on ") +
+                             taps[tap]->topic() + " for " +
+                             significant(std::chrono::duration<double>(Clock::now() - since).count(), 3) +
+                             " s: nothing is recorded until it returns";
+    spdlog::error("historian: {}", text);
+    events->raise("", cstr::msg::SEVERITY_ALARM, "historian.stuck", text, 0.0);
   }
   void process(std::vector<Item>& items) {
     for (const auto& item : items) {
@@ -632,6 +672,7 @@ RecorderSummary Recorder::run() {
     m.queue.popAll(items, Clock::now() + std::min<Clock::duration>(until_commit, std::chrono::milliseconds(50)));
     m.process(items);
     m.checkSilence();
+    m.checkTaker();
     until_commit = m.store->commitIfDue();
     m.countMetrics();
     if (m.store->pendingRows() == 0 && m.store->rotateIfDue(wallNs())) {
@@ -644,7 +685,10 @@ RecorderSummary Recorder::run() {
       next_anchor += anchor_every;
     }
   }
-  m.stopTaker();  // its last round takes what arrived up to now
+  if (!m.stopTaker())  // its last round takes what arrived up to now
+    spdlog::error(
+        "historian: the taker thread did not return from Fast DDS within 10 s of the stop; the record "
+        "is closed without what it still holds");
   m.queue.popAll(items, Clock::now());
   m.process(items);
   m.store->commit();

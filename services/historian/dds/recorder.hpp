@@ -30,6 +30,9 @@ struct RecorderSummary {
   uint64_t lost = 0;      // samples in gaps of kind loss or outage
   uint64_t left_out = 0;  // samples not stored while the disk refused writes beyond the hold bound
   StoreStats store;
+  // The taker thread was still inside a Fast DDS call when the record was closed: the process
+  // must end without the DDS teardown, which would wait for it for good.
+  bool dds_stuck = false;
 };
 
 struct RecorderImpl;
