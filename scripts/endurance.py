@@ -444,6 +444,12 @@ class Scenario:
 
     def kill(self):
         active, _, _ = loop_state(self.svc)
+        # A status call that timed out on a busy host names nobody: ask again before calling it a failure.
+        for _ in range(5):
+            if active in ROTATION:
+                break
+            time.sleep(1.0)
+            active, _, _ = loop_state(self.svc)
         if active not in ROTATION or active not in self.svc.procs:
             return self.record("kill", False, error=f"no running active controller to kill (supervisor: {active})")
         log(f"kill -9 of the active controller ({active}): the supervisor must fail over by itself")

@@ -200,7 +200,7 @@ void PlantService::refuse(Loop* l, const std::string& loop_id, CommandVerdict v,
             std::to_string(l->gate.limits().u_max) + "] 1/min";
       break;
     case CommandVerdict::Stale: why = "it answers a sample older than the command last applied"; break;
-    case CommandVerdict::BadSource: why = "controller_id is not 1..32 characters of [A-Za-z0-9_-]"; break;
+    case CommandVerdict::BadSource: why = std::string("controller_id is not ") + kIdentifierRule; break;
     default: why = std::string(toString(v));
   }
   // Stale answers also occur legitimately while ownership moves between writers: a warning.

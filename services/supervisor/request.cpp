@@ -23,7 +23,7 @@ double finite(const std::string& field, double v) {
 
 void requireId(const std::string& field, const std::string& id) {
   if (!validIdentifier(id))
-    throw BadRequest(field + " '" + printable(id) + "' is invalid; allowed: 1..32 characters of [A-Za-z0-9_-]");
+    throw BadRequest(field + " '" + printable(id) + "' is invalid; allowed: " + kIdentifierRule);
 }
 
 /// kNoticeCodes as a list, for the refusal.
@@ -60,8 +60,8 @@ ParsedRequest validateRequest(const cstr::msg::Request& request) {
         throw BadRequest("events: severity = " + std::to_string(severity) +
                          " is invalid; allowed: info, warning, alarm, critical");
       if (!e.code_prefix().empty() && !validCode(e.code_prefix()))
-        throw BadRequest("events: code = '" + printable(e.code_prefix()) +
-                         "' is invalid; allowed: up to 64 characters of [A-Za-z0-9_.-] (a code or its prefix)");
+        throw BadRequest("events: code = '" + printable(e.code_prefix()) + "' is invalid; allowed: " + kCodeRule +
+                         " (a code or its prefix)");
       r.command = EventsCmd{e.last(), static_cast<int>(severity), e.code_prefix()};
       break;
     }

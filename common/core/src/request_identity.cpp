@@ -57,7 +57,7 @@ CheckedIdentity RequestIdentityCheck::check(const IdentityClaim& claim, const Re
   if (writer.certificate) id.certificate = printable(*writer.certificate, 64);
   // The tool is a participant name, so a certificate CN: the control plane's identifier rule.
   if (!validIdentifier(claim.tool)) {
-    id.reason = "identity.tool = '" + id.tool + "' is invalid; allowed: 1..32 characters of [A-Za-z0-9_-]";
+    id.reason = "identity.tool = '" + id.tool + "' is invalid; allowed: " + kIdentifierRule;
     return id;
   }
   if (!validUserName(claim.user)) {

@@ -29,6 +29,10 @@ inline std::string printable(std::string_view text, std::size_t max = 48) {
   return out;
 }
 
+/// The rules as a refusal states them ("...; allowed: <rule>"), beside the checks that apply them.
+inline constexpr const char* kIdentifierRule = "1..32 characters of [A-Za-z0-9_-]";
+inline constexpr const char* kCodeRule = "up to 64 characters of [A-Za-z0-9_.-]";
+
 /// Loop ids, controller ids, tuning keys and choices: 1..32 characters of [A-Za-z0-9_-].
 /// Why no '.': the processes that own an id (cstr-plant --loop, cstr-controller --id, the
 /// certificates of scripts/make_certs.sh) have always refused it, so no deployed id has one and
