@@ -217,6 +217,12 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   rec->add_option("--anchor-interval", rcfg.anchor_interval_s, "Publish the chain head as an event this often [wall s]")
       ->capture_default_str();
+  rec->add_option("--fault-stall-taker-after", rcfg.fault_stall_taker_after_s,
+                  "TEST FAULT, never on a real plant: after S wall seconds the thread that takes samples from DDS "
+                  "blocks for good, as a Fast DDS call that never returns would (tests historian.stuck and the "
+                  "bounded stop; 0 = off)")
+      ->check(CLI::Range(0.0, 86400.0))
+      ->capture_default_str();
   // One flag for every subcommand, as cstrctl's: only one subcommand is parsed.
   bool as_json = false;
   const char* json_help = "Print the outcome as one JSON document instead of a sentence";

@@ -39,6 +39,7 @@ void RecorderConfig::validate() const {
   requireInRange("deadline_periods", deadline_periods, 1.0, 1000.0);
   requireNonNegative("duration [s]", duration_s);
   requireInRange("anchor_interval [s]", anchor_interval_s, 0.1, 86400.0);
+  requireInRange("fault_stall_taker_after [s]", fault_stall_taker_after_s, 0.0, 86400.0);
 }
 
 namespace {
@@ -233,6 +234,9 @@ struct RecorderImpl {
     auto round = [&] {
       for (auto& t : taps) {
         taker_in_tap = static_cast<int>(t->index);  // where it is, should Fast DDS not return
+        if (t->index == kMeasurementTap && config.fault_stall_taker_after_s > 0.0 &&
+            secondsNow() > config.fault_stall_taker_after_s)
+          for (;;) std::this_thread::sleep_for(std::chrono::seconds(1));  // the test fault: it never returns
         const bool empty = t->drain(batch, 20000);
         taker_in_tap = -1;
         if (empty) batch.push_back(Item{t->index, {}, std::monostate{}});
@@ -307,7 +311,8 @@ struct RecorderImpl {
     if (r->kind == SilenceReport::Kind::Ended) {
       spdlog::warn("historian: measurements recorded again after {} of silence", silent);
       events->raise("", cstr::msg::SEVERITY_INFO, "historian.heard_again",
-                    "measurements recorded again after " + silent + " of silence (the record has a hole)", r->silent_s);
+                    "measurements recorded again after " + silent + " of silence (what it missed is in the gap rows)",
+                    r->silent_s);
       return;
     }
     const int matched = taps[kMeasurementTap]->matchedWriters();

@@ -20,6 +20,9 @@ struct RecorderConfig {
   double deadline_periods = 3.0;
   double duration_s = 0.0;          // stop after this many wall seconds (0 = until SIGINT/SIGTERM)
   double anchor_interval_s = 60.0;  // publish the chain head as an event this often [wall s]
+  // TEST FAULT, never on a real plant: after this many wall seconds the taker blocks for good
+  // where it takes measurements, as a Fast DDS take() that never returns would (0 = off).
+  double fault_stall_taker_after_s = 0.0;
   void validate() const;
 };
 
