@@ -266,15 +266,31 @@ void ModbusFieldIo::write(const FieldCommand& command) {
                        FieldSeverity::Alarm, command.d});
     return;
   }
+  std::optional<std::array<uint16_t, 2>> c_af;
+  if (map_.c_af) {
+    try {
+      c_af = encodeSignal(*map_.c_af, command.c_af);
+    } catch (const ParameterError& e) {
+      // The feed is no command of ours: D still goes out, the device keeps the C_Af it has.
+      events_.push_back(
+          {"io.command_refused", std::string(e.what()) + "; C_Af not written", FieldSeverity::Alarm, command.c_af});
+    }
+  }
   ++heartbeat_;
   const int n = static_cast<int>(map_.d.words());
+  const int nf = c_af ? static_cast<int>(map_.c_af->words()) : 0;
   if (map_.heartbeat_address == map_.d.address + n) {
-    // Adjacent: D and the heartbeat in one request, so the device never sees one without the other.
-    uint16_t out[3] = {d[0], d[1], 0};
+    // Adjacent: D and the heartbeat in one request, so the device never sees one without the
+    // other; C_Af rides along when it follows the heartbeat (no extra round trip).
+    const bool with_c_af = c_af && map_.c_af->address == map_.heartbeat_address + 1;
+    uint16_t out[5] = {d[0], d[1], 0, 0, 0};
     out[n] = heartbeat_;
-    if (!transact("write d and heartbeat", n + 1,
-                  [&](modbus_t* c) { return modbus_write_registers(c, map_.d.address, n + 1, out); }))
+    if (with_c_af) std::copy_n(c_af->begin(), nf, out + n + 1);
+    const int words = n + 1 + (with_c_af ? nf : 0);
+    if (!transact(with_c_af ? "write d, heartbeat and c_af" : "write d and heartbeat", words,
+                  [&](modbus_t* c) { return modbus_write_registers(c, map_.d.address, words, out); }))
       return;
+    if (with_c_af) c_af.reset();
   } else {
     if (!transact("write d", n, [&](modbus_t* c) { return modbus_write_registers(c, map_.d.address, n, d.data()); }))
       return;
@@ -283,6 +299,10 @@ void ModbusFieldIo::write(const FieldCommand& command) {
       return;
   }
   written_d_ = d;
+  // A failure is an event and a reconnect, as for D.
+  if (c_af)
+    (void)transact("write c_af", nf,
+                   [&](modbus_t* c) { return modbus_write_registers(c, map_.c_af->address, nf, c_af->data()); });
 }
 
 }  // namespace cstr::field_io

@@ -79,6 +79,7 @@ int tableSize(const FieldRegisterMap& m, RegisterFunction f) {
   for (const FieldSignal* s : {&m.c_a, &m.c_b, &m.d})
     if (s->function == f) n = std::max(n, s->address + static_cast<int>(s->words()));
   if (f == RegisterFunction::HoldingRegister) n = std::max(n, m.heartbeat_address + 1);
+  if (m.c_af && m.c_af->function == f) n = std::max(n, m.c_af->address + static_cast<int>(m.c_af->words()));
   if (f == RegisterFunction::Coil && m.device_failsafe) n = m.device_failsafe->address + 1;
   return n;
 }
@@ -107,7 +108,8 @@ VirtualPlc::VirtualPlc(FieldRegisterMap map, VplcConfig config)
   // The registers hold the state before the first scan: D reads as the safe D the device holds.
   const auto d = encodeSignal(map_.d, config_.safe_d);
   std::copy_n(d.begin(), map_.d.words(), mapping_.get()->tab_registers + map_.d.address);
-  const FieldReading x = process_.read();  // the initial state, nothing integrated yet
+  if (map_.c_af) publish(*map_.c_af, c_af_);  // the nominal feed until a client writes another
+  const FieldReading x = process_.read();     // the initial state, nothing integrated yet
   publish(map_.c_a, x.x.ca);
   publish(map_.c_b, x.x.cb);
   last_heartbeat_ = mapping_.get()->tab_registers[map_.heartbeat_address];
@@ -214,7 +216,20 @@ void VirtualPlc::scan() {
                    toString(d.quality), map_.d.min, map_.d.max, d_);
     }
   }
-  process_.write({d_, VanDeVusseParams{}.caf_s});
+  if (map_.c_af) {
+    // The feed is the world, not a command: it stays in force through a heartbeat loss.
+    const FieldValue c =
+        decodeSignal(*map_.c_af, std::span<const uint16_t>(holding + map_.c_af->address, map_.c_af->words()));
+    if (c.good() && c.value != c_af_) {
+      spdlog::info("vplc: C_Af = {} mol/L from its register (was {})", c.value, c_af_);
+      c_af_ = c.value;
+      c_af_refused_ = false;
+    } else if (!c.good() && !c_af_refused_) {
+      c_af_refused_ = true;
+      spdlog::warn("vplc: C_Af register holds {} ({}): keeping C_Af = {} mol/L", c.value, toString(c.quality), c_af_);
+    }
+  }
+  process_.write({d_, c_af_});
   const FieldReading x = process_.read();
   for (const FieldEvent& e : process_.takeEvents()) spdlog::error("vplc: {}: {}", e.code, e.text);
   publish(map_.c_a, x.x.ca);

@@ -60,6 +60,8 @@ class VirtualPlc {
   bool failsafe_ = true;  // at power-up nobody commands the device: it holds its safe D
   double d_ = 0.0;        // the input the last scan applied [1/min]
   bool d_refused_ = false;
+  double c_af_ = VanDeVusseParams{}.caf_s;  // the feed the last scan integrated with [mol/L]
+  bool c_af_refused_ = false;
   uint64_t scans_ = 0;
 };
 

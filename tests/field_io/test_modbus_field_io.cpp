@@ -67,12 +67,12 @@ class ModbusFieldIoTest : public ::testing::Test {
   }
   /// Polls at 100 Hz (read, then write d) until `done` or the timeout; returns whether done.
   bool pollUntil(ModbusFieldIo& io, double d, const std::function<bool(const FieldReading&)>& done,
-                 std::chrono::milliseconds timeout) {
+                 std::chrono::milliseconds timeout, double c_af = 10.0) {
     const auto end = Clock::now() + timeout;
     auto next = Clock::now();
     while (Clock::now() < end) {
       const FieldReading r = io.read();
-      io.write({d, 10.0});
+      io.write({d, c_af});
       for (FieldEvent& e : io.takeEvents()) events_.push_back(std::move(e));
       if (done(r)) return true;
       next += std::chrono::milliseconds(10);
@@ -157,6 +157,30 @@ TEST_F(ModbusFieldIoTest, TheDeviceIntegratesTheCommandedDAsTheSimulatorDoes) {
   EXPECT_NEAR(last.x.ca, reference.state().ca, 0.02);
   EXPECT_GT(std::abs(last.x.cb - steadyState(p, p.d_s, p.caf_s).cb), 0.05);  // the command moved it
   EXPECT_FALSE(raised("io.readback_mismatch")) << eventText();
+}
+
+// The feed disturbance reaches the device through its [c_af] register: at D = d_s and C_Af = 11,
+// 3 model min (about 6 time constants) take C_B to the steady state of C_Af = 11, 8 % above 10's.
+TEST_F(ModbusFieldIoTest, TheFeedConcentrationWrittenIsTheOneTheDeviceIntegratesWith) {
+  Process plc = startPlc();
+  ModbusFieldIo io(exampleMap(port_));
+  const VanDeVusseParams p;
+  ASSERT_TRUE(pollUntil(
+      io, p.d_s, [](const FieldReading& r) { return r.good() && !r.device_failsafe; }, std::chrono::seconds(5)))
+      << eventText() << plc.log();
+  FieldReading last;
+  pollUntil(
+      io, p.d_s,
+      [&](const FieldReading& r) {
+        if (r.good()) last = r;
+        return false;
+      },
+      std::chrono::seconds(3), 11.0);
+  const double cb10 = steadyState(p, p.d_s, 10.0).cb;
+  const double cb11 = steadyState(p, p.d_s, 11.0).cb;
+  EXPECT_GT(cb11 - cb10, 0.08);  // the step to detect: 1.117 -> 1.204 mol/L
+  EXPECT_NEAR(last.x.cb, cb11, 0.005) << eventText();
+  EXPECT_NE(plc.log().find("C_Af = 11 mol/L from its register (was 10)"), std::string::npos) << plc.log();
 }
 
 TEST_F(ModbusFieldIoTest, KilledDeviceGivesBadReadingsAndIsReconnectedWithBackoffWhenItReturns) {

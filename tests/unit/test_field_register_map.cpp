@@ -197,6 +197,33 @@ TEST(FieldRegisterMapConfig, TheShippedExampleIsValid) {
   EXPECT_TRUE(m.device_failsafe.has_value());
 }
 
+TEST(FieldRegisterMapConfig, TheShippedExampleWritesCAfRightAfterTheHeartbeat) {
+  const FieldRegisterMap m = readFieldRegisterMap(std::string(CSTR_SOURCE_DIR) + "/deploy/config/field-io-vplc.toml");
+  ASSERT_TRUE(m.c_af.has_value());
+  EXPECT_EQ(m.c_af->function, RegisterFunction::HoldingRegister);
+  EXPECT_EQ(m.c_af->address, m.heartbeat_address + 1);  // D, heartbeat and C_Af in one write request
+  EXPECT_EQ(encodeSignal(*m.c_af, 11.0)[0], 1100);      // 0.01 mol/L per count
+  EXPECT_DOUBLE_EQ(m.c_af->max, 100.0);                 // the operator's whole range (feed_range.hpp)
+}
+
+TEST(FieldRegisterMapConfig, TheFeedConcentrationIsAnOptionalHoldingRegisterOfItsOwn) {
+  EXPECT_FALSE(parse(kMap).c_af.has_value());
+  const std::string c_af =
+      "\n[c_af]\nfunction = \"holding\"\naddress = 11\ntype = \"uint16\"\nscale = 0.01\nmin = 0\nmax = 100\n";
+  const FieldRegisterMap m = parse(std::string(kMap) + c_af);
+  ASSERT_TRUE(m.c_af.has_value());
+  EXPECT_EQ(m.c_af->address, 11);
+  std::string on_heartbeat = std::string(kMap) + c_af;
+  on_heartbeat.replace(on_heartbeat.find("address = 11"), 12, "address = 10");
+  EXPECT_NE(errorOf(on_heartbeat).find("[c_af] address = 10 overlaps [heartbeat] (holding registers 10..10)"),
+            std::string::npos)
+      << errorOf(on_heartbeat);
+  std::string input = std::string(kMap) + c_af;
+  input.replace(input.rfind("function = \"holding\""), 20, "function = \"input\"");
+  EXPECT_NE(errorOf(input).find("[c_af] function = \"input\" is not allowed; allowed: holding"), std::string::npos)
+      << errorOf(input);
+}
+
 TEST(FieldRegisterMapConfig, TheFailsafeCoilIsOptional) {
   std::string t = kMap;
   t.erase(t.find("[device_failsafe]"));

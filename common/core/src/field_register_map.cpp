@@ -181,6 +181,11 @@ void FieldRegisterMap::validate() const {
     validateSignal(*device_failsafe, {RegisterFunction::Coil});
     requireInRange("[" + device_failsafe->name + "] address", device_failsafe->address, 0, 65535);
   }
+  if (c_af) {
+    validateSignal(*c_af, {RegisterFunction::HoldingRegister});
+    used.push_back(
+        {"[" + c_af->name + "]", {c_af->function, {c_af->address, c_af->address + static_cast<int>(c_af->words())}}});
+  }
   requireDisjoint(used);
 }
 
@@ -293,7 +298,7 @@ FieldRegisterMap parseFieldRegisterMap(std::istream& in, std::string_view origin
   } catch (const std::exception& e) {
     throw ParameterError("config '" + file + "': " + e.what());
   }
-  static const std::string kTables = "device, polling, heartbeat, c_a, c_b, d, device_failsafe";
+  static const std::string kTables = "device, polling, heartbeat, c_a, c_b, d, device_failsafe, c_af";
   std::map<std::string, Table> tables;
   for (const auto& item : items) {
     if (item.name == "++" || item.name == "--") continue;  // CLI11's section markers
@@ -301,7 +306,8 @@ FieldRegisterMap parseFieldRegisterMap(std::istream& in, std::string_view origin
       throw ParameterError("config '" + file + "': key '" + item.fullname() +
                            "' is not in a table; allowed: keys in the tables " + kTables);
     const std::string& table = item.parents.front();
-    static const std::set<std::string> kKnown{"device", "polling", "heartbeat", "c_a", "c_b", "d", "device_failsafe"};
+    static const std::set<std::string> kKnown{"device", "polling", "heartbeat",       "c_a",
+                                              "c_b",    "d",       "device_failsafe", "c_af"};
     if (kKnown.count(table) == 0)
       throw ParameterError("config '" + file + "': table [" + table + "] is unknown; allowed: " + kTables);
     tables.try_emplace(table, file, table).first->second.add(item.name, item.inputs);
@@ -310,7 +316,7 @@ FieldRegisterMap parseFieldRegisterMap(std::istream& in, std::string_view origin
     auto it = tables.find(name);
     if (it == tables.end())
       throw ParameterError("config '" + file + "': table [" + name + "] is missing; needed: " + kTables +
-                           " (device_failsafe optional)");
+                           " (device_failsafe and c_af optional)");
     return it->second;
   };
   FieldRegisterMap m;
@@ -333,6 +339,7 @@ FieldRegisterMap parseFieldRegisterMap(std::istream& in, std::string_view origin
   m.c_b = readSignal(table("c_b"));
   m.d = readSignal(table("d"));
   if (tables.count("device_failsafe") != 0) m.device_failsafe = readSignal(table("device_failsafe"));
+  if (tables.count("c_af") != 0) m.c_af = readSignal(table("c_af"));
   try {
     m.validate();
   } catch (const ParameterError& e) {

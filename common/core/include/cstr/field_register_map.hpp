@@ -84,6 +84,9 @@ struct FieldRegisterMap {
   uint16_t heartbeat_address = 0;              // holding register incremented every period (uint16, wraps)
   double heartbeat_timeout_s = 0.1;            // device side: no new heartbeat for this long = its safe state
   std::optional<FieldSignal> device_failsafe;  // coil the device sets while it holds its safe D
+  // Feed concentration C_Af [mol/L] in force, written every period: a simulated device's test
+  // input (cstr-vplc integrates with it), so that a disturbance reaches the process; optional.
+  std::optional<FieldSignal> c_af;
   /// Throws ParameterError naming the key, the value and the allowed range.
   void validate() const;
 };
