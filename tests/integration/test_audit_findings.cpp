@@ -10,6 +10,7 @@
 #include "audit/alarm_table.hpp"
 #include "audit/audit_sections.hpp"
 #include "audit/findings.hpp"
+#include "store/time_window.hpp"
 
 namespace h = cstr::historian;
 
@@ -364,4 +365,48 @@ TEST(HistorianCore, ReexecutionRowsNameTheRunItsWritersSpanAndEpochs) {
   // Undeclared (no status recorded): the summary says it was not re-executed, and why.
   EXPECT_NE(h::reexecutionSummary(runs[1]).find("not re-executed: no controller_status"), std::string::npos)
       << h::reexecutionSummary(runs[1]);
+}
+
+// The plant's declared source (its plant.started event, services/plant): a run through a PLC and a
+// simulated run must read differently in the audit, and a record without the event says so.
+TEST(HistorianCore, TheAuditStatesThePlantsDeclaredSource) {
+  h::AuditData d;
+  auto plant = [](int64_t rid, uint64_t sample, const std::string& text) {
+    h::EventRow e = event(rid, sample, "INFO", "plant.started", 0, text);
+    e.source = "plant";
+    return e;
+  };
+  EXPECT_EQ(h::plantSources(d).size(), 0u);
+  EXPECT_NE(h::plantSourceSummary(h::plantSources(d)).find("not declared in the record"), std::string::npos);
+
+  d.loops["R1"].events.push_back(plant(1, 0, "1 loop(s), real time, source modbus 127.0.0.1:15020 unit 1"));
+  auto s = h::plantSources(d);
+  ASSERT_EQ(s.size(), 1u);
+  EXPECT_EQ(s[0].backend, "modbus");
+  EXPECT_EQ(s[0].declared, "modbus 127.0.0.1:15020 unit 1");
+  EXPECT_EQ(s[0].plant, "plant");
+  EXPECT_EQ(s[0].t_ns, at(0));
+  EXPECT_EQ(h::plantSourceSummary(s),
+            "field I/O over Modbus TCP (modbus 127.0.0.1:15020 unit 1), declared by "
+            "'plant' at " +
+                h::isoUtc(at(0)));
+
+  // Restarted twice on the simulator: the distinct declarations once each, in time order, and the count.
+  d.loops["R1"].events.push_back(plant(2, 500, "1 loop(s), real time, source simulator"));
+  d.loops["R1"].events.push_back(plant(3, 900, "1 loop(s), real time, source simulator"));
+  s = h::plantSources(d);
+  ASSERT_EQ(s.size(), 3u);
+  EXPECT_EQ(s[1].backend, "simulator");
+  const std::string summary = h::plantSourceSummary(s);
+  EXPECT_LT(summary.find("Modbus TCP"), summary.find("simulator (the plant's own CVODE model)")) << summary;
+  EXPECT_NE(summary.find("<br>3 plant starts in all"), std::string::npos) << summary;
+  const auto j = h::plantSourcesJson(s);
+  ASSERT_EQ(j.size(), 3u);
+  EXPECT_EQ(j[0]["backend"], "modbus");
+  EXPECT_EQ(j[2]["description"], "simulator (the plant's own CVODE model)");
+
+  // A text this audit cannot read is shown as written, never guessed.
+  d.loops["R1"].events.push_back(plant(4, 950, "1 loop(s), real time, source opcua opc.tcp://plc:4840"));
+  EXPECT_EQ(h::plantSources(d).back().backend, "unknown");
+  EXPECT_EQ(h::plantSources(d).back().describe(), "'opcua opc.tcp://plc:4840' (a source this audit does not know)");
 }

@@ -921,13 +921,21 @@ AuditOutcome writeAudit(const AuditOptions& o) {
   outcome.findings = findFindings(d, alarms, o.findings);
   outcome.verdict = auditVerdict(outcome.chain_ok, outcome.unexplained, outcome.findings.size());
   const std::string verdict(toString(outcome.verdict));
+  // What the measurements came from, as the plant declared it: the same audit reads a simulated
+  // run and one through a PLC, and must say which it was.
+  const auto sources = plantSources(d);
+  std::string backends;
+  for (const auto& s : sources)
+    if (backends.find(s.backend) == std::string::npos) backends += (backends.empty() ? "" : ", ") + s.backend;
   j["summary"] = {{"verdict", verdict},
+                  {"plant_source", backends.empty() ? "undeclared" : backends},
                   {"chain_ok", outcome.chain_ok},
                   {"samples_lost", outcome.lost},
                   {"unexplained_commands", outcome.unexplained},
                   {"findings", outcome.findings.size()},
                   {"alarms", outcome.alarms},
                   {"loops", d.loops.size()}};
+  j["plant_sources"] = plantSourcesJson(sources);
   j["findings"] = findingsJson(outcome.findings, o.findings);
   j["alarms"] = alarmsJson(d, alarms, rate);
   writeFindingsDetails(md, outcome.findings);
@@ -957,6 +965,7 @@ AuditOutcome writeAudit(const AuditOptions& o) {
       failsafe_samples += b - a + 1;
     }
   head << "| check | result |\n|---|---|\n"
+       << "| plant source | " << plantSourceSummary(sources) << " |\n"
        << "| hash chain | " << (outcome.chain_ok ? "intact" : "**FAILED**") << ": " << rows << " rows in "
        << chain.segments.size() << " file(s)"
        << (chain.segments.empty() ? std::string()

@@ -1,6 +1,8 @@
 #include "audit/audit_sections.hpp"
 
+#include <algorithm>
 #include <map>
+#include <string>
 
 #include "cstr/number_text.hpp"
 #include "store/time_window.hpp"
@@ -109,6 +111,65 @@ ordered_json findingsJson(const std::vector<Finding>& findings, const FindingRul
                  {"count", f.count},
                  {"text", f.text}});
   return {{"grace_samples", rules.grace_samples}, {"items", a}};
+}
+
+std::string PlantSource::describe() const {
+  if (backend == "modbus") return "field I/O over Modbus TCP (" + declared + ")";
+  if (backend == "simulator") return "simulator (the plant's own CVODE model)";
+  return "'" + declared + "' (a source this audit does not know)";
+}
+
+std::vector<PlantSource> plantSources(const AuditData& d) {
+  // services/plant raises "N loop(s), real time, source X" on its first loop at start.
+  static const std::string kTag = ", source ";
+  std::vector<PlantSource> out;
+  auto add = [&](const EventRow& e) {
+    if (e.code != "plant.started") return;
+    PlantSource s;
+    s.t_ns = e.src_ns;
+    s.loop = e.loop_id;
+    s.plant = e.source;
+    s.joined = e.joined;
+    const auto at = e.text.rfind(kTag);
+    s.declared = at == std::string::npos ? std::string() : e.text.substr(at + kTag.size());
+    s.backend = s.declared.rfind("modbus ", 0) == 0 ? "modbus" : s.declared == "simulator" ? "simulator" : "unknown";
+    out.push_back(std::move(s));
+  };
+  for (const auto& [loop, ld] : d.loops)
+    for (const auto& e : ld.events) add(e);
+  for (const auto& e : d.global_events) add(e);
+  std::stable_sort(out.begin(), out.end(), [](const PlantSource& a, const PlantSource& b) { return a.t_ns < b.t_ns; });
+  return out;
+}
+
+std::string plantSourceSummary(const std::vector<PlantSource>& sources) {
+  if (sources.empty())
+    return "not declared in the record (no plant.started event: the plant started before the recording and its "
+           "event was not received)";
+  std::string out;
+  std::vector<std::string> seen;
+  for (const auto& s : sources) {
+    const std::string key = s.plant + "\n" + s.declared;
+    if (std::find(seen.begin(), seen.end(), key) != seen.end()) continue;
+    seen.push_back(key);
+    out += (out.empty() ? "" : "<br>") + cell(s.describe()) + ", declared by '" + cell(s.plant) + "' at " +
+           isoUtc(s.t_ns) + (s.joined ? " (before the recording)" : "");
+  }
+  if (sources.size() > seen.size()) out += "<br>" + std::to_string(sources.size()) + " plant starts in all";
+  return out;
+}
+
+ordered_json plantSourcesJson(const std::vector<PlantSource>& sources) {
+  ordered_json j = ordered_json::array();
+  for (const auto& s : sources)
+    j.push_back({{"time_utc", isoUtc(s.t_ns)},
+                 {"loop", s.loop},
+                 {"plant", s.plant},
+                 {"declared", s.declared},
+                 {"backend", s.backend},
+                 {"description", s.describe()},
+                 {"joined", s.joined}});
+  return j;
 }
 
 std::map<std::string, uint64_t> otherAlarmEvents(const AuditData& d) {

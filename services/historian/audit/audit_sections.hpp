@@ -30,6 +30,23 @@ nlohmann::ordered_json alarmsJson(const AuditData& d, const std::vector<AlarmRec
 /// the supervisor's failover, refusals): code -> count. Not acknowledgeable, so not in the table.
 std::map<std::string, uint64_t> otherAlarmEvents(const AuditData& d);
 
+/// What a plant process declared its measurements come from, in its plant.started event
+/// (docs/field_io.md): the simulator, or a field device over Modbus TCP.
+struct PlantSource {
+  int64_t t_ns = 0;
+  std::string loop, plant;  // the event's loop and source (the plant's --name)
+  std::string declared;     // as the plant wrote it: "simulator", "modbus 127.0.0.1:1502 unit 1"
+  std::string backend;      // "modbus", "simulator", or "unknown" (a text this audit cannot read)
+  bool joined = false;      // received on joining (the plant started before the recording)
+  /// "field I/O over Modbus TCP (modbus 127.0.0.1:1502 unit 1)", "simulator (the plant's CVODE model)".
+  [[nodiscard]] std::string describe() const;
+};
+/// Every plant start in the record, in time order (a restarted plant declares itself again).
+std::vector<PlantSource> plantSources(const AuditData& d);
+/// The first page's cell: each distinct declaration with the plant and when; or why there is none.
+std::string plantSourceSummary(const std::vector<PlantSource>& sources);
+nlohmann::ordered_json plantSourcesJson(const std::vector<PlantSource>& sources);
+
 /// "'cascade' run 2 (writer 01.0f...00000103, 2026-...Z to 2026-...Z, epochs 5, 7)": which
 /// process of the controller, when, and the epochs it held (its active commands claimed).
 std::string runLabel(const ControllerReexecution& r);
