@@ -7,7 +7,12 @@ through cstr-hmi's API, as from the page) and the feed back to 10 mol/L under it
 audit of the recorded data. Every process is started here, killed by its pid and reaped.
 
 Usage: scripts/demo.py [--build DIR] [--out DIR] [--domain N] [--hold SECONDS] [--secure]
-                       [--hmi-listen ADDR:PORT] [--keep-running]
+                       [--hmi-listen ADDR:PORT] [--keep-running] [--io sim|modbus [--modbus-port N]]
+With --io modbus the reactor is the virtual PLC cstr-vplc (docs/field_io.md), started first on a
+free loopback port (15020..15099 unless --modbus-port), and the plant runs with --io modbus
+against it: the same scenario through Modbus TCP, the feed disturbance written to the vPLC's C_Af
+register. The audit must name the device as the plant's source; the vPLC is stopped by its pid
+and reaped last, and must have followed the plant's D (its heartbeat) and exit 0.
 The operator's web page (cstr-hmi, docs/hmi.md) runs beside the services: its URL and the
 operator token made for this run are printed at the start. With --keep-running, everything
 keeps running after the scenario until Ctrl-C, so the page can be used (press Swap).
@@ -25,6 +30,7 @@ import re
 import secrets
 import os
 import signal
+import socket
 import ssl
 import subprocess
 import sys
@@ -72,13 +78,13 @@ class Services:
         self.security = ["--security", security] if security else []
         self.procs = {}
 
-    def start(self, name, exe, *args, subcommand=None):
+    def start(self, name, exe, *args, subcommand=None, dds=True):
         logf = open(os.path.join(self.out, f"{name}.log"), "a")
         head = [os.path.join(self.bin, exe)] + ([subcommand] if subcommand else [])
-        cmd = head + ["--domain", str(self.domain), *self.security, *args]
+        cmd = head + (["--domain", str(self.domain), *self.security] if dds else []) + list(args)
         self.procs[name] = (subprocess.Popen(cmd, stdout=logf, stderr=subprocess.STDOUT), logf)
         log(f"started {name} (pid {self.procs[name][0].pid}): {' '.join(cmd[1:])}")
-        if self.security:
+        if self.security and dds:
             # Every pair of secured participants authenticates on discovery. With the seven
             # services started within 25 ms (21 handshakes at once), supervisor and pid never
             # authenticated in 2 of 11 secured demos (the historian got pid's statuses); Fast DDS
@@ -112,8 +118,10 @@ class Services:
         logf.close()
         return p.returncode
 
-    def stop_all(self):
-        for name in list(self.procs):
+    def stop_all(self, last=()):
+        """Stops every service by its pid; those named in `last` after the others (the field
+        device after the plant that polls it, so the plant's record does not end in an outage)."""
+        for name in [n for n in self.procs if n not in last] + [n for n in last if n in self.procs]:
             self.stop(name)
 
 
@@ -191,13 +199,14 @@ def start_controller(svc, cid):
     svc.start(cid, "cstr-controller", *CONTROLLERS[cid])
 
 
-def start_loop(svc, db):
-    """The historian recording into `db` (None: no historian), the plant, the three controllers and
-    the supervisor; returns once the supervisor has put pid in charge and knows every controller."""
+def start_loop(svc, db, plant_args=()):
+    """The historian recording into `db` (None: no historian), the plant (with `plant_args`), the
+    three controllers and the supervisor; returns once the supervisor has put pid in charge and
+    knows every controller."""
     if db:
         # --json: its summary at exit is one JSON document (scripts/endurance.py reads it).
         svc.start("historian", "cstr-historian", "--db", db, "--json", subcommand="record")
-    svc.start("plant", "cstr-plant", "--name", "plant")
+    svc.start("plant", "cstr-plant", "--name", "plant", *plant_args)
     for cid in CONTROLLERS:
         start_controller(svc, cid)
     svc.start("supervisor", "cstr-supervisor", "--initial-controller", "pid")
@@ -230,6 +239,46 @@ def start_loop(svc, db):
     # A fresh-clone CI run's supervisor never knew pid itself, and so never put it in charge: the
     # restart above is what lets this wait succeed.
     wait_until("the supervisor to put pid in charge", lambda: active_of(svc) == "pid", 30)
+
+
+# Loopback ports the demo's vPLC may take (the team's range for manual Modbus runs).
+VPLC_PORTS = range(15020, 15100)
+
+
+def port_free(port):
+    with socket.socket() as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            s.bind(("127.0.0.1", port))
+            return True
+        except OSError:
+            return False
+
+
+def start_vplc(svc, source_dir, port=0):
+    """cstr-vplc on 127.0.0.1, laid out by deploy/config/field-io-vplc.toml with its port replaced;
+    returns (map file, port) once it listens. Port 0: the first free one of VPLC_PORTS (another
+    one if a process takes it between the check and the vPLC's bind)."""
+    template = open(os.path.join(source_dir, "deploy", "config", "field-io-vplc.toml")).read()
+    for candidate in ([port] if port else [p for p in VPLC_PORTS if port_free(p)][:5]):
+        map_file = os.path.join(svc.out, "field-io.toml")
+        with open(map_file, "w") as f:
+            f.write(re.sub(r"(?m)^port = \d+", f"port = {candidate}", template))
+        vlog = os.path.join(svc.out, "vplc.log")
+        seen = open(vlog).read().count("listening on") if os.path.exists(vlog) else 0
+        svc.start("vplc", "cstr-vplc", "--io-config", map_file, "--listen", f"127.0.0.1:{candidate}", dds=False)
+        p = svc.procs["vplc"][0]
+        end = time.monotonic() + 10
+        while time.monotonic() < end and p.poll() is None and open(vlog).read().count("listening on") <= seen:
+            time.sleep(0.05)
+        if p.poll() is None and open(vlog).read().count("listening on") > seen:
+            log(f"cstr-vplc listens on 127.0.0.1:{candidate}")
+            return map_file, candidate
+        tail = open(vlog, errors="replace").read().splitlines()[-3:]
+        svc.stop("vplc")
+        if port or "cannot listen" not in "\n".join(tail):
+            raise DemoFailure(f"cstr-vplc did not listen on 127.0.0.1:{candidate} within 10 s: " + " | ".join(tail))
+    raise DemoFailure(f"no free loopback port for cstr-vplc in {VPLC_PORTS.start}..{VPLC_PORTS.stop - 1}")
 
 
 def hold(svc, seconds, why):
@@ -324,9 +373,16 @@ def run(step):
                     help="where cstr-hmi serves the page (port 0: any free one, printed)")
     ap.add_argument("--keep-running", action="store_true",
                     help="after the scenario, keep every service and the HMI running until Ctrl-C")
+    ap.add_argument("--io", choices=("sim", "modbus"), default="sim",
+                    help="the plant's field I/O: its simulator, or the virtual PLC cstr-vplc over Modbus TCP")
+    ap.add_argument("--modbus-port", type=int, default=0,
+                    help=f"the vPLC's loopback port with --io modbus (0: the first free one in "
+                         f"{VPLC_PORTS.start}..{VPLC_PORTS.stop - 1})")
     args = ap.parse_args()
     if not 0 <= args.domain <= 232:
         sys.exit(f"demo: --domain = {args.domain} is out of range; allowed: [0, 232]")
+    if not 0 <= args.modbus_port <= 65535:
+        sys.exit(f"demo: --modbus-port = {args.modbus_port} is out of range; allowed: [0, 65535]")
     bin_dir = os.path.join(os.path.abspath(args.build), "bin")
     out = os.path.abspath(os.path.join(args.out, datetime.now().strftime("%Y%m%dT%H%M%S")))
     os.makedirs(out, exist_ok=True)
@@ -350,7 +406,18 @@ def run(step):
     try:
         log(f"DDS domain {args.domain}, logs and records in {out}")
         have_historian = os.path.exists(os.path.join(bin_dir, "cstr-historian"))
-        start_loop(svc, db if have_historian else None)
+        plant_args = []
+        if args.io == "modbus":
+            step[0] = "start the virtual PLC"
+            map_file, port = start_vplc(svc, os.path.join(here, ".."), args.modbus_port)
+            plant_args = ["--io", "modbus", "--io-config", map_file]
+            step[0] = "start-up"
+        start_loop(svc, db if have_historian else None, plant_args)
+        if args.io == "modbus":
+            source = f"modbus 127.0.0.1:{port} unit 1"
+            if f"measurements from {source}" not in open(os.path.join(out, "plant.log"), errors="replace").read():
+                raise DemoFailure(f"the plant does not declare its source as {source} (plant.log)")
+            log(f"the plant's measurements come from {source}")
         hmi = start_hmi(svc, args, out, bin_dir)
         hold(svc, 3, "steady state under the PID")
 
@@ -406,8 +473,11 @@ def run(step):
         if args.keep_running:
             keep_running(svc)
     finally:
-        svc.stop_all()
+        vplc = svc.procs.get("vplc", (None,))[0]
+        svc.stop_all(last=("vplc",))
         log("all services stopped")
+    if args.io == "modbus":
+        check_vplc(vplc, out)
 
     print()
     print("=" * 78)
@@ -422,6 +492,11 @@ def run(step):
         codes[e.get("code")] = codes.get(e.get("code"), 0) + 1
     for code in ("failover", "failsafe.enter", "controller.changed", "command.refused.stale"):
         print(f"events {code:28s} {codes.get(code, 0)}")
+    if args.io == "modbus":
+        # The device's faults, each named by the plant (docs/field_io.md, "Faults"): on a loaded
+        # host a late answer is a timeout and a reconnect; counted here, judged by the audit.
+        for code in ("io.connected", "io.disconnected", "io.timeout", "io.bad_response", "io.reconnected"):
+            print(f"events {code:28s} {codes.get(code, 0)}")
     # The loop's own alarms (docs/operations.md, "Loop protection") must not fire on the demo's
     # ordinary steps, swaps and failover: each would be a false alarm an operator learns to ignore.
     loop_alarms = [e.get("text", "") for e in events if e.get("code") == "alarm.raised" and
@@ -444,6 +519,13 @@ def run(step):
         raise DemoFailure(f"cstr-historian audit --db {db} exited {r.returncode}: {(r.stderr or r.stdout).strip()}")
     audit = json.load(open(report))
     print_audit(audit)
+    # The audit names what the measurements came from, as the plant declared it.
+    declared = (audit.get("summary") or {}).get("plant_source")
+    for s in audit.get("plant_sources", []):
+        print(f"plant source: {s.get('description')}, declared by '{s.get('plant')}' at {s.get('time_utc')}")
+    want = "modbus" if args.io == "modbus" else "simulator"
+    if declared != want:
+        raise DemoFailure(f"the audit states the plant's source as {declared!r}, not {want!r}")
     check_findings(audit, args.secure)
     # The historian re-runs every controller on the recorded measurements (C_A included): each
     # command cascade-smc sent must be its law's answer.
@@ -462,6 +544,27 @@ def run(step):
         print(f"trend plot:   {png}")
     print(f"logs:         {out}")
     return 0
+
+
+def check_vplc(p, out):
+    """The vPLC, stopped by its pid (SIGTERM) and reaped, exited 0 and followed the plant's D: its
+    log names the heartbeat it took D from and its scans."""
+    text = open(os.path.join(out, "vplc.log"), errors="replace").read()
+    if p is None or p.returncode != 0:
+        raise DemoFailure(f"cstr-vplc exited with code {None if p is None else p.returncode} (vplc.log)")
+    if "following the D register" not in text:
+        raise DemoFailure("cstr-vplc never followed the plant's D: no heartbeat reached it (vplc.log)")
+    m = re.search(r"stopped after (\d+) scans, (.*)", text)
+    if not m:
+        raise DemoFailure("cstr-vplc did not report its scans at exit (vplc.log)")
+    # Both feed steps reached the device's process, not only the plant's published C_Af.
+    for step in ("C_Af = 11 mol/L from its register (was 10)", "C_Af = 10 mol/L from its register (was 11)"):
+        if step not in text:
+            raise DemoFailure(f"the disturbance did not reach cstr-vplc: no '{step}' in vplc.log")
+    # Stopped after the plant, the device loses the heartbeat once at the end: that one is no fault.
+    at_stop = m.group(2).strip() == "in fail-safe"
+    log(f"cstr-vplc (pid {p.pid}) stopped and reaped: {m.group(1)} scans, "
+        f"{text.count('fail-safe, holding D') - at_stop} heartbeat loss(es) while the plant ran")
 
 
 def check_findings(audit, secure):

@@ -87,6 +87,14 @@ if(CSTR_BUILD_DDS)
                    --out ${CMAKE_BINARY_DIR}/test-out/demo-secure)
   set_tests_properties(demo.secure PROPERTIES LABELS "demo;integration" RUN_SERIAL TRUE TIMEOUT 300
                        PASS_REGULAR_EXPRESSION "DDS Security on.*record verified.*audit report: .*audit.md")
+  # The same scenario through the virtual PLC over Modbus TCP on loopback (docs/field_io.md): the
+  # plant declares the device, both feed steps reach the vPLC's process, the vPLC exits 0 after
+  # following the plant's heartbeat, and the audit names the device as the plant's source.
+  add_test(NAME demo.modbus
+           COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/scripts/demo.py --build ${CMAKE_BINARY_DIR} --hold 1 --io modbus
+                   --out ${CMAKE_BINARY_DIR}/test-out/demo-modbus)
+  set_tests_properties(demo.modbus PROPERTIES LABELS "demo;integration" RUN_SERIAL TRUE TIMEOUT 180
+                       PASS_REGULAR_EXPRESSION "measurements come from modbus 127\\.0\\.0\\.1:[0-9]+ unit 1.*cstr-vplc \\(pid [0-9]+\\) stopped and reaped: [0-9]+ scans.*record verified.*plant source: field I/O over Modbus TCP.*audit report: .*audit.md")
   # Weeks of uptime, measured in an hour (scripts/endurance.py, issue 25): its 5-minute form, the
   # schedule compressed (a swap every 10 s, a kill -9 every 25 s, a step every 15 s); it fails on a
   # service dying, a swap or failover not done, the HMI's stream ending, samples lost, or growth.
