@@ -101,6 +101,11 @@ int main(int argc, char** argv) {
   app.add_option("--latency-capacity", latency_capacity, "Round trips kept for --latency-out (reserved at start)")
       ->check(CLI::Range(size_t{1}, size_t{100'000'000}))
       ->capture_default_str();
+  std::string e2e_out;
+  app.add_option("--e2e-latency-out", e2e_out,
+                 "Write the field-to-field latencies [us] to PREFIX.sensor-to-command (start of reading sample k "
+                 "from the field I/O to taking the command answering it) and PREFIX.sensor-to-actuator (to the end "
+                 "of writing that command to the field I/O) at exit (scripts/bench_e2e_latency.py)");
   app.add_option("--stats-out", stats_out,
                  "Write run counters (samples, fail-safe, deadline misses, start-up) "
                  "as JSON to FILE at exit");
@@ -119,6 +124,7 @@ int main(int argc, char** argv) {
       for (std::string id; std::getline(ss, id, ',');) c.loops.push_back(id);
     }
     c.latency_capacity = latency_out.empty() ? 0 : latency_capacity;
+    c.e2e_capacity = e2e_out.empty() ? 0 : latency_capacity;
     if (io == "modbus") c.field_io = modbusBackend(io_config, c);
     // Lock-step runs as fast as its controllers answer: at a real-time priority that is a busy
     // loop nobody else could preempt, so it keeps the normal scheduler unless asked.
@@ -129,6 +135,10 @@ int main(int argc, char** argv) {
     cstr::plant::PlantService service(po, c);
     const auto counters = service.run();
     if (!latency_out.empty()) service.latency().write(latency_out);
+    if (!e2e_out.empty()) {
+      service.sensorToCommand().write(e2e_out + ".sensor-to-command");
+      service.sensorToActuator().write(e2e_out + ".sensor-to-actuator");
+    }
     if (!stats_out.empty()) service.writeStats(stats_out, counters);
     return 0;
   });

@@ -66,7 +66,9 @@ struct PlantService::Loop {
   std::string last_commander;  // who supplied the last applied command, kept through fail-safe
   uint64_t applied_seq = 0;
   cstr::msg::PlantMode mode = cstr::msg::PLANT_STARTING;
-  RoundTripClock round_trip;  // send stamps for the loop-latency benchmark
+  RoundTripClock round_trip;         // send stamps for the loop-latency benchmark
+  RoundTripClock sensed_to_taken;    // read-start stamps: sensor to command taken (e2e benchmark)
+  RoundTripClock sensed_to_written;  // the same stamps: sensor to actuator
   bool ever_commanded = false;
   uint32_t fault_left = 0;  // --fault-ignore-epoch-periods: samples the previous owner still has
   bool fault_active = false;
@@ -112,7 +114,10 @@ struct PlantService::Loop {
 };
 
 PlantService::PlantService(const dds::ParticipantOptions& o, PlantConfig config)
-    : config_(std::move(config)), latency_(config_.latency_capacity) {
+    : config_(std::move(config)),
+      latency_(config_.latency_capacity),
+      sensor_to_command_(config_.e2e_capacity),
+      sensor_to_actuator_(config_.e2e_capacity) {
   config_.validate();
   // Who writes commands, at what strength, with which certificate (PlantArbiter's entitlement).
   participant_ = std::make_unique<dds::Participant>(o, std::vector<std::string>{dds::topic::kCommand});
@@ -278,6 +283,8 @@ void PlantService::handleCommand(const cstr::msg::Command& c, const dds::SampleM
     return;
   }
   if (Clock::duration rtt{}; l->round_trip.answered(c.answers_seq(), Clock::now(), rtt)) latency_.record(rtt);
+  if (Clock::duration e2e{}; l->sensed_to_taken.answered(c.answers_seq(), Clock::now(), e2e))
+    sensor_to_command_.record(e2e);
 }
 
 void PlantService::collectInputs() {
@@ -420,6 +427,13 @@ void PlantService::stepLoop(Loop& l) {
       break;
   }
   l.io->write({u, l.caf});
+  // The field-to-field latency: a fresh command answering sample k has now reached the field I/O;
+  // the next read is sample seq_ + 1, stamped before the device (or the simulator) is asked.
+  if (Clock::duration e2e{}; d.kind == Kind::Apply && l.sensed_to_written.answered(l.applied_seq, Clock::now(), e2e))
+    sensor_to_actuator_.record(e2e);
+  const auto sensing = Clock::now();
+  l.sensed_to_taken.sent(seq_ + 1, sensing);
+  l.sensed_to_written.sent(seq_ + 1, sensing);
   l.reading = l.io->read();
   raiseFieldEvents(l);
   l.u_applied = u;

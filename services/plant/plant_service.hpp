@@ -44,6 +44,9 @@ struct PlantConfig {
   VanDeVusseParams model;
   CvodeOptions cvode;
   size_t latency_capacity = 0;  // round trips to record (0 = none); see LatencyRecorder
+  /// Field-to-field latencies to record (0 = none): from the start of reading sample k from the
+  /// field I/O to the plant taking the first command answering k, and to the end of writing it.
+  size_t e2e_capacity = 0;
   /// A test fault, never for a real plant: after each change of owner the plant keeps applying the
   /// previous owner's last command for this many samples, as a plant that ignored the new epoch
   /// would; the audit's disagreement finding is tested with it. 0 = off.
@@ -81,6 +84,9 @@ class PlantService {
   void writeStats(const std::string& file, const PlantCounters& counters) const;
   /// The round trips recorded by run() (empty unless latency_capacity > 0).
   [[nodiscard]] const LatencyRecorder& latency() const noexcept { return latency_; }
+  /// Sensor to command taken, and sensor to actuator (written), recorded by run() (e2e_capacity).
+  [[nodiscard]] const LatencyRecorder& sensorToCommand() const noexcept { return sensor_to_command_; }
+  [[nodiscard]] const LatencyRecorder& sensorToActuator() const noexcept { return sensor_to_actuator_; }
 
  private:
   struct Loop;
@@ -118,6 +124,8 @@ class PlantService {
   uint64_t seq_ = 0;
   PlantCounters counters_;
   LatencyRecorder latency_;
+  LatencyRecorder sensor_to_command_;
+  LatencyRecorder sensor_to_actuator_;
   size_t loops_commanded_ = 0;  // loops that have had at least one command applied
 };
 

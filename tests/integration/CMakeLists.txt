@@ -85,3 +85,10 @@ set_tests_properties(integration.audit_findings PROPERTIES LABELS integration RU
 add_test(NAME integration.field_io_loop
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/field_io_loop.py ${CMAKE_BINARY_DIR}/bin ${CMAKE_SOURCE_DIR})
 set_tests_properties(integration.field_io_loop PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 240)
+# The loop's field-to-field latency, simulator then vPLC (scripts/bench_e2e_latency.py, docs/field_io.md
+# "Timing"): 5 s each; sensor to actuator must be one period and the median command within half of it (~15 s).
+add_test(NAME integration.field_io_e2e_latency
+         COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/scripts/bench_e2e_latency.py --build ${CMAKE_BINARY_DIR}
+                 --seconds 5 --repeats 1 --check)
+set_tests_properties(integration.field_io_e2e_latency PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 120
+                     PASS_REGULAR_EXPRESSION "check passed")
