@@ -37,6 +37,7 @@ class MeasurementRecorder {
     cstr::msg::PlantMode mode;
     int64_t wall_ns;  // the plant's publication stamp
     double c_b;
+    double setpoint;  // the setpoint in force, as the plant integrated with it
   };
   explicit MeasurementRecorder(int domain)
       : participant_(dds::ParticipantOptions{domain, "test-recorder", "", ""}),
@@ -80,7 +81,8 @@ class MeasurementRecorder {
       wake_.waitFor(20ms);
       while (reader_.take(m)) {
         std::lock_guard<std::mutex> lock(mutex_);
-        samples_.push_back({m.seq(), m.u_applied(), m.applied_controller(), m.mode(), m.wall_time_ns(), m.c_b()});
+        samples_.push_back(
+            {m.seq(), m.u_applied(), m.applied_controller(), m.mode(), m.wall_time_ns(), m.c_b(), m.setpoint()});
       }
     }
   }
@@ -581,6 +583,118 @@ TEST_F(SupervisorTest, SupervisorSwapsPidHybridPidBumplessWithUnbrokenSamples) {
   EXPECT_NE(r.error.find("'nosuch' is unknown"), std::string::npos) << r.error;
   EXPECT_NE(r.error.find("pid (active)"), std::string::npos) << r.error;
   EXPECT_NE(r.error.find("hybrid (standby)"), std::string::npos) << r.error;
+  EXPECT_TRUE(plant.running());
+}
+
+// mpc behind the same supervisor swap as every other law (issue 26): pid -> mpc -> pid, each swap
+// within 1e-3 1/min of the input in force, no control period lost next to it, and mpc holding a
+// setpoint step it is given while in charge, within its own slew limit.
+// Its own suite, run in the release suite only: the sanitizer step of scripts/check.sh runs
+// SupervisorTest.*, and an mpc sample of that Debug build was never measured against the 10 ms period.
+class MpcService : public SupervisorTest {};
+
+TEST_F(MpcService, SupervisorSwapsPidMpcPidBumplessAndMpcHoldsASetpointStep) {
+  constexpr double kMaxBump = 1e-3;    // [1/min] issue 26: a swap between mpc and pid moves D by at most this
+  constexpr double kSetpoint = 1.2;    // [mol/L] from the plant's 1.117
+  constexpr uint64_t kHoldFrom = 400;  // [samples] 4 min of model time after the step (mpc settles to 2 % in 2.5)
+  constexpr uint64_t kHoldTo = 600;    // [samples] then held for 2 min
+  constexpr double kHoldTol = 2e-3;    // [mol/L] |C_B - r| over that window
+  constexpr double kSlew = 0.05;       // [1/min per sample] mpc's own slew key (default)
+  auto plant = startPlant();
+  auto pid = startController("pid", "pid", 10);
+  auto mpc = startController("mpc", "mpc", 5);
+  auto sup = startSupervisor({"--initial-controller", "pid"});
+  ASSERT_TRUE(waitForSteady("pid", {"pid", "mpc"})) << sup.log();
+  MeasurementRecorder rec(domain_);
+  ASSERT_TRUE(waitFor([&] { return rec.size() > 100; }, 10s));
+  const int epoch0 = status()["body"]["active"]["epoch"].get<int>();
+  // Waits until the recorder holds sample `seq` (model time, not wall time: the plant may stall).
+  auto recordedUpTo = [&](uint64_t seq) {
+    return waitFor(
+        [&] {
+          const auto m = rec.last();
+          return m && m->seq >= seq;
+        },
+        60s);
+  };
+
+  int rc = -1;
+  const json to_mpc = ctlJson({"swap", "mpc"}, &rc);
+  ASSERT_EQ(rc, 0) << to_mpc.dump();
+  const json& a = to_mpc["body"];
+  EXPECT_EQ(a["controller"], "mpc");
+  EXPECT_EQ(a["epoch"].get<int>(), epoch0 + 1);
+  EXPECT_NEAR(a["bump"].get<double>(), a["u_after"].get<double>() - a["u_before"].get<double>(), 1e-12);
+  EXPECT_LE(std::abs(a["bump"].get<double>()), kMaxBump) << a.dump();
+  const auto to_mpc_at = a["sample"].get<uint64_t>();
+  ASSERT_TRUE(recordedUpTo(to_mpc_at + 100));
+
+  // A setpoint step under mpc: the reply waits for the plant to integrate with it.
+  ASSERT_EQ(ctl({"setpoint", "1.2"}).exit_code, 0);
+  uint64_t step_at = 0;
+  ASSERT_TRUE(waitFor(
+      [&] {
+        for (const auto& x : rec.samples())
+          if (x.setpoint == kSetpoint) {
+            step_at = x.seq;
+            return true;
+          }
+        return false;
+      },
+      10s));
+  ASSERT_TRUE(recordedUpTo(step_at + kHoldTo));
+
+  const json to_pid = ctlJson({"swap", "pid"}, &rc);
+  ASSERT_EQ(rc, 0) << to_pid.dump();
+  const json& b = to_pid["body"];
+  EXPECT_EQ(b["controller"], "pid");
+  EXPECT_EQ(b["epoch"].get<int>(), epoch0 + 2);
+  EXPECT_NEAR(b["bump"].get<double>(), b["u_after"].get<double>() - b["u_before"].get<double>(), 1e-12);
+  EXPECT_LE(std::abs(b["bump"].get<double>()), kMaxBump) << b.dump();
+  const auto to_pid_at = b["sample"].get<uint64_t>();
+  ASSERT_TRUE(recordedUpTo(to_pid_at + 20));
+
+  const auto samples = rec.samples();
+  // Each reported sample is where the plant's input source changed, by the reported bump.
+  for (const auto& [at, bump, from, to] : {std::tuple{to_mpc_at, a["bump"].get<double>(), "pid", "mpc"},
+                                           std::tuple{to_pid_at, b["bump"].get<double>(), "mpc", "pid"}}) {
+    bool checked = false;
+    for (std::size_t i = 1; i < samples.size(); ++i)
+      if (samples[i].seq == at) {
+        EXPECT_EQ(samples[i - 1].applied_controller, from) << "at sample " << at;
+        EXPECT_EQ(samples[i].applied_controller, to) << "at sample " << at;
+        EXPECT_NEAR(samples[i].u_applied - samples[i - 1].u_applied, bump, 1e-12) << "at sample " << at;
+        checked = true;
+      }
+    EXPECT_TRUE(checked) << "sample " << at << " not recorded";
+  }
+  // Under mpc: D within its slew limit every sample and under the yield peak's guard; C_B held.
+  const double u_limit = 0.97 * 1.2921;  // PeakGuard at C_Af = 10 (test_peak_guard.cpp)
+  double worst_step = 0.0, worst_hold = 0.0, max_u = 0.0;
+  std::size_t held = 0;
+  for (std::size_t i = 1; i < samples.size(); ++i) {
+    const auto& x = samples[i];
+    if (x.applied_controller != "mpc") continue;
+    max_u = std::max(max_u, x.u_applied);
+    if (samples[i - 1].applied_controller == "mpc")
+      worst_step = std::max(worst_step, std::abs(x.u_applied - samples[i - 1].u_applied));
+    if (x.seq >= step_at + kHoldFrom && x.seq <= step_at + kHoldTo) {
+      worst_hold = std::max(worst_hold, std::abs(x.c_b - kSetpoint));
+      ++held;
+    }
+  }
+  EXPECT_LE(worst_step, kSlew + 1e-9) << "1/min per sample";
+  EXPECT_LE(max_u, u_limit + 1e-6) << "D crossed the guard's limit";
+  EXPECT_GE(held, (kHoldTo - kHoldFrom) * 9 / 10) << "mpc was not in charge over the hold window";
+  EXPECT_LE(worst_hold, kHoldTol) << "mol/L from r = 1.2, " << kHoldFrom << ".." << kHoldTo
+                                  << " samples after the step";
+  expectCommandedAround(samples, {to_mpc_at, to_pid_at});
+  expectUnbroken(samples, hiccupAllowance(samples));
+  std::cout << "[ measured ] swap pid->mpc at sample " << to_mpc_at << ": bump " << a["bump"] << " 1/min, "
+            << a["elapsed_ms"] << " ms; mpc->pid at sample " << to_pid_at << ": bump " << b["bump"] << " 1/min, "
+            << b["elapsed_ms"] << " ms; under mpc: largest |dD| " << worst_step << " 1/min per sample, max D " << max_u
+            << ", |C_B - 1.2| <= " << worst_hold << " mol/L over " << held << " samples " << kHoldFrom << ".."
+            << kHoldTo << " after the step\n";
   EXPECT_TRUE(plant.running());
 }
 
