@@ -366,6 +366,11 @@ TEST(HistorianCore, ReexecutionExplainsADelayedLoopExactly) { reexecuteADelayedL
 // are explained exactly too (docs/sliding-mode-design.md, section 0).
 TEST(HistorianCore, ReexecutionExplainsACascadeSmcLoopExactly) { reexecuteADelayedLoop(cstr::Algorithm::CascadeSmc); }
 
+// mpc is stateful beyond an integrator (two observers, the previous plan) and solves a QP per
+// sample: the re-execution runs the same ControlSession and law, so every command must still be
+// reproduced to the bit (docs/mpc.md, "Determinism").
+TEST(HistorianCore, ReexecutionExplainsAnMpcLoopExactly) { reexecuteADelayedLoop(cstr::Algorithm::Mpc); }
+
 TEST(HistorianCore, StoreChainsEveryRowAndVerifyAcceptsIt) {
   const std::string db = cstr::test::tempDir() + "/store.db";
   fs::remove(db);
@@ -1024,6 +1029,99 @@ TEST_F(Historian, AuditMetricsEqualCommonsAndReexecutionFlagsAnAlteredCommand) {
       << supervisor.log();
   EXPECT_EQ(body["setpoint"], 1.2) << body.dump() << "\n" << supervisor.log();
   EXPECT_NE(supervisor.log().find("setpoint.adopted"), std::string::npos) << supervisor.log();
+}
+
+// The service part of issue 26's "the audit explains every command": a live run with pid and mpc
+// behind the supervisor, swapped pid -> mpc -> pid, with a setpoint step and an unmeasured feed
+// step (C_Af 10 -> 11) while mpc is in charge, recorded twice: from before the controllers started
+// (an exact start) and by a historian that joins during the setpoint step's transient (a warm
+// start, as after a historian's restart). The re-execution feeds each record through the same
+// ControlSession and law as cstr-controller: every compared command of both controllers must be
+// reproduced within the audit's tolerance (1e-9 + 1e-9 |u|), nothing of their declarations ignored.
+TEST_F(Historian, AuditReexecutesEveryCommandOfALiveMpcRunWithSwapsAndAFeedStep) {
+  if (!controllerAvailable()) GTEST_SKIP() << "cstr-controller is not built";
+  const std::string db = path("mpc.db"), joined = path("mpc-joined.db");
+  auto ctl = [&](std::vector<std::string> a) { return cstr::test::run("cstrctl", on(domain_, std::move(a)), 30s); };
+  auto appliedBy = [&](const std::string& id) {
+    const auto st = ctl({"--json", "status", "--timeout", "3"});
+    const auto js = nlohmann::json::parse(st.output, nullptr, false);
+    return !js.is_discarded() && js.value("ok", false) && js["body"]["plant"].is_object() &&
+           js["body"]["plant"]["applied_controller"] == id && js["body"]["active"]["id"] == id;
+  };
+  // The sample where the plant first applied `id`, from the supervisor's reply (0: refused).
+  auto swapTo = [&](const std::string& id) -> int64_t {
+    const auto r = ctl({"--json", "swap", id});
+    const auto js = nlohmann::json::parse(r.output, nullptr, false);
+    if (r.exit_code != 0 || js.is_discarded() || !js.value("ok", false)) return 0;
+    return js["body"]["sample"].get<int64_t>();
+  };
+  // Model time, as the record has it: the historian's newest committed sample.
+  auto recordedUpTo = [&](int64_t seq) { return cstr::test::waitFor([&] { return lastSeq(db) >= seq; }, 60s); };
+  int64_t to_mpc = 0, to_pid = 0;
+  {
+    Process rec("cstr-historian", record({"--db", db, "--commit-ms", "100"}));
+    ASSERT_TRUE(cstr::test::waitFor([&] { return countRows(db, "session") >= 1; }, 20s)) << rec.log();
+    Process plant("cstr-plant", on(domain_, {"--log-level", "warn"}));
+    // The controllers start once the record holds the plant's samples: it holds their first one.
+    ASSERT_TRUE(cstr::test::waitFor([&] { return countRows(db, "measurement") >= 5; }, 20s)) << rec.log();
+    Process pid("cstr-controller", on(domain_, {"--id", "pid", "--algorithm", "pid", "--priority", "10"}));
+    Process mpc("cstr-controller", on(domain_, {"--id", "mpc", "--algorithm", "mpc", "--priority", "5"}));
+    Process sup("cstr-supervisor", on(domain_, {"--initial-controller", "pid"}));
+    ASSERT_TRUE(cstr::test::waitFor([&] { return appliedBy("pid"); }, 30s)) << sup.log();
+    to_mpc = swapTo("mpc");
+    ASSERT_GT(to_mpc, 0);
+    ASSERT_EQ(ctl({"setpoint", "1.2"}).exit_code, 0);
+    Process late("cstr-historian", record({"--db", joined, "--commit-ms", "100"}));
+    ASSERT_TRUE(recordedUpTo(lastSeq(db) + 300));
+    ASSERT_EQ(ctl({"disturb", "--caf", "11"}).exit_code, 0);
+    ASSERT_TRUE(recordedUpTo(lastSeq(db) + 400));
+    to_pid = swapTo("pid");
+    ASSERT_GT(to_pid, to_mpc);
+    ASSERT_TRUE(recordedUpTo(to_pid + 100));
+    EXPECT_EQ(plant.stop(10s), 0) << plant.log();
+    const int64_t last = lastSeq(db);
+    ASSERT_TRUE(cstr::test::waitFor([&] { return lastSeq(db) == last && lastSeq(joined) == last; }, 5s));
+    sup.stop();
+    pid.stop();
+    mpc.stop();
+    ASSERT_EQ(late.stop(10s), 0) << late.log();
+    ASSERT_EQ(rec.stop(10s), 0) << rec.log();
+  }
+  for (const auto& [file, start, least] :
+       {std::tuple{db, std::string("exact"), static_cast<uint64_t>(to_pid - to_mpc) * 95 / 100},
+        std::tuple{joined, std::string("warm"), uint64_t{100}}}) {
+    SCOPED_TRACE(file);
+    const std::string out = file + ".audit";
+    const auto a = historian({"audit", "--db", file, "--out", out, "--no-png"});
+    // cstrctl's requests name no authenticated identity: those are its only findings (exit 5).
+    ASSERT_EQ(a.exit_code, 5) << a.output << a.error;
+    const auto j = nlohmann::json::parse(slurp(out + "/audit.json"));
+    EXPECT_TRUE(j["summary"]["chain_ok"].get<bool>());
+    for (const auto& f : j["findings"]["items"]) EXPECT_EQ(f["kind"], "identity.unauthenticated") << f.dump();
+    const auto& runs = j["loops"]["R1"]["reexecution"];
+    ASSERT_EQ(runs.size(), 2u) << runs.dump(1);
+    for (const auto& r : runs) {
+      const std::string id = r["controller"].get<std::string>();
+      SCOPED_TRACE(id);
+      EXPECT_EQ(r["algorithm"], id);
+      EXPECT_TRUE(r["error"].get<std::string>().empty()) << r["error"];
+      EXPECT_EQ(r["start"].get<std::string>().rfind(start, 0), 0u) << r["start"];
+      EXPECT_TRUE(r["ignored_parameters"].empty()) << r["ignored_parameters"].dump();
+      // The record holds the owner's commands only (exclusive ownership): mpc's from the swap to it
+      // to the swap back, pid's before and after. Not checked: the few the historian received before
+      // the measurement they answer (its readers' order), as for every law.
+      if (id == "mpc") EXPECT_GE(r["compared"].get<uint64_t>(), least) << r.dump(1);
+      else EXPECT_GE(r["compared"].get<uint64_t>(), uint64_t{90}) << r.dump(1);
+      EXPECT_EQ(r["explained"], r["compared"]);
+      EXPECT_EQ(r["unexplained_count"].get<uint64_t>(), 0u) << r["unexplained"].dump(1);
+      EXPECT_LE(r["max_abs_difference"].get<double>(), 1e-9);
+      std::cout << "[ measured ] " << start << " record, re-execution of " << id << ": " << r["commands"]
+                << " commands, " << r["compared"] << " compared (samples " << r["first_compared_sample"] << " to "
+                << r["last_compared_sample"] << "), " << r["explained"] << " explained, " << r["not_checked"]
+                << " not checked, max |difference| " << r["max_abs_difference"] << " 1/min; mpc in charge from sample "
+                << to_mpc << " to " << to_pid << "\n";
+    }
+  }
 }
 
 // Loop R1's sample k, received when written (at t_ns), 10 ms of model time apart, C_A 2, D 0.714.

@@ -91,6 +91,18 @@ double nominalPeriod(const std::vector<MeasurementRow>& ms) {
   return d[d.size() / 2];
 }
 
+// Samples not compared after a warm start. A PID forgets its start within the derivative
+// filter's few samples (o.warmup); mpc's observers (a double pole at -omega) carry their wrong
+// start as (1 + omega t) e^(-omega t), below 1e-15 of it at omega t = 40: 250 samples at the
+// default 16 1/min and 10 ms. Its plan is its last QP's answer, re-made from the observers each sample.
+int warmupFor(const StatusRow& decl, double period, int warmup) {
+  if (decl.algorithm != "mpc") return warmup;
+  const double omega = lookup(decl.parameters, "observer_bandwidth", 16.0);
+  if (!(omega > 0.0) || !(period > 0.0)) return warmup;
+  // Less 1e-6: the measured period's last bit must not add a sample (250.00000000000003).
+  return std::max(warmup, static_cast<int>(std::ceil(40.0 / (omega * period) - 1e-6)));
+}
+
 void unexplain(ControllerReexecution& r, const CommandRow& c, double expected, std::string why, std::size_t max) {
   ++r.unexplained_total;
   if (r.unexplained.size() < max) r.unexplained.push_back({c.rid, c.answers_seq, c.u, expected, std::move(why)});
@@ -218,10 +230,11 @@ std::vector<ControllerReexecution> reexecute(const LoopData& loop, const std::ma
     std::size_t begin = first_answered;
     while (begin > 0 && ms[begin - 1].seq + 1 == ms[begin].seq && ms[begin].seq > start_seq) --begin;
     const bool exact_start = ms[begin].seq == start_seq;
+    const int warmup = warmupFor(decl, period, o.warmup);
     r.start = exact_start ? "exact: activated at sample " + std::to_string(start_seq) + ", as the controller was"
                           : "warm: the controller started at sample " + std::to_string(start_seq) +
                                 ", before the record; its state taken from its own answer after " +
-                                std::to_string(o.warmup) + " samples, every answer compared after that";
+                                std::to_string(warmup) + " samples, every answer compared after that";
 
     // Live parameter changes: a status with new parameters applies from last_answered_seq + 1.
     struct Change {
@@ -255,6 +268,10 @@ std::vector<ControllerReexecution> reexecute(const LoopData& loop, const std::ma
         current = changes[next_change].params;
         ++next_change;
       }
+      // During a warm-up the law is fed the input the plant applied, as a standby is: an mpc in
+      // charge otherwise feeds its observers its own re-executed answers, which from a wrong start
+      // never meet the recorded ones (all 801 of a joined record unexplained, by up to 0.47 1/min).
+      if (warm > 0 && session->activated()) session->continueFrom(m.u_applied);
       const Answer a = session->onSample(toSample(m));
       if (a.kind == Answer::Kind::Faulted) {
         // cstr-controller faults on such a sample and stops commanding: so does the re-execution.
@@ -265,7 +282,7 @@ std::vector<ControllerReexecution> reexecute(const LoopData& loop, const std::ma
       if (a.activation != Activation::None) {
         const bool exact_here =
             a.activation == Activation::First ? i == begin && exact_start : a.activation != Activation::Requested;
-        warm = exact_here ? 0 : o.warmup;
+        warm = exact_here ? 0 : warmup;
       }
       const double u_hat = a.u;
       if (auto it = answer_at.find(i); it != answer_at.end()) {
