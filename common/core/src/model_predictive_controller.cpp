@@ -128,7 +128,11 @@ double ModelPredictiveController::solve(double setpoint, const PeakAssessment& p
 
   // Bounds per step: the guard's cap (descending to u_limit at its recovery rate when the plant
   // is past the peak), widened to what the slew limit can reach from u_prev: always feasible.
-  Eigen::VectorXd lo(n), hi(n), ubar(n);
+  Workspace& w = ws_;
+  Eigen::VectorXd &lo = w.lo, &hi = w.hi, &ubar = w.ubar;
+  lo.resize(n);
+  hi.resize(n);
+  ubar.resize(n);
   for (Eigen::Index j = 0; j < n; ++j) {
     const double reach = t.slew + static_cast<double>(j) * step_slew;
     const double cap = std::max(peak.u_limit, peak.u_cap - params_.guard.recovery_rate * h * static_cast<double>(j));
@@ -142,63 +146,72 @@ double ModelPredictiveController::solve(double setpoint, const PeakAssessment& p
 
   // Prediction along ubar from the observers' state, and G = d C_B,k / d u_j (lower triangular).
   Eigen::Vector2d x(feed_.caEstimate(), product_.cbEstimate());
-  std::vector<PredictionStep> steps(static_cast<size_t>(n));
-  Eigen::VectorXd cbbar(n);
+  w.steps.resize(static_cast<size_t>(n));
+  w.cbbar.resize(n);
   for (Eigen::Index k = 0; k < n; ++k) {
-    auto& s = steps[static_cast<size_t>(k)];
+    auto& s = w.steps[static_cast<size_t>(k)];
     s = prediction_.step(x, ubar[k], h);
     x = s.x;
-    cbbar[k] = x[1];
+    w.cbbar[k] = x[1];
   }
-  Eigen::MatrixXd g = Eigen::MatrixXd::Zero(n, n);
-  Eigen::RowVectorXd g_ca(n);  // d C_A,N / d u_j: the terminal C_A
+  Eigen::MatrixXd& g = w.g;
+  g.setZero(n, n);
+  w.g_ca.resize(n);  // d C_A,N / d u_j: the terminal C_A
   for (Eigen::Index j = 0; j < n; ++j) {
-    Eigen::Vector2d v = steps[static_cast<size_t>(j)].b;
+    Eigen::Vector2d v = w.steps[static_cast<size_t>(j)].b;
     g(j, j) = v[1];
     for (Eigen::Index k = j + 1; k < n; ++k) {
-      v = steps[static_cast<size_t>(k)].a * v;
+      v = w.steps[static_cast<size_t>(k)].a * v;
       g(k, j) = v[1];
     }
-    g_ca[j] = v[0];
+    w.g_ca[j] = v[0];
   }
 
-  // Condensed Gauss-Newton QP in the absolute inputs u: C_B - r = G u + e.
-  const Eigen::VectorXd e = cbbar - g * ubar - Eigen::VectorXd::Constant(n, setpoint);
-  Eigen::VectorXd q = Eigen::VectorXd::Ones(n);
-  q[n - 1] = t.terminal_weight;
-  Eigen::MatrixXd diff = Eigen::MatrixXd::Identity(n, n);  // (u_j - u_(j-1)), u_(-1) = u_prev
-  for (Eigen::Index j = 1; j < n; ++j) diff(j, j - 1) = -1.0;
-  Eigen::VectorXd anchor = Eigen::VectorXd::Zero(n);
-  anchor[0] = u_prev_;
-  QuadraticProgram qp;
-  qp.h = g.transpose() * q.asDiagonal() * g + t.move_weight * diff.transpose() * diff +
-         t.input_weight * Eigen::MatrixXd::Identity(n, n);
-  qp.g = g.transpose() * q.cwiseProduct(e) - t.move_weight * diff.transpose() * anchor -
-         t.input_weight * u_steady_ * Eigen::VectorXd::Ones(n);
+  // Condensed Gauss-Newton QP in the absolute inputs u: C_B - r = G u + e. Products go into the
+  // workspace by noalias, each on operands already evaluated: no temporary is allocated.
+  w.qe = w.cbbar;  // e, then q .* e
+  w.qe.noalias() -= g * ubar;
+  w.qe.array() -= setpoint;
+  w.q.setOnes(n);
+  w.q[n - 1] = t.terminal_weight;
+  w.qe.array() *= w.q.array();
+  w.diff.setIdentity(n, n);  // (u_j - u_(j-1)), u_(-1) = u_prev
+  for (Eigen::Index j = 1; j < n; ++j) w.diff(j, j - 1) = -1.0;
+  w.anchor.setZero(n);
+  w.anchor[0] = u_prev_;
+  QuadraticProgram& qp = w.qp;
+  w.gq = g.transpose() * w.q.asDiagonal();
+  qp.h.noalias() = w.gq * g;
+  qp.h.noalias() += (t.move_weight * w.diff.transpose()) * w.diff;
+  qp.h.diagonal().array() += t.input_weight;
+  qp.g.noalias() = g.transpose() * w.qe;
+  qp.g.noalias() -= (t.move_weight * w.diff.transpose()) * w.anchor;
+  qp.g.array() -= t.input_weight * u_steady_;
   // Terminal C_A at its steady value for u_s: with C_B alone at the horizon's end, a plan that
   // lowers D exploits the inverse response (the RHP zero: less D raises C_B for a while, then
   // lowers it for good) and settles short of r near the peak. C_A,N = C_A,s pins the end of the
   // plan to the steady state of r (Mayne et al. 2000, Automatica 36(6), sec. 3: terminal cost).
-  const double e_ca = x[0] - g_ca.dot(ubar) - steadyState(prediction_.model(), u_steady_, feed_.estimate()).ca;
-  qp.h += t.terminal_weight * g_ca.transpose() * g_ca;
-  qp.g += t.terminal_weight * e_ca * g_ca.transpose();
+  const double e_ca = x[0] - w.g_ca.dot(ubar) - steadyState(prediction_.model(), u_steady_, feed_.estimate()).ca;
+  qp.h.noalias() += (t.terminal_weight * w.g_ca.transpose()) * w.g_ca;
+  qp.g += (t.terminal_weight * e_ca) * w.g_ca.transpose();
   qp.a.resize(2 * n, n);
   qp.a.topRows(n).setIdentity();
-  qp.a.bottomRows(n) = diff;
-  Eigen::VectorXd rate = Eigen::VectorXd::Constant(n, step_slew);
-  rate.head(1).setConstant(t.slew);  // the first move is one sample's
+  qp.a.bottomRows(n) = w.diff;
+  w.rate.setConstant(n, step_slew);
+  w.rate[0] = t.slew;  // the first move is one sample's
   qp.lower.resize(2 * n);
   qp.upper.resize(2 * n);
   qp.lower.head(n) = lo;
-  qp.lower.tail(n) = anchor - rate;
+  qp.lower.tail(n) = w.anchor - w.rate;
   qp.upper.head(n) = hi;
-  qp.upper.tail(n) = anchor + rate;
+  qp.upper.tail(n) = w.anchor + w.rate;
 
   const QpResult res = solver_.solve(qp, ubar);
   ++status_.solves;
   status_.last = res.status;
   status_.last_iterations = res.iterations;
-  Eigen::VectorXd u = res.x;
+  Eigen::VectorXd& u = w.u;
+  u = res.x;
   if (res.status != QpStatus::Solved) {
     // Fallback: the previous plan, shifted (ubar), never an unconverged iterate.
     ++status_.fallbacks;
@@ -207,8 +220,10 @@ double ModelPredictiveController::solve(double setpoint, const PeakAssessment& p
   // The interior point meets the rows to 1e-9; the plant's slew check is exact, so is the clamp.
   u[0] = std::clamp(std::clamp(u[0], lo[0], hi[0]), u_prev_ - t.slew, u_prev_ + t.slew);
   plan_.assign(u.data(), u.data() + n);
-  const Eigen::VectorXd predicted = cbbar + g * (u - ubar);
-  predicted_cb_.assign(predicted.data(), predicted.data() + n);
+  w.du = u - ubar;
+  w.predicted = w.cbbar;
+  w.predicted.noalias() += g * w.du;
+  predicted_cb_.assign(w.predicted.data(), w.predicted.data() + n);
   return u[0];
 }
 

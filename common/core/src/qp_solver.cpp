@@ -49,21 +49,13 @@ QpSolver::QpSolver(QpSolverSettings settings) : settings_(settings) { settings_.
 
 namespace {
 
-/// The ranged rows as one-sided rows G x >= b; row_of / sign_of map each back to its ranged row.
-/// An equality row (lower == upper) has no interior, where the interior point stalls: its two
-/// copies are relaxed by `relax` (the feasibility tolerance) and the polish restores it exactly
-/// from `exact`.
-struct OneSided {
-  Eigen::MatrixXd g;
-  Eigen::VectorXd b;
-  Eigen::VectorXd exact;
-  std::vector<Eigen::Index> row_of;
-  std::vector<double> sign_of;
-  std::vector<bool> equality;
-};
+using OneSided = detail::QpRows;
 
-OneSided oneSided(const QuadraticProgram& qp, double relax) {
-  OneSided o;
+// Into `o`, whose vectors keep their capacity: no allocation once a QP of this shape was seen.
+void oneSided(const QuadraticProgram& qp, double relax, OneSided& o) {
+  o.row_of.clear();
+  o.sign_of.clear();
+  o.equality.clear();
   const auto n = qp.g.size();
   for (Eigen::Index i = 0; i < qp.lower.size(); ++i) {
     const bool eq = qp.lower[i] == qp.upper[i];
@@ -88,7 +80,6 @@ OneSided oneSided(const QuadraticProgram& qp, double relax) {
     o.exact[k] = o.sign_of[k] > 0.0 ? qp.lower[i] : -qp.upper[i];
     o.b[k] = o.exact[k] - (o.equality[k] ? relax * (1.0 + std::abs(o.exact[k])) : 0.0);
   }
-  return o;
 }
 
 /// The largest alpha in (0, 1] with v + alpha dv >= 0.
@@ -192,7 +183,9 @@ QpResult QpSolver::solve(const QuadraticProgram& qp, const Eigen::VectorXd& x0) 
   if (x0.size() != qp.g.size())
     throw ParameterError("QP start point has " + std::to_string(x0.size()) +
                          " entries; allowed: " + std::to_string(qp.g.size()));
-  const OneSided o = oneSided(qp, settings_.feasibility);
+  detail::QpWorkspace& ws = ws_;
+  oneSided(qp, settings_.feasibility, ws.rows);
+  const OneSided& o = ws.rows;
   const auto m = o.b.size();
   QpResult r;
   Iterate it{x0.allFinite() ? x0 : Eigen::VectorXd::Zero(qp.g.size()), {}, {}};
@@ -203,8 +196,15 @@ QpResult QpSolver::solve(const QuadraticProgram& qp, const Eigen::VectorXd& x0) 
   const double primal_scale = 1.0 + (m > 0 ? o.b.lpNorm<Eigen::Infinity>() : 0.0);
   bool converged = false;
   for (r.iterations = 0; r.iterations < settings_.max_iterations; ++r.iterations) {
-    const Eigen::VectorXd rd = qp.h * it.x + qp.g - o.g.transpose() * it.lambda;
-    const Eigen::VectorXd rp = o.g * it.x - it.s - o.b;
+    // Into the workspace, products by noalias: the iterations allocate nothing.
+    Eigen::VectorXd& rd = ws.rd;
+    Eigen::VectorXd& rp = ws.rp;
+    rd.noalias() = qp.h * it.x;
+    rd += qp.g;
+    rd.noalias() -= o.g.transpose() * it.lambda;
+    rp.noalias() = o.g * it.x;
+    rp -= it.s;
+    rp -= o.b;
     const double mu = m > 0 ? it.s.dot(it.lambda) / static_cast<double>(m) : 0.0;
     if (rd.lpNorm<Eigen::Infinity>() <= tol * dual_scale &&
         (m == 0 || (rp.lpNorm<Eigen::Infinity>() <= tol * primal_scale && mu <= tol))) {
@@ -212,24 +212,33 @@ QpResult QpSolver::solve(const QuadraticProgram& qp, const Eigen::VectorXd& x0) 
       break;
     }
     // Normal equations of the Newton step (N&W eq. 16.62): (H + G' S^-1 Lambda G) dx = ...
-    const Eigen::VectorXd w = it.lambda.cwiseQuotient(it.s);
-    const Eigen::MatrixXd normal = qp.h + o.g.transpose() * w.asDiagonal() * o.g;
-    const Eigen::LLT<Eigen::MatrixXd> llt(normal);
+    ws.w = it.lambda.cwiseQuotient(it.s);
+    ws.wg = ws.w.asDiagonal() * o.g;
+    ws.normal = qp.h;
+    ws.normal.noalias() += o.g.transpose() * ws.wg;
+    const Eigen::LLT<Eigen::MatrixXd>& llt = ws.llt.compute(ws.normal);
     // A factorisation that fails or multipliers past 1e20 are what an infeasible problem does.
     if (llt.info() != Eigen::Success || !(mu < 1e20)) break;
-    auto direction = [&](const Eigen::VectorXd& rc, Eigen::VectorXd& dx, Eigen::VectorXd& ds, Eigen::VectorXd& dl) {
-      dx = llt.solve(-rd + o.g.transpose() * (rc - it.lambda.cwiseProduct(rp)).cwiseQuotient(it.s));
-      ds = o.g * dx + rp;
+    Eigen::VectorXd& dx = ws.dx;
+    Eigen::VectorXd& ds = ws.ds;
+    Eigen::VectorXd& dl = ws.dl;
+    auto direction = [&](const Eigen::VectorXd& rc) {
+      ws.scaled_m = (rc - it.lambda.cwiseProduct(rp)).cwiseQuotient(it.s);
+      ws.rhs_n = -rd;
+      ws.rhs_n.noalias() += o.g.transpose() * ws.scaled_m;
+      dx = llt.solve(ws.rhs_n);
+      ds.noalias() = o.g * dx;
+      ds += rp;
       dl = (rc - it.lambda.cwiseProduct(ds)).cwiseQuotient(it.s);
     };
-    Eigen::VectorXd dx, ds, dl;
-    const Eigen::VectorXd sl = it.s.cwiseProduct(it.lambda);
-    direction(-sl, dx, ds, dl);  // predictor (affine scaling)
+    ws.sl = it.s.cwiseProduct(it.lambda);
+    ws.rc = -ws.sl;
+    direction(ws.rc);  // predictor (affine scaling)
     const double a_aff = std::min(stepToBoundary(it.s, ds), stepToBoundary(it.lambda, dl));
     const double mu_aff = m > 0 ? (it.s + a_aff * ds).dot(it.lambda + a_aff * dl) / static_cast<double>(m) : 0.0;
     const double sigma = mu > 0.0 ? std::min(1.0, std::pow(mu_aff / mu, 3.0)) : 0.0;  // Mehrotra's centring heuristic
-    const Eigen::VectorXd rc = -sl - ds.cwiseProduct(dl) + Eigen::VectorXd::Constant(m, sigma * mu);  // corrector
-    direction(rc, dx, ds, dl);
+    ws.rc = -ws.sl - ds.cwiseProduct(dl) + Eigen::VectorXd::Constant(m, sigma * mu);  // corrector
+    direction(ws.rc);
     // A fixed fraction to the boundary: tau -> 1 (N&W eq. 16.66) made mu cycle near 1e-6 on the
     // MPC's QPs, steps so close to the boundary that the iterates lost their centrality.
     const double tau = 0.99;

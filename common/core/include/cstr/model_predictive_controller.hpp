@@ -83,6 +83,16 @@ class ModelPredictiveController final : public Controller {
   [[nodiscard]] double steadyInputFor(double setpoint, double u_limit) const;
   [[nodiscard]] double solve(double setpoint, const PeakAssessment& peak, double dt);
 
+  // solve()'s matrices and vectors, kept between samples: sized by the first sample of a horizon,
+  // so later samples build their QP without allocating (docs/mpc.md, "Compute time").
+  struct Workspace {
+    Eigen::VectorXd lo, hi, ubar, cbbar, q, qe, anchor, rate, u, du, predicted;
+    Eigen::MatrixXd g, gq, diff;
+    Eigen::RowVectorXd g_ca;
+    std::vector<PredictionStep> steps;
+    QuadraticProgram qp;
+  };
+
   MpcParameters params_;
   std::string algorithm_;
   PeakGuard guard_;
@@ -93,6 +103,7 @@ class ModelPredictiveController final : public Controller {
   std::vector<double> plan_;
   std::vector<double> predicted_cb_;
   MpcSolverStatus status_;
+  Workspace ws_;
   double u_prev_ = 0.0;  // the D applied over the last period [1/min]
   double u_steady_ = 0.0;
   bool active_ = false;

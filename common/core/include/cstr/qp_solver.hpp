@@ -10,6 +10,7 @@
 // same data, so the historian's re-execution reproduces every answer bit for bit.
 #include <Eigen/Dense>
 #include <string_view>
+#include <vector>
 
 namespace cstr {
 
@@ -46,6 +47,28 @@ struct QpResult {
   bool polished = false;  // x came from the active-set polish
 };
 
+namespace detail {
+/// The ranged rows as one-sided rows G x >= b; row_of / sign_of map each back to its ranged row.
+/// An equality row (lower == upper) has no interior, where the interior point stalls: its two
+/// copies are relaxed by the feasibility tolerance and the polish restores it exactly from `exact`.
+struct QpRows {
+  Eigen::MatrixXd g;
+  Eigen::VectorXd b;
+  Eigen::VectorXd exact;
+  std::vector<Eigen::Index> row_of;
+  std::vector<double> sign_of;
+  std::vector<bool> equality;
+};
+/// What the interior point's iterations compute, kept between solves: sized by the first QP of a
+/// shape, so the iterations of the next ones allocate nothing (docs/mpc.md, "Compute time").
+struct QpWorkspace {
+  QpRows rows;
+  Eigen::VectorXd rd, rp, w, sl, rc, dx, ds, dl, rhs_n, scaled_m;
+  Eigen::MatrixXd wg, normal;
+  Eigen::LLT<Eigen::MatrixXd> llt;
+};
+}  // namespace detail
+
 class QpSolver {
  public:
   explicit QpSolver(QpSolverSettings settings = {});
@@ -55,6 +78,9 @@ class QpSolver {
 
  private:
   QpSolverSettings settings_;
+  // Scratch only, no result lives in it; so solve() stays const. One solver per controller: a
+  // solver is not for solves on several threads at once.
+  mutable detail::QpWorkspace ws_;
 };
 
 }  // namespace cstr
