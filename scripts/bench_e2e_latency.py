@@ -25,7 +25,6 @@ import argparse
 import json
 import os
 import re
-import signal
 import socket
 import statistics
 import subprocess
@@ -34,6 +33,8 @@ import tempfile
 import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+import demo  # noqa: E402  (terminate: how every script here stops a process)
 WARMUP = 200  # samples: start-up (discovery, the device's first answers) is not the loop's latency
 
 
@@ -73,13 +74,7 @@ class Procs:
         return p
 
     def stop(self, p):
-        if p.poll() is None:
-            p.send_signal(signal.SIGTERM)
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
+        demo.terminate(p)
 
     def stop_all(self):
         for p, log in reversed(self.procs):

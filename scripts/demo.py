@@ -108,13 +108,7 @@ class Services:
 
     def stop(self, name):
         p, logf = self.procs.pop(name)
-        if p.poll() is None:
-            p.send_signal(signal.SIGTERM)
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
+        terminate(p)
         logf.close()
         return p.returncode
 
@@ -123,6 +117,17 @@ class Services:
         device after the plant that polls it, so the plant's record does not end in an outage)."""
         for name in [n for n in self.procs if n not in last] + [n for n in last if n in self.procs]:
             self.stop(name)
+
+
+def terminate(p, timeout=10):
+    """SIGTERM, then SIGKILL if the process is not gone within `timeout` s; reaped either way."""
+    if p.poll() is None:
+        p.send_signal(signal.SIGTERM)
+        try:
+            p.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
 
 
 def cstrctl(svc, *args, timeout=10, check=True):
