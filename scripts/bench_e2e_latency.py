@@ -25,7 +25,6 @@ import argparse
 import json
 import os
 import re
-import socket
 import statistics
 import subprocess
 import sys
@@ -43,14 +42,9 @@ class Fail(RuntimeError):
 
 
 def free_port():
-    for port in range(15020, 15100):  # the team's range for manual Modbus runs
-        with socket.socket() as s:
-            s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-            try:
-                s.bind(("127.0.0.1", port))
-                return port
-            except OSError:
-                continue
+    for port in demo.VPLC_PORTS:  # the team's range for manual Modbus runs
+        if demo.port_free(port):
+            return port
     raise Fail("no free loopback port in 15020..15099")
 
 
