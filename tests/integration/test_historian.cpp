@@ -1093,11 +1093,17 @@ TEST_F(Historian, AuditReexecutesEveryCommandOfALiveMpcRunWithSwapsAndAFeedStep)
     SCOPED_TRACE(file);
     const std::string out = file + ".audit";
     const auto a = historian({"audit", "--db", file, "--out", out, "--no-png"});
-    // cstrctl's requests name no authenticated identity: those are its only findings (exit 5).
+    // cstrctl's requests name no authenticated identity, and a busy host may leave a short
+    // fail-safe (4 samples in a CI run): those are its only findings (exit 5). The re-execution
+    // explains the commands around one (the plant holds its input; the law is fed what it applied).
     ASSERT_EQ(a.exit_code, 5) << a.output << a.error;
     const auto j = nlohmann::json::parse(slurp(out + "/audit.json"));
     EXPECT_TRUE(j["summary"]["chain_ok"].get<bool>());
-    for (const auto& f : j["findings"]["items"]) EXPECT_EQ(f["kind"], "identity.unauthenticated") << f.dump();
+    for (const auto& f : j["findings"]["items"]) {
+      const std::string kind = f["kind"].get<std::string>();
+      EXPECT_TRUE(kind == "identity.unauthenticated" || (kind == "failsafe" && f["count"].get<uint64_t>() <= 20))
+          << f.dump();
+    }
     const auto& runs = j["loops"]["R1"]["reexecution"];
     ASSERT_EQ(runs.size(), 2u) << runs.dump(1);
     for (const auto& r : runs) {
