@@ -180,6 +180,20 @@
         <durability><kind>VOLATILE</kind></durability>
       </qos>
     </data_writer>
+    <!-- The supervisor's replies: a depth of 32, not 100. Fast DDS grows each slot of the history to
+         the biggest sample it ever carried and keeps it (the HMI's 300-event lists, ~60 kB): with
+         100 slots the supervisor's RSS climbed 117 MiB/h in a CI endurance run until every slot
+         had held one. A reply answers one pending request; 32 cover every client of a loop. -->
+    <data_writer profile_name="reply_writer">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>32</depth></historyQos>
+        <resourceLimitsQos><allocated_samples>32</allocated_samples></resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+    </data_writer>
     <data_reader profile_name="request_reader">
       <topic>
         <historyQos><kind>KEEP_ALL</kind></historyQos>

@@ -48,7 +48,7 @@ SupervisorService::SupervisorService(const dds::ParticipantOptions& o, Superviso
   disturbance_out_ =
       std::make_unique<decltype(disturbance_out_)::element_type>(p, dds::topic::kDisturbance, "state_writer");
   tuning_out_ = std::make_unique<decltype(tuning_out_)::element_type>(p, dds::topic::kTuning, "request_writer");
-  reply_out_ = std::make_unique<decltype(reply_out_)::element_type>(p, dds::topic::kReply, "request_writer");
+  reply_out_ = std::make_unique<decltype(reply_out_)::element_type>(p, dds::topic::kReply, "reply_writer");
   auto& t = tooling::telemetry();
   for (const auto& id : config_.loops) {
     LoopState& l = loops_.try_emplace(id, id, config_).first->second;
