@@ -66,6 +66,7 @@ class Participant::DiscoveryListener final : public eprosima::fastdds::dds::Doma
       if (info.status == Status::DROPPED_PARTICIPANT) {
         spdlog::warn("dds: participant '{}' dropped: no announcement within its lease", name);
         std::lock_guard<std::mutex> l(mutex_);
+        if (dropped_.size() >= kMaxDropped) dropped_.clear();  // killed peers never return: bounded
         dropped_.insert(prefix);
       }
       writers_.participantRemoved(prefix);
@@ -104,6 +105,7 @@ class Participant::DiscoveryListener final : public eprosima::fastdds::dds::Doma
  private:
   WriterDirectory& writers_;
   std::mutex mutex_;
+  static constexpr std::size_t kMaxDropped = 1024;
   std::set<std::array<uint8_t, 12>> dropped_;  // prefixes dropped by lease and not yet seen again
 };
 
