@@ -618,14 +618,23 @@ TEST_F(MpcService, SupervisorSwapsPidMpcPidBumplessAndMpcHoldsASetpointStep) {
         60s);
   };
 
+  // A swap through the supervisor: its reply names the target and the next epoch, and its bump
+  // is the change of the plant's input, within kMaxBump. The swap's body, or its whole reply for the
+  // message when cstrctl exits non-zero (`rc`).
+  const auto swapTo = [&](const std::string& target, int epoch, int& rc) {
+    const json reply = ctlJson({"swap", target}, &rc);
+    if (rc != 0) return reply;
+    const json body = reply["body"];
+    EXPECT_EQ(body["controller"], target);
+    EXPECT_EQ(body["epoch"].get<int>(), epoch);
+    EXPECT_NEAR(body["bump"].get<double>(), body["u_after"].get<double>() - body["u_before"].get<double>(), 1e-12);
+    EXPECT_LE(std::abs(body["bump"].get<double>()), kMaxBump) << body.dump();
+    return body;
+  };
+
   int rc = -1;
-  const json to_mpc = ctlJson({"swap", "mpc"}, &rc);
-  ASSERT_EQ(rc, 0) << to_mpc.dump();
-  const json& a = to_mpc["body"];
-  EXPECT_EQ(a["controller"], "mpc");
-  EXPECT_EQ(a["epoch"].get<int>(), epoch0 + 1);
-  EXPECT_NEAR(a["bump"].get<double>(), a["u_after"].get<double>() - a["u_before"].get<double>(), 1e-12);
-  EXPECT_LE(std::abs(a["bump"].get<double>()), kMaxBump) << a.dump();
+  const json a = swapTo("mpc", epoch0 + 1, rc);
+  ASSERT_EQ(rc, 0) << a.dump();
   const auto to_mpc_at = a["sample"].get<uint64_t>();
   ASSERT_TRUE(recordedUpTo(to_mpc_at + 100));
 
@@ -644,13 +653,8 @@ TEST_F(MpcService, SupervisorSwapsPidMpcPidBumplessAndMpcHoldsASetpointStep) {
       10s));
   ASSERT_TRUE(recordedUpTo(step_at + kHoldTo));
 
-  const json to_pid = ctlJson({"swap", "pid"}, &rc);
-  ASSERT_EQ(rc, 0) << to_pid.dump();
-  const json& b = to_pid["body"];
-  EXPECT_EQ(b["controller"], "pid");
-  EXPECT_EQ(b["epoch"].get<int>(), epoch0 + 2);
-  EXPECT_NEAR(b["bump"].get<double>(), b["u_after"].get<double>() - b["u_before"].get<double>(), 1e-12);
-  EXPECT_LE(std::abs(b["bump"].get<double>()), kMaxBump) << b.dump();
+  const json b = swapTo("pid", epoch0 + 2, rc);
+  ASSERT_EQ(rc, 0) << b.dump();
   const auto to_pid_at = b["sample"].get<uint64_t>();
   ASSERT_TRUE(recordedUpTo(to_pid_at + 20));
 
