@@ -11,7 +11,7 @@ tmpfs this test mounts. Twice the test fills the filesystem from outside, then f
 
 Throughout: the historian raises historian.disk_full and the supervisor stands it as an alarm that
 clears afterwards; the historian neither exits nor corrupts the file (the chain verifies); the
-plant never holds fail-safe. Exit 0 on success, 1 with the reason, 77 where no tmpfs can be
+plant holds fail-safe for no longer than a busy host's scheduling explains (MAX_JITTER_FAILSAFE). Exit 0 on success, 1 with the reason, 77 where no tmpfs can be
 mounted (not root). Every process is killed by pid and reaped, the mount removed, also on failure.
 
 With --read-only, the filesystem fails instead: an ext4 image on a loop device, mounted with
@@ -34,6 +34,10 @@ import time
 from pathlib import Path
 
 HOLD_S = 3  # the historian's --hold-seconds in this test
+# A historian that held the loop back (a writer blocked on its reader) would hold fail-safe for as
+# long as the disk is full: at least 1 s, 100 samples. A busy CI host alone gave 2 samples once (a
+# 50 ms scheduling gap); the load tests measure that rate, this test only the disk's effect.
+MAX_JITTER_FAILSAFE = 10
 
 
 class Fail(Exception):
@@ -162,7 +166,7 @@ def episode(run, mnt, refused_count, hold_for):
 
 def check_record(bin_dir, db, work, want_outage):
     """The chain verifies; every measurement between the first and last recorded is a row or in an
-    outage gap (none lost, none twice); the plant never held fail-safe. Returns a summary line."""
+    outage gap (none lost, none twice); the plant held fail-safe no longer than scheduling explains. Returns a summary line."""
     v = subprocess.run([str(Path(bin_dir) / "cstr-historian"), "verify", "--db", str(db)], capture_output=True,
                        text=True)
     if v.returncode != 0:
@@ -175,10 +179,11 @@ def check_record(bin_dir, db, work, want_outage):
     if rows + inside != last - first + 1 or gaps.get("loss", 0) or bool(gaps.get("outage")) != want_outage:
         raise Fail(f"measurements: {rows} rows, seq {first}..{last}, gaps {gaps}")
     stats = json.loads((work / "plant.json").read_text())
-    if stats.get("failsafe_samples"):
-        raise Fail(f"the loop was touched: {stats['failsafe_samples']} fail-safe samples")
+    if (stats.get("failsafe_samples") or 0) > MAX_JITTER_FAILSAFE:
+        raise Fail(f"the loop was touched: {stats['failsafe_samples']} fail-safe samples "
+                   f"(more than the host's scheduling explains: {MAX_JITTER_FAILSAFE})")
     return (f"{rows} measurements recorded, {gaps.get('outage', 0)} in an outage gap, 0 lost; the chain verifies; "
-            f"{stats.get('samples')} plant samples, 0 fail-safe")
+            f"{stats.get('samples')} plant samples, {stats.get('failsafe_samples') or 0} fail-safe")
 
 
 def read_only(bin_dir, work):
