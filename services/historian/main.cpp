@@ -155,6 +155,514 @@ nlohmann::json schemaDoc() {
   return {{"version", h::kSchemaVersion}, {"application_id", h::kApplicationId}, {"tables", tables}};
 }
 
+/// What every subcommand shares: the log level of those without service options, --json, and the
+/// command line as typed (the audit report quotes it).
+struct Shared {
+  std::string log_level = "info";
+  bool as_json = false;
+  std::vector<std::string> argv;
+};
+constexpr const char* kJsonHelp = "Print the outcome as one JSON document instead of a sentence";
+
+/// Each subcommand: `declare` binds its options (to members: a command must not move after it),
+/// `run` does its job once CLI11 has parsed them and returns the exit code.
+struct RecordCommand {
+  CLI::App* sub = nullptr;
+  cstr::tooling::ServiceOptions so;
+  cstr::tooling::TelemetryOptions to;
+  Common c;
+  h::RecorderConfig cfg;
+  std::string sync = "normal";
+  std::string name = "historian";
+  double rotate_mb = 0.0;
+  std::size_t batch_rows = cfg.store.max_batch_rows;
+  int commit_ms = static_cast<int>(cfg.store.max_commit_latency.count());
+  double hold_mb = static_cast<double>(cfg.store.hold_max_bytes) / 1048576.0;
+  int hold_s = static_cast<int>(cfg.store.hold_max_age.count());
+
+  void declare(CLI::App& app, Shared& s) {
+    sub = app.add_subcommand("record", "Subscribe to every topic of every loop and store each sample");
+    cstr::tooling::addServiceOptions(*sub, so);
+    cstr::tooling::addTelemetryOptions(*sub, to);
+    addDbOption(sub, c, false);
+    sub->add_option("--name", name, "Participant / event source name")->capture_default_str();
+    sub->add_option("--synchronous", sync,
+                    "SQLite synchronous level: normal (durable across kill -9) or full (also "
+                    "across power loss, slower)")
+        ->check(CLI::IsMember({"normal", "full"}))
+        ->capture_default_str();
+    sub->add_option("--batch-rows", batch_rows, "Commit at least every this many rows")->capture_default_str();
+    sub->add_option("--commit-ms", commit_ms, "Commit latency bound [wall ms]: no sample waits longer uncommitted")
+        ->capture_default_str();
+    sub->add_option("--hold-mb", hold_mb,
+                    "While the disk refuses writes (full, read-only): hold at most this much of the record in memory "
+                    "[MB]; beyond it samples are left out and recorded as an outage gap")
+        ->capture_default_str();
+    sub->add_option("--hold-seconds", hold_s, "... and at most this long [wall s]")->capture_default_str();
+    sub->add_option("--rotate-size", rotate_mb, "Seal the file and start a new segment at this size [MB] (0 = never)")
+        ->capture_default_str();
+    sub->add_flag("--rotate-daily", cfg.store.rotate_daily,
+                  "Seal the file and start a new segment at each UTC midnight");
+    sub->add_option("--retain-segments", cfg.store.retention.keep_segments,
+                    "Keep at most this many sealed segments (0 = all)")
+        ->capture_default_str();
+    sub->add_option("--retain-days", cfg.store.retention.keep_days,
+                    "Delete sealed segments older than this [days] (0 = never)")
+        ->capture_default_str();
+    sub->add_option("--period", cfg.period, "Plant sample period [model min] (command reader deadline, as the plant's)")
+        ->capture_default_str();
+    sub->add_option("--time-scale", cfg.time_scale, "Model minutes per wall second (as the plant's)")
+        ->capture_default_str();
+    sub->add_option("--deadline-periods", cfg.deadline_periods,
+                    "Command deadline and lease in periods (as the plant's)")
+        ->capture_default_str();
+    // Wall seconds, named so: --duration is model minutes in the plant.
+    sub->add_option("--seconds", cfg.duration_s, "Stop after this many wall seconds (0 = until SIGINT/SIGTERM)")
+        ->capture_default_str();
+    sub->add_option("--anchor-interval", cfg.anchor_interval_s,
+                    "Publish the chain head as an event this often [wall s]")
+        ->capture_default_str();
+    sub->add_option("--fault-stall-taker-after", cfg.fault_stall_taker_after_s,
+                    "TEST FAULT, never on a real plant: after S wall seconds the thread that takes samples from DDS "
+                    "blocks for good, as a Fast DDS call that never returns would (tests historian.stuck and the "
+                    "bounded stop; 0 = off)")
+        ->check(CLI::Range(0.0, 86400.0))
+        ->capture_default_str();
+    // One flag for every subcommand, as cstrctl's: only one subcommand is parsed.
+    sub->add_flag("--json", s.as_json, kJsonHelp);
+  }
+
+  int run(const Shared& s) {
+    cstr::tooling::installShutdownHandlers();
+    cstr::tooling::checkSocketBuffers("cstr-historian");
+    cstr::tooling::Telemetry telemetry(to, "cstr-historian");
+    cfg.store.path = c.db;
+    cfg.store.synchronous = sync == "full" ? h::Synchronous::Full : h::Synchronous::Normal;
+    cfg.store.max_batch_rows = batch_rows;
+    cfg.store.max_commit_latency = std::chrono::milliseconds(commit_ms);
+    cstr::requireInRange("hold-mb [MB]", hold_mb, 1.0, 65536.0);
+    cfg.store.hold_max_bytes = static_cast<std::size_t>(hold_mb * 1048576.0);
+    cfg.store.hold_max_age = std::chrono::seconds(hold_s);
+    cstr::requireNonNegative("rotate-size [MB]", rotate_mb);
+    cfg.store.rotate_bytes = static_cast<uint64_t>(rotate_mb * 1024.0 * 1024.0);
+    cstr::dds::ParticipantOptions po{so.domain, name, so.qos_file, so.security_dir};
+    h::Recorder recorder(po, cfg);
+    const auto r = recorder.run();
+    printOutcome(s.as_json, recordDoc(r), recordSentence(r, c.db));
+    if (r.dds_stuck) {  // the record is closed; the DDS teardown would wait for the stuck call for good
+      spdlog::error("cstr-historian: exiting without the DDS teardown (a Fast DDS call did not return)");
+      spdlog::shutdown();
+      std::cout.flush();
+      std::_Exit(code(ExitCode::Failure));
+    }
+    // Held rows the disk never took are lost: the run did not record what it received.
+    return code(r.store.unwritten_rows > 0 ? ExitCode::Failure : ExitCode::Ok);
+  }
+};
+
+struct VerifyCommand {
+  CLI::App* sub = nullptr;
+  Common c;
+  std::size_t max_problems = 50;
+  std::string expect_head;
+
+  void declare(CLI::App& app, Shared& s) {
+    sub = app.add_subcommand("verify", "Re-walk the hash chain; name the first altered, deleted or inserted row");
+    cstr::tooling::addCommonOptions(*sub, s.log_level);
+    addDbOption(sub, c, true);
+    sub->add_flag("--all-segments", c.all_segments,
+                  "Verify the rotated segments too, and that each continues the last");
+    sub->add_flag("--json", s.as_json, kJsonHelp);
+    sub->add_option("--max-problems", max_problems, "Problems listed at most per file")->capture_default_str();
+    sub->add_option("--expect-head", expect_head,
+                    "Anchor kept elsewhere: HEX (the chain head must equal it) or RID:HEX (row RID's chain hash)");
+  }
+
+  /// An anchor kept outside the database: HEX (the final head) or RID:HEX (the hash of row RID,
+  /// e.g. from a historian.chain_head event). True when none is given.
+  bool anchorMatches(const h::VerifyResult& r) const {
+    if (expect_head.empty()) return true;
+    const auto colon = expect_head.find(':');
+    if (colon == std::string::npos) return !r.segments.empty() && r.segments.back().head_hex == expect_head;
+    const std::string rid = expect_head.substr(0, colon);
+    if (rid.empty() || rid.find_first_not_of("0123456789") != std::string::npos)
+      throw cstr::ParameterError("expect-head = '" + expect_head + "': allowed HEX or RID:HEX");
+    const auto at = h::storedHashAt(filesOf(c.db, c.all_segments), std::stoll(rid));
+    return at && *at == expect_head.substr(colon + 1);
+  }
+
+  int run(const Shared& s) const {
+    const auto r = h::verifyFiles(filesOf(c.db, c.all_segments), max_problems);
+    const bool head_ok = anchorMatches(r);
+    if (s.as_json) {
+      auto j = r.toJson();
+      if (!expect_head.empty()) j["expected_head_matches"] = head_ok;
+      j["ok"] = r.ok() && head_ok;  // the document's verdict is the exit code's
+      std::cout << j.dump(2) << std::endl;
+    } else {
+      // One verdict per run: an intact chain that misses the anchor is a failure, not an OK.
+      std::string summary = r.summary();
+      if (!head_ok && summary.rfind("OK: ", 0) == 0)
+        std::cout << "FAILED: the chain does not match the anchor " << expect_head
+                  << " (rows altered, removed or added since it was taken, or it is another record's); in itself "
+                  << summary.substr(4);
+      else std::cout << summary << (head_ok ? "" : "FAILED: the chain does not match the anchor " + expect_head + "\n");
+    }
+    return code(r.ok() && head_ok ? ExitCode::Ok : ExitCode::Failure);
+  }
+};
+
+struct ReplayCommand {
+  CLI::App* sub = nullptr;
+  cstr::tooling::ServiceOptions so;
+  Common c;
+  h::ReplayConfig cfg;
+  std::string rate = "1";
+  std::vector<std::string> topics;
+  std::string name = "historian-replay";
+
+  void declare(CLI::App& app, Shared& s) {
+    sub = app.add_subcommand("replay", "Republish a recorded window over DDS on another domain");
+    cstr::tooling::addServiceOptions(*sub, so);
+    sub->get_option("--domain")
+        ->required()
+        ->default_str("")  // no default to show: it must be given
+        ->description("DDS domain to replay on (required; never the recorded one)");
+    addReadOptions(sub, c);
+    sub->add_option("--rate", rate, "Speed: 1 (recorded pace), k or kx (k times faster), max (as fast as possible)")
+        ->capture_default_str();
+    sub->add_option("--topic", topics,
+                    "Topics to republish (repeatable or comma-separated; default: measurement, "
+                    "command, setpoint, active_controller, controller_status, disturbance, event; "
+                    "'all' adds tuning, request, reply)")
+        ->delimiter(',');
+    sub->add_option("--partition", cfg.partition, "Publish inside this DDS partition (watchers must join it)");
+    sub->add_flag("--force", cfg.force,
+                  "Allow the recorded domain (then only inside partition 'cstr-replay') and skip "
+                  "the live-plant probe");
+    sub->add_option("--probe", cfg.probe_s, "Seconds to look for a live plant on the domain before publishing")
+        ->capture_default_str();
+    sub->add_option("--wait-readers", cfg.wait_readers, "Wait for this many readers of the first topic before starting")
+        ->capture_default_str();
+    sub->add_option("--wait-timeout", cfg.wait_timeout_s, "Give up waiting for readers after this many seconds")
+        ->capture_default_str();
+    sub->add_flag("--original-timestamps", cfg.original_timestamps, "Publish with the recorded DDS source timestamps");
+    sub->add_option("--name", name, "Participant name")->capture_default_str();
+    sub->add_flag("--json", s.as_json, kJsonHelp);
+  }
+
+  /// --rate: 1, 2.5, 10x or max.
+  void parseRate() {
+    if (rate == "max") {
+      cfg.max_rate = true;
+      return;
+    }
+    std::string r = rate;
+    if (!r.empty() && (r.back() == 'x' || r.back() == 'X')) r.pop_back();
+    try {
+      std::size_t used = 0;
+      cfg.rate = std::stod(r, &used);
+      if (used != r.size()) throw std::invalid_argument(r);
+    } catch (const std::exception&) {
+      throw cstr::ParameterError("rate = '" + rate + "' is not understood; allowed: 1, 2.5, 10x, max");
+    }
+  }
+
+  /// --topic: the default set, 'all' DDS topics, or the named ones (each must be a DDS topic).
+  void parseTopics() {
+    if (topics.empty()) {
+      cfg.tables = h::defaultReplayTables();
+      return;
+    }
+    for (const auto& t : topics) {
+      if (t == "all") {
+        for (const auto& spec : h::allTables())
+          if (!spec.topic.empty()) cfg.tables.push_back(spec.id);
+        continue;
+      }
+      const auto tab = parseTopic(t);
+      if (h::spec(tab).topic.empty()) throw cstr::ParameterError("'" + t + "' is not a DDS topic");
+      cfg.tables.push_back(tab);
+    }
+  }
+
+  int run(const Shared& s) {
+    cstr::tooling::installShutdownHandlers();
+    cfg.files = filesOf(c.db, c.all_segments);
+    cfg.window = h::resolveWindow(c.from, c.to, cfg.files);
+    cfg.loops = loopSet(c.loops);
+    parseRate();
+    parseTopics();
+    cstr::dds::ParticipantOptions po{so.domain, name, so.qos_file, so.security_dir};
+    const auto r = h::replay(po, cfg);
+    printOutcome(s.as_json,
+                 {{"published", r.published},
+                  {"wall_s", r.wall_s},
+                  {"recorded_s", r.recorded_s},
+                  {"speed", r.speed()},
+                  {"partition", r.partition}},
+                 "replayed " + std::to_string(r.published) + " samples on domain " + std::to_string(so.domain) +
+                     (r.partition.empty() ? "" : " in partition '" + r.partition + "'") + ": " +
+                     fixed(r.recorded_s, 3) + " s of record in " + fixed(r.wall_s, 3) + " s (" + fixed(r.speed(), 2) +
+                     " times the recorded pace)");
+    return code(ExitCode::Ok);
+  }
+};
+
+struct ExportCommand {
+  CLI::App* sub = nullptr;
+  Common c;
+  std::string csv;
+  std::string mcap;
+  std::vector<std::string> topics;
+  bool with_hash = false;
+  bool overwrite = false;
+  bool unverified = false;
+
+  void declare(CLI::App& app, Shared& s) {
+    sub = app.add_subcommand("export",
+                             "Write a window of one topic (or historian table) as CSV, or of every "
+                             "topic as MCAP");
+    cstr::tooling::addCommonOptions(*sub, s.log_level);
+    addReadOptions(sub, c);
+    auto* csv_opt = sub->add_option("--csv", csv, "Output CSV file ('-' = standard output)");
+    auto* mcap_opt = sub->add_option("--mcap", mcap, "Output MCAP file: every topic (or --topic ones) as a channel");
+    csv_opt->excludes(mcap_opt);
+    sub->add_option("--topic", topics,
+                    "CSV: the topic or table (measurement, command, ..., gap, session, log); "
+                    "MCAP: topics (repeatable or comma-separated; default: every topic)")
+        ->delimiter(',');
+    sub->add_flag("--with-hash", with_hash, "CSV: append each row's chain hash");
+    sub->add_flag("--overwrite", overwrite, "Replace an existing output file");
+    sub->add_flag("--unverified", unverified, "MCAP: export without verifying the hash chain first");
+    sub->add_flag("--json", s.as_json, kJsonHelp);
+  }
+
+  /// Written next to the target and renamed at the end: a failed export leaves no half file.
+  void writeFile(const std::string& option, const std::string& target, std::ios::openmode mode,
+                 const std::function<void(std::ostream&)>& body) const {
+    if (std::filesystem::exists(target) && !overwrite)
+      throw cstr::ParameterError(option + " = '" + target + "' exists; use --overwrite to replace it");
+    const std::string tmp = target + ".partial";
+    try {
+      std::ofstream out(tmp, mode);
+      if (!out) throw cstr::ParameterError(option + " = '" + target + "' cannot be written");
+      body(out);
+    } catch (...) {
+      std::filesystem::remove(tmp);
+      throw;
+    }
+    std::filesystem::rename(tmp, target);
+  }
+
+  int run(const Shared& s) const {
+    if (csv.empty() == mcap.empty()) throw cstr::ParameterError("export: give --csv FILE or --mcap FILE");
+    const auto files = filesOf(c.db, c.all_segments);
+    const auto window = h::resolveWindow(c.from, c.to, files);
+    return mcap.empty() ? runCsv(s, files, window) : runMcap(s, files, window);
+  }
+
+  int runMcap(const Shared& s, const std::vector<std::string>& files, const h::TimeWindow& window) const {
+    if (with_hash) throw cstr::ParameterError("with-hash: CSV only; an MCAP message carries its rid");
+    // A file that fails verification is not handed on as if it were the record.
+    if (!unverified) {
+      const auto v = h::verifyFiles(files, 1);
+      if (const auto* p = v.firstProblem()) {
+        std::cerr << "cstr-historian: error: " << c.db << " fails verification (" << p->kind << " at rid " << p->rid
+                  << (p->table.empty() ? "" : " in " + p->table) << ": " << p->detail
+                  << "); nothing exported (--unverified exports it anyway)\n";
+        return code(ExitCode::Failure);
+      }
+    }
+    h::McapExportOptions mo;
+    mo.files = files;
+    mo.window = window;
+    mo.loops = loopSet(c.loops);
+    for (const auto& t : topics) {
+      const auto tab = parseTopic(t);
+      if (h::spec(tab).topic.empty())
+        throw cstr::ParameterError("topic '" + t + "' is not a DDS topic; MCAP exports the cstr/* topics");
+      mo.tables.push_back(tab);
+    }
+    h::McapExportResult r;
+    writeFile("mcap", mcap, std::ios::binary, [&](std::ostream& out) { r = h::exportMcap(mo, out); });
+    printOutcome(s.as_json,
+                 {{"file", mcap},
+                  {"messages", r.messages},
+                  {"chunks", r.chunks},
+                  {"per_topic", r.per_topic},
+                  {"first_src_ns", r.messages ? nlohmann::json(r.first_src_ns) : nlohmann::json()},
+                  {"last_src_ns", r.messages ? nlohmann::json(r.last_src_ns) : nlohmann::json()},
+                  {"verified", !unverified}},
+                 "wrote " + mcap + ": " +
+                     countAndSpan(r.messages,
+                                  r.messages == 0 ? std::string("messages")
+                                                  : "messages on " + std::to_string(r.per_topic.size()) + " topic(s)",
+                                  "source time", r.first_src_ns, r.last_src_ns) +
+                     (unverified ? " (the chain was not verified: --unverified)" : " (chain verified first)"));
+    return code(ExitCode::Ok);
+  }
+
+  int runCsv(const Shared& s, const std::vector<std::string>& files, const h::TimeWindow& window) const {
+    if (topics.size() != 1)
+      throw cstr::ParameterError("topic: CSV export takes exactly one topic or table, got " +
+                                 std::to_string(topics.size()));
+    h::ExportOptions eo;
+    eo.files = files;
+    eo.table = parseTopic(topics.front());
+    eo.window = window;
+    eo.loops = loopSet(c.loops);
+    eo.with_hash = with_hash;
+    // Standard output holds the CSV: the sentence goes to stderr, and a JSON document has no room.
+    if (csv == "-" && s.as_json) throw cstr::ParameterError("json: --csv - writes the CSV to standard output");
+    h::CsvExportResult r;
+    if (csv == "-") r = h::exportCsv(eo, std::cout);
+    else writeFile("csv", csv, std::ios::out, [&](std::ostream& out) { r = h::exportCsv(eo, out); });
+    const std::string table(h::spec(eo.table).name);
+    const std::string where = csv == "-" ? "standard output" : csv;
+    printOutcome(s.as_json,
+                 {{"file", csv},
+                  {"table", table},
+                  {"rows", r.rows},
+                  {"first_ns", r.rows ? nlohmann::json(r.first_ns) : nlohmann::json()},
+                  {"last_ns", r.rows ? nlohmann::json(r.last_ns) : nlohmann::json()}},
+                 "wrote " + where + ": " +
+                     countAndSpan(r.rows, "rows of " + table, h::spec(eo.table).dds_sample ? "source time" : "time",
+                                  r.first_ns, r.last_ns),
+                 csv == "-");
+    return code(ExitCode::Ok);
+  }
+};
+
+struct AuditCommand {
+  CLI::App* sub = nullptr;
+  Common c;
+  h::AuditOptions cfg;
+  bool no_png = false;
+
+  void declare(CLI::App& app, Shared& s) {
+    sub = app.add_subcommand(
+        "audit", "Report (Markdown, JSON, PNG) from the database alone; exit 0 PASS, 5 PASS WITH FINDINGS, 1 FAIL");
+    cstr::tooling::addCommonOptions(*sub, s.log_level);
+    addReadOptions(sub, c);
+    // --out-dir as in cstr-sim; --out, its first name, still works.
+    sub->add_option("--out-dir,--out", cfg.out_dir, "Output directory")->capture_default_str();
+    sub->add_option("--name", cfg.name, "Report file name stem")->capture_default_str();
+    sub->add_option("--tolerance", cfg.reexec.abs_tol, "Re-execution: absolute tolerance on u [1/min]")
+        ->capture_default_str();
+    sub->add_option("--rel-tolerance", cfg.reexec.rel_tol, "Re-execution: relative tolerance on u")
+        ->capture_default_str();
+    sub->add_option("--warmup", cfg.reexec.warmup, "Re-execution: samples not compared after a warm start")
+        ->capture_default_str();
+    sub->add_option("--grace-samples", cfg.findings.grace_samples,
+                    "Findings: samples the plant may take to apply the named controller or a new setpoint")
+        ->check(CLI::Range(uint64_t{1}, uint64_t{1'000'000}))
+        ->capture_default_str();
+    sub->add_flag("--no-png", no_png, "Do not draw the trend plots");
+    sub->add_flag("--json", s.as_json, kJsonHelp);
+  }
+
+  int run(const Shared& s) {
+    cfg.files = filesOf(c.db, c.all_segments);
+    cfg.window = h::resolveWindow(c.from, c.to, cfg.files);
+    cfg.loops = loopSet(c.loops);
+    cfg.png = !no_png;
+    cfg.command_line = h::shellCommand(s.argv);
+    const auto out = h::writeAudit(cfg);
+    const std::string verdict(h::toString(out.verdict));
+    std::string files = out.markdown_path + ", " + out.json_path;
+    for (const auto& p : out.png_paths) files += ", " + p;
+    printOutcome(s.as_json,
+                 {{"verdict", verdict},
+                  {"chain_ok", out.chain_ok},
+                  {"lost", out.lost},
+                  {"unexplained", out.unexplained},
+                  {"findings", out.findings.size()},
+                  {"alarms", out.alarms},
+                  {"markdown", out.markdown_path},
+                  {"json", out.json_path},
+                  {"png", out.png_paths}},
+                 "audit " + verdict + ": chain " + (out.chain_ok ? "intact" : "FAILED") + ", " +
+                     std::to_string(out.lost) + " samples lost, " + std::to_string(out.unexplained) +
+                     " commands unexplained, " + std::to_string(out.findings.size()) + " findings, " +
+                     std::to_string(out.alarms) + " alarms; wrote " + files);
+    return code(h::exitCode(out.verdict));
+  }
+};
+
+struct SchemaCommand {
+  CLI::App* sub = nullptr;
+  bool markdown = false;
+
+  void declare(CLI::App& app, Shared& s) {
+    sub = app.add_subcommand("schema", "Print the SQL schema this version writes");
+    cstr::tooling::addCommonOptions(*sub, s.log_level);
+    sub->add_flag("--markdown", markdown, "Print the tables and their columns as Markdown (docs/historian.md)");
+    sub->add_flag("--json", s.as_json, "Print the tables and their columns as one JSON document");
+  }
+
+  int run(const Shared& s) const {
+    if (s.as_json && markdown) throw cstr::ParameterError("schema: --json or --markdown, not both");
+    if (s.as_json) {
+      std::cout << schemaDoc().dump(2) << std::endl;
+      return code(ExitCode::Ok);
+    }
+    if (markdown) printSchemaMarkdown();
+    else
+      std::cout << "-- cstr-historian schema version " << h::kSchemaVersion << " (PRAGMA user_version), "
+                << "PRAGMA application_id = " << h::kApplicationId << " ('CSTR')\n"
+                << h::createSql();
+    std::cerr << "schema version " << h::kSchemaVersion << ": " << h::allTables().size() << " tables" << std::endl;
+    return code(ExitCode::Ok);
+  }
+};
+
+struct BenchCommand {
+  CLI::App* sub = nullptr;
+  h::BenchOptions cfg;
+  std::string mode = "batched";
+  std::string sync = "normal";
+
+  void declare(CLI::App& app, Shared& s) {
+    sub = app.add_subcommand("bench", "Ingest benchmark on synthetic rows (see scripts/bench_historian.sh)");
+    cstr::tooling::addCommonOptions(*sub, s.log_level);
+    sub->add_option("--out", cfg.path, "Database (or CSV) to create")->required();
+    sub->add_option("--mode", mode,
+                    "batched (the recorder's Store) | per-insert (plain table, one INSERT per "
+                    "transaction) | csv (rows for sqlite3 .import)")
+        ->check(CLI::IsMember({"batched", "per-insert", "csv"}))
+        ->capture_default_str();
+    sub->add_option("--rows", cfg.rows, "Rows")->capture_default_str();
+    sub->add_option("--loops", cfg.loops, "Distinct loop ids")->capture_default_str();
+    sub->add_option("--synchronous", sync, "normal | full")
+        ->check(CLI::IsMember({"normal", "full"}))
+        ->capture_default_str();
+    sub->add_option("--batch-rows", cfg.batch_rows, "Batched: rows per commit at most")->capture_default_str();
+    sub->add_option("--commit-ms", cfg.commit_ms, "Batched: commit latency bound [ms]")->capture_default_str();
+    sub->add_flag("--commands", cfg.commands, "Batched: also a command answering each sample (cstr/command)");
+    sub->add_flag("--json", s.as_json, kJsonHelp);
+  }
+
+  int run(const Shared& s) {
+    cfg.mode = mode == "csv"          ? h::BenchMode::Csv
+               : mode == "per-insert" ? h::BenchMode::PerInsert
+                                      : h::BenchMode::Batched;
+    cfg.synchronous = sync == "full" ? h::Synchronous::Full : h::Synchronous::Normal;
+    const auto r = h::benchIngest(cfg);
+    printOutcome(s.as_json,
+                 {{"mode", mode},
+                  {"rows", r.rows},
+                  {"seconds", r.seconds},
+                  {"cpu_seconds", r.cpu_seconds},
+                  {"rows_per_s", r.rowsPerSecond()},
+                  {"synchronous", sync}},
+                 "wrote " + cfg.path + ": " + std::to_string(r.rows) + " rows " + mode + " (synchronous " + sync +
+                     ") in " + fixed(r.seconds, 3) + " s, " + fixed(r.rowsPerSecond(), 0) + " rows/s, " +
+                     fixed(r.cpu_seconds, 3) + " CPU-s");
+    return code(ExitCode::Ok);
+  }
+};
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -162,195 +670,24 @@ int main(int argc, char** argv) {
       "cstr-historian: records every CSTR topic into SQLite with a SHA-256 hash chain; verifies, replays, "
       "exports and audits the record",
       "cstr-historian"};
-  std::string log_level = "info";
-  cstr::tooling::addCommonOptions(app, log_level);
+  Shared shared;
+  shared.argv.assign(argv, argv + argc);
+  cstr::tooling::addCommonOptions(app, shared.log_level);
   app.require_subcommand(1);
-
-  // record ------------------------------------------------------------------------------
-  auto* rec = app.add_subcommand("record", "Subscribe to every topic of every loop and store each sample");
-  cstr::tooling::ServiceOptions rso;
-  cstr::tooling::addServiceOptions(*rec, rso);
-  cstr::tooling::TelemetryOptions rto;
-  cstr::tooling::addTelemetryOptions(*rec, rto);
-  Common rc;
-  h::RecorderConfig rcfg;
-  std::string sync = "normal";
-  std::string name = "historian";
-  double rotate_mb = 0.0;
-  std::size_t batch_rows = rcfg.store.max_batch_rows;
-  int commit_ms = static_cast<int>(rcfg.store.max_commit_latency.count());
-  double hold_mb = static_cast<double>(rcfg.store.hold_max_bytes) / 1048576.0;
-  int hold_s = static_cast<int>(rcfg.store.hold_max_age.count());
-  addDbOption(rec, rc, false);
-  rec->add_option("--name", name, "Participant / event source name")->capture_default_str();
-  rec->add_option("--synchronous", sync,
-                  "SQLite synchronous level: normal (durable across kill -9) or full (also "
-                  "across power loss, slower)")
-      ->check(CLI::IsMember({"normal", "full"}))
-      ->capture_default_str();
-  rec->add_option("--batch-rows", batch_rows, "Commit at least every this many rows")->capture_default_str();
-  rec->add_option("--commit-ms", commit_ms, "Commit latency bound [wall ms]: no sample waits longer uncommitted")
-      ->capture_default_str();
-  rec->add_option("--hold-mb", hold_mb,
-                  "While the disk refuses writes (full, read-only): hold at most this much of the record in memory "
-                  "[MB]; beyond it samples are left out and recorded as an outage gap")
-      ->capture_default_str();
-  rec->add_option("--hold-seconds", hold_s, "... and at most this long [wall s]")->capture_default_str();
-  rec->add_option("--rotate-size", rotate_mb, "Seal the file and start a new segment at this size [MB] (0 = never)")
-      ->capture_default_str();
-  rec->add_flag("--rotate-daily", rcfg.store.rotate_daily,
-                "Seal the file and start a new segment at each UTC midnight");
-  rec->add_option("--retain-segments", rcfg.store.retention.keep_segments,
-                  "Keep at most this many sealed segments (0 = all)")
-      ->capture_default_str();
-  rec->add_option("--retain-days", rcfg.store.retention.keep_days,
-                  "Delete sealed segments older than this [days] (0 = never)")
-      ->capture_default_str();
-  rec->add_option("--period", rcfg.period, "Plant sample period [model min] (command reader deadline, as the plant's)")
-      ->capture_default_str();
-  rec->add_option("--time-scale", rcfg.time_scale, "Model minutes per wall second (as the plant's)")
-      ->capture_default_str();
-  rec->add_option("--deadline-periods", rcfg.deadline_periods, "Command deadline and lease in periods (as the plant's)")
-      ->capture_default_str();
-  // Wall seconds, named so: --duration is model minutes in the plant.
-  rec->add_option("--seconds", rcfg.duration_s, "Stop after this many wall seconds (0 = until SIGINT/SIGTERM)")
-      ->capture_default_str();
-  rec->add_option("--anchor-interval", rcfg.anchor_interval_s, "Publish the chain head as an event this often [wall s]")
-      ->capture_default_str();
-  rec->add_option("--fault-stall-taker-after", rcfg.fault_stall_taker_after_s,
-                  "TEST FAULT, never on a real plant: after S wall seconds the thread that takes samples from DDS "
-                  "blocks for good, as a Fast DDS call that never returns would (tests historian.stuck and the "
-                  "bounded stop; 0 = off)")
-      ->check(CLI::Range(0.0, 86400.0))
-      ->capture_default_str();
-  // One flag for every subcommand, as cstrctl's: only one subcommand is parsed.
-  bool as_json = false;
-  const char* json_help = "Print the outcome as one JSON document instead of a sentence";
-  rec->add_flag("--json", as_json, json_help);
-
-  // verify ------------------------------------------------------------------------------
-  auto* ver = app.add_subcommand("verify", "Re-walk the hash chain; name the first altered, deleted or inserted row");
-  cstr::tooling::addCommonOptions(*ver, log_level);
-  Common vc;
-  std::size_t max_problems = 50;
-  std::string expect_head;
-  addDbOption(ver, vc, true);
-  ver->add_flag("--all-segments", vc.all_segments, "Verify the rotated segments too, and that each continues the last");
-  ver->add_flag("--json", as_json, json_help);
-  ver->add_option("--max-problems", max_problems, "Problems listed at most per file")->capture_default_str();
-  ver->add_option("--expect-head", expect_head,
-                  "Anchor kept elsewhere: HEX (the chain head must equal it) or RID:HEX (row RID's chain hash)");
-
-  // replay ------------------------------------------------------------------------------
-  auto* rep = app.add_subcommand("replay", "Republish a recorded window over DDS on another domain");
-  cstr::tooling::ServiceOptions pso;
-  cstr::tooling::addServiceOptions(*rep, pso);
-  rep->get_option("--domain")
-      ->required()
-      ->default_str("")  // no default to show: it must be given
-      ->description("DDS domain to replay on (required; never the recorded one)");
-  Common pc;
-  h::ReplayConfig pcfg;
-  std::string rate = "1";
-  std::vector<std::string> topics;
-  std::string rep_name = "historian-replay";
-  addReadOptions(rep, pc);
-  rep->add_option("--rate", rate, "Speed: 1 (recorded pace), k or kx (k times faster), max (as fast as possible)")
-      ->capture_default_str();
-  rep->add_option("--topic", topics,
-                  "Topics to republish (repeatable or comma-separated; default: measurement, "
-                  "command, setpoint, active_controller, controller_status, disturbance, event; "
-                  "'all' adds tuning, request, reply)")
-      ->delimiter(',');
-  rep->add_option("--partition", pcfg.partition, "Publish inside this DDS partition (watchers must join it)");
-  rep->add_flag("--force", pcfg.force,
-                "Allow the recorded domain (then only inside partition 'cstr-replay') and skip "
-                "the live-plant probe");
-  rep->add_option("--probe", pcfg.probe_s, "Seconds to look for a live plant on the domain before publishing")
-      ->capture_default_str();
-  rep->add_option("--wait-readers", pcfg.wait_readers, "Wait for this many readers of the first topic before starting")
-      ->capture_default_str();
-  rep->add_option("--wait-timeout", pcfg.wait_timeout_s, "Give up waiting for readers after this many seconds")
-      ->capture_default_str();
-  rep->add_flag("--original-timestamps", pcfg.original_timestamps, "Publish with the recorded DDS source timestamps");
-  rep->add_option("--name", rep_name, "Participant name")->capture_default_str();
-  rep->add_flag("--json", as_json, json_help);
-
-  // export ------------------------------------------------------------------------------
-  auto* exp = app.add_subcommand("export",
-                                 "Write a window of one topic (or historian table) as CSV, or of every "
-                                 "topic as MCAP");
-  cstr::tooling::addCommonOptions(*exp, log_level);
-  Common ec;
-  std::string csv;
-  std::string mcap;
-  std::vector<std::string> export_topics;
-  bool with_hash = false;
-  bool overwrite = false;
-  bool unverified = false;
-  addReadOptions(exp, ec);
-  auto* csv_opt = exp->add_option("--csv", csv, "Output CSV file ('-' = standard output)");
-  auto* mcap_opt = exp->add_option("--mcap", mcap, "Output MCAP file: every topic (or --topic ones) as a channel");
-  csv_opt->excludes(mcap_opt);
-  exp->add_option("--topic", export_topics,
-                  "CSV: the topic or table (measurement, command, ..., gap, session, log); "
-                  "MCAP: topics (repeatable or comma-separated; default: every topic)")
-      ->delimiter(',');
-  exp->add_flag("--with-hash", with_hash, "CSV: append each row's chain hash");
-  exp->add_flag("--overwrite", overwrite, "Replace an existing output file");
-  exp->add_flag("--unverified", unverified, "MCAP: export without verifying the hash chain first");
-  exp->add_flag("--json", as_json, json_help);
-
-  // audit -------------------------------------------------------------------------------
-  auto* aud = app.add_subcommand(
-      "audit", "Report (Markdown, JSON, PNG) from the database alone; exit 0 PASS, 5 PASS WITH FINDINGS, 1 FAIL");
-  cstr::tooling::addCommonOptions(*aud, log_level);
-  Common ac;
-  h::AuditOptions acfg;
-  bool no_png = false;
-  addReadOptions(aud, ac);
-  // --out-dir as in cstr-sim; --out, its first name, still works.
-  aud->add_option("--out-dir,--out", acfg.out_dir, "Output directory")->capture_default_str();
-  aud->add_option("--name", acfg.name, "Report file name stem")->capture_default_str();
-  aud->add_option("--tolerance", acfg.reexec.abs_tol, "Re-execution: absolute tolerance on u [1/min]")
-      ->capture_default_str();
-  aud->add_option("--rel-tolerance", acfg.reexec.rel_tol, "Re-execution: relative tolerance on u")
-      ->capture_default_str();
-  aud->add_option("--warmup", acfg.reexec.warmup, "Re-execution: samples not compared after a warm start")
-      ->capture_default_str();
-  aud->add_option("--grace-samples", acfg.findings.grace_samples,
-                  "Findings: samples the plant may take to apply the named controller or a new setpoint")
-      ->check(CLI::Range(uint64_t{1}, uint64_t{1'000'000}))
-      ->capture_default_str();
-  aud->add_flag("--no-png", no_png, "Do not draw the trend plots");
-  aud->add_flag("--json", as_json, json_help);
-
-  // schema / bench ----------------------------------------------------------------------
-  auto* sch = app.add_subcommand("schema", "Print the SQL schema this version writes");
-  cstr::tooling::addCommonOptions(*sch, log_level);
-  bool schema_markdown = false;
-  sch->add_flag("--markdown", schema_markdown, "Print the tables and their columns as Markdown (docs/historian.md)");
-  sch->add_flag("--json", as_json, "Print the tables and their columns as one JSON document");
-  auto* ben = app.add_subcommand("bench", "Ingest benchmark on synthetic rows (see scripts/bench_historian.sh)");
-  cstr::tooling::addCommonOptions(*ben, log_level);
-  h::BenchOptions bcfg;
-  std::string bmode = "batched";
-  std::string bsync = "normal";
-  ben->add_option("--out", bcfg.path, "Database (or CSV) to create")->required();
-  ben->add_option("--mode", bmode,
-                  "batched (the recorder's Store) | per-insert (plain table, one INSERT per "
-                  "transaction) | csv (rows for sqlite3 .import)")
-      ->check(CLI::IsMember({"batched", "per-insert", "csv"}))
-      ->capture_default_str();
-  ben->add_option("--rows", bcfg.rows, "Rows")->capture_default_str();
-  ben->add_option("--loops", bcfg.loops, "Distinct loop ids")->capture_default_str();
-  ben->add_option("--synchronous", bsync, "normal | full")
-      ->check(CLI::IsMember({"normal", "full"}))
-      ->capture_default_str();
-  ben->add_option("--batch-rows", bcfg.batch_rows, "Batched: rows per commit at most")->capture_default_str();
-  ben->add_option("--commit-ms", bcfg.commit_ms, "Batched: commit latency bound [ms]")->capture_default_str();
-  ben->add_flag("--commands", bcfg.commands, "Batched: also a command answering each sample (cstr/command)");
-  ben->add_flag("--json", as_json, json_help);
+  RecordCommand record;
+  VerifyCommand verify;
+  ReplayCommand replay;
+  ExportCommand export_;
+  AuditCommand audit;
+  SchemaCommand schema;
+  BenchCommand bench;
+  record.declare(app, shared);
+  verify.declare(app, shared);
+  replay.declare(app, shared);
+  export_.declare(app, shared);
+  audit.declare(app, shared);
+  schema.declare(app, shared);
+  bench.declare(app, shared);
 
   // Every subcommand answers --version with the program's version.
   for (auto* sub : app.get_subcommands([](CLI::App*) { return true; }))
@@ -361,266 +698,17 @@ int main(int argc, char** argv) {
   std::vector<char*> arg_ptrs;
   for (auto& a : args) arg_ptrs.push_back(a.data());
   return cstr::tooling::runMain(app, static_cast<int>(arg_ptrs.size()), arg_ptrs.data(), [&]() -> int {
-    cstr::tooling::setupLogging("cstr-historian", rec->parsed()   ? rso.log_level
-                                                  : rep->parsed() ? pso.log_level
-                                                                  : log_level);
+    cstr::tooling::setupLogging("cstr-historian", record.sub->parsed()   ? record.so.log_level
+                                                  : replay.sub->parsed() ? replay.so.log_level
+                                                                         : shared.log_level);
     try {
-      if (rec->parsed()) {
-        cstr::tooling::installShutdownHandlers();
-        cstr::tooling::checkSocketBuffers("cstr-historian");
-        cstr::tooling::Telemetry telemetry(rto, "cstr-historian");
-        rcfg.store.path = rc.db;
-        rcfg.store.synchronous = sync == "full" ? h::Synchronous::Full : h::Synchronous::Normal;
-        rcfg.store.max_batch_rows = batch_rows;
-        rcfg.store.max_commit_latency = std::chrono::milliseconds(commit_ms);
-        cstr::requireInRange("hold-mb [MB]", hold_mb, 1.0, 65536.0);
-        rcfg.store.hold_max_bytes = static_cast<std::size_t>(hold_mb * 1048576.0);
-        rcfg.store.hold_max_age = std::chrono::seconds(hold_s);
-        cstr::requireNonNegative("rotate-size [MB]", rotate_mb);
-        rcfg.store.rotate_bytes = static_cast<uint64_t>(rotate_mb * 1024.0 * 1024.0);
-        cstr::dds::ParticipantOptions po{rso.domain, name, rso.qos_file, rso.security_dir};
-        h::Recorder recorder(po, rcfg);
-        const auto s = recorder.run();
-        printOutcome(as_json, recordDoc(s), recordSentence(s, rc.db));
-        if (s.dds_stuck) {  // the record is closed; the DDS teardown would wait for the stuck call for good
-          spdlog::error("cstr-historian: exiting without the DDS teardown (a Fast DDS call did not return)");
-          spdlog::shutdown();
-          std::cout.flush();
-          std::_Exit(code(ExitCode::Failure));
-        }
-        // Held rows the disk never took are lost: the run did not record what it received.
-        return code(s.store.unwritten_rows > 0 ? ExitCode::Failure : ExitCode::Ok);
-      }
-      if (ver->parsed()) {
-        const auto r = h::verifyFiles(filesOf(vc.db, vc.all_segments), max_problems);
-        // An anchor kept outside the database: HEX (the final head) or RID:HEX (the hash of row RID,
-        // e.g. from a historian.chain_head event).
-        bool head_ok = true;
-        if (!expect_head.empty()) {
-          const auto colon = expect_head.find(':');
-          if (colon == std::string::npos) {
-            head_ok = !r.segments.empty() && r.segments.back().head_hex == expect_head;
-          } else {
-            const std::string rid = expect_head.substr(0, colon);
-            if (rid.empty() || rid.find_first_not_of("0123456789") != std::string::npos)
-              throw cstr::ParameterError("expect-head = '" + expect_head + "': allowed HEX or RID:HEX");
-            const auto at = h::storedHashAt(filesOf(vc.db, vc.all_segments), std::stoll(rid));
-            head_ok = at && *at == expect_head.substr(colon + 1);
-          }
-        }
-        if (as_json) {
-          auto j = r.toJson();
-          if (!expect_head.empty()) j["expected_head_matches"] = head_ok;
-          j["ok"] = r.ok() && head_ok;  // the document's verdict is the exit code's
-          std::cout << j.dump(2) << std::endl;
-        } else {
-          // One verdict per run: an intact chain that misses the anchor is a failure, not an OK.
-          std::string summary = r.summary();
-          if (!head_ok && summary.rfind("OK: ", 0) == 0)
-            std::cout << "FAILED: the chain does not match the anchor " << expect_head
-                      << " (rows altered, removed or added since it was taken, or it is another record's); in itself "
-                      << summary.substr(4);
-          else
-            std::cout << summary
-                      << (head_ok ? "" : "FAILED: the chain does not match the anchor " + expect_head + "\n");
-        }
-        return code(r.ok() && head_ok ? ExitCode::Ok : ExitCode::Failure);
-      }
-      if (rep->parsed()) {
-        cstr::tooling::installShutdownHandlers();
-        pcfg.files = filesOf(pc.db, pc.all_segments);
-        pcfg.window = h::resolveWindow(pc.from, pc.to, pcfg.files);
-        pcfg.loops = loopSet(pc.loops);
-        if (rate == "max") {
-          pcfg.max_rate = true;
-        } else {
-          std::string r = rate;
-          if (!r.empty() && (r.back() == 'x' || r.back() == 'X')) r.pop_back();
-          try {
-            std::size_t used = 0;
-            pcfg.rate = std::stod(r, &used);
-            if (used != r.size()) throw std::invalid_argument(r);
-          } catch (const std::exception&) {
-            throw cstr::ParameterError("rate = '" + rate + "' is not understood; allowed: 1, 2.5, 10x, max");
-          }
-        }
-        if (topics.empty()) {
-          pcfg.tables = h::defaultReplayTables();
-        } else {
-          for (const auto& t : topics) {
-            if (t == "all") {
-              for (const auto& s : h::allTables())
-                if (!s.topic.empty()) pcfg.tables.push_back(s.id);
-            } else {
-              const auto tab = parseTopic(t);
-              if (h::spec(tab).topic.empty()) throw cstr::ParameterError("'" + t + "' is not a DDS topic");
-              pcfg.tables.push_back(tab);
-            }
-          }
-        }
-        cstr::dds::ParticipantOptions po{pso.domain, rep_name, pso.qos_file, pso.security_dir};
-        const auto s = h::replay(po, pcfg);
-        printOutcome(as_json,
-                     {{"published", s.published},
-                      {"wall_s", s.wall_s},
-                      {"recorded_s", s.recorded_s},
-                      {"speed", s.speed()},
-                      {"partition", s.partition}},
-                     "replayed " + std::to_string(s.published) + " samples on domain " + std::to_string(pso.domain) +
-                         (s.partition.empty() ? "" : " in partition '" + s.partition + "'") + ": " +
-                         fixed(s.recorded_s, 3) + " s of record in " + fixed(s.wall_s, 3) + " s (" +
-                         fixed(s.speed(), 2) + " times the recorded pace)");
-        return code(ExitCode::Ok);
-      }
-      if (exp->parsed()) {
-        if (csv.empty() == mcap.empty()) throw cstr::ParameterError("export: give --csv FILE or --mcap FILE");
-        const auto files = filesOf(ec.db, ec.all_segments);
-        const auto window = h::resolveWindow(ec.from, ec.to, files);
-        // Written next to the target and renamed at the end: a failed export leaves no half file.
-        auto writeFile = [&](const std::string& option, const std::string& target, std::ios::openmode mode,
-                             const std::function<void(std::ostream&)>& body) {
-          if (std::filesystem::exists(target) && !overwrite)
-            throw cstr::ParameterError(option + " = '" + target + "' exists; use --overwrite to replace it");
-          const std::string tmp = target + ".partial";
-          try {
-            std::ofstream out(tmp, mode);
-            if (!out) throw cstr::ParameterError(option + " = '" + target + "' cannot be written");
-            body(out);
-          } catch (...) {
-            std::filesystem::remove(tmp);
-            throw;
-          }
-          std::filesystem::rename(tmp, target);
-        };
-        if (!mcap.empty()) {
-          if (with_hash) throw cstr::ParameterError("with-hash: CSV only; an MCAP message carries its rid");
-          // A file that fails verification is not handed on as if it were the record.
-          if (!unverified) {
-            const auto v = h::verifyFiles(files, 1);
-            if (const auto* p = v.firstProblem()) {
-              std::cerr << "cstr-historian: error: " << ec.db << " fails verification (" << p->kind << " at rid "
-                        << p->rid << (p->table.empty() ? "" : " in " + p->table) << ": " << p->detail
-                        << "); nothing exported (--unverified exports it anyway)\n";
-              return code(ExitCode::Failure);
-            }
-          }
-          h::McapExportOptions mo;
-          mo.files = files;
-          mo.window = window;
-          mo.loops = loopSet(ec.loops);
-          for (const auto& t : export_topics) {
-            const auto tab = parseTopic(t);
-            if (h::spec(tab).topic.empty())
-              throw cstr::ParameterError("topic '" + t +
-                                         "' is not a DDS topic; MCAP "
-                                         "exports the cstr/* topics");
-            mo.tables.push_back(tab);
-          }
-          h::McapExportResult r;
-          writeFile("mcap", mcap, std::ios::binary, [&](std::ostream& out) { r = h::exportMcap(mo, out); });
-          printOutcome(
-              as_json,
-              {{"file", mcap},
-               {"messages", r.messages},
-               {"chunks", r.chunks},
-               {"per_topic", r.per_topic},
-               {"first_src_ns", r.messages ? nlohmann::json(r.first_src_ns) : nlohmann::json()},
-               {"last_src_ns", r.messages ? nlohmann::json(r.last_src_ns) : nlohmann::json()},
-               {"verified", !unverified}},
-              "wrote " + mcap + ": " +
-                  countAndSpan(r.messages,
-                               r.messages == 0 ? std::string("messages")
-                                               : "messages on " + std::to_string(r.per_topic.size()) + " topic(s)",
-                               "source time", r.first_src_ns, r.last_src_ns) +
-                  (unverified ? " (the chain was not verified: --unverified)" : " (chain verified first)"));
-          return code(ExitCode::Ok);
-        }
-        if (export_topics.size() != 1)
-          throw cstr::ParameterError("topic: CSV export takes exactly one topic or table, got " +
-                                     std::to_string(export_topics.size()));
-        h::ExportOptions eo;
-        eo.files = files;
-        eo.table = parseTopic(export_topics.front());
-        eo.window = window;
-        eo.loops = loopSet(ec.loops);
-        eo.with_hash = with_hash;
-        // Standard output holds the CSV: the sentence goes to stderr, and a JSON document has no room.
-        if (csv == "-" && as_json) throw cstr::ParameterError("json: --csv - writes the CSV to standard output");
-        h::CsvExportResult r;
-        if (csv == "-") r = h::exportCsv(eo, std::cout);
-        else writeFile("csv", csv, std::ios::out, [&](std::ostream& out) { r = h::exportCsv(eo, out); });
-        const std::string table(h::spec(eo.table).name);
-        const std::string where = csv == "-" ? "standard output" : csv;
-        printOutcome(as_json,
-                     {{"file", csv},
-                      {"table", table},
-                      {"rows", r.rows},
-                      {"first_ns", r.rows ? nlohmann::json(r.first_ns) : nlohmann::json()},
-                      {"last_ns", r.rows ? nlohmann::json(r.last_ns) : nlohmann::json()}},
-                     "wrote " + where + ": " +
-                         countAndSpan(r.rows, "rows of " + table, h::spec(eo.table).dds_sample ? "source time" : "time",
-                                      r.first_ns, r.last_ns),
-                     csv == "-");
-        return code(ExitCode::Ok);
-      }
-      if (aud->parsed()) {
-        acfg.files = filesOf(ac.db, ac.all_segments);
-        acfg.window = h::resolveWindow(ac.from, ac.to, acfg.files);
-        acfg.loops = loopSet(ac.loops);
-        acfg.png = !no_png;
-        acfg.command_line = h::shellCommand({argv, argv + argc});
-        const auto out = h::writeAudit(acfg);
-        const std::string verdict(h::toString(out.verdict));
-        std::string files = out.markdown_path + ", " + out.json_path;
-        for (const auto& p : out.png_paths) files += ", " + p;
-        printOutcome(as_json,
-                     {{"verdict", verdict},
-                      {"chain_ok", out.chain_ok},
-                      {"lost", out.lost},
-                      {"unexplained", out.unexplained},
-                      {"findings", out.findings.size()},
-                      {"alarms", out.alarms},
-                      {"markdown", out.markdown_path},
-                      {"json", out.json_path},
-                      {"png", out.png_paths}},
-                     "audit " + verdict + ": chain " + (out.chain_ok ? "intact" : "FAILED") + ", " +
-                         std::to_string(out.lost) + " samples lost, " + std::to_string(out.unexplained) +
-                         " commands unexplained, " + std::to_string(out.findings.size()) + " findings, " +
-                         std::to_string(out.alarms) + " alarms; wrote " + files);
-        return code(h::exitCode(out.verdict));
-      }
-      if (sch->parsed()) {
-        if (as_json && schema_markdown) throw cstr::ParameterError("schema: --json or --markdown, not both");
-        if (as_json) {
-          std::cout << schemaDoc().dump(2) << std::endl;
-          return code(ExitCode::Ok);
-        }
-        if (schema_markdown) printSchemaMarkdown();
-        else
-          std::cout << "-- cstr-historian schema version " << h::kSchemaVersion << " (PRAGMA user_version), "
-                    << "PRAGMA application_id = " << h::kApplicationId << " ('CSTR')\n"
-                    << h::createSql();
-        std::cerr << "schema version " << h::kSchemaVersion << ": " << h::allTables().size() << " tables" << std::endl;
-        return code(ExitCode::Ok);
-      }
-      if (ben->parsed()) {
-        bcfg.mode = bmode == "csv"          ? h::BenchMode::Csv
-                    : bmode == "per-insert" ? h::BenchMode::PerInsert
-                                            : h::BenchMode::Batched;
-        bcfg.synchronous = bsync == "full" ? h::Synchronous::Full : h::Synchronous::Normal;
-        const auto r = h::benchIngest(bcfg);
-        printOutcome(as_json,
-                     {{"mode", bmode},
-                      {"rows", r.rows},
-                      {"seconds", r.seconds},
-                      {"cpu_seconds", r.cpu_seconds},
-                      {"rows_per_s", r.rowsPerSecond()},
-                      {"synchronous", bsync}},
-                     "wrote " + bcfg.path + ": " + std::to_string(r.rows) + " rows " + bmode + " (synchronous " +
-                         bsync + ") in " + fixed(r.seconds, 3) + " s, " + fixed(r.rowsPerSecond(), 0) + " rows/s, " +
-                         fixed(r.cpu_seconds, 3) + " CPU-s");
-        return code(ExitCode::Ok);
-      }
+      if (record.sub->parsed()) return record.run(shared);
+      if (verify.sub->parsed()) return verify.run(shared);
+      if (replay.sub->parsed()) return replay.run(shared);
+      if (export_.sub->parsed()) return export_.run(shared);
+      if (audit.sub->parsed()) return audit.run(shared);
+      if (schema.sub->parsed()) return schema.run(shared);
+      if (bench.sub->parsed()) return bench.run(shared);
     } catch (const h::DatabaseError& e) {
       std::cerr << "cstr-historian: error: " << e.what() << "\n";
       return code(ExitCode::Failure);
