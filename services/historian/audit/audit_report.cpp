@@ -577,17 +577,14 @@ struct LoopReport {
   std::vector<Stint> stints;
 };
 
-}  // namespace
+/// What the completeness section found, for the first page.
+struct Completeness {
+  std::map<std::string, uint64_t> by_kind;  // missing samples per gap kind
+  uint64_t lost = 0;                        // DDS gaps of kind loss or outage
+  uint64_t seq_missing = 0;                 // Measurement.seq holes per plant writer
+};
 
-AuditOutcome writeAudit(const AuditOptions& o) {
-  AuditOutcome outcome;
-  fs::create_directories(o.out_dir);
-  const VerifyResult chain = verifyFiles(o.files);  // also refuses corrupt or foreign files first
-  const AuditData d = loadAuditData(o.files, o.window, o.loops);
-  outcome.chain_ok = chain.ok();
-
-  ordered_json j;
-  std::ostringstream md;  // the details, after the first page
+void writeHeaderJson(ordered_json& j, const AuditOptions& o, const AuditData& d) {
   j["report"] = "cstr-historian audit";
   j["tool"] = std::string("cstr-historian ") + kVersion;
   j["command"] = o.command_line;
@@ -598,14 +595,16 @@ AuditOutcome writeAudit(const AuditOptions& o) {
   j["window"] = {{"from_utc", o.window.from_ns == INT64_MIN ? "" : isoUtc(o.window.from_ns)},
                  {"to_utc", o.window.to_ns == INT64_MAX ? "" : isoUtc(o.window.to_ns)}};
   j["record"] = recordJson(d);
+}
 
-  // --- Chain -----------------------------------------------------------------------------
+void writeChain(ordered_json& j, std::ostream& md, const VerifyResult& chain) {
   j["chain"] = chain.toJson();
   md << "## Chain verification\n\n"
      << (chain.ok() ? "**Intact.** " : "**FAILED.** ") << "\n\n```\n"
      << chain.summary() << "```\n\n";
+}
 
-  // --- Sessions and completeness ---------------------------------------------------------
+void writeSessions(ordered_json& j, std::ostream& md, const AuditData& d) {
   ordered_json sessions = ordered_json::array();
   md << "## Recording sessions\n\n| started (UTC) | reason | domain | host | pid | file |\n|---|---|---|---|---|---|\n";
   for (const auto& s : d.sessions) {
@@ -622,31 +621,11 @@ AuditOutcome writeAudit(const AuditOptions& o) {
   }
   j["sessions"] = sessions;
   md << "\n";
+}
 
-  ordered_json comp;
-  std::map<std::string, uint64_t> by_kind;
-  ordered_json gaps = ordered_json::array();
-  for (const auto& g : d.gaps) {
-    if (!o.window.contains(g.detected_ns)) continue;
-    by_kind[g.kind] += g.count;
-    if (g.basis == "dds" && (g.kind == "loss" || g.kind == "outage")) outcome.lost += g.count;
-    gaps.push_back({{"rid", g.rid},
-                    {"detected_utc", isoUtc(g.detected_ns)},
-                    {"topic", g.topic},
-                    {"writer", g.writer_guid},
-                    {"basis", g.basis},
-                    {"source", g.source},
-                    {"first_missing", g.first_missing},
-                    {"last_missing", g.last_missing},
-                    {"count", g.count},
-                    {"kind", g.kind}});
-  }
-  comp["samples_per_topic"] = d.samples_per_topic;
-  comp["gaps"] = gaps;
-  comp["missing_by_kind"] = by_kind;
-  comp["samples_lost"] = outcome.lost;
+/// Measurement.seq continuity per plant writer (a restarted plant is a new writer).
+ordered_json measurementContinuity(const AuditData& d, uint64_t& seq_missing) {
   ordered_json continuity = ordered_json::array();
-  uint64_t seq_missing = 0;
   for (const auto& [loop, ld] : d.loops) {
     std::map<int64_t, std::vector<uint64_t>> per_writer;
     for (const auto& m : ld.measurements) per_writer[m.writer].push_back(m.seq);
@@ -663,10 +642,35 @@ AuditOutcome writeAudit(const AuditOptions& o) {
                             {"missing", expected - seqs.size()}});
     }
   }
-  comp["measurement_continuity"] = continuity;
-  j["completeness"] = comp;
+  return continuity;
+}
+
+Completeness writeCompleteness(ordered_json& j, std::ostream& md, const AuditData& d, const TimeWindow& window) {
+  Completeness c;
+  ordered_json gaps = ordered_json::array();
+  for (const auto& g : d.gaps) {
+    if (!window.contains(g.detected_ns)) continue;
+    c.by_kind[g.kind] += g.count;
+    if (g.basis == "dds" && (g.kind == "loss" || g.kind == "outage")) c.lost += g.count;
+    gaps.push_back({{"rid", g.rid},
+                    {"detected_utc", isoUtc(g.detected_ns)},
+                    {"topic", g.topic},
+                    {"writer", g.writer_guid},
+                    {"basis", g.basis},
+                    {"source", g.source},
+                    {"first_missing", g.first_missing},
+                    {"last_missing", g.last_missing},
+                    {"count", g.count},
+                    {"kind", g.kind}});
+  }
+  const ordered_json continuity = measurementContinuity(d, c.seq_missing);
+  j["completeness"] = {{"samples_per_topic", d.samples_per_topic},
+                       {"gaps", gaps},
+                       {"missing_by_kind", c.by_kind},
+                       {"samples_lost", c.lost},
+                       {"measurement_continuity", continuity}};
   md << "## Data completeness\n\n";
-  md << "Samples lost (DDS sequence gaps of kind loss or outage): **" << outcome.lost << "**.\n\n";
+  md << "Samples lost (DDS sequence gaps of kind loss or outage): **" << c.lost << "**.\n\n";
   md << "| topic | samples recorded |\n|---|---|\n";
   for (const auto& [t, n] : d.samples_per_topic) md << "| " << t << " | " << n << " |\n";
   md << "\n";
@@ -683,234 +687,368 @@ AuditOutcome writeAudit(const AuditOptions& o) {
   }
   md << "Measurement sequence continuity (Measurement.seq per plant writer):\n\n| loop | first | last | received | "
         "missing |\n|---|---|---|---|---|\n";
-  for (const auto& c : continuity)
-    md << "| " << c["loop"].get<std::string>() << " | " << c["first_seq"].get<uint64_t>() << " | "
-       << c["last_seq"].get<uint64_t>() << " | " << c["received"].get<uint64_t>() << " | "
-       << c["missing"].get<uint64_t>() << " |\n";
+  for (const auto& row : continuity)
+    md << "| " << row["loop"].get<std::string>() << " | " << row["first_seq"].get<uint64_t>() << " | "
+       << row["last_seq"].get<uint64_t>() << " | " << row["received"].get<uint64_t>() << " | "
+       << row["missing"].get<uint64_t>() << " |\n";
   md << "\n";
+  return c;
+}
 
-  // --- Per loop ---------------------------------------------------------------------------
+void writeTimeline(ordered_json& jl, std::ostream& md, const LoopData& ld, const AuditData& d, LoopReport& rep) {
+  rep.timeline = loopTimeline(ld);
+  jl["timeline"] = entriesJson(rep.timeline);
+  rep.stints = inCharge(ld);
+  ordered_json js_in = ordered_json::array();
+  for (const auto& st : rep.stints)
+    js_in.push_back({{"controller", st.controller},
+                     {"from_utc", isoUtc(ld.measurements[st.first].src_ns)},
+                     {"to_utc", isoUtc(ld.measurements[st.last].src_ns)},
+                     {"first_sample", ld.measurements[st.first].seq},
+                     {"last_sample", ld.measurements[st.last].seq},
+                     {"how", st.how},
+                     {"failsafe_periods", st.failsafe_periods},
+                     {"failsafe_samples", st.failsafe_samples}});
+  jl["in_charge"] = js_in;
+  md << "### Timeline\n\nEvery entry in time order; an entry repeated at least 3 times with no request or decision "
+        "between its repetitions is one line (\u00d7N, first and last time; each is in audit.json).\n\n";
+  if (rep.timeline.empty()) {
+    md << "Nothing notable.\n\n";
+    return;
+  }
+  md << "| time (UTC) | kind | what |\n|---|---|---|\n";
+  bool before = false;  // durable history comes first (it is older); a line marks where recording began
+  for (const auto& r : groupTimeline(rep.timeline)) {
+    const bool joined = r.text.rfind(kBeforeRecording, 0) == 0;
+    if (before && !joined && !d.sessions.empty())
+      md << "| " << isoUtc(d.sessions.front().started_ns)
+         << " | recording | **recording began**: the rows above were received on joining |\n";
+    before = joined;
+    md << "| " << isoUtc(r.t0) << (r.count > 1 ? " .. " + isoUtc(r.t1) : "") << " | " << r.kind
+       << (r.count > 1 ? " \u00d7" + std::to_string(r.count) : "") << " | " << r.text << " |\n";
+  }
+  md << "\n";
+}
+
+/// flap_end[i]: for the first of >= 3 consecutive controller-change segments, one past the last of
+/// them; for the others of such a run, 1 (printed within the first's row); else 0. Only hand-overs
+/// between nobody and one controller: a swap to another one ends the run.
+std::vector<std::size_t> flapRuns(const std::vector<Segment>& segments) {
+  std::vector<std::size_t> flap_end(segments.size(), 0);
+  for (std::size_t i = 0; i < segments.size();) {
+    std::size_t k = i;
+    std::string who;
+    while (k < segments.size() && segments[k].kind == "controller change" &&
+           (segments[k].controller.empty() || who.empty() || segments[k].controller == who)) {
+      if (who.empty()) who = segments[k].controller;
+      ++k;
+    }
+    if (k - i >= 3) {
+      flap_end[i] = k;
+      for (std::size_t x = i + 1; x < k; ++x) flap_end[x] = 1;
+    }
+    i = k > i ? k : i + 1;
+  }
+  return flap_end;
+}
+
+ordered_json segmentJson(const Segment& s, std::size_t index, const MeasurementRow& a, const MeasurementRow& b) {
+  ordered_json seg{{"index", index},
+                   {"kind", s.kind},
+                   {"controller", s.controller},
+                   {"first_sample", a.seq},
+                   {"last_sample", b.seq},
+                   {"first_rid", a.rid},
+                   {"last_rid", b.rid},
+                   {"t_start", a.model_time},
+                   {"t_end", b.model_time},
+                   {"samples", s.last - s.first + 1},
+                   {"missing_samples", s.missing},
+                   {"setpoint", a.setpoint},
+                   {"y0", a.c_b},
+                   {"metrics_kind", s.metrics_kind}};
+  seg["metrics"] = s.metrics ? metricsJson(*s.metrics) : ordered_json(nullptr);
+  return seg;
+}
+
+/// One Markdown row for the stretch of hand-overs segments[first, end) (fail-safe flapping).
+void writeFlapRow(std::ostream& md, const LoopData& ld, const std::vector<Segment>& segments, std::size_t first,
+                  std::size_t end) {
+  std::set<std::string> who;
+  std::size_t samples = 0;
+  for (std::size_t k = first; k < end; ++k) {
+    who.insert(controllerLabel(segments[k].controller));
+    samples += segments[k].last - segments[k].first + 1;
+  }
+  std::string names;
+  for (const auto& w : who) names += (names.empty() ? "" : ", ") + w;
+  md << "| " << first << "-" << end - 1 << " | controller change \u00d7" << end - first << " | " << names << " | "
+     << samples << " | " << num(ld.measurements[segments[first].first].model_time, 5) << "-"
+     << num(ld.measurements[segments[end - 1].last].model_time, 5) << " | | | | | | | |\n";
+}
+
+void writeSegmentRow(std::ostream& md, const Segment& s, std::size_t i, const MeasurementRow& a,
+                     const MeasurementRow& b) {
+  md << "| " << i << " | " << s.kind << " | " << controllerLabel(s.controller) << " | " << s.last - s.first + 1 << " | "
+     << num(a.model_time, 5) << "-" << num(b.model_time, 5) << " | " << s.metrics_kind << " | "
+     << (s.metrics ? num(s.metrics->rise_time, 4) : "") << " | " << (s.metrics ? num(s.metrics->settling_time, 4) : "")
+     << " | " << (s.metrics ? num(s.metrics->overshoot_pct, 4) : "") << " | "
+     << (s.metrics ? num(s.metrics->iae, 5) : "") << " | " << (s.metrics ? num(s.metrics->ise, 5) : "") << " | "
+     << (s.metrics ? num(s.metrics->itae, 5) : "") << " |\n";
+}
+
+void writePerformance(ordered_json& jl, std::ostream& md, const LoopData& ld, LoopReport& rep) {
+  rep.segments = segmentLoop(ld.measurements);
+  const auto& segments = rep.segments;
+  ordered_json js = ordered_json::array();
+  struct Totals {
+    uint64_t segments = 0, samples = 0;
+    double minutes = 0, iae = 0, ise = 0;
+  };
+  std::map<std::string, Totals> per_controller;
+  md << "### Performance per segment\n\nMetrics of common/ (cstr::stepMetrics for setpoint steps, "
+        "cstr::disturbanceMetrics otherwise); times in model minutes from the segment start.\n\n"
+        "| # | kind | controller | samples | t [min] | metrics | rise | settling | overshoot % | IAE | ISE | ITAE |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  const auto flap_end = flapRuns(segments);
+  for (std::size_t i = 0; i < segments.size(); ++i) {
+    const auto& s = segments[i];
+    const auto& a = ld.measurements[s.first];
+    const auto& b = ld.measurements[s.last];
+    js.push_back(segmentJson(s, i, a, b));
+    auto& tot = per_controller[s.controller];
+    ++tot.segments;
+    tot.samples += s.last - s.first + 1;
+    tot.minutes += b.model_time - a.model_time;
+    if (s.metrics) {
+      tot.iae += s.metrics->iae;
+      tot.ise += s.metrics->ise;
+    }
+    // A stretch of hand-overs (fail-safe flapping) is one row; each segment is in audit.json.
+    if (flap_end[i] > i + 1) writeFlapRow(md, ld, segments, i, flap_end[i]);
+    if (flap_end[i] == 0) writeSegmentRow(md, s, i, a, b);
+  }
+  jl["segments"] = js;
+  ordered_json jc = ordered_json::object();
+  md << "\n### Performance per controller\n\n| controller | segments | samples | minutes | IAE | ISE |\n"
+        "|---|---|---|---|---|---|\n";
+  for (const auto& [c, t] : per_controller) {
+    jc[c] = {{"segments", t.segments}, {"samples", t.samples}, {"minutes", t.minutes}, {"iae", t.iae}, {"ise", t.ise}};
+    md << "| " << controllerLabel(c) << " | " << t.segments << " | " << t.samples << " | " << num(t.minutes, 5) << " | "
+       << num(t.iae, 5) << " | " << num(t.ise, 5) << " |\n";
+  }
+  jl["controllers"] = jc;
+}
+
+ordered_json reexecutionJson(const ControllerReexecution& r) {
+  ordered_json params = ordered_json::object();
+  for (const auto& [k, v] : r.parameters) params[k] = v;
+  ordered_json un = ordered_json::array();
+  for (const auto& u : r.unexplained)
+    un.push_back({{"rid", u.rid},
+                  {"answers_seq", u.answers_seq},
+                  {"recorded_u", u.recorded},
+                  {"reexecuted_u", u.expected},
+                  {"difference", u.recorded - u.expected},
+                  {"why", u.why}});
+  return {{"controller", r.controller_id},
+          {"run", r.run},
+          {"participant", r.participant},
+          {"writers", r.writers},
+          {"first_utc", isoUtc(r.first_ns)},
+          {"last_utc", isoUtc(r.last_ns)},
+          {"epochs", r.epochs},
+          {"first_compared_sample", r.first_compared_seq},
+          {"last_compared_sample", r.last_compared_seq},
+          {"algorithm", r.algorithm},
+          {"parameters", params},
+          {"ignored_parameters", r.ignored_parameters},
+          {"start", r.start},
+          {"commands", r.commands},
+          {"compared", r.compared},
+          {"explained", r.explained},
+          {"not_checked", r.not_checked},
+          {"unexplained_count", r.unexplained_total},
+          {"parameter_changes", r.parameter_changes},
+          {"max_abs_difference", r.max_abs_diff},
+          {"error", r.error},
+          {"unexplained", un}};
+}
+
+void writeReexecutionRun(std::ostream& md, const ControllerReexecution& r) {
+  md << "- " << runLabel(r) << ", " << (r.algorithm.empty() ? "?" : r.algorithm) << ": " << r.commands
+     << " commands recorded, " << r.compared << " compared, " << r.explained << " explained, **" << r.unexplained_total
+     << " unexplained**, " << r.not_checked << " not checked; max |difference| " << num(r.max_abs_diff, 3) << ". "
+     << r.start << (r.error.empty() ? "" : ". " + r.error) << "\n";
+  if (!r.parameters.empty()) {
+    md << "  - declared:";
+    for (const auto& [k, v] : r.parameters) md << " " << k << "=" << num(v, 10);
+    md << "\n";
+  }
+  if (!r.ignored_parameters.empty()) {
+    md << "  - not reproducible offline:";
+    for (const auto& p : r.ignored_parameters) md << " " << p;
+    md << "\n";
+  }
+  for (const auto& u : r.unexplained)
+    md << "  - unexplained: command rid " << u.rid << " answering sample " << u.answers_seq
+       << ": recorded u = " << num(u.recorded, 12) << ", re-executed " << num(u.expected, 12) << " (" << u.why << ")\n";
+  if (r.unexplained_total > r.unexplained.size())
+    md << "  - ... and " << r.unexplained_total - r.unexplained.size() << " more\n";
+}
+
+/// Re-executes the loop's declared controllers; returns how many recorded commands they do not explain.
+uint64_t writeReexecution(ordered_json& jl, std::ostream& md, const LoopData& ld, const AuditData& d,
+                          const ReexecOptions& opts, LoopReport& rep) {
+  rep.runs = reexecute(ld, d.writer_guid, opts);
+  ordered_json jr = ordered_json::array();
+  md << "\n### Re-execution of the declared controllers\n\nTolerance |u_recorded - u_re-executed| <= "
+     << num(opts.abs_tol) << " + " << num(opts.rel_tol) << " |u_re-executed| [1/min].\n\n";
+  uint64_t unexplained = 0;
+  for (const auto& r : rep.runs) {
+    unexplained += r.unexplained_total;
+    jr.push_back(reexecutionJson(r));
+    writeReexecutionRun(md, r);
+  }
+  if (rep.runs.empty()) md << "No controller published in this loop.\n";
+  jl["reexecution"] = jr;
+  return unexplained;
+}
+
+void writeTrend(ordered_json& jl, std::ostream& md, const std::string& loop, const LoopData& ld, const AuditOptions& o,
+                AuditOutcome& outcome) {
+  if (!o.png || ld.measurements.empty()) return;
+  const std::string png = (fs::path(o.out_dir) / (o.name + "-" + loop + ".png")).string();
+  try {
+    writePng(loop, ld, png);
+    outcome.png_paths.push_back(png);
+    jl["trend_png"] = png;
+    md << "\n### Trend\n\n![loop " << loop << "](" << fs::path(png).filename().string() << ")\n";
+  } catch (const std::exception& e) {
+    jl["trend_png_error"] = e.what();
+    std::string why = e.what();  // gnuplot's message spans lines; a Markdown line must not
+    std::replace(why.begin(), why.end(), '\n', ' ');
+    md << "\n(trend plot not drawn: " << why << ")\n";
+  }
+}
+
+/// Historian-wide events (chain anchors, starts) and the historian's log.
+ordered_json historianJson(const AuditData& d) {
+  ordered_json hist = ordered_json::array();
+  for (const auto& e : d.global_events)
+    hist.push_back({{"time_utc", isoUtc(e.src_ns)}, {"source", e.source}, {"code", e.code}, {"text", e.text}});
+  for (const auto& l : d.logs)
+    hist.push_back({{"time_utc", isoUtc(l.ts_ns)}, {"source", "log"}, {"code", l.kind}, {"text", l.detail}});
+  return hist;
+}
+
+/// The first page's table of checks: one row per thing an auditor asks first.
+void writeCheckTable(std::ostream& head, const AuditOutcome& outcome, const VerifyResult& chain, const Completeness& c,
+                     const std::vector<PlantSource>& sources, const AuditData& d,
+                     const std::map<std::string, LoopReport>& reports, const AlarmRate& rate) {
+  uint64_t rows = 0;
+  for (const auto& s : chain.segments) rows += s.rows;
+  const ChainProblem* problem = chain.firstProblem();
+  std::string gap_text;
+  for (const auto& [k, n] : c.by_kind) gap_text += (gap_text.empty() ? "" : ", ") + std::to_string(n) + " " + k;
+  uint64_t failsafe_periods = 0, failsafe_samples = 0;
+  for (const auto& [loop, ld] : d.loops)
+    for (const auto& [a, b] : failsafeRuns(ld.measurements)) {
+      ++failsafe_periods;
+      failsafe_samples += b - a + 1;
+    }
+  std::string re;
+  for (const auto& [loop, rep] : reports)
+    for (const auto& r : rep.runs) re += (re.empty() ? "" : "<br>") + loop + " " + reexecutionSummary(r);
+  head << "| check | result |\n|---|---|\n"
+       << "| plant source | " << plantSourceSummary(sources) << " |\n"
+       << "| hash chain | " << (outcome.chain_ok ? "intact" : "**FAILED**") << ": " << rows << " rows in "
+       << chain.segments.size() << " file(s)"
+       << (chain.segments.empty() ? std::string()
+                                  : ", head sha256 `" + chain.segments.back().head_hex.substr(0, 16) + "...`")
+       << (problem ? "; first problem: " + problem->kind + " at rid " + std::to_string(problem->rid) : "") << " |\n"
+       << "| completeness | " << outcome.lost << " sample(s) lost; sequence gaps: "
+       << (gap_text.empty() ? "none" : gap_text + " (join and not_owner are not losses)")
+       << "; Measurement.seq missing: " << c.seq_missing << " |\n"
+       << "| re-execution | " << (re.empty() ? "no controller published" : re) << " |\n"
+       << "| fail-safe | " << failsafe_periods << " period(s), " << failsafe_samples << " sample(s) |\n"
+       << "| alarms | " << outcome.alarms << " raised; peak " << rate.peak << " per 10 min: " << rate.guidance()
+       << " |\n\n";
+}
+
+void writeWhoWasInCharge(std::ostream& head, const AuditData& d, const std::map<std::string, LoopReport>& reports) {
+  head << "## Who was in charge\n\nThe controller whose commands the plant applied (Measurement.applied_controller), "
+          "from the first to the last sample of each stretch; a fail-safe interruption between two stretches of the "
+          "same controller is counted inside it.\n\n";
+  constexpr std::size_t kMaxStints = 12;
+  for (const auto& [loop, rep] : reports) {
+    const auto& ms = d.loops.at(loop).measurements;
+    head
+        << "| loop | from (UTC) | to (UTC) | t [min] | in charge | how | fail-safe inside |\n|---|---|---|---|---|---|---|\n";
+    for (std::size_t i = 0; i < rep.stints.size() && i < kMaxStints; ++i) {
+      const auto& st = rep.stints[i];
+      head << "| " << loop << " | " << isoUtc(ms[st.first].src_ns) << " | " << isoUtc(ms[st.last].src_ns) << " | "
+           << num(ms[st.first].model_time, 5) << "-" << num(ms[st.last].model_time, 5) << " | "
+           << (st.controller.empty() ? "nobody" : "**" + st.controller + "**") << " | " << st.how << " | "
+           << (st.failsafe_periods ? std::to_string(st.failsafe_periods) + " period(s), " +
+                                         std::to_string(st.failsafe_samples) + " sample(s)"
+                                   : "")
+           << " |\n";
+    }
+    if (rep.stints.size() > kMaxStints)
+      head << "| " << loop << " | ... | | | " << rep.stints.size() - kMaxStints
+           << " more stretch(es) | see the loop's timeline below | |\n";
+    head << "\n";
+  }
+  if (reports.empty()) head << "No measurement in the window.\n\n";
+}
+
+void writeTitle(std::ostream& head, const AuditOptions& o, const AuditData& d, const std::string& verdict,
+                const std::string& generated_utc) {
+  head << "# Historian audit: " << verdict << "\n\n";
+  head << "Made by cstr-historian " << kVersion << " on " << generated_utc << " from the database alone:";
+  for (const auto& f : o.files) head << " `" << f << "`";
+  head << ".  \nCommand: `" << (o.command_line.empty() ? "(not given)" : o.command_line) << "`  \n";
+  head << "Record: " << recordSpanText(d) << "; window: "
+       << (o.window.from_ns == INT64_MIN && o.window.to_ns == INT64_MAX
+               ? std::string("the whole record")
+               : (o.window.from_ns == INT64_MIN ? std::string("start") : isoUtc(o.window.from_ns)) + " to " +
+                     (o.window.to_ns == INT64_MAX ? std::string("end") : isoUtc(o.window.to_ns)))
+       << ".\n\n";
+}
+
+}  // namespace
+
+AuditOutcome writeAudit(const AuditOptions& o) {
+  AuditOutcome outcome;
+  fs::create_directories(o.out_dir);
+  const VerifyResult chain = verifyFiles(o.files);  // also refuses corrupt or foreign files first
+  const AuditData d = loadAuditData(o.files, o.window, o.loops);
+  outcome.chain_ok = chain.ok();
+
+  ordered_json j;
+  std::ostringstream md;  // the details, after the first page
+  writeHeaderJson(j, o, d);
+  writeChain(j, md, chain);
+  writeSessions(j, md, d);
+  const Completeness completeness = writeCompleteness(j, md, d, o.window);
+  outcome.lost = completeness.lost;
+
   std::map<std::string, LoopReport> reports;
   ordered_json loops = ordered_json::object();
   for (const auto& [loop, ld] : d.loops) {
     auto& rep = reports[loop];
     ordered_json jl;
     md << "## Loop " << loop << "\n\n";
-    // Timeline
-    rep.timeline = loopTimeline(ld);
-    const auto& timeline = rep.timeline;
-    jl["timeline"] = entriesJson(timeline);
-    rep.stints = inCharge(ld);
-    ordered_json js_in = ordered_json::array();
-    for (const auto& st : rep.stints)
-      js_in.push_back({{"controller", st.controller},
-                       {"from_utc", isoUtc(ld.measurements[st.first].src_ns)},
-                       {"to_utc", isoUtc(ld.measurements[st.last].src_ns)},
-                       {"first_sample", ld.measurements[st.first].seq},
-                       {"last_sample", ld.measurements[st.last].seq},
-                       {"how", st.how},
-                       {"failsafe_periods", st.failsafe_periods},
-                       {"failsafe_samples", st.failsafe_samples}});
-    jl["in_charge"] = js_in;
-    md << "### Timeline\n\nEvery entry in time order; an entry repeated at least 3 times with no request or decision "
-          "between its repetitions is one line (\u00d7N, first and last time; each is in audit.json).\n\n";
-    if (timeline.empty()) md << "Nothing notable.\n\n";
-    else {
-      md << "| time (UTC) | kind | what |\n|---|---|---|\n";
-      bool before = false;  // durable history comes first (it is older); a line marks where recording began
-      for (const auto& r : groupTimeline(timeline)) {
-        const bool joined = r.text.rfind(kBeforeRecording, 0) == 0;
-        if (before && !joined && !d.sessions.empty())
-          md << "| " << isoUtc(d.sessions.front().started_ns)
-             << " | recording | **recording began**: the rows above were received on joining |\n";
-        before = joined;
-        md << "| " << isoUtc(r.t0) << (r.count > 1 ? " .. " + isoUtc(r.t1) : "") << " | " << r.kind
-           << (r.count > 1 ? " \u00d7" + std::to_string(r.count) : "") << " | " << r.text << " |\n";
-      }
-      md << "\n";
-    }
-    // Segments and controllers
-    rep.segments = segmentLoop(ld.measurements);
-    const auto& segments = rep.segments;
-    ordered_json js = ordered_json::array();
-    struct Totals {
-      uint64_t segments = 0, samples = 0;
-      double minutes = 0, iae = 0, ise = 0;
-    };
-    std::map<std::string, Totals> per_controller;
-    md << "### Performance per segment\n\nMetrics of common/ (cstr::stepMetrics for setpoint steps, "
-          "cstr::disturbanceMetrics otherwise); times in model minutes from the segment start.\n\n"
-          "| # | kind | controller | samples | t [min] | metrics | rise | settling | overshoot % | IAE | ISE | ITAE |\n"
-          "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
-    // flap_end[i]: for the first of >= 3 consecutive controller-change segments, one past the
-    // last of them; for the others of such a run, 1 (printed within the first's row); else 0.
-    // Only hand-overs between nobody and one controller: a swap to another one ends the run.
-    std::vector<std::size_t> flap_end(segments.size(), 0);
-    for (std::size_t i = 0; i < segments.size();) {
-      std::size_t k = i;
-      std::string who;
-      while (k < segments.size() && segments[k].kind == "controller change" &&
-             (segments[k].controller.empty() || who.empty() || segments[k].controller == who)) {
-        if (who.empty()) who = segments[k].controller;
-        ++k;
-      }
-      if (k - i >= 3) {
-        flap_end[i] = k;
-        for (std::size_t x = i + 1; x < k; ++x) flap_end[x] = 1;
-      }
-      i = k > i ? k : i + 1;
-    }
-    for (std::size_t i = 0; i < segments.size(); ++i) {
-      const auto& s = segments[i];
-      const auto& a = ld.measurements[s.first];
-      const auto& b = ld.measurements[s.last];
-      ordered_json seg{{"index", i},
-                       {"kind", s.kind},
-                       {"controller", s.controller},
-                       {"first_sample", a.seq},
-                       {"last_sample", b.seq},
-                       {"first_rid", a.rid},
-                       {"last_rid", b.rid},
-                       {"t_start", a.model_time},
-                       {"t_end", b.model_time},
-                       {"samples", s.last - s.first + 1},
-                       {"missing_samples", s.missing},
-                       {"setpoint", a.setpoint},
-                       {"y0", a.c_b},
-                       {"metrics_kind", s.metrics_kind}};
-      seg["metrics"] = s.metrics ? metricsJson(*s.metrics) : ordered_json(nullptr);
-      js.push_back(seg);
-      auto& tot = per_controller[s.controller];
-      ++tot.segments;
-      tot.samples += s.last - s.first + 1;
-      tot.minutes += b.model_time - a.model_time;
-      if (s.metrics) {
-        tot.iae += s.metrics->iae;
-        tot.ise += s.metrics->ise;
-      }
-      // A stretch of hand-overs (fail-safe flapping) is one row; each segment is in audit.json.
-      if (flap_end[i] > i + 1) {
-        std::set<std::string> who;
-        std::size_t samples = 0;
-        for (std::size_t k = i; k < flap_end[i]; ++k) {
-          who.insert(controllerLabel(segments[k].controller));
-          samples += segments[k].last - segments[k].first + 1;
-        }
-        std::string names;
-        for (const auto& w : who) names += (names.empty() ? "" : ", ") + w;
-        md << "| " << i << "-" << flap_end[i] - 1 << " | controller change \u00d7" << flap_end[i] - i << " | " << names
-           << " | " << samples << " | " << num(a.model_time, 5) << "-"
-           << num(ld.measurements[segments[flap_end[i] - 1].last].model_time, 5) << " | | | | | | | |\n";
-      }
-      if (flap_end[i] != 0) continue;
-      md << "| " << i << " | " << s.kind << " | " << controllerLabel(s.controller) << " | " << s.last - s.first + 1
-         << " | " << num(a.model_time, 5) << "-" << num(b.model_time, 5) << " | " << s.metrics_kind << " | "
-         << (s.metrics ? num(s.metrics->rise_time, 4) : "") << " | "
-         << (s.metrics ? num(s.metrics->settling_time, 4) : "") << " | "
-         << (s.metrics ? num(s.metrics->overshoot_pct, 4) : "") << " | " << (s.metrics ? num(s.metrics->iae, 5) : "")
-         << " | " << (s.metrics ? num(s.metrics->ise, 5) : "") << " | " << (s.metrics ? num(s.metrics->itae, 5) : "")
-         << " |\n";
-    }
-    jl["segments"] = js;
-    ordered_json jc = ordered_json::object();
-    md << "\n### Performance per controller\n\n| controller | segments | samples | minutes | IAE | ISE |\n"
-          "|---|---|---|---|---|---|\n";
-    for (const auto& [c, t] : per_controller) {
-      jc[c.empty() ? "" : c] = {
-          {"segments", t.segments}, {"samples", t.samples}, {"minutes", t.minutes}, {"iae", t.iae}, {"ise", t.ise}};
-      md << "| " << controllerLabel(c) << " | " << t.segments << " | " << t.samples << " | " << num(t.minutes, 5)
-         << " | " << num(t.iae, 5) << " | " << num(t.ise, 5) << " |\n";
-    }
-    jl["controllers"] = jc;
-    // Re-execution
-    rep.runs = reexecute(ld, d.writer_guid, o.reexec);
-    const auto& runs = rep.runs;
-    ordered_json jr = ordered_json::array();
-    md << "\n### Re-execution of the declared controllers\n\nTolerance |u_recorded - u_re-executed| <= "
-       << num(o.reexec.abs_tol) << " + " << num(o.reexec.rel_tol) << " |u_re-executed| [1/min].\n\n";
-    for (const auto& r : runs) {
-      outcome.unexplained += r.unexplained_total;
-      ordered_json params = ordered_json::object();
-      for (const auto& [k, v] : r.parameters) params[k] = v;
-      ordered_json un = ordered_json::array();
-      for (const auto& u : r.unexplained)
-        un.push_back({{"rid", u.rid},
-                      {"answers_seq", u.answers_seq},
-                      {"recorded_u", u.recorded},
-                      {"reexecuted_u", u.expected},
-                      {"difference", u.recorded - u.expected},
-                      {"why", u.why}});
-      jr.push_back({{"controller", r.controller_id},
-                    {"run", r.run},
-                    {"participant", r.participant},
-                    {"writers", r.writers},
-                    {"first_utc", isoUtc(r.first_ns)},
-                    {"last_utc", isoUtc(r.last_ns)},
-                    {"epochs", r.epochs},
-                    {"first_compared_sample", r.first_compared_seq},
-                    {"last_compared_sample", r.last_compared_seq},
-                    {"algorithm", r.algorithm},
-                    {"parameters", params},
-                    {"ignored_parameters", r.ignored_parameters},
-                    {"start", r.start},
-                    {"commands", r.commands},
-                    {"compared", r.compared},
-                    {"explained", r.explained},
-                    {"not_checked", r.not_checked},
-                    {"unexplained_count", r.unexplained_total},
-                    {"parameter_changes", r.parameter_changes},
-                    {"max_abs_difference", r.max_abs_diff},
-                    {"error", r.error},
-                    {"unexplained", un}});
-      md << "- " << runLabel(r) << ", " << (r.algorithm.empty() ? "?" : r.algorithm) << ": " << r.commands
-         << " commands recorded, " << r.compared << " compared, " << r.explained << " explained, **"
-         << r.unexplained_total << " unexplained**, " << r.not_checked << " not checked; max |difference| "
-         << num(r.max_abs_diff, 3) << ". " << r.start << (r.error.empty() ? "" : ". " + r.error) << "\n";
-      if (!r.parameters.empty()) {
-        md << "  - declared:";
-        for (const auto& [k, v] : r.parameters) md << " " << k << "=" << num(v, 10);
-        md << "\n";
-      }
-      if (!r.ignored_parameters.empty()) {
-        md << "  - not reproducible offline:";
-        for (const auto& p : r.ignored_parameters) md << " " << p;
-        md << "\n";
-      }
-      for (const auto& u : r.unexplained)
-        md << "  - unexplained: command rid " << u.rid << " answering sample " << u.answers_seq
-           << ": recorded u = " << num(u.recorded, 12) << ", re-executed " << num(u.expected, 12) << " (" << u.why
-           << ")\n";
-      if (r.unexplained_total > r.unexplained.size())
-        md << "  - ... and " << r.unexplained_total - r.unexplained.size() << " more\n";
-    }
-    if (runs.empty()) md << "No controller published in this loop.\n";
-    jl["reexecution"] = jr;
-    // Trend
-    if (o.png && !ld.measurements.empty()) {
-      const std::string png = (fs::path(o.out_dir) / (o.name + "-" + loop + ".png")).string();
-      try {
-        writePng(loop, ld, png);
-        outcome.png_paths.push_back(png);
-        jl["trend_png"] = png;
-        md << "\n### Trend\n\n![loop " << loop << "](" << fs::path(png).filename().string() << ")\n";
-      } catch (const std::exception& e) {
-        jl["trend_png_error"] = e.what();
-        std::string why = e.what();  // gnuplot's message spans lines; a Markdown line must not
-        std::replace(why.begin(), why.end(), '\n', ' ');
-        md << "\n(trend plot not drawn: " << why << ")\n";
-      }
-    }
+    writeTimeline(jl, md, ld, d, rep);
+    writePerformance(jl, md, ld, rep);
+    outcome.unexplained += writeReexecution(jl, md, ld, d, o.reexec, rep);
+    writeTrend(jl, md, loop, ld, o, outcome);
     md << "\n";
     loops[loop] = jl;
   }
   j["loops"] = loops;
-  // Historian-wide events (chain anchors, starts) and the historian's log.
-  ordered_json hist = ordered_json::array();
-  for (const auto& e : d.global_events)
-    hist.push_back({{"time_utc", isoUtc(e.src_ns)}, {"source", e.source}, {"code", e.code}, {"text", e.text}});
-  for (const auto& l : d.logs)
-    hist.push_back({{"time_utc", isoUtc(l.ts_ns)}, {"source", "log"}, {"code", l.kind}, {"text", l.detail}});
-  j["historian"] = hist;
+  j["historian"] = historianJson(d);
 
   // --- The first page: what an auditor reads before anything else ------------------------
   // The verdict is the exit code's rule (findings.hpp): tampering or an unexplained command
@@ -941,75 +1079,12 @@ AuditOutcome writeAudit(const AuditOptions& o) {
   writeFindingsDetails(md, outcome.findings);
   writeAlarmsDetails(md, alarms);
   std::ostringstream head;
-  head << "# Historian audit: " << verdict << "\n\n";
-  head << "Made by cstr-historian " << kVersion << " on " << j["generated_utc"].get<std::string>()
-       << " from the database alone:";
-  for (const auto& f : o.files) head << " `" << f << "`";
-  head << ".  \nCommand: `" << (o.command_line.empty() ? "(not given)" : o.command_line) << "`  \n";
-  head << "Record: " << recordSpanText(d) << "; window: "
-       << (o.window.from_ns == INT64_MIN && o.window.to_ns == INT64_MAX
-               ? std::string("the whole record")
-               : (o.window.from_ns == INT64_MIN ? std::string("start") : isoUtc(o.window.from_ns)) + " to " +
-                     (o.window.to_ns == INT64_MAX ? std::string("end") : isoUtc(o.window.to_ns)))
-       << ".\n\n";
+  writeTitle(head, o, d, verdict, j["generated_utc"].get<std::string>());
   head << "## Verdict\n\n**" << verdict << "**: " << verdictReason(outcome) << ".\n\n";
-  uint64_t rows = 0;
-  for (const auto& s : chain.segments) rows += s.rows;
-  const ChainProblem* problem = chain.firstProblem();
-  std::string gap_text;
-  for (const auto& [k, n] : by_kind) gap_text += (gap_text.empty() ? "" : ", ") + std::to_string(n) + " " + k;
-  uint64_t failsafe_periods = 0, failsafe_samples = 0;
-  for (const auto& [loop, ld] : d.loops)
-    for (const auto& [a, b] : failsafeRuns(ld.measurements)) {
-      ++failsafe_periods;
-      failsafe_samples += b - a + 1;
-    }
-  head << "| check | result |\n|---|---|\n"
-       << "| plant source | " << plantSourceSummary(sources) << " |\n"
-       << "| hash chain | " << (outcome.chain_ok ? "intact" : "**FAILED**") << ": " << rows << " rows in "
-       << chain.segments.size() << " file(s)"
-       << (chain.segments.empty() ? std::string()
-                                  : ", head sha256 `" + chain.segments.back().head_hex.substr(0, 16) + "...`")
-       << (problem ? "; first problem: " + problem->kind + " at rid " + std::to_string(problem->rid) : "") << " |\n"
-       << "| completeness | " << outcome.lost << " sample(s) lost; sequence gaps: "
-       << (gap_text.empty() ? "none" : gap_text + " (join and not_owner are not losses)")
-       << "; Measurement.seq missing: " << seq_missing << " |\n"
-       << "| re-execution | ";
-  {
-    std::string re;
-    for (const auto& [loop, rep] : reports)
-      for (const auto& r : rep.runs) re += (re.empty() ? "" : "<br>") + loop + " " + reexecutionSummary(r);
-    head << (re.empty() ? "no controller published" : re) << " |\n";
-  }
-  head << "| fail-safe | " << failsafe_periods << " period(s), " << failsafe_samples << " sample(s) |\n"
-       << "| alarms | " << outcome.alarms << " raised; peak " << rate.peak << " per 10 min: " << rate.guidance()
-       << " |\n\n";
+  writeCheckTable(head, outcome, chain, completeness, sources, d, reports, rate);
   writeFindingsFirstPage(head, outcome.findings, o.findings);
   writeAlarmsFirstPage(head, d, alarms, rate);
-  head << "## Who was in charge\n\nThe controller whose commands the plant applied (Measurement.applied_controller), "
-          "from the first to the last sample of each stretch; a fail-safe interruption between two stretches of the "
-          "same controller is counted inside it.\n\n";
-  constexpr std::size_t kMaxStints = 12;
-  for (const auto& [loop, rep] : reports) {
-    const auto& ms = d.loops.at(loop).measurements;
-    head
-        << "| loop | from (UTC) | to (UTC) | t [min] | in charge | how | fail-safe inside |\n|---|---|---|---|---|---|---|\n";
-    for (std::size_t i = 0; i < rep.stints.size() && i < kMaxStints; ++i) {
-      const auto& st = rep.stints[i];
-      head << "| " << loop << " | " << isoUtc(ms[st.first].src_ns) << " | " << isoUtc(ms[st.last].src_ns) << " | "
-           << num(ms[st.first].model_time, 5) << "-" << num(ms[st.last].model_time, 5) << " | "
-           << (st.controller.empty() ? "nobody" : "**" + st.controller + "**") << " | " << st.how << " | "
-           << (st.failsafe_periods ? std::to_string(st.failsafe_periods) + " period(s), " +
-                                         std::to_string(st.failsafe_samples) + " sample(s)"
-                                   : "")
-           << " |\n";
-    }
-    if (rep.stints.size() > kMaxStints)
-      head << "| " << loop << " | ... | | | " << rep.stints.size() - kMaxStints
-           << " more stretch(es) | see the loop's timeline below | |\n";
-    head << "\n";
-  }
-  if (reports.empty()) head << "No measurement in the window.\n\n";
+  writeWhoWasInCharge(head, d, reports);
   head << "The details follow: chain verification, recording sessions, completeness, then per loop the timeline, "
           "performance, re-execution and the trend.\n\n";
 
