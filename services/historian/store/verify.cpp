@@ -1,5 +1,7 @@
 #include "store/verify.hpp"
 
+#include <functional>
+
 #include <nlohmann/json.hpp>
 
 #include <memory>
@@ -45,6 +47,44 @@ Digest storedHash(const Cursor& c) {
 
 std::string shortHex(const Digest& d) { return toHex(d).substr(0, 16); }
 
+/// A row of one rid: its table, its stored hash and the hash its content chains to.
+struct Member {
+  const TableSpec* spec;
+  Digest stored;
+  Digest computed;
+};
+
+/// Judges the rows that hold one rid inside the chain: the one that chains (or, after a deletion,
+/// the first) is genuine and the others inserted; with none, the first was altered. Returns the
+/// hash the next row chains from.
+Digest judgeRid(const std::vector<Member>& group, int64_t rid, bool after_deletion,
+                const std::function<void(ChainProblem)>& add) {
+  const std::string rid_s = std::to_string(rid);
+  const Member* genuine = nullptr;
+  for (const auto& m : group)
+    if (m.computed == m.stored) {
+      genuine = &m;
+      break;
+    }
+  if (after_deletion && genuine == nullptr) genuine = &group.front();
+  if (genuine != nullptr) {
+    for (const auto& m : group)
+      if (&m != genuine)
+        add({"inserted", rid, rid, std::string(m.spec->name),
+             "row rid " + rid_s + " in table " + std::string(m.spec->name) + " duplicates the record id of a row in " +
+                 std::string(genuine->spec->name) + " and does not belong to the chain (inserted)"});
+    return genuine->stored;
+  }
+  const Member& first = group.front();
+  add({"altered", rid, rid, std::string(first.spec->name),
+       "row rid " + rid_s + " in table " + std::string(first.spec->name) + " was altered: stored hash " +
+           shortHex(first.stored) + "..., its content hashes to " + shortHex(first.computed) + "..."});
+  for (std::size_t i = 1; i < group.size(); ++i)
+    add({"inserted", rid, rid, std::string(group[i].spec->name),
+         "row rid " + rid_s + " in table " + std::string(group[i].spec->name) + " duplicates a record id (inserted)"});
+  return first.stored;  // re-anchor: later rows are judged on their own
+}
+
 }  // namespace
 
 SegmentVerification verifySegment(const Database& db, std::size_t max_problems) {
@@ -85,11 +125,6 @@ SegmentVerification verifySegment(const Database& db, std::size_t max_problems) 
   CanonicalRow canon;
   Digest prev = *start;
   int64_t expected = v.first_rid;
-  struct Member {
-    const TableSpec* spec;
-    Digest stored;
-    Digest computed;
-  };
   std::vector<Member> group;
   while (true) {
     int64_t rid = INT64_MAX;
@@ -131,32 +166,7 @@ SegmentVerification verifySegment(const Database& db, std::size_t max_problems) 
                : "rows rid " + std::to_string(expected) + ".." + std::to_string(rid - 1) + " are missing (deleted)"});
       after_deletion = true;  // the next row cannot chain from what is gone: re-anchor on it
     }
-    const Member* genuine = nullptr;
-    for (const auto& m : group)
-      if (m.computed == m.stored) {
-        genuine = &m;
-        break;
-      }
-    if (after_deletion && genuine == nullptr) genuine = &group.front();
-    if (genuine != nullptr) {
-      for (const auto& m : group)
-        if (&m != genuine)
-          add({"inserted", rid, rid, std::string(m.spec->name),
-               "row rid " + rid_s + " in table " + std::string(m.spec->name) +
-                   " duplicates the record id of a row in " + std::string(genuine->spec->name) +
-                   " and does not belong to the chain (inserted)"});
-      prev = genuine->stored;
-    } else {
-      const Member& first = group.front();
-      add({"altered", rid, rid, std::string(first.spec->name),
-           "row rid " + rid_s + " in table " + std::string(first.spec->name) + " was altered: stored hash " +
-               shortHex(first.stored) + "..., its content hashes to " + shortHex(first.computed) + "..."});
-      for (std::size_t i = 1; i < group.size(); ++i)
-        add({"inserted", rid, rid, std::string(group[i].spec->name),
-             "row rid " + rid_s + " in table " + std::string(group[i].spec->name) +
-                 " duplicates a record id (inserted)"});
-      prev = first.stored;  // re-anchor: later rows are judged on their own
-    }
+    prev = judgeRid(group, rid, after_deletion, add);
     expected = rid + 1;
   }
   if (expected <= v.last_rid)
