@@ -130,6 +130,199 @@ void describeRun(ControllerReexecution& r, const std::vector<const CommandRow*>&
   r.epochs.assign(epochs.begin(), epochs.end());
 }
 
+using MeasurementIndex = std::unordered_map<uint64_t, std::vector<std::size_t>>;  // seq -> rows
+
+/// The controller the run declared, in a session as cstr-controller runs it; nullopt (with
+/// r.error) when the declaration makes none.
+std::optional<ControlSession> declaredSession(ControllerReexecution& r, const StatusRow& decl, double period,
+                                              const ReexecOptions& o) {
+  try {
+    ControllerConfig cfg;
+    cfg.algorithm = parseAlgorithm(decl.algorithm);
+    Params late;
+    configure(cfg, decl.parameters, late);
+    auto ctl = makeController(cfg);
+    for (const auto& [k, v] : late) {
+      try {
+        ctl->setParameter(k, v);
+      } catch (const std::exception&) {
+        r.ignored_parameters.push_back(k);
+      }
+    }
+    // The controller's silence rule needs its period and deadline, which it does not declare:
+    // the plant's measured period and the controller's default deadline (o.deadline_periods).
+    return ControlSession(SessionConfig{r.controller_id, period, o.deadline_periods}, std::move(ctl),
+                          reactorGuard(cfg));
+  } catch (const std::exception& e) {
+    r.error = std::string("the declared algorithm and parameters do not make a controller: ") + e.what();
+    return std::nullopt;
+  }
+}
+
+/// Which measurement each command answers: the latest one with that seq received before it.
+/// A command answering a measurement not in the record (or a second answer) is not checked.
+std::map<std::size_t, const CommandRow*> answeredMeasurements(ControllerReexecution& r,
+                                                              const std::vector<const CommandRow*>& cmds,
+                                                              const std::vector<MeasurementRow>& ms,
+                                                              const MeasurementIndex& by_seq) {
+  std::map<std::size_t, const CommandRow*> answer_at;
+  for (const auto* c : cmds) {
+    std::size_t best = SIZE_MAX;
+    if (auto it = by_seq.find(c->answers_seq); it != by_seq.end())
+      for (std::size_t i : it->second)
+        if (ms[i].rid < c->rid) best = i;
+    if (best == SIZE_MAX || answer_at.count(best)) {
+      ++r.not_checked;
+      continue;
+    }
+    answer_at[best] = c;
+  }
+  return answer_at;
+}
+
+/// A live parameter change: a status with new parameters applies from after_seq + 1.
+struct Change {
+  uint64_t after_seq;
+  const Params* params;
+};
+
+std::vector<Change> parameterChanges(const std::vector<const StatusRow*>& sts) {
+  std::vector<Change> changes;
+  const Params* current = &sts.front()->parameters;
+  for (std::size_t i = 1; i < sts.size(); ++i)
+    if (sts[i]->parameters != *current) {
+      changes.push_back({sts[i]->last_answered_seq, &sts[i]->parameters});
+      current = &sts[i]->parameters;
+    }
+  return changes;
+}
+
+/// Where the replay of a run begins in the record.
+struct RunStart {
+  std::size_t begin = 0;  // the first measurement fed
+  bool exact = false;     // the record holds the controller's own first sample
+};
+
+/// Every status says how many commands the controller sent up to which seq, and it answers every
+/// measurement from its start, so start = last_answered - sent + 1. Walks back over the contiguous
+/// measurements before the first answer, to the start if it is recorded. Sets r.start's text.
+RunStart findStart(ControllerReexecution& r, const std::vector<const StatusRow*>& sts,
+                   const std::vector<MeasurementRow>& ms, std::size_t first_answered, int warmup) {
+  uint64_t start_seq = ms[first_answered].seq;
+  for (const auto* s : sts)
+    if (s->commands_sent > 0 && s->commands_sent <= s->last_answered_seq + 1) {
+      start_seq = s->last_answered_seq + 1 - s->commands_sent;
+      break;
+    }
+  RunStart st{first_answered, false};
+  while (st.begin > 0 && ms[st.begin - 1].seq + 1 == ms[st.begin].seq && ms[st.begin].seq > start_seq) --st.begin;
+  st.exact = ms[st.begin].seq == start_seq;
+  r.start = st.exact ? "exact: activated at sample " + std::to_string(start_seq) + ", as the controller was"
+                     : "warm: the controller started at sample " + std::to_string(start_seq) +
+                           ", before the record; its state taken from its own answer after " + std::to_string(warmup) +
+                           " samples, every answer compared after that";
+  return st;
+}
+
+/// Compares one recorded answer with the re-executed one.
+void compare(ControllerReexecution& r, const CommandRow& c, double u_hat, const ReexecOptions& o) {
+  if (r.compared++ == 0) r.first_compared_seq = c.answers_seq;
+  r.last_compared_seq = c.answers_seq;
+  const double diff = std::abs(c.u - u_hat);
+  if (std::isfinite(diff)) r.max_abs_diff = std::max(r.max_abs_diff, diff);
+  if (std::isfinite(c.u) && diff <= o.abs_tol + o.rel_tol * std::abs(u_hat)) ++r.explained;
+  else unexplain(r, c, u_hat, "differs from the declared algorithm's output", o.max_listed);
+}
+
+/// Feeds the session the recorded measurements from the start to the last answered one, as
+/// cstr-controller was fed them, and compares every answer after a warm-up.
+void replayRun(ControllerReexecution& r, ControlSession& session, const std::vector<MeasurementRow>& ms,
+               const RunStart& start, int warmup, const std::map<std::size_t, const CommandRow*>& answer_at,
+               const Params& declared, const std::vector<Change>& changes, const ReexecOptions& o) {
+  const Params* current = &declared;
+  std::size_t next_change = 0;
+  const std::size_t last_answered = answer_at.rbegin()->first;
+  int warm = 0;
+  bool fed = false;
+  uint64_t prev_seq = 0;  // of the last recorded sample fed (answered or skipped)
+  for (std::size_t i = start.begin; i <= last_answered; ++i) {
+    const MeasurementRow& m = ms[i];
+    // Samples missing from the record: the controller may have seen them, the re-execution
+    // cannot replay what they did, so it re-activates and does not compare the warm-up. (A
+    // silence the controller saw too is the session's own rule, and re-activates exactly.)
+    if (fed && m.seq > prev_seq + 1) session.reactivate();
+    if (!fed || m.seq > prev_seq || plantRestarted(prev_seq, m.seq)) prev_seq = m.seq;
+    fed = true;
+    while (next_change < changes.size() && m.seq > changes[next_change].after_seq && session.activated()) {
+      retune(session, *current, *changes[next_change].params, r);
+      current = changes[next_change].params;
+      ++next_change;
+    }
+    // During a warm-up the law is fed the input the plant applied, as a standby is: an mpc in
+    // charge otherwise feeds its observers its own re-executed answers, which from a wrong start
+    // never meet the recorded ones (all 801 of a joined record unexplained, by up to 0.47 1/min).
+    if (warm > 0 && session.activated()) session.continueFrom(m.u_applied);
+    const Answer a = session.onSample(toSample(m));
+    if (a.kind == Answer::Kind::Faulted) {
+      // cstr-controller faults on such a sample and stops commanding: so does the re-execution.
+      r.error = "the controller faulted at sample " + std::to_string(m.seq) + ": " + a.fault;
+      return;
+    }
+    if (a.kind == Answer::Kind::Skipped) continue;  // the controller skips it too
+    if (a.activation != Activation::None) {
+      const bool exact_here =
+          a.activation == Activation::First ? i == start.begin && start.exact : a.activation != Activation::Requested;
+      warm = exact_here ? 0 : warmup;
+    }
+    const auto it = answer_at.find(i);
+    if (it != answer_at.end() && warm > 0) {
+      ++r.not_checked;
+      // A warm start knows the law, not the state it had built before (an integral of the
+      // errors before the record): that state stays a constant offset. At the warm-up's end
+      // the law continues from the controller's own recorded answer, as a standby takes over
+      // from the input in force; every answer after it is compared.
+      if (warm == 1 && std::isfinite(it->second->u)) session.continueFrom(it->second->u);
+    } else if (it != answer_at.end()) {
+      compare(r, *it->second, a.u, o);
+    }
+    // The warm-up ends on a sample the controller answered in the record.
+    if (warm > 1 || (warm == 1 && it != answer_at.end())) --warm;
+  }
+}
+
+/// One run of one controller: what it declared, re-executed against what it commanded.
+ControllerReexecution reexecuteRun(ControllerReexecution r, const std::vector<const CommandRow*>& cmds,
+                                   const std::vector<const StatusRow*>& sts, const std::vector<MeasurementRow>& ms,
+                                   const MeasurementIndex& by_seq, double period, const ReexecOptions& o) {
+  r.commands = cmds.size();
+  if (sts.empty()) {
+    r.error = "no controller_status of this run was recorded: algorithm and parameters are undeclared";
+    for (const auto* c : cmds) unexplain(r, *c, std::nan(""), "undeclared controller", o.max_listed);
+    return r;
+  }
+  const StatusRow& decl = *sts.front();
+  r.algorithm = decl.algorithm;
+  r.parameters = decl.parameters;
+  std::optional<ControlSession> session = declaredSession(r, decl, period, o);
+  if (!session) {
+    for (const auto* c : cmds) unexplain(r, *c, std::nan(""), "declaration invalid", o.max_listed);
+    return r;
+  }
+  if (cmds.empty()) {
+    r.start = "no command of this run was recorded (it never owned the loop while recorded)";
+    return r;
+  }
+  const auto answer_at = answeredMeasurements(r, cmds, ms, by_seq);
+  if (answer_at.empty()) {
+    r.start = "no recorded measurement is answered by this run's commands";
+    return r;
+  }
+  const int warmup = warmupFor(decl, period, o.warmup);
+  const RunStart start = findStart(r, sts, ms, answer_at.begin()->first, warmup);
+  replayRun(r, *session, ms, start, warmup, answer_at, decl.parameters, parameterChanges(sts), o);
+  return r;
+}
+
 }  // namespace
 
 std::vector<ControllerReexecution> reexecute(const LoopData& loop, const std::map<int64_t, std::string>& writer_guid,
@@ -149,7 +342,7 @@ std::vector<ControllerReexecution> reexecute(const LoopData& loop, const std::ma
 
   const auto& ms = loop.measurements;
   const double period = nominalPeriod(ms);
-  std::unordered_map<uint64_t, std::vector<std::size_t>> by_seq;
+  MeasurementIndex by_seq;
   for (std::size_t i = 0; i < ms.size(); ++i) by_seq[ms[i].seq].push_back(i);
 
   std::vector<ControllerReexecution> out;
@@ -157,156 +350,8 @@ std::vector<ControllerReexecution> reexecute(const LoopData& loop, const std::ma
     ControllerReexecution r;
     r.controller_id = key.first;
     r.participant = key.second;
-    const auto& cmds = commands[key];
-    const auto& sts = statuses[key];
-    r.commands = cmds.size();
-    describeRun(r, cmds, sts, writer_guid);
-    if (sts.empty()) {
-      r.error = "no controller_status of this run was recorded: algorithm and parameters are undeclared";
-      for (const auto* c : cmds) unexplain(r, *c, std::nan(""), "undeclared controller", o.max_listed);
-      out.push_back(std::move(r));
-      continue;
-    }
-    const StatusRow& decl = *sts.front();
-    r.algorithm = decl.algorithm;
-    r.parameters = decl.parameters;
-    std::optional<ControlSession> session;
-    try {
-      ControllerConfig cfg;
-      cfg.algorithm = parseAlgorithm(decl.algorithm);
-      Params late;
-      configure(cfg, decl.parameters, late);
-      auto ctl = makeController(cfg);
-      for (const auto& [k, v] : late) {
-        try {
-          ctl->setParameter(k, v);
-        } catch (const std::exception&) {
-          r.ignored_parameters.push_back(k);
-        }
-      }
-      // The controller's silence rule needs its period and deadline, which it does not declare:
-      // the plant's measured period and the controller's default deadline (o.deadline_periods).
-      session.emplace(SessionConfig{r.controller_id, period, o.deadline_periods}, std::move(ctl), reactorGuard(cfg));
-    } catch (const std::exception& e) {
-      r.error = std::string("the declared algorithm and parameters do not make a controller: ") + e.what();
-      for (const auto* c : cmds) unexplain(r, *c, std::nan(""), "declaration invalid", o.max_listed);
-      out.push_back(std::move(r));
-      continue;
-    }
-    if (cmds.empty()) {
-      r.start = "no command of this run was recorded (it never owned the loop while recorded)";
-      out.push_back(std::move(r));
-      continue;
-    }
-
-    // Which measurement each command answers: the latest one with that seq received before it.
-    std::map<std::size_t, const CommandRow*> answer_at;
-    for (const auto* c : cmds) {
-      std::size_t best = SIZE_MAX;
-      if (auto it = by_seq.find(c->answers_seq); it != by_seq.end())
-        for (std::size_t i : it->second)
-          if (ms[i].rid < c->rid) best = i;
-      if (best == SIZE_MAX || answer_at.count(best)) {
-        ++r.not_checked;  // answers a measurement that is not in the record (or a duplicate answer)
-        continue;
-      }
-      answer_at[best] = c;
-    }
-    if (answer_at.empty()) {
-      r.start = "no recorded measurement is answered by this run's commands";
-      out.push_back(std::move(r));
-      continue;
-    }
-    // Where the controller started: every status says how many commands it sent up to which seq,
-    // and it answers every measurement from its start, so start = last_answered - sent + 1.
-    const std::size_t first_answered = answer_at.begin()->first;
-    uint64_t start_seq = ms[first_answered].seq;
-    for (const auto* s : sts)
-      if (s->commands_sent > 0 && s->commands_sent <= s->last_answered_seq + 1) {
-        start_seq = s->last_answered_seq + 1 - s->commands_sent;
-        break;
-      }
-    // Walk back over the contiguous measurements before the first answer, to the start if recorded.
-    std::size_t begin = first_answered;
-    while (begin > 0 && ms[begin - 1].seq + 1 == ms[begin].seq && ms[begin].seq > start_seq) --begin;
-    const bool exact_start = ms[begin].seq == start_seq;
-    const int warmup = warmupFor(decl, period, o.warmup);
-    r.start = exact_start ? "exact: activated at sample " + std::to_string(start_seq) + ", as the controller was"
-                          : "warm: the controller started at sample " + std::to_string(start_seq) +
-                                ", before the record; its state taken from its own answer after " +
-                                std::to_string(warmup) + " samples, every answer compared after that";
-
-    // Live parameter changes: a status with new parameters applies from last_answered_seq + 1.
-    struct Change {
-      uint64_t after_seq;
-      const Params* params;
-    };
-    std::vector<Change> changes;
-    const Params* current = &decl.parameters;
-    for (std::size_t i = 1; i < sts.size(); ++i)
-      if (sts[i]->parameters != *current) {
-        changes.push_back({sts[i]->last_answered_seq, &sts[i]->parameters});
-        current = &sts[i]->parameters;
-      }
-    current = &decl.parameters;
-    std::size_t next_change = 0;
-
-    const std::size_t last_answered = answer_at.rbegin()->first;
-    int warm = 0;
-    bool fed = false;
-    uint64_t prev_seq = 0;  // of the last recorded sample fed (answered or skipped)
-    for (std::size_t i = begin; i <= last_answered; ++i) {
-      const MeasurementRow& m = ms[i];
-      // Samples missing from the record: the controller may have seen them, the re-execution
-      // cannot replay what they did, so it re-activates and does not compare the warm-up. (A
-      // silence the controller saw too is the session's own rule, and re-activates exactly.)
-      if (fed && m.seq > prev_seq + 1) session->reactivate();
-      if (!fed || m.seq > prev_seq || plantRestarted(prev_seq, m.seq)) prev_seq = m.seq;
-      fed = true;
-      while (next_change < changes.size() && m.seq > changes[next_change].after_seq && session->activated()) {
-        retune(*session, *current, *changes[next_change].params, r);
-        current = changes[next_change].params;
-        ++next_change;
-      }
-      // During a warm-up the law is fed the input the plant applied, as a standby is: an mpc in
-      // charge otherwise feeds its observers its own re-executed answers, which from a wrong start
-      // never meet the recorded ones (all 801 of a joined record unexplained, by up to 0.47 1/min).
-      if (warm > 0 && session->activated()) session->continueFrom(m.u_applied);
-      const Answer a = session->onSample(toSample(m));
-      if (a.kind == Answer::Kind::Faulted) {
-        // cstr-controller faults on such a sample and stops commanding: so does the re-execution.
-        r.error = "the controller faulted at sample " + std::to_string(m.seq) + ": " + a.fault;
-        break;
-      }
-      if (a.kind == Answer::Kind::Skipped) continue;  // the controller skips it too
-      if (a.activation != Activation::None) {
-        const bool exact_here =
-            a.activation == Activation::First ? i == begin && exact_start : a.activation != Activation::Requested;
-        warm = exact_here ? 0 : warmup;
-      }
-      const double u_hat = a.u;
-      if (auto it = answer_at.find(i); it != answer_at.end()) {
-        const CommandRow& c = *it->second;
-        if (warm > 0) {
-          ++r.not_checked;
-          // A warm start knows the law, not the state it had built before (an integral of the
-          // errors before the record): that state stays a constant offset. At the warm-up's end
-          // the law continues from the controller's own recorded answer, as a standby takes over
-          // from the input in force; every answer after it is compared.
-          if (warm == 1 && std::isfinite(c.u)) session->continueFrom(c.u);
-        } else {
-          if (r.compared++ == 0) r.first_compared_seq = c.answers_seq;
-          r.last_compared_seq = c.answers_seq;
-          const double diff = std::abs(c.u - u_hat);
-          if (std::isfinite(diff)) r.max_abs_diff = std::max(r.max_abs_diff, diff);
-          if (std::isfinite(c.u) && diff <= o.abs_tol + o.rel_tol * std::abs(u_hat)) ++r.explained;
-          else unexplain(r, c, u_hat, "differs from the declared algorithm's output", o.max_listed);
-        }
-      }
-      // The warm-up ends on a sample the controller answered in the record.
-      if (warm > 1 || (warm == 1 && answer_at.count(i) != 0)) --warm;
-    }
-    out.push_back(std::move(r));
+    describeRun(r, commands[key], statuses[key], writer_guid);
+    out.push_back(reexecuteRun(std::move(r), commands[key], statuses[key], ms, by_seq, period, o));
   }
   // Runs of one controller id numbered in the order they appear in the record.
   std::stable_sort(out.begin(), out.end(), [](const ControllerReexecution& a, const ControllerReexecution& b) {
