@@ -16,3 +16,7 @@ endif()
 # (--tidy) is not here: about a minute per file on 2 cores; developers run it on what they change.
 add_test(NAME style.format COMMAND ${CMAKE_SOURCE_DIR}/scripts/check_style.sh --all)
 set_tests_properties(style.format PROPERTIES LABELS style TIMEOUT 120)
+# No function of common/ or services/ longer than 120 lines (docs/architecture.md, "Short functions").
+add_test(NAME style.function_length COMMAND python3 ${CMAKE_SOURCE_DIR}/scripts/lib/function_length.py
+                                            ${CMAKE_SOURCE_DIR})
+set_tests_properties(style.function_length PROPERTIES LABELS style TIMEOUT 60)

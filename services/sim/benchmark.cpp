@@ -35,11 +35,9 @@ double cellValue(const nlohmann::json& j, const char* k) {
   return j.contains(k) && j[k].is_number() ? j[k].get<double>() : std::numeric_limits<double>::quiet_NaN();
 }
 
-}  // namespace
-
-nlohmann::json runBenchmark(const BenchmarkOptions& o, const std::vector<std::string>& labels,
-                            const std::function<ControllerConfig(const std::string&, const std::string&)>& config,
-                            std::ostream& table) {
+/// The benchmark's cases: feed and setpoint steps, the step near the yield peak, the mismatch
+/// grid's two, noise and delay.
+std::vector<Case> benchmarkCases(const BenchmarkOptions& o) {
   std::vector<Case> cases;
   auto add = [&](std::string name, std::string scenario, auto tweak, bool grid = false) {
     Case c{std::move(name), std::move(scenario), o.base, grid};
@@ -59,6 +57,11 @@ nlohmann::json runBenchmark(const BenchmarkOptions& o, const std::vector<std::st
   add("noise-feed-up", "disturbance", [&](ScenarioOptions& s) { s.noise_sd_cb = s.noise_sd_ca = o.noise_sd; });
   add("delay-feed-up", "disturbance", [&](ScenarioOptions& s) { s.delay_samples = o.delay_samples; });
 
+  return cases;
+}
+
+/// Every plant with k1, k2 and k3 each scaled by 1 - m, 1 or 1 + m (27 plants).
+std::vector<VanDeVusseParams> mismatchGrid(const BenchmarkOptions& o) {
   std::vector<VanDeVusseParams> grid;
   for (double f1 : {1.0 - o.mismatch, 1.0, 1.0 + o.mismatch})
     for (double f2 : {1.0 - o.mismatch, 1.0, 1.0 + o.mismatch})
@@ -69,6 +72,16 @@ nlohmann::json runBenchmark(const BenchmarkOptions& o, const std::vector<std::st
         p.k3 *= f3;
         grid.push_back(p);
       }
+  return grid;
+}
+
+}  // namespace
+
+nlohmann::json runBenchmark(const BenchmarkOptions& o, const std::vector<std::string>& labels,
+                            const std::function<ControllerConfig(const std::string&, const std::string&)>& config,
+                            std::ostream& table) {
+  const std::vector<Case> cases = benchmarkCases(o);
+  const std::vector<VanDeVusseParams> grid = mismatchGrid(o);
   // A plant that cannot hold the case's setpoints at steady state (C_B beyond the top of its
   // C_B(D) curve) is no test of a controller: none can regulate it there. Left out, and counted.
   const double cb_nominal = steadyState(o.base.model, o.base.model.d_s, o.base.model.caf_s).cb;
