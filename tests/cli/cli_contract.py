@@ -206,7 +206,7 @@ with tempfile.TemporaryDirectory() as tmp:
     expect("cstrctl tune --help: each algorithm's keys", "cstrctl", ["tune", "--help"], 0,
            stdout=r"\n  pid +kp, ki, kd, n, setpoint_weight, u_min, u_max\n.*"
                   r"\n  cascade-smc +kp, ki, setpoint_weight, u_min, u_max, lambda, eta, phi_ca\n.*"
-                  r"  mpc +u_min, u_max, horizon, prediction_step, move_weight, input_weight, terminal_weight, slew\n.*"
+                  r"  mpc +u_min, u_max, horizon, prediction_step, move_weight, input_weight, terminal_weight, slew, max_yield\n.*"
                   r"Set at start only \(cstr-controller --set\): observer_bandwidth=N, derivative_on=error\|measurement")
     expect("cstr-controller --set lambda on pid lists only pid's keys", "cstr-controller",
            ["--id", "x", "--algorithm", "pid", "--set", "lambda=1"], 2,

@@ -210,6 +210,60 @@ TEST(Mpc, HoldsTheLowBranchNearThePeak) {
   EXPECT_NEAR(run.trace.back().y, 1.26, 1e-4);
 }
 
+TEST(Mpc, MaximumYieldHoldsTheMostProductLeftOfThePeakAndFollowsTheFeed) {
+  // max_yield = 1 ignores the setpoint (1.0 here) and holds u_limit = 0.97 D*(C_Af^), whose C_B is
+  // within 0.1 % of the peak's (the top is flat). The feed then rises 10 -> 11, unmeasured: the
+  // observers find it, D* moves to 1.299 and the peak to 1.365; a tracking mpc at the first
+  // optimum keeps C_B there, the economic one takes the new maximum.
+  const VanDeVusseParams p;
+  const double margin = PeakGuardRules{}.margin;
+  auto run = [&](double max_yield, double r) {
+    MpcParameters prm = mpcParameters();
+    prm.tuning.max_yield = max_yield;
+    ModelPredictiveController ctl(prm);
+    NonlinearReactorPlant plant(p, steadyState(p, p.d_s, 10.0));
+    ClosedLoopSpec spec;
+    spec.t_end = 20.0;
+    spec.setpoint = {r, r, 0.0};
+    spec.caf = {10.0, 11.0, 8.0};
+    spec.u_initial = p.d_s;
+    return runClosedLoop(plant, ctl, spec);
+  };
+  const auto eco = run(1.0, 1.0);
+  const auto before = eco[799];  // t = 7.99 min, settled on C_Af = 10
+  const double u10 = (1.0 - margin) * maximumProduct(p, 10.0).d;
+  EXPECT_NEAR(before.u, u10, 1e-4);
+  EXPECT_NEAR(before.y, steadyState(p, u10, 10.0).cb, 1e-4);
+  EXPECT_GT(before.y, 0.999 * maximumProduct(p, 10.0).cb);
+  const double u11 = (1.0 - margin) * maximumProduct(p, 11.0).d;
+  EXPECT_NEAR(eco.back().u, u11, 1e-3);
+  EXPECT_NEAR(eco.back().y, steadyState(p, u11, 11.0).cb, 1e-3);
+  EXPECT_GT(eco.back().y, 0.998 * maximumProduct(p, 11.0).cb);
+  for (const auto& s : eco) EXPECT_LE(s.u, (1.0 - margin) * maximumProduct(p, s.t < 8.0 ? 10.0 : 11.0).d + 2e-3);
+
+  const auto tracking = run(0.0, before.y);  // the same optimum, as a setpoint
+  EXPECT_NEAR(tracking.back().y, before.y, 1e-4);
+  EXPECT_GT(eco.back().y - tracking.back().y, 0.09);  // the yield a fixed setpoint leaves
+}
+
+TEST(Mpc, MaximumYieldIsAKeyOfTheTableAndRefusesAnythingButZeroOrOne) {
+  ControllerConfig c = mpcConfig();
+  c.set("max_yield", "1");
+  EXPECT_EQ(c.mpc.max_yield, 1.0);
+  ModelPredictiveController ctl(mpcParameters());
+  ctl.setParameter("max_yield", 1.0);
+  const auto params = ctl.parameters();
+  EXPECT_NE(std::find(params.begin(), params.end(), std::make_pair(std::string("max_yield"), 1.0)), params.end());
+  try {
+    ctl.setParameter("max_yield", 0.5);
+    FAIL() << "max_yield = 0.5 was accepted";
+  } catch (const ParameterError& e) {
+    EXPECT_NE(std::string(e.what()).find("max_yield"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("0.5"), std::string::npos) << e.what();
+  }
+  EXPECT_NO_THROW(requireParameterKey(Algorithm::Mpc, "max_yield", true));  // a live key
+}
+
 TEST(Mpc, ComesBackFromTheHighBranch) {
   // Started on the high branch (D = 2.5, C_B = 1.162): the plan descends at the guard's recovery
   // rate and settles on the low root of r = 1.1, not on the high one beside it.

@@ -70,6 +70,7 @@ constexpr KeyRow kKeys[] = {
     {{"terminal_weight", "", true, "on the last step's (C_B - r)^2 and (C_A - C_A,s)^2"}, kMpc},
     {{"slew", "", true, "largest change of D per sample [1/min]"}, kMpc},
     {{"observer_bandwidth", "", false, "omega of the C_Af and C_B-balance observers [1/min]"}, kMpc},
+    {{"max_yield", "", true, "1: hold the most C_B left of the yield peak, whatever the setpoint; 0: track it"}, kMpc},
     {{"derivative_on", "error|measurement", false, ""}, kPidLike},
     {{"anti_windup", "none|clamping|back-calculation", false, ""}, kPidLike},
 };
@@ -120,6 +121,7 @@ void ControllerConfig::set(std::string_view key, std::string_view value) {
   else if (key == "terminal_weight") mpc.terminal_weight = num();
   else if (key == "slew") mpc.slew = num();
   else if (key == "observer_bandwidth") mpc.observer_bandwidth = num();
+  else if (key == "max_yield") mpc.max_yield = num();
   else if (key == "setpoint_weight") {
     const double b = num();
     requireInRange(key, b, 0.0, 1.0);

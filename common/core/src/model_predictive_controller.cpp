@@ -18,6 +18,8 @@ void MpcTuning::validate() const {
   requireInRange("terminal_weight", terminal_weight, 0.0, 1e3);
   requirePositive("slew [1/min per sample]", slew);
   requireInRange("observer_bandwidth [1/min]", observer_bandwidth, 0.5, 50.0);
+  if (max_yield != 0.0 && max_yield != 1.0)
+    throw ParameterError(formatRangeError("max_yield", max_yield, "0 (track the setpoint) or 1 (maximum yield)"));
 }
 
 void MpcParameters::validate() const {
@@ -99,7 +101,7 @@ void ModelPredictiveController::reset() {
   plan_.clear();
   predicted_cb_.clear();
   status_ = {};
-  u_prev_ = u_steady_ = 0.0;
+  u_prev_ = u_steady_ = target_ = 0.0;
 }
 
 double ModelPredictiveController::steadyInputFor(double setpoint, double u_limit) const {
@@ -122,8 +124,11 @@ double ModelPredictiveController::solve(double setpoint, const PeakAssessment& p
   const double h = t.prediction_step;
   const double step_slew = t.slew * h / dt;  // the per-sample limit over one prediction step
   prediction_.setDisturbances(feed_.estimate(), product_.disturbance());
-  // A setpoint above what u_limit holds is regulated to that maximum, never past the peak.
-  setpoint = std::min(setpoint, prediction_.steadyProduct(std::max(lim.u_min, peak.u_limit)));
+  // A setpoint above what u_limit holds is regulated to that maximum, never past the peak; the
+  // economic mode aims at that maximum whatever the setpoint.
+  const double reachable = prediction_.steadyProduct(std::max(lim.u_min, peak.u_limit));
+  setpoint = t.max_yield != 0.0 ? reachable : std::min(setpoint, reachable);
+  target_ = setpoint;
   u_steady_ = steadyInputFor(setpoint, peak.u_limit);
 
   // Bounds per step: the guard's cap (descending to u_limit at its recovery rate when the plant
@@ -241,12 +246,13 @@ void ModelPredictiveController::setParameter(std::string_view key, double value)
   else if (key == "terminal_weight") t.terminal_weight = value;
   else if (key == "slew") t.slew = value;
   else if (key == "observer_bandwidth") t.observer_bandwidth = value;
+  else if (key == "max_yield") t.max_yield = value;
   else if (key == "u_min") p.guard.limits.u_min = value;
   else if (key == "u_max") p.guard.limits.u_max = value;
   else
     throw ParameterError("unknown parameter '" + std::string(key) + "' for " + algorithm_ +
                          "; allowed: horizon, prediction_step, move_weight, input_weight, terminal_weight, slew, "
-                         "observer_bandwidth, u_min, u_max");
+                         "observer_bandwidth, max_yield, u_min, u_max");
   p.validate();
   const bool new_bandwidth = p.tuning.observer_bandwidth != params_.tuning.observer_bandwidth;
   params_ = p;
@@ -268,6 +274,7 @@ std::vector<std::pair<std::string, double>> ModelPredictiveController::parameter
           {"terminal_weight", t.terminal_weight},
           {"slew", t.slew},
           {"observer_bandwidth", t.observer_bandwidth},
+          {"max_yield", t.max_yield},
           {"u_min", params_.guard.limits.u_min},
           {"u_max", params_.guard.limits.u_max}};
 }

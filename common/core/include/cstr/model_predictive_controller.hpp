@@ -36,7 +36,11 @@ struct MpcTuning {
   double terminal_weight = 5.0;      // q_N: the last step stands for the tail beyond the horizon
   double slew = 0.05;                // largest change of D per sample [1/min per sample]
   double observer_bandwidth = 16.0;  // omega of both observers [1/min]: 4x FeedObserver's default, docs/mpc.md
-  void validate() const;             // throws ParameterError naming the field, the value and its range
+  // 1: the economic mode: r is the most C_B the plant holds left of the yield peak, u_limit's
+  // steady C_B with the observers' C_Af^ and w^, so it moves with the feed (docs/mpc.md,
+  // "Maximum yield"); the operator's setpoint is then not the target. 0: track the setpoint.
+  double max_yield = 0.0;
+  void validate() const;  // throws ParameterError naming the field, the value and its range
 };
 
 struct MpcParameters {
@@ -77,6 +81,8 @@ class ModelPredictiveController final : public Controller {
   [[nodiscard]] double steadyInput() const noexcept { return u_steady_; }
   [[nodiscard]] double feedEstimate() const noexcept { return feed_.estimate(); }
   [[nodiscard]] double productDisturbance() const noexcept { return product_.disturbance(); }
+  /// The C_B the last plan aimed at: the setpoint, or at most the reachable maximum [mol/L].
+  [[nodiscard]] double target() const noexcept { return target_; }
 
  private:
   void observe(const ProcessMeasurement& y, double d, double dt);
@@ -106,6 +112,7 @@ class ModelPredictiveController final : public Controller {
   Workspace ws_;
   double u_prev_ = 0.0;  // the D applied over the last period [1/min]
   double u_steady_ = 0.0;
+  double target_ = 0.0;
   bool active_ = false;
   bool observed_ = false;  // activate() already fed this sample to the observers
 };
