@@ -3,8 +3,10 @@
 supervisor and the historian on a private DDS domain; a scenario driven through cstrctl
 (setpoint step under PID, live swap to the hybrid, feed disturbance, kill -9 of the active
 controller and the failover, a restart, a swap back, a swap to cascade-smc (made by the operator
-through cstr-hmi's API, as from the page) and the feed back to 10 mol/L under it); then a summary from the historian's
-audit of the recorded data. Every process is started here, killed by its pid and reaped.
+through cstr-hmi's API, as from the page) and the feed back to 10 mol/L under it, then a swap to
+mpc, started beside them, and under it a setpoint step to 1.26 mol/L, 0.006 below the yield peak,
+where the feedback laws are slow (docs/mpc.md); then a summary from the historian's audit of the
+recorded data. Every process is started here, killed by its pid and reaped.
 
 Usage: scripts/demo.py [--build DIR] [--out DIR] [--domain N] [--hold SECONDS] [--secure]
                        [--hmi-listen ADDR:PORT] [--keep-running] [--io sim|modbus [--modbus-port N]]
@@ -199,9 +201,42 @@ CONTROLLERS = {
 }
 
 
+# Started by the demo after the loop is up, not by start_loop: the endurance run and the kill
+# soak rotate through CONTROLLERS, whose bounds were measured with those three.
+MPC = ("--id", "mpc", "--algorithm", "mpc", "--priority", "2")
+
+
 def start_controller(svc, cid):
     """One of CONTROLLERS, at start-up or restarted after a kill (it comes back as standby)."""
     svc.start(cid, "cstr-controller", *CONTROLLERS[cid])
+
+
+def await_known(svc, ids, restart):
+    """Returns once the supervisor knows every controller of `ids` as alive. With DDS Security each
+    pair of participants authenticates first, which takes seconds on a busy host. Fast DDS 2.9
+    now and then never finishes a key exchange it began (cstrctl rejoins for it: client.cpp); in
+    a fresh-clone CI the supervisor never knew the hybrid in 60 s. A controller it has not
+    authenticated in 20 s is started anew (`restart(id)`), as an operator would: a new
+    participant authenticates afresh."""
+    names = ", ".join(ids)
+    for _ in range(2 if svc.security else 0):
+        try:
+            wait_until(f"the supervisor to know {names}", lambda: all_alive(svc, *ids), 20)
+            return
+        except RuntimeError:
+            try:
+                known = alive_controllers(svc)
+            except (RuntimeError, subprocess.TimeoutExpired):
+                known = set()
+            missing = [c for c in ids if c not in known] if known else []  # no answer: nothing to tell
+            if not missing:
+                continue
+            log(f"the supervisor has not authenticated {', '.join(missing)} in 20 s (a Fast DDS 2.9 key exchange "
+                f"that never ends): starting {'it' if len(missing) == 1 else 'them'} anew")
+            for c in missing:
+                svc.stop(c)
+                restart(c)
+    wait_until(f"the supervisor to know {names}", lambda: all_alive(svc, *ids), 60)
 
 
 def start_loop(svc, db, plant_args=()):
@@ -217,30 +252,7 @@ def start_loop(svc, db, plant_args=()):
     svc.start("supervisor", "cstr-supervisor", "--initial-controller", "pid")
     time.sleep(1.0)
     svc.check_alive()
-    # Every controller known to the supervisor first, pid in charge then: with DDS Security each
-    # pair of participants authenticates first, which takes seconds on a busy host. Fast DDS 2.9
-    # now and then never finishes a key exchange it began (cstrctl rejoins for it: client.cpp);
-    # in a fresh-clone CI the supervisor never knew the hybrid in 60 s. A controller it has not
-    # authenticated in 20 s is started anew, as an operator would: a new participant
-    # authenticates afresh.
-    for _ in range(2 if svc.security else 0):
-        try:
-            wait_until("the supervisor to know pid, hybrid and cascade", lambda: all_alive(svc, *CONTROLLERS), 20)
-            break
-        except RuntimeError:
-            try:
-                known = alive_controllers(svc)
-            except (RuntimeError, subprocess.TimeoutExpired):
-                known = set()
-            missing = [c for c in CONTROLLERS if c not in known] if known else []  # no answer: nothing to tell
-            if not missing:
-                continue
-            log(f"the supervisor has not authenticated {', '.join(missing)} in 20 s (a Fast DDS 2.9 key exchange "
-                f"that never ends): starting {'it' if len(missing) == 1 else 'them'} anew")
-            for c in missing:
-                svc.stop(c)
-                start_controller(svc, c)
-    wait_until("the supervisor to know pid, hybrid and cascade", lambda: all_alive(svc, *CONTROLLERS), 60)
+    await_known(svc, CONTROLLERS, lambda cid: start_controller(svc, cid))
     # A fresh-clone CI run's supervisor never knew pid itself, and so never put it in charge: the
     # restart above is what lets this wait succeed.
     wait_until("the supervisor to put pid in charge", lambda: active_of(svc) == "pid", 30)
@@ -397,7 +409,7 @@ def run(step):
     if args.secure:
         step[0] = "make certificates"
         security = os.path.join(out, "pki")
-        names = ["plant", "pid", "hybrid", "controller:cascade", "supervisor", "historian", "cstrctl", "cstr-hmi",
+        names = ["plant", "pid", "hybrid", "controller:cascade", "controller:mpc", "supervisor", "historian", "cstrctl", "cstr-hmi",
                  "tls-server:cstr-hmi"]
         r = subprocess.run([os.path.join(here, "make_certs.sh"), security, "--san", "DNS:localhost,IP:127.0.0.1",
                             *names], capture_output=True, text=True)
@@ -472,6 +484,19 @@ def run(step):
         log(f"  {r['message']}")
         hold(svc, args.hold, "cascade-smc rejects the disturbance")
 
+        step[0] = "swap to mpc"
+        svc.start("mpc", "cstr-controller", *MPC)
+        await_known(svc, ("mpc",), lambda cid: svc.start(cid, "cstr-controller", *MPC))
+        hold(svc, 2, "mpc tracking in standby")
+        swap(svc, "mpc", "cascade-smc -> mpc", swaps)
+        hold(svc, args.hold / 2, "mpc in charge")
+
+        step[0] = "setpoint near the peak under mpc"
+        log("setpoint 1.2 -> 1.26 mol/L under mpc, 0.006 below the yield peak")
+        r = cstrctl(svc, "setpoint", "1.26")
+        log(f"  {r['message']}")
+        hold(svc, args.hold, "mpc settles near the peak")
+
         step[0] = "summary"
         events = (cstrctl(svc, "events", "--last", "1000").get("body") or {}).get("events", [])
         svc.check_alive()
@@ -533,14 +558,15 @@ def run(step):
         raise DemoFailure(f"the audit states the plant's source as {declared!r}, not {want!r}")
     check_findings(audit, args.secure)
     # The historian re-runs every controller on the recorded measurements (C_A included): each
-    # command cascade-smc sent must be its law's answer.
-    runs = [r for loop in loops_of(audit) for r in loop.get("reexecution", []) if r.get("algorithm") == "cascade-smc"]
-    if not runs or not any(r.get("compared", 0) > 0 for r in runs):
-        raise DemoFailure("the audit re-executed no cascade-smc command")
-    for r in runs:
-        if r.get("unexplained_count", 0) != 0 or r.get("error"):
-            raise DemoFailure(f"cascade-smc re-execution: {r.get('unexplained_count')} unexplained commands "
-                              f"of {r.get('compared')}; {r.get('error') or ''}")
+    # command cascade-smc and mpc sent must be its law's answer.
+    for algorithm in ("cascade-smc", "mpc"):
+        runs = [r for loop in loops_of(audit) for r in loop.get("reexecution", []) if r.get("algorithm") == algorithm]
+        if not runs or not any(r.get("compared", 0) > 0 for r in runs):
+            raise DemoFailure(f"the audit re-executed no {algorithm} command")
+        for r in runs:
+            if r.get("unexplained_count", 0) != 0 or r.get("error"):
+                raise DemoFailure(f"{algorithm} re-execution: {r.get('unexplained_count')} unexplained commands "
+                                  f"of {r.get('compared')}; {r.get('error') or ''}")
     pngs = [os.path.join(out, f) for f in sorted(os.listdir(out)) if f.startswith("audit") and f.endswith(".png")]
     if not pngs:
         raise DemoFailure(f"the audit drew no trend plot in {out}")
