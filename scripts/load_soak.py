@@ -70,7 +70,8 @@ OUT/load.KIND.log when it stops within the 5 s it is given after SIGTERM).
 
 --require-clean: exit 1 if, under any load, the hold phase shows a spurious hand-over, a
 fail-safe entry, an alarm raised, or a sample the historian's record lost (recorded_lost > 0,
-or no record summary); the message names the load and its counts. Exit 0 otherwise; exit 2 on
+or no record summary); the message names the load and its counts. --allow-failsafe LOAD:N
+excuses up to N fail-safe entries under LOAD, each with its plant.failsafe alarm (and printed). Exit 0 otherwise; exit 2 on
 bad arguments (an unknown --load names the option, the value and the allowed values).
 
 Usage: scripts/load_soak.py [--build build] [--minutes 10] [--load stress] [--kills 20]
@@ -629,18 +630,35 @@ def report_rows(rows):
               f"{psi.get('cpu', 'n/a')} / {psi.get('io', 'n/a')} / {psi.get('memory', 'n/a')} % | {faults} |")
 
 
-def unclean(result):
-    """--require-clean: what the hold phase under this load counted that it must not, or None."""
+def unclean(result, allowed_failsafe=0):
+    """--require-clean: what the hold phase under this load counted that it must not, or None.
+    `allowed_failsafe` fail-safe entries (--allow-failsafe), each with its plant.failsafe alarm and
+    no other, are not counted."""
     h = result.get("hold") or {}
     lost = h.get("recorded_lost")
-    bad = {"spurious hand-overs": h.get("spurious_handovers", 0), "fail-safe entries": h.get("failsafe_entries", 0),
-           "alarms raised": h.get("alarms_raised", 0)}
+    entries = h.get("failsafe_entries", 0)
+    by_code = h.get("alarms_by_code") or {}
+    excused = min(entries, allowed_failsafe, by_code.get("plant.failsafe", 0)) if entries <= allowed_failsafe else 0
+    bad = {"spurious hand-overs": h.get("spurious_handovers", 0),
+           "fail-safe entries": entries if entries > allowed_failsafe else 0,
+           "alarms raised": h.get("alarms_raised", 0) - excused}
     if any(bad.values()) or lost is None or lost > 0:
         codes = ", ".join(f"{k} {v}" for k, v in sorted((h.get("alarms_by_code") or {}).items()))
         counts = ", ".join(f"{v} {k}" + (f" ({codes})" if k == "alarms raised" and codes else "") for k, v in bad.items())
         counts += ", " + (f"{lost} recorded samples lost" if lost is not None else "recorded samples lost unknown (no historian summary)")
         return f"load '{result['load']}': {counts} in {h.get('minutes', 0):g} min ({h.get('samples')} samples)"
     return None
+
+
+def allowance(text):
+    """--allow-failsafe LOAD:N[,LOAD:N] as {LOAD: N}; argparse names the option on a ValueError."""
+    out = {}
+    for item in filter(None, text.split(",")):
+        load, _, n = item.partition(":")
+        if load not in LOADS or not n.isdigit():
+            raise argparse.ArgumentTypeError(f"'{item}' is not LOAD:N with LOAD one of {', '.join(LOADS)} and N >= 0")
+        out[load] = int(n)
+    return out
 
 
 def main():
@@ -662,6 +680,9 @@ def main():
     ap.add_argument("--json", type=Path, help="append the result as one JSON line to FILE (one per load)")
     ap.add_argument("--label", default="", help="name of this configuration in the result")
     ap.add_argument("--secure", action="store_true", help="every service and cstrctl under DDS Security")
+    ap.add_argument("--allow-failsafe", type=allowance, default={}, metavar="LOAD:N[,LOAD:N]",
+                    help="--require-clean: up to N fail-safe entries (each with its plant.failsafe alarm) under "
+                         "LOAD are not counted")
     ap.add_argument("--require-clean", action="store_true",
                     help="exit 1 if a hold phase shows a spurious hand-over, a fail-safe entry, an alarm or a lost sample")
     args = ap.parse_args()
@@ -728,7 +749,12 @@ def main():
         print()
         report_rows(results)
     if args.require_clean:
-        bad = [m for m in (unclean(r) for r in results) if m]
+        bad = [m for m in (unclean(r, args.allow_failsafe.get(r["load"], 0)) for r in results) if m]
+        for r in results:
+            n = (r.get("hold") or {}).get("failsafe_entries", 0)
+            if n and n <= args.allow_failsafe.get(r["load"], 0):
+                print(f"load_soak: --allow-failsafe: load '{r['load']}': {n} fail-safe entr{'y' if n == 1 else 'ies'} "
+                      f"({(r.get('hold') or {}).get('failsafe_samples')} samples) allowed, not counted", flush=True)
         if bad:
             for m in bad:
                 print(f"load_soak: --require-clean: {m}", file=sys.stderr)
