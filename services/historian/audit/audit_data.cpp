@@ -22,6 +22,7 @@ Statement selectWindow(const Database& db, Table t, const std::string& cols, con
 }
 std::string str(const Statement& s, int c) { return std::string(s.text(c)); }
 uint64_t u64(const Statement& s, int c) { return static_cast<uint64_t>(s.i64(c)); }
+
 /// What one file's rows are read with: its snapshot, the window, the loops asked for and whether
 /// a row was received on joining (durable history older than its recording).
 struct FileReader {
@@ -38,13 +39,14 @@ struct FileReader {
       if (it->reason != "rotation" && it->started_ns <= recv_ns) return src_ns < it->started_ns;
     return false;
   }
+
+  void readMeta(const std::string& f) const;
+  void readSamples() const;
+  void readOperatorRows() const;
 };
 
 /// The file's writers, sessions, log, gaps and sample counts.
-void readFileMeta(const FileReader& r, const std::string& f) {
-  Database& db = r.db;
-  AuditData& d = r.d;
-  const TimeWindow& window = r.window;
+void FileReader::readMeta(const std::string& f) const {
   {
     Statement s = db.prepare("SELECT rid, guid FROM writer");
     while (s.step()) d.writer_guid[s.i64(0)] = str(s, 1);
@@ -77,10 +79,7 @@ void readFileMeta(const FileReader& r, const std::string& f) {
 }
 
 /// The loop's measurements, commands and controller statuses.
-void readSamples(const FileReader& r) {
-  Database& db = r.db;
-  AuditData& d = r.d;
-  const TimeWindow& window = r.window;
+void FileReader::readSamples() const {
   {
     Statement s = selectWindow(db, Table::Measurement,
                                "rid, src_ns, writer, loop_id, seq, model_time, c_a, c_b, c_af, setpoint, u_applied, "
@@ -88,7 +87,7 @@ void readSamples(const FileReader& r) {
                                window);
     while (s.step()) {
       const std::string loop = str(s, 3);
-      if (!r.wanted(loop)) continue;
+      if (!wanted(loop)) continue;
       MeasurementRow m;
       m.rid = s.i64(0);
       m.src_ns = s.i64(1);
@@ -111,7 +110,7 @@ void readSamples(const FileReader& r) {
                                "rid, src_ns, writer, loop_id, answers_seq, u, controller_id, epoch, active", window);
     while (s.step()) {
       const std::string loop = str(s, 3);
-      if (!r.wanted(loop)) continue;
+      if (!wanted(loop)) continue;
       d.loops[loop].commands.push_back(
           {s.i64(0), s.i64(1), s.i64(2), u64(s, 4), s.real(5), str(s, 6), u64(s, 7), s.i64(8) != 0});
     }
@@ -123,7 +122,7 @@ void readSamples(const FileReader& r) {
                                window);
     while (s.step()) {
       const std::string loop = str(s, 3);
-      if (!r.wanted(loop)) continue;
+      if (!wanted(loop)) continue;
       StatusRow row;
       row.rid = s.i64(0);
       row.src_ns = s.i64(1);
@@ -147,18 +146,15 @@ void readSamples(const FileReader& r) {
 
 /// What people and the supervisor asked and decided: setpoints, swaps, disturbances, events,
 /// requests and replies.
-void readOperatorRows(const FileReader& r) {
-  Database& db = r.db;
-  AuditData& d = r.d;
-  const TimeWindow& window = r.window;
+void FileReader::readOperatorRows() const {
   {
     Statement s =
         selectWindow(db, Table::Setpoint, "rid, src_ns, loop_id, value, requested_by, request_id, recv_ns", window);
     while (s.step()) {
       const std::string loop = str(s, 2);
-      if (r.wanted(loop))
+      if (wanted(loop))
         d.loops[loop].setpoints.push_back(
-            {s.i64(0), s.i64(1), s.real(3), str(s, 4), u64(s, 5), r.joined(s.i64(6), s.i64(1))});
+            {s.i64(0), s.i64(1), s.real(3), str(s, 4), u64(s, 5), joined(s.i64(6), s.i64(1))});
     }
   }
   {
@@ -166,9 +162,9 @@ void readOperatorRows(const FileReader& r) {
                                "rid, src_ns, loop_id, controller_id, requested_by, reason, epoch, recv_ns", window);
     while (s.step()) {
       const std::string loop = str(s, 2);
-      if (r.wanted(loop))
+      if (wanted(loop))
         d.loops[loop].actives.push_back(
-            {s.i64(0), s.i64(1), str(s, 3), str(s, 4), str(s, 5), u64(s, 6), r.joined(s.i64(7), s.i64(1))});
+            {s.i64(0), s.i64(1), str(s, 3), str(s, 4), str(s, 5), u64(s, 6), joined(s.i64(7), s.i64(1))});
     }
   }
   {
@@ -176,9 +172,9 @@ void readOperatorRows(const FileReader& r) {
         selectWindow(db, Table::Disturbance, "rid, src_ns, loop_id, c_af, requested_by, request_id, recv_ns", window);
     while (s.step()) {
       const std::string loop = str(s, 2);
-      if (r.wanted(loop))
+      if (wanted(loop))
         d.loops[loop].disturbances.push_back(
-            {s.i64(0), s.i64(1), s.real(3), str(s, 4), u64(s, 5), r.joined(s.i64(6), s.i64(1))});
+            {s.i64(0), s.i64(1), s.real(3), str(s, 4), u64(s, 5), joined(s.i64(6), s.i64(1))});
     }
   }
   {
@@ -187,9 +183,9 @@ void readOperatorRows(const FileReader& r) {
         window);
     while (s.step()) {
       EventRow e{s.i64(0),  s.i64(1),  str(s, 2), str(s, 3), str(s, 4),  str(s, 5),
-                 str(s, 6), u64(s, 7), u64(s, 8), s.real(9), s.real(10), r.joined(s.i64(11), s.i64(1))};
+                 str(s, 6), u64(s, 7), u64(s, 8), s.real(9), s.real(10), joined(s.i64(11), s.i64(1))};
       if (e.loop_id.empty()) d.global_events.push_back(std::move(e));
-      else if (r.wanted(e.loop_id)) d.loops[e.loop_id].events.push_back(std::move(e));
+      else if (wanted(e.loop_id)) d.loops[e.loop_id].events.push_back(std::move(e));
     }
   }
   {
@@ -197,7 +193,7 @@ void readOperatorRows(const FileReader& r) {
         selectWindow(db, Table::Request, "rid, src_ns, loop_id, client_id, command, args, request_id", window);
     while (s.step()) {
       const std::string loop = str(s, 2);
-      if (r.wanted(loop))
+      if (wanted(loop))
         d.loops[loop].requests.push_back({s.i64(0), s.i64(1), str(s, 3), str(s, 4), str(s, 5), u64(s, 6)});
     }
   }
@@ -206,7 +202,7 @@ void readOperatorRows(const FileReader& r) {
         selectWindow(db, Table::Reply, "rid, src_ns, loop_id, client_id, message, request_id, ok, code", window);
     while (s.step()) {
       const std::string loop = str(s, 2);
-      if (r.wanted(loop))
+      if (wanted(loop))
         d.loops[loop].replies.push_back({s.i64(0), s.i64(1), str(s, 3), str(s, 4), u64(s, 5), s.i64(6) != 0, s.i64(7)});
     }
   }
@@ -224,9 +220,9 @@ AuditData loadAuditData(const std::vector<std::string>& files, const TimeWindow&
     Database db = Database::openExisting(f, false);
     db.exec("BEGIN");  // one snapshot per file, even while a recorder commits to it
     const FileReader reader{db, window, loops, d};
-    readFileMeta(reader, f);
-    readSamples(reader);
-    readOperatorRows(reader);
+    reader.readMeta(f);
+    reader.readSamples();
+    reader.readOperatorRows();
   }
   for (auto& g : d.gaps)
     if (auto it = d.writer_guid.find(g.writer); it != d.writer_guid.end()) g.writer_guid = it->second;
