@@ -101,7 +101,7 @@ void ModelPredictiveController::reset() {
   plan_.clear();
   predicted_cb_.clear();
   status_ = {};
-  u_prev_ = u_steady_ = target_ = 0.0;
+  u_prev_ = u_steady_ = 0.0;
 }
 
 double ModelPredictiveController::steadyInputFor(double setpoint, double u_limit) const {
@@ -128,7 +128,6 @@ double ModelPredictiveController::solve(double setpoint, const PeakAssessment& p
   // economic mode aims at that maximum whatever the setpoint.
   const double reachable = prediction_.steadyProduct(std::max(lim.u_min, peak.u_limit));
   setpoint = t.max_yield != 0.0 ? reachable : std::min(setpoint, reachable);
-  target_ = setpoint;
   u_steady_ = steadyInputFor(setpoint, peak.u_limit);
 
   // Bounds per step: the guard's cap (descending to u_limit at its recovery rate when the plant

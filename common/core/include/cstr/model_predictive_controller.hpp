@@ -81,8 +81,6 @@ class ModelPredictiveController final : public Controller {
   [[nodiscard]] double steadyInput() const noexcept { return u_steady_; }
   [[nodiscard]] double feedEstimate() const noexcept { return feed_.estimate(); }
   [[nodiscard]] double productDisturbance() const noexcept { return product_.disturbance(); }
-  /// The C_B the last plan aimed at: the setpoint, or at most the reachable maximum [mol/L].
-  [[nodiscard]] double target() const noexcept { return target_; }
 
  private:
   void observe(const ProcessMeasurement& y, double d, double dt);
@@ -112,7 +110,6 @@ class ModelPredictiveController final : public Controller {
   Workspace ws_;
   double u_prev_ = 0.0;  // the D applied over the last period [1/min]
   double u_steady_ = 0.0;
-  double target_ = 0.0;
   bool active_ = false;
   bool observed_ = false;  // activate() already fed this sample to the observers
 };
