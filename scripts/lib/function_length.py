@@ -31,7 +31,7 @@ def strip(text):
             while c == "#" and j < n and text[j - 1] == "\\":  # a continued macro
                 j = text.find("\n", j + 1)
                 j = n if j < 0 else j
-            out.append(" " * 0)
+            out.append("\n" * text.count("\n", i, j))  # its continued lines still count
             i = j
         elif text.startswith("/*", i):
             j = text.find("*/", i + 2)
@@ -44,7 +44,7 @@ def strip(text):
             j = n if end < 0 else end + len(m.group(1)) + 2
             out.append('""' + "\n" * text.count("\n", i, j))
             i = j
-        elif c in "\"'":
+        elif c == '"' or (c == "'" and not (i > 0 and text[i - 1].isalnum())):  # 1'000 is a number
             j = i + 1
             while j < n and text[j] != c:
                 j += 2 if text[j] == "\\" else 1
@@ -63,12 +63,12 @@ def functions(text):
     for i, c in enumerate(src):
         if c == "\n":
             line += 1
-        elif c in ";}" or c == "{":
+        elif c in ";{}":
             if c == "{":
                 head = " ".join(src[head_start:i].split())
                 in_function = any(kind == "function" for kind, _, _ in stack)
-                is_function = (not in_function and ")" in head and "(" in head and not NOT_A_FUNCTION.match(head)
-                               and not head.endswith("=") and not re.search(r"=\s*$|\]\s*\(", head))
+                is_function = (not in_function and "(" in head and ")" in head and not NOT_A_FUNCTION.match(head)
+                               and not re.search(r"=$|\]\s*\(", head))  # no initialiser, no lambda
                 stack.append(("function" if is_function else "block", line, head))
             elif c == "}" and stack:
                 kind, first, head = stack.pop()
