@@ -409,8 +409,8 @@ def run(step):
     if args.secure:
         step[0] = "make certificates"
         security = os.path.join(out, "pki")
-        names = ["plant", "pid", "hybrid", "controller:cascade", "controller:mpc", "supervisor", "historian", "cstrctl", "cstr-hmi",
-                 "tls-server:cstr-hmi"]
+        names = ["plant", "pid", "hybrid", "controller:cascade", "controller:mpc", "supervisor", "historian",
+                 "cstrctl", "cstr-hmi", "tls-server:cstr-hmi"]
         r = subprocess.run([os.path.join(here, "make_certs.sh"), security, "--san", "DNS:localhost,IP:127.0.0.1",
                             *names], capture_output=True, text=True)
         if r.returncode != 0:
@@ -485,8 +485,10 @@ def run(step):
         hold(svc, args.hold, "cascade-smc rejects the disturbance")
 
         step[0] = "swap to mpc"
-        svc.start("mpc", "cstr-controller", *MPC)
-        await_known(svc, ("mpc",), lambda cid: svc.start(cid, "cstr-controller", *MPC))
+        def start_mpc(_cid="mpc"):  # at first, and again if its key exchange never ends (await_known)
+            svc.start("mpc", "cstr-controller", *MPC)
+        start_mpc()
+        await_known(svc, ("mpc",), start_mpc)
         hold(svc, 2, "mpc tracking in standby")
         swap(svc, "mpc", "cascade-smc -> mpc", swaps)
         hold(svc, args.hold / 2, "mpc in charge")

@@ -71,8 +71,9 @@ OUT/load.KIND.log when it stops within the 5 s it is given after SIGTERM).
 --require-clean: exit 1 if, under any load, the hold phase shows a spurious hand-over, a
 fail-safe entry, an alarm raised, or a sample the historian's record lost (recorded_lost > 0,
 or no record summary); the message names the load and its counts. --allow-failsafe LOAD:N
-excuses up to N fail-safe entries under LOAD, each with its plant.failsafe alarm (and printed). Exit 0 otherwise; exit 2 on
-bad arguments (an unknown --load names the option, the value and the allowed values).
+excuses up to N fail-safe entries under LOAD, each with its plant.failsafe alarm (and says so).
+Exit 0 otherwise; exit 2 on bad arguments (an unknown --load names the option, the value and the
+allowed values).
 
 Usage: scripts/load_soak.py [--build build] [--minutes 10] [--load stress] [--kills 20]
        [--service-args "--deadline-periods 4"] [--plant-args "--handover-samples 2"] [--json FILE] [--secure]
@@ -630,18 +631,23 @@ def report_rows(rows):
               f"{psi.get('cpu', 'n/a')} / {psi.get('io', 'n/a')} / {psi.get('memory', 'n/a')} % | {faults} |")
 
 
+def excused_failsafe(result, allowed):
+    """The fail-safe entries --allow-failsafe excuses under this load: all, if at most `allowed`."""
+    entries = (result.get("hold") or {}).get("failsafe_entries", 0)
+    return entries if entries <= allowed else 0
+
+
 def unclean(result, allowed_failsafe=0):
     """--require-clean: what the hold phase under this load counted that it must not, or None.
-    `allowed_failsafe` fail-safe entries (--allow-failsafe), each with its plant.failsafe alarm and
-    no other, are not counted."""
+    The excused fail-safe entries (excused_failsafe) are not counted, nor one plant.failsafe
+    alarm for each; any other alarm is."""
     h = result.get("hold") or {}
     lost = h.get("recorded_lost")
-    entries = h.get("failsafe_entries", 0)
-    by_code = h.get("alarms_by_code") or {}
-    excused = min(entries, allowed_failsafe, by_code.get("plant.failsafe", 0)) if entries <= allowed_failsafe else 0
+    excused = excused_failsafe(result, allowed_failsafe)
+    excused_alarms = min(excused, (h.get("alarms_by_code") or {}).get("plant.failsafe", 0))
     bad = {"spurious hand-overs": h.get("spurious_handovers", 0),
-           "fail-safe entries": entries if entries > allowed_failsafe else 0,
-           "alarms raised": h.get("alarms_raised", 0) - excused}
+           "fail-safe entries": h.get("failsafe_entries", 0) - excused,
+           "alarms raised": h.get("alarms_raised", 0) - excused_alarms}
     if any(bad.values()) or lost is None or lost > 0:
         codes = ", ".join(f"{k} {v}" for k, v in sorted((h.get("alarms_by_code") or {}).items()))
         counts = ", ".join(f"{v} {k}" + (f" ({codes})" if k == "alarms raised" and codes else "") for k, v in bad.items())
@@ -751,8 +757,7 @@ def main():
     if args.require_clean:
         bad = [m for m in (unclean(r, args.allow_failsafe.get(r["load"], 0)) for r in results) if m]
         for r in results:
-            n = (r.get("hold") or {}).get("failsafe_entries", 0)
-            if n and n <= args.allow_failsafe.get(r["load"], 0):
+            if n := excused_failsafe(r, args.allow_failsafe.get(r["load"], 0)):
                 print(f"load_soak: --allow-failsafe: load '{r['load']}': {n} fail-safe entr{'y' if n == 1 else 'ies'} "
                       f"({(r.get('hold') or {}).get('failsafe_samples')} samples) allowed, not counted", flush=True)
         if bad:

@@ -11,8 +11,8 @@ tmpfs this test mounts. Twice the test fills the filesystem from outside, then f
 
 Throughout: the historian raises historian.disk_full and the supervisor stands it as an alarm that
 clears afterwards; the historian neither exits nor corrupts the file (the chain verifies); the
-plant holds fail-safe for no longer than a busy host's scheduling explains (MAX_JITTER_FAILSAFE). Exit 0 on success, 1 with the reason, 77 where no tmpfs can be
-mounted (not root). Every process is killed by pid and reaped, the mount removed, also on failure.
+plant holds fail-safe no longer than a busy host's scheduling explains (MAX_JITTER_FAILSAFE).
+Exit 0 on success, 1 with the reason, 77 where no tmpfs can be mounted (not root). Every process is killed by pid and reaped, the mount removed, also on failure.
 
 With --read-only, the filesystem fails instead: an ext4 image on a loop device, mounted with
 errors=remount-ro, is made to report an error (its trigger_fs_error), so that the kernel remounts
@@ -166,7 +166,8 @@ def episode(run, mnt, refused_count, hold_for):
 
 def check_record(bin_dir, db, work, want_outage):
     """The chain verifies; every measurement between the first and last recorded is a row or in an
-    outage gap (none lost, none twice); the plant held fail-safe no longer than scheduling explains. Returns a summary line."""
+    outage gap (none lost, none twice); the plant held fail-safe no longer than scheduling explains
+    (MAX_JITTER_FAILSAFE). Returns a summary line."""
     v = subprocess.run([str(Path(bin_dir) / "cstr-historian"), "verify", "--db", str(db)], capture_output=True,
                        text=True)
     if v.returncode != 0:
