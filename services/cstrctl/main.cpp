@@ -243,9 +243,10 @@ cstr::msg::RequestArgs requestArguments(const CommandLine& c, const std::string&
   return rq::status();  // watch: polls the status itself
 }
 
-/// A loop nobody serves is answered by nobody: say which loops the supervisors do serve.
+/// A loop nobody serves is answered by nobody: say which loops the supervisors do serve. Up to
+/// 2 s for a new reader to match on a busy host; it returns 0.2 s after the first announcement.
 std::string servedText(cstr::cli::SupervisorClient& client, const CommandLine& c) {
-  const auto loops = client.servedLoops(std::chrono::seconds(1));
+  const auto loops = client.servedLoops(std::chrono::seconds(2));
   std::string list;
   for (const auto& l : loops) list += (list.empty() ? "" : ", ") + l;
   if (loops.empty())
@@ -297,7 +298,7 @@ int runCommand(const CLI::App& app, CommandLine& c) {
   // Declared before the connection, so that it still watches while the connection closes.
   cstr::tooling::StuckGuard guard("cstrctl");
   // Finding the supervisor (--timeout), its answer (--timeout + 1 s) and the served loops
-  // (1 s each) with room for a loaded host; past that the call is stuck, not slow.
+  // (2 s each) with room for a loaded host; past that the call is stuck, not slow.
   const std::string stuck = "stuck inside Fast DDS for 15 s past twice --timeout (" + seconds(c.timeout_s) +
                             " s), without an answer: gave up (docs/reliability.md, \"A key exchange that "
                             "never completes\")";

@@ -335,8 +335,13 @@ try {
   check('the event log filters', filtered.length >= 1 && filtered.every((t) => t.includes('swap.')), filtered.join('\n'));
   await page.$eval('#event-filter', (e) => { e.value = ''; e.dispatchEvent(new Event('input')); });
 
+  // Three fresh marks for the 1-minute window, from the page's own form (its participant is up,
+  // so nothing waits on a key exchange): the marks above can be more than a minute old by now, as
+  // in a CI run where one cstrctl needed its second try, 75 s later, and only 1 mark was left.
+  for (let i = 0; i < 3; i++) await page.click('#caf-form button');
   await page.$eval('#window', (e) => { e.value = '60'; e.dispatchEvent(new Event('change')); });
-  await new Promise((r) => setTimeout(r, 1500));
+  await page.waitForFunction(() => (window.hmi.markLines || []).length >= 3, { timeout: 15000 }).catch(() => {});
+  await new Promise((r) => setTimeout(r, 300));
   checkGeometry(await geometry(page), '1 min window');
   if (SCREENSHOT) {
     await page.mouse.move(VIEWPORT.width - 1, VIEWPORT.height - 1);  // no cursor line on the trend

@@ -298,10 +298,10 @@ TEST_F(SupervisorTest, SupervisorRefusesBadSetpointsWithExitCodesAndMessages) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.error.find("--caf = 250 mol/L is out of range; allowed: [0, 100]"), std::string::npos) << r.error;
   // A loop nobody serves, before any controller was put in charge: the timeout given, and why
-  // no loop can be named.
-  r = ctl({"--loop", "R9", "--timeout", "1", "status"});
+  // no loop can be named (3 s: a new participant can match 1 s late on a busy host).
+  r = ctl({"--loop", "R9", "--timeout", "3", "status"});
   EXPECT_EQ(r.exit_code, 4) << r.error;
-  EXPECT_NE(r.error.find("loop R9 on domain " + d() + " within 1 s (--timeout); no supervisor on domain " + d() +
+  EXPECT_NE(r.error.find("loop R9 on domain " + d() + " within 3 s (--timeout); no supervisor on domain " + d() +
                          " has put a controller in charge of any loop yet"),
             std::string::npos)
       << r.error;
@@ -448,10 +448,12 @@ TEST_F(SupervisorTest, SupervisorStatusJsonContents) {
   ASSERT_TRUE(waitForSteady("pid", {"pid", "hybrid"})) << sup.log();
 
   // A loop this supervisor does not serve: the loops that are served.
-  const auto other = ctl({"--loop", "R9", "--timeout", "1", "status"});
+  // 3 s: a new participant's endpoints matched the supervisor's 1.0 s late on a busy host
+  // (cstrctl then says "no supervisor ... within 1 s", its other true message).
+  const auto other = ctl({"--loop", "R9", "--timeout", "3", "status"});
   EXPECT_EQ(other.exit_code, 4) << other.error;
   // The timeout named is the one given, not cstrctl's own extra second.
-  EXPECT_NE(other.error.find("loop R9 on domain " + d() + " within 1 s (--timeout)"), std::string::npos) << other.error;
+  EXPECT_NE(other.error.find("loop R9 on domain " + d() + " within 3 s (--timeout)"), std::string::npos) << other.error;
   EXPECT_NE(other.error.find("loop R9 is not served here: the supervisors on domain " + d() +
                              " serve R1 (cstrctl --loop ID)"),
             std::string::npos)
