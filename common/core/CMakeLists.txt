@@ -35,6 +35,8 @@ add_library(cstr_core SHARED
   src/loop_supervisor.cpp
   src/request_identity.cpp
   src/field_register_map.cpp
+  src/ipv4_allow_list.cpp
+  src/device_identification.cpp
   src/simulated_field_io.cpp
 )
 target_include_directories(cstr_core PUBLIC

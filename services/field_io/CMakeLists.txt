@@ -1,6 +1,6 @@
 # cstr_field_io: field backends over libmodbus (ModbusFieldIo) and its RAII owners; shared by
 # cstr-vplc, cstr-field-bench and the field I/O tests.
-add_library(cstr_field_io SHARED modbus_context.cpp modbus_field_io.cpp field_tool.cpp)
+add_library(cstr_field_io SHARED modbus_context.cpp modbus_raw.cpp modbus_field_io.cpp field_tool.cpp)
 target_include_directories(cstr_field_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(cstr_field_io PUBLIC cstr_core cstr_tooling PkgConfig::MODBUS PRIVATE cstr_warnings)
 

@@ -7,6 +7,7 @@
 #include <utility>
 
 #include "cstr/field_io/modbus_context.hpp"
+#include "cstr/field_io/modbus_raw.hpp"
 #include "cstr/validation.hpp"
 
 namespace cstr::field_io {
@@ -78,17 +79,121 @@ bool ModbusFieldIo::connect() {
                              text(map_.polling.reconnect_max_s) + " s",
                          FieldSeverity::Alarm});
     }
-    // Doubling from one period: a device that restarts is found within a few periods, a dead one
-    // costs one attempt per reconnect-max-ms.
-    next_attempt_ = now + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(backoff_s_));
-    backoff_s_ = std::min(2.0 * backoff_s_, map_.polling.reconnect_max_s);
+    backOff(now);
     return false;
   }
   ctx_ = std::make_unique<ModbusContext>(std::move(ctx));
   ++counters_.connects;
   answered_ = false;
-  written_d_.reset();  // what the device holds now is not ours until we write
+  verified_ = !map_.identity.checked();  // nothing to check: a device without 0x2B keeps working
+  written_d_.reset();                    // what the device holds now is not ours until we write
+  return peerAllowed();
+}
+
+void ModbusFieldIo::backOff(Clock::time_point now) {
+  // Doubling from one period: a device that restarts is found within a few periods, a dead one
+  // costs one attempt per reconnect-max-ms.
+  next_attempt_ = now + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(backoff_s_));
+  backoff_s_ = std::min(2.0 * backoff_s_, map_.polling.reconnect_max_s);
+}
+
+bool ModbusFieldIo::peerAllowed() {
+  if (map_.device.allow.empty()) return true;
+  // The address actually connected: a host name resolves at each connect, and what it resolved
+  // to is what must be allowed.
+  std::string peer;
+  const auto address = peerIpv4(modbus_get_socket(ctx_->get()), peer);
+  if (address && allowListContains(map_.device.allow, *address)) return true;
+  refuse("io.address_refused", "connected to " + peer + " for [device] host = \"" + map_.device.host +
+                                   "\", which is not in [device] allow = " + formatAllowList(map_.device.allow) +
+                                   "; closed before any request");
+  return false;
+}
+
+void ModbusFieldIo::refuse(const std::string& code, const std::string& why) {
+  ctx_.reset();
+  ++counters_.refused;
+  const auto now = Clock::now();
+  // As for a refused connection: the device is there but not one to write to, and asking every
+  // period would not change that.
+  backOff(now);
+  markDown(now);
+  if (refused_ == why) return;
+  refused_ = why;
+  events_.push_back({code, why + "; nothing is written to it, reconnecting with backoff", FieldSeverity::Alarm});
+}
+
+bool ModbusFieldIo::verifyIdentity() {
+  if (verified_) return true;
+  std::vector<DeviceIdObject> found;
+  uint8_t object = 0;
+  // Bounded: a device that always says "more follows" costs four requests, not the loop.
+  for (int part = 0; part < 4; ++part) {
+    const std::optional<DeviceIdReply> r = readDeviceId(object);
+    if (!r) return false;  // lost, and told
+    if (r->kind == DeviceIdReply::Kind::Exception) {
+      const int e = r->exception_code;
+      refuse("io.identity_mismatch",
+             source() + " does not identify itself: read device identification (function 0x2B/0x0E) answered " +
+                 (e < MODBUS_EXCEPTION_MAX ? modbusError(MODBUS_ENOBASE + e) : "exception " + std::to_string(e)) +
+                 "; [identity] expects " + describeIdentity(map_.identity));
+      return false;
+    }
+    if (r->kind == DeviceIdReply::Kind::Malformed) {
+      lose("io.bad_response", "read device identification (function 0x2B/0x0E): " + r->error);
+      return false;
+    }
+    found.insert(found.end(), r->objects.begin(), r->objects.end());
+    if (!r->more_follows || r->next_object_id == object) break;
+    object = r->next_object_id;
+  }
+  if (const std::string diff = identityMismatch(map_.identity, found); !diff.empty()) {
+    refuse("io.identity_mismatch",
+           source() + " is not the device configured: " + diff + " (it identifies as " + describeIdentity(found) + ")");
+    return false;
+  }
+  verified_ = true;
+  identity_ = describeIdentity(found);
   return true;
+}
+
+std::optional<DeviceIdReply> ModbusFieldIo::readDeviceId(uint8_t object) {
+  const std::string what = "read device identification (function 0x2B/0x0E) from object " + std::to_string(object);
+  std::vector<uint8_t> request{static_cast<uint8_t>(map_.device.unit_id)};  // libmodbus's raw form: unit, PDU
+  for (uint8_t b : deviceIdRequest(kReadDeviceIdBasic, object)) request.push_back(b);
+  uint8_t frame[MODBUS_TCP_MAX_ADU_LENGTH];
+  for (int attempt = 0;; ++attempt) {
+    errno = 0;
+    int n = modbus_send_raw_request(ctx_->get(), request.data(), static_cast<int>(request.size()));
+    if (n != -1) n = receiveFrame(frame);
+    const int header = modbus_get_header_length(ctx_->get());
+    if (n > header)
+      return parseDeviceIdReply(std::span<const uint8_t>(frame + header, static_cast<std::size_t>(n - header)));
+    const int e = n == -1 ? errno : EMBBADDATA;
+    if (e == ETIMEDOUT && attempt < map_.polling.retries) {
+      ++counters_.retries;
+      modbus_flush(ctx_->get());  // a late part of the answer; the request is asked again
+      continue;
+    }
+    lost(what, e);
+    return std::nullopt;
+  }
+}
+
+int ModbusFieldIo::receiveFrame(uint8_t* frame) {
+  // libmodbus 3.1.6 knows no length for function 0x2B: it reads the answer up to its first byte
+  // after the function code. The rest, by the frame's own header, is read here.
+  const int n = modbus_receive_confirmation(ctx_->get(), frame);
+  if (n == -1) return -1;
+  const auto total = mbapFrameLength(std::span<const uint8_t>(frame, static_cast<std::size_t>(n)));
+  if (!total || *total < static_cast<std::size_t>(n)) {
+    errno = EMBBADDATA;
+    return -1;
+  }
+  if (!readFrameRest(modbus_get_socket(ctx_->get()), frame, static_cast<std::size_t>(n), *total,
+                     map_.polling.timeout_s))
+    return -1;
+  return static_cast<int>(*total);
 }
 
 void ModbusFieldIo::answered() {
@@ -96,14 +201,16 @@ void ModbusFieldIo::answered() {
   // Only now is the device back: a TCP connection to a device that never answers is no recovery.
   answered_ = true;
   const double outage = std::chrono::duration<double>(Clock::now() - lost_at_).count();
-  if (!ever_connected_) events_.push_back({"io.connected", "connected to " + source(), FieldSeverity::Info});
+  const std::string identity = identity_.empty() ? "" : "; it identifies as configured: " + identity_;
+  if (!ever_connected_) events_.push_back({"io.connected", "connected to " + source() + identity, FieldSeverity::Info});
   else if (outage_told_)
     events_.push_back({"io.reconnected",
                        "connected to " + source() + " again after " + text(std::round(outage * 1e3) / 1e3) + " s and " +
-                           std::to_string(attempts_) + " attempt(s)",
+                           std::to_string(attempts_) + " attempt(s)" + identity,
                        FieldSeverity::Info, outage});
   ever_connected_ = true;
   outage_told_ = false;
+  refused_.clear();
   attempts_ = 0;
   backoff_s_ = map_.polling.period_s;
 }
@@ -119,16 +226,20 @@ void ModbusFieldIo::lose(const std::string& code, const std::string& why) {
   } else {
     // This connection never carried an answer (a device that accepts and stays silent): back off
     // as for a refused connection, or it would be a reconnect per period.
-    next_attempt_ = now + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(backoff_s_));
-    backoff_s_ = std::min(2.0 * backoff_s_, map_.polling.reconnect_max_s);
+    backOff(now);
   }
-  answered_ = false;
-  if (!outage_told_) {
-    outage_told_ = true;
-    lost_at_ = now;
+  if (markDown(now))
     events_.push_back(
         {code, why + "; disconnected from " + source() + ", reconnecting with backoff", FieldSeverity::Alarm});
-  }
+}
+
+bool ModbusFieldIo::markDown(Clock::time_point now) {
+  answered_ = false;
+  verified_ = false;
+  if (outage_told_) return false;
+  outage_told_ = true;
+  lost_at_ = now;
+  return true;
 }
 
 template <typename Request>
@@ -152,16 +263,20 @@ bool ModbusFieldIo::transact(const std::string& what, int expected, Request&& re
       fault("io.exception:" + what, "io.exception", what + ": the device answered " + modbusError(e), 0.0);
       return false;
     }
-    // A timeout after the retries, a reset, a garbled answer: the stream cannot be trusted.
-    lose(e == ETIMEDOUT                           ? "io.timeout"
-         : e == EMBBADDATA || e >= MODBUS_ENOBASE ? "io.bad_response"
-                                                  : "io.disconnected",
-         what + ": " + modbusError(e) +
-             (e == ETIMEDOUT ? " (no answer within " + text(map_.polling.timeout_s * 1e3) + " ms, " +
-                                   std::to_string(map_.polling.retries + 1) + " attempt(s))"
-                             : ""));
+    lost(what, e);
     return false;
   }
+}
+
+void ModbusFieldIo::lost(const std::string& what, int e) {
+  // A timeout after the retries, a reset, a garbled answer: the stream cannot be trusted.
+  lose(e == ETIMEDOUT                           ? "io.timeout"
+       : e == EMBBADDATA || e >= MODBUS_ENOBASE ? "io.bad_response"
+                                                : "io.disconnected",
+       what + ": " + modbusError(e) +
+           (e == ETIMEDOUT ? " (no answer within " + text(map_.polling.timeout_s * 1e3) + " ms, " +
+                                 std::to_string(map_.polling.retries + 1) + " attempt(s))"
+                           : ""));
 }
 
 void ModbusFieldIo::fault(const std::string& key, const std::string& code, const std::string& why, double value) {
@@ -188,7 +303,7 @@ FieldReading ModbusFieldIo::bad(Quality q, const std::string& signal) {
 
 FieldReading ModbusFieldIo::read() {
   ++counters_.reads;
-  if (!connect()) return bad(Quality::NoData, "device");
+  if (!connect() || !verifyIdentity()) return bad(Quality::NoData, "device");
   for (Block& b : blocks_) {
     const int n = static_cast<int>(b.words.size());
     const std::string what = "read " + std::string(toString(b.function)) + " registers " + std::to_string(b.first) +
@@ -256,7 +371,7 @@ FieldReading ModbusFieldIo::read() {
 }
 
 void ModbusFieldIo::write(const FieldCommand& command) {
-  if (!ctx_) return;
+  if (!ctx_ || !verified_) return;  // not connected, or not yet known to be the device configured
   std::array<uint16_t, 2> d{};
   try {
     d = encodeSignal(map_.d, command.d);

@@ -28,6 +28,15 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--fault-garbage-c-b", c.fault_garbage_c_b,
                "TEST FAULT: C_B's registers hold all ones (0xFFFF each; a float32 NaN) instead of the measurement");
+  app.add_option("--vendor", c.vendor,
+                 "VendorName it answers to Read Device Identification (function 0x2B/0x0E, object 0x00; the map's "
+                 "[identity] vendor is what the plant expects)")
+      ->capture_default_str();
+  app.add_option("--product-code", c.product_code, "ProductCode it answers (object 0x01)")->capture_default_str();
+  app.add_option("--revision", c.revision, "MajorMinorRevision it answers (object 0x02)")->capture_default_str();
+  app.add_flag(
+      "--fault-no-identification", c.fault_no_identification,
+      "TEST FAULT: answer Read Device Identification with exception 1, illegal function (a device without it)");
   return cstr::tooling::runMain(app, argc, argv, [&]() -> int {
     cstr::FieldRegisterMap map = cstr::field_io::startFieldTool(tool, "cstr-vplc");
     c.port = map.device.port;

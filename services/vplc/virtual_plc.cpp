@@ -11,6 +11,7 @@
 #include <thread>
 #include <utility>
 
+#include "cstr/field_io/modbus_raw.hpp"
 #include "cstr/tooling/service.hpp"
 #include "cstr/validation.hpp"
 
@@ -69,6 +70,10 @@ void VplcConfig::validate() const {
   requireNonNegative("heartbeat-timeout [s]", heartbeat_timeout_s);
   requireNonNegative("seconds", duration_s);
   requireInRange("fault-delay [ms]", fault_delay_ms, 0.0, 10000.0);
+  for (const auto& [name, v] :
+       {std::pair{"vendor", &vendor}, std::pair{"product-code", &product_code}, std::pair{"revision", &revision}})
+    requireInRange(std::string(name) + " [bytes]", static_cast<double>(v->size()), 0.0,
+                   static_cast<double>(kMaxDeviceIdValue));
 }
 
 namespace {
@@ -94,7 +99,10 @@ VirtualPlc::VirtualPlc(FieldRegisterMap map, VplcConfig config)
       ctx_(field_io::ModbusContext::tcpServer(config_.listen, config_.port)),
       mapping_(std::max(1, tableSize(map_, RegisterFunction::Coil)), 0,
                tableSize(map_, RegisterFunction::HoldingRegister), tableSize(map_, RegisterFunction::InputRegister)),
-      d_(config_.safe_d) {
+      d_(config_.safe_d),
+      identity_{{kVendorName, config_.vendor},
+                {kProductCode, config_.product_code},
+                {kMajorMinorRevision, config_.revision}} {
   map_.validate();
   config_.validate();
   requireInRange("safe-input [1/min] (within [d] min..max)", config_.safe_d, map_.d.min, map_.d.max);
@@ -117,6 +125,8 @@ VirtualPlc::VirtualPlc(FieldRegisterMap map, VplcConfig config)
   spdlog::info("vplc: listening on {}:{} (unit {}), scan every {} ms, heartbeat timeout {} ms, safe D = {} 1/min",
                config_.listen, config_.port, map_.device.unit_id, config_.wallPeriodSeconds() * 1e3,
                config_.heartbeat_timeout_s * 1e3, config_.safe_d);
+  spdlog::info("vplc: identifies as {}{}", describeIdentity(identity_),
+               config_.fault_no_identification ? " (not told: --fault-no-identification)" : "");
 }
 
 VirtualPlc::~VirtualPlc() {
@@ -137,16 +147,56 @@ void VirtualPlc::answer(std::size_t client) {
   modbus_set_socket(ctx_.get(), clients_[client].fd());
   const int n = modbus_receive(ctx_.get(), query);
   if (n == -1) {
-    spdlog::info("vplc: client on socket {} left ({})", clients_[client].fd(), field_io::modbusError(errno));
-    modbus_set_socket(ctx_.get(), -1);
-    clients_.erase(clients_.begin() + static_cast<std::ptrdiff_t>(client));
+    drop(client, "left (" + field_io::modbusError(errno) + ")");
     return;
   }
   if (n == 0) return;  // for another unit id: a gateway's other devices
   if (config_.fault_delay_ms > 0.0)
     std::this_thread::sleep_for(std::chrono::duration<double, std::milli>(config_.fault_delay_ms));
+  const int header = modbus_get_header_length(ctx_.get());
+  if (n > header && query[header] == kModbusEncapsulatedInterface) {
+    answerDeviceId(client, query, n);
+    return;
+  }
   if (modbus_reply(ctx_.get(), query, n, mapping_.get()) == -1)
     spdlog::warn("vplc: reply failed: {}", field_io::modbusError(errno));
+}
+
+void VirtualPlc::drop(std::size_t client, const std::string& why) {
+  spdlog::info("vplc: client on socket {} {}", clients_[client].fd(), why);
+  modbus_set_socket(ctx_.get(), -1);
+  clients_.erase(clients_.begin() + static_cast<std::ptrdiff_t>(client));
+}
+
+void VirtualPlc::answerDeviceId(std::size_t client, uint8_t* query, int n) {
+  // libmodbus's server reads a 0x2B request only up to its function code (the rest would be taken
+  // for the next request) and answers "illegal function": the rest is read here, and answered as
+  // a PLC that offers the function does.
+  const int fd = clients_[client].fd();
+  const auto total = mbapFrameLength(std::span<const uint8_t>(query, static_cast<std::size_t>(n)));
+  if (!total || *total < static_cast<std::size_t>(n) ||
+      !field_io::readFrameRest(fd, query, static_cast<std::size_t>(n), *total, 0.1)) {
+    drop(client, "sent a garbled device identification request: closed");
+    return;
+  }
+  const auto header = static_cast<std::size_t>(modbus_get_header_length(ctx_.get()));
+  const std::span<const uint8_t> request(query + header, *total - header);
+  const std::vector<uint8_t> pdu =
+      config_.fault_no_identification ? deviceIdException(0x01) : deviceIdAnswer(request, identity_);
+  // The request's transaction and protocol id and unit id; the length of what follows it.
+  std::vector<uint8_t> frame(query, query + 4);
+  const std::size_t length = pdu.size() + 1;
+  frame.push_back(static_cast<uint8_t>(length >> 8));
+  frame.push_back(static_cast<uint8_t>(length & 0xFFu));
+  frame.push_back(query[header - 1]);
+  frame.insert(frame.end(), pdu.begin(), pdu.end());
+  if (!field_io::sendFrame(fd, frame)) {
+    drop(client, "left before its device identification answer (" + field_io::modbusError(errno) + ")");
+    return;
+  }
+  spdlog::info("vplc: device identification read on socket {} from object {}: {}", fd,
+               request.size() == 4 ? std::to_string(request[3]) : "?",
+               pdu.size() == 2 ? "answered exception " + std::to_string(pdu[1]) : "answered");
 }
 
 void VirtualPlc::serveUntil(Clock::time_point until) {

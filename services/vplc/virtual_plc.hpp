@@ -7,8 +7,10 @@
 #include <string>
 #include <vector>
 
+#include "cstr/device_identification.hpp"
 #include "cstr/field_io/modbus_context.hpp"
 #include "cstr/simulated_field_io.hpp"
+#include "cstr/version.hpp"
 
 namespace cstr::vplc {
 
@@ -22,6 +24,12 @@ struct VplcConfig {
   double duration_s = 0.0;         // [wall s]; 0 = until SIGINT/SIGTERM
   double fault_delay_ms = 0.0;     // TEST FAULT: every answer this much late (a slow device)
   bool fault_garbage_c_b = false;  // TEST FAULT: C_B's registers hold all ones (a float32 NaN)
+  // What it answers to Read Device Identification (0x2B/0x0E), the basic objects; the map's
+  // [identity] is the client's expectation, not the device's to read.
+  std::string vendor = "cstr";
+  std::string product_code = "cstr-vplc";
+  std::string revision = kVersion;
+  bool fault_no_identification = false;  // TEST FAULT: answer 0x2B "illegal function", as a device without it
   void validate() const;
   [[nodiscard]] double wallPeriodSeconds() const { return period / time_scale; }
 };
@@ -44,6 +52,8 @@ class VirtualPlc {
   class Socket;
   void serveUntil(std::chrono::steady_clock::time_point until);
   void answer(std::size_t client);
+  void answerDeviceId(std::size_t client, uint8_t* query, int n);
+  void drop(std::size_t client, const std::string& why);
   void scan();
   void publish(const FieldSignal& s, double value);
 
@@ -63,6 +73,7 @@ class VirtualPlc {
   double c_af_ = VanDeVusseParams{}.caf_s;  // the feed the last scan integrated with [mol/L]
   bool c_af_refused_ = false;
   uint64_t scans_ = 0;
+  std::vector<DeviceIdObject> identity_;  // vendor, product code, revision
 };
 
 }  // namespace cstr::vplc

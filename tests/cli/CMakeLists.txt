@@ -64,6 +64,15 @@ set_tests_properties(cli.cstr-plant.unreachable_setpoint PROPERTIES LABELS cli
 add_test(NAME cli.cstr-controller.bad_parameter COMMAND cstr-controller --id x --algorithm hybrid --set k=-1)
 set_tests_properties(cli.cstr-controller.bad_parameter PROPERTIES LABELS cli
   PASS_REGULAR_EXPRESSION "k = -1 is out of range; allowed: >= 0")
+# A device address outside the register map's [device] allow stops cstr-plant at start with exit
+# code 2, naming the host and the list (docs/field_io.md): the shipped map with another host.
+if(CSTR_BUILD_DDS)
+  add_test(NAME cli.cstr-plant.io_host_not_allowed
+           COMMAND sh -c "f=$(mktemp) && sed 's/^host = .*/host = \"10.9.9.9\"/' \"$1\" > \"$f\" && \"$2\" --io modbus --io-config \"$f\"; rc=$?; rm -f \"$f\"; echo \"exit $rc\""
+                   sh ${CMAKE_SOURCE_DIR}/deploy/config/field-io-vplc.toml $<TARGET_FILE:cstr-plant>)
+  set_tests_properties(cli.cstr-plant.io_host_not_allowed PROPERTIES LABELS cli PASS_REGULAR_EXPRESSION
+    "\\[device\\] host = \"10\\.9\\.9\\.9\" is not in \\[device\\] allow = \\[\"127\\.0\\.0\\.0/8\"\\]; allowed: an address in one of them.*exit 2")
+endif()
 
 # Deployment files (docs/operations.md): the example configs run and are validated by the
 # executables; the systemd units, discovery XML, Dockerfile and compose file are checked statically.

@@ -1,17 +1,22 @@
 // ModbusFieldIo against cstr-vplc, a real Modbus TCP server in its own process: the reactor read
 // and commanded through registers, the device killed with kill -9 and restarted, its heartbeat
 // watch, a slow device, a second writer, a value out of range and a Modbus exception. Every case
-// must give a named event, a bad reading while it lasts, and no exception.
+// must give a named event, a bad reading while it lasts, and no exception. The security checks:
+// a device whose identification (0x2B/0x0E) is not the map's gets no write, and neither does a
+// peer outside [device] allow.
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
+#include <cerrno>
 #include <chrono>
 #include <optional>
 #include <thread>
 
+#include "cstr/field_io/modbus_context.hpp"
 #include "cstr/field_io/modbus_field_io.hpp"
 #include "cstr/plant.hpp"
 #include "harness.hpp"
@@ -97,6 +102,18 @@ class ModbusFieldIoTest : public ::testing::Test {
     }
     for (FieldEvent& e : io.takeEvents()) events_.push_back(std::move(e));
     return p;
+  }
+  /// D's register and the heartbeat's (holding 0 and 1) as the device holds them, read by a
+  /// client of the test's own: what a write would have changed.
+  [[nodiscard]] std::array<uint16_t, 2> heldRegisters() const {
+    field_io::ModbusContext c = field_io::ModbusContext::tcpClient("127.0.0.1", port_);
+    std::array<uint16_t, 2> r{};
+    if (modbus_connect(c.get()) == -1 || modbus_read_registers(c.get(), 0, 2, r.data()) != 2)
+      throw std::runtime_error("cannot read the vPLC's holding registers: " + field_io::modbusError(errno));
+    return r;
+  }
+  [[nodiscard]] long count(const std::string& code) const {
+    return std::count_if(events_.begin(), events_.end(), [&](const FieldEvent& e) { return e.code == code; });
   }
   [[nodiscard]] std::vector<std::string> codes() const {
     std::vector<std::string> c;
@@ -327,6 +344,127 @@ TEST_F(ModbusFieldIoTest, AModbusExceptionIsABadReadingOnALiveConnection) {
   EXPECT_NE(eventText().find("Illegal data address"), std::string::npos) << eventText();
   EXPECT_TRUE(io.connected());
   EXPECT_EQ(io.counters().connects, 1u) << "an exception is an answer: no reconnection\n" << eventText() << plc.log();
+}
+
+std::size_t occurrences(const std::string& text, const std::string& part) {
+  std::size_t n = 0;
+  for (auto at = text.find(part); at != std::string::npos; at = text.find(part, at + 1)) ++n;
+  return n;
+}
+
+TEST_F(ModbusFieldIoTest, ADeviceThatIdentifiesAsConfiguredIsWrittenTo) {
+  Process plc = startPlc({"--revision", "9.8.7-test"});
+  FieldRegisterMap m = exampleMap(port_);
+  ASSERT_TRUE(m.identity.checked()) << "the shipped map checks the vPLC's identity";
+  m.identity.revision = "9.8.7-test";
+  ModbusFieldIo io(m);
+  ASSERT_TRUE(pollUntil(
+      io, 1.2, [](const FieldReading& r) { return r.good() && !r.device_failsafe; }, std::chrono::seconds(5)))
+      << eventText() << plc.log();
+  ASSERT_FALSE(events_.empty());
+  EXPECT_EQ(events_.front().code, "io.connected") << eventText();
+  EXPECT_NE(events_.front().text.find(
+                "it identifies as configured: vendor 'cstr', product-code 'cstr-vplc', revision '9.8.7-test'"),
+            std::string::npos)
+      << eventText();
+  EXPECT_EQ(heldRegisters()[0], 12000) << "D = 1.2 1/min written (0.0001 per count)";
+  EXPECT_NE(plc.log().find("following the D register"), std::string::npos) << plc.log();
+  EXPECT_EQ(occurrences(plc.log(), "device identification read on socket"), 1u) << plc.log();
+  EXPECT_EQ(io.counters().refused, 0u);
+}
+
+TEST_F(ModbusFieldIoTest, ADeviceOfAnotherIdentityGetsNoWriteUntilTheRightOneReturns) {
+  std::optional<Process> plc(startPlc({"--vendor", "acme", "--product-code", "PLC-9"}));
+  ModbusFieldIo io(exampleMap(port_));
+  const Polls refused = timedPolls(io, std::chrono::milliseconds(1500));
+  EXPECT_EQ(refused.good, 0) << eventText();
+  EXPECT_EQ(count("io.identity_mismatch"), 1) << "one event, not one per reconnect:\n" << eventText();
+  EXPECT_NE(eventText().find("vendor 'cstr' expected, found 'acme'; product-code 'cstr-vplc' expected, found "
+                             "'PLC-9' (it identifies as vendor 'acme', product-code 'PLC-9', revision '"),
+            std::string::npos)
+      << eventText();
+  EXPECT_FALSE(raised("io.connected")) << eventText();
+  // Reconnected with the backoff (10, 20, 40, ... ms: about 8 in 1.5 s), not every period (150).
+  EXPECT_GE(io.counters().refused, 4u);
+  EXPECT_LE(io.counters().refused, 12u);
+  // Nothing reached the device: D is still its own safe D, the heartbeat was never written.
+  EXPECT_EQ(heldRegisters(), (std::array<uint16_t, 2>{5714, 0}));
+  EXPECT_EQ(plc->log().find("following the D register"), std::string::npos) << plc->log();
+  // The right device in its place, on the same address: found within the backoff in force.
+  plc->kill9();
+  plc.reset();
+  plc.emplace(startPlc());
+  ASSERT_TRUE(pollUntil(
+      io, 0.8, [](const FieldReading& r) { return r.good() && !r.device_failsafe; }, std::chrono::seconds(5)))
+      << eventText() << plc->log();
+  EXPECT_TRUE(raised("io.connected")) << eventText();
+  EXPECT_EQ(heldRegisters()[0], 8000);
+  EXPECT_NE(plc->log().find("following the D register"), std::string::npos) << plc->log();
+}
+
+TEST_F(ModbusFieldIoTest, ADeviceWithoutIdentificationIsRefusedOnlyWhenAnIdentityIsConfigured) {
+  Process plc = startPlc({"--fault-no-identification"});
+  {
+    ModbusFieldIo io(exampleMap(port_));
+    EXPECT_EQ(timedPolls(io, std::chrono::milliseconds(500)).good, 0);
+    EXPECT_EQ(count("io.identity_mismatch"), 1) << eventText();
+    EXPECT_NE(eventText().find("does not identify itself: read device identification (function 0x2B/0x0E) "
+                               "answered Illegal function; [identity] expects vendor 'cstr', product-code "
+                               "'cstr-vplc'"),
+              std::string::npos)
+        << eventText();
+  }
+  EXPECT_EQ(heldRegisters(), (std::array<uint16_t, 2>{5714, 0}));
+  const std::size_t asked = occurrences(plc.log(), "device identification read on socket");
+  EXPECT_GE(asked, 1u) << plc.log();
+  // No [identity]: the function is never sent, and a device without it works.
+  FieldRegisterMap m = exampleMap(port_);
+  m.identity = {};
+  ModbusFieldIo io(m);
+  ASSERT_TRUE(pollUntil(
+      io, 0.8, [](const FieldReading& r) { return r.good() && !r.device_failsafe; }, std::chrono::seconds(5)))
+      << eventText() << plc.log();
+  EXPECT_EQ(occurrences(plc.log(), "device identification read on socket"), asked) << plc.log();
+}
+
+TEST_F(ModbusFieldIoTest, AnIdentityLongerThanOneAnswerIsReadInParts) {
+  const std::string vendor(200, 'v');
+  const std::string product(200, 'p');
+  Process plc = startPlc({"--vendor", vendor, "--product-code", product});
+  FieldRegisterMap m = exampleMap(port_);
+  m.identity.vendor = vendor;
+  m.identity.product_code = product;
+  ModbusFieldIo io(m);
+  ASSERT_TRUE(pollUntil(
+      io, 0.8, [](const FieldReading& r) { return r.good() && !r.device_failsafe; }, std::chrono::seconds(5)))
+      << eventText() << plc.log();
+  // 2 x 202 bytes of objects do not fit one 253-byte PDU: "more follows", a second request.
+  EXPECT_EQ(occurrences(plc.log(), "device identification read on socket"), 2u) << plc.log();
+}
+
+TEST_F(ModbusFieldIoTest, APeerOutsideTheAllowListIsClosedBeforeAnyRequest) {
+  Process plc = startPlc();
+  FieldRegisterMap m = exampleMap(port_);
+  m.device.host = "localhost";  // a name: what it resolved to is checked at each connect
+  m.device.allow = {parseIpv4Prefix("10.0.0.0/8")};
+  {
+    ModbusFieldIo io(m);
+    EXPECT_EQ(timedPolls(io, std::chrono::milliseconds(500)).good, 0);
+    EXPECT_EQ(count("io.address_refused"), 1) << eventText();
+    EXPECT_NE(eventText().find("connected to 127.0.0.1:" + std::to_string(port_) +
+                               " for [device] host = \"localhost\", which is not in [device] allow = "
+                               "[\"10.0.0.0/8\"]; closed before any request"),
+              std::string::npos)
+        << eventText();
+    EXPECT_GE(io.counters().refused, 3u);
+  }
+  EXPECT_EQ(heldRegisters(), (std::array<uint16_t, 2>{5714, 0}));
+  EXPECT_EQ(plc.log().find("device identification read"), std::string::npos) << "not even asked:\n" << plc.log();
+  m.device.allow = {parseIpv4Prefix("192.168.0.0/16"), parseIpv4Prefix("127.0.0.0/8")};
+  ModbusFieldIo io(m);
+  ASSERT_TRUE(pollUntil(
+      io, 0.8, [](const FieldReading& r) { return r.good() && !r.device_failsafe; }, std::chrono::seconds(5)))
+      << eventText() << plc.log();
 }
 
 }  // namespace

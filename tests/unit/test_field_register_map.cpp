@@ -297,6 +297,115 @@ INSTANTIATE_TEST_SUITE_P(
         ConfigError{"[heartbeat]", "[heartbeat]\naddress = 11",
                     "[heartbeat] address is given twice or as a list; allowed: one value"}));
 
+TEST(Ipv4AllowList, AddressesAreStrictDottedQuads) {
+  EXPECT_EQ(parseIpv4Address("127.0.0.1"), 0x7F000001u);
+  EXPECT_EQ(parseIpv4Address("255.255.255.255"), 0xFFFFFFFFu);
+  EXPECT_EQ(parseIpv4Address("0.0.0.0"), 0u);
+  // A name, a short or long quad, an octet over 255, a sign, a space, and "010" (octal to inet_aton).
+  for (const char* bad : {"localhost", "plc-1.io", "10.1.2", "10.1.2.3.4", "10.1.2.256", "10.1.2.-1", "10.1.2. 3",
+                          "10.1.2.3 ", "010.1.2.3", "10..2.3", "", "1.2.3.4/8"})
+    EXPECT_FALSE(parseIpv4Address(bad).has_value()) << bad;
+  EXPECT_EQ(formatIpv4Address(0x0A010200u), "10.1.2.0");
+}
+
+TEST(Ipv4AllowList, PrefixesHoldTheirNetworkOnly) {
+  const Ipv4Prefix net = parseIpv4Prefix("10.1.2.0/24");
+  EXPECT_EQ(net, (Ipv4Prefix{0x0A010200u, 24}));
+  EXPECT_TRUE(net.contains(*parseIpv4Address("10.1.2.0")));
+  EXPECT_TRUE(net.contains(*parseIpv4Address("10.1.2.255")));
+  EXPECT_FALSE(net.contains(*parseIpv4Address("10.1.3.0")));
+  EXPECT_FALSE(net.contains(*parseIpv4Address("10.1.1.255")));
+  const Ipv4Prefix host = parseIpv4Prefix("127.0.0.1");
+  EXPECT_EQ(host.length, 32);
+  EXPECT_TRUE(host.contains(0x7F000001u));
+  EXPECT_FALSE(host.contains(0x7F000002u));
+  EXPECT_TRUE(parseIpv4Prefix("0.0.0.0/0").contains(0xC0A80001u));  // everything, if one means it
+  EXPECT_TRUE(parseIpv4Prefix("127.0.0.0/8").contains(*parseIpv4Address("127.45.6.7")));
+  EXPECT_EQ(toString(net), "10.1.2.0/24");
+  EXPECT_EQ(toString(host), "127.0.0.1");
+  const std::vector<Ipv4Prefix> list{host, net};
+  EXPECT_TRUE(allowListContains(list, *parseIpv4Address("10.1.2.9")));
+  EXPECT_FALSE(allowListContains(list, *parseIpv4Address("10.9.9.9")));
+  EXPECT_FALSE(allowListContains({}, 0x7F000001u));
+  EXPECT_EQ(formatAllowList(list), "[\"127.0.0.1\", \"10.1.2.0/24\"]");
+}
+
+TEST(Ipv4AllowList, ABadPrefixSaysWhatIsWrong) {
+  auto why = [](const char* t) {
+    try {
+      parseIpv4Prefix(t);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(why("10.1.2.0/33"), "has a prefix length that is not an integer in [0, 32]");
+  EXPECT_EQ(why("10.1.2.0/"), "has a prefix length that is not an integer in [0, 32]");
+  EXPECT_EQ(why("10.1.2.0/024"), "has a prefix length that is not an integer in [0, 32]");
+  EXPECT_EQ(why("plc.local/24"), "is not an IPv4 address (a.b.c.d, each 0..255) or prefix (a.b.c.d/n)");
+  EXPECT_EQ(why("10.1.2.5/24"),
+            "has address bits set past its /24 (the network is 10.1.2.0/24, the host alone 10.1.2.5)");
+}
+
+TEST(FieldRegisterMapConfig, TheAllowListTakesAddressesAndPrefixes) {
+  EXPECT_TRUE(parse(kMap).device.allow.empty());  // no list: any address
+  const FieldRegisterMap m =
+      parse(replaced("unit-id = 1", "unit-id = 1\nallow = [\"127.0.0.1\", \"10.1.2.0/24\" , \"192.168.0.0/16\"]"));
+  EXPECT_EQ(m.device.allow,
+            (std::vector<Ipv4Prefix>{{0x7F000001u, 32}, {0x0A010200u, 24}, {0xC0A80000u, 16}}));  // the space: no item
+  EXPECT_EQ(parse(replaced("unit-id = 1", "unit-id = 1\nallow = \"127.0.0.0/8\"")).device.allow.size(), 1u);
+  // A host name is not checked here: its address is known when the backend connects.
+  const FieldRegisterMap named =
+      parse(replaced("host = \"127.0.0.1\"", "host = \"plc-1.io\"\nallow = [\"10.0.0.0/8\"]"));
+  EXPECT_EQ(named.device.host, "plc-1.io");
+}
+
+TEST(FieldRegisterMapConfig, AHostOutsideTheAllowListIsRefusedNamingBoth) {
+  const std::string e =
+      errorOf(replaced("host = \"127.0.0.1\"", "host = \"10.9.9.9\"\nallow = [\"127.0.0.1\", \"10.1.2.0/24\"]"));
+  EXPECT_EQ(e,
+            "config 'test.toml': [device] host = \"10.9.9.9\" is not in [device] allow = [\"127.0.0.1\", "
+            "\"10.1.2.0/24\"]; allowed: an address in one of them");
+  // The same when a program builds the map: validate() is the one check.
+  FieldRegisterMap m = parse(kMap);
+  m.device.allow = {parseIpv4Prefix("10.0.0.0/8")};
+  EXPECT_THROW(m.validate(), ParameterError);
+  m.device.host = "10.200.0.1";
+  EXPECT_NO_THROW(m.validate());
+}
+
+TEST(FieldRegisterMapConfig, TheIdentityKeysAreOptionalEachAlone) {
+  EXPECT_FALSE(parse(kMap).identity.checked());
+  const FieldRegisterMap m = parse(std::string(kMap) + "[identity]\nvendor = \"cstr\"\n");
+  EXPECT_EQ(m.identity.vendor, "cstr");
+  EXPECT_FALSE(m.identity.product_code.has_value());  // not checked
+  EXPECT_FALSE(m.identity.revision.has_value());
+  const FieldRegisterMap all = parse(std::string(kMap) +
+                                     "[identity]\nvendor = \"Siemens\"\nproduct-code = \"6ES7 214-1AG40-0XB0\"\n"
+                                     "revision = \"V4.5\"\n");
+  EXPECT_EQ(all.identity.product_code, "6ES7 214-1AG40-0XB0");
+  EXPECT_EQ(all.identity.revision, "V4.5");
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    SecurityKeys, FieldRegisterMapError,
+    ::testing::Values(
+        ConfigError{"host = \"127.0.0.1\"", "host = \"127.0.0.1\"\nallow = [\"127.0.0.1\", \"10.1.2.0/33\"]",
+                    "[device] allow = \"10.1.2.0/33\" has a prefix length that is not an integer in [0, 32]; "
+                    "allowed: IPv4 addresses and prefixes, e.g. [\"127.0.0.1\", \"10.1.2.0/24\"]"},
+        ConfigError{"host = \"127.0.0.1\"", "host = \"127.0.0.1\"\nallow = [\"plc.local\"]",
+                    "[device] allow = \"plc.local\" is not an IPv4 address"},
+        ConfigError{"host = \"127.0.0.1\"", "host = \"127.0.0.1\"\nallow = []",
+                    "[device] allow = [] is empty; allowed: IPv4 addresses and prefixes"},
+        ConfigError{"host = \"127.0.0.1\"", "host = \"127.0.0.1\"\nallow = [\"10.0.0.0/8\"]",
+                    "[device] host = \"127.0.0.1\" is not in [device] allow = [\"10.0.0.0/8\"]"},
+        ConfigError{"[c_a]", "[identity]\nvendor = \"\"\n[c_a]",
+                    "[identity] vendor = \"\" is empty; allowed: the device's text (leave the key out: not checked)"},
+        ConfigError{"[c_a]", "[identity]\nvendr = \"cstr\"\n[c_a]",
+                    "[identity] vendr is unknown; allowed: vendor, product-code, revision (each optional)"},
+        ConfigError{"[c_a]", "[identity]\nrevision = \"" + std::string(245, 'r') + "\"\n[c_a]",
+                    "[identity] revision [bytes] = 245 is out of range; allowed: [1, 244]"}));
+
 TEST(FieldRegisterMapConfig, AMissingTableAndAnUnreadableFileAreNamed) {
   std::string t = kMap;
   t.erase(t.find("[c_a]"), t.find("[c_b]") - t.find("[c_a]"));

@@ -156,8 +156,34 @@ void requireDisjoint(const std::vector<std::pair<std::string, std::pair<Register
 
 }  // namespace
 
+namespace {
+
+// A literal host is checked here; a name's address is known only when connecting (DNS may be down
+// at start, or change), so the backend checks the peer it connected to (docs/field_io.md).
+void validateDevice(const FieldDeviceAddress& d) {
+  if (d.host.empty()) throw ParameterError("[device] host is empty; allowed: an IPv4 address or host name");
+  if (const auto a = parseIpv4Address(d.host); a && !d.allow.empty() && !allowListContains(d.allow, *a))
+    throw ParameterError("[device] host = \"" + d.host + "\" is not in [device] allow = " + formatAllowList(d.allow) +
+                         "; allowed: an address in one of them");
+}
+
+void validateIdentity(const FieldDeviceIdentity& id) {
+  for (const auto& [key, v] : {std::pair{"vendor", &id.vendor}, std::pair{"product-code", &id.product_code},
+                               std::pair{"revision", &id.revision}}) {
+    if (!*v) continue;
+    if ((*v)->empty())
+      throw ParameterError(std::string("[identity] ") + key +
+                           " = \"\" is empty; allowed: the device's text (leave the key out: not checked)");
+    requireInRange(std::string("[identity] ") + key + " [bytes]", static_cast<double>((*v)->size()), 1.0,
+                   static_cast<double>(kMaxDeviceIdValue));
+  }
+}
+
+}  // namespace
+
 void FieldRegisterMap::validate() const {
-  if (device.host.empty()) throw ParameterError("[device] host is empty; allowed: an IPv4 address or host name");
+  validateDevice(device);
+  validateIdentity(identity);
   requireInRange("[device] port", device.port, 1, 65535);
   requireInRange("[device] unit-id", device.unit_id, 1, 255);
   requireInRange("[polling] period-ms", polling.period_s * 1e3, 1.0, 10000.0);
@@ -196,16 +222,25 @@ class Table {
  public:
   Table(std::string file, std::string name) : file_(std::move(file)), name_(std::move(name)) {}
   void add(const std::string& key, const std::vector<std::string>& inputs) {
-    // CLI11 joins a key given twice in a row into a list.
-    if (values_.count(key) != 0 || inputs.size() != 1) fail(key, "is given twice or as a list", "one value");
-    values_[key] = inputs.front();
+    if (values_.count(key) != 0) fail(key, "is given twice or as a list", "one value");
+    values_[key] = inputs;
   }
   [[nodiscard]] bool has(const std::string& key) const { return values_.count(key) != 0; }
   std::string text(const std::string& key, const std::string& allowed) {
     auto it = values_.find(key);
     if (it == values_.end()) fail(key, "is missing", allowed);
+    // CLI11 joins a key given twice in a row into a list.
+    if (it->second.size() != 1) fail(key, "is given twice or as a list", "one value");
     used_.insert(key);
-    return it->second;
+    return it->second.front();
+  }
+  /// A list of strings (or one). CLI11 reads a space before a comma as an empty item: left out.
+  std::vector<std::string> list(const std::string& key) {
+    std::vector<std::string> items;
+    for (const std::string& t : values_.at(key))
+      if (!t.empty()) items.push_back(t);
+    used_.insert(key);
+    return items;
   }
   double number(const std::string& key, const std::string& allowed) {
     const std::string t = text(key, allowed);
@@ -253,7 +288,7 @@ class Table {
  private:
   std::string file_;
   std::string name_;
-  std::map<std::string, std::string> values_;
+  std::map<std::string, std::vector<std::string>> values_;
   std::set<std::string> used_;
 };
 
@@ -288,6 +323,30 @@ FieldSignal readSignal(Table& t) {
   return s;
 }
 
+std::vector<Ipv4Prefix> readAllowList(Table& t) {
+  static const std::string kAllowed = "IPv4 addresses and prefixes, e.g. [\"127.0.0.1\", \"10.1.2.0/24\"]";
+  std::vector<Ipv4Prefix> allow;
+  for (const std::string& item : t.list("allow")) {
+    try {
+      allow.push_back(parseIpv4Prefix(item));
+    } catch (const std::invalid_argument& e) {
+      t.fail("allow", "= \"" + item + "\" " + e.what(), kAllowed);
+    }
+  }
+  // An empty list would refuse every device: say so at start, not as an outage.
+  if (allow.empty()) t.fail("allow", "= [] is empty", kAllowed + " (leave the key out: any address)");
+  return allow;
+}
+
+FieldDeviceIdentity readIdentity(Table& t) {
+  FieldDeviceIdentity id;
+  for (const auto& [key, v] : {std::pair{"vendor", &id.vendor}, std::pair{"product-code", &id.product_code},
+                               std::pair{"revision", &id.revision}})
+    if (t.has(key)) *v = t.text(key, "the device's text");
+  t.requireAllUsed("vendor, product-code, revision (each optional)");
+  return id;
+}
+
 }  // namespace
 
 FieldRegisterMap parseFieldRegisterMap(std::istream& in, std::string_view origin) {
@@ -298,7 +357,7 @@ FieldRegisterMap parseFieldRegisterMap(std::istream& in, std::string_view origin
   } catch (const std::exception& e) {
     throw ParameterError("config '" + file + "': " + e.what());
   }
-  static const std::string kTables = "device, polling, heartbeat, c_a, c_b, d, device_failsafe, c_af";
+  static const std::string kTables = "device, polling, heartbeat, c_a, c_b, d, device_failsafe, c_af, identity";
   std::map<std::string, Table> tables;
   for (const auto& item : items) {
     if (item.name == "++" || item.name == "--") continue;  // CLI11's section markers
@@ -306,8 +365,8 @@ FieldRegisterMap parseFieldRegisterMap(std::istream& in, std::string_view origin
       throw ParameterError("config '" + file + "': key '" + item.fullname() +
                            "' is not in a table; allowed: keys in the tables " + kTables);
     const std::string& table = item.parents.front();
-    static const std::set<std::string> kKnown{"device", "polling", "heartbeat",       "c_a",
-                                              "c_b",    "d",       "device_failsafe", "c_af"};
+    static const std::set<std::string> kKnown{"device", "polling", "heartbeat",       "c_a",     "c_b",
+                                              "d",      "c_af",    "device_failsafe", "identity"};
     if (kKnown.count(table) == 0)
       throw ParameterError("config '" + file + "': table [" + table + "] is unknown; allowed: " + kTables);
     tables.try_emplace(table, file, table).first->second.add(item.name, item.inputs);
@@ -316,7 +375,7 @@ FieldRegisterMap parseFieldRegisterMap(std::istream& in, std::string_view origin
     auto it = tables.find(name);
     if (it == tables.end())
       throw ParameterError("config '" + file + "': table [" + name + "] is missing; needed: " + kTables +
-                           " (device_failsafe and c_af optional)");
+                           " (device_failsafe, c_af and identity optional)");
     return it->second;
   };
   FieldRegisterMap m;
@@ -324,7 +383,8 @@ FieldRegisterMap parseFieldRegisterMap(std::istream& in, std::string_view origin
   m.device.host = dev.text("host", "an IPv4 address or host name");
   m.device.port = dev.integer("port", 1, 65535, m.device.port);
   m.device.unit_id = dev.integer("unit-id", 1, 255, m.device.unit_id);
-  dev.requireAllUsed("host, port, unit-id");
+  if (dev.has("allow")) m.device.allow = readAllowList(dev);
+  dev.requireAllUsed("host, port, unit-id, allow");
   Table& poll = table("polling");
   m.polling.period_s = milliseconds(poll, "period-ms", m.polling.period_s);
   m.polling.timeout_s = milliseconds(poll, "timeout-ms", m.polling.timeout_s);
@@ -340,6 +400,7 @@ FieldRegisterMap parseFieldRegisterMap(std::istream& in, std::string_view origin
   m.d = readSignal(table("d"));
   if (tables.count("device_failsafe") != 0) m.device_failsafe = readSignal(table("device_failsafe"));
   if (tables.count("c_af") != 0) m.c_af = readSignal(table("c_af"));
+  if (tables.count("identity") != 0) m.identity = readIdentity(table("identity"));
   try {
     m.validate();
   } catch (const ParameterError& e) {

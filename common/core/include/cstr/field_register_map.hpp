@@ -10,6 +10,10 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <vector>
+
+#include "cstr/device_identification.hpp"
+#include "cstr/ipv4_allow_list.hpp"
 
 namespace cstr {
 
@@ -63,6 +67,10 @@ struct FieldDeviceAddress {
   std::string host = "127.0.0.1";
   int port = 502;
   int unit_id = 1;  // Modbus unit identifier (slave id) behind a gateway; 1..247 (255: TCP direct)
+  // The addresses the backend may connect to (empty: any). Modbus has no authentication: this,
+  // the I/O network segment and the identity check are what stand between the plant and a
+  // device it must not drive (docs/operations.md).
+  std::vector<Ipv4Prefix> allow;
 };
 
 struct FieldPolling {
@@ -87,6 +95,8 @@ struct FieldRegisterMap {
   // Feed concentration C_Af [mol/L] in force, written every period: a simulated device's test
   // input (cstr-vplc integrates with it), so that a disturbance reaches the process; optional.
   std::optional<FieldSignal> c_af;
+  // What the device must say it is (function 0x2B/0x0E) before anything is written to it.
+  FieldDeviceIdentity identity;
   /// Throws ParameterError naming the key, the value and the allowed range.
   void validate() const;
 };
