@@ -279,6 +279,7 @@ void ControllerService::publishStatus(Loop& l, uint64_t last_seq, double last_u)
   s.last_answered_seq(last_seq);
   s.last_u(last_u);
   s.commands_sent(l.commands_sent);
+  s.target_c_b(l.session.controller().economicTarget().value_or(std::numeric_limits<double>::quiet_NaN()));
   s.wall_time_ns(dds::wallNowNs());
   status_->write(s);
 }

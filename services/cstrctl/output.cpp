@@ -42,7 +42,7 @@ std::string table(const std::vector<std::vector<std::string>>& rows) {
 std::string controllersTable(const json& list) {
   if (!list.is_array() || list.empty()) return "controllers: none seen\n";
   std::vector<std::vector<std::string>> rows{
-      {"ID", "ALGORITHM", "ROLE", "ALIVE", "STRENGTH", "EPOCH", "LAST U", "STATUS AGE", "PARAMETERS"}};
+      {"ID", "ALGORITHM", "ROLE", "ALIVE", "STRENGTH", "EPOCH", "LAST U", "AIMS AT", "STATUS AGE", "PARAMETERS"}};
   for (const auto& c : list) {
     std::string params;
     if (at(c, "parameters").is_object())
@@ -50,7 +50,10 @@ std::string controllersTable(const json& list) {
         params += (params.empty() ? "" : " ") + k + "=" + num(v, 4);
     rows.push_back({str(at(c, "id")), str(at(c, "algorithm")), str(at(c, "role")),
                     at(c, "alive") == true ? "yes" : "NO", str(at(c, "strength")), str(at(c, "epoch")),
-                    num(at(c, "last_u")), str(at(c, "last_status_ms")) + " ms", params});
+                    num(at(c, "last_u")),
+                    // An economic target (mpc's max_yield) in place of the setpoint, in mol/L.
+                    at(c, "target_c_b").is_number() ? "C_B = " + num(at(c, "target_c_b"), 5) : "setpoint",
+                    str(at(c, "last_status_ms")) + " ms", params});
   }
   return table(rows);
 }

@@ -1,6 +1,7 @@
 #include "loop_state.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 #include "request.hpp"
 
@@ -72,6 +73,9 @@ nlohmann::json controllersJson(const LoopState& l, Clock::time_point now) {
                     {"last_u", c.status.last_u()},
                     {"last_answered_seq", c.status.last_answered_seq()},
                     {"commands_sent", c.status.commands_sent()},
+                    // null: it regulates to the setpoint in force (Controller::economicTarget)
+                    {"target_c_b", std::isfinite(c.status.target_c_b()) ? nlohmann::json(c.status.target_c_b())
+                                                                        : nlohmann::json(nullptr)},
                     {"last_status_ms", age},
                     {"parameters", params}});
   }

@@ -78,9 +78,9 @@ void SupervisorService::readStatuses(Clock::time_point now) {
   statuses_->readBatch([&](const cstr::msg::ControllerStatus& s, const dds::SampleMeta& info) {
     LoopState* l = loop(s.loop_id());
     if (l == nullptr) return;
-    const auto discovered =
-        l->sup.onStatus(ControllerReport{s.controller_id(), s.algorithm(), toCore(s.role()), s.strength(), s.epoch()},
-                        info.first_read, info.instance_state == dds::InstanceState::Alive, steadySeconds(now));
+    const auto discovered = l->sup.onStatus(
+        ControllerReport{s.controller_id(), s.algorithm(), toCore(s.role()), s.strength(), s.epoch(), s.target_c_b()},
+        info.first_read, info.instance_state == dds::InstanceState::Alive, steadySeconds(now));
     if (!info.first_read) return;
     auto& c = l->controllers[s.controller_id()];
     c.status = s;

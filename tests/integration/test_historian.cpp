@@ -27,7 +27,11 @@
 #include "cstr/dds/topics.hpp"
 #include "cstr/metrics.hpp"
 #include "cstr/scenario.hpp"
+#include "cstr/dds/requests.hpp"
+#include "dds/topic_codec.hpp"
+#include "store/database.hpp"
 #include "store/gap_tracker.hpp"
+#include "store/schema.hpp"
 #include "harness.hpp"
 #include "store/hash_chain.hpp"
 #include "audit/reexecution.hpp"
@@ -389,6 +393,49 @@ TEST(HistorianCore, StoreChainsEveryRowAndVerifyAcceptsIt) {
   const auto v = h::verifyFiles({db});
   EXPECT_TRUE(v.ok()) << v.summary();
   EXPECT_EQ(v.segments.at(0).rows, 103u);  // session, writer, 100 setpoints, session.stopped
+}
+
+TEST(HistorianCore, AStatusRowGivesBackItsEconomicTargetAndParametersWithoutIt) {
+  // The target is recorded beside the parameters ("_target", schema 1 keeps its columns); the
+  // replayer's decode gives the status back as it was, and a NaN target (none) stays out.
+  const std::string db = cstr::test::tempDir() + "/status.db";
+  fs::remove(db);
+  cstr::msg::ControllerStatus with, without;
+  for (auto* m : {&with, &without}) {
+    m->loop_id("R1");
+    m->controller_id("mpc");
+    m->algorithm("mpc");
+    m->parameters({cstr::requests::parameter("max_yield", m == &with ? 1.0 : 0.0)});
+  }
+  with.target_c_b(1.2657475722528184);
+  without.target_c_b(std::nan(""));
+  {
+    h::StoreOptions o;
+    o.path = db;
+    h::Store store(o, h::SessionInfo{});
+    const int64_t w = store.writer("00.02", "cstr/controller_status", 1);
+    int64_t k = 0;
+    for (const auto* m : {&with, &without}) {
+      auto& r = store.row(h::Table::ControllerStatus);
+      r.i(store.session()).i(k).i(k).i(w).i(k + 1).t("R1");
+      h::encode(r, *m);
+      r.finish();
+      ++k;
+    }
+    store.close("test");
+  }
+  const auto file = h::Database::openExisting(db, false, false);
+  auto rows = file.prepare(h::selectSql(h::Table::ControllerStatus) + " ORDER BY rid");
+  std::vector<cstr::msg::ControllerStatus> back;
+  while (rows.step()) h::decode(rows, back.emplace_back());
+  ASSERT_EQ(back.size(), 2u);
+  EXPECT_EQ(back[0].target_c_b(), with.target_c_b());  // the same bits
+  EXPECT_TRUE(std::isnan(back[1].target_c_b()));
+  for (const auto& m : back) {
+    ASSERT_EQ(m.parameters().size(), 1u) << "no '_target' among the parameters";
+    EXPECT_EQ(m.parameters()[0].name(), "max_yield");
+  }
+  EXPECT_EQ(queryInt(db, "SELECT count(*) FROM controller_status WHERE parameters LIKE '%_target%'"), 1);
 }
 
 TEST(HistorianCore, ADiskThatRefusesWritesLosesNothingWithinTheHoldBoundAndTheChainVerifies) {
@@ -1078,13 +1125,30 @@ TEST_F(Historian, AuditReexecutesEveryCommandOfALiveMpcRunWithSwapsAndAFeedStep)
     to_pid = swapTo("pid");
     ASSERT_GT(to_pid, to_mpc);
     ASSERT_TRUE(recordedUpTo(to_pid + 100));
+    const int64_t joined_last = lastSeq(db);
+    ASSERT_TRUE(cstr::test::waitFor([&] { return lastSeq(joined) >= joined_last; }, 5s));
+    ASSERT_EQ(late.stop(10s), 0) << late.log();
+    // mpc once more, in the economic mode tuned in live, in the complete record only: its statuses
+    // carry the target beside the parameters ("_target"), which the re-execution must not take
+    // for one (ignored_parameters below). Not in the joined record: a warm re-execution of the
+    // economic mode differs by up to 5e-8 1/min (docs/mpc.md, "Maximum yield").
+    ASSERT_GT(swapTo("mpc"), to_pid);
+    ASSERT_EQ(ctl({"tune", "mpc", "max_yield=1"}).exit_code, 0);
+    ASSERT_TRUE(recordedUpTo(lastSeq(db) + 300));
+    EXPECT_GT(queryInt(db,
+                       "SELECT count(*) FROM controller_status WHERE controller_id = 'mpc' AND "
+                       "json_extract(parameters, '$._target') BETWEEN 1.30 AND 1.37"),
+              0)
+        << "the most C_B left of the peak at C_Af = 11: 1.3646 (docs/mpc.md)";
+    const int64_t back_to_pid = swapTo("pid");
+    ASSERT_GT(back_to_pid, to_pid);
+    ASSERT_TRUE(recordedUpTo(back_to_pid + 100));
     EXPECT_EQ(plant.stop(10s), 0) << plant.log();
     const int64_t last = lastSeq(db);
-    ASSERT_TRUE(cstr::test::waitFor([&] { return lastSeq(db) == last && lastSeq(joined) == last; }, 5s));
+    ASSERT_TRUE(cstr::test::waitFor([&] { return lastSeq(db) == last; }, 5s));
     sup.stop();
     pid.stop();
     mpc.stop();
-    ASSERT_EQ(late.stop(10s), 0) << late.log();
     ASSERT_EQ(rec.stop(10s), 0) << rec.log();
   }
   for (const auto& [file, start, least] :

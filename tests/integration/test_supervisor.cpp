@@ -704,6 +704,54 @@ TEST_F(MpcService, SupervisorSwapsPidMpcPidBumplessAndMpcHoldsASetpointStep) {
   EXPECT_TRUE(plant.running());
 }
 
+// mpc's economic mode live (issue 26): max_yield = 1 tuned in from cstrctl, the controller's
+// status names its target, the loop climbs to the most product left of the peak, and the
+// supervisor judges it against that target: no loop.deviation, although C_B is 0.15 mol/L from the
+// setpoint in force (1.117) for longer than its hold (4 model minutes).
+TEST_F(MpcService, AMaximumYieldMpcPublishesItsTargetAndIsJudgedAgainstIt) {
+  auto plant = startPlant();
+  auto mpc = startController("mpc", "mpc", 10);
+  auto pid = startController("pid", "pid", 5);
+  auto sup = startSupervisor({"--initial-controller", "mpc"});
+  ASSERT_TRUE(waitForSteady("mpc", {"mpc", "pid"})) << sup.log();
+  const auto target = [&]() -> std::optional<double> {
+    const json s = status();  // kept: a range-for over a temporary's member dangles
+    for (const auto& c : s["body"]["controllers"])
+      if (c["id"] == "mpc" && c["target_c_b"].is_number()) return c["target_c_b"].get<double>();
+    return std::nullopt;
+  };
+  EXPECT_FALSE(target().has_value()) << "tracking the setpoint: no target of its own";
+  const auto tuned = ctl({"tune", "mpc", "max_yield=1"});
+  ASSERT_EQ(tuned.exit_code, 0) << tuned.error;
+  ASSERT_TRUE(waitFor([&] { return target().has_value(); }, 10s)) << tuned.output << status().dump(1);
+  const double r = *target();
+  EXPECT_NEAR(r, 1.2658, 1e-3) << "0.97 D* at C_Af = 10 (docs/mpc.md)";
+  MeasurementRecorder rec(domain_);
+  uint64_t reached = 0;
+  ASSERT_TRUE(waitFor(
+      [&] {
+        const auto m = rec.last();
+        if (m && std::abs(m->c_b - r) < 2e-3) reached = m->seq;
+        return reached != 0;
+      },
+      60s));
+  // 6 model minutes on: the deviation hold (4 min) is over for a loop judged against 1.117.
+  ASSERT_TRUE(waitFor(
+      [&] {
+        const auto m = rec.last();
+        return m && m->seq >= reached + 600;
+      },
+      60s));
+  const json s = status()["body"];
+  EXPECT_NEAR(s["plant"]["setpoint"].get<double>(), 1.117, 1e-3);
+  EXPECT_NEAR(s["plant"]["c_b"].get<double>(), r, 5e-3);
+  for (const auto& a : s["alarms"]) EXPECT_NE(a["code"], "loop.deviation") << a.dump();
+  const auto text = ctl({"controllers"});
+  EXPECT_NE(text.output.find("C_B = 1.26"), std::string::npos) << text.output;
+  EXPECT_NE(text.output.find("setpoint"), std::string::npos) << "pid regulates to the setpoint: " << text.output;
+  EXPECT_TRUE(plant.running());
+}
+
 TEST_F(SupervisorTest, SupervisorTuneAcceptedAndRefused) {
   auto plant = startPlant();
   auto pid = startController("pid", "pid", 10);

@@ -635,6 +635,33 @@ TEST(LoopSupervisor, AFeedThatMakesTheSetpointUnreachableRaisesItAndTheLoopHolds
   EXPECT_FALSE(l.sup.alarms().active("setpoint.unreachable"));
 }
 
+TEST(LoopSupervisor, TheLoopIsJudgedAgainstTheEconomicTargetOfTheLawInCharge) {
+  // mpc with max_yield = 1 holds the most product (1.2658 at C_Af = 10) whatever the setpoint
+  // (0.9 here): against the setpoint that is a deviation of 0.37 mol/L, against its target none.
+  Loop l;
+  l.startTwo();
+  l.reporting["hybrid"].target_c_b = 1.2658;
+  l.c_b = [](double) { return 1.2658; };
+  l.run(8.0);  // model minutes = wall seconds here; far past the deviation's hold
+  EXPECT_FALSE(l.sup.alarms().active("loop.deviation")) << ::testing::PrintToString(standingCodes(l.sup));
+  // Missing the target is a deviation as missing a setpoint is.
+  l.c_b = [](double) { return 1.1; };
+  l.run(8.0);
+  ASSERT_TRUE(l.sup.alarms().active("loop.deviation"));
+  EXPECT_NE(l.sup.alarms().find("loop.deviation")->text.find("r = 1.27,"), std::string::npos)
+      << l.sup.alarms().find("loop.deviation")->text;
+  // A standby's target is not the loop's: with the law in charge back on the setpoint, C_B at
+  // 1.2658 deviates.
+  l.reporting["hybrid"].target_c_b = std::numeric_limits<double>::quiet_NaN();
+  l.reporting["pid"].target_c_b = 1.2658;
+  l.c_b = [](double) { return 0.9; };
+  l.run(8.0);
+  EXPECT_FALSE(l.sup.alarms().active("loop.deviation"));
+  l.c_b = [](double) { return 1.2658; };
+  l.run(8.0);
+  EXPECT_TRUE(l.sup.alarms().active("loop.deviation"));
+}
+
 TEST(LoopSupervisor, DPastTheYieldPeakIsAStandingAlarm) {
   Loop l;
   l.startTwo();

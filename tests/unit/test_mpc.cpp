@@ -246,6 +246,34 @@ TEST(Mpc, MaximumYieldHoldsTheMostProductLeftOfThePeakAndFollowsTheFeed) {
   EXPECT_GT(eco.back().y - tracking.back().y, 0.09);  // the yield a fixed setpoint leaves
 }
 
+TEST(Mpc, TheEconomicTargetIsReportedInChargeWithMaximumYieldOnly) {
+  const VanDeVusseParams p;
+  MpcParameters prm = mpcParameters();
+  prm.tuning.max_yield = 1.0;
+  ModelPredictiveController ctl(prm);
+  EXPECT_FALSE(ctl.economicTarget().has_value()) << "nothing planned yet";
+  NonlinearReactorPlant plant(p, steadyState(p, p.d_s, 10.0));
+  ClosedLoopSpec spec;
+  spec.t_end = 8.0;
+  spec.setpoint = {1.0, 1.0, 0.0};
+  spec.caf = {10.0, 10.0, 0.0};
+  spec.u_initial = p.d_s;
+  const auto run = runClosedLoop(plant, ctl, spec);
+  // What it aims at is what it holds: the steady C_B at u_limit, within the observers' error.
+  ASSERT_TRUE(ctl.economicTarget().has_value());
+  EXPECT_NEAR(*ctl.economicTarget(), run.back().y, 1e-3);
+  EXPECT_GT(*ctl.economicTarget(), 0.999 * maximumProduct(p, 10.0).cb);
+  ctl.setParameter("max_yield", 0.0);
+  EXPECT_FALSE(ctl.economicTarget().has_value()) << "back on the setpoint";
+  ctl.setParameter("max_yield", 1.0);
+  ctl.track(run.back().u, 1.0, {run.back().y, steadyState(p, run.back().u, 10.0).ca}, 0.01);
+  EXPECT_FALSE(ctl.economicTarget().has_value()) << "a standby aims at nothing";
+  // The laws that regulate to the setpoint have none.
+  ControllerConfig pid_config;
+  pid_config.algorithm = Algorithm::Pid;
+  EXPECT_FALSE(makeController(pid_config)->economicTarget().has_value());
+}
+
 TEST(Mpc, MaximumYieldIsAKeyOfTheTableAndRefusesAnythingButZeroOrOne) {
   ControllerConfig c = mpcConfig();
   c.set("max_yield", "1");

@@ -458,14 +458,21 @@ SupervisorActions LoopSupervisor::updateAlarms(double now_s, const PassFacts& f)
 
 void LoopSupervisor::updatePerformance(const PlantSample& m, double now_s, SupervisorActions& out) {
   if (!std::isfinite(m.c_b)) return;
-  // Against the setpoint in force: an unreachable one is setpoint.unreachable, not a deviation.
+  // Against the setpoint in force: an unreachable one is setpoint.unreachable, not a deviation;
+  // or against the economic target the law in charge aims at instead (mpc's max_yield = 1).
   const PerformanceState p =
-      monitor_.update({m.model_time, peak_->setpoint, m.c_b, m.u_applied, rules_.peak_guard.limits.u_min,
+      monitor_.update({m.model_time, reference(), m.c_b, m.u_applied, rules_.peak_guard.limits.u_min,
                        rules_.peak_guard.limits.u_max, m.mode == PlantMode::Normal});
   if (!decided_) return;
   setAlarm(out, "loop.saturated", p.saturated, p.saturated_text, now_s);
   setAlarm(out, "loop.deviation", p.deviating, p.deviation_text, now_s, EventSeverity::Warning);
   setAlarm(out, "loop.oscillating", p.oscillating, p.oscillation_text, now_s, EventSeverity::Warning);
+}
+
+double LoopSupervisor::reference() const {
+  const auto it = controllers_.find(active_);
+  const bool economic = it != controllers_.end() && it->second.alive && std::isfinite(it->second.report.target_c_b);
+  return economic ? it->second.report.target_c_b : peak_->setpoint;
 }
 
 void LoopSupervisor::updatePeakAlarms(SupervisorActions& out, double now_s, const PassFacts& f) {

@@ -74,6 +74,7 @@ void ModelPredictiveController::track(double u_applied, double setpoint, const P
   }
   requireMeasuredCa(y, algorithm_);
   u_prev_ = u_applied;
+  economic_target_ = std::numeric_limits<double>::quiet_NaN();  // a standby aims at nothing
   observe(y, u_applied, dt);
   plan_.assign(static_cast<size_t>(params_.tuning.horizon), u_applied);
 }
@@ -102,6 +103,12 @@ void ModelPredictiveController::reset() {
   predicted_cb_.clear();
   status_ = {};
   u_prev_ = u_steady_ = 0.0;
+  economic_target_ = std::numeric_limits<double>::quiet_NaN();
+}
+
+std::optional<double> ModelPredictiveController::economicTarget() const noexcept {
+  if (params_.tuning.max_yield == 0.0 || !std::isfinite(economic_target_)) return std::nullopt;
+  return economic_target_;
 }
 
 double ModelPredictiveController::steadyInputFor(double setpoint, double u_limit) const {
@@ -128,6 +135,7 @@ double ModelPredictiveController::solve(double setpoint, const PeakAssessment& p
   // economic mode aims at that maximum whatever the setpoint.
   const double reachable = prediction_.steadyProduct(std::max(lim.u_min, peak.u_limit));
   setpoint = t.max_yield != 0.0 ? reachable : std::min(setpoint, reachable);
+  economic_target_ = t.max_yield != 0.0 ? reachable : std::numeric_limits<double>::quiet_NaN();
   u_steady_ = steadyInputFor(setpoint, peak.u_limit);
 
   // Bounds per step: the guard's cap (descending to u_limit at its recovery rate when the plant

@@ -135,7 +135,7 @@ void FileReader::readSamples() const {
       const auto j = nlohmann::ordered_json::parse(row.parameters_json, nullptr, false);
       if (j.is_object())
         for (const auto& [k, v] : j.items())
-          if (v.is_number()) row.parameters.emplace_back(k, v.get<double>());
+          if (v.is_number() && !isRecordAnnotation(k)) row.parameters.emplace_back(k, v.get<double>());
       row.last_answered_seq = u64(s, 9);
       row.last_u = s.real(10);
       row.commands_sent = u64(s, 11);

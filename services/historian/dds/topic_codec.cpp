@@ -6,6 +6,7 @@
 #include "cstr/dds/requests.hpp"
 
 #include <cmath>
+#include <optional>
 
 #include "cstr/dds/wire_names.hpp"
 
@@ -47,6 +48,21 @@ std::vector<cstr::msg::Parameter> parseParameters(std::string_view text) {
   }
   return out;
 }
+// A status's economic target is recorded beside its parameters (schema.hpp, kTargetKey), older
+// rows and NaN (none) without it.
+std::vector<cstr::msg::Parameter> statusParameters(const cstr::msg::ControllerStatus& m) {
+  auto ps = m.parameters();
+  if (std::isfinite(m.target_c_b())) ps.push_back(requests::parameter(std::string(kTargetKey), m.target_c_b()));
+  return ps;
+}
+// The value of annotation `key`, removed from the parameters (nullopt: not recorded).
+std::optional<double> takeAnnotation(std::vector<cstr::msg::Parameter>& ps, std::string_view key) {
+  const auto it = std::find_if(ps.begin(), ps.end(), [&](const auto& p) { return p.name() == key; });
+  if (it == ps.end()) return std::nullopt;
+  const double v = it->value();
+  ps.erase(it);
+  return v;
+}
 std::string str(const Statement& s, int c) { return std::string(s.text(c)); }
 uint64_t u64(const Statement& s, int c) { return static_cast<uint64_t>(s.i64(c)); }
 }  // namespace
@@ -83,7 +99,7 @@ void encode(RowBuilder& b, const cstr::msg::ControllerStatus& m) {
       .t(dds::wire::recordName(m.role()))
       .u(m.epoch())
       .i(m.strength())
-      .t(parametersJson(m.parameters()))
+      .t(parametersJson(statusParameters(m)))
       .u(m.last_answered_seq())
       .r(m.last_u())
       .u(m.commands_sent())
@@ -92,12 +108,11 @@ void encode(RowBuilder& b, const cstr::msg::ControllerStatus& m) {
       .t(m.last_request_message())
       .i(m.wall_time_ns());
 }
-// A forced tuning (past the stability bounds) is recorded as "_force": true in the parameters'
-// JSON: schema 1 keeps its columns, and its older rows read back as not forced.
-constexpr const char* kForceKey = "_force";
+// A forced tuning (past the stability bounds) is recorded as "_force": 1 in the parameters' JSON
+// (schema.hpp, kForcedKey), and its older rows read back as not forced.
 void encode(RowBuilder& b, const cstr::msg::Tuning& m) {
   auto ps = m.parameters();
-  if (m.force()) ps.push_back(requests::parameter(kForceKey, 1.0));
+  if (m.force()) ps.push_back(requests::parameter(std::string(kForcedKey), 1.0));
   b.t(m.controller_id()).u(m.request_id()).t(parametersJson(ps));
 }
 void encode(RowBuilder& b, const cstr::msg::Disturbance& m) { b.r(m.c_af()).t(m.requested_by()).u(m.request_id()); }
@@ -171,7 +186,9 @@ void decode(const Statement& s, cstr::msg::ControllerStatus& m) {
   m.role(parseRole(s.text(c++)));
   m.epoch(static_cast<uint32_t>(s.i64(c++)));
   m.strength(static_cast<int32_t>(s.i64(c++)));
-  m.parameters(parseParameters(s.text(c++)));
+  auto ps = parseParameters(s.text(c++));
+  m.target_c_b(takeAnnotation(ps, kTargetKey).value_or(std::nan("")));
+  m.parameters(ps);
   m.last_answered_seq(u64(s, c++));
   m.last_u(s.real(c++));
   m.commands_sent(u64(s, c++));
@@ -186,9 +203,7 @@ void decode(const Statement& s, cstr::msg::Tuning& m) {
   m.controller_id(str(s, c++));
   m.request_id(u64(s, c++));
   auto ps = parseParameters(s.text(c++));
-  const auto forced = std::find_if(ps.begin(), ps.end(), [](const auto& p) { return p.name() == kForceKey; });
-  m.force(forced != ps.end() && forced->value() != 0.0);
-  if (forced != ps.end()) ps.erase(forced);
+  m.force(takeAnnotation(ps, kForcedKey).value_or(0.0) != 0.0);
   m.parameters(ps);
 }
 void decode(const Statement& s, cstr::msg::Disturbance& m) {

@@ -82,7 +82,9 @@ constexpr auto kControllerStatus = sampleTable(std::array{
     Column{"role", Text, "STANDBY | ACTIVE | FAULT"},
     Column{"epoch", Integer, "epoch"},
     Column{"strength", Integer, "ownership strength in use"},
-    Column{"parameters", Text, "JSON object name -> value (values printed with 17 digits)"},
+    Column{"parameters", Text,
+           "JSON object name -> value (values printed with 17 digits); \"_target\": the economic target C_B "
+           "[mol/L] when the law aims at one"},
     Column{"last_answered_seq", Integer, "last measurement seq answered"},
     Column{"last_u", Real, "last output [1/min]"},
     Column{"commands_sent", Integer, "commands written since start"},

@@ -16,6 +16,13 @@ inline constexpr int kSchemaVersion = 1;
 inline constexpr int32_t kApplicationId = 0x43535452;
 inline constexpr std::string_view kFormatName = "cstr-historian";
 
+/// Keys the recorder adds to a `parameters` JSON column beside the law's own, so that schema 1
+/// keeps its columns: a forced tuning's "_force" (1) and a controller status's "_target" (its
+/// economic target C_B [mol/L], Controller::economicTarget). No parameter's name starts with '_'.
+inline constexpr std::string_view kForcedKey = "_force";
+inline constexpr std::string_view kTargetKey = "_target";
+[[nodiscard]] constexpr bool isRecordAnnotation(std::string_view key) noexcept { return key.starts_with('_'); }
+
 enum class ColumnType { Integer, Real, Text, Blob };
 
 struct Column {

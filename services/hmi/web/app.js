@@ -369,6 +369,9 @@ function paramsCell(row, p, span) {
 // under the operator's pointer by a refresh.
 const shown = { controllers: '', alarms: '' };
 
+// What a controller steers C_B to: the setpoint in force, or its economic target (mpc's max_yield).
+const aimsAt = (c) => (typeof c.target_c_b === 'number' ? `C_B = ${c.target_c_b.toFixed(4)} mol/L (max yield)` : 'setpoint');
+
 function showControllers(status) {
   const list = status.controllers || [];
   const key = JSON.stringify(list.map((c) => [c.id, c.algorithm, c.role, c.alive, c.strength, c.parameters]));
@@ -376,7 +379,9 @@ function showControllers(status) {
   if (key === shown.controllers) {
     for (const c of list) {
       const row = tbody.querySelector(`tr[data-controller="${CSS.escape(c.id)}"]`);
-      if (row) text(row.cells[3], c.alive ? `alive (${c.last_status_ms} ms)` : 'LOST');
+      if (!row) continue;
+      text(row.cells[3], c.alive ? `alive (${c.last_status_ms} ms)` : 'LOST');
+      text(row.cells[5], aimsAt(c));  // the target moves with the feed's estimate: updated in place
     }
     return;
   }
@@ -392,6 +397,7 @@ function showControllers(status) {
     cell(row, c.role, c.role === 'active' ? 'ok' : c.role === 'standby' ? '' : 'error');
     cell(row, c.alive ? `alive (${c.last_status_ms} ms)` : 'LOST', c.alive ? '' : 'error');
     cell(row, c.strength);
+    cell(row, aimsAt(c));
     const td = cell(row, '', 'act');
     paramsCell(tbody.insertRow(), c.parameters, row.cells.length);
     if (c.role === 'standby' && c.alive) {

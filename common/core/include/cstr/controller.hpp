@@ -3,6 +3,7 @@
 // needs for hot swap: a standby instance is activated with the input in force (bumpless start),
 // tracks the applied input while it is not in charge, and is updated once per sample while it is.
 #include <limits>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -78,6 +79,11 @@ class Controller {
   [[nodiscard]] virtual std::vector<std::pair<std::string, double>> parameters() const = 0;
 
   [[nodiscard]] virtual const InputLimits& limits() const noexcept = 0;
+
+  /// The C_B the law aims at in place of the setpoint [mol/L] while in charge (mpc's economic
+  /// mode: the most product left of the peak); nullopt when it regulates to the setpoint in force.
+  /// The supervisor judges the loop's deviation against it (LoopSupervisor).
+  [[nodiscard]] virtual std::optional<double> economicTarget() const noexcept { return std::nullopt; }
 };
 
 /// Whether a controller in a sampled loop should align() on the input the plant reports: yes

@@ -51,6 +51,9 @@ struct ControllerReport {
   ControlRole role = ControlRole::Standby;
   int32_t strength = 0;  // a standby's strength is its priority
   uint32_t epoch = 0;    // the newest epoch the controller heard
+  // What the law aims at in place of the setpoint (Controller::economicTarget) [mol/L]; NaN:
+  // the setpoint in force.
+  double target_c_b = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// One controller as the supervisor knows it.
@@ -198,6 +201,9 @@ class LoopSupervisor {
   void resumeAfterRestart(double now_s, SupervisorActions& out);
   void updatePeakAlarms(SupervisorActions& out, double now_s, const PassFacts& f);
   void updatePerformance(const PlantSample& m, double now_s, SupervisorActions& out);
+  /// The C_B the loop is judged against: the active law's economic target, else the setpoint in
+  /// force within the peak's reach (needs peak_).
+  [[nodiscard]] double reference() const;
   void setAlarm(SupervisorActions& out, const std::string& code, bool on, const std::string& text, double now_s,
                 EventSeverity severity = EventSeverity::Alarm, const AlarmRules& rules = {});
   [[nodiscard]] uint64_t sampleSeq() const noexcept { return sample_ ? sample_->seq : 0; }

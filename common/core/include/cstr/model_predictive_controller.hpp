@@ -14,6 +14,7 @@
 // of C_B(D) = r on the low branch; so the plan never crosses to the high-D branch, and a plant
 // found beyond the peak is brought back at the guard's recovery rate (docs/mpc.md, "Branch").
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -71,6 +72,8 @@ class ModelPredictiveController final : public Controller {
   void setParameter(std::string_view key, double value) override;
   [[nodiscard]] std::vector<std::pair<std::string, double>> parameters() const override;
   [[nodiscard]] const InputLimits& limits() const noexcept override { return params_.guard.limits; }
+  /// With max_yield = 1, what the last plan aimed at; nullopt otherwise, and in standby.
+  [[nodiscard]] std::optional<double> economicTarget() const noexcept override;
 
   [[nodiscard]] const MpcSolverStatus& solverStatus() const noexcept { return status_; }
   /// The plan of the last update: D over each prediction step [1/min], and the C_B it predicts at
@@ -110,6 +113,7 @@ class ModelPredictiveController final : public Controller {
   Workspace ws_;
   double u_prev_ = 0.0;  // the D applied over the last period [1/min]
   double u_steady_ = 0.0;
+  double economic_target_ = std::numeric_limits<double>::quiet_NaN();  // NaN: none planned
   bool active_ = false;
   bool observed_ = false;  // activate() already fed this sample to the observers
 };
