@@ -527,8 +527,17 @@ def run(step):
     if args.io == "modbus":
         # The device's faults, each named by the plant (docs/field_io.md, "Faults"): on a loaded
         # host a late answer is a timeout and a reconnect; counted here, judged by the audit.
-        for code in ("io.connected", "io.disconnected", "io.timeout", "io.bad_response", "io.reconnected"):
+        for code in ("io.connected", "io.disconnected", "io.timeout", "io.bad_response", "io.reconnected",
+                     "io.identity_mismatch", "io.address_refused"):
             print(f"events {code:28s} {codes.get(code, 0)}")
+        # The map checks the device's identity and address before any write (docs/field_io.md,
+        # "Security"): the vPLC is the device configured, so the plant must have said so.
+        refused = [e.get("text", "") for e in events if e.get("code") in ("io.identity_mismatch", "io.address_refused")]
+        if refused:
+            raise DemoFailure("the plant refused the vPLC: " + "; ".join(refused[:3]))
+        if not any("identifies as configured" in e.get("text", "") for e in events
+                   if e.get("code") in ("io.connected", "io.reconnected")):
+            raise DemoFailure("no io.connected event names the device's identity (the [identity] check did not run)")
     # The loop's own alarms (docs/operations.md, "Loop protection") must not fire on the demo's
     # ordinary steps, swaps and failover: each would be a false alarm an operator learns to ignore.
     loop_alarms = [e.get("text", "") for e in events if e.get("code") == "alarm.raised" and
