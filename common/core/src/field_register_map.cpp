@@ -154,10 +154,6 @@ void requireDisjoint(const std::vector<std::pair<std::string, std::pair<Register
     }
 }
 
-}  // namespace
-
-namespace {
-
 // A literal host is checked here; a name's address is known only when connecting (DNS may be down
 // at start, or change), so the backend checks the peer it connected to (docs/field_io.md).
 void validateDevice(const FieldDeviceAddress& d) {
