@@ -173,22 +173,46 @@ def active_of(svc):
     return (body.get("active") or {}).get("id")
 
 
-def swap(svc, target, label, swaps):
+def swap(svc, target, label, swaps, restart):
     """A live swap through cstrctl; its reply (sample, bump, time) goes into the summary."""
-    log(f"live swap {label}")
-    # Secured, a restarted controller must authenticate with the plant before the plant applies
-    # it; on a busy host that took over 10 s once (a fresh-clone CI run): wait up to 30 s.
-    r = cstrctl(svc, "swap", target, timeout=30 if svc.security else 10)
-    swaps.append((label, r["body"]))
-    log(f"  {r['message']}")
+    def ask(lbl):
+        log(f"live swap {lbl}")
+        # Secured, a restarted controller must authenticate with the plant before the plant applies
+        # it; on a busy host that took over 10 s once (a fresh-clone CI run): wait up to 30 s.
+        r = cstrctl(svc, "swap", target, timeout=30 if svc.security else 10)
+        swaps.append((lbl, r["body"]))
+        log(f"  {r['message']}")
+    swap_once_more(svc, target, label, ask, restart)
 
 
-def swap_from_hmi(hmi, target, label, swaps):
+def swap_from_hmi(svc, hmi, target, label, swaps, restart):
     """The same swap as an operator makes it from the page: a POST to cstr-hmi's API."""
-    log(f"live swap {label}, by the operator through cstr-hmi")
-    r = hmi.post("/api/v1/loops/R1/swap", {"controller": target})
-    swaps.append((label, r["body"]))
-    log(f"  {r['message']}")
+    def ask(lbl):
+        log(f"live swap {lbl}, by the operator through cstr-hmi")
+        r = hmi.post("/api/v1/loops/R1/swap", {"controller": target})
+        swaps.append((lbl, r["body"]))
+        log(f"  {r['message']}")
+    swap_once_more(svc, target, label, ask, restart)
+
+
+def swap_once_more(svc, target, label, ask, restart):
+    """`ask(label)`, once more after starting `target` anew if, secured, the plant never applied it.
+    Fast DDS 2.9 now and then never finishes the key exchange between the plant and a controller
+    the supervisor did authenticate (await_known): the plant never hears its commands, and the
+    supervisor abandons the swap ("the plant kept applying ..."; a fresh-clone CI run, hybrid ->
+    cascade-smc). A new participant authenticates afresh, as an operator's restart would."""
+    try:
+        return ask(label)
+    except RuntimeError as e:
+        if not svc.security or "the plant kept applying" not in str(e):
+            raise
+        log(f"  {e}: the plant never heard '{target}' (a key exchange that never ends, docs/operations.md); "
+            f"starting it anew, then the swap once more")
+    svc.stop(target)
+    restart(target)
+    await_known(svc, (target,), restart)
+    hold(svc, 2, f"{target} tracking in standby")
+    return ask(f"{label} (asked again, from {active_of(svc)})")
 
 
 # The demo's controllers, id -> cstr-controller's options, in the order they are started.
@@ -436,6 +460,8 @@ def run(step):
                 raise DemoFailure(f"the plant does not declare its source as {source} (plant.log)")
             log(f"the plant's measurements come from {source}")
         hmi = start_hmi(svc, args, out, bin_dir)
+        def restart(cid):  # one of CONTROLLERS, started anew (swap_once_more)
+            start_controller(svc, cid)
         hold(svc, 3, "steady state under the PID")
 
         step[0] = "setpoint step"
@@ -445,7 +471,7 @@ def run(step):
         hold(svc, args.hold, "PID tracks the new setpoint")
 
         step[0] = "swap to the hybrid"
-        swap(svc, "hybrid", "pid -> hybrid", swaps)
+        swap(svc, "hybrid", "pid -> hybrid", swaps, restart)
         hold(svc, args.hold, "hybrid in charge")
 
         step[0] = "feed disturbance"
@@ -468,14 +494,14 @@ def run(step):
         hold(svc, 3, "hybrid tracking in standby")
 
         step[0] = "swap to the restarted hybrid"
-        swap(svc, "hybrid", "pid -> hybrid (restarted)", swaps)
+        swap(svc, "hybrid", "pid -> hybrid (restarted)", swaps, restart)
         hold(svc, args.hold / 2, "hybrid in charge again")
 
         step[0] = "swap to cascade-smc"
         if hmi:
-            swap_from_hmi(hmi, "cascade", "hybrid -> cascade-smc", swaps)
+            swap_from_hmi(svc, hmi, "cascade", "hybrid -> cascade-smc", swaps, restart)
         else:
-            swap(svc, "cascade", "hybrid -> cascade-smc", swaps)
+            swap(svc, "cascade", "hybrid -> cascade-smc", swaps, restart)
         hold(svc, args.hold / 2, "cascade-smc in charge")
 
         step[0] = "feed disturbance under cascade-smc"
@@ -490,7 +516,7 @@ def run(step):
         start_mpc()
         await_known(svc, ("mpc",), start_mpc)
         hold(svc, 2, "mpc tracking in standby")
-        swap(svc, "mpc", "cascade-smc -> mpc", swaps)
+        swap(svc, "mpc", "cascade-smc -> mpc", swaps, start_mpc)
         hold(svc, args.hold / 2, "mpc in charge")
 
         step[0] = "setpoint near the peak under mpc"
