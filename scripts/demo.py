@@ -593,7 +593,10 @@ def run(step):
     want = "modbus" if args.io == "modbus" else "simulator"
     if declared != want:
         raise DemoFailure(f"the audit states the plant's source as {declared!r}, not {want!r}")
-    check_findings(audit, args.secure)
+    # A swap the plant never applied, asked again after a restart (swap_once_more): the audit names
+    # that stretch as a disagreement, rightly; it is the demo's excused one.
+    again = {b.get("controller") for label, b in swaps if "(asked again" in label and b}
+    check_findings(audit, args.secure, again)
     # The historian re-runs every controller on the recorded measurements (C_A included): each
     # command cascade-smc and mpc sent must be its law's answer.
     for algorithm in ("cascade-smc", "mpc"):
@@ -635,15 +638,23 @@ def check_vplc(p, out):
         f"{text.count('fail-safe, holding D') - at_stop} heartbeat loss(es) while the plant ran")
 
 
-def check_findings(audit, secure):
-    """Prints every finding of the audit; fails on one the scenario must not have."""
+def check_findings(audit, secure, asked_again=()):
+    """Prints every finding of the audit; fails on one the scenario must not have. A disagreement
+    while the supervisor named a controller of `asked_again` (the plant never heard it, and the
+    swap to it was asked again after a restart) is excused, and said so."""
     findings = (audit.get("findings") or {}).get("items", [])
     allowed = DEMO_FINDINGS_SECURE if secure else DEMO_FINDINGS
     print(f"\naudit verdict: {audit.get('summary', {}).get('verdict')}, {len(findings)} finding(s)")
     for f in findings:
         print(f"finding {f.get('kind'):26s} {f.get('from_utc')} to {f.get('to_utc')}: {f.get('text')}")
     held = sum(f.get("count", 0) for f in findings if f.get("kind") == "failsafe")
-    unexpected = [f for f in findings if f.get("kind") not in allowed and
+
+    def excused(f):
+        return f.get("kind") == "controller.disagreement" and any(
+            f"supervisor named '{c}'" in f.get("text", "") for c in asked_again)
+    for f in filter(excused, findings):
+        print(f"excused: {f.get('kind')}, the swap the plant never applied and the demo asked again")
+    unexpected = [f for f in findings if f.get("kind") not in allowed and not excused(f) and
                   not (f.get("kind") == "failsafe" and held <= FAILSAFE_SAMPLES)]
     if unexpected:
         raise DemoFailure(f"the audit found what the demo's scenario must not have: "
