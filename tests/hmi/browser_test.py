@@ -32,12 +32,9 @@ def tls_material(tmp):
     """Every participant's DDS identity and a server certificate for 127.0.0.1, from CAs made for
     this run; (pki, cert, key, CA, SPKI pin)."""
     pki = tmp / "pki"
-    # The test's domain is 20..219 (hmi_loop.py): grant live domains past the default 0-199, as
-    # the other secured tests do; without it, 1 run in 10 could not join (governance refused it).
-    env = dict(os.environ, CSTR_LIVE_DOMAINS="0-230", CSTR_REPLAY_DOMAINS="231-232")
     subprocess.run([str(REPO / "scripts" / "make_certs.sh"), str(pki), "--san", "DNS:localhost,IP:127.0.0.1",
                     "plant", "pid", "hybrid", "supervisor", "historian", "cstrctl", "cstr-hmi",
-                    "tls-server:cstr-hmi"], check=True, capture_output=True, timeout=180, env=env)
+                    "tls-server:cstr-hmi"], check=True, capture_output=True, timeout=180)
     cert = pki / "cstr-hmi_tls_cert.pem"
     pub = subprocess.run(["openssl", "x509", "-in", str(cert), "-noout", "-pubkey"], check=True,
                          capture_output=True).stdout

@@ -34,7 +34,9 @@ class Loop:
 
     def __init__(self, bin_dir, domain=None, plant_args=(), hmi_args=(), tls_ca=None, security=None):
         self.bin = Path(bin_dir)
-        self.domain = str(domain if domain is not None else 20 + (os.getpid() * 7) % 200)
+        # 20..199: inside the live domains that make_certs.sh grants by default (0-199), so a
+        # secured loop joins with any caller's certificates.
+        self.domain = str(domain if domain is not None else 20 + (os.getpid() * 7) % 180)
         self.tmp = Path(tempfile.mkdtemp(prefix="cstr-hmi-test-"))
         self.procs = []
         self.operator_token = secrets.token_urlsafe(24)
