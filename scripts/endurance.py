@@ -436,11 +436,17 @@ class Scenario:
         try:
             swaps = []
             # The supervisor answers once the plant applies the new controller (else cstrctl fails).
-            demo.swap(self.svc, target, f"{active} -> {target}", swaps)
+            demo.swap(self.svc, target, f"{active} -> {target}", swaps, self.restart)
             b = swaps[0][1] or {}
             self.record("swap", True, source=active, target=target, bump=b.get("bump"), elapsed_ms=b.get("elapsed_ms"))
         except (RuntimeError, subprocess.TimeoutExpired, KeyError) as e:
             self.record("swap", False, source=active, target=target, error=f"swap {active} -> {target}: {e}")
+
+    def restart(self, cid):
+        """`cid` started anew, its process sampled from now on (kill, and demo.swap_once_more)."""
+        with self.lock:
+            demo.start_controller(self.svc, cid)
+            self.sampler.note_start(cid)
 
     def kill(self):
         active, _, _ = loop_state(self.svc)
@@ -466,9 +472,7 @@ class Scenario:
         except (RuntimeError, subprocess.TimeoutExpired) as e:
             self.record("failover", False, killed=active, error=f"failover after kill -9 of {active}: {e}")
         time.sleep(RESTART_AFTER_S)
-        with self.lock:
-            demo.start_controller(self.svc, active)
-            self.sampler.note_start(active)
+        self.restart(active)
         try:
             demo.wait_until(f"the restarted {active} to be alive as standby",
                             lambda: loop_state(self.svc)[2].get(active) == "standby", 30)

@@ -724,14 +724,15 @@ TEST_F(MpcService, AMaximumYieldMpcPublishesItsTargetAndIsJudgedAgainstIt) {
   const auto tuned = ctl({"tune", "mpc", "max_yield=1"});
   ASSERT_EQ(tuned.exit_code, 0) << tuned.error;
   ASSERT_TRUE(waitFor([&] { return target().has_value(); }, 10s)) << tuned.output << status().dump(1);
-  const double r = *target();
-  EXPECT_NEAR(r, 1.2658, 1e-3) << "0.97 D* at C_Af = 10 (docs/mpc.md)";
+  // The target moves with the observers' estimates (docs/mpc.md): while D climbs they lag, and
+  // the first target named was 1.2674 once (a fresh-clone CI run). It is judged settled, below.
+  constexpr double kSettledTarget = 1.2658;  // 0.97 D* at C_Af = 10 (docs/mpc.md)
   MeasurementRecorder rec(domain_);
   uint64_t reached = 0;
   ASSERT_TRUE(waitFor(
       [&] {
         const auto m = rec.last();
-        if (m && std::abs(m->c_b - r) < 2e-3) reached = m->seq;
+        if (m && std::abs(m->c_b - kSettledTarget) < 2e-3) reached = m->seq;
         return reached != 0;
       },
       60s));
@@ -743,6 +744,10 @@ TEST_F(MpcService, AMaximumYieldMpcPublishesItsTargetAndIsJudgedAgainstIt) {
       },
       60s));
   const json s = status()["body"];
+  double r = std::numeric_limits<double>::quiet_NaN();
+  for (const auto& c : s["controllers"])
+    if (c["id"] == "mpc" && c["target_c_b"].is_number()) r = c["target_c_b"].get<double>();
+  EXPECT_NEAR(r, kSettledTarget, 1e-3) << s.dump(1);
   EXPECT_NEAR(s["plant"]["setpoint"].get<double>(), 1.117, 1e-3);
   EXPECT_NEAR(s["plant"]["c_b"].get<double>(), r, 5e-3);
   for (const auto& a : s["alarms"]) EXPECT_NE(a["code"], "loop.deviation") << a.dump();
