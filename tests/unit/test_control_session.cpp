@@ -21,6 +21,7 @@ struct Journal {
   std::vector<std::string> calls;
   double last_dt = 0.0;
   double last_activate_u = std::nan("");
+  double last_activate_r = std::nan("");
   double last_align_u = std::nan("");
 };
 
@@ -29,9 +30,10 @@ class RecordingLaw final : public Controller {
   enum class Failure { None, ThrowOnUpdate, ThrowOnActivate, NonFiniteOutput };
   RecordingLaw(Journal& j, Failure f = Failure::None) : j_(j), failure_(f) {}
   std::string_view algorithm() const noexcept override { return "recording"; }
-  void activate(double u, double, const ProcessMeasurement&) override {
+  void activate(double u, double r, const ProcessMeasurement&) override {
     j_.calls.push_back("activate");
     j_.last_activate_u = u;
+    j_.last_activate_r = r;
     if (failure_ == Failure::ThrowOnActivate) throw std::runtime_error("C_A is not finite");
     u_ = u;
   }
@@ -119,6 +121,33 @@ TEST(ControlSession, ActivatesOnTheFirstSampleFromTheInputInForceWithTheNominalP
   const Answer b = f.session->onSample(s.next());
   EXPECT_EQ(b.activation, Activation::None);
   EXPECT_NEAR(f.journal.last_dt, 0.015, 1e-15);
+}
+
+// A study's loop (runClosedLoop) starts at the steady state before its setpoint step: the law is
+// activated on that state, and the step's first sample is an update, not a second activation.
+TEST(ControlSession, ActivateOnStartsTheLawWithoutAnsweringAndTheNextSampleUpdatesIt) {
+  Fixture f;
+  Stream s;
+  s.appliedBy("pid", 0);
+  const Answer a = f.session->activateOn(s.next(0.8, 1.0, 1.0));
+  EXPECT_EQ(a.kind, Answer::Kind::Answered);
+  EXPECT_EQ(a.activation, Activation::First);
+  EXPECT_FALSE(a.command) << "nothing to send: the input in force stays";
+  EXPECT_DOUBLE_EQ(a.u, 0.8);
+  EXPECT_EQ(f.take(), (Calls{"activate"}));
+  EXPECT_DOUBLE_EQ(f.journal.last_activate_r, 1.0) << "the setpoint before the step";
+  const Answer b = f.session->onSample(s.next(0.8, 1.1, 1.0));
+  EXPECT_EQ(b.activation, Activation::None);
+  EXPECT_EQ(f.take(), (Calls{"update"})) << "its own input applied: no align";
+  EXPECT_NEAR(f.journal.last_dt, kPeriod, 1e-15) << "dt from the activation's model time";
+  EXPECT_NEAR(b.u, 0.8 + 0.1 * (1.1 - 1.0), 1e-15) << "the step answered by the law";
+  EXPECT_EQ(f.session->lastSeq(), 1u);
+
+  Fixture g(RecordingLaw::Failure::ThrowOnActivate);
+  const Answer c = g.session->activateOn(Stream{}.next());
+  EXPECT_EQ(c.kind, Answer::Kind::Faulted);
+  EXPECT_EQ(g.session->role(), ControlRole::Fault);
+  EXPECT_FALSE(g.session->activated());
 }
 
 TEST(ControlSession, FirstAnswerOfARealPidContinuesFromTheAppliedInput) {

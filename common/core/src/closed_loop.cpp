@@ -3,10 +3,16 @@
 #include <cmath>
 #include <deque>
 #include <random>
+#include <stdexcept>
+#include <string>
 
+#include "cstr/control_session.hpp"
 #include "cstr/validation.hpp"
 
 namespace cstr {
+namespace {
+constexpr std::string_view kStudyController = "study";  // the loop's one controller
+}  // namespace
 
 std::vector<ClosedLoopSample> runClosedLoop(Plant& plant, Controller& controller, const ClosedLoopSpec& spec) {
   requirePositive("dt", spec.dt);
@@ -29,8 +35,28 @@ std::vector<ClosedLoopSample> runClosedLoop(Plant& plant, Controller& controller
     }
     return y;
   };
-  controller.activate(spec.u_initial, spec.setpoint.at(-1e9), measure());
+  // The law runs as cstr-controller runs it (ControlSession), without the yield-peak guard: the
+  // studies measure the laws as designed. It starts at the steady state before the step at t = 0
+  // (the setpoint's `before`), and answers from t = 0, with the plant applying every command.
+  ControlSession session({std::string(kStudyController), spec.dt}, controller);
+  auto sample = [&](uint64_t seq, double t, double r, double u_in_force) {
+    const ProcessMeasurement y = measure();
+    Sample m;
+    m.seq = seq;
+    m.model_time = t;
+    m.setpoint = r;
+    m.c_b = y.c_b;
+    m.c_a = y.c_a;
+    m.u_applied = u_in_force;
+    m.applied_controller = kStudyController;
+    m.plant_applies_commands = true;
+    return m;
+  };
+  if (const Answer a = session.activateOn(sample(0, -spec.dt, spec.setpoint.at(-1e9), spec.u_initial));
+      a.kind != Answer::Kind::Answered)
+    throw ParameterError("the law cannot start from the initial state: " + a.fault);
   double u = spec.u_initial;
+  double commanded = spec.u_initial;  // held over a sample the session skips (a non-finite one)
   std::deque<double> in_flight(spec.delay_samples, spec.u_initial);
   for (std::size_t k = 0; k <= n; ++k) {
     const double t = static_cast<double>(k) * spec.dt;
@@ -38,7 +64,11 @@ std::vector<ClosedLoopSample> runClosedLoop(Plant& plant, Controller& controller
     const double r = spec.setpoint.at(t);
     const double caf = spec.caf.at(t);
     if (k < n) {
-      in_flight.push_back(controller.update(r, measure(), spec.dt));
+      const Answer a = session.onSample(sample(k + 1, t, r, u));
+      if (a.kind == Answer::Kind::Faulted)
+        throw std::runtime_error("the control law failed at t = " + std::to_string(t) + " min: " + a.fault);
+      if (a.kind == Answer::Kind::Answered) commanded = a.u;
+      in_flight.push_back(commanded);
       u = in_flight.front();
       in_flight.pop_front();
     }

@@ -107,8 +107,16 @@ void SessionConfig::validate() const {
 
 ControlSession::ControlSession(SessionConfig config, std::unique_ptr<Controller> controller,
                                std::optional<PeakGuardRules> peak_guard)
+    : ControlSession(std::move(config), std::move(controller), nullptr, std::move(peak_guard)) {}
+
+ControlSession::ControlSession(SessionConfig config, Controller& controller, std::optional<PeakGuardRules> peak_guard)
+    : ControlSession(std::move(config), nullptr, &controller, std::move(peak_guard)) {}
+
+ControlSession::ControlSession(SessionConfig config, std::unique_ptr<Controller> owned, Controller* controller,
+                               std::optional<PeakGuardRules> peak_guard)
     : config_(std::move(config)),
-      controller_(std::move(controller)),
+      owned_(std::move(owned)),
+      controller_(owned_ ? owned_.get() : controller),
       ownership_(config_.controller_id, config_.deadline_periods),
       guard_rules_(std::move(peak_guard)) {
   config_.validate();
@@ -171,26 +179,9 @@ Answer ControlSession::onSample(const Sample& m) {
   if (!(dt > 0.0)) dt = config_.period;
   if (!std::isfinite(m.setpoint) || !std::isfinite(m.c_b) || !std::isfinite(m.u_applied)) return a;
 
-  // The law regulates to the setpoint in force: the requested one, clamped to what the guarded
-  // loop can hold at this feed (an unreachable setpoint would wind it past the yield peak).
-  double r = m.setpoint;
-  if (guard_) {
-    const double estimate = observer_->update(m.c_a, m.u_applied, dt);
-    a.peak = guard_->assess(std::isfinite(m.c_af) ? m.c_af : estimate, m.setpoint, m.u_applied, dt);
-    r = a.peak->setpoint;
-  }
-  // C_A too: a state-based law (cascade-smc) needs both measurements.
-  const ProcessMeasurement y{m.c_b, m.c_a};
+  const double r = setpointInForce(m, dt, a);
   if (!activated_) {
-    try {
-      controller_->activate(m.u_applied, r, y);
-    } catch (const std::exception& e) {
-      // A sample the law cannot start from (cascade-smc without a finite C_A): a fault, as in
-      // update(). The next sample tries again.
-      return faulted(std::move(a), e.what());
-    }
-    activated_ = true;
-    a.activation = pending_;
+    if (!activate(m, r, a)) return a;
   } else if (tracksAppliedInput(m.applied_controller == config_.controller_id, m.plant_applies_commands)) {
     // Bumpless by construction: continue from the input in force when someone else supplied it.
     controller_->align(m.u_applied);
@@ -202,7 +193,7 @@ Answer ControlSession::onSample(const Sample& m) {
 
   double u = m.u_applied;
   try {
-    u = controller_->update(r, y, dt);
+    u = controller_->update(r, {m.c_b, m.c_a}, dt);
   } catch (const std::exception& e) {
     return faulted(std::move(a), e.what());
   }
@@ -219,6 +210,42 @@ Answer ControlSession::onSample(const Sample& m) {
   a.kind = Answer::Kind::Answered;
   a.u = u;
   a.command = ownership_.role() != ControlRole::Fault;
+  return a;
+}
+
+double ControlSession::setpointInForce(const Sample& m, double dt, Answer& a) {
+  // The law regulates to the setpoint in force: the requested one, clamped to what the guarded
+  // loop can hold at this feed (an unreachable setpoint would wind it past the yield peak).
+  if (!guard_) return m.setpoint;
+  const double estimate = observer_->update(m.c_a, m.u_applied, dt);
+  a.peak = guard_->assess(std::isfinite(m.c_af) ? m.c_af : estimate, m.setpoint, m.u_applied, dt);
+  return a.peak->setpoint;
+}
+
+bool ControlSession::activate(const Sample& m, double r, Answer& a) {
+  try {
+    // C_A too: a state-based law (cascade-smc) needs both measurements.
+    controller_->activate(m.u_applied, r, {m.c_b, m.c_a});
+  } catch (const std::exception& e) {
+    // A sample the law cannot start from (cascade-smc without a finite C_A): a fault, as in
+    // update(). The next sample tries again.
+    a = faulted(std::move(a), e.what());
+    return false;
+  }
+  activated_ = true;
+  a.activation = pending_;
+  return true;
+}
+
+Answer ControlSession::activateOn(const Sample& m) {
+  Answer a;
+  if (!std::isfinite(m.setpoint) || !std::isfinite(m.c_b) || !std::isfinite(m.u_applied)) return a;
+  if (!activate(m, setpointInForce(m, config_.period, a), a)) return a;
+  last_seq_ = m.seq;
+  last_model_time_ = m.model_time;
+  last_u_ = m.u_applied;
+  a.kind = Answer::Kind::Answered;
+  a.u = m.u_applied;
   return a;
 }
 

@@ -5,34 +5,24 @@
 // the live measurements and publishes what it answers; the historian's re-execution feeds it the
 // recorded ones and compares what it answers with the recorded commands, so the audit's claim
 // "explained by the declared algorithm" is a claim about this code. No DDS.
+// cstr-sim's studies (runClosedLoop) drive it too, so that the offline numbers, the live loop and
+// the audit run the same per-sample code.
 //
-// It unifies three copies that had drifted (ControllerService::onMeasurement, the historian's
-// reexecution.cpp and a test's hand-made record in test_historian.cpp):
-// - Re-activation. The controller re-activated after a model-time silence longer than 1.5
-//   deadlines and after the plant's sequence went back by more than 100 (plant restart); the
-//   re-execution instead re-activated on every missing sequence number, and never after a
-//   silence; the test copy never re-activated. Kept: the controller's rules, because the
-//   re-execution must reproduce what the live controller did from what was recorded. A sample
-//   missing from the record is not something the controller saw, so the session does not react
-//   to it; the re-execution, which alone knows its record has a hole, calls reactivate() and
-//   does not compare the warm-up that follows (it cannot know what the missed sample did).
-// - Order of the checks. The controller tested duplicates, then silence, then non-finite
-//   inputs; the re-execution tested non-finite before its gap rule, so a skipped non-finite
-//   sample made its next sample a "gap" and a warm restart. Kept: the controller's order; a
-//   skipped sample is skipped, the next one continues with dt over both periods.
-// - Faults. Both treated a law that throws (activate or update) as a fault: the controller goes
-//   to ROLE_FAULT and stops commanding, the re-execution stops. Added: a non-finite output is a
-//   fault too (before, it was sent and the plant refused it as not-finite, silently for the
-//   controller). No shipped law returns one for finite inputs.
-// - Ownership (role, strength, hand-over, sustained claim) lived only in the controller; the
-//   re-execution had none, since the role does not change u. It runs in both now; the
-//   re-execution's role is informational.
-// - Retune. The controller applied the changed keys in the request's order, then kp, ki, kd;
-//   the re-execution, from the declared parameters, non-gain keys then the gains. Kept: both, as
-//   retune(): the caller gives the changes, the gains are applied last.
+// Its rules, per sample and in this order:
+// - Re-activation: the first sample, a plant sequence that went back by more than 100 (plant
+//   restart), a model-time silence longer than 1.5 command deadlines, or reactivate() (a caller
+//   whose record has a hole: a missing sample is not something the controller saw). The law
+//   starts over from the input in force, as a bumpless activation does.
+// - A duplicate, reordered or non-finite sample is skipped; the next one continues with dt over
+//   both periods.
 // - The yield peak (PeakGuard, with FeedObserver when a sample carries no C_Af): the law
 //   regulates to the setpoint in force and its output is capped left of the peak, here, so that
 //   the live controller and the re-execution clamp alike.
+// - Faults: a law that throws (activate or update) or returns a non-finite output puts the
+//   controller in ROLE_FAULT; it stops commanding until an epoch names a role again.
+// - Ownership (OwnershipPolicy) decides the role from the supervisor's epochs and from who the
+//   plant applies; the role does not change u, so the re-execution's role is informational.
+// - Retune: the changed keys in the request's order, the gains (kp, ki, kd) last.
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -184,9 +174,16 @@ class ControlSession {
   /// for tests of the lifecycle with laws that are not about this reactor.
   ControlSession(SessionConfig config, std::unique_ptr<Controller> controller,
                  std::optional<PeakGuardRules> peak_guard = std::nullopt);
+  /// The same over a law the caller keeps, which must outlive the session (the studies read the
+  /// law's state after the run).
+  ControlSession(SessionConfig config, Controller& controller, std::optional<PeakGuardRules> peak_guard = std::nullopt);
 
   /// One sample: the only entry point of the control law's lifecycle.
   Answer onSample(const Sample& m);
+  /// Activates the law on `m` without answering it: a loop whose state before its first sample
+  /// is known (a study's steady state before the step at t = 0). The next sample is answered
+  /// with dt from m.model_time. Answered (u = m.u_applied), or Faulted if the law cannot start.
+  Answer activateOn(const Sample& m);
   /// The supervisor's ActiveController for this loop (nullopt: stale epoch, ignored).
   std::optional<RoleChange> onEpoch(uint32_t epoch, std::string_view named, std::string_view reason);
   /// Live parameter change: the non-gain keys in the given order, then kp, ki, kd (the output
@@ -213,10 +210,18 @@ class ControlSession {
 
  private:
   Answer faulted(Answer a, std::string why);
+  /// The guard's view of `m`, and the setpoint the law regulates to.
+  double setpointInForce(const Sample& m, double dt, Answer& a);
+  /// Activates the law on `m` (regulating to r); false (and `a` Faulted) if it cannot start.
+  bool activate(const Sample& m, double r, Answer& a);
   void makeGuard();
 
+  ControlSession(SessionConfig config, std::unique_ptr<Controller> owned, Controller* controller,
+                 std::optional<PeakGuardRules> peak_guard);
+
   SessionConfig config_;
-  std::unique_ptr<Controller> controller_;
+  std::unique_ptr<Controller> owned_;  // null when the caller keeps the law
+  Controller* controller_;             // never null
   OwnershipPolicy ownership_;
   std::optional<PeakGuardRules> guard_rules_;
   std::optional<PeakGuard> guard_;
