@@ -106,8 +106,9 @@ struct PlantService::Loop {
                                                         {{"loop", id}})),
         mode_gauge(tooling::telemetry().gaugeFamily("cstr_plant_mode", "The plant's mode of the loop (1 = current)"),
                    {{"loop", id}},
-                   {dds::wire::name(cstr::msg::PLANT_NORMAL), dds::wire::name(cstr::msg::PLANT_FAILSAFE),
-                    dds::wire::name(cstr::msg::PLANT_STARTING)},
+                   {std::string(dds::wire::name(cstr::msg::PLANT_NORMAL)),
+                    std::string(dds::wire::name(cstr::msg::PLANT_FAILSAFE)),
+                    std::string(dds::wire::name(cstr::msg::PLANT_STARTING))},
                    "mode", cstr::msg::PLANT_STARTING) {
     msg.loop_id(id);
   }

@@ -8,22 +8,11 @@
 namespace cstr::supervisor {
 
 ControlRole toCore(cstr::msg::ControllerRole r) {
-  switch (r) {
-    case cstr::msg::ROLE_ACTIVE: return ControlRole::Active;
-    case cstr::msg::ROLE_FAULT: return ControlRole::Fault;
-    case cstr::msg::ROLE_STANDBY: break;
-  }
-  return ControlRole::Standby;  // as before: a value we do not know is neither active nor a fault
+  // A value we do not know is neither active nor a fault.
+  return dds::wire::toCore(r).value_or(ControlRole::Standby);
 }
 
-PlantMode toCore(cstr::msg::PlantMode m) {
-  switch (m) {
-    case cstr::msg::PLANT_NORMAL: return PlantMode::Normal;
-    case cstr::msg::PLANT_FAILSAFE: return PlantMode::FailSafe;
-    case cstr::msg::PLANT_STARTING: break;
-  }
-  return PlantMode::Starting;
-}
+PlantMode toCore(cstr::msg::PlantMode m) { return dds::wire::toCore(m).value_or(PlantMode::Starting); }
 
 nlohmann::json plantJson(const LoopState& l) {
   if (!l.measurement) return nullptr;

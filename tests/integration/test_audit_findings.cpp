@@ -28,7 +28,7 @@ h::EventRow event(int64_t rid, uint64_t sample, const char* severity, const char
   e.src_ns = at(sample);
   e.loop_id = "R1";
   e.source = "supervisor";
-  e.severity = severity;
+  e.severity = cstr::parseEnum<cstr::EventSeverity>(severity);
   e.code = code;
   e.value = id;
   e.sample = sample;
@@ -217,7 +217,7 @@ h::AuditData loopRecord() {
     m.setpoint = 1.2;
     m.applied_controller = who;
     m.applied_command_seq = k;
-    m.mode = failsafe ? "FAILSAFE" : "NORMAL";
+    m.mode = failsafe ? cstr::PlantMode::FailSafe : cstr::PlantMode::Normal;
     m.u_applied = k >= 800 && k < 805 ? 0.65 : 0.7;
     l.measurements.push_back(m);
   }

@@ -314,10 +314,10 @@ static void reexecuteADelayedLoop(cstr::Algorithm algorithm) {
     m.u_applied = u;
     m.applied_command_seq = applied_seq;
     m.applied_controller = applied_by;
-    m.mode = applied_by.empty() ? "STARTING" : "NORMAL";
+    m.mode = applied_by.empty() ? cstr::PlantMode::Starting : cstr::PlantMode::Normal;
     loop.measurements.push_back(m);
     const cstr::Answer a = session.onSample(cstr::Sample{m.seq, t, m.setpoint, m.c_b, m.c_a, m.u_applied, applied_seq,
-                                                         applied_by, m.mode == "NORMAL", m.c_af});
+                                                         applied_by, m.mode == cstr::PlantMode::Normal, m.c_af});
     ASSERT_TRUE(a.command) << "sample " << k;
     h::CommandRow c;
     c.rid = ++rid;
@@ -340,7 +340,7 @@ static void reexecuteADelayedLoop(cstr::Algorithm algorithm) {
   st.writer = status_writer;
   st.controller_id = id;
   st.algorithm = id;
-  st.role = "ACTIVE";
+  st.role = cstr::ControlRole::Active;
   st.last_answered_seq = 399;
   st.commands_sent = 400;
   st.parameters = session.controller().parameters();

@@ -14,6 +14,7 @@ add_executable(cstr_unit_tests
   test_scenarios.cpp
   test_plant_arbiter.cpp
   test_control_session.cpp
+  test_loop_enums.cpp
   test_peak_guard.cpp
   test_alarm_book.cpp
   test_control_performance.cpp

@@ -9,15 +9,6 @@
 
 namespace cstr {
 
-std::string_view toString(ControlRole r) noexcept {
-  switch (r) {
-    case ControlRole::Active: return "active";
-    case ControlRole::Standby: return "standby";
-    case ControlRole::Fault: return "fault";
-  }
-  return "?";
-}
-
 std::string_view toString(Activation a) noexcept {
   switch (a) {
     case Activation::None: return "none";

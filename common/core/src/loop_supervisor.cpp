@@ -20,15 +20,6 @@ bool heldWithin(int64_t last_event_ns, int64_t now_ns, double hold_s) {
 }
 }  // namespace
 
-std::string_view toString(PlantMode m) noexcept {
-  switch (m) {
-    case PlantMode::Normal: return "normal";
-    case PlantMode::FailSafe: return "failsafe";
-    case PlantMode::Starting: return "starting";
-  }
-  return "unknown";
-}
-
 void SupervisorRules::validate() const {
   if (name.empty()) throw ParameterError("name: must not be empty");
   requireInRange("recovery_window [s]", recovery_window_s, 0.0, 60.0);

@@ -33,7 +33,7 @@ class Pairing {
       AlarmRecord& a = start(key, e);
       a.raised_ns = e.src_ns;
       a.sample = e.sample;
-      a.severity = e.severity;
+      a.severity = recordText(e.severity);
       a.joined = e.joined;
       const auto colon = e.text.find(": ");
       a.text = colon == std::string::npos ? e.text : e.text.substr(colon + 2);

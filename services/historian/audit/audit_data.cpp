@@ -101,7 +101,7 @@ void FileReader::readSamples() const {
       m.u_applied = s.real(10);
       m.applied_controller = str(s, 11);
       m.applied_command_seq = u64(s, 12);
-      m.mode = str(s, 13);
+      m.mode = parseEnum<PlantMode>(str(s, 13));
       d.loops[loop].measurements.push_back(std::move(m));
     }
   }
@@ -129,7 +129,7 @@ void FileReader::readSamples() const {
       row.writer = s.i64(2);
       row.controller_id = str(s, 4);
       row.algorithm = str(s, 5);
-      row.role = str(s, 6);
+      row.role = parseEnum<ControlRole>(str(s, 6));
       row.epoch = u64(s, 7);
       row.parameters_json = str(s, 8);
       const auto j = nlohmann::ordered_json::parse(row.parameters_json, nullptr, false);
@@ -182,8 +182,8 @@ void FileReader::readOperatorRows() const {
         db, Table::Event, "rid, src_ns, loop_id, source, severity, code, text, seq, sample, model_time, value, recv_ns",
         window);
     while (s.step()) {
-      EventRow e{s.i64(0),  s.i64(1),  str(s, 2), str(s, 3), str(s, 4),  str(s, 5),
-                 str(s, 6), u64(s, 7), u64(s, 8), s.real(9), s.real(10), joined(s.i64(11), s.i64(1))};
+      EventRow e{s.i64(0),  s.i64(1),  str(s, 2), str(s, 3),  parseEnum<EventSeverity>(str(s, 4)), str(s, 5), str(s, 6),
+                 u64(s, 7), u64(s, 8), s.real(9), s.real(10), joined(s.i64(11), s.i64(1))};
       if (e.loop_id.empty()) d.global_events.push_back(std::move(e));
       else if (wanted(e.loop_id)) d.loops[e.loop_id].events.push_back(std::move(e));
     }

@@ -3,11 +3,13 @@
 // grouped by loop, in record-id (reception) order. No DDS.
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <set>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include "cstr/loop_enums.hpp"
 #include "store/time_window.hpp"
 
 namespace cstr::historian {
@@ -16,7 +18,8 @@ struct MeasurementRow {
   int64_t rid = 0, src_ns = 0, writer = 0;
   uint64_t seq = 0, applied_command_seq = 0;
   double model_time = 0, c_a = 0, c_b = 0, c_af = 0, setpoint = 0, u_applied = 0;
-  std::string applied_controller, mode;
+  std::string applied_controller;
+  std::optional<PlantMode> mode;  // nullopt: the record's "?" (a value outside the wire's table)
 };
 struct CommandRow {
   int64_t rid = 0, src_ns = 0, writer = 0;
@@ -28,7 +31,8 @@ struct CommandRow {
 };
 struct StatusRow {
   int64_t rid = 0, src_ns = 0, writer = 0;
-  std::string controller_id, algorithm, role;
+  std::string controller_id, algorithm;
+  std::optional<ControlRole> role;  // nullopt: the record's "?"
   uint64_t epoch = 0, last_answered_seq = 0, commands_sent = 0;
   double last_u = 0;
   std::vector<std::pair<std::string, double>> parameters;
@@ -56,7 +60,9 @@ struct DisturbanceRow {
 };
 struct EventRow {
   int64_t rid = 0, src_ns = 0;
-  std::string loop_id, source, severity, code, text;
+  std::string loop_id, source;
+  std::optional<EventSeverity> severity;  // nullopt: the record's "?"
+  std::string code, text;
   uint64_t seq = 0, sample = 0;
   double model_time = 0, value = 0;
   bool joined = false;  // received on joining, written before recording began (see loadAuditData)
@@ -86,6 +92,15 @@ struct LogRow {
   int64_t rid = 0, ts_ns = 0;
   std::string kind, detail;
 };
+
+/// A recorded enum as the record spells it ("FAILSAFE"; "?" for nullopt).
+template <class Enum>
+std::string recordText(const std::optional<Enum>& v) {
+  return v ? std::string(recordName(*v)) : std::string("?");
+}
+[[nodiscard]] inline bool isAlarmSeverity(const std::optional<EventSeverity>& s) noexcept {
+  return s >= EventSeverity::Alarm;  // nullopt compares below every value
+}
 
 struct LoopData {
   std::vector<MeasurementRow> measurements;

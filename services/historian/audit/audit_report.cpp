@@ -71,7 +71,7 @@ std::vector<ControllerChange> controllerChanges(const LoopData& d) {
     if (b.applied_controller == a.applied_controller || b.applied_controller.empty()) continue;
     ControllerChange c{i, "controller.changed", "", nullptr};
     if (a.applied_controller.empty()) {
-      c.why = a.mode == "FAILSAFE" ? "control resumed after fail-safe" : "first command applied";
+      c.why = a.mode == PlantMode::FailSafe ? "control resumed after fail-safe" : "first command applied";
     } else {
       const ActiveControllerRow* decision = nullptr;
       for (const auto& ac : d.actives)
@@ -94,12 +94,12 @@ std::vector<ControllerChange> controllerChanges(const LoopData& d) {
 std::vector<std::pair<std::size_t, std::size_t>> failsafeRuns(const std::vector<MeasurementRow>& ms) {
   std::vector<std::pair<std::size_t, std::size_t>> out;
   for (std::size_t i = 0; i < ms.size();) {
-    if (ms[i].mode != "FAILSAFE") {
+    if (ms[i].mode != PlantMode::FailSafe) {
       ++i;
       continue;
     }
     std::size_t j = i;
-    while (j + 1 < ms.size() && ms[j + 1].mode == "FAILSAFE") ++j;
+    while (j + 1 < ms.size() && ms[j + 1].mode == PlantMode::FailSafe) ++j;
     out.emplace_back(i, j);
     i = j + 1;
   }
@@ -212,9 +212,10 @@ std::vector<Entry> loopTimeline(const LoopData& d) {
     out.push_back(std::move(e));
   }
   for (const auto& ev : d.events) {
-    const bool alarm = ev.severity == "ALARM" || ev.severity == "CRITICAL";
+    const bool alarm = isAlarmSeverity(ev.severity);
+    const std::string severity = recordText(ev.severity);
     const bool refused = ev.code.find("refused") != std::string::npos;
-    const bool notable = ev.severity == "WARNING" || ev.code.rfind("failsafe.", 0) == 0 ||
+    const bool notable = ev.severity == EventSeverity::Warning || ev.code.rfind("failsafe.", 0) == 0 ||
                          ev.code.rfind("controller.", 0) == 0 || ev.code.rfind("tune.", 0) == 0 ||
                          ev.code.rfind("plant.", 0) == 0;
     if (!alarm && !refused && !notable) continue;
@@ -222,14 +223,14 @@ std::vector<Entry> loopTimeline(const LoopData& d) {
             alarm     ? "alarm"
             : refused ? "refused"
                       : "event",
-            ev.severity + " " + ev.code + " from '" + ev.source + "': " + ev.text};
-    e.extra = {{"severity", ev.severity}, {"code", ev.code},   {"source", ev.source}, {"seq", ev.seq},
-               {"sample", ev.sample},     {"value", ev.value}, {"rid", ev.rid}};
+            severity + " " + ev.code + " from '" + ev.source + "': " + ev.text};
+    e.extra = {{"severity", severity}, {"code", ev.code},   {"source", ev.source}, {"seq", ev.seq},
+               {"sample", ev.sample},  {"value", ev.value}, {"rid", ev.rid}};
     if (ev.joined) {
       e.text = kBeforeRecording + e.text;
       e.extra["joined"] = true;
     }
-    e.group = ev.severity + " " + ev.code + " from '" + ev.source + "'";
+    e.group = severity + " " + ev.code + " from '" + ev.source + "'";
     out.push_back(std::move(e));
   }
   for (const auto& r : d.replies) {
@@ -534,7 +535,8 @@ std::vector<Stint> inCharge(const LoopData& d) {
       if (gap_then_same || who == out.back().controller) {
         if (who.empty()) {
           ++out.back().failsafe_periods;
-          for (std::size_t i = r.first; i <= r.last; ++i) out.back().failsafe_samples += ms[i].mode == "FAILSAFE";
+          for (std::size_t i = r.first; i <= r.last; ++i)
+            out.back().failsafe_samples += ms[i].mode == PlantMode::FailSafe;
         }
         out.back().last = r.last;
         continue;
@@ -542,7 +544,7 @@ std::vector<Stint> inCharge(const LoopData& d) {
     }
     Stint s{r.first, r.last, who, "", 0, 0};
     if (who.empty()) {
-      s.how = ms[r.first].mode == "FAILSAFE" ? "fail-safe: no valid command, input held" : "plant starting";
+      s.how = ms[r.first].mode == PlantMode::FailSafe ? "fail-safe: no valid command, input held" : "plant starting";
     } else if (r.first == 0) {
       s.how = "in charge at the start of the record";
     } else if (auto it = change.find(r.first); it != change.end()) {

@@ -176,7 +176,7 @@ std::map<std::string, uint64_t> otherAlarmEvents(const AuditData& d) {
   std::map<std::string, uint64_t> out;
   auto add = [&](const std::vector<EventRow>& es) {
     for (const auto& e : es)
-      if ((e.severity == "ALARM" || e.severity == "CRITICAL") && e.code.rfind("alarm.", 0) != 0) ++out[e.code];
+      if (isAlarmSeverity(e.severity) && e.code.rfind("alarm.", 0) != 0) ++out[e.code];
   };
   for (const auto& [loop, ld] : d.loops) add(ld.events);
   add(d.global_events);

@@ -68,7 +68,7 @@ void disagreements(const std::string& loop, const LoopData& ld, const FindingRul
 void failsafes(const std::string& loop, const LoopData& ld, std::vector<Finding>& out) {
   const auto& ms = ld.measurements;
   runsOf(
-      ms, [&](std::size_t i) { return ms[i].mode == "FAILSAFE" ? std::string("f") : std::string(); },
+      ms, [&](std::size_t i) { return ms[i].mode == PlantMode::FailSafe ? std::string("f") : std::string(); },
       [&](std::size_t a, std::size_t b, const std::string&) {
         Finding f = sampleFinding("failsafe", loop, ms[a], ms[b], b - a + 1);
         f.text = "fail-safe for " + std::to_string(b - a + 1) + " samples (" + seconds(ms[a].src_ns, ms[b].src_ns) +
@@ -113,7 +113,7 @@ void clippedCommands(const std::string& loop, const LoopData& ld, std::vector<Fi
   std::vector<double> diff(ms.size(), 0.0);
   auto key = [&](std::size_t i) {
     const auto& m = ms[i];
-    if (m.mode != "NORMAL" || m.applied_controller.empty()) return std::string();
+    if (m.mode != PlantMode::Normal || m.applied_controller.empty()) return std::string();
     const auto it = by_answer.find({m.applied_controller, m.applied_command_seq});
     if (it == by_answer.end()) return std::string();  // not recorded: nothing to compare
     const CommandRow* c = nullptr;

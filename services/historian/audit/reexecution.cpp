@@ -77,7 +77,7 @@ Sample toSample(const MeasurementRow& m) {
                 m.u_applied,
                 m.applied_command_seq,
                 m.applied_controller,
-                m.mode == "NORMAL",
+                m.mode == PlantMode::Normal,
                 m.c_af};
 }
 

@@ -35,6 +35,7 @@
 
 #include "cstr/controller.hpp"
 #include "cstr/feed_observer.hpp"
+#include "cstr/loop_enums.hpp"  // ControlRole
 #include "cstr/peak_guard.hpp"
 
 namespace cstr {
@@ -52,9 +53,6 @@ struct Sample {
   bool plant_applies_commands = false;                     // the plant is in NORMAL mode (not starting, not fail-safe)
   double c_af = std::numeric_limits<double>::quiet_NaN();  // feed in force [mol/L]; NaN = not measured
 };
-
-enum class ControlRole { Standby, Active, Fault };
-std::string_view toString(ControlRole r) noexcept;  // "standby", "active", "fault"
 
 /// The role was set (also to the same role: the caller publishes its status either way).
 struct RoleChange {

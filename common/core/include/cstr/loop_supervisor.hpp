@@ -20,16 +20,11 @@
 
 #include "cstr/alarm_book.hpp"
 #include "cstr/control_performance.hpp"
-#include "cstr/control_session.hpp"  // ControlRole
+#include "cstr/control_session.hpp"
+#include "cstr/loop_enums.hpp"  // PlantMode, ControlRole, EventSeverity
 #include "cstr/peak_guard.hpp"
 
 namespace cstr {
-
-/// The wire Severity's values (info 0 .. critical 3), the AlarmBook's severity scale.
-enum class EventSeverity : int { Info = 0, Warning = 1, Alarm = 2, Critical = 3 };
-
-enum class PlantMode { Normal, FailSafe, Starting };
-std::string_view toString(PlantMode m) noexcept;  // "normal", "failsafe", "starting"
 
 /// What the decisions read of one plant measurement.
 struct PlantSample {

@@ -1,91 +1,95 @@
 #pragma once
-// The names of the wire enums, in one table each: the operator's spelling ("failsafe", in JSON
-// replies, logs, metrics labels and the HMI) and the historian's record spelling ("FAILSAFE",
-// stored in every database written so far, so it cannot change).
+// The wire enums mapped onto the core's, one table each; their names are the core's
+// (cstr/loop_enums.hpp: the operator's spelling and the historian's record spelling).
 #include <array>
 #include <optional>
 #include <string_view>
+#include <utility>
 
 #include "ControllerStatus.h"
 #include "Event.h"
 #include "Measurement.h"
+#include "cstr/loop_enums.hpp"
 
 namespace cstr::dds::wire {
 
-template <class Enum>
-struct Name {
-  Enum value;
-  const char* name;    // lower case: replies, logs, metrics, HMI
-  const char* record;  // upper case: the historian's rows
-};
-
-inline constexpr std::array<Name<cstr::msg::PlantMode>, 3> kModes{{
-    {cstr::msg::PLANT_NORMAL, "normal", "NORMAL"},
-    {cstr::msg::PLANT_FAILSAFE, "failsafe", "FAILSAFE"},
-    {cstr::msg::PLANT_STARTING, "starting", "STARTING"},
+inline constexpr std::array<std::pair<cstr::msg::PlantMode, PlantMode>, 3> kModes{{
+    {cstr::msg::PLANT_NORMAL, PlantMode::Normal},
+    {cstr::msg::PLANT_FAILSAFE, PlantMode::FailSafe},
+    {cstr::msg::PLANT_STARTING, PlantMode::Starting},
 }};
-inline constexpr std::array<Name<cstr::msg::ControllerRole>, 3> kRoles{{
-    {cstr::msg::ROLE_STANDBY, "standby", "STANDBY"},
-    {cstr::msg::ROLE_ACTIVE, "active", "ACTIVE"},
-    {cstr::msg::ROLE_FAULT, "fault", "FAULT"},
+inline constexpr std::array<std::pair<cstr::msg::ControllerRole, ControlRole>, 3> kRoles{{
+    {cstr::msg::ROLE_STANDBY, ControlRole::Standby},
+    {cstr::msg::ROLE_ACTIVE, ControlRole::Active},
+    {cstr::msg::ROLE_FAULT, ControlRole::Fault},
 }};
-inline constexpr std::array<Name<cstr::msg::Severity>, 4> kSeverities{{
-    {cstr::msg::SEVERITY_INFO, "info", "INFO"},
-    {cstr::msg::SEVERITY_WARNING, "warning", "WARNING"},
-    {cstr::msg::SEVERITY_ALARM, "alarm", "ALARM"},
-    {cstr::msg::SEVERITY_CRITICAL, "critical", "CRITICAL"},
+inline constexpr std::array<std::pair<cstr::msg::Severity, EventSeverity>, 4> kSeverities{{
+    {cstr::msg::SEVERITY_INFO, EventSeverity::Info},
+    {cstr::msg::SEVERITY_WARNING, EventSeverity::Warning},
+    {cstr::msg::SEVERITY_ALARM, EventSeverity::Alarm},
+    {cstr::msg::SEVERITY_CRITICAL, EventSeverity::Critical},
 }};
 
 namespace detail {
-template <class Enum, std::size_t N>
-constexpr const Name<Enum>* find(const std::array<Name<Enum>, N>& table, Enum v) noexcept {
-  for (const auto& n : table)
-    if (n.value == v) return &n;
-  return nullptr;
-}
-template <class Enum, std::size_t N>
-constexpr std::optional<Enum> parse(const std::array<Name<Enum>, N>& table, std::string_view s) noexcept {
-  for (const auto& n : table)
-    if (s == n.name || s == n.record) return n.value;
-  return std::nullopt;
-}
+constexpr const auto& tableOf(cstr::msg::PlantMode) noexcept { return kModes; }
+constexpr const auto& tableOf(cstr::msg::ControllerRole) noexcept { return kRoles; }
+constexpr const auto& tableOf(cstr::msg::Severity) noexcept { return kSeverities; }
+constexpr const auto& tableOf(PlantMode) noexcept { return kModes; }
+constexpr const auto& tableOf(ControlRole) noexcept { return kRoles; }
+constexpr const auto& tableOf(EventSeverity) noexcept { return kSeverities; }
 }  // namespace detail
 
-/// "unknown" for a value outside the table (a newer peer's enum, a hostile sample).
-constexpr const char* name(cstr::msg::PlantMode v) noexcept {
-  const auto* n = detail::find(kModes, v);
-  return n ? n->name : "unknown";
+/// The core's value of a wire value; nullopt outside the table (a newer peer's enum, a hostile
+/// sample): the caller says what such a value means to it.
+template <class Wire>
+constexpr auto toCore(Wire v) noexcept -> std::optional<decltype(detail::tableOf(v)[0].second)> {
+  for (const auto& [w, c] : detail::tableOf(v))
+    if (w == v) return c;
+  return std::nullopt;
 }
-constexpr const char* name(cstr::msg::ControllerRole v) noexcept {
-  const auto* n = detail::find(kRoles, v);
-  return n ? n->name : "unknown";
+template <class Core>
+constexpr auto toWire(Core v) noexcept -> decltype(detail::tableOf(v)[0].first) {
+  for (const auto& [w, c] : detail::tableOf(v))
+    if (c == v) return w;
+  return detail::tableOf(v)[0].first;  // unreachable: every core value is in its table
 }
-constexpr const char* name(cstr::msg::Severity v) noexcept {
-  const auto* n = detail::find(kSeverities, v);
-  return n ? n->name : "unknown";
+
+// The wire's values are the core's, name for name (the IDL and loop_enums.hpp agree).
+static_assert(toCore(cstr::msg::PLANT_FAILSAFE) == PlantMode::FailSafe);
+static_assert(toWire(ControlRole::Fault) == cstr::msg::ROLE_FAULT);
+static_assert(toCore(cstr::msg::SEVERITY_CRITICAL) == EventSeverity::Critical);
+static_assert(static_cast<int>(cstr::msg::SEVERITY_ALARM) == static_cast<int>(EventSeverity::Alarm));
+
+/// "unknown" for a value outside the table.
+template <class Wire>
+constexpr std::string_view name(Wire v) noexcept requires requires {
+  detail::tableOf(v)[0].first == v;
+}
+{
+  const auto c = toCore(v);
+  return c ? cstr::toString(*c) : "unknown";
 }
 /// The record's spelling; "?" outside the table, as the historian always wrote it.
-constexpr const char* recordName(cstr::msg::PlantMode v) noexcept {
-  const auto* n = detail::find(kModes, v);
-  return n ? n->record : "?";
+template <class Wire>
+constexpr std::string_view recordName(Wire v) noexcept requires requires {
+  detail::tableOf(v)[0].first == v;
 }
-constexpr const char* recordName(cstr::msg::ControllerRole v) noexcept {
-  const auto* n = detail::find(kRoles, v);
-  return n ? n->record : "?";
-}
-constexpr const char* recordName(cstr::msg::Severity v) noexcept {
-  const auto* n = detail::find(kSeverities, v);
-  return n ? n->record : "?";
+{
+  const auto c = toCore(v);
+  return c ? cstr::recordName(*c) : "?";
 }
 /// Either spelling; empty when it is neither.
 constexpr std::optional<cstr::msg::PlantMode> parseMode(std::string_view s) noexcept {
-  return detail::parse(kModes, s);
+  const auto c = parseEnum<PlantMode>(s);
+  return c ? std::optional(toWire(*c)) : std::nullopt;
 }
 constexpr std::optional<cstr::msg::ControllerRole> parseRole(std::string_view s) noexcept {
-  return detail::parse(kRoles, s);
+  const auto c = parseEnum<ControlRole>(s);
+  return c ? std::optional(toWire(*c)) : std::nullopt;
 }
 constexpr std::optional<cstr::msg::Severity> parseSeverity(std::string_view s) noexcept {
-  return detail::parse(kSeverities, s);
+  const auto c = parseEnum<EventSeverity>(s);
+  return c ? std::optional(toWire(*c)) : std::nullopt;
 }
 
 }  // namespace cstr::dds::wire
