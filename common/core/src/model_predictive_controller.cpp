@@ -218,7 +218,8 @@ double ModelPredictiveController::solve(double setpoint, const PeakAssessment& p
   qp.upper.head(n) = hi;
   qp.upper.tail(n) = w.anchor + w.rate;
 
-  const QpResult res = solver_.solve(qp, ubar);
+  solver_.solve(qp, ubar, w.res);
+  const QpResult& res = w.res;
   ++status_.solves;
   status_.last = res.status;
   status_.last_iterations = res.iterations;

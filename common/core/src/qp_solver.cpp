@@ -90,9 +90,26 @@ double stepToBoundary(const Eigen::VectorXd& v, const Eigen::VectorXd& dv) {
   return alpha;
 }
 
-struct Iterate {
-  Eigen::VectorXd x, s, lambda;
-};
+using Iterate = detail::QpIterate;
+
+/// MatrixBase::applyHouseholderOnTheLeft on one column (dst = (I - tau v v') dst, v = [1;
+/// essential]), the same operations but for its last line, bottom -= tau * essential * tmp, whose
+/// product evaluates tau * essential into a new vector: here into `scaled`.
+template <typename Dst, typename Essential>
+void reflectOnTheLeft(Dst&& dst, const Essential& essential, double tau, double* workspace, double* scaled) {
+  if (dst.rows() == 1) {
+    dst *= 1.0 - tau;
+  } else if (tau != 0.0) {
+    Eigen::Map<Eigen::RowVectorXd> tmp(workspace, dst.cols());
+    auto bottom = dst.bottomRows(dst.rows() - 1);
+    tmp.noalias() = essential.adjoint() * bottom;
+    tmp += dst.row(0);
+    dst.row(0) -= tau * tmp;
+    Eigen::Map<Eigen::VectorXd> te(scaled, essential.size());
+    te = tau * essential;
+    bottom.noalias() -= te * tmp;
+  }
+}
 
 /// The solution of the equality-constrained QP on the rows in `active` (G_k x = exact_k): x, and
 /// each row's multiplier (0 off the active set), through the KKT system
@@ -100,23 +117,66 @@ struct Iterate {
 ///   [G_A  0  ] [y] = [b_A].
 /// A complete orthogonal decomposition, because active rows may be linearly dependent (a box and
 /// a rate row active at the same point): the KKT matrix is singular there, x is still unique.
-void equalityQp(const QuadraticProgram& qp, const OneSided& o, const std::vector<Eigen::Index>& active,
-                Eigen::VectorXd& x, Eigen::VectorXd& y) {
+/// In the workspace: the KKT matrix and the decomposition of this size, and the solve from the
+/// decomposition's factors (z = P Z' T^-1 Q' rhs, as CompleteOrthogonalDecomposition::solve
+/// computes it, the same operations in the same order) into kept vectors: Eigen's solve()
+/// allocates ~30 temporaries per sample (docs/mpc.md, "Allocations per sample").
+void equalityQp(const QuadraticProgram& qp, const OneSided& o, detail::QpWorkspace& ws, Eigen::VectorXd& x,
+                Eigen::VectorXd& y) {
+  const std::vector<Eigen::Index>& active = ws.active;
   const auto n = qp.g.size();
   const auto na = static_cast<Eigen::Index>(active.size());
-  Eigen::MatrixXd kkt = Eigen::MatrixXd::Zero(n + na, n + na);
-  Eigen::VectorXd rhs(n + na);
+  const auto s = n + na;
+  const auto largest = n + o.b.size();
+  if (ws.kkt.size() < largest * largest) ws.kkt.resize(largest * largest);
+  if (ws.householder.size() < largest) ws.householder.resize(largest);
+  if (ws.reflected.size() < largest) ws.reflected.resize(largest);
+  if (ws.kkt_solves.size() < static_cast<size_t>(largest + 1)) ws.kkt_solves.resize(static_cast<size_t>(largest + 1));
+  detail::QpKktSolve& k = ws.kkt_solves[static_cast<size_t>(s)];
+  Eigen::Map<Eigen::MatrixXd> kkt(ws.kkt.data(), s, s);
+  Eigen::VectorXd& c = k.c;  // the right-hand side, then Q' times it
+  c.resize(s);
+  kkt.setZero();
   kkt.topLeftCorner(n, n) = qp.h;
-  rhs.head(n) = -qp.g;
+  c.head(n) = -qp.g;
   for (Eigen::Index j = 0; j < na; ++j) {
     kkt.block(0, n + j, n, 1) = -o.g.row(active[j]).transpose();
     kkt.block(n + j, 0, 1, n) = o.g.row(active[j]);
-    rhs[n + j] = o.exact[active[j]];
+    c[n + j] = o.exact[active[j]];
   }
-  const Eigen::VectorXd z = kkt.completeOrthogonalDecomposition().solve(rhs);
-  x = z.head(n);
-  y = Eigen::VectorXd::Zero(o.b.size());
-  for (Eigen::Index j = 0; j < na; ++j) y[active[j]] = z[n + j];
+  const Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>& cod = k.cod.compute(kkt);
+  Eigen::VectorXd& t = k.t;
+  t.resize(s);
+  const Eigen::Index rank = cod.rank();
+  if (rank == 0) {
+    t.setZero();
+  } else {
+    // c = Q' c, reflector by reflector.
+    const Eigen::MatrixXd& qr = cod.matrixQTZ();
+    for (Eigen::Index r = 0; r < rank; ++r)
+      reflectOnTheLeft(c.segment(r, s - r), qr.col(r).segment(r + 1, s - r - 1), cod.hCoeffs().coeff(r),
+                       &ws.householder(0), ws.reflected.data());
+    t.topRows(rank) =
+        cod.matrixT().topLeftCorner(rank, rank).template triangularView<Eigen::Upper>().solve(c.topRows(rank));
+    if (rank < s) {  // t = Z' [t_1; 0]
+      t.bottomRows(s - rank).setZero();
+      for (Eigen::Index r = 0; r < rank; ++r) {
+        if (r != rank - 1) t.row(r).swap(t.row(rank - 1));
+        t.middleRows(rank - 1, s - rank + 1)
+            .applyHouseholderOnTheLeft(cod.matrixQTZ().row(r).tail(s - rank).adjoint(), cod.zCoeffs()(r),
+                                       &ws.householder(0));
+        if (r != rank - 1) t.row(r).swap(t.row(rank - 1));
+      }
+    }
+  }
+  // z = P t, only moved: z[perm_i] = t_i; z's head is x, its tail the active rows' multipliers.
+  x.resize(n);
+  y.setZero(o.b.size());
+  const auto& perm = cod.colsPermutation().indices();
+  for (Eigen::Index i = 0; i < s; ++i) {
+    const Eigen::Index p = rank == 0 ? i : static_cast<Eigen::Index>(perm[i]);
+    (p < n ? x[p] : y[active[p - n]]) = t[i];
+  }
 }
 
 /// The polish: from the rows the interior point left active (lambda_i > s_i, and every equality
@@ -124,17 +184,22 @@ void equalityQp(const QuadraticProgram& qp, const OneSided& o, const std::vector
 /// the row of the most negative multiplier, or add the most violated row, and solve again, until
 /// the KKT conditions hold exactly. The interior point's tolerance leaves weakly active rows
 /// ambiguous; this makes the answer the optimum itself. At most `steps` changes: bounded work.
-bool polish(const QuadraticProgram& qp, const OneSided& o, const QpSolverSettings& st, Iterate& it, int steps) {
-  std::vector<Eigen::Index> active;
+/// Its vectors are the workspace's (ws.it the iterate it improves).
+bool polish(const QuadraticProgram& qp, const OneSided& o, const QpSolverSettings& st, detail::QpWorkspace& ws,
+            int steps) {
+  Iterate& it = ws.it;
+  std::vector<Eigen::Index>& active = ws.active;
+  active.clear();
+  active.reserve(static_cast<size_t>(o.b.size()));
   for (Eigen::Index k = 0; k < o.b.size(); ++k) {
     const auto uk = static_cast<size_t>(k);
     if (o.equality[uk] ? o.sign_of[uk] > 0.0 : it.lambda[k] > it.s[k]) active.push_back(k);
   }
   const double scale = 1.0 + qp.g.lpNorm<Eigen::Infinity>() + qp.h.lpNorm<Eigen::Infinity>();
   const double feasible = st.feasibility * (1.0 + (o.b.size() > 0 ? o.exact.lpNorm<Eigen::Infinity>() : 0.0));
-  Eigen::VectorXd x, y;
+  Eigen::VectorXd &x = ws.px, &y = ws.py, &slack = ws.slack;
   for (int step = 0; step <= steps; ++step) {
-    equalityQp(qp, o, active, x, y);
+    equalityQp(qp, o, ws, x, y);
     if (!x.allFinite()) return false;
     // The most negative multiplier of an inequality row (an equality's has either sign).
     Eigen::Index drop = -1;
@@ -148,7 +213,8 @@ bool polish(const QuadraticProgram& qp, const OneSided& o, const QpSolverSetting
       active.erase(std::find(active.begin(), active.end(), drop));
       continue;
     }
-    const Eigen::VectorXd slack = o.g * x - o.exact;
+    slack.noalias() = o.g * x;  // G x - exact, the product by noalias: no temporary
+    slack -= o.exact;
     Eigen::Index add = -1;
     double most_violated = -feasible;
     for (Eigen::Index k = 0; k < slack.size(); ++k)
@@ -160,7 +226,9 @@ bool polish(const QuadraticProgram& qp, const OneSided& o, const QpSolverSetting
       active.push_back(add);
       continue;
     }
-    const double stationarity = (qp.h * x + qp.g - o.g.transpose() * y).lpNorm<Eigen::Infinity>();
+    ws.hx.noalias() = qp.h * x;
+    ws.gy.noalias() = o.g.transpose() * y;
+    const double stationarity = (ws.hx + qp.g - ws.gy).lpNorm<Eigen::Infinity>();
     if (!(stationarity <= 1e3 * st.tolerance * scale)) return false;
     // An equality's negative multiplier belongs to its upper copy (the next row).
     for (Eigen::Index k : active)
@@ -179,6 +247,12 @@ bool polish(const QuadraticProgram& qp, const OneSided& o, const QpSolverSetting
 }  // namespace
 
 QpResult QpSolver::solve(const QuadraticProgram& qp, const Eigen::VectorXd& x0) const {
+  QpResult r;
+  solve(qp, x0, r);
+  return r;
+}
+
+void QpSolver::solve(const QuadraticProgram& qp, const Eigen::VectorXd& x0, QpResult& r) const {
   qp.validate();
   if (x0.size() != qp.g.size())
     throw ParameterError("QP start point has " + std::to_string(x0.size()) +
@@ -187,10 +261,16 @@ QpResult QpSolver::solve(const QuadraticProgram& qp, const Eigen::VectorXd& x0) 
   oneSided(qp, settings_.feasibility, ws.rows);
   const OneSided& o = ws.rows;
   const auto m = o.b.size();
-  QpResult r;
-  Iterate it{x0.allFinite() ? x0 : Eigen::VectorXd::Zero(qp.g.size()), {}, {}};
-  it.s = (o.g * it.x - o.b).cwiseMax(1.0);
-  it.lambda = Eigen::VectorXd::Ones(m);
+  r.status = QpStatus::NotConverged;
+  r.polished = false;
+  // The iterate in the workspace (x0 is copied first: it may be the caller's r.x).
+  Iterate& it = ws.it;
+  if (x0.allFinite()) it.x = x0;
+  else it.x.setZero(qp.g.size());
+  it.s.noalias() = o.g * it.x;
+  it.s -= o.b;
+  it.s = it.s.cwiseMax(1.0);
+  it.lambda.setOnes(m);
   const double tol = settings_.tolerance;
   const double dual_scale = 1.0 + qp.g.lpNorm<Eigen::Infinity>();
   const double primal_scale = 1.0 + (m > 0 ? o.b.lpNorm<Eigen::Infinity>() : 0.0);
@@ -247,12 +327,11 @@ QpResult QpSolver::solve(const QuadraticProgram& qp, const Eigen::VectorXd& x0) 
     it.s += alpha * ds;
     it.lambda += alpha * dl;
   }
-  r.polished = it.x.allFinite() && polish(qp, o, settings_, it, settings_.polish_steps);
+  r.polished = it.x.allFinite() && polish(qp, o, settings_, ws, settings_.polish_steps);
   r.status = converged || r.polished ? QpStatus::Solved : QpStatus::NotConverged;
   r.x = it.x;
-  r.multipliers = Eigen::VectorXd::Zero(qp.lower.size());
+  r.multipliers.setZero(qp.lower.size());
   for (Eigen::Index k = 0; k < m; ++k) r.multipliers[o.row_of[k]] += o.sign_of[k] * it.lambda[k];
-  return r;
 }
 
 }  // namespace cstr

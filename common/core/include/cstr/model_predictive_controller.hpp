@@ -98,6 +98,7 @@ class ModelPredictiveController final : public Controller {
     Eigen::RowVectorXd g_ca;
     std::vector<PredictionStep> steps;
     QuadraticProgram qp;
+    QpResult res;  // the solver writes into it: no result is allocated per sample
   };
 
   MpcParameters params_;

@@ -59,13 +59,30 @@ struct QpRows {
   std::vector<double> sign_of;
   std::vector<bool> equality;
 };
-/// What the interior point's iterations compute, kept between solves: sized by the first QP of a
-/// shape, so the iterations of the next ones allocate nothing (docs/mpc.md, "Compute time").
+/// The interior point's iterate (slacks s and multipliers lambda of the one-sided rows).
+struct QpIterate {
+  Eigen::VectorXd x, s, lambda;
+};
+/// The polish's KKT solve for one size n + active rows. Eigen's decomposition reallocates whenever
+/// its size changes, so each size keeps its own: allocated the first time that size is solved.
+struct QpKktSolve {
+  Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> cod;
+  Eigen::VectorXd c, t;  // Q' rhs, and the solution before the column permutation
+};
+/// What a solve computes, kept between solves: sized by the first QP of a shape (the polish: by
+/// each active-set size once), so the next solves allocate nothing (docs/mpc.md, "Allocations
+/// per sample").
 struct QpWorkspace {
   QpRows rows;
+  QpIterate it;
   Eigen::VectorXd rd, rp, w, sl, rc, dx, ds, dl, rhs_n, scaled_m;
   Eigen::MatrixXd wg, normal;
   Eigen::LLT<Eigen::MatrixXd> llt;
+  // The polish: its active rows, iterate and residuals, the KKT matrix (the top-left s x s of a
+  // buffer of the largest size, column-major) and the decompositions indexed by s.
+  std::vector<Eigen::Index> active;
+  Eigen::VectorXd px, py, slack, hx, gy, kkt, householder, reflected;
+  std::vector<QpKktSolve> kkt_solves;
 };
 }  // namespace detail
 
@@ -74,6 +91,9 @@ class QpSolver {
   explicit QpSolver(QpSolverSettings settings = {});
   /// Solves `qp` from the start point `x0` (any point; the warm start of a receding horizon).
   [[nodiscard]] QpResult solve(const QuadraticProgram& qp, const Eigen::VectorXd& x0) const;
+  /// The same into `out`, whose vectors keep their capacity: a control loop's solves of one shape
+  /// allocate nothing once each active-set size was seen (the by-value solve() wraps this one).
+  void solve(const QuadraticProgram& qp, const Eigen::VectorXd& x0, QpResult& out) const;
   [[nodiscard]] const QpSolverSettings& settings() const noexcept { return settings_; }
 
  private:
