@@ -5,8 +5,9 @@ supervisor and the historian on a private DDS domain; a scenario driven through 
 controller and the failover, a restart, a swap back, a swap to cascade-smc (made by the operator
 through cstr-hmi's API, as from the page) and the feed back to 10 mol/L under it, then a swap to
 mpc, started beside them, and under it a setpoint step to 1.26 mol/L, 0.006 below the yield peak,
-where the feedback laws are slow (docs/mpc.md); then a summary from the historian's audit of the
-recorded data. Every process is started here, killed by its pid and reaped.
+where the feedback laws are slow (docs/mpc.md), then mpc's economic mode (maximum yield) through an
+unmeasured feed step 10 -> 11 mol/L, and a swap back to cascade-smc; then a summary from the
+historian's audit of the recorded data. Every process is started here, killed by its pid and reaped.
 
 Usage: scripts/demo.py [--build DIR] [--out DIR] [--domain N] [--hold SECONDS] [--secure]
                        [--hmi-listen ADDR:PORT] [--keep-running] [--io sim|modbus [--modbus-port N]]
@@ -322,6 +323,43 @@ def start_vplc(svc, source_dir, port=0):
     raise DemoFailure(f"no free loopback port for cstr-vplc in {VPLC_PORTS.start}..{VPLC_PORTS.stop - 1}")
 
 
+def mpc_view(svc):
+    """(mpc's economic target, its forecast's points, the plant's C_B) from the supervisor's status."""
+    body = cstrctl(svc, "status", check=False).get("body") or {}
+    mpc = next((c for c in body.get("controllers", []) if c.get("id") == "mpc"), {})
+    return mpc.get("target_c_b"), len((mpc.get("forecast") or {}).get("c_b") or []), (body.get("plant") or {}).get("c_b")
+
+
+def economic_mode(svc, hold_s):
+    """mpc at maximum yield through an unmeasured feed step (issue 26): its target, the most C_B left
+    of the peak, must move with the feed (1.2658 at C_Af = 10, 1.3646 at 11 in the nominal model),
+    and C_B must follow it."""
+    log("mpc to maximum yield (tune mpc max_yield=1): C_B to the most the plant holds left of the peak")
+    log(f"  {cstrctl(svc, 'tune', 'mpc', 'max_yield=1')['message']}")
+    def at_target(lo, hi):
+        target, _, cb = mpc_view(svc)
+        return target is not None and lo < target < hi and cb is not None and abs(cb - target) < 2e-3
+    wait_until("mpc to hold its economic target at C_Af = 10 (1.2658 +- 0.01)", lambda: at_target(1.255, 1.276), 60)
+    before = mpc_view(svc)
+    log(f"  target C_B = {before[0]:.4f} mol/L, C_B = {before[2]:.4f}, forecast of {before[1]} points")
+    if before[1] < 2:
+        raise DemoFailure(f"mpc's status carries no forecast ({before[1]} points)")
+    hold(svc, hold_s / 2, "mpc at maximum yield")
+    log("feed disturbance C_Af 10 -> 11 mol/L, unmeasured by mpc: the optimum moves with it")
+    log(f"  {cstrctl(svc, 'disturb', '--caf', '11')['message']}")
+    wait_until("mpc to hold the new optimum at C_Af = 11 (1.3646 +- 0.01)", lambda: at_target(1.355, 1.375), 90)
+    after = mpc_view(svc)
+    log(f"  target C_B = {after[0]:.4f} mol/L (+{after[0] - before[0]:.4f}), C_B = {after[2]:.4f}")
+    hold(svc, hold_s / 2, "mpc holds the new optimum")
+    # A law that regulates to the setpoint takes over from where mpc holds the loop only if the
+    # setpoint is there too (a DCS's setpoint tracking before a transfer): with the setpoint left
+    # at 1.26, cascade-smc's first answer moved D by -0.023 1/min. 1e-3 under the target: the
+    # supervisor's reachability rule has it a hair above what the guard's margin leaves.
+    setpoint = round(after[0] - 1e-3, 4)
+    log(f"the optimum as the setpoint before mpc hands over: {setpoint} mol/L")
+    log(f"  {cstrctl(svc, 'setpoint', str(setpoint))['message']}")
+
+
 def hold(svc, seconds, why):
     log(f"{why}: {seconds:.0f} s (= {seconds:.0f} model min at 1 min/s)")
     time.sleep(seconds)  # the plant runs on its own; this is the scenario's pace, not a synchronisation
@@ -524,6 +562,15 @@ def run(step):
         r = cstrctl(svc, "setpoint", "1.26")
         log(f"  {r['message']}")
         hold(svc, args.hold, "mpc settles near the peak")
+
+        step[0] = "economic mode under mpc through a feed step"
+        economic_mode(svc, args.hold)
+        step[0] = "swap back from mpc"
+        swap(svc, "cascade", "mpc -> cascade-smc", swaps, restart)
+        hold(svc, args.hold / 2, "cascade-smc in charge after mpc")
+        for label, b in swaps:  # both ways bumpless (issue 26: |bump| <= 1e-3 1/min)
+            if "mpc" in label and b and abs(b.get("bump", 0.0)) > 1e-3:
+                raise DemoFailure(f"swap {label}: bump {b.get('bump'):+.6f} 1/min, more than 1e-3")
 
         step[0] = "summary"
         events = (cstrctl(svc, "events", "--last", "1000").get("body") or {}).get("events", [])

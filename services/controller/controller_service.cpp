@@ -280,6 +280,11 @@ void ControllerService::publishStatus(Loop& l, uint64_t last_seq, double last_u)
   s.last_u(last_u);
   s.commands_sent(l.commands_sent);
   s.target_c_b(l.session.controller().economicTarget().value_or(std::numeric_limits<double>::quiet_NaN()));
+  const auto forecast = l.session.controller().forecast();
+  s.forecast_seq(l.session.lastSeq());
+  s.forecast_from(l.session.lastModelTime());
+  s.forecast_step(forecast.step);
+  s.forecast_c_b().assign(forecast.c_b.begin(), forecast.c_b.end());
   s.wall_time_ns(dds::wallNowNs());
   status_->write(s);
 }

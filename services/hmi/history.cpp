@@ -4,6 +4,7 @@
 #include <limits>
 #include <utility>
 
+#include "cstr/loop_enums.hpp"
 #include "cstr/validation.hpp"
 #include "store/database.hpp"
 #include "audit/exporter.hpp"
@@ -43,7 +44,8 @@ double realOrNaN(const hist::Statement& st, int c) {
   return st.isNull(c) ? std::numeric_limits<double>::quiet_NaN() : st.real(c);
 }
 
-int modeOf(std::string_view text) { return text == "FAILSAFE" ? 1 : text == "STARTING" ? 2 : 0; }
+// The record's spelling as the trend's mode (TrendPoint::mode: the wire order, which PlantMode's is).
+int modeOf(std::string_view text) { return static_cast<int>(parseEnum<PlantMode>(text).value_or(PlantMode::Normal)); }
 }  // namespace
 
 std::variant<HistoryQuery, Answer> parseHistoryQuery(const std::string& query) {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "cstr/dds/forecast_json.hpp"
 #include "request.hpp"
 
 namespace cstr::supervisor {
@@ -66,6 +67,7 @@ nlohmann::json controllersJson(const LoopState& l, Clock::time_point now) {
                     {"target_c_b", std::isfinite(c.status.target_c_b()) ? nlohmann::json(c.status.target_c_b())
                                                                         : nlohmann::json(nullptr)},
                     {"last_status_ms", age},
+                    {"forecast", dds::forecastJson<nlohmann::json>(c.status)},  // the HMI draws the one in charge
                     {"parameters", params}});
   }
   return list;

@@ -237,6 +237,44 @@ async function tuneOnServer(browser) {
   await context.close();
 }
 
+// mpc in charge (issue 26): the page draws its forecast ahead of the trend, on the trend's wall
+// clock, and names it; with a law that does not predict back in charge, both go.
+async function forecastOfMpc(page) {
+  await page.click('button.swap[data-controller=mpc]');
+  await waitText(page, 'action-result', /swap to mpc: swap to mpc applied/);
+  check('Swap puts mpc in charge (cstrctl status over DDS)', status().active.id === 'mpc', await resultText(page));
+  await page.waitForFunction(() => (window.hmi.forecastDrawn || { t: [] }).t.length >= 20, { timeout: 15000 }).catch(() => {});
+  await new Promise((r) => setTimeout(r, 2000));  // C_B settles on the setpoint under mpc: a forecast close to it
+  const g = await page.evaluate(() => {
+    const d = window.hmi.data, n = d.t.length, m = Math.max(0, n - 200);
+    return { f: window.hmi.forecastDrawn, forecast: window.hmi.forecast, newest_t: d.t[n - 1], newest_cb: d.c_b[n - 1],
+      rate: (d.t[n - 1] - d.t[m]) / (d.model_time[n - 1] - d.model_time[m]),  // wall s per model min
+      text: document.getElementById('forecast').textContent };
+  });
+  const f = g.f || { t: [], c_b: [] };
+  const ascending = f.t.every((t, i) => i === 0 || t > f.t[i - 1]);
+  // The horizon's points but the ones already past (at most the sample's age), a step apart.
+  const span = f.t.length ? f.t[f.t.length - 1] - f.t[0] : 0;
+  const expected = g.forecast ? (f.t.length - 1) * g.forecast.step * g.rate : NaN;
+  check('mpc\'s forecast is drawn ahead of the newest sample, a prediction step apart',
+    f.t.length >= 20 && ascending && f.t[0] > g.newest_t - 0.5 && Math.abs(span - expected) < 0.05 * expected,
+    JSON.stringify({ points: f.t.length, first: f.t[0], newest: g.newest_t, span, expected, forecast: g.forecast }));
+  check('the forecast is C_B near the newest measurement',
+    f.c_b.length > 0 && f.c_b.every((v) => Number.isFinite(v) && Math.abs(v - g.newest_cb) < 0.1), JSON.stringify(f.c_b));
+  check('the page names the forecast', /^mpc predicts C_B \d\.\d{4} -> \d\.\d{4} mol\/L over the next 1\.50 min/.test(g.text), g.text);
+  if (SCREENSHOT) {
+    const path = SCREENSHOT.replace(/(\.png)?$/, '-forecast.png');
+    await page.mouse.move(VIEWPORT.width - 1, VIEWPORT.height - 1);
+    await (await page.$('#trend-cb')).screenshot({ path });
+    console.log('screenshot: ' + path);
+  }
+  await page.click('button.swap[data-controller=hybrid]');
+  await waitText(page, 'action-result', /swap to hybrid: swap to hybrid applied/);
+  const gone = await page.waitForFunction(() => window.hmi.forecastDrawn === null && document.getElementById('forecast').textContent === '',
+    { timeout: 15000 }).then(() => true, () => false);
+  check('with the hybrid back in charge no forecast is drawn or named', gone);
+}
+
 const browser = await puppeteer.launch({
   executablePath: CHROMIUM, headless: true,
   // The page is served over HTTPS; chromium trusts exactly the server's key of this run.
@@ -374,6 +412,7 @@ try {
   // A step that throws (e.g. a page without the form) is one failure, and the others still run.
   await tuneWithAnsweredServer(browser).catch((e) => check('engineer (answers by the test): the steps ran', false, e.stack));
   await tuneOnServer(browser).catch((e) => check('engineer: the steps against the server ran', false, e.stack));
+  await forecastOfMpc(page).catch((e) => check('mpc\'s forecast: the steps ran', false, e.stack));
 
   // The review panel: Load draws the recorded samples (the reply's count) into its chart.
   const rpage = await browser.newPage();

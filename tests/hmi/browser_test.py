@@ -33,7 +33,7 @@ def tls_material(tmp):
     this run; (pki, cert, key, CA, SPKI pin)."""
     pki = tmp / "pki"
     subprocess.run([str(REPO / "scripts" / "make_certs.sh"), str(pki), "--san", "DNS:localhost,IP:127.0.0.1",
-                    "plant", "pid", "hybrid", "supervisor", "historian", "cstrctl", "cstr-hmi",
+                    "plant", "pid", "hybrid", "controller:mpc", "supervisor", "historian", "cstrctl", "cstr-hmi",
                     "tls-server:cstr-hmi"], check=True, capture_output=True, timeout=180)
     cert = pki / "cstr-hmi_tls_cert.pem"
     pub = subprocess.run(["openssl", "x509", "-in", str(cert), "-noout", "-pubkey"], check=True,
@@ -58,7 +58,7 @@ def main():
     pki, cert, key, ca, pin = tls_material(tmp)
     web = ("--web-root", WEB_ROOT) if WEB_ROOT else ()
     with Loop(sys.argv[1], hmi_args=("--tls-cert", str(cert), "--tls-key", str(key), *web), tls_ca=ca,
-              security=pki) as loop:
+              security=pki, extra=[("mpc", "mpc", 3)]) as loop:
         # A short recording, and a second cstr-hmi reading it, for the review panel's step.
         db = loop.tmp / "review.db"
         subprocess.run([str(loop.bin / "cstr-historian"), "record", "--domain", loop.domain, *loop.security,

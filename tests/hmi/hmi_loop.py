@@ -32,7 +32,7 @@ def check(name, ok, detail=""):
 class Loop:
     HMI_REJOIN_S = 25  # secured: no supervisor status through cstr-hmi this long, start it again
 
-    def __init__(self, bin_dir, domain=None, plant_args=(), hmi_args=(), tls_ca=None, security=None):
+    def __init__(self, bin_dir, domain=None, plant_args=(), hmi_args=(), tls_ca=None, security=None, extra=()):
         self.bin = Path(bin_dir)
         # 20..199: inside the live domains that make_certs.sh grants by default (0-199), so a
         # secured loop joins with any caller's certificates.
@@ -48,6 +48,8 @@ class Loop:
             f"bob viewer {hashlib.sha256(self.viewer_token.encode()).hexdigest()}\n"
             f"carol engineer {hashlib.sha256(self.engineer_token.encode()).hexdigest()}\n")
         self.plant_args = list(plant_args)
+        # More standbys beside pid and hybrid: (id, algorithm, priority), e.g. ("mpc", "mpc", 3).
+        self.extra = list(extra)
         self.hmi_args = list(hmi_args)
         self.tls = ssl.create_default_context(cafile=str(tls_ca)) if tls_ca else None
         # DDS Security for every process (certificates in that directory, make_certs.sh).
@@ -80,6 +82,7 @@ class Loop:
         self._start("cstr-controller", "--id", "pid", "--algorithm", "pid", "--priority", "10", "--log-level", "warn")
         self._start("cstr-controller", "--id", "hybrid", "--algorithm", "hybrid", "--priority", "5",
                     "--set", "switching=sat", "--set", "phi=0.5", "--log-level", "warn")
+        extra = {cid: self._start_extra(cid, algorithm, priority) for cid, algorithm, priority in self.extra}
         self._start("cstr-supervisor", "--initial-controller", "pid", "--log-level", "warn")
         self.hmi, self.port = self.start_hmi()
         # Ready when the supervisor's status shows the pid applied by the plant.
@@ -88,7 +91,10 @@ class Loop:
         while time.monotonic() < deadline:
             s, body = self.request("GET", "/api/v1/loops/R1")
             if s == 200 and (body.get("plant") or {}).get("applied_controller") == "pid" and \
-                    any(c["id"] == "hybrid" and c["alive"] for c in body.get("controllers", [])):
+                    all(any(c["id"] == cid and c["alive"] for c in body.get("controllers", []))
+                        for cid in ["hybrid", *extra]):
+                for cid, algorithm, priority in self.extra:
+                    self._prove_applied(cid, lambda: self._start_extra(cid, algorithm, priority), extra)
                 return self
             if rejoin_at is not None and time.monotonic() > rejoin_at and s == 503:
                 # Fast DDS 2.9 now and then never completes a secured participant's key exchange
@@ -103,6 +109,47 @@ class Loop:
                 rejoin_at = time.monotonic() + self.HMI_REJOIN_S
             time.sleep(0.2)
         raise RuntimeError(f"the loop did not come up through cstr-hmi: {s} {body}")
+
+    def _start_extra(self, cid, algorithm, priority):
+        return self._start("cstr-controller", "--id", cid, "--algorithm", algorithm, "--priority", str(priority),
+                           "--log-level", "warn")
+
+    def _prove_applied(self, cid, start, procs):
+        """A swap to `cid` and back to pid through cstrctl, so that a test starts from a controller the
+        plant has applied. Secured, Fast DDS 2.9 now and then never finishes the key exchange between
+        the plant and a controller the supervisor did authenticate (docs/reliability.md): the plant
+        never hears its commands and the supervisor abandons the swap ("the plant kept applying").
+        Such a controller is started anew, at most twice, as scripts/demo.py does."""
+        def status():
+            return next((c for c in self.cstrctl_status().get("controllers", []) if c["id"] == cid), {})
+        for attempt in range(3):
+            r = self.cstrctl("--timeout", "15", "swap", cid)
+            if r.returncode == 0:
+                back = self.cstrctl("--timeout", "15", "swap", "pid")
+                if back.returncode != 0:
+                    raise RuntimeError(f"cstrctl swap pid (after {cid}) failed: {back.stderr.strip()}")
+                return
+            if "the plant kept applying" not in r.stderr or attempt == 2:
+                raise RuntimeError(f"cstrctl swap {cid} failed: {r.stderr.strip()}")
+            print(f"hmi_loop: the plant never applied '{cid}' ({r.stderr.strip()}); starting it anew", flush=True)
+            sent = status().get("commands_sent", 0)
+            p = procs[cid]
+            p.terminate()
+            p.wait(timeout=10)
+            procs[cid] = start()
+            deadline = time.monotonic() + 60
+            # The new process's status: alive, and counting its commands from 0 again.
+            while True:
+                c = status()
+                if c.get("alive") and c.get("commands_sent", sent) < sent:
+                    break
+                if time.monotonic() > deadline:
+                    raise RuntimeError(f"the restarted '{cid}' never reported alive")
+                time.sleep(0.5)
+
+    def cstrctl(self, *args):
+        return subprocess.run([str(self.bin / "cstrctl"), "--domain", self.domain, *self.security, *args],
+                              capture_output=True, text=True, timeout=90)
 
     def start_hmi(self, *args):
         """One more cstr-hmi on the loop's domain (the loop's hmi_args and extra args, e.g.

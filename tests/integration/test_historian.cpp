@@ -395,9 +395,10 @@ TEST(HistorianCore, StoreChainsEveryRowAndVerifyAcceptsIt) {
   EXPECT_EQ(v.segments.at(0).rows, 103u);  // session, writer, 100 setpoints, session.stopped
 }
 
-TEST(HistorianCore, AStatusRowGivesBackItsEconomicTargetAndParametersWithoutIt) {
-  // The target is recorded beside the parameters ("_target", schema 1 keeps its columns); the
-  // replayer's decode gives the status back as it was, and a NaN target (none) stays out.
+TEST(HistorianCore, AStatusRowGivesBackItsEconomicTargetAndForecastAndParametersWithoutThem) {
+  // The target and the forecast are recorded beside the parameters ("_target", "_forecast":
+  // schema 1 keeps its columns); the replayer's decode gives the status back as it was, and a NaN
+  // target or an empty forecast (none) stays out.
   const std::string db = cstr::test::tempDir() + "/status.db";
   fs::remove(db);
   cstr::msg::ControllerStatus with, without;
@@ -409,6 +410,10 @@ TEST(HistorianCore, AStatusRowGivesBackItsEconomicTargetAndParametersWithoutIt) 
   }
   with.target_c_b(1.2657475722528184);
   without.target_c_b(std::nan(""));
+  with.forecast_seq(4711);
+  with.forecast_from(47.11);
+  with.forecast_step(0.05);
+  with.forecast_c_b({1.2101234567890123, 1.2202, 1.2658000000000001});
   {
     h::StoreOptions o;
     o.path = db;
@@ -431,11 +436,17 @@ TEST(HistorianCore, AStatusRowGivesBackItsEconomicTargetAndParametersWithoutIt) 
   ASSERT_EQ(back.size(), 2u);
   EXPECT_EQ(back[0].target_c_b(), with.target_c_b());  // the same bits
   EXPECT_TRUE(std::isnan(back[1].target_c_b()));
+  EXPECT_EQ(back[0].forecast_seq(), 4711u);
+  EXPECT_EQ(back[0].forecast_from(), 47.11);
+  EXPECT_EQ(back[0].forecast_step(), 0.05);
+  EXPECT_EQ(back[0].forecast_c_b(), with.forecast_c_b());  // the same bits
+  EXPECT_TRUE(back[1].forecast_c_b().empty());
   for (const auto& m : back) {
-    ASSERT_EQ(m.parameters().size(), 1u) << "no '_target' among the parameters";
+    ASSERT_EQ(m.parameters().size(), 1u) << "no '_target' or '_forecast' among the parameters";
     EXPECT_EQ(m.parameters()[0].name(), "max_yield");
   }
   EXPECT_EQ(queryInt(db, "SELECT count(*) FROM controller_status WHERE parameters LIKE '%_target%'"), 1);
+  EXPECT_EQ(queryInt(db, "SELECT count(*) FROM controller_status WHERE parameters LIKE '%_forecast%'"), 1);
 }
 
 TEST(HistorianCore, ADiskThatRefusesWritesLosesNothingWithinTheHoldBoundAndTheChainVerifies) {

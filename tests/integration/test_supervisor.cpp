@@ -751,6 +751,20 @@ TEST_F(MpcService, AMaximumYieldMpcPublishesItsTargetAndIsJudgedAgainstIt) {
   EXPECT_NEAR(s["plant"]["setpoint"].get<double>(), 1.117, 1e-3);
   EXPECT_NEAR(s["plant"]["c_b"].get<double>(), r, 5e-3);
   for (const auto& a : s["alarms"]) EXPECT_NE(a["code"], "loop.deviation") << a.dump();
+  // Its forecast (Controller::forecast) rides with the status: the horizon's 30 points from a
+  // sample of the last second, settled on the target; pid predicts nothing.
+  for (const auto& c : s["controllers"]) {
+    if (c["id"] == "pid") EXPECT_TRUE(c["forecast"].is_null()) << c.dump();
+    if (c["id"] != "mpc") continue;
+    const json& f = c["forecast"];
+    ASSERT_TRUE(f.is_object()) << c.dump();
+    EXPECT_EQ(f["c_b"].size(), 30u);
+    EXPECT_EQ(f["step"].get<double>(), 0.05);
+    EXPECT_LE(f["seq"].get<uint64_t>(), s["plant"]["seq"].get<uint64_t>());
+    EXPECT_GE(f["seq"].get<uint64_t>() + 100, s["plant"]["seq"].get<uint64_t>());
+    EXPECT_NEAR(f["from"].get<double>(), s["plant"]["model_time"].get<double>(), 1.0);
+    for (const auto& v : f["c_b"]) EXPECT_NEAR(v.get<double>(), r, 5e-3) << f.dump();
+  }
   const auto text = ctl({"controllers"});
   EXPECT_NE(text.output.find("C_B = 1.26"), std::string::npos) << text.output;
   EXPECT_NE(text.output.find("setpoint"), std::string::npos) << "pid regulates to the setpoint: " << text.output;

@@ -274,6 +274,45 @@ TEST(Mpc, TheEconomicTargetIsReportedInChargeWithMaximumYieldOnly) {
   EXPECT_FALSE(makeController(pid_config)->economicTarget().has_value());
 }
 
+TEST(Mpc, ForecastsTheProductItsPlanLeadsToAndTheLoopFollowsIt) {
+  // The forecast at t = 0.5 min of a setpoint step, against what the same deterministic loop then
+  // measures at each forecast time: on the nominal plant only the re-planning of later samples
+  // separates them.
+  const VanDeVusseParams p;
+  const double t_k = 0.5;
+  ModelPredictiveController first(mpcParameters());
+  const LoopRun head = closedLoop(first, p, p.d_s, 1.2, t_k);
+  const Controller::Forecast f = first.forecast();
+  const std::vector<double> forecast(f.c_b.begin(), f.c_b.end());
+  ASSERT_EQ(forecast.size(), static_cast<size_t>(MpcTuning{}.horizon));
+  EXPECT_EQ(f.step, MpcTuning{}.prediction_step);
+  ModelPredictiveController second(mpcParameters());
+  const LoopRun run = closedLoop(second, p, p.d_s, 1.2, t_k + 2.0);
+  const double answered = head.trace.back().t;  // the sample the forecast starts from
+  double worst = 0.0, moved = 0.0;
+  for (size_t j = 0; j < forecast.size(); ++j) {
+    const double t = answered + static_cast<double>(j + 1) * f.step;
+    const auto at = std::min_element(run.trace.begin(), run.trace.end(), [&](const auto& a, const auto& b) {
+      return std::abs(a.t - t) < std::abs(b.t - t);
+    });
+    ASSERT_NEAR(at->t, t, 1e-9);
+    worst = std::max(worst, std::abs(forecast[j] - at->y));
+    moved = std::max(moved, std::abs(at->y - head.trace.back().y));
+  }
+  // C_B moves by 0.086 mol/L over the horizon; the forecast misses it by at most 4.5e-4.
+  EXPECT_GT(moved, 0.05) << "a horizon in the transient, not a steady state";
+  EXPECT_LT(worst, 2e-3) << "moved " << moved;
+  // The laws that do not predict, a tracking standby and a reset law forecast nothing.
+  ControllerConfig pid_config;
+  pid_config.algorithm = Algorithm::Pid;
+  EXPECT_TRUE(makeController(pid_config)->forecast().c_b.empty());
+  const auto& last = run.trace.back();
+  second.track(last.u, 1.2, {last.y, last.ca}, 0.01);
+  EXPECT_TRUE(second.forecast().c_b.empty());
+  first.reset();
+  EXPECT_TRUE(first.forecast().c_b.empty());
+}
+
 TEST(Mpc, MaximumYieldIsAKeyOfTheTableAndRefusesAnythingButZeroOrOne) {
   ControllerConfig c = mpcConfig();
   c.set("max_yield", "1");

@@ -10,7 +10,7 @@
 namespace cstr {
 
 void MpcTuning::validate() const {
-  requireInRange("horizon", horizon, 2, 60);
+  requireInRange("horizon", horizon, 2, static_cast<double>(kMaxForecastPoints));
   requireInRange("prediction_step [min]", prediction_step, 0.005, 0.5);
   // A move weight > 0 makes the QP's Hessian positive definite whatever the model's gain.
   requireInRange("move_weight", move_weight, 1e-6, 1e3);
@@ -62,6 +62,7 @@ void ModelPredictiveController::activate(double u_in_force, double /*setpoint*/,
   observed_ = true;
   u_prev_ = u_in_force;
   plan_.assign(static_cast<size_t>(params_.tuning.horizon), u_in_force);
+  predicted_cb_.clear();  // nothing predicted from this start yet
   active_ = true;
 }
 
@@ -77,6 +78,7 @@ void ModelPredictiveController::track(double u_applied, double setpoint, const P
   economic_target_ = std::numeric_limits<double>::quiet_NaN();  // a standby aims at nothing
   observe(y, u_applied, dt);
   plan_.assign(static_cast<size_t>(params_.tuning.horizon), u_applied);
+  predicted_cb_.clear();  // a tracking law plans nothing
 }
 
 double ModelPredictiveController::update(double setpoint, const ProcessMeasurement& y, double dt) {
@@ -237,6 +239,7 @@ double ModelPredictiveController::solve(double setpoint, const PeakAssessment& p
   w.predicted = w.cbbar;
   w.predicted.noalias() += g * w.du;
   predicted_cb_.assign(w.predicted.data(), w.predicted.data() + n);
+  predicted_step_ = h;
   return u[0];
 }
 

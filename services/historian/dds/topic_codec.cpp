@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <nlohmann/json.hpp>
 
+#include "cstr/controller.hpp"  // kMaxForecastPoints
+#include "cstr/dds/forecast_json.hpp"
 #include "cstr/dds/requests.hpp"
 
 #include <cmath>
@@ -27,17 +29,17 @@ cstr::msg::Severity parseSeverity(std::string_view s) {
 }
 // Parameters as an ordered JSON object; doubles are printed shortest-round-trip, so decoding
 // gives back the same bits.
-std::string parametersJson(const std::vector<cstr::msg::Parameter>& ps) {
+ordered_json parametersObject(const std::vector<cstr::msg::Parameter>& ps) {
   ordered_json j = ordered_json::object();
   for (const auto& p : ps) {
     if (p.text().empty()) j[p.name()] = p.value();
     else j[p.name()] = p.text();  // a named choice: recorded as the word the operator sent
   }
-  return j.dump();
+  return j;
 }
-std::vector<cstr::msg::Parameter> parseParameters(std::string_view text) {
+std::string parametersJson(const std::vector<cstr::msg::Parameter>& ps) { return parametersObject(ps).dump(); }
+std::vector<cstr::msg::Parameter> parseParameters(const ordered_json& j) {
   std::vector<cstr::msg::Parameter> out;
-  const auto j = ordered_json::parse(text, nullptr, false);
   if (!j.is_object()) return out;
   for (const auto& [k, v] : j.items()) {
     cstr::msg::Parameter p;
@@ -54,6 +56,26 @@ std::vector<cstr::msg::Parameter> statusParameters(const cstr::msg::ControllerSt
   auto ps = m.parameters();
   if (std::isfinite(m.target_c_b())) ps.push_back(requests::parameter(std::string(kTargetKey), m.target_c_b()));
   return ps;
+}
+// ... and so is its forecast (kForecastKey), as an object: the numbers round-trip exactly.
+std::string statusParametersJson(const cstr::msg::ControllerStatus& m) {
+  ordered_json j = parametersObject(statusParameters(m));
+  if (!m.forecast_c_b().empty()) j[kForecastKey] = dds::forecastJson<ordered_json>(m);
+  return j.dump();
+}
+// The recorded forecast into m, removed from j (older rows have none: m's stays empty).
+void takeForecast(ordered_json& j, cstr::msg::ControllerStatus& m) {
+  if (!j.is_object() || !j.contains(kForecastKey)) return;
+  const auto f = j[kForecastKey];
+  j.erase(std::string(kForecastKey));
+  if (!f.is_object()) return;
+  m.forecast_seq(f.value("seq", uint64_t{0}));
+  m.forecast_from(f.value("from", 0.0));
+  m.forecast_step(f.value("step", 0.0));
+  if (const auto c = f.find("c_b"); c != f.end() && c->is_array())
+    for (const auto& v : *c)
+      if (v.is_number() && m.forecast_c_b().size() < cstr::kMaxForecastPoints)
+        m.forecast_c_b().push_back(v.get<double>());
 }
 // The value of annotation `key`, removed from the parameters (nullopt: not recorded).
 std::optional<double> takeAnnotation(std::vector<cstr::msg::Parameter>& ps, std::string_view key) {
@@ -99,7 +121,7 @@ void encode(RowBuilder& b, const cstr::msg::ControllerStatus& m) {
       .t(dds::wire::recordName(m.role()))
       .u(m.epoch())
       .i(m.strength())
-      .t(parametersJson(statusParameters(m)))
+      .t(statusParametersJson(m))
       .u(m.last_answered_seq())
       .r(m.last_u())
       .u(m.commands_sent())
@@ -186,7 +208,9 @@ void decode(const Statement& s, cstr::msg::ControllerStatus& m) {
   m.role(parseRole(s.text(c++)));
   m.epoch(static_cast<uint32_t>(s.i64(c++)));
   m.strength(static_cast<int32_t>(s.i64(c++)));
-  auto ps = parseParameters(s.text(c++));
+  auto j = ordered_json::parse(s.text(c++), nullptr, false);
+  takeForecast(j, m);
+  auto ps = parseParameters(j);
   m.target_c_b(takeAnnotation(ps, kTargetKey).value_or(std::nan("")));
   m.parameters(ps);
   m.last_answered_seq(u64(s, c++));
@@ -202,7 +226,7 @@ void decode(const Statement& s, cstr::msg::Tuning& m) {
   m.loop_id(str(s, kLoopIdColumn));
   m.controller_id(str(s, c++));
   m.request_id(u64(s, c++));
-  auto ps = parseParameters(s.text(c++));
+  auto ps = parseParameters(ordered_json::parse(s.text(c++), nullptr, false));
   m.force(takeAnnotation(ps, kForcedKey).value_or(0.0) != 0.0);
   m.parameters(ps);
 }

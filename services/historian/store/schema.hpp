@@ -21,6 +21,8 @@ inline constexpr std::string_view kFormatName = "cstr-historian";
 /// economic target C_B [mol/L], Controller::economicTarget). No parameter's name starts with '_'.
 inline constexpr std::string_view kForcedKey = "_force";
 inline constexpr std::string_view kTargetKey = "_target";
+/// A status's forecast (Controller::forecast), an object: {"seq", "from", "step", "c_b": [...]}.
+inline constexpr std::string_view kForecastKey = "_forecast";
 [[nodiscard]] constexpr bool isRecordAnnotation(std::string_view key) noexcept { return key.starts_with('_'); }
 
 enum class ColumnType { Integer, Real, Text, Blob };

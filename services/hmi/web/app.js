@@ -13,7 +13,7 @@ const SEVERITY = { info: 0, warning: 1, alarm: 2, critical: 3 };
 const hmi = {
   loop: null,
   token: sessionStorage.getItem('cstr-hmi-token'),
-  data: { t: [], seq: [], c_b: [], setpoint: [], setpoint_in_force: [], d: [], c_af: [], mode: [] },
+  data: { t: [], seq: [], model_time: [], c_b: [], setpoint: [], setpoint_in_force: [], d: [], c_af: [], mode: [] },
   windowS: 300,
   events: [],
   marks: [],
@@ -21,6 +21,8 @@ const hmi = {
   markLabels: [],  // those of them with a label
   user: null,      // {name, role} from /loops, when the server says who is signed in
   controllers: [], // the controllers as last shown (the tune form's choices)
+  forecast: null,  // the forecast of the controller in charge ({controller, seq, from, step, c_b}), if it predicts
+  forecastDrawn: null,  // ... as last drawn ahead of the trend: {t (wall s), c_b}
   lastAction: null,
   live: null,
   dirty: false,
@@ -210,6 +212,7 @@ function buildPlots() {
     { label: 'C_B', stroke: '#1565c0', width: 2 },
     { label: 'setpoint', stroke: '#ef6c00', dash: [6, 4] },
     { label: 'in force', stroke: '#c62828', width: 1 },
+    { label: 'forecast', stroke: '#8e24aa', width: 2, dash: [2, 3] },
   ]);
   plots.d = makePlot($('trend-d'), 'D, dilution rate [1/min]', [{ label: 'D', stroke: '#2e7d32' }]);
   plots.caf = makePlot($('trend-caf'), 'C_Af, feed [mol/L]', [{ label: 'C_Af', stroke: '#6a1b9a' }]);
@@ -284,7 +287,14 @@ function redraw() {
     hmi.dirty = false;
     hmi.redraws++;
     const d = hmi.data;
-    plots.cb.setData([d.t, d.c_b, d.setpoint, d.setpoint_in_force]);
+    // The forecast continues from the newest C_B, on points of its own past the newest sample.
+    const f = forecastAhead(d);
+    hmi.forecastDrawn = f;
+    const ahead = f ? f.t.map(() => null) : [];
+    const line = d.t.map(() => null);
+    if (f && line.length) line[line.length - 1] = d.c_b[d.c_b.length - 1];
+    plots.cb.setData([d.t.concat(f ? f.t : []), d.c_b.concat(ahead), d.setpoint.concat(ahead),
+      d.setpoint_in_force.concat(ahead), line.concat(f ? f.c_b : [])]);
     plots.d.setData([d.t, d.d]);
     plots.caf.setData([d.t, d.c_af]);
     const n = d.t.length;
@@ -372,8 +382,36 @@ const shown = { controllers: '', alarms: '' };
 // What a controller steers C_B to: the setpoint in force, or its economic target (mpc's max_yield).
 const aimsAt = (c) => (typeof c.target_c_b === 'number' ? `C_B = ${c.target_c_b.toFixed(4)} mol/L (max yield)` : 'setpoint');
 
+// What the controller in charge predicts (mpc's plan), on the trend's wall clock: model minutes
+// become wall seconds at the rate of the newest samples (the plant's time scale). null: nothing to
+// draw (no forecast, or too few samples to know the rate).
+function forecastAhead(d) {
+  const f = hmi.forecast, n = d.t.length;
+  if (!f || n < 2) return null;
+  const m = Math.max(0, n - 200);
+  const model = d.model_time[n - 1] - d.model_time[m];
+  if (!(model > 0)) return null;
+  const rate = (d.t[n - 1] - d.t[m]) / model;  // wall seconds per model minute
+  const t = [], c_b = [];
+  f.c_b.forEach((v, j) => {
+    const wall = d.t[n - 1] + (f.from + (j + 1) * f.step - d.model_time[n - 1]) * rate;
+    if (wall > d.t[n - 1]) { t.push(wall); c_b.push(v); }
+  });
+  return t.length ? { t, c_b } : null;
+}
+
+function showForecast(list) {
+  const inCharge = list.find((c) => c.role === 'active' && c.alive && c.forecast);
+  hmi.forecast = inCharge ? { controller: inCharge.id, ...inCharge.forecast } : null;
+  const f = hmi.forecast;
+  text($('forecast'), f ? `${f.controller} predicts C_B ${f.c_b[0].toFixed(4)} -> ${f.c_b[f.c_b.length - 1].toFixed(4)} mol/L ` +
+    `over the next ${(f.c_b.length * f.step).toFixed(2)} min (dotted, ahead of the trend)` : '');
+  hmi.dirty = true;
+}
+
 function showControllers(status) {
   const list = status.controllers || [];
+  showForecast(list);
   const key = JSON.stringify(list.map((c) => [c.id, c.algorithm, c.role, c.alive, c.strength, c.parameters]));
   const tbody = $('controllers').tBodies[0];
   if (key === shown.controllers) {

@@ -198,6 +198,7 @@ class ControlSession {
   [[nodiscard]] bool activated() const noexcept { return activated_; }
   [[nodiscard]] uint64_t lastSeq() const noexcept { return last_seq_; }  // last sample the law answered
   [[nodiscard]] double lastU() const noexcept { return last_u_; }
+  [[nodiscard]] double lastModelTime() const noexcept { return last_model_time_; }  // of lastSeq() [min]
   /// Model time without samples after which the law re-activates: 1.5 command deadlines.
   [[nodiscard]] double silenceLimit() const noexcept { return config_.deadline_periods * config_.period * 1.5; }
   [[nodiscard]] ControlRole role() const noexcept { return ownership_.role(); }

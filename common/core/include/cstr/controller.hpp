@@ -4,6 +4,7 @@
 // tracks the applied input while it is not in charge, and is updated once per sample while it is.
 #include <limits>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -41,6 +42,10 @@ double requireMeasuredCa(const ProcessMeasurement& y, std::string_view algorithm
 
 enum class DerivativeOn { Error, Measurement };
 enum class AntiWindup { None, Clamping, BackCalculation };
+
+/// The most points a forecast holds (Controller::forecast): mpc's longest horizon, and the bound
+/// of ControllerStatus.forecast_c_b in idl/ControllerStatus.idl.
+inline constexpr std::size_t kMaxForecastPoints = 60;
 
 class Controller {
  public:
@@ -84,6 +89,15 @@ class Controller {
   /// mode: the most product left of the peak); nullopt when it regulates to the setpoint in force.
   /// The supervisor judges the loop's deviation against it (LoopSupervisor).
   [[nodiscard]] virtual std::optional<double> economicTarget() const noexcept { return std::nullopt; }
+
+  /// What the law predicts C_B will do under its own plan: c_b[j] [mol/L] at (j + 1) step [min]
+  /// after the sample it last answered. Empty (no values) for the laws that do not predict; valid
+  /// until the next call of update(), activate() or reset().
+  struct Forecast {
+    double step = 0.0;
+    std::span<const double> c_b;  // at most kMaxForecastPoints
+  };
+  [[nodiscard]] virtual Forecast forecast() const noexcept { return {}; }
 };
 
 /// Whether a controller in a sampled loop should align() on the input the plant reports: yes

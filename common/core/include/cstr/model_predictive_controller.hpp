@@ -74,6 +74,8 @@ class ModelPredictiveController final : public Controller {
   [[nodiscard]] const InputLimits& limits() const noexcept override { return params_.guard.limits; }
   /// With max_yield = 1, what the last plan aimed at; nullopt otherwise, and in standby.
   [[nodiscard]] std::optional<double> economicTarget() const noexcept override;
+  /// The last plan's predicted C_B (predictedProduct()) on its prediction step.
+  [[nodiscard]] Forecast forecast() const noexcept override { return {predicted_step_, predicted_cb_}; }
 
   [[nodiscard]] const MpcSolverStatus& solverStatus() const noexcept { return status_; }
   /// The plan of the last update: D over each prediction step [1/min], and the C_B it predicts at
@@ -110,6 +112,7 @@ class ModelPredictiveController final : public Controller {
   ProductBalanceObserver product_;
   std::vector<double> plan_;
   std::vector<double> predicted_cb_;
+  double predicted_step_ = 0.0;  // the h predicted_cb_ was computed on (a retune may change h)
   MpcSolverStatus status_;
   Workspace ws_;
   double u_prev_ = 0.0;  // the D applied over the last period [1/min]
