@@ -10,6 +10,9 @@
 #  - unknown:   the same file plus `no-such-key = 1` exits with code 2 naming the key;
 #  - override:  a flag on the command line wins over the file (a bad period in the file, a good
 #               --period on the command line: runs).
+#  - field I/O: each deploy/config/field-io-*.toml register map is served by cstr-vplc for 1 s
+#               (when it is built) and refused with an unknown key; the analyser's map takes
+#               --c-af and --feed-step, and a step out of its range or on a written [c_af] is refused.
 # Every process is started here, killed by its pid if still running, and reaped.
 #
 # Usage: scripts/check_configs.sh [BIN_DIR]      (default: build/bin)
@@ -176,6 +179,27 @@ run_clean "plant: --period on the command line overrides period = -1 in the file
 with_value "$cfg/plant.toml" failsafe '"maybe"' "$work/failsafe.toml"
 refused "plant.toml with failsafe = \"maybe\" is refused" "$work/failsafe.log" "failsafe" \
   "$bin/cstr-plant" --config "$work/failsafe.toml" --domain "$domain" --qos "$qos" --duration 1
+
+# The field I/O register maps (docs/field_io.md): cstr-vplc serves each for 1 s, and refuses one
+# with an unknown key; the analyser's map takes --feed-step, and refuses a step outside its range.
+if [ -x "$bin/cstr-vplc" ]; then
+  port=$((15100 + $$ % 800))
+  vplc=("$bin/cstr-vplc" --listen "127.0.0.1:$port" --seconds 1)
+  for file in "$cfg"/field-io-*.toml; do
+    name="$(basename "$file")"
+    run_clean "$name serves" "$work/$name.good.log" yes "${vplc[@]}" --io-config "$file"
+    { cat "$file"; echo "no-such-key = 1"; } >"$work/$name.unknown.toml"
+    refused "$name with an unknown key is refused" "$work/$name.unknown.log" "no-such-key" \
+      "${vplc[@]}" --io-config "$work/$name.unknown.toml"
+  done
+  analyser="$cfg/field-io-vplc-analyser.toml"
+  run_clean "field-io-vplc-analyser.toml with --feed-step serves" "$work/analyser.step.log" yes \
+    "${vplc[@]}" --io-config "$analyser" --c-af 10.5 --feed-step 0.2:11
+  refused "field-io-vplc-analyser.toml with --feed-step 0.2:25 is refused" "$work/analyser.bad.log" \
+    "feed-step.*25.*out of range" "${vplc[@]}" --io-config "$analyser" --feed-step 0.2:25
+  refused "field-io-vplc.toml (a written C_Af) with --feed-step is refused" "$work/holding.step.log" \
+    "feed-step.*not an input register" "${vplc[@]}" --io-config "$cfg/field-io-vplc.toml" --feed-step 0.2:11
+fi
 
 echo "check_configs: $((checks - failures)) of $checks checks passed"
 [ $failures -eq 0 ]

@@ -32,11 +32,14 @@ FieldValue ModbusFieldIo::Block::decode(const FieldSignal& s) const {
 
 ModbusFieldIo::ModbusFieldIo(FieldRegisterMap map) : map_(std::move(map)), backoff_s_(map_.polling.period_s) {
   map_.validate();
-  // One request per data table and period; the read-back of D rides in the holding block.
+  // One request per data table and period; the read-back of D rides in the holding block, a
+  // measured C_Af in the input block with C_A and C_B (one request when they are contiguous).
+  std::vector<const FieldSignal*> polled{&map_.c_a, &map_.c_b, &map_.d};
+  if (map_.measuresFeed()) polled.push_back(&*map_.c_af);
   for (RegisterFunction f : {RegisterFunction::InputRegister, RegisterFunction::HoldingRegister}) {
     int lo = 65536;
     int hi = -1;
-    for (const FieldSignal* s : {&map_.c_a, &map_.c_b, &map_.d})
+    for (const FieldSignal* s : polled)
       if (s->function == f) {
         lo = std::min(lo, int{s->address});
         hi = std::max(hi, s->address + static_cast<int>(s->words()));
@@ -301,6 +304,27 @@ FieldReading ModbusFieldIo::bad(Quality q, const std::string& signal) {
   return r;
 }
 
+std::optional<FieldValue> ModbusFieldIo::measuredFeed() {
+  if (!map_.measuresFeed()) return std::nullopt;
+  const FieldSignal& s = *map_.c_af;
+  FieldValue v;
+  for (const Block& b : blocks_)
+    if (b.holds(s)) v = b.decode(s);
+  // Its own fault, told once until good again: a bad C_Af does not make the reading bad.
+  if (!v.good() && !feed_bad_)
+    events_.push_back({"io.bad_quality",
+                       s.name + " = " + text(v.value) + " is " + std::string(toString(v.quality)) + "; allowed: [" +
+                           text(s.min) + ", " + text(s.max) +
+                           "]; C_Af is not the controlled output: measurements go on with the last good C_Af",
+                       FieldSeverity::Alarm, v.value});
+  else if (v.good() && feed_bad_)
+    events_.push_back({"io.recovered",
+                       s.name + " readings from " + source() + " are good again (" + text(v.value) + " mol/L)",
+                       FieldSeverity::Info, v.value});
+  feed_bad_ = !v.good();
+  return v;
+}
+
 FieldReading ModbusFieldIo::read() {
   ++counters_.reads;
   if (!connect() || !verifyIdentity()) return bad(Quality::NoData, "device");
@@ -329,8 +353,10 @@ FieldReading ModbusFieldIo::read() {
                          bit != 0 ? FieldSeverity::Alarm : FieldSeverity::Info});
     device_failsafe_ = bit != 0;
   }
+  const std::optional<FieldValue> feed = measuredFeed();
   FieldReading r;
   r.device_failsafe = device_failsafe_;
+  r.c_af = feed;
   FieldValue values[2];
   const FieldSignal* signals[2] = {&map_.c_a, &map_.c_b};
   for (int i = 0; i < 2; ++i) {
@@ -342,7 +368,9 @@ FieldReading ModbusFieldIo::read() {
             s.name + " = " + text(values[i].value) + " is " + std::string(toString(values[i].quality)) +
                 "; allowed: [" + text(s.min) + ", " + text(s.max) + "]",
             values[i].value);
-      return bad(values[i].quality, s.name);
+      FieldReading b = bad(values[i].quality, s.name);
+      b.c_af = feed;
+      return b;
     }
   }
   // Read-back: another Modbus client writing our output register is a second hand on the valve.
@@ -382,7 +410,7 @@ void ModbusFieldIo::write(const FieldCommand& command) {
     return;
   }
   std::optional<std::array<uint16_t, 2>> c_af;
-  if (map_.c_af) {
+  if (map_.c_af && !map_.measuresFeed()) {
     try {
       c_af = encodeSignal(*map_.c_af, command.c_af);
     } catch (const ParameterError& e) {

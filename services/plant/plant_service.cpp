@@ -14,6 +14,7 @@
 #include "cstr/tooling/service.hpp"
 #include "cstr/tooling/telemetry.hpp"
 #include "cstr/validation.hpp"
+#include "cstr/feed_in_force.hpp"
 #include "cstr/feed_range.hpp"
 #include "cstr/simulated_field_io.hpp"
 
@@ -60,7 +61,7 @@ struct PlantService::Loop {
   CommandGate gate;
   PlantArbiter arbiter;  // who commands, when to hold, when fail-safe: counted in samples
   double setpoint;
-  double caf;
+  FeedInForce feed;            // C_Af in force: a disturbance's, or the device's measurement
   double u_applied;            // held over the interval that just ended
   std::string applied_by;      // "" in fail-safe or before the first command
   std::string last_commander;  // who supplied the last applied command, kept through fail-safe
@@ -91,7 +92,7 @@ struct PlantService::Loop {
         arbiter(ArbiterRules{static_cast<uint32_t>(c.handover_samples),
                              static_cast<uint32_t>(std::ceil(c.deadline_periods - 1e-9)), c.lockstep}),
         setpoint(c.setpoint != 0.0 ? c.setpoint : steadyState(c.model, c.model.d_s, c.model.caf_s).cb),
-        caf(c.model.caf_s),
+        feed(c.model.caf_s, io->measuresFeed()),
         u_applied(c.model.d_s),
         samples_total(tooling::telemetry().counter("cstr_plant_samples_total", "Samples integrated and published",
                                                    {{"loop", id}})),
@@ -111,6 +112,7 @@ struct PlantService::Loop {
                     std::string(dds::wire::name(cstr::msg::PLANT_STARTING))},
                    "mode", cstr::msg::PLANT_STARTING) {
     msg.loop_id(id);
+    feed.measure(reading.c_af);
   }
 };
 
@@ -309,13 +311,13 @@ void PlantService::collectInputs() {
     if (it == loops_.end()) continue;
     // The supervisor checks the same; a writer that bypasses it must not make the controllers
     // chase a C_B no input can hold (they would saturate the reactor's input for good).
-    const ReachableSet reach =
-        reachableSet(config_.model, it->second->caf, std::max(0.0, config_.limits.u_min), config_.limits.u_max);
+    const ReachableSet reach = reachableSet(config_.model, it->second->feed.value(),
+                                            std::max(0.0, config_.limits.u_min), config_.limits.u_max);
     if (!std::isfinite(s.value()) || !reach.contains(s.value())) {
       events_->raise(s.loop_id(), cstr::msg::SEVERITY_ALARM, "setpoint.refused",
                      "setpoint " + std::to_string(s.value()) + " mol/L from '" + s.requested_by().substr(0, 40) +
                          "' is not a reachable C_B; allowed: [" + std::to_string(reach.cb_lo) + ", " +
-                         std::to_string(reach.cb_hi) + "] mol/L at C_Af = " + std::to_string(it->second->caf),
+                         std::to_string(reach.cb_hi) + "] mol/L at C_Af = " + std::to_string(it->second->feed.value()),
                      s.value());
       continue;
     }
@@ -328,15 +330,28 @@ void PlantService::collectInputs() {
   while (disturbances_->take(d)) {
     auto it = loops_.find(d.loop_id());
     if (it == loops_.end()) continue;
-    if (!cstr::feedConcentrationAllowed(d.c_af())) {
-      events_->raise(d.loop_id(), cstr::msg::SEVERITY_ALARM, "disturbance.refused",
-                     "C_Af = " + std::to_string(d.c_af()) + " is outside " + cstr::feedConcentrationRange(), d.c_af());
-      continue;
+    Loop& l = *it->second;
+    switch (l.feed.request(d.c_af())) {
+      case FeedInForce::Verdict::OutOfRange:
+        events_->raise(d.loop_id(), cstr::msg::SEVERITY_ALARM, "disturbance.refused",
+                       "C_Af = " + std::to_string(d.c_af()) + " is outside " + cstr::feedConcentrationRange(),
+                       d.c_af());
+        break;
+      case FeedInForce::Verdict::Measured:
+        // An analyser's reading is the world's feed: a request cannot change it, and publishing
+        // it as the C_Af in force would be a lie to the controllers and the audit.
+        events_->raise(d.loop_id(), cstr::msg::SEVERITY_WARNING, "disturbance.refused",
+                       "C_Af = " + std::to_string(d.c_af()) + " mol/L from " + printableId(d.requested_by()) +
+                           " refused: the feed is measured by the device (" + l.io->source() + "); C_Af in force " +
+                           std::to_string(l.feed.value()) + " mol/L",
+                       d.c_af(), seq_ + 1);
+        break;
+      case FeedInForce::Verdict::Applied:
+        events_->raise(d.loop_id(), cstr::msg::SEVERITY_INFO, "disturbance.applied",
+                       "C_Af = " + std::to_string(d.c_af()) + " mol/L from " + d.requested_by(), d.c_af(), seq_ + 1);
+        break;
+      case FeedInForce::Verdict::Unchanged: break;
     }
-    if (it->second->caf != d.c_af())
-      events_->raise(d.loop_id(), cstr::msg::SEVERITY_INFO, "disturbance.applied",
-                     "C_Af = " + std::to_string(d.c_af()) + " mol/L from " + d.requested_by(), d.c_af(), seq_ + 1);
-    it->second->caf = d.c_af();
   }
 }
 
@@ -427,7 +442,7 @@ void PlantService::stepLoop(Loop& l) {
       ++counters_.failsafe_samples;
       break;
   }
-  l.io->write({u, l.caf});
+  l.io->write({u, l.feed.value()});
   // The field-to-field latency: a fresh command answering sample k has now reached the field I/O;
   // the next read is sample seq_ + 1, stamped before the device (or the simulator) is asked.
   if (Clock::duration e2e{}; d.kind == Kind::Apply && l.sensed_to_written.answered(l.applied_seq, Clock::now(), e2e))
@@ -436,6 +451,7 @@ void PlantService::stepLoop(Loop& l) {
   l.sensed_to_taken.sent(seq_ + 1, sensing);
   l.sensed_to_written.sent(seq_ + 1, sensing);
   l.reading = l.io->read();
+  l.feed.measure(l.reading.c_af);
   raiseFieldEvents(l);
   l.u_applied = u;
   l.samples_total.Increment();
@@ -462,7 +478,7 @@ void PlantService::publish(Loop& l) {
   m.wall_time_ns(dds::wallNowNs());
   m.c_a(x.ca);
   m.c_b(x.cb);
-  m.c_af(l.caf);
+  m.c_af(l.feed.value());
   m.setpoint(l.setpoint);
   m.u_applied(l.u_applied);
   m.applied_controller(l.applied_by);

@@ -1,4 +1,8 @@
 // cstr-vplc: a virtual PLC serving the simulated reactor over Modbus TCP (docs/field_io.md).
+#include <optional>
+#include <string>
+#include <vector>
+
 #include "cstr/field_io/field_tool.hpp"
 #include "cstr/tooling/cli.hpp"
 #include "virtual_plc.hpp"
@@ -23,6 +27,16 @@ int main(int argc, char** argv) {
                  "Wall seconds without a new heartbeat before the safe D (default: the map's [heartbeat] timeout-ms)");
   app.add_option("--seconds", c.duration_s, "Stop after this many wall seconds (0 = until SIGINT/SIGTERM)")
       ->capture_default_str();
+  std::optional<double> c_af;
+  app.add_option("--c-af", c_af,
+                 "Initial feed C_Af [mol/L] its analyser measures, when the map's [c_af] is an input register "
+                 "(function = \"input\"; within its min..max; default 10)");
+  std::vector<std::string> feed_steps;
+  app.add_option("--feed-step", feed_steps,
+                 "MIN:VALUE: at model minute MIN (scans x --period since start) the feed its analyser measures "
+                 "becomes VALUE mol/L; repeatable; only with [c_af] function = \"input\"")
+      ->take_all()
+      ->allow_extra_args(false);
   app.add_option("--fault-delay-ms", c.fault_delay_ms,
                  "TEST FAULT: answer every request this many milliseconds late (a slow device)")
       ->capture_default_str();
@@ -41,6 +55,8 @@ int main(int argc, char** argv) {
     cstr::FieldRegisterMap map = cstr::field_io::startFieldTool(tool, "cstr-vplc");
     c.port = map.device.port;
     cstr::vplc::parseListen(listen, c);
+    c.c_af = c_af;
+    for (const std::string& f : feed_steps) c.feed_steps.push_back(cstr::vplc::parseFeedStep(f));
     cstr::vplc::VirtualPlc plc(std::move(map), c);
     plc.run();
     return 0;

@@ -11,6 +11,7 @@
 #include <thread>
 #include <utility>
 
+#include "cstr/feed_range.hpp"
 #include "cstr/field_io/modbus_raw.hpp"
 #include "cstr/tooling/service.hpp"
 #include "cstr/validation.hpp"
@@ -62,6 +63,26 @@ void parseListen(const std::string& text, VplcConfig& config) {
   config.port = p;
 }
 
+FeedStep parseFeedStep(const std::string& text) {
+  static const std::string kAllowed =
+      "MIN:VALUE, model minutes >= 0 and C_Af in " + feedConcentrationRange() + ", e.g. 0.5:11";
+  const auto colon = text.find(':');
+  FeedStep step;
+  std::size_t end_t = 0;
+  std::size_t end_v = 0;
+  try {
+    step.at_min = std::stod(text.substr(0, colon), &end_t);
+    step.c_af = std::stod(text.substr(colon + 1), &end_v);
+  } catch (const std::exception&) {
+    end_t = 0;
+  }
+  if (colon == std::string::npos || end_t == 0 || end_t != colon || end_v != text.size() - colon - 1)
+    throw ParameterError("--feed-step = '" + text + "' is not MIN:VALUE; allowed: " + kAllowed);
+  if (!(std::isfinite(step.at_min) && step.at_min >= 0.0) || !feedConcentrationAllowed(step.c_af))
+    throw ParameterError("--feed-step = '" + text + "' is out of range; allowed: " + kAllowed);
+  return step;
+}
+
 void VplcConfig::validate() const {
   requireInRange("port", port, 1, 65535);
   requireInRange("period [min]", period, 1e-4, 10.0);
@@ -70,6 +91,8 @@ void VplcConfig::validate() const {
   requireNonNegative("heartbeat-timeout [s]", heartbeat_timeout_s);
   requireNonNegative("seconds", duration_s);
   requireInRange("fault-delay [ms]", fault_delay_ms, 0.0, 10000.0);
+  if (c_af && !feedConcentrationAllowed(*c_af))
+    throw ParameterError(formatRangeError("c-af [mol/L]", *c_af, feedConcentrationRange()));
   for (const auto& [name, v] :
        {std::pair{"vendor", &vendor}, std::pair{"product-code", &product_code}, std::pair{"revision", &revision}})
     requireInRange(std::string(name) + " [bytes]", static_cast<double>(v->size()), 0.0,
@@ -107,6 +130,21 @@ VirtualPlc::VirtualPlc(FieldRegisterMap map, VplcConfig config)
   config_.validate();
   requireInRange("safe-input [1/min] (within [d] min..max)", config_.safe_d, map_.d.min, map_.d.max);
   if (config_.heartbeat_timeout_s == 0.0) config_.heartbeat_timeout_s = map_.heartbeat_timeout_s;
+  if ((config_.c_af || !config_.feed_steps.empty()) && !map_.measuresFeed())
+    throw ParameterError(std::string(config_.c_af ? "--c-af" : "--feed-step") +
+                         ": the map's [c_af] is not an input register (its feed is written by the plant, or there is "
+                         "none); allowed: a map with [c_af] function = \"input\"");
+  if (map_.measuresFeed()) {
+    // Within the analyser's range: it would saturate there, and the step would not be seen.
+    if (config_.c_af)
+      requireInRange("--c-af [mol/L] (within [c_af] min..max)", *config_.c_af, map_.c_af->min, map_.c_af->max);
+    for (const FeedStep& f : config_.feed_steps)
+      requireInRange("--feed-step " + significant(f.at_min) + ": C_Af [mol/L] (within [c_af] min..max)", f.c_af,
+                     map_.c_af->min, map_.c_af->max);
+    std::stable_sort(config_.feed_steps.begin(), config_.feed_steps.end(),
+                     [](const FeedStep& a, const FeedStep& b) { return a.at_min < b.at_min; });
+    c_af_ = config_.c_af.value_or(c_af_);
+  }
   modbus_set_slave(ctx_.get(), map_.device.unit_id);
   const int fd = modbus_tcp_listen(ctx_.get(), 8);
   if (fd == -1)
@@ -116,7 +154,7 @@ VirtualPlc::VirtualPlc(FieldRegisterMap map, VplcConfig config)
   // The registers hold the state before the first scan: D reads as the safe D the device holds.
   const auto d = encodeSignal(map_.d, config_.safe_d);
   std::copy_n(d.begin(), map_.d.words(), mapping_.get()->tab_registers + map_.d.address);
-  if (map_.c_af) publish(*map_.c_af, c_af_);  // the nominal feed until a client writes another
+  if (map_.c_af) publish(*map_.c_af, c_af_);  // the nominal feed until written, or the analyser's
   const FieldReading x = process_.read();     // the initial state, nothing integrated yet
   publish(map_.c_a, x.x.ca);
   publish(map_.c_b, x.x.cb);
@@ -237,6 +275,34 @@ void VirtualPlc::serveUntil(Clock::time_point until) {
   }
 }
 
+void VirtualPlc::takeFeed(const uint16_t* holding) {
+  if (!map_.c_af) return;
+  if (map_.measuresFeed()) {
+    // The analyser measures what the world feeds: here the steps given, at their model minute.
+    const double now_min = static_cast<double>(scans_) * config_.period;
+    for (; next_step_ < config_.feed_steps.size() && config_.feed_steps[next_step_].at_min <= now_min + 1e-9;
+         ++next_step_) {
+      const FeedStep& f = config_.feed_steps[next_step_];
+      if (f.c_af != c_af_)
+        spdlog::info("vplc: C_Af = {} mol/L from its --feed-step at {} min (was {})", f.c_af, f.at_min, c_af_);
+      c_af_ = f.c_af;
+    }
+    publish(*map_.c_af, c_af_);
+    return;
+  }
+  // The feed is the world, not a command: it stays in force through a heartbeat loss.
+  const FieldValue c =
+      decodeSignal(*map_.c_af, std::span<const uint16_t>(holding + map_.c_af->address, map_.c_af->words()));
+  if (c.good() && c.value != c_af_) {
+    spdlog::info("vplc: C_Af = {} mol/L from its register (was {})", c.value, c_af_);
+    c_af_ = c.value;
+    c_af_refused_ = false;
+  } else if (!c.good() && !c_af_refused_) {
+    c_af_refused_ = true;
+    spdlog::warn("vplc: C_Af register holds {} ({}): keeping C_Af = {} mol/L", c.value, toString(c.quality), c_af_);
+  }
+}
+
 void VirtualPlc::scan() {
   const auto now = Clock::now();
   uint16_t* holding = mapping_.get()->tab_registers;
@@ -266,19 +332,7 @@ void VirtualPlc::scan() {
                    toString(d.quality), map_.d.min, map_.d.max, d_);
     }
   }
-  if (map_.c_af) {
-    // The feed is the world, not a command: it stays in force through a heartbeat loss.
-    const FieldValue c =
-        decodeSignal(*map_.c_af, std::span<const uint16_t>(holding + map_.c_af->address, map_.c_af->words()));
-    if (c.good() && c.value != c_af_) {
-      spdlog::info("vplc: C_Af = {} mol/L from its register (was {})", c.value, c_af_);
-      c_af_ = c.value;
-      c_af_refused_ = false;
-    } else if (!c.good() && !c_af_refused_) {
-      c_af_refused_ = true;
-      spdlog::warn("vplc: C_Af register holds {} ({}): keeping C_Af = {} mol/L", c.value, toString(c.quality), c_af_);
-    }
-  }
+  takeFeed(holding);
   process_.write({d_, c_af_});
   const FieldReading x = process_.read();
   for (const FieldEvent& e : process_.takeEvents()) spdlog::error("vplc: {}: {}", e.code, e.text);

@@ -4,6 +4,7 @@
 // the program a real PLC would run around it: one scan per period that watches the heartbeat and
 // holds its own safe D when it stops, whoever was commanding.
 #include <chrono>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -13,6 +14,15 @@
 #include "cstr/version.hpp"
 
 namespace cstr::vplc {
+
+/// A change of the feed the device's analyser measures, for tests and demos ([c_af] an input).
+struct FeedStep {
+  double at_min = 0.0;  // model minutes since the device started (its scans x --period)
+  double c_af = 0.0;    // [mol/L]
+};
+
+/// --feed-step MIN:VALUE; throws ParameterError naming --feed-step, the value and what is allowed.
+FeedStep parseFeedStep(const std::string& text);
 
 struct VplcConfig {
   std::string listen = "127.0.0.1";  // IPv4 address to listen on ("0.0.0.0": every interface)
@@ -30,6 +40,10 @@ struct VplcConfig {
   std::string product_code = "cstr-vplc";
   std::string revision = kVersion;
   bool fault_no_identification = false;  // TEST FAULT: answer 0x2B "illegal function", as a device without it
+  // The feed its analyser measures when the map's [c_af] is an input (no client writes it):
+  // the initial C_Af (nominal 10 mol/L when not given) and its steps, in any order.
+  std::optional<double> c_af;
+  std::vector<FeedStep> feed_steps;
   void validate() const;
   [[nodiscard]] double wallPeriodSeconds() const { return period / time_scale; }
 };
@@ -55,6 +69,8 @@ class VirtualPlc {
   void answerDeviceId(std::size_t client, uint8_t* query, int n);
   void drop(std::size_t client, const std::string& why);
   void scan();
+  /// The feed in force this scan: the [c_af] register a client writes, or the analyser's steps.
+  void takeFeed(const uint16_t* holding);
   void publish(const FieldSignal& s, double value);
 
   FieldRegisterMap map_;
@@ -72,6 +88,7 @@ class VirtualPlc {
   bool d_refused_ = false;
   double c_af_ = VanDeVusseParams{}.caf_s;  // the feed the last scan integrated with [mol/L]
   bool c_af_refused_ = false;
+  std::size_t next_step_ = 0;  // the first of config_.feed_steps (sorted) not yet in force
   uint64_t scans_ = 0;
   std::vector<DeviceIdObject> identity_;  // vendor, product code, revision
 };

@@ -13,6 +13,7 @@
 #include <array>
 #include <cerrno>
 #include <chrono>
+#include <cmath>
 #include <optional>
 #include <thread>
 
@@ -51,6 +52,14 @@ FieldRegisterMap exampleMap(int port) {
 
 /// The example map as cstr-vplc reads it (its port comes from --listen).
 std::string mapFile() { return std::string(CSTR_SOURCE_DIR) + "/deploy/config/field-io-vplc.toml"; }
+
+/// The example with a feed analyser ([c_af] an input register after C_B), pointed at `port`.
+std::string analyserFile() { return std::string(CSTR_SOURCE_DIR) + "/deploy/config/field-io-vplc-analyser.toml"; }
+FieldRegisterMap analyserMap(int port) {
+  FieldRegisterMap m = readFieldRegisterMap(analyserFile());
+  m.device.port = port;
+  return m;
+}
 
 class ModbusFieldIoTest : public ::testing::Test {
  protected:
@@ -315,6 +324,67 @@ TEST_F(ModbusFieldIoTest, AValueOutOfItsRangeIsBadQualityAndNamed) {
   EXPECT_EQ(std::count(c.begin(), c.end(), "io.bad_quality"), 1) << eventText();
   EXPECT_NE(eventText().find("c_b = 1.11"), std::string::npos) << eventText();
   EXPECT_NE(eventText().find("allowed: [0, 0.5]"), std::string::npos) << eventText();
+}
+
+// The analyser's C_Af is read with C_A and C_B from the device's input register, follows the
+// device's --feed-step (model minutes: 1 s each here), and the device integrates with it.
+TEST_F(ModbusFieldIoTest, AMeasuredFeedIsReadFromTheDeviceAndFollowsItsSteps) {
+  map_file_ = analyserFile();
+  Process plc = startPlc({"--c-af", "10.5", "--feed-step", "1:11.5"});
+  ModbusFieldIo io(analyserMap(port_));
+  EXPECT_TRUE(io.measuresFeed());
+  const VanDeVusseParams p;
+  FieldReading seen;
+  auto feedNear = [&seen](double v) {
+    return [v, &seen](const FieldReading& r) {
+      seen = r;
+      return r.good() && r.c_af && r.c_af->good() && std::abs(r.c_af->value - v) < 1e-4;
+    };
+  };
+  // The C_Af written (11) must not reach the device: nobody writes a measured feed.
+  const auto t0 = Clock::now();
+  ASSERT_TRUE(pollUntil(io, p.d_s, feedNear(10.5), std::chrono::seconds(5), 11.0)) << eventText() << plc.log();
+  RecordProperty("c_af_initial", std::to_string(seen.c_af->value));
+  ASSERT_TRUE(pollUntil(io, p.d_s, feedNear(11.5), std::chrono::seconds(10), 11.0)) << eventText() << plc.log();
+  RecordProperty("c_af_stepped", std::to_string(seen.c_af->value));
+  RecordProperty("step_seen_s", std::to_string(std::chrono::duration<double>(Clock::now() - t0).count()));
+  EXPECT_NE(plc.log().find("C_Af = 11.5 mol/L from its --feed-step at 1 min (was 10.5)"), std::string::npos)
+      << plc.log();
+  // The device's process moves with its feed: C_B settles at the steady state of C_Af = 11.5.
+  const double cb = steadyState(p, p.d_s, 11.5).cb;
+  ASSERT_TRUE(pollUntil(
+      io, p.d_s, [&](const FieldReading& r) { return r.good() && std::abs(r.x.cb - cb) < 0.005; },
+      std::chrono::seconds(15)))
+      << eventText();
+  RecordProperty("c_b_settled_s", std::to_string(std::chrono::duration<double>(Clock::now() - t0).count()));
+  EXPECT_FALSE(raised("io.bad_quality")) << eventText();
+  EXPECT_FALSE(raised("io.command_refused")) << eventText();
+}
+
+// An analyser reading outside the plant's [c_af] range is bad quality, told once, and the reading
+// of C_A and C_B stays good (C_Af is not the controlled output); a good one again is a recovery.
+TEST_F(ModbusFieldIoTest, AMeasuredFeedOutOfItsRangeIsBadQualityButTheReadingIsGood) {
+  map_file_ = analyserFile();
+  Process plc = startPlc({"--feed-step", "0.5:15", "--feed-step", "2:11"});
+  FieldRegisterMap m = analyserMap(port_);
+  m.c_af->max = 12.0;  // the plant's valid range, narrower than the device's [0, 20]
+  ModbusFieldIo io(m);
+  const VanDeVusseParams p;
+  ASSERT_TRUE(pollUntil(
+      io, p.d_s, [](const FieldReading& r) { return r.c_af && r.c_af->quality == Quality::OutOfRange && r.good(); },
+      std::chrono::seconds(10)))
+      << eventText() << plc.log();
+  ASSERT_TRUE(pollUntil(
+      io, p.d_s, [](const FieldReading& r) { return r.good() && r.c_af && r.c_af->good(); }, std::chrono::seconds(10)))
+      << eventText() << plc.log();
+  const auto c = codes();
+  EXPECT_EQ(std::count(c.begin(), c.end(), "io.bad_quality"), 1) << eventText();
+  EXPECT_NE(eventText().find("c_af = 15 is out-of-range; allowed: [0, 12]"), std::string::npos) << eventText();
+  EXPECT_NE(eventText().find("io.recovered: c_af readings"), std::string::npos) << eventText();
+  const auto bad =
+      std::find_if(events_.begin(), events_.end(), [](const FieldEvent& e) { return e.code == "io.bad_quality"; });
+  ASSERT_NE(bad, events_.end());
+  EXPECT_NEAR(bad->value, 15.0, 1e-4);
 }
 
 TEST_F(ModbusFieldIoTest, GarbageInARegisterIsBadQualityAndNamed) {

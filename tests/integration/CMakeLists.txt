@@ -95,6 +95,11 @@ set_tests_properties(integration.audit_findings PROPERTIES LABELS integration RU
 add_test(NAME integration.field_io_loop
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/field_io_loop.py ${CMAKE_BINARY_DIR}/bin ${CMAKE_SOURCE_DIR})
 set_tests_properties(integration.field_io_loop PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 240)
+# A measured feed (docs/field_io.md): the vPLC's analyser C_Af reaches Measurement.c_af, and the
+# plant refuses a disturbance request, naming the device that measures the feed.
+add_test(NAME integration.field_io_analyser
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/field_io_analyser.py ${CMAKE_BINARY_DIR}/bin ${CMAKE_SOURCE_DIR})
+set_tests_properties(integration.field_io_analyser PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 180)
 # The loop's field-to-field latency, simulator then vPLC (scripts/bench_e2e_latency.py, docs/field_io.md
 # "Timing"): 5 s each; sensor to actuator must be one period and the median command within half of it (~15 s).
 add_test(NAME integration.field_io_e2e_latency

@@ -24,6 +24,7 @@ add_executable(cstr_unit_tests
   test_identifiers.cpp
   test_request_identity.cpp
   test_field_register_map.cpp
+  test_feed_in_force.cpp
   test_device_identification.cpp
   test_simulated_field_io.cpp
   test_qp_solver.cpp

@@ -218,10 +218,53 @@ TEST(FieldRegisterMapConfig, TheFeedConcentrationIsAnOptionalHoldingRegisterOfIt
   EXPECT_NE(errorOf(on_heartbeat).find("[c_af] address = 10 overlaps [heartbeat] (holding registers 10..10)"),
             std::string::npos)
       << errorOf(on_heartbeat);
-  std::string input = std::string(kMap) + c_af;
-  input.replace(input.rfind("function = \"holding\""), 20, "function = \"input\"");
-  EXPECT_NE(errorOf(input).find("[c_af] function = \"input\" is not allowed; allowed: holding"), std::string::npos)
-      << errorOf(input);
+  EXPECT_FALSE(m.measuresFeed());  // written: the plant's disturbance is the feed in force
+}
+
+// An analyser on the feed: [c_af] as an input register, read with C_A and C_B, never written.
+TEST(FieldRegisterMapConfig, TheFeedConcentrationMayBeAMeasuredInputRegister) {
+  const std::string c_af =
+      "\n[c_af]\nfunction = \"input\"\naddress = 4\ntype = \"float32\"\nword-order = \"high-first\"\nmin = 0\nmax = 20\n";
+  const FieldRegisterMap m = parse(std::string(kMap) + c_af);
+  ASSERT_TRUE(m.c_af.has_value());
+  EXPECT_EQ(m.c_af->function, RegisterFunction::InputRegister);
+  EXPECT_EQ(m.c_af->address, 4);
+  EXPECT_TRUE(m.measuresFeed());
+  // Its registers are decoded and judged by the one codec: 25 mol/L is outside [0, 20].
+  EXPECT_EQ(decodeSignal(*m.c_af, std::array<uint16_t, 2>{0x41C8, 0x0000}).quality, Quality::OutOfRange);
+  EXPECT_NEAR(decodeSignal(*m.c_af, encodeSignal(*m.c_af, 11.0)).value, 11.0, 1e-6);
+  // Input register 10 is not the heartbeat's holding register 10: another table, no overlap.
+  std::string other_table = std::string(kMap) + c_af;
+  other_table.replace(other_table.find("address = 4"), 11, "address = 10");
+  EXPECT_TRUE(parse(other_table).measuresFeed());
+  // On C_B's input registers 2..3: refused, naming both.
+  std::string on_c_b = std::string(kMap) + c_af;
+  on_c_b.replace(on_c_b.find("address = 4"), 11, "address = 3");
+  EXPECT_NE(errorOf(on_c_b).find("[c_af] address = 3 overlaps [c_b] (input registers 2..3)"), std::string::npos)
+      << errorOf(on_c_b);
+}
+
+TEST(FieldRegisterMapConfig, TheFeedConcentrationIsHoldingOrInputNothingElse) {
+  const std::string coil = std::string(kMap) + "\n[c_af]\nfunction = \"coil\"\naddress = 5\n";
+  EXPECT_NE(
+      errorOf(coil).find("config 'test.toml': [c_af] function = \"coil\" is not allowed; allowed: holding, input"),
+      std::string::npos)
+      << errorOf(coil);
+  const std::string discrete = std::string(kMap) + "\n[c_af]\nfunction = \"discrete\"\naddress = 5\n";
+  EXPECT_NE(errorOf(discrete).find("[c_af] function = \"discrete\" is not allowed; allowed: holding, input, coil"),
+            std::string::npos)
+      << errorOf(discrete);
+}
+
+TEST(FieldRegisterMapConfig, TheShippedAnalyserExampleReadsCAfWithCAAndCB) {
+  const FieldRegisterMap m =
+      readFieldRegisterMap(std::string(CSTR_SOURCE_DIR) + "/deploy/config/field-io-vplc-analyser.toml");
+  ASSERT_TRUE(m.measuresFeed());
+  EXPECT_EQ(m.c_af->type, FieldDataType::Float32);
+  // Right after C_B: C_A, C_B and C_Af are one read of input registers 0..5.
+  EXPECT_EQ(m.c_af->address, m.c_b.address + m.c_b.words());
+  EXPECT_EQ(m.c_a.address, 0);
+  EXPECT_DOUBLE_EQ(m.c_af->max, 20.0);
 }
 
 TEST(FieldRegisterMapConfig, TheFailsafeCoilIsOptional) {

@@ -204,7 +204,7 @@ void FieldRegisterMap::validate() const {
     requireInRange("[" + device_failsafe->name + "] address", device_failsafe->address, 0, 65535);
   }
   if (c_af) {
-    validateSignal(*c_af, {RegisterFunction::HoldingRegister});
+    validateSignal(*c_af, {RegisterFunction::HoldingRegister, RegisterFunction::InputRegister});
     used.push_back(
         {"[" + c_af->name + "]", {c_af->function, {c_af->address, c_af->address + static_cast<int>(c_af->words())}}});
   }

@@ -3,6 +3,7 @@
 // sample and writes the input to hold until the next one. The simulator is one backend
 // (SimulatedFieldIo), a Modbus device another (services/field_io, ModbusFieldIo); the arbiter,
 // the gate, the slew limit and the fail-safe decide the same way whichever is behind it.
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -29,6 +30,9 @@ struct FieldReading {
   Quality quality = Quality::NoData;  // the worst of every signal: a bad reading is no basis for a command
   std::string bad_signal;             // which signal made it bad ("" when good)
   bool device_failsafe = false;       // the device holds its own safe input (heartbeat lost)
+  // The device's measured feed C_Af [mol/L] with its own quality, when its map measures it
+  // ([c_af] function = "input"). Not part of quality: C_Af is not the controlled output.
+  std::optional<FieldValue> c_af;
   [[nodiscard]] bool good() const noexcept { return quality == Quality::Good; }
 };
 
@@ -53,6 +57,8 @@ class FieldIo {
   virtual std::vector<FieldEvent> takeEvents() = 0;
   /// Where the measurements come from, as the plant declares it ("simulator", "modbus HOST:PORT unit N").
   [[nodiscard]] virtual std::string source() const = 0;
+  /// The feed C_Af is measured by the device (readings carry c_af): no request may set it.
+  [[nodiscard]] virtual bool measuresFeed() const noexcept { return false; }
 };
 
 }  // namespace cstr

@@ -92,13 +92,16 @@ struct FieldRegisterMap {
   uint16_t heartbeat_address = 0;              // holding register incremented every period (uint16, wraps)
   double heartbeat_timeout_s = 0.1;            // device side: no new heartbeat for this long = its safe state
   std::optional<FieldSignal> device_failsafe;  // coil the device sets while it holds its safe D
-  // Feed concentration C_Af [mol/L] in force, written every period: a simulated device's test
-  // input (cstr-vplc integrates with it), so that a disturbance reaches the process; optional.
+  // Feed concentration C_Af [mol/L], optional. "holding": the C_Af in force, written every period
+  // (a simulated device's test input, so that a disturbance reaches the process). "input": read
+  // every period with C_A and C_B, an analyser on the feed; no request can set it then.
   std::optional<FieldSignal> c_af;
   // What the device must say it is (function 0x2B/0x0E) before anything is written to it.
   FieldDeviceIdentity identity;
   /// Throws ParameterError naming the key, the value and the allowed range.
   void validate() const;
+  /// The device measures the feed ([c_af] function = "input"): the plant reads C_Af, never sets it.
+  [[nodiscard]] bool measuresFeed() const noexcept { return c_af && c_af->function == RegisterFunction::InputRegister; }
 };
 
 /// The map from a TOML file's text (format: docs/field_io.md, example

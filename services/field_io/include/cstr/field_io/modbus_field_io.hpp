@@ -35,6 +35,7 @@ class ModbusFieldIo final : public FieldIo {
   std::vector<FieldEvent> takeEvents() override;
   [[nodiscard]] std::string source() const override;
   [[nodiscard]] bool connected() const noexcept { return ctx_ != nullptr; }
+  [[nodiscard]] bool measuresFeed() const noexcept override { return map_.measuresFeed(); }
 
   struct Counters {
     uint64_t reads = 0;
@@ -84,6 +85,9 @@ class ModbusFieldIo final : public FieldIo {
   void fault(const std::string& key, const std::string& code, const std::string& text, double value);
   void clearFault();
   FieldReading bad(Quality q, const std::string& signal);
+  /// The measured C_Af from the blocks just read (nullopt unless [c_af] is an input), its fault
+  /// and recovery told once each.
+  std::optional<FieldValue> measuredFeed();
 
   FieldRegisterMap map_;
   std::vector<Block> blocks_;
@@ -102,7 +106,8 @@ class ModbusFieldIo final : public FieldIo {
   std::optional<std::array<uint16_t, 2>> written_d_;  // what this backend wrote last (read back)
   bool readback_bad_ = false;
   bool device_failsafe_ = false;
-  std::string fault_;  // the data fault in force ("" = none): told once when it starts and when it ends
+  bool feed_bad_ = false;  // the measured C_Af's fault is in force (told once)
+  std::string fault_;      // the data fault in force ("" = none): told once when it starts and when it ends
   std::vector<FieldEvent> events_;
   Counters counters_;
 };

@@ -1,0 +1,104 @@
+#!/usr/bin/env python3
+"""A measured feed through the virtual PLC (ctest integration.field_io_analyser; docs/field_io.md).
+
+cstr-vplc serves the reactor with deploy/config/field-io-vplc-analyser.toml ([c_af] an input
+register: the feed analyser) and --c-af 10.5; cstr-plant --io modbus reads it, pid and the
+supervisor run on a private DDS domain. The test
+
+1. waits until the plant publishes the measured C_Af (10.5 mol/L, not its nominal 10) in
+   Measurement.c_af, as `cstrctl status` shows it;
+2. asks for a feed disturbance (cstrctl disturb 12): the plant must refuse it with
+   disturbance.refused saying the feed is measured by the device, and keep publishing the
+   measured 10.5 (never 12).
+
+Every process is killed by its pid and reaped, also on failure; waits are on conditions with
+deadlines. Exit 0 on success, 1 with the reason.
+
+Usage: field_io_analyser.py BIN_DIR SOURCE_DIR
+"""
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from field_io_loop import free_port, status  # noqa: E402
+from historian_disk_full import Fail, Run, wait_for  # noqa: E402
+
+MEASURED = 10.5  # mol/L, the analyser's reading (--c-af)
+REQUESTED = 12.0  # mol/L, the disturbance the plant must refuse
+
+
+def plant_c_af(run):
+    s = status(run)
+    return s.get("body", {}).get("plant", {}).get("c_af") if s else None
+
+
+def main():
+    bin_dir, source = Path(sys.argv[1]), Path(sys.argv[2])
+    subprocess.run(["fastdds", "shm", "clean"], capture_output=True)
+    with tempfile.TemporaryDirectory(prefix="field_io_analyser-") as tmp:
+        work = Path(tmp)
+        run = Run(bin_dir, work)
+        run.domain = str(20 + os.getpid() % 200)
+        port = free_port()
+        map_file = work / "map.toml"
+        map_file.write_text(re.sub(r"(?m)^port = \d+", f"port = {port}",
+                                   (source / "deploy/config/field-io-vplc-analyser.toml").read_text()))
+        try:
+            log = open(work / "vplc.log", "w")
+            run.procs["vplc"] = subprocess.Popen(
+                [str(bin_dir / "cstr-vplc"), "--io-config", str(map_file), "--listen", f"127.0.0.1:{port}",
+                 "--c-af", str(MEASURED)], stdout=log, stderr=subprocess.STDOUT)
+            wait_for("cstr-vplc listens", lambda: "listening on" in run.log("vplc"), 10)
+            run.start("plant", "cstr-plant", "--io", "modbus", "--io-config", str(map_file))
+            run.start("pid", "cstr-controller", "--id", "pid", "--algorithm", "pid", "--priority", "10")
+            run.start("supervisor", "cstr-supervisor", "--initial-controller", "pid")
+            wait_for("the plant declares its source", lambda: f"source modbus 127.0.0.1:{port}" in run.log("plant"), 20)
+            wait_for(f"the plant publishes the measured C_Af = {MEASURED}",
+                     lambda: abs((plant_c_af(run) or 0.0) - MEASURED) < 1e-6, 60)
+
+            at_request = len(run.log("plant"))
+            started = time.monotonic()
+            # In the background: the supervisor waits for the plant to confirm it, which never comes.
+            run.procs["cstrctl"] = subprocess.Popen(
+                [str(bin_dir / "cstrctl"), "--domain", run.domain, "--timeout", "5", "disturb", str(REQUESTED)],
+                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            refusal = re.compile(r"disturbance\.refused: C_Af = 12\.0+ mol/L from .* refused: the feed is measured "
+                                 rf"by the device \(modbus 127\.0\.0\.1:{port} unit 1\)")
+            wait_for("the plant refuses the disturbance, naming the device",
+                     lambda: refusal.search(run.log("plant")[at_request:]), 20)
+            refused_s = time.monotonic() - started
+            ctl = run.procs.pop("cstrctl")
+            answer = ctl.communicate(timeout=60)[0].strip().splitlines()
+            if ctl.returncode == 0:
+                raise Fail(f"cstrctl disturb succeeded on a measured feed: {answer}")
+            c_af = plant_c_af(run)
+            if c_af is None or abs(c_af - MEASURED) > 1e-6:
+                raise Fail(f"after the refusal the plant publishes C_Af = {c_af}, not the measured {MEASURED}")
+            if "disturbance.applied" in run.log("plant"):
+                raise Fail("the plant applied a disturbance to a measured feed")
+            for name in ("supervisor", "pid"):
+                run.stop(name)
+            rc = run.stop("plant")
+            if rc != 0:
+                raise Fail(f"the plant exited {rc}:\n{run.log('plant')[-2000:]}")
+            print(f"field_io_analyser: measured C_Af = {MEASURED} published; disturb {REQUESTED} refused "
+                  f"{refused_s:.2f} s after the request, C_Af still {c_af}; cstrctl exit {ctl.returncode}: "
+                  f"{answer[-1] if answer else ''}")
+            return 0
+        except Fail as e:
+            print(f"field_io_analyser: FAIL: {e}")
+            for name in ("vplc", "plant", "pid", "supervisor"):
+                if (work / f"{name}.log").exists():
+                    print(f"--- {name}.log (tail)\n{run.log(name)[-1500:]}")
+            return 1
+        finally:
+            run.stop_all()
+
+
+if __name__ == "__main__":
+    sys.exit(main())
