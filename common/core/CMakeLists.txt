@@ -19,6 +19,7 @@ add_library(cstr_core SHARED
   src/plant.cpp
   src/metrics.cpp
   src/closed_loop.cpp
+  src/economic_study.cpp
   src/scenario.cpp
   src/command_gate.cpp
   src/plant_arbiter.cpp

@@ -12,6 +12,7 @@
 #include "cstr/tooling/cli.hpp"
 #include "cstr/validation.hpp"
 #include "benchmark.hpp"
+#include "economic.hpp"
 #include "derivation.hpp"
 #include "report.hpp"
 
@@ -51,7 +52,9 @@ void declareOptions(CLI::App& app, SimCommandLine& c) {
   app.add_option("scenario", c.scenarios,
                  "Scenarios to run: paper, step-up, step-down, unreachable, disturbance, disturbance-down, all; or "
                  "benchmark (every controller on feed steps, setpoint steps, a +-20 % k1/k2/k3 mismatch grid, "
-                 "measurement noise and --delay-samples; docs/sliding-mode-design.md)")
+                 "measurement noise and --delay-samples; docs/sliding-mode-design.md); or economic (mpc's "
+                 "max_yield against a fixed setpoint (--setpoint, default 1.266) through a feed ramp C_Af 9 -> 11 "
+                 "mol/L: the product each loses against the optimum; docs/mpc.md)")
       ->capture_default_str();
   app.add_option("--controller,-c", c.controllers,
                  "Comma-separated controllers: pid, imc-pid, smc, hybrid, cascade-smc, mpc (default: the first five, "
@@ -133,6 +136,21 @@ int runBenchmarkCommand(const SimCommandLine& c) {
   return 0;
 }
 
+int runEconomicCommand(const SimCommandLine& c) {
+  std::filesystem::create_directories(c.out_dir);
+  cstr::sim::EconomicOptions e;
+  e.base = c.opt;
+  if (c.opt.setpoint != 0.0) e.fixed_setpoint = c.opt.setpoint;
+  e.out_dir = c.out_dir;
+  e.plot = !c.no_plot;
+  std::ostringstream table;
+  const auto rows = cstr::sim::runEconomic(
+      e, [&c](const std::string& label) { return configFor(c, label, "economic"); }, table);
+  if (c.json) std::cout << rows.dump(2) << "\n";
+  else std::cout << table.str() << "CSV: " << c.out_dir << "/economic-*.csv\n";
+  return 0;
+}
+
 /// Runs every controller of one scenario; writes each trajectory's CSV and appends its JSON to `all`.
 std::vector<cstr::ScenarioResult> runOneScenario(const SimCommandLine& c, const cstr::ScenarioDefinition& def,
                                                  nlohmann::json& all) {
@@ -207,6 +225,7 @@ int run(SimCommandLine& c) {
                                "' is empty; allowed: pid, imc-pid, smc, hybrid, cascade-smc, mpc");
   for (const auto& l : c.given) (void)cstr::parseAlgorithm(l);
   if (c.scenarios.size() == 1 && c.scenarios[0] == "benchmark") return runBenchmarkCommand(c);
+  if (c.scenarios.size() == 1 && c.scenarios[0] == "economic") return runEconomicCommand(c);
   return runScenarios(c);
 }
 

@@ -15,6 +15,7 @@
 #include "cstr/model_predictive_controller.hpp"
 #include "cstr/plant.hpp"
 #include "cstr/validation.hpp"
+#include "cstr/economic_study.hpp"
 
 namespace cstr {
 namespace {
@@ -311,6 +312,42 @@ TEST(Mpc, ForecastsTheProductItsPlanLeadsToAndTheLoopFollowsIt) {
   EXPECT_TRUE(second.forecast().c_b.empty());
   first.reset();
   EXPECT_TRUE(first.forecast().c_b.empty());
+}
+
+TEST(YieldLoss, IsTheIntegralOfTheGapToTheOptimumAtEachSamplesFeed) {
+  const VanDeVusseParams p;
+  std::vector<ClosedLoopSample> run;
+  for (int k = 0; k <= 1000; ++k) {
+    const double t = 0.01 * k, caf = 9.0 + 0.2 * t;  // a feed ramp 9 -> 11 over 10 min
+    run.push_back({t, 0.0, maximumProduct(p, caf).cb - (t >= 5.0 ? 0.01 : 0.0), 0.0, caf, 0.0});
+  }
+  const YieldLoss all = yieldLoss(p, run, 0.0, 10.0);
+  EXPECT_NEAR(all.lost, 0.01 * 5.0, 0.01 * 0.01);  // 5 min 0.01 below, less half a trapezoid at the edge
+  EXPECT_GT(all.optimum, 10.0 * 1.05);
+  EXPECT_NEAR(yieldLoss(p, run, 0.0, 4.99).lost, 0.0, 1e-12) << "at the optimum: nothing lost";
+  EXPECT_THROW((void)yieldLoss(p, run, 20.0, 30.0), ParameterError);
+}
+
+TEST(Mpc, MaximumYieldLosesATenthOfWhatAFixedSetpointLosesThroughAFeedRamp) {
+  // cstr-sim economic's experiment (runFeedRamp): the feed ramped 9 -> 11 mol/L over 20 min,
+  // unmeasured, both laws behind the yield-peak guard as live. The fixed setpoint is today's
+  // optimum, 1.266: out of reach while the feed is low, left behind as it rises.
+  const VanDeVusseParams p;
+  const FeedRamp ramp;
+  const auto lost = [&](Algorithm algorithm, bool max_yield) {
+    ControllerConfig cfg;
+    cfg.algorithm = algorithm;
+    cfg.set("preset", "derived");
+    if (max_yield) cfg.set("max_yield", "1");
+    auto law = makeController(cfg);
+    const auto run = runFeedRamp(p, *law, ramp);
+    EXPECT_NEAR(run[1500].caf, 10.0, 1e-12) << "half way up the ramp, at 15 min";
+    return yieldLoss(p, run, ramp.ramp_start, ramp.t_end).fraction();
+  };
+  // Measured: 0.347 % and 3.79 % (cstr-sim economic prints the same runs).
+  const double economic = lost(Algorithm::Mpc, true), fixed = lost(Algorithm::CascadeSmc, false);
+  EXPECT_LT(economic, 0.0045) << "of the product the plant could make";
+  EXPECT_GT(fixed, 8.0 * economic) << "economic " << economic;
 }
 
 TEST(Mpc, MaximumYieldIsAKeyOfTheTableAndRefusesAnythingButZeroOrOne) {

@@ -35,10 +35,11 @@ std::vector<ClosedLoopSample> runClosedLoop(Plant& plant, Controller& controller
     }
     return y;
   };
-  // The law runs as cstr-controller runs it (ControlSession), without the yield-peak guard: the
-  // studies measure the laws as designed. It starts at the steady state before the step at t = 0
-  // (the setpoint's `before`), and answers from t = 0, with the plant applying every command.
-  ControlSession session({std::string(kStudyController), spec.dt}, controller);
+  // The law runs as cstr-controller runs it (ControlSession), without the yield-peak guard unless
+  // the spec names one: the studies measure the laws as designed. It starts at the steady state
+  // before the step at t = 0 (the setpoint's `before`), and answers from t = 0, with the plant
+  // applying every command.
+  ControlSession session({std::string(kStudyController), spec.dt}, controller, spec.peak_guard);
   auto sample = [&](uint64_t seq, double t, double r, double u_in_force) {
     const ProcessMeasurement y = measure();
     Sample m;
