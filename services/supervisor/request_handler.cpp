@@ -364,6 +364,21 @@ void SupervisorService::completeOnMeasurement(LoopState& l, Clock::time_point no
   }
 }
 
+void SupervisorService::refuseOnPlantEvent(const LoopState& l, const cstr::msg::Event& e) {
+  // The plant's own word ends the request, rather than its timeout: a device that measures the feed
+  // (docs/field_io.md) refuses every C_Af, and only the plant knows its device.
+  for (auto it = pending_.begin(); it != pending_.end();) {
+    const Pending& q = *it;
+    if (q.kind != Pending::Kind::Disturbance || q.loop != l.id || e.value() != q.value) {
+      ++it;
+      continue;
+    }
+    reply(q.loop, q.client, q.request_id, msg::REPLY_REFUSED,
+          "C_Af = " + significant(q.value) + " mol/L refused by " + e.source() + ": " + e.text(), {{"c_af", q.value}});
+    it = pending_.erase(it);
+  }
+}
+
 void SupervisorService::completeOnStatus(Clock::time_point now) {
   for (auto it = pending_.begin(); it != pending_.end();) {
     const Pending& q = *it;

@@ -131,6 +131,7 @@ void SupervisorService::onEvent(const cstr::msg::Event& e) {
     l->last_refusal_wall_ns = e.wall_time_ns();
     l->last_refusal_text = e.source() + ": " + e.text();
   }
+  if (e.code() == "disturbance.refused" && e.source() != config_.name) refuseOnPlantEvent(*l, e);
   if (e.code() == "command.slew_limited" && e.wall_time_ns() > l->last_slew_wall_ns) {
     l->last_slew_wall_ns = e.wall_time_ns();
     l->last_slew_text = e.text();

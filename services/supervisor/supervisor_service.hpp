@@ -103,6 +103,8 @@ class SupervisorService {
   void handleTune(LoopState& l, const Asked& a, const TuneCmd& c, const ParsedRequest& p, Clock::time_point now);
   void completeOnMeasurement(LoopState& l, Clock::time_point now);
   void completeOnStatus(Clock::time_point now);
+  // A pending feed change the plant refused (a device that measures the feed): refused now.
+  void refuseOnPlantEvent(const LoopState& l, const cstr::msg::Event& e);
   void expirePending(Clock::time_point now);
   void supersede(const std::string& loop, Pending::Kind kind, const Asked& by, const std::string& controller);
   void reply(const std::string& loop, const std::string& client, uint64_t request_id, msg::ReplyCode code,

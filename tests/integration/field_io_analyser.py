@@ -63,7 +63,8 @@ def main():
 
             at_request = len(run.log("plant"))
             started = time.monotonic()
-            # In the background: the supervisor waits for the plant to confirm it, which never comes.
+            # In the background: the supervisor forwards it, and the plant's refusal ends the request
+            # (before cstrctl's 5 s, which would be a timeout: exit 4).
             run.procs["cstrctl"] = subprocess.Popen(
                 [str(bin_dir / "cstrctl"), "--domain", run.domain, "--timeout", "5", "disturb", str(REQUESTED)],
                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -74,8 +75,13 @@ def main():
             refused_s = time.monotonic() - started
             ctl = run.procs.pop("cstrctl")
             answer = ctl.communicate(timeout=60)[0].strip().splitlines()
-            if ctl.returncode == 0:
-                raise Fail(f"cstrctl disturb succeeded on a measured feed: {answer}")
+            answered_s = time.monotonic() - started
+            if ctl.returncode != 1 or not any("refused by plant" in line and "measured by the device" in line
+                                              for line in answer):
+                raise Fail(f"cstrctl disturb on a measured feed: exit {ctl.returncode} (want 1, refused by the "
+                           f"plant): {answer}")
+            if answered_s > 4.5:
+                raise Fail(f"cstrctl's refusal took {answered_s:.1f} s: the request ran to its timeout")
             c_af = plant_c_af(run)
             if c_af is None or abs(c_af - MEASURED) > 1e-6:
                 raise Fail(f"after the refusal the plant publishes C_Af = {c_af}, not the measured {MEASURED}")
@@ -87,8 +93,8 @@ def main():
             if rc != 0:
                 raise Fail(f"the plant exited {rc}:\n{run.log('plant')[-2000:]}")
             print(f"field_io_analyser: measured C_Af = {MEASURED} published; disturb {REQUESTED} refused "
-                  f"{refused_s:.2f} s after the request, C_Af still {c_af}; cstrctl exit {ctl.returncode}: "
-                  f"{answer[-1] if answer else ''}")
+                  f"{refused_s:.2f} s after the request, C_Af still {c_af}; cstrctl exit {ctl.returncode} "
+                  f"{answered_s:.2f} s after the request: {answer[-1] if answer else ''}")
             return 0
         except Fail as e:
             print(f"field_io_analyser: FAIL: {e}")
