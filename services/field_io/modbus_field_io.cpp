@@ -304,19 +304,28 @@ FieldReading ModbusFieldIo::bad(Quality q, const std::string& signal) {
   return r;
 }
 
-std::optional<FieldValue> ModbusFieldIo::measuredFeed() {
-  if (!map_.measuresFeed()) return std::nullopt;
-  const FieldSignal& s = *map_.c_af;
+FieldValue ModbusFieldIo::decoded(const FieldSignal& s) const {
   FieldValue v;
   for (const Block& b : blocks_)
     if (b.holds(s)) v = b.decode(s);
+  return v;
+}
+
+std::string ModbusFieldIo::badValueText(const FieldSignal& s, const FieldValue& v) {
+  return s.name + " = " + text(v.value) + " is " + std::string(toString(v.quality)) + "; allowed: [" + text(s.min) +
+         ", " + text(s.max) + "]";
+}
+
+std::optional<FieldValue> ModbusFieldIo::measuredFeed() {
+  if (!map_.measuresFeed()) return std::nullopt;
+  const FieldSignal& s = *map_.c_af;
+  const FieldValue v = decoded(s);
   // Its own fault, told once until good again: a bad C_Af does not make the reading bad.
   if (!v.good() && !feed_bad_)
-    events_.push_back({"io.bad_quality",
-                       s.name + " = " + text(v.value) + " is " + std::string(toString(v.quality)) + "; allowed: [" +
-                           text(s.min) + ", " + text(s.max) +
-                           "]; C_Af is not the controlled output: measurements go on with the last good C_Af",
-                       FieldSeverity::Alarm, v.value});
+    events_.push_back(
+        {"io.bad_quality",
+         badValueText(s, v) + "; C_Af is not the controlled output: measurements go on with the last good C_Af",
+         FieldSeverity::Alarm, v.value});
   else if (v.good() && feed_bad_)
     events_.push_back({"io.recovered",
                        s.name + " readings from " + source() + " are good again (" + text(v.value) + " mol/L)",
@@ -360,14 +369,10 @@ FieldReading ModbusFieldIo::read() {
   FieldValue values[2];
   const FieldSignal* signals[2] = {&map_.c_a, &map_.c_b};
   for (int i = 0; i < 2; ++i) {
-    for (const Block& b : blocks_)
-      if (b.holds(*signals[i])) values[i] = b.decode(*signals[i]);
+    values[i] = decoded(*signals[i]);
     if (!values[i].good()) {
       const FieldSignal& s = *signals[i];
-      fault("io.bad_quality:" + s.name, "io.bad_quality",
-            s.name + " = " + text(values[i].value) + " is " + std::string(toString(values[i].quality)) +
-                "; allowed: [" + text(s.min) + ", " + text(s.max) + "]",
-            values[i].value);
+      fault("io.bad_quality:" + s.name, "io.bad_quality", badValueText(s, values[i]), values[i].value);
       FieldReading b = bad(values[i].quality, s.name);
       b.c_af = feed;
       return b;

@@ -1,11 +1,7 @@
 #include "economic.hpp"
 
-#include <cstdio>
-#include <filesystem>
-
 #include "cstr/controller_factory.hpp"
 #include "cstr/number_text.hpp"
-#include "cstr/economic_study.hpp"
 #include "report.hpp"
 
 namespace cstr::sim {
@@ -20,14 +16,10 @@ struct Case {
 
 nlohmann::json runEconomic(const EconomicOptions& o, const std::function<ControllerConfig(const std::string&)>& config,
                            std::ostream& table) {
-  const std::string at = fixed(o.fixed_setpoint, 3);
+  const FeedRamp& ramp = o.ramp;
+  const std::string at = fixed(ramp.setpoint, 3);
   const std::vector<Case> cases{
       {"mpc max_yield", "mpc", true}, {"cascade-smc at " + at, "cascade-smc", false}, {"mpc at " + at, "mpc", false}};
-  FeedRamp ramp;
-  ramp.setpoint = o.fixed_setpoint;
-  ramp.dt = o.base.dt;
-  ramp.limits = {0.0, o.base.u_max};
-  ramp.cvode = o.base.cvode;
   std::vector<ScenarioResult> results;
   nlohmann::json rows = nlohmann::json::array();
   table << "Economic mode through an unmeasured feed ramp C_Af " << ramp.feed_from << " -> " << ramp.feed_to
@@ -40,15 +32,15 @@ nlohmann::json runEconomic(const EconomicOptions& o, const std::function<Control
   double reference = 0.0;
   for (const auto& c : cases) {
     ControllerConfig cfg = config(c.algorithm);
-    cfg.model = o.base.model;
+    cfg.model = o.model;
     cfg.limits = ramp.limits;
     if (c.max_yield) cfg.set("max_yield", "1");
     auto law = makeController(cfg);
-    results.push_back({"economic", c.label, runFeedRamp(o.base.model, *law, ramp), {}});
+    results.push_back({"economic", c.label, runFeedRamp(o.model, *law, ramp), {}});
     const auto& run = results.back().trajectory;
-    const YieldLoss loss = yieldLoss(o.base.model, run, ramp.ramp_start, ramp.t_end);
+    const YieldLoss loss = yieldLoss(o.model, run, ramp.ramp_start, ramp.t_end);
     if (reference == 0.0) reference = loss.lost;
-    const double best = maximumProduct(o.base.model, run.back().caf).cb;
+    const double best = maximumProduct(o.model, run.back().caf).cb;
     table << "| " << c.label << " | " << significant(loss.lost, 4) << " | " << fixed(100.0 * loss.fraction(), 3)
           << " | " << fixed(run.back().y, 4) << " | " << fixed(best, 4) << " | "
           << fixed(reference > 0.0 ? loss.lost / reference : 0.0, 2) << " |\n";

@@ -8,13 +8,14 @@
 #include <string>
 #include <vector>
 
+#include "cstr/economic_study.hpp"
 #include "cstr/scenario.hpp"
 
 namespace cstr::sim {
 
 struct EconomicOptions {
-  ScenarioOptions base;           // model, dt, CVODE, u_max as for every scenario
-  double fixed_setpoint = 1.266;  // the fixed-setpoint cases' C_B [mol/L]: the peak at C_Af = 10
+  VanDeVusseParams model;
+  FeedRamp ramp;  // the experiment; its setpoint is the fixed-setpoint cases' C_B
   std::string out_dir;
   bool plot = true;
 };

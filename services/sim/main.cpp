@@ -139,8 +139,11 @@ int runBenchmarkCommand(const SimCommandLine& c) {
 int runEconomicCommand(const SimCommandLine& c) {
   std::filesystem::create_directories(c.out_dir);
   cstr::sim::EconomicOptions e;
-  e.base = c.opt;
-  if (c.opt.setpoint != 0.0) e.fixed_setpoint = c.opt.setpoint;
+  e.model = c.opt.model;
+  if (c.opt.setpoint != 0.0) e.ramp.setpoint = c.opt.setpoint;
+  e.ramp.dt = c.opt.dt;
+  e.ramp.limits = {0.0, c.opt.u_max};
+  e.ramp.cvode = c.opt.cvode;
   e.out_dir = c.out_dir;
   e.plot = !c.no_plot;
   std::ostringstream table;

@@ -43,23 +43,19 @@ int freePort() {
   return ntohs(a.sin_port);
 }
 
-/// The shipped example map, pointed at `port`.
-FieldRegisterMap exampleMap(int port) {
-  FieldRegisterMap m = readFieldRegisterMap(std::string(CSTR_SOURCE_DIR) + "/deploy/config/field-io-vplc.toml");
-  m.device.port = port;
-  return m;
-}
-
-/// The example map as cstr-vplc reads it (its port comes from --listen).
+/// The shipped example maps as cstr-vplc reads them (its port comes from --listen): the written
+/// C_Af's, and the feed analyser's ([c_af] an input register after C_B).
 std::string mapFile() { return std::string(CSTR_SOURCE_DIR) + "/deploy/config/field-io-vplc.toml"; }
-
-/// The example with a feed analyser ([c_af] an input register after C_B), pointed at `port`.
 std::string analyserFile() { return std::string(CSTR_SOURCE_DIR) + "/deploy/config/field-io-vplc-analyser.toml"; }
-FieldRegisterMap analyserMap(int port) {
-  FieldRegisterMap m = readFieldRegisterMap(analyserFile());
+
+/// A shipped map, pointed at `port`.
+FieldRegisterMap mapAt(const std::string& file, int port) {
+  FieldRegisterMap m = readFieldRegisterMap(file);
   m.device.port = port;
   return m;
 }
+FieldRegisterMap exampleMap(int port) { return mapAt(mapFile(), port); }
+FieldRegisterMap analyserMap(int port) { return mapAt(analyserFile(), port); }
 
 class ModbusFieldIoTest : public ::testing::Test {
  protected:

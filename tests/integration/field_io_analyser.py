@@ -9,7 +9,8 @@ supervisor run on a private DDS domain. The test
    Measurement.c_af, as `cstrctl status` shows it;
 2. asks for a feed disturbance (cstrctl disturb 12): the plant must refuse it with
    disturbance.refused saying the feed is measured by the device, and keep publishing the
-   measured 10.5 (never 12).
+   measured 10.5 (never 12); the supervisor must end the request on that refusal, so cstrctl
+   exits 1 with the plant's reason well within its 5 s timeout.
 
 Every process is killed by its pid and reaped, also on failure; waits are on conditions with
 deadlines. Exit 0 on success, 1 with the reason.
@@ -25,7 +26,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from field_io_loop import free_port, status  # noqa: E402
+from field_io_loop import free_port, map_on_port, report_failure, start_vplc, status, stop_loop  # noqa: E402
 from historian_disk_full import Fail, Run, wait_for  # noqa: E402
 
 MEASURED = 10.5  # mol/L, the analyser's reading (--c-af)
@@ -45,15 +46,9 @@ def main():
         run = Run(bin_dir, work)
         run.domain = str(20 + os.getpid() % 200)
         port = free_port()
-        map_file = work / "map.toml"
-        map_file.write_text(re.sub(r"(?m)^port = \d+", f"port = {port}",
-                                   (source / "deploy/config/field-io-vplc-analyser.toml").read_text()))
+        map_file = map_on_port(source, "field-io-vplc-analyser.toml", work, port)
         try:
-            log = open(work / "vplc.log", "w")
-            run.procs["vplc"] = subprocess.Popen(
-                [str(bin_dir / "cstr-vplc"), "--io-config", str(map_file), "--listen", f"127.0.0.1:{port}",
-                 "--c-af", str(MEASURED)], stdout=log, stderr=subprocess.STDOUT)
-            wait_for("cstr-vplc listens", lambda: "listening on" in run.log("vplc"), 10)
+            start_vplc(run, map_file, port, "--c-af", str(MEASURED))
             run.start("plant", "cstr-plant", "--io", "modbus", "--io-config", str(map_file))
             run.start("pid", "cstr-controller", "--id", "pid", "--algorithm", "pid", "--priority", "10")
             run.start("supervisor", "cstr-supervisor", "--initial-controller", "pid")
@@ -87,21 +82,13 @@ def main():
                 raise Fail(f"after the refusal the plant publishes C_Af = {c_af}, not the measured {MEASURED}")
             if "disturbance.applied" in run.log("plant"):
                 raise Fail("the plant applied a disturbance to a measured feed")
-            for name in ("supervisor", "pid"):
-                run.stop(name)
-            rc = run.stop("plant")
-            if rc != 0:
-                raise Fail(f"the plant exited {rc}:\n{run.log('plant')[-2000:]}")
+            stop_loop(run)
             print(f"field_io_analyser: measured C_Af = {MEASURED} published; disturb {REQUESTED} refused "
                   f"{refused_s:.2f} s after the request, C_Af still {c_af}; cstrctl exit {ctl.returncode} "
                   f"{answered_s:.2f} s after the request: {answer[-1] if answer else ''}")
             return 0
         except Fail as e:
-            print(f"field_io_analyser: FAIL: {e}")
-            for name in ("vplc", "plant", "pid", "supervisor"):
-                if (work / f"{name}.log").exists():
-                    print(f"--- {name}.log (tail)\n{run.log(name)[-1500:]}")
-            return 1
+            return report_failure(run, "field_io_analyser", e)
         finally:
             run.stop_all()
 

@@ -39,13 +39,38 @@ def free_port():
         return s.getsockname()[1]
 
 
-def start_vplc(run, map_file, port):
-    """Starts cstr-vplc (its log appended to, across restarts) and returns once it listens."""
+def map_on_port(source, name, work, port):
+    """A copy of deploy/config/NAME in `work` with its device on `port`; its path."""
+    path = work / "map.toml"
+    path.write_text(re.sub(r"(?m)^port = \d+", f"port = {port}", (source / "deploy/config" / name).read_text()))
+    return path
+
+
+def start_vplc(run, map_file, port, *args):
+    """Starts cstr-vplc with `args` (its log appended to, across restarts) and returns once it listens."""
     run.vplc_starts = getattr(run, "vplc_starts", 0) + 1
     log = open(run.work / "vplc.log", "a")
     run.procs["vplc"] = subprocess.Popen([str(run.bin / "cstr-vplc"), "--io-config", str(map_file), "--listen",
-                                          f"127.0.0.1:{port}"], stdout=log, stderr=subprocess.STDOUT)
+                                          f"127.0.0.1:{port}", *args], stdout=log, stderr=subprocess.STDOUT)
     wait_for("cstr-vplc listens", lambda: run.log("vplc").count("listening on") >= run.vplc_starts, 10)
+
+
+def stop_loop(run):
+    """Stops the supervisor and pid, then the plant, which must exit 0."""
+    for name in ("supervisor", "pid"):
+        run.stop(name)
+    rc = run.stop("plant")
+    if rc != 0:
+        raise Fail(f"the plant exited {rc}:\n{run.log('plant')[-2000:]}")
+
+
+def report_failure(run, test, e):
+    """The reason and the tail of every service's log; the exit code of a failed test."""
+    print(f"{test}: FAIL: {e}")
+    for name in ("vplc", "plant", "pid", "supervisor"):
+        if (run.work / f"{name}.log").exists():
+            print(f"--- {name}.log (tail)\n{run.log(name)[-1500:]}")
+    return 1
 
 
 def status(run):
@@ -75,9 +100,7 @@ def main():
         run = Run(bin_dir, work)
         run.domain = str(20 + os.getpid() % 200)
         port = free_port()
-        map_file = work / "map.toml"
-        map_file.write_text(re.sub(r"(?m)^port = \d+", f"port = {port}",
-                                   (source / "deploy/config/field-io-vplc.toml").read_text()))
+        map_file = map_on_port(source, "field-io-vplc.toml", work, port)
         try:
             start_vplc(run, map_file, port)
             run.start("plant", "cstr-plant", "--io", "modbus", "--io-config", str(map_file), "--stats-out",
@@ -119,11 +142,7 @@ def main():
             wait_for(f"C_B within 0.01 of {SETPOINT} again", lambda: holds_setpoint(run), 60)
             # Timeouts of a live device on a loaded host are faults too, each named: counted, reported.
             spurious = sum(run.log("plant")[:at_kill].count(c) for c in outage)
-            for name in ("supervisor", "pid"):
-                run.stop(name)
-            rc = run.stop("plant")
-            if rc != 0:
-                raise Fail(f"the plant exited {rc}:\n{run.log('plant')[-2000:]}")
+            stop_loop(run)
             stats = json.loads((work / "plant.json").read_text())
             if not stats.get("failsafe_samples") or stats.get("refused"):
                 raise Fail(f"plant stats: {stats}")
@@ -133,11 +152,7 @@ def main():
                   f"{spurious} timeouts or bad answers of the live device before the kill")
             return 0
         except Fail as e:
-            print(f"field_io_loop: FAIL: {e}")
-            for name in ("vplc", "plant", "pid", "supervisor"):
-                if (work / f"{name}.log").exists():
-                    print(f"--- {name}.log (tail)\n{run.log(name)[-1500:]}")
-            return 1
+            return report_failure(run, "field_io_loop", e)
         finally:
             run.stop_all()
 

@@ -88,6 +88,10 @@ class ModbusFieldIo final : public FieldIo {
   /// The measured C_Af from the blocks just read (nullopt unless [c_af] is an input), its fault
   /// and recovery told once each.
   std::optional<FieldValue> measuredFeed();
+  /// Signal s from the blocks just read (not finite when no block holds it).
+  [[nodiscard]] FieldValue decoded(const FieldSignal& s) const;
+  /// "c_b = 7 is out-of-range; allowed: [0, 5]": a bad value as every io.bad_quality names it.
+  [[nodiscard]] static std::string badValueText(const FieldSignal& s, const FieldValue& v);
 
   FieldRegisterMap map_;
   std::vector<Block> blocks_;
