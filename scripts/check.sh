@@ -39,7 +39,12 @@ if [ "$sanitizer" = asan ]; then
   # The test preset sets ASAN_OPTIONS, LSAN_OPTIONS and UBSAN_OPTIONS (CMakePresets.json).
   # new_delete_type_mismatch=0 there: Fast DDS 2.9.1 itself deletes a StatisticsReaderImpl
   # through the wrong type (seen in every service at shutdown); everything else aborts the test.
-  run_ctest build-asan --preset asan -L 'unit|fuzz|cli'
+  # mpc's long closed-loop studies and the 1,200-instance solver comparison run in the release
+  # phase only: under ASan they took 15 min of CPU (a quarter of CI) to run again what the short
+  # mpc tests (a setpoint step, the fall-back, the take-over, the bit-exact replay, the forecast)
+  # run through the same controller and solver code.
+  asan_long='^Mpc\.(MaximumYield(Holds|Loses)|IsOffsetFree|TheEconomicTarget|HoldsTheLowBranch|ComesBack|Reaches)|^QpSolver\.MatchesNlopt'
+  run_ctest build-asan --preset asan -L 'unit|fuzz|cli' -E "$asan_long"
   run_ctest build-asan --preset asan -L integration -R 'ControlLoop\.|BadInput\.Rogue|SupervisorTest\.|Faults\.Kill'
 elif [ "$sanitizer" != none ]; then
   echo "check.sh: CSTR_CHECK_SANITIZER = '${sanitizer}' is unknown; allowed: asan, none" >&2

@@ -31,6 +31,7 @@ def check(name, ok, detail=""):
 
 class Loop:
     HMI_REJOIN_S = 25  # secured: no supervisor status through cstr-hmi this long, start it again
+    CONTROLLER_RESTART_S = 20  # secured: a controller the supervisor has not listed this long, start it anew
 
     def __init__(self, bin_dir, domain=None, plant_args=(), hmi_args=(), tls_ca=None, security=None, extra=()):
         self.bin = Path(bin_dir)
@@ -79,23 +80,35 @@ class Loop:
         if shutil.which("fastdds"):
             subprocess.run(["fastdds", "shm", "clean"], capture_output=True)
         self._start("cstr-plant", "--log-level", "warn", *self.plant_args)
-        self._start("cstr-controller", "--id", "pid", "--algorithm", "pid", "--priority", "10", "--log-level", "warn")
-        self._start("cstr-controller", "--id", "hybrid", "--algorithm", "hybrid", "--priority", "5",
-                    "--set", "switching=sat", "--set", "phi=0.5", "--log-level", "warn")
-        extra = {cid: self._start_extra(cid, algorithm, priority) for cid, algorithm, priority in self.extra}
+        controllers = {"pid": ("pid", 10, ()), "hybrid": ("hybrid", 5, ("--set", "switching=sat", "--set", "phi=0.5")),
+                       **{cid: (algorithm, priority, ()) for cid, algorithm, priority in self.extra}}
+        starts = {cid: (lambda cid=cid, c=c: self._start_controller(cid, *c)) for cid, c in controllers.items()}
+        procs = {cid: start() for cid, start in starts.items()}
         self._start("cstr-supervisor", "--initial-controller", "pid", "--log-level", "warn")
         self.hmi, self.port = self.start_hmi()
-        # Ready when the supervisor's status shows the pid applied by the plant.
+        # Ready when the supervisor's status shows the pid applied by the plant and every
+        # controller alive.
         deadline = time.monotonic() + (90 if self.security else 45)
         rejoin_at = time.monotonic() + self.HMI_REJOIN_S if self.security else None
+        restart_at = time.monotonic() + self.CONTROLLER_RESTART_S if self.security else None
+        restarts = dict.fromkeys(procs, 0)
         while time.monotonic() < deadline:
             s, body = self.request("GET", "/api/v1/loops/R1")
-            if s == 200 and (body.get("plant") or {}).get("applied_controller") == "pid" and \
-                    all(any(c["id"] == cid and c["alive"] for c in body.get("controllers", []))
-                        for cid in ["hybrid", *extra]):
-                for cid, algorithm, priority in self.extra:
-                    self._prove_applied(cid, lambda: self._start_extra(cid, algorithm, priority), extra)
+            alive = {c["id"] for c in body.get("controllers", []) if c.get("alive")} if s == 200 else set()
+            if s == 200 and (body.get("plant") or {}).get("applied_controller") == "pid" and alive >= set(procs):
+                for cid, _, _ in self.extra:
+                    self._prove_applied(cid, starts[cid], procs)
                 return self
+            if restart_at is not None and time.monotonic() > restart_at and s == 200:
+                # The same key exchange lost between the supervisor and one controller: the
+                # supervisor never lists it. Started anew, at most twice, as scripts/demo.py does.
+                for cid in sorted(set(procs) - alive):
+                    if restarts[cid] < 2:
+                        print(f"hmi_loop: the supervisor has not listed '{cid}' in {self.CONTROLLER_RESTART_S} s; "
+                              "starting it anew", flush=True)
+                        self._restart(cid, starts[cid], procs)
+                        restarts[cid] += 1
+                restart_at = time.monotonic() + self.CONTROLLER_RESTART_S
             if rejoin_at is not None and time.monotonic() > rejoin_at and s == 503:
                 # Fast DDS 2.9 now and then never completes a secured participant's key exchange
                 # with a peer it authenticated (docs/reliability.md, "A key exchange that never
@@ -110,9 +123,16 @@ class Loop:
             time.sleep(0.2)
         raise RuntimeError(f"the loop did not come up through cstr-hmi: {s} {body}")
 
-    def _start_extra(self, cid, algorithm, priority):
+    def _start_controller(self, cid, algorithm, priority, args):
         return self._start("cstr-controller", "--id", cid, "--algorithm", algorithm, "--priority", str(priority),
-                           "--log-level", "warn")
+                           *args, "--log-level", "warn")
+
+    @staticmethod
+    def _restart(cid, start, procs):
+        p = procs[cid]
+        p.terminate()
+        p.wait(timeout=10)
+        procs[cid] = start()
 
     def _prove_applied(self, cid, start, procs):
         """A swap to `cid` and back to pid through cstrctl, so that a test starts from a controller the
@@ -133,10 +153,7 @@ class Loop:
                 raise RuntimeError(f"cstrctl swap {cid} failed: {r.stderr.strip()}")
             print(f"hmi_loop: the plant never applied '{cid}' ({r.stderr.strip()}); starting it anew", flush=True)
             sent = status().get("commands_sent", 0)
-            p = procs[cid]
-            p.terminate()
-            p.wait(timeout=10)
-            procs[cid] = start()
+            self._restart(cid, start, procs)
             deadline = time.monotonic() + 60
             # The new process's status: alive, and counting its commands from 0 again.
             while True:

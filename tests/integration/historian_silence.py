@@ -17,6 +17,7 @@ must name it (historian.stuck, with the topic, within 5 to 8 s), and on SIGTERM 
 
 Usage: historian_silence.py BIN_DIR
 """
+import re
 import signal
 import sqlite3
 import subprocess
@@ -29,6 +30,11 @@ from historian_disk_full import Fail, Run, measurement_rows, wait_for
 
 STOP_S = 8.0
 STALL_AFTER_S = 3.0
+# The plant's participant announces this lease here, longer than the stop, instead of the profile's
+# 3 s. The stop tests the historian's silence, not a lease that expires: Fast DDS 2.9.1 now and then
+# aborts a peer that drops a participant by lease and rediscovers it (PDP.cpp:1140, the assertion
+# `GUID_t::unknown() != remote_participant->m_guid`; docs/reliability.md, "A lease that expires").
+PLANT_LEASE_S = 20
 
 
 def events(db, code):
@@ -59,9 +65,20 @@ def main():
             run.stop_all()
 
 
+def long_lease_profile(work):
+    """deploy/qos/cstr_qos.xml with the participant's lease set to PLANT_LEASE_S."""
+    xml = (Path(__file__).resolve().parents[2] / "deploy" / "qos" / "cstr_qos.xml").read_text()
+    xml, n = re.subn(r"<leaseDuration><sec>\d+</sec>", f"<leaseDuration><sec>{PLANT_LEASE_S}</sec>", xml)
+    if n != 1:
+        raise Fail(f"deploy/qos/cstr_qos.xml has {n} participant leaseDuration elements, expected 1")
+    path = work / "plant_qos.xml"
+    path.write_text(xml)
+    return path
+
+
 def silence(run, db):
     """The plant stopped for STOP_S under the recording historian."""
-    run.start_loop(db)
+    run.start_loop(db, plant_args=("--qos", str(long_lease_profile(run.work))))
     plant = run.procs["plant"]
     plant.send_signal(signal.SIGSTOP)
     time.sleep(STOP_S)  # the fault itself lasts this long; what follows waits on conditions

@@ -472,7 +472,8 @@ InsiderRun runInsider(const cstr::dds::ParticipantOptions& observer, const cstr:
         return std::any_of(ss.begin(), ss.end(), [](const auto& s) { return s.controller_id() == "pid"; });
       },
       30s);
-  Process supervisor("cstr-supervisor", supervisor_args);
+  std::optional<Process> supervisor;
+  supervisor.emplace("cstr-supervisor", supervisor_args);
   auto underPid = [&](size_t samples) {
     const auto ms = probe.measurements();
     if (ms.size() < samples) return false;
@@ -481,22 +482,34 @@ InsiderRun runInsider(const cstr::dds::ParticipantOptions& observer, const cstr:
     return true;
   };
   // pid in charge under the supervisor's epoch: its status reports the named strength.
-  const bool ready = cstr::test::waitFor(
-      [&] {
-        for (const auto& s : probe.statuses())
-          if (s.controller_id() == "pid" && s.epoch() >= 1 && s.role() == cstr::msg::ROLE_ACTIVE) return underPid(100);
-        return false;
-      },
-      60s);
-  EXPECT_TRUE(ready) << plant.log() << pid.log() << supervisor.log();
+  auto pidNamed = [&] {
+    for (const auto& s : probe.statuses())
+      if (s.controller_id() == "pid" && s.epoch() >= 1 && s.role() == cstr::msg::ROLE_ACTIVE) return underPid(100);
+    return false;
+  };
+  bool ready = cstr::test::waitFor(pidNamed, 30s);
+  if (!ready) {
+    // The key exchange between the supervisor and a peer it authenticated that never completes
+    // (docs/reliability.md): a fresh-clone CI run's supervisor listed no controller. Started
+    // anew once, as an operator would (docs/operations.md); the log says so.
+    std::printf("the supervisor has not named pid in 30 s; starting it anew\n%s\n", supervisor->log().c_str());
+    supervisor.reset();
+    supervisor.emplace("cstr-supervisor", supervisor_args);
+    ready = cstr::test::waitFor(pidNamed, 45s);
+  }
+  EXPECT_TRUE(ready) << plant.log() << pid.log() << supervisor->log();
   if (!ready) return r;
-  const size_t before = probe.measurements().size();
-  {
+  size_t before = probe.measurements().size();
+  for (int attempt = 0; attempt < 2 && r.written == 0; ++attempt) {
     cstr::dds::Participant p(insider);
     CommandWriter commands(p, cstr::dds::topic::kCommand, "command_writer",
                            [](auto& q) { q.ownership_strength().value = 5000; });
-    cstr::test::waitFor([&] { return commands.status().matched.load() > 0; }, 20s);
+    cstr::test::waitFor([&] { return commands.status().matched.load() > 0; }, 15s);
     r.matched = commands.status().matched.load();
+    // Unmatched: the same lost key exchange, on the insider's side; a new participant, once, as
+    // SupervisorClient::connect does.
+    if (r.matched == 0 && attempt == 0) continue;
+    before = probe.measurements().size();
     cstr::msg::Command c;
     c.loop_id("R1");
     c.controller_id(speaks_as);
