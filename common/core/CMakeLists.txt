@@ -32,6 +32,7 @@ add_library(cstr_core SHARED
   src/control_session.cpp
   src/alarm_book.cpp
   src/silence_watch.cpp
+  src/pairing_watch.cpp
   src/control_performance.cpp
   src/loop_supervisor.cpp
   src/request_identity.cpp

@@ -2,7 +2,8 @@
 # settings. The only place besides the generated types that includes Fast DDS headers.
 find_package(spdlog REQUIRED)
 find_package(OpenSSL 3 REQUIRED COMPONENTS Crypto)  # a certificate's CN (certificateCommonName)
-add_library(cstr_dds SHARED src/certificate.cpp src/endpoint.cpp src/participant.cpp src/qos.cpp src/writer_directory.cpp)
+add_library(cstr_dds SHARED src/certificate.cpp src/endpoint.cpp src/participant.cpp src/qos.cpp src/writer_directory.cpp
+  src/matched_peers.cpp)
 target_include_directories(cstr_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(cstr_dds PUBLIC cstr_msgs cstr_core spdlog::spdlog PRIVATE OpenSSL::Crypto cstr_warnings)
 

@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -14,8 +15,6 @@
 #include "cstr/validation.hpp"
 
 namespace cstr::controller {
-
-using Clock = std::chrono::steady_clock;
 
 namespace {
 cstr::msg::ControllerRole wireRole(ControlRole r) {
@@ -33,6 +32,7 @@ void ControllerServiceConfig::validate() const {
   requireInRange("period [min]", period, 1e-4, 10.0);
   requireInRange("time_scale", time_scale, 1e-3, 1e4);
   requireInRange("deadline_periods", deadline_periods, 1.0, 1000.0);
+  pairing.validate();
   control.validate();
   // A tuning the core knows to be unstable (or too close) never starts unless asked for by name.
   if (const auto verdict = TuningBounds{}.check(control, period); !verdict && !force_tuning)
@@ -77,25 +77,40 @@ struct ControllerService::Loop {
 };
 
 ControllerService::ControllerService(const dds::ParticipantOptions& o, ControllerServiceConfig config)
-    : config_(std::move(config)) {
+    : config_(std::move(config)), dds_options_(o), pairing_(config_.pairing) {
   config_.validate();
   for (const auto& id : config_.loops) {
     loops_.push_back(std::make_unique<Loop>(id, config_));
     if (!by_id_.emplace(id, loops_.back().get()).second) throw ParameterError("loop '" + id + "' is listed twice");
     refreshParameters(*loops_.back());
   }
-  participant_ = std::make_unique<dds::Participant>(o);
+  strength_ = config_.priority;
+  join(config_.fault_unpaired_commands);
+}
+
+void ControllerService::join(bool unpaired_commands) {
+  // Anew: the endpoints go before the participant that holds them. The loops' sessions, roles
+  // and epochs are not DDS's and stay; the command writer starts at the strength in force.
+  tuning_.reset();
+  active_.reset();
+  measurements_.reset();
+  status_.reset();
+  commands_.reset();
+  events_.reset();
+  participant_.reset();
+  participant_ = std::make_unique<dds::Participant>(dds_options_);
   events_ = std::make_unique<dds::EventLog>(*participant_, config_.id);
   const double wall = config_.period / config_.time_scale;
   const auto deadline = dds::toDuration(wall * config_.deadline_periods);
   const auto lease = dds::toDuration(wall * dds::commandLeasePeriods(config_.deadline_periods));
-  strength_ = config_.priority;
-  commands_ = std::make_unique<dds::Writer<cstr::msg::Command>>(
-      *participant_, dds::topic::kCommand, "command_writer", [&](auto& q) {
+  const std::string command_topic = std::string(dds::topic::kCommand) + (unpaired_commands ? "/unpaired" : "");
+  commands_ =
+      std::make_unique<dds::Writer<cstr::msg::Command>>(*participant_, command_topic, "command_writer", [&](auto& q) {
         q.deadline().period = deadline;
         q.liveliness().lease_duration = lease;
         q.reliable_writer_qos().times.heartbeatPeriod = dds::toDuration(dds::controlHeartbeatSeconds(wall));
-        // Start as standby: a restarted controller must not take ownership back on its own.
+        // A new process starts as standby: a restarted controller must not take ownership back
+        // on its own. A rejoin keeps the strength its roles give it.
         q.ownership_strength().value = static_cast<uint32_t>(strength_);
       });
   status_ = std::make_unique<dds::Writer<cstr::msg::ControllerStatus>>(*participant_, dds::topic::kControllerStatus,
@@ -114,6 +129,31 @@ ControllerService::ControllerService(const dds::ParticipantOptions& o, Controlle
   dds::requireInstances(*active_, "state_reader", n);
   dds::requireInstances(*tuning_, "request_reader", n);
   tooling::telemetry().watchEndpoints(participant_->endpointTotals());
+}
+
+void ControllerService::checkPairing(Clock::time_point now) {
+  // Heard: a measurement within three sample periods (at least 1 s): a plant that is late or
+  // stopped is no pairing lost.
+  const double period_s = config_.period / config_.time_scale;  // [wall s]
+  const auto window = std::chrono::duration<double>(std::max(1.0, 3.0 * period_s));
+  const bool heard = plant_ && now - plant_heard_at_ < window;
+  const bool paired = plant_ && commands_->peers().with(*plant_);
+  const double t = std::chrono::duration<double>(now.time_since_epoch()).count();
+  const double one_way = pairing_.oneWayFor(t);
+  if (!pairing_.update(t, heard, paired)) return;
+  const std::string why =
+      "the plant's measurements arrive, but its command reader has not matched our command "
+      "writer for " +
+      significant(std::max(one_way, pairing_.grace()), 3) +
+      " s (a key exchange Fast DDS never completed): the plant cannot hear us; making the "
+      "participant anew";
+  spdlog::warn("{}: {}", config_.id, why);
+  join(false);
+  pairing_.rejoined();
+  plant_.reset();
+  events_->raise(loops_.front()->id, cstr::msg::SEVERITY_WARNING, "controller.rejoined", config_.id + ": " + why,
+                 static_cast<double>(pairing_.rejoins()));
+  for (auto& l : loops_) publishStatus(*l);
 }
 
 ControllerService::~ControllerService() = default;
@@ -295,6 +335,12 @@ void ControllerService::takeMeasurements() {
   // cost O(loops) each; at 1000 loops that was 97 % of this thread. A batch is one pass. The
   // samples are loaned (Fast DDS reuses them), not copied.
   measurements_->takeBatches([this](const auto& batch) {
+    if (batch.size() > 0) {  // who the plant is, for checkPairing: one look per batch
+      dds::SampleMeta meta;
+      batch.meta(batch.size() - 1, meta);
+      plant_ = dds::participantOf(meta.writer);
+      plant_heard_at_ = Clock::now();
+    }
     auto answer = [&](std::size_t i) {
       if (!batch.valid(i)) return;
       if (Loop* l = find(batch[i].loop_id())) onMeasurement(*l, batch[i]);
@@ -351,10 +397,12 @@ ControllerCounters ControllerService::run() {
       batch = (batch + 1) % batches;
       next_status += batch_period;
       if (next_status < now) next_status = now + batch_period;  // after a stall, no burst
+      checkPairing(now);
     }
   }
   ControllerCounters counters;
   counters.commands_sent = commands_sent_;
+  counters.rejoins = pairing_.rejoins();
   counters.measurement_deadline_missed = measurements_->status().deadline_missed.load();
   counters.measurement_samples_lost = measurements_->status().samples_lost.load();
   events_->raise(first.id, cstr::msg::SEVERITY_INFO, "controller.stopped",
@@ -370,7 +418,8 @@ void ControllerService::writeStats(const std::string& file, const ControllerCoun
   f << nlohmann::json{{"loops", config_.loops.size()},
                       {"commands_sent", counters.commands_sent},
                       {"measurement_deadline_missed", counters.measurement_deadline_missed},
-                      {"measurement_samples_lost", counters.measurement_samples_lost}}
+                      {"measurement_samples_lost", counters.measurement_samples_lost},
+                      {"rejoins", counters.rejoins}}
            .dump(2)
     << '\n';
   if (!f) throw std::runtime_error("cannot write stats file '" + file + "'");

@@ -12,13 +12,18 @@
 #include <string>
 #include <vector>
 
+#include <optional>
+
 #include "cstr/control_session.hpp"
 #include "cstr/controller_factory.hpp"
 #include "cstr/dds/endpoint.hpp"
 #include "cstr/dds/event_log.hpp"
 #include "cstr/dds/topics.hpp"
+#include "cstr/pairing_watch.hpp"
 
 namespace cstr::controller {
+
+using Clock = std::chrono::steady_clock;
 
 struct ControllerServiceConfig {
   std::string id;
@@ -30,11 +35,16 @@ struct ControllerServiceConfig {
   double heartbeat_s = 0.1;  // status heartbeat of each loop [wall s]
   ControllerConfig control;
   bool force_tuning = false;  // start with a tuning the core's stability bounds refuse (--force-tuning)
+  PairingRules pairing;       // when a plant that does not hear our commands makes us rejoin
+  // Test fault (--fault-unpaired-commands): the first participant's command writer is on a topic
+  // no plant reads, as when Fast DDS never completes that pair's key exchange.
+  bool fault_unpaired_commands = false;
   void validate() const;
 };
 
 struct ControllerCounters {
   uint64_t commands_sent = 0;            // over all loops
+  int rejoins = 0;                       // participants made anew (PairingWatch)
   long measurement_deadline_missed = 0;  // the measurement reader's requested-deadline-missed count
   long measurement_samples_lost = 0;     // the measurement reader's sample-lost count
 };
@@ -61,8 +71,11 @@ class ControllerService {
   void publishStatus(Loop& l);
   void publishStatus(Loop& l, uint64_t last_seq, double last_u);
   void takeMeasurements();
+  void join(bool unpaired_commands);  // makes the participant and every endpoint (anew)
+  void checkPairing(Clock::time_point now);
 
   ControllerServiceConfig config_;
+  dds::ParticipantOptions dds_options_;
   dds::Wakeup wakeup_;
   std::unique_ptr<dds::Participant> participant_;
   std::unique_ptr<dds::EventLog> events_;
@@ -77,6 +90,10 @@ class ControllerService {
   std::map<std::string, Loop*, std::less<>> by_id_;
   int32_t strength_ = 0;  // of the one command writer, shared by all loops
   uint64_t commands_sent_ = 0;
+  // The plant whose measurements we hear, and whether it has matched our command writer.
+  std::optional<dds::ParticipantPrefix> plant_;
+  Clock::time_point plant_heard_at_{};
+  PairingWatch pairing_;
 };
 
 }  // namespace cstr::controller

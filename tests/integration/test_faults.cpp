@@ -200,6 +200,50 @@ HistorianAccount accountForMissingSamples(const std::vector<cstr::msg::Measureme
   return a;
 }
 
+// A controller that hears the plant while the plant cannot hear it: Fast DDS 2.9.1 now and then
+// never completes the key exchange of that pair (docs/reliability.md, "A key exchange that never
+// completes"), shown here by the test fault that puts the first command writer on a topic no plant
+// reads. The controller makes its participant anew after the pairing grace, once, says so in an
+// event, and the plant then applies its commands.
+TEST_F(Faults, AControllerThePlantCannotHearMakesItsParticipantAnewAndIsApplied) {
+  constexpr double kGrace = 4.0;
+  Probe probe(domain_);
+  Process plant("cstr-plant", args({"--setpoint", "1.15"}));
+  Process pid("cstr-controller", args({"--id", "pid", "--algorithm", "pid", "--priority", "10",
+                                       "--fault-unpaired-commands", "--pairing-grace", "4"}));
+  Process supervisor("cstr-supervisor", args({"--initial-controller", "pid"}));
+  ASSERT_TRUE(cstr::test::waitFor([&] { return !probe.measurements().empty(); }, 30s)) << plant.log();
+  const auto heard = std::chrono::steady_clock::now();
+  auto underPid = [&] {
+    const auto ms = probe.measurements();
+    if (ms.size() < 50) return false;
+    for (size_t i = ms.size() - 50; i < ms.size(); ++i)
+      if (ms[i].applied_controller() != "pid" || ms[i].mode() != cstr::msg::PLANT_NORMAL) return false;
+    return true;
+  };
+  ASSERT_TRUE(cstr::test::waitFor(underPid, 45s)) << pid.log() << plant.log();
+  const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - heard).count();
+  auto rejoins = [&] {
+    std::vector<cstr::msg::Event> out;
+    for (const auto& e : probe.events())
+      if (e.code() == "controller.rejoined" && e.source() == "pid") out.push_back(e);
+    return out;
+  };
+  ASSERT_TRUE(cstr::test::waitFor([&] { return !rejoins().empty(); }, 10s)) << pid.log();
+  const auto first = rejoins().front();
+  EXPECT_EQ(first.severity(), cstr::msg::SEVERITY_WARNING);
+  EXPECT_NE(first.text().find("command reader has not matched our command writer"), std::string::npos) << first.text();
+  // Not before the grace, and well before the 20 s after which an operator (or a test's
+  // harness) would start it anew by hand.
+  EXPECT_GE(took, kGrace);
+  EXPECT_LT(took, 20.0) << pid.log();
+  // Paired now: no second rejoin over twice the doubled grace.
+  EXPECT_FALSE(cstr::test::waitFor([&] { return rejoins().size() > 1; }, std::chrono::seconds(16))) << pid.log();
+  EXPECT_TRUE(underPid());
+  std::printf("the plant applied pid %.2f s after pid first heard it (pairing grace %.0f s); 1 rejoin: %s\n", took,
+              kGrace, first.text().c_str());
+}
+
 TEST_F(Faults, KillAndRestartEveryServiceDuringALiveRun) {
   const int controller_cycles = envInt("CSTR_FAULT_CYCLES", 4);
   const int supervisor_cycles = std::max(1, controller_cycles / 2);

@@ -754,7 +754,9 @@ TEST_F(MpcService, AMaximumYieldMpcPublishesItsTargetAndIsJudgedAgainstIt) {
   // Its forecast (Controller::forecast) rides with the status: the horizon's 30 points from a
   // sample of the last second, settled on the target; pid predicts nothing.
   for (const auto& c : s["controllers"]) {
-    if (c["id"] == "pid") EXPECT_TRUE(c["forecast"].is_null()) << c.dump();
+    if (c["id"] == "pid") {
+      EXPECT_TRUE(c["forecast"].is_null()) << c.dump();
+    }
     if (c["id"] != "mpc") continue;
     const json& f = c["forecast"];
     ASSERT_TRUE(f.is_object()) << c.dump();

@@ -20,6 +20,7 @@ add_executable(cstr_unit_tests
   test_control_performance.cpp
   test_event_throttle.cpp
   test_silence_watch.cpp
+  test_pairing_watch.cpp
   test_loop_supervisor.cpp
   test_identifiers.cpp
   test_request_identity.cpp

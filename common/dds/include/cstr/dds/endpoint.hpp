@@ -20,6 +20,7 @@
 #include <string>
 #include <thread>
 
+#include "cstr/dds/matched_peers.hpp"
 #include "cstr/dds/participant.hpp"
 #include "cstr/dds/type_support.hpp"
 #include "cstr/dds/wakeup.hpp"
@@ -113,6 +114,7 @@ class Writer {
                                                               eprosima::fastdds::dds::StatusMask::all());
     if (fresh == nullptr) return false;
     participant_.publisher()->delete_datawriter(writer_);
+    listener_.peers.forget(writer_);
     writer_ = fresh;
     return true;
   }
@@ -146,17 +148,24 @@ class Writer {
   /// This writer's GUID, as SampleMeta::writer shows it to readers of the same participant.
   [[nodiscard]] WriterGuid guid() const noexcept { return toWriterGuid(writer_->guid()); }
   [[nodiscard]] const WriterStatus& status() const noexcept { return listener_.status; }
+  /// The readers this writer is matched with: is a given participant's among them?
+  [[nodiscard]] const MatchedPeers& peers() const noexcept { return listener_.peers; }
   [[nodiscard]] eprosima::fastdds::dds::DataWriter* raw() const noexcept { return writer_; }
 
  private:
   struct Listener final : eprosima::fastdds::dds::DataWriterListener {
     WriterStatus status;
+    MatchedPeers peers;
     EndpointTotals* totals = nullptr;  // the participant's, which outlives this writer
-    void on_publication_matched(eprosima::fastdds::dds::DataWriter*,
+    void on_publication_matched(eprosima::fastdds::dds::DataWriter* w,
                                 const eprosima::fastdds::dds::PublicationMatchedStatus& s) override {
       // By difference: the totals stay the sum of the writers' own counts, also when setStrength
       // replaced the writer and the callbacks of two writers reach this listener.
       totals->writers_matched += s.current_count - status.matched.exchange(s.current_count);
+      WriterGuid reader{};
+      std::memcpy(reader.data(), s.last_subscription_handle.value, reader.size());
+      if (s.current_count_change > 0) peers.matched(w, reader);
+      if (s.current_count_change < 0) peers.unmatched(w, reader);
     }
     void on_offered_deadline_missed(eprosima::fastdds::dds::DataWriter*,
                                     const eprosima::fastdds::dds::OfferedDeadlineMissedStatus&) override {
