@@ -167,6 +167,11 @@ prometheus::Histogram& Telemetry::histogram(const std::string& name, const std::
 }
 
 void Telemetry::watchEndpoints(std::shared_ptr<const dds::EndpointTotals> totals) {
+  // One participant's series at a time: a second would export every series twice, and a scrape
+  // with duplicates is refused whole.
+  for (const auto& old : collectables_)
+    if (exposer_) exposer_->RemoveCollectable(old);
+  collectables_.clear();
   auto c = std::make_shared<EndpointCollectable>(std::move(totals));
   collectables_.push_back(c);
   if (exposer_) exposer_->RegisterCollectable(c);

@@ -33,6 +33,8 @@ void ControllerServiceConfig::validate() const {
   requireInRange("time_scale", time_scale, 1e-3, 1e4);
   requireInRange("deadline_periods", deadline_periods, 1.0, 1000.0);
   pairing.validate();
+  if (!fault_unpaired.empty() && fault_unpaired != "commands" && fault_unpaired != "status")
+    throw ParameterError("--fault-unpaired: '" + fault_unpaired + "' is not one of commands, status");
   control.validate();
   // A tuning the core knows to be unstable (or too close) never starts unless asked for by name.
   if (const auto verdict = TuningBounds{}.check(control, period); !verdict && !force_tuning)
@@ -77,7 +79,10 @@ struct ControllerService::Loop {
 };
 
 ControllerService::ControllerService(const dds::ParticipantOptions& o, ControllerServiceConfig config)
-    : config_(std::move(config)), dds_options_(o), pairing_(config_.pairing) {
+    : config_(std::move(config)),
+      dds_options_(o),
+      plant_pairing_(config_.pairing),
+      supervisor_pairing_(config_.pairing) {
   config_.validate();
   for (const auto& id : config_.loops) {
     loops_.push_back(std::make_unique<Loop>(id, config_));
@@ -85,10 +90,10 @@ ControllerService::ControllerService(const dds::ParticipantOptions& o, Controlle
     refreshParameters(*loops_.back());
   }
   strength_ = config_.priority;
-  join(config_.fault_unpaired_commands);
+  join(config_.fault_unpaired);
 }
 
-void ControllerService::join(bool unpaired_commands) {
+void ControllerService::join(const std::string& unpaired) {
   // Anew: the endpoints go before the participant that holds them. The loops' sessions, roles
   // and epochs are not DDS's and stay; the command writer starts at the strength in force.
   tuning_.reset();
@@ -98,12 +103,17 @@ void ControllerService::join(bool unpaired_commands) {
   commands_.reset();
   events_.reset();
   participant_.reset();
-  participant_ = std::make_unique<dds::Participant>(dds_options_);
+  // The state writers' discovery tells whether the supervisor we heard from is still there.
+  participant_ =
+      std::make_unique<dds::Participant>(dds_options_, std::vector<std::string>{dds::topic::kActiveController});
   events_ = std::make_unique<dds::EventLog>(*participant_, config_.id);
   const double wall = config_.period / config_.time_scale;
   const auto deadline = dds::toDuration(wall * config_.deadline_periods);
   const auto lease = dds::toDuration(wall * dds::commandLeasePeriods(config_.deadline_periods));
-  const std::string command_topic = std::string(dds::topic::kCommand) + (unpaired_commands ? "/unpaired" : "");
+  auto topic = [&](const char* name, const char* fault) {
+    return name + std::string(unpaired == fault ? "/unpaired" : "");
+  };
+  const std::string command_topic = topic(dds::topic::kCommand, "commands");
   commands_ =
       std::make_unique<dds::Writer<cstr::msg::Command>>(*participant_, command_topic, "command_writer", [&](auto& q) {
         q.deadline().period = deadline;
@@ -113,8 +123,8 @@ void ControllerService::join(bool unpaired_commands) {
         // on its own. A rejoin keeps the strength its roles give it.
         q.ownership_strength().value = static_cast<uint32_t>(strength_);
       });
-  status_ = std::make_unique<dds::Writer<cstr::msg::ControllerStatus>>(*participant_, dds::topic::kControllerStatus,
-                                                                       "status_writer");
+  status_ = std::make_unique<dds::Writer<cstr::msg::ControllerStatus>>(
+      *participant_, topic(dds::topic::kControllerStatus, "status"), "status_writer");
   measurements_ = std::make_unique<dds::Reader<cstr::msg::Measurement>>(
       *participant_, dds::topic::kMeasurement, "measurement_reader", &wakeup_,
       [&](auto& q) { q.deadline().period = deadline; });
@@ -132,27 +142,40 @@ void ControllerService::join(bool unpaired_commands) {
 }
 
 void ControllerService::checkPairing(Clock::time_point now) {
+  const double t = std::chrono::duration<double>(now.time_since_epoch()).count();
   // Heard: a measurement within three sample periods (at least 1 s): a plant that is late or
   // stopped is no pairing lost.
   const double period_s = config_.period / config_.time_scale;  // [wall s]
   const auto window = std::chrono::duration<double>(std::max(1.0, 3.0 * period_s));
-  const bool heard = plant_ && now - plant_heard_at_ < window;
-  const bool paired = plant_ && commands_->peers().with(*plant_);
-  const double t = std::chrono::duration<double>(now.time_since_epoch()).count();
-  const double one_way = pairing_.oneWayFor(t);
-  if (!pairing_.update(t, heard, paired)) return;
+  const bool plant_heard = plant_ && now - plant_heard_at_ < window;
+  if (plant_pairing_.update(t, plant_heard, plant_ && commands_->peers().with(*plant_))) {
+    const double lasted = plant_pairing_.oneWayFor(t);
+    plant_pairing_.rejoined();
+    rejoin("the plant's measurements arrive, but its command reader has not matched our command writer for " +
+           significant(lasted, 3) + " s");
+    return;
+  }
+  // The supervisor: its state writer still discovered (it lives), our status unmatched by it.
+  const bool supervisor_heard = supervisor_ && participant_->writers().lookup(*supervisor_).strength.has_value();
+  if (supervisor_pairing_.update(t, supervisor_heard,
+                                 supervisor_ && status_->peers().with(dds::participantOf(*supervisor_)))) {
+    const double lasted = supervisor_pairing_.oneWayFor(t);
+    supervisor_pairing_.rejoined();
+    rejoin("the supervisor's state arrives, but its status reader has not matched our status writer for " +
+           significant(lasted, 3) + " s");
+  }
+}
+
+void ControllerService::rejoin(const std::string& what) {
   const std::string why =
-      "the plant's measurements arrive, but its command reader has not matched our command "
-      "writer for " +
-      significant(std::max(one_way, pairing_.grace()), 3) +
-      " s (a key exchange Fast DDS never completed): the plant cannot hear us; making the "
-      "participant anew";
+      what + " (a key exchange Fast DDS never completed): it cannot hear us; making the participant anew";
   spdlog::warn("{}: {}", config_.id, why);
-  join(false);
-  pairing_.rejoined();
-  plant_.reset();
+  join("");
+  ++rejoins_;
+  plant_.reset();  // heard again through the new participant
+  supervisor_.reset();
   events_->raise(loops_.front()->id, cstr::msg::SEVERITY_WARNING, "controller.rejoined", config_.id + ": " + why,
-                 static_cast<double>(pairing_.rejoins()));
+                 static_cast<double>(rejoins_));
   for (auto& l : loops_) publishStatus(*l);
 }
 
@@ -382,13 +405,17 @@ ControllerCounters ControllerService::run() {
   size_t batch = 0;
   auto next_status = Clock::now() + batch_period;
   cstr::msg::ActiveController a;
+  dds::SampleMeta a_meta;
   cstr::msg::Tuning t;
   while (!tooling::stopRequested()) {
     tooling::telemetry().alive();  // READY=1, watchdog, health file: a stuck loop stops them
     wakeup_.waitUntil(next_status);
     // Role first, so the answer to a measurement already carries the new epoch.
-    while (active_->take(a))
-      if (Loop* l = find(a.loop_id())) onActiveController(*l, a);
+    while (active_->take(a, &a_meta))
+      if (Loop* l = find(a.loop_id())) {
+        supervisor_ = a_meta.writer;
+        onActiveController(*l, a);
+      }
     while (tuning_->take(t))
       if (Loop* l = find(t.loop_id())) onTuning(*l, t);
     takeMeasurements();
@@ -402,7 +429,7 @@ ControllerCounters ControllerService::run() {
   }
   ControllerCounters counters;
   counters.commands_sent = commands_sent_;
-  counters.rejoins = pairing_.rejoins();
+  counters.rejoins = rejoins_;
   counters.measurement_deadline_missed = measurements_->status().deadline_missed.load();
   counters.measurement_samples_lost = measurements_->status().samples_lost.load();
   events_->raise(first.id, cstr::msg::SEVERITY_INFO, "controller.stopped",

@@ -35,10 +35,10 @@ struct ControllerServiceConfig {
   double heartbeat_s = 0.1;  // status heartbeat of each loop [wall s]
   ControllerConfig control;
   bool force_tuning = false;  // start with a tuning the core's stability bounds refuse (--force-tuning)
-  PairingRules pairing;       // when a plant that does not hear our commands makes us rejoin
-  // Test fault (--fault-unpaired-commands): the first participant's command writer is on a topic
-  // no plant reads, as when Fast DDS never completes that pair's key exchange.
-  bool fault_unpaired_commands = false;
+  PairingRules pairing;       // when a plant or supervisor that does not hear us makes us rejoin
+  // Test fault (--fault-unpaired commands|status): the first participant's command (or status)
+  // writer is on a topic nobody reads, as when Fast DDS never completes that pair's key exchange.
+  std::string fault_unpaired;
   void validate() const;
 };
 
@@ -71,8 +71,9 @@ class ControllerService {
   void publishStatus(Loop& l);
   void publishStatus(Loop& l, uint64_t last_seq, double last_u);
   void takeMeasurements();
-  void join(bool unpaired_commands);  // makes the participant and every endpoint (anew)
+  void join(const std::string& unpaired);  // makes the participant and every endpoint (anew)
   void checkPairing(Clock::time_point now);
+  void rejoin(const std::string& why);
 
   ControllerServiceConfig config_;
   dds::ParticipantOptions dds_options_;
@@ -90,10 +91,14 @@ class ControllerService {
   std::map<std::string, Loop*, std::less<>> by_id_;
   int32_t strength_ = 0;  // of the one command writer, shared by all loops
   uint64_t commands_sent_ = 0;
-  // The plant whose measurements we hear, and whether it has matched our command writer.
+  // Who hears us (PairingWatch): the plant whose measurements we hear must match our command
+  // writer, and the supervisor whose state writer we hear from must match our status writer.
   std::optional<dds::ParticipantPrefix> plant_;
   Clock::time_point plant_heard_at_{};
-  PairingWatch pairing_;
+  std::optional<dds::WriterGuid> supervisor_;  // its ActiveController writer
+  PairingWatch plant_pairing_;
+  PairingWatch supervisor_pairing_;
+  int rejoins_ = 0;
 };
 
 }  // namespace cstr::controller

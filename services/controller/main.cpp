@@ -62,13 +62,14 @@ int main(int argc, char** argv) {
   app.add_option("--deadline-periods", c.deadline_periods, "Command deadline and lease in periods")
       ->capture_default_str();
   app.add_option("--pairing-grace", c.pairing.grace_s,
-                 "Seconds the plant's measurements may arrive while its command reader has not matched ours, "
-                 "before the participant is made anew (doubling after each rejoin, up to 60 s)")
+                 "Seconds the plant (the supervisor) may be heard while its command (status) reader has not matched "
+                 "ours, before the participant is made anew (doubling after each rejoin, up to 60 s)")
       ->capture_default_str();
-  app.add_flag(
-      "--fault-unpaired-commands", c.fault_unpaired_commands,
-      "TEST FAULT, never on a real plant: the first participant's command writer is on a topic no plant reads, as when Fast DDS "
-      "never completes that pair's key exchange");
+  app.add_option("--fault-unpaired", c.fault_unpaired,
+                 "TEST FAULT, never on a real plant: the first participant's command writer (commands) or status "
+                 "writer (status) is on a topic nobody reads, as when Fast DDS never completes that pair's key "
+                 "exchange")
+      ->check(CLI::IsMember({"commands", "status"}));
 
   return cstr::tooling::runMain(app, argc, argv, [&]() -> int {
     cstr::tooling::setupLogging("cstr-controller", so.log_level);

@@ -350,7 +350,7 @@ TEST(HistorianCore, ReexecutionRowsNameTheRunItsWritersSpanAndEpochs) {
   command(2, 2, 600, 9, true);
   command(3, 1, 100, 0, false);
   command(4, 1, 200, 0, false);
-  const auto runs = h::reexecute(l, guids, h::ReexecOptions{});
+  const auto runs = h::reexecute(l, guids, {}, h::ReexecOptions{});
   ASSERT_EQ(runs.size(), 2u);
   EXPECT_EQ(runs[0].run, 1);
   EXPECT_EQ(runs[0].writers, (std::vector<std::string>{"0a.00000103"}));

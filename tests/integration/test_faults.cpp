@@ -209,8 +209,8 @@ TEST_F(Faults, AControllerThePlantCannotHearMakesItsParticipantAnewAndIsApplied)
   constexpr double kGrace = 4.0;
   Probe probe(domain_);
   Process plant("cstr-plant", args({"--setpoint", "1.15"}));
-  Process pid("cstr-controller", args({"--id", "pid", "--algorithm", "pid", "--priority", "10",
-                                       "--fault-unpaired-commands", "--pairing-grace", "4"}));
+  Process pid("cstr-controller", args({"--id", "pid", "--algorithm", "pid", "--priority", "10", "--fault-unpaired",
+                                       "commands", "--pairing-grace", "4"}));
   Process supervisor("cstr-supervisor", args({"--initial-controller", "pid"}));
   ASSERT_TRUE(cstr::test::waitFor([&] { return !probe.measurements().empty(); }, 30s)) << plant.log();
   const auto heard = std::chrono::steady_clock::now();

@@ -277,7 +277,13 @@ TEST(HistorianCore, CanonicalFormIsStableAndFollowsSqliteTypes) {
 // that cstr-controller runs (align only when the applied input is not its own), then
 // re-executed: every command is explained exactly. Re-execution that re-aligned on every
 // applied input, as both once did, explains none of those after the setpoint step.
-static void reexecuteADelayedLoop(cstr::Algorithm algorithm) {
+// Irregular samples (both made the re-execution of a demo's mpc diverge by 1e-8 before the rule
+// of each): a plant that skips sample indices itself, publishing nothing for them (a Modbus
+// device that did not answer), and a controller that never takes some recorded samples (it
+// reads only the newest). Neither leaves anything missing from the record.
+enum class Irregular { None, PlantSkipsIndices, ControllerMissesSamples };
+
+static void reexecuteADelayedLoop(cstr::Algorithm algorithm, Irregular irregular = Irregular::None) {
   const std::string id(cstr::toString(algorithm));
   cstr::ScenarioOptions o;
   o.setpoint = 1.15;
@@ -300,11 +306,18 @@ static void reexecuteADelayedLoop(cstr::Algorithm algorithm) {
   uint64_t applied_seq = 0;
   std::string applied_by;  // nobody commanded yet: the plant starts in STARTING
   int64_t rid = 0;
+  uint64_t measurement_dds_seq = 0, command_dds_seq = 0, answered = 0;
+  const auto irregularAt = [&](uint64_t k, Irregular kind) { return irregular == kind && k >= 200 && k < 203; };
   for (uint64_t k = 0; k < 400; ++k) {
     const double t = static_cast<double>(k) * s.spec.dt;
+    if (irregularAt(k, Irregular::PlantSkipsIndices)) {  // held input, nothing published
+      plant->step(u, o.model.caf_s, s.spec.dt);
+      continue;
+    }
     h::MeasurementRow m;
     m.rid = ++rid;
     m.writer = plant_writer;
+    m.dds_seq = ++measurement_dds_seq;
     m.seq = k;
     m.model_time = t;
     m.c_a = plant->state().ca;
@@ -316,12 +329,18 @@ static void reexecuteADelayedLoop(cstr::Algorithm algorithm) {
     m.applied_controller = applied_by;
     m.mode = applied_by.empty() ? cstr::PlantMode::Starting : cstr::PlantMode::Normal;
     loop.measurements.push_back(m);
+    if (irregularAt(k, Irregular::ControllerMissesSamples)) {
+      plant->step(u, o.model.caf_s, s.spec.dt);
+      continue;
+    }
     const cstr::Answer a = session.onSample(cstr::Sample{m.seq, t, m.setpoint, m.c_b, m.c_a, m.u_applied, applied_seq,
                                                          applied_by, m.mode == cstr::PlantMode::Normal, m.c_af});
     ASSERT_TRUE(a.command) << "sample " << k;
     h::CommandRow c;
     c.rid = ++rid;
     c.writer = command_writer;
+    c.dds_seq = ++command_dds_seq;
+    ++answered;
     c.answers_seq = k;
     c.u = a.u;
     c.controller_id = id;
@@ -333,28 +352,33 @@ static void reexecuteADelayedLoop(cstr::Algorithm algorithm) {
       in_flight.pop_front();
       applied_by = id;
     }
+    // Its status after the first answer, as the controller's heartbeat gives one (where the
+    // re-execution finds the run's start), and after the last.
+    if (k == 0 || k == 399) {
+      h::StatusRow st;
+      st.rid = ++rid;
+      st.writer = status_writer;
+      st.controller_id = id;
+      st.algorithm = id;
+      st.role = cstr::ControlRole::Active;
+      st.last_answered_seq = k;
+      st.commands_sent = answered;
+      st.parameters = session.controller().parameters();
+      loop.statuses.push_back(st);
+    }
     plant->step(u, o.model.caf_s, s.spec.dt);
   }
-  h::StatusRow st;
-  st.rid = ++rid;
-  st.writer = status_writer;
-  st.controller_id = id;
-  st.algorithm = id;
-  st.role = cstr::ControlRole::Active;
-  st.last_answered_seq = 399;
-  st.commands_sent = 400;
-  st.parameters = session.controller().parameters();
-  loop.statuses.push_back(st);
 
-  const auto runs = h::reexecute(loop, guids, h::ReexecOptions{});
+  const auto runs = h::reexecute(loop, guids, {}, h::ReexecOptions{});
   ASSERT_EQ(runs.size(), 1u);
   const auto& r = runs.front();
   EXPECT_TRUE(r.error.empty()) << r.error;
   EXPECT_EQ(r.start.rfind("exact", 0), 0u) << r.start;
-  EXPECT_EQ(r.commands, 400u);
-  EXPECT_EQ(r.compared, 400u);
-  EXPECT_EQ(r.explained, 400u) << "first unexplained answers sample "
-                               << (r.unexplained.empty() ? 0 : r.unexplained.front().answers_seq);
+  EXPECT_EQ(r.commands, answered);
+  EXPECT_EQ(r.compared, answered);
+  EXPECT_EQ(r.explained, answered) << "first unexplained answers sample "
+                                   << (r.unexplained.empty() ? 0 : r.unexplained.front().answers_seq);
+  EXPECT_EQ(r.not_seen, irregular == Irregular::ControllerMissesSamples ? 3u : 0u);
   EXPECT_EQ(r.max_abs_diff, 0.0);
   // Labelled: the first run of this id, its writers, its span, the epoch it held, what was compared.
   EXPECT_EQ(r.run, 1);
@@ -374,6 +398,14 @@ TEST(HistorianCore, ReexecutionExplainsACascadeSmcLoopExactly) { reexecuteADelay
 // sample: the re-execution runs the same ControlSession and law, so every command must still be
 // reproduced to the bit (docs/mpc.md, "Determinism").
 TEST(HistorianCore, ReexecutionExplainsAnMpcLoopExactly) { reexecuteADelayedLoop(cstr::Algorithm::Mpc); }
+
+TEST(HistorianCore, ReexecutionOfMpcFollowsAPlantThatSkippedSampleIndices) {
+  reexecuteADelayedLoop(cstr::Algorithm::Mpc, Irregular::PlantSkipsIndices);
+}
+
+TEST(HistorianCore, ReexecutionOfMpcLeavesOutSamplesTheControllerNeverTook) {
+  reexecuteADelayedLoop(cstr::Algorithm::Mpc, Irregular::ControllerMissesSamples);
+}
 
 TEST(HistorianCore, StoreChainsEveryRowAndVerifyAcceptsIt) {
   const std::string db = cstr::test::tempDir() + "/store.db";

@@ -870,6 +870,37 @@ TEST_F(SupervisorTest, SupervisorTuneAcceptedAndRefused) {
   EXPECT_TRUE(hasEvent(ev, "tune.result"));
 }
 
+// The supervisor's side of the lost key exchange (docs/reliability.md, "The controller mends that
+// pair itself"): pid hears the supervisor's state, but its first status writer is on a topic the
+// supervisor does not read (the test fault), so the supervisor never lists it. pid makes its
+// participant anew after the grace, and the supervisor lists it and can swap to it.
+TEST_F(SupervisorTest, AControllerTheSupervisorCannotHearMakesItsParticipantAnewAndIsListed) {
+  auto plant = startPlant();
+  auto hybrid = startController("hybrid", "hybrid", 5);
+  Process pid("cstr-controller", args({"--id", "pid", "--algorithm", "pid", "--priority", "10", "--fault-unpaired",
+                                       "status", "--pairing-grace", "4"},
+                                      "warn"));
+  auto sup = startSupervisor({"--initial-controller", "hybrid"});
+  const auto t0 = std::chrono::steady_clock::now();
+  auto listed = [&] {
+    const json s = status();  // named: a range-for over a temporary's member would dangle
+    if (!s.value("ok", false)) return false;
+    for (const auto& c : s["body"]["controllers"])
+      if (c["id"] == "pid" && c["alive"] == true) return true;
+    return false;
+  };
+  ASSERT_TRUE(waitFor(listed, 40s)) << pid.log() << sup.log();
+  const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_GE(took, 4.0);
+  EXPECT_NE(pid.log().find("its status reader has not matched our status writer"), std::string::npos) << pid.log();
+  ASSERT_TRUE(waitForSteady("hybrid", {"pid", "hybrid"})) << sup.log();
+  int rc = -1;
+  const json r = ctlJson({"--timeout", "15", "swap", "pid"}, &rc);
+  EXPECT_EQ(rc, 0) << r.dump();
+  ASSERT_TRUE(waitForSteady("pid", {"pid", "hybrid"})) << sup.log();
+  std::printf("the supervisor listed pid %.2f s after it started (pairing grace 4 s); swap to it: exit %d\n", took, rc);
+}
+
 TEST_F(SupervisorTest, SupervisorFailoverAfterKillOfActiveController) {
   auto plant = startPlant();
   auto pid = startController("pid", "pid", 10);

@@ -83,7 +83,7 @@ void FileReader::readSamples() const {
   {
     Statement s = selectWindow(db, Table::Measurement,
                                "rid, src_ns, writer, loop_id, seq, model_time, c_a, c_b, c_af, setpoint, u_applied, "
-                               "applied_controller, applied_command_seq, mode",
+                               "applied_controller, applied_command_seq, mode, dds_seq",
                                window);
     while (s.step()) {
       const std::string loop = str(s, 3);
@@ -92,6 +92,7 @@ void FileReader::readSamples() const {
       m.rid = s.i64(0);
       m.src_ns = s.i64(1);
       m.writer = s.i64(2);
+      m.dds_seq = u64(s, 14);
       m.seq = u64(s, 4);
       m.model_time = s.real(5);
       m.c_a = s.real(6);
@@ -106,13 +107,14 @@ void FileReader::readSamples() const {
     }
   }
   {
-    Statement s = selectWindow(db, Table::Command,
-                               "rid, src_ns, writer, loop_id, answers_seq, u, controller_id, epoch, active", window);
+    Statement s =
+        selectWindow(db, Table::Command,
+                     "rid, src_ns, writer, loop_id, answers_seq, u, controller_id, epoch, active, dds_seq", window);
     while (s.step()) {
       const std::string loop = str(s, 3);
       if (!wanted(loop)) continue;
       d.loops[loop].commands.push_back(
-          {s.i64(0), s.i64(1), s.i64(2), u64(s, 4), s.real(5), str(s, 6), u64(s, 7), s.i64(8) != 0});
+          {s.i64(0), s.i64(1), s.i64(2), u64(s, 9), u64(s, 4), s.real(5), str(s, 6), u64(s, 7), s.i64(8) != 0});
     }
   }
   {

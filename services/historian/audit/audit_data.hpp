@@ -16,6 +16,7 @@ namespace cstr::historian {
 
 struct MeasurementRow {
   int64_t rid = 0, src_ns = 0, writer = 0;
+  uint64_t dds_seq = 0;  // the writer's own sequence number (the record's gaps are in these)
   uint64_t seq = 0, applied_command_seq = 0;
   double model_time = 0, c_a = 0, c_b = 0, c_af = 0, setpoint = 0, u_applied = 0;
   std::string applied_controller;
@@ -23,6 +24,7 @@ struct MeasurementRow {
 };
 struct CommandRow {
   int64_t rid = 0, src_ns = 0, writer = 0;
+  uint64_t dds_seq = 0;  // the writer's own sequence number: consecutive ones have nothing between them
   uint64_t answers_seq = 0;
   double u = 0;
   std::string controller_id;

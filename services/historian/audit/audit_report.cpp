@@ -870,6 +870,7 @@ ordered_json reexecutionJson(const ControllerReexecution& r) {
           {"compared", r.compared},
           {"explained", r.explained},
           {"not_checked", r.not_checked},
+          {"not_seen", r.not_seen},
           {"unexplained_count", r.unexplained_total},
           {"parameter_changes", r.parameter_changes},
           {"max_abs_difference", r.max_abs_diff},
@@ -880,8 +881,9 @@ ordered_json reexecutionJson(const ControllerReexecution& r) {
 void writeReexecutionRun(std::ostream& md, const ControllerReexecution& r) {
   md << "- " << runLabel(r) << ", " << (r.algorithm.empty() ? "?" : r.algorithm) << ": " << r.commands
      << " commands recorded, " << r.compared << " compared, " << r.explained << " explained, **" << r.unexplained_total
-     << " unexplained**, " << r.not_checked << " not checked; max |difference| " << num(r.max_abs_diff, 3) << ". "
-     << r.start << (r.error.empty() ? "" : ". " + r.error) << "\n";
+     << " unexplained**, " << r.not_checked << " not checked, " << r.not_seen
+     << " samples it never answered left out; max |difference| " << num(r.max_abs_diff, 3) << ". " << r.start
+     << (r.error.empty() ? "" : ". " + r.error) << "\n";
   if (!r.parameters.empty()) {
     md << "  - declared:";
     for (const auto& [k, v] : r.parameters) md << " " << k << "=" << num(v, 10);
@@ -902,7 +904,7 @@ void writeReexecutionRun(std::ostream& md, const ControllerReexecution& r) {
 /// Re-executes the loop's declared controllers; returns how many recorded commands they do not explain.
 uint64_t writeReexecution(ordered_json& jl, std::ostream& md, const LoopData& ld, const AuditData& d,
                           const ReexecOptions& opts, LoopReport& rep) {
-  rep.runs = reexecute(ld, d.writer_guid, opts);
+  rep.runs = reexecute(ld, d.writer_guid, d.gaps, opts);
   ordered_json jr = ordered_json::array();
   md << "\n### Re-execution of the declared controllers\n\nTolerance |u_recorded - u_re-executed| <= "
      << num(opts.abs_tol) << " + " << num(opts.rel_tol) << " |u_re-executed| [1/min].\n\n";

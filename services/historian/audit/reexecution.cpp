@@ -13,6 +13,7 @@
 #include "cstr/control_session.hpp"
 #include "cstr/controller_factory.hpp"
 #include "cstr/plant_sequence.hpp"
+#include "store/schema.hpp"
 
 namespace cstr::historian {
 
@@ -234,23 +235,66 @@ void compare(ControllerReexecution& r, const CommandRow& c, double u_hat, const 
   else unexplain(r, c, u_hat, "differs from the declared algorithm's output", o.max_listed);
 }
 
+/// The recorded measurements with samples missing from the record just before them: another
+/// writer (a plant restarted), or a gap the historian recorded in the writer's sequence numbers.
+/// A plant that skipped sample indices itself (its device did not answer) leaves none: the
+/// controller saw the same jump, and the re-execution must not re-activate where it did not.
+std::set<std::size_t> recordGaps(const std::vector<MeasurementRow>& ms, const std::vector<GapRow>& gaps) {
+  const std::string_view topic = spec(Table::Measurement).topic;
+  std::set<std::size_t> out;
+  for (std::size_t i = 1; i < ms.size(); ++i) {
+    const auto& [prev, m] = std::tie(ms[i - 1], ms[i]);
+    if (m.writer != prev.writer) {
+      out.insert(i);
+      continue;
+    }
+    for (const auto& g : gaps)
+      if (g.topic == topic && g.writer == m.writer && g.first_missing < m.dds_seq && g.last_missing > prev.dds_seq)
+        out.insert(i);
+  }
+  return out;
+}
+
+/// The recorded measurements the controller never saw: between two answers its writer wrote one
+/// after the other (consecutive sequence numbers: no command of it is missing from the record),
+/// since a controller answers every measurement it takes. A busy host's controller reads only
+/// the newest of several (its reader keeps one); fed them anyway, mpc's observers and plan
+/// diverged from the live ones by 1e-8 and 72 answers went unexplained.
+std::set<std::size_t> unseenMeasurements(const std::map<std::size_t, const CommandRow*>& answer_at) {
+  std::set<std::size_t> unseen;
+  for (auto it = answer_at.begin(); it != answer_at.end() && std::next(it) != answer_at.end(); ++it) {
+    const auto& [i, c] = *it;
+    const auto& [j, next] = *std::next(it);
+    if (next->writer == c->writer && next->dds_seq == c->dds_seq + 1)
+      for (std::size_t k = i + 1; k < j; ++k) unseen.insert(k);
+  }
+  return unseen;
+}
+
 /// Feeds the session the recorded measurements from the start to the last answered one, as
 /// cstr-controller was fed them, and compares every answer after a warm-up.
 void replayRun(ControllerReexecution& r, ControlSession& session, const std::vector<MeasurementRow>& ms,
                const RunStart& start, int warmup, const std::map<std::size_t, const CommandRow*>& answer_at,
-               const Params& declared, const std::vector<Change>& changes, const ReexecOptions& o) {
+               const std::set<std::size_t>& record_gaps, const Params& declared, const std::vector<Change>& changes,
+               const ReexecOptions& o) {
   const Params* current = &declared;
   std::size_t next_change = 0;
   const std::size_t last_answered = answer_at.rbegin()->first;
   int warm = 0;
   bool fed = false;
   uint64_t prev_seq = 0;  // of the last recorded sample fed (answered or skipped)
+  const std::set<std::size_t> unseen = unseenMeasurements(answer_at);
   for (std::size_t i = start.begin; i <= last_answered; ++i) {
     const MeasurementRow& m = ms[i];
+    if (unseen.count(i)) {  // in the record, never in the controller's session
+      ++r.not_seen;
+      prev_seq = std::max(prev_seq, m.seq);
+      continue;
+    }
     // Samples missing from the record: the controller may have seen them, the re-execution
     // cannot replay what they did, so it re-activates and does not compare the warm-up. (A
     // silence the controller saw too is the session's own rule, and re-activates exactly.)
-    if (fed && m.seq > prev_seq + 1) session.reactivate();
+    if (fed && m.seq > prev_seq + 1 && record_gaps.count(i)) session.reactivate();
     if (!fed || m.seq > prev_seq || plantRestarted(prev_seq, m.seq)) prev_seq = m.seq;
     fed = true;
     while (next_change < changes.size() && m.seq > changes[next_change].after_seq && session.activated()) {
@@ -293,7 +337,8 @@ void replayRun(ControllerReexecution& r, ControlSession& session, const std::vec
 /// One run of one controller: what it declared, re-executed against what it commanded.
 ControllerReexecution reexecuteRun(ControllerReexecution r, const std::vector<const CommandRow*>& cmds,
                                    const std::vector<const StatusRow*>& sts, const std::vector<MeasurementRow>& ms,
-                                   const MeasurementIndex& by_seq, double period, const ReexecOptions& o) {
+                                   const MeasurementIndex& by_seq, const std::set<std::size_t>& record_gaps,
+                                   double period, const ReexecOptions& o) {
   r.commands = cmds.size();
   if (sts.empty()) {
     r.error = "no controller_status of this run was recorded: algorithm and parameters are undeclared";
@@ -319,14 +364,14 @@ ControllerReexecution reexecuteRun(ControllerReexecution r, const std::vector<co
   }
   const int warmup = warmupFor(decl, period, o.warmup);
   const RunStart start = findStart(r, sts, ms, answer_at.begin()->first, warmup);
-  replayRun(r, *session, ms, start, warmup, answer_at, decl.parameters, parameterChanges(sts), o);
+  replayRun(r, *session, ms, start, warmup, answer_at, record_gaps, decl.parameters, parameterChanges(sts), o);
   return r;
 }
 
 }  // namespace
 
 std::vector<ControllerReexecution> reexecute(const LoopData& loop, const std::map<int64_t, std::string>& writer_guid,
-                                             const ReexecOptions& o) {
+                                             const std::vector<GapRow>& gaps, const ReexecOptions& o) {
   auto participant = [&](int64_t writer) {
     const auto it = writer_guid.find(writer);
     return it == writer_guid.end() ? std::string("?") : participantOf(it->second);
@@ -344,6 +389,7 @@ std::vector<ControllerReexecution> reexecute(const LoopData& loop, const std::ma
   const double period = nominalPeriod(ms);
   MeasurementIndex by_seq;
   for (std::size_t i = 0; i < ms.size(); ++i) by_seq[ms[i].seq].push_back(i);
+  const std::set<std::size_t> record_gaps = recordGaps(ms, gaps);
 
   std::vector<ControllerReexecution> out;
   for (const auto& key : runs) {
@@ -351,7 +397,7 @@ std::vector<ControllerReexecution> reexecute(const LoopData& loop, const std::ma
     r.controller_id = key.first;
     r.participant = key.second;
     describeRun(r, commands[key], statuses[key], writer_guid);
-    out.push_back(reexecuteRun(std::move(r), commands[key], statuses[key], ms, by_seq, period, o));
+    out.push_back(reexecuteRun(std::move(r), commands[key], statuses[key], ms, by_seq, record_gaps, period, o));
   }
   // Runs of one controller id numbered in the order they appear in the record.
   std::stable_sort(out.begin(), out.end(), [](const ControllerReexecution& a, const ControllerReexecution& b) {

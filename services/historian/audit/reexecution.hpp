@@ -51,6 +51,7 @@ struct ControllerReexecution {
   uint64_t compared = 0;
   uint64_t explained = 0;
   uint64_t not_checked = 0;  // in a warm-up, or answering a measurement not in the record
+  uint64_t not_seen = 0;     // recorded measurements the controller never answered (unseen)
   uint64_t unexplained_total = 0;
   uint64_t parameter_changes = 0;
   double max_abs_diff = 0;                      // over compared commands
@@ -58,7 +59,9 @@ struct ControllerReexecution {
   std::string error;                            // why the run could not be re-executed at all ("" if it could)
 };
 
+/// gaps: the record's own (AuditData::gaps); those of the measurement writers tell a plant that
+/// skipped sample indices (nothing missing) from samples the record lost.
 std::vector<ControllerReexecution> reexecute(const LoopData& loop, const std::map<int64_t, std::string>& writer_guid,
-                                             const ReexecOptions& o);
+                                             const std::vector<GapRow>& gaps, const ReexecOptions& o);
 
 }  // namespace cstr::historian

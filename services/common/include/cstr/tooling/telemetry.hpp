@@ -71,7 +71,8 @@ class Telemetry {
   prometheus::Family<prometheus::Gauge>& gaugeFamily(const std::string& name, const std::string& help);
 
   /// cstr_dds_matched_endpoints and cstr_dds_deadline_missed_total of a participant, read at
-  /// each scrape (nothing on the control path).
+  /// each scrape (nothing on the control path). A later call, for a participant made anew,
+  /// replaces the earlier one (its counters start again, as after a restart).
   void watchEndpoints(std::shared_ptr<const dds::EndpointTotals> totals);
 
   /// From the loop thread, every pass: the first call tells systemd READY=1; then, at most every
