@@ -40,7 +40,7 @@ install(TARGETS cstr_core cstr_tooling LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDI
 install(TARGETS cstr_field_io LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(TARGETS cstr-sim cstr-vplc RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 if(CSTR_BUILD_DDS)
-  install(TARGETS cstr_msgs cstr_dds cstr_supervisor cstr_historian LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(TARGETS cstr_msgs cstr_dds cstr_supervisor cstr_historian_store cstr_historian LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
   install(TARGETS cstr-plant cstr-controller cstr-supervisor cstrctl cstr-historian cstr-hmi
           RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endif()

@@ -8,7 +8,7 @@ find_package(Threads REQUIRED)
 # The HTTP decisions, the user table, the trend and the historian review: pure, unit-tested (tests/hmi).
 add_library(cstr_hmi_core STATIC api.cpp admission.cpp users.cpp trend.cpp history.cpp)
 target_include_directories(cstr_hmi_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(cstr_hmi_core PUBLIC cstr_core cstr_dds nlohmann_json::nlohmann_json PRIVATE cstr_historian OpenSSL::Crypto cstr_warnings)
+target_link_libraries(cstr_hmi_core PUBLIC cstr_core cstr_dds nlohmann_json::nlohmann_json PRIVATE cstr_historian_store OpenSSL::Crypto cstr_warnings)
 
 # cstr_hmi: the service (DDS side and HTTP server), linked once (by cstr-hmi); main.cpp only
 # parses and maps errors.

@@ -33,5 +33,5 @@ if(CSTR_BUILD_DDS)
   # files as replay/export/verify read them, and the --from/--to time windows.
   cstr_fuzz_target(historian_row LIBS cstr_historian)
   cstr_fuzz_target(historian_file LIBS cstr_historian)
-  cstr_fuzz_target(historian_time_window LIBS cstr_historian)
+  cstr_fuzz_target(historian_time_window LIBS cstr_historian_store)
 endif()

@@ -1,7 +1,7 @@
 # cstr-hmi (docs/hmi.md): its HTTP decisions as unit tests, its API and its page against real
 # services on a private domain.
 add_executable(cstr_hmi_tests test_hmi_api.cpp)
-target_link_libraries(cstr_hmi_tests PRIVATE cstr_hmi_core cstr_historian GTest::gtest_main cstr_warnings)
+target_link_libraries(cstr_hmi_tests PRIVATE cstr_hmi_core cstr_historian_store GTest::gtest_main cstr_warnings)
 gtest_discover_tests(cstr_hmi_tests PROPERTIES LABELS unit)
 
 # The API with real processes on a private domain: 401/403/422 and bad input (api_test.py).

@@ -243,22 +243,30 @@ async function forecastOfMpc(page) {
   await page.click('button.swap[data-controller=mpc]');
   await waitText(page, 'action-result', /swap to mpc: swap to mpc applied/);
   check('Swap puts mpc in charge (cstrctl status over DDS)', status().active.id === 'mpc', await resultText(page));
-  await page.waitForFunction(() => (window.hmi.forecastDrawn || { t: [] }).t.length >= 20, { timeout: 15000 }).catch(() => {});
+  await page.waitForFunction(() => (window.hmi.forecastDrawn || { t: [] }).t.length >= 5, { timeout: 15000 }).catch(() => {});
   await new Promise((r) => setTimeout(r, 2000));  // C_B settles on the setpoint under mpc: a forecast close to it
   const g = await page.evaluate(() => {
     const d = window.hmi.data, n = d.t.length, m = Math.max(0, n - 200);
     return { f: window.hmi.forecastDrawn, forecast: window.hmi.forecast, newest_t: d.t[n - 1], newest_cb: d.c_b[n - 1],
+      newest_model: d.model_time[n - 1],
       rate: (d.t[n - 1] - d.t[m]) / (d.model_time[n - 1] - d.model_time[m]),  // wall s per model min
       text: document.getElementById('forecast').textContent };
   });
   const f = g.f || { t: [], c_b: [] };
   const ascending = f.t.every((t, i) => i === 0 || t > f.t[i - 1]);
-  // The horizon's points but the ones already past (at most the sample's age), a step apart.
+  // The horizon's points but the ones already past, a step apart. How many are past is the
+  // forecast's age: up to the HMI's 0.5 s poll of the supervisor, its 10 Hz status, and a busy
+  // host's lateness on top (16 of 30 left in a CI run), so the count is checked against the
+  // forecast itself, within the two points a redraw may lag, and at least 5 must be left.
+  const fc = g.forecast || { c_b: [], from: NaN, step: NaN };
+  const ahead = fc.c_b.filter((v, j) => fc.from + (j + 1) * fc.step > g.newest_model).length;
   const span = f.t.length ? f.t[f.t.length - 1] - f.t[0] : 0;
   const expected = g.forecast ? (f.t.length - 1) * g.forecast.step * g.rate : NaN;
   check('mpc\'s forecast is drawn ahead of the newest sample, a prediction step apart',
-    f.t.length >= 20 && ascending && f.t[0] > g.newest_t - 0.5 && Math.abs(span - expected) < 0.05 * expected,
-    JSON.stringify({ points: f.t.length, first: f.t[0], newest: g.newest_t, span, expected, forecast: g.forecast }));
+    f.t.length >= 5 && Math.abs(f.t.length - ahead) <= 2 && ascending && f.t[0] > g.newest_t - 0.5 &&
+      Math.abs(span - expected) < 0.05 * expected,
+    JSON.stringify({ points: f.t.length, ahead, horizon: fc.c_b.length, first: f.t[0], newest: g.newest_t, span, expected,
+      forecast: g.forecast }));
   check('the forecast is C_B near the newest measurement',
     f.c_b.length > 0 && f.c_b.every((v) => Number.isFinite(v) && Math.abs(v - g.newest_cb) < 0.1), JSON.stringify(f.c_b));
   check('the page names the forecast', /^mpc predicts C_B \d\.\d{4} -> \d\.\d{4} mol\/L over the next 1\.50 min/.test(g.text), g.text);
