@@ -136,33 +136,43 @@ class Loop:
 
     def _prove_applied(self, cid, start, procs):
         """A swap to `cid` and back to pid through cstrctl, so that a test starts from a controller the
-        plant has applied. Secured, Fast DDS 2.9 now and then never finishes the key exchange between
-        the plant and a controller the supervisor did authenticate (docs/reliability.md): the plant
-        never hears its commands and the supervisor abandons the swap ("the plant kept applying").
-        Such a controller is started anew, at most twice, as scripts/demo.py does."""
+        plant has applied. Secured, a swap gives the controller a new command writer (Writer::setStrength),
+        which the plant must match afresh; on a busy host that can outlast the supervisor's 3 s, and the
+        swap is abandoned ("the plant kept applying"). So it is asked for again first; and since Fast DDS
+        2.9 now and then never completes that key exchange at all (docs/reliability.md), a controller
+        still not applied is started anew, at most twice, as scripts/demo.py does."""
         def status():
             return next((c for c in self.cstrctl_status().get("controllers", []) if c["id"] == cid), {})
-        for attempt in range(3):
+
+        def started_at(c):  # the sample a process started at: its identity across restarts
+            return c.get("last_answered_seq", 0) - c.get("commands_sent", 0)
+        restarts = 0
+        for attempt in range(6):
             r = self.cstrctl("--timeout", "15", "swap", cid)
             if r.returncode == 0:
                 back = self.cstrctl("--timeout", "15", "swap", "pid")
                 if back.returncode != 0:
                     raise RuntimeError(f"cstrctl swap pid (after {cid}) failed: {back.stderr.strip()}")
                 return
-            if "the plant kept applying" not in r.stderr or attempt == 2:
+            if "the plant kept applying" not in r.stderr or restarts == 2:
                 raise RuntimeError(f"cstrctl swap {cid} failed: {r.stderr.strip()}")
-            print(f"hmi_loop: the plant never applied '{cid}' ({r.stderr.strip()}); starting it anew", flush=True)
-            sent = status().get("commands_sent", 0)
+            if attempt % 2 == 0:
+                print(f"hmi_loop: the plant never applied '{cid}' ({r.stderr.strip()}); asking again", flush=True)
+                continue
+            print(f"hmi_loop: the plant never applied '{cid}' twice; starting it anew", flush=True)
+            before = started_at(status())
             self._restart(cid, start, procs)
+            restarts += 1
             deadline = time.monotonic() + 60
-            # The new process's status: alive, and counting its commands from 0 again.
+            # The new process's status: alive, and started at a later sample than the old one.
             while True:
                 c = status()
-                if c.get("alive") and c.get("commands_sent", sent) < sent:
+                if c.get("alive") and started_at(c) > before:
                     break
                 if time.monotonic() > deadline:
                     raise RuntimeError(f"the restarted '{cid}' never reported alive")
                 time.sleep(0.5)
+        raise RuntimeError(f"cstrctl swap {cid}: the plant never applied it")
 
     def cstrctl(self, *args):
         return subprocess.run([str(self.bin / "cstrctl"), "--domain", self.domain, *self.security, *args],
