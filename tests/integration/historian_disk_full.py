@@ -64,9 +64,9 @@ class Run:
         self.procs[name] = subprocess.Popen([str(self.bin / exe), "--domain", self.domain, *args], stdout=log,
                                             stderr=subprocess.STDOUT)
 
-    def start_loop(self, db, *historian_args, plant_args=()):
+    def start_loop(self, db, *historian_args):
         """Plant, pid and supervisor, and the historian recording into `db`; returns once it records."""
-        self.start("plant", "cstr-plant", "--stats-out", str(self.work / "plant.json"), *plant_args)
+        self.start("plant", "cstr-plant", "--stats-out", str(self.work / "plant.json"))
         self.start("pid", "cstr-controller", "--id", "pid", "--algorithm", "pid", "--priority", "10")
         self.start("supervisor", "cstr-supervisor", "--initial-controller", "pid")
         self.start("historian", "cstr-historian", "record", "--db", str(db), *historian_args)

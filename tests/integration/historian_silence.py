@@ -17,7 +17,6 @@ must name it (historian.stuck, with the topic, within 5 to 8 s), and on SIGTERM 
 
 Usage: historian_silence.py BIN_DIR
 """
-import re
 import signal
 import sqlite3
 import subprocess
@@ -30,11 +29,10 @@ from historian_disk_full import Fail, Run, measurement_rows, wait_for
 
 STOP_S = 8.0
 STALL_AFTER_S = 3.0
-# The plant's participant announces this lease here, longer than the stop, instead of the profile's
-# 3 s. The stop tests the historian's silence, not a lease that expires: Fast DDS 2.9.1 now and then
-# aborts a peer that drops a participant by lease and rediscovers it (PDP.cpp:1140, the assertion
-# `GUID_t::unknown() != remote_participant->m_guid`; docs/reliability.md, "A lease that expires").
-PLANT_LEASE_S = 20
+# Fast DDS 2.9.1 now and then aborts the historian soon after the stopped plant comes back (the
+# assertion below; docs/reliability.md, "An abort inside Fast DDS"). The silence is then run once
+# more, saying so; a second abort, or any other failure, fails the test.
+FASTDDS_ABORT = "PDP.cpp:1140"
 
 
 def events(db, code):
@@ -50,13 +48,26 @@ def main():
         run = Run(bin_dir, work)
         db = work / "h.db"
         try:
-            silence(run, db)
+            try:
+                silence(run, db)
+            except Fail as e:
+                if FASTDDS_ABORT not in run.log("historian"):
+                    raise
+                print(f"historian_silence: the historian aborted inside Fast DDS ({FASTDDS_ABORT}: {e}); "
+                      "the silence once more", flush=True)
+                if "plant" in run.procs:
+                    run.procs["plant"].send_signal(signal.SIGCONT)
+                run.stop_all()
+                again = work / "again"
+                again.mkdir()
+                run = Run(bin_dir, again)
+                silence(run, again / "h.db")
             stuck(bin_dir, work)
             return 0
         except Fail as e:
             print(f"historian_silence: FAILED: {e}", file=sys.stderr)
             for name in ("historian", "plant"):
-                if (work / f"{name}.log").exists():
+                if (run.work / f"{name}.log").exists():
                     print(f"--- {name}.log (tail)\n{run.log(name)[-1500:]}", file=sys.stderr)
             return 1
         finally:
@@ -65,20 +76,9 @@ def main():
             run.stop_all()
 
 
-def long_lease_profile(work):
-    """deploy/qos/cstr_qos.xml with the participant's lease set to PLANT_LEASE_S."""
-    xml = (Path(__file__).resolve().parents[2] / "deploy" / "qos" / "cstr_qos.xml").read_text()
-    xml, n = re.subn(r"<leaseDuration><sec>\d+</sec>", f"<leaseDuration><sec>{PLANT_LEASE_S}</sec>", xml)
-    if n != 1:
-        raise Fail(f"deploy/qos/cstr_qos.xml has {n} participant leaseDuration elements, expected 1")
-    path = work / "plant_qos.xml"
-    path.write_text(xml)
-    return path
-
-
 def silence(run, db):
     """The plant stopped for STOP_S under the recording historian."""
-    run.start_loop(db, plant_args=("--qos", str(long_lease_profile(run.work))))
+    run.start_loop(db)
     plant = run.procs["plant"]
     plant.send_signal(signal.SIGSTOP)
     time.sleep(STOP_S)  # the fault itself lasts this long; what follows waits on conditions
