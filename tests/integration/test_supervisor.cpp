@@ -191,9 +191,11 @@ std::size_t hiccupAllowance(const Samples& s) { return std::max<std::size_t>(3, 
 class SupervisorTest : public ServiceFixture {
  protected:
   Process startPlant() { return Process("cstr-plant", args({}, "warn")); }
-  Process startController(const std::string& id, const std::string& algorithm, int priority) {
-    return Process("cstr-controller",
-                   args({"--id", id, "--algorithm", algorithm, "--priority", std::to_string(priority)}, "warn"));
+  Process startController(const std::string& id, const std::string& algorithm, int priority,
+                          const std::vector<std::string>& extra = {}) {
+    std::vector<std::string> a{"--id", id, "--algorithm", algorithm, "--priority", std::to_string(priority)};
+    a.insert(a.end(), extra.begin(), extra.end());
+    return Process("cstr-controller", args(a, "warn"));
   }
   Process startSupervisor(std::vector<std::string> extra = {}) {
     return Process("cstr-supervisor", args(std::move(extra)));
@@ -877,9 +879,7 @@ TEST_F(SupervisorTest, SupervisorTuneAcceptedAndRefused) {
 TEST_F(SupervisorTest, AControllerTheSupervisorCannotHearMakesItsParticipantAnewAndIsListed) {
   auto plant = startPlant();
   auto hybrid = startController("hybrid", "hybrid", 5);
-  Process pid("cstr-controller", args({"--id", "pid", "--algorithm", "pid", "--priority", "10", "--fault-unpaired",
-                                       "status", "--pairing-grace", "4"},
-                                      "warn"));
+  auto pid = startController("pid", "pid", 10, {"--fault-unpaired", "status", "--pairing-grace", "4"});
   auto sup = startSupervisor({"--initial-controller", "hybrid"});
   const auto t0 = std::chrono::steady_clock::now();
   auto listed = [&] {
@@ -1022,9 +1022,7 @@ class LoopProtection : public SupervisorTest {};
 TEST_F(LoopProtection, AnUnreachableSetpointUnderEveryControllerHoldsTheMaximumAndSaysSo) {
   auto plant = startPlant();
   auto pid = startController("pid", "pid", 10);
-  Process hybrid("cstr-controller", args({"--id", "hybrid", "--algorithm", "hybrid", "--priority", "5", "--set",
-                                          "switching=sat", "--set", "phi=0.5"},
-                                         "warn"));
+  auto hybrid = startController("hybrid", "hybrid", 5, {"--set", "switching=sat", "--set", "phi=0.5"});
   auto cascade = startController("cascade", "cascade-smc", 3);
   auto sup = startSupervisor({"--initial-controller", "hybrid"});
   ASSERT_TRUE(waitForSteady("hybrid", {"pid", "hybrid", "cascade"})) << sup.log();
@@ -1102,9 +1100,7 @@ TEST_F(LoopProtection, AControllerThatTakesOverPastThePeakSteersBackAndSaysSo) {
       30s))
       << plant.log();
   const std::size_t from = rec.size();
-  Process hybrid("cstr-controller", args({"--id", "hybrid", "--algorithm", "hybrid", "--priority", "5", "--set",
-                                          "switching=sat", "--set", "phi=0.5"},
-                                         "warn"));
+  auto hybrid = startController("hybrid", "hybrid", 5, {"--set", "switching=sat", "--set", "phi=0.5"});
   auto sup = startSupervisor({"--initial-controller", "hybrid"});
   const auto t0 = std::chrono::steady_clock::now();
   ASSERT_TRUE(waitFor(

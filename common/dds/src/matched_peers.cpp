@@ -25,9 +25,4 @@ bool MatchedPeers::with(const ParticipantPrefix& participant) const {
                      [&](const auto& p) { return participantOf(p.second) == participant; });
 }
 
-std::size_t MatchedPeers::size() const {
-  std::lock_guard<std::mutex> l(mutex_);
-  return pairs_.size();
-}
-
 }  // namespace cstr::dds

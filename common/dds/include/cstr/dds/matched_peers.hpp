@@ -30,7 +30,6 @@ class MatchedPeers {
   void unmatched(const void* local, const WriterGuid& remote);
   void forget(const void* local);
   [[nodiscard]] bool with(const ParticipantPrefix& participant) const;
-  [[nodiscard]] std::size_t size() const;
 
  private:
   mutable std::mutex mutex_;
