@@ -108,26 +108,25 @@ void ControllerService::join(const std::string& unpaired) {
       std::make_unique<dds::Participant>(dds_options_, std::vector<std::string>{dds::topic::kActiveController});
   events_ = std::make_unique<dds::EventLog>(*participant_, config_.id);
   const double wall = config_.period / config_.time_scale;
-  const auto deadline = dds::toDuration(wall * config_.deadline_periods);
-  const auto lease = dds::toDuration(wall * dds::commandLeasePeriods(config_.deadline_periods));
+  const double deadline = wall * config_.deadline_periods;
+  const double lease = wall * dds::commandLeasePeriods(config_.deadline_periods);
   auto topic = [&](const char* name, const char* fault) {
     return name + std::string(unpaired == fault ? "/unpaired" : "");
   };
   const std::string command_topic = topic(dds::topic::kCommand, "commands");
-  commands_ =
-      std::make_unique<dds::Writer<cstr::msg::Command>>(*participant_, command_topic, "command_writer", [&](auto& q) {
-        q.deadline().period = deadline;
-        q.liveliness().lease_duration = lease;
-        q.reliable_writer_qos().times.heartbeatPeriod = dds::toDuration(dds::controlHeartbeatSeconds(wall));
-        // A new process starts as standby: a restarted controller must not take ownership back
-        // on its own. A rejoin keeps the strength its roles give it.
-        q.ownership_strength().value = static_cast<uint32_t>(strength_);
-      });
+  // A new process starts as standby: a restarted controller must not take ownership back on its
+  // own. A rejoin keeps the strength its roles give it.
+  commands_ = std::make_unique<dds::Writer<cstr::msg::Command>>(
+      *participant_, command_topic, "command_writer",
+      dds::EndpointQos{.deadline_s = deadline,
+                       .lease_s = lease,
+                       .heartbeat_s = dds::controlHeartbeatSeconds(wall),
+                       .strength = static_cast<uint32_t>(strength_)});
   status_ = std::make_unique<dds::Writer<cstr::msg::ControllerStatus>>(
       *participant_, topic(dds::topic::kControllerStatus, "status"), "status_writer");
-  measurements_ = std::make_unique<dds::Reader<cstr::msg::Measurement>>(
-      *participant_, dds::topic::kMeasurement, "measurement_reader", &wakeup_,
-      [&](auto& q) { q.deadline().period = deadline; });
+  measurements_ = std::make_unique<dds::Reader<cstr::msg::Measurement>>(*participant_, dds::topic::kMeasurement,
+                                                                        "measurement_reader", &wakeup_,
+                                                                        dds::EndpointQos{.deadline_s = deadline});
   active_ = std::make_unique<dds::Reader<cstr::msg::ActiveController>>(*participant_, dds::topic::kActiveController,
                                                                        "state_reader", &wakeup_);
   tuning_ =

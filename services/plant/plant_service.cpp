@@ -126,20 +126,16 @@ PlantService::PlantService(const dds::ParticipantOptions& o, PlantConfig config)
   participant_ = std::make_unique<dds::Participant>(o, std::vector<std::string>{dds::topic::kCommand});
   events_ = std::make_unique<dds::EventLog>(*participant_, o.name);
   const double wall = config_.wallPeriodSeconds();
-  const auto deadline = dds::toDuration(wall * config_.deadline_periods);
+  const double deadline = wall * config_.deadline_periods;
   // Ownership must move to a standby before the fail-safe deadline runs out, so a failover is
   // not also a fail-safe episode: the writers' lease is one period shorter than the deadline.
-  const auto lease = dds::toDuration(wall * dds::commandLeasePeriods(config_.deadline_periods));
+  const double lease = wall * dds::commandLeasePeriods(config_.deadline_periods);
   measurement_ = std::make_unique<dds::Writer<cstr::msg::Measurement>>(
-      *participant_, dds::topic::kMeasurement, "measurement_writer", [&](auto& q) {
-        q.deadline().period = deadline;
-        q.reliable_writer_qos().times.heartbeatPeriod = dds::toDuration(dds::controlHeartbeatSeconds(wall));
-      });
-  commands_ = std::make_unique<dds::Reader<cstr::msg::Command>>(*participant_, dds::topic::kCommand, "command_reader",
-                                                                &wakeup_, [&](auto& q) {
-                                                                  q.deadline().period = deadline;
-                                                                  q.liveliness().lease_duration = lease;
-                                                                });
+      *participant_, dds::topic::kMeasurement, "measurement_writer",
+      dds::EndpointQos{.deadline_s = deadline, .heartbeat_s = dds::controlHeartbeatSeconds(wall)});
+  commands_ =
+      std::make_unique<dds::Reader<cstr::msg::Command>>(*participant_, dds::topic::kCommand, "command_reader", &wakeup_,
+                                                        dds::EndpointQos{.deadline_s = deadline, .lease_s = lease});
   setpoints_ = std::make_unique<dds::Reader<cstr::msg::Setpoint>>(*participant_, dds::topic::kSetpoint, "state_reader",
                                                                   &wakeup_);
   disturbances_ = std::make_unique<dds::Reader<cstr::msg::Disturbance>>(*participant_, dds::topic::kDisturbance,

@@ -256,14 +256,15 @@ async function forecastOfMpc(page) {
   const ascending = f.t.every((t, i) => i === 0 || t > f.t[i - 1]);
   // The horizon's points but the ones already past, a step apart. How many are past is the
   // forecast's age: up to the HMI's 0.5 s poll of the supervisor, its 10 Hz status, and a busy
-  // host's lateness on top (16 of 30 left in a CI run), so the count is checked against the
-  // forecast itself, within the two points a redraw may lag, and at least 5 must be left.
+  // host's lateness on top (16 of 30 left in a CI run, 4 beside an endurance run: at the tests'
+  // 60x time scale a step is 50 ms), so the count is checked against the forecast itself, within
+  // the two points a redraw may lag, and at least 2 must be left to show a step.
   const fc = g.forecast || { c_b: [], from: NaN, step: NaN };
   const ahead = fc.c_b.filter((v, j) => fc.from + (j + 1) * fc.step > g.newest_model).length;
   const span = f.t.length ? f.t[f.t.length - 1] - f.t[0] : 0;
   const expected = g.forecast ? (f.t.length - 1) * g.forecast.step * g.rate : NaN;
   check('mpc\'s forecast is drawn ahead of the newest sample, a prediction step apart',
-    f.t.length >= 5 && Math.abs(f.t.length - ahead) <= 2 && ascending && f.t[0] > g.newest_t - 0.5 &&
+    f.t.length >= 2 && Math.abs(f.t.length - ahead) <= 2 && ascending && f.t[0] > g.newest_t - 0.5 &&
       Math.abs(span - expected) < 0.05 * expected,
     JSON.stringify({ points: f.t.length, ahead, horizon: fc.c_b.length, first: f.t[0], newest: g.newest_t, span, expected,
       forecast: g.forecast }));

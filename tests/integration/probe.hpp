@@ -24,10 +24,7 @@ class Probe {
         // KEEP_ALL: a recorder drops nothing while its thread is late (under TSan, a lock-step
         // plant outran the profile's 32 samples).
         measurements_(participant_, dds::topic::kMeasurement, "measurement_reader", &wake_,
-                      [](auto& q) {
-                        q.deadline().period = eprosima::fastrtps::c_TimeInfinite;
-                        q.history().kind = eprosima::fastdds::dds::KEEP_ALL_HISTORY_QOS;
-                      }),
+                      dds::EndpointQos{.deadline_s = dds::EndpointQos::kForever, .keep_all = true}),
         events_(participant_, dds::topic::kEvent, "event_reader", &wake_),
         status_(participant_, dds::topic::kControllerStatus, "status_reader", &wake_),
         thread_([this] { loop(); }) {}

@@ -65,7 +65,7 @@ TEST_F(BadInput, RogueCommandsOfEveryKindAreRefusedAndCounted) {
   // cstr::dds::Participant's type support (KeyGuard) writes loop ids of any length, as any other
   // DDS implementation could.
   CommandWriter rogue(probe.participant(), cstr::dds::topic::kCommand, "command_writer",
-                      [](auto& q) { q.ownership_strength().value = 5000; });
+                      cstr::dds::EndpointQos{.strength = 5000});
   ASSERT_TRUE(rogue.waitForMatched(1, 10000ms));
   std::string who = "rogue";
   auto send = [&](const std::string& loop, double u, uint64_t answers) {

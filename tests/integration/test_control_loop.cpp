@@ -210,7 +210,7 @@ TEST_F(ControlLoop, RogueCommandsNeverReachTheReactor) {
       30s));
   // A rogue writer stronger than any controller.
   cstr::dds::Writer<cstr::msg::Command> rogue(probe.participant(), cstr::dds::topic::kCommand, "command_writer",
-                                              [](auto& q) { q.ownership_strength().value = 5000; });
+                                              cstr::dds::EndpointQos{.strength = 5000});
   ASSERT_TRUE(rogue.waitForMatched(1, 10000ms));
   const double bad[] = {std::nan(""), INFINITY, -INFINITY, -1.0, 50.0};
   cstr::msg::Measurement m;

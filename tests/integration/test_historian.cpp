@@ -140,7 +140,7 @@ template <class T>
 class Subscriber {
  public:
   Subscriber(cstr::dds::Participant& p, const char* topic, const std::string& profile,
-             const cstr::dds::ReaderQosEdit& edit = {})
+             const cstr::dds::EndpointQos& edit = {})
       : reader_(p, topic, profile, nullptr, edit) {}
   // Takes what arrived; returns everything so far.
   const std::vector<Collected<T>>& poll() {
@@ -157,10 +157,7 @@ class Subscriber {
 };
 using MeasurementSub = Subscriber<cstr::msg::Measurement>;
 
-const cstr::dds::ReaderQosEdit kNoDeadline = [](auto& q) {
-  q.deadline().period = eprosima::fastrtps::c_TimeInfinite;
-  q.history().kind = eprosima::fastdds::dds::KEEP_ALL_HISTORY_QOS;
-};
+const cstr::dds::EndpointQos kNoDeadline{.deadline_s = cstr::dds::EndpointQos::kForever, .keep_all = true};
 
 bool controllerAvailable() { return fs::exists(cstr::test::bin("cstr-controller")); }
 
@@ -994,6 +991,18 @@ TEST_F(RecordedRun, ReplayRepublishesTheExactValuesAtTheRequestedRate) {
   check("1", 1.0);
   check("4x", 4.0);
   check("max", 0.0);
+
+  // Inside a partition (what --force on the recorded domain implies): a reader in the default
+  // partition never matches, so the replayer waits for it in vain (exit 4) and it receives nothing.
+  {
+    cstr::dds::Participant me(cstr::dds::ParticipantOptions{replay_domain, "outsider", "", ""});
+    MeasurementSub outsider(me, cstr::dds::topic::kMeasurement, "measurement_reader", kNoDeadline);
+    const auto r = historian({"replay", "--db", db_, "--domain", std::to_string(replay_domain), "--rate", "max",
+                              "--topic", "measurement", "--partition", "audit", "--wait-readers", "1", "--wait-timeout",
+                              "2", "--probe", "0"});
+    EXPECT_EQ(r.exit_code, 4) << r.error;
+    EXPECT_TRUE(outsider.poll().empty());
+  }
 
   // A live plant on the target domain: refused.
   const int live_domain = cstr::test::uniqueDomain();

@@ -26,7 +26,6 @@
 using namespace std::chrono_literals;
 using cstr::test::Process;
 namespace fs = std::filesystem;
-namespace fdds = eprosima::fastdds::dds;
 
 namespace {
 
@@ -164,16 +163,11 @@ using CommandReader = cstr::dds::Reader<cstr::msg::Command>;
 using CommandWriter = cstr::dds::Writer<cstr::msg::Command>;
 using SetpointWriter = cstr::dds::Writer<cstr::msg::Setpoint>;
 
-const cstr::dds::ReaderQosEdit kNoDeadline = [](fdds::DataReaderQos& q) {
-  q.deadline().period = eprosima::fastrtps::c_TimeInfinite;
-};
+const cstr::dds::EndpointQos kNoDeadline{.deadline_s = cstr::dds::EndpointQos::kForever};
 // The plant's command reader without timing: exclusive ownership like the plant's, so it sees
 // what the plant applies.
-const cstr::dds::ReaderQosEdit kCommandObserver = [](fdds::DataReaderQos& q) {
-  q.deadline().period = eprosima::fastrtps::c_TimeInfinite;
-  q.liveliness().lease_duration = eprosima::fastrtps::c_TimeInfinite;
-  q.history().depth = 1000;
-};
+const cstr::dds::EndpointQos kCommandObserver{
+    .deadline_s = cstr::dds::EndpointQos::kForever, .lease_s = cstr::dds::EndpointQos::kForever, .keep_last = 1000};
 
 class Security : public cstr::test::ServiceFixture {
  protected:
@@ -262,8 +256,7 @@ AttackResult attack(const cstr::dds::ParticipantOptions& o, Observer& observer, 
     r.refused_locally.push_back("measurement reader");
   }
   try {
-    commands.emplace(p, cstr::dds::topic::kCommand, "command_writer",
-                     [](auto& q) { q.ownership_strength().value = 1'000'000; });
+    commands.emplace(p, cstr::dds::topic::kCommand, "command_writer", cstr::dds::EndpointQos{.strength = 1'000'000});
   } catch (const cstr::dds::DdsError&) {
     r.refused_locally.push_back("command writer");
   }
@@ -502,8 +495,7 @@ InsiderRun runInsider(const cstr::dds::ParticipantOptions& observer, const cstr:
   size_t before = probe.measurements().size();
   for (int attempt = 0; attempt < 2 && r.written == 0; ++attempt) {
     cstr::dds::Participant p(insider);
-    CommandWriter commands(p, cstr::dds::topic::kCommand, "command_writer",
-                           [](auto& q) { q.ownership_strength().value = 5000; });
+    CommandWriter commands(p, cstr::dds::topic::kCommand, "command_writer", cstr::dds::EndpointQos{.strength = 5000});
     cstr::test::waitFor([&] { return commands.status().matched.load() > 0; }, 15s);
     r.matched = commands.status().matched.load();
     // Unmatched: the same lost key exchange, on the insider's side; a new participant, once, as

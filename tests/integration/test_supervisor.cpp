@@ -43,13 +43,11 @@ class MeasurementRecorder {
       : participant_(dds::ParticipantOptions{domain, "test-recorder", "", ""}),
         // Deep history: a descheduled recorder thread must not be what loses a sample.
         reader_(participant_, dds::topic::kMeasurement, "measurement_reader", &wake_,
-                [](auto& q) {
-                  q.history().depth = 5000;
-                  q.resource_limits().max_instances = 4;
-                  q.resource_limits().max_samples = 20000;
-                  q.resource_limits().max_samples_per_instance = 5000;
-                  q.resource_limits().allocated_samples = 100;
-                }),
+                dds::EndpointQos{.keep_last = 5000,
+                                 .limits = dds::ResourceLimits{.max_samples = 20000,
+                                                               .max_instances = 4,
+                                                               .max_samples_per_instance = 5000,
+                                                               .allocated_samples = 100}}),
         thread_([this] { loop(); }) {}
   ~MeasurementRecorder() {
     stop_ = true;

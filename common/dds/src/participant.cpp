@@ -143,4 +143,11 @@ Participant::~Participant() {
   DomainParticipantFactory::get_instance()->delete_participant(participant_);
 }
 
+void Participant::addPublisherPartition(const std::string& name) {
+  eprosima::fastdds::dds::PublisherQos q = publisher_->get_qos();
+  q.partition().push_back(name.c_str());
+  if (publisher_->set_qos(q) != ReturnCode_t::RETCODE_OK)
+    throw DdsError("could not set partition '" + name + "' on the publisher");
+}
+
 }  // namespace cstr::dds

@@ -12,6 +12,7 @@
 namespace cstr::dds {
 
 eprosima::fastrtps::Duration_t toDuration(double seconds) {
+  if (seconds == EndpointQos::kForever) return eprosima::fastrtps::c_TimeInfinite;
   const auto sec = static_cast<int32_t>(seconds);
   const auto nsec = static_cast<uint32_t>((seconds - sec) * 1e9);
   return {sec, nsec};

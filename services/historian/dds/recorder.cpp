@@ -565,7 +565,7 @@ namespace {
 template <class T>
 struct Tap final : TapBase {
   Tap(dds::Participant& p, const char* topic_name, Table t, const std::string& profile, dds::Wakeup* wake,
-      const dds::ReaderQosEdit& edit = {})
+      const dds::EndpointQos& edit = {})
       : reader(p, topic_name, profile, wake, edit), name(topic_name), table(t) {}
   bool drain(std::vector<Item>& out, std::size_t max) override {
     for (std::size_t n = 0; n < max; ++n) {
@@ -625,7 +625,7 @@ Recorder::Recorder(const dds::ParticipantOptions& o, RecorderConfig config) : im
   m.restoreTail();
   m.participant = std::make_unique<dds::Participant>(o);
   m.events = std::make_unique<dds::EventLog>(*m.participant, o.name);
-  const auto deadline = dds::toDuration(c.period / c.time_scale * c.deadline_periods);
+  const double deadline = c.period / c.time_scale * c.deadline_periods;
   auto& p = *m.participant;
   using namespace cstr::msg;
   namespace t = dds::topic;
@@ -634,10 +634,7 @@ Recorder::Recorder(const dds::ParticipantOptions& o, RecorderConfig config) : im
   m.taps.push_back(std::make_unique<Tap<Measurement>>(p, t::kMeasurement, Table::Measurement, vol, &m.wakeup));
   // (kMeasurementTap: the first)
   m.taps.push_back(std::make_unique<Tap<Command>>(p, t::kCommand, Table::Command, "historian_command_reader", &m.wakeup,
-                                                  [&](auto& q) {
-                                                    q.deadline().period = deadline;
-                                                    q.liveliness().lease_duration = deadline;
-                                                  }));
+                                                  dds::EndpointQos{.deadline_s = deadline, .lease_s = deadline}));
   m.taps.push_back(std::make_unique<Tap<Setpoint>>(p, t::kSetpoint, Table::Setpoint, state, &m.wakeup));
   m.taps.push_back(
       std::make_unique<Tap<ActiveController>>(p, t::kActiveController, Table::ActiveController, state, &m.wakeup));

@@ -15,7 +15,6 @@
 namespace cstr::historian {
 
 using Clock = std::chrono::steady_clock;
-namespace fdds = eprosima::fastdds::dds;
 
 void ReplayConfig::validate() const {
   if (files.empty()) throw ParameterError("replay: no database file");
@@ -43,15 +42,8 @@ namespace {
 // unacknowledged sample can ever be pushed out of the history. Frequent heartbeats keep the
 // acknowledgements flowing.
 constexpr int kAckWindow = 2000;
-const dds::WriterQosEdit kReplayEdit = [](fdds::DataWriterQos& q) {
-  q.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
-  q.history().depth = kAckWindow;
-  q.resource_limits().max_samples = 0;  // no limit (with KEEP_LAST the depth bounds each loop)
-  q.resource_limits().max_instances = 0;
-  q.resource_limits().max_samples_per_instance = 0;
-  q.resource_limits().allocated_samples = kAckWindow;
-  q.reliable_writer_qos().times.heartbeatPeriod = dds::toDuration(0.01);
-};
+const dds::EndpointQos kReplayQos{
+    .heartbeat_s = 0.01, .keep_last = kAckWindow, .limits = dds::ResourceLimits{.allocated_samples = kAckWindow}};
 
 std::string writerProfile(Table t) {
   switch (t) {
@@ -82,7 +74,7 @@ struct OutBase {
 
 template <class T>
 struct Out final : OutBase {
-  Out(dds::Participant& p, Table t) : table(t), writer(p, std::string(spec(t).topic), writerProfile(t), kReplayEdit) {}
+  Out(dds::Participant& p, Table t) : table(t), writer(p, std::string(spec(t).topic), writerProfile(t), kReplayQos) {}
   void open(const Database& db, const ReplayConfig& c) override {
     std::string sql = selectSql(table) + " WHERE src_ns >= ?1 AND src_ns <= ?2";
     if (!c.loops.empty()) {
@@ -196,10 +188,7 @@ ReplaySummary replay(const dds::ParticipantOptions& o, ReplayConfig c) {
                            "--force if you are sure");
   }
   if (!c.partition.empty()) {
-    fdds::PublisherQos pq = participant.publisher()->get_qos();
-    pq.partition().push_back(c.partition.c_str());
-    if (participant.publisher()->set_qos(pq) != ReturnCode_t::RETCODE_OK)
-      throw dds::DdsError("could not set partition '" + c.partition + "' on the replay publisher");
+    participant.addPublisherPartition(c.partition);
   }
   std::vector<std::unique_ptr<OutBase>> outs;
   for (Table t : c.tables) outs.push_back(makeOut(participant, t));

@@ -16,7 +16,8 @@
 #include <chrono>
 #include <cstdint>
 #include <cstring>
-#include <functional>
+#include <limits>
+#include <optional>
 #include <string>
 #include <thread>
 
@@ -29,11 +30,32 @@
 
 namespace cstr::dds {
 
-using WriterQosEdit = std::function<void(eprosima::fastdds::dds::DataWriterQos&)>;
-using ReaderQosEdit = std::function<void(eprosima::fastdds::dds::DataReaderQos&)>;
+/// A resource limit of 0 is no limit (Fast DDS's convention).
+struct ResourceLimits {
+  int32_t max_samples = 0;
+  int32_t max_instances = 0;
+  int32_t max_samples_per_instance = 0;
+  int32_t allocated_samples = 0;
+};
 
-/// Sets a Duration_t from seconds.
+/// What a caller sets of an endpoint beyond its XML profile, in plain values: the services never
+/// see a Fast DDS QoS type (docs/architecture.md, "Layers"). An unset field keeps the profile's.
+struct EndpointQos {
+  static constexpr double kForever = std::numeric_limits<double>::infinity();
+  std::optional<double> deadline_s{};   // deadline period [s]; kForever: none
+  std::optional<double> lease_s{};      // liveliness lease [s]; kForever: none
+  std::optional<double> heartbeat_s{};  // a reliable writer's heartbeat period [s]; writers only
+  std::optional<uint32_t> strength{};   // ownership strength; writers only
+  std::optional<int32_t> keep_last{};   // KEEP_LAST with this depth
+  bool keep_all = false;                // KEEP_ALL (the profile's resource limits stay)
+  std::optional<ResourceLimits> limits{};
+};
+
+/// Sets a Duration_t from seconds (kForever: infinite).
 eprosima::fastrtps::Duration_t toDuration(double seconds);
+/// The profile's QoS with `edit` applied; ParameterError (exit code 2) names a missing profile.
+eprosima::fastdds::dds::DataWriterQos writerQos(Participant& p, const std::string& profile, const EndpointQos& edit);
+eprosima::fastdds::dds::DataReaderQos readerQos(Participant& p, const std::string& profile, const EndpointQos& edit);
 
 /// What DDS says about a sample, as plain values: services see this, never a Fast DDS
 /// SampleInfo (the layer's boundary, docs/architecture.md "Layers").
@@ -73,14 +95,10 @@ struct ReaderStatus {
 template <class T, class PubSubType = typename TypeSupportOf<T>::type>
 class Writer {
  public:
-  Writer(Participant& p, const std::string& topic, const std::string& profile, const WriterQosEdit& edit = {})
+  Writer(Participant& p, const std::string& topic, const std::string& profile, const EndpointQos& edit = {})
       : participant_(p) {
     listener_.totals = &p.totals();
-    eprosima::fastdds::dds::DataWriterQos qos;
-    if (p.publisher()->get_datawriter_qos_from_profile(profile, qos) != ReturnCode_t::RETCODE_OK)
-      throw ParameterError("qos file: no data_writer profile '" + profile + "' in it");  // exit code 2
-    if (edit) edit(qos);
-    writer_ = p.publisher()->create_datawriter(p.topic<PubSubType>(topic), qos, &listener_,
+    writer_ = p.publisher()->create_datawriter(p.topic<PubSubType>(topic), writerQos(p, profile, edit), &listener_,
                                                eprosima::fastdds::dds::StatusMask::all());
     if (writer_ == nullptr) throw DdsError("create_datawriter failed for " + topic + " (profile " + profile + ")");
   }
@@ -187,15 +205,11 @@ class Reader {
  public:
   /// wake (optional) is notified on data and on every status change.
   Reader(Participant& p, const std::string& topic, const std::string& profile, Wakeup* wake,
-         const ReaderQosEdit& edit = {})
+         const EndpointQos& edit = {})
       : participant_(p) {
     listener_.wake = wake;
     listener_.totals = &p.totals();
-    eprosima::fastdds::dds::DataReaderQos qos;
-    if (p.subscriber()->get_datareader_qos_from_profile(profile, qos) != ReturnCode_t::RETCODE_OK)
-      throw ParameterError("qos file: no data_reader profile '" + profile + "' in it");  // exit code 2
-    if (edit) edit(qos);
-    reader_ = p.subscriber()->create_datareader(p.topic<PubSubType>(topic), qos, &listener_,
+    reader_ = p.subscriber()->create_datareader(p.topic<PubSubType>(topic), readerQos(p, profile, edit), &listener_,
                                                 eprosima::fastdds::dds::StatusMask::all());
     if (reader_ == nullptr) throw DdsError("create_datareader failed for " + topic + " (profile " + profile + ")");
   }

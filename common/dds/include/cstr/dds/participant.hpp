@@ -106,6 +106,8 @@ class Participant {
   [[nodiscard]] eprosima::fastdds::dds::Publisher* publisher() const noexcept { return publisher_; }
   [[nodiscard]] eprosima::fastdds::dds::Subscriber* subscriber() const noexcept { return subscriber_; }
   [[nodiscard]] const ParticipantOptions& options() const noexcept { return options_; }
+  /// Puts the publisher, and every writer it makes from now on, in DDS partition `name`.
+  void addPublisherPartition(const std::string& name);
   /// The remote writers of the topics watched in it, as discovery reports them.
   [[nodiscard]] WriterDirectory& writers() noexcept { return writers_; }
   /// Matched endpoints and deadline misses over all of this participant's writers and readers;
