@@ -79,7 +79,8 @@ endif()
 if(CSTR_BUILD_DDS)
   add_test(NAME deploy.check_configs COMMAND ${CMAKE_SOURCE_DIR}/scripts/check_configs.sh ${CMAKE_BINARY_DIR}/bin)
   add_test(NAME deploy.check_deploy COMMAND ${CMAKE_SOURCE_DIR}/scripts/check_deploy.sh --bin ${CMAKE_BINARY_DIR}/bin)
-  set_tests_properties(deploy.check_configs deploy.check_deploy PROPERTIES LABELS "cli;deploy" TIMEOUT 180)
+  set_tests_properties(deploy.check_configs deploy.check_deploy PROPERTIES LABELS "cli;deploy" ${CSTR_LOOP_TEST}
+                       TIMEOUT 180)
 endif()
 
 # The main job (scripts/demo.sh runs it after building): the whole scenario in a short mode, over
@@ -88,13 +89,13 @@ if(CSTR_BUILD_DDS)
   add_test(NAME demo.short
            COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/scripts/demo.py --build ${CMAKE_BINARY_DIR} --hold 1
                    --out ${CMAKE_BINARY_DIR}/test-out/demo)
-  set_tests_properties(demo.short PROPERTIES LABELS "demo;integration" RUN_SERIAL TRUE TIMEOUT 300
+  set_tests_properties(demo.short PROPERTIES LABELS "demo;integration" ${CSTR_LOOP_TEST} TIMEOUT 300
                        PASS_REGULAR_EXPRESSION "record verified.*audit report: .*audit.md.*trend plot: .*\\.png")
   # The same with DDS Security on everywhere (docs/reliability.md, "Security").
   add_test(NAME demo.secure
            COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/scripts/demo.py --build ${CMAKE_BINARY_DIR} --hold 1 --secure
                    --out ${CMAKE_BINARY_DIR}/test-out/demo-secure)
-  set_tests_properties(demo.secure PROPERTIES LABELS "demo;integration" RUN_SERIAL TRUE TIMEOUT 300
+  set_tests_properties(demo.secure PROPERTIES LABELS "demo;integration" ${CSTR_LOOP_TEST} TIMEOUT 300
                        PASS_REGULAR_EXPRESSION "DDS Security on.*record verified.*audit report: .*audit.md")
   # The same scenario through the virtual PLC over Modbus TCP on loopback (docs/field_io.md): the
   # plant declares the device, both feed steps reach the vPLC's process, the vPLC exits 0 after
@@ -102,18 +103,20 @@ if(CSTR_BUILD_DDS)
   add_test(NAME demo.modbus
            COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/scripts/demo.py --build ${CMAKE_BINARY_DIR} --hold 1 --io modbus
                    --out ${CMAKE_BINARY_DIR}/test-out/demo-modbus)
-  set_tests_properties(demo.modbus PROPERTIES LABELS "demo;integration" RUN_SERIAL TRUE TIMEOUT 180
+  set_tests_properties(demo.modbus PROPERTIES LABELS "demo;integration" ${CSTR_LOOP_TEST} TIMEOUT 180
                        PASS_REGULAR_EXPRESSION "measurements come from modbus 127\\.0\\.0\\.1:[0-9]+ unit 1.*cstr-vplc \\(pid [0-9]+\\) stopped and reaped: [0-9]+ scans.*record verified.*plant source: field I/O over Modbus TCP.*audit report: .*audit.md")
   # Weeks of uptime, measured in an hour (scripts/endurance.py, issue 25): its 5-minute form, the
   # schedule compressed (a swap every 10 s, a kill -9 every 25 s, a step every 15 s); it fails on a
   # service dying, a swap or failover not done, the HMI's stream ending, samples lost, or growth.
   # Its output directory is emptied first (a fixture), so that only this run's results are there.
+  # It takes one slot and starts first (COST), beside the other tests one at a time: it passed so
+  # beside 16 integration tests (docs/reliability.md, "How the tests share the host").
   add_test(NAME endurance.short.clean COMMAND ${CMAKE_COMMAND} -E rm -rf ${CMAKE_BINARY_DIR}/test-out/endurance)
   add_test(NAME endurance.short
            COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/scripts/endurance.py --build ${CMAKE_BINARY_DIR} --minutes 5
                    --out ${CMAKE_BINARY_DIR}/test-out/endurance)
   set_tests_properties(endurance.short.clean PROPERTIES LABELS "endurance;integration" FIXTURES_SETUP endurance_out)
-  set_tests_properties(endurance.short PROPERTIES LABELS "endurance;integration" RUN_SERIAL TRUE TIMEOUT 600
+  set_tests_properties(endurance.short PROPERTIES LABELS "endurance;integration" COST 10000 TIMEOUT 600
                        FIXTURES_REQUIRED endurance_out)
 endif()
 
@@ -121,13 +124,13 @@ endif()
 # document and its exit code, tune's keys (tests/cli/cli_contract.py).
 if(CSTR_BUILD_DDS)
   add_test(NAME cli.contract COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/cli/cli_contract.py ${CMAKE_BINARY_DIR}/bin)
-  set_tests_properties(cli.contract PROPERTIES LABELS cli TIMEOUT 180)
+  set_tests_properties(cli.contract PROPERTIES LABELS cli ${CSTR_LOOP_TEST} TIMEOUT 180)
 endif()
 
 # cstrctl watch in a pseudo-terminal against real services: it draws, refreshes, quits on Ctrl-C.
 if(CSTR_BUILD_DDS)
   add_test(NAME cli.watch_pty COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/cli/watch_pty.py ${CMAKE_BINARY_DIR}/bin)
-  set_tests_properties(cli.watch_pty PROPERTIES LABELS "cli;integration" TIMEOUT 120)
+  set_tests_properties(cli.watch_pty PROPERTIES LABELS "cli;integration" ${CSTR_LOOP_TEST} TIMEOUT 120)
 endif()
 
 # Doc test: every shell block of README.md runs as written (tests/cli/readme_commands.py).
@@ -135,7 +138,7 @@ if(CSTR_BUILD_DDS)
   add_test(NAME doc.readme_commands
            COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/cli/readme_commands.py ${CMAKE_SOURCE_DIR}/README.md
                    ${CMAKE_BINARY_DIR}/test-out/readme)
-  set_tests_properties(doc.readme_commands PROPERTIES LABELS "doc;integration" RUN_SERIAL TRUE TIMEOUT 900)
+  set_tests_properties(doc.readme_commands PROPERTIES LABELS "doc;integration" ${CSTR_LOOP_TEST} TIMEOUT 900)
 endif()
 
 # Scheduling options (docs/operations.md, "Real-time scheduling"): bad values are refused naming

@@ -10,10 +10,11 @@ target_compile_definitions(cstr_integration_tests PRIVATE CSTR_BIN_DIR="${CMAKE_
                            CSTR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 # Processes of different tests never share a domain (see harness.hpp), so tests may run in
 # parallel; each is still given time for discovery and a few seconds of plant time.
-# RUN_SERIAL: each test already runs several processes with 10 ms deadlines; two such tests at
-# once on a 2-core machine starve each other and fail for timing, not for behaviour.
+# CSTR_LOOP_TEST (tests/CMakeLists.txt): each test already runs several processes with 10 ms
+# deadlines; two such tests at once on a 2-core machine starve each other and fail for timing, not
+# for behaviour.
 gtest_discover_tests(cstr_integration_tests TEST_FILTER "-Load.*"
-                     PROPERTIES LABELS integration TIMEOUT 240 RUN_SERIAL TRUE DISCOVERY_TIMEOUT 60)
+                     PROPERTIES LABELS integration TIMEOUT 240 ${CSTR_LOOP_TEST} DISCOVERY_TIMEOUT 60)
 
 # Label load (docs/reliability.md, "Load"): the loop on a busy host. Load.* keep the cores busy
 # themselves; load.scenarios_under_hogs runs the failover and supervisor scenarios with
@@ -55,7 +56,7 @@ add_test(NAME integration.metrics_scrape
 add_test(NAME integration.health_watchdog
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/health_watchdog.py ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(integration.metrics_scrape integration.health_watchdog PROPERTIES LABELS integration
-                     RUN_SERIAL TRUE TIMEOUT 180)
+                     ${CSTR_LOOP_TEST} TIMEOUT 180)
 
 # No lasting disagreement (docs/reliability.md): every controller killed and restarted in random
 # orders; after each run the plant applies the controller the supervisor names, alone active.
@@ -63,19 +64,19 @@ set_tests_properties(integration.metrics_scrape integration.health_watchdog PROP
 add_test(NAME integration.kill_restart_soak
          COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/scripts/kill_restart_soak.py --build ${CMAKE_BINARY_DIR}
                  --runs 10)
-set_tests_properties(integration.kill_restart_soak PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 300)
+set_tests_properties(integration.kill_restart_soak PROPERTIES LABELS integration ${CSTR_LOOP_TEST} TIMEOUT 300)
 
 # A full disk under the recording historian (docs/reliability.md, "A full disk"): a tmpfs the test
 # mounts, filled from outside twice while the loop runs. Needs root; skipped (77) where it cannot mount.
 add_test(NAME integration.historian_disk_full
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/historian_disk_full.py ${CMAKE_BINARY_DIR}/bin)
-set_tests_properties(integration.historian_disk_full PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 180
+set_tests_properties(integration.historian_disk_full PROPERTIES LABELS integration ${CSTR_LOOP_TEST} TIMEOUT 180
                      SKIP_RETURN_CODE 77)
 # A recorder that stops hearing says so (docs/reliability.md, "A recorder that stopped hearing"):
 # the plant stopped for 8 s under the recording historian.
 add_test(NAME integration.historian_silence
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/historian_silence.py ${CMAKE_BINARY_DIR}/bin)
-set_tests_properties(integration.historian_silence PROPERTIES LABELS integration TIMEOUT 120)
+set_tests_properties(integration.historian_silence PROPERTIES LABELS integration ${CSTR_LOOP_TEST} TIMEOUT 120)
 # The read-only remount (historian_disk_full.py --read-only) is not in ctest yet: it passed in 4 of 5
 # runs, and in the fifth (a fresh-clone CI) the filesystem stayed busy for 20 s after the historian
 # reported that it had let go of the file (docs/reliability.md, "A full disk").
@@ -86,7 +87,7 @@ set_tests_properties(integration.historian_silence PROPERTIES LABELS integration
 # acknowledged in its alarm table.
 add_test(NAME integration.audit_findings
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/audit_findings.py ${CMAKE_BINARY_DIR}/bin)
-set_tests_properties(integration.audit_findings PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 180)
+set_tests_properties(integration.audit_findings PROPERTIES LABELS integration ${CSTR_LOOP_TEST} TIMEOUT 180)
 
 # The loop through the virtual PLC (docs/field_io.md): pid controls the reactor behind cstr-vplc
 # over Modbus TCP; the vPLC is killed with kill -9 and restarted on the same port. The plant must
