@@ -35,6 +35,7 @@ add_library(cstr_core SHARED
   src/pairing_watch.cpp
   src/control_performance.cpp
   src/loop_supervisor.cpp
+  src/request_book.cpp
   src/request_identity.cpp
   src/field_register_map.cpp
   src/ipv4_allow_list.cpp

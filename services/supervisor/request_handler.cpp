@@ -12,14 +12,10 @@
 namespace cstr::supervisor {
 
 using cstr::msg::Severity;
+using Kind = PendingRequest::Kind;
 
 namespace {
-constexpr std::size_t kRecentReplies = 256;
 constexpr std::size_t kMaxDeferred = 256;
-
-std::string requestKey(const std::string& client, uint64_t request_id) {
-  return client + '\n' + std::to_string(request_id);
-}
 long long elapsedMs(Clock::time_point from, Clock::time_point to) {
   return std::chrono::duration_cast<std::chrono::milliseconds>(to - from).count();
 }
@@ -32,7 +28,32 @@ std::string rangeText(const ReachableSet& r) {
   return "[" + significant(std::ceil(r.cb_lo * 1e4) / 1e4) + ", " + significant(std::floor(r.cb_hi * 1e4) / 1e4) + "]";
 }
 std::string signedFmt(double v) { return (v >= 0.0 ? "+" : "") + significant(v, 4); }
+
+cstr::msg::Reply toReply(const RequestAnswer& a) {
+  cstr::msg::Reply y;
+  y.loop_id(a.loop);
+  y.client_id(a.client);
+  y.request_id(a.request_id);
+  y.ok(a.code == msg::REPLY_OK);
+  y.code(static_cast<msg::ReplyCode>(a.code));
+  y.message(a.message);
+  y.body_json(a.body_json);
+  return y;
+}
 }  // namespace
+
+PendingRequest SupervisorService::pendingFor(PendingRequest::Kind kind, const Asked& a, const ParsedRequest& p,
+                                             Clock::time_point now) {
+  PendingRequest q;
+  q.kind = kind;
+  q.loop = a.r.loop_id();
+  q.client = a.r.client_id();
+  q.by = a.who.text();
+  q.request_id = a.r.request_id();
+  q.started = now;
+  q.deadline = now + p.timeout;
+  return q;
+}
 
 void SupervisorService::onRequest(const cstr::msg::Request& r, const dds::SampleMeta& meta, Clock::time_point now) {
   LoopState* l = loop(r.loop_id());
@@ -75,15 +96,16 @@ void SupervisorService::onChecked(const Asked& a, Clock::time_point now) {
   const cstr::msg::Request& r = a.r;
   LoopState* l = loop(r.loop_id());
   if (l == nullptr) return;
-  const std::string key = requestKey(r.client_id(), r.request_id());
-  if (auto it = recent_replies_.find(key); it != recent_replies_.end()) {
-    // A repeat of a request already answered (the first reply may have raced discovery).
-    auto again = it->second;
-    reply_out_->write(again);
-    return;
+  switch (book_.seen(l->id, r.client_id(), r.request_id())) {
+    case RequestBook::Seen::Answered: {
+      // A repeat of a request already answered (the first reply may have raced discovery).
+      auto again = toReply(*book_.answerTo(r.client_id(), r.request_id()));
+      reply_out_->write(again);
+      return;
+    }
+    case RequestBook::Seen::InProgress: return;
+    case RequestBook::Seen::New: break;
   }
-  for (const auto& p : pending_)
-    if (p.loop == l->id && p.client == r.client_id() && p.request_id == r.request_id()) return;  // in progress
   if (!l->sup.decided()) {
     const bool queued = std::any_of(deferred_.begin(), deferred_.end(), [&](const auto& d) {
       return d.r.client_id() == r.client_id() && d.r.request_id() == r.request_id();
@@ -176,11 +198,10 @@ void SupervisorService::handle(LoopState& l, const Asked& a, const ParsedRequest
 void SupervisorService::handleSwap(LoopState& l, const Asked& a, const SwapCmd& c, const ParsedRequest& p,
                                    Clock::time_point now) {
   const cstr::msg::Request& r = a.r;
-  for (const auto& q : pending_)
-    if (q.loop == l.id && q.kind == Pending::Kind::Swap)
-      return refuse(l, a, "swap.refused",
-                    "a swap to '" + q.controller + "' (request " + std::to_string(q.request_id) +
-                        ") is still in progress on loop " + l.id + "; try again when it completes");
+  if (const PendingRequest* q = book_.swapInProgress(l.id))
+    return refuse(l, a, "swap.refused",
+                  "a swap to '" + q->controller + "' (request " + std::to_string(q->request_id) +
+                      ") is still in progress on loop " + l.id + "; try again when it completes");
   const auto* target = l.controller(c.controller);
   if (target == nullptr)
     return refuse(l, a, "swap.refused",
@@ -210,11 +231,11 @@ void SupervisorService::handleSwap(LoopState& l, const Asked& a, const SwapCmd& 
       l.id, Severity::SEVERITY_INFO, "swap.requested",
       "swap from '" + from + "' to '" + c.controller + "' (epoch " + std::to_string(epoch) + ", " + who(r, a.who) + ")",
       epoch, l.measurement ? l.measurement->seq() : 0);
-  Pending q(Pending::Kind::Swap, l.id, r, a.who, now, p.timeout);
+  PendingRequest q = pendingFor(Kind::Swap, a, p, now);
   q.controller = c.controller;
   q.epoch = epoch;
   q.u_before = l.measurement ? l.measurement->u_applied() : 0.0;
-  pending_.push_back(std::move(q));
+  book_.add(std::move(q));
 }
 
 void SupervisorService::handleSetpoint(LoopState& l, const Asked& a, const SetpointCmd& c, const ParsedRequest& p,
@@ -228,15 +249,15 @@ void SupervisorService::handleSetpoint(LoopState& l, const Asked& a, const Setpo
                   "setpoint C_B = " + significant(c.value) + " mol/L is unreachable at C_Af = " + significant(caf) +
                       " mol/L left of the yield peak (D <= " + significant(rs.d_at_max, 4) +
                       " 1/min); allowed: " + rangeText(rs) + " mol/L");
-  supersede(l.id, Pending::Kind::Setpoint, a, "");
+  supersede(l.id, Kind::Setpoint, a, "");
   const std::string was = l.setpoint ? significant(*l.setpoint) : "unknown";
   publishSetpoint(l, c.value, a.who.text(), r.request_id());
   events_->raise(l.id, Severity::SEVERITY_INFO, "setpoint.requested",
                  "setpoint C_B = " + significant(c.value) + " mol/L (was " + was + ", " + who(r, a.who) + ")", c.value,
                  l.measurement ? l.measurement->seq() : 0);
-  Pending q(Pending::Kind::Setpoint, l.id, r, a.who, now, p.timeout);
+  PendingRequest q = pendingFor(Kind::Setpoint, a, p, now);
   q.value = c.value;
-  pending_.push_back(std::move(q));
+  book_.add(std::move(q));
 }
 
 void SupervisorService::handleDisturb(LoopState& l, const Asked& a, const DisturbCmd& c, const ParsedRequest& p,
@@ -246,7 +267,7 @@ void SupervisorService::handleDisturb(LoopState& l, const Asked& a, const Distur
     return refuse(
         l, a, "disturbance.refused",
         "disturbance C_Af = " + significant(c.caf) + " mol/L is out of range; allowed: " + feedConcentrationRange());
-  supersede(l.id, Pending::Kind::Disturbance, a, "");
+  supersede(l.id, Kind::Disturbance, a, "");
   cstr::msg::Disturbance d;
   d.loop_id(l.id);
   d.c_af(c.caf);
@@ -264,9 +285,9 @@ void SupervisorService::handleDisturb(LoopState& l, const Asked& a, const Distur
   events_->raise(l.id, Severity::SEVERITY_INFO, "disturbance.requested",
                  "C_Af = " + significant(c.caf) + " mol/L (" + who(r, a.who) + ")" + note, c.caf,
                  l.measurement ? l.measurement->seq() : 0);
-  Pending q(Pending::Kind::Disturbance, l.id, r, a.who, now, p.timeout);
+  PendingRequest q = pendingFor(Kind::Disturbance, a, p, now);
   q.value = c.caf;
-  pending_.push_back(std::move(q));
+  book_.add(std::move(q));
 }
 
 void SupervisorService::handleTune(LoopState& l, const Asked& a, const TuneCmd& c, const ParsedRequest& p,
@@ -291,7 +312,7 @@ void SupervisorService::handleTune(LoopState& l, const Asked& a, const TuneCmd& 
                     "u_min = " + significant(v.value) + " 1/min is outside the loop's input range; allowed: [0, " +
                         significant(config_.u_max) + ") 1/min");
   }
-  supersede(l.id, Pending::Kind::Tune, a, c.controller);
+  supersede(l.id, Kind::Tune, a, c.controller);
   cstr::msg::Tuning t;
   t.loop_id(l.id);
   t.controller_id(c.controller);
@@ -311,160 +332,135 @@ void SupervisorService::handleTune(LoopState& l, const Asked& a, const TuneCmd& 
                  list + (c.force ? " (--force: past the stability bounds)" : "") + " forwarded to '" + c.controller +
                      "' as tuning request " + std::to_string(t.request_id()) + " (" + who(r, a.who) + ")",
                  0.0, l.measurement ? l.measurement->seq() : 0);
-  Pending q(Pending::Kind::Tune, l.id, r, a.who, now, p.timeout);
+  PendingRequest q = pendingFor(Kind::Tune, a, p, now);
   q.controller = c.controller;
   q.tune_id = t.request_id();
   for (const auto& param : target->status.parameters()) q.parameters_before.emplace_back(param.name(), param.value());
-  pending_.push_back(std::move(q));
+  book_.add(std::move(q));
 }
 
 void SupervisorService::completeOnMeasurement(LoopState& l, Clock::time_point now) {
   const auto& m = *l.measurement;
-  for (auto it = pending_.begin(); it != pending_.end();) {
-    const Pending& q = *it;
-    bool done = false;
-    if (q.loop != l.id) {
-    } else if (q.kind == Pending::Kind::Swap && m.applied_controller() == q.controller) {
-      // The first sample whose input came from the new controller: the bump is its step.
-      const double before = l.has_prev ? l.prev_u_applied : q.u_before;
-      const double bump = m.u_applied() - before;
-      const auto ms = elapsedMs(q.started, now);
-      const std::string text = "swap to " + q.controller + " applied at sample " + std::to_string(m.seq()) + ", bump " +
-                               signedFmt(bump) + " 1/min, " + std::to_string(ms) + " ms";
-      events_->raise(l.id, Severity::SEVERITY_INFO, "swap.applied",
-                     text + " (epoch " + std::to_string(q.epoch) + ", request " + std::to_string(q.request_id) +
-                         " by " + q.by + ")",
-                     bump, m.seq(), m.model_time());
-      reply(l.id, q.client, q.request_id, msg::REPLY_OK, text,
-            {{"controller", q.controller},
-             {"epoch", q.epoch},
-             {"sample", m.seq()},
-             {"model_time", m.model_time()},
-             {"bump", bump},
-             {"u_before", before},
-             {"u_after", m.u_applied()},
-             {"elapsed_ms", ms}});
-      done = true;
-    } else if (q.kind == Pending::Kind::Setpoint && m.setpoint() == q.value) {
-      const auto ms = elapsedMs(q.started, now);
-      reply(l.id, q.client, q.request_id, msg::REPLY_OK,
-            "setpoint C_B = " + significant(q.value) + " mol/L in force at sample " + std::to_string(m.seq()) + ", " +
-                std::to_string(ms) + " ms",
-            {{"setpoint", q.value}, {"sample", m.seq()}, {"c_b", m.c_b()}, {"elapsed_ms", ms}});
-      done = true;
-    } else if (q.kind == Pending::Kind::Disturbance && m.c_af() == q.value) {
-      const auto ms = elapsedMs(q.started, now);
-      reply(l.id, q.client, q.request_id, msg::REPLY_OK,
-            "C_Af = " + significant(q.value) + " mol/L in force at sample " + std::to_string(m.seq()) + ", " +
-                std::to_string(ms) + " ms",
-            {{"c_af", q.value}, {"sample", m.seq()}, {"elapsed_ms", ms}});
-      done = true;
+  for (const PendingRequest& q : book_.completedBy(l.id, PlantShows{m.applied_controller(), m.setpoint(), m.c_af()})) {
+    const auto ms = elapsedMs(q.started, now);
+    switch (q.kind) {
+      case Kind::Swap: {
+        // The first sample whose input came from the new controller: the bump is its step.
+        const double before = l.has_prev ? l.prev_u_applied : q.u_before;
+        const double bump = m.u_applied() - before;
+        const std::string text = "swap to " + q.controller + " applied at sample " + std::to_string(m.seq()) +
+                                 ", bump " + signedFmt(bump) + " 1/min, " + std::to_string(ms) + " ms";
+        events_->raise(l.id, Severity::SEVERITY_INFO, "swap.applied",
+                       text + " (epoch " + std::to_string(q.epoch) + ", request " + std::to_string(q.request_id) +
+                           " by " + q.by + ")",
+                       bump, m.seq(), m.model_time());
+        reply(l.id, q.client, q.request_id, msg::REPLY_OK, text,
+              {{"controller", q.controller},
+               {"epoch", q.epoch},
+               {"sample", m.seq()},
+               {"model_time", m.model_time()},
+               {"bump", bump},
+               {"u_before", before},
+               {"u_after", m.u_applied()},
+               {"elapsed_ms", ms}});
+        break;
+      }
+      case Kind::Setpoint:
+        reply(l.id, q.client, q.request_id, msg::REPLY_OK,
+              "setpoint C_B = " + significant(q.value) + " mol/L in force at sample " + std::to_string(m.seq()) + ", " +
+                  std::to_string(ms) + " ms",
+              {{"setpoint", q.value}, {"sample", m.seq()}, {"c_b", m.c_b()}, {"elapsed_ms", ms}});
+        break;
+      case Kind::Disturbance:
+        reply(l.id, q.client, q.request_id, msg::REPLY_OK,
+              "C_Af = " + significant(q.value) + " mol/L in force at sample " + std::to_string(m.seq()) + ", " +
+                  std::to_string(ms) + " ms",
+              {{"c_af", q.value}, {"sample", m.seq()}, {"elapsed_ms", ms}});
+        break;
+      case Kind::Tune: break;  // a status answers a tuning, never a sample
     }
-    it = done ? pending_.erase(it) : std::next(it);
   }
 }
 
 void SupervisorService::refuseOnPlantEvent(const LoopState& l, const cstr::msg::Event& e) {
   // The plant's own word ends the request, rather than its timeout: a device that measures the feed
   // (docs/field_io.md) refuses every C_Af, and only the plant knows its device.
-  for (auto it = pending_.begin(); it != pending_.end();) {
-    const Pending& q = *it;
-    if (q.kind != Pending::Kind::Disturbance || q.loop != l.id || e.value() != q.value) {
-      ++it;
-      continue;
-    }
+  for (const PendingRequest& q : book_.feedRefused(l.id, e.value()))
     reply(q.loop, q.client, q.request_id, msg::REPLY_REFUSED,
           "C_Af = " + significant(q.value) + " mol/L refused by " + e.source() + ": " + e.text(), {{"c_af", q.value}});
-    it = pending_.erase(it);
-  }
 }
 
 void SupervisorService::completeOnStatus(Clock::time_point now) {
-  for (auto it = pending_.begin(); it != pending_.end();) {
-    const Pending& q = *it;
-    const LoopState* l = loop(q.loop);
-    const ControllerView* c = l ? l->controller(q.controller) : nullptr;
-    if (q.kind != Pending::Kind::Tune || c == nullptr || c->status.last_request_id() != q.tune_id) {
-      ++it;
-      continue;
-    }
-    const bool ok = c->status.last_request_ok();
-    std::string text = "'" + q.controller + "' " + (ok ? "applied the tuning: " : "refused the tuning: ") +
-                       c->status.last_request_message();
-    // Old and new value of every parameter the tuning changed, as the controller reports them.
-    nlohmann::json params = nlohmann::json::object();
-    nlohmann::json changed = nlohmann::json::object();
-    std::string changes;
-    for (const auto& p : c->status.parameters()) {
-      params[p.name()] = p.value();
-      for (const auto& [name, old] : q.parameters_before)
-        if (name == p.name() && old != p.value()) {
-          changed[name] = {{"old", old}, {"new", p.value()}};
-          changes +=
-              (changes.empty() ? "" : ", ") + name + " " + significant(old, 10) + " -> " + significant(p.value(), 10);
-        }
-    }
-    if (ok && !changes.empty()) text += " (" + changes + ")";
-    events_->raise(q.loop, ok ? Severity::SEVERITY_INFO : Severity::SEVERITY_WARNING, "tune.result",
-                   text + " (tuning request " + std::to_string(q.tune_id) + ", request " +
-                       std::to_string(q.request_id) + " by " + q.by + ")");
-    reply(q.loop, q.client, q.request_id, ok ? msg::REPLY_OK : msg::REPLY_REFUSED, text,
-          {{"controller", q.controller},
-           {"ok", ok},
-           {"message", c->status.last_request_message()},
-           {"parameters", params},
-           {"changed", changed},
-           {"elapsed_ms", elapsedMs(q.started, now)}});
-    it = pending_.erase(it);
+  if (book_.pendingCount() == 0) return;
+  for (const auto& [loop_id, l] : loops_)
+    for (const auto& [controller_id, c] : l.controllers)
+      for (const PendingRequest& q : book_.tuningAnswered(loop_id, controller_id, c.status.last_request_id()))
+        answerTuning(q, c, now);
+}
+
+void SupervisorService::answerTuning(const PendingRequest& q, const ControllerView& c, Clock::time_point now) {
+  const bool ok = c.status.last_request_ok();
+  std::string text = "'" + q.controller + "' " + (ok ? "applied the tuning: " : "refused the tuning: ") +
+                     c.status.last_request_message();
+  // Old and new value of every parameter the tuning changed, as the controller reports them.
+  nlohmann::json params = nlohmann::json::object();
+  nlohmann::json changed = nlohmann::json::object();
+  std::string changes;
+  for (const auto& p : c.status.parameters()) {
+    params[p.name()] = p.value();
+    for (const auto& [name, old] : q.parameters_before)
+      if (name == p.name() && old != p.value()) {
+        changed[name] = {{"old", old}, {"new", p.value()}};
+        changes +=
+            (changes.empty() ? "" : ", ") + name + " " + significant(old, 10) + " -> " + significant(p.value(), 10);
+      }
   }
+  if (ok && !changes.empty()) text += " (" + changes + ")";
+  events_->raise(q.loop, ok ? Severity::SEVERITY_INFO : Severity::SEVERITY_WARNING, "tune.result",
+                 text + " (tuning request " + std::to_string(q.tune_id) + ", request " + std::to_string(q.request_id) +
+                     " by " + q.by + ")");
+  reply(q.loop, q.client, q.request_id, ok ? msg::REPLY_OK : msg::REPLY_REFUSED, text,
+        {{"controller", q.controller},
+         {"ok", ok},
+         {"message", c.status.last_request_message()},
+         {"parameters", params},
+         {"changed", changed},
+         {"elapsed_ms", elapsedMs(q.started, now)}});
 }
 
 void SupervisorService::expirePending(Clock::time_point now) {
-  for (auto it = pending_.begin(); it != pending_.end();) {
-    const Pending& q = *it;
-    if (now < q.deadline) {
-      ++it;
-      continue;
-    }
+  for (const PendingRequest& q : book_.expired(now)) {
     const LoopState* l = loop(q.loop);
     const auto* m = l && l->measurement ? &*l->measurement : nullptr;
     const std::string within = " within " + std::to_string(elapsedMs(q.started, q.deadline)) + " ms";
     std::string text;
     switch (q.kind) {
-      case Pending::Kind::Swap:
+      case Kind::Swap:
         text = "swap to '" + q.controller + "' (epoch " + std::to_string(q.epoch) + ") not applied" + within +
                (m ? "; the plant applies '" + m->applied_controller() + "'" : "; no measurement from the plant");
         break;
-      case Pending::Kind::Setpoint:
+      case Kind::Setpoint:
         text = "setpoint " + significant(q.value) + " mol/L not confirmed by the plant" + within +
                (m ? "; it reports " + significant(m->setpoint()) : "; no measurement from the plant");
         break;
-      case Pending::Kind::Disturbance:
+      case Kind::Disturbance:
         text = "C_Af = " + significant(q.value) + " mol/L not confirmed by the plant" + within +
                (m ? "; it reports " + significant(m->c_af()) : "; no measurement from the plant");
         break;
-      case Pending::Kind::Tune:
+      case Kind::Tune:
         text = "controller '" + q.controller + "' did not answer tuning request " + std::to_string(q.tune_id) + within;
         break;
     }
     events_->raise(q.loop, Severity::SEVERITY_WARNING, "request.timeout",
                    text + " (request " + std::to_string(q.request_id) + " by " + q.by + ")");
     reply(q.loop, q.client, q.request_id, msg::REPLY_TIMEOUT, text);
-    it = pending_.erase(it);
   }
 }
 
-void SupervisorService::supersede(const std::string& loop_id, Pending::Kind kind, const Asked& by,
+void SupervisorService::supersede(const std::string& loop_id, PendingRequest::Kind kind, const Asked& by,
                                   const std::string& controller) {
-  // Only the newest setpoint (or C_Af, or tuning of one controller) can ever show in the plant.
-  for (auto it = pending_.begin(); it != pending_.end();) {
-    if (it->loop == loop_id && it->kind == kind && it->controller == controller) {
-      reply(it->loop, it->client, it->request_id, msg::REPLY_REFUSED, "superseded by " + who(by.r, by.who));
-      it = pending_.erase(it);
-    } else {
-      ++it;
-    }
-  }
+  for (const PendingRequest& q : book_.supersede(loop_id, kind, controller))
+    reply(q.loop, q.client, q.request_id, msg::REPLY_REFUSED, "superseded by " + who(by.r, by.who));
 }
 
 void SupervisorService::refuse(LoopState& l, const Asked& a, const std::string& event_code,
@@ -475,22 +471,11 @@ void SupervisorService::refuse(LoopState& l, const Asked& a, const std::string& 
 
 void SupervisorService::reply(const std::string& loop_id, const std::string& client, uint64_t request_id,
                               msg::ReplyCode code, const std::string& message, const nlohmann::json& body) {
-  cstr::msg::Reply y;
-  y.loop_id(loop_id);
-  y.client_id(client);
-  y.request_id(request_id);
-  y.ok(code == msg::REPLY_OK);
-  y.code(code);
-  y.message(message);
-  y.body_json(dumpJson(body));
+  RequestAnswer answer{loop_id, client, request_id, static_cast<int>(code), message, dumpJson(body)};
+  auto y = toReply(answer);
   if (!reply_out_->write(y))
     spdlog::warn("[{}] reply to {} request {} could not be written", loop_id, client, request_id);
-  const std::string key = requestKey(client, request_id);
-  if (recent_replies_.insert_or_assign(key, y).second) recent_order_.push_back(key);
-  while (recent_order_.size() > kRecentReplies) {
-    recent_replies_.erase(recent_order_.front());
-    recent_order_.pop_front();
-  }
+  book_.answered(std::move(answer));
 }
 
 uint64_t SupervisorService::nextTuneId() {

@@ -214,18 +214,12 @@ void SupervisorService::carryOut(LoopState& l, const SupervisorActions& actions)
     }
   }
   if (lost.empty()) return;
-  for (auto it = pending_.begin(); it != pending_.end();) {
-    if (it->loop == l.id && it->kind == Pending::Kind::Swap && it->controller == lost) {
-      reply(it->loop, it->client, it->request_id, msg::REPLY_REFUSED,
-            followed ? "swap to '" + lost + "' abandoned: the plant kept applying '" + successor +
-                           "', which the supervisor now follows"
-                     : "swap to '" + lost + "' abandoned: it was lost before the plant applied it; failover to '" +
-                           successor + "'");
-      it = pending_.erase(it);
-    } else {
-      ++it;
-    }
-  }
+  for (const PendingRequest& q : book_.swapsTo(l.id, lost))
+    reply(q.loop, q.client, q.request_id, msg::REPLY_REFUSED,
+          followed ? "swap to '" + lost + "' abandoned: the plant kept applying '" + successor +
+                         "', which the supervisor now follows"
+                   : "swap to '" + lost + "' abandoned: it was lost before the plant applied it; failover to '" +
+                         successor + "'");
 }
 
 void SupervisorService::announce(LoopState& l, const AlarmChange& c, const std::string& by) {
@@ -325,9 +319,8 @@ void SupervisorService::run() {
     }
     expirePending(now);
   }
-  for (const auto& p : pending_)
+  for (const PendingRequest& p : book_.takeAll())
     reply(p.loop, p.client, p.request_id, msg::REPLY_TIMEOUT, "the supervisor is shutting down; outcome unknown");
-  pending_.clear();
   for (const auto& [id, l] : loops_)
     events_->raise(id, Severity::SEVERITY_INFO, "supervisor.stopped",
                    config_.name + " stopped; active '" + l.sup.active() + "' epoch " + std::to_string(l.sup.epoch()));

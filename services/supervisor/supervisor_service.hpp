@@ -2,8 +2,8 @@
 // cstr-supervisor: watches the plant and the controllers of its loops, decides start-up and
 // failover epochs, raises alarms, answers cstrctl, and records every decision as an Event.
 // One thread does all the work; DDS listeners only wake it. A request whose effect must show in
-// the plant (swap, setpoint, disturbance, tuning) becomes a Pending entry that later
-// measurements or statuses complete, so the loop never blocks on one.
+// the plant (swap, setpoint, disturbance, tuning) waits in the RequestBook until a later
+// measurement or status completes it, so the loop never blocks on one.
 #include <chrono>
 #include <cstdint>
 #include <deque>
@@ -19,6 +19,7 @@
 #include "cstr/event_throttle.hpp"
 #include "cstr/loop_supervisor.hpp"
 #include "cstr/reactor_model.hpp"
+#include "cstr/request_book.hpp"
 #include "cstr/request_identity.hpp"
 #include "loop_state.hpp"
 #include "request.hpp"
@@ -44,32 +45,6 @@ class SupervisorService {
   void run();
 
  private:
-  struct Pending {
-    enum class Kind { Swap, Setpoint, Disturbance, Tune };
-    Pending(Kind k, std::string loop_id, const cstr::msg::Request& r, const CheckedIdentity& who, Clock::time_point now,
-            std::chrono::milliseconds timeout)
-        : kind(k),
-          loop(std::move(loop_id)),
-          client(r.client_id()),
-          by(who.text()),
-          request_id(r.request_id()),
-          started(now),
-          deadline(now + timeout) {}
-    Kind kind;
-    std::string loop;
-    std::string client;
-    std::string by;  // the checked identity, as the record shows it
-    uint64_t request_id = 0;
-    Clock::time_point started;
-    Clock::time_point deadline;
-    std::string controller;                                         // swap target / tuned controller
-    uint32_t epoch = 0;                                             // swap epoch
-    double value = 0.0;                                             // setpoint or C_Af
-    uint64_t tune_id = 0;                                           // Tuning.request_id we forwarded
-    double u_before = 0.0;                                          // swap: the input in force when it was requested
-    std::vector<std::pair<std::string, double>> parameters_before;  // tune: as the controller reported them
-  };
-
   // Inputs (supervisor_service.cpp).
   void drainInputs(Clock::time_point now);
   void readStatuses(Clock::time_point now);
@@ -103,10 +78,14 @@ class SupervisorService {
   void handleTune(LoopState& l, const Asked& a, const TuneCmd& c, const ParsedRequest& p, Clock::time_point now);
   void completeOnMeasurement(LoopState& l, Clock::time_point now);
   void completeOnStatus(Clock::time_point now);
+  void answerTuning(const PendingRequest& q, const ControllerView& c, Clock::time_point now);
+  /// A pending request of `kind` for `a`, asked at `now`, due by its timeout.
+  static PendingRequest pendingFor(PendingRequest::Kind kind, const Asked& a, const ParsedRequest& p,
+                                   Clock::time_point now);
   // A pending feed change the plant refused (a device that measures the feed): refused now.
   void refuseOnPlantEvent(const LoopState& l, const cstr::msg::Event& e);
   void expirePending(Clock::time_point now);
-  void supersede(const std::string& loop, Pending::Kind kind, const Asked& by, const std::string& controller);
+  void supersede(const std::string& loop, PendingRequest::Kind kind, const Asked& by, const std::string& controller);
   void reply(const std::string& loop, const std::string& client, uint64_t request_id, msg::ReplyCode code,
              const std::string& message, const nlohmann::json& body = nullptr);
   void refuse(LoopState& l, const Asked& a, const std::string& event_code, const std::string& message);
@@ -138,11 +117,10 @@ class SupervisorService {
   std::string last_storage_fault_text_;
   int64_t last_record_silence_wall_ns_ = 0;  // newest historian.silent event
   std::string last_record_silence_text_;
-  std::vector<Pending> pending_;
+  // Requests in progress, and the recent answers: cstrctl repeats a request until it hears back,
+  // and a repeat is answered from here, never carried out twice.
+  RequestBook book_;
   std::vector<Asked> deferred_;  // arrived before the start-up decision
-  // cstrctl repeats a request until it hears back: answer repeats from here, never twice.
-  std::map<std::string, cstr::msg::Reply> recent_replies_;
-  std::deque<std::string> recent_order_;
   uint64_t last_tune_id_ = 0;
 };
 
