@@ -14,6 +14,7 @@
 #include <fstream>
 #include <optional>
 #include <sstream>
+#include <set>
 #include <thread>
 
 #include "cstr/dds/endpoint.hpp"
@@ -760,4 +761,64 @@ TEST_F(SecurityIdentity, ForgedToolIsRefusedAndAlarmedNamingTheWritersGuidAndCer
   };
   EXPECT_TRUE(recorded("cstrctl")) << json(refused).dump(1);
   EXPECT_TRUE(recorded("ops2")) << json(refused).dump(1);
+}
+
+// A swap's new command writer under DDS Security (Writer::setStrength makes a new writer, which the
+// plant must match afresh, key exchange and all): every command written across the hand-over
+// reaches a reader of the plant's ownership, because the old writer keeps writing until the new
+// one is matched, and then goes. With the old one deleted at once, the commands written before the
+// match were lost (the plant heard neither writer: fail-safe on a busy host).
+TEST_F(Security, ASwapsNewCommandWriterLosesNoCommandAcrossTheHandOver) {
+  cstr::dds::Participant controller({domain_, "pid", "", pki().genuine.string()});
+  cstr::dds::Participant plant({domain_, "plant", "", pki().genuine.string()});
+  CommandWriter writer(controller, cstr::dds::topic::kCommand, "command_writer",
+                       cstr::dds::EndpointQos{.strength = 10});
+  CommandReader reader(plant, cstr::dds::topic::kCommand, "command_reader", nullptr, kCommandObserver);
+  ASSERT_TRUE(writer.waitForMatched(1, 30000ms));
+  ASSERT_TRUE(reader.waitForMatched(1, 30000ms));
+  std::set<uint64_t> heard;
+  std::set<cstr::dds::WriterGuid> writers;
+  auto drain = [&] {
+    reader.takeBatch([&](const cstr::msg::Command& c, const cstr::dds::SampleMeta& meta) {
+      heard.insert(c.answers_seq());
+      writers.insert(meta.writer);
+    });
+  };
+  constexpr uint64_t kSent = 60;
+  for (uint64_t k = 0; k < kSent; ++k) {
+    // The swap in the middle, and the next samples at once: before the new writer is matched.
+    if (k == 20) {
+      ASSERT_TRUE(writer.setStrength(20));
+      ASSERT_TRUE(writer.retiring());
+    }
+    cstr::msg::Command c;
+    c.loop_id("R1");
+    c.controller_id("pid");
+    c.u(1.0);
+    c.answers_seq(k);
+    writer.write(c);
+    if (k < 20 || k > 25) std::this_thread::sleep_for(10ms);
+    drain();
+  }
+  ASSERT_TRUE(cstr::test::waitFor(
+      [&] {
+        drain();
+        return heard.size() >= kSent;
+      },
+      10s))
+      << heard.size() << " of " << kSent << " commands heard";
+  EXPECT_EQ(*heard.begin(), 0u);
+  EXPECT_EQ(*heard.rbegin(), kSent - 1);
+  EXPECT_EQ(writers.size(), 2u) << "the new writer took over";
+  // The old writer goes at the first write after the new one is matched.
+  ASSERT_TRUE(cstr::test::waitFor(
+      [&] {
+        cstr::msg::Command c;
+        c.loop_id("R1");
+        c.controller_id("pid");
+        c.answers_seq(kSent);
+        writer.write(c);
+        return !writer.retiring();
+      },
+      15s));
 }

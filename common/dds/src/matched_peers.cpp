@@ -25,4 +25,13 @@ bool MatchedPeers::with(const ParticipantPrefix& participant) const {
                      [&](const auto& p) { return participantOf(p.second) == participant; });
 }
 
+bool MatchedPeers::covers(const void* local, const void* other) const {
+  std::lock_guard<std::mutex> l(mutex_);
+  std::set<ParticipantPrefix> ours;
+  for (const auto& [endpoint, remote] : pairs_)
+    if (endpoint == local) ours.insert(participantOf(remote));
+  return std::all_of(pairs_.begin(), pairs_.end(),
+                     [&](const auto& p) { return p.first != other || ours.count(participantOf(p.second)) != 0; });
+}
+
 }  // namespace cstr::dds

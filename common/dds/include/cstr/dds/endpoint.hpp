@@ -103,6 +103,7 @@ class Writer {
     if (writer_ == nullptr) throw DdsError("create_datawriter failed for " + topic + " (profile " + profile + ")");
   }
   ~Writer() {
+    if (retiring_) participant_.publisher()->delete_datawriter(retiring_);
     if (writer_) participant_.publisher()->delete_datawriter(writer_);
     listener_.totals->writers_matched -= listener_.status.matched.load();
   }
@@ -113,6 +114,7 @@ class Writer {
   /// than its fixed bound (255 characters): a loop id taken from a hostile sample must not take
   /// the service down with it.
   bool write(T& sample) {
+    if (retiring_ != nullptr) writeRetiring(sample);
     try {
       return writer_->write(&sample);
     } catch (const std::exception&) {
@@ -122,20 +124,34 @@ class Writer {
   }
   /// Ownership strength is mutable QoS: the supervisor's epoch decides who is strongest.
   bool setStrength(int32_t strength) {
+    if (!participant_.options().security_dir.empty()) return replace(strength);
     eprosima::fastdds::dds::DataWriterQos qos = writer_->get_qos();
     qos.ownership_strength().value = static_cast<uint32_t>(strength);
-    if (participant_.options().security_dir.empty()) return writer_->set_qos(qos) == ReturnCode_t::RETCODE_OK;
+    return writer_->set_qos(qos) == ReturnCode_t::RETCODE_OK;
+  }
+  /// A new writer with `strength` in this one's place: setStrength's way under DDS Security (and
+  /// a test's without it).
+  bool replace(int32_t strength) {
+    eprosima::fastdds::dds::DataWriterQos qos = writer_->get_qos();
+    qos.ownership_strength().value = static_cast<uint32_t>(strength);
     // With DDS Security on, Fast DDS 2.9.1 does not pass a writer's changed strength to readers
     // already matched, so a swap would never reach the plant (docs/reliability.md, "Security").
-    // A new writer with the new strength is matched afresh; the old one goes once it exists.
+    // A new writer with the new strength is matched afresh. The old one keeps writing until the
+    // new one is matched by every participant the old one was, or kRetireAfter: secured, that
+    // match can take seconds on a busy host, and the plant would hear neither meanwhile.
     auto* fresh = participant_.publisher()->create_datawriter(writer_->get_topic(), qos, &listener_,
                                                               eprosima::fastdds::dds::StatusMask::all());
     if (fresh == nullptr) return false;
-    participant_.publisher()->delete_datawriter(writer_);
-    listener_.peers.forget(writer_);
+    if (retiring_ != nullptr) retire();  // a second swap before the first one's writer matched
+    retiring_ = writer_;
+    retiring_since_ = std::chrono::steady_clock::now();
     writer_ = fresh;
     return true;
   }
+  /// How long a replaced writer may still write (it goes as soon as its successor is matched).
+  static constexpr std::chrono::seconds kRetireAfter{10};
+  /// A replaced writer still writing (setStrength under DDS Security).
+  [[nodiscard]] bool retiring() const noexcept { return retiring_ != nullptr; }
   /// Blocks until at least n readers matched or the timeout passes.
   bool waitForMatched(int n, std::chrono::milliseconds timeout) const {
     const auto until = std::chrono::steady_clock::now() + timeout;
@@ -195,9 +211,28 @@ class Writer {
       ++status.liveliness_lost;
     }
   };
+  void writeRetiring(T& sample) {
+    if (listener_.peers.covers(writer_, retiring_) ||
+        std::chrono::steady_clock::now() - retiring_since_ >= kRetireAfter) {
+      retire();
+      return;
+    }
+    try {
+      retiring_->write(&sample);
+    } catch (const std::exception&) {
+      ++listener_.status.write_failed;
+    }
+  }
+  void retire() {
+    participant_.publisher()->delete_datawriter(retiring_);
+    listener_.peers.forget(retiring_);
+    retiring_ = nullptr;
+  }
   Participant& participant_;
   Listener listener_;
   eprosima::fastdds::dds::DataWriter* writer_ = nullptr;
+  eprosima::fastdds::dds::DataWriter* retiring_ = nullptr;  // replaced, writing until writer_ is matched
+  std::chrono::steady_clock::time_point retiring_since_{};
 };
 
 template <class T, class PubSubType = typename TypeSupportOf<T>::type>

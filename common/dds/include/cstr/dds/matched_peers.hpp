@@ -30,6 +30,8 @@ class MatchedPeers {
   void unmatched(const void* local, const WriterGuid& remote);
   void forget(const void* local);
   [[nodiscard]] bool with(const ParticipantPrefix& participant) const;
+  /// Every participant `other` is matched with is matched with `local` too.
+  [[nodiscard]] bool covers(const void* local, const void* other) const;
 
  private:
   mutable std::mutex mutex_;
