@@ -129,25 +129,6 @@ class Writer {
     qos.ownership_strength().value = static_cast<uint32_t>(strength);
     return writer_->set_qos(qos) == ReturnCode_t::RETCODE_OK;
   }
-  /// A new writer with `strength` in this one's place: setStrength's way under DDS Security (and
-  /// a test's without it).
-  bool replace(int32_t strength) {
-    eprosima::fastdds::dds::DataWriterQos qos = writer_->get_qos();
-    qos.ownership_strength().value = static_cast<uint32_t>(strength);
-    // With DDS Security on, Fast DDS 2.9.1 does not pass a writer's changed strength to readers
-    // already matched, so a swap would never reach the plant (docs/reliability.md, "Security").
-    // A new writer with the new strength is matched afresh. The old one keeps writing until the
-    // new one is matched by every participant the old one was, or kRetireAfter: secured, that
-    // match can take seconds on a busy host, and the plant would hear neither meanwhile.
-    auto* fresh = participant_.publisher()->create_datawriter(writer_->get_topic(), qos, &listener_,
-                                                              eprosima::fastdds::dds::StatusMask::all());
-    if (fresh == nullptr) return false;
-    if (retiring_ != nullptr) retire();  // a second swap before the first one's writer matched
-    retiring_ = writer_;
-    retiring_since_ = std::chrono::steady_clock::now();
-    writer_ = fresh;
-    return true;
-  }
   /// How long a replaced writer may still write (it goes as soon as its successor is matched).
   static constexpr std::chrono::seconds kRetireAfter{10};
   /// A replaced writer still writing (setStrength under DDS Security).
@@ -211,6 +192,24 @@ class Writer {
       ++status.liveliness_lost;
     }
   };
+  /// A new writer with `strength` in this one's place: setStrength's way under DDS Security.
+  bool replace(int32_t strength) {
+    eprosima::fastdds::dds::DataWriterQos qos = writer_->get_qos();
+    qos.ownership_strength().value = static_cast<uint32_t>(strength);
+    // With DDS Security on, Fast DDS 2.9.1 does not pass a writer's changed strength to readers
+    // already matched, so a swap would never reach the plant (docs/reliability.md, "Security").
+    // A new writer with the new strength is matched afresh. The old one keeps writing until the
+    // new one is matched by every participant the old one was, or kRetireAfter: secured, that
+    // match can take seconds on a busy host, and the plant would hear neither meanwhile.
+    auto* fresh = participant_.publisher()->create_datawriter(writer_->get_topic(), qos, &listener_,
+                                                              eprosima::fastdds::dds::StatusMask::all());
+    if (fresh == nullptr) return false;
+    if (retiring_ != nullptr) retire();  // a second swap before the first one's writer matched
+    retiring_ = writer_;
+    retiring_since_ = std::chrono::steady_clock::now();
+    writer_ = fresh;
+    return true;
+  }
   void writeRetiring(T& sample) {
     if (listener_.peers.covers(writer_, retiring_) ||
         std::chrono::steady_clock::now() - retiring_since_ >= kRetireAfter) {
