@@ -2,11 +2,11 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # How the tests share the host (ctest -j3, CMakePresets.json; docs/reliability.md, "How the tests
-# share the host"). A test that times a control loop in 10 ms deadlines takes 2 of the 3 slots
-# (CSTR_LOOP_TEST), so no two of them run at once; beside one runs one other test: a unit test, a
-# CLI or deployment check, an HMI test, or the endurance run, whose 5 minutes would otherwise
-# stand alone. Tests that load the host or time the field I/O in 10 ms periods have it to
-# themselves (RUN_SERIAL).
+# share the host"). A test that runs a control loop takes 2 of the 3 slots (CSTR_LOOP_TEST), so
+# no two loops run at once, as on the 2 cores no two such tests should; beside it runs one light
+# test (a unit test, a CLI check) or the endurance run, whose 5 minutes would otherwise stand
+# alone. Tests that load the host or time the field I/O in 10 ms periods have it to themselves
+# (RUN_SERIAL).
 set(CSTR_LOOP_TEST PROCESSORS 2)
 
 add_subdirectory(unit)

@@ -79,7 +79,8 @@ endif()
 if(CSTR_BUILD_DDS)
   add_test(NAME deploy.check_configs COMMAND ${CMAKE_SOURCE_DIR}/scripts/check_configs.sh ${CMAKE_BINARY_DIR}/bin)
   add_test(NAME deploy.check_deploy COMMAND ${CMAKE_SOURCE_DIR}/scripts/check_deploy.sh --bin ${CMAKE_BINARY_DIR}/bin)
-  set_tests_properties(deploy.check_configs deploy.check_deploy PROPERTIES LABELS "cli;deploy" TIMEOUT 180)
+  set_tests_properties(deploy.check_configs deploy.check_deploy PROPERTIES LABELS "cli;deploy" ${CSTR_LOOP_TEST}
+                       TIMEOUT 180)
 endif()
 
 # The main job (scripts/demo.sh runs it after building): the whole scenario in a short mode, over
@@ -123,13 +124,13 @@ endif()
 # document and its exit code, tune's keys (tests/cli/cli_contract.py).
 if(CSTR_BUILD_DDS)
   add_test(NAME cli.contract COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/cli/cli_contract.py ${CMAKE_BINARY_DIR}/bin)
-  set_tests_properties(cli.contract PROPERTIES LABELS cli TIMEOUT 180)
+  set_tests_properties(cli.contract PROPERTIES LABELS cli ${CSTR_LOOP_TEST} TIMEOUT 180)
 endif()
 
 # cstrctl watch in a pseudo-terminal against real services: it draws, refreshes, quits on Ctrl-C.
 if(CSTR_BUILD_DDS)
   add_test(NAME cli.watch_pty COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/cli/watch_pty.py ${CMAKE_BINARY_DIR}/bin)
-  set_tests_properties(cli.watch_pty PROPERTIES LABELS "cli;integration" TIMEOUT 120)
+  set_tests_properties(cli.watch_pty PROPERTIES LABELS "cli;integration" ${CSTR_LOOP_TEST} TIMEOUT 120)
 endif()
 
 # Doc test: every shell block of README.md runs as written (tests/cli/readme_commands.py).

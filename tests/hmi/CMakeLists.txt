@@ -22,4 +22,4 @@ add_test(NAME hmi.secure_identity COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURC
 add_test(NAME ops.secure_walkthrough COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/secure_walkthrough.py
                                              ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(hmi.api hmi.history hmi.browser hmi.tls hmi.secure_identity ops.secure_walkthrough PROPERTIES
-                     LABELS "hmi;integration" TIMEOUT 300 SKIP_RETURN_CODE 77)
+                     LABELS "hmi;integration" ${CSTR_LOOP_TEST} TIMEOUT 300 SKIP_RETURN_CODE 77)

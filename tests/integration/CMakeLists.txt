@@ -76,7 +76,7 @@ set_tests_properties(integration.historian_disk_full PROPERTIES LABELS integrati
 # the plant stopped for 8 s under the recording historian.
 add_test(NAME integration.historian_silence
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/historian_silence.py ${CMAKE_BINARY_DIR}/bin)
-set_tests_properties(integration.historian_silence PROPERTIES LABELS integration TIMEOUT 120)
+set_tests_properties(integration.historian_silence PROPERTIES LABELS integration ${CSTR_LOOP_TEST} TIMEOUT 120)
 # The read-only remount (historian_disk_full.py --read-only) is not in ctest yet: it passed in 4 of 5
 # runs, and in the fifth (a fresh-clone CI) the filesystem stayed busy for 20 s after the historian
 # reported that it had let go of the file (docs/reliability.md, "A full disk").
