@@ -42,8 +42,10 @@ if [ "$sanitizer" = asan ]; then
   # mpc's long closed-loop studies and the 1,200-instance solver comparison run in the release
   # phase only: under ASan they took 15 min of CPU (a quarter of CI) to run again what the short
   # mpc tests (a setpoint step, the fall-back, the take-over, the bit-exact replay, the forecast)
-  # run through the same controller and solver code.
-  asan_long='^Mpc\.(MaximumYield(Holds|Loses)|IsOffsetFree|TheEconomicTarget|HoldsTheLowBranch|ComesBack|Reaches)|^QpSolver\.MatchesNlopt'
+  # run through the same controller and solver code. So do the three re-executions of a 400-sample
+  # mpc record (40 s each under ASan, 0.3 s in release); the re-execution's own code runs under
+  # ASan in the pid and cascade-smc ones.
+  asan_long='^Mpc\.(MaximumYield(Holds|Loses)|IsOffsetFree|TheEconomicTarget|HoldsTheLowBranch|ComesBack|Reaches)|^QpSolver\.MatchesNlopt|^HistorianCore\.Reexecution.*Mpc'
   run_ctest build-asan --preset asan -L 'unit|fuzz|cli' -E "$asan_long"
   run_ctest build-asan --preset asan -L integration -R 'ControlLoop\.|BadInput\.Rogue|SupervisorTest\.|Faults\.Kill'
 elif [ "$sanitizer" != none ]; then

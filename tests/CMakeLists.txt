@@ -9,6 +9,14 @@ include(GoogleTest)
 # (RUN_SERIAL).
 set(CSTR_LOOP_TEST PROCESSORS 2)
 
+# The test harness (tests/integration/harness.hpp: processes owned and reaped by pid, a directory
+# per test, waiting on conditions) and the tests' SQLite reader (sql_file.hpp), compiled once for
+# every test binary that uses them.
+add_library(cstr_test_harness STATIC integration/harness.cpp)
+target_include_directories(cstr_test_harness PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/integration)
+target_link_libraries(cstr_test_harness PUBLIC GTest::gtest PRIVATE cstr_warnings)
+target_compile_definitions(cstr_test_harness PRIVATE CSTR_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+
 add_subdirectory(unit)
 add_subdirectory(cli)
 add_subdirectory(field_io)

@@ -74,6 +74,8 @@ struct ControllerService::Loop {
     status.loop_id(id);
     status.controller_id(c.id);
     status.algorithm(std::string(session.controller().algorithm()));
+    status.period(session.config().period);
+    status.deadline_periods(session.config().deadline_periods);
     status.last_request_ok(true);
   }
 };

@@ -63,6 +63,8 @@ nlohmann::json controllersJson(const LoopState& l, Clock::time_point now) {
                     {"last_u", c.status.last_u()},
                     {"last_answered_seq", c.status.last_answered_seq()},
                     {"commands_sent", c.status.commands_sent()},
+                    {"period_min", c.status.period()},  // its session's timing, as it declares it
+                    {"deadline_periods", c.status.deadline_periods()},
                     // null: it regulates to the setpoint in force (Controller::economicTarget)
                     {"target_c_b", std::isfinite(c.status.target_c_b()) ? nlohmann::json(c.status.target_c_b())
                                                                         : nlohmann::json(nullptr)},

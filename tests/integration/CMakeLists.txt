@@ -1,10 +1,10 @@
 # One binary for every test that starts real processes and talks over DDS on loopback.
 # Each test file adds itself by being here (tests/integration/test_*.cpp).
 file(GLOB INTEGRATION_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
-add_executable(cstr_integration_tests ${INTEGRATION_TESTS} harness.cpp)
-# cstr_historian: the tests tamper with databases through the sqlite3 C API and exercise the
-# historian's pure parts directly.
-target_link_libraries(cstr_integration_tests PRIVATE cstr_historian cstr_dds cstr_core
+add_executable(cstr_integration_tests ${INTEGRATION_TESTS})
+# cstr_historian: the tests tamper with databases through the sqlite3 C API and build records
+# with the historian's store.
+target_link_libraries(cstr_integration_tests PRIVATE cstr_test_harness cstr_historian cstr_dds cstr_core
                       GTest::gtest_main cstr_warnings)
 target_compile_definitions(cstr_integration_tests PRIVATE CSTR_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
                            CSTR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -478,6 +478,8 @@ TEST_F(SupervisorTest, SupervisorStatusJsonContents) {
   ASSERT_EQ(b["controllers"].size(), 2u);
   for (const auto& c : b["controllers"]) {
     EXPECT_EQ(c["alive"], true);
+    EXPECT_EQ(c["period_min"], 0.01);  // as each declares it: cstr-controller's defaults
+    EXPECT_EQ(c["deadline_periods"], 3.0);
     if (c["id"] == "pid") {
       EXPECT_EQ(c["algorithm"], "pid");
       EXPECT_EQ(c["role"], "active");

@@ -43,8 +43,13 @@ target_link_libraries(cstr_unit_tests PRIVATE PkgConfig::NLOPT_CXX)
 target_compile_definitions(cstr_unit_tests PRIVATE CSTR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(cstr_unit_tests PROPERTIES LABELS unit)
 
-# services/common's telemetry (--metrics address, state gauges), CLI words and StuckGuard: links cstr_tooling, so not in
-# the core's binary.
-add_executable(cstr_tooling_tests test_telemetry.cpp test_cli_words.cpp test_stuck_guard.cpp)
-target_link_libraries(cstr_tooling_tests PRIVATE cstr_tooling GTest::gtest_main cstr_warnings)
-gtest_discover_tests(cstr_tooling_tests PROPERTIES LABELS unit)
+# The services' pure parts, no process: services/common's telemetry (--metrics address, state
+# gauges), CLI words and StuckGuard, and the historian's store, audit, MCAP writer and status codec.
+# They link the services' libraries, so not in the core's binary.
+add_executable(cstr_services_unit_tests test_telemetry.cpp test_cli_words.cpp test_stuck_guard.cpp)
+target_link_libraries(cstr_services_unit_tests PRIVATE cstr_tooling cstr_test_harness GTest::gtest_main cstr_warnings)
+if(CSTR_BUILD_DDS)  # the historian's status codec decodes the IDL types
+  target_sources(cstr_services_unit_tests PRIVATE test_historian_store.cpp test_audit_findings.cpp test_mcap.cpp)
+  target_link_libraries(cstr_services_unit_tests PRIVATE cstr_historian)
+endif()
+gtest_discover_tests(cstr_services_unit_tests PROPERTIES LABELS unit)

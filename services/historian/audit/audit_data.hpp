@@ -39,6 +39,8 @@ struct StatusRow {
   double last_u = 0;
   std::vector<std::pair<std::string, double>> parameters;
   std::string parameters_json;
+  // Its session's declared timing ("_timing"); nullopt in records from before controllers declared it.
+  std::optional<double> period, deadline_periods;
 };
 struct SetpointRow {
   int64_t rid = 0, src_ns = 0;

@@ -278,6 +278,9 @@ std::string reexecutionSummary(const ControllerReexecution& r) {
        std::to_string(r.first_compared_seq) + " to " + std::to_string(r.last_compared_seq);
   if (r.not_checked) s += ", " + std::to_string(r.not_checked) + " not checked (warm-up or not in the record)";
   if (r.not_seen) s += ", " + std::to_string(r.not_seen) + " samples it never answered left out";
+  if (!r.timing_declared)
+    s += ", its period (" + significant(r.period) + " min) and deadline (" + significant(r.deadline_periods) +
+         " periods) assumed: the record does not declare them";
   if (r.unexplained_total) s += ", **" + std::to_string(r.unexplained_total) + " unexplained**";
   return s;
 }

@@ -135,8 +135,7 @@ using MeasurementIndex = std::unordered_map<uint64_t, std::vector<std::size_t>>;
 
 /// The controller the run declared, in a session as cstr-controller runs it; nullopt (with
 /// r.error) when the declaration makes none.
-std::optional<ControlSession> declaredSession(ControllerReexecution& r, const StatusRow& decl, double period,
-                                              const ReexecOptions& o) {
+std::optional<ControlSession> declaredSession(ControllerReexecution& r, const StatusRow& decl) {
   try {
     ControllerConfig cfg;
     cfg.algorithm = parseAlgorithm(decl.algorithm);
@@ -150,9 +149,7 @@ std::optional<ControlSession> declaredSession(ControllerReexecution& r, const St
         r.ignored_parameters.push_back(k);
       }
     }
-    // The controller's silence rule needs its period and deadline, which it does not declare:
-    // the plant's measured period and the controller's default deadline (o.deadline_periods).
-    return ControlSession(SessionConfig{r.controller_id, period, o.deadline_periods}, std::move(ctl),
+    return ControlSession(SessionConfig{r.controller_id, r.period, r.deadline_periods}, std::move(ctl),
                           reactorGuard(cfg));
   } catch (const std::exception& e) {
     r.error = std::string("the declared algorithm and parameters do not make a controller: ") + e.what();
@@ -348,7 +345,12 @@ ControllerReexecution reexecuteRun(ControllerReexecution r, const std::vector<co
   const StatusRow& decl = *sts.front();
   r.algorithm = decl.algorithm;
   r.parameters = decl.parameters;
-  std::optional<ControlSession> session = declaredSession(r, decl, period, o);
+  // The session's timing as the controller declared it; a record from before controllers
+  // declared it gets the plant's measured period and the controller's default deadline.
+  r.timing_declared = decl.period.has_value() && decl.deadline_periods.has_value();
+  r.period = decl.period.value_or(period);
+  r.deadline_periods = decl.deadline_periods.value_or(o.deadline_periods);
+  std::optional<ControlSession> session = declaredSession(r, decl);
   if (!session) {
     for (const auto* c : cmds) unexplain(r, *c, std::nan(""), "declaration invalid", o.max_listed);
     return r;
@@ -362,7 +364,7 @@ ControllerReexecution reexecuteRun(ControllerReexecution r, const std::vector<co
     r.start = "no recorded measurement is answered by this run's commands";
     return r;
   }
-  const int warmup = warmupFor(decl, period, o.warmup);
+  const int warmup = warmupFor(decl, r.period, o.warmup);
   const RunStart start = findStart(r, sts, ms, answer_at.begin()->first, warmup);
   replayRun(r, *session, ms, start, warmup, answer_at, record_gaps, decl.parameters, parameterChanges(sts), o);
   return r;

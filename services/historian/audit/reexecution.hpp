@@ -18,8 +18,10 @@ namespace cstr::historian {
 struct ReexecOptions {
   double abs_tol = 1e-9;  // |u_recorded - u_reexecuted| <= abs_tol + rel_tol |u_reexecuted| [1/min]
   double rel_tol = 1e-9;
-  int warmup = 5;                 // samples not compared after a warm start; its state then from the last one
-  double deadline_periods = 3.0;  // the controller's --deadline-periods (its default): the silence rule
+  int warmup = 5;  // samples not compared after a warm start; its state then from the last one
+  // The silence rule's deadline where a controller did not declare its own (records before
+  // ControllerStatus.deadline_periods): cstr-controller's --deadline-periods default.
+  double deadline_periods = 3.0;
   std::size_t max_listed = 200;
 };
 
@@ -39,6 +41,11 @@ struct ControllerReexecution {
   std::vector<std::pair<std::string, double>> parameters;  // as declared (first status)
   std::vector<std::string> ignored_parameters;             // declared but not settable offline
   std::string start;                                       // how re-execution started (exact activation or warm start)
+  // The session's timing it was re-executed with: declared by the controller's status, or (older
+  // records) the plant's measured period and ReexecOptions::deadline_periods.
+  double period = 0;            // [model min]
+  double deadline_periods = 0;  // [periods]
+  bool timing_declared = false;
   // Which run: the n-th process of this controller id (1 = first in the record), its writers'
   // GUIDs, the source times of its first and last command or status, and the epochs its commands
   // claimed while active (in charge); compared samples as Measurement.seq (0, 0: none).

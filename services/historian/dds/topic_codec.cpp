@@ -61,6 +61,7 @@ std::vector<cstr::msg::Parameter> statusParameters(const cstr::msg::ControllerSt
 std::string statusParametersJson(const cstr::msg::ControllerStatus& m) {
   ordered_json j = parametersObject(statusParameters(m));
   if (!m.forecast_c_b().empty()) j[kForecastKey] = dds::forecastJson<ordered_json>(m);
+  if (m.period() > 0.0) j[kTimingKey] = {{"period", m.period()}, {"deadline_periods", m.deadline_periods()}};
   return j.dump();
 }
 // The recorded forecast into m, removed from j (older rows have none: m's stays empty).
@@ -76,6 +77,15 @@ void takeForecast(ordered_json& j, cstr::msg::ControllerStatus& m) {
     for (const auto& v : *c)
       if (v.is_number() && m.forecast_c_b().size() < cstr::kMaxForecastPoints)
         m.forecast_c_b().push_back(v.get<double>());
+}
+// The recorded timing into m, removed from j (older rows have none: m's stays 0).
+void takeTiming(ordered_json& j, cstr::msg::ControllerStatus& m) {
+  if (!j.is_object() || !j.contains(kTimingKey)) return;
+  const auto t = j[kTimingKey];
+  j.erase(std::string(kTimingKey));
+  if (!t.is_object()) return;
+  m.period(t.value("period", 0.0));
+  m.deadline_periods(t.value("deadline_periods", 0.0));
 }
 // The value of annotation `key`, removed from the parameters (nullopt: not recorded).
 std::optional<double> takeAnnotation(std::vector<cstr::msg::Parameter>& ps, std::string_view key) {
@@ -210,6 +220,7 @@ void decode(const Statement& s, cstr::msg::ControllerStatus& m) {
   m.strength(static_cast<int32_t>(s.i64(c++)));
   auto j = ordered_json::parse(s.text(c++), nullptr, false);
   takeForecast(j, m);
+  takeTiming(j, m);
   auto ps = parseParameters(j);
   m.target_c_b(takeAnnotation(ps, kTargetKey).value_or(std::nan("")));
   m.parameters(ps);

@@ -85,7 +85,8 @@ constexpr auto kControllerStatus = sampleTable(std::array{
     Column{"parameters", Text,
            "JSON object name -> value (values printed with 17 digits); \"_target\": the economic target C_B "
            "[mol/L] when the law aims at one; \"_forecast\": {seq, from [min], step [min], c_b [mol/L]...}, "
-           "what the law predicts when it does"},
+           "what the law predicts when it does; \"_timing\": {period [model min], deadline_periods}, its "
+           "session's timing"},
     Column{"last_answered_seq", Integer, "last measurement seq answered"},
     Column{"last_u", Real, "last output [1/min]"},
     Column{"commands_sent", Integer, "commands written since start"},

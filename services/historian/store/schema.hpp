@@ -23,6 +23,9 @@ inline constexpr std::string_view kForcedKey = "_force";
 inline constexpr std::string_view kTargetKey = "_target";
 /// A status's forecast (Controller::forecast), an object: {"seq", "from", "step", "c_b": [...]}.
 inline constexpr std::string_view kForecastKey = "_forecast";
+/// A status's session timing (ControllerStatus.period, .deadline_periods), an object:
+/// {"period": [model min], "deadline_periods": [periods]}; absent in older records.
+inline constexpr std::string_view kTimingKey = "_timing";
 [[nodiscard]] constexpr bool isRecordAnnotation(std::string_view key) noexcept { return key.starts_with('_'); }
 
 enum class ColumnType { Integer, Real, Text, Blob };
