@@ -79,8 +79,9 @@ endif()
 if(CSTR_BUILD_DDS)
   add_test(NAME deploy.check_configs COMMAND ${CMAKE_SOURCE_DIR}/scripts/check_configs.sh ${CMAKE_BINARY_DIR}/bin)
   add_test(NAME deploy.check_deploy COMMAND ${CMAKE_SOURCE_DIR}/scripts/check_deploy.sh --bin ${CMAKE_BINARY_DIR}/bin)
-  set_tests_properties(deploy.check_configs deploy.check_deploy PROPERTIES LABELS "cli;deploy" ${CSTR_LOOP_TEST}
-                       TIMEOUT 180)
+  # check_configs runs every service; check_deploy starts nothing (static checks), so one slot.
+  set_tests_properties(deploy.check_configs PROPERTIES LABELS "cli;deploy" ${CSTR_LOOP_TEST} TIMEOUT 180)
+  set_tests_properties(deploy.check_deploy PROPERTIES LABELS "cli;deploy" TIMEOUT 180)
 endif()
 
 # The main job (scripts/demo.sh runs it after building): the whole scenario in a short mode, over

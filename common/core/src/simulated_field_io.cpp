@@ -22,7 +22,7 @@ FieldReading SimulatedFieldIo::read() {
     }
   }
   started_ = true;
-  return {reactor_.state(), Quality::Good, "", false};
+  return {reactor_.state(), Quality::Good, "", false, std::nullopt};
 }
 
 void SimulatedFieldIo::write(const FieldCommand& command) { command_ = command; }
