@@ -14,6 +14,7 @@ add_library(cstr_core SHARED
   src/cascade_sliding_mode_controller.cpp
   src/sliding_mode_analysis.cpp
   src/tuning_bounds.cpp
+  src/tuning_request.cpp
   src/controller_factory.cpp
   src/cvode_integrator.cpp
   src/plant.cpp

@@ -10,6 +10,7 @@
 #include "cstr/number_text.hpp"
 #include "cstr/ownership_strength.hpp"
 #include "cstr/tuning_bounds.hpp"
+#include "cstr/tuning_request.hpp"
 #include "cstr/tooling/service.hpp"
 #include "cstr/tooling/telemetry.hpp"
 #include "cstr/validation.hpp"
@@ -268,44 +269,17 @@ void ControllerService::onTuning(Loop& l, const cstr::msg::Tuning& t) {
   auto& s = l.status;
   s.last_request_id(t.request_id());
   try {
-    // Validate the whole set on a copy first: on any error nothing changes.
-    ControllerConfig trial = l.control;
-    for (const auto& p : t.parameters()) {
-      // Only this algorithm's live keys: ControllerConfig::set takes every algorithm's, and a key
-      // another law has (lambda on pid) would silently reset the gains in force.
-      requireParameterKey(trial.algorithm, p.name(), true);
-      if (!p.text().empty()) {
-        trial.set(p.name(), p.text());
-        continue;
-      }
-      requireFinite(p.name(), p.value());
-      char text[32];
-      std::snprintf(text, sizeof text, "%.17g", p.value());
-      trial.set(p.name(), text);
-    }
-    (void)makeController(trial);
-    // The core's stability bounds (cstr/tuning_bounds.hpp): refused with the bound, unless the
-    // operator forces it, and then said so in the event the audit lists.
-    const TuningVerdict verdict = TuningBounds{}.check(trial, config_.period);
+    // What the request means (cstr/tuning_request.hpp), planned on a copy: on any error nothing
+    // changes. The stability bounds refuse it unless the operator forces it, and then the event
+    // the audit lists says so.
+    std::vector<RequestedParameter> request;
+    for (const auto& p : t.parameters()) request.push_back({p.name(), p.value(), p.text()});
+    const TuningPlan plan = planTuning(l.control, request, config_.period);
+    const TuningVerdict& verdict = plan.verdict;
     if (!verdict && !t.force()) throw ParameterError(verdict.message + "; cstrctl tune --force applies it anyway");
-    const PidGains before = resolveGains(l.control);
-    const PidGains after = resolveGains(trial);
-    std::vector<std::pair<std::string, double>> changes;
-    for (const auto& p : t.parameters()) {
-      if (p.name() == "lambda" || p.name() == "ks" || p.name() == "preset") continue;  // via gains below
-      if (p.name() == "kp" || p.name() == "ki" || p.name() == "kd") continue;
-      if (p.name() == "switching") {
-        // The controller's own name for it, the one its status reports and the audit re-applies.
-        changes.emplace_back("boundary_layer", trial.smc.switching == SwitchingFunction::BoundaryLayer ? 1.0 : 0.0);
-        continue;
-      }
-      changes.emplace_back(p.name(), p.value());
-    }
-    if (before.kp != after.kp) changes.emplace_back("kp", after.kp);
-    if (before.ki != after.ki) changes.emplace_back("ki", after.ki);
-    if (before.kd != after.kd) changes.emplace_back("kd", after.kd);
-    if (const auto refused = l.session.retune(changes); !refused.empty()) throw ParameterError(refused.front().second);
-    l.control = trial;
+    if (const auto refused = l.session.retune(plan.changes); !refused.empty())
+      throw ParameterError(refused.front().second);
+    l.control = plan.config;
     s.last_request_ok(true);
     s.last_request_message("applied " + std::to_string(t.parameters().size()) + " parameter(s)" +
                            (verdict ? std::string() : " (forced: " + verdict.message + ")"));

@@ -24,6 +24,7 @@ add_executable(cstr_unit_tests
   test_loop_supervisor.cpp
   test_identifiers.cpp
   test_request_book.cpp
+  test_tuning_request.cpp
   test_request_identity.cpp
   test_field_register_map.cpp
   test_feed_in_force.cpp

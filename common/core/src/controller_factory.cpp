@@ -9,6 +9,7 @@
 #include "cstr/sliding_mode_controller.hpp"
 #include "cstr/identifiers.hpp"
 #include "cstr/model_predictive_controller.hpp"
+#include "cstr/number_text.hpp"
 #include "cstr/validation.hpp"
 
 namespace cstr {
@@ -88,8 +89,48 @@ Algorithm parseAlgorithm(std::string_view name) {
                        "' is unknown; allowed: pid, imc-pid, smc, hybrid, cascade-smc, mpc");
 }
 
+namespace {
+const KeyRow* findKey(std::string_view key) {
+  const auto it = std::find_if(std::begin(kKeys), std::end(kKeys), [&](const auto& k) { return k.key.name == key; });
+  return it == std::end(kKeys) ? nullptr : it;
+}
+[[noreturn]] void throwUnknownKey(std::string_view key) {
+  std::string all;
+  for (const auto& k : kKeys) all += (all.empty() ? "" : ", ") + std::string(k.key.name);
+  throw ParameterError("unknown parameter '" + std::string(key) + "'; allowed: " + all);
+}
+}  // namespace
+
 void ControllerConfig::set(std::string_view key, std::string_view value) {
-  auto num = [&] { return parseFiniteNumber(key, value); };
+  if (key == "preset") {
+    if (value == "paper") preset = GainPreset::Paper;
+    else if (value == "derived") preset = GainPreset::Derived;
+    else throw ParameterError("preset = '" + std::string(value) + "' is unknown; allowed: paper, derived");
+  } else if (key == "switching") {
+    if (value == "sign") smc.switching = SwitchingFunction::Sign;
+    else if (value == "sat" || value == "boundary-layer") smc.switching = SwitchingFunction::BoundaryLayer;
+    else throw ParameterError("switching = '" + std::string(value) + "' is unknown; allowed: sign, sat");
+  } else if (key == "derivative_on") {
+    if (value == "error") derivative_on = DerivativeOn::Error;
+    else if (value == "measurement") derivative_on = DerivativeOn::Measurement;
+    else throw ParameterError("derivative_on = '" + std::string(value) + "' is unknown; allowed: error, measurement");
+  } else if (key == "anti_windup") {
+    if (value == "none") anti_windup = AntiWindup::None;
+    else if (value == "clamping") anti_windup = AntiWindup::Clamping;
+    else if (value == "back-calculation") anti_windup = AntiWindup::BackCalculation;
+    else
+      throw ParameterError("anti_windup = '" + std::string(value) +
+                           "' is unknown; allowed: none, clamping, back-calculation");
+  } else if (findKey(key) == nullptr) {
+    throwUnknownKey(key);
+  } else {
+    set(key, parseFiniteNumber(key, value));
+  }
+}
+
+void ControllerConfig::set(std::string_view key, double value) {
+  requireFinite(key, value);
+  auto num = [&] { return value; };
   auto gain = [&]() -> PidGains& {
     if (!gains) gains = resolveGains(*this);
     return *gains;
@@ -126,29 +167,11 @@ void ControllerConfig::set(std::string_view key, std::string_view value) {
     const double b = num();
     requireInRange(key, b, 0.0, 1.0);
     setpoint_weight = b;
-  } else if (key == "preset") {
-    if (value == "paper") preset = GainPreset::Paper;
-    else if (value == "derived") preset = GainPreset::Derived;
-    else throw ParameterError("preset = '" + std::string(value) + "' is unknown; allowed: paper, derived");
-  } else if (key == "switching") {
-    if (value == "sign") smc.switching = SwitchingFunction::Sign;
-    else if (value == "sat" || value == "boundary-layer") smc.switching = SwitchingFunction::BoundaryLayer;
-    else throw ParameterError("switching = '" + std::string(value) + "' is unknown; allowed: sign, sat");
-  } else if (key == "derivative_on") {
-    if (value == "error") derivative_on = DerivativeOn::Error;
-    else if (value == "measurement") derivative_on = DerivativeOn::Measurement;
-    else throw ParameterError("derivative_on = '" + std::string(value) + "' is unknown; allowed: error, measurement");
-  } else if (key == "anti_windup") {
-    if (value == "none") anti_windup = AntiWindup::None;
-    else if (value == "clamping") anti_windup = AntiWindup::Clamping;
-    else if (value == "back-calculation") anti_windup = AntiWindup::BackCalculation;
-    else
-      throw ParameterError("anti_windup = '" + std::string(value) +
-                           "' is unknown; allowed: none, clamping, back-calculation");
   } else {
-    std::string all;
-    for (const auto& k : kKeys) all += (all.empty() ? "" : ", ") + std::string(k.key.name);
-    throw ParameterError("unknown parameter '" + std::string(key) + "'; allowed: " + all);
+    const auto row = findKey(key);
+    if (row == nullptr) throwUnknownKey(key);
+    throw ParameterError(std::string(key) + " takes a word, not the number " + significant(value) +
+                         "; allowed: " + std::string(row->key.choices));
   }
 }
 

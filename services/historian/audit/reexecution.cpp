@@ -12,6 +12,7 @@
 
 #include "cstr/control_session.hpp"
 #include "cstr/controller_factory.hpp"
+#include "cstr/tuning_request.hpp"
 #include "cstr/plant_sequence.hpp"
 #include "store/schema.hpp"
 
@@ -19,40 +20,7 @@ namespace cstr::historian {
 
 namespace {
 
-using Params = std::vector<std::pair<std::string, double>>;
-
-std::string exact(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);  // round-trips the recorded double exactly
-  return buf;
-}
-
-bool isGain(const std::string& k) { return k == "kp" || k == "ki" || k == "kd"; }
-
-// ControllerStatus reports Controller::parameters(); map them onto ControllerConfig::set keys.
-// Gains last: "lambda" (were it reported) would discard explicit gains. Keys the config does not
-// know (tracking_time, ...) go to `late`: set on the built controller with setParameter().
-void configure(ControllerConfig& cfg, const Params& ps, Params& late) {
-  static const std::set<std::string> kSettable = {"lambda", "ks", "c", "k", "phi", "n", "surface_n", "u_min", "u_max"};
-  // A record from before the setpoint weight and the derivative on the measurement declares
-  // neither: its controllers ran the paper's form (derivative on the error, b = 1).
-  const auto declares = [&](const char* key) {
-    return std::any_of(ps.begin(), ps.end(), [&](const auto& p) { return p.first == key; });
-  };
-  if (!declares("derivative_on_measurement") && cfg.algorithm != Algorithm::CascadeSmc)
-    cfg.set("derivative_on", "error");
-  if (!declares("setpoint_weight")) cfg.set("setpoint_weight", "1");
-  for (const auto& [k, v] : ps) {
-    if (isGain(k)) continue;
-    if (k == "boundary_layer") cfg.set("switching", v != 0.0 ? "sat" : "sign");
-    else if (k == "derivative_on_measurement") cfg.set("derivative_on", v != 0.0 ? "measurement" : "error");
-    else if (kSettable.count(k)) cfg.set(k, exact(v));
-    else late.emplace_back(k, v);
-  }
-  for (const char* g : {"kp", "ki", "kd"})
-    for (const auto& [k, v] : ps)
-      if (k == g) cfg.set(k, exact(v));
-}
+using Params = ParameterValues;
 
 double lookup(const Params& ps, const std::string& key, double fallback) {
   for (const auto& [k, v] : ps)
@@ -137,12 +105,11 @@ using MeasurementIndex = std::unordered_map<uint64_t, std::vector<std::size_t>>;
 /// r.error) when the declaration makes none.
 std::optional<ControlSession> declaredSession(ControllerReexecution& r, const StatusRow& decl) {
   try {
-    ControllerConfig cfg;
-    cfg.algorithm = parseAlgorithm(decl.algorithm);
-    Params late;
-    configure(cfg, decl.parameters, late);
+    // What the status declared, mapped as the controller maps a tuning (cstr/tuning_request.hpp).
+    const DeclaredController declared = declaredController(parseAlgorithm(decl.algorithm), decl.parameters);
+    const ControllerConfig& cfg = declared.config;
     auto ctl = makeController(cfg);
-    for (const auto& [k, v] : late) {
+    for (const auto& [k, v] : declared.late) {
       try {
         ctl->setParameter(k, v);
       } catch (const std::exception&) {

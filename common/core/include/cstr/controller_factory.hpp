@@ -50,6 +50,9 @@ struct ControllerConfig {
   /// cstr-sim's --set apply to every algorithm alike; requireParameterKey says which keys act on
   /// one). Throws ParameterError naming key and value.
   void set(std::string_view key, std::string_view value);
+  /// The same for a number: the numeric keys take it as it is (no text round trip); a key that
+  /// takes a word (takesChoice) or an unknown one throws ParameterError, as a non-finite value does.
+  void set(std::string_view key, double value);
   void validate() const;
 };
 
