@@ -209,10 +209,8 @@ void reexecuteADelayedLoop(cstr::Algorithm algorithm, Irregular irregular = Irre
       st.last_answered_seq = k;
       st.commands_sent = answered;
       st.parameters = session.controller().parameters();
-      if (irregular != Irregular::Undeclared) {
-        st.period = session.config().period;
-        st.deadline_periods = session.config().deadline_periods;
-      }
+      if (irregular != Irregular::Undeclared)
+        st.timing = h::SessionTiming{session.config().period, session.config().deadline_periods};
       loop.statuses.push_back(st);
     }
     plant->step(u, o.model.caf_s, s.spec.dt);

@@ -228,8 +228,8 @@ std::string parameterKeysHelp(bool live) {
 }
 
 bool takesChoice(std::string_view key) noexcept {
-  return std::any_of(std::begin(kKeys), std::end(kKeys),
-                     [&](const auto& k) { return k.key.name == key && !k.key.choices.empty(); });
+  const KeyRow* row = findKey(key);
+  return row != nullptr && !row->key.choices.empty();
 }
 
 void ControllerConfig::validate() const {

@@ -23,15 +23,6 @@ Statement selectWindow(const Database& db, Table t, const std::string& cols, con
 std::string str(const Statement& s, int c) { return std::string(s.text(c)); }
 uint64_t u64(const Statement& s, int c) { return static_cast<uint64_t>(s.i64(c)); }
 
-// A status's declared session timing (schema.hpp, kTimingKey); left unset where it is not recorded.
-void readTiming(const nlohmann::ordered_json& parameters, StatusRow& row) {
-  const auto t = parameters.find(kTimingKey);
-  if (t == parameters.end() || !t->is_object()) return;
-  if (const auto p = t->find("period"); p != t->end() && p->is_number()) row.period = p->get<double>();
-  if (const auto d = t->find("deadline_periods"); d != t->end() && d->is_number())
-    row.deadline_periods = d->get<double>();
-}
-
 /// What one file's rows are read with: its snapshot, the window, the loops asked for and whether
 /// a row was received on joining (durable history older than its recording).
 struct FileReader {
@@ -144,11 +135,10 @@ void FileReader::readSamples() const {
       row.epoch = u64(s, 7);
       row.parameters_json = str(s, 8);
       const auto j = nlohmann::ordered_json::parse(row.parameters_json, nullptr, false);
-      if (j.is_object()) {
+      if (j.is_object())
         for (const auto& [k, v] : j.items())
           if (v.is_number() && !isRecordAnnotation(k)) row.parameters.emplace_back(k, v.get<double>());
-        readTiming(j, row);
-      }
+      row.timing = recordedTiming(j);
       row.last_answered_seq = u64(s, 9);
       row.last_u = s.real(10);
       row.commands_sent = u64(s, 11);

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "cstr/loop_enums.hpp"
+#include "store/session_timing.hpp"
 #include "store/time_window.hpp"
 
 namespace cstr::historian {
@@ -39,8 +40,8 @@ struct StatusRow {
   double last_u = 0;
   std::vector<std::pair<std::string, double>> parameters;
   std::string parameters_json;
-  // Its session's declared timing ("_timing"); nullopt in records from before controllers declared it.
-  std::optional<double> period, deadline_periods;
+  // Its session's declared timing; nullopt in records from before controllers declared it.
+  std::optional<SessionTiming> timing;
 };
 struct SetpointRow {
   int64_t rid = 0, src_ns = 0;

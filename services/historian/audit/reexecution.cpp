@@ -314,9 +314,9 @@ ControllerReexecution reexecuteRun(ControllerReexecution r, const std::vector<co
   r.parameters = decl.parameters;
   // The session's timing as the controller declared it; a record from before controllers
   // declared it gets the plant's measured period and the controller's default deadline.
-  r.timing_declared = decl.period.has_value() && decl.deadline_periods.has_value();
-  r.period = decl.period.value_or(period);
-  r.deadline_periods = decl.deadline_periods.value_or(o.deadline_periods);
+  r.timing_declared = decl.timing.has_value();
+  r.period = decl.timing ? decl.timing->period : period;
+  r.deadline_periods = decl.timing ? decl.timing->deadline_periods : o.deadline_periods;
   std::optional<ControlSession> session = declaredSession(r, decl);
   if (!session) {
     for (const auto* c : cmds) unexplain(r, *c, std::nan(""), "declaration invalid", o.max_listed);

@@ -11,6 +11,7 @@
 #include <optional>
 
 #include "cstr/dds/wire_names.hpp"
+#include "store/session_timing.hpp"
 
 namespace cstr::historian {
 
@@ -61,7 +62,7 @@ std::vector<cstr::msg::Parameter> statusParameters(const cstr::msg::ControllerSt
 std::string statusParametersJson(const cstr::msg::ControllerStatus& m) {
   ordered_json j = parametersObject(statusParameters(m));
   if (!m.forecast_c_b().empty()) j[kForecastKey] = dds::forecastJson<ordered_json>(m);
-  if (m.period() > 0.0) j[kTimingKey] = {{"period", m.period()}, {"deadline_periods", m.deadline_periods()}};
+  if (m.period() > 0.0) j[kTimingKey] = timingJson({m.period(), m.deadline_periods()});
   return j.dump();
 }
 // The recorded forecast into m, removed from j (older rows have none: m's stays empty).
@@ -80,12 +81,11 @@ void takeForecast(ordered_json& j, cstr::msg::ControllerStatus& m) {
 }
 // The recorded timing into m, removed from j (older rows have none: m's stays 0).
 void takeTiming(ordered_json& j, cstr::msg::ControllerStatus& m) {
-  if (!j.is_object() || !j.contains(kTimingKey)) return;
-  const auto t = j[kTimingKey];
-  j.erase(std::string(kTimingKey));
-  if (!t.is_object()) return;
-  m.period(t.value("period", 0.0));
-  m.deadline_periods(t.value("deadline_periods", 0.0));
+  if (const auto t = recordedTiming(j)) {
+    m.period(t->period);
+    m.deadline_periods(t->deadline_periods);
+  }
+  if (j.is_object()) j.erase(std::string(kTimingKey));
 }
 // The value of annotation `key`, removed from the parameters (nullopt: not recorded).
 std::optional<double> takeAnnotation(std::vector<cstr::msg::Parameter>& ps, std::string_view key) {
